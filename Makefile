@@ -1,0 +1,36 @@
+# goanav: `make up` runs the system on its default scenario, `make test` runs the tests.
+# Both create .venv and install the project into it when needed.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+SCENARIO ?= deploy/scenarios/static30.yaml
+ARGS ?=
+
+.PHONY: install up test bench clean help
+
+help:
+	@echo "make up      run router + all services on $(SCENARIO) (Ctrl-C stops all)"
+	@echo "make test    run the test suite"
+	@echo "make bench   run the benchmarks (figures printed, nothing asserted)"
+	@echo "make install create .venv and install goanav[dev,bench]"
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev,bench]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+up: $(STAMP)
+	$(VENV)/bin/goanav up --scenario $(SCENARIO) $(ARGS)
+
+test: $(STAMP)
+	$(PY) -m pytest $(ARGS)
+
+bench: $(STAMP)
+	$(PY) -m benchmarks $(ARGS)
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

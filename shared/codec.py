@@ -1,0 +1,61 @@
+"""msgpack encoding and decoding of messages, in one place.
+
+Any failure to decode (bad bytes, truncated data, not a map, wrong types, NaN where not
+allowed, wrong schema version) raises one typed error, :class:`DecodeError`, whose
+``reason`` is a short category used for counting.
+"""
+from __future__ import annotations
+
+from typing import TypeVar
+
+import msgpack
+from pydantic import BaseModel, ValidationError
+
+from .topics import Topic
+
+M = TypeVar("M", bound=BaseModel)
+
+MAX_PAYLOAD_BYTES = 16 * 1024 * 1024
+
+
+class DecodeError(ValueError):
+    """A payload that is not a valid message of its topic."""
+
+    def __init__(self, topic: str, reason: str, detail: str):
+        super().__init__(f"{topic}: {reason}: {detail}")
+        self.topic = topic
+        self.reason = reason  # one of: too_large, msgpack, not_a_map, version, validation
+        self.detail = detail
+
+
+def encode(msg: BaseModel) -> bytes:
+    """Message -> msgpack bytes (a map of field name to value)."""
+    return msgpack.packb(msg.model_dump(mode="python"), use_bin_type=True)
+
+
+def decode(topic: Topic, payload: bytes | bytearray | memoryview) -> BaseModel:
+    """msgpack bytes -> validated message of ``topic``'s model, or DecodeError."""
+    return decode_as(topic.model, payload, topic.name, topic.schema_version)
+
+
+def decode_as(model: type[M], payload: bytes | bytearray | memoryview, name: str = "",
+              schema_version: int | None = None) -> M:
+    name = name or model.__name__
+    if len(payload) > MAX_PAYLOAD_BYTES:
+        raise DecodeError(name, "too_large", f"{len(payload)} bytes")
+    try:
+        obj = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=True)
+    except Exception as exc:  # msgpack raises several types (ExtraData, ValueError, ...)
+        raise DecodeError(name, "msgpack", f"{type(exc).__name__}: {exc}") from None
+    if not isinstance(obj, dict):
+        raise DecodeError(name, "not_a_map", f"top level is {type(obj).__name__}")
+    if schema_version is not None and obj.get("v", schema_version) != schema_version:
+        raise DecodeError(name, "version", f"v={obj.get('v')!r}, expected {schema_version}")
+    try:
+        return model.model_validate(obj)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"])
+        raise DecodeError(name, "validation", f"{loc}: {first['msg']}") from None
+    except (ValueError, TypeError, RecursionError) as exc:
+        raise DecodeError(name, "validation", str(exc)) from None

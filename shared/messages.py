@@ -1,0 +1,273 @@
+"""Message models of every goanav topic (pydantic v2).
+
+Units: lengths in the scenario's length unit (the paper's scenarios use centimetres),
+times in simulation seconds, angles in radians, velocities in length unit per second.
+Every message carries ``v`` (schema version) and ``stamp`` (simulation time of the data)
+and ``seq`` (the world step it belongs to; -1 when not tied to a step).
+
+The msgpack layout of each message is its ``model_dump()``: a map from field name to
+value, nested models as maps, lists as arrays. See README "Message layouts".
+"""
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+SCHEMA_VERSION = 1
+
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class Message(BaseModel):
+    """Base of all messages: strict types, unknown keys ignored (forward compatible)."""
+
+    model_config = ConfigDict(strict=True, extra="ignore", allow_inf_nan=False)
+
+    v: int = Field(SCHEMA_VERSION, description="schema version of this message")
+    stamp: float = Field(..., ge=0.0, description="simulation time of the data, s")
+    seq: int = Field(-1, ge=-1, description="world step index this message belongs to; -1 if none")
+
+
+class Part(BaseModel):
+    """Base of nested parts of messages."""
+
+    model_config = ConfigDict(strict=True, extra="ignore", allow_inf_nan=False)
+
+
+class Pose2D(Part):
+    x: float = Field(..., description="position x in the world frame, length unit")
+    y: float = Field(..., description="position y in the world frame, length unit")
+    theta: float = Field(0.0, description="heading in the world frame, rad (0 = +x, counter-clockwise)")
+
+
+class Bounds(Part):
+    xmin: float = Field(..., description="length unit")
+    xmax: float = Field(..., description="length unit")
+    ymin: float = Field(..., description="length unit")
+    ymax: float = Field(..., description="length unit")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Bounds":
+        if not (self.xmin < self.xmax and self.ymin < self.ymax):
+            raise ValueError("bounds need xmin < xmax and ymin < ymax")
+        return self
+
+
+# --------------------------------------------------------------------------- clock
+class Clock(Message):
+    """goanav/clock: simulation time, published by the world once per step."""
+
+    dt: float = Field(..., gt=0.0, description="world time step, s")
+    mode: Literal["realtime", "lockstep"] = Field(..., description="clock mode of the world")
+
+
+# --------------------------------------------------------------------------- truth
+class ObstacleTruth(Part):
+    id: int = Field(..., ge=0, description="obstacle id in the scenario")
+    shape: Literal["circle", "rect"]
+    x: float = Field(..., description="centre x, length unit")
+    y: float = Field(..., description="centre y, length unit")
+    theta: float = Field(0.0, description="rectangle rotation, rad (0 for circles)")
+    radius: float = Field(0.0, ge=0.0, description="circle radius, length unit (0 for rectangles)")
+    width: float = Field(0.0, ge=0.0, description="rectangle extent along its own x axis, length unit")
+    height: float = Field(0.0, ge=0.0, description="rectangle extent along its own y axis, length unit")
+    vx: float = Field(0.0, description="velocity x, length unit/s")
+    vy: float = Field(0.0, description="velocity y, length unit/s")
+    moving: bool = Field(False, description="true when the obstacle's motion model is not static")
+
+
+class RobotTruth(Part):
+    x: float = Field(..., description="length unit")
+    y: float = Field(..., description="length unit")
+    vx: float = Field(0.0, description="length unit/s")
+    vy: float = Field(0.0, description="length unit/s")
+    radius: float = Field(..., gt=0.0, description="robot disc radius, length unit")
+
+
+class TargetTruth(Part):
+    x: float
+    y: float
+    vx: float = 0.0
+    vy: float = 0.0
+    tolerance: float = Field(..., gt=0.0, description="goal reached within this distance, length unit")
+
+
+class WorldTruth(Message):
+    """goanav/world/truth: full world state. For sensing, viewers and metrics ONLY."""
+
+    bounds: Bounds
+    robot: RobotTruth
+    target: TargetTruth
+    obstacles: list[ObstacleTruth] = Field(default_factory=list)
+    status: Literal["running", "success", "collision", "timeout"] = "running"
+
+
+# --------------------------------------------------------------------------- odom
+class Odometry(Message):
+    """goanav/<robot>/odom: the robot's own state, as its base would report it.
+
+    The base also reports its own description (radius, maximum speed) and its geofence
+    (the operating area): these are properties of the robot, not of the obstacles.
+    """
+
+    x: float = Field(..., description="position x, world frame, length unit")
+    y: float = Field(..., description="position y, world frame, length unit")
+    vx: float = Field(0.0, description="velocity x, length unit/s")
+    vy: float = Field(0.0, description="velocity y, length unit/s")
+    radius: float = Field(..., gt=0.0, description="robot disc radius, length unit")
+    max_speed: float = Field(..., gt=0.0, description="maximum speed, length unit/s")
+    dt: float = Field(..., gt=0.0, description="control period the base expects, s")
+    geofence: Bounds | None = Field(None, description="operating area, length unit")
+
+
+# --------------------------------------------------------------------------- scan
+class LaserScan(Message):
+    """goanav/<robot>/scan: a 2D laser scan in the layout of ROS sensor_msgs/LaserScan,
+    plus the sensor pose in the world frame at ``stamp``.
+
+    Beam i has angle ``angle_min + i * angle_increment`` in the sensor frame. ``ranges``
+    may hold +inf (no return), NaN or 0 (invalid, treated as no return); values below
+    ``range_min`` or above ``range_max`` are also no return. Negative ranges are refused.
+    """
+
+    frame_id: str = Field("laser", description="sensor frame name")
+    angle_min: float = Field(..., description="angle of the first beam, rad")
+    angle_max: float = Field(..., description="angle of the last beam, rad")
+    angle_increment: float = Field(..., description="angle between beams, rad (non-zero)")
+    time_increment: float = Field(0.0, ge=0.0, description="time between beams, s")
+    scan_time: float = Field(0.0, ge=0.0, description="time between scans, s")
+    range_min: float = Field(..., ge=0.0, description="minimum valid range, length unit")
+    range_max: float = Field(..., gt=0.0, description="maximum valid range, length unit")
+    ranges: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(
+        ..., description="measured ranges, length unit; +inf = no return"
+    )
+    intensities: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(default_factory=list)
+    pose: Pose2D = Field(..., description="sensor pose in the world frame at stamp")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "LaserScan":
+        n = len(self.ranges)
+        if n == 0:
+            raise ValueError("ranges is empty")
+        if self.angle_increment == 0.0:
+            raise ValueError("angle_increment is zero")
+        if self.range_min >= self.range_max:
+            raise ValueError("range_min must be below range_max")
+        expected = (self.angle_max - self.angle_min) / self.angle_increment + 1.0
+        # ROS drivers differ by one beam in how they state angle_max: allow +-1.
+        if not math.isfinite(expected) or abs(expected - n) > 1.01:
+            raise ValueError(
+                f"ranges has {n} values but the angles give {expected:.1f} beams"
+            )
+        if any(r < 0.0 for r in self.ranges):
+            raise ValueError("negative range")
+        if self.intensities and len(self.intensities) != n:
+            raise ValueError("intensities and ranges differ in length")
+        return self
+
+
+# --------------------------------------------------------------------------- target
+class Target(Message):
+    """goanav/<robot>/target: where the robot should go (may move)."""
+
+    x: float = Field(..., description="length unit")
+    y: float = Field(..., description="length unit")
+    vx: float = Field(0.0, description="length unit/s")
+    vy: float = Field(0.0, description="length unit/s")
+    tolerance: float = Field(..., gt=0.0, description="goal reached within this distance, length unit")
+
+
+# --------------------------------------------------------------------------- obstacles
+class TrackedObstacle(Part):
+    id: int = Field(..., ge=0, description="track id, stable over the track's life")
+    x: float = Field(..., description="estimated centre x, world frame, length unit")
+    y: float = Field(..., description="estimated centre y, world frame, length unit")
+    vx: float = Field(0.0, description="estimated velocity x, length unit/s")
+    vy: float = Field(0.0, description="estimated velocity y, length unit/s")
+    pos_cov: list[float] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0, 0.0],
+        description="2x2 position covariance, row major, length unit^2",
+    )
+    vel_cov: list[float] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0, 0.0],
+        description="2x2 velocity covariance, row major, (length unit/s)^2",
+    )
+    shape: Literal["circle", "box"] = Field("circle", description="fitted extent")
+    radius: float = Field(0.0, ge=0.0, description="circle radius (or box circumradius), length unit")
+    length: float = Field(0.0, ge=0.0, description="box extent along theta, length unit")
+    width: float = Field(0.0, ge=0.0, description="box extent across theta, length unit")
+    theta: float = Field(0.0, description="box orientation, rad")
+    motion: Literal["static", "moving"] = "static"
+    approaching: bool = Field(False, description="true when closing in on the robot")
+    age: int = Field(0, ge=0, description="scans since the track was born")
+    hits: int = Field(0, ge=0, description="scans in which it was detected")
+    confirmed: bool = True
+
+    @field_validator("pos_cov", "vel_cov")
+    @classmethod
+    def _four(cls, v: list[float]) -> list[float]:
+        if len(v) != 4:
+            raise ValueError("a 2x2 covariance has 4 values")
+        return v
+
+
+class ObstacleList(Message):
+    """goanav/<robot>/obstacles: tracked obstacles, once per scan."""
+
+    classifier: str = Field("kalman", description="which classifier set `motion`")
+    sensor_pose: Pose2D | None = Field(None, description="sensor pose of the scan these come from")
+    range_max: float = Field(0.0, ge=0.0, description="sensing range of that scan, length unit")
+    obstacles: list[TrackedObstacle] = Field(default_factory=list)
+
+
+class RingSensorState(Message):
+    """goanav/<robot>/rings: the paper's four-ring sensor model, for viewing."""
+
+    radii: list[float] = Field(..., description="R1 < R2 < R3 < R4, length unit")
+    matrix: list[list[int]] = Field(..., description="4 rings x 4 quadrants, 0/1 occupancy")
+    counts: list[list[int]] = Field(..., description="4 rings x 4 quadrants, intersection counts")
+    verdicts: list[str] = Field(default_factory=list, description="per detected obstacle: static/approaching/receding")
+
+
+# --------------------------------------------------------------------------- cmd
+class VelocityCommand(Message):
+    """goanav/<robot>/cmd: holonomic velocity command for step ``seq``."""
+
+    vx: float = Field(..., description="commanded velocity x, length unit/s")
+    vy: float = Field(..., description="commanded velocity y, length unit/s")
+    planner: str = Field("", description="logical name of the planner that made it")
+    status: Literal["straight", "optimised", "blocked", "stale", "arrived", "idle"] = "straight"
+
+
+# --------------------------------------------------------------------------- events
+EventKind = Literal[
+    "episode_start", "success", "collision", "timeout", "blocked", "stale_inputs", "info", "error"
+]
+
+
+class Event(Message):
+    """goanav/<robot>/events: episode outcomes and notable happenings."""
+
+    kind: EventKind
+    source: str = Field("", description="service that raised it")
+    detail: str = ""
+    data: dict[str, Any] = Field(default_factory=dict, description="free-form, JSON-like")
+
+    model_config = ConfigDict(strict=True, extra="ignore", allow_inf_nan=True)
+
+
+# --------------------------------------------------------------------------- plan debug
+class PlanDebug(Message):
+    """goanav/<robot>/plan_debug: the swarm and the chosen point, for viewing."""
+
+    planner: str
+    mode: str = Field(..., description="straight / optimised / blocked / stale")
+    swarm: list[list[float]] = Field(default_factory=list, description="candidate points [[x, y], ...]")
+    fitness: list[float] = Field(default_factory=list, description="objective per candidate (inf = infeasible)")
+    chosen: list[float] = Field(default_factory=list, description="[x, y] of the chosen next position")
+    best_fitness: float | None = None
+    plan_ms: float = Field(0.0, ge=0.0, description="wall time of this planning cycle, ms")
+
+    model_config = ConfigDict(strict=True, extra="ignore", allow_inf_nan=True)

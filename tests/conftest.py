@@ -1,0 +1,64 @@
+"""Shared fixtures: free loopback ports, an in-process Zenoh router, client buses."""
+from __future__ import annotations
+
+import socket
+import threading
+from pathlib import Path
+
+import pytest
+
+from shared.bus import MemoryHub, ZenohBus
+from shared.zconfig import build_config, client_settings, router_settings
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "deploy" / "scenarios"
+HANDOUTS = ROOT.parent / "shared"  # ../shared beside the checkout: paper, notes, data
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def hub() -> MemoryHub:
+    return MemoryHub()
+
+
+@pytest.fixture
+def router_endpoint():
+    """A Zenoh router session in this process on a free loopback port; yields its endpoint."""
+    import zenoh
+
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    session = zenoh.open(build_config(router_settings(ep)))
+    try:
+        yield ep
+    finally:
+        session.close()
+
+
+@pytest.fixture
+def zbus(router_endpoint):
+    """Factory of ZenohBus clients on the test router; all are closed at the end."""
+    made: list[ZenohBus] = []
+
+    def make(name: str = "test", robot: str = "r1") -> ZenohBus:
+        b = ZenohBus(build_config(client_settings(router_endpoint)), robot=robot, name=name)
+        made.append(b)
+        return b
+
+    try:
+        yield make
+    finally:
+        for b in made:
+            b.close()
+
+
+def run_in_thread(target, *args, **kwargs) -> tuple[threading.Thread, threading.Event]:
+    """Run ``target(*args, stop=event, **kwargs)`` in a daemon thread; returns (thread, stop)."""
+    stop = threading.Event()
+    t = threading.Thread(target=target, args=args, kwargs={**kwargs, "stop": stop}, daemon=True)
+    t.start()
+    return t, stop
