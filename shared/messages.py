@@ -239,6 +239,7 @@ class VelocityCommand(Message):
     vy: float = Field(..., description="commanded velocity y, length unit/s")
     planner: str = Field("", description="logical name of the planner that made it")
     status: Literal["straight", "optimised", "blocked", "stale", "arrived", "idle"] = "straight"
+    plan_ms: float = Field(0.0, ge=0.0, description="wall time the planner took for this command, ms")
 
 
 # --------------------------------------------------------------------------- events
