@@ -87,21 +87,22 @@ class RobotTruth(Part):
 
 
 class TargetTruth(Part):
-    x: float
-    y: float
-    vx: float = 0.0
-    vy: float = 0.0
+    x: float = Field(..., description="length unit")
+    y: float = Field(..., description="length unit")
+    vx: float = Field(0.0, description="length unit/s")
+    vy: float = Field(0.0, description="length unit/s")
     tolerance: float = Field(..., gt=0.0, description="goal reached within this distance, length unit")
 
 
 class WorldTruth(Message):
     """goanav/world/truth: full world state. For sensing, viewers and metrics ONLY."""
 
-    bounds: Bounds
-    robot: RobotTruth
-    target: TargetTruth
-    obstacles: list[ObstacleTruth] = Field(default_factory=list)
-    status: Literal["running", "success", "collision", "timeout"] = "running"
+    bounds: Bounds = Field(..., description="the arena, length unit")
+    robot: RobotTruth = Field(..., description="true robot state")
+    target: TargetTruth = Field(..., description="true target state")
+    obstacles: list[ObstacleTruth] = Field(default_factory=list, description="every obstacle")
+    status: Literal["running", "success", "collision", "timeout", "blocked"] = Field(
+        "running", description="episode status")
 
 
 # --------------------------------------------------------------------------- odom
@@ -216,7 +217,7 @@ class TrackedObstacle(Part):
 class ObstacleList(Message):
     """goanav/<robot>/obstacles: tracked obstacles, once per scan."""
 
-    classifier: str = Field("kalman", description="which classifier set `motion`")
+    classifier: str = Field("kalman", description="which classifier set `motion`: kalman or rings")
     sensor_pose: Pose2D | None = Field(None, description="sensor pose of the scan these come from")
     range_max: float = Field(0.0, ge=0.0, description="sensing range of that scan, length unit")
     obstacles: list[TrackedObstacle] = Field(default_factory=list)

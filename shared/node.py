@@ -41,7 +41,7 @@ def run_node(bus: Bus, node: Any, stop: threading.Event, tick_period: float = 0.
     rl = RateLimitedLog(log)
     tick = getattr(node, "tick", None)
     next_tick = clock()
-    while not stop.is_set():
+    while not stop.is_set() and not getattr(node, "done", False):
         now = clock()
         if tick is not None and now >= next_tick:
             try:
@@ -56,5 +56,3 @@ def run_node(bus: Bus, node: Any, stop: threading.Event, tick_period: float = 0.
             continue
         # handle bursts without paying the timeout each time
         bus.drain(max_messages=256)
-        if getattr(node, "done", False):
-            stop.set()

@@ -180,3 +180,13 @@ def test_zenoh_bus_carries_a_hand_built_scan(zbus):
     tx.session.put("goanav/r1/scan", b"\x00garbage")
     rx.spin(duration=1.0, until=lambda: rx.stats.malformed_total() > 0)
     assert rx.stats.topics["goanav/r1/scan"].malformed.get("msgpack", 0) >= 1
+
+
+def test_readme_message_layouts_are_current():
+    from pathlib import Path
+
+    from shared.contract_doc import splice
+
+    readme = Path(__file__).resolve().parents[1] / "README.md"
+    text = readme.read_text()
+    assert splice(text) == text, "run: python -m shared.contract_doc --write README.md"

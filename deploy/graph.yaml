@@ -1,0 +1,31 @@
+# The process graph of goanav: which processes make up the system, what each reads and
+# writes, and their settings. `make up` / `goanav up` read this file.
+#
+# inputs/outputs name topics of the registry (shared/topics.py); `goanav up` checks that
+# every input has a producer. `settings` are passed to the service as --set KEY=VALUE.
+# The launcher adds --scenario, --seed (and --lockstep for the world) to every service
+# whose settings have those fields, and --router to all.
+router:
+  listen: tcp/127.0.0.1:7447
+processes:
+  - name: world
+    service: world
+    inputs: [cmd]
+    outputs: [clock, truth, odom, target, events]
+    settings: {}
+  - name: sensing
+    service: sensing
+    inputs: [truth]
+    outputs: [scan]
+    settings: {}
+  - name: tracking
+    service: tracking
+    inputs: [scan]
+    outputs: [obstacles, rings]
+    settings: {}
+  - name: planner
+    service: planner
+    inputs: [clock, odom, target, obstacles]
+    outputs: [cmd, plan_debug, events]
+    settings:
+      planner: goa

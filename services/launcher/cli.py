@@ -1,0 +1,83 @@
+"""``goanav up`` and ``goanav router``."""
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+
+from shared.node import install_stop_signals
+from shared.settings import SettingsError, parse_set
+from shared.zconfig import DEFAULT_ROUTER, build_config, router_settings
+
+from .graph import GraphError
+
+
+def _up(args: argparse.Namespace) -> int:
+    from .up import up
+
+    extra: dict[str, dict] = {}
+    for item in args.set:
+        name, sep, kv = item.partition(":")
+        if not sep:
+            print(f"goanav up: --set {item!r}: expected PROCESS:KEY=VALUE", file=sys.stderr)
+            return 2
+        try:
+            extra.setdefault(name, {}).update(parse_set([kv]))
+        except SettingsError as exc:
+            print(f"goanav up: {exc}", file=sys.stderr)
+            return 2
+    if not args.headless:
+        print("goanav up: no live window in this version; showing the status line and "
+              "writing a picture at the end (same as --headless)", file=sys.stderr)
+    try:
+        return up(args.scenario, graph_path=args.graph, router=args.router, seed=args.seed,
+                  lockstep=args.lockstep, headless=True, exit_on_done=args.exit_on_done,
+                  picture=args.picture, wall_timeout_s=args.wall_timeout, extra_settings=extra)
+    except GraphError as exc:
+        print(f"goanav up: {exc}", file=sys.stderr)
+        return 2
+
+
+def _router(args: argparse.Namespace) -> int:
+    import zenoh
+
+    stop = threading.Event()
+    install_stop_signals(stop)
+    with zenoh.open(build_config(router_settings(args.listen))):
+        print(f"router listening on {args.listen}", flush=True)
+        while not stop.wait(0.5):
+            pass
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "up", help="run the router and every service (the whole system)",
+        description="Start a Zenoh router and every process of the graph file (default "
+        "deploy/graph.yaml) as its own process, prefix their log lines with their name, show "
+        "a live status line, and stop them all on Ctrl-C or SIGTERM. With --exit-on-done it "
+        "stops when the episode ends and prints one JSON line with the outcome and metrics "
+        "(outcome, path_length, arrival_time, straight_distance, min_clearance, steps, "
+        "plan_ms_p50, plan_ms_p99; lengths in the scenario's unit, times in simulation s). "
+        "A picture of the run is written at the end.")
+    p.add_argument("--scenario", required=True, metavar="FILE", help="scenario file (YAML)")
+    p.add_argument("--seed", type=int, help="run seed (default: the scenario's)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="lockstep clock: deterministic for a scenario and seed, as fast as the pipeline")
+    p.add_argument("--headless", action="store_true", help="no window (servers, tests)")
+    p.add_argument("--exit-on-done", action="store_true", help="stop when the episode ends")
+    p.add_argument("--graph", metavar="FILE", help="process graph (default deploy/graph.yaml)")
+    p.add_argument("--router", metavar="ENDPOINT",
+                   help=f"router endpoint to listen on (default from the graph, {DEFAULT_ROUTER})")
+    p.add_argument("--picture", metavar="FILE.png",
+                   help="where to write the picture of the run (default out/run-SCENARIO-seedN.png; 'none' for no picture)")
+    p.add_argument("--wall-timeout", type=float, metavar="S", help="give up after S wall seconds")
+    p.add_argument("--set", action="append", default=[], metavar="PROCESS:KEY=VALUE",
+                   help="override one setting of one process, e.g. --set planner:swarm_size=50")
+    p.set_defaults(func=_up)
+
+    r = sub.add_parser("router", help="run a Zenoh router (loopback by default)",
+                       description="A Zenoh router in a plain Python process, multicast "
+                       "scouting and gossip off. Stops on SIGINT / SIGTERM.")
+    r.add_argument("--listen", default=DEFAULT_ROUTER, help=f"endpoint (default {DEFAULT_ROUTER})")
+    r.set_defaults(func=_router)

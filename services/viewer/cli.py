@@ -1,0 +1,49 @@
+"""``goanav snapshot``: a picture of the running system (world, robot, target, scan)."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from shared.bus import ZenohBus
+from shared.topics import OBSTACLES, PLAN_DEBUG, SCAN, TRUTH
+from shared.zconfig import build_config, client_settings
+
+
+def snapshot(router: str, out: str, robot: str = "r1", timeout_s: float = 5.0) -> int:
+    latest: dict[str, object] = {}
+    with ZenohBus(build_config(client_settings(router)), robot=robot, name="snapshot") as bus:
+        for topic in (TRUTH, SCAN, OBSTACLES, PLAN_DEBUG):
+            bus.subscribe(topic, lambda msg, n=topic.name: latest.__setitem__(n, msg), depth=1)
+        deadline = time.monotonic() + timeout_s
+        # wait for the world, then a little more for a scan from the same time
+        bus.spin(until=lambda: "truth" in latest and "scan" in latest or time.monotonic() > deadline)
+        bus.spin(duration=0.2)
+    if "truth" not in latest:
+        print(f"goanav snapshot: no world state on {TRUTH.key()} within {timeout_s:g} s "
+              f"(is the system running and the router at {router}?)", file=sys.stderr)
+        return 1
+    from .draw import save_picture
+
+    truth = latest["truth"]
+    path = save_picture(out, truth=truth, scan=latest.get("scan"), obstacles=latest.get("obstacles"),
+                        debug=latest.get("plan_debug"),
+                        title=f"t = {truth.stamp:.1f} s, step {truth.seq}")
+    print(path)
+    return 0
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    return snapshot(args.router, args.out, args.robot, args.timeout)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("snapshot", help="write a picture of the running world",
+                       description="Connect to the router, wait for the world state and the "
+                       "newest scan, and write a PNG of the world, the robot, the target, the "
+                       "scan, the tracked obstacles and the planner's swarm.")
+    p.add_argument("--out", default="snapshot.png", help="PNG file to write (default snapshot.png)")
+    p.add_argument("--router", default="tcp/127.0.0.1:7447", help="router endpoint")
+    p.add_argument("--robot", default="r1", help="robot id")
+    p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for data")
+    p.set_defaults(func=_cmd)
