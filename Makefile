@@ -8,6 +8,7 @@ SCENARIO ?= deploy/scenarios/static30.yaml
 ARGS ?=
 
 .PHONY: install up test bench clean help
+.PHONY: certs
 
 help:
 	@echo "make up      run router + all services on $(SCENARIO) (Ctrl-C stops all)"
@@ -34,3 +35,8 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
+
+# The secure profile's test CA, certificates, passwords and Zenoh configs (deploy/secure/README.md).
+# Existing files are kept; ARGS=--force makes everything anew.
+certs: $(STAMP)
+	$(PY) deploy/secure/secure.py certs --out deploy/secure/certs $(ARGS)

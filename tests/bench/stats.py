@@ -1,0 +1,34 @@
+"""Timing helpers for the benchmarks (wall clock: ``time.perf_counter_ns``)."""
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+UNITS_PER_S = {"s": 1.0, "ms": 1e3, "us": 1e6, "ns": 1e9}
+
+
+def time_calls(fn: Callable[[], Any], n: int, warmup: int = 10) -> np.ndarray:
+    """Wall time of ``n`` calls of ``fn()`` after ``warmup`` untimed calls: (n,) seconds."""
+    for _ in range(warmup):
+        fn()
+    out = np.empty(n)
+    clock = time.perf_counter_ns
+    for i in range(n):
+        t0 = clock()
+        fn()
+        out[i] = clock() - t0
+    return out * 1e-9
+
+
+def summary(samples_s: np.ndarray | list[float], unit: str = "us") -> dict[str, Any]:
+    """p50, p99, mean (in ``unit``: s, ms, us or ns) and n of samples given in seconds."""
+    if unit not in UNITS_PER_S:
+        raise ValueError(f"unit {unit!r}: one of {', '.join(UNITS_PER_S)}")
+    x = np.asarray(samples_s, float).reshape(-1) * UNITS_PER_S[unit]
+    if x.size == 0:
+        return {"p50": float("nan"), "p99": float("nan"), "mean": float("nan"), "n": 0, "unit": unit}
+    p50, p99 = np.percentile(x, [50, 99])
+    return {"p50": float(p50), "p99": float(p99), "mean": float(x.mean()), "n": int(x.size),
+            "unit": unit}
