@@ -17,6 +17,7 @@ _COMMAND_MODULES = [
     "services.viewer.cli",     # snapshot
     "services.tracking.cli",   # eval-tracking, replay
     "services.planner.cli",    # plan-related tools
+    "services.status.cli",     # status
 ]
 
 

@@ -13,6 +13,14 @@ is counted and logged too: no exception escapes into the transport or kills the 
 
 Each subscription keeps at most ``depth`` pending messages (``depth=1``: work on the newest
 only). Older pending messages are dropped and counted as ``stale_dropped``.
+
+A handler that refuses a decoded message on purpose (a duplicate or out-of-order ``seq``,
+say) raises :class:`Rejected` with a short reason: it is counted by reason in
+``rejected``, not as a handler error, and not logged as a warning.
+
+Health: :meth:`Bus.health` gives the counters as a :class:`shared.messages.Health`;
+:meth:`ZenohBus.serve_health` (called by :func:`shared.node.run_node`) answers health
+queries and declares the service's liveliness token (see :mod:`shared.health`).
 """
 from __future__ import annotations
 
@@ -27,12 +35,24 @@ from typing import Any, Callable
 from pydantic import BaseModel
 
 from . import codec
+from . import health as _health
 from .log import RateLimitedLog
+from .messages import Health
 from .topics import DEFAULT_ROBOT, Topic
 
 log = logging.getLogger("goanav.bus")
 
 Handler = Callable[[Any], None]
+
+
+class Rejected(Exception):
+    """Raised by a handler to refuse a decoded message on purpose; counted by ``reason``
+    (e.g. ``seq_not_newer``) in the subscription's ``rejected`` counters."""
+
+    def __init__(self, reason: str, detail: str = ""):
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+        self.reason = reason
+        self.detail = detail
 
 
 @dataclass
@@ -43,11 +63,12 @@ class TopicStats:
     stale_dropped: int = 0
     malformed: dict[str, int] = field(default_factory=dict)
     handler_errors: int = 0
+    rejected: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         return {"received": self.received, "handled": self.handled, "published": self.published,
                 "stale_dropped": self.stale_dropped, "malformed": dict(self.malformed),
-                "handler_errors": self.handler_errors}
+                "handler_errors": self.handler_errors, "rejected": dict(self.rejected)}
 
 
 class BusStats:
@@ -56,15 +77,22 @@ class BusStats:
     def __init__(self) -> None:
         self.topics: dict[str, TopicStats] = collections.defaultdict(TopicStats)
         self.last_error: str = ""
+        self.tick_errors: int = 0               # exceptions from the node's tick (run_node)
+        self.loop_at: float | None = None       # time.monotonic() of the last run_node turn, s
         self._lock = threading.Lock()
 
     def malformed_total(self) -> int:
         return sum(sum(t.malformed.values()) for t in self.topics.values())
 
+    def rejected_total(self) -> int:
+        return sum(sum(t.rejected.values()) for t in self.topics.values())
+
     def as_dict(self) -> dict[str, Any]:
         with self._lock:
             return {"topics": {k: v.as_dict() for k, v in self.topics.items()},
-                    "malformed_total": self.malformed_total(), "last_error": self.last_error}
+                    "malformed_total": self.malformed_total(), "last_error": self.last_error,
+                    "rejected_total": self.rejected_total(), "tick_errors": self.tick_errors,
+                    "loop_at": self.loop_at}
 
 
 class Subscription:
@@ -110,6 +138,9 @@ class Bus:
         self._pubs: dict[str, Publisher] = {}
         self._rl = RateLimitedLog(logging.getLogger(f"goanav.{name}"))
         self._closed = False
+        self.opened_at = time.monotonic()       # for uptime_s
+        self.service_name: str | None = None    # set by serve_health
+        self._health_extra: _health.ExtraFn | None = None
 
     # -- public API ---------------------------------------------------------------
     def publisher(self, topic: Topic, robot: str | None = None) -> Publisher:
@@ -118,6 +149,8 @@ class Bus:
             pub = Publisher(self, topic, key)
             self._declare_pub(pub)
             self._pubs[key] = pub
+            with self.stats._lock:
+                self.stats.topics[key]  # listed (with zero counts) in health from now on
         return self._pubs[key]
 
     def publish(self, topic: Topic, msg: BaseModel, robot: str | None = None) -> None:
@@ -135,6 +168,8 @@ class Bus:
                            max(1, depth), raw)
         self._declare_sub(sub)
         self._subs.append(sub)
+        with self.stats._lock:
+            self.stats.topics[sub.key]  # listed (with zero counts) in health from now on
         return sub
 
     def spin_once(self, timeout: float | None = 0.0) -> bool:
@@ -175,10 +210,49 @@ class Bus:
             n += 1
         return n
 
+    def health(self, extra: dict[str, Any] | None = None) -> Health:
+        """This bus's counters as a :class:`Health` (thread-safe). ``extra``: service
+        figures; by default those of the ``extra_fn`` given to :meth:`serve_health`."""
+        if extra is None and self._health_extra is not None:
+            try:
+                extra = self._health_extra()
+            except Exception as exc:
+                extra = {"error": f"extra_fn: {type(exc).__name__}: {exc}"}
+        if extra is not None and not isinstance(extra, dict):
+            extra = {"error": f"extra_fn returned {type(extra).__name__}, not a dict"}
+        stats = self.stats.as_dict()
+        now = time.monotonic()
+        pid, host = _health.process_identity()
+        loop_at = stats.get("loop_at")
+        return _health.build_health(
+            stats, service=self.service_name or self.name, robot=self.robot, pid=pid, host=host,
+            uptime_s=now - self.opened_at, wall_time_s=_health.wall_now_s(),
+            loop_age_s=None if loop_at is None else now - loop_at, extra=extra)
+
+    def serve_health(self, service_name: str | None = None,
+                     extra_fn: _health.ExtraFn | None = None) -> None:
+        """Answer health queries as ``service_name`` (default: the bus name) and declare
+        the liveliness token (ZenohBus; the MemoryBus only records the name). Idempotent:
+        a second call changes nothing. ``extra_fn() -> dict`` adds service figures to each
+        reply; it is called on the transport's thread, so it must be thread-safe."""
+        if self.service_name is not None:
+            return
+        self.service_name = service_name or self.name
+        self._health_extra = extra_fn
+        try:
+            self._serve_health()
+        except Exception:
+            self.service_name = None
+            raise
+
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
+        try:
+            self._close_health()
+        except Exception:
+            pass
         for sub in self._subs:
             sub.close()
         self._close_transport()
@@ -221,6 +295,12 @@ class Bus:
                 return
         try:
             sub.handler(msg)
+        except Rejected as rej:  # refused on purpose: counted by reason, not an error
+            with self.stats._lock:
+                rejected = self.stats.topics[sub.key].rejected
+                rejected[rej.reason] = rejected.get(rej.reason, 0) + 1
+            log.debug("handler for %s rejected a message: %s", sub.key, rej)
+            return
         except Exception as exc:  # never let a handler kill the service
             with self.stats._lock:
                 self.stats.topics[sub.key].handler_errors += 1
@@ -243,6 +323,12 @@ class Bus:
         raise NotImplementedError
 
     def _close_transport(self) -> None:
+        pass
+
+    def _serve_health(self) -> None:
+        pass
+
+    def _close_health(self) -> None:
         pass
 
 
@@ -319,6 +405,16 @@ class ZenohBus(Bus):
         self.session = zenoh.open(config)
         self._zpubs: dict[str, Any] = {}
         self._zsubs: list[Any] = []
+        self._health_server: _health.HealthServer | None = None
+
+    def _serve_health(self) -> None:
+        assert self.service_name is not None
+        self._health_server = _health.HealthServer(self.session, self.robot, self.service_name,
+                                                   self.health)
+
+    def _close_health(self) -> None:
+        if self._health_server is not None:
+            self._health_server.close()
 
     def _declare_sub(self, sub: Subscription) -> None:
         def cb(sample: Any, sub: Subscription = sub) -> None:

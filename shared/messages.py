@@ -273,3 +273,43 @@ class PlanDebug(Message):
     plan_ms: float = Field(0.0, ge=0.0, description="wall time of this planning cycle, ms")
 
     model_config = ConfigDict(strict=True, extra="ignore", allow_inf_nan=True)
+
+
+# --------------------------------------------------------------------------- health
+# Not a topic: the reply of a service's health queryable (goanav/<robot>/health/<service>,
+# see shared.topics.HEALTH). Wall-clock figures, not simulation time.
+class TopicHealth(Part):
+    """Counters of one key expression a service subscribes to or publishes on."""
+
+    received: int = Field(0, ge=0, description="messages in: payloads received on this key expression, count")
+    handled: int = Field(0, ge=0, description="messages decoded and handled without error, count")
+    published: int = Field(0, ge=0, description="messages out: payloads published on this key expression, count")
+    stale_dropped: int = Field(0, ge=0, description="pending messages dropped for newer ones (subscription depth), count")
+    malformed: dict[str, int] = Field(default_factory=dict, description="payloads refused by the decoder, count by reason (msgpack, not_a_map, version, validation, too_large)")
+    rejected: dict[str, int] = Field(default_factory=dict, description="decoded messages the handler refused (shared.bus.Rejected), count by reason (e.g. seq_not_newer)")
+    handler_errors: int = Field(0, ge=0, description="handler exceptions, count")
+
+
+class Health(BaseModel):
+    """Reply to a health query: who the service is and its Bus counters (wall clock)."""
+
+    model_config = ConfigDict(strict=True, extra="ignore", allow_inf_nan=False)
+
+    v: int = Field(SCHEMA_VERSION, description="schema version of this message")
+    service: str = Field(..., description="service name (the last chunk of its health and alive keys)")
+    robot: str = Field(..., description="robot id of the service's keys")
+    pid: int = Field(..., ge=0, description="operating-system process id")
+    host: str = Field(..., description="host name the service runs on")
+    uptime_s: float = Field(..., ge=0.0, description="wall time since the service's bus was opened, s")
+    wall_time_s: float = Field(..., ge=0.0, description="wall clock (Unix time) when this reply was made, s")
+    loop_age_s: float | None = Field(None, ge=0.0, description="wall time since the service loop (run_node) last turned, s; nil before it starts")
+    messages_in: int = Field(0, ge=0, description="payloads received, all key expressions, count")
+    messages_out: int = Field(0, ge=0, description="payloads published, all key expressions, count")
+    stale_dropped: int = Field(0, ge=0, description="pending messages dropped for newer ones, all key expressions, count")
+    malformed: dict[str, int] = Field(default_factory=dict, description="payloads refused by the decoder, all key expressions, count by reason")
+    rejected: dict[str, int] = Field(default_factory=dict, description="decoded messages refused by handlers, all key expressions, count by reason")
+    handler_errors: int = Field(0, ge=0, description="handler exceptions, count")
+    tick_errors: int = Field(0, ge=0, description="exceptions raised by the node's tick, count")
+    last_error: str = Field("", description="the last error seen (decoder, handler or tick), empty if none")
+    topics: dict[str, TopicHealth] = Field(default_factory=dict, description="counters per key expression")
+    extra: dict[str, Any] = Field(default_factory=dict, description="service-specific figures, JSON-like (from the node's health_extra())")

@@ -5,6 +5,13 @@ A shell is a small class with handlers subscribed on a Bus and an optional
 on the calling thread until ``stop`` is set (or SIGINT / SIGTERM arrives), so handlers
 and ticks never run concurrently. Exceptions from ``tick`` are counted and logged, never
 fatal.
+
+Health: when the loop starts, :func:`run_node` calls ``bus.serve_health(bus.name)``, so
+every service answers health queries on ``goanav/<robot>/health/<name>`` and holds the
+liveliness token ``goanav/<robot>/alive/<name>`` (declared last, once the node has made
+its subscriptions) without code of its own. A node may add figures to the reply with a
+``health_extra() -> dict`` method: run_node calls it on the service thread (at most every
+``health_extra_period`` s) and replies use the newest result, so it needs no locks.
 """
 from __future__ import annotations
 
@@ -34,20 +41,69 @@ def install_stop_signals(stop: threading.Event) -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
+class _ExtraCache:
+    """The newest ``node.health_extra()`` result, refreshed on the service thread."""
+
+    def __init__(self, fn: Any, period_s: float):
+        self.fn, self.period_s = fn, period_s
+        self.value: dict[str, Any] = {}
+        self.at: float | None = None
+
+    def refresh(self, now_s: float) -> None:
+        if self.at is not None and now_s - self.at < self.period_s:
+            return
+        self.at = now_s
+        try:
+            value = self.fn()
+            self.value = dict(value) if isinstance(value, dict) else {
+                "error": f"health_extra returned {type(value).__name__}, not a dict"}
+        except Exception as exc:
+            self.value = {"error": f"health_extra: {type(exc).__name__}: {exc}"}
+
+    def __call__(self) -> dict[str, Any]:
+        return self.value
+
+
+def start_health(bus: Bus, node: Any, period_s: float = 1.0) -> _ExtraCache | None:
+    """``bus.serve_health(bus.name)`` with the node's ``health_extra`` (if any); a failure
+    is logged, never fatal. Returns the extra cache to refresh from the loop."""
+    fn = getattr(node, "health_extra", None)
+    cache = _ExtraCache(fn, period_s) if callable(fn) else None
+    if cache is not None:
+        cache.refresh(time.monotonic())
+    try:
+        bus.serve_health(bus.name, cache)
+    except Exception as exc:
+        bus.stats.last_error = f"health: {type(exc).__name__}: {exc}"
+        logging.getLogger(f"goanav.{bus.name}").warning(
+            "cannot serve health / liveliness: %s: %s", type(exc).__name__, exc)
+    return cache
+
+
 def run_node(bus: Bus, node: Any, stop: threading.Event, tick_period: float = 0.02,
-             clock=time.monotonic) -> None:
-    """Spin ``bus`` and call ``node.tick(clock())`` every ``tick_period`` s until ``stop``."""
+             clock=time.monotonic, health: bool = True, health_extra_period: float = 1.0) -> None:
+    """Spin ``bus`` and call ``node.tick(clock())`` every ``tick_period`` s until ``stop``.
+
+    ``health``: serve health queries and the liveliness token (see the module doc);
+    ``health_extra_period``: wall s between two calls of ``node.health_extra()``.
+    """
     log = logging.getLogger(f"goanav.{bus.name}")
     rl = RateLimitedLog(log)
     tick = getattr(node, "tick", None)
+    extra = start_health(bus, node, health_extra_period) if health else None
     next_tick = clock()
     while not stop.is_set() and not getattr(node, "done", False):
+        bus.stats.loop_at = time.monotonic()
+        if extra is not None:
+            extra.refresh(bus.stats.loop_at)
         now = clock()
         if tick is not None and now >= next_tick:
             try:
                 tick(now)
             except Exception as exc:
-                bus.stats.last_error = f"tick: {type(exc).__name__}: {exc}"
+                with bus.stats._lock:
+                    bus.stats.tick_errors += 1
+                    bus.stats.last_error = f"tick: {type(exc).__name__}: {exc}"
                 rl.warning("tick", "tick raised %s: %s", type(exc).__name__, exc)
                 log.debug("tick traceback", exc_info=True)
             next_tick = now + tick_period

@@ -62,3 +62,50 @@ PLAN_DEBUG = Topic("plan_debug", f"{PREFIX}/{{robot}}/plan_debug", m.PlanDebug,
 TOPICS: dict[str, Topic] = {
     t.name: t for t in (CLOCK, TRUTH, ODOM, SCAN, TARGET, OBSTACLES, RINGS, CMD, EVENTS, PLAN_DEBUG)
 }
+
+
+# ------------------------------------------------------------------ per-service keys
+# Not message topics (not in TOPICS): each service's liveliness token and health queryable.
+@dataclass(frozen=True)
+class ServiceKey:
+    """A key of one service of one robot. ``template`` contains ``{robot}`` and ``{service}``.
+
+        ALIVE.key("r1", "planner")   # -> "goanav/r1/alive/planner"
+        ALIVE.every("r1")            # -> "goanav/r1/alive/**"
+    """
+
+    name: str
+    template: str
+    model: type[BaseModel] | None = None  # what a query on it answers (None: no payload)
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.template.endswith("/{service}") or "{robot}" not in self.template:
+            raise ValueError(f"{self.name}: template must contain {{robot}} and end in /{{service}}")
+
+    def key(self, robot: str = DEFAULT_ROBOT, service: str = "service") -> str:
+        for what, chunk in (("robot id", robot), ("service name", service)):
+            if not chunk or set(chunk) & set("/*$?#"):
+                raise ValueError(f"{what} {chunk!r} must be a non-empty key chunk")
+        return self.template.format(robot=robot, service=service)
+
+    def every(self, robot: str = DEFAULT_ROBOT) -> str:
+        """Key expression matching this key of every service of ``robot``."""
+        return self.key(robot, "x")[: -len("x")] + "**"
+
+    def service_of(self, key: str, robot: str = DEFAULT_ROBOT) -> str:
+        """The service name in ``key`` (a key made by :meth:`key`), or ValueError."""
+        head = self.key(robot, "x")[: -len("x")]
+        name = str(key)
+        if not name.startswith(head) or "/" in name[len(head):] or not name[len(head):]:
+            raise ValueError(f"{key!r} is not a {self.name} key of robot {robot!r}")
+        return name[len(head):]
+
+
+ALIVE = ServiceKey("alive", f"{PREFIX}/{{robot}}/alive/{{service}}",
+                   doc="liveliness token of a running service, declared once it is ready")
+HEALTH = ServiceKey("health", f"{PREFIX}/{{robot}}/health/{{service}}", model=m.Health,
+                    doc="queryable: answers a msgpack Health map (counters, pid, uptime)")
+SERVICE_KEYS: dict[str, ServiceKey] = {k.name: k for k in (ALIVE, HEALTH)}
+EVERYTHING = f"{PREFIX}/**"
+"""Key expression matching every goanav key (access-control rules)."""

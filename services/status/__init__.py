@@ -1,0 +1,1 @@
+"""``goanav status``: the live services of a robot and their health replies."""
