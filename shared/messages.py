@@ -100,7 +100,7 @@ class WorldTruth(Message):
     bounds: Bounds = Field(..., description="the arena, length unit")
     robot: RobotTruth = Field(..., description="true robot state")
     target: TargetTruth = Field(..., description="true target state")
-    obstacles: list[ObstacleTruth] = Field(default_factory=list, description="every obstacle")
+    obstacles: list[ObstacleTruth] = Field(default_factory=list, fail_fast=True, description="every obstacle")
     status: Literal["running", "success", "collision", "timeout", "blocked"] = Field(
         "running", description="episode status")
 
@@ -142,9 +142,10 @@ class LaserScan(Message):
     range_min: float = Field(..., ge=0.0, description="minimum valid range, length unit")
     range_max: float = Field(..., gt=0.0, description="maximum valid range, length unit")
     ranges: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(
-        ..., description="measured ranges, length unit; +inf = no return"
+        ..., fail_fast=True, description="measured ranges, length unit; +inf = no return"
     )
-    intensities: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(default_factory=list)
+    intensities: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(
+        default_factory=list, fail_fast=True, description="beam intensities, sensor units (optional)")
     pose: Pose2D = Field(..., description="sensor pose in the world frame at stamp")
 
     @model_validator(mode="after")
@@ -220,7 +221,8 @@ class ObstacleList(Message):
     classifier: str = Field("kalman", description="which classifier set `motion`: kalman or rings")
     sensor_pose: Pose2D | None = Field(None, description="sensor pose of the scan these come from")
     range_max: float = Field(0.0, ge=0.0, description="sensing range of that scan, length unit")
-    obstacles: list[TrackedObstacle] = Field(default_factory=list)
+    obstacles: list[TrackedObstacle] = Field(default_factory=list, fail_fast=True,
+                                             description="tracked obstacles")
 
 
 class RingSensorState(Message):
@@ -266,8 +268,8 @@ class PlanDebug(Message):
 
     planner: str
     mode: str = Field(..., description="straight / optimised / blocked / stale")
-    swarm: list[list[float]] = Field(default_factory=list, description="candidate points [[x, y], ...]")
-    fitness: list[float] = Field(default_factory=list, description="objective per candidate (inf = infeasible)")
+    swarm: list[list[float]] = Field(default_factory=list, fail_fast=True, description="candidate points [[x, y], ...]")
+    fitness: list[float] = Field(default_factory=list, fail_fast=True, description="objective per candidate (inf = infeasible)")
     chosen: list[float] = Field(default_factory=list, description="[x, y] of the chosen next position")
     best_fitness: float | None = None
     plan_ms: float = Field(0.0, ge=0.0, description="wall time of this planning cycle, ms")

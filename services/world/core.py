@@ -1,0 +1,377 @@
+"""World core: the simulation of one episode, pure (no I/O, no clock, no Zenoh).
+
+Time is ``k * dt`` (step index k, s). The robot is a disc with a holonomic velocity
+command, clamped to ``max_speed``; obstacles and the target follow closed-form motions
+(:mod:`services.world.motion`). Lengths in the scenario's unit, times in simulation s.
+
+    core = WorldCore(load_scenario("deploy/scenarios/static30.yaml"), seed=3)
+    core.step(vx, vy, cmd_status="straight", plan_ms=4.2)   # -> "running" / outcome
+    core.truth(), core.odom(), core.target(), core.clock("lockstep"), core.outcome_event()
+
+Collisions are detected on the swept motion: each step is cut into sub-steps in which
+neither the robot nor any obstacle travels more than ``SUBSTEP_FRACTION`` robot radii
+(so a collision stops the robot within that distance of the contact, and an orbit stays
+within 1/8 of a sub-step's travel of its chord), and in each sub-step the
+robot-relative motion is taken as linear and tested exactly (closest approach of a
+segment to a circle; segment against a rotated rectangle: slab intersection test, else
+the nearest of end points and corners). The bounds are convex, so the end of each
+sub-step decides for them.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from shared.messages import (Clock, Event, ObstacleTruth, Odometry, RobotTruth, Target,
+                             TargetTruth, WorldTruth)
+from shared.scenario import ResolvedWorld, Scenario
+
+from .motion import MotionSet
+
+OUTCOMES = ("success", "collision", "timeout", "blocked")
+SUBSTEP_FRACTION = 0.25     # obstacles travel at most this many robot radii per sub-step
+MAX_SUBSTEPS = 4096
+_EPS_T = 1e-9               # s, tolerance on time comparisons (k * dt is not exact)
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
+    """Angle(s) into [-pi, pi), rad."""
+    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def box_sdf_local(p: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Signed distance (...) from points (..., 2) in a box's own frame to the box of half
+    sizes ``half`` (..., 2), length unit."""
+    q = np.abs(p) - half                                              # q = |p| - h
+    outside = np.hypot(np.maximum(q[..., 0], 0.0), np.maximum(q[..., 1], 0.0))
+    return outside + np.minimum(np.maximum(q[..., 0], q[..., 1]), 0.0)
+
+
+def segment_origin_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Closest approach (...) to the origin of the segments a-b (..., 2)."""
+    d = b - a
+    dd = (d * d).sum(-1)
+    s = np.clip(-(a * d).sum(-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)   # s* = -a.d / |d|^2
+    q = a + s[..., None] * d
+    return np.hypot(q[..., 0], q[..., 1])
+
+
+def segment_box_signed(a: np.ndarray, b: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Smallest signed distance (...) along the segments a-b (..., 2), given in each box's
+    own frame, to axis-aligned boxes centred at the origin with half sizes ``half``.
+
+    Exact when the segment misses the box (nearest of end points and box corners); when it
+    crosses the box, min(0, sdf(a), sdf(b)): <= 0, a collision for any robot radius."""
+    d = b - a
+    flat = d == 0.0
+    inv = 1.0 / np.where(flat, 1.0, d)
+    t1 = (-half - a) * inv                                            # slab entry/exit times
+    t2 = (half - a) * inv
+    inside = np.abs(a) <= half
+    t_lo = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    t_hi = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    t_min = np.maximum(np.maximum(t_lo[..., 0], t_lo[..., 1]), 0.0)
+    t_max = np.minimum(np.minimum(t_hi[..., 0], t_hi[..., 1]), 1.0)
+    hit = t_min <= t_max
+    sa, sb = box_sdf_local(a, half), box_sdf_local(b, half)
+    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
+    corners = signs * half[..., None, :]                              # (..., 4, 2)
+    corner_d = segment_origin_distance(a[..., None, :] - corners, b[..., None, :] - corners).min(-1)
+    miss = np.minimum(np.minimum(sa, sb), corner_d)
+    return np.where(hit, np.minimum(0.0, np.minimum(sa, sb)), miss)
+
+
+class WorldCore:
+    """One episode of a scenario for one seed.
+
+    ``blocked_timeout``: s of continuous "blocked" commands that end the episode;
+    ``safety_distance``: clearance (length unit) below which time counts as unsafe
+    (default: the robot radius); ``world``: an already resolved world (else
+    ``scenario.resolve(seed)``).
+    """
+
+    def __init__(self, scenario: Scenario, seed: int | None = None, *,
+                 blocked_timeout: float = 10.0, safety_distance: float | None = None,
+                 world: ResolvedWorld | None = None):
+        self.scenario = scenario
+        self.world = world if world is not None else scenario.resolve(seed)
+        self.seed = self.world.seed
+        sc = scenario
+        self.dt = float(sc.dt)
+        self.time_limit = float(sc.time_limit)
+        self.tolerance = float(sc.goal_tolerance)
+        self.radius = float(sc.robot.radius)
+        self.max_speed = float(sc.robot.max_speed)
+        self.blocked_timeout = float(blocked_timeout)
+        self.safety_distance = self.radius if safety_distance is None else float(safety_distance)
+        self.bounds = sc.bounds
+        self.start = np.asarray(sc.robot.start, float)
+        self.max_steps = int(math.ceil(self.time_limit / self.dt - 1e-9))
+        obs = self.world.obstacles
+        self.obstacles = obs
+        half = np.array([o.half_extents() for o in obs], float).reshape(-1, 2)
+        tg = self.world.target
+        self.n_obs = len(obs)
+        # obstacles 0..N-1 and the target as body N: one evaluation per step
+        self.motion = MotionSet([o.motion for o in obs] + [tg.motion],
+                                [o.start for o in obs] + [tg.start],
+                                np.vstack([half, np.zeros((1, 2))]), sc.bounds)
+        self.moving = self.motion.moving[:-1]
+        self.obs_vmax = float(self.motion.max_speeds()[:-1].max()) if obs else 0.0
+        is_c = np.array([o.shape == "circle" for o in obs], bool)
+        self.ci, self.bi = np.flatnonzero(is_c), np.flatnonzero(~is_c)
+        self.c_rad = np.array([obs[i].radius for i in self.ci], float)
+        self.b_half = np.array([[obs[i].width / 2, obs[i].height / 2] for i in self.bi],
+                               float).reshape(-1, 2)
+        th = np.array([obs[i].theta for i in self.bi], float)
+        self.b_cos, self.b_sin = np.cos(th), np.sin(th)
+        self._bounds_msg = sc.bounds.as_message()
+        self._obs_static = [dict(id=o.id, shape=o.shape, theta=float(o.theta),
+                                 radius=float(o.radius), width=float(o.width),
+                                 height=float(o.height), moving=o.moving) for o in obs]
+        self.straight_distance = self.world.straight_distance
+        self.reset()
+
+    # -- episode --------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to t = 0: robot at the start, metrics cleared."""
+        self.k = 0
+        self.p = self.start.copy()
+        self.v = np.zeros(2)
+        self.status = "running"
+        self.detail = ""
+        p, v = self.motion.state(0.0)
+        self.obs_p, self.obs_v = p[:-1], v[:-1]
+        self.tgt_p, self.tgt_v = p[-1], v[-1]
+        self.path_length = 0.0
+        self.arrival_time: float | None = None
+        self.unsafe_time = 0.0
+        self.turning = 0.0                  # sum of |heading changes|, rad
+        self._heading: float | None = None
+        self.plan_ms: list[float] = []
+        self.commands = 0
+        self.bad_commands = 0
+        self.deadlines_missed = 0
+        self.blocked_since: float | None = None
+        self.collided_with: int | str | None = None
+        self.substeps_max = 1
+        c0 = self._swept(self.p[None].repeat(2, 0), np.stack([self.obs_p, self.obs_p]))
+        self.min_clearance = float(c0.min()) if c0.size else math.inf
+        self.min_wall_clearance = self._wall_clearance(self.p[None])[0]
+
+    @property
+    def t(self) -> float:
+        """Simulation time, s (= k * dt)."""
+        return self.k * self.dt
+
+    @property
+    def done(self) -> bool:
+        return self.status != "running"
+
+    def clamp(self, vx: float, vy: float) -> np.ndarray:
+        """The command limited to max_speed (direction kept); non-finite -> 0."""
+        v = np.array([vx, vy], float)
+        if not np.all(np.isfinite(v)):
+            self.bad_commands += 1
+            return np.zeros(2)
+        s = float(np.hypot(*v))
+        return v * (self.max_speed / s) if s > self.max_speed else v
+
+    def step(self, cmd_vx: float, cmd_vy: float, cmd_status: str | None = None,
+             plan_ms: float | None = None, deadline_missed: bool = False) -> str:
+        """Apply the velocity command (length unit/s) for one dt and advance to k + 1.
+
+        ``cmd_status``: status of the planner command applied (None: no command this
+        step); ``plan_ms``: its planning time, ms (counted in the percentiles);
+        ``deadline_missed``: the lockstep command did not come in time (the robot holds).
+        Returns the status: "running" or the outcome. A finished episode does not move.
+        """
+        if self.done:
+            return self.status
+        if deadline_missed:
+            self.deadlines_missed += 1
+        if cmd_status is not None:
+            self.commands += 1
+        if plan_ms is not None and math.isfinite(plan_ms):
+            self.plan_ms.append(float(plan_ms))
+        v = self.clamp(cmd_vx, cmd_vy)
+        t0, t1 = self.k * self.dt, (self.k + 1) * self.dt
+        p0 = self.p
+        p1 = p0 + v * self.dt                                         # x' = x + v dt
+        # longest travel this step: the robot's, or the fastest obstacle's (upper bound)
+        travel = max(float(np.hypot(*(p1 - p0))), self.obs_vmax * self.dt)
+        n = int(min(MAX_SUBSTEPS, max(1, math.ceil(travel / (SUBSTEP_FRACTION * self.radius)))))
+        self.substeps_max = max(self.substeps_max, n)
+        frac = np.linspace(0.0, 1.0, n + 1)
+        PV, VV = self.motion.positions(np.linspace(t0, t1, n + 1))    # (n+1, N+1, 2)
+        P = PV[:, :-1]
+        R = p0[None] + frac[:, None] * (p1 - p0)[None]                # robot at the sub-steps
+        clear = self._swept(R, P)                                     # (n, N)
+        wall = self._wall_clearance(R[1:])                            # (n,)
+        per_sub = clear.min(1) if clear.shape[1] else np.full(n, math.inf)
+        bad = np.flatnonzero((per_sub < 0.0) | (wall < 0.0))
+        last = int(bad[0]) if len(bad) else n - 1
+        p_new = R[last + 1]
+        step_clear = float(per_sub[:last + 1].min())
+        self.min_clearance = min(self.min_clearance, step_clear)
+        self.min_wall_clearance = min(self.min_wall_clearance, float(wall[:last + 1].min()))
+        if step_clear < self.safety_distance:
+            self.unsafe_time += self.dt
+        disp = p_new - p0
+        dist = float(np.hypot(*disp))
+        self.path_length += dist
+        if dist > 1e-12:
+            h = math.atan2(disp[1], disp[0])
+            if self._heading is not None:
+                self.turning += abs(float(wrap_angle(h - self._heading)))
+            self._heading = h
+        self.p, self.v = p_new, v
+        self.k += 1
+        self.obs_p, self.obs_v = PV[-1, :-1], VV[-1, :-1]
+        self.tgt_p, self.tgt_v = PV[-1, -1], VV[-1, -1]
+        if len(bad):
+            j = int(bad[0])
+            if per_sub[j] < 0.0 and (wall[j] >= 0.0 or per_sub[j] <= wall[j]):
+                idx = int(np.argmin(clear[j]))
+                self.collided_with = self.obstacles[idx].id
+                self._finish("collision", f"collision with obstacle {idx} "
+                             f"({self.obstacles[idx].source}) at t={t1:.2f} s")
+            else:
+                self.collided_with = "bounds"
+                self._finish("collision", f"collision with the bounds at t={t1:.2f} s")
+            return self.status
+        if float(np.hypot(*(self.p - self.tgt_p))) <= self.tolerance:
+            self.arrival_time = t1
+            self._finish("success", f"reached the target at t={t1:.2f} s, path "
+                         f"{self.path_length:.2f}")
+            return self.status
+        if self.k >= self.max_steps:
+            self._finish("timeout", f"time limit {self.time_limit:g} s reached")
+            return self.status
+        if cmd_status == "blocked":
+            if self.blocked_since is None:
+                self.blocked_since = t0
+            if t1 - self.blocked_since >= self.blocked_timeout - _EPS_T:
+                self._finish("blocked", f"the planner was blocked for {t1 - self.blocked_since:.1f} s")
+        elif cmd_status is not None:
+            self.blocked_since = None
+        return self.status
+
+    def _finish(self, status: str, detail: str) -> None:
+        self.status = status
+        self.detail = detail
+        self.v = np.zeros(2)
+
+    # -- geometry -------------------------------------------------------------------
+    def _swept(self, R: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """Signed clearance (n, N) between the robot disc moving through R (n+1, 2) and
+        each obstacle moving through P (n+1, N, 2), per sub-step, length unit."""
+        n = R.shape[0] - 1
+        out = np.empty((n, P.shape[1]))
+        rel = R[:, None, :] - P                                       # robot - obstacle centre
+        if len(self.ci):
+            rc = rel[:, self.ci]
+            out[:, self.ci] = segment_origin_distance(rc[:-1], rc[1:]) - self.c_rad - self.radius
+        if len(self.bi):
+            rb = rel[:, self.bi]
+            c, s = self.b_cos, self.b_sin
+            local = np.stack([c * rb[..., 0] + s * rb[..., 1],       # R(-theta) (p - c)
+                              -s * rb[..., 0] + c * rb[..., 1]], -1)
+            out[:, self.bi] = segment_box_signed(local[:-1], local[1:], self.b_half) - self.radius
+        return out
+
+    def _wall_clearance(self, pts: np.ndarray) -> np.ndarray:
+        """Gap (P,) between the robot disc at pts (P, 2) and the nearest wall, length unit."""
+        b = self.bounds
+        return np.minimum.reduce([pts[:, 0] - b.xmin, b.xmax - pts[:, 0],
+                                  pts[:, 1] - b.ymin, b.ymax - pts[:, 1]]) - self.radius
+
+    def clearance(self) -> float:
+        """Signed clearance now, robot disc to the nearest obstacle surface (inf if none)."""
+        c = self._swept(self.p[None].repeat(2, 0), np.stack([self.obs_p, self.obs_p]))
+        return float(c.min()) if c.size else math.inf
+
+    # -- messages -------------------------------------------------------------------
+    def truth(self) -> WorldTruth:
+        """goanav/world/truth now. The contract's status has no "blocked": it shows as
+        "timeout" there (the outcome event says "blocked")."""
+        obs = [ObstacleTruth(x=float(p[0]), y=float(p[1]), vx=float(v[0]), vy=float(v[1]), **st)
+               for st, p, v in zip(self._obs_static, self.obs_p, self.obs_v)]
+        status = "timeout" if self.status == "blocked" else self.status
+        return WorldTruth(
+            stamp=self.t, seq=self.k, bounds=self._bounds_msg,
+            robot=RobotTruth(x=float(self.p[0]), y=float(self.p[1]), vx=float(self.v[0]),
+                             vy=float(self.v[1]), radius=self.radius),
+            target=TargetTruth(x=float(self.tgt_p[0]), y=float(self.tgt_p[1]),
+                               vx=float(self.tgt_v[0]), vy=float(self.tgt_v[1]),
+                               tolerance=self.tolerance),
+            obstacles=obs, status=status)
+
+    def odom(self) -> Odometry:
+        return Odometry(stamp=self.t, seq=self.k, x=float(self.p[0]), y=float(self.p[1]),
+                        vx=float(self.v[0]), vy=float(self.v[1]), radius=self.radius,
+                        max_speed=self.max_speed, dt=self.dt, geofence=self._bounds_msg)
+
+    def target(self) -> Target:
+        return Target(stamp=self.t, seq=self.k, x=float(self.tgt_p[0]), y=float(self.tgt_p[1]),
+                      vx=float(self.tgt_v[0]), vy=float(self.tgt_v[1]), tolerance=self.tolerance)
+
+    def clock(self, mode: str) -> Clock:
+        return Clock(stamp=self.t, seq=self.k, dt=self.dt, mode=mode)
+
+    # -- metrics --------------------------------------------------------------------
+    def metrics(self) -> dict[str, Any]:
+        """The episode's figures (JSON-like; None where undefined). See docs/world.md."""
+        pm = np.asarray(self.plan_ms, float)
+        p50, p99 = (float(x) for x in np.percentile(pm, [50, 99])) if pm.size else (None, None)
+
+        def fin(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "outcome": self.status,
+            "scenario": self.scenario.name,
+            "seed": self.seed,
+            "time": self.t,
+            "steps": self.k,
+            "path_length": self.path_length,
+            "arrival_time": self.arrival_time,
+            "straight_distance": self.straight_distance,
+            "path_ratio": (self.path_length / self.straight_distance
+                           if self.straight_distance > 0 else None),
+            "final_distance": float(np.hypot(*(self.p - self.tgt_p))),
+            "min_clearance": fin(self.min_clearance),
+            "min_wall_clearance": fin(self.min_wall_clearance),
+            "safety_distance": self.safety_distance,
+            "unsafe_time": self.unsafe_time,
+            "smoothness": self.turning / self.path_length if self.path_length > 0 else 0.0,
+            "turning": self.turning,
+            "plan_ms_p50": p50,
+            "plan_ms_p99": p99,
+            "commands": self.commands,
+            "bad_commands": self.bad_commands,
+            "deadlines_missed": self.deadlines_missed,
+            "collided_with": self.collided_with,
+            "obstacles": len(self.obstacles),
+            "moving_obstacles": int(self.moving.sum()),
+        }
+
+    def outcome_event(self) -> Event:
+        """The outcome (kind success / collision / timeout / blocked) with the metrics."""
+        if not self.done:
+            raise RuntimeError("the episode is still running")
+        return Event(stamp=self.t, seq=self.k, kind=self.status, source="world",
+                     detail=self.detail, data=self.metrics())
+
+    def episode_start_event(self, clock_mode: str) -> Event:
+        return Event(stamp=self.t, seq=self.k, kind="episode_start", source="world",
+                     detail=f"{self.scenario.name} seed {self.seed} ({clock_mode})",
+                     data={"scenario": self.scenario.name, "seed": self.seed,
+                           "clock_mode": clock_mode, "dt": self.dt,
+                           "time_limit": self.time_limit, "obstacles": len(self.obstacles),
+                           "moving_obstacles": int(self.moving.sum()),
+                           "straight_distance": self.straight_distance,
+                           "start": [float(x) for x in self.start],
+                           "target": [float(x) for x in self.tgt_p]})

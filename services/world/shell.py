@@ -1,0 +1,240 @@
+"""World shell: runs a :class:`WorldCore` on a Bus.
+
+    goanav run world --scenario deploy/scenarios/static30.yaml [--lockstep] [--seed N]
+
+Publishes ``goanav/clock``, ``goanav/world/truth``, ``goanav/<robot>/odom`` and
+``goanav/<robot>/target`` once per step (all with ``seq = k``, ``stamp = k dt``), the
+``episode_start`` and outcome events on ``goanav/<robot>/events``; reads
+``goanav/<robot>/cmd``.
+
+Clock modes (docs/architecture.md, "Time and the lockstep protocol"):
+
+* lockstep: publish step k, wait for ``cmd(seq=k)``, apply it and advance. No command
+  within ``lockstep_deadline_s`` wall s: the robot holds still for that step (counted).
+  At step 0 the state is re-published every ``republish_period_s`` until the first
+  command arrives. Commands whose seq is not k are ignored and counted.
+* realtime: a step every ``dt / realtime_factor`` wall s with the newest command;
+  braking to zero when it is older than ``cmd_timeout_s``. The first step waits for
+  the first command (``wait_for_first_cmd``), re-publishing step 0 meanwhile.
+
+After the episode the final truth is re-published every ``final_period_s`` (viewers),
+unless ``exit_on_done``.
+"""
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+import time
+from typing import Any, Callable, ClassVar, Literal
+
+from pydantic import Field
+
+from shared.bus import Bus, Rejected, ZenohBus
+from shared.log import setup_logging
+from shared.messages import VelocityCommand
+from shared.node import install_stop_signals, run_node
+from shared.scenario import ScenarioError, load_scenario
+from shared.settings import ServiceSettings
+from shared.topics import CLOCK, CMD, EVENTS, ODOM, TARGET, TRUTH
+from shared.zconfig import build_config
+
+from .core import WorldCore
+
+log = logging.getLogger("goanav.world")
+
+
+class Settings(ServiceSettings):
+    """Settings of the world service (wall times in wall s, the rest in simulation units)."""
+
+    service: ClassVar[str] = "world"
+
+    scenario: str = Field(..., description="scenario YAML file")
+    seed: int | None = Field(None, ge=0, description="run seed; default the scenario's seed")
+    clock_mode: Literal["realtime", "lockstep"] = Field("realtime", description="clock mode")
+    lockstep_deadline_s: float = Field(2.0, gt=0.0, description="lockstep: wall s to wait for "
+                                       "cmd(seq=k) before holding still for the step")
+    cmd_timeout_s: float | None = Field(None, gt=0.0, description="realtime: brake to zero when "
+                                        "the newest command is older than this, wall s; "
+                                        "default 2 control periods (2 dt / realtime_factor)")
+    start_delay_s: float = Field(0.0, ge=0.0, description="wall s before the first publication")
+    exit_on_done: bool = Field(False, description="stop the service after the outcome event")
+    realtime_factor: float = Field(1.0, gt=0.0, le=1000.0, description="realtime: simulation s "
+                                   "per wall s")
+    blocked_timeout: float = Field(10.0, gt=0.0, description="simulation s of continuous "
+                                   "'blocked' commands that end the episode as blocked")
+    safety_distance: float | None = Field(None, ge=0.0, description="clearance below which time "
+                                          "counts as unsafe, length unit; default the robot radius")
+    wait_for_first_cmd: bool = Field(True, description="realtime: hold step 0 until a first "
+                                     "command arrives (lockstep always does)")
+    republish_period_s: float = Field(0.5, gt=0.0, description="wall s between re-publications "
+                                      "of step 0 while waiting for the first command")
+    final_period_s: float = Field(1.0, gt=0.0, description="wall s between re-publications of "
+                                  "the final truth after the episode")
+
+
+class WorldNode:
+    """Subscribes to commands, publishes the world; ``tick(now)`` paces it (wall s from
+    ``clock``, the same clock run_node passes)."""
+
+    def __init__(self, bus: Bus, settings: Settings, core: WorldCore,
+                 clock: Callable[[], float] = time.monotonic,
+                 on_done: Callable[[], None] | None = None):
+        self.bus, self.settings, self.core = bus, settings, core
+        self.mode = settings.clock_mode
+        self._clock = clock
+        self._on_done = on_done
+        self.period = core.dt / settings.realtime_factor                 # wall s per step
+        self.cmd_timeout = settings.cmd_timeout_s or 2.0 * self.period
+        self.pubs = {t.name: bus.publisher(t) for t in (CLOCK, TRUTH, ODOM, TARGET, EVENTS)}
+        bus.subscribe(CMD, self.on_cmd, depth=256)
+        self.created_at = clock()
+        self.started = False
+        self.first_cmd = False
+        self.published_at = self.created_at
+        self.next_step_at = self.created_at
+        self.latest: VelocityCommand | None = None
+        self.latest_at = 0.0
+        self.latest_used = False
+        self.last_cmd_seq = -1
+        self.final_at: float | None = None
+        self.done = False
+        self.counts = {"stale_cmds": 0, "future_cmds": 0, "late_cmds": 0, "early_cmds": 0,
+                       "republished": 0, "overruns": 0}
+
+    # -- publication ----------------------------------------------------------------
+    def publish_state(self, now: float) -> None:
+        c = self.core
+        self.pubs["clock"].put(c.clock(self.mode))
+        self.pubs["truth"].put(c.truth())
+        self.pubs["odom"].put(c.odom())
+        self.pubs["target"].put(c.target())
+        self.published_at = now
+
+    def _advance(self, vx: float, vy: float, status: str | None, plan_ms: float | None,
+                 missed: bool, now: float) -> None:
+        self.core.step(vx, vy, cmd_status=status, plan_ms=plan_ms, deadline_missed=missed)
+        self.publish_state(now)
+        if self.core.done:
+            self._finish(now)
+
+    def _finish(self, now: float) -> None:
+        ev = self.core.outcome_event()
+        ev.data.update({"clock_mode": self.mode, **self.counts})
+        self.pubs["events"].put(ev)
+        self.final_at = now
+        d = ev.data
+        log.info("episode %s: %s (path %.2f, min clearance %s, %d steps)", ev.kind, ev.detail,
+                 d["path_length"], d["min_clearance"], d["steps"])
+        if self.settings.exit_on_done:
+            self.done = True
+            if self._on_done is not None:
+                self._on_done()
+
+    # -- input ----------------------------------------------------------------------
+    def on_cmd(self, msg: VelocityCommand) -> None:
+        """A command: applied (lockstep: seq must be k), kept as the newest (realtime), or
+        refused, counted in ``counts`` and by the Bus (:class:`Rejected` reasons)."""
+        now = self._clock()
+        if self.core.done:
+            self._refuse("late_cmds", "episode_over", msg)
+        if not self.started:
+            self._refuse("early_cmds", "not_started", msg)
+        if self.mode == "lockstep":
+            if msg.seq < self.core.k:
+                self._refuse("stale_cmds", "seq_not_newer", msg)
+            if msg.seq > self.core.k:
+                self._refuse("future_cmds", "seq_ahead", msg)
+            self.first_cmd = True
+            self._advance(msg.vx, msg.vy, msg.status, msg.plan_ms, False, now)
+            return
+        if msg.seq >= 0 and msg.seq <= self.last_cmd_seq:
+            self._refuse("stale_cmds", "seq_not_newer", msg)
+        if msg.seq > self.core.k:
+            self._refuse("future_cmds", "seq_ahead", msg)
+        self.last_cmd_seq = max(self.last_cmd_seq, msg.seq)
+        self.latest, self.latest_at, self.latest_used = msg, now, False
+        if not self.first_cmd:
+            self.first_cmd = True
+            self.next_step_at = now
+
+    def _refuse(self, counter: str, reason: str, msg: VelocityCommand) -> None:
+        self.counts[counter] += 1
+        raise Rejected(reason, f"cmd seq {msg.seq} at world step {self.core.k}")
+
+    # -- pacing ---------------------------------------------------------------------
+    def tick(self, now: float) -> None:
+        s = self.settings
+        if not self.started:
+            if now - self.created_at < s.start_delay_s:
+                return
+            self.started = True
+            self.pubs["events"].put(self.core.episode_start_event(self.mode))
+            self.publish_state(now)
+            log.info("episode start: %s", self.core.world.summary())
+            return
+        if self.core.done:
+            if not self.done and self.final_at is not None and now - self.final_at >= s.final_period_s:
+                self.pubs["truth"].put(self.core.truth())
+                self.final_at = now
+            return
+        waiting = not self.first_cmd and (self.mode == "lockstep" or s.wait_for_first_cmd)
+        if waiting:
+            if now - self.published_at >= s.republish_period_s:
+                self.publish_state(now)
+                self.counts["republished"] += 1
+            return
+        if self.mode == "lockstep":
+            if now - self.published_at >= s.lockstep_deadline_s:
+                self._advance(0.0, 0.0, None, None, True, now)
+            return
+        if now < self.next_step_at:
+            return
+        cmd = self.latest
+        if cmd is not None and now - self.latest_at <= self.cmd_timeout:
+            plan = None if self.latest_used else cmd.plan_ms
+            self.latest_used = True
+            self._advance(cmd.vx, cmd.vy, cmd.status, plan, False, now)
+        else:
+            self._advance(0.0, 0.0, None, None, False, now)            # brake: no fresh command
+        self.next_step_at += self.period
+        if now - self.next_step_at > self.period:                      # fell behind: no burst
+            self.counts["overruns"] += 1
+            self.next_step_at = now + self.period
+
+    def health_extra(self) -> dict[str, Any]:
+        """World figures for health replies (called by run_node on the service thread)."""
+        c = self.core
+        return {"scenario": c.scenario.name, "seed": c.seed, "clock_mode": self.mode,
+                "step": c.k, "time_s": c.t, "status": c.status, **self.counts}
+
+
+def build_core(settings: Settings) -> WorldCore:
+    """The core for ``settings`` (ScenarioError on a bad scenario file)."""
+    scenario = load_scenario(settings.scenario)
+    return WorldCore(scenario, settings.seed, blocked_timeout=settings.blocked_timeout,
+                     safety_distance=settings.safety_distance)
+
+
+def main(settings: Settings, stop: threading.Event | None = None) -> int:
+    """Run the world service until ``stop`` (or SIGINT / SIGTERM, or the episode's end
+    with ``exit_on_done``). Exit codes: 0 fine, 1 no Zenoh session, 2 bad scenario."""
+    setup_logging("world", settings.log_level)
+    try:
+        core = build_core(settings)
+    except ScenarioError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    stop = stop if stop is not None else threading.Event()
+    install_stop_signals(stop)
+    try:
+        bus = ZenohBus(build_config(settings.zenoh), robot=settings.robot, name="world")
+    except Exception as exc:  # zenoh raises its own error types
+        print(f"world: cannot open a Zenoh session ({settings.zenoh.connect}): {exc}",
+              file=sys.stderr)
+        return 1
+    with bus:
+        node = WorldNode(bus, settings, core, on_done=stop.set)
+        tick = max(0.0005, min(0.01, node.period / 10.0))
+        run_node(bus, node, stop, tick_period=tick)
+    return 0
