@@ -91,11 +91,17 @@ class SensingNode:
         self.event_pub = bus.publisher(EVENTS)
         self._reported = 0
         self._last_report_s: float | None = None
+        self._last_scan = None
 
     def on_truth(self, truth: WorldTruth) -> None:
         scan = self.core.scan(truth)
         if scan is not None:
+            self._last_scan = scan
             self.scan_pub.put(scan)
+        elif self._last_scan is not None and truth.seq >= 0 and truth.seq == self._last_scan.seq:
+            # The world repeats a step (lockstep start-up: someone downstream may have
+            # missed it): repeat the same scan, unchanged, so nothing downstream waits.
+            self.scan_pub.put(self._last_scan)
 
     def dropped_input(self) -> dict[str, Any]:
         """Malformed truth payloads by reason, and handler errors, so far."""

@@ -175,7 +175,10 @@ def test_node_ignores_duplicate_truths(hub):
         world.publish(TRUTH, truth(seq=k))
         bus.drain()
     listener.drain()
-    assert [s.seq for s in scans] == [0, 1, 3, 4]
+    # a repeated step is answered with the same scan again (lockstep start-up), an older
+    # one with nothing; the core counts both as duplicates
+    assert [s.seq for s in scans] == [0, 0, 1, 1, 3, 4]
+    assert scans[0] == scans[1] and scans[2] == scans[3]
     assert node.core.counts.duplicates == 3 and node.core.counts.restarts == 0
     world.publish(TRUTH, truth(seq=0))   # the world started a new episode
     bus.drain()

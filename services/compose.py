@@ -1,0 +1,125 @@
+"""The cores composed in one process, without Zenoh: the same pipeline as the services
+in lockstep (world -> sensing -> tracking -> planner -> world), step for step.
+
+This is what the lockstep determinism test compares the Zenoh pipeline against, and what
+benchmarks and batch evaluations run (fast, parallel over processes).
+
+    from services.compose import run_episode
+    ep = run_episode("deploy/scenarios/static30.yaml", seed=1)
+    ep.result["outcome"], ep.trajectory[:3]
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from shared import codec, messages as m
+from shared.scenario import Scenario, SensorSpec, load_scenario
+from shared.topics import CLOCK, CMD, OBSTACLES, ODOM, SCAN, TARGET, TRUTH
+
+from . import registry
+
+RESULT_KEYS = ("outcome", "path_length", "arrival_time", "straight_distance", "min_clearance",
+               "steps", "plan_ms_p50", "plan_ms_p99")
+
+
+@dataclass
+class Episode:
+    """One episode: the robot's state at every step, the commands, and the outcome."""
+
+    scenario: str
+    seed: int
+    planner: str
+    trajectory: list[tuple[int, float, float]] = field(default_factory=list)  # (seq, x, y)
+    commands: list[tuple[int, float, float, str]] = field(default_factory=list)  # (seq, vx, vy, status)
+    outcome: m.Event | None = None
+    events: list[m.Event] = field(default_factory=list)
+    truths: list[m.WorldTruth] = field(default_factory=list)
+
+    @property
+    def result(self) -> dict[str, Any]:
+        """The episode line: RESULT_KEYS first, then every other metric."""
+        assert self.outcome is not None
+        d = dict(self.outcome.data)
+        d["outcome"] = self.outcome.kind
+        out = {k: d.get(k) for k in RESULT_KEYS}
+        out.update({k: v for k, v in d.items() if k not in out})
+        out.update(scenario=self.scenario, planner=self.planner, seed=self.seed)
+        return out
+
+
+def _rt(topic, msg):
+    """Through the codec, exactly as a message goes over Zenoh."""
+    return codec.decode(topic, codec.encode(msg))
+
+
+def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
+                overrides: dict[str, dict[str, Any]] | None = None):
+    """(world, sensing, tracking, planner) cores configured as the services would be.
+
+    ``overrides``: per service name, settings fields (as ``--set`` would give them)."""
+    from services.sensing.core import SensingCore
+    from services.tracking.core import TrackingCore
+    from services.world.core import WorldCore
+    from services.planner.base import make_planner
+
+    ov = overrides or {}
+    wov = dict(ov.get("world", {}))
+    world = WorldCore(scenario, seed, **{k: wov[k] for k in ("blocked_timeout", "safety_distance") if k in wov})
+    sens_ov = dict(ov.get("sensing", {}))
+    spec = scenario.sensor
+    if "sensor" in sens_ov:
+        spec = SensorSpec.model_validate({**spec.model_dump(), **sens_ov.pop("sensor")})
+    sensing = SensingCore(spec, seed=seed, heading=math.radians(sens_ov.get("heading_deg", 0.0)))
+    track_settings = registry.load("tracking").Settings(**ov.get("tracking", {}))
+    tracking = TrackingCore(track_settings)
+    plan_settings = registry.load("planner").Settings(**{"seed": seed, "planner": planner,
+                                                         **ov.get("planner", {})})
+    plan = make_planner(plan_settings.planner, plan_settings)
+    return world, sensing, tracking, plan
+
+
+def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planner: str = "goa",
+                overrides: dict[str, dict[str, Any]] | None = None, keep_truth: bool = False,
+                roundtrip: bool = True, on_step: Callable[[int], None] | None = None) -> Episode:
+    """Run one lockstep episode in this process.
+
+    ``roundtrip``: pass every message through msgpack encode/decode as Zenoh would (so the
+    cores see exactly the bytes the services see). ``keep_truth``: keep every WorldTruth.
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    seed = sc.seed if seed is None else int(seed)
+    world, sensing, tracking, plan = build_cores(sc, seed, planner, overrides)
+    name = getattr(sc, "name", None) or (Path(scenario).stem if not isinstance(scenario, Scenario) else "scenario")
+    ep = Episode(scenario=str(name), seed=seed, planner=planner)
+    rt = _rt if roundtrip else (lambda topic, msg: msg)
+    obstacles: m.ObstacleList | None = None
+    while not world.done:
+        k = world.k
+        rt(CLOCK, world.clock("lockstep"))  # the planner learns the mode from it
+        truth = rt(TRUTH, world.truth())
+        odom = rt(ODOM, world.odom())
+        target = rt(TARGET, world.target())
+        if keep_truth:
+            ep.truths.append(truth)
+        ep.trajectory.append((k, odom.x, odom.y))
+        scan = sensing.scan(truth)
+        if scan is not None:
+            res = tracking.step(rt(SCAN, scan))
+            if res is not None:
+                obstacles = rt(OBSTACLES, res.obstacles)
+        t0 = time.perf_counter()
+        out = plan.plan(odom.stamp, odom, target, obstacles)
+        plan_ms = (time.perf_counter() - t0) * 1e3
+        cmd = rt(CMD, out.cmd.model_copy(update={"seq": k, "plan_ms": plan_ms}))
+        ep.events.extend(out.events)
+        ep.commands.append((k, cmd.vx, cmd.vy, cmd.status))
+        world.step(cmd.vx, cmd.vy, cmd_status=cmd.status, plan_ms=cmd.plan_ms)
+        if on_step is not None:
+            on_step(k)
+    ep.trajectory.append((world.k, *map(float, world.p)))
+    ep.outcome = world.outcome_event()
+    return ep
