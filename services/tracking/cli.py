@@ -1,0 +1,155 @@
+"""``goanav eval-tracking`` and ``goanav replay``."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import threading
+
+from shared.settings import SettingsError, parse_set
+
+
+def _params(items: list[str]) -> dict:
+    flags = parse_set(items)
+    from .core import TrackingParams
+
+    unknown = set(flags) - set(TrackingParams.model_fields)
+    if unknown:
+        raise SettingsError(f"--set: not a tracking setting: {', '.join(sorted(unknown))}")
+    TrackingParams(**flags)  # validate now, with a clear message
+    return flags
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from shared.scenario import ScenarioError
+
+    from .evaluation import evaluate, format_report
+
+    try:
+        params = _params(args.set)
+        result = evaluate(args.scenario, seed=args.seed, noise=args.noise, steps=args.steps,
+                          policy=args.policy, params=params, gate=args.gate,
+                          progress=not args.no_progress and not args.quiet)
+    except (SettingsError, ScenarioError, ValidationError, ValueError) as exc:
+        print(f"goanav eval-tracking: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result, allow_nan=False, default=str))
+    else:
+        print(format_report(result))
+    return 0
+
+
+def _pose(text: str) -> tuple[float, float, float]:
+    try:
+        parts = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--pose {text!r}: expected x,y,theta") from None
+    if len(parts) == 2:
+        parts.append(0.0)
+    if len(parts) != 3 or not all(math.isfinite(v) for v in parts):
+        raise argparse.ArgumentTypeError(f"--pose {text!r}: expected x,y,theta (finite)")
+    return parts[0], parts[1], parts[2]
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from .replay import ReplayError, ReplayStats, iter_bag_scans, publish_scans
+
+    odom = None if args.no_odom else (args.odom_topic or "auto")
+    stats = ReplayStats()
+    scans = iter_bag_scans(args.bag, topic=args.topic, pose=args.pose, odom_topic=odom,
+                           stats=stats)
+    try:
+        if args.summary:
+            from .evaluation import bag_summary
+
+            params = _params(args.set)
+            print(json.dumps(bag_summary(scans, params), allow_nan=False))
+        else:
+            if args.set:
+                print("goanav replay: --set goes with --summary (the tracker runs elsewhere)",
+                      file=sys.stderr)
+                return 2
+            n = _publish(args, scans, publish_scans)
+            print(f"published {n} scans on the scan topic of robot {args.robot}", file=sys.stderr)
+    except (ReplayError, SettingsError, ValueError) as exc:
+        print(f"goanav replay: {exc}", file=sys.stderr)
+        return 2
+    print(f"replay: {stats.scans} scans over {stats.duration_s:.1f} s, pose from "
+          f"{stats.odom_topic or 'the fixed --pose'}"
+          + (f", skipped {stats.skipped}" if stats.skipped else ""), file=sys.stderr)
+    return 0
+
+
+def _publish(args: argparse.Namespace, scans, publish_scans) -> int:
+    from shared.bus import ZenohBus
+    from shared.node import install_stop_signals
+    from shared.topics import SCAN
+    from shared.zconfig import DEFAULT_ROUTER, build_config, client_settings
+
+    stop = threading.Event()
+    install_stop_signals(stop)
+    cfg = build_config(client_settings(args.router or DEFAULT_ROUTER))
+    with ZenohBus(cfg, robot=args.robot, name="replay") as bus:
+        pub = bus.publisher(SCAN)
+        return publish_scans(scans, pub.put, rate=args.rate, fast=args.fast, stop=stop)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    e = sub.add_parser(
+        "eval-tracking", help="score the tracker against ground truth (no Zenoh)",
+        description="Run a scenario's world, its simulated laser and the tracker (both "
+        "classifiers, kalman and rings, on the same scans) in one process and score the "
+        "confirmed tracks against the world truth: static/moving accuracy (tracks older "
+        "than 3 scans), position and velocity RMSE, identity switches, missed and false "
+        "tracks, scan time p50/p99. The robot drives toward the target with a simple "
+        "reactive rule (pushed away from obstacles, using the truth); when an episode "
+        "ends the next starts with the next seed. See docs/tracking.md.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    e.add_argument("--scenario", required=True, metavar="FILE", help="scenario YAML file")
+    e.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
+    e.add_argument("--noise", type=float, default=0.01,
+                   help="laser range noise std, fraction of the range")
+    e.add_argument("--steps", type=int, default=600, help="scans to score")
+    e.add_argument("--policy", choices=("reactive", "straight", "still"), default="reactive",
+                   help="how the harness drives the robot")
+    e.add_argument("--gate", type=float, default=3.0,
+                   help="match gate: track to true centre, beyond the obstacle's circumradius, "
+                   "length unit")
+    e.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                   help="a tracking setting, e.g. --set accel_std=1.5; repeatable")
+    e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    e.add_argument("--quiet", action="store_true", help=argparse.SUPPRESS)
+    e.set_defaults(func=_eval)
+
+    r = sub.add_parser(
+        "replay", help="publish a ROS bag's laser scans on goanav/<robot>/scan",
+        description="Read the sensor_msgs/LaserScan messages of a ROS 1 or ROS 2 bag (rosbags) "
+        "and publish them on goanav/<robot>/scan, at the recorded speed (--rate) or as fast as "
+        "possible (--fast). Stamps start at 0, seq counts from 0. The sensor pose is the bag's "
+        "odometry (nearest in time) when it has nav_msgs/Odometry, else --pose. Lengths stay in "
+        "the bag's unit (m): run the tracker with --set preset=m. --summary runs the tracker "
+        "here instead (no Zenoh) and prints what it saw as JSON.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    r.add_argument("bag", metavar="FILE.bag", help="bag file (ROS 1 .bag, or a ROS 2 bag)")
+    r.add_argument("--topic", default="/scan", help="LaserScan topic in the bag")
+    speed = r.add_mutually_exclusive_group()
+    speed.add_argument("--rate", type=float, default=1.0, help="times the recorded speed")
+    speed.add_argument("--fast", action="store_true", help="as fast as possible")
+    r.add_argument("--pose", type=_pose, default=(0.0, 0.0, 0.0), metavar="X,Y,THETA",
+                   help="fixed sensor pose (m, m, rad) when the bag has no odometry")
+    r.add_argument("--odom-topic", default=None, metavar="TOPIC",
+                   help="odometry topic (default: the bag's first nav_msgs/Odometry topic)")
+    r.add_argument("--no-odom", action="store_true", help="ignore the bag's odometry")
+    r.add_argument("--robot", default="r1", help="robot id in the key expression")
+    r.add_argument("--router", metavar="ENDPOINT", default=None,
+                   help="Zenoh router to connect to (default tcp/127.0.0.1:7447)")
+    r.add_argument("--summary", action="store_true",
+                   help="run the tracker in this process and print a JSON summary")
+    r.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                   help="tracking setting for --summary (preset=m is the default there)")
+    r.set_defaults(func=_replay)

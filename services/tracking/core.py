@@ -1,0 +1,367 @@
+"""Obstacle tracking core (pure: no I/O, no clock, no Zenoh).
+
+``TrackingCore.step(scan)`` takes one ``LaserScan`` and returns the ``ObstacleList`` to
+publish (and the ``RingSensorState`` when rings are on), or ``None`` for a scan that is
+ignored (not newer than the last one: counted). Pipeline per scan:
+
+1. scan -> world-frame points of the valid returns (segmentation.scan_points),
+2. adaptive-breakpoint clustering and circle / oriented-box fits (segmentation),
+3. gated optimal assignment and one constant-velocity Kalman filter per track (tracker),
+4. static / moving classification: ``kalman`` (chi-square test of v = 0 with hysteresis)
+   or ``rings`` (the paper's four-ring rule, rings.py; velocities still from the filter),
+5. the messages.
+
+Lengths are in the scan's length unit. The length-valued parameters default from a
+``preset``: ``cm`` for the paper's scenarios, ``m`` for real lasers (docs/tracking.md).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
+                             TrackedObstacle)
+
+from .rings import RingResult, RingSensor
+from .segmentation import (Detections, FitParams, ScanView, cluster_points, detect,
+                           scan_points, split_concave, split_corners)
+from .tracker import MultiTracker, Track, TrackParams
+
+# Defaults per preset of the settings that depend on the length unit or on the sensor
+# (the scan's length unit; speeds in unit/s, accelerations in unit/s^2; the chi-square
+# thresholds are stricter for real lasers, whose errors are not gaussian).
+PRESETS: dict[str, dict[str, float]] = {
+    "cm": {
+        "seg_gap": 0.3, "range_noise_abs": 0.02,
+        "min_radius": 0.2, "max_radius": 15.0, "fit_tol_abs": 0.3, "min_extent": 0.3,
+        "meas_std_abs": 0.05, "large_extent": 30.0,
+        "accel_std": 1.0, "init_speed_std": 5.0, "gate_distance": 5.0,
+        "min_moving_speed": 0.4, "approach_deadband": 0.1, "absorb_margin": 0.5,
+        "ring_tolerance": 0.5, "ring_match_gate": 5.0, "rigid_min_extent": 0.0,
+        "max_obstacle_speed": 10.0, "size_gate_abs": 2.0, "maneuver_speed_std": 2.0,
+        "window_pos_std": 0.3, "moving_chi2": 6.0, "static_chi2": 2.0,
+    },
+    "m": {
+        "seg_gap": 0.03, "range_noise_abs": 0.01,
+        "min_radius": 0.02, "max_radius": 0.6, "fit_tol_abs": 0.03, "min_extent": 0.03,
+        "meas_std_abs": 0.02, "large_extent": 1.0,
+        "accel_std": 1.5, "init_speed_std": 1.0, "gate_distance": 0.5,
+        "min_moving_speed": 0.15, "approach_deadband": 0.05, "absorb_margin": 0.05,
+        "ring_tolerance": 0.05, "ring_match_gate": 0.5, "rigid_min_extent": 0.6,
+        "max_obstacle_speed": 3.0, "size_gate_abs": 0.3, "maneuver_speed_std": 0.5,
+        "window_pos_std": 0.05, "moving_chi2": 13.82, "static_chi2": 4.61,
+    },
+}
+
+
+def _len(desc: str) -> Any:
+    return Field(None, gt=0.0, description=desc + " (default from preset)")
+
+
+class TrackingParams(BaseModel):
+    """Every tracker setting, with units. ``None`` length settings take the preset's value."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    preset: Literal["cm", "m"] = Field(
+        "cm", description="defaults for length settings: cm (paper scenarios) or m (real lasers)")
+    classifier: Literal["kalman", "rings"] = Field(
+        "kalman", description="what sets motion/approaching: kalman (v = 0 test) or rings (paper)")
+    publish_tentative: bool = Field(False, description="publish tentative tracks too")
+    publish_rings: bool = Field(True, description="compute and publish the ring sensor state")
+    # -- segmentation ------------------------------------------------------------
+    seg_gap: float | None = _len("breakpoint distance added to the adaptive one, length unit")
+    seg_lambda_deg: float = Field(10.0, gt=0.0, lt=90.0,
+                                  description="smallest surface incidence taken as continuous, deg")
+    range_noise: float = Field(0.01, ge=0.0, description="expected range noise std, fraction of range")
+    range_noise_abs: float | None = Field(None, ge=0.0,
+                                          description="expected additive range noise std, length unit")
+    seg_noise_k: float = Field(3.0, ge=0.0, description="noise sigmas added to the breakpoint distance")
+    grazing_deg: float = Field(20.0, ge=0.0, lt=90.0, description="a cluster end seen at less than this "
+                               "incidence is taken as cut off (the surface may run on), deg")
+    min_points: int = Field(3, ge=1, description="returns a cluster needs to be a detection")
+    seg_max_beam_gap: int = Field(4, ge=1, description="returns more beams apart than this never "
+                                  "connect (runs of missing beams split)")
+    # -- fitting -------------------------------------------------------------------
+    min_radius: float | None = _len("smallest circle radius, length unit")
+    max_radius: float | None = _len("largest circle radius; larger arcs are boxes, length unit")
+    circle_rms_ratio: float = Field(1.0, gt=0.0, description="circle kept when rms + margin <= ratio * box rms")
+    circle_margin: float = Field(0.5, ge=0.0, description="that margin, in range-noise sigmas")
+    fit_tol_abs: float | None = _len("circle fit rms tolerance, length unit")
+    fit_tol_frac: float = Field(0.02, ge=0.0, description="circle fit rms tolerance, fraction of range")
+    min_extent: float | None = _len("smallest reported box side / circle radius, length unit")
+    meas_std_abs: float | None = _len("centre measurement std (R), length unit")
+    meas_std_frac: float = Field(0.005, ge=0.0, description="centre measurement std, fraction of range")
+    meas_rms_k: float = Field(1.0, ge=0.0, description="centre std grows by this times the fit rms residual")
+    occluded_k: float = Field(0.5, ge=0.0, description="R std across the line of sight per unit of "
+                              "visible span, when an end of the cluster is hidden (occluder, field of view)")
+    large_extent: float | None = _len("boxes longer than this are large (walls), length unit")
+    large_k: float = Field(0.3, ge=0.0, description="R std along a large box, fraction of its length")
+    concave_k: float = Field(4.0, ge=0.0, description="split clusters at concave junctions deeper "
+                             "than this many range-noise sigmas (objects side by side); 0: off")
+    corner_dev_frac: float = Field(0.15, gt=0.0, description="clusters longer than large_extent that "
+                                   "bend by more than this fraction of it are split at the bend (wall corners)")
+    box_angles: int = Field(30, ge=4, le=360, description="orientations tried by the box fit (then refined)")
+    # -- filter and tracks ----------------------------------------------------------
+    accel_std: float | None = _len("process noise, white acceleration std, length unit/s^2")
+    init_speed_std: float | None = _len("velocity std of a new track, length unit/s")
+    max_obstacle_speed: float | None = _len("no obstacle moves faster: gates jumps, caps velocities, "
+                                            "length unit/s")
+    maneuver_chi2: float = Field(0.0, ge=0.0, description="an innovation y^T S^-1 y above this "
+                                 "(2 dof) is a manoeuvre: the velocity covariance is opened up; 0: off (measured: "
+                                 "it raised the velocity RMSE)")
+    maneuver_speed_std: float | None = _len("added velocity std on a manoeuvre, length unit/s")
+    gate_chi2: float = Field(13.82, gt=0.0, description="Mahalanobis gate (2 dof; 13.82 = 99.9 %)")
+    gate_distance: float | None = _len("Euclidean gate beyond the extents, length unit")
+    rigid_min_extent: float | None = Field(None, ge=0.0, description="boxes smaller than this are "
+                                           "not taken as rigid (people): no memory of hidden parts, "
+                                           "length unit (default from preset)")
+    size_ratio_gate: float = Field(2.0, gt=0.0, description="a detection larger than this times the "
+                                   "track's extent (plus size_gate_abs) is not that track")
+    size_gate_abs: float | None = _len("absolute slack of that size gate, length unit")
+    confirm_hits: int = Field(3, ge=1, description="consecutive hits to confirm a track")
+    delete_misses: int = Field(6, ge=1, description="consecutive misses to delete a confirmed track")
+    tentative_delete_misses: int = Field(2, ge=1, description="misses to delete a tentative track")
+    occluded_max_scans: int = Field(30, ge=0, description="a confirmed track hidden behind something "
+                                    "nearer coasts this many scans before its misses count")
+    partial_k: float = Field(0.3, ge=0.0, description="R std per unit of unseen extent")
+    extent_decay: float = Field(0.05, ge=0.0, le=1.0,
+                                description="per scan, how fast a remembered box side shrinks to what is seen")
+    radius_alpha: float = Field(0.2, gt=0.0, le=1.0, description="EMA weight of a new circle radius")
+    shape_votes: int = Field(5, ge=1, description="cap of the circle/box vote")
+    absorb_margin: float | None = _len("a spare detection within this of a large track is part of it, length unit")
+    max_dt_s: float = Field(2.0, gt=0.0, description="a gap between scans above this resets the tracks, s")
+    reset_backjump_s: float = Field(1.0, gt=0.0,
+                                    description="stamp going back by more than this resets (bag restarted), s")
+    # -- Kalman classifier --------------------------------------------------------------
+    moving_chi2: float | None = Field(None, gt=0.0, description="v = 0 test: moving evidence above "
+                                      "(2 dof; 5.99 = 95 %, 13.8 = 99.9 %; default from preset)")
+    static_chi2: float | None = Field(None, gt=0.0, description="v = 0 test: static evidence below "
+                                      "(2 dof; default from preset)")
+    min_moving_speed: float | None = _len("moving evidence also needs this speed, length unit/s")
+    window_s: float = Field(0.0, ge=0.0, description="baseline of an extra displacement test, s "
+                            "(0: off; measured to mark partly seen static obstacles moving)")
+    window_pos_std: float | None = _len("systematic position error allowed over that window (partial "
+                                        "views), length unit")
+    moving_scans: int = Field(2, ge=1, description="consecutive moving evidence to switch to moving")
+    static_scans: int = Field(8, ge=1, description="consecutive static evidence to switch back")
+    approach_deadband: float | None = _len("|radial rate| below this keeps the approach flag, length unit/s")
+    # -- rings ------------------------------------------------------------------------
+    ring_r1: float | None = Field(None, gt=0.0, description="R1 (minimum safe distance), length unit; "
+                                  "default ring_r1_frac * range_max")
+    ring_r2: float | None = Field(None, gt=0.0, description="R2, length unit; default evenly spaced")
+    ring_r3: float | None = Field(None, gt=0.0, description="R3, length unit; default evenly spaced")
+    ring_r1_frac: float = Field(0.2, gt=0.0, lt=1.0, description="R1 as a fraction of range_max")
+    ring_points: Literal["outline", "profile"] = Field(
+        "outline", description="intersections from the fitted outline or the range profile")
+    ring_period_scans: int = Field(5, ge=1, description="sampling period T of the ring rule, scans")
+    ring_tolerance: float | None = _len("ring points closer than this are unchanged, length unit")
+    ring_match_gate: float | None = _len("obstacles T apart matched within this, length unit")
+    ring_moving_scans: int = Field(2, ge=1, description="consecutive non-static verdicts to switch to moving")
+    ring_static_scans: int = Field(5, ge=1, description="consecutive static verdicts to switch back")
+
+    @model_validator(mode="after")
+    def _fill_preset(self) -> "TrackingParams":
+        for name, value in PRESETS[self.preset].items():
+            if getattr(self, name) is None:
+                setattr(self, name, value)
+        if self.static_chi2 >= self.moving_chi2:
+            raise ValueError("static_chi2 must be below moving_chi2 (hysteresis)")
+        return self
+
+    def fit_params(self) -> FitParams:
+        return FitParams(min_radius=self.min_radius, max_radius=self.max_radius,
+                         circle_rms_ratio=self.circle_rms_ratio, fit_tol_abs=self.fit_tol_abs,
+                         fit_tol_frac=self.fit_tol_frac, min_extent=self.min_extent,
+                         meas_std_abs=self.meas_std_abs, meas_std_frac=self.meas_std_frac,
+                         large_extent=self.large_extent, large_k=self.large_k,
+                         box_angles=self.box_angles, rms_k=self.meas_rms_k,
+                         occluded_k=self.occluded_k, noise_frac=self.range_noise,
+                         noise_abs=self.range_noise_abs, circle_margin=self.circle_margin,
+                         grazing_rad=math.radians(self.grazing_deg))
+
+    def track_params(self) -> TrackParams:
+        return TrackParams(
+            accel_std=self.accel_std, init_speed_std=self.init_speed_std,
+            gate_chi2=self.gate_chi2, gate_distance=self.gate_distance,
+            confirm_hits=self.confirm_hits, delete_misses=self.delete_misses,
+            tentative_delete_misses=self.tentative_delete_misses, partial_k=self.partial_k,
+            large_extent=self.large_extent, extent_decay=self.extent_decay,
+            radius_alpha=self.radius_alpha, shape_votes=self.shape_votes,
+            moving_chi2=self.moving_chi2, static_chi2=self.static_chi2,
+            min_moving_speed=self.min_moving_speed, moving_scans=self.moving_scans,
+            static_scans=self.static_scans, approach_deadband=self.approach_deadband,
+            absorb_margin=self.absorb_margin, occluded_max_scans=self.occluded_max_scans,
+            size_ratio_gate=self.size_ratio_gate, rigid_min_extent=self.rigid_min_extent,
+            max_obstacle_speed=self.max_obstacle_speed, size_gate_abs=self.size_gate_abs,
+            maneuver_chi2=self.maneuver_chi2, maneuver_speed_std=self.maneuver_speed_std,
+            window_s=self.window_s, window_pos_std=self.window_pos_std)
+
+    def tracking_params(self) -> "TrackingParams":
+        """Only the tracker's fields (a Settings subclass carries more)."""
+        return TrackingParams(**{k: getattr(self, k) for k in TrackingParams.model_fields})
+
+
+@dataclass
+class StepResult:
+    obstacles: ObstacleList
+    rings: RingSensorState | None
+    detections: Detections
+    ring_result: RingResult | None = None
+
+
+@dataclass
+class CoreStats:
+    scans: int = 0            # scans handled
+    stale: int = 0            # ignored: seq / stamp not newer than the last
+    resets: int = 0           # tracker resets (time went back, or a long gap)
+    detections: int = 0       # detections over all scans
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(self.__dict__)
+
+
+class TrackingCore:
+    """One sensor's obstacle tracker. Not thread-safe (the Bus never calls concurrently)."""
+
+    def __init__(self, params: TrackingParams | None = None):
+        self.params = params.tracking_params() if params is not None else TrackingParams()
+        p = self.params
+        self.fit = p.fit_params()
+        self.tracker = MultiTracker(p.track_params())
+        self.rings = RingSensor(period_scans=p.ring_period_scans, tolerance=p.ring_tolerance,
+                                match_gate=p.ring_match_gate, method=p.ring_points,
+                                r1=p.ring_r1, r2=p.ring_r2, r3=p.ring_r3, r1_frac=p.ring_r1_frac)
+        self.stats = CoreStats()
+        self.last_stamp: float | None = None
+        self.last_seq: int | None = None
+        self.last_origin: np.ndarray | None = None
+        self.robot_vel = np.zeros(2)
+        self.use_rings = p.publish_rings or p.classifier == "rings"
+
+    # ------------------------------------------------------------------ time
+    def reset(self) -> None:
+        """Forget every track (a new episode, a replayed bag restarted)."""
+        self.tracker.reset()
+        self.rings.reset()
+        self.last_stamp = None
+        self.last_seq = None
+        self.last_origin = None
+        self.robot_vel = np.zeros(2)
+
+    def _accept(self, scan: LaserScan) -> float | None:
+        """dt since the last scan (0.0 for the first), or None to ignore the scan."""
+        p = self.params
+        if self.last_stamp is None:
+            return 0.0
+        back = self.last_stamp - scan.stamp
+        if back > p.reset_backjump_s:
+            self.stats.resets += 1
+            self.reset()
+            return 0.0
+        if scan.stamp <= self.last_stamp or (
+                scan.seq >= 0 and self.last_seq is not None and self.last_seq >= 0
+                and scan.seq <= self.last_seq):
+            self.stats.stale += 1
+            return None
+        dt = scan.stamp - self.last_stamp
+        if dt > p.max_dt_s:
+            self.stats.resets += 1
+            self.reset()
+            return 0.0
+        return dt
+
+    # ------------------------------------------------------------------ step
+    def step(self, scan: LaserScan) -> StepResult | None:
+        """Process one scan. Returns None when the scan is ignored (counted in stats)."""
+        dt = self._accept(scan)
+        if dt is None:
+            return None
+        p = self.params
+        pts = scan_points(scan)
+        cl = cluster_points(pts, p.seg_gap, math.radians(p.seg_lambda_deg), p.range_noise,
+                            p.range_noise_abs, p.seg_noise_k, p.min_points, p.seg_max_beam_gap)
+        if p.concave_k > 0:
+            cl = split_concave(pts, cl, p.range_noise, p.range_noise_abs, p.concave_k,
+                               p.min_points)
+        cl = split_corners(pts, cl, p.large_extent, p.corner_dev_frac * p.large_extent)
+        dets = detect(pts, cl, self.fit)
+        origin = pts.origin
+        if self.last_origin is not None and dt > 0.0:
+            # robot velocity from consecutive sensor positions: v_r = (o_k - o_k-1) / dt
+            self.robot_vel = (origin - self.last_origin) / dt
+        self.tracker.step(dets, scan.stamp, dt, origin, self.robot_vel, ScanView.of(scan))
+        rres = self.rings.step(dets, scan.range_max) if self.use_rings else None
+        if rres is not None:
+            self._apply_rings(rres)
+        self.last_stamp = scan.stamp
+        self.last_seq = scan.seq if scan.seq >= 0 else self.last_seq
+        self.last_origin = origin
+        self.stats.scans += 1
+        self.stats.detections += dets.k
+        obstacles = self._obstacle_list(scan)
+        rings_msg = None
+        if rres is not None and p.publish_rings:
+            rings_msg = RingSensorState(
+                stamp=scan.stamp, seq=scan.seq, radii=[float(r) for r in rres.radii],
+                matrix=rres.matrix.tolist(), counts=rres.counts.tolist(),
+                verdicts=list(rres.verdicts))
+        return StepResult(obstacles, rings_msg, dets, rres)
+
+    def _apply_rings(self, rres: RingResult) -> None:
+        """Ring verdicts to tracks: each track takes the verdict of the detection it was
+        associated with this scan (association is by position), with hysteresis."""
+        p = self.params
+        for t in self.tracker.tracks:
+            j = t.last_detection
+            if j < 0:
+                continue
+            v = rres.verdicts[j]
+            if v == "unknown":
+                continue
+            t.ring_verdict = v
+            t.ring_approaching = bool(rres.approaching[j])
+            if v == "static":
+                t.ring_st += 1
+                t.ring_mv = 0
+                if t.ring_moving and t.ring_st >= p.ring_static_scans:
+                    t.ring_moving = False
+            else:
+                t.ring_mv += 1
+                t.ring_st = 0
+                if not t.ring_moving and t.ring_mv >= p.ring_moving_scans:
+                    t.ring_moving = True
+
+    # ------------------------------------------------------------------ output
+    def published_tracks(self) -> list[Track]:
+        pub_tent = self.params.publish_tentative
+        return [t for t in self.tracker.tracks if t.confirmed or pub_tent]
+
+    def _obstacle_list(self, scan: LaserScan) -> ObstacleList:
+        rings = self.params.classifier == "rings"
+        obs = [track_message(t, rings) for t in self.published_tracks()]
+        return ObstacleList(stamp=scan.stamp, seq=scan.seq, classifier=self.params.classifier,
+                            sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
+                            range_max=scan.range_max, obstacles=obs)
+
+
+def track_message(t: Track, rings: bool = False) -> TrackedObstacle:
+    """The TrackedObstacle of a track (motion from the ring rule when ``rings``)."""
+    x = t.kf.x[:, 0]
+    P = t.kf.P
+    moving = t.ring_moving if rings else t.moving
+    approaching = t.ring_approaching if rings else t.approaching
+    circle = t.is_circle
+    return TrackedObstacle(
+        id=int(t.id), x=float(x[0]), y=float(x[1]), vx=float(x[2]), vy=float(x[3]),
+        pos_cov=[float(P[0, 0]), float(P[0, 1]), float(P[1, 0]), float(P[1, 1])],
+        vel_cov=[float(P[2, 2]), float(P[2, 3]), float(P[3, 2]), float(P[3, 3])],
+        shape="circle" if circle else "box", radius=float(t.radius),
+        length=0.0 if circle else float(t.size[0]), width=0.0 if circle else float(t.size[1]),
+        theta=0.0 if circle else float(t.theta), motion="moving" if moving else "static",
+        approaching=bool(approaching), age=int(t.age), hits=int(t.hits),
+        confirmed=bool(t.confirmed))

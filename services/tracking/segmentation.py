@@ -1,0 +1,653 @@
+"""Laser scan -> world-frame points -> clusters -> fitted shapes (pure, vectorised numpy).
+
+Every function here works on whole scans at once: no Python loop per beam or per cluster.
+Clusters are contiguous runs of the valid returns in beam order, so that per-cluster sums,
+minima and maxima are ``np.*.reduceat`` over the run starts.
+
+Units: lengths in the scan's length unit (cm in the paper's scenarios, m for real
+lasers), angles in rad.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from shared.messages import LaserScan
+
+TWO_PI = 2.0 * math.pi
+
+
+# ---------------------------------------------------------------------------- points
+@dataclass(frozen=True)
+class ScanPoints:
+    """The valid returns of one scan, in beam order.
+
+    ``xy`` (N, 2) world-frame points, length unit; ``r`` (N,) ranges, length unit;
+    ``a`` (N,) world-frame beam angles, rad; ``beam`` (N,) beam indices;
+    ``origin`` (2,) sensor position; ``increment`` |angle_increment|, rad;
+    ``full_circle``: the scan covers 360 degrees (first and last beams are neighbours).
+    """
+
+    xy: np.ndarray
+    r: np.ndarray
+    a: np.ndarray
+    beam: np.ndarray
+    origin: np.ndarray
+    increment: float
+    full_circle: bool
+    n_beams: int
+    range_max: float = math.inf
+
+
+def valid_mask(ranges: np.ndarray, range_min: float, range_max: float) -> np.ndarray:
+    """True where a reading is a return: finite, > 0, >= range_min and < range_max.
+
+    +inf, NaN, 0 and out-of-range readings are "no return". A reading equal to range_max
+    is no return too (many drivers and simulators report range_max for "nothing hit").
+    """
+    r = np.asarray(ranges, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(r) & (r > 0.0) & (r >= range_min) & (r < range_max)
+
+
+def scan_points(scan: LaserScan) -> ScanPoints:
+    """World-frame points of the valid returns of ``scan`` (sensor pose from the scan)."""
+    ranges = np.asarray(scan.ranges, dtype=float)
+    n = ranges.size
+    keep = valid_mask(ranges, scan.range_min, scan.range_max)
+    beam = np.flatnonzero(keep)
+    r = ranges[beam]
+    # a_i = angle_min + i * angle_increment + theta (sensor frame -> world frame)
+    a = scan.angle_min + beam * scan.angle_increment + scan.pose.theta
+    origin = np.array([scan.pose.x, scan.pose.y], dtype=float)
+    # p_i = o + r_i (cos a_i, sin a_i)
+    xy = np.empty((beam.size, 2))
+    xy[:, 0] = origin[0] + r * np.cos(a)
+    xy[:, 1] = origin[1] + r * np.sin(a)
+    inc = abs(scan.angle_increment)
+    full = n * inc >= TWO_PI - 1.5 * inc
+    return ScanPoints(xy=xy, r=r, a=a, beam=beam, origin=origin, increment=inc,
+                      full_circle=bool(full), n_beams=n, range_max=float(scan.range_max))
+
+
+@dataclass(frozen=True)
+class ScanView:
+    """What one scan saw along each bearing, to tell a track that was hidden behind
+    something nearer (occluded: not a miss) from one that was in plain view and missed.
+
+    ``ranges`` (n,): every beam's reading, no return = +inf; ``angle0``: world-frame
+    angle of beam 0, rad; ``inc``: angle_increment, rad.
+    """
+
+    origin: np.ndarray
+    angle0: float
+    inc: float
+    ranges: np.ndarray
+    range_max: float
+    full_circle: bool
+
+    @staticmethod
+    def of(scan: LaserScan) -> "ScanView":
+        r = np.asarray(scan.ranges, dtype=float)
+        r = np.where(valid_mask(r, scan.range_min, scan.range_max), r, np.inf)
+        n = r.size
+        inc = scan.angle_increment
+        return ScanView(np.array([scan.pose.x, scan.pose.y], float),
+                        scan.angle_min + scan.pose.theta, inc, r, scan.range_max,
+                        bool(n * abs(inc) >= TWO_PI - 1.5 * abs(inc)))
+
+    def hidden(self, xy: np.ndarray, radius: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+        """(occluded, in_view) for objects at ``xy`` (T, 2) of ``radius`` (T,): in view when
+        inside the field of view and range; occluded when the beams at its bearing (the
+        nearest one and its two neighbours) return nearer than its near side - margin."""
+        d = xy - self.origin
+        dist = np.hypot(d[:, 0], d[:, 1])
+        b = np.arctan2(d[:, 1], d[:, 0])
+        n = self.ranges.size
+        # beam index i with angle0 + i inc = b (modulo a turn)
+        fi = np.mod(b - self.angle0, TWO_PI) / self.inc if self.inc > 0 else \
+            -np.mod(self.angle0 - b, TWO_PI) / self.inc
+        i = np.rint(fi).astype(np.int64)
+        if self.full_circle:
+            inside = np.ones(xy.shape[0], bool)
+            i = np.mod(i, n)
+        else:
+            inside = (i >= 0) & (i < n)
+            i = np.clip(i, 0, n - 1)
+        idx = np.stack([np.clip(i - 1, 0, n - 1), i, np.clip(i + 1, 0, n - 1)], axis=1)
+        if self.full_circle:
+            idx = np.mod(np.stack([i - 1, i, i + 1], axis=1), n)
+        near = self.ranges[idx].min(axis=1)
+        in_view = inside & (dist - radius < self.range_max)
+        occluded = in_view & (near < dist - radius - margin)
+        return occluded, in_view
+
+
+# ---------------------------------------------------------------------------- clusters
+@dataclass(frozen=True)
+class Clusters:
+    """Contiguous runs of ``ScanPoints`` rows (after an optional roll for 360-degree scans).
+
+    ``order`` (M,) row indices into the scan points, cluster by cluster; ``starts`` (K,)
+    and ``counts`` (K,) of each cluster within ``order``; ``label`` (M,) cluster of each
+    row of ``order``.
+    """
+
+    order: np.ndarray
+    starts: np.ndarray
+    counts: np.ndarray
+    label: np.ndarray
+
+    @property
+    def k(self) -> int:
+        return int(self.starts.size)
+
+
+def breakpoint_threshold(r_prev: np.ndarray, r_next: np.ndarray, dphi: np.ndarray,
+                         gap_abs: float, lambda_rad: float, noise_frac: float,
+                         noise_abs: float, noise_k: float) -> np.ndarray:
+    """Adaptive breakpoint distance (Borges & Aldon 2004) between consecutive returns.
+
+    D_max = r_min sin(dphi) / sin(lambda - dphi) + gap_abs + k * sigma_r, where r_min is
+    the nearer of the two ranges, dphi the angle between the beams, lambda the smallest
+    incidence angle of a surface still taken as continuous, and sigma_r the range noise
+    (noise_frac * r + noise_abs). Beams farther apart than lambda never connect.
+    """
+    rmin = np.minimum(r_prev, r_next)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # D_max = r sin(dphi) / sin(lambda - dphi)
+        d = rmin * np.sin(dphi) / np.sin(lambda_rad - dphi)
+    d = np.where(dphi < lambda_rad, d, -np.inf)
+    # sigma_r = noise_frac * r + noise_abs; two readings: sqrt(2) sigma_r
+    sigma = math.sqrt(2.0) * (noise_frac * np.maximum(r_prev, r_next) + noise_abs)
+    return d + gap_abs + noise_k * sigma
+
+
+def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
+                   noise_abs: float, noise_k: float = 3.0, min_points: int = 2,
+                   max_beam_gap: int = 4) -> Clusters:
+    """Split the returns into clusters where consecutive returns are farther apart than
+    the adaptive breakpoint threshold (a range jump or a lateral gap both split).
+
+    Missing beams between two returns widen the angle between them and so the threshold:
+    a dropout in the middle of a surface does not split it; but returns more than
+    ``max_beam_gap`` beams apart never connect. For a 360-degree scan the last
+    and the first runs are joined when they are close. Clusters with fewer than
+    ``min_points`` returns are dropped.
+    """
+    m = pts.r.size
+    empty = np.zeros(0, dtype=np.intp)
+    if m == 0:
+        return Clusters(empty, empty, empty, empty)
+    xy, r, beam = pts.xy, pts.r, pts.beam
+    if m > 1:
+        step = np.hypot(*(xy[1:] - xy[:-1]).T)
+        dphi = (beam[1:] - beam[:-1]) * pts.increment
+        thr = breakpoint_threshold(r[:-1], r[1:], dphi, gap_abs, lambda_rad, noise_frac,
+                                   noise_abs, noise_k)
+        brk = (step > thr) | (beam[1:] - beam[:-1] > max_beam_gap)
+    else:
+        brk = np.zeros(0, dtype=bool)
+    starts = np.concatenate(([0], np.flatnonzero(brk) + 1))
+    order = np.arange(m)
+    if pts.full_circle and starts.size > 1:
+        # wrap: do the last return and the first one belong together?
+        dphi_w = ((beam[0] + pts.n_beams) - beam[-1]) * pts.increment
+        thr_w = breakpoint_threshold(r[-1:], r[:1], np.array([dphi_w]), gap_abs, lambda_rad,
+                                     noise_frac, noise_abs, noise_k)[0]
+        if float(np.hypot(*(xy[0] - xy[-1]))) <= thr_w and \
+                (beam[0] + pts.n_beams) - beam[-1] <= max_beam_gap:
+            last = starts[-1]
+            order = np.concatenate((np.arange(last, m), np.arange(0, last)))
+            starts = np.concatenate(([0], starts[1:-1] + (m - last)))
+    counts = np.diff(np.concatenate((starts, [m])))
+    keep = counts >= min_points
+    if not np.all(keep):
+        sel = np.repeat(keep, counts)
+        order = order[sel]
+        counts = counts[keep]
+        starts = np.concatenate(([0], np.cumsum(counts)[:-1])) if counts.size else empty
+    label = np.repeat(np.arange(counts.size), counts)
+    return Clusters(order=order, starts=starts.astype(np.intp), counts=counts.astype(np.intp),
+                    label=label)
+
+
+def _recluster(cl: Clusters, cut: np.ndarray, min_points: int) -> Clusters:
+    """``cl`` with new clusters starting at the positions ``cut`` (indices into order);
+    clusters below ``min_points`` dropped."""
+    starts = np.unique(np.concatenate([cl.starts, cut])).astype(np.intp)
+    counts = np.diff(np.concatenate([starts, [cl.order.size]])).astype(np.intp)
+    keep = counts >= min_points
+    order = cl.order
+    if not np.all(keep):
+        order = order[np.repeat(keep, counts)]
+        counts = counts[keep]
+        starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.intp) if counts.size \
+            else np.zeros(0, np.intp)
+    return Clusters(order=order, starts=starts, counts=counts,
+                    label=np.repeat(np.arange(counts.size), counts))
+
+
+def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: float,
+                  k: float = 4.0, min_points: int = 2) -> Clusters:
+    """Split clusters at concave junctions: an interior local maximum of the range that
+    stands out by more than ``k`` range-noise sigmas above the nearest returns on both
+    sides. Convex shapes (a circle, a box face or corner, a flat wall) have none; two
+    objects side by side (touching, or passing through each other) meet in one."""
+    if cl.k == 0 or cl.order.size < 5:
+        return cl
+    r = pts.r[cl.order]
+    lab = cl.label
+    L = cl.k
+    big = 4.0 * (float(r.max()) + 1.0)
+    # smooth over three returns (within a cluster) against single-beam noise
+    rs = r.copy()
+    same_prev = np.r_[False, lab[1:] == lab[:-1]]
+    same_next = np.r_[lab[:-1] == lab[1:], False]
+    inner = same_prev & same_next
+    rs[inner] = (r[np.flatnonzero(inner) - 1] + r[inner] + r[np.flatnonzero(inner) + 1]) / 3.0
+    # running minima from each cluster's start and from its end
+    left = np.minimum.accumulate(rs - lab * big) + lab * big
+    rev = (L - 1 - lab)[::-1]
+    right = (np.minimum.accumulate(rs[::-1] - rev * big) + rev * big)[::-1]
+    is_max = inner & (rs >= np.r_[rs[0], rs[:-1]]) & (rs >= np.r_[rs[1:], rs[-1]])
+    prominence = rs - np.maximum(left, right)
+    sigma = noise_frac * rs + noise_abs
+    cut_at = np.flatnonzero(is_max & (prominence > k * sigma + 1e-12))
+    if cut_at.size == 0:
+        return cl
+    # the junction return goes with the nearer side: a new cluster starts after it
+    return _recluster(cl, cut_at + 1, min_points)
+
+
+def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float,
+                  rounds: int = 2) -> Clusters:
+    """Split long clusters that bend (two walls meeting in a corner, iterative end-point
+    fit): a cluster whose end points are more than ``min_span`` apart and whose farthest
+    return lies more than ``min_dev`` from the chord between them is cut after that
+    return. ``rounds`` levels of splitting. Small objects (span below min_span) are never
+    split: a box corner stays one obstacle."""
+    for _ in range(rounds):
+        if cl.k == 0:
+            return cl
+        xy = pts.xy[cl.order]
+        a = xy[cl.starts]
+        b = xy[cl.starts + cl.counts - 1]
+        ab = b - a
+        span = np.hypot(ab[:, 0], ab[:, 1])
+        cand = (span > min_span) & (cl.counts >= 6)
+        if not np.any(cand):
+            return cl
+        lab = cl.label
+        # distance of each return to its cluster's chord: |ab x (p - a)| / |ab|
+        rel = xy - a[lab]
+        dev = np.abs(ab[lab, 0] * rel[:, 1] - ab[lab, 1] * rel[:, 0]) / np.maximum(span[lab], 1e-12)
+        dev = np.where(cand[lab], dev, -1.0)
+        mx = np.maximum.reduceat(dev, cl.starts)
+        split = cand & (mx > min_dev)
+        if not np.any(split):
+            return cl
+        # the index (within order) of each split cluster's farthest return
+        is_max = (dev == mx[lab]) & split[lab]
+        idx = np.flatnonzero(is_max)
+        first = np.unique(lab[idx], return_index=True)[1]
+        cut = idx[first] + 1  # a new cluster starts after the corner return
+        ends = cl.starts + cl.counts
+        ok = (cut - cl.starts[lab[idx[first]]] >= 3) & (ends[lab[idx[first]]] - cut >= 3)
+        cut = cut[ok]
+        if cut.size == 0:
+            return cl
+        starts = np.sort(np.concatenate([cl.starts, cut]))
+        counts = np.diff(np.concatenate([starts, [cl.order.size]]))
+        cl = Clusters(order=cl.order, starts=starts.astype(np.intp), counts=counts.astype(np.intp),
+                      label=np.repeat(np.arange(counts.size), counts))
+    return cl
+
+
+def occluded_ends(pts: ScanPoints, cl: Clusters, max_beam_gap: int = 3,
+                  margin: float = 0.0, range_frac: float = 0.05,
+                  grazing_rad: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Per cluster, whether its first / last return may hide more of it: the return just
+    outside it (within ``max_beam_gap`` beams) is nearer to the sensor by more than
+    ``margin`` (an occluder in front), the cluster touches the edge of a scan that is
+    not a full circle (cut by the field of view), the end lies within ``range_frac``
+    of range_max with no return on the next beam (cut by the range), or the surface meets
+    the line of sight at less than ``grazing_rad`` at the end (it may run on, split off by
+    the breakpoint detector). Returns two (K,) boolean arrays."""
+    if cl.k == 0:
+        e = np.zeros(0, bool)
+        return e, e
+    m = pts.r.size
+    i0 = cl.order[cl.starts]
+    i1 = cl.order[cl.starts + cl.counts - 1]
+    b = pts.beam
+    nb = pts.n_beams
+    if pts.full_circle:
+        j0, j1 = (i0 - 1) % m, (i1 + 1) % m
+        gap0 = (b[i0] - b[j0]) % nb
+        gap1 = (b[j1] - b[i1]) % nb
+        edge0 = edge1 = np.zeros(cl.k, bool)
+    else:
+        j0, j1 = np.maximum(i0 - 1, 0), np.minimum(i1 + 1, m - 1)
+        gap0 = np.where(i0 > 0, b[i0] - b[j0], nb)
+        gap1 = np.where(i1 < m - 1, b[j1] - b[i1], nb)
+        edge0, edge1 = b[i0] == 0, b[i1] == nb - 1
+    occ0 = edge0 | ((gap0 > 0) & (gap0 <= max_beam_gap) & (pts.r[j0] < pts.r[i0] - margin))
+    occ1 = edge1 | ((gap1 > 0) & (gap1 <= max_beam_gap) & (pts.r[j1] < pts.r[i1] - margin))
+    if m == 1:
+        occ0, occ1 = edge0.copy(), edge1.copy()
+    # cut by the range: the end is near range_max and the next beam returns nothing
+    far = pts.range_max - max(margin, range_frac * pts.range_max)
+    occ0 |= (pts.r[i0] > far) & ((gap0 > 1) | (m == 1))
+    occ1 |= (pts.r[i1] > far) & ((gap1 > 1) | (m == 1))
+    # cut by the breakpoint detector: the surface runs on at a grazing angle (the end
+    # segment makes less than grazing_rad with the line of sight)
+    if grazing_rad > 0.0:
+        two = cl.counts >= 2
+        k0 = cl.order[cl.starts + np.where(two, 1, 0)]
+        k1 = cl.order[cl.starts + cl.counts - np.where(two, 2, 1)]
+        for ends, inner, occ in ((i0, k0, occ0), (i1, k1, occ1)):
+            seg = pts.xy[ends] - pts.xy[inner]
+            ray = pts.xy[ends] - pts.origin
+            # sin(incidence) = |ray x seg| / (|ray| |seg|)
+            cross = np.abs(ray[:, 0] * seg[:, 1] - ray[:, 1] * seg[:, 0])
+            norm = np.hypot(*ray.T) * np.hypot(*seg.T)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                sin_inc = np.where(norm > 0, cross / norm, 1.0)
+            occ |= two & (sin_inc < math.sin(grazing_rad))
+    return occ0, occ1
+
+
+# ---------------------------------------------------------------------------- fitting
+@dataclass
+class Detections:
+    """Fitted shapes of the K clusters of one scan (struct of arrays).
+
+    ``centre`` (K, 2) length unit; ``is_circle`` (K,); ``radius`` (K,) circle radius or
+    box circumradius; ``length`` / ``width`` (K,) box extents along / across ``theta``
+    (for circles 2 radius); ``theta`` (K,) rad; ``rms`` (K,) fit residual; ``n`` (K,)
+    returns; ``range`` (K,) mean range; ``nearest`` (K,) smallest range; ``R`` (K, 2, 2)
+    measurement covariance of the centre, length unit^2 (``sigma`` (K,): the std of its
+    isotropic part, before the inflation of large boxes). ``clusters`` and ``xy`` keep the
+    points (``xy[clusters.order]`` cluster by cluster).
+    """
+
+    centre: np.ndarray
+    is_circle: np.ndarray
+    radius: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+    theta: np.ndarray
+    rms: np.ndarray
+    n: np.ndarray
+    range: np.ndarray
+    nearest: np.ndarray
+    R: np.ndarray
+    clusters: Clusters
+    xy: np.ndarray  # (M, 2) points cluster by cluster
+    origin: np.ndarray
+    sigma: np.ndarray | None = None  # (K,) isotropic part of R: its std, length unit
+    occluded: np.ndarray | None = None  # (K,) an end hidden (nearer return, field of view, range)
+    R_occ: np.ndarray | None = None     # (K, 2, 2) the part of R due to that, length unit^2
+
+    def __post_init__(self) -> None:
+        if self.sigma is None:
+            self.sigma = np.sqrt(np.maximum(self.R[:, 0, 0], 0.0)) if self.R.size else np.zeros(0)
+        if self.occluded is None:
+            self.occluded = np.zeros(self.centre.shape[0], bool)
+        if self.R_occ is None:
+            self.R_occ = np.zeros((self.centre.shape[0], 2, 2))
+
+    @property
+    def k(self) -> int:
+        return int(self.centre.shape[0])
+
+    def points_of(self, j: int) -> np.ndarray:
+        s, c = int(self.clusters.starts[j]), int(self.clusters.counts[j])
+        return self.xy[s:s + c]
+
+    @staticmethod
+    def empty(origin: np.ndarray) -> "Detections":
+        z = np.zeros(0)
+        e = np.zeros(0, dtype=np.intp)
+        return Detections(np.zeros((0, 2)), np.zeros(0, bool), z, z, z, z, z, e, z, z,
+                          np.zeros((0, 2, 2)), Clusters(e, e, e, e), np.zeros((0, 2)), origin)
+
+
+def _csum(v: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Per-cluster sums of v (M,) or (M, A) along axis 0."""
+    return np.add.reduceat(v, starts, axis=0)
+
+
+def fit_circles(xy: np.ndarray, cl: Clusters, iterations: int = 3
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least-squares circles through each cluster: algebraic (Kasa) start, then
+    ``iterations`` Gauss-Newton steps on the geometric residual |p - c| - r.
+
+    Returns centres (K, 2), radii (K,) and RMS geometric residuals (K,). Clusters of two
+    points (or collinear ones) give large radii; the caller rejects those.
+    """
+    st, n, lab = cl.starts, cl.counts.astype(float), cl.label
+    mean = _csum(xy, st) / n[:, None]
+    u = xy - mean[lab]
+    uu, vv, uv = u[:, 0] ** 2, u[:, 1] ** 2, u[:, 0] * u[:, 1]
+    suu, svv, suv = _csum(uu, st), _csum(vv, st), _csum(uv, st)
+    w = uu + vv
+    bu, bv = _csum(u[:, 0] * w, st), _csum(u[:, 1] * w, st)
+    # Kasa in centred coordinates: [Suu Suv; Suv Svv] [a; b] = 0.5 [Su(u2+v2); Sv(u2+v2)]
+    det = suu * svv - suv * suv
+    eps = 1e-12 * (suu + svv) ** 2 + 1e-300
+    ok = np.abs(det) > eps
+    det_s = np.where(ok, det, 1.0)
+    a = 0.5 * (svv * bu - suv * bv) / det_s
+    b = 0.5 * (suu * bv - suv * bu) / det_s
+    # r^2 = a^2 + b^2 + mean(u^2 + v^2)
+    rad = np.sqrt(a * a + b * b + (suu + svv) / n)
+    c = mean + np.stack([a, b], axis=1)
+    big = 1e9
+    c = np.where(ok[:, None], c, mean)
+    rad = np.where(ok, rad, big)
+    for _ in range(iterations):
+        d = xy - c[lab]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        dist = np.maximum(dist, 1e-12)
+        e = dist - rad[lab]  # residual e_i = |p_i - c| - r
+        # Jacobian rows J_i = [-(p-c)/|p-c|, -1]
+        jx, jy = -d[:, 0] / dist, -d[:, 1] / dist
+        A = np.empty((cl.k, 3, 3))
+        A[:, 0, 0] = _csum(jx * jx, st)
+        A[:, 0, 1] = A[:, 1, 0] = _csum(jx * jy, st)
+        A[:, 0, 2] = A[:, 2, 0] = -_csum(jx, st)
+        A[:, 1, 1] = _csum(jy * jy, st)
+        A[:, 1, 2] = A[:, 2, 1] = -_csum(jy, st)
+        A[:, 2, 2] = n
+        g = np.stack([_csum(jx * e, st), _csum(jy * e, st), -_csum(e, st)], axis=1)
+        A += np.eye(3)[None] * 1e-9 * (np.trace(A, axis1=1, axis2=2)[:, None, None] + 1.0)
+        # Gauss-Newton: (J^T J) delta = -J^T e
+        step = np.linalg.solve(A, -g[..., None])[..., 0]
+        good = ok & np.all(np.isfinite(step), axis=1)
+        c = np.where(good[:, None], c + step[:, :2], c)
+        rad = np.where(good, np.abs(rad + step[:, 2]), rad)
+    d = xy - c[lab]
+    e = np.hypot(d[:, 0], d[:, 1]) - rad[lab]
+    rms = np.sqrt(_csum(e * e, st) / n)
+    return c, rad, rms
+
+
+def fit_boxes(xy: np.ndarray, cl: Clusters, n_angles: int = 30, d0: float = 1e-3
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Oriented boxes around each cluster: the search-based L-shape fit of Zhang et al.
+    (2017) with the closeness criterion over ``n_angles`` orientations in [0, pi/2),
+    refined by a parabola through the best score and its neighbours.
+
+    Returns centres (K, 2), length (K,) along theta, width (K,) across (length >= width),
+    theta (K,) in (-pi/2, pi/2], and RMS distance of the points to the nearest box edge.
+    ``d0`` (length unit): floor of the closeness distance.
+    """
+    st, lab = cl.starts, cl.label
+    mean = _csum(xy, st) / cl.counts[:, None]
+    u = xy - mean[lab]  # centred for precision
+    ang = np.arange(n_angles) * (0.5 * math.pi / n_angles)
+    cs, sn = np.cos(ang), np.sin(ang)
+
+    def score_at(cosv: np.ndarray, sinv: np.ndarray, per_point: bool):
+        # c1 = p . e1, c2 = p . e2 with e1 = (cos, sin), e2 = (-sin, cos)
+        if per_point:
+            c1 = u[:, 0] * cosv + u[:, 1] * sinv
+            c2 = -u[:, 0] * sinv + u[:, 1] * cosv
+        else:
+            c1 = np.outer(u[:, 0], cosv) + np.outer(u[:, 1], sinv)
+            c2 = -np.outer(u[:, 0], sinv) + np.outer(u[:, 1], cosv)
+        mx1, mn1 = np.maximum.reduceat(c1, st, axis=0), np.minimum.reduceat(c1, st, axis=0)
+        mx2, mn2 = np.maximum.reduceat(c2, st, axis=0), np.minimum.reduceat(c2, st, axis=0)
+        d1 = np.minimum(mx1[lab] - c1, c1 - mn1[lab])
+        d2 = np.minimum(mx2[lab] - c2, c2 - mn2[lab])
+        d = np.minimum(d1, d2)
+        # closeness score = sum_i 1 / max(d_i, d0)
+        return _csum(1.0 / np.maximum(d, d0), st), (mn1, mx1, mn2, mx2), d
+
+    score, _, _ = score_at(cs, sn, per_point=False)  # (K, A)
+    best = np.argmax(score, axis=1)
+    k = np.arange(cl.k)
+    s0 = score[k, (best - 1) % n_angles]
+    s1 = score[k, best]
+    s2 = score[k, (best + 1) % n_angles]
+    den = s0 - 2.0 * s1 + s2
+    # parabola vertex offset: (s0 - s2) / (2 (s0 - 2 s1 + s2)), in units of the step
+    off = np.where(den < 0, 0.5 * (s0 - s2) / np.where(den < 0, den, -1.0), 0.0)
+    th = ang[best] + np.clip(off, -0.5, 0.5) * (0.5 * math.pi / n_angles)
+    cth, sth = np.cos(th), np.sin(th)
+    _, (mn1, mx1, mn2, mx2), d = score_at(cth[lab], sth[lab], per_point=True)
+    rms = np.sqrt(_csum(d * d, st) / cl.counts)
+    m1, m2 = 0.5 * (mn1 + mx1), 0.5 * (mn2 + mx2)
+    # centre = mean + m1 e1 + m2 e2
+    centre = mean + np.stack([m1 * cth - m2 * sth, m1 * sth + m2 * cth], axis=1)
+    e1, e2 = mx1 - mn1, mx2 - mn2
+    swap = e2 > e1
+    length = np.where(swap, e2, e1)
+    width = np.where(swap, e1, e2)
+    theta = np.where(swap, th + 0.5 * math.pi, th)
+    theta = wrap_half_pi(theta)
+    return centre, length, width, theta, rms
+
+
+def wrap_half_pi(theta: np.ndarray) -> np.ndarray:
+    """Axis angle modulo pi, into (-pi/2, pi/2]."""
+    t = np.mod(np.asarray(theta, float) + 0.5 * math.pi, math.pi) - 0.5 * math.pi
+    return np.where(t <= -0.5 * math.pi, t + math.pi, t)
+
+
+@dataclass(frozen=True)
+class FitParams:
+    """What ``detect`` needs to know (length unit unless said)."""
+
+    min_radius: float          # smallest circle radius taken as a circle
+    max_radius: float          # largest circle radius taken as a circle
+    circle_rms_ratio: float    # circle chosen when its rms <= ratio * box rms
+    fit_tol_abs: float         # circle rms must also be below tol_abs + tol_frac * range
+    fit_tol_frac: float
+    min_extent: float          # smallest reported box width / circle radius
+    meas_std_abs: float        # centre measurement std: abs + frac * range (per detection)
+    meas_std_frac: float
+    large_extent: float        # boxes longer than this are "large" (walls)
+    large_k: float             # R inflation along a large box: (large_k * length)^2
+    box_angles: int = 30
+    rms_k: float = 1.0         # centre std grows by rms_k * the fit's rms residual
+    occluded_k: float = 0.5    # R std across the line of sight per unit of visible span, when occluded
+    noise_frac: float = 0.01   # expected range noise std, fraction of range
+    noise_abs: float = 0.0     # expected additive range noise std, length unit
+    circle_margin: float = 0.5  # a circle's rms must beat the box's by this many noise sigmas
+    grazing_rad: float = 0.35  # an end seen at less than this incidence may run on, rad
+    circle_iterations: int = 3  # Gauss-Newton steps of the circle fit
+
+
+def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
+    """Fit every cluster with a circle and a box and keep the better one.
+
+    A circle is kept when it is plausible (radius within [min_radius, max_radius], centre
+    behind the points as seen from the sensor, small residual) and fits at least about as
+    well as the box. Clusters too small to fit a circle (two or three returns) become
+    circles of half their span, centred behind the points along the mean bearing.
+    """
+    if cl.k == 0:
+        return Detections.empty(pts.origin)
+    xy = pts.xy[cl.order]
+    r = pts.r[cl.order]
+    st, cnt, lab = cl.starts, cl.counts, cl.label
+    n = cnt.astype(float)
+    mean_r = _csum(r, st) / n
+    near = np.minimum.reduceat(r, st)
+    mean = _csum(xy, st) / n[:, None]
+
+    cc, cr, crms = fit_circles(xy, cl, fp.circle_iterations)
+    bc, bl, bw, bt, brms = fit_boxes(xy, cl, fp.box_angles, d0=max(1e-9, 0.01 * fp.fit_tol_abs))
+
+    # the circle's centre must lie behind the points: farther than their mean from the sensor
+    dc = np.hypot(*(cc - pts.origin).T)
+    dm = np.hypot(*(mean - pts.origin).T)
+    tol = fp.fit_tol_abs + fp.fit_tol_frac * mean_r
+    plausible = ((cr >= fp.min_radius) & (cr <= fp.max_radius) & (dc > dm) & (crms <= tol)
+                 & (cnt >= 4))
+    # a circle must fit clearly better than a box: by circle_margin range-noise sigmas
+    # (where noise hides the shape, e.g. a box corner far away, it stays a box)
+    sigma_r = fp.noise_frac * mean_r + fp.noise_abs
+    is_circle = plausible & (crms + fp.circle_margin * sigma_r <= fp.circle_rms_ratio * brms)
+
+    # small clusters: a circle of half the span, behind the points on the mean bearing
+    span = np.hypot(*(xy[st + cnt - 1] - xy[st]).T)
+    small = (cnt < 4) & (bl < 2.0 * fp.max_radius)
+    rs = np.maximum(0.5 * span, fp.min_extent)
+    bearing = np.arctan2(mean[:, 1] - pts.origin[1], mean[:, 0] - pts.origin[0])
+    cs_small = pts.origin + (near + rs)[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], 1)
+    is_circle = is_circle | small
+    cc = np.where(small[:, None], cs_small, cc)
+    cr = np.where(small, rs, cr)
+
+    centre = np.where(is_circle[:, None], cc, bc)
+    bw = np.maximum(bw, fp.min_extent)
+    bl = np.maximum(bl, fp.min_extent)
+    radius = np.where(is_circle, np.maximum(cr, fp.min_extent), 0.5 * np.hypot(bl, bw))
+    length = np.where(is_circle, 2.0 * radius, bl)
+    width = np.where(is_circle, 2.0 * radius, bw)
+    theta = np.where(is_circle, 0.0, bt)
+    rms = np.where(is_circle, crms, brms)
+
+    # R = sigma^2 I (sigma = abs + frac * range + rms_k * fit rms), plus
+    # (large_k * length)^2 along large boxes
+    sig = fp.meas_std_abs + fp.meas_std_frac * mean_r + fp.rms_k * rms
+    R = np.zeros((cl.k, 2, 2))
+    R[:, 0, 0] = R[:, 1, 1] = sig * sig
+    # an end hidden by an occluder (or the field of view): the centre is uncertain across
+    # the line of sight by a fraction of the visible span
+    occ0, occ1 = occluded_ends(pts, cl, margin=3.0 * fp.fit_tol_abs,
+                               grazing_rad=fp.grazing_rad)
+    occluded = occ0 | occ1
+    R_occ = np.zeros((cl.k, 2, 2))
+    if np.any(occluded):
+        # the surface may run on past a hidden end: along the surface there, u the unit
+        # direction of the end segment, R_occ = (occluded_k span)^2 u u^T (each hidden end)
+        back = np.minimum(cnt - 1, 4)  # a few returns in: a steadier direction than the last two
+        last, first = st + cnt - 1, st
+        for hidden, end, inner in ((occ0, first, first + back), (occ1, last, last - back)):
+            u = xy[end] - xy[inner]
+            nu = np.hypot(u[:, 0], u[:, 1])
+            # single returns: across the bearing
+            ub = np.stack([-np.sin(bearing), np.cos(bearing)], axis=1)
+            u = np.where((nu > 0)[:, None], u / np.maximum(nu, 1e-300)[:, None], ub)
+            w = np.where(hidden, (fp.occluded_k * span) ** 2, 0.0)
+            R_occ += w[:, None, None] * (u[:, :, None] * u[:, None, :])
+        R += R_occ
+    large = (~is_circle) & (length > fp.large_extent)
+    if np.any(large):
+        var = np.where(large, (fp.large_k * length) ** 2, 0.0)
+        c, s = np.cos(theta), np.sin(theta)
+        R[:, 0, 0] += var * c * c
+        R[:, 0, 1] += var * c * s
+        R[:, 1, 0] += var * c * s
+        R[:, 1, 1] += var * s * s
+    return Detections(centre=centre, is_circle=is_circle, radius=radius, length=length,
+                      width=width, theta=theta, rms=rms, n=cnt, range=mean_r, nearest=near,
+                      R=R, clusters=cl, xy=xy, origin=pts.origin, sigma=sig,
+                      occluded=occluded, R_occ=R_occ)

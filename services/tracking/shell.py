@@ -1,0 +1,70 @@
+"""Tracking service shell: subscribes to the scan (newest only), publishes obstacles and
+the ring sensor state. All logic is in :mod:`services.tracking.core`."""
+from __future__ import annotations
+
+import logging
+import threading
+from typing import ClassVar
+
+from shared.bus import Bus, ZenohBus
+from shared.log import setup_logging
+from shared.messages import LaserScan
+from shared.node import install_stop_signals, run_node
+from shared.settings import ServiceSettings
+from shared.topics import OBSTACLES, RINGS, SCAN
+from shared.zconfig import build_config
+
+from .core import TrackingCore, TrackingParams
+
+log = logging.getLogger("goanav.tracking")
+
+
+class Settings(ServiceSettings, TrackingParams):
+    """Tracking service settings: the robot, Zenoh, and every tracker parameter
+    (:class:`services.tracking.core.TrackingParams`; units in docs/tracking.md)."""
+
+    service: ClassVar[str] = "tracking"
+
+
+class TrackingNode:
+    """Runs the core on each scan and publishes what it returns."""
+
+    def __init__(self, bus: Bus, settings: Settings | TrackingParams | None = None):
+        self.bus = bus
+        self.core = TrackingCore(settings if settings is not None else TrackingParams())
+        self.pub_obstacles = bus.publisher(OBSTACLES)
+        self.pub_rings = bus.publisher(RINGS) if self.core.params.publish_rings else None
+        self.sub = bus.subscribe(SCAN, self.on_scan, depth=1)  # newest scan only
+
+    def on_scan(self, scan: LaserScan) -> None:
+        res = self.core.step(scan)
+        if res is None:
+            return  # not newer than the last one: counted in core.stats.stale
+        self.pub_obstacles.put(res.obstacles)
+        if self.pub_rings is not None and res.rings is not None:
+            self.pub_rings.put(res.rings)
+
+    def stats(self) -> dict:
+        return {"core": self.core.stats.as_dict(), "tracker": dict(self.core.tracker.stats),
+                "bus": self.bus.stats.as_dict()}
+
+
+def main(settings: Settings | None = None, stop: threading.Event | None = None) -> int:
+    """Run the tracking service until ``stop`` is set (or SIGINT / SIGTERM). Returns 0
+    after a clean stop, 1 when the Zenoh session cannot be opened."""
+    settings = settings or Settings()
+    setup_logging("tracking", settings.log_level)
+    stop = stop or threading.Event()
+    install_stop_signals(stop)
+    try:
+        bus = ZenohBus(build_config(settings.zenoh), robot=settings.robot, name="tracking")
+    except Exception as exc:  # zenoh raises its own error type
+        log.error("cannot open the zenoh session (%s): %s", settings.zenoh.connect, exc)
+        return 1
+    with bus:
+        node = TrackingNode(bus, settings)
+        log.info("tracking %s: classifier %s, preset %s", SCAN.key(settings.robot),
+                 settings.classifier, settings.preset)
+        run_node(bus, node, stop)
+        log.info("tracking stopped: %s", node.stats()["core"])
+    return 0

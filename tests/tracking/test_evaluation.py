@@ -1,0 +1,87 @@
+"""eval-tracking: the harness composes world, sensing and tracking and scores the tracks."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from services.cli import main as goanav
+from services.tracking.evaluation import (Score, evaluate, reactive_velocity, score_scan,
+                                          visible_beams)
+from shared.messages import (Bounds, ObstacleList, ObstacleTruth, RobotTruth, TargetTruth,
+                             TrackedObstacle, WorldTruth)
+
+from ..conftest import SCENARIOS
+
+
+def truth(obstacles, robot=(0.0, 0.0)):
+    return WorldTruth(stamp=0.0, seq=0, bounds=Bounds(xmin=-50, xmax=50, ymin=-50, ymax=50),
+                      robot=RobotTruth(x=robot[0], y=robot[1], radius=1.0),
+                      target=TargetTruth(x=40, y=0, tolerance=1.0), obstacles=obstacles)
+
+
+def test_scoring_matches_classifies_and_counts():
+    tr = truth([ObstacleTruth(id=0, shape="circle", x=10, y=0, radius=1),
+                ObstacleTruth(id=1, shape="circle", x=0, y=10, radius=1, vx=2.0, moving=True),
+                ObstacleTruth(id=2, shape="circle", x=-10, y=0, radius=1)])
+    ol = ObstacleList(stamp=0.0, seq=0, obstacles=[
+        TrackedObstacle(id=5, x=10.2, y=0, age=10, motion="static"),          # right
+        TrackedObstacle(id=6, x=0, y=10.1, vx=1.0, age=10, motion="static"),  # wrong class
+        TrackedObstacle(id=7, x=30, y=30, age=10)])                            # false
+    sc = Score()
+    score_scan(sc, 0, ol, tr, np.array([10, 10, 10]), gate=3.0, min_points=3)
+    r = sc.result()
+    assert r["pairs"] == 2 and r["classification_accuracy"] == 0.5
+    assert r["accuracy_static"] == 1.0 and r["accuracy_moving"] == 0.0
+    assert r["false_tracks"] == 1 and r["missed"] == 1            # obstacle 2 unmatched
+    assert r["velocity_rmse_moving"] == pytest.approx(1.0)
+    assert r["position_rmse"] == pytest.approx(np.sqrt((0.2 ** 2 + 0.1 ** 2) / 2))
+    # the same obstacle under another track id next time: an identity switch
+    ol2 = ObstacleList(stamp=0.1, seq=1, obstacles=[TrackedObstacle(id=9, x=10.0, y=0, age=10)])
+    score_scan(sc, 0, ol2, tr, np.array([10, 0, 0]), gate=3.0, min_points=3)
+    assert sc.result()["id_switches"] == 1
+
+
+def test_visible_beams_see_the_nearer_obstacle_first():
+    tr = truth([ObstacleTruth(id=0, shape="circle", x=5, y=0, radius=1),
+                ObstacleTruth(id=1, shape="rect", x=10, y=0, width=1, height=10),
+                ObstacleTruth(id=2, shape="circle", x=-40, y=0, radius=1)])  # out of range
+    ang = np.linspace(-np.pi, np.pi, 720, endpoint=False)
+    vis = visible_beams(tr, ang, 25.0)
+    assert vis[0] > 0 and vis[1] > vis[0] and vis[2] == 0
+
+
+def test_reactive_rule_heads_for_the_target_and_away_from_obstacles():
+    free = truth([])
+    assert reactive_velocity(free, 5.0, 6.0) == pytest.approx((5.0, 0.0))
+    blocked = truth([ObstacleTruth(id=0, shape="circle", x=3, y=0.5, radius=1)])
+    vx, vy = reactive_velocity(blocked, 5.0, 6.0)
+    assert vy < 0 and np.hypot(vx, vy) == pytest.approx(5.0)
+    assert reactive_velocity(blocked, 5.0, 6.0, policy="still") == (0.0, 0.0)
+
+
+def test_a_short_run_on_a_paper_scenario_scores_both_classifiers():
+    r = evaluate(SCENARIOS / "mixed20-15.yaml", seed=1, noise=0.01, steps=120, progress=False)
+    assert r["scans"] == 120 and set(r["classifiers"]) == {"kalman", "rings"}
+    k, g = r["classifiers"]["kalman"], r["classifiers"]["rings"]
+    assert k["pairs"] > 100 and k["classification_accuracy"] > 0.8
+    assert k["position_rmse"] < 2.0 and k["missed_rate"] < 0.3 and k["false_rate"] < 0.2
+    # the same tracks, only the motion class differs
+    assert g["position_rmse"] == k["position_rmse"] and g["velocity_rmse"] == k["velocity_rmse"]
+    assert k["scan_ms_p50"] > 0
+
+
+def test_cli_json(capsys):
+    rc = goanav(["eval-tracking", "--scenario", str(SCENARIOS / "mixed20-15.yaml"),
+                 "--steps", "30", "--json", "--no-progress", "--set", "accel_std=1.5"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scans"] == 30 and "kalman" in out["classifiers"]
+
+
+def test_cli_refuses_bad_input(capsys):
+    assert goanav(["eval-tracking", "--scenario", "/no/such.yaml", "--no-progress"]) == 2
+    assert goanav(["eval-tracking", "--scenario", str(SCENARIOS / "mixed20-15.yaml"),
+                   "--set", "no_such_setting=1", "--no-progress"]) == 2
+    assert "no_such_setting" in capsys.readouterr().err

@@ -1,0 +1,253 @@
+"""Association, Kalman filter behaviour, track management and classification."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.tracking.core import TrackingCore, TrackingParams
+from services.tracking.segmentation import Detections
+from services.tracking.tracker import (MultiTracker, Track, associate, make_F, make_Q)
+from shared.seeding import stream_rng
+
+from .synth import Box, circle_detections, make_scan
+
+P = TrackingParams()
+TP = P.track_params()
+
+
+def dets_at(centres, radius=1.0, std=0.05, origin=(0.0, 0.0)) -> Detections:
+    return circle_detections(centres, radius, std, origin)
+
+
+def run(mt: MultiTracker, frames, dt=0.1):
+    for k, centres in enumerate(frames):
+        mt.step(dets_at(centres), k * dt, dt if k else 0.0, np.zeros(2), np.zeros(2))
+
+
+def test_F_and_Q_follow_dt():
+    F = make_F(0.25)
+    np.testing.assert_allclose(F @ [1, 2, 4, -8], [2, 0, 4, -8])
+    Q = make_Q(0.5, 2.0)
+    # sigma_a^2 [dt^4/4, dt^3/2; dt^3/2, dt^2] per axis
+    assert Q[0, 0] == pytest.approx(4 * 0.5 ** 4 / 4)
+    assert Q[0, 2] == pytest.approx(4 * 0.5 ** 3 / 2)
+    assert Q[2, 2] == pytest.approx(4 * 0.25)
+    assert Q[0, 1] == 0 and Q[0, 3] == 0
+
+
+def test_constant_velocity_target_converges_to_its_velocity():
+    rng = stream_rng(3, "test.cv")
+    mt = MultiTracker(TP)
+    v = np.array([2.0, -1.0])
+    frames = [np.array([5.0, 5.0]) + v * 0.1 * k + 0.05 * rng.standard_normal(2)
+              for k in range(60)]
+    run(mt, frames)
+    assert len(mt.tracks) == 1
+    t = mt.tracks[0]
+    assert t.confirmed and t.moving
+    assert np.hypot(*(t.vel - v)) < 0.1 * np.hypot(*v)
+
+
+def test_irregular_scan_times_use_the_actual_dt():
+    rng = stream_rng(4, "test.dt")
+    mt = MultiTracker(TP)
+    v = np.array([1.5, 0.5])
+    t_s = np.cumsum(rng.uniform(0.05, 0.3, 80))
+    last = None
+    for ts in t_s:
+        z = np.array([0.0, 0.0]) + v * ts + 0.03 * rng.standard_normal(2)
+        mt.step(dets_at([z]), float(ts), 0.0 if last is None else float(ts - last),
+                np.zeros(2), np.zeros(2))
+        last = ts
+    assert np.hypot(*(mt.tracks[0].vel - v)) < 0.1 * np.hypot(*v)
+
+
+def test_static_target_stays_static_under_noise():
+    rng = stream_rng(5, "test.static")
+    mt = MultiTracker(TP)
+    flips = 0
+    for k in range(300):
+        z = np.array([10.0, -3.0]) + 0.1 * rng.standard_normal(2)
+        mt.step(dets_at([z], std=0.1), k * 0.1, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+        flips += mt.tracks[0].moving
+    assert len(mt.tracks) == 1 and mt.tracks[0].id == 0
+    assert flips == 0
+
+
+def test_missed_detection_keeps_the_track_and_predicts_it():
+    mt = MultiTracker(TP)
+    v = np.array([3.0, 0.0])
+    frames = [v * 0.1 * k for k in range(30)]
+    run(mt, frames)
+    t = mt.tracks[0]
+    before = t.pos.copy()
+    hits = t.hits
+    # two scans without detections
+    for k in (30, 31):
+        mt.step(dets_at(np.zeros((0, 2))), k * 0.1, 0.1, np.zeros(2), np.zeros(2))
+    assert len(mt.tracks) == 1 and mt.tracks[0] is t
+    assert t.misses == 2 and t.hits == hits
+    np.testing.assert_allclose(t.pos, before + v * 0.2, atol=0.05)
+    np.testing.assert_allclose(t.predict_position(1.0), t.pos + t.vel, atol=1e-12)
+    # and it is found again where predicted
+    mt.step(dets_at([v * 3.2]), 3.2, 0.1, np.zeros(2), np.zeros(2))
+    assert [x.id for x in mt.tracks] == [t.id] and t.misses == 0
+
+
+def test_tracks_are_confirmed_after_consecutive_hits_and_deleted_after_misses():
+    mt = MultiTracker(TP)
+    run(mt, [[(1.0, 1.0)]] * (TP.confirm_hits - 1))
+    assert not mt.tracks[0].confirmed
+    run(mt, [[(1.0, 1.0)]])
+    # the last call restarted at k = 0 (dt 0): still the same track
+    assert mt.tracks[0].confirmed and mt.tracks[0].hits == TP.confirm_hits
+    for k in range(TP.delete_misses - 1):
+        mt.step(dets_at(np.zeros((0, 2))), 10 + k * 0.1, 0.1, np.zeros(2), np.zeros(2))
+    assert len(mt.tracks) == 1
+    mt.step(dets_at(np.zeros((0, 2))), 20, 0.1, np.zeros(2), np.zeros(2))
+    assert mt.tracks == []
+
+
+def test_a_tentative_track_dies_quickly():
+    mt = MultiTracker(TP)
+    run(mt, [[(1.0, 1.0)]])
+    for k in range(TP.tentative_delete_misses):
+        mt.step(dets_at(np.zeros((0, 2))), 1 + k * 0.1, 0.1, np.zeros(2), np.zeros(2))
+    assert mt.tracks == []
+
+
+def test_crossing_targets_keep_their_ids():
+    """Two targets on an X: b - a = (1, 9 - 2 t), they pass 1 length unit apart at t = 4.5."""
+    rng = stream_rng(6, "test.cross")
+    mt = MultiTracker(TP)
+    va, vb = np.array([2.0, 1.0]), np.array([2.0, -1.0])
+    a0, b0 = np.array([0.0, -5.0]), np.array([1.0, 4.0])
+    ids_a = set()
+    for k in range(90):
+        ts = 0.1 * k
+        a, b = a0 + va * ts, b0 + vb * ts
+        a = a + 0.03 * rng.standard_normal(2)
+        b = b + 0.03 * rng.standard_normal(2)
+        mt.step(dets_at([a, b] if k % 2 else [b, a], radius=0.3), ts, 0.1 if k else 0.0,
+                np.zeros(2), np.zeros(2))
+        if k > 5:
+            near_a = min(mt.tracks, key=lambda t: np.hypot(*(t.pos - a)))
+            ids_a.add(near_a.id)
+    assert len(mt.tracks) == 2
+    assert len(ids_a) == 1
+
+
+def test_gating_refuses_far_detections():
+    x = np.array([[0.0, 0.0]])
+    P2 = np.eye(2)[None] * 0.01
+    res = associate(x, P2, np.array([1.0]), np.zeros((1, 2, 2)), np.array([[50.0, 0.0]]),
+                    np.eye(2)[None] * 0.01, np.array([1.0]), 13.8, 5.0)
+    assert res.pairs == [] and res.unassigned_tracks == [0] and res.unassigned_dets == [0]
+
+
+def test_assignment_is_optimal_not_greedy():
+    # greedy nearest-first would give track 0 detection 0 and leave track 1 unmatched
+    x = np.array([[0.0, 0.0], [2.0, 0.0]])
+    P2 = np.tile(np.eye(2), (2, 1, 1))
+    z = np.array([[1.1, 0.0], [-1.0, 0.0]])
+    R = np.tile(np.eye(2) * 0.01, (2, 1, 1))
+    res = associate(x, P2, np.ones(2), np.zeros((2, 2, 2)), z, R, np.ones(2), 13.8, 5.0)
+    assert sorted(res.pairs) == [(0, 1), (1, 0)]
+
+
+def _track_with_velocity(v, var):
+    t = Track(0, np.zeros(2), np.eye(2) * 0.01, True, 1.0, 2.0, 2.0, 0.0, 0.0, TP)
+    t.kf.x[2:, 0] = v
+    t.kf.P[2:, 2:] = np.eye(2) * var
+    return t
+
+
+def test_classification_has_hysteresis():
+    fast = np.array([2.0, 0.0])
+    t = _track_with_velocity(fast, 0.01)
+    for k in range(TP.moving_scans - 1):
+        t.classify(TP)
+        assert not t.moving  # one scan of evidence is not enough
+    t.classify(TP)
+    assert t.moving
+    # a single quiet scan in between does not flip it back
+    t.kf.x[2:, 0] = 0.0
+    for k in range(TP.static_scans - 1):
+        t.classify(TP)
+    assert t.moving
+    t.kf.x[2:, 0] = fast
+    t.classify(TP)
+    t.kf.x[2:, 0] = 0.0
+    for k in range(TP.static_scans - 1):
+        t.classify(TP)
+    assert t.moving  # the counter restarted
+    t.classify(TP)
+    assert not t.moving
+
+
+def test_uncertain_velocity_is_not_moving():
+    t = _track_with_velocity(np.array([2.0, 0.0]), 4.0)  # speed 2 +- 2
+    for _ in range(20):
+        t.classify(TP)
+    assert not t.moving and t.d2 == pytest.approx(1.0)
+
+
+def test_approaching_and_receding():
+    t = _track_with_velocity(np.array([-1.0, 0.0]), 0.01)
+    t.kf.x[:2, 0] = [10.0, 0.0]
+    t.update_approach(np.zeros(2), np.zeros(2), TP)
+    assert t.approaching and t.radial_rate == pytest.approx(-1.0)
+    t.kf.x[2:, 0] = [1.0, 0.0]
+    t.update_approach(np.zeros(2), np.zeros(2), TP)
+    assert not t.approaching
+    # a static obstacle and a robot driving at it: closing in
+    t.kf.x[2:, 0] = [0.0, 0.0]
+    t.update_approach(np.zeros(2), np.array([2.0, 0.0]), TP)
+    assert t.approaching
+
+
+def test_a_wall_seen_in_part_is_one_static_obstacle_that_grows():
+    """The robot drives along a long wall: the visible part slides along it."""
+    rng = stream_rng(7, "test.wall")
+    core = TrackingCore(TrackingParams())
+    wall = Box(0, 8, 200, 1)
+    lengths, moving, ids = [], 0, set()
+    for k in range(150):
+        ts = 0.1 * k
+        scan = make_scan([wall], pose=(-30 + 4.0 * ts, 0, 0), stamp=ts, seq=k, noise=0.01,
+                         rng=rng)
+        res = core.step(scan)
+        for o in res.obstacles.obstacles:
+            ids.add(o.id)
+            moving += o.motion == "moving"
+            lengths.append(o.length)
+    assert len(ids) == 1
+    assert moving == 0
+    assert lengths[-1] > lengths[0] + 30   # 60 length units driven past it
+    o = res.obstacles.obstacles[0]
+    assert abs(o.y - 8) < 1 and abs(o.theta) < math.radians(3)
+    assert math.hypot(o.vx, o.vy) < 0.5
+
+
+def test_a_box_passed_by_keeps_still():
+    """Driving past a box shows one face, then two, then the other: the visible centre
+    moves by up to half the box, the track does not."""
+    rng = stream_rng(8, "test.box")
+    core = TrackingCore(TrackingParams())
+    box = Box(0, 6, 8, 4, 0.0)
+    speeds = []
+    for k in range(120):
+        ts = 0.1 * k
+        scan = make_scan([box], pose=(-25 + 4.0 * ts, 0, 0), stamp=ts, seq=k, noise=0.01,
+                         rng=rng)
+        res = core.step(scan)
+        for o in res.obstacles.obstacles:
+            assert o.motion == "static"
+            # well seen: after the birth transient, and not at the edge of the range where
+            # 1 % noise (0.25) blurs a box corner into an arc
+            if o.age >= 10 and math.hypot(o.x - scan.pose.x, o.y - scan.pose.y) < 20:
+                speeds.append(math.hypot(o.vx, o.vy))
+    assert speeds and max(speeds) < 1.0 and np.median(speeds) < 0.3
+    assert len({o.id for o in res.obstacles.obstacles}) == 1
