@@ -35,11 +35,20 @@ class TrackingNode:
         self.pub_obstacles = bus.publisher(OBSTACLES)
         self.pub_rings = bus.publisher(RINGS) if self.core.params.publish_rings else None
         self.sub = bus.subscribe(SCAN, self.on_scan, depth=1)  # newest scan only
+        self._last = None  # the last ObstacleList published
 
     def on_scan(self, scan: LaserScan) -> None:
         res = self.core.step(scan)
         if res is None:
-            return  # not newer than the last one: counted in core.stats.stale
+            # not newer than the last one: counted in core.stats.stale. A repeat of the
+            # step just handled (lockstep start-up, where the world repeats step 0) is
+            # answered with the same obstacles again, so that a late planner is not
+            # left waiting; the tracks are not updated twice.
+            last = self._last
+            if last is not None and scan.seq >= 0 and scan.seq == last.seq:
+                self.pub_obstacles.put(last)
+            return
+        self._last = res.obstacles
         self.pub_obstacles.put(res.obstacles)
         if self.pub_rings is not None and res.rings is not None:
             self.pub_rings.put(res.rings)

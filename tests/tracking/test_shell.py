@@ -62,7 +62,14 @@ def test_duplicates_are_ignored_and_counted(rig):
         feeder.publish(SCAN, s)
         node_bus.drain()
     watcher.drain()
-    assert len(got["obstacles"]) == 1 and node.core.stats.stale == 2
+    # the tracks are updated once; the repeats are answered with the same list again
+    assert node.core.stats.stale == 2
+    assert len(got["obstacles"]) == 3 and got["obstacles"][0] == got["obstacles"][2]
+    older = make_scan([Circle(8, 3, 2)], stamp=0.5, seq=5)
+    feeder.publish(SCAN, older)
+    node_bus.drain()
+    watcher.drain()
+    assert len(got["obstacles"]) == 3 and node.core.stats.stale == 3   # older: nothing
 
 
 @pytest.mark.parametrize("over,why", [
