@@ -78,6 +78,15 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
        extra_settings: dict[str, dict[str, Any]] | None = None,
        stop: threading.Event | None = None, out=sys.stdout, err=sys.stderr) -> int:
     graph = load_graph(graph_path) if graph_path else load_graph()
+    from shared.scenario import ScenarioError, load_scenario
+
+    try:
+        sc = load_scenario(scenario)
+    except ScenarioError as exc:
+        err.write(f"goanav up: {exc}\n")
+        return 2
+    if seed is None:
+        seed = sc.seed  # one run seed for every service
     router = router or graph.router.listen
     stop = stop or threading.Event()
     install_stop_signals(stop)

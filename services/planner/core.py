@@ -1,0 +1,642 @@
+"""The GOA planner (the paper's controller), pure: time and inputs are arguments.
+
+One control cycle (:meth:`GOAPlanner.plan`), in order:
+
+1. no target -> ``idle``; within the target's tolerance -> ``arrived`` (zero command);
+   no obstacle list, or one older than ``stale_after_s`` sim s w.r.t. the odometry ->
+   ``stale`` (zero command, event ``stale_inputs``, rate-limited).
+2. The paper's reachability check: the straight segment to the target must stay clear of
+   every tracked obstacle inflated by the robot radius + ``safety_margin``, each obstacle
+   at its position predicted (x + v t) for the time the robot, at full speed, would be
+   there (up to ``straight_horizon_s``), and the next position must pass the same
+   look-ahead test as GOA candidates. Then go straight at min(max_speed, distance/dt)
+   (``straight``: never overshoots the target).
+3. Otherwise GOA (services.planner.goa) over the next position c within the reachable
+   disc |c - p| <= max_speed * dt, minimising eq. (12):
+
+       G(c) = lambda1 / clearance(c) + lambda2 * |c - target|                       (12)
+
+   clearance(c) = signed distance (shared.geometry circle_sdf / box_sdf) from c to the
+   nearest obstacle at its position one step ahead (x + v dt), minus the robot radius.
+   A candidate is *safe* when, over ``lookahead_steps`` steps (the robot holding c, the
+   obstacles moving at their tracked velocities, the mid-step point included), it stays
+   ``safety_margin`` clear of every obstacle. When no candidate is safe, the fallback tiers
+   rank the others (inside the margin; then colliding later in the look-ahead, later and
+   shallower first) and such a move is made only if it is better than standing still
+   (``recovery``); otherwise ``blocked``: zero command, event ``blocked``. A candidate that
+   collides during the step (at dt/2 or dt) or leaves the geofence is never chosen (+inf).
+4. Local minima (a wall or a U across the way): if in ``stall_window_s`` the distance to
+   the target has fallen by less than ``stall_progress`` * max_speed * window, the planner
+   follows the boundary (Bug-style, "hand on the wall"): each cycle it casts 72 rays of
+   ``escape_probe`` steps, sweeping from its heading turned towards the obstacle away from
+   it, and takes the first ray clear by radius + margin; eq. (12) then pulls to a sub-goal
+   ``escape_lookahead`` steps along it (weight ``escape_weight`` on lambda2). The side is
+   the one whose tangent points nearer the target. It leaves when closer to the target
+   than where it was trapped and the ray to the target is clear; after
+   ``escape_timeout_s`` it tries the other side, then gives up and starts over.
+   Feasibility (3) is unchanged while escaping.
+
+The command is (c - p) / dt, capped at max_speed (``optimised``). Each cycle draws its
+random numbers from ``stream_rng(seed, "planner.goa", seq)``.
+"""
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from shared.geometry import bounds_sdf, box_sdf, circle_sdf, segment_point_distance
+from shared.messages import (Event, ObstacleList, Odometry, PlanDebug, Target,
+                             VelocityCommand)
+from shared.seeding import stream_rng
+
+from . import goa
+from .base import PLANNERS, Planner, PlannerParams, PlanResult, make_planner, register
+
+__all__ = ["GOAPlanner", "PLANNERS", "make_planner", "ObstacleSet", "params_from"]
+
+PENALTY = 1e6        # objective offset of "recovery" candidates (inside the margin)
+STEP_SHRINK = 1.0 - 1e-9   # keeps |c - p| / dt strictly under max_speed (no re-capping)
+
+
+def params_from(settings: Any) -> PlannerParams:
+    """PlannerParams from a PlannerParams (or subclass), a dict, or any object with
+    attributes of the same names (missing ones keep their defaults)."""
+    if settings is None:
+        return PlannerParams()
+    if isinstance(settings, PlannerParams):
+        return settings
+    if isinstance(settings, dict):
+        return PlannerParams(**{k: v for k, v in settings.items() if k in PlannerParams.model_fields})
+    return PlannerParams(**{k: getattr(settings, k) for k in PlannerParams.model_fields
+                            if hasattr(settings, k)})
+
+
+# --------------------------------------------------------------------------- obstacles
+def _lam_max(cov: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of 2x2 symmetric matrices given row major (M, 4)."""
+    a, b, d = cov[:, 0], 0.5 * (cov[:, 1] + cov[:, 2]), cov[:, 3]
+    return np.maximum(0.5 * (a + d) + np.sqrt((0.5 * (a - d)) ** 2 + b * b), 0.0)
+
+
+@dataclass
+class PreparedSet:
+    """Obstacles at T given times, flattened time-major for one geometry call each."""
+
+    T: int
+    cc: np.ndarray    # (T*C, 2) circle centres
+    cr: np.ndarray    # (T*C,) radii (+ inflation)
+    bc: np.ndarray    # (T*B, 2) box centres
+    bh: np.ndarray    # (T*B, 2) half extents
+    bt: np.ndarray    # (T*B,) rotations, rad
+    bi: np.ndarray    # (T*B,) inflation, length unit
+
+    def sdf(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (P, T) from each point to the nearest obstacle at each time."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        out = None
+        if len(self.cr):
+            d = circle_sdf(p, self.cc, self.cr)                       # shared.geometry
+            out = d.reshape(len(p), self.T, -1).min(axis=2)
+        if len(self.bt):
+            d = box_sdf(p, self.bc, self.bh, self.bt) - self.bi[None]   # shared.geometry
+            d = d.reshape(len(p), self.T, -1).min(axis=2)
+            out = d if out is None else np.minimum(out, d)
+        return np.full((len(p), self.T), np.inf) if out is None else out
+
+    def __len__(self) -> int:
+        return len(self.cr) + len(self.bt)
+
+
+@dataclass
+class ObstacleSet:
+    """Tracked obstacles as arrays, positions at the reference time t0 (odometry time).
+
+    circles: centres cc (C, 2), radii cr (C,), velocities cv (C, 2); boxes: centres bc
+    (B, 2), half extents bh (B, 2), rotations bt (B,), velocities bv (B, 2); per obstacle
+    the largest position / velocity variance (length unit^2, (length unit/s)^2).
+    """
+
+    cc: np.ndarray
+    cr: np.ndarray
+    cv: np.ndarray
+    cvar: np.ndarray     # (C, 2): [pos var, vel var]
+    bc: np.ndarray
+    bh: np.ndarray
+    bt: np.ndarray
+    bv: np.ndarray
+    bvar: np.ndarray     # (B, 2)
+    sigma: float = 0.0
+    cap: float = 0.0
+
+    @classmethod
+    def empty(cls) -> "ObstacleSet":
+        z2, z1 = np.zeros((0, 2)), np.zeros(0)
+        return cls(z2, z1, z2, z2, z2, z2, z1, z2, z2)
+
+    @classmethod
+    def from_message(cls, msg: ObstacleList | None, t0: float, *, sigma: float = 0.0,
+                     cap: float = 0.0, use_unconfirmed: bool = True) -> "ObstacleSet":
+        """From an ObstacleList, extrapolated from its stamp to t0 (sim s): x + v (t0 - stamp)."""
+        if msg is None:
+            return cls.empty()
+        obs = [o for o in msg.obstacles if use_unconfirmed or o.confirmed]
+        lag = t0 - msg.stamp
+        circ = [o for o in obs if o.shape == "circle"]
+        box = [o for o in obs if o.shape == "box"]
+
+        def arr(rows, width):
+            return np.asarray(rows, float).reshape(-1, width)
+
+        cv = arr([(o.vx, o.vy) for o in circ], 2)
+        cc = arr([(o.x, o.y) for o in circ], 2) + cv * lag
+        bv = arr([(o.vx, o.vy) for o in box], 2)
+        bc = arr([(o.x, o.y) for o in box], 2) + bv * lag
+        cvar = np.stack([_lam_max(arr([o.pos_cov for o in circ], 4)),
+                         _lam_max(arr([o.vel_cov for o in circ], 4))], axis=1)
+        bvar = np.stack([_lam_max(arr([o.pos_cov for o in box], 4)),
+                         _lam_max(arr([o.vel_cov for o in box], 4))], axis=1)
+        return cls(cc=cc, cr=arr([o.radius for o in circ], 1).reshape(-1), cv=cv, cvar=cvar,
+                   bc=bc, bh=0.5 * arr([(o.length, o.width) for o in box], 2),
+                   bt=arr([o.theta for o in box], 1).reshape(-1), bv=bv, bvar=bvar,
+                   sigma=sigma, cap=cap)
+
+    def __len__(self) -> int:
+        return len(self.cr) + len(self.bt)
+
+    def subset(self, keep_c: np.ndarray, keep_b: np.ndarray) -> "ObstacleSet":
+        return ObstacleSet(self.cc[keep_c], self.cr[keep_c], self.cv[keep_c], self.cvar[keep_c],
+                           self.bc[keep_b], self.bh[keep_b], self.bt[keep_b], self.bv[keep_b],
+                           self.bvar[keep_b], self.sigma, self.cap)
+
+    def split_static(self) -> tuple["ObstacleSet", "ObstacleSet"]:
+        """(obstacles that do not change with time, the others): zero velocity and no
+        growing uncertainty (cov_sigma 0 or no velocity variance)."""
+        def fixed(v, var):
+            still = ~np.any(v != 0.0, axis=1)
+            return still & ((var[:, 1] == 0.0) if self.sigma > 0 else True)
+        fc, fb = fixed(self.cv, self.cvar), fixed(self.bv, self.bvar)
+        return self.subset(fc, fb), self.subset(~fc, ~fb)
+
+    def max_speed(self) -> float:
+        v = np.concatenate([np.hypot(*self.cv.T), np.hypot(*self.bv.T)]) if len(self) else np.zeros(1)
+        return float(v.max(initial=0.0))
+
+    def _inflation(self, var: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(T, M) extra radius: sigma sqrt(var_pos + t^2 var_vel), capped."""
+        if self.sigma <= 0.0 or len(var) == 0:
+            return np.zeros((len(t), len(var)))
+        sd = np.sqrt(var[None, :, 0] + (t[:, None] ** 2) * var[None, :, 1])
+        return np.minimum(self.sigma * sd, self.cap)
+
+    def prepare(self, t: np.ndarray, extra: np.ndarray | None = None) -> "PreparedSet":
+        """The obstacles at times t (T,) (s after t0): x + v t, inflated by their
+        uncertainty and by ``extra`` (T,) s of their own motion (a time bin's half width)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        ex = np.zeros(len(t)) if extra is None else np.asarray(extra, float)
+        cc = (self.cc[None] + t[:, None, None] * self.cv[None]).reshape(-1, 2)   # x + v t
+        cr = (self.cr[None] + self._inflation(self.cvar, t)
+              + ex[:, None] * np.hypot(*self.cv.T)[None]).reshape(-1)
+        bc = (self.bc[None] + t[:, None, None] * self.bv[None]).reshape(-1, 2)
+        bh = np.broadcast_to(self.bh[None], (len(t),) + self.bh.shape).reshape(-1, 2)
+        bt = np.broadcast_to(self.bt[None], (len(t), len(self.bt))).reshape(-1)
+        bi = (self._inflation(self.bvar, t) + ex[:, None] * np.hypot(*self.bv.T)[None]).reshape(-1)
+        return PreparedSet(len(t), cc, cr, bc, bh, bt, bi)
+
+    def sdf(self, points: np.ndarray, t: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+        """Signed distance (P, T) from each point to the nearest obstacle, each at its
+        position at each time t (s after t0); see :meth:`prepare`. +inf: no obstacles."""
+        return self.prepare(t, extra).sdf(points)
+
+    def along(self, a: np.ndarray, b: np.ndarray, reach: float) -> "ObstacleSet":
+        """Only the obstacles that may come within ``reach`` of the segment a-b (bounding
+        circles: circle radius, box half diagonal, plus their uncertainty cap)."""
+        if not len(self):
+            return self
+        extra = self.cap if self.sigma > 0 else 0.0
+        keep_c = (segment_point_distance(a, b, self.cc) - self.cr - extra <= reach
+                  if len(self.cr) else np.zeros(0, bool))
+        keep_b = (segment_point_distance(a, b, self.bc) - np.hypot(*self.bh.T) - extra <= reach
+                  if len(self.bt) else np.zeros(0, bool))
+        return self.subset(keep_c, keep_b)
+
+    def near(self, p: np.ndarray, reach: float) -> "ObstacleSet":
+        """Only the obstacles whose surface is within ``reach`` of point p now."""
+        if not len(self):
+            return self
+        keep_c = circle_sdf(p, self.cc, self.cr)[0] <= reach if len(self.cr) else np.zeros(0, bool)
+        keep_b = (box_sdf(p, self.bc, self.bh, self.bt)[0] <= reach if len(self.bt)
+                  else np.zeros(0, bool))
+        return self.subset(keep_c, keep_b)
+
+
+# --------------------------------------------------------------------------- search space
+def square_to_disc(U: np.ndarray) -> np.ndarray:
+    """Radial stretch of the square [-1, 1]^2 onto the unit disc: u |u|_inf / |u|_2."""
+    n2 = np.hypot(U[:, 0], U[:, 1])
+    ninf = np.max(np.abs(U), axis=1)
+    scale = np.divide(ninf, n2, out=np.zeros_like(n2), where=n2 > 0.0)
+    return U * scale[:, None]
+
+
+def disc_to_square(V: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`square_to_disc` (points of the unit disc)."""
+    n2 = np.hypot(V[:, 0], V[:, 1])
+    ninf = np.max(np.abs(V), axis=1)
+    scale = np.divide(n2, ninf, out=np.zeros_like(n2), where=ninf > 0.0)
+    return np.clip(V * scale[:, None], -1.0, 1.0)
+
+
+# --------------------------------------------------------------------------- the planner
+@dataclass
+class _Escape:
+    side: int            # +1: keep the obstacle on the right (turn left), -1: the other way
+    d_hit: float         # distance to the target when the trap was detected, length unit
+    t_start: float       # sim s
+    heading: np.ndarray  # current direction of travel along the boundary (unit)
+    flipped: bool = False
+
+
+@dataclass
+class _Cycle:
+    """Everything one cycle needs, in world units."""
+
+    p: np.ndarray         # robot position (2,)
+    goal: np.ndarray      # point eq. (12) pulls to (target one step ahead, or a sub-goal)
+    step: float           # reachable step, length unit
+    dt: float
+    R: float              # robot radius
+    obs: ObstacleSet      # obstacles that matter this cycle (near the robot)
+    all_obs: ObstacleSet  # every tracked obstacle
+    fence: Any            # Bounds or None
+    t_hold: np.ndarray    # (K,) look-ahead times, s
+    clr_stay: float       # predicted clearance when standing still
+    prep_static: PreparedSet | None = None   # near fixed obstacles (one time)
+    prep_mid: PreparedSet | None = None      # near moving obstacles at dt/2
+    prep_hold: PreparedSet | None = None     # near moving obstacles at dt, 2 dt, ..., K dt
+    fence_here: float = 0.0           # robot's own clearance to the geofence now
+    goal_weight: float = 1.0          # multiplies lambda2 (escape_weight while escaping)
+    f_stay: float = math.inf          # objective of standing still (recovery must beat it)
+
+
+@register("goa")
+class GOAPlanner(Planner):
+    """The paper's planner: reachability check, then GOA over the next position (eq. 12)."""
+
+    name = "goa"
+
+    def __init__(self, settings: Any = None):
+        self.params = params_from(settings)
+        self.reset()
+
+    def reset(self) -> None:
+        self._prev_step: np.ndarray | None = None
+        self._progress: collections.deque[tuple[float, float]] = collections.deque()
+        self._escape: _Escape | None = None
+        self._last_event: dict[str, float] = {}
+        self._last_status = ""
+        self._cycle_no = 0
+
+    # ----------------------------------------------------------------- objective
+    def candidates(self, U: np.ndarray, cy: _Cycle) -> np.ndarray:
+        """GOA coordinates U (N, 2) in [-1, 1]^2 -> next positions (N, 2), length unit."""
+        if self.params.search_region == "disc":
+            return cy.p[None] + cy.step * square_to_disc(U)
+        return cy.p[None] + cy.step * U
+
+    def assess(self, C: np.ndarray, cy: _Cycle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Predicted clearances (signed distance minus the robot radius) of next positions
+        C (N, 2): during the step (the mid-step point at dt/2 and C at dt) (N,), over the
+        look-ahead (C held until K dt) (N,), and the number of look-ahead steps C stays
+        collision-free (N,) (K: all)."""
+        n = len(C)
+        M = 0.5 * (cy.p[None] + C)                                    # mid-step points
+        # fixed obstacles: one call for the mid-step points and the next positions
+        ds = cy.prep_static.sdf(np.concatenate([M, C]))[:, 0] - cy.R
+        if len(cy.prep_hold):
+            mid = np.minimum(ds[:n], cy.prep_mid.sdf(M)[:, 0] - cy.R)     # at dt/2
+            hold = np.minimum(ds[n:, None], cy.prep_hold.sdf(C) - cy.R)   # (N, K) at dt .. K dt
+        else:
+            mid, hold = ds[:n], ds[n:, None]                          # nothing moves: one time
+        K = len(cy.t_hold)
+        hit = hold < 0.0
+        if hold.shape[1] == 1:                                        # fixed: all or nothing
+            survive = np.where(hit[:, 0], 0, K)
+        else:
+            survive = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
+        return np.minimum(mid, hold[:, 0]), np.minimum(mid, hold.min(axis=1)), survive
+
+    def objective(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
+        """Eq. (12) over next positions C (N, 2), in tiers (lower is better):
+
+        - safe: clear by the margin during the step and the look-ahead: G of eq. (12);
+        - inside the margin, collision-free over the look-ahead: PENALTY (1 + intrusion
+          / margin) + G;
+        - collision-free during the step, colliding later in the look-ahead if held:
+          PENALTY (3 + 2 steps lost + overlap / radius + intrusion / margin) + G (later and
+          shallower collisions better);
+        - colliding during the step, outside the geofence, beyond the step: +inf.
+        """
+        prm = self.params
+        clr_step, clr_all, survive = self.assess(C, cy)
+        K = len(cy.t_hold)
+        g = (prm.lambda1 / np.maximum(clr_step, 1e-9)                 # (12) lambda1 / min D_GO
+             + prm.lambda2 * cy.goal_weight * np.hypot(*(C - cy.goal[None]).T))   # + lambda2 D_GT
+        margin = max(prm.safety_margin, 1e-9)
+        if clr_all.min() >= prm.safety_margin:                       # all safe (the usual case)
+            f = g
+        else:
+            intrusion = np.clip((prm.safety_margin - clr_step) / margin, 0.0, 1.0)
+            f = np.where(clr_all >= prm.safety_margin, g,
+                         PENALTY * (1.0 + np.clip((prm.safety_margin - clr_all) / margin, 0.0, 1.0)) + g)
+            depth = np.clip(-clr_all / max(cy.R, 1e-9), 0.0, 1.0)      # worst overlap, in radii
+            f = np.where(survive < K, PENALTY * (3.0 + 2.0 * (K - survive) + depth + intrusion) + g, f)
+        bad = clr_step < 0.0                                          # collision during the step
+        if cy.fence is not None and cy.fence_here < 2.0 * cy.step:   # the fence is within reach
+            fb = cy.fence
+            inside = bounds_sdf(C, fb.xmin, fb.xmax, fb.ymin, fb.ymax) - cy.R
+            bad |= inside < min(0.0, cy.fence_here)                   # out of the geofence
+        if prm.search_region != "disc":                               # (the disc map cannot exceed it)
+            bad |= np.hypot(*(C - cy.p[None]).T) > cy.step * (1.0 + 1e-9)   # beyond the step
+        return np.where(bad, np.inf, f)
+
+    # ----------------------------------------------------------------- checks
+    def straight_clear(self, p: np.ndarray, target: np.ndarray, speed: float,
+                       cy: _Cycle) -> bool:
+        """The paper's reachability check on the segment p -> target (module doc, 2)."""
+        dist = float(np.hypot(*(target - p)))
+        if dist <= 0.0:
+            return True
+        need = cy.R + self.params.safety_margin
+        h = max(min(cy.step, 0.5 * need), 1e-6)                       # sample spacing
+        m = max(1, int(math.ceil(dist / h)))
+        s = np.linspace(dist / m, dist, m)                            # arc length of samples
+        pts = p[None] + (s / dist)[:, None] * (target - p)[None]
+        tau = s / max(speed, 1e-9)                                    # when the robot is there
+        H = self.params.straight_horizon_s
+        obs = cy.all_obs.along(p, target, need + cy.all_obs.max_speed() * H)   # the whole way
+        if not len(obs):
+            return True
+        if obs.max_speed() == 0.0:                                    # all static: one call
+            return bool(obs.sdf(pts, np.zeros(1)).min() >= need)
+        width = max(cy.dt * 5.0, 0.25)                                # time bins, s
+        nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
+        edges = np.minimum(np.arange(nb + 1) * width, H)
+        for k in range(nb + 1):                                       # loop over time bins
+            if k < nb:
+                sel = (tau >= edges[k]) & (tau <= edges[k + 1]) if k else tau <= edges[1]
+                t_mid, half = 0.5 * (edges[k] + edges[k + 1]), 0.5 * (edges[k + 1] - edges[k])
+            else:
+                sel = tau > H
+                t_mid, half = H, 0.0
+            if not sel.any():
+                continue
+            d = obs.sdf(pts[sel], np.array([t_mid]), np.array([half]))   # swept within the bin
+            if d.min() < need:
+                return False
+        return True
+
+    # ----------------------------------------------------------------- helpers
+    def _event(self, now: float, odom: Odometry, kind: str, detail: str,
+               data: dict | None = None, status: str = "") -> list[Event]:
+        last = self._last_event.get(kind)
+        if (last is not None and self._last_status == status
+                and now - last < self.params.event_period_s):
+            return []
+        self._last_event[kind] = now
+        return [Event(stamp=max(now, 0.0), seq=odom.seq, kind=kind, source="planner",
+                      detail=detail, data=data or {})]
+
+    def _result(self, now: float, odom: Odometry, status: str, v: np.ndarray,
+                mode: str | None = None, events: list[Event] | None = None,
+                swarm: np.ndarray | None = None, fitness: np.ndarray | None = None,
+                chosen: np.ndarray | None = None, best: float | None = None) -> PlanResult:
+        self._last_status = status
+        cmd = VelocityCommand(stamp=max(now, 0.0), seq=odom.seq, vx=float(v[0]), vy=float(v[1]),
+                              planner=self.name, status=status)
+        dbg = PlanDebug(stamp=max(now, 0.0), seq=odom.seq, planner=self.name, mode=mode or status,
+                        swarm=[] if swarm is None else swarm.tolist(),
+                        fitness=[] if fitness is None else [float(x) for x in fitness],
+                        chosen=[] if chosen is None else [float(x) for x in chosen],
+                        best_fitness=None if best is None else float(best))
+        return PlanResult(cmd=cmd, debug=dbg, events=events or [])
+
+    def _stop(self, now: float, odom: Odometry, status: str,
+              events: list[Event] | None = None, **kw: Any) -> PlanResult:
+        self._prev_step = None
+        return self._result(now, odom, status, np.zeros(2), events=events, **kw)
+
+    def _make_cycle(self, odom: Odometry, goal: np.ndarray, obstacles: ObstacleList) -> _Cycle:
+        prm = self.params
+        p = np.array([odom.x, odom.y], float)
+        step = odom.max_speed * odom.dt * STEP_SHRINK
+        all_obs = ObstacleSet.from_message(obstacles, odom.stamp, sigma=prm.cov_sigma,
+                                           cap=prm.max_cov_inflation,
+                                           use_unconfirmed=prm.use_unconfirmed)
+        K = prm.lookahead_steps
+        t_hold = odom.dt * np.arange(1, K + 1, dtype=float)
+        # obstacles that could matter: reach the step disc over the look-ahead (feasibility),
+        # or be near enough for 1/clearance to weigh (3 sqrt(lambda1 / lambda2))
+        comfort = (3.0 * math.sqrt(prm.lambda1 / prm.lambda2) if prm.lambda2 > 0 else math.inf)
+        reach = (odom.radius + step + all_obs.max_speed() * t_hold[-1] + prm.safety_margin
+                 + (prm.max_cov_inflation if prm.cov_sigma > 0 else 0.0) + max(comfort, step))
+        cy = _Cycle(p=p, goal=goal, step=step, dt=odom.dt, R=odom.radius,
+                    obs=all_obs.near(p, reach), all_obs=all_obs, fence=odom.geofence,
+                    t_hold=t_hold, clr_stay=math.inf)
+        fixed, moving = cy.obs.split_static()
+        cy.prep_static = fixed.prepare(np.zeros(1))
+        cy.prep_mid = moving.prepare(np.array([0.5 * odom.dt]))
+        cy.prep_hold = moving.prepare(t_hold)
+        if cy.fence is not None:
+            fb = cy.fence
+            cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R
+        cy.clr_stay = float(self.assess(p[None], cy)[1][0])
+        cy.f_stay = float(self.objective(p[None], cy)[0])
+        return cy
+
+    # ----------------------------------------------------------------- local minima
+    def _update_progress(self, now: float, dist: float, odom: Odometry) -> bool:
+        """Record the distance to the target; True when trapped (too little progress)."""
+        prm = self.params
+        self._progress.append((now, dist))
+        while self._progress and now - self._progress[0][0] > prm.stall_window_s + 1e-9:
+            self._progress.popleft()
+        t0, d0 = self._progress[0]
+        if now - t0 < prm.stall_window_s - 0.5 * odom.dt:
+            return False
+        return d0 - dist < prm.stall_progress * odom.max_speed * prm.stall_window_s
+
+    def _rays(self, cy: _Cycle, start: float, side: int) -> tuple[np.ndarray, np.ndarray]:
+        """72 unit directions from angle ``start`` (rad) turning towards ``side`` (+1
+        counter-clockwise) and whether each ray of ``escape_probe`` steps is clear of every
+        obstacle (one step ahead) by the robot radius + margin: ((72, 2), (72,) bool)."""
+        prm = self.params
+        M, S = 72, 8
+        ang = start + side * np.linspace(0.0, 2.0 * math.pi, M, endpoint=False)
+        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        s = prm.escape_probe * cy.step * np.arange(1, S + 1) / S          # samples along a ray
+        pts = cy.p[None, None] + s[None, :, None] * dirs[:, None, :]      # (M, S, 2)
+        reach = s[-1] + cy.R + prm.safety_margin + cy.all_obs.max_speed() * cy.dt
+        obs = cy.all_obs.near(cy.p, reach)                                # only those rays can meet
+        if not len(obs):
+            return dirs, np.ones(M, bool)
+        d = obs.sdf(pts.reshape(-1, 2), cy.t_hold[:1])[:, 0].reshape(M, S) - cy.R
+        return dirs, (d >= prm.safety_margin).all(axis=1)
+
+    def _target_clear(self, cy: _Cycle, target: np.ndarray) -> bool:
+        to = math.atan2(target[1] - cy.p[1], target[0] - cy.p[0])
+        return bool(self._rays(cy, to, 1)[1][0])
+
+    def _follow(self, cy: _Cycle, heading: np.ndarray, side: int) -> np.ndarray:
+        """Wall following with the obstacle on the right (side +1) or left (-1): sweep
+        from the heading turned towards the obstacle, away from it, to the first clear
+        direction (the "hand on the wall" rule)."""
+        start = math.atan2(heading[1], heading[0]) - side * 0.5 * math.pi
+        dirs, clear = self._rays(cy, start, side)
+        idx = np.flatnonzero(clear)
+        return dirs[idx[0]] if len(idx) else -heading
+
+    def _start_escape(self, cy: _Cycle, target: np.ndarray, dist: float, now: float) -> _Escape:
+        """Pick the side: the tangent of the nearest obstacle closer to the target's
+        direction (tie: the one with a clear ray; then left)."""
+        h = max(1e-3, 0.05 * cy.step)
+        pts = cy.p[None] + np.array([[h, 0], [-h, 0], [0, h], [0, -h]], float)
+        d = cy.all_obs.sdf(pts, cy.t_hold[:1])[:, 0]
+        normal = np.array([d[0] - d[1], d[2] - d[3]])                 # outward (grad of clearance)
+        nn = float(np.hypot(*normal))
+        to_t = (target - cy.p) / max(dist, 1e-12)
+        normal = normal / nn if nn > 0 and np.isfinite(nn) else -to_t
+        into = -normal
+        best = None
+        for side in (1, -1):
+            heading = side * np.array([-into[1], into[0]])             # obstacle on the right (+1)
+            ok = bool(self._rays(cy, math.atan2(heading[1], heading[0]), 1)[1][0])
+            score = float(heading @ to_t) + (0.2 if ok else 0.0)
+            if best is None or score > best[0] + 1e-9:
+                best = (score, side, heading)
+        _, side, heading = best
+        return _Escape(side=side, d_hit=dist, t_start=now, heading=heading)
+
+    def _subgoal(self, cy: _Cycle) -> np.ndarray:
+        """Sub-goal of boundary following: ``escape_lookahead`` steps along the direction
+        the wall-following rule gives; that direction becomes the new heading."""
+        e = self._escape
+        assert e is not None
+        e.heading = self._follow(cy, e.heading, e.side)
+        return cy.p + self.params.escape_lookahead * cy.step * e.heading
+
+    # ----------------------------------------------------------------- the cycle
+    def plan(self, now: float, odom: Odometry, target: Target | None,
+             obstacles: ObstacleList | None) -> PlanResult:
+        prm = self.params
+        self._cycle_no += 1
+        if target is None:
+            return self._stop(now, odom, "idle")
+        p = np.array([odom.x, odom.y], float)
+        lag_t = odom.stamp - target.stamp
+        tgt_now = np.array([target.x + target.vx * lag_t, target.y + target.vy * lag_t])
+        dist = float(np.hypot(*(tgt_now - p)))
+        if dist <= target.tolerance:
+            self._escape = None
+            self._progress.clear()
+            return self._stop(now, odom, "arrived", chosen=p, mode="arrived")
+        if obstacles is None or odom.stamp - obstacles.stamp > prm.stale_after_s:
+            age = math.inf if obstacles is None else odom.stamp - obstacles.stamp
+            ev = self._event(now, odom, "stale_inputs",
+                             "no obstacle list yet" if obstacles is None else
+                             f"obstacle list {age:.3f} s older than odometry",
+                             {"age_s": age if math.isfinite(age) else -1.0,
+                              "stale_after_s": prm.stale_after_s}, status="stale")
+            self._progress.clear()
+            return self._stop(now, odom, "stale", events=ev)
+
+        # target one step ahead (moving targets), what eq. (12) pulls to
+        tgt_next = tgt_now + odom.dt * np.array([target.vx, target.vy])
+        cy = self._make_cycle(odom, tgt_next, obstacles)
+        events: list[Event] = []
+
+        # 2. reachability check: straight to the target
+        speed = min(odom.max_speed, dist / odom.dt) * STEP_SHRINK
+        u = (tgt_now - p) / dist
+        nxt = p + u * speed * odom.dt
+        if self.straight_clear(p, tgt_now, odom.max_speed, cy):
+            f_next = float(self.objective(nxt[None], cy)[0])
+            if f_next < PENALTY:                                      # next position safe too
+                self._escape = None
+                self._progress.clear()
+                self._prev_step = nxt - p
+                return self._result(now, odom, "straight", u * speed, chosen=nxt, best=f_next)
+
+        # 4. local minima: detect, follow the boundary
+        trapped = self._update_progress(now, dist, odom)
+        e = self._escape
+        if e is not None:
+            if dist < e.d_hit - 2.0 * cy.step and self._target_clear(cy, tgt_now):
+                self._escape = None                                   # past the trap, way clear
+                self._progress.clear()
+            elif now - e.t_start > prm.escape_timeout_s:
+                if not e.flipped:                                     # try the other side
+                    e.side, e.flipped, e.t_start = -e.side, True, now
+                    e.heading = -e.heading
+                    events += self._event(now, odom, "info", "escape: other side",
+                                          {"side": e.side}, status="escape_flip")
+                else:                                                 # give up, start over
+                    self._escape = None
+                    self._progress.clear()
+        elif trapped and prm.escape_enabled and len(cy.obs):
+            self._escape = self._start_escape(cy, tgt_now, dist, now)
+            events += self._event(now, odom, "info", "trapped: following the boundary",
+                                  {"side": self._escape.side, "distance": dist}, status="escape")
+        if self._escape is not None:
+            cy.goal = self._subgoal(cy)
+            cy.goal_weight = prm.escape_weight
+
+        # 3. GOA over the next position
+        rng = stream_rng(prm.seed, "planner.goa", odom.seq if odom.seq >= 0 else self._cycle_no)
+        init = None
+        if prm.warm_start:
+            seeds = [np.zeros(2)]                                     # standing still
+            to_goal = cy.goal - p
+            ng = float(np.hypot(*to_goal))
+            if ng > 0:
+                seeds.append(to_goal / ng * min(cy.step, ng))        # straight to the goal
+            if self._prev_step is not None:                           # previous choice, re-scored
+                seeds.append(self._prev_step)
+            D = np.array(seeds) / cy.step
+            n = np.maximum(np.hypot(D[:, 0], D[:, 1]), 1.0)
+            D = D / n[:, None]
+            init = disc_to_square(D) if prm.search_region == "disc" else D
+        res = goa.goa_minimise(lambda U: self.objective(self.candidates(U, cy), cy),
+                               -np.ones(2), np.ones(2), n_agents=prm.swarm_size,
+                               iterations=prm.iterations, rng=rng, variant=prm.goa_variant,
+                               init=init, c_max=prm.c_max, c_min=prm.c_min)
+        chosen = self.candidates(res.best_x[None], cy)[0]
+        swarm = self.candidates(res.positions, cy) if prm.debug_swarm else None
+        fit = res.fitness if prm.debug_swarm else None
+        mode = "escape" if self._escape is not None else "optimised"
+        if not np.isfinite(res.best_f):
+            return self._blocked(now, odom, events, swarm, fit, "no collision-free candidate")
+        if res.best_f >= PENALTY:                                     # recovery tiers
+            f_best = float(self.objective(chosen[None], cy)[0])
+            if not f_best < cy.f_stay - 1e-9 or not np.hypot(*(chosen - p)) > 1e-9:
+                return self._blocked(now, odom, events, swarm, fit,
+                                     "no candidate keeps the safety margin")
+            mode = "recovery"
+        v = (chosen - p) / odom.dt
+        speed_v = float(np.hypot(*v))
+        if speed_v > odom.max_speed:                                  # cap (never expected)
+            v *= odom.max_speed / speed_v
+        self._prev_step = chosen - p
+        return self._result(now, odom, "optimised", v, mode=mode, events=events, swarm=swarm,
+                            fitness=fit, chosen=chosen, best=res.best_f)
+
+    def _blocked(self, now: float, odom: Odometry, events: list[Event], swarm, fit,
+                 why: str) -> PlanResult:
+        events = events + self._event(now, odom, "blocked", why, {"x": odom.x, "y": odom.y},
+                                      status="blocked")
+        self._progress.clear()
+        return self._stop(now, odom, "blocked", events=events, swarm=swarm, fitness=fit,
+                          chosen=np.array([odom.x, odom.y]))

@@ -1,0 +1,244 @@
+"""Planner shell: odometry, target and tracked obstacles in; velocity command, plan debug
+and events out. Never reads the world truth.
+
+    goanav run planner --seed 3
+    goanav run planner --set planner=goa --set swarm_size=50 --set iterations=20
+
+Subscribes ``goanav/clock``, ``goanav/<robot>/odom``, ``.../target``, ``.../obstacles``;
+publishes ``.../cmd`` (seq = the odometry's seq), ``.../plan_debug`` and ``.../events``.
+
+Lockstep (``clock.mode == "lockstep"``): plans exactly once per step k, when it holds
+odom(k) and obstacles(k) (and a target); a repeated odom(k) after cmd(k) re-sends the
+same cmd(k) unchanged (start-up: the world repeats step 0 until a command arrives); if
+obstacles(k) have not come ``lockstep_wait_s`` wall seconds after odom(k), it sends a zero
+``stale`` cmd(k) so the world is not kept waiting. Realtime (or before any clock): plans on
+every new odometry with the newest obstacle list; with no obstacle list for
+``stale_after_s`` wall seconds it sends zero commands from ``tick``. Messages whose seq is
+not newer than the last handled are ignored (counted). A clock whose seq goes back (a new
+episode) resets the planner. The wall time of each plan (``time.perf_counter`` here, not in
+the core) goes into ``cmd.plan_ms`` and ``plan_debug.plan_ms``.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any, Callable, ClassVar
+
+from pydantic import Field
+
+from shared.bus import Bus, ZenohBus
+from shared.log import RateLimitedLog, setup_logging
+from shared.messages import (Clock, Event, ObstacleList, Odometry, PlanDebug, Target,
+                             VelocityCommand)
+from shared.node import install_stop_signals, run_node
+from shared.settings import ServiceSettings
+from shared.topics import CLOCK, CMD, EVENTS, OBSTACLES, ODOM, PLAN_DEBUG, TARGET
+from shared.zconfig import build_config
+
+from .base import Planner, PlannerParams, PlanResult, make_planner
+
+log = logging.getLogger("goanav.planner")
+
+
+class Settings(ServiceSettings, PlannerParams):
+    """Settings of the planner service: the planner parameters (services.planner.base.
+    PlannerParams, units in their descriptions) plus these."""
+
+    service: ClassVar[str] = "planner"
+
+    planner: str = Field("goa", description="logical name of the planner plug-in (goa, ...)")
+    lockstep_wait_s: float = Field(2.0, gt=0.0, description="lockstep: wall s to wait for obstacles(k) "
+                                                            "after odom(k) before a zero 'stale' cmd(k)")
+    tick_period_s: float = Field(0.05, gt=0.0, description="wall s between two ticks (staleness checks)")
+
+
+class PlannerNode:
+    """The planner on a Bus. ``clock`` is the wall clock used for waits (s)."""
+
+    def __init__(self, bus: Bus, settings: Settings, planner: Planner | None = None,
+                 clock: Callable[[], float] = time.monotonic):
+        self.bus, self.s = bus, settings
+        self.planner = planner or make_planner(settings.planner, settings)
+        self.name = settings.planner
+        self._clock = clock
+        self._rl = RateLimitedLog(log)
+        self.mode: str | None = None
+        self.target: Target | None = None
+        self.pending_odom: dict[int, tuple[Odometry, float]] = {}
+        self.pending_obs: dict[int, ObstacleList] = {}
+        self.latest_obs: ObstacleList | None = None
+        self.latest_obs_wall: float | None = None
+        self.last_odom: Odometry | None = None
+        self.last_odom_seq = -1
+        self.last_obs_seq = -1
+        self.last_clock_seq = -1
+        self.last_planned = -1
+        self.last_cmd: VelocityCommand | None = None
+        self._moving_since_fresh = False
+        self._last_stale_wall: float | None = None
+        self.counts = {"planned": 0, "duplicates": 0, "stale_zero": 0, "resends": 0,
+                       "errors": 0, "resets": 0}
+        self.subs = [bus.subscribe(CLOCK, self.on_clock, depth=16),
+                     bus.subscribe(ODOM, self.on_odom, depth=16),
+                     bus.subscribe(TARGET, self.on_target, depth=4),
+                     bus.subscribe(OBSTACLES, self.on_obstacles, depth=16)]
+        self.cmd_pub = bus.publisher(CMD)
+        self.debug_pub = bus.publisher(PLAN_DEBUG)
+        self.event_pub = bus.publisher(EVENTS)
+
+    # ------------------------------------------------------------------ handlers
+    @property
+    def lockstep(self) -> bool:
+        return self.mode == "lockstep"
+
+    def on_clock(self, msg: Clock) -> None:
+        if msg.seq >= 0 and 0 <= msg.seq < self.last_clock_seq:       # time went back: new episode
+            self.reset()
+        self.mode = msg.mode
+        self.last_clock_seq = max(self.last_clock_seq, msg.seq)
+
+    def reset(self) -> None:
+        self.planner.reset()
+        self.pending_odom.clear()
+        self.pending_obs.clear()
+        self.latest_obs = None
+        self.last_odom = None
+        self.last_odom_seq = self.last_obs_seq = self.last_clock_seq = self.last_planned = -1
+        self.last_cmd = None
+        self.counts["resets"] += 1
+
+    def on_target(self, msg: Target) -> None:
+        self.target = msg
+        if self.lockstep:
+            self._plan_ready()
+
+    def on_obstacles(self, msg: ObstacleList) -> None:
+        if msg.seq >= 0 and msg.seq <= self.last_obs_seq:
+            self.counts["duplicates"] += 1
+            return
+        self.last_obs_seq = max(self.last_obs_seq, msg.seq)
+        self.latest_obs, self.latest_obs_wall = msg, self._clock()
+        if self.lockstep and msg.seq >= 0:
+            self.pending_obs[msg.seq] = msg
+            self._plan_ready()
+
+    def on_odom(self, msg: Odometry) -> None:
+        if msg.seq >= 0 and msg.seq <= self.last_odom_seq:
+            self.counts["duplicates"] += 1
+            if (msg.seq == self.last_planned and self.last_cmd is not None
+                    and self.last_cmd.seq == msg.seq):
+                self.cmd_pub.put(self.last_cmd)                       # the world repeats a step
+                self.counts["resends"] += 1
+            return
+        self.last_odom_seq = max(self.last_odom_seq, msg.seq)
+        self.last_odom = msg
+        if self.lockstep and msg.seq >= 0:
+            self.pending_odom[msg.seq] = (msg, self._clock())
+            self._plan_ready()
+        else:
+            self._plan(msg, self.latest_obs)
+
+    # ------------------------------------------------------------------ planning
+    def _plan_ready(self) -> None:
+        """Lockstep: plan every step k that has odom(k) and obstacles(k), oldest first."""
+        if self.target is None:
+            return
+        for k in sorted(self.pending_odom):
+            if k <= self.last_planned:
+                continue
+            if k in self.pending_obs:
+                odom, _ = self.pending_odom[k]
+                self._plan(odom, self.pending_obs[k])
+        self._drop_old()
+
+    def _drop_old(self) -> None:
+        for d in (self.pending_odom, self.pending_obs):
+            for k in [k for k in d if k <= self.last_planned]:
+                del d[k]
+
+    def _plan(self, odom: Odometry, obstacles: ObstacleList | None) -> None:
+        t0 = time.perf_counter()
+        try:
+            res = self.planner.plan(odom.stamp, odom, self.target, obstacles)
+        except Exception as exc:   # a planner bug must not leave the robot moving
+            self.counts["errors"] += 1
+            self._rl.warning("plan", "planner %s raised %s: %s", self.name, type(exc).__name__, exc)
+            res = PlanResult(
+                cmd=VelocityCommand(stamp=odom.stamp, seq=odom.seq, vx=0.0, vy=0.0,
+                                    planner=self.name, status="blocked"),
+                debug=PlanDebug(stamp=odom.stamp, seq=odom.seq, planner=self.name, mode="error"),
+                events=[Event(stamp=odom.stamp, seq=odom.seq, kind="error", source="planner",
+                              detail=f"{type(exc).__name__}: {exc}")])
+        ms = (time.perf_counter() - t0) * 1e3
+        cmd = res.cmd.model_copy(update={"plan_ms": ms, "seq": odom.seq, "planner": self.name})
+        dbg = res.debug.model_copy(update={"plan_ms": ms, "seq": odom.seq})
+        self.cmd_pub.put(cmd)
+        self.debug_pub.put(dbg)
+        for ev in res.events:
+            self.event_pub.put(ev)
+        self.last_cmd = cmd
+        self.last_planned = max(self.last_planned, odom.seq)
+        self.counts["planned"] += 1
+        self._moving_since_fresh = cmd.vx != 0.0 or cmd.vy != 0.0
+
+    def _zero(self, odom: Odometry, detail: str, now: float) -> None:
+        """A zero 'stale' command for odom's step, and a rate-limited event."""
+        cmd = VelocityCommand(stamp=odom.stamp, seq=odom.seq, vx=0.0, vy=0.0,
+                              planner=self.name, status="stale")
+        self.cmd_pub.put(cmd)
+        self.last_cmd = cmd
+        self.counts["stale_zero"] += 1
+        if self._last_stale_wall is None or now - self._last_stale_wall >= self.s.event_period_s:
+            self._last_stale_wall = now
+            self.event_pub.put(Event(stamp=odom.stamp, seq=odom.seq, kind="stale_inputs",
+                                     source="planner", detail=detail))
+
+    def tick(self, now_s: float) -> None:
+        """Called by run_node with the wall clock, s."""
+        if self.lockstep:
+            for k in sorted(self.pending_odom):
+                odom, since = self.pending_odom[k]
+                if k > self.last_planned and now_s - since > self.s.lockstep_wait_s:
+                    self._zero(odom, f"no obstacles for step {k} after {self.s.lockstep_wait_s} s",
+                               now_s)
+                    self.last_planned = k
+            self._drop_old()
+            return
+        if self.last_odom is None:
+            return
+        fresh = (self.latest_obs_wall is not None
+                 and now_s - self.latest_obs_wall <= self.s.stale_after_s)
+        if not fresh and self._moving_since_fresh:
+            self._zero(self.last_odom, "no obstacle list for "
+                       f"{self.s.stale_after_s} s (wall)", now_s)
+            self._moving_since_fresh = False
+
+    def status(self) -> dict[str, Any]:
+        return {"mode": self.mode, "last_planned": self.last_planned, **self.counts}
+
+
+def main(settings: Settings, stop: threading.Event | None = None) -> int:
+    """Run the planner service until ``stop`` is set (or SIGINT / SIGTERM). Returns 0
+    after a clean stop, 2 for an unknown planner, 1 when Zenoh cannot be opened."""
+    slog = setup_logging("planner", settings.log_level)
+    try:
+        planner = make_planner(settings.planner, settings)
+    except (KeyError, ValueError) as exc:
+        slog.error("%s", exc)
+        return 2
+    stop = stop or threading.Event()
+    install_stop_signals(stop)
+    try:
+        bus = ZenohBus(build_config(settings.zenoh), robot=settings.robot, name="planner")
+    except Exception as exc:  # zenoh raises its own error type
+        slog.error("cannot open the zenoh session (%s): %s", settings.zenoh.connect, exc)
+        return 1
+    with bus:
+        node = PlannerNode(bus, settings, planner)
+        slog.info("planner %s: N=%d, %d iterations, lambda1=%g, lambda2=%g, margin=%g, seed=%d",
+                  settings.planner, settings.swarm_size, settings.iterations, settings.lambda1,
+                  settings.lambda2, settings.safety_margin, settings.seed)
+        run_node(bus, node, stop, tick_period=settings.tick_period_s)
+        slog.info("planner stopped: %s", node.status())
+    return 0

@@ -1,0 +1,218 @@
+"""Planner benchmark: wall time of one planning cycle (N = 100 grasshoppers, 30 tracked
+obstacles, GOA mode), and planning quality on simulated episodes (tests/planner/sim.py:
+a holonomic robot integrating its own commands, perfect tracking within 25 cm) for the
+choices documented in docs/planner.md. Figures only, no assertions.
+
+    python -m tests.bench --only planner [--quick]
+    python -m tests.bench.bench_planner --sweep variant|lambda|iterations|lookahead|escape [--seeds 20]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+import numpy as np
+
+from services.planner.base import PlannerParams
+from services.planner.core import GOAPlanner
+from shared import messages as m
+from tests.planner import sim
+
+from .stats import summary
+
+B = m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)
+SENSE_RANGE = 25.0   # cm, the scenarios' laser range
+
+
+def _cycle_scene(seed: int) -> tuple[list[sim.Obs], np.ndarray]:
+    """30 obstacles (10 moving) around the robot, one of them on the way to the target."""
+    rng = np.random.default_rng(seed)
+    obs = [sim.Obs("circle", 58.0, 50.0, radius=4.0)]            # in the way: GOA runs
+    while len(obs) < 30:
+        x, y = rng.uniform(30, 70, 2)
+        if np.hypot(x - 50, y - 50) < 7:
+            continue
+        v = rng.uniform(-2.5, 2.5, 2) if len(obs) > 20 else np.zeros(2)
+        if rng.uniform() < 0.5:
+            obs.append(sim.Obs("circle", x, y, radius=float(rng.uniform(1.5, 3.25)), vx=v[0], vy=v[1]))
+        else:
+            obs.append(sim.Obs("box", x, y, length=float(rng.uniform(3, 7)), width=float(rng.uniform(2, 3.5)),
+                               theta=float(rng.uniform(0, np.pi)), vx=v[0], vy=v[1]))
+    return obs, np.array([50.0, 50.0])
+
+
+def time_cycles(n: int, params: PlannerParams | None = None) -> dict[str, Any]:
+    """p50 / p99 of plan() (the shell measures the same span), 30 tracked obstacles."""
+    params = params or PlannerParams()
+    pl = GOAPlanner(params)
+    samples: dict[str, list[float]] = {"optimised": [], "straight": [], "other": []}
+    escape: list[float] = []
+    tgt = m.Target(stamp=0.0, x=90.0, y=50.0, tolerance=2.0)
+    scenes = [_cycle_scene(s) for s in range(8)]
+    clock = time.perf_counter
+    for i in range(n + 20):
+        obs, p = scenes[i % len(scenes)]
+        p = p + np.random.default_rng(i).uniform(-0.5, 0.5, 2)
+        ol = sim.obstacle_list(obs, i, 0.1 * i)
+        od = sim.odom(p, i, 0.1 * i, B)
+        pl.reset()                        # a fresh cycle (no trap detected yet)
+        t0 = clock()
+        res = pl.plan(0.1 * i, od, tgt, ol)
+        dt = clock() - t0
+        if i >= 20:
+            samples.get(res.cmd.status, samples["other"]).append(dt)
+    # cycles in boundary-following mode (a trap detected: ray casting on top of GOA)
+    pe = GOAPlanner(params)
+    obs, p = scenes[0]
+    for i in range(n // 2 + 40):
+        res = pe.plan(0.1 * i, sim.odom(p, i, 0.1 * i, B), tgt, sim.obstacle_list(obs, i, 0.1 * i))
+        if pe._escape is not None and res.debug.mode == "escape":
+            t0 = clock()
+            pe.plan(0.1 * i + 0.05, sim.odom(p, i, 0.1 * i + 0.05, B), tgt,
+                    sim.obstacle_list(obs, i, 0.1 * i + 0.05))
+            escape.append(clock() - t0)
+    # the straight case: nothing on the way
+    pl2 = GOAPlanner(params)
+    straight = []
+    obs = [o for o in scenes[0][0][1:] if abs(o.y - 50) > 10]
+    for i in range(max(50, n // 4)):
+        ol = sim.obstacle_list(obs, i, 0.1 * i)
+        t0 = clock()
+        res = pl2.plan(0.1 * i, sim.odom((30.0, 50.0), i, 0.1 * i, B), tgt, ol)
+        straight.append(clock() - t0)
+    return {"cycle_goa_30obs_ms": summary(samples["optimised"], "ms"),
+            "cycle_straight_ms": summary(straight, "ms"),
+            "cycle_escape_ms": summary(escape, "ms"),
+            "goa_share": len(samples["optimised"]) / max(1, n)}
+
+
+def episodes(params: dict, seeds, n_moving: int = 0, kind: str = "field",
+             steps: int = 1500) -> dict[str, Any]:
+    """Success / collision counts, median path length (cm) and arrival time (s) of the
+    successful runs, median cycle time, over random fields (30 obstacles, n_moving of them
+    moving) or a trap layout (kind = wall / u / gap)."""
+    rows = []
+    for seed in seeds:
+        if kind == "field":
+            obs, start, goal = sim.random_field(seed, 30 - n_moving, n_moving), (5.0, 5.0), (95.0, 95.0)
+        else:
+            obs, start, goal = sim.trap(kind)
+        pl = GOAPlanner(PlannerParams(**{"seed": seed, **params}))
+        ep = sim.run(pl, obs, start, goal, bounds=B, steps=steps, timer=time.perf_counter,
+                     sense_range=SENSE_RANGE)
+        rows.append((ep.success, ep.collision, ep.path_length, ep.steps * sim.DT,
+                     float(np.median(ep.plan_ms)) if ep.plan_ms else float("nan"),
+                     ep.min_clearance))
+    r = np.array(rows, float)
+    ok = r[:, 0] > 0
+    return {"runs": len(r), "success": int(ok.sum()), "collisions": int(r[:, 1].sum()),
+            "path_cm": float(np.median(r[ok, 2])) if ok.any() else float("nan"),
+            "arrival_s": float(np.median(r[ok, 3])) if ok.any() else float("nan"),
+            "cycle_p50_ms": float(np.nanmedian(r[:, 4])),
+            "min_clearance_cm": float(r[:, 5].min())}
+
+
+def recorded_cycles(n_fields: int, steps: int = 600) -> list[tuple]:
+    """GOA-mode planning problems met on episodes (mixed fields): (planner, odom, target,
+    obstacles) to re-solve offline."""
+    cycles: list[tuple] = []
+    for seed in range(n_fields):
+        obs = sim.random_field(seed, 15, 15)
+        pl = GOAPlanner(PlannerParams(seed=seed))
+        orig = pl.plan
+
+        def plan(t, od, tg, ol, orig=orig, pl=pl):
+            r = orig(t, od, tg, ol)
+            if r.debug.mode == "optimised":
+                cycles.append((pl, od, tg, ol))
+            return r
+
+        pl.plan = plan
+        sim.run(pl, obs, (5.0, 5.0), (95.0, 95.0), bounds=B, steps=steps, sense_range=SENSE_RANGE)
+    return cycles
+
+
+def objective_gap(n: int, iterations=(0, 5, 10, 20), variants=("paper", "reference"),
+                  grid: int = 161) -> dict[str, Any]:
+    """How well GOA solves the planner's problem (eq. 12 over the step disc): on n
+    recorded cycles, the relative gap of GOA's best to the best of a grid x grid search
+    over the same square, for each variant and iteration count (negative: GOA better)."""
+    from services.planner import goa
+    from shared.seeding import stream_rng
+
+    cycles = recorded_cycles(6)
+    pick = np.random.default_rng(0).choice(len(cycles), min(n, len(cycles)), replace=False)
+    g = np.linspace(-1.0, 1.0, grid)
+    G = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    gaps = {(v, k): [] for v in variants for k in iterations}
+    for i in pick:
+        pl, od, tg, ol = cycles[i]
+        cy = pl._make_cycle(od, np.array([tg.x, tg.y]), ol)
+        f = lambda U: pl.objective(pl.candidates(U, cy), cy)
+        opt = float(f(G).min())
+        for v in variants:
+            for k in iterations:
+                r = goa.goa_minimise(f, -np.ones(2), np.ones(2), 100, k, variant=v,
+                                     rng=stream_rng(1, "bench.gap", int(i)), init=np.zeros((1, 2)))
+                gaps[(v, k)].append((r.best_f - opt) / max(abs(opt), 1e-12))
+    out: dict[str, Any] = {"cycles": len(pick), "grid_points": grid * grid}
+    for (v, k), x in gaps.items():
+        x = np.asarray(x)
+        out[f"{v}_it{k}"] = {"median_rel_gap": float(np.median(x)),
+                             "p90_rel_gap": float(np.percentile(x, 90)),
+                             "beats_grid_pct": float(100 * np.mean(x <= 0.0))}
+    return out
+
+
+SWEEPS: dict[str, list[dict]] = {
+    "variant": [{"goa_variant": "paper"}, {"goa_variant": "reference"}],
+    "lambda": [{"lambda1": l1, "lambda2": 0.1} for l1 in (1.0, 0.3, 0.1, 0.03)]
+              + [{"lambda1": 1.0, "lambda2": 0.01}, {"lambda1": 0.1, "lambda2": 0.001}],
+    "iterations": [{"iterations": k} for k in (0, 5, 10, 20, 40)],
+    "lookahead": [{"lookahead_steps": k} for k in (1, 5, 10, 20)],
+    "escape": [{"escape_enabled": True}, {"escape_enabled": False}],
+    "region": [{"search_region": "disc"}, {"search_region": "box"}],
+}
+
+
+def sweep(name: str, seeds: int) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for params in SWEEPS[name]:
+        key = ",".join(f"{k}={v}" for k, v in params.items())
+        out[key] = {
+            "static30": episodes(params, range(seeds), 0),
+            "mixed15_15": episodes(params, range(seeds), 15),
+            **{f"trap_{k}": episodes(params, range(1), kind=k, steps=1500)
+               for k in ("wall", "u", "gap")},
+        }
+    return out
+
+
+def run(quick: bool) -> dict:
+    figures: dict[str, Any] = time_cycles(100 if quick else 1000)
+    seeds = range(2 if quick else 10)
+    figures["episodes_default"] = {"static30": episodes({}, seeds, 0),
+                                   "mixed15_15": episodes({}, seeds, 15)}
+    figures["objective_gap"] = objective_gap(20 if quick else 150,
+                                             (0, 5) if quick else (0, 5, 10, 20))
+    if not quick:
+        figures["episodes_reference_variant"] = {
+            "static30": episodes({"goa_variant": "reference"}, seeds, 0),
+            "mixed15_15": episodes({"goa_variant": "reference"}, seeds, 15)}
+    return figures
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description="planner measurements behind docs/planner.md")
+    ap.add_argument("--sweep", choices=sorted(SWEEPS) + ["gap"], help="one parameter sweep "
+                    "(gap: GOA vs a grid search on recorded planning problems)")
+    ap.add_argument("--seeds", type=int, default=20, help="random fields per configuration")
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args()
+    if a.sweep == "gap":
+        res = objective_gap(150, (0, 5, 10, 20))
+    else:
+        res = sweep(a.sweep, a.seeds) if a.sweep else run(a.quick)
+    print(json.dumps(res, indent=1, default=float))
