@@ -68,44 +68,54 @@ class PlannerParams(BaseModel):
 
     seed: int = Field(0, description="run seed; each cycle draws from stream_rng(seed, 'planner.goa', seq)")
     # --- GOA (the paper, Table 1)
-    swarm_size: int = Field(100, ge=2, le=10_000, description="grasshoppers N per cycle (Table 1: 100)")
-    iterations: int = Field(5, ge=0, le=10_000, description="GOA position updates per control cycle")
+    swarm_size: int = Field(100, ge=2, le=10_000,
+                            description="grasshoppers N per cycle (Table 1: 100)")
+    iterations: int = Field(5, ge=0, le=10_000,
+                            description="GOA position updates per control cycle")
     goa_variant: Literal["reference", "paper"] = Field(
         "paper", description="GOA variant (services.planner.goa): distance map and c_min")
     c_max: float = Field(1.0, gt=0.0, description="c_max of eq. (8) (Table 1: 1)")
-    c_min: float | None = Field(None, gt=0.0, description="c_min of eq. (8); None: the variant's (paper 1e-5)")
-    lambda1: float = Field(0.1, ge=0.0, description="weight of 1 / clearance in eq. (12), length unit")
-    lambda2: float = Field(0.1, ge=0.0, description="weight of the distance to the target in eq. (12), 1/length unit")
+    c_min: float | None = Field(None, gt=0.0,
+                                description="c_min of eq. (8); None: the variant's (paper 1e-5)")
+    lambda1: float = Field(0.1, ge=0.0,
+                           description="weight of 1 / clearance in eq. (12), length unit")
+    lambda2: float = Field(0.1, ge=0.0, description="weight of the distance to the target "
+                                                    "in eq. (12), 1/length unit")
     search_region: Literal["disc", "box"] = Field(
-        "disc", description="candidates: the disc of radius max_speed*dt (square mapped onto it) "
-                            "or the square around the robot with corners beyond the step excluded")
-    warm_start: bool = Field(True, description="seed the swarm with the previous step (re-scored), "
-                                                "the straight step and standing still")
+        "disc", description="candidates: the disc of radius max_speed*dt (square mapped onto "
+                            "it) or the square around the robot, corners beyond the step excluded")
+    warm_start: bool = Field(True, description="seed the swarm with the previous step "
+                                               "(re-scored), the straight step and standing still")
     # --- safety
-    safety_margin: float = Field(0.5, ge=0.0, description="extra clearance kept beyond the robot radius, length unit")
-    lookahead_steps: int = Field(10, ge=1, le=200, description="control periods over which a candidate "
-                                                              "must stay clear of predicted obstacles")
-    straight_horizon_s: float = Field(3.0, ge=0.0, description="how far ahead (s) moving obstacles are "
-                                                               "predicted along the straight path")
-    cov_sigma: float = Field(0.0, ge=0.0, description="inflate obstacles by this many standard deviations "
-                                                     "of their position (and velocity x time) covariance")
+    safety_margin: float = Field(0.5, ge=0.0, description="extra clearance kept beyond the "
+                                                          "robot radius, length unit")
+    lookahead_steps: int = Field(10, ge=1, le=200, description="control periods over which a "
+                                 "candidate must stay clear of predicted obstacles")
+    straight_horizon_s: float = Field(3.0, ge=0.0, description="how far ahead (s) moving "
+                                      "obstacles are predicted along the straight path")
+    cov_sigma: float = Field(0.0, ge=0.0, description="inflate obstacles by this many standard "
+                             "deviations of their position (and velocity x time) covariance")
     max_cov_inflation: float = Field(2.0, ge=0.0, description="cap of that inflation, length unit")
     use_unconfirmed: bool = Field(True, description="also avoid tracks not yet confirmed")
     # --- inputs
-    stale_after_s: float = Field(0.5, gt=0.0, description="obstacles older than this (sim s, vs odom) "
-                                                          "stop the robot")
-    event_period_s: float = Field(2.0, ge=0.0, description="minimum sim time between two events of the same kind")
+    stale_after_s: float = Field(0.5, gt=0.0, description="obstacles older than this (sim s, "
+                                                          "vs odom) stop the robot")
+    event_period_s: float = Field(2.0, ge=0.0, description="minimum sim time between two "
+                                                           "events of the same kind, s")
     # --- local minima
     escape_enabled: bool = Field(True, description="detect lack of progress and follow the boundary")
-    stall_window_s: float = Field(3.0, gt=0.0, description="progress window for detecting a trap, sim s")
-    stall_progress: float = Field(0.1, ge=0.0, le=1.0, description="trap if the distance to the target fell by less "
-                                                                  "than this fraction of max_speed * window")
-    escape_timeout_s: float = Field(20.0, gt=0.0, description="boundary following on one side for at most this long, sim s")
-    escape_lookahead: float = Field(4.0, gt=0.0, description="sub-goal distance along the escape direction, "
-                                                             "in steps of max_speed*dt")
-    escape_probe: float = Field(8.0, gt=0.0, description="length of the rays that must be clear for an escape "
-                                                         "direction, in steps of max_speed*dt")
-    escape_weight: float = Field(10.0, gt=0.0, description="multiplies lambda2 while following a boundary")
+    stall_window_s: float = Field(3.0, gt=0.0, description="progress window for detecting a "
+                                                           "trap, sim s")
+    stall_progress: float = Field(0.1, ge=0.0, le=1.0, description="trap if the distance to the "
+                                  "target fell by less than this fraction of max_speed * window")
+    escape_timeout_s: float = Field(20.0, gt=0.0, description="boundary following on one side "
+                                                              "for at most this long, sim s")
+    escape_lookahead: float = Field(4.0, gt=0.0, description="sub-goal distance along the escape "
+                                    "direction, in steps of max_speed*dt")
+    escape_probe: float = Field(8.0, gt=0.0, description="length of the rays that must be clear "
+                                "for an escape direction, in steps of max_speed*dt")
+    escape_weight: float = Field(10.0, gt=0.0, description="multiplies lambda2 while following "
+                                                           "a boundary")
     debug_swarm: bool = Field(True, description="send the swarm in plan_debug")
 
 

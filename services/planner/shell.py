@@ -40,6 +40,8 @@ from .base import Planner, PlannerParams, PlanResult, make_planner
 
 log = logging.getLogger("goanav.planner")
 
+MAX_PENDING = 64   # lockstep: steps kept waiting for their other half
+
 
 class Settings(ServiceSettings, PlannerParams):
     """Settings of the planner service: the planner parameters (services.planner.base.
@@ -67,6 +69,7 @@ class PlannerNode:
         self.target: Target | None = None
         self.pending_odom: dict[int, tuple[Odometry, float]] = {}
         self.pending_obs: dict[int, ObstacleList] = {}
+        self.pending_target: dict[int, Target] = {}
         self.latest_obs: ObstacleList | None = None
         self.latest_obs_wall: float | None = None
         self.last_odom: Odometry | None = None
@@ -95,13 +98,24 @@ class PlannerNode:
     def on_clock(self, msg: Clock) -> None:
         if msg.seq >= 0 and 0 <= msg.seq < self.last_clock_seq:       # time went back: new episode
             self.reset()
+        first = self.mode is None
         self.mode = msg.mode
         self.last_clock_seq = max(self.last_clock_seq, msg.seq)
+        if first and self.pending_odom:
+            # odometry that came before the first clock waited for the mode
+            if self.lockstep:
+                self._plan_ready()
+            else:
+                k = max(self.pending_odom)
+                odom, _ = self.pending_odom.pop(k)
+                self.pending_odom.clear()
+                self._plan(odom, self.latest_obs)
 
     def reset(self) -> None:
         self.planner.reset()
         self.pending_odom.clear()
         self.pending_obs.clear()
+        self.pending_target.clear()
         self.latest_obs = None
         self.last_odom = None
         self.last_odom_seq = self.last_obs_seq = self.last_clock_seq = self.last_planned = -1
@@ -110,6 +124,9 @@ class PlannerNode:
 
     def on_target(self, msg: Target) -> None:
         self.target = msg
+        if msg.seq >= 0:
+            self.pending_target[msg.seq] = msg
+            self._trim(self.pending_target)
         if self.lockstep:
             self._plan_ready()
 
@@ -119,9 +136,13 @@ class PlannerNode:
             return
         self.last_obs_seq = max(self.last_obs_seq, msg.seq)
         self.latest_obs, self.latest_obs_wall = msg, self._clock()
-        if self.lockstep and msg.seq >= 0:
+        if msg.seq >= 0:
+            # kept whatever the mode: the first clock may come after the first obstacles
             self.pending_obs[msg.seq] = msg
+            self._trim(self.pending_obs)
+        if self.lockstep and msg.seq >= 0:
             self._plan_ready()
+            self._drop_old()
 
     def on_odom(self, msg: Odometry) -> None:
         if msg.seq >= 0 and msg.seq <= self.last_odom_seq:
@@ -133,7 +154,11 @@ class PlannerNode:
             return
         self.last_odom_seq = max(self.last_odom_seq, msg.seq)
         self.last_odom = msg
-        if self.lockstep and msg.seq >= 0:
+        if self.mode is None and msg.seq >= 0:
+            # no clock yet: the mode decides how to plan, so wait for it
+            self.pending_odom[msg.seq] = (msg, self._clock())
+            self._trim(self.pending_odom)
+        elif self.lockstep and msg.seq >= 0:
             self.pending_odom[msg.seq] = (msg, self._clock())
             self._plan_ready()
         else:
@@ -147,20 +172,33 @@ class PlannerNode:
         for k in sorted(self.pending_odom):
             if k <= self.last_planned:
                 continue
-            if k in self.pending_obs:
+            # the target of the same step (a moving target), unless the target publisher
+            # does not number its messages (seq -1: then the newest target)
+            target = self.pending_target.get(k) if self.target.seq >= 0 else self.target
+            if k in self.pending_obs and target is not None:
                 odom, _ = self.pending_odom[k]
-                self._plan(odom, self.pending_obs[k])
+                self._plan(odom, self.pending_obs[k], target)
         self._drop_old()
 
-    def _drop_old(self) -> None:
-        for d in (self.pending_odom, self.pending_obs):
-            for k in [k for k in d if k <= self.last_planned]:
+    @staticmethod
+    def _trim(d: dict, keep: int = 256) -> None:
+        """Bound a pending dict: drop the oldest steps beyond ``keep``."""
+        if len(d) > keep:
+            for k in sorted(d)[: len(d) - keep]:
                 del d[k]
 
-    def _plan(self, odom: Odometry, obstacles: ObstacleList | None) -> None:
+    def _drop_old(self) -> None:
+        for d in (self.pending_odom, self.pending_obs, self.pending_target):
+            for k in [k for k in d if k <= self.last_planned]:
+                del d[k]
+            for k in sorted(d)[:-MAX_PENDING]:                        # bounded memory
+                del d[k]
+
+    def _plan(self, odom: Odometry, obstacles: ObstacleList | None,
+              target: Target | None = None) -> None:
         t0 = time.perf_counter()
         try:
-            res = self.planner.plan(odom.stamp, odom, self.target, obstacles)
+            res = self.planner.plan(odom.stamp, odom, target or self.target, obstacles)
         except Exception as exc:   # a planner bug must not leave the robot moving
             self.counts["errors"] += 1
             self._rl.warning("plan", "planner %s raised %s: %s", self.name, type(exc).__name__, exc)

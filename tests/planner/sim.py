@@ -150,7 +150,8 @@ def trap(kind: str) -> tuple[list[Obs], tuple[float, float], tuple[float, float]
     """Local-minimum layouts for the paper's objective: (obstacles, start, goal).
 
     ``wall``: a 40 cm wall across the straight line; ``u``: a U open towards the robot
-    (30 cm wide, 15 cm deep); ``gap``: two discs leaving a gap narrower than the robot.
+    (30 cm wide, 15 cm deep); ``gap``: two overlapping discs across the way (the gap
+    between them is closed: a blob wider than either).
     """
     if kind == "wall":
         return [Obs("box", 50.0, 50.0, length=40.0, width=2.0)], (50.0, 20.0), (50.0, 80.0)

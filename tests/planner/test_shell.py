@@ -228,3 +228,44 @@ def test_main_over_zenoh_answers_a_lockstep_step(zbus, router_endpoint):
         stop.set()
         thread.join(10)
     assert not thread.is_alive()
+
+
+def test_lockstep_inputs_before_the_first_clock_are_not_lost(hub):
+    """A late first clock (start-up) must not change what is planned for step 0."""
+    node, nb, world, got = make(hub)
+    t = 0.0
+    world.publish(OBSTACLES, sim.obstacle_list(OBS, 0, t))
+    world.publish(ODOM, sim.odom((20.0, 20.0), 0, t, B))
+    world.publish(TARGET, m.Target(stamp=t, seq=0, x=80.0, y=80.0, tolerance=1.0))
+    pump(nb, world)
+    assert got["cmd"] == []                       # no mode yet: nothing planned
+    world.publish(CLOCK, m.Clock(stamp=t, seq=0, dt=0.1, mode="lockstep"))
+    pump(nb, world)
+    assert [c.seq for c in got["cmd"]] == [0]
+    assert got["cmd"][0].status != "stale"        # planned with the obstacles of step 0
+
+
+def test_lockstep_uses_the_target_of_the_same_step(hub):
+    node, nb, world, got = make(hub)
+    seen = []
+    real = node.planner.plan
+
+    def spy(now, odom, target, obstacles):
+        seen.append((odom.seq, target.seq, target.x))
+        return real(now, odom, target, obstacles)
+
+    node.planner.plan = spy
+    world.publish(CLOCK, m.Clock(stamp=0.0, seq=0, dt=0.1, mode="lockstep"))
+    world.publish(ODOM, sim.odom((20.0, 20.0), 0, 0.0, B))
+    world.publish(OBSTACLES, sim.obstacle_list(OBS, 0, 0.0))
+    world.publish(TARGET, m.Target(stamp=0.0, seq=0, x=80.0, y=80.0, tolerance=1.0))
+    pump(nb, world)
+    # step 1: the new target comes last; the planner waits for it
+    world.publish(CLOCK, m.Clock(stamp=0.1, seq=1, dt=0.1, mode="lockstep"))
+    world.publish(ODOM, sim.odom((20.0, 20.0), 1, 0.1, B))
+    world.publish(OBSTACLES, sim.obstacle_list(OBS, 1, 0.1))
+    pump(nb, world)
+    assert [s[0] for s in seen] == [0]
+    world.publish(TARGET, m.Target(stamp=0.1, seq=1, x=70.0, y=80.0, tolerance=1.0))
+    pump(nb, world)
+    assert seen == [(0, 0, 80.0), (1, 1, 70.0)]
