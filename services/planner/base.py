@@ -95,7 +95,22 @@ class PlannerParams(BaseModel):
                                       "obstacles are predicted along the straight path")
     cov_sigma: float = Field(0.0, ge=0.0, description="inflate obstacles by this many standard "
                              "deviations of their position (and velocity x time) covariance")
-    max_cov_inflation: float = Field(2.0, ge=0.0, description="cap of that inflation, length unit")
+    max_cov_inflation: float = Field(2.0, ge=0.0, description="cap of that inflation (and of "
+                                     "the manoeuvre allowance), length unit")
+    manoeuvre_frac: float = Field(0.5, ge=0.0, description="inflate each obstacle predicted t s "
+                                  "ahead by this fraction of its speed x t (unmodelled turns and "
+                                  "wall bounces), capped by max_cov_inflation")
+    straight_guard: float = Field(5.0, ge=0.0, description="no straight move while a moving "
+                                  "obstacle's surface is within this distance of the robot and "
+                                  "closing in on it (relative to the straight velocity), length unit")
+    contingency: Literal["hold", "hold_or_continue"] = Field(
+        "hold_or_continue", description="look-ahead test of a candidate: the robot holds it (hold), or "
+        "either holds it or keeps its velocity, whichever stays clear longer")
+    recovery_flee: bool = Field(True, description="when no candidate is safe, rank the "
+                                "fallback tiers by lambda1 / clearance - lambda2 x look-ahead "
+                                "clearance (move away) instead of eq. (12)'s pull to the target")
+    objective_lookahead: int = Field(5, ge=1, le=200, description="eq. (12)'s clearance is the "
+                                     "minimum over this many look-ahead steps (1: one step)")
     use_unconfirmed: bool = Field(True, description="also avoid tracks not yet confirmed")
     # --- inputs
     stale_after_s: float = Field(0.5, gt=0.0, description="obstacles older than this (sim s, "

@@ -36,6 +36,12 @@ One control cycle (:meth:`GOAPlanner.plan`), in order:
    ``escape_timeout_s`` it tries the other side, then gives up and starts over.
    Feasibility (3) is unchanged while escaping.
 
+Moving obstacles (defaults on; docs/planner.md): predictions t s ahead are inflated by
+``manoeuvre_frac`` x speed x t (turns, bounces); no straight move while a moving obstacle
+within ``straight_guard`` closes in; the look-ahead of a candidate is the better of holding
+it and keeping its velocity (``contingency``); eq. (12)'s clearance is the minimum over
+``objective_lookahead`` steps; unsafe fallbacks are ranked by clearance (``recovery_flee``).
+
 The command is (c - p) / dt, capped at max_speed (``optimised``). Each cycle draws its
 random numbers from ``stream_rng(seed, "planner.goa", seq)``.
 """
@@ -60,6 +66,7 @@ __all__ = ["GOAPlanner", "PLANNERS", "make_planner", "ObstacleSet", "params_from
 
 PENALTY = 1e6        # objective offset of "recovery" candidates (inside the margin)
 STEP_SHRINK = 1.0 - 1e-9   # keeps |c - p| / dt strictly under max_speed (no re-capping)
+MOVING_FRAC = 0.1    # the straight guard counts obstacles faster than this x max_speed as moving
 
 
 def params_from(settings: Any) -> PlannerParams:
@@ -107,6 +114,22 @@ class PreparedSet:
             out = d if out is None else np.minimum(out, d)
         return np.full((len(p), self.T), np.inf) if out is None else out
 
+    def sdf_at(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (P, T) from point (p, t) (points (P, T, 2)) to the nearest
+        obstacle at time t only (one geometry call per time: T is the look-ahead)."""
+        P = points.shape[0]
+        out = np.full((P, self.T), np.inf)
+        nc, nb = len(self.cr) // self.T, len(self.bt) // self.T
+        for t in range(self.T):                                       # loop over look-ahead times
+            if nc:
+                sl = slice(t * nc, (t + 1) * nc)
+                out[:, t] = circle_sdf(points[:, t], self.cc[sl], self.cr[sl]).min(axis=1)
+            if nb:
+                sl = slice(t * nb, (t + 1) * nb)
+                d = box_sdf(points[:, t], self.bc[sl], self.bh[sl], self.bt[sl]) - self.bi[sl][None]
+                out[:, t] = np.minimum(out[:, t], d.min(axis=1))
+        return out
+
     def __len__(self) -> int:
         return len(self.cr) + len(self.bt)
 
@@ -131,6 +154,7 @@ class ObstacleSet:
     bvar: np.ndarray     # (B, 2)
     sigma: float = 0.0
     cap: float = 0.0
+    manoeuvre: float = 0.0   # allowance: this fraction of the speed x t (turns, bounces)
 
     @classmethod
     def empty(cls) -> "ObstacleSet":
@@ -139,7 +163,8 @@ class ObstacleSet:
 
     @classmethod
     def from_message(cls, msg: ObstacleList | None, t0: float, *, sigma: float = 0.0,
-                     cap: float = 0.0, use_unconfirmed: bool = True) -> "ObstacleSet":
+                     cap: float = 0.0, use_unconfirmed: bool = True,
+                     manoeuvre: float = 0.0) -> "ObstacleSet":
         """From an ObstacleList, extrapolated from its stamp to t0 (sim s): x + v (t0 - stamp)."""
         if msg is None:
             return cls.empty()
@@ -162,7 +187,7 @@ class ObstacleSet:
         return cls(cc=cc, cr=arr([o.radius for o in circ], 1).reshape(-1), cv=cv, cvar=cvar,
                    bc=bc, bh=0.5 * arr([(o.length, o.width) for o in box], 2),
                    bt=arr([o.theta for o in box], 1).reshape(-1), bv=bv, bvar=bvar,
-                   sigma=sigma, cap=cap)
+                   sigma=sigma, cap=cap, manoeuvre=manoeuvre)
 
     def __len__(self) -> int:
         return len(self.cr) + len(self.bt)
@@ -170,7 +195,7 @@ class ObstacleSet:
     def subset(self, keep_c: np.ndarray, keep_b: np.ndarray) -> "ObstacleSet":
         return ObstacleSet(self.cc[keep_c], self.cr[keep_c], self.cv[keep_c], self.cvar[keep_c],
                            self.bc[keep_b], self.bh[keep_b], self.bt[keep_b], self.bv[keep_b],
-                           self.bvar[keep_b], self.sigma, self.cap)
+                           self.bvar[keep_b], self.sigma, self.cap, self.manoeuvre)
 
     def split_static(self) -> tuple["ObstacleSet", "ObstacleSet"]:
         """(obstacles that do not change with time, the others): zero velocity and no
@@ -185,12 +210,18 @@ class ObstacleSet:
         v = np.concatenate([np.hypot(*self.cv.T), np.hypot(*self.bv.T)]) if len(self) else np.zeros(1)
         return float(v.max(initial=0.0))
 
-    def _inflation(self, var: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """(T, M) extra radius: sigma sqrt(var_pos + t^2 var_vel), capped."""
-        if self.sigma <= 0.0 or len(var) == 0:
+    @property
+    def inflates(self) -> bool:
+        """True when predictions grow with time (uncertainty or manoeuvre allowance)."""
+        return self.sigma > 0.0 or self.manoeuvre > 0.0
+
+    def _inflation(self, var: np.ndarray, v: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(T, M) extra radius: sigma sqrt(var_pos + t^2 var_vel) + manoeuvre |v| t, capped."""
+        if not self.inflates or len(var) == 0:
             return np.zeros((len(t), len(var)))
         sd = np.sqrt(var[None, :, 0] + (t[:, None] ** 2) * var[None, :, 1])
-        return np.minimum(self.sigma * sd, self.cap)
+        grow = self.manoeuvre * t[:, None] * np.hypot(*v.T)[None]     # a |v| t
+        return np.minimum(self.sigma * sd + grow, self.cap)
 
     def prepare(self, t: np.ndarray, extra: np.ndarray | None = None) -> "PreparedSet":
         """The obstacles at times t (T,) (s after t0): x + v t, inflated by their
@@ -198,12 +229,12 @@ class ObstacleSet:
         t = np.atleast_1d(np.asarray(t, float))
         ex = np.zeros(len(t)) if extra is None else np.asarray(extra, float)
         cc = (self.cc[None] + t[:, None, None] * self.cv[None]).reshape(-1, 2)   # x + v t
-        cr = (self.cr[None] + self._inflation(self.cvar, t)
+        cr = (self.cr[None] + self._inflation(self.cvar, self.cv, t)
               + ex[:, None] * np.hypot(*self.cv.T)[None]).reshape(-1)
         bc = (self.bc[None] + t[:, None, None] * self.bv[None]).reshape(-1, 2)
         bh = np.broadcast_to(self.bh[None], (len(t),) + self.bh.shape).reshape(-1, 2)
         bt = np.broadcast_to(self.bt[None], (len(t), len(self.bt))).reshape(-1)
-        bi = (self._inflation(self.bvar, t) + ex[:, None] * np.hypot(*self.bv.T)[None]).reshape(-1)
+        bi = (self._inflation(self.bvar, self.bv, t) + ex[:, None] * np.hypot(*self.bv.T)[None]).reshape(-1)
         return PreparedSet(len(t), cc, cr, bc, bh, bt, bi)
 
     def sdf(self, points: np.ndarray, t: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
@@ -216,7 +247,7 @@ class ObstacleSet:
         circles: circle radius, box half diagonal, plus their uncertainty cap)."""
         if not len(self):
             return self
-        extra = self.cap if self.sigma > 0 else 0.0
+        extra = self.cap if self.inflates else 0.0
         keep_c = (segment_point_distance(a, b, self.cc) - self.cr - extra <= reach
                   if len(self.cr) else np.zeros(0, bool))
         keep_b = (segment_point_distance(a, b, self.bc) - np.hypot(*self.bh.T) - extra <= reach
@@ -311,7 +342,41 @@ class GOAPlanner(Planner):
         """Predicted clearances (signed distance minus the robot radius) of next positions
         C (N, 2): during the step (the mid-step point at dt/2 and C at dt) (N,), over the
         look-ahead (C held until K dt) (N,), and the number of look-ahead steps C stays
-        collision-free (N,) (K: all)."""
+        collision-free (N,) (K: all). With ``contingency: hold_or_continue`` the look-ahead
+        is the better (longer collision-free, then clearer) of holding C and keeping the
+        velocity (C - p) / dt. The minimum clearance over the first ``objective_lookahead``
+        steps is kept in ``self._clr_obj`` for eq. (12)."""
+        mid, hold, survive = self._assess_hold(C, cy)
+        if self.params.contingency == "hold_or_continue" and len(cy.t_hold) > 1:
+            cont = self._continue_clearance(C, cy)                    # (N, K)
+            hit = cont < 0.0
+            s_c = np.where(hit.any(axis=1), hit.argmax(axis=1), len(cy.t_hold))
+            better = (s_c > survive) | ((s_c == survive) & (cont.min(axis=1) > hold.min(axis=1)))
+            hold = np.where(better[:, None], cont, hold)
+            survive = np.where(better, s_c, survive)
+        m = min(self.params.objective_lookahead, hold.shape[1])
+        self._clr_obj = np.minimum(mid, hold[:, :m].min(axis=1))
+        return np.minimum(mid, hold[:, 0]), np.minimum(mid, hold.min(axis=1)), survive
+
+    def _continue_clearance(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
+        """(N, K) clearance of the robot keeping the velocity (C - p) / dt: at k dt it is at
+        p + k (C - p), k = 1..K (static obstacles, moving ones at k dt, the geofence)."""
+        K = len(cy.t_hold)
+        k = np.arange(1, K + 1, dtype=float)
+        Q = cy.p[None, None] + k[None, :, None] * (C - cy.p[None])[:, None, :]   # p + k (c - p)
+        n = len(C)
+        d = cy.prep_static.sdf(Q.reshape(-1, 2))[:, 0].reshape(n, K)
+        if len(cy.prep_hold):
+            d = np.minimum(d, cy.prep_hold.sdf_at(Q))
+        if cy.fence is not None:
+            fb = cy.fence
+            d = np.minimum(d, bounds_sdf(Q.reshape(-1, 2), fb.xmin, fb.xmax, fb.ymin,
+                                         fb.ymax).reshape(n, K))
+        return d - cy.R
+
+    def _assess_hold(self, C: np.ndarray, cy: _Cycle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(mid-step clearance (N,), held clearances (N, K') (K' = 1 when nothing moves),
+        steps survived (N,)) of the robot holding C."""
         n = len(C)
         M = 0.5 * (cy.p[None] + C)                                    # mid-step points
         # fixed obstacles: one call for the mid-step points and the next positions
@@ -327,7 +392,7 @@ class GOAPlanner(Planner):
             survive = np.where(hit[:, 0], 0, K)
         else:
             survive = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
-        return np.minimum(mid, hold[:, 0]), np.minimum(mid, hold.min(axis=1)), survive
+        return mid, hold, survive
 
     def objective(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
         """Eq. (12) over next positions C (N, 2), in tiers (lower is better):
@@ -342,18 +407,23 @@ class GOAPlanner(Planner):
         """
         prm = self.params
         clr_step, clr_all, survive = self.assess(C, cy)
-        K = len(cy.t_hold)
-        g = (prm.lambda1 / np.maximum(clr_step, 1e-9)                 # (12) lambda1 / min D_GO
+        clr_obj = np.where(self._clr_obj > 0.0, self._clr_obj, clr_step)   # min over the
+        K = len(cy.t_hold)                                            # objective look-ahead if clear
+        g = (prm.lambda1 / np.maximum(clr_obj, 1e-9)                  # (12) lambda1 / min D_GO
              + prm.lambda2 * cy.goal_weight * np.hypot(*(C - cy.goal[None]).T))   # + lambda2 D_GT
         margin = max(prm.safety_margin, 1e-9)
         if clr_all.min() >= prm.safety_margin:                       # all safe (the usual case)
             f = g
         else:
             intrusion = np.clip((prm.safety_margin - clr_step) / margin, 0.0, 1.0)
+            if prm.recovery_flee:                                     # unsafe: clearance, not goal
+                g_bad = prm.lambda1 / np.maximum(clr_step, 1e-9) - prm.lambda2 * clr_all
+            else:
+                g_bad = g
             f = np.where(clr_all >= prm.safety_margin, g,
-                         PENALTY * (1.0 + np.clip((prm.safety_margin - clr_all) / margin, 0.0, 1.0)) + g)
+                         PENALTY * (1.0 + np.clip((prm.safety_margin - clr_all) / margin, 0.0, 1.0)) + g_bad)
             depth = np.clip(-clr_all / max(cy.R, 1e-9), 0.0, 1.0)      # worst overlap, in radii
-            f = np.where(survive < K, PENALTY * (3.0 + 2.0 * (K - survive) + depth + intrusion) + g, f)
+            f = np.where(survive < K, PENALTY * (3.0 + 2.0 * (K - survive) + depth + intrusion) + g_bad, f)
         bad = clr_step < 0.0                                          # collision during the step
         if cy.fence is not None and cy.fence_here < 2.0 * cy.step:   # the fence is within reach
             fb = cy.fence
@@ -399,6 +469,23 @@ class GOAPlanner(Planner):
                 return False
         return True
 
+    def _guarded(self, cy: _Cycle, v_robot: np.ndarray, max_speed: float) -> bool:
+        """True when a moving obstacle (speed above MOVING_FRAC x max_speed) is within
+        ``straight_guard`` of the robot (surface to surface) and closing in on it:
+        (x_o - p) . (v_o - v_robot) < 0. Straight is then not trusted (its prediction
+        cannot foresee a reversal)."""
+        guard = self.params.straight_guard
+        if guard <= 0.0 or not len(cy.all_obs):
+            return False
+        o = cy.all_obs.near(cy.p, guard + cy.R)
+        if not len(o):
+            return False
+        x = np.concatenate([o.cc, o.bc])
+        v = np.concatenate([o.cv, o.bv])
+        moving = np.hypot(*v.T) > MOVING_FRAC * max_speed
+        closing = np.einsum("ij,ij->i", x - cy.p[None], v - v_robot[None]) < 0.0
+        return bool(np.any(moving & closing))
+
     # ----------------------------------------------------------------- helpers
     def _event(self, now: float, odom: Odometry, kind: str, detail: str,
                data: dict | None = None, status: str = "") -> list[Event]:
@@ -435,14 +522,17 @@ class GOAPlanner(Planner):
         step = odom.max_speed * odom.dt * STEP_SHRINK
         all_obs = ObstacleSet.from_message(obstacles, odom.stamp, sigma=prm.cov_sigma,
                                            cap=prm.max_cov_inflation,
-                                           use_unconfirmed=prm.use_unconfirmed)
+                                           use_unconfirmed=prm.use_unconfirmed,
+                                           manoeuvre=prm.manoeuvre_frac)
         K = prm.lookahead_steps
         t_hold = odom.dt * np.arange(1, K + 1, dtype=float)
         # obstacles that could matter: reach the step disc over the look-ahead (feasibility),
         # or be near enough for 1/clearance to weigh (3 sqrt(lambda1 / lambda2))
         comfort = (3.0 * math.sqrt(prm.lambda1 / prm.lambda2) if prm.lambda2 > 0 else math.inf)
         reach = (odom.radius + step + all_obs.max_speed() * t_hold[-1] + prm.safety_margin
-                 + (prm.max_cov_inflation if prm.cov_sigma > 0 else 0.0) + max(comfort, step))
+                 + (prm.max_cov_inflation if all_obs.inflates else 0.0) + max(comfort, step))
+        if prm.contingency == "hold_or_continue":                     # it may travel K steps
+            reach += step * K
         cy = _Cycle(p=p, goal=goal, step=step, dt=odom.dt, R=odom.radius,
                     obs=all_obs.near(p, reach), all_obs=all_obs, fence=odom.geofence,
                     t_hold=t_hold, clr_stay=math.inf)
@@ -562,7 +652,8 @@ class GOAPlanner(Planner):
         speed = min(odom.max_speed, dist / odom.dt) * STEP_SHRINK
         u = (tgt_now - p) / dist
         nxt = p + u * speed * odom.dt
-        if self.straight_clear(p, tgt_now, odom.max_speed, cy):
+        if (not self._guarded(cy, u * speed, odom.max_speed)
+                and self.straight_clear(p, tgt_now, odom.max_speed, cy)):
             f_next = float(self.objective(nxt[None], cy)[0])
             if f_next < PENALTY:                                      # next position safe too
                 self._escape = None
