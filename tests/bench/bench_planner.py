@@ -166,6 +166,60 @@ def objective_gap(n: int, iterations=(0, 5, 10, 20), variants=("paper", "referen
     return out
 
 
+def perfect_tracks(truth, sense_range: float = SENSE_RANGE) -> m.ObstacleList:
+    """The obstacles of a WorldTruth as a perfect tracker within ``sense_range`` would
+    report them (offline measurement only: the planner service never reads the truth)."""
+    out = []
+    for o in truth.obstacles:
+        if o.shape == "circle":
+            r, kw = o.radius, {"shape": "circle", "radius": o.radius}
+        else:
+            r = 0.5 * float(np.hypot(o.width, o.height))
+            kw = {"shape": "box", "length": o.width, "width": o.height, "theta": o.theta, "radius": r}
+        if np.hypot(o.x - truth.robot.x, o.y - truth.robot.y) - r <= sense_range:
+            out.append(m.TrackedObstacle(id=o.id, x=o.x, y=o.y, vx=o.vx, vy=o.vy,
+                                         motion="moving" if o.moving else "static", **kw))
+    return m.ObstacleList(stamp=truth.stamp, seq=truth.seq, obstacles=out)
+
+
+def world_episodes(scenarios, seeds, params: dict | None = None) -> dict[str, Any]:
+    """The planner core driving the world service's core (services.world.core.WorldCore)
+    on the deploy/scenarios files, with perfect tracking: outcome counts, median path
+    length (cm) and arrival time (s) of successes, min clearance (cm), cycle p50 (ms)."""
+    from pathlib import Path
+
+    from services.world.core import WorldCore
+    from shared.scenario import load_scenario
+
+    root = Path(__file__).resolve().parents[2] / "deploy" / "scenarios"
+    out: dict[str, Any] = {}
+    for name in scenarios:
+        sc = load_scenario(root / f"{name}.yaml")
+        rows = []
+        for seed in seeds:
+            w = WorldCore(sc, seed)
+            pl = GOAPlanner(PlannerParams(**{"seed": seed, **(params or {})}))
+            ms = []
+            while not w.done:
+                od, tg, ol = w.odom(), w.target(), perfect_tracks(w.truth())
+                t0 = time.perf_counter()
+                r = pl.plan(od.stamp, od, tg, ol)
+                ms.append((time.perf_counter() - t0) * 1e3)
+                w.step(r.cmd.vx, r.cmd.vy, cmd_status=r.cmd.status, plan_ms=ms[-1])
+            mt = w.metrics()
+            rows.append((mt.get("outcome"), mt.get("path_length"), mt.get("arrival_time"),
+                         mt.get("min_clearance"), float(np.median(ms))))
+        ok = [r for r in rows if r[0] == "success"]
+        out[name] = {"runs": len(rows), "success": len(ok),
+                     "collisions": sum(r[0] == "collision" for r in rows),
+                     "path_cm": float(np.median([r[1] for r in ok])) if ok else float("nan"),
+                     "arrival_s": float(np.median([r[2] for r in ok])) if ok else float("nan"),
+                     "min_clearance_cm": float(min((r[3] for r in rows if r[3] is not None),
+                                                   default=float("nan"))),
+                     "cycle_p50_ms": float(np.median([r[4] for r in rows]))}
+    return out
+
+
 SWEEPS: dict[str, list[dict]] = {
     "variant": [{"goa_variant": "paper"}, {"goa_variant": "reference"}],
     "lambda": [{"lambda1": l1, "lambda2": 0.1} for l1 in (1.0, 0.3, 0.1, 0.03)]
@@ -197,6 +251,13 @@ def run(quick: bool) -> dict:
                                    "mixed15_15": episodes({}, seeds, 15)}
     figures["objective_gap"] = objective_gap(20 if quick else 150,
                                              (0, 5) if quick else (0, 5, 10, 20))
+    try:
+        figures["world_scenarios"] = world_episodes(
+            ["static30"] if quick else ["static30", "dynamic45", "mixed20-15", "dynamic-target",
+                                        "dynamic-target-static30", "comparison"],
+            range(1 if quick else 5))
+    except ImportError as exc:                     # the world service is not there
+        figures["world_scenarios"] = f"skipped: {exc}"
     if not quick:
         figures["episodes_reference_variant"] = {
             "static30": episodes({"goa_variant": "reference"}, seeds, 0),
