@@ -112,3 +112,16 @@ def run_node(bus: Bus, node: Any, stop: threading.Event, tick_period: float = 0.
             continue
         # handle bursts without paying the timeout each time
         bus.drain(max_messages=256)
+
+
+def open_bus(settings: Any, name: str, log: logging.Logger) -> Any:
+    """The ZenohBus of a service (``settings.zenoh``, ``settings.robot``), or None after
+    logging why when the session cannot be opened (the service then exits with 1)."""
+    from .bus import ZenohBus
+    from .zconfig import build_config
+
+    try:
+        return ZenohBus(build_config(settings.zenoh), robot=settings.robot, name=name)
+    except Exception as exc:  # zenoh raises its own error types
+        log.error("cannot open the zenoh session (%s): %s", settings.zenoh.connect, exc)
+        return None

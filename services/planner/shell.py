@@ -27,14 +27,13 @@ from typing import Any, Callable, ClassVar
 
 from pydantic import Field
 
-from shared.bus import Bus, ZenohBus
+from shared.bus import Bus
 from shared.log import RateLimitedLog, setup_logging
 from shared.messages import (Clock, Event, ObstacleList, Odometry, PlanDebug, Target,
                              VelocityCommand)
-from shared.node import install_stop_signals, run_node
+from shared.node import install_stop_signals, open_bus, run_node
 from shared.settings import ServiceSettings
 from shared.topics import CLOCK, CMD, EVENTS, OBSTACLES, ODOM, PLAN_DEBUG, TARGET
-from shared.zconfig import build_config
 
 from .base import Planner, PlannerParams, PlanResult, make_planner
 
@@ -267,10 +266,8 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
         return 2
     stop = stop or threading.Event()
     install_stop_signals(stop)
-    try:
-        bus = ZenohBus(build_config(settings.zenoh), robot=settings.robot, name="planner")
-    except Exception as exc:  # zenoh raises its own error type
-        slog.error("cannot open the zenoh session (%s): %s", settings.zenoh.connect, exc)
+    bus = open_bus(settings, "planner", slog)
+    if bus is None:
         return 1
     with bus:
         node = PlannerNode(bus, settings, planner)

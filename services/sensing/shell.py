@@ -21,14 +21,13 @@ from typing import Any, ClassVar
 import yaml
 from pydantic import Field, ValidationError
 
-from shared.bus import Bus, ZenohBus
+from shared.bus import Bus
 from shared.log import setup_logging
 from shared.messages import Event, WorldTruth
-from shared.node import install_stop_signals, run_node
+from shared.node import install_stop_signals, open_bus, run_node
 from shared.scenario import SensorSpec
 from shared.settings import ServiceSettings, SettingsError
 from shared.topics import EVENTS, SCAN, TRUTH
-from shared.zconfig import build_config
 
 from .core import SensingCore
 
@@ -140,10 +139,8 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
         return 2
     stop = stop or threading.Event()
     install_stop_signals(stop)
-    try:
-        bus = ZenohBus(build_config(settings.zenoh), robot=settings.robot, name="sensing")
-    except Exception as exc:  # zenoh raises its own error type
-        slog.error("cannot open the zenoh session (%s): %s", settings.zenoh.connect, exc)
+    bus = open_bus(settings, "sensing", slog)
+    if bus is None:
         return 1
     with bus:
         node = SensingNode(bus, core, settings.report_period_s)

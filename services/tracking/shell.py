@@ -6,13 +6,12 @@ import logging
 import threading
 from typing import ClassVar
 
-from shared.bus import Bus, ZenohBus
+from shared.bus import Bus
 from shared.log import setup_logging
 from shared.messages import LaserScan
-from shared.node import install_stop_signals, run_node
+from shared.node import install_stop_signals, open_bus, run_node
 from shared.settings import ServiceSettings
 from shared.topics import OBSTACLES, RINGS, SCAN
-from shared.zconfig import build_config
 
 from .core import TrackingCore, TrackingParams
 
@@ -65,10 +64,8 @@ def main(settings: Settings | None = None, stop: threading.Event | None = None) 
     setup_logging("tracking", settings.log_level)
     stop = stop or threading.Event()
     install_stop_signals(stop)
-    try:
-        bus = ZenohBus(build_config(settings.zenoh), robot=settings.robot, name="tracking")
-    except Exception as exc:  # zenoh raises its own error type
-        log.error("cannot open the zenoh session (%s): %s", settings.zenoh.connect, exc)
+    bus = open_bus(settings, "tracking", log)
+    if bus is None:
         return 1
     with bus:
         node = TrackingNode(bus, settings)
