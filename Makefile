@@ -25,7 +25,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 up: $(STAMP)
-	$(VENV)/bin/goanav up --scenario $(SCENARIO) $(ARGS)
+	$(VENV)/bin/goanav up --scenario $(SCENARIO) --exit-on-done $(ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest $(ARGS)
