@@ -18,6 +18,7 @@ _COMMAND_MODULES = [
     "services.tracking.cli",   # eval-tracking, replay
     "services.planner.cli",    # plan-related tools
     "services.status.cli",     # status
+    "services.evaluation.cli", # bench (evaluation harness)
 ]
 
 

@@ -132,6 +132,11 @@ class PlannerParams(BaseModel):
     escape_weight: float = Field(10.0, gt=0.0, description="multiplies lambda2 while following "
                                                            "a boundary")
     debug_swarm: bool = Field(True, description="send the swarm in plan_debug")
+    # --- other planners
+    options: dict[str, dict[str, Any]] = Field(
+        default_factory=dict, description="per-planner parameters by logical name (e.g. "
+        "options.apf.k_att); each planner validates its own entry with its own model "
+        "(docs/baselines.md lists them with units)")
 
 
 # --------------------------------------------------------------------------- registry
