@@ -7,13 +7,14 @@ STAMP  := $(VENV)/.installed
 SCENARIO ?= deploy/scenarios/static30.yaml
 ARGS ?=
 
-.PHONY: install up test bench clean help
+.PHONY: install up test bench results clean help
 .PHONY: certs
 
 help:
 	@echo "make up      run router + all services on $(SCENARIO) (Ctrl-C stops all)"
 	@echo "make test    run the test suite"
 	@echo "make bench   run the benchmarks (figures printed, nothing asserted)"
+	@echo "make results regenerate docs/results.md: the paper's Tables 2 and 3 (RUNS=$(RUNS) runs each)"
 	@echo "make install create .venv and install goanav[dev,bench]"
 
 $(STAMP): pyproject.toml
@@ -32,6 +33,20 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m tests.bench $(ARGS)
+
+# The paper's Table 2 (its five scenarios x GOA) and Table 3 (comparison.yaml x every
+# registered planner), RUNS seeded runs each, into RESULTS_OUT and RESULTS_MD.
+RUNS ?= 50
+RESULTS_OUT ?= out/results
+RESULTS_MD ?= docs/results.md
+TABLE2 := static30 dynamic45 dynamic-target dynamic-target-static30 mixed20-15
+results: $(STAMP)
+	$(VENV)/bin/goanav bench --scenario $(TABLE2:%=deploy/scenarios/%.yaml) --planner goa \
+		--runs $(RUNS) --out $(RESULTS_OUT)/table2 $(ARGS)
+	$(VENV)/bin/goanav bench --scenario deploy/scenarios/comparison.yaml --planner all \
+		--runs $(RUNS) --out $(RESULTS_OUT)/table3 $(ARGS)
+	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
+		--out $(RESULTS_MD) --command "make results RUNS=$(RUNS) $(ARGS)"
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

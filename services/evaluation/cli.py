@@ -1,0 +1,272 @@
+"""``goanav bench``: every scenario x planner x seeded run, the episode lines, the summary,
+the report beside the paper's numbers, and the figures."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import sys
+from pathlib import Path
+
+from shared.scenario import ScenarioError
+from shared.settings import SettingsError
+
+from . import paper
+from .metrics import representative, summarise
+
+PROG = "goanav bench"
+
+
+class UsageError(ValueError):
+    """A bad argument: printed as 'goanav bench: ...', exit code 2."""
+
+
+def known_planners() -> list[str]:
+    from services.planner.base import PLANNERS, load_plugins
+
+    load_plugins()
+    return sorted(PLANNERS)
+
+
+def _planners(names: list[str]) -> list[str]:
+    known = known_planners()
+    out: list[str] = []
+    for n in names:
+        for x in (known if n == "all" else [n]):
+            if x not in known:
+                raise UsageError(f"unknown planner {x!r}; known: {', '.join(known)} (or 'all')")
+            if x not in out:
+                out.append(x)
+    return out
+
+
+def _scenarios(files: list[str]) -> list[str]:
+    from .runner import _scenario
+
+    names: dict[str, str] = {}
+    for f in files:
+        if not Path(f).is_file():
+            raise UsageError(f"--scenario {f}: no such file")
+        try:
+            sc = _scenario(str(f))
+        except (ScenarioError, ValueError) as exc:
+            raise UsageError(f"--scenario {f}: {exc}") from None
+        if sc.name in names:
+            raise UsageError(f"--scenario {f}: scenario name {sc.name!r} also in {names[sc.name]}")
+        names[sc.name] = str(f)
+    return list(names.values())
+
+
+def _parse_only(text: str) -> tuple[str, str, int]:
+    parts = text.rsplit(":", 2)
+    if len(parts) != 3:
+        raise UsageError(f"--only {text!r}: expected SCENARIO:PLANNER:SEED")
+    try:
+        return parts[0], parts[1], int(parts[2])
+    except ValueError:
+        raise UsageError(f"--only {text!r}: SEED must be an integer") from None
+
+
+def _figures_module():
+    try:
+        from . import figures
+    except ImportError as exc:
+        return None, f"services.evaluation.figures is not available ({exc}); no figures written"
+    return figures, None
+
+
+def _paper_for(scen: str) -> dict[str, dict[str, float]] | None:
+    """The paper's numbers for a scenario as {planner: {path_length, arrival_time}}."""
+    if scen in paper.TABLE2:
+        p = paper.TABLE2[scen]
+        return {"goa": {"path_length": p["path_length"], "arrival_time": p["arrival_time"]}}
+    if scen == paper.TABLE3_SCENARIO:
+        return {k: {"path_length": v["path_length"], "arrival_time": v["time"]}
+                for k, v in paper.TABLE3.items()}
+    return None
+
+
+def write_figures(rows: list[dict], files: dict[str, str], sets: tuple[str, ...],
+                  out: Path) -> tuple[dict[str, list[str]], str | None]:
+    """One trajectory figure per scenario x planner (its representative seed re-run here
+    with keep_truth=True) and one comparison figure per scenario. Returns ({scenario:
+    [relative paths]}, message when skipped)."""
+    from .runner import Job, run_job_keep
+
+    figs, msg = _figures_module()
+    if figs is None:
+        return {}, msg
+    made: dict[str, list[str]] = {}
+    fig_dir = out / "figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    for scen, f in files.items():
+        srows = [r for r in rows if r["scenario"] == scen and r.get("outcome") != "error"]
+        if not srows:
+            continue
+        try:
+            p = figs.comparison_figure(srows, fig_dir / f"comparison-{scen}.png", paper=_paper_for(scen))
+            made.setdefault(scen, []).append(str(Path(p).relative_to(out)))
+        except Exception as exc:  # noqa: BLE001 - a figure must not lose the results
+            print(f"{PROG}: comparison figure of {scen} failed: {exc}", file=sys.stderr)
+        for planner in dict.fromkeys(r["planner"] for r in srows):
+            rep = representative([r for r in srows if r["planner"] == planner])
+            try:
+                sc, ep = run_job_keep(Job(f, planner, int(rep["seed"]), sets))
+                p = figs.trajectory_figure(
+                    sc, ep, fig_dir / f"trajectory-{scen}-{planner}.png",
+                    title=f"{scen} / {planner} / seed {rep['seed']}: {ep.outcome.kind}")
+                made.setdefault(scen, []).append(str(Path(p).relative_to(out)))
+            except Exception as exc:  # noqa: BLE001
+                print(f"{PROG}: trajectory figure of {scen}/{planner} failed: {exc}", file=sys.stderr)
+    return made, None
+
+
+def _only(args: argparse.Namespace, sets: tuple[str, ...]) -> int:
+    from .runner import Job, episode_line, find_scenario, run_job, run_job_keep, run_job_zenoh
+
+    scen, planner, seed = _parse_only(args.only)
+    _planners([planner])
+    f = find_scenario(scen, args.scenario or [])
+    if f is None:
+        raise UsageError(f"--only: no scenario named {scen!r} among --scenario files nor in "
+                         "deploy/scenarios/")
+    _scenarios([f])
+    job = Job(f, planner, seed, sets)
+    if args.gif is not None:
+        figs, msg = _figures_module()
+        if figs is None:
+            raise UsageError(f"--gif: {msg}")
+        sc, ep = run_job_keep(job)
+        line = episode_line(sc, ep.result, planner, seed)
+        gif = Path(args.gif or Path(args.out or "out/bench") / f"{sc.name}-{planner}-seed{seed}.gif")
+        gif.parent.mkdir(parents=True, exist_ok=True)
+        figs.episode_gif(sc, ep, gif)
+        print(f"{PROG}: wrote {gif}", file=sys.stderr)
+    else:
+        line = run_job_zenoh(job) if args.via_zenoh else run_job(job)
+    print(json.dumps(line), flush=True)
+    return 0
+
+
+def bench(args: argparse.Namespace) -> int:
+    """The ``goanav bench`` command."""
+    from .report import report_markdown, write_rows, write_summary_csv
+    from .runner import make_jobs, parse_sets, run_jobs
+
+    try:
+        sets = tuple(args.set)
+        parse_sets(sets)
+        if args.jobs is not None and args.jobs < 1:
+            raise UsageError(f"--jobs {args.jobs}: must be at least 1")
+        if args.only:
+            return _only(args, sets)
+        if args.gif is not None:
+            raise UsageError("--gif needs --only SCENARIO:PLANNER:SEED")
+        if not args.scenario:
+            raise UsageError("--scenario: give at least one scenario file")
+        if args.runs < 1:
+            raise UsageError(f"--runs {args.runs}: must be at least 1")
+        if not args.out:
+            raise UsageError("--out DIR is required (except with --only)")
+        files = _scenarios(args.scenario)
+        planners = _planners(args.planner or ["goa"])
+    except (UsageError, SettingsError) as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = make_jobs(files, planners, args.runs, args.seed, sets)
+    n_jobs = args.jobs or (1 if args.via_zenoh else os.cpu_count() or 1)
+    print(f"{PROG}: {len(files)} scenario(s) x {len(planners)} planner(s) x {args.runs} run(s) "
+          f"= {len(jobs)} episodes, {n_jobs} job(s), "
+          f"{'through the services over Zenoh' if args.via_zenoh else 'in process'}", file=sys.stderr)
+    rows = run_jobs(jobs, n_jobs, via_zenoh=args.via_zenoh, progress=not args.no_progress)
+    write_rows(rows, out / "episodes.jsonl")
+    write_summary_csv(summarise(rows), out / "summary.csv")
+    from .runner import _scenario
+
+    by_name = {_scenario(f).name: f for f in files}
+    figures, msg = ({}, "figures not written (--no-figures)") if args.no_figures else \
+        write_figures(rows, by_name, sets, out)
+    if msg:
+        print(f"{PROG}: {msg}", file=sys.stderr)
+    command = _command(files, planners, args, sets)
+    (out / "report.md").write_text(report_markdown(rows, figures, command, msg))
+    n_err = sum(r.get("outcome") == "error" for r in rows)
+    print(f"{PROG}: wrote {out / 'episodes.jsonl'}, {out / 'summary.csv'}, {out / 'report.md'}"
+          + (f"; {n_err} episode(s) could not run" if n_err else ""), file=sys.stderr)
+    return 1 if n_err else 0
+
+
+def _command(files: list[str], planners: list[str], args: argparse.Namespace,
+             sets: tuple[str, ...]) -> str:
+    """The command line that reproduces this bench run."""
+    parts = ["goanav", "bench", "--scenario", *files, "--planner", *planners,
+             "--runs", str(args.runs), "--seed", str(args.seed), "--out", str(args.out)]
+    if args.via_zenoh:
+        parts.append("--via-zenoh")
+    for item in sets:
+        parts += ["--set", item]
+    return " ".join(shlex.quote(x) for x in parts)
+
+
+def _bench_entry(args: argparse.Namespace) -> int:
+    try:
+        return bench(args)
+    except UsageError as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench", help="evaluate planners on scenarios over seeded runs (the paper's tables)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Run every scenario with every planner for --runs seeded runs (run i "
+        "uses seed S+i: it varies random layouts, obstacle speeds and sensor noise) and write "
+        "DIR/episodes.jsonl (one line per episode), DIR/summary.csv (per scenario x planner), "
+        "DIR/report.md (ours beside the paper's Tables 2 and 3) and DIR/figures/*.png. By "
+        "default the cores run composed in worker processes; --via-zenoh runs the same "
+        "episodes through the real services in lockstep (slower, same lines except the "
+        "plan_ms timings). Lengths in the scenario's unit (cm), times in simulation s.",
+        epilog="examples:\n"
+        "  goanav bench --scenario deploy/scenarios/static30.yaml --planner goa --runs 50 --out out/bench\n"
+        "  goanav bench --scenario deploy/scenarios/comparison.yaml --planner all --runs 50 --out out/t3\n"
+        "  goanav bench --only static30:goa:7            # one episode line, reproduced alone\n"
+        "  goanav bench --only static30:goa:7 --gif out/static30-goa-7.gif")
+    p.add_argument("--scenario", nargs="+", action="extend", metavar="FILE",
+                   help="scenario file(s) (YAML)")
+    p.add_argument("--planner", nargs="+", action="extend", metavar="NAME",
+                   help="planner name(s) as registered (goa, pso, ...; 'all' = every one; default goa)")
+    p.add_argument("--runs", type=int, default=50, help="seeded runs per scenario x planner (default 50)")
+    p.add_argument("--seed", type=int, default=1, help="seed of run 0; run i uses seed+i (default 1)")
+    p.add_argument("--jobs", type=int, help="worker processes (default: all cores; 1 with --via-zenoh)")
+    p.add_argument("--via-zenoh", action="store_true",
+                   help="run each episode through the services (goanav up --lockstep) over Zenoh")
+    p.add_argument("--out", metavar="DIR", help="output directory")
+    p.add_argument("--only", metavar="SCENARIO:PLANNER:SEED",
+                   help="run this one episode and print its line (SCENARIO: a name among the "
+                        "--scenario files, or deploy/scenarios/NAME.yaml)")
+    p.add_argument("--gif", nargs="?", const="", metavar="FILE.gif",
+                   help="with --only: also write an animated GIF of the episode "
+                        "(default DIR/SCENARIO-PLANNER-seedN.gif)")
+    p.add_argument("--set", action="append", default=[], metavar="SERVICE:KEY=VALUE",
+                   help="override a setting, e.g. --set planner:swarm_size=50 (services: "
+                        "world [blocked_timeout, safety_distance], sensing, tracking, planner)")
+    p.add_argument("--no-figures", action="store_true", help="do not draw figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_bench_entry)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m services.evaluation.cli ARGS`` = ``goanav bench ARGS``."""
+    ap = argparse.ArgumentParser(prog="goanav")
+    register(ap.add_subparsers())
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = ap.parse_args(["bench", *argv])
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

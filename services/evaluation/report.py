@@ -1,0 +1,260 @@
+"""report.md (one bench run, ours beside the paper's numbers) and docs/results.md (the
+paper's Tables 2 and 3 regenerated from bench output directories).
+
+    python -m services.evaluation.report --table2 out/results/table2 \
+        --table3 out/results/table3 --out docs/results.md
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as _dt
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+from typing import Any, Iterable
+
+from . import paper
+from .metrics import SUMMARY_COLUMNS, summarise
+
+
+# --------------------------------------------------------------------------- files
+def read_rows(path: str | Path) -> list[dict]:
+    """The lines of an episodes.jsonl (a bench output directory or the file)."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "episodes.jsonl"
+    return [json.loads(ln) for ln in p.read_text().splitlines() if ln.strip()]
+
+
+def write_rows(rows: Iterable[dict], path: str | Path) -> Path:
+    p = Path(path)
+    with p.open("w") as f:
+        for r in rows:
+            f.write(json.dumps(r) + "\n")
+    return p
+
+
+def write_summary_csv(summary: list[dict], path: str | Path) -> Path:
+    p = Path(path)
+    with p.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(SUMMARY_COLUMNS))
+        w.writeheader()
+        for s in summary:
+            w.writerow({k: ("" if s.get(k) is None else s[k]) for k in SUMMARY_COLUMNS})
+    return p
+
+
+# --------------------------------------------------------------------------- formatting
+def _f(x: Any, nd: int = 2) -> str:
+    return "–" if x is None else f"{x:.{nd}f}"
+
+
+def _pm(mean: Any, std: Any, nd: int = 2) -> str:
+    return "–" if mean is None else f"{mean:.{nd}f} ± {_f(std, nd)}"
+
+
+def _pct(x: Any) -> str:
+    return "–" if x is None else f"{100 * x:.0f} %"
+
+
+def machine() -> str:
+    """The machine, as results are stated with it."""
+    return (f"{platform.machine()} {platform.processor() or ''}".strip() +
+            f", {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+            f"Python {platform.python_version()}")
+
+
+def _our_table(summ: list[dict]) -> list[str]:
+    head = ("| planner | runs | success | coll. | timeout | blocked | path (cm) mean ± std "
+            "| median | / shortest | / straight | arrival (s) mean ± std | unsafe (s) "
+            "| smoothness (rad/cm) | plan ms p50 / p99 |")
+    out = [head, "|" + "---|" * (head.count("|") - 1)]
+    for s in summ:
+        out.append(f"| {s['planner']} | {s['runs']} | {_pct(s['success_rate'])} | "
+                   f"{s['collisions']} | {s['timeouts']} | {s['blocked']} | "
+                   f"{_pm(s['path_length_mean'], s['path_length_std'])} | "
+                   f"{_f(s['path_length_median'])} | {_f(s['ratio_shortest_mean'], 3)} | "
+                   f"{_f(s['ratio_straight_mean'], 3)} | "
+                   f"{_pm(s['arrival_time_mean'], s['arrival_time_std'])} | "
+                   f"{_f(s['unsafe_time_mean'])} | {_f(s['smoothness_mean'], 4)} | "
+                   f"{_f(s['plan_ms_p50'], 1)} / {_f(s['plan_ms_p99'], 1)} |")
+    return out
+
+
+def _success_verdict(s: dict) -> str:
+    if s["success_rate"] == 1.0:
+        return "reproduced (0 % failures)"
+    return f"not reproduced ({100 * (1 - (s['success_rate'] or 0)):.0f} % failures vs 0 %)"
+
+
+def table2_section(scen: str, summ: list[dict]) -> list[str]:
+    """Paper row (Table 2) beside ours for one scenario."""
+    p = paper.TABLE2[scen]
+    lines = [f"Paper: Table 2, row \"{p['row']}\" ({p['obstacles']} obstacles, GOA, one value "
+             "per row, failure rate 0).", "",
+             "| | runs | success | straight (cm) | shortest (cm) | path (cm) | arrival (s) |",
+             "|---|---|---|---|---|---|---|",
+             f"| paper (GOA) | 50 | 100 % | {p['straight_distance']:.2f} | – | "
+             f"{p['path_length']:.2f} | {p['arrival_time']:.2f} |"]
+    for s in summ:
+        lines.append(f"| ours: {s['planner']} | {s['runs']} | {_pct(s['success_rate'])} | "
+                     f"{_f(s['straight_distance'])} | "
+                     f"{_f(s['shortest_path']) if s['shortest_path'] is not None else 'None (moving target)'} | "
+                     f"{_pm(s['path_length_mean'], s['path_length_std'])} | "
+                     f"{_pm(s['arrival_time_mean'], s['arrival_time_std'])} |")
+    lines.append("")
+    for s in summ:
+        if s["planner"] != "goa":
+            continue
+        lines.append(f"- goa: path length {paper.compare(s['path_length_mean'], p['path_length'])}, "
+                     f"arrival time {paper.compare(s['arrival_time_mean'], p['arrival_time'])}, "
+                     f"straight distance {paper.compare(s['straight_distance'], p['straight_distance'], 0.005)}, "
+                     f"success {_success_verdict(s)}.")
+    lines.append(f"- Paper inconsistencies: {p['notes']}.")
+    return lines
+
+
+def table3_section(summ: list[dict]) -> list[str]:
+    """Table 3 (per method) beside ours."""
+    by = {s["planner"]: s for s in summ}
+    names = list(paper.TABLE3) + [n for n in by if n not in paper.TABLE3]
+    sp = next((s["shortest_path"] for s in summ if s.get("shortest_path") is not None), None)
+    st = next((s["straight_distance"] for s in summ if s.get("straight_distance") is not None), None)
+    lines = [f"Paper: Table 3 (straight distance {paper.TABLE3_STRAIGHT} cm, ours {_f(st)} cm; "
+             f"our shortest path among the static obstacles {_f(sp)} cm; the paper's D* is "
+             "our dstar-lite, its 'Nero-Fuzzy' (sic) our neuro-fuzzy).", "",
+             "| method | ours | runs | success | paper path (cm) | our path (cm) | path | "
+             "paper time (s) | our arrival (s) | time | our plan ms p50 |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for n in names:
+        p = paper.TABLE3.get(n)
+        s = by.get(n)
+        if s is None:
+            lines.append(f"| {p['method']} | {n}: not run | – | – | {p['path_length']:.2f} | – | "
+                         f"not run | {p['time']:.2f} | – | not run | – |")
+            continue
+        pl, pt = (p["path_length"], p["time"]) if p else (None, None)
+        lines.append(f"| {p['method'] if p else '(not in the paper)'} | {n} | {s['runs']} | "
+                     f"{_pct(s['success_rate'])} | {_f(pl)} | "
+                     f"{_pm(s['path_length_mean'], s['path_length_std'])} | "
+                     f"{paper.compare(s['path_length_mean'], pl)} | {_f(pt)} | "
+                     f"{_pm(s['arrival_time_mean'], s['arrival_time_std'])} | "
+                     f"{paper.compare(s['arrival_time_mean'], pt)} | {_f(s['plan_ms_p50'], 1)} |")
+    lines += ["", f"- {paper.TABLE3_NOTES}"]
+    return lines
+
+
+def report_markdown(rows: list[dict], figures: dict[str, list[str]] | None = None,
+                    command: str | None = None, note: str | None = None) -> str:
+    """report.md for one bench run: per scenario our table, the paper's numbers beside
+    ours where the paper has them, and the figures."""
+    summary = summarise(rows)
+    runs = max((s["runs"] for s in summary), default=0)
+    out = ["# goanav bench report", "",
+           f"{len(rows)} episodes, up to {runs} runs per scenario x planner; "
+           f"{_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M} UTC on {machine()}.", ""]
+    if command:
+        out += ["```", command, "```", ""]
+    out += ["Lengths in cm, times in simulation s, smoothness in rad/cm, planning times in "
+            "wall ms (docs/evaluation.md defines every metric). Path, ratio, arrival and "
+            "smoothness figures are over the successful runs; 'shortest' is the shortest "
+            "collision-free path among the static obstacles with full knowledge.", ""]
+    if note:
+        out += [note, ""]
+    scenarios = list(dict.fromkeys(s["scenario"] for s in summary))
+    for scen in scenarios:
+        summ = [s for s in summary if s["scenario"] == scen]
+        out += [f"## {scen}", ""]
+        if scen in paper.TABLE2:
+            out += table2_section(scen, summ) + [""]
+        if scen == paper.TABLE3_SCENARIO:
+            out += table3_section(summ) + [""]
+        if scen not in paper.TABLE2 and scen != paper.TABLE3_SCENARIO:
+            out += ["Not one of the paper's environments: no paper numbers to compare.", ""]
+        out += ["All our figures:", ""] + _our_table(summ) + [""]
+        errs = [r for r in rows if r["scenario"] == scen and r.get("outcome") == "error"]
+        if errs:
+            out += [f"{len(errs)} episode(s) could not run, e.g. {errs[0]['planner']} seed "
+                    f"{errs[0]['seed']}: {errs[0].get('error')}", ""]
+        for fig in (figures or {}).get(scen, []):
+            out += [f"![{Path(fig).stem}]({fig})", ""]
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- results.md
+def results_markdown(table2_rows: list[dict], table3_rows: list[dict],
+                     command: str | None = None) -> str:
+    """docs/results.md: the paper's Table 2 (GOA on the five scenarios) and Table 3 (every
+    planner on comparison.yaml), ours beside the paper's, with machine and date."""
+    s2 = {s["scenario"]: s for s in summarise(table2_rows) if s["planner"] == "goa"}
+    s3 = [s for s in summarise(table3_rows) if s["scenario"] == paper.TABLE3_SCENARIO]
+    now = _dt.datetime.now(_dt.timezone.utc)
+    out = ["# Results: the paper's Tables 2 and 3 reproduced", "",
+           f"Generated {now:%Y-%m-%d %H:%M} UTC on {machine()} by `make results` "
+           "(services/evaluation/report.py from `goanav bench` output). Lengths in cm, "
+           "times in simulation s, planning time in wall ms per control step. A paper "
+           f"number counts as reproduced when our mean is within "
+           f"{paper.REPRODUCE_TOLERANCE:.0%} of it.", ""]
+    if command:
+        out += ["```", command, "```", ""]
+    out += ["## Table 2: GOA on the paper's five scenarios", "",
+            "| scenario | paper row | runs | success | paper straight | our straight | "
+            "our shortest | paper path | our path mean ± std | / shortest | path | "
+            "paper arrival | our arrival mean ± std | arrival | plan ms p50 / p99 |",
+            "|" + "---|" * 15]
+    for scen, p in paper.TABLE2.items():
+        s = s2.get(scen)
+        if s is None:
+            out.append(f"| {scen} | {p['row']} | 0 | – | {p['straight_distance']:.2f} | – | – | "
+                       f"{p['path_length']:.2f} | not run | – | not run | "
+                       f"{p['arrival_time']:.2f} | not run | not run | – |")
+            continue
+        sp = _f(s["shortest_path"]) if s["shortest_path"] is not None else "None (moving target)"
+        out.append(f"| {scen} | {p['row']} | {s['runs']} | {_pct(s['success_rate'])} | "
+                   f"{p['straight_distance']:.2f} | {_f(s['straight_distance'])} | {sp} | "
+                   f"{p['path_length']:.2f} | {_pm(s['path_length_mean'], s['path_length_std'])} | "
+                   f"{_f(s['ratio_shortest_mean'], 3)} | "
+                   f"{paper.compare(s['path_length_mean'], p['path_length'])} | "
+                   f"{p['arrival_time']:.2f} | {_pm(s['arrival_time_mean'], s['arrival_time_std'])} | "
+                   f"{paper.compare(s['arrival_time_mean'], p['arrival_time'])} | "
+                   f"{_f(s['plan_ms_p50'], 1)} / {_f(s['plan_ms_p99'], 1)} |")
+    out += ["", "Paper inconsistencies:", ""]
+    out += [f"- {scen}: {p['notes']}." for scen, p in paper.TABLE2.items()]
+    out += ["", "## Table 3: the planners on the comparison environment", ""]
+    out += table3_section(s3) if s3 else ["Not run."]
+    out += ["", "## Every figure", ""]
+    for name, rows in (("Table 2", table2_rows), ("Table 3", table3_rows)):
+        summ = summarise(rows)
+        for scen in dict.fromkeys(s["scenario"] for s in summ):
+            out += [f"### {name}: {scen}", ""] + _our_table([s for s in summ if s["scenario"] == scen]) + [""]
+    return "\n".join(out) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m services.evaluation.report",
+        description="Write docs/results.md (the paper's Tables 2 and 3, ours beside the "
+                    "paper's) from goanav bench output directories.")
+    ap.add_argument("--table2", required=True, metavar="DIR",
+                    help="bench output of the five paper scenarios with goa (episodes.jsonl)")
+    ap.add_argument("--table3", required=True, metavar="DIR",
+                    help="bench output of comparison.yaml with every planner")
+    ap.add_argument("--out", default="docs/results.md", metavar="FILE", help="(default %(default)s)")
+    ap.add_argument("--command", help="the command that produced the runs (quoted in the file)")
+    a = ap.parse_args(argv)
+    try:
+        t2, t3 = read_rows(a.table2), read_rows(a.table3)
+    except (OSError, json.JSONDecodeError) as exc:
+        print(f"report: cannot read the bench output: {exc}", file=sys.stderr)
+        return 2
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(results_markdown(t2, t3, a.command))
+    print(f"wrote {a.out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

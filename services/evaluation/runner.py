@@ -1,0 +1,246 @@
+"""Run episodes for the evaluation: in this process (the cores composed,
+services.compose.run_episode, in parallel over processes) or through the real services
+over Zenoh in lockstep (``goanav up --lockstep --headless --exit-on-done``, one router per
+episode on a free loopback port). Both give the same episode line except the plan_ms
+timings.
+
+    jobs = make_jobs(["deploy/scenarios/static30.yaml"], ["goa"], runs=5, seed=1)
+    rows = run_jobs(jobs, n_jobs=2)            # list of episode lines (dicts), job order
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import traceback
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Callable
+
+from services.compose import RESULT_KEYS
+from shared.scenario import Scenario, load_scenario
+from shared.settings import SettingsError, parse_set
+
+from .shortest import shortest_length
+
+LINE_KEYS = RESULT_KEYS + ("scenario", "planner", "seed", "shortest_path", "ratio_shortest",
+                           "ratio_straight", "unsafe_time", "smoothness")
+"""The first keys of every episodes.jsonl line (then every other metric of the world)."""
+
+TIMING_KEYS = ("plan_ms_p50", "plan_ms_p99", "transport")
+"""Keys that depend on the machine and the wall clock (planning time; the world service's
+message counters), not on the seed."""
+
+ZENOH_WALL_TIMEOUT_S = 900.0
+LOCKSTEP_WAIT_S = 60.0
+"""Wall s the planner waits for obstacles(k) (``lockstep_wait_s``) and the world for cmd(k)
+(``lockstep_deadline_s``) in --via-zenoh runs. The services' default 2 s is exceeded on a
+loaded machine (the planner then sends a zero 'stale' command and the robot holds a step
+the composed cores do not: another episode); a bench wants the same episode however slow
+the machine, so it waits longer."""
+SUSPECT_COUNTERS = ("stale_cmds", "future_cmds", "late_cmds", "overruns")
+"""World service counters that, when non-zero in lockstep, may make a via-Zenoh episode
+differ from the composed one (a command for an older/newer step arrived)."""
+
+
+@dataclass
+class Job:
+    """One episode to run: scenario file, planner name, seed and --set overrides
+    ("SERVICE:KEY=VALUE", SERVICE one of world, sensing, tracking, planner)."""
+
+    scenario_file: str
+    planner: str
+    seed: int
+    sets: tuple[str, ...] = field(default_factory=tuple)
+
+
+def parse_sets(sets: tuple[str, ...] | list[str]) -> dict[str, dict[str, Any]]:
+    """["planner:swarm_size=20"] -> {"planner": {"swarm_size": 20}}; SettingsError on bad
+    items."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in sets:
+        name, sep, kv = item.partition(":")
+        if not sep or not name or "=" not in kv:
+            raise SettingsError(f"--set {item!r}: expected SERVICE:KEY=VALUE")
+        out.setdefault(name, {}).update(parse_set([kv]))
+    return out
+
+
+def make_jobs(scenario_files: list[str], planners: list[str], runs: int, seed: int,
+              sets: tuple[str, ...] = ()) -> list[Job]:
+    """Every scenario x planner x run; run i uses seed ``seed + i``."""
+    return [Job(str(f), p, seed + i, tuple(sets))
+            for f in scenario_files for p in planners for i in range(runs)]
+
+
+@lru_cache(maxsize=64)
+def _scenario(path: str) -> Scenario:
+    return load_scenario(path)
+
+
+def _fin(x: Any) -> Any:
+    return None if isinstance(x, float) and not math.isfinite(x) else x
+
+
+def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
+                 transport_keys: set[str] | None = None) -> dict[str, Any]:
+    """The episodes.jsonl line: :data:`LINE_KEYS` first, then the world's other metrics,
+    last ``transport``: the world service's own counters (``transport_keys`` of
+    ``result``; None in process).
+
+    ``shortest_path``: the reference path among the static obstacles (None for a moving
+    target); ``ratio_shortest`` / ``ratio_straight``: path_length over it / over the
+    straight distance (None when undefined)."""
+    L_ref = shortest_length(sc.resolve(seed))
+    L = result.get("path_length")
+    straight = result.get("straight_distance")
+    line: dict[str, Any] = {k: result.get(k) for k in RESULT_KEYS}
+    line.update(scenario=sc.name, planner=planner, seed=int(seed), shortest_path=L_ref,
+                ratio_shortest=(L / L_ref if L is not None and L_ref else None),
+                ratio_straight=(L / straight if L is not None and straight else None),
+                unsafe_time=result.get("unsafe_time"), smoothness=result.get("smoothness"))
+    for k, v in result.items():
+        if k not in line and (transport_keys is None or k not in transport_keys):
+            line[k] = v
+    line["transport"] = (None if not transport_keys else
+                         {k: result[k] for k in result if k in transport_keys})
+    return {k: _fin(v) for k, v in line.items()}
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """One episode in this process (the composed cores)."""
+    from services.compose import run_episode
+
+    sc = _scenario(job.scenario_file)
+    ep = run_episode(sc, seed=job.seed, planner=job.planner, overrides=parse_sets(job.sets))
+    return episode_line(sc, ep.result, job.planner, job.seed)
+
+
+def run_job_keep(job: Job):
+    """(scenario, Episode with every WorldTruth kept): for figures and GIFs."""
+    from services.compose import run_episode
+
+    sc = _scenario(job.scenario_file)
+    return sc, run_episode(sc, seed=job.seed, planner=job.planner,
+                           overrides=parse_sets(job.sets), keep_truth=True)
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def up_command(job: Job, port: int, wall_timeout_s: float = ZENOH_WALL_TIMEOUT_S) -> list[str]:
+    """The ``goanav up`` command line that runs ``job`` through the services."""
+    argv = [sys.executable, "-m", "services.cli", "up", "--scenario", job.scenario_file,
+            "--seed", str(job.seed), "--lockstep", "--headless", "--exit-on-done",
+            "--picture", "none", "--router", f"tcp/127.0.0.1:{port}",
+            "--wall-timeout", f"{wall_timeout_s:g}", "--set", f"planner:planner={job.planner}",
+            "--set", f"planner:lockstep_wait_s={LOCKSTEP_WAIT_S:g}",
+            "--set", f"world:lockstep_deadline_s={LOCKSTEP_WAIT_S:g}"]
+    for item in job.sets:                       # after ours: the user's --set wins
+        argv += ["--set", item]
+    return argv
+
+
+def run_job_zenoh(job: Job, wall_timeout_s: float = ZENOH_WALL_TIMEOUT_S) -> dict[str, Any]:
+    """One episode through the services over Zenoh (separate processes, lockstep)."""
+    sc = _scenario(job.scenario_file)
+    proc = subprocess.run(up_command(job, free_port(), wall_timeout_s), capture_output=True,
+                          text=True, timeout=wall_timeout_s + 60,
+                          cwd=os.getcwd(), env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if not lines:
+        tail = "\n".join(proc.stderr.strip().splitlines()[-15:])
+        raise RuntimeError(f"goanav up gave no episode line (exit {proc.returncode}):\n{tail}")
+    res = json.loads(lines[-1])
+    from services.world.core import WorldCore
+
+    core_keys = set(WorldCore(sc, job.seed).metrics()) | {"outcome", "scenario", "planner", "seed"}
+    line = episode_line(sc, res, job.planner, job.seed, set(res) - core_keys)
+    odd = {k: v for k, v in (line["transport"] or {}).items()
+           if k in SUSPECT_COUNTERS and v} | ({"deadlines_missed": line["deadlines_missed"]}
+                                             if line.get("deadlines_missed") else {})
+    if odd:
+        print(f"goanav bench: {sc.name}:{job.planner}:{job.seed} via Zenoh: {odd}; the "
+              "episode may differ from the in-process one", file=sys.stderr)
+    return line
+
+
+def error_line(job: Job, exc: BaseException) -> dict[str, Any]:
+    """The line of an episode that could not run (outcome "error", kept, not lost)."""
+    name = job.scenario_file
+    try:
+        name = _scenario(job.scenario_file).name
+    except Exception:  # noqa: BLE001 - the original error matters
+        pass
+    line: dict[str, Any] = {k: None for k in LINE_KEYS}
+    line.update(outcome="error", scenario=name, planner=job.planner, seed=job.seed,
+                error=f"{type(exc).__name__}: {exc}")
+    return line
+
+
+def _safe(fn: Callable[[Job], dict], job: Job) -> dict:
+    try:
+        return fn(job)
+    except Exception as exc:  # noqa: BLE001 - one bad episode must not lose the others
+        traceback.print_exc(file=sys.stderr)
+        return error_line(job, exc)
+
+
+def _safe_local(job: Job) -> dict:
+    return _safe(run_job, job)
+
+
+def _safe_zenoh(job: Job) -> dict:
+    return _safe(run_job_zenoh, job)
+
+
+def run_jobs(jobs: list[Job], n_jobs: int | None = None, via_zenoh: bool = False,
+             progress: bool = True) -> list[dict[str, Any]]:
+    """Run every job; the lines come back in job order. ``n_jobs``: worker processes
+    (default: all cores); with ``via_zenoh`` each worker runs one ``goanav up`` at a time."""
+    n = max(1, n_jobs or os.cpu_count() or 1)
+    fn = _safe_zenoh if via_zenoh else _safe_local
+    from tqdm import tqdm
+
+    out: list[dict | None] = [None] * len(jobs)
+    with tqdm(total=len(jobs), unit="ep", desc="episodes", disable=not progress,
+              file=sys.stderr) as bar:
+        if n == 1 or len(jobs) <= 1:
+            for i, job in enumerate(jobs):
+                out[i] = fn(job)
+                bar.update(1)
+        else:
+            pool_cls = ThreadPoolExecutor if via_zenoh else ProcessPoolExecutor
+            with pool_cls(max_workers=min(n, len(jobs))) as pool:
+                futs = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
+                for fut in as_completed(futs):
+                    out[futs[fut]] = fut.result()
+                    bar.update(1)
+    return [r for r in out if r is not None]
+
+
+def strip_timings(line: dict[str, Any]) -> dict[str, Any]:
+    """The line without its wall-clock timings (what must match across runs and modes)."""
+    return {k: v for k, v in line.items() if k not in TIMING_KEYS}
+
+
+def find_scenario(name: str, files: list[str]) -> str | None:
+    """The file among ``files`` whose scenario name (or file stem) is ``name``; else
+    deploy/scenarios/NAME.yaml when it exists."""
+    for f in files:
+        try:
+            if _scenario(str(f)).name == name or Path(f).stem == name:
+                return str(f)
+        except Exception:  # noqa: BLE001 - reported when the file is used
+            if Path(f).stem == name:
+                return str(f)
+    default = Path(__file__).resolve().parents[2] / "deploy" / "scenarios" / f"{name}.yaml"
+    return str(default) if default.exists() else None
