@@ -13,8 +13,11 @@ same cmd(k) unchanged (start-up: the world repeats step 0 until a command arrive
 obstacles(k) have not come ``lockstep_wait_s`` wall seconds after odom(k), it sends a zero
 ``stale`` cmd(k) so the world is not kept waiting. Realtime (or before any clock): plans on
 every new odometry with the newest obstacle list; with no obstacle list for
-``stale_after_s`` wall seconds it sends zero commands from ``tick``. Messages whose seq is
-not newer than the last handled are ignored (counted). A clock whose seq goes back (a new
+``stale_after_s`` wall seconds it sends zero commands from ``tick``. Odometry and obstacle
+lists whose seq is not newer than the last handled are refused (counted in ``duplicates``
+and by the Bus as ``rejected: seq_not_newer``); a seq far back or back to 0
+(:class:`shared.sequence.SeqGate`: a restarted publisher, or the message after a bogus huge
+seq) is accepted as a restart (``restarts``). A clock whose seq goes back (a new
 episode) resets the planner. The wall time of each plan (``time.perf_counter`` here, not in
 the core) goes into ``cmd.plan_ms`` and ``plan_debug.plan_ms``.
 """
@@ -27,11 +30,12 @@ from typing import Any, Callable, ClassVar
 
 from pydantic import Field
 
-from shared.bus import Bus
+from shared.bus import Bus, Rejected
 from shared.log import RateLimitedLog, setup_logging
 from shared.messages import (Clock, Event, ObstacleList, Odometry, PlanDebug, Target,
                              VelocityCommand)
 from shared.node import install_stop_signals, open_bus, run_node
+from shared.sequence import NOT_NEWER, REASON_NOT_NEWER, RESTART, SeqGate
 from shared.settings import ServiceSettings
 from shared.topics import CLOCK, CMD, EVENTS, OBSTACLES, ODOM, PLAN_DEBUG, TARGET
 
@@ -72,15 +76,16 @@ class PlannerNode:
         self.latest_obs: ObstacleList | None = None
         self.latest_obs_wall: float | None = None
         self.last_odom: Odometry | None = None
-        self.last_odom_seq = -1
-        self.last_obs_seq = -1
+        # seq -1 (not tied to a step) is always taken; a restart is far back or back to 0
+        self.odom_gate = SeqGate(unsequenced="accept")
+        self.obs_gate = SeqGate(unsequenced="accept")
         self.last_clock_seq = -1
         self.last_planned = -1
         self.last_cmd: VelocityCommand | None = None
         self._moving_since_fresh = False
         self._last_stale_wall: float | None = None
         self.counts = {"planned": 0, "duplicates": 0, "stale_zero": 0, "resends": 0,
-                       "errors": 0, "resets": 0}
+                       "errors": 0, "resets": 0, "restarts": 0}
         self.subs = [bus.subscribe(CLOCK, self.on_clock, depth=16),
                      bus.subscribe(ODOM, self.on_odom, depth=16),
                      bus.subscribe(TARGET, self.on_target, depth=4),
@@ -117,7 +122,9 @@ class PlannerNode:
         self.pending_target.clear()
         self.latest_obs = None
         self.last_odom = None
-        self.last_odom_seq = self.last_obs_seq = self.last_clock_seq = self.last_planned = -1
+        self.odom_gate.reset()
+        self.obs_gate.reset()
+        self.last_clock_seq = self.last_planned = -1
         self.last_cmd = None
         self.counts["resets"] += 1
 
@@ -129,11 +136,23 @@ class PlannerNode:
         if self.lockstep:
             self._plan_ready()
 
+    @property
+    def last_odom_seq(self) -> int:
+        """Newest odometry seq handled (-1: none)."""
+        return -1 if self.odom_gate.last_seq is None else self.odom_gate.last_seq
+
+    @property
+    def last_obs_seq(self) -> int:
+        """Newest obstacle list seq handled (-1: none)."""
+        return -1 if self.obs_gate.last_seq is None else self.obs_gate.last_seq
+
     def on_obstacles(self, msg: ObstacleList) -> None:
-        if msg.seq >= 0 and msg.seq <= self.last_obs_seq:
+        verdict = self.obs_gate.admit(msg.seq, msg.stamp)
+        if verdict == NOT_NEWER:
             self.counts["duplicates"] += 1
-            return
-        self.last_obs_seq = max(self.last_obs_seq, msg.seq)
+            raise Rejected(REASON_NOT_NEWER, f"obstacles seq {msg.seq} after {self.last_obs_seq}")
+        if verdict == RESTART:                  # the tracker's stream started again
+            self.counts["restarts"] += 1
         self.latest_obs, self.latest_obs_wall = msg, self._clock()
         if msg.seq >= 0:
             # kept whatever the mode: the first clock may come after the first obstacles
@@ -144,14 +163,22 @@ class PlannerNode:
             self._drop_old()
 
     def on_odom(self, msg: Odometry) -> None:
-        if msg.seq >= 0 and msg.seq <= self.last_odom_seq:
+        verdict = self.odom_gate.admit(msg.seq, msg.stamp)
+        if verdict == NOT_NEWER:
             self.counts["duplicates"] += 1
             if (msg.seq == self.last_planned and self.last_cmd is not None
                     and self.last_cmd.seq == msg.seq):
                 self.cmd_pub.put(self.last_cmd)                       # the world repeats a step
                 self.counts["resends"] += 1
-            return
-        self.last_odom_seq = max(self.last_odom_seq, msg.seq)
+            raise Rejected(REASON_NOT_NEWER, f"odom seq {msg.seq} after {self.last_odom_seq}")
+        if verdict == RESTART:
+            # the odometry started again (or follows a bogus huge seq): plan its steps
+            # afresh; a new episode also resets everything through the clock
+            self.counts["restarts"] += 1
+            self.planner.reset()
+            self.pending_odom.clear()
+            self.last_planned = -1
+            self.last_cmd = None
         self.last_odom = msg
         if self.mode is None and msg.seq >= 0:
             # no clock yet: the mode decides how to plan, so wait for it

@@ -32,6 +32,7 @@ import numpy as np
 from shared.messages import LaserScan, Pose2D, WorldTruth
 from shared.scenario import SensorSpec
 from shared.seeding import stream_rng
+from shared.sequence import NOT_NEWER, RESTART, SeqGate
 
 NOISE_STREAM = "sensing.noise"
 STAMP_EPS_S = 1e-9  # tolerance on sim-time comparisons (stamps are sums of float steps)
@@ -180,7 +181,7 @@ class SensingCounts:
     scans: int = 0           # scans returned
     duplicates: int = 0      # truths ignored: seq not newer than the last handled
     decimated: int = 0       # truths skipped by rate_hz
-    restarts: int = 0        # seq went back to 0: a new episode
+    restarts: int = 0        # seq went back to 0 (or far back): a new episode
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -192,13 +193,16 @@ class SensingCore:
 
     ``spec``: the sensor (beams, fov_deg, range_min, range_max, noise_std, noise_std_abs,
     dropout, rate_hz); ``seed``: run seed for the ``sensing.noise`` stream; ``heading``:
-    fixed sensor heading in the world frame, rad.
+    fixed sensor heading in the world frame, rad; ``gate``: the seq rule of
+    :mod:`shared.sequence` (a seq back to 0, or more than ``gate.gap`` steps back, is a
+    new episode).
     """
 
     spec: SensorSpec
     seed: int = 0
     heading: float = 0.0
     counts: SensingCounts = field(default_factory=SensingCounts)
+    gate: SeqGate = field(default_factory=SeqGate)
 
     def __post_init__(self) -> None:
         if self.spec.range_min >= self.spec.range_max:
@@ -212,18 +216,16 @@ class SensingCore:
     def reset(self) -> None:
         """Forget the last truth and restart the noise stream (a new episode)."""
         self.rng = stream_rng(self.seed, NOISE_STREAM)
+        self.gate.reset()
         self.last_seq: int | None = None
         self.last_truth_stamp: float | None = None
         self.last_scan_stamp: float | None = None
 
     # -- decisions ------------------------------------------------------------------
     def _is_duplicate(self, truth: WorldTruth) -> bool:
-        """seq not newer than the last handled (by stamp when seq is -1)."""
-        if truth.seq >= 0 and self.last_seq is not None and self.last_seq >= 0:
-            return truth.seq <= self.last_seq
-        if self.last_truth_stamp is None:
-            return False
-        return truth.stamp <= self.last_truth_stamp
+        """seq not newer than the last handled (by stamp when seq is -1), and not a
+        restart (:class:`shared.sequence.SeqGate`)."""
+        return self.gate.check(truth.seq, truth.stamp) == NOT_NEWER
 
     def _due(self, stamp: float) -> bool:
         """Rate decimation: a scan when sim time advanced by >= 1/rate_hz since the last."""
@@ -252,10 +254,12 @@ class SensingCore:
         """The scan for ``truth`` (same stamp and seq), or None for a duplicate or a truth
         skipped by rate decimation."""
         self.counts.truths += 1
-        if truth.seq == 0 and self.last_seq is not None and self.last_seq > 0:
+        verdict = self.gate.admit(truth.seq, truth.stamp)   # resets the gate on a restart
+        if verdict == RESTART:                              # a new episode (or a bogus seq)
             self.counts.restarts += 1
             self.reset()
-        if self._is_duplicate(truth):
+            self.gate.accept(truth.seq, truth.stamp)
+        elif verdict == NOT_NEWER:
             self.counts.duplicates += 1
             return None
         self.last_seq, self.last_truth_stamp = truth.seq, truth.stamp

@@ -273,3 +273,100 @@ def test_a_valid_huge_seq_is_delivered_and_then_every_older_one_is_refused(hub):
     assert rx.drain() == 4
     st_ = rx.stats.topics[sub.key]
     assert st_.handled == 2 and st_.rejected == {"out_of_order_seq": 2}
+
+
+# ------------------------------------------------------------------ restart rule (SeqGate)
+RESTART_GAP = 20
+
+
+@pytest.mark.parametrize("name", [n for n in NAMES if "seq" in SAMPLES[n]])
+@settings(max_examples=15, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(data=st.data(), bogus=st.one_of(st.integers(0, 2**64 - 1), st.sampled_from(SPECIAL_INTS[1:])),
+       start=st.integers(0, 50), n=st.integers(1, 10))
+def test_after_a_huge_seq_a_normal_stream_is_handled_again_within_gap_plus_one(
+        name, data, bogus, start, n):
+    """The consumers' rule (shared.sequence.SeqGate) through a bus: fuzz, then one valid
+    message with any seq (up to 2**64-1), then a normal stream start, start+1, ...: the
+    stream is handled again after at most gap + 1 of its messages, every later message
+    too, and every refusal is counted by reason (``seq_not_newer``)."""
+    from shared.sequence import NOT_NEWER, REASON_NOT_NEWER, SeqGate
+
+    before = data.draw(stream(name))
+    hub = MemoryHub()
+    tx, rx = hub.bus(name="fuzzer"), hub.bus(name="consumer")
+    gate, accepted = SeqGate(gap=RESTART_GAP), []
+
+    def handler(msg):
+        if gate.admit(msg.seq, msg.stamp) == NOT_NEWER:
+            raise Rejected(REASON_NOT_NEWER, f"seq {msg.seq}")
+        accepted.append((msg.seq, msg.stamp))
+
+    end = start + RESTART_GAP + 1 + n
+    head = [*before, pack(with_seq(SAMPLES[name], bogus, 9.0))]
+    normal = [pack(with_seq(SAMPLES[name], s, 10.0 + 0.1 * s)) for s in range(start, end)]
+    sub = rx.subscribe(TOPICS[name], handler, depth=len(head) + len(normal) + 1)
+    pub = tx.publisher(TOPICS[name])
+    for p in head:
+        pub.put_bytes(p)
+    rx.drain()
+    k = len(accepted)
+    for p in normal:
+        pub.put_bytes(p)
+    rx.drain()
+    st_ = rx.stats.topics[sub.key]
+    assert st_.handler_errors == 0 and st_.received == len(head) + len(normal)
+    assert st_.rejected.get(REASON_NOT_NEWER, 0) == gate.counts[REASON_NOT_NEWER]
+    # a gap-free tail of the normal stream got through, missing at most gap + 1 messages
+    got = [seq for seq, _ in accepted[k:]]
+    assert got, "the normal stream was never handled again"
+    assert got == list(range(got[0], end))
+    assert got[0] - start <= RESTART_GAP + 1
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(before=st.lists(st.integers(0, 60), max_size=10), bogus=st.integers(0, 2**64 - 1),
+       start=st.integers(0, 60), n=st.integers(1, 5))
+def test_sensing_and_planner_follow_a_normal_stream_again_after_a_huge_seq(before, bogus,
+                                                                          start, n):
+    """The real consumers through a bus: the sensing node (truth -> scan) and the
+    planner node (realtime: odom -> cmd), their gates set to gap 20, answer a normal
+    stream again within gap + 1 of its messages after a valid message with any seq."""
+    from services.planner.shell import PlannerNode, Settings as PlannerSettings
+    from services.sensing.core import SensingCore
+    from services.sensing.shell import SensingNode
+    from shared.scenario import SensorSpec
+    from shared.sequence import SeqGate
+    from shared.topics import CLOCK, CMD, ODOM, SCAN, TARGET, TRUTH
+
+    hub = MemoryHub()
+    SensingNode(hub.bus(name="sensing"),
+                SensingCore(SensorSpec(beams=8), seed=0, gate=SeqGate(gap=RESTART_GAP)))
+    planner = PlannerNode(hub.bus(name="planner"), PlannerSettings())
+    planner.odom_gate = SeqGate(gap=RESTART_GAP, unsequenced="accept")
+    world, out = hub.bus(name="world"), {"scan": [], "cmd": []}
+    world.subscribe(SCAN, lambda s: out["scan"].append(s.seq), depth=10_000)
+    world.subscribe(CMD, lambda c: out["cmd"].append(c.seq), depth=10_000)
+    world.publish(CLOCK, m.Clock(stamp=0.0, seq=0, dt=0.1, mode="realtime"))
+    world.publish(TARGET, m.Target(stamp=0.0, x=80.0, y=80.0, tolerance=1.0))
+    truth = codec.decode(TOPICS["truth"], pack(SAMPLES["truth"]))
+
+    def send(seq: int, stamp: float) -> None:
+        world.publish(TRUTH, truth.model_copy(update={"seq": seq, "stamp": stamp}))
+        world.publish(ODOM, m.Odometry(stamp=stamp, seq=seq, x=20.0, y=20.0, radius=1.0,
+                                       max_speed=5.0, dt=0.1))
+        for _ in range(3):
+            if not sum(b.drain() for b in hub._buses):
+                break
+
+    for i, s in enumerate([*before, bogus]):
+        send(s, 0.1 * i)
+    k = {name: len(v) for name, v in out.items()}
+    end = start + RESTART_GAP + 1 + n
+    for s in range(start, end):
+        send(s, 100.0 + 0.1 * s)
+    for name in ("scan", "cmd"):
+        got = out[name][k[name]:]      # a repeated step is answered again: same seq
+        assert got, f"no {name} for the normal stream"
+        assert sorted(set(got)) == list(range(got[0], end)), (name, got)
+        assert got[0] - start <= RESTART_GAP + 1, (name, got)
