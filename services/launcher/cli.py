@@ -26,16 +26,44 @@ def _up(args: argparse.Namespace) -> int:
         except SettingsError as exc:
             print(f"goanav up: {exc}", file=sys.stderr)
             return 2
-    if not args.headless:
+    if not args.headless and not args.dry_run:
         print("goanav up: no live window in this version; showing the status line and "
               "writing a picture at the end (same as --headless)", file=sys.stderr)
     try:
+        if args.dry_run:
+            return _dry_run(args, extra)
         return up(args.scenario, graph_path=args.graph, router=args.router, seed=args.seed,
                   lockstep=args.lockstep, headless=True, exit_on_done=args.exit_on_done,
-                  picture=args.picture, wall_timeout_s=args.wall_timeout, extra_settings=extra)
+                  picture=args.picture, wall_timeout_s=args.wall_timeout, extra_settings=extra,
+                  hosts_path=args.hosts, host=args.host)
     except GraphError as exc:
         print(f"goanav up: {exc}", file=sys.stderr)
         return 2
+
+
+def _dry_run(args: argparse.Namespace, extra: dict[str, dict]) -> int:
+    """Print the command lines ``goanav up`` would start here, one a line (shell-quoted)."""
+    import shlex
+
+    from shared.scenario import ScenarioError, load_scenario
+
+    from .up import launch_plan
+
+    seed = args.seed
+    if seed is None:
+        try:
+            seed = load_scenario(args.scenario).seed
+        except ScenarioError as exc:
+            print(f"goanav up: {exc}", file=sys.stderr)
+            return 2
+    plan = launch_plan(args.scenario, seed, graph_path=args.graph, router=args.router,
+                       lockstep=args.lockstep, extra_settings=extra, hosts_path=args.hosts,
+                       host=args.host)
+    print(f"# router endpoint: {plan.router}" + ("" if plan.router_argv else
+                                                   " (the router runs on another host)"))
+    for argv in ([plan.router_argv] if plan.router_argv else []) + [a for _, a in plan.processes]:
+        print(shlex.join(argv))
+    return 0
 
 
 def _router(args: argparse.Namespace) -> int:
@@ -59,7 +87,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "stops when the episode ends and prints one JSON line with the outcome and metrics "
         "(outcome, path_length, arrival_time, straight_distance, min_clearance, steps, "
         "plan_ms_p50, plan_ms_p99; lengths in the scenario's unit, times in simulation s). "
-        "A picture of the run is written at the end.")
+        "A picture of the run is written at the end. Across machines: --host NAME on each "
+        "machine starts that host's share of deploy/distributed/hosts.yaml (docs/distributed.md).")
     p.add_argument("--scenario", required=True, metavar="FILE", help="scenario file (YAML)")
     p.add_argument("--seed", type=int, help="run seed (default: the scenario's)")
     p.add_argument("--lockstep", action="store_true",
@@ -68,7 +97,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--exit-on-done", action="store_true", help="stop when the episode ends")
     p.add_argument("--graph", metavar="FILE", help="process graph (default deploy/graph.yaml)")
     p.add_argument("--router", metavar="ENDPOINT",
-                   help=f"router endpoint to listen on (default from the graph, {DEFAULT_ROUTER})")
+                   help=f"router endpoint to listen on and connect to (default from the graph, "
+                        f"{DEFAULT_ROUTER}, or with --host from the hosts file: "
+                        f"tcp/<router host's address>:<port>)")
+    p.add_argument("--hosts", metavar="FILE",
+                   help="distributed profile: which host runs the router and which processes "
+                        "(default deploy/distributed/hosts.yaml when --host is given)")
+    p.add_argument("--host", metavar="NAME",
+                   help="start only this host's share of the distributed profile: its "
+                        "processes, and the router if it runs here; the others connect to "
+                        "the router's address (connect timeout and retry from the profile)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the command lines that would be started here and exit")
     p.add_argument("--picture", metavar="FILE.png",
                    help="where to write the picture of the run (default out/run-SCENARIO-seedN.png; 'none' for no picture)")
     p.add_argument("--wall-timeout", type=float, metavar="S", help="give up after S wall seconds")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Collection
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
@@ -90,11 +90,13 @@ def _yaml_value(v: Any) -> str:
 
 def command_lines(graph: Graph, router: str, scenario: str | None, seed: int | None,
                   lockstep: bool, extra_settings: dict[str, dict[str, Any]] | None = None,
-                  python: str = sys.executable) -> list[tuple[str, list[str]]]:
-    """(name, argv) for every enabled process of ``graph``."""
+                  python: str = sys.executable,
+                  only: Collection[str] | None = None) -> list[tuple[str, list[str]]]:
+    """(name, argv) for every enabled process of ``graph`` (only those named in ``only``,
+    when given: one host's share of a distributed profile)."""
     out = []
     for p in graph.processes:
-        if not p.enabled:
+        if not p.enabled or (only is not None and p.name not in only):
             continue
         fields = registry.load(p.service).Settings.model_fields
         argv = [python, "-m", "services.cli", "run", p.service, "--router", router]

@@ -72,12 +72,58 @@ def episode_result(outcome: m.Event, scenario: str | None, seed: int | None) -> 
     return res
 
 
+@dataclass
+class LaunchPlan:
+    """What ``goanav up`` starts on this machine: the router's argv (None when the router
+    runs elsewhere), the processes' argvs, the router endpoint, the clients' connect timeout."""
+
+    router: str
+    router_argv: list[str] | None
+    processes: list[tuple[str, list[str]]]
+    connect_timeout_ms: int | None = None
+
+
+def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = None,
+                router: str | None = None, lockstep: bool = False,
+                extra_settings: dict[str, dict[str, Any]] | None = None,
+                hosts_path: str | None = None, host: str | None = None) -> LaunchPlan:
+    """The processes of the graph (default deploy/graph.yaml, all on this machine), or with
+    ``host`` those of one host of the distributed profile ``hosts_path`` (default
+    deploy/distributed/hosts.yaml). GraphError on a bad file or an unknown host."""
+    from .graph import GraphError
+    from .hosts import DEFAULT_HOSTS, select_host
+
+    extra = {k: dict(v) for k, v in (extra_settings or {}).items()}
+    if host is None:
+        if hosts_path is not None:
+            raise GraphError("--hosts needs --host NAME (which host's processes to start)")
+        graph = load_graph(graph_path) if graph_path else load_graph()
+        router = router or graph.router.listen
+        return LaunchPlan(router, _router_argv(router),
+                          command_lines(graph, router, scenario, seed, lockstep, extra))
+    if graph_path is not None:
+        raise GraphError("--graph and --host do not go together: the hosts file names its graph")
+    sel = select_host(hosts_path or DEFAULT_HOSTS, host, router)
+    for name in sel.processes:  # clients wait for a router that may start later
+        extra[name] = {"zenoh.connect_timeout_ms": sel.connect_timeout_ms, **extra.get(name, {})}
+    return LaunchPlan(sel.router, _router_argv(sel.router) if sel.run_router else None,
+                      command_lines(sel.graph, sel.router, scenario, seed, lockstep, extra,
+                                    only=sel.processes),
+                      sel.connect_timeout_ms)
+
+
+def _router_argv(listen: str) -> list[str]:
+    return [sys.executable, "-m", "services.cli", "router", "--listen", listen]
+
+
 def up(scenario: str, *, graph_path: str | None = None, router: str | None = None,
        seed: int | None = None, lockstep: bool = False, headless: bool = True,
        exit_on_done: bool = False, picture: str | None = None, wall_timeout_s: float | None = None,
        extra_settings: dict[str, dict[str, Any]] | None = None,
+       hosts_path: str | None = None, host: str | None = None,
        stop: threading.Event | None = None, out=sys.stdout, err=sys.stderr) -> int:
-    graph = load_graph(graph_path) if graph_path else load_graph()
+    """Run the system (or, with ``host``, one host's share of the distributed profile
+    ``hosts_path``) until the outcome (``exit_on_done``), a signal or ``wall_timeout_s``."""
     from shared.scenario import ScenarioError, load_scenario
 
     try:
@@ -87,7 +133,10 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
         return 2
     if seed is None:
         seed = sc.seed  # one run seed for every service
-    router = router or graph.router.listen
+    plan = launch_plan(scenario, seed, graph_path=graph_path, router=router, lockstep=lockstep,
+                       extra_settings=extra_settings, hosts_path=hosts_path, host=host)
+    router = plan.router
+    monitor_kw = {} if plan.connect_timeout_ms is None else {"connect_timeout_ms": plan.connect_timeout_ms}
     stop = stop or threading.Event()
     install_stop_signals(stop)
     sup = Supervisor(out=err)
@@ -103,10 +152,16 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
     sup.on_line = clear_status
     rc = 0
     try:
-        sup.start("router", [sys.executable, "-m", "services.cli", "router", "--listen", router])
-        for name, argv in command_lines(graph, router, scenario, seed, lockstep, extra_settings):
+        if plan.router_argv is not None:
+            sup.start("router", plan.router_argv)
+        for name, argv in plan.processes:
             sup.start(name, argv)
-        with ZenohBus(build_config(client_settings(router)), name="launcher") as bus:
+        try:
+            bus = ZenohBus(build_config(client_settings(router, **monitor_kw)), name="launcher")
+        except Exception as exc:  # zenoh raises its own error types
+            err.write(f"goanav up: cannot connect to the router at {router}: {exc}\n")
+            return 1  # the finally below stops what was started
+        with bus:
             bus.subscribe(TRUTH, lambda x: setattr(mon, "truth", x), depth=1)
             bus.subscribe(SCAN, lambda x: setattr(mon, "scan", x), depth=1)
             bus.subscribe(OBSTACLES, lambda x: setattr(mon, "obstacles", x), depth=1)
