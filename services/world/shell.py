@@ -17,12 +17,25 @@ Clock modes (docs/architecture.md, "Time and the lockstep protocol"):
   braking to zero when it is older than ``cmd_timeout_s``. The first step waits for
   the first command (``wait_for_first_cmd``), re-publishing step 0 meanwhile.
 
+Braking (realtime, the world stands in for the robot base): a step whose newest command
+arrived more than ``cmd_timeout_s`` wall s ago (default two control periods, 2 dt /
+realtime_factor), or was computed for a step more than ``cmd_max_lag_steps`` back (stale
+odometry: a planner working through a backlog; default the same deadline in steps, 2),
+applies zero velocity, and no later step applies that command again.
+Each stretch of braking counts once in ``brakes`` (its steps in ``braked_steps``); its
+start publishes an event ``stale_inputs`` (``data.brake = "start"``) and the first step
+moving again on a fresh command an event ``info`` (``data.brake = "end"``, with the
+stretch's first step, steps and wall s and where the robot held still), each kind at
+most once per ``brake_event_period_s`` wall s (the others counted in
+``brake_events_suppressed``).
+
 After the episode the final truth is re-published every ``final_period_s`` (viewers),
 unless ``exit_on_done``.
 """
 from __future__ import annotations
 
 import logging
+import math
 import sys
 import threading
 import time
@@ -31,8 +44,8 @@ from typing import Any, Callable, ClassVar, Literal
 from pydantic import Field
 
 from shared.bus import Bus, Rejected, ZenohBus
-from shared.log import setup_logging
-from shared.messages import VelocityCommand
+from shared.log import RateLimitedLog, setup_logging
+from shared.messages import Event, VelocityCommand
 from shared.node import install_stop_signals, run_node
 from shared.scenario import ScenarioError, load_scenario
 from shared.settings import ServiceSettings
@@ -57,6 +70,13 @@ class Settings(ServiceSettings):
     cmd_timeout_s: float | None = Field(None, gt=0.0, description="realtime: brake to zero when "
                                         "the newest command is older than this, wall s; "
                                         "default 2 control periods (2 dt / realtime_factor)")
+    cmd_max_lag_steps: int | None = Field(None, ge=0, description="realtime: brake to zero "
+                                          "when the newest command is for a step more than "
+                                          "this many steps back (its seq vs the world's step); "
+                                          "default the deadline in steps, floor(cmd_timeout_s "
+                                          "/ period) (2)")
+    brake_event_period_s: float = Field(1.0, ge=0.0, description="realtime: minimum wall s "
+                                        "between two brake-start (or two brake-end) events")
     start_delay_s: float = Field(0.0, ge=0.0, description="wall s before the first publication")
     exit_on_done: bool = Field(False, description="stop the service after the outcome event")
     realtime_factor: float = Field(1.0, gt=0.0, le=1000.0, description="realtime: simulation s "
@@ -86,6 +106,8 @@ class WorldNode:
         self._on_done = on_done
         self.period = core.dt / settings.realtime_factor                 # wall s per step
         self.cmd_timeout = settings.cmd_timeout_s or 2.0 * self.period
+        self.cmd_max_lag = (settings.cmd_max_lag_steps if settings.cmd_max_lag_steps is not None
+                            else math.floor(self.cmd_timeout / self.period + 1e-9))  # steps
         self.pubs = {t.name: bus.publisher(t) for t in (CLOCK, TRUTH, ODOM, TARGET, EVENTS)}
         bus.subscribe(CMD, self.on_cmd, depth=256)
         self.created_at = clock()
@@ -100,7 +122,11 @@ class WorldNode:
         self.final_at: float | None = None
         self.done = False
         self.counts = {"stale_cmds": 0, "future_cmds": 0, "late_cmds": 0, "early_cmds": 0,
-                       "republished": 0, "overruns": 0}
+                       "republished": 0, "overruns": 0, "brakes": 0, "braked_steps": 0,
+                       "lagging_cmd_steps": 0, "brake_events_suppressed": 0}
+        self.braking_since: tuple[int, float, float, float] | None = None  # (k, wall s, x, y)
+        self._brake_event_at: dict[str, float] = {}    # "start" / "end" -> wall s of the last
+        self._rl = RateLimitedLog(log, clock=clock)
 
     # -- publication ----------------------------------------------------------------
     def publish_state(self, now: float) -> None:
@@ -191,16 +217,89 @@ class WorldNode:
         if now < self.next_step_at:
             return
         cmd = self.latest
-        if cmd is not None and now - self.latest_at <= self.cmd_timeout:
+        stale = self.stale_reason(now)
+        if cmd is not None and stale is None:
+            if self.braking_since is not None:
+                self._brake_end(now, cmd)
             plan = None if self.latest_used else cmd.plan_ms
             self.latest_used = True
             self._advance(cmd.vx, cmd.vy, cmd.status, plan, False, now)
-        else:
-            self._advance(0.0, 0.0, None, None, False, now)            # brake: no fresh command
+        else:                                                          # brake: no fresh command
+            self.latest = None                                         # never applied again
+            if self.braking_since is None:
+                self._brake_start(now, stale or "no_cmd", cmd)
+            self.counts["braked_steps"] += 1
+            if stale == "lag":
+                self.counts["lagging_cmd_steps"] += 1
+            self._advance(0.0, 0.0, None, None, False, now)
         self.next_step_at += self.period
         if now - self.next_step_at > self.period:                      # fell behind: no burst
             self.counts["overruns"] += 1
             self.next_step_at = now + self.period
+
+    # -- braking ----------------------------------------------------------------------
+    def stale_reason(self, now: float) -> str | None:
+        """Why the newest command may not move the robot at wall time ``now`` (None: it
+        is fresh): "no_cmd", "timeout" (arrived more than cmd_timeout_s ago) or "lag" (for
+        a step more than cmd_max_lag_steps back; seq -1 is not checked)."""
+        cmd = self.latest
+        if cmd is None:
+            return "no_cmd"
+        if now - self.latest_at > self.cmd_timeout:
+            return "timeout"
+        if cmd.seq >= 0 and self.core.k - cmd.seq > self.cmd_max_lag:
+            return "lag"
+        return None
+
+    def _brake_event(self, which: str, now: float) -> bool:
+        """Rate limit: may a brake ``which`` ("start" / "end") event go out now?"""
+        last = self._brake_event_at.get(which)
+        if last is not None and now - last < self.settings.brake_event_period_s:
+            self.counts["brake_events_suppressed"] += 1
+            return False
+        self._brake_event_at[which] = now
+        return True
+
+    def _brake_start(self, now: float, reason: str, cmd: VelocityCommand | None) -> None:
+        """The first braked step of a stretch (the robot is still where it stops).
+        ``cmd``: the newest command, stale for ``reason`` (see :meth:`stale_reason`)."""
+        c = self.core
+        x, y = float(c.p[0]), float(c.p[1])
+        self.braking_since = (c.k, now, x, y)
+        self.counts["brakes"] += 1
+        age = now - self.latest_at if self.first_cmd else None       # wall s, None: never
+        lag = c.k - cmd.seq if cmd is not None and cmd.seq >= 0 else None   # steps
+        if reason == "lag":
+            why = f"newest command is for step {cmd.seq if cmd else '?'}, {lag} steps back"
+        else:
+            why = ("no command yet" if age is None
+                   else f"no fresh command for {age:.3f} wall s")
+        self._rl.warning("brake", "braking at step %d: %s (cmd_timeout_s %.3f, "
+                         "cmd_max_lag_steps %d)", c.k, why, self.cmd_timeout, self.cmd_max_lag)
+        if self._brake_event("start", now):
+            self.pubs["events"].put(Event(
+                stamp=c.t, seq=c.k, kind="stale_inputs", source="world",
+                detail=f"{why}: braking to zero",
+                data={"brake": "start", "reason": reason, "step": c.k, "x": x, "y": y,
+                      "cmd_age_s": age, "cmd_lag_steps": lag, "last_cmd_seq": self.last_cmd_seq,
+                      "cmd_timeout_s": self.cmd_timeout, "cmd_max_lag_steps": self.cmd_max_lag,
+                      "brakes": self.counts["brakes"]}))
+
+    def _brake_end(self, now: float, cmd: VelocityCommand) -> None:
+        """A fresh command ends the stretch (before the step that applies it)."""
+        c = self.core
+        k0, t0, x0, y0 = self.braking_since  # type: ignore[misc]
+        self.braking_since = None
+        self._rl.warning("resume", "commands resumed at step %d after %d braked steps "
+                         "(%.3f wall s)", c.k, c.k - k0, now - t0)
+        if self._brake_event("end", now):
+            self.pubs["events"].put(Event(
+                stamp=c.t, seq=c.k, kind="info", source="world",
+                detail=f"commands resumed after {c.k - k0} braked steps",
+                data={"brake": "end", "step": c.k, "since_step": k0, "steps": c.k - k0,
+                      "wall_s": now - t0, "x": float(c.p[0]), "y": float(c.p[1]),
+                      "since_x": x0, "since_y": y0, "cmd_seq": cmd.seq,
+                      "brakes": self.counts["brakes"]}))
 
     def health_extra(self) -> dict[str, Any]:
         """World figures for health replies (called by run_node on the service thread)."""
