@@ -43,7 +43,9 @@ it and keeping its velocity (``contingency``); eq. (12)'s clearance is the minim
 ``objective_lookahead`` steps; unsafe fallbacks are ranked by clearance (``recovery_flee``).
 
 The command is (c - p) / dt, capped at max_speed (``optimised``). Each cycle draws its
-random numbers from ``stream_rng(seed, "planner.goa", seq)``.
+random numbers from ``stream_rng(seed, "planner.goa", seq)`` ("planner.<name>" for a
+subclass). The optimiser is :meth:`GOAPlanner.optimise` (GOA); the PSO and GA baselines
+(services.planner.baselines.swarm) override only that method.
 """
 from __future__ import annotations
 
@@ -618,6 +620,19 @@ class GOAPlanner(Planner):
         e.heading = self._follow(cy, e.heading, e.side)
         return cy.p + self.params.escape_lookahead * cy.step * e.heading
 
+    # ----------------------------------------------------------------- the optimiser
+    def optimise(self, f: goa.Objective, lb: np.ndarray, ub: np.ndarray,
+                 init: np.ndarray | None, rng: np.random.Generator) -> goa.GOAResult:
+        """Minimise the population objective ``f`` ((N, 2) -> (N,), +inf infeasible) over
+        the box [lb, ub] of search coordinates; ``init`` (M, 2): warm-start agents (or
+        None); ``rng``: this cycle's stream. Returns best_x, best_f, positions, fitness.
+        GOA here; the swarm baselines (services.planner.baselines.swarm) override only
+        this method, so they search the same candidates with the same objective."""
+        prm = self.params
+        return goa.goa_minimise(f, lb, ub, n_agents=prm.swarm_size,
+                                iterations=prm.iterations, rng=rng, variant=prm.goa_variant,
+                                init=init, c_max=prm.c_max, c_min=prm.c_min)
+
     # ----------------------------------------------------------------- the cycle
     def plan(self, now: float, odom: Odometry, target: Target | None,
              obstacles: ObstacleList | None) -> PlanResult:
@@ -686,7 +701,8 @@ class GOAPlanner(Planner):
             cy.goal_weight = prm.escape_weight
 
         # 3. GOA over the next position
-        rng = stream_rng(prm.seed, "planner.goa", odom.seq if odom.seq >= 0 else self._cycle_no)
+        rng = stream_rng(prm.seed, f"planner.{self.name}",             # "planner.goa" for GOA
+                         odom.seq if odom.seq >= 0 else self._cycle_no)
         init = None
         if prm.warm_start:
             seeds = [np.zeros(2)]                                     # standing still
@@ -700,10 +716,8 @@ class GOAPlanner(Planner):
             n = np.maximum(np.hypot(D[:, 0], D[:, 1]), 1.0)
             D = D / n[:, None]
             init = disc_to_square(D) if prm.search_region == "disc" else D
-        res = goa.goa_minimise(lambda U: self.objective(self.candidates(U, cy), cy),
-                               -np.ones(2), np.ones(2), n_agents=prm.swarm_size,
-                               iterations=prm.iterations, rng=rng, variant=prm.goa_variant,
-                               init=init, c_max=prm.c_max, c_min=prm.c_min)
+        res = self.optimise(lambda U: self.objective(self.candidates(U, cy), cy),
+                            -np.ones(2), np.ones(2), init, rng)
         chosen = self.candidates(res.best_x[None], cy)[0]
         swarm = self.candidates(res.positions, cy) if prm.debug_swarm else None
         fit = res.fitness if prm.debug_swarm else None
