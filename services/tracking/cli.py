@@ -32,6 +32,7 @@ def _eval(args: argparse.Namespace) -> int:
         params = _params(args.set)
         result = evaluate(args.scenario, seed=args.seed, noise=args.noise, steps=args.steps,
                           policy=args.policy, params=params, gate=args.gate,
+                          matching=args.matching,
                           progress=not args.no_progress and not args.quiet)
     except (SettingsError, ScenarioError, ValidationError, ValueError) as exc:
         print(f"goanav eval-tracking: {exc}", file=sys.stderr)
@@ -103,9 +104,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "eval-tracking", help="score the tracker against ground truth (no Zenoh)",
         description="Run a scenario's world, its simulated laser and the tracker (both "
         "classifiers, kalman and rings, on the same scans) in one process and score the "
-        "confirmed tracks against the world truth: static/moving accuracy (tracks older "
-        "than 3 scans), position and velocity RMSE, identity switches, missed and false "
-        "tracks, scan time p50/p99. The robot drives toward the target with a simple "
+        "confirmed tracks against the world truth (matched persistently, CLEAR MOT): "
+        "static/moving accuracy (tracks older than 3 scans), position and velocity RMSE "
+        "(with breakdowns: observed obstacles, steady motion), identity switches, missed "
+        "and false tracks, scan time p50/p99. The robot drives toward the target with a simple "
         "reactive rule (pushed away from obstacles, using the truth); when an episode "
         "ends the next starts with the next seed. See docs/tracking.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -119,6 +121,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--gate", type=float, default=3.0,
                    help="match gate: track to true centre, beyond the obstacle's circumradius, "
                    "length unit")
+    e.add_argument("--matching", choices=("persistent", "frame"), default="persistent",
+                   help="track-to-truth matching: persistent (CLEAR MOT: last scan's pairs "
+                   "kept while within the gate, the rest by Hungarian assignment) or frame "
+                   "(Hungarian assignment of each scan on its own, the definition before)")
     e.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="a tracking setting, e.g. --set accel_std=1.5; repeatable")
     e.add_argument("--json", action="store_true", help="print one JSON object")

@@ -6,9 +6,12 @@ ignored (not newer than the last one: counted). Pipeline per scan:
 
 1. scan -> world-frame points of the valid returns (segmentation.scan_points),
 2. adaptive-breakpoint clustering and circle / oriented-box fits (segmentation),
-3. gated optimal assignment and one constant-velocity Kalman filter per track (tracker),
-4. static / moving classification: ``kalman`` (chi-square test of v = 0 with hysteresis)
-   or ``rings`` (the paper's four-ring rule, rings.py; velocities still from the filter),
+3. gated optimal assignment; per track a filterpy KalmanFilter holding the state of an
+   IMM bank (constant velocity + manoeuvre), the arithmetic batched over all tracks
+   (tracker),
+4. static / moving classification: ``kalman`` (the likelihood-ratio test of the motion
+   models against a static filter, or the chi-square test of v = 0, with hysteresis) or
+   ``rings`` (the paper's four-ring rule, rings.py; velocities still from the filter),
 5. the messages.
 
 Lengths are in the scan's length unit. The length-valued parameters default from a
@@ -29,21 +32,22 @@ from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
 from .rings import RingResult, RingSensor
 from .segmentation import (Detections, FitParams, ScanView, cluster_points, detect,
                            scan_points, split_concave, split_corners)
-from .tracker import MultiTracker, Track, TrackParams
+from .tracker import RING_CODES, MultiTracker, Track, TrackParams
 
 # Defaults per preset of the settings that depend on the length unit or on the sensor
 # (the scan's length unit; speeds in unit/s, accelerations in unit/s^2; the chi-square
 # thresholds are stricter for real lasers, whose errors are not gaussian).
-PRESETS: dict[str, dict[str, float]] = {
+PRESETS: dict[str, dict[str, Any]] = {
     "cm": {
         "seg_gap": 0.3, "range_noise_abs": 0.02,
         "min_radius": 0.2, "max_radius": 15.0, "fit_tol_abs": 0.3, "min_extent": 0.3,
         "meas_std_abs": 0.05, "large_extent": 30.0,
-        "accel_std": 1.0, "init_speed_std": 5.0, "gate_distance": 5.0,
+        "accel_std": 1.0, "init_speed_std": 2.5, "gate_distance": 5.0,
         "min_moving_speed": 0.4, "approach_deadband": 0.1, "absorb_margin": 0.5,
         "ring_tolerance": 0.5, "ring_match_gate": 5.0, "rigid_min_extent": 0.0,
-        "max_obstacle_speed": 10.0, "size_gate_abs": 2.0, "maneuver_speed_std": 2.0,
-        "window_pos_std": 0.3, "moving_chi2": 6.0, "static_chi2": 2.0,
+        "max_obstacle_speed": 10.0, "size_gate_abs": 2.0, "maneuver_accel_std": 3.0,
+        "static_pos_std": 0.05, "moving_chi2": 6.0, "static_chi2": 2.0, "motion_test": "lr",
+        "max_pos_std": 50.0,
     },
     "m": {
         "seg_gap": 0.03, "range_noise_abs": 0.01,
@@ -52,8 +56,9 @@ PRESETS: dict[str, dict[str, float]] = {
         "accel_std": 1.5, "init_speed_std": 1.0, "gate_distance": 0.5,
         "min_moving_speed": 0.15, "approach_deadband": 0.05, "absorb_margin": 0.05,
         "ring_tolerance": 0.05, "ring_match_gate": 0.5, "rigid_min_extent": 0.6,
-        "max_obstacle_speed": 3.0, "size_gate_abs": 0.3, "maneuver_speed_std": 0.5,
-        "window_pos_std": 0.05, "moving_chi2": 13.82, "static_chi2": 4.61,
+        "max_obstacle_speed": 3.0, "size_gate_abs": 0.3, "maneuver_accel_std": 3.0,
+        "static_pos_std": 0.01, "moving_chi2": 13.82, "static_chi2": 4.61, "motion_test": "chi2",
+        "max_pos_std": 10.0,
     },
 }
 
@@ -111,10 +116,20 @@ class TrackingParams(BaseModel):
     init_speed_std: float | None = _len("velocity std of a new track, length unit/s")
     max_obstacle_speed: float | None = _len("no obstacle moves faster: gates jumps, caps velocities, "
                                             "length unit/s")
-    maneuver_chi2: float = Field(0.0, ge=0.0, description="an innovation y^T S^-1 y above this "
-                                 "(2 dof) is a manoeuvre: the velocity covariance is opened up; 0: off (measured: "
-                                 "it raised the velocity RMSE)")
-    maneuver_speed_std: float | None = _len("added velocity std on a manoeuvre, length unit/s")
+    motion_model: Literal["imm", "cv"] = Field(
+        "imm", description="imm: an interacting multiple model bank of a constant-velocity "
+        "and a manoeuvre model (bounces, reversals, turns); cv: one constant-velocity filter "
+        "(the first design)")
+    maneuver_accel_std: float | None = _len("imm: acceleration std of the manoeuvre model, "
+                                            "length unit/s^2")
+    p_maneuver: float = Field(0.05, gt=0.0, lt=0.5, description="imm: per scan, probability "
+                              "that a constant-velocity motion starts a manoeuvre")
+    p_maneuver_end: float = Field(0.2, gt=0.0, lt=0.5, description="imm: per scan, "
+                                  "probability that a manoeuvre ends")
+    merge_ratio: float = Field(1.2, ge=0.0, description="a detection more than this times "
+                               "larger than its track, that another confirmed track left "
+                               "without a detection also gates, is two obstacles merged (passing "
+                               "through each other): both coast; 0: off")
     gate_chi2: float = Field(13.82, gt=0.0, description="Mahalanobis gate (2 dof; 13.82 = 99.9 %)")
     gate_distance: float | None = _len("Euclidean gate beyond the extents, length unit")
     rigid_min_extent: float | None = Field(None, ge=0.0, description="boxes smaller than this are "
@@ -134,20 +149,31 @@ class TrackingParams(BaseModel):
     radius_alpha: float = Field(0.2, gt=0.0, le=1.0, description="EMA weight of a new circle radius")
     shape_votes: int = Field(5, ge=1, description="cap of the circle/box vote")
     absorb_margin: float | None = _len("a spare detection within this of a large track is part of it, length unit")
+    max_pos_std: float | None = _len("a track whose position std exceeds this has diverged and is "
+                                     "deleted (counted as diverged; so is one with a non-finite "
+                                     "state), length unit")
     max_dt_s: float = Field(2.0, gt=0.0, description="a gap between scans above this resets the tracks, s")
     reset_backjump_s: float = Field(1.0, gt=0.0,
                                     description="stamp going back by more than this resets (bag restarted), s")
     # -- Kalman classifier --------------------------------------------------------------
+    motion_test: Literal["lr", "chi2"] | None = Field(
+        None, description="kalman classifier's test: lr (log-likelihood ratio of the motion "
+        "models against a static filter, summed over the detections and capped), chi2 (v = 0 "
+        "test, the first design); default from preset (cm: lr; m: chi2, robust to the "
+        "non-gaussian errors of real lasers)")
+    static_pos_std: float | None = _len("lr: drift of a static obstacle's measured centre "
+                                        "(partial views), length unit/sqrt(s)")
+    lr_moving: float = Field(1.0, description="lr: moving evidence above this log-likelihood ratio")
+    lr_static: float = Field(-2.0, description="lr: static evidence below this log-likelihood ratio")
+    lr_max: float = Field(8.0, gt=0.0, description="lr: the summed ratio is capped at +-this "
+                          "(how fast it can change its mind)")
     moving_chi2: float | None = Field(None, gt=0.0, description="v = 0 test: moving evidence above "
                                       "(2 dof; 5.99 = 95 %, 13.8 = 99.9 %; default from preset)")
     static_chi2: float | None = Field(None, gt=0.0, description="v = 0 test: static evidence below "
                                       "(2 dof; default from preset)")
     min_moving_speed: float | None = _len("moving evidence also needs this speed, length unit/s")
-    window_s: float = Field(0.0, ge=0.0, description="baseline of an extra displacement test, s "
-                            "(0: off; measured to mark partly seen static obstacles moving)")
-    window_pos_std: float | None = _len("systematic position error allowed over that window (partial "
-                                        "views), length unit")
-    moving_scans: int = Field(2, ge=1, description="consecutive moving evidence to switch to moving")
+    moving_scans: int = Field(1, ge=1, description="consecutive moving evidence to switch to "
+                              "moving (the lr test sums its evidence already)")
     static_scans: int = Field(8, ge=1, description="consecutive static evidence to switch back")
     approach_deadband: float | None = _len("|radial rate| below this keeps the approach flag, length unit/s")
     # -- rings ------------------------------------------------------------------------
@@ -171,6 +197,8 @@ class TrackingParams(BaseModel):
                 setattr(self, name, value)
         if self.static_chi2 >= self.moving_chi2:
             raise ValueError("static_chi2 must be below moving_chi2 (hysteresis)")
+        if self.lr_static >= self.lr_moving:
+            raise ValueError("lr_static must be below lr_moving (hysteresis)")
         return self
 
     def fit_params(self) -> FitParams:
@@ -198,8 +226,10 @@ class TrackingParams(BaseModel):
             absorb_margin=self.absorb_margin, occluded_max_scans=self.occluded_max_scans,
             size_ratio_gate=self.size_ratio_gate, rigid_min_extent=self.rigid_min_extent,
             max_obstacle_speed=self.max_obstacle_speed, size_gate_abs=self.size_gate_abs,
-            maneuver_chi2=self.maneuver_chi2, maneuver_speed_std=self.maneuver_speed_std,
-            window_s=self.window_s, window_pos_std=self.window_pos_std)
+            motion_model=self.motion_model, maneuver_accel_std=self.maneuver_accel_std,
+            static_pos_std=self.static_pos_std, p_switch=(self.p_maneuver, self.p_maneuver_end),
+            motion_test=self.motion_test, lr_moving=self.lr_moving, lr_static=self.lr_static,
+            lr_max=self.lr_max, merge_ratio=self.merge_ratio, max_pos_std=self.max_pos_std)
 
     def tracking_params(self) -> "TrackingParams":
         """Only the tracker's fields (a Settings subclass carries more)."""
@@ -316,25 +346,27 @@ class TrackingCore:
         """Ring verdicts to tracks: each track takes the verdict of the detection it was
         associated with this scan (association is by position), with hysteresis."""
         p = self.params
-        for t in self.tracker.tracks:
-            j = t.last_detection
-            if j < 0:
-                continue
-            v = rres.verdicts[j]
-            if v == "unknown":
-                continue
-            t.ring_verdict = v
-            t.ring_approaching = bool(rres.approaching[j])
-            if v == "static":
-                t.ring_st += 1
-                t.ring_mv = 0
-                if t.ring_moving and t.ring_st >= p.ring_static_scans:
-                    t.ring_moving = False
-            else:
-                t.ring_mv += 1
-                t.ring_st = 0
-                if not t.ring_moving and t.ring_mv >= p.ring_moving_scans:
-                    t.ring_moving = True
+        tab = self.tracker.tab
+        j = tab["last_detection"]
+        if tab.size == 0 or not len(rres.verdicts):
+            return
+        codes = np.array([RING_CODES[v] for v in rres.verdicts], np.int8)
+        seen = j >= 0
+        v = np.where(seen, codes[np.where(seen, j, 0)], 0)
+        known = v != RING_CODES["unknown"]
+        if not known.any():
+            return
+        tab["ring_verdict"] = np.where(known, v, tab["ring_verdict"])
+        appr = np.asarray(rres.approaching, bool)[np.where(seen, j, 0)]
+        tab["ring_approaching"] = np.where(known, appr, tab["ring_approaching"])
+        static = known & (v == RING_CODES["static"])
+        other = known & ~static
+        st = np.where(static, tab["ring_st"] + 1, np.where(other, 0, tab["ring_st"]))
+        mv = np.where(other, tab["ring_mv"] + 1, np.where(static, 0, tab["ring_mv"]))
+        moving = tab["ring_moving"]
+        moving = np.where(static & moving & (st >= p.ring_static_scans), False, moving)
+        moving = np.where(other & ~moving & (mv >= p.ring_moving_scans), True, moving)
+        tab["ring_st"], tab["ring_mv"], tab["ring_moving"] = st, mv, moving
 
     # ------------------------------------------------------------------ output
     def published_tracks(self) -> list[Track]:
@@ -343,25 +375,40 @@ class TrackingCore:
 
     def _obstacle_list(self, scan: LaserScan) -> ObstacleList:
         rings = self.params.classifier == "rings"
-        obs = [track_message(t, rings) for t in self.published_tracks()]
+        tab = self.tracker.tab
+        sel = tab if self.params.publish_tentative else tab[tab["confirmed"]]
         return ObstacleList(stamp=scan.stamp, seq=scan.seq, classifier=self.params.classifier,
                             sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
-                            range_max=scan.range_max, obstacles=obs)
+                            range_max=scan.range_max, obstacles=obstacle_messages(sel, rings))
+
+
+def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObstacle]:
+    """TrackedObstacle messages of track-table rows (motion from the ring rule when
+    ``rings``)."""
+    if rows.size == 0:
+        return []
+    x = rows["x"].tolist()
+    P = rows["P"]
+    pos_cov = P[:, :2, :2].reshape(-1, 4).tolist()
+    vel_cov = P[:, 2:, 2:].reshape(-1, 4).tolist()
+    circle = (rows["score"] > 0).tolist()
+    size = rows["size"].tolist()
+    moving = (rows["ring_moving"] if rings else rows["moving"]).tolist()
+    appr = (rows["ring_approaching"] if rings else rows["approaching"]).tolist()
+    out = []
+    for i, (tid, rad, th, age, hits, conf) in enumerate(zip(
+            rows["id"].tolist(), rows["radius"].tolist(), rows["theta"].tolist(),
+            rows["age"].tolist(), rows["hits"].tolist(), rows["confirmed"].tolist())):
+        xi, c = x[i], circle[i]
+        out.append(TrackedObstacle(
+            id=tid, x=xi[0], y=xi[1], vx=xi[2], vy=xi[3], pos_cov=pos_cov[i], vel_cov=vel_cov[i],
+            shape="circle" if c else "box", radius=rad,
+            length=0.0 if c else size[i][0], width=0.0 if c else size[i][1],
+            theta=0.0 if c else th, motion="moving" if moving[i] else "static",
+            approaching=appr[i], age=age, hits=hits, confirmed=conf))
+    return out
 
 
 def track_message(t: Track, rings: bool = False) -> TrackedObstacle:
     """The TrackedObstacle of a track (motion from the ring rule when ``rings``)."""
-    x = t.kf.x[:, 0]
-    P = t.kf.P
-    moving = t.ring_moving if rings else t.moving
-    approaching = t.ring_approaching if rings else t.approaching
-    circle = t.is_circle
-    return TrackedObstacle(
-        id=int(t.id), x=float(x[0]), y=float(x[1]), vx=float(x[2]), vy=float(x[3]),
-        pos_cov=[float(P[0, 0]), float(P[0, 1]), float(P[1, 0]), float(P[1, 1])],
-        vel_cov=[float(P[2, 2]), float(P[2, 3]), float(P[3, 2]), float(P[3, 3])],
-        shape="circle" if circle else "box", radius=float(t.radius),
-        length=0.0 if circle else float(t.size[0]), width=0.0 if circle else float(t.size[1]),
-        theta=0.0 if circle else float(t.theta), motion="moving" if moving else "static",
-        approaching=bool(approaching), age=int(t.age), hits=int(t.hits),
-        confirmed=bool(t.confirmed))
+    return obstacle_messages(t._mt.tab[t.row:t.row + 1], rings)[0]

@@ -11,13 +11,22 @@ timeout) the next one starts with the next seed, until ``steps`` scans are done.
 
 Figures per classifier, against WorldTruth at the same step:
 
-* matching: confirmed tracks to true obstacles by Hungarian assignment on centre distance
-  within ``gate`` (+ the obstacle's circumradius); a true obstacle counts as observable
-  when at least ``min_points`` beams of the scan hit it first;
+* matching: confirmed tracks to true obstacles on centre distance within ``gate`` (+ the
+  obstacle's circumradius). ``persistent`` (default, CLEAR MOT, Bernardin & Stiefelhagen
+  2008): a pair matched in the previous scan is kept while it stays within the gate, the
+  other tracks and obstacles by Hungarian assignment; ``frame``: Hungarian assignment of
+  each scan on its own (the first definition: in a crowd it could pair a track with a
+  neighbour of its obstacle for a scan, a false error and two identity switches). A true
+  obstacle counts as observable when at least ``min_points`` neighbouring beams of the scan
+  hit it first (a cluster can be made of them; the first definition counted all its beams,
+  scattered ones too);
 * ``classification_accuracy``: matched pairs with track age > 3 scans whose
   static/moving equals the truth's ``moving``; also split by true class;
 * ``position_rmse``, ``velocity_rmse`` (length unit, length unit/s) over the same pairs,
   and the velocity RMSE of the moving obstacles as a fraction of their mean speed;
+* breakdowns of that velocity error (diagnostics): over the observed obstacles only (not
+  coasting behind another) and over the *steady* ones (observed, circumcircle clear of
+  the others, true velocity unchanged for ``steady_scans`` scans: no bounce, reversal);
 * ``id_switches``: a true obstacle matched to a different track id than the last time;
 * ``missed``: observable true obstacles without a match; ``false_tracks``: confirmed
   tracks without a match (per scan, summed; also as rates);
@@ -85,6 +94,46 @@ def visible_beams(truth: WorldTruth, angles_world: np.ndarray, range_max: float)
     return np.bincount(first[hit], minlength=n)
 
 
+def visible_runs(truth: WorldTruth, angles_world: np.ndarray, range_max: float,
+                 full_circle: bool = True) -> np.ndarray:
+    """(N,) longest run of consecutive beams whose first hit is each true obstacle (within
+    range; a 360-degree scan wraps around). A tracker needs ``min_points`` neighbouring
+    returns to make a cluster: beams scattered between nearer obstacles do not give one."""
+    n = len(truth.obstacles)
+    if n == 0:
+        return np.zeros(0, int)
+    o = np.array([truth.robot.x, truth.robot.y])
+    dirs = np.stack([np.cos(angles_world), np.sin(angles_world)], axis=1)
+    D = _ray_distances(o, dirs, truth)
+    first = np.argmin(D, axis=1)
+    hit = D[np.arange(D.shape[0]), first] <= range_max
+    lab = np.where(hit, first, -1)
+    # run-length encoding of the first-hit labels
+    brk = np.flatnonzero(lab[1:] != lab[:-1]) + 1
+    starts = np.concatenate(([0], brk))
+    lens = np.diff(np.concatenate((starts, [lab.size])))
+    labs = lab[starts]
+    if full_circle and starts.size > 1 and labs[0] == labs[-1]:
+        lens[0] += lens[-1]       # the run across the seam
+        lens, labs = lens[:-1], labs[:-1]
+    out = np.zeros(n, int)
+    keep = labs >= 0
+    np.maximum.at(out, labs[keep], lens[keep])
+    return out
+
+
+def overlapping(truth: WorldTruth) -> np.ndarray:
+    """(N,) True where a true obstacle's circumcircle overlaps another's (obstacles pass
+    through each other in the scenarios: the laser sees one merged outline)."""
+    p, _, _, rad = true_arrays(truth)
+    if p.shape[0] < 2:
+        return np.zeros(p.shape[0], bool)
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    gap = d - rad[:, None] - rad[None, :]   # gap = |c_i - c_j| - r_i - r_j
+    np.fill_diagonal(gap, np.inf)
+    return gap.min(axis=1) < 0.0
+
+
 def true_arrays(truth: WorldTruth) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Centres (N, 2), velocities (N, 2), moving (N,), circumradius (N,)."""
     obs = truth.obstacles
@@ -135,6 +184,9 @@ def reactive_velocity(truth: WorldTruth, max_speed: float, repel: float,
 
 
 # ---------------------------------------------------------------------------- scoring
+MATCHINGS = ("persistent", "frame")
+
+
 @dataclass
 class Score:
     """Accumulated figures of one classifier."""
@@ -153,6 +205,18 @@ class Score:
     settled_pairs_moving: int = 0
     settled_vel_se_moving: float = 0.0
     settled_speed_sum: float = 0.0
+    # breakdowns of the moving pairs (diagnostics, not the headline figures):
+    # observed: the true obstacle gives a cluster this scan (not coasting behind another);
+    # steady: observed, clear of other obstacles, and its true velocity unchanged for
+    # ``steady_scans`` scans (no bounce, reversal or turn just before)
+    observed_pairs: int = 0
+    observed_correct: int = 0
+    observed_pairs_moving: int = 0
+    observed_vel_se_moving: float = 0.0
+    observed_speed_sum: float = 0.0
+    steady_pairs_moving: int = 0
+    steady_vel_se_moving: float = 0.0
+    steady_speed_sum: float = 0.0
     all_pairs: int = 0
     id_switches: int = 0
     missed: int = 0
@@ -163,6 +227,7 @@ class Score:
     approach_correct: int = 0
     scan_ms: list[float] = field(default_factory=list)
     last_id: dict[tuple[int, int], int] = field(default_factory=dict)
+    prev_match: dict[tuple[int, int], int] = field(default_factory=dict)
 
     def result(self) -> dict[str, Any]:
         def ratio(a: float, b: float) -> float | None:
@@ -171,11 +236,12 @@ class Score:
         def rmse(se: float, n: int) -> float | None:
             return math.sqrt(se / n) if n else None
 
+        def pct(se: float, n: int, speed_sum: float) -> float | None:
+            r, s = rmse(se, n), ratio(speed_sum, n)
+            return 100.0 * r / s if r is not None and s else None
+
         ms = np.asarray(self.scan_ms, float)
-        mean_speed = ratio(self.speed_sum_moving, self.pairs_moving)
         vr_m = rmse(self.vel_se_moving, self.pairs_moving)
-        settled_speed = ratio(self.settled_speed_sum, self.settled_pairs_moving)
-        settled_vr = rmse(self.settled_vel_se_moving, self.settled_pairs_moving)
         return {
             "classification_accuracy": ratio(self.correct, self.pairs),
             "accuracy_static": ratio(self.correct_static, self.pairs_static),
@@ -186,10 +252,21 @@ class Score:
             "velocity_rmse": rmse(self.vel_se, self.pairs),
             "velocity_rmse_static": rmse(self.vel_se_static, self.pairs_static),
             "velocity_rmse_moving": vr_m,
-            "mean_speed_moving": mean_speed,
-            "velocity_rmse_moving_pct": (100.0 * vr_m / mean_speed) if vr_m is not None and mean_speed else None,
-            "velocity_rmse_moving_settled_pct": (100.0 * settled_vr / settled_speed)
-            if settled_vr is not None and settled_speed else None,
+            "mean_speed_moving": ratio(self.speed_sum_moving, self.pairs_moving),
+            "velocity_rmse_moving_pct": pct(self.vel_se_moving, self.pairs_moving,
+                                            self.speed_sum_moving),
+            "velocity_rmse_moving_settled_pct": pct(self.settled_vel_se_moving,
+                                                    self.settled_pairs_moving,
+                                                    self.settled_speed_sum),
+            "accuracy_observed": ratio(self.observed_correct, self.observed_pairs),
+            "observed_fraction": ratio(self.observed_pairs, self.pairs),
+            "velocity_rmse_moving_observed_pct": pct(self.observed_vel_se_moving,
+                                                     self.observed_pairs_moving,
+                                                     self.observed_speed_sum),
+            "velocity_rmse_moving_steady_pct": pct(self.steady_vel_se_moving,
+                                                   self.steady_pairs_moving,
+                                                   self.steady_speed_sum),
+            "steady_fraction_moving": ratio(self.steady_pairs_moving, self.pairs_moving),
             "id_switches": self.id_switches,
             "missed": self.missed,
             "observable": self.observable,
@@ -201,9 +278,43 @@ class Score:
         }
 
 
+def match_tracks(d: np.ndarray, allowed: np.ndarray, keep: list[tuple[int, int]] | None = None
+                 ) -> list[tuple[int, int]]:
+    """(track, obstacle) pairs: the ``keep`` pairs (still allowed, each row and column
+    once), then the optimal assignment (Hungarian, centre distance ``d`` (T, N)) of the
+    rest among the ``allowed`` pairs."""
+    pairs: list[tuple[int, int]] = []
+    used_r: set[int] = set()
+    used_c: set[int] = set()
+    for r, c in keep or ():
+        if allowed[r, c] and r not in used_r and c not in used_c:
+            pairs.append((r, c))
+            used_r.add(r)
+            used_c.add(c)
+    rows = np.array([r for r in range(d.shape[0]) if r not in used_r], int)
+    cols = np.array([c for c in range(d.shape[1]) if c not in used_c], int)
+    if rows.size and cols.size:
+        sub = allowed[np.ix_(rows, cols)]
+        cost = np.where(sub, d[np.ix_(rows, cols)], 1e9)
+        rr, cc = linear_sum_assignment(cost)
+        pairs += [(int(rows[r]), int(cols[c])) for r, c in zip(rr, cc) if sub[r, c]]
+    return pairs
+
+
 def score_scan(sc: Score, episode: int, ol: ObstacleList, truth: WorldTruth,
-               visible: np.ndarray, gate: float, min_points: int, settle_age: int = 10) -> None:
-    """Add one scan's comparison to ``sc``."""
+               visible: np.ndarray, gate: float, min_points: int, settle_age: int = 10,
+               matching: str = "persistent", steady: np.ndarray | None = None) -> None:
+    """Add one scan's comparison to ``sc``.
+
+    ``visible`` (N,): beams of the scan on each true obstacle (``visible_runs``: the longest
+    run of neighbouring ones); observable when >= ``min_points``. ``matching``:
+    ``persistent`` (CLEAR MOT: a pair matched in the previous scan and still within the
+    gate is kept, the rest by Hungarian assignment) or ``frame`` (Hungarian assignment of
+    every scan on its own). ``steady`` (N,): obstacles clear of others whose true velocity
+    did not change lately (a breakdown of the velocity error only).
+    """
+    if matching not in MATCHINGS:
+        raise ValueError(f"matching must be one of {MATCHINGS}")
     tp, tv, tmv, trad = true_arrays(truth)
     tracks = [o for o in ol.obstacles if o.confirmed]
     sc.tracks += len(tracks)
@@ -212,13 +323,20 @@ def score_scan(sc: Score, episode: int, ol: ObstacleList, truth: WorldTruth,
     if not tracks or tp.shape[0] == 0:
         sc.false_tracks += len(tracks)
         sc.missed += int(observable.sum())
+        sc.prev_match = {}
         return
     xp = np.array([[o.x, o.y] for o in tracks])
     d = np.hypot(*(xp[:, None, :] - tp[None, :, :]).transpose(2, 0, 1))  # (T, N)
     allowed = d <= gate + trad[None, :]
-    cost = np.where(allowed, d, 1e9)
-    rows, cols = linear_sum_assignment(cost)
-    pairs = [(r, c) for r, c in zip(rows, cols) if allowed[r, c]]
+    keep = []
+    if matching == "persistent" and sc.prev_match:
+        row_of = {o.id: r for r, o in enumerate(tracks)}
+        for c, ob in enumerate(truth.obstacles):
+            tid = sc.prev_match.get((episode, ob.id))
+            if tid is not None and tid in row_of:
+                keep.append((row_of[tid], c))
+    pairs = match_tracks(d, allowed, keep)
+    sc.prev_match = {(episode, truth.obstacles[c].id): tracks[r].id for r, c in pairs}
     matched_t = {r for r, _ in pairs}
     matched_o = {c for _, c in pairs}
     sc.false_tracks += len(tracks) - len(matched_t)
@@ -238,20 +356,31 @@ def score_scan(sc: Score, episode: int, ol: ObstacleList, truth: WorldTruth,
         moving = bool(tmv[c])
         ok = (o.motion == "moving") == moving
         ev = (o.vx - tv[c, 0]) ** 2 + (o.vy - tv[c, 1]) ** 2
+        seen = bool(observable[c])
         sc.pairs += 1
         sc.correct += ok
+        sc.observed_pairs += seen
+        sc.observed_correct += ok and seen
         sc.pos_se += float((o.x - tp[c, 0]) ** 2 + (o.y - tp[c, 1]) ** 2)
         sc.vel_se += float(ev)
         if moving:
+            sp = float(np.hypot(*tv[c]))
             sc.pairs_moving += 1
             sc.correct_moving += ok
             sc.vel_se_moving += float(ev)
-            sp = float(np.hypot(*tv[c]))
             sc.speed_sum_moving += sp
             if o.age >= settle_age:
                 sc.settled_pairs_moving += 1
                 sc.settled_vel_se_moving += float(ev)
                 sc.settled_speed_sum += sp
+            if seen:
+                sc.observed_pairs_moving += 1
+                sc.observed_vel_se_moving += float(ev)
+                sc.observed_speed_sum += sp
+                if steady is not None and steady[c]:
+                    sc.steady_pairs_moving += 1
+                    sc.steady_vel_se_moving += float(ev)
+                    sc.steady_speed_sum += sp
         else:
             sc.pairs_static += 1
             sc.correct_static += ok
@@ -266,17 +395,46 @@ def score_scan(sc: Score, episode: int, ol: ObstacleList, truth: WorldTruth,
                 sc.approach_correct += (rate < 0) == o.approaching
 
 
+class SteadyTruth:
+    """Per true obstacle, scans since its velocity last changed by more than ``dv_frac``
+    of its speed in one scan (a bounce, a patrol reversal; an orbit turns slowly)."""
+
+    def __init__(self, dv_frac: float = 0.25):
+        self.dv_frac = dv_frac
+        self.v: np.ndarray | None = None
+        self.since: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.v = self.since = None
+
+    def step(self, tv: np.ndarray) -> np.ndarray:
+        """Scans since the last velocity change (N,), given the true velocities (N, 2)."""
+        if self.v is None or self.v.shape != tv.shape:
+            self.v, self.since = tv.copy(), np.zeros(tv.shape[0], int)
+            return self.since
+        dv = np.hypot(*(tv - self.v).T)
+        sp = np.maximum(np.hypot(*tv.T), np.hypot(*self.v.T))
+        jump = dv > self.dv_frac * np.maximum(sp, 1e-9)
+        self.since = np.where(jump, 0, self.since + 1)
+        self.v = tv.copy()
+        return self.since
+
+
 # ---------------------------------------------------------------------------- run
 def evaluate(scenario: str | Path, seed: int | None = None, noise: float = 0.01,
              steps: int = 600, policy: str = "reactive",
              classifiers: Iterable[str] = CLASSIFIERS, params: dict[str, Any] | None = None,
              gate: float = 3.0, repel: float = 6.0, progress: bool = True,
-             max_episodes: int = 50) -> dict[str, Any]:
-    """Run the world, sensing and tracking for ``steps`` scans and score the tracks."""
+             max_episodes: int = 50, matching: str = "persistent",
+             steady_scans: int = 10) -> dict[str, Any]:
+    """Run the world, sensing and tracking for ``steps`` scans and score the tracks
+    (``matching``: see ``score_scan``)."""
     from services.sensing.core import SensingCore
     from services.world.core import WorldCore
     from shared.scenario import load_scenario
 
+    if matching not in MATCHINGS:
+        raise ValueError(f"matching must be one of {MATCHINGS}")
     sc_model = load_scenario(scenario)
     seed0 = int(sc_model.seed if seed is None else seed)
     spec = sc_model.sensor.model_copy(update={"noise_std": float(noise)})
@@ -294,12 +452,14 @@ def evaluate(scenario: str | Path, seed: int | None = None, noise: float = 0.01,
     episodes = []
     t_base = 0.0   # episodes are stamped one after the other (the trackers reset anyway)
     seq_base = 0
+    history = SteadyTruth()
     try:
         for ep in range(max_episodes):
             if done >= steps:
                 break
             world = WorldCore(sc_model, seed=seed0 + ep)
             sensing = SensingCore(spec, seed=seed0 + ep)
+            history.reset()
             for core in cores.values():
                 core.reset()
             while done < steps:
@@ -311,14 +471,17 @@ def evaluate(scenario: str | Path, seed: int | None = None, noise: float = 0.01,
                     # beam directions from the scan itself (world frame)
                     angles = (scan.angle_min + scan.pose.theta
                               + scan.angle_increment * np.arange(len(scan.ranges)))
-                    vis = visible_beams(truth, angles, spec.range_max)
+                    full = len(scan.ranges) * abs(scan.angle_increment) >= 2 * math.pi - 1e-6
+                    vis = visible_runs(truth, angles, spec.range_max, full)
+                    since = history.step(true_arrays(truth)[1])
+                    steady = (since >= steady_scans) & ~overlapping(truth)
                     for name, core in cores.items():
                         t0 = time.perf_counter()
                         res = core.step(scan)
                         scores[name].scan_ms.append(1e3 * (time.perf_counter() - t0))
                         if res is not None:
                             score_scan(scores[name], ep, res.obstacles, truth, vis, gate,
-                                       min_points)
+                                       min_points, matching=matching, steady=steady)
                     done += 1
                     if bar is not None:
                         bar.update(1)
@@ -334,7 +497,7 @@ def evaluate(scenario: str | Path, seed: int | None = None, noise: float = 0.01,
             bar.close()
     return {
         "scenario": str(scenario), "seed": seed0, "noise": noise, "scans": done,
-        "policy": policy, "episodes": episodes, "gate": gate,
+        "policy": policy, "episodes": episodes, "gate": gate, "matching": matching,
         "classifiers": {c: scores[c].result() for c in cores},
     }
 
@@ -348,6 +511,7 @@ def format_report(r: dict[str, Any]) -> str:
         ("classification accuracy (age > 3)", "classification_accuracy", "{:.2%}"),
         ("  of static obstacles", "accuracy_static", "{:.2%}"),
         ("  of moving obstacles", "accuracy_moving", "{:.2%}"),
+        ("  of observed obstacles", "accuracy_observed", "{:.2%}"),
         ("approach/recede accuracy", "approach_accuracy", "{:.2%}"),
         ("position RMSE", "position_rmse", "{:.3f}"),
         ("velocity RMSE (all)", "velocity_rmse", "{:.3f}"),
@@ -356,6 +520,8 @@ def format_report(r: dict[str, Any]) -> str:
         ("mean speed of moving obstacles", "mean_speed_moving", "{:.3f}"),
         ("velocity RMSE / mean speed", "velocity_rmse_moving_pct", "{:.1f} %"),
         ("  tracks aged >= 10 scans", "velocity_rmse_moving_settled_pct", "{:.1f} %"),
+        ("  observed obstacles", "velocity_rmse_moving_observed_pct", "{:.1f} %"),
+        ("  observed, clear, steady motion", "velocity_rmse_moving_steady_pct", "{:.1f} %"),
         ("identity switches", "id_switches", "{:d}"),
         ("missed (observable, unmatched)", "missed", "{:d}"),
         ("missed rate", "missed_rate", "{:.2%}"),
@@ -366,7 +532,7 @@ def format_report(r: dict[str, Any]) -> str:
     ]
     names = list(r["classifiers"])
     out = [f"{r['scenario']}  seed {r['seed']}  noise {r['noise']:.3g}  scans {r['scans']}  "
-           f"policy {r['policy']}  episodes "
+           f"policy {r['policy']}  matching {r.get('matching', 'persistent')}  episodes "
            + ", ".join(f"{e['seed']}:{e['status']}@{e['t']:.1f}s" for e in r["episodes"])]
     out.append(f"{'':38s}" + "".join(f"{n:>12s}" for n in names))
     for label, key, fmt in rows:

@@ -82,6 +82,12 @@ class Outlines:
         return Outlines(dets.centre.copy(), dets.is_circle.copy(), dets.radius.copy(),
                         dets.length.copy(), dets.width.copy(), dets.theta.copy())
 
+    @staticmethod
+    def concat(a: "Outlines", b: "Outlines") -> "Outlines":
+        """The outlines of ``a`` then those of ``b``."""
+        return Outlines(*(np.concatenate([getattr(a, f), getattr(b, f)]) for f in
+                          ("centre", "is_circle", "radius", "length", "width", "theta")))
+
 
 @dataclass(frozen=True)
 class Crossings:
@@ -95,6 +101,11 @@ class Crossings:
     @property
     def quadrant(self) -> np.ndarray:
         return quadrant(self.bearing)
+
+    def subset(self, keep: np.ndarray, shift: int = 0) -> "Crossings":
+        """The points where ``keep``, obstacle indices lowered by ``shift``."""
+        return Crossings(self.obstacle[keep] - shift, self.ring[keep], self.xy[keep],
+                         self.bearing[keep])
 
 
 def _crossings(obst: np.ndarray, ring: np.ndarray, xy: np.ndarray, origin: np.ndarray
@@ -157,27 +168,22 @@ def box_crossings(centre: np.ndarray, length: np.ndarray, width: np.ndarray,
     if K == 0:
         return np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((0, 2))
     A = box_corners(centre, length, width, theta)      # (K, 4, 2)
-    B = np.roll(A, -1, axis=1)
+    g = A[:, [1, 2, 3, 0]] - A                         # edge a -> b: g = b - a
     f = A - origin                                     # (K, 4, 2)
-    g = B - A
-    qa = np.einsum("kei,kei->ke", g, g)[..., None]     # a = g.g
-    qb = 2.0 * np.einsum("kei,kei->ke", f, g)[..., None]  # b = 2 f.g
-    qc = np.einsum("kei,kei->ke", f, f)[..., None] - radii[None, None, :] ** 2  # c = f.f - R^2
+    fx, fy, gx, gy = f[..., 0], f[..., 1], g[..., 0], g[..., 1]
+    qa = (gx * gx + gy * gy)[..., None]                # a = g.g
+    qb = 2.0 * (fx * gx + fy * gy)[..., None]          # b = 2 f.g
+    qc = (fx * fx + fy * fy)[..., None] - radii * radii  # c = f.f - R^2
     disc = qb * qb - 4.0 * qa * qc                     # (K, 4, 4 rings)
     sq = np.sqrt(np.maximum(disc, 0.0))
     den = np.where(qa > 0, 2.0 * qa, 1.0)
-    t1 = (-qb - sq) / den
-    t2 = (-qb + sq) / den
+    # both roots at once: (2, K, 4 edges, 4 rings)
+    t = np.stack([(-qb - sq) / den, (-qb + sq) / den])
     okd = (disc >= 0.0) & (qa > 0)
-    m1 = okd & (t1 >= 0.0) & (t1 < 1.0)
-    m2 = okd & (t2 >= 0.0) & (t2 < 1.0) & (disc > 0.0)
-    out_k, out_r, out_p = [], [], []
-    for tt, mm in ((t1, m1), (t2, m2)):
-        k, e, r = np.nonzero(mm)
-        out_k.append(k)
-        out_r.append(r)
-        out_p.append(A[k, e] + tt[k, e, r][:, None] * g[k, e])
-    return np.concatenate(out_k), np.concatenate(out_r), np.concatenate(out_p)
+    m = okd & (t >= 0.0) & (t < 1.0)
+    m[1] &= disc > 0.0
+    w, k, e, r = np.nonzero(m)
+    return k, r, A[k, e] + t[w, k, e, r][:, None] * g[k, e]
 
 
 def outline_crossings(ol: Outlines, origin: np.ndarray, radii: np.ndarray) -> Crossings:
@@ -219,9 +225,8 @@ def sensor_matrix(dets: Detections, cr: Crossings, origin: np.ndarray, radii: np
     """(matrix, counts), each (4 rings, 4 quadrants): matrix 1 where a return lies in ring
     k's annulus [R_{k-1}, R_k) of quadrant q or an intersection point lies on circle k in
     quadrant q; counts: intersection points per ring and quadrant."""
-    counts = np.zeros((4, 4), dtype=np.int64)
-    if cr.ring.size:
-        np.add.at(counts, (cr.ring, cr.quadrant), 1)
+    counts = np.bincount(cr.ring * 4 + cr.quadrant, minlength=16).reshape(4, 4) if cr.ring.size \
+        else np.zeros((4, 4), dtype=np.int64)
     occ = counts > 0
     if dets.xy.shape[0]:
         d = dets.xy - origin
@@ -239,8 +244,10 @@ def ring_features(cr: Crossings, k: int) -> tuple[np.ndarray, np.ndarray]:
     n = np.zeros((k, 4))
     s = np.zeros((k, 4, 2))
     if cr.ring.size:
-        np.add.at(n, (cr.obstacle, cr.ring), 1.0)
-        np.add.at(s, (cr.obstacle, cr.ring), cr.xy)
+        cell = cr.obstacle * 4 + cr.ring             # per (obstacle, ring): count and sums
+        n = np.bincount(cell, minlength=4 * k).reshape(k, 4).astype(float)
+        s = np.stack([np.bincount(cell, cr.xy[:, 0], 4 * k), np.bincount(cell, cr.xy[:, 1], 4 * k)],
+                     axis=1).reshape(k, 4, 2)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = s / n[..., None]
     return n, mean
@@ -355,13 +362,23 @@ class RingSensor:
         origin = dets.origin
         radii = self.radii(range_max)
         ol = Outlines.of(dets)
-        cr = self.crossings(dets, ol, origin, radii)
+        ready = len(self.history) >= self.period and ol.k and self.history[0].outlines.k
+        pcr = None
+        if ready and self.method == "outline":
+            # the earlier outlines meet the rings where the sensor is now: one call for both
+            prev_ol = self.history[0].outlines
+            both = outline_crossings(Outlines.concat(ol, prev_ol), origin, radii)
+            cur = both.obstacle < ol.k
+            cr = both.subset(cur)
+            pcr = both.subset(~cur, shift=ol.k)
+        else:
+            cr = self.crossings(dets, ol, origin, radii)
         matrix, counts = sensor_matrix(dets, cr, origin, radii)
         n_cur, m_cur = ring_features(cr, ol.k)
         near_cur = nearest_distance(ol, origin)
         verdicts = [UNKNOWN] * ol.k
         approaching = np.zeros(ol.k, bool)
-        if len(self.history) >= self.period and ol.k and self.history[0].outlines.k:
+        if ready:
             prev = self.history[0]  # the scan period_scans before this one
             dist = np.hypot(*(ol.centre[:, None, :] - prev.outlines.centre[None, :, :])
                             .transpose(2, 0, 1))
@@ -371,7 +388,8 @@ class RingSensor:
                 cur_i = np.flatnonzero(ok)
                 pi = jprev[ok]
                 # the earlier obstacles, seen from where the sensor is now
-                pcr = self.crossings(prev.dets, prev.outlines, origin, radii)
+                if pcr is None:
+                    pcr = self.crossings(prev.dets, prev.outlines, origin, radii)
                 n_pe, m_pe = ring_features(pcr, prev.outlines.k)
                 v, a = ring_rule(n_pe[pi], m_pe[pi], n_cur[cur_i], m_cur[cur_i],
                                  prev.total[pi], prev.near[pi], near_cur[cur_i],

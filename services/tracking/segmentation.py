@@ -307,13 +307,14 @@ def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float
 
 
 def occluded_ends(pts: ScanPoints, cl: Clusters, max_beam_gap: int = 3,
-                  margin: float = 0.0, range_frac: float = 0.05,
+                  margin: float = 0.0, range_slack: float = 0.0,
                   grazing_rad: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Per cluster, whether its first / last return may hide more of it: the return just
     outside it (within ``max_beam_gap`` beams) is nearer to the sensor by more than
     ``margin`` (an occluder in front), the cluster touches the edge of a scan that is
-    not a full circle (cut by the field of view), the end lies within ``range_frac``
-    of range_max with no return on the next beam (cut by the range), or the surface meets
+    not a full circle (cut by the field of view), the surface continued by one beam would
+    reach range_max - ``range_slack`` and the next beam returns nothing (cut by the
+    range; the first definition: any end within 5 % of range_max), or the surface meets
     the line of sight at less than ``grazing_rad`` at the end (it may run on, split off by
     the breakpoint detector). Returns two (K,) boolean arrays."""
     if cl.k == 0:
@@ -338,10 +339,15 @@ def occluded_ends(pts: ScanPoints, cl: Clusters, max_beam_gap: int = 3,
     occ1 = edge1 | ((gap1 > 0) & (gap1 <= max_beam_gap) & (pts.r[j1] < pts.r[i1] - margin))
     if m == 1:
         occ0, occ1 = edge0.copy(), edge1.copy()
-    # cut by the range: the end is near range_max and the next beam returns nothing
-    far = pts.range_max - max(margin, range_frac * pts.range_max)
-    occ0 |= (pts.r[i0] > far) & ((gap0 > 1) | (m == 1))
-    occ1 |= (pts.r[i1] > far) & ((gap1 > 1) | (m == 1))
+    # cut by the range: the next beam returns nothing and, continuing the surface, would
+    # have met it at range_max or beyond: r_end + max(r_end - r_inner, 0) >= range_max - slack
+    two = cl.counts >= 2
+    n0 = cl.order[cl.starts + np.where(two, 1, 0)]
+    n1 = cl.order[cl.starts + cl.counts - np.where(two, 2, 1)]
+    r = pts.r
+    far = pts.range_max - range_slack
+    occ0 |= (r[i0] + np.maximum(r[i0] - r[n0], 0.0) >= far) & ((gap0 > 1) | (m == 1))
+    occ1 |= (r[i1] + np.maximum(r[i1] - r[n1], 0.0) >= far) & ((gap1 > 1) | (m == 1))
     # cut by the breakpoint detector: the surface runs on at a grazing angle (the end
     # segment makes less than grazing_rad with the line of sight)
     if grazing_rad > 0.0:
@@ -400,6 +406,7 @@ class Detections:
         if self.R_occ is None:
             self.R_occ = np.zeros((self.centre.shape[0], 2, 2))
 
+
     @property
     def k(self) -> int:
         return int(self.centre.shape[0])
@@ -426,16 +433,24 @@ def fit_circles(xy: np.ndarray, cl: Clusters, iterations: int = 3
     """Least-squares circles through each cluster: algebraic (Kasa) start, then
     ``iterations`` Gauss-Newton steps on the geometric residual |p - c| - r.
 
-    Returns centres (K, 2), radii (K,) and RMS geometric residuals (K,). Clusters of two
-    points (or collinear ones) give large radii; the caller rejects those.
+    Returns centres (K, 2), radii (K,) and RMS geometric residuals (K,), all finite and
+    bounded by the cluster's size. A degenerate cluster (two points, or collinear ones:
+    the Kasa system is singular) gets the fallback circle centred on the points' mean with
+    the RMS distance from it as radius, r^2 = mean(|p - mean|^2), and no Gauss-Newton step;
+    its centre is not behind the points, so the caller never takes it for a circle. (The
+    first fallback was a radius of 1e9: its residual, ~1e9, became the detection's
+    measurement std and a new track's P ~ 1e18.) The per-cluster sums of each step are one
+    ``np.add.reduceat`` over a stack of the per-point terms.
     """
     st, n, lab = cl.starts, cl.counts.astype(float), cl.label
     mean = _csum(xy, st) / n[:, None]
     u = xy - mean[lab]
-    uu, vv, uv = u[:, 0] ** 2, u[:, 1] ** 2, u[:, 0] * u[:, 1]
-    suu, svv, suv = _csum(uu, st), _csum(vv, st), _csum(uv, st)
+    uu, vv = u[:, 0] * u[:, 0], u[:, 1] * u[:, 1]
     w = uu + vv
-    bu, bv = _csum(u[:, 0] * w, st), _csum(u[:, 1] * w, st)
+    terms = np.empty((xy.shape[0], 5))
+    terms[:, 0], terms[:, 1], terms[:, 2] = uu, vv, u[:, 0] * u[:, 1]
+    terms[:, 3], terms[:, 4] = u[:, 0] * w, u[:, 1] * w
+    suu, svv, suv, bu, bv = _csum(terms, st).T
     # Kasa in centred coordinates: [Suu Suv; Suv Svv] [a; b] = 0.5 [Su(u2+v2); Sv(u2+v2)]
     det = suu * svv - suv * suv
     eps = 1e-12 * (suu + svv) ** 2 + 1e-300
@@ -443,33 +458,42 @@ def fit_circles(xy: np.ndarray, cl: Clusters, iterations: int = 3
     det_s = np.where(ok, det, 1.0)
     a = 0.5 * (svv * bu - suv * bv) / det_s
     b = 0.5 * (suu * bv - suv * bu) / det_s
-    # r^2 = a^2 + b^2 + mean(u^2 + v^2)
+    # r^2 = a^2 + b^2 + mean(u^2 + v^2); degenerate: a = b = 0, r^2 = mean(u^2 + v^2)
+    a, b = np.where(ok, a, 0.0), np.where(ok, b, 0.0)
     rad = np.sqrt(a * a + b * b + (suu + svv) / n)
     c = mean + np.stack([a, b], axis=1)
-    big = 1e9
-    c = np.where(ok[:, None], c, mean)
-    rad = np.where(ok, rad, big)
+    J = np.empty((xy.shape[0], 8))
     for _ in range(iterations):
         d = xy - c[lab]
-        dist = np.hypot(d[:, 0], d[:, 1])
-        dist = np.maximum(dist, 1e-12)
+        dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
         e = dist - rad[lab]  # residual e_i = |p_i - c| - r
         # Jacobian rows J_i = [-(p-c)/|p-c|, -1]
         jx, jy = -d[:, 0] / dist, -d[:, 1] / dist
-        A = np.empty((cl.k, 3, 3))
-        A[:, 0, 0] = _csum(jx * jx, st)
-        A[:, 0, 1] = A[:, 1, 0] = _csum(jx * jy, st)
-        A[:, 0, 2] = A[:, 2, 0] = -_csum(jx, st)
-        A[:, 1, 1] = _csum(jy * jy, st)
-        A[:, 1, 2] = A[:, 2, 1] = -_csum(jy, st)
-        A[:, 2, 2] = n
-        g = np.stack([_csum(jx * e, st), _csum(jy * e, st), -_csum(e, st)], axis=1)
-        A += np.eye(3)[None] * 1e-9 * (np.trace(A, axis1=1, axis2=2)[:, None, None] + 1.0)
-        # Gauss-Newton: (J^T J) delta = -J^T e
-        step = np.linalg.solve(A, -g[..., None])[..., 0]
-        good = ok & np.all(np.isfinite(step), axis=1)
-        c = np.where(good[:, None], c + step[:, :2], c)
-        rad = np.where(good, np.abs(rad + step[:, 2]), rad)
+        J[:, 0], J[:, 1], J[:, 2] = jx * jx, jx * jy, jy * jy
+        J[:, 3], J[:, 4] = jx, jy
+        J[:, 5], J[:, 6], J[:, 7] = jx * e, jy * e, e
+        sxx, sxy, syy, sx, sy, gx, gy, ge = _csum(J, st).T
+        # Gauss-Newton: (J^T J) delta = -J^T e, J^T J = [[sxx, sxy, -sx], [sxy, syy, -sy],
+        # [-sx, -sy, n]] (+ a small ridge), solved by Cramer's rule
+        ridge = 1e-9 * (sxx + syy + n + 1.0)
+        a00, a11, a22 = sxx + ridge, syy + ridge, n + ridge
+        a01, a02, a12 = sxy, -sx, -sy
+        r0, r1, r2 = -gx, -gy, ge
+        c00 = a11 * a22 - a12 * a12
+        c01 = a02 * a12 - a01 * a22
+        c02 = a01 * a12 - a02 * a11
+        dt = a00 * c00 + a01 * c01 + a02 * c02
+        good = ok & (np.abs(dt) > 1e-300)
+        dt = np.where(good, dt, 1.0)
+        c11 = a00 * a22 - a02 * a02
+        c12 = a01 * a02 - a00 * a12
+        c22 = a00 * a11 - a01 * a01
+        s0 = (c00 * r0 + c01 * r1 + c02 * r2) / dt
+        s1 = (c01 * r0 + c11 * r1 + c12 * r2) / dt
+        s2 = (c02 * r0 + c12 * r1 + c22 * r2) / dt
+        good &= np.isfinite(s0) & np.isfinite(s1) & np.isfinite(s2)
+        c = c + np.where(good[:, None], np.stack([s0, s1], axis=1), 0.0)
+        rad = np.where(good, np.abs(rad + s2), rad)
     d = xy - c[lab]
     e = np.hypot(d[:, 0], d[:, 1]) - rad[lab]
     rms = np.sqrt(_csum(e * e, st) / n)
@@ -493,20 +517,22 @@ def fit_boxes(xy: np.ndarray, cl: Clusters, n_angles: int = 30, d0: float = 1e-3
     cs, sn = np.cos(ang), np.sin(ang)
 
     def score_at(cosv: np.ndarray, sinv: np.ndarray, per_point: bool):
-        # c1 = p . e1, c2 = p . e2 with e1 = (cos, sin), e2 = (-sin, cos)
+        # c1 = p . e1, c2 = p . e2 with e1 = (cos, sin), e2 = (-sin, cos); both in one
+        # array (M, 2, A) so that each reduction is one call
+        ux, uy = u[:, 0, None], u[:, 1, None]
         if per_point:
-            c1 = u[:, 0] * cosv + u[:, 1] * sinv
-            c2 = -u[:, 0] * sinv + u[:, 1] * cosv
-        else:
-            c1 = np.outer(u[:, 0], cosv) + np.outer(u[:, 1], sinv)
-            c2 = -np.outer(u[:, 0], sinv) + np.outer(u[:, 1], cosv)
-        mx1, mn1 = np.maximum.reduceat(c1, st, axis=0), np.minimum.reduceat(c1, st, axis=0)
-        mx2, mn2 = np.maximum.reduceat(c2, st, axis=0), np.minimum.reduceat(c2, st, axis=0)
-        d1 = np.minimum(mx1[lab] - c1, c1 - mn1[lab])
-        d2 = np.minimum(mx2[lab] - c2, c2 - mn2[lab])
-        d = np.minimum(d1, d2)
+            cosv, sinv = cosv[:, None], sinv[:, None]
+        cc = np.empty((u.shape[0], 2, np.shape(cosv)[-1]))
+        cc[:, 0] = ux * cosv + uy * sinv
+        cc[:, 1] = uy * cosv - ux * sinv
+        mx, mn = np.maximum.reduceat(cc, st, axis=0), np.minimum.reduceat(cc, st, axis=0)
+        dd = np.minimum(mx[lab] - cc, cc - mn[lab])
+        d = np.minimum(dd[:, 0], dd[:, 1])
+        if per_point:
+            d = d[:, 0]
+            mx, mn = mx[..., 0], mn[..., 0]
         # closeness score = sum_i 1 / max(d_i, d0)
-        return _csum(1.0 / np.maximum(d, d0), st), (mn1, mx1, mn2, mx2), d
+        return _csum(1.0 / np.maximum(d, d0), st), (mn[:, 0], mx[:, 0], mn[:, 1], mx[:, 1]), d
 
     score, _, _ = score_at(cs, sn, per_point=False)  # (K, A)
     best = np.argmax(score, axis=1)
@@ -622,23 +648,24 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
     # an end hidden by an occluder (or the field of view): the centre is uncertain across
     # the line of sight by a fraction of the visible span
     occ0, occ1 = occluded_ends(pts, cl, margin=3.0 * fp.fit_tol_abs,
+                               range_slack=3.0 * (fp.noise_frac * pts.range_max + fp.noise_abs),
                                grazing_rad=fp.grazing_rad)
     occluded = occ0 | occ1
-    R_occ = np.zeros((cl.k, 2, 2))
-    if np.any(occluded):
-        # the surface may run on past a hidden end: along the surface there, u the unit
-        # direction of the end segment, R_occ = (occluded_k span)^2 u u^T (each hidden end)
-        back = np.minimum(cnt - 1, 4)  # a few returns in: a steadier direction than the last two
-        last, first = st + cnt - 1, st
-        for hidden, end, inner in ((occ0, first, first + back), (occ1, last, last - back)):
-            u = xy[end] - xy[inner]
-            nu = np.hypot(u[:, 0], u[:, 1])
-            # single returns: across the bearing
-            ub = np.stack([-np.sin(bearing), np.cos(bearing)], axis=1)
-            u = np.where((nu > 0)[:, None], u / np.maximum(nu, 1e-300)[:, None], ub)
-            w = np.where(hidden, (fp.occluded_k * span) ** 2, 0.0)
-            R_occ += w[:, None, None] * (u[:, :, None] * u[:, None, :])
-        R += R_occ
+    # the direction in which the surface runs on at each end: u, the unit vector from a
+    # few returns in (steadier than the last two) to the end; single returns: across the
+    # bearing
+    back = np.minimum(cnt - 1, 4)
+    last, first = st + cnt - 1, st
+    ends = np.stack([first, last], axis=1)
+    inner = np.stack([first + back, last - back], axis=1)
+    u = xy[ends] - xy[inner]                                   # (K, 2 ends, 2)
+    nu = np.hypot(u[..., 0], u[..., 1])
+    ub = np.stack([-np.sin(bearing), np.cos(bearing)], axis=1)[:, None, :]
+    end_dir = np.where((nu > 0)[..., None], u / np.maximum(nu, 1e-300)[..., None], ub)
+    # the surface may run on past a hidden end: R_occ = (occluded_k span)^2 u u^T there
+    w = np.where(np.stack([occ0, occ1], axis=1), (fp.occluded_k * span[:, None]) ** 2, 0.0)
+    R_occ = np.einsum("ke,kei,kej->kij", w, end_dir, end_dir)
+    R += R_occ
     large = (~is_circle) & (length > fp.large_extent)
     if np.any(large):
         var = np.where(large, (fp.large_k * length) ** 2, 0.0)

@@ -8,16 +8,23 @@ are made first (not timed); after a warm-up in which the 30 tracks are confirmed
 classification, the ObstacleList) is timed per scan.
 
 Figures (ms per scan): ``step_ms`` (default settings: kalman classifier, rings published),
-``step_no_rings_ms`` (publish_rings off), ``step_rings_classifier_ms`` (classifier rings);
-``tracks`` and ``detections`` seen in the timed part.
+``step_cpu_ms`` (the same, CPU time of the thread: less sensitive to other processes on a
+shared machine), ``step_no_rings_ms`` (publish_rings off), ``step_rings_classifier_ms``
+(classifier rings), ``step_cv_ms`` (motion_model cv, the first design's single filter);
+``stages_ms``: median per scan of the pieces of ``TrackingCore.step`` called one by one
+(segmentation and fits, the tracker, the ring sensor, the messages); ``tracks`` and
+``detections`` seen in the timed part.
 """
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
 from services.tracking.core import TrackingCore, TrackingParams
+from services.tracking.segmentation import (ScanView, cluster_points, detect, scan_points,
+                                            split_concave, split_corners)
 from shared.seeding import stream_rng
 from tests.tracking.synth import Box, Circle, make_scan
 
@@ -59,20 +66,54 @@ def scans(n: int, seed: int = 0):
             for k in range(n)]
 
 
-def time_core(params: TrackingParams, data, warmup: int) -> tuple[np.ndarray, float, float]:
-    import time
-
+def time_core(params: TrackingParams, data, warmup: int, cpu: bool = False
+              ) -> tuple[np.ndarray, float, float]:
+    """Seconds per ``TrackingCore.step`` (wall, or the thread's CPU time), mean tracks and
+    detections."""
+    clock = time.thread_time_ns if cpu else time.perf_counter_ns
     core = TrackingCore(params)
     for s in data[:warmup]:
         core.step(s)
     out, ntr, ndet = [], [], []
     for s in data[warmup:]:
-        t0 = time.perf_counter_ns()
+        t0 = clock()
         res = core.step(s)
-        out.append(time.perf_counter_ns() - t0)
+        out.append(clock() - t0)
         ntr.append(len(res.obstacles.obstacles))
         ndet.append(res.detections.k)
     return np.asarray(out) * 1e-9, float(np.mean(ntr)), float(np.mean(ndet))
+
+
+def time_stages(data, warmup: int) -> dict:
+    """Median ms per scan of the pieces of TrackingCore.step (default settings)."""
+    core = TrackingCore(TrackingParams())
+    p = core.params
+    for s in data[:warmup]:
+        core.step(s)
+    acc: dict[str, list[float]] = {"segmentation": [], "tracker": [], "rings": [],
+                                   "messages": []}
+    for scan in data[warmup:]:
+        t0 = time.perf_counter()
+        dt = core._accept(scan)
+        pts = scan_points(scan)
+        cl = cluster_points(pts, p.seg_gap, math.radians(p.seg_lambda_deg), p.range_noise,
+                            p.range_noise_abs, p.seg_noise_k, p.min_points, p.seg_max_beam_gap)
+        cl = split_concave(pts, cl, p.range_noise, p.range_noise_abs, p.concave_k, p.min_points)
+        cl = split_corners(pts, cl, p.large_extent, p.corner_dev_frac * p.large_extent)
+        dets = detect(pts, cl, core.fit)
+        t1 = time.perf_counter()
+        core.tracker.step(dets, scan.stamp, dt, pts.origin, core.robot_vel, ScanView.of(scan))
+        t2 = time.perf_counter()
+        rres = core.rings.step(dets, scan.range_max)
+        core._apply_rings(rres)
+        t3 = time.perf_counter()
+        core.last_stamp, core.last_seq = scan.stamp, scan.seq
+        core._obstacle_list(scan)
+        t4 = time.perf_counter()
+        for name, a, b in (("segmentation", t0, t1), ("tracker", t1, t2), ("rings", t2, t3),
+                           ("messages", t3, t4)):
+            acc[name].append(1e3 * (b - a))
+    return {k: round(float(np.median(v)), 3) for k, v in acc.items()}
 
 
 def run(quick: bool) -> dict:
@@ -80,11 +121,16 @@ def run(quick: bool) -> dict:
     n = 100 if quick else 600
     data = scans(warmup + n)
     t_default, ntr, ndet = time_core(TrackingParams(), data, warmup)
+    t_cpu, _, _ = time_core(TrackingParams(), data, warmup, cpu=True)
     t_plain, _, _ = time_core(TrackingParams(publish_rings=False), data, warmup)
     t_rings, _, _ = time_core(TrackingParams(classifier="rings"), data, warmup)
+    t_cv, _, _ = time_core(TrackingParams(motion_model="cv"), data, warmup)
     return {
         "beams": BEAMS, "obstacles": OBSTACLES, "tracks": ntr, "detections": ndet,
         "step_ms": summary(t_default, "ms"),
+        "step_cpu_ms": summary(t_cpu, "ms"),
         "step_no_rings_ms": summary(t_plain, "ms"),
         "step_rings_classifier_ms": summary(t_rings, "ms"),
+        "step_cv_ms": summary(t_cv, "ms"),
+        "stages_ms": time_stages(data, warmup),
     }

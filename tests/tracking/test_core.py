@@ -106,6 +106,9 @@ def test_the_metre_preset_scales_the_lengths():
     assert m.gate_distance == PRESETS["m"]["gate_distance"] < cm.gate_distance
     # an explicit setting wins over the preset
     assert TrackingParams(preset="m", gate_distance=2.0).gate_distance == 2.0
+    # real lasers: the chi-square test (robust to non-gaussian errors); scenarios: lr
+    assert (cm.motion_test, m.motion_test) == ("lr", "chi2")
+    assert TrackingParams(preset="m", motion_test="lr").motion_test == "lr"
 
 
 def test_bad_settings_are_refused():
@@ -115,6 +118,10 @@ def test_bad_settings_are_refused():
         TrackingParams(static_chi2=20.0, moving_chi2=10.0)
     with pytest.raises(ValidationError):
         TrackingParams(no_such_setting=1)
+    with pytest.raises(ValidationError):
+        TrackingParams(lr_static=2.0, lr_moving=1.0)
+    with pytest.raises(ValidationError):
+        TrackingParams(motion_model="kalman")
 
 
 def test_metre_scale_people_and_walls():

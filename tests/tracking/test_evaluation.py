@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from services.cli import main as goanav
-from services.tracking.evaluation import (Score, evaluate, reactive_velocity, score_scan,
-                                          visible_beams)
+from services.tracking.evaluation import (Score, SteadyTruth, evaluate, overlapping,
+                                          reactive_velocity, score_scan, visible_beams,
+                                          visible_runs)
 from shared.messages import (Bounds, ObstacleList, ObstacleTruth, RobotTruth, TargetTruth,
                              TrackedObstacle, WorldTruth)
 
@@ -30,7 +31,7 @@ def test_scoring_matches_classifies_and_counts():
         TrackedObstacle(id=6, x=0, y=10.1, vx=1.0, age=10, motion="static"),  # wrong class
         TrackedObstacle(id=7, x=30, y=30, age=10)])                            # false
     sc = Score()
-    score_scan(sc, 0, ol, tr, np.array([10, 10, 10]), gate=3.0, min_points=3)
+    score_scan(sc, 0, ol, tr, np.array([10, 10, 10]), gate=3.0, min_points=3, matching="frame")
     r = sc.result()
     assert r["pairs"] == 2 and r["classification_accuracy"] == 0.5
     assert r["accuracy_static"] == 1.0 and r["accuracy_moving"] == 0.0
@@ -39,8 +40,63 @@ def test_scoring_matches_classifies_and_counts():
     assert r["position_rmse"] == pytest.approx(np.sqrt((0.2 ** 2 + 0.1 ** 2) / 2))
     # the same obstacle under another track id next time: an identity switch
     ol2 = ObstacleList(stamp=0.1, seq=1, obstacles=[TrackedObstacle(id=9, x=10.0, y=0, age=10)])
-    score_scan(sc, 0, ol2, tr, np.array([10, 0, 0]), gate=3.0, min_points=3)
+    score_scan(sc, 0, ol2, tr, np.array([10, 0, 0]), gate=3.0, min_points=3, matching="frame")
     assert sc.result()["id_switches"] == 1
+
+
+def test_persistent_matching_does_not_hand_a_track_to_its_neighbour():
+    """Two obstacles 2 apart; the track of A drifts toward B while B's track is lost. Matched
+    scan by scan, A's track becomes B's (A missed, an identity switch, B's velocity compared
+    with A's); matched persistently (CLEAR MOT) it stays A's."""
+    tr = truth([ObstacleTruth(id=0, shape="circle", x=0, y=0, radius=0.5, vx=1.0, moving=True),
+                ObstacleTruth(id=1, shape="circle", x=2, y=0, radius=0.5, vx=-1.0, moving=True)])
+    first = ObstacleList(stamp=0.0, seq=0, obstacles=[
+        TrackedObstacle(id=5, x=0.1, y=0, vx=1.0, age=10, motion="moving"),
+        TrackedObstacle(id=6, x=2.1, y=0, vx=-1.0, age=10, motion="moving")])
+    drift = ObstacleList(stamp=0.1, seq=1, obstacles=[
+        TrackedObstacle(id=5, x=1.2, y=0, vx=1.0, age=11, motion="moving")])
+    vis = np.array([10, 10])
+    out = {}
+    for matching in ("frame", "persistent"):
+        sc = Score()
+        score_scan(sc, 0, first, tr, vis, gate=3.0, min_points=3, matching=matching)
+        score_scan(sc, 0, drift, tr, vis, gate=3.0, min_points=3, matching=matching)
+        out[matching] = sc.result()
+    assert out["frame"]["id_switches"] == 1 and out["frame"]["velocity_rmse"] > 1.0
+    assert out["persistent"]["id_switches"] == 0
+    assert out["persistent"]["velocity_rmse"] == pytest.approx(0.0)
+    assert out["frame"]["missed"] == out["persistent"]["missed"] == 1
+    with pytest.raises(ValueError):
+        score_scan(Score(), 0, first, tr, vis, gate=3.0, min_points=3, matching="magic")
+
+
+def test_observable_means_enough_neighbouring_beams():
+    """A far circle seen through the gaps of a nearer comb: many beams hit it, never three
+    in a row, so no cluster can be made of them."""
+    comb = [ObstacleTruth(id=i + 1, shape="circle", x=5.0, y=-1.0 + 0.1 * i, radius=0.03)
+            for i in range(21)]
+    tr = truth([ObstacleTruth(id=0, shape="rect", x=10, y=0, width=1, height=4)] + comb)
+    ang = np.linspace(-0.25, 0.25, 101)
+    total = visible_beams(tr, ang, 25.0)
+    runs = visible_runs(tr, ang, 25.0, full_circle=False)
+    assert total[0] >= 20 and runs[0] < 3
+    assert np.all(runs <= total)
+    # a 360-degree scan: a run across the seam counts as one
+    tr2 = truth([ObstacleTruth(id=0, shape="circle", x=-10, y=0, radius=2)])
+    full = np.linspace(-np.pi, np.pi, 720, endpoint=False)
+    assert visible_runs(tr2, full, 25.0)[0] == visible_beams(tr2, full, 25.0)[0]
+
+
+def test_steady_truth_and_overlaps():
+    st = SteadyTruth()
+    v = np.array([[1.0, 0.0], [0.0, 2.0]])
+    assert st.step(v).tolist() == [0, 0]
+    assert st.step(v).tolist() == [1, 1]
+    assert st.step(np.array([[-1.0, 0.0], [0.0, 2.0]])).tolist() == [0, 2]  # a reversal
+    tr = truth([ObstacleTruth(id=0, shape="circle", x=0, y=0, radius=1),
+                ObstacleTruth(id=1, shape="circle", x=1.5, y=0, radius=1),
+                ObstacleTruth(id=2, shape="circle", x=10, y=0, radius=1)])
+    assert overlapping(tr).tolist() == [True, True, False]
 
 
 def test_visible_beams_see_the_nearer_obstacle_first():
@@ -65,7 +121,9 @@ def test_a_short_run_on_a_paper_scenario_scores_both_classifiers():
     r = evaluate(SCENARIOS / "mixed20-15.yaml", seed=1, noise=0.01, steps=120, progress=False)
     assert r["scans"] == 120 and set(r["classifiers"]) == {"kalman", "rings"}
     k, g = r["classifiers"]["kalman"], r["classifiers"]["rings"]
+    assert r["matching"] == "persistent"
     assert k["pairs"] > 100 and k["classification_accuracy"] > 0.8
+    assert 0 < k["steady_fraction_moving"] < 1 and 0 < k["observed_fraction"] <= 1
     assert k["position_rmse"] < 2.0 and k["missed_rate"] < 0.3 and k["false_rate"] < 0.2
     # the same tracks, only the motion class differs
     assert g["position_rmse"] == k["position_rmse"] and g["velocity_rmse"] == k["velocity_rmse"]

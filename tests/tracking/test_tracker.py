@@ -1,6 +1,7 @@
 """Association, Kalman filter behaviour, track management and classification."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -8,7 +9,7 @@ import pytest
 
 from services.tracking.core import TrackingCore, TrackingParams
 from services.tracking.segmentation import Detections
-from services.tracking.tracker import (MultiTracker, Track, associate, make_F, make_Q)
+from services.tracking.tracker import MultiTracker, associate, make_F, make_Q
 from shared.seeding import stream_rng
 
 from .synth import Box, circle_detections, make_scan
@@ -157,54 +158,105 @@ def test_assignment_is_optimal_not_greedy():
     assert sorted(res.pairs) == [(0, 1), (1, 0)]
 
 
-def _track_with_velocity(v, var):
-    t = Track(0, np.zeros(2), np.eye(2) * 0.01, True, 1.0, 2.0, 2.0, 0.0, 0.0, TP)
-    t.kf.x[2:, 0] = v
-    t.kf.P[2:, 2:] = np.eye(2) * var
-    return t
+def _one_track(params=TP, v=(0.0, 0.0), var=0.01, llr=None):
+    """A tracker holding one track at the origin with velocity ``v``, velocity covariance
+    var I and (lr test) log-likelihood ratio ``llr``."""
+    mt = MultiTracker(params)
+    mt.step(dets_at([(0.0, 0.0)]), 0.0, 0.0, np.zeros(2), np.zeros(2))
+    set_state(mt, v, var, llr)
+    return mt, mt.tracks[0]
 
 
-def test_classification_has_hysteresis():
-    fast = np.array([2.0, 0.0])
-    t = _track_with_velocity(fast, 0.01)
-    for k in range(TP.moving_scans - 1):
-        t.classify(TP)
+def set_state(mt, v, var=0.01, llr=None):
+    tab = mt.tab
+    tab["x"][0, 2:] = v
+    tab["P"][0, 2:, 2:] = np.eye(2) * var
+    if llr is not None:
+        tab["llr"][0] = llr
+
+
+CV = dataclasses.replace(TP, motion_model="cv", motion_test="chi2")
+
+
+def test_the_chi2_classification_has_hysteresis():
+    fast = (2.0, 0.0)
+    mt, t = _one_track(CV, fast, 0.01)
+    for k in range(CV.moving_scans - 1):
+        mt.classify()
         assert not t.moving  # one scan of evidence is not enough
-    t.classify(TP)
+    mt.classify()
     assert t.moving
     # a single quiet scan in between does not flip it back
-    t.kf.x[2:, 0] = 0.0
-    for k in range(TP.static_scans - 1):
-        t.classify(TP)
+    set_state(mt, (0.0, 0.0))
+    for k in range(CV.static_scans - 1):
+        mt.classify()
     assert t.moving
-    t.kf.x[2:, 0] = fast
-    t.classify(TP)
-    t.kf.x[2:, 0] = 0.0
-    for k in range(TP.static_scans - 1):
-        t.classify(TP)
+    set_state(mt, fast)
+    mt.classify()
+    set_state(mt, (0.0, 0.0))
+    for k in range(CV.static_scans - 1):
+        mt.classify()
     assert t.moving  # the counter restarted
-    t.classify(TP)
+    mt.classify()
     assert not t.moving
 
 
+def test_the_likelihood_ratio_classification_has_hysteresis():
+    assert TP.motion_test == "lr"
+    mt, t = _one_track(TP, (2.0, 0.0), 0.01, llr=TP.lr_moving + 1.0)
+    for k in range(TP.moving_scans - 1):
+        mt.classify()
+        assert not t.moving
+    mt.classify()
+    assert t.moving and t.llr == pytest.approx(TP.lr_moving + 1.0)
+    # between the thresholds: no evidence either way, it stays moving
+    set_state(mt, (2.0, 0.0), llr=0.5 * (TP.lr_moving + TP.lr_static))
+    for k in range(3 * TP.static_scans):
+        mt.classify()
+    assert t.moving
+    set_state(mt, (2.0, 0.0), llr=TP.lr_static - 1.0)
+    for k in range(TP.static_scans - 1):
+        mt.classify()
+    assert t.moving
+    mt.classify()
+    assert not t.moving
+
+
+def test_the_likelihood_ratio_sums_the_evidence_of_the_detections():
+    """A mover's ratio climbs to the cap, a still target's falls to minus the cap."""
+    rng = stream_rng(9, "test.lr")
+    mt = MultiTracker(TP)
+    for k in range(40):
+        z = [(0.5 * 0.1 * k, 0.0), (5.0, 5.0)] + 0.03 * rng.standard_normal((2, 2))
+        mt.step(dets_at(z, std=0.03), 0.1 * k, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+    mover, still = sorted(mt.tracks, key=lambda t: t.pos[1])
+    assert mover.llr == pytest.approx(TP.lr_max) and mover.moving
+    assert still.llr == pytest.approx(-TP.lr_max) and not still.moving
+
+
 def test_uncertain_velocity_is_not_moving():
-    t = _track_with_velocity(np.array([2.0, 0.0]), 4.0)  # speed 2 +- 2
+    mt, t = _one_track(CV, (2.0, 0.0), 4.0)  # speed 2 +- 2
     for _ in range(20):
-        t.classify(TP)
+        mt.classify()
     assert not t.moving and t.d2 == pytest.approx(1.0)
+    # lr: a ratio in favour of the static filter is not moving evidence, whatever the speed
+    mt, t = _one_track(TP, (2.0, 0.0), 0.01, llr=TP.lr_static)
+    for _ in range(20):
+        mt.classify()
+    assert not t.moving
 
 
 def test_approaching_and_receding():
-    t = _track_with_velocity(np.array([-1.0, 0.0]), 0.01)
-    t.kf.x[:2, 0] = [10.0, 0.0]
-    t.update_approach(np.zeros(2), np.zeros(2), TP)
+    mt, t = _one_track(TP, (-1.0, 0.0), 0.01)
+    mt.tab["x"][0, :2] = [10.0, 0.0]
+    mt.approach(np.zeros(2), np.zeros(2))
     assert t.approaching and t.radial_rate == pytest.approx(-1.0)
-    t.kf.x[2:, 0] = [1.0, 0.0]
-    t.update_approach(np.zeros(2), np.zeros(2), TP)
+    mt.tab["x"][0, 2:] = [1.0, 0.0]
+    mt.approach(np.zeros(2), np.zeros(2))
     assert not t.approaching
     # a static obstacle and a robot driving at it: closing in
-    t.kf.x[2:, 0] = [0.0, 0.0]
-    t.update_approach(np.zeros(2), np.array([2.0, 0.0]), TP)
+    mt.tab["x"][0, 2:] = [0.0, 0.0]
+    mt.approach(np.zeros(2), np.array([2.0, 0.0]))
     assert t.approaching
 
 
@@ -251,3 +303,97 @@ def test_a_box_passed_by_keeps_still():
                 speeds.append(math.hypot(o.vx, o.vy))
     assert speeds and max(speeds) < 1.0 and np.median(speeds) < 0.3
     assert len({o.id for o in res.obstacles.obstacles}) == 1
+
+
+def test_every_track_holds_its_state_in_a_filterpy_kalman_filter():
+    from filterpy.kalman import KalmanFilter
+
+    mt = MultiTracker(TP)
+    run(mt, [[(1.0, 1.0), (5.0, 5.0)]] * 4 + [[(1.0, 1.0)]] * 8 + [[(1.0, 1.0), (9.0, 0.0)]] * 2)
+    assert len(mt.tracks) == 2  # one deleted after its misses, one born
+    for t in mt.tracks:
+        assert isinstance(t.kf, KalmanFilter)
+        np.testing.assert_array_equal(t.kf.x[:, 0], mt.tab["x"][t.row])
+        np.testing.assert_array_equal(t.kf.P, mt.tab["P"][t.row])
+        np.testing.assert_array_equal(t.pos, t.kf.x[:2, 0])
+    # the views follow the batched updates
+    before = mt.tracks[0].kf.x.copy()
+    mt.step(dets_at([(1.2, 1.0), (9.0, 0.0)]), 2.0, 0.1, np.zeros(2), np.zeros(2))
+    assert not np.array_equal(mt.tracks[0].kf.x, before)
+
+
+def _reversal_error(params, seed=10):
+    """Velocity error 0.5 s after a target moving at 3 along x reverses at t = 3 s."""
+    rng = stream_rng(seed, "test.reversal")
+    mt = MultiTracker(params)
+    x = 0.0
+    for k in range(36):
+        ts = 0.1 * k
+        x += (3.0 if ts <= 3.0 else -3.0) * 0.1
+        z = np.array([x, 2.0]) + 0.05 * rng.standard_normal(2)
+        mt.step(dets_at([z]), ts, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+    return float(np.hypot(*(mt.tracks[0].vel - [-3.0, 0.0])))
+
+
+def test_the_manoeuvre_model_follows_a_reversal_sooner_than_one_cv_filter():
+    imm = np.mean([_reversal_error(TP, s) for s in range(5)])
+    cv = np.mean([_reversal_error(dataclasses.replace(TP, motion_model="cv"), s) for s in range(5)])
+    assert imm < 0.7 * cv
+
+
+def test_two_obstacles_merged_into_one_cluster_both_coast():
+    """Two targets cross; for three scans the scan shows one cluster, twice their size,
+    between them: neither track takes its centre, both go on with their velocity."""
+    p = dataclasses.replace(TP, merge_ratio=1.2)
+    mt = MultiTracker(p)
+    va, vb = np.array([2.0, 0.0]), np.array([-2.0, 0.0])
+    a0, b0 = np.array([-4.0, 0.3]), np.array([4.0, -0.3])
+    for k in range(25):
+        ts = 0.1 * k
+        a, b = a0 + va * ts, b0 + vb * ts
+        if 19 <= k <= 21:
+            merged = circle_detections([(a + b) / 2], radius=2.0, std=0.05)
+            mt.step(merged, ts, 0.1, np.zeros(2), np.zeros(2))
+            assert mt.stats["merged"] == k - 18
+            assert all(t.last_detection == -1 for t in mt.tracks)
+        else:
+            mt.step(dets_at([a, b], radius=0.5), ts, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+    assert len(mt.tracks) == 2 and {t.id for t in mt.tracks} == {0, 1}
+    ta, tb = sorted(mt.tracks, key=lambda t: t.vel[0], reverse=True)
+    np.testing.assert_allclose(ta.pos, a0 + va * 2.4, atol=0.1)
+    np.testing.assert_allclose(tb.pos, b0 + vb * 2.4, atol=0.1)
+    # without the merge test the larger cluster is taken as one of them
+    mt = MultiTracker(dataclasses.replace(TP, merge_ratio=0.0))
+    for k in range(22):
+        ts = 0.1 * k
+        a, b = a0 + va * ts, b0 + vb * ts
+        d = circle_detections([(a + b) / 2], radius=2.0) if k >= 19 else dets_at([a, b], radius=0.5)
+        mt.step(d, ts, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+    assert any(t.last_detection == 0 for t in mt.tracks)
+
+
+def test_three_obstacles_in_one_cluster_all_coast():
+    """Two movers cross a static obstacle: for three scans the scan shows one cluster about
+    it, 2.8 times its size. Only the static track gates it; the movers' centres are outside
+    the gate of the cluster's centre but inside the cluster: a merge of three, all three
+    coast, none counts a miss (before: the movers missed, deleted after six scans)."""
+    p = dataclasses.replace(TP, merge_ratio=1.2)
+    mt = MultiTracker(p)
+    va, vb = np.array([2.0, 0.0]), np.array([-2.0, 0.0])
+    a0, b0, c = np.array([-4.0, 1.2]), np.array([4.0, -1.2]), np.array([0.0, 0.0])
+    for k in range(24):
+        ts = 0.1 * k
+        a, b = a0 + va * ts, b0 + vb * ts
+        if 20 <= k <= 22:
+            # the movers are 1.2-1.5 from the cluster's centre (their gate: ~0.6)
+            d = circle_detections([c], radius=1.4, std=0.05)
+            mt.step(d, ts, 0.1, np.zeros(2), np.zeros(2))
+            assert mt.stats["merged"] == k - 19
+            assert all(t.last_detection == -1 for t in mt.tracks)
+            assert all(t.misses == 0 for t in mt.tracks)
+        else:
+            mt.step(dets_at([a, b, c], radius=0.5), ts, 0.1 if k else 0.0, np.zeros(2),
+                    np.zeros(2))
+    assert {t.id for t in mt.tracks} == {0, 1, 2}
+    ta = max(mt.tracks, key=lambda t: t.vel[0])
+    np.testing.assert_allclose(ta.pos, a0 + va * 2.3, atol=0.1)
