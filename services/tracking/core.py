@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
                              TrackedObstacle)
+from shared.sequence import NOT_NEWER, RESTART, SeqGate
 
 from .rings import RingResult, RingSensor
 from .segmentation import (Detections, FitParams, ScanView, cluster_points, detect,
@@ -77,6 +78,10 @@ class TrackingParams(BaseModel):
     classifier: Literal["kalman", "rings"] = Field(
         "kalman", description="what sets motion/approaching: kalman (v = 0 test) or rings (paper)")
     publish_tentative: bool = Field(False, description="publish tentative tracks too")
+    warmup_tentative: bool = Field(True, description="publish tentative tracks too during the "
+                                   "first confirm_hits scans after a start or reset, so that a "
+                                   "planner never gets an empty list only because no track is "
+                                   "confirmed yet (it avoids unconfirmed tracks)")
     publish_rings: bool = Field(True, description="compute and publish the ring sensor state")
     # -- segmentation ------------------------------------------------------------
     seg_gap: float | None = _len("breakpoint distance added to the adaptive one, length unit")
@@ -249,6 +254,7 @@ class CoreStats:
     scans: int = 0            # scans handled
     stale: int = 0            # ignored: seq / stamp not newer than the last
     resets: int = 0           # tracker resets (time went back, or a long gap)
+    seq_restarts: int = 0     # seq far back or back to 0 (shared.sequence): a new seq base
     detections: int = 0       # detections over all scans
 
     def as_dict(self) -> dict[str, int]:
@@ -269,6 +275,8 @@ class TrackingCore:
         self.stats = CoreStats()
         self.last_stamp: float | None = None
         self.last_seq: int | None = None
+        self.seq_gate = SeqGate(unsequenced="accept")   # seq -1: ordered by stamp below
+        self.scans_since_reset = 0   # scans handled since the start or the last reset
         self.last_origin: np.ndarray | None = None
         self.robot_vel = np.zeros(2)
         self.use_rings = p.publish_rings or p.classifier == "rings"
@@ -280,11 +288,19 @@ class TrackingCore:
         self.rings.reset()
         self.last_stamp = None
         self.last_seq = None
+        self.seq_gate.reset()
         self.last_origin = None
         self.robot_vel = np.zeros(2)
+        self.scans_since_reset = 0
 
     def _accept(self, scan: LaserScan) -> float | None:
-        """dt since the last scan (0.0 for the first), or None to ignore the scan."""
+        """dt since the last scan (0.0 for the first), or None to ignore the scan.
+
+        Time back by more than ``reset_backjump_s``: a new stream, the tracks are reset.
+        Otherwise the stamp must advance and the seq be newer (:class:`shared.sequence.
+        SeqGate`); a seq far back or back to 0 (a restarted publisher, or the scan after
+        a bogus huge seq) is taken as a new seq base, and the tracks go on (the stamp
+        says the time went on)."""
         p = self.params
         if self.last_stamp is None:
             return 0.0
@@ -293,11 +309,13 @@ class TrackingCore:
             self.stats.resets += 1
             self.reset()
             return 0.0
-        if scan.stamp <= self.last_stamp or (
-                scan.seq >= 0 and self.last_seq is not None and self.last_seq >= 0
-                and scan.seq <= self.last_seq):
+        verdict = self.seq_gate.check(scan.seq, scan.stamp)
+        if scan.stamp <= self.last_stamp or verdict == NOT_NEWER:
             self.stats.stale += 1
             return None
+        if verdict == RESTART:
+            self.stats.seq_restarts += 1
+            self.seq_gate.reset()                        # step() records this scan's seq
         dt = scan.stamp - self.last_stamp
         if dt > p.max_dt_s:
             self.stats.resets += 1
@@ -330,8 +348,10 @@ class TrackingCore:
             self._apply_rings(rres)
         self.last_stamp = scan.stamp
         self.last_seq = scan.seq if scan.seq >= 0 else self.last_seq
+        self.seq_gate.accept(scan.seq, scan.stamp)
         self.last_origin = origin
         self.stats.scans += 1
+        self.scans_since_reset += 1
         self.stats.detections += dets.k
         obstacles = self._obstacle_list(scan)
         rings_msg = None
@@ -369,14 +389,21 @@ class TrackingCore:
         tab["ring_st"], tab["ring_mv"], tab["ring_moving"] = st, mv, moving
 
     # ------------------------------------------------------------------ output
+    def _publish_tentative(self) -> bool:
+        """Tentative tracks are published when asked for, and during the warm-up after a
+        start or reset (scans 1 .. confirm_hits)."""
+        p = self.params
+        return p.publish_tentative or (p.warmup_tentative
+                                       and self.scans_since_reset <= p.confirm_hits)
+
     def published_tracks(self) -> list[Track]:
-        pub_tent = self.params.publish_tentative
+        pub_tent = self._publish_tentative()
         return [t for t in self.tracker.tracks if t.confirmed or pub_tent]
 
     def _obstacle_list(self, scan: LaserScan) -> ObstacleList:
         rings = self.params.classifier == "rings"
         tab = self.tracker.tab
-        sel = tab if self.params.publish_tentative else tab[tab["confirmed"]]
+        sel = tab if self._publish_tentative() else tab[tab["confirmed"]]
         return ObstacleList(stamp=scan.stamp, seq=scan.seq, classifier=self.params.classifier,
                             sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
                             range_max=scan.range_max, obstacles=obstacle_messages(sel, rings))

@@ -38,12 +38,29 @@ def test_obstacle_list_carries_the_scan_bookkeeping():
 
 
 def test_only_confirmed_tracks_are_published_unless_asked():
-    core = TrackingCore()
+    core = TrackingCore(TrackingParams(warmup_tentative=False))
     first = run(core, [Circle(8, 3, 2)], 1)[0]
     assert first.obstacles.obstacles == []
     core = TrackingCore(TrackingParams(publish_tentative=True))
     first = run(core, [Circle(8, 3, 2)], 1)[0]
     assert [o.confirmed for o in first.obstacles.obstacles] == [False]
+
+
+def test_warm_up_publishes_tentative_tracks_so_a_fresh_list_is_never_empty_by_lag():
+    core = TrackingCore()                                    # warmup_tentative on by default
+    hits = core.params.confirm_hits
+    res = run(core, [Circle(8, 3, 2)], hits + 2)
+    assert [o.confirmed for o in res[0].obstacles.obstacles] == [False]   # scan 1: tentative
+    assert all(len(r.obstacles.obstacles) == 1 for r in res)
+    # after the warm-up a newly appearing obstacle is published only once confirmed
+    later = run(core, [Circle(8, 3, 2), Circle(-8, -3, 1.5)], 1, t0=(hits + 2) * 0.1,
+                seq0=hits + 2)[0]
+    assert len(later.obstacles.obstacles) == 1
+    # a long gap resets the tracker: the warm-up starts again
+    t_gap = (hits + 3) * 0.1 + core.params.max_dt_s + 1.0
+    after = run(core, [Circle(8, 3, 2)], 1, t0=t_gap, seq0=100)[0]
+    assert core.stats.resets == 1
+    assert [o.confirmed for o in after.obstacles.obstacles] == [False]
 
 
 def test_scans_not_newer_are_ignored_and_counted():
