@@ -111,6 +111,9 @@ class PlannerParams(BaseModel):
                                 "clearance (move away) instead of eq. (12)'s pull to the target")
     objective_lookahead: int = Field(5, ge=1, le=200, description="eq. (12)'s clearance is the "
                                      "minimum over this many look-ahead steps (1: one step)")
+    predict_bounce: bool = Field(True, description="predict moving obstacles reflected off the "
+                                 "geofence (odometry's geofence; mirror bounce with their "
+                                 "axis-aligned half extents) instead of through it")
     use_unconfirmed: bool = Field(True, description="also avoid tracks not yet confirmed")
     # --- inputs
     stale_after_s: float = Field(0.5, gt=0.0, description="obstacles older than this (sim s, "
@@ -131,6 +134,17 @@ class PlannerParams(BaseModel):
                                 "for an escape direction, in steps of max_speed*dt")
     escape_weight: float = Field(10.0, gt=0.0, description="multiplies lambda2 while following "
                                                            "a boundary")
+    escape_static_only: bool = Field(True, description="boundary following (trap side, rays, "
+                                     "leave test) follows only obstacles tracked slower than 0.1 "
+                                     "max_speed; moving ones are left to the optimiser's "
+                                     "feasibility; a trap needs such an obstacle within the rays")
+    stall_moving_guard: float = Field(5.0, ge=0.0, description="the stall window restarts while a "
+                                      "moving obstacle's surface is within this distance of the "
+                                      "robot and closing in (avoiding it is not a trap), length "
+                                      "unit (0: off)")
+    escape_loop_turns: float = Field(1.0, ge=0.0, description="leave boundary following when the "
+                                     "heading has turned this many full turns (a closed obstacle "
+                                     "that does not separate the robot from the target; 0: off)")
     debug_swarm: bool = Field(True, description="send the swarm in plan_debug")
     # --- other planners
     options: dict[str, dict[str, Any]] = Field(

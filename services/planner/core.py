@@ -34,13 +34,18 @@ One control cycle (:meth:`GOAPlanner.plan`), in order:
    the one whose tangent points nearer the target. It leaves when closer to the target
    than where it was trapped and the ray to the target is clear; after
    ``escape_timeout_s`` it tries the other side, then gives up and starts over.
-   Feasibility (3) is unchanged while escaping.
+   Feasibility (3) is unchanged while escaping. Moving obstacles stay out of it: the
+   side, rays and leave test follow only obstacles slower than 0.1 max_speed
+   (``escape_static_only``; no trap without one within the rays), the stall window
+   restarts while a moving obstacle within ``stall_moving_guard`` closes in, and a full
+   turn of the heading (``escape_loop_turns``) ends it (a closed obstacle not in the way).
 
 Moving obstacles (defaults on; docs/planner.md): predictions t s ahead are inflated by
 ``manoeuvre_frac`` x speed x t (turns, bounces); no straight move while a moving obstacle
 within ``straight_guard`` closes in; the look-ahead of a candidate is the better of holding
 it and keeping its velocity (``contingency``); eq. (12)'s clearance is the minimum over
-``objective_lookahead`` steps; unsafe fallbacks are ranked by clearance (``recovery_flee``).
+``objective_lookahead`` steps; unsafe fallbacks are ranked by clearance (``recovery_flee``);
+predictions are reflected off the geofence (``predict_bounce``).
 
 The command is (c - p) / dt, capped at max_speed (``optimised``). Each cycle draws its
 random numbers from ``stream_rng(seed, "planner.goa", seq)`` ("planner.<name>" for a
@@ -157,6 +162,7 @@ class ObstacleSet:
     sigma: float = 0.0
     cap: float = 0.0
     manoeuvre: float = 0.0   # allowance: this fraction of the speed x t (turns, bounces)
+    fence: np.ndarray | None = None   # (xmin, ymin, xmax, ymax): predictions bounce off it
 
     @classmethod
     def empty(cls) -> "ObstacleSet":
@@ -166,8 +172,10 @@ class ObstacleSet:
     @classmethod
     def from_message(cls, msg: ObstacleList | None, t0: float, *, sigma: float = 0.0,
                      cap: float = 0.0, use_unconfirmed: bool = True,
-                     manoeuvre: float = 0.0) -> "ObstacleSet":
-        """From an ObstacleList, extrapolated from its stamp to t0 (sim s): x + v (t0 - stamp)."""
+                     manoeuvre: float = 0.0, fence: Any = None) -> "ObstacleSet":
+        """From an ObstacleList, extrapolated from its stamp to t0 (sim s): x + v (t0 - stamp).
+        ``fence``: a Bounds (or None): predictions of moving obstacles are then reflected
+        off it (see :meth:`prepare`)."""
         if msg is None:
             return cls.empty()
         obs = [o for o in msg.obstacles if use_unconfirmed or o.confirmed]
@@ -189,7 +197,9 @@ class ObstacleSet:
         return cls(cc=cc, cr=arr([o.radius for o in circ], 1).reshape(-1), cv=cv, cvar=cvar,
                    bc=bc, bh=0.5 * arr([(o.length, o.width) for o in box], 2),
                    bt=arr([o.theta for o in box], 1).reshape(-1), bv=bv, bvar=bvar,
-                   sigma=sigma, cap=cap, manoeuvre=manoeuvre)
+                   sigma=sigma, cap=cap, manoeuvre=manoeuvre,
+                   fence=None if fence is None else
+                   np.array([fence.xmin, fence.ymin, fence.xmax, fence.ymax], float))
 
     def __len__(self) -> int:
         return len(self.cr) + len(self.bt)
@@ -197,7 +207,7 @@ class ObstacleSet:
     def subset(self, keep_c: np.ndarray, keep_b: np.ndarray) -> "ObstacleSet":
         return ObstacleSet(self.cc[keep_c], self.cr[keep_c], self.cv[keep_c], self.cvar[keep_c],
                            self.bc[keep_b], self.bh[keep_b], self.bt[keep_b], self.bv[keep_b],
-                           self.bvar[keep_b], self.sigma, self.cap, self.manoeuvre)
+                           self.bvar[keep_b], self.sigma, self.cap, self.manoeuvre, self.fence)
 
     def split_static(self) -> tuple["ObstacleSet", "ObstacleSet"]:
         """(obstacles that do not change with time, the others): zero velocity and no
@@ -207,6 +217,12 @@ class ObstacleSet:
             return still & ((var[:, 1] == 0.0) if self.sigma > 0 else True)
         fc, fb = fixed(self.cv, self.cvar), fixed(self.bv, self.bvar)
         return self.subset(fc, fb), self.subset(~fc, ~fb)
+
+    def slower_than(self, speed: float) -> "ObstacleSet":
+        """Only the obstacles whose tracked speed is at most ``speed`` (length unit/s): the
+        static geometry as a tracker sees it (its velocities of still objects are noisy)."""
+        return self.subset(np.hypot(*self.cv.T) <= speed if len(self.cr) else np.zeros(0, bool),
+                           np.hypot(*self.bv.T) <= speed if len(self.bt) else np.zeros(0, bool))
 
     def max_speed(self) -> float:
         v = np.concatenate([np.hypot(*self.cv.T), np.hypot(*self.bv.T)]) if len(self) else np.zeros(1)
@@ -225,15 +241,37 @@ class ObstacleSet:
         grow = self.manoeuvre * t[:, None] * np.hypot(*v.T)[None]     # a |v| t
         return np.minimum(self.sigma * sd + grow, self.cap)
 
+    def _moved(self, x: np.ndarray, v: np.ndarray, half: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(T, M, 2) positions x + v t, reflected off the fence (mirror bounce, each
+        coordinate a triangle wave on [lo + half, hi - half], as the world moves
+        constant-velocity bodies) when a fence is known; ``half`` (M, 2): axis-aligned
+        half extents."""
+        u = x[None] + t[:, None, None] * v[None]                      # x + v t
+        if self.fence is None or not len(x):
+            return u
+        lo = self.fence[None, :2] + half                              # (M, 2)
+        L = self.fence[None, 2:] - half - lo
+        ok = (L > 0.0) & (v != 0.0)                                   # room to move, moving
+        Ls = np.where(ok, L, 1.0)
+        x0 = np.clip(x, lo, lo + np.maximum(L, 0.0))                  # a track beyond its lane
+        u = x0[None] + t[:, None, None] * v[None]
+        m = np.mod(u - lo[None], 2.0 * Ls[None])                      # m = u mod 2L
+        folded = lo[None] + np.where(m > Ls[None], 2.0 * Ls[None] - m, m)
+        return np.where(ok[None], folded, u)
+
     def prepare(self, t: np.ndarray, extra: np.ndarray | None = None) -> "PreparedSet":
-        """The obstacles at times t (T,) (s after t0): x + v t, inflated by their
-        uncertainty and by ``extra`` (T,) s of their own motion (a time bin's half width)."""
+        """The obstacles at times t (T,) (s after t0): x + v t (reflected off the fence
+        if known), inflated by their uncertainty and by ``extra`` (T,) s of their own
+        motion (a time bin's half width)."""
         t = np.atleast_1d(np.asarray(t, float))
         ex = np.zeros(len(t)) if extra is None else np.asarray(extra, float)
-        cc = (self.cc[None] + t[:, None, None] * self.cv[None]).reshape(-1, 2)   # x + v t
+        cc = self._moved(self.cc, self.cv, np.repeat(self.cr[:, None], 2, axis=1), t).reshape(-1, 2)
         cr = (self.cr[None] + self._inflation(self.cvar, self.cv, t)
               + ex[:, None] * np.hypot(*self.cv.T)[None]).reshape(-1)
-        bc = (self.bc[None] + t[:, None, None] * self.bv[None]).reshape(-1, 2)
+        c, s_ = np.abs(np.cos(self.bt)), np.abs(np.sin(self.bt))
+        bhalf = np.stack([c * self.bh[:, 0] + s_ * self.bh[:, 1],     # axis-aligned half extents
+                          s_ * self.bh[:, 0] + c * self.bh[:, 1]], axis=1)
+        bc = self._moved(self.bc, self.bv, bhalf, t).reshape(-1, 2)
         bh = np.broadcast_to(self.bh[None], (len(t),) + self.bh.shape).reshape(-1, 2)
         bt = np.broadcast_to(self.bt[None], (len(t), len(self.bt))).reshape(-1)
         bi = (self._inflation(self.bvar, self.bv, t) + ex[:, None] * np.hypot(*self.bv.T)[None]).reshape(-1)
@@ -291,6 +329,7 @@ class _Escape:
     t_start: float       # sim s
     heading: np.ndarray  # current direction of travel along the boundary (unit)
     flipped: bool = False
+    turned: float = 0.0  # signed sum of the heading's turns while following, rad
 
 
 @dataclass
@@ -313,6 +352,7 @@ class _Cycle:
     fence_here: float = 0.0           # robot's own clearance to the geofence now
     goal_weight: float = 1.0          # multiplies lambda2 (escape_weight while escaping)
     f_stay: float = math.inf          # objective of standing still (recovery must beat it)
+    wall_obs: ObstacleSet | None = None   # what boundary following follows (escape_static_only)
 
 
 @register("goa")
@@ -488,6 +528,32 @@ class GOAPlanner(Planner):
         closing = np.einsum("ij,ij->i", x - cy.p[None], v - v_robot[None]) < 0.0
         return bool(np.any(moving & closing))
 
+    def _pressed(self, cy: _Cycle, odom: Odometry) -> bool:
+        """True when a moving obstacle (speed above MOVING_FRAC x max_speed) is within
+        ``stall_moving_guard`` of the robot (surface to surface) and closing in on it,
+        (x_o - p) . (v_o - v_robot) < 0 with v_robot the last commanded step / dt: the
+        robot is then avoiding it, and a lack of progress is not a trap."""
+        guard = self.params.stall_moving_guard
+        if guard <= 0.0 or not len(cy.all_obs):
+            return False
+        o = cy.all_obs.near(cy.p, guard + cy.R)
+        if not len(o):
+            return False
+        v_robot = np.zeros(2) if self._prev_step is None else self._prev_step / cy.dt
+        x = np.concatenate([o.cc, o.bc])
+        v = np.concatenate([o.cv, o.bv])
+        moving = np.hypot(*v.T) > MOVING_FRAC * odom.max_speed
+        closing = np.einsum("ij,ij->i", x - cy.p[None], v - v_robot[None]) < 0.0
+        return bool(np.any(moving & closing))
+
+    def _has_walls(self, cy: _Cycle) -> bool:
+        """A trap needs something to follow: an obstacle within the escape rays' reach
+        (with ``escape_static_only``: a still one; else any obstacle near the robot)."""
+        if not self.params.escape_static_only:
+            return bool(len(cy.obs))
+        reach = self.params.escape_probe * cy.step + cy.R + self.params.safety_margin
+        return bool(len(cy.wall_obs.near(cy.p, reach)))
+
     # ----------------------------------------------------------------- helpers
     def _event(self, now: float, odom: Odometry, kind: str, detail: str,
                data: dict | None = None, status: str = "") -> list[Event]:
@@ -525,7 +591,8 @@ class GOAPlanner(Planner):
         all_obs = ObstacleSet.from_message(obstacles, odom.stamp, sigma=prm.cov_sigma,
                                            cap=prm.max_cov_inflation,
                                            use_unconfirmed=prm.use_unconfirmed,
-                                           manoeuvre=prm.manoeuvre_frac)
+                                           manoeuvre=prm.manoeuvre_frac,
+                                           fence=odom.geofence if prm.predict_bounce else None)
         K = prm.lookahead_steps
         t_hold = odom.dt * np.arange(1, K + 1, dtype=float)
         # obstacles that could matter: reach the step disc over the look-ahead (feasibility),
@@ -545,6 +612,8 @@ class GOAPlanner(Planner):
         if cy.fence is not None:
             fb = cy.fence
             cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R
+        cy.wall_obs = (all_obs.slower_than(MOVING_FRAC * odom.max_speed)
+                       if prm.escape_static_only else all_obs)
         cy.clr_stay = float(self.assess(p[None], cy)[1][0])
         cy.f_stay = float(self.objective(p[None], cy)[0])
         return cy
@@ -571,8 +640,9 @@ class GOAPlanner(Planner):
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
         s = prm.escape_probe * cy.step * np.arange(1, S + 1) / S          # samples along a ray
         pts = cy.p[None, None] + s[None, :, None] * dirs[:, None, :]      # (M, S, 2)
-        reach = s[-1] + cy.R + prm.safety_margin + cy.all_obs.max_speed() * cy.dt
-        obs = cy.all_obs.near(cy.p, reach)                                # only those rays can meet
+        walls = cy.all_obs if cy.wall_obs is None else cy.wall_obs     # escape_static_only
+        reach = s[-1] + cy.R + prm.safety_margin + walls.max_speed() * cy.dt
+        obs = walls.near(cy.p, reach)                                     # only those rays can meet
         if not len(obs):
             return dirs, np.ones(M, bool)
         d = obs.sdf(pts.reshape(-1, 2), cy.t_hold[:1])[:, 0].reshape(M, S) - cy.R
@@ -596,7 +666,8 @@ class GOAPlanner(Planner):
         direction (tie: the one with a clear ray; then left)."""
         h = max(1e-3, 0.05 * cy.step)
         pts = cy.p[None] + np.array([[h, 0], [-h, 0], [0, h], [0, -h]], float)
-        d = cy.all_obs.sdf(pts, cy.t_hold[:1])[:, 0]
+        walls = cy.all_obs if cy.wall_obs is None else cy.wall_obs
+        d = walls.sdf(pts, cy.t_hold[:1])[:, 0]
         normal = np.array([d[0] - d[1], d[2] - d[3]])                 # outward (grad of clearance)
         nn = float(np.hypot(*normal))
         to_t = (target - cy.p) / max(dist, 1e-12)
@@ -617,7 +688,10 @@ class GOAPlanner(Planner):
         the wall-following rule gives; that direction becomes the new heading."""
         e = self._escape
         assert e is not None
-        e.heading = self._follow(cy, e.heading, e.side)
+        new = self._follow(cy, e.heading, e.side)
+        e.turned += math.atan2(e.heading[0] * new[1] - e.heading[1] * new[0],   # signed turn,
+                               float(e.heading @ new))                         # rad
+        e.heading = new
         return cy.p + self.params.escape_lookahead * cy.step * e.heading
 
     # ----------------------------------------------------------------- the optimiser
@@ -677,12 +751,20 @@ class GOAPlanner(Planner):
                 return self._result(now, odom, "straight", u * speed, chosen=nxt, best=f_next)
 
         # 4. local minima: detect, follow the boundary
+        if self._pressed(cy, odom):                                   # avoiding a moving obstacle:
+            self._progress.clear()                                    # not a trap, restart the window
         trapped = self._update_progress(now, dist, odom)
         e = self._escape
         if e is not None:
             if dist < e.d_hit - 2.0 * cy.step and self._target_clear(cy, tgt_now):
                 self._escape = None                                   # past the trap, way clear
                 self._progress.clear()
+            elif (prm.escape_loop_turns > 0.0
+                  and abs(e.turned) >= 2.0 * math.pi * prm.escape_loop_turns):
+                self._escape = None                                   # went round a closed obstacle
+                self._progress.clear()                                # that is not in the way
+                events += self._event(now, odom, "info", "escape: full loop, leaving",
+                                      {"turned_rad": e.turned}, status="escape_loop")
             elif now - e.t_start > prm.escape_timeout_s:
                 if not e.flipped:                                     # try the other side
                     e.side, e.flipped, e.t_start = -e.side, True, now
@@ -692,7 +774,7 @@ class GOAPlanner(Planner):
                 else:                                                 # give up, start over
                     self._escape = None
                     self._progress.clear()
-        elif trapped and prm.escape_enabled and len(cy.obs):
+        elif trapped and prm.escape_enabled and self._has_walls(cy):
             self._escape = self._start_escape(cy, tgt_now, dist, now)
             events += self._event(now, odom, "info", "trapped: following the boundary",
                                   {"side": self._escape.side, "distance": dist}, status="escape")

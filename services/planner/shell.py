@@ -12,7 +12,10 @@ odom(k) and obstacles(k) (and a target); a repeated odom(k) after cmd(k) re-send
 same cmd(k) unchanged (start-up: the world repeats step 0 until a command arrives); if
 obstacles(k) have not come ``lockstep_wait_s`` wall seconds after odom(k), it sends a zero
 ``stale`` cmd(k) so the world is not kept waiting. Realtime (or before any clock): plans on
-every new odometry with the newest obstacle list; with no obstacle list for
+the newest odometry only, with the newest obstacle list: a reading with a newer one
+already queued behind it is not planned on (counted in ``stale_odom``), so after an outage
+it sends one command for the newest step, not one per queued old step (which the world
+refuses as stale); with no obstacle list for
 ``stale_after_s`` wall seconds it sends zero commands from ``tick``. Odometry and obstacle
 lists whose seq is not newer than the last handled are refused (counted in ``duplicates``
 and by the Bus as ``rejected: seq_not_newer``); a seq far back or back to 0
@@ -85,11 +88,13 @@ class PlannerNode:
         self._moving_since_fresh = False
         self._last_stale_wall: float | None = None
         self.counts = {"planned": 0, "duplicates": 0, "stale_zero": 0, "resends": 0,
-                       "errors": 0, "resets": 0, "restarts": 0}
+                       "errors": 0, "resets": 0, "restarts": 0, "stale_odom": 0}
+        self._rt_odom: Odometry | None = None   # realtime: newest reading not planned on yet
         self.subs = [bus.subscribe(CLOCK, self.on_clock, depth=16),
                      bus.subscribe(ODOM, self.on_odom, depth=16),
                      bus.subscribe(TARGET, self.on_target, depth=4),
                      bus.subscribe(OBSTACLES, self.on_obstacles, depth=16)]
+        self._odom_sub = self.subs[1]
         self.cmd_pub = bus.publisher(CMD)
         self.debug_pub = bus.publisher(PLAN_DEBUG)
         self.event_pub = bus.publisher(EVENTS)
@@ -126,6 +131,7 @@ class PlannerNode:
         self.obs_gate.reset()
         self.last_clock_seq = self.last_planned = -1
         self.last_cmd = None
+        self._rt_odom = None
         self.counts["resets"] += 1
 
     def on_target(self, msg: Target) -> None:
@@ -163,6 +169,16 @@ class PlannerNode:
             self._drop_old()
 
     def on_odom(self, msg: Odometry) -> None:
+        try:
+            self._on_odom(msg)
+        finally:
+            # realtime: plan on the newest reading once nothing newer is queued behind it
+            # (also when a queued message is then refused as not newer)
+            if self._rt_odom is not None and not self._odom_sub.pending:
+                odom, self._rt_odom = self._rt_odom, None
+                self._plan(odom, self.latest_obs)
+
+    def _on_odom(self, msg: Odometry) -> None:
         verdict = self.odom_gate.admit(msg.seq, msg.stamp)
         if verdict == NOT_NEWER:
             self.counts["duplicates"] += 1
@@ -179,6 +195,7 @@ class PlannerNode:
             self.pending_odom.clear()
             self.last_planned = -1
             self.last_cmd = None
+            self._rt_odom = None
         self.last_odom = msg
         if self.mode is None and msg.seq >= 0:
             # no clock yet: the mode decides how to plan, so wait for it
@@ -188,7 +205,10 @@ class PlannerNode:
             self.pending_odom[msg.seq] = (msg, self._clock())
             self._plan_ready()
         else:
-            self._plan(msg, self.latest_obs)
+            # realtime: planned in on_odom's finally, once no newer reading is queued
+            if self._rt_odom is not None:                            # superseded, never planned
+                self.counts["stale_odom"] += 1
+            self._rt_odom = msg
 
     # ------------------------------------------------------------------ planning
     def _plan_ready(self) -> None:
@@ -269,6 +289,10 @@ class PlannerNode:
                     self.last_planned = k
             self._drop_old()
             return
+        if self._rt_odom is not None and not self._odom_sub.pending:
+            # a deferred reading whose queued successor never reached on_odom (malformed)
+            odom, self._rt_odom = self._rt_odom, None
+            self._plan(odom, self.latest_obs)
         if self.last_odom is None:
             return
         fresh = (self.latest_obs_wall is not None
