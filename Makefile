@@ -46,7 +46,7 @@ results: $(STAMP)
 	$(VENV)/bin/goanav bench --scenario deploy/scenarios/comparison.yaml --planner all \
 		--runs $(RUNS) --out $(RESULTS_OUT)/table3 $(ARGS)
 	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
-		--out $(RESULTS_MD) --command "make results RUNS=$(RUNS) $(ARGS)"
+		--out $(RESULTS_MD) --figures $(dir $(RESULTS_MD))img/results --command "make results RUNS=$(RUNS) $(ARGS)"
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

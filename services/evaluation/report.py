@@ -12,6 +12,7 @@ import datetime as _dt
 import json
 import os
 import platform
+import shutil
 import sys
 from pathlib import Path
 from typing import Any, Iterable
@@ -233,6 +234,39 @@ def results_markdown(table2_rows: list[dict], table3_rows: list[dict],
     return "\n".join(out) + "\n"
 
 
+def copy_figures(table2: str | Path, table3: str | Path, dest: str | Path) -> list[Path]:
+    """Copy GOA's trajectory figure of every Table 2 scenario and every Table 3 figure
+    (PNG, from the bench output's figures/) into ``dest``; the copies, in that order."""
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    picked = sorted((Path(table2) / "figures").glob("trajectory-*-goa.png"))
+    t3 = sorted((Path(table3) / "figures").glob("*.png"))
+    picked += [f for f in t3 if f.name.startswith("comparison-")]
+    picked += [f for f in t3 if not f.name.startswith("comparison-")]
+    out = []
+    for f in picked:
+        shutil.copyfile(f, dest / f.name)
+        out.append(dest / f.name)
+    return out
+
+
+def figures_section(table2: str | Path, table3: str | Path, dest: str | Path,
+                    md_dir: str | Path) -> str:
+    """The "Pictures" section of docs/results.md, after copying the figures to ``dest``;
+    image links relative to ``md_dir`` (the folder of the markdown file)."""
+    files = copy_figures(table2, table3, dest)
+    if not files:
+        return "\n## Pictures\n\nNo figures in the bench output (run without --no-figures).\n"
+    lines = ["", "## Pictures", "",
+             "Trajectory figures: the successful run with the median path length of each "
+             "scenario x planner (docs/figures.md says how to read them); the comparison "
+             "figure: every run of every planner on the comparison environment.", ""]
+    for f in files:
+        rel = Path(os.path.relpath(f, md_dir)).as_posix()
+        lines += [f"![{f.stem}]({rel})", ""]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m services.evaluation.report",
@@ -244,6 +278,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="bench output of comparison.yaml with every planner")
     ap.add_argument("--out", default="docs/results.md", metavar="FILE", help="(default %(default)s)")
     ap.add_argument("--command", help="the command that produced the runs (quoted in the file)")
+    ap.add_argument("--figures", metavar="DIR", help="copy the runs' figures (GOA's trajectory "
+                    "per Table 2 scenario, every Table 3 figure) into DIR and show them in the "
+                    "file, linked relative to it (make results: docs/img/results)")
     a = ap.parse_args(argv)
     try:
         t2, t3 = read_rows(a.table2), read_rows(a.table3)
@@ -251,7 +288,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"report: cannot read the bench output: {exc}", file=sys.stderr)
         return 2
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(results_markdown(t2, t3, a.command))
+    md = results_markdown(t2, t3, a.command)
+    if a.figures:
+        md += figures_section(a.table2, a.table3, a.figures, Path(a.out).parent)
+    Path(a.out).write_text(md)
     print(f"wrote {a.out}", file=sys.stderr)
     return 0
 

@@ -64,3 +64,25 @@ def test_results_markdown_and_its_cli(tmp_path):
     assert "Table 2" in out.read_text() and "Table 3" in out.read_text()
     assert report_main(["--table2", str(tmp_path / "none"), "--table3", str(d3),
                         "--out", str(out)]) == 2
+
+
+def test_results_figures_are_copied_and_linked_relative_to_the_file(tmp_path):
+    d2, d3 = tmp_path / "t2", tmp_path / "t3"
+    for d, names in ((d2, ["trajectory-static30-goa.png", "comparison-static30.png"]),
+                     (d3, ["trajectory-comparison-apf.png", "comparison-comparison.png"])):
+        (d / "figures").mkdir(parents=True)
+        for n in names:
+            (d / "figures" / n).write_bytes(b"\x89PNG" + n.encode())
+    write_rows([_row("static30", "goa", 1)], d2 / "episodes.jsonl")
+    write_rows([_row("comparison", "apf", 1)], d3 / "episodes.jsonl")
+    out = tmp_path / "docs" / "results.md"
+    img = tmp_path / "docs" / "img" / "results"
+    assert report_main(["--table2", str(d2), "--table3", str(d3), "--out", str(out),
+                        "--figures", str(img)]) == 0
+    md = out.read_text()
+    # GOA's Table 2 trajectory and every Table 3 figure; not Table 2's comparison figure
+    assert sorted(p.name for p in img.iterdir()) == [
+        "comparison-comparison.png", "trajectory-comparison-apf.png", "trajectory-static30-goa.png"]
+    assert (img / "trajectory-comparison-apf.png").read_bytes().endswith(b"apf.png")
+    assert "](img/results/comparison-comparison.png)" in md
+    assert md.index("trajectory-static30-goa") < md.index("comparison-comparison.png)")
