@@ -46,6 +46,26 @@ class PlanResult:
     events: list[Event] = field(default_factory=list)
 
 
+class EventGate:
+    """Rate limit of a planner's events: at most one per ``period_s`` (sim s) of the same
+    kind while the command status stays the same; a new status lets an event through."""
+
+    def __init__(self, period_s: float):
+        self.period_s = period_s
+        self.last: dict[str, float] = {}   # kind -> sim s of its last event
+        self.status = ""                   # status of the last command sent
+
+    def event(self, now: float, seq: int, kind: str, detail: str,
+              data: dict | None = None, status: str = "") -> list[Event]:
+        """[the event] or [] when the same kind went out less than period_s ago."""
+        last = self.last.get(kind)
+        if last is not None and self.status == status and now - last < self.period_s:
+            return []
+        self.last[kind] = now
+        return [Event(stamp=max(now, 0.0), seq=seq, kind=kind, source="planner",
+                      detail=detail, data=data or {})]
+
+
 class Planner(ABC):
     """Base of every planner plug-in."""
 

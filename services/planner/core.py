@@ -67,7 +67,7 @@ from shared.messages import (Event, ObstacleList, Odometry, PlanDebug, Target,
 from shared.seeding import stream_rng
 
 from . import goa
-from .base import PLANNERS, Planner, PlannerParams, PlanResult, make_planner, register
+from .base import PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner, register
 
 __all__ = ["GOAPlanner", "PLANNERS", "make_planner", "ObstacleSet", "params_from"]
 
@@ -369,8 +369,7 @@ class GOAPlanner(Planner):
         self._prev_step: np.ndarray | None = None
         self._progress: collections.deque[tuple[float, float]] = collections.deque()
         self._escape: _Escape | None = None
-        self._last_event: dict[str, float] = {}
-        self._last_status = ""
+        self._events = EventGate(self.params.event_period_s)
         self._cycle_no = 0
 
     # ----------------------------------------------------------------- objective
@@ -557,19 +556,13 @@ class GOAPlanner(Planner):
     # ----------------------------------------------------------------- helpers
     def _event(self, now: float, odom: Odometry, kind: str, detail: str,
                data: dict | None = None, status: str = "") -> list[Event]:
-        last = self._last_event.get(kind)
-        if (last is not None and self._last_status == status
-                and now - last < self.params.event_period_s):
-            return []
-        self._last_event[kind] = now
-        return [Event(stamp=max(now, 0.0), seq=odom.seq, kind=kind, source="planner",
-                      detail=detail, data=data or {})]
+        return self._events.event(now, odom.seq, kind, detail, data, status)
 
     def _result(self, now: float, odom: Odometry, status: str, v: np.ndarray,
                 mode: str | None = None, events: list[Event] | None = None,
                 swarm: np.ndarray | None = None, fitness: np.ndarray | None = None,
                 chosen: np.ndarray | None = None, best: float | None = None) -> PlanResult:
-        self._last_status = status
+        self._events.status = status
         cmd = VelocityCommand(stamp=max(now, 0.0), seq=odom.seq, vx=float(v[0]), vy=float(v[1]),
                               planner=self.name, status=status)
         dbg = PlanDebug(stamp=max(now, 0.0), seq=odom.seq, planner=self.name, mode=mode or status,

@@ -26,7 +26,7 @@ from shared.geometry import bounds_sdf, box_sdf, circle_sdf
 from shared.messages import (Bounds, Event, ObstacleList, Odometry, PlanDebug, Target,
                              VelocityCommand)
 
-from ..base import Planner, PlanResult
+from ..base import EventGate, Planner, PlanResult
 from ..core import ObstacleSet, params_from
 
 __all__ = ["planner_options", "predict_target", "obstacle_sdf", "sdf_gradient", "cast_rays",
@@ -270,8 +270,7 @@ class ReactiveBase(Planner):
         self.reset()
 
     def reset(self) -> None:
-        self._last_event: dict[str, float] = {}
-        self._last_status = ""
+        self._events = EventGate(self.params.event_period_s)
         self._cycle_no = 0
 
     # subclasses: return (velocity (2,), status "straight"/"optimised", debug mode)
@@ -323,18 +322,12 @@ class ReactiveBase(Planner):
 
     def _event(self, now: float, odom: Odometry, kind: str, detail: str,
                data: dict | None = None, status: str = "") -> list[Event]:
-        last = self._last_event.get(kind)
-        if (last is not None and self._last_status == status
-                and now - last < self.params.event_period_s):
-            return []
-        self._last_event[kind] = now
-        return [Event(stamp=max(now, 0.0), seq=odom.seq, kind=kind, source="planner",
-                      detail=detail, data=data or {})]
+        return self._events.event(now, odom.seq, kind, detail, data, status)
 
     def _result(self, now: float, odom: Odometry, status: str, v: np.ndarray,
                 mode: str | None = None, events: list[Event] | None = None,
                 chosen: np.ndarray | None = None, best: float | None = None) -> PlanResult:
-        self._last_status = status
+        self._events.status = status
         cmd = VelocityCommand(stamp=max(now, 0.0), seq=odom.seq, vx=float(v[0]), vy=float(v[1]),
                               planner=self.name, status=status)
         dbg = PlanDebug(stamp=max(now, 0.0), seq=odom.seq, planner=self.name, mode=mode or status,

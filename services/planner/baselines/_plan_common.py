@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict
 from shared.geometry import bounds_sdf
 from shared.messages import Event, ObstacleList, Odometry, PlanDebug, Target, VelocityCommand
 
-from ..base import Planner, PlanResult
+from ..base import EventGate, Planner, PlanResult
 from ..core import ObstacleSet, params_from
 
 SPEED_SHRINK = 1.0 - 1e-9     # keeps |v| strictly under max_speed (the world never re-caps)
@@ -93,8 +93,7 @@ class BaselinePlanner(Planner):
         self.reset()
 
     def reset(self) -> None:
-        self._last_event: dict[str, float] = {}
-        self._last_status = ""
+        self._events = EventGate(self.params.event_period_s)
         self._cycle_no = 0
         self.reset_state()
 
@@ -173,20 +172,14 @@ class BaselinePlanner(Planner):
     def event(self, now: float, odom: Odometry, kind: str, detail: str,
               data: dict | None = None, status: str = "") -> list[Event]:
         """An event, at most one per ``event_period_s`` of the same kind and status."""
-        last = self._last_event.get(kind)
-        if (last is not None and self._last_status == status
-                and now - last < self.params.event_period_s):
-            return []
-        self._last_event[kind] = now
-        return [Event(stamp=max(now, 0.0), seq=odom.seq, kind=kind, source="planner",
-                      detail=detail, data=data or {})]
+        return self._events.event(now, odom.seq, kind, detail, data, status)
 
     def result(self, now: float, odom: Odometry, status: str, v: np.ndarray,
                mode: str | None = None, events: list[Event] | None = None,
                points: np.ndarray | None = None, scores: np.ndarray | None = None,
                chosen: np.ndarray | None = None, best: float | None = None) -> PlanResult:
         """PlanResult with the command v (length unit/s), never above max_speed."""
-        self._last_status = status
+        self._events.status = status
         v = np.asarray(v, float)
         s = float(np.hypot(*v))
         if not np.isfinite(s):
