@@ -81,16 +81,23 @@ def _ray_distances(o: np.ndarray, dirs: np.ndarray, truth: WorldTruth) -> np.nda
     return D
 
 
+def _first_hits(truth: WorldTruth, angles_world: np.ndarray,
+                range_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per beam: the index of the first true obstacle it meets, and whether that hit is
+    within range_max (truth must have obstacles)."""
+    o = np.array([truth.robot.x, truth.robot.y])
+    dirs = np.stack([np.cos(angles_world), np.sin(angles_world)], axis=1)
+    D = _ray_distances(o, dirs, truth)
+    first = np.argmin(D, axis=1)
+    return first, D[np.arange(D.shape[0]), first] <= range_max
+
+
 def visible_beams(truth: WorldTruth, angles_world: np.ndarray, range_max: float) -> np.ndarray:
     """(N,) number of beams whose first hit is each true obstacle (within range)."""
     n = len(truth.obstacles)
     if n == 0:
         return np.zeros(0, int)
-    o = np.array([truth.robot.x, truth.robot.y])
-    dirs = np.stack([np.cos(angles_world), np.sin(angles_world)], axis=1)
-    D = _ray_distances(o, dirs, truth)
-    first = np.argmin(D, axis=1)
-    hit = D[np.arange(D.shape[0]), first] <= range_max
+    first, hit = _first_hits(truth, angles_world, range_max)
     return np.bincount(first[hit], minlength=n)
 
 
@@ -102,11 +109,7 @@ def visible_runs(truth: WorldTruth, angles_world: np.ndarray, range_max: float,
     n = len(truth.obstacles)
     if n == 0:
         return np.zeros(0, int)
-    o = np.array([truth.robot.x, truth.robot.y])
-    dirs = np.stack([np.cos(angles_world), np.sin(angles_world)], axis=1)
-    D = _ray_distances(o, dirs, truth)
-    first = np.argmin(D, axis=1)
-    hit = D[np.arange(D.shape[0]), first] <= range_max
+    first, hit = _first_hits(truth, angles_world, range_max)
     lab = np.where(hit, first, -1)
     # run-length encoding of the first-hit labels
     brk = np.flatnonzero(lab[1:] != lab[:-1]) + 1
