@@ -1,7 +1,9 @@
 """Message models of every goanav topic (pydantic v2).
 
-Units: lengths in the scenario's length unit (the paper's scenarios use centimetres),
-times in simulation seconds, angles in radians, velocities in length unit per second.
+Units: lengths in the scenario's length unit (the paper's scenarios use centimetres; a
+real sensor: metres, REP 103), declared by ``unit`` on the scan and the odometry (see
+:mod:`shared.units`), times in simulation seconds, angles in radians, velocities in length
+unit per second.
 Every message carries ``v`` (schema version) and ``stamp`` (simulation time of the data)
 and ``seq`` (the world step it belongs to; -1 when not tied to a step).
 
@@ -28,12 +30,17 @@ class Message(BaseModel):
     v: int = Field(SCHEMA_VERSION, description="schema version of this message")
     stamp: float = Field(..., ge=0.0, description="simulation time of the data, s")
     seq: int = Field(-1, ge=-1, description="world step index this message belongs to; -1 if none")
+    run: str = Field("", description="run id of the world this message belongs to; a service "
+                     "bound to one run refuses (and counts) another run's; empty = not tied to a run")
 
 
 class Part(BaseModel):
     """Base of nested parts of messages."""
 
     model_config = ConfigDict(strict=True, extra="ignore", allow_inf_nan=False)
+
+
+LengthUnit = Literal["m", "cm", "mm"]
 
 
 class Pose2D(Part):
@@ -103,14 +110,17 @@ class WorldTruth(Message):
     obstacles: list[ObstacleTruth] = Field(default_factory=list, fail_fast=True, description="every obstacle")
     status: Literal["running", "success", "collision", "timeout", "blocked"] = Field(
         "running", description="episode status")
+    unit: LengthUnit = Field("m", description="length unit of every length in this message")
 
 
 # --------------------------------------------------------------------------- odom
 class Odometry(Message):
     """goanav/<robot>/odom: the robot's own state, as its base would report it.
 
-    The base also reports its own description (radius, maximum speed) and its geofence
-    (the operating area): these are properties of the robot, not of the obstacles.
+    The base also reports its own description (radius, maximum speed, drive type) and its
+    geofence (the operating area): these are properties of the robot, not of the obstacles.
+    ``theta``/``omega`` are the heading and its rate; a ``holonomic`` base takes world-frame
+    (vx, vy) commands, a ``unicycle`` (differential-drive) base body-frame (v, omega).
     """
 
     x: float = Field(..., description="position x, world frame, length unit")
@@ -121,6 +131,13 @@ class Odometry(Message):
     max_speed: float = Field(..., gt=0.0, description="maximum speed, length unit/s")
     dt: float = Field(..., gt=0.0, description="control period the base expects, s")
     geofence: Bounds | None = Field(None, description="operating area, length unit")
+    unit: LengthUnit = Field("m", description="length unit of every length in this message")
+    theta: float = Field(0.0, description="heading in the world frame, rad")
+    omega: float = Field(0.0, description="heading rate, rad/s")
+    drive: Literal["holonomic", "unicycle"] = Field(
+        "holonomic", description="base type: holonomic disc or differential drive (unicycle)")
+    max_omega: float = Field(0.0, ge=0.0, description="maximum heading rate, rad/s (0: no limit / holonomic)")
+    max_accel: float = Field(0.0, ge=0.0, description="maximum linear acceleration, length unit/s^2 (0: no limit)")
 
 
 # --------------------------------------------------------------------------- scan
@@ -147,6 +164,8 @@ class LaserScan(Message):
     intensities: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(
         default_factory=list, fail_fast=True, description="beam intensities, sensor units (optional)")
     pose: Pose2D = Field(..., description="sensor pose in the world frame at stamp")
+    unit: LengthUnit = Field("m", description="length unit of ranges and pose (default metres, "
+                             "as ROS; the simulated sensor says its scenario's unit)")
 
     @model_validator(mode="after")
     def _consistent(self) -> "LaserScan":
@@ -216,13 +235,29 @@ class TrackedObstacle(Part):
 
 
 class ObstacleList(Message):
-    """goanav/<robot>/obstacles: tracked obstacles, once per scan."""
+    """goanav/<robot>/obstacles: tracked obstacles, once per scan.
+
+    ``obstacles`` are the tracks (fitted shapes; the movers' velocities). ``static_points``
+    is the static part of the same scan as the laser saw it: world-frame [x, y] returns
+    that belong to no moving track, each known to ``static_sigma`` (1-sigma, length unit),
+    so a planner can keep clearance from the true outline of static structure rather than
+    from fitted shapes. ``static_segments`` optionally joins neighbouring static returns
+    ([x1, y1, x2, y2]: the surface between them was seen).
+    """
 
     classifier: str = Field("kalman", description="which classifier set `motion`: kalman or rings")
     sensor_pose: Pose2D | None = Field(None, description="sensor pose of the scan these come from")
     range_max: float = Field(0.0, ge=0.0, description="sensing range of that scan, length unit")
     obstacles: list[TrackedObstacle] = Field(default_factory=list, fail_fast=True,
                                              description="tracked obstacles")
+    unit: LengthUnit = Field("m", description="length unit of every length in this message")
+    static_points: list[list[float]] = Field(
+        default_factory=list, fail_fast=True,
+        description="static returns of the scan, [[x, y], ...], world frame, length unit")
+    static_sigma: float = Field(0.0, ge=0.0, description="1-sigma position uncertainty of a static point, length unit")
+    static_segments: list[list[float]] = Field(
+        default_factory=list, fail_fast=True,
+        description="seen static surface between neighbouring returns, [[x1, y1, x2, y2], ...], length unit")
 
 
 class RingSensorState(Message):
@@ -236,10 +271,17 @@ class RingSensorState(Message):
 
 # --------------------------------------------------------------------------- cmd
 class VelocityCommand(Message):
-    """goanav/<robot>/cmd: holonomic velocity command for step ``seq``."""
+    """goanav/<robot>/cmd: velocity command for step ``seq``.
 
-    vx: float = Field(..., description="commanded velocity x, length unit/s")
-    vy: float = Field(..., description="commanded velocity y, length unit/s")
+    ``frame="world"``: holonomic world-frame (vx, vy). ``frame="body"``: a differential
+    drive's forward speed ``forward`` and turn rate ``omega`` (vx, vy ignored).
+    """
+
+    vx: float = Field(0.0, description="commanded velocity x, world frame, length unit/s")
+    vy: float = Field(0.0, description="commanded velocity y, world frame, length unit/s")
+    frame: Literal["world", "body"] = Field("world", description="which fields command the base")
+    forward: float = Field(0.0, description="body frame: forward speed, length unit/s")
+    omega: float = Field(0.0, description="body frame: turn rate, rad/s (counter-clockwise)")
     planner: str = Field("", description="logical name of the planner that made it")
     status: Literal["straight", "optimised", "blocked", "stale", "arrived", "idle"] = "straight"
     plan_ms: float = Field(0.0, ge=0.0, description="wall time the planner took for this command, ms")

@@ -458,7 +458,9 @@ class Scenario(_Model):
 
     name: str = Field(..., min_length=1)
     description: str = ""
-    units: str = Field("cm", description="the length unit (informative)")
+    units: Literal["m", "cm", "mm"] = Field(
+        "cm", description="the length unit of every length in the file; the world declares it "
+        "on odometry and truth, sensing on its scans (shared.units)")
     seed: int = Field(0, ge=0, description="default run seed")
     layout_seed: int | None = Field(None, ge=0, description="if set, the random layout "
                                     "(populations, random speeds) uses this seed, not the run seed")

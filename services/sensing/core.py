@@ -281,4 +281,5 @@ class SensingCore:
             range_min=self.spec.range_min, range_max=self.spec.range_max,
             ranges=ranges.tolist(),
             pose=Pose2D(x=truth.robot.x, y=truth.robot.y, theta=self.heading),
+            unit=truth.unit,
         )

@@ -104,6 +104,7 @@ class WorldCore:
         self.tolerance = float(sc.goal_tolerance)
         self.radius = float(sc.robot.radius)
         self.max_speed = float(sc.robot.max_speed)
+        self.unit = sc.units   # declared on truth and odometry (shared.units)
         self.blocked_timeout = float(blocked_timeout)
         self.safety_distance = self.radius if safety_distance is None else float(safety_distance)
         self.bounds = sc.bounds
@@ -301,7 +302,7 @@ class WorldCore:
                for st, p, v in zip(self._obs_static, self.obs_p, self.obs_v)]
         status = "timeout" if self.status == "blocked" else self.status
         return WorldTruth(
-            stamp=self.t, seq=self.k, bounds=self._bounds_msg,
+            stamp=self.t, seq=self.k, unit=self.unit, bounds=self._bounds_msg,
             robot=RobotTruth(x=float(self.p[0]), y=float(self.p[1]), vx=float(self.v[0]),
                              vy=float(self.v[1]), radius=self.radius),
             target=TargetTruth(x=float(self.tgt_p[0]), y=float(self.tgt_p[1]),
@@ -312,7 +313,8 @@ class WorldCore:
     def odom(self) -> Odometry:
         return Odometry(stamp=self.t, seq=self.k, x=float(self.p[0]), y=float(self.p[1]),
                         vx=float(self.v[0]), vy=float(self.v[1]), radius=self.radius,
-                        max_speed=self.max_speed, dt=self.dt, geofence=self._bounds_msg)
+                        max_speed=self.max_speed, dt=self.dt, geofence=self._bounds_msg,
+                        unit=self.unit)
 
     def target(self) -> Target:
         return Target(stamp=self.t, seq=self.k, x=float(self.tgt_p[0]), y=float(self.tgt_p[1]),
