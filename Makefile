@@ -7,15 +7,20 @@ STAMP  := $(VENV)/.installed
 SCENARIO ?= deploy/scenarios/static30.yaml
 ARGS ?=
 
-.PHONY: install up test bench results clean help
+.PHONY: install up test check bench results clean help
 .PHONY: certs
 
 help:
 	@echo "make up      run router + all services on $(SCENARIO) (Ctrl-C stops all)"
-	@echo "make test    run the test suite"
+	@echo "make test    run the whole test suite (what CI runs)"
+	@echo "make check   the quick suite for the edit loop: all but the slow and system tests"
 	@echo "make bench   run the benchmarks (figures printed, nothing asserted)"
 	@echo "make results regenerate docs/results.md: the paper's Tables 2 and 3 (RUNS=$(RUNS) runs each)"
 	@echo "make install create .venv and install goanav[dev,bench]"
+	@echo "make certs   the secure profile's test CA, certificates and configs (ARGS=--force: anew)"
+	@echo "make clean   remove .venv and build files"
+	@echo "make help    this list"
+	@echo "Variables: SCENARIO=FILE  ARGS='extra flags'  RUNS=N (results)"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,6 +35,9 @@ up: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest $(ARGS)
+
+check: $(STAMP)
+	$(PY) -m pytest -q -m "not slow" --ignore=tests/system $(ARGS)
 
 bench: $(STAMP)
 	$(PY) -m tests.bench $(ARGS)

@@ -589,9 +589,16 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario YAML file; ScenarioError naming the file and field."""
     p = Path(path)
     try:
-        text = p.read_text()
+        raw = p.read_bytes()
     except OSError as exc:
         raise ScenarioError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    if b"\x00" in raw:
+        raise ScenarioError(f"{p}: not a text file (binary content); a scenario is YAML")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{p}: not UTF-8 text (byte {exc.start}: {raw[exc.start]:#04x}); "
+                            "a scenario is UTF-8 YAML") from None
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
     except yaml.MarkedYAMLError as exc:

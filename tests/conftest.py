@@ -1,6 +1,7 @@
 """Shared fixtures: free loopback ports, an in-process Zenoh router, client buses."""
 from __future__ import annotations
 
+import os
 import socket
 import threading
 from pathlib import Path
@@ -13,6 +14,19 @@ from shared.zconfig import build_config, client_settings, router_settings
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "deploy" / "scenarios"
 HANDOUTS = ROOT.parent / "shared"  # ../shared beside the checkout: paper, notes, data
+DATA = Path(os.environ.get("GOANAV_DATA") or HANDOUTS / "data")
+"""The real laser recordings (leg_tracker_demo, leg_tracker_training): ../shared/data
+beside the checkout, or where GOANAV_DATA points. Read from there, never copied."""
+
+
+def data_path(*parts: str) -> Path:
+    """A file or folder of the recordings; skips the test, saying where it looked and
+    which variable points elsewhere, when it is not there."""
+    path = DATA.joinpath(*parts)
+    if not path.exists():
+        pytest.skip(f"recording {path} not found: set GOANAV_DATA to the folder that holds "
+                    f"{parts[0]}/ (default ../shared/data beside the checkout)")
+    return path
 
 
 def free_port() -> int:

@@ -254,3 +254,17 @@ def test_scenario_show_cli(capsys):
     assert doc["seed"] == 4 and len(doc["obstacles"]) == 45
     assert all(o["motion"]["kind"] != "static" for o in doc["obstacles"])
     assert goanav(["scenario", "show", str(SCENARIOS / "nope.yaml")]) == 2
+
+
+@pytest.mark.parametrize("content,says", [
+    (b"name: x\n\xff\xfe units: cm\n", "not UTF-8 text (byte 8: 0xff)"),
+    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "not a text file"),
+])
+def test_scenario_check_refuses_binary_and_non_utf8_files_in_one_line(tmp_path, capsys,
+                                                                     content, says):
+    path = tmp_path / "weird.yaml"
+    path.write_bytes(content)
+    assert goanav(["scenario", "check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: {says}" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
