@@ -68,6 +68,8 @@ class Clock(Message):
 
     dt: float = Field(..., gt=0.0, description="world time step, s")
     mode: Literal["realtime", "lockstep"] = Field(..., description="clock mode of the world")
+    seed: int | None = Field(None, description="run seed of the world: services without a "
+                             "seed of their own draw from it; nil: not announced")
 
 
 # --------------------------------------------------------------------------- truth
@@ -111,6 +113,8 @@ class WorldTruth(Message):
     status: Literal["running", "success", "collision", "timeout", "blocked"] = Field(
         "running", description="episode status")
     unit: LengthUnit = Field("m", description="length unit of every length in this message")
+    seed: int | None = Field(None, description="run seed of the world: services without a "
+                             "seed of their own draw from it; nil: not announced")
 
 
 # --------------------------------------------------------------------------- odom

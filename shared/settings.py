@@ -35,6 +35,11 @@ class ServiceSettings(BaseSettings):
     robot: str = Field(DEFAULT_ROBOT, description="robot id used in key expressions")
     zenoh: ZenohSettings = Field(default_factory=ZenohSettings)
     log_level: str = Field("INFO", description="DEBUG, INFO, WARNING, ERROR")
+    run: str = Field("", description="run id this service serves (goanav up sets it); empty: "
+                     "the world makes one, the others bind to the first run they see "
+                     "(shared/run.py)")
+    run_silence_s: float = Field(10.0, gt=0.0, description="without a run id: wall s of "
+                                 "silence of the bound run after which another run may bind")
 
     @classmethod
     def settings_customise_sources(cls, settings_cls, init_settings, env_settings,

@@ -8,10 +8,10 @@ Subscribes ``goanav/clock``, ``goanav/<robot>/odom``, ``.../target``, ``.../obst
 publishes ``.../cmd`` (seq = the odometry's seq), ``.../plan_debug`` and ``.../events``.
 
 Lockstep (``clock.mode == "lockstep"``): plans exactly once per step k, when it holds
-odom(k) and obstacles(k) (and a target); a repeated odom(k) after cmd(k) re-sends the
-same cmd(k) unchanged (start-up: the world repeats step 0 until a command arrives); if
-obstacles(k) have not come ``lockstep_wait_s`` wall seconds after odom(k), it sends a zero
-``stale`` cmd(k) so the world is not kept waiting. Realtime (or before any clock): plans on
+odom(k) and obstacles(k) (and a target), however long they take to come: no wall-clock
+wait decides a step (the world's ``liveness_s`` ends a stuck run with an error); a
+repeated odom(k) after cmd(k) re-sends the same cmd(k) unchanged (start-up: the world
+repeats step 0 until a command arrives). Realtime (or before any clock): plans on
 the newest odometry only, with the newest obstacle list: a reading with a newer one
 already queued behind it is not planned on (counted in ``stale_odom``), so after an outage
 it sends one command for the newest step, not one per queued old step (which the world
@@ -23,6 +23,10 @@ and by the Bus as ``rejected: seq_not_newer``); a seq far back or back to 0
 seq) is accepted as a restart (``restarts``). A clock whose seq goes back (a new
 episode) resets the planner. The wall time of each plan (``time.perf_counter`` here, not in
 the core) goes into ``cmd.plan_ms`` and ``plan_debug.plan_ms``.
+
+Run (shared/run.py): inputs of another run are refused (``foreign_run``), never reset on;
+what it publishes carries the run of its inputs. Without a ``seed`` setting the planner
+draws from the run seed the world announces on the clock (0 when it announces none).
 """
 from __future__ import annotations
 
@@ -38,6 +42,7 @@ from shared.log import RateLimitedLog, setup_logging
 from shared.messages import (Clock, Event, ObstacleList, Odometry, PlanDebug, Target,
                              VelocityCommand)
 from shared.node import install_stop_signals, open_bus, run_node
+from shared.run import RunGate
 from shared.sequence import NOT_NEWER, REASON_NOT_NEWER, RESTART, SeqGate
 from shared.settings import ServiceSettings
 from shared.topics import CLOCK, CMD, EVENTS, OBSTACLES, ODOM, PLAN_DEBUG, TARGET
@@ -56,8 +61,9 @@ class Settings(ServiceSettings, PlannerParams):
     service: ClassVar[str] = "planner"
 
     planner: str = Field("goa", description="logical name of the planner plug-in (goa, ...)")
-    lockstep_wait_s: float = Field(2.0, gt=0.0, description="lockstep: wall s to wait for obstacles(k) "
-                                                            "after odom(k) before a zero 'stale' cmd(k)")
+    seed: int | None = Field(None, description="run seed; each cycle draws from stream_rng("
+                             "seed, 'planner.<name>', seq); default the seed the world "
+                             "announces on the clock")
     tick_period_s: float = Field(0.05, gt=0.0, description="wall s between two ticks (staleness checks)")
 
 
@@ -66,6 +72,10 @@ class PlannerNode:
 
     def __init__(self, bus: Bus, settings: Settings, planner: Planner | None = None,
                  clock: Callable[[], float] = time.monotonic):
+        # follow the world's announced seed unless a seed (or the planner) is given
+        self.follow_seed = settings.seed is None and planner is None
+        if settings.seed is None:
+            settings = settings.model_copy(update={"seed": 0})
         self.bus, self.s = bus, settings
         self.planner = planner or make_planner(settings.planner, settings)
         self.name = settings.planner
@@ -90,14 +100,17 @@ class PlannerNode:
         self.counts = {"planned": 0, "duplicates": 0, "stale_zero": 0, "resends": 0,
                        "errors": 0, "resets": 0, "restarts": 0, "stale_odom": 0}
         self._rt_odom: Odometry | None = None   # realtime: newest reading not planned on yet
-        self.subs = [bus.subscribe(CLOCK, self.on_clock, depth=16),
-                     bus.subscribe(ODOM, self.on_odom, depth=16),
-                     bus.subscribe(TARGET, self.on_target, depth=4),
-                     bus.subscribe(OBSTACLES, self.on_obstacles, depth=16)]
+        self.gate = RunGate(settings.run, silence_s=settings.run_silence_s, clock=clock,
+                            on_rebind=lambda old, new: self.reset())
+        g = self.gate.guard
+        self.subs = [bus.subscribe(CLOCK, g(self.on_clock), depth=16),
+                     bus.subscribe(ODOM, g(self.on_odom), depth=16),
+                     bus.subscribe(TARGET, g(self.on_target), depth=4),
+                     bus.subscribe(OBSTACLES, g(self.on_obstacles), depth=16)]
         self._odom_sub = self.subs[1]
-        self.cmd_pub = bus.publisher(CMD)
-        self.debug_pub = bus.publisher(PLAN_DEBUG)
-        self.event_pub = bus.publisher(EVENTS)
+        self.cmd_pub = self.gate.publisher(bus, CMD)
+        self.debug_pub = self.gate.publisher(bus, PLAN_DEBUG)
+        self.event_pub = self.gate.publisher(bus, EVENTS)
 
     # ------------------------------------------------------------------ handlers
     @property
@@ -105,6 +118,9 @@ class PlannerNode:
         return self.mode == "lockstep"
 
     def on_clock(self, msg: Clock) -> None:
+        if self.follow_seed and msg.seed is not None and msg.seed != self.s.seed:
+            self.s = self.s.model_copy(update={"seed": msg.seed})    # the run's seed
+            self.planner = make_planner(self.name, self.s)
         if msg.seq >= 0 and 0 <= msg.seq < self.last_clock_seq:       # time went back: new episode
             self.reset()
         first = self.mode is None
@@ -279,15 +295,9 @@ class PlannerNode:
                                      source="planner", detail=detail))
 
     def tick(self, now_s: float) -> None:
-        """Called by run_node with the wall clock, s."""
+        """Called by run_node with the wall clock, s. Lockstep: nothing (a step waits for
+        its inputs); realtime: the staleness checks."""
         if self.lockstep:
-            for k in sorted(self.pending_odom):
-                odom, since = self.pending_odom[k]
-                if k > self.last_planned and now_s - since > self.s.lockstep_wait_s:
-                    self._zero(odom, f"no obstacles for step {k} after {self.s.lockstep_wait_s} s",
-                               now_s)
-                    self.last_planned = k
-            self._drop_old()
             return
         if self._rt_odom is not None and not self._odom_sub.pending:
             # a deferred reading whose queued successor never reached on_odom (malformed)
@@ -303,7 +313,8 @@ class PlannerNode:
             self._moving_since_fresh = False
 
     def status(self) -> dict[str, Any]:
-        return {"mode": self.mode, "last_planned": self.last_planned, **self.counts}
+        return {"mode": self.mode, "last_planned": self.last_planned, "seed": self.s.seed,
+                **self.gate.status(), **self.counts}
 
 
 def main(settings: Settings, stop: threading.Event | None = None) -> int:
@@ -311,7 +322,7 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
     after a clean stop, 2 for an unknown planner, 1 when Zenoh cannot be opened."""
     slog = setup_logging("planner", settings.log_level)
     try:
-        planner = make_planner(settings.planner, settings)
+        make_planner(settings.planner, settings.model_copy(update={"seed": settings.seed or 0}))
     except (KeyError, ValueError) as exc:
         slog.error("%s", exc)
         return 2
@@ -321,10 +332,11 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
     if bus is None:
         return 1
     with bus:
-        node = PlannerNode(bus, settings, planner)
-        slog.info("planner %s: N=%d, %d iterations, lambda1=%g, lambda2=%g, margin=%g, seed=%d",
+        node = PlannerNode(bus, settings)
+        slog.info("planner %s: N=%d, %d iterations, lambda1=%g, lambda2=%g, margin=%g, seed=%s",
                   settings.planner, settings.swarm_size, settings.iterations, settings.lambda1,
-                  settings.lambda2, settings.safety_margin, settings.seed)
+                  settings.lambda2, settings.safety_margin,
+                  "the world's" if settings.seed is None else settings.seed)
         run_node(bus, node, stop, tick_period=settings.tick_period_s)
         slog.info("planner stopped: %s", node.status())
     return 0

@@ -9,6 +9,10 @@ scenario file's ``sensor:`` section (``scenario``), then the fields given under
 ``sensor`` in the settings (settings file, then ``--set sensor.FIELD=VALUE`` flags, then
 ``GOANAV_SENSING_SENSOR__FIELD`` environment variables). Only the ``sensor`` fields that
 are actually given override: the others keep the scenario's values.
+
+Run (shared/run.py): truth of another run is refused (``foreign_run``); scans and events
+carry the run of the truth. Without a ``seed`` setting the noise stream is drawn from the
+run seed the world announces on the truth (0 when it announces none).
 """
 from __future__ import annotations
 
@@ -25,6 +29,7 @@ from shared.bus import Bus
 from shared.log import setup_logging
 from shared.messages import Event, WorldTruth
 from shared.node import install_stop_signals, open_bus, run_node
+from shared.run import RunGate
 from shared.scenario import SensorSpec
 from shared.settings import ServiceSettings, SettingsError
 from shared.topics import EVENTS, SCAN, TRUTH
@@ -61,7 +66,8 @@ class Settings(ServiceSettings):
 
     scenario: Path | None = Field(None, description="scenario YAML file; its sensor: section "
                                   "gives the sensor defaults")
-    seed: int = Field(0, description="run seed of the sensing.noise random stream")
+    seed: int | None = Field(None, description="run seed of the sensing.noise random stream; "
+                             "default the seed the world announces on the truth")
     sensor: SensorSpec | None = Field(None, description="sensor fields overriding the "
                                       "scenario's (only the fields given are applied)")
     heading_deg: float = Field(0.0, description="fixed sensor heading in the world frame, "
@@ -82,18 +88,31 @@ class SensingNode:
     """Truth in, scan out. Reports dropped input (malformed truth, handler errors) as an
     ``info`` event on ``goanav/<robot>/events``, at most once per ``report_period_s``."""
 
-    def __init__(self, bus: Bus, core: SensingCore, report_period_s: float = 5.0):
+    def __init__(self, bus: Bus, core: SensingCore, report_period_s: float = 5.0, *,
+                 run: str = "", follow_seed: bool = False, silence_s: float = 10.0):
         self.bus, self.core = bus, core
         self.report_period_s = report_period_s
-        self.sub = bus.subscribe(TRUTH, self.on_truth, depth=1)   # newest truth only
-        self.scan_pub = bus.publisher(SCAN)
-        self.event_pub = bus.publisher(EVENTS)
+        self.follow_seed = follow_seed          # draw noise from the world's announced seed
+        self.gate = RunGate(run, silence_s=silence_s, on_rebind=lambda old, new: self.restart())
+        self.sub = bus.subscribe(TRUTH, self.gate.guard(self.on_truth), depth=1)  # newest only
+        self.scan_pub = self.gate.publisher(bus, SCAN)
+        self.event_pub = self.gate.publisher(bus, EVENTS)
         self._reported = 0
         self._last_report_s: float | None = None
         self._last_scan = None
 
+    def restart(self) -> None:
+        """A new run: the noise stream and the seq gate start afresh."""
+        self.core.reset()
+        self._last_scan = None
+
     def on_truth(self, truth: WorldTruth) -> None:
+        if self.follow_seed and truth.seed is not None and truth.seed != self.core.seed:
+            self.core.seed = truth.seed
+            self.restart()
         scan = self.core.scan(truth)
+        if scan is not None and truth.run:
+            scan = scan.model_copy(update={"run": truth.run})
         if scan is not None:
             self._last_scan = scan
             self.scan_pub.put(scan)
@@ -110,7 +129,8 @@ class SensingNode:
                     "stale_dropped": st.stale_dropped}
 
     def status(self) -> dict[str, Any]:
-        return {"counts": self.core.counts.as_dict(), **self.dropped_input()}
+        return {"counts": self.core.counts.as_dict(), "seed": self.core.seed,
+                **self.gate.status(), **self.dropped_input()}
 
     def tick(self, now_s: float) -> None:
         """Called by run_node with the wall clock, s."""
@@ -133,7 +153,8 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
     slog = setup_logging("sensing", settings.log_level)
     try:
         spec = settings.sensor_spec()
-        core = SensingCore(spec, seed=settings.seed, heading=math.radians(settings.heading_deg))
+        core = SensingCore(spec, seed=settings.seed or 0,
+                           heading=math.radians(settings.heading_deg))
     except (SettingsError, ValueError) as exc:
         slog.error("%s", exc)
         return 2
@@ -143,11 +164,13 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
     if bus is None:
         return 1
     with bus:
-        node = SensingNode(bus, core, settings.report_period_s)
+        node = SensingNode(bus, core, settings.report_period_s, run=settings.run,
+                           follow_seed=settings.seed is None, silence_s=settings.run_silence_s)
         slog.info("sensing %s: %d beams over %.0f deg, range %.3g..%.3g, noise %.3g*r+%.3g, "
-                  "dropout %.3g, rate %s, seed %d", SCAN.key(settings.robot), spec.beams,
+                  "dropout %.3g, rate %s, seed %s", SCAN.key(settings.robot), spec.beams,
                   spec.fov_deg, spec.range_min, spec.range_max, spec.noise_std,
-                  spec.noise_std_abs, spec.dropout, spec.rate_hz or "every truth", settings.seed)
+                  spec.noise_std_abs, spec.dropout, spec.rate_hz or "every truth",
+                  "the world's" if settings.seed is None else settings.seed)
         run_node(bus, node, stop)
         slog.info("stopped: %s", node.status())
     return 0

@@ -1,5 +1,9 @@
 """Tracking service shell: subscribes to the scan (newest only), publishes obstacles and
-the ring sensor state. All logic is in :mod:`services.tracking.core`."""
+the ring sensor state. All logic is in :mod:`services.tracking.core`.
+
+Run (shared/run.py): scans of another run are refused (``foreign_run``), never reset on;
+what it publishes carries the run of the scan. A re-bind (a service started without a run
+id whose run went silent) starts the tracker afresh."""
 from __future__ import annotations
 
 import logging
@@ -10,6 +14,7 @@ from shared.bus import Bus
 from shared.log import setup_logging
 from shared.messages import LaserScan
 from shared.node import install_stop_signals, open_bus, run_node
+from shared.run import RunGate
 from shared.settings import ServiceSettings
 from shared.topics import OBSTACLES, RINGS, SCAN
 
@@ -30,11 +35,21 @@ class TrackingNode:
 
     def __init__(self, bus: Bus, settings: Settings | TrackingParams | None = None):
         self.bus = bus
-        self.core = TrackingCore(settings if settings is not None else TrackingParams())
-        self.pub_obstacles = bus.publisher(OBSTACLES)
-        self.pub_rings = bus.publisher(RINGS) if self.core.params.publish_rings else None
-        self.sub = bus.subscribe(SCAN, self.on_scan, depth=1)  # newest scan only
+        self.params = settings if settings is not None else TrackingParams()
+        self.core = TrackingCore(self.params)
+        self.gate = RunGate(getattr(self.params, "run", ""),
+                            silence_s=getattr(self.params, "run_silence_s", 10.0),
+                            on_rebind=lambda old, new: self.restart())
+        self.pub_obstacles = self.gate.publisher(bus, OBSTACLES)
+        self.pub_rings = (self.gate.publisher(bus, RINGS) if self.core.params.publish_rings
+                          else None)
+        self.sub = bus.subscribe(SCAN, self.gate.guard(self.on_scan), depth=1)  # newest only
         self._last = None  # the last ObstacleList published
+
+    def restart(self) -> None:
+        """A new run: a fresh tracker."""
+        self.core = TrackingCore(self.params)
+        self._last = None
 
     def on_scan(self, scan: LaserScan) -> None:
         res = self.core.step(scan)
@@ -54,7 +69,7 @@ class TrackingNode:
 
     def stats(self) -> dict:
         return {"core": self.core.stats.as_dict(), "tracker": dict(self.core.tracker.stats),
-                "bus": self.bus.stats.as_dict()}
+                "run": self.gate.status(), "bus": self.bus.stats.as_dict()}
 
 
 def main(settings: Settings | None = None, stop: threading.Event | None = None) -> int:

@@ -9,10 +9,14 @@ Publishes ``goanav/clock``, ``goanav/world/truth``, ``goanav/<robot>/odom`` and
 
 Clock modes (docs/architecture.md, "Time and the lockstep protocol"):
 
-* lockstep: publish step k, wait for ``cmd(seq=k)``, apply it and advance. No command
-  within ``lockstep_deadline_s`` wall s: the robot holds still for that step (counted).
-  At step 0 the state is re-published every ``republish_period_s`` until the first
-  command arrives. Commands whose seq is not k are ignored and counted.
+* lockstep: publish step k, wait for ``cmd(seq=k)`` however long it takes, apply it and
+  advance: no wall-clock deadline decides a step. ``pace`` > 0 paces the steps to the wall
+  clock (at most ``pace`` simulation s per wall s: a live-looking run, the same result);
+  0 steps as fast as the pipeline. When a command is awaited for more than
+  ``liveness_s`` wall s (after the first command) the world ends the run with an error
+  event and exit code 1, never with another result. At step 0 the state is re-published
+  every ``republish_period_s`` until the first command arrives. Commands whose seq is not
+  k are ignored and counted.
 * realtime: a step every ``dt / realtime_factor`` wall s with the newest command;
   braking to zero when it is older than ``cmd_timeout_s``. The first step waits for
   the first command (``wait_for_first_cmd``), re-publishing step 0 meanwhile.
@@ -31,6 +35,10 @@ most once per ``brake_event_period_s`` wall s (the others counted in
 
 After the episode the final truth is re-published every ``final_period_s`` (viewers),
 unless ``exit_on_done``.
+
+Run id (shared/run.py): every message published carries the run id (setting ``run``, or a
+fresh one), the clock and the truth also the run seed (services started without a seed
+draw from it); commands of another run are refused (``foreign_run``).
 """
 from __future__ import annotations
 
@@ -47,6 +55,7 @@ from shared.bus import Bus, Rejected, ZenohBus
 from shared.log import RateLimitedLog, setup_logging
 from shared.messages import Event, VelocityCommand
 from shared.node import install_stop_signals, run_node
+from shared.run import RunGate, new_run_id
 from shared.scenario import ScenarioError, load_scenario
 from shared.settings import ServiceSettings
 from shared.topics import CLOCK, CMD, EVENTS, ODOM, TARGET, TRUTH
@@ -65,8 +74,12 @@ class Settings(ServiceSettings):
     scenario: str = Field(..., description="scenario YAML file")
     seed: int | None = Field(None, ge=0, description="run seed; default the scenario's seed")
     clock_mode: Literal["realtime", "lockstep"] = Field("realtime", description="clock mode")
-    lockstep_deadline_s: float = Field(2.0, gt=0.0, description="lockstep: wall s to wait for "
-                                       "cmd(seq=k) before holding still for the step")
+    pace: float = Field(0.0, ge=0.0, le=1000.0, description="lockstep: at most this many "
+                        "simulation s per wall s (1: live-looking, same result); 0: as fast "
+                        "as the pipeline")
+    liveness_s: float | None = Field(120.0, gt=0.0, description="lockstep: wall s to wait for "
+                                     "cmd(seq=k) before ending the run with an error (never "
+                                     "another result); none: wait forever")
     cmd_timeout_s: float | None = Field(None, gt=0.0, description="realtime: brake to zero when "
                                         "the newest command is older than this, wall s; "
                                         "default 2 control periods (2 dt / realtime_factor)")
@@ -108,9 +121,16 @@ class WorldNode:
         self.cmd_timeout = settings.cmd_timeout_s or 2.0 * self.period
         self.cmd_max_lag = (settings.cmd_max_lag_steps if settings.cmd_max_lag_steps is not None
                             else math.floor(self.cmd_timeout / self.period + 1e-9))  # steps
-        self.pubs = {t.name: bus.publisher(t) for t in (CLOCK, TRUTH, ODOM, TARGET, EVENTS)}
-        bus.subscribe(CMD, self.on_cmd, depth=256)
+        self.gate = RunGate(settings.run or new_run_id(), own=True)
+        self.run = self.gate.run
+        self.pubs = {t.name: self.gate.publisher(bus, t)
+                     for t in (CLOCK, TRUTH, ODOM, TARGET, EVENTS)}
+        bus.subscribe(CMD, self.gate.guard(self.on_cmd), depth=256)
+        self.pace_period = core.dt / settings.pace if settings.pace > 0 else 0.0  # wall s
+        self.held: VelocityCommand | None = None       # lockstep: cmd(k) held for the pace
+        self.failed = False                            # ended by the liveness timeout
         self.created_at = clock()
+        self.step_at = self.created_at
         self.started = False
         self.first_cmd = False
         self.published_at = self.created_at
@@ -131,8 +151,9 @@ class WorldNode:
     # -- publication ----------------------------------------------------------------
     def publish_state(self, now: float) -> None:
         c = self.core
-        self.pubs["clock"].put(c.clock(self.mode))
-        self.pubs["truth"].put(c.truth())
+        seed = {"seed": c.seed}
+        self.pubs["clock"].put(c.clock(self.mode).model_copy(update=seed))
+        self.pubs["truth"].put(c.truth().model_copy(update=seed))
         self.pubs["odom"].put(c.odom())
         self.pubs["target"].put(c.target())
         self.published_at = now
@@ -141,6 +162,7 @@ class WorldNode:
                  missed: bool, now: float) -> None:
         self.core.step(vx, vy, cmd_status=status, plan_ms=plan_ms, deadline_missed=missed)
         self.publish_state(now)
+        self.step_at = now
         if self.core.done:
             self._finish(now)
 
@@ -171,7 +193,12 @@ class WorldNode:
                 self._refuse("stale_cmds", "seq_not_newer", msg)
             if msg.seq > self.core.k:
                 self._refuse("future_cmds", "seq_ahead", msg)
+            if self.held is not None:
+                self._refuse("stale_cmds", "seq_not_newer", msg)
             self.first_cmd = True
+            if self.pace_period > 0.0 and now < self.step_at + self.pace_period:
+                self.held = msg                        # applied by tick, at the pace
+                return
             self._advance(msg.vx, msg.vy, msg.status, msg.plan_ms, False, now)
             return
         if msg.seq >= 0 and msg.seq <= self.last_cmd_seq:
@@ -211,8 +238,13 @@ class WorldNode:
                 self.counts["republished"] += 1
             return
         if self.mode == "lockstep":
-            if now - self.published_at >= s.lockstep_deadline_s:
-                self._advance(0.0, 0.0, None, None, True, now)
+            held = self.held
+            if held is not None:
+                if now >= self.step_at + self.pace_period:
+                    self.held = None
+                    self._advance(held.vx, held.vy, held.status, held.plan_ms, False, now)
+            elif s.liveness_s is not None and now - self.step_at >= s.liveness_s:
+                self._fail(now)
             return
         if now < self.next_step_at:
             return
@@ -236,6 +268,19 @@ class WorldNode:
         if now - self.next_step_at > self.period:                      # fell behind: no burst
             self.counts["overruns"] += 1
             self.next_step_at = now + self.period
+
+    def _fail(self, now: float) -> None:
+        """Lockstep liveness: no cmd(k) for liveness_s wall s. Ends the run with an error
+        (an ``error`` event, exit code 1), never with an outcome."""
+        c = self.core
+        detail = (f"no command for step {c.k} within {self.settings.liveness_s:g} wall s "
+                  f"(liveness_s): is the planner running on this router and run {self.run}?")
+        log.error("%s; stopping the run", detail)
+        self.pubs["events"].put(Event(stamp=c.t, seq=c.k, kind="error", source="world",
+                                      detail=detail, data={"step": c.k, **self.counts}))
+        self.failed = self.done = True
+        if self._on_done is not None:
+            self._on_done()
 
     # -- braking ----------------------------------------------------------------------
     def stale_reason(self, now: float) -> str | None:
@@ -304,7 +349,8 @@ class WorldNode:
     def health_extra(self) -> dict[str, Any]:
         """World figures for health replies (called by run_node on the service thread)."""
         c = self.core
-        return {"scenario": c.scenario.name, "seed": c.seed, "clock_mode": self.mode,
+        return {"scenario": c.scenario.name, "seed": c.seed, "run": self.run,
+                "clock_mode": self.mode, "pace": self.settings.pace,
                 "step": c.k, "time_s": c.t, "status": c.status, **self.counts}
 
 
@@ -335,5 +381,9 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
     with bus:
         node = WorldNode(bus, settings, core, on_done=stop.set)
         tick = max(0.0005, min(0.01, node.period / 10.0))
+        if node.mode == "lockstep" and node.pace_period > 0.0:
+            tick = max(0.0005, min(tick, node.pace_period / 10.0))
+        log.info("run %s: %s seed %d, %s clock%s", node.run, core.scenario.name, core.seed,
+                 node.mode, f", pace {settings.pace:g}" if node.mode == "lockstep" else "")
         run_node(bus, node, stop, tick_period=tick)
-    return 0
+    return 1 if node.failed else 0

@@ -110,21 +110,19 @@ def test_lockstep_waits_for_a_target(hub):
     assert [c.seq for c in got["cmd"]] == [0]
 
 
-def test_lockstep_missing_obstacles_give_a_stale_zero_after_the_wait(hub):
+def test_lockstep_waits_for_obstacles_however_long_they_take(hub):
     clock = FakeClock()
-    node, nb, world, got = make(hub, clock=clock, lockstep_wait_s=1.0)
+    node, nb, world, got = make(hub, clock=clock)
     step(world, 7, obstacles=False)
     pump(nb, world)
-    node.tick(clock.t + 0.5)
+    for _ in range(3):
+        clock.t += 1000.0                                    # wall time decides nothing
+        node.tick(clock.t)
     pump(nb, world)
-    assert got["cmd"] == []
-    node.tick(clock.t + 1.5)
+    assert got["cmd"] == [] and node.counts["stale_zero"] == 0
+    world.publish(OBSTACLES, sim.obstacle_list(OBS, 7, 0.7))
     pump(nb, world)
-    assert [(c.seq, c.status, c.vx, c.vy) for c in got["cmd"]] == [(7, "stale", 0.0, 0.0)]
-    assert [e.kind for e in got["events"]] == ["stale_inputs"]
-    world.publish(OBSTACLES, sim.obstacle_list(OBS, 7, 0.7))      # too late: not planned again
-    pump(nb, world)
-    assert len(got["cmd"]) == 1
+    assert [c.seq for c in got["cmd"]] == [7] and got["cmd"][0].status != "stale"
 
 
 def test_realtime_plans_on_each_odom_and_stops_when_obstacles_go_stale(hub):

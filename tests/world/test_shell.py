@@ -1,5 +1,5 @@
 """The world shell on a MemoryHub: the lockstep protocol (seq handling, step-0
-re-publication, deadline hold, outcome event), realtime braking, main()'s exit codes."""
+re-publication, no wall-clock deadline, liveness, pace, run id, outcome event), realtime braking, main()'s exit codes."""
 from __future__ import annotations
 
 import pytest
@@ -80,15 +80,11 @@ def test_lockstep_protocol(hub, tmp_path):
     assert cmd_stats.rejected == {"seq_ahead": 1, "seq_not_newer": 1}
     assert cmd_stats.handler_errors == 0
     assert node.health_extra()["step"] == 1 and node.health_extra()["clock_mode"] == "lockstep"
-    # the deadline (2 s wall): before it nothing moves, after it the robot holds still
-    clock.now += 1.0
-    node.tick(clock())
-    assert node.core.k == 1
-    clock.now += 1.5
-    node.tick(clock())
-    od2 = pl.odom()
-    assert node.core.k == 2 and od2.seq == 2 and od2.x == od.x and od2.vx == 0.0
-    assert node.core.deadlines_missed == 1
+    # no wall-clock deadline: however long cmd(1) takes, step 1 waits for it
+    for _ in range(3):
+        clock.now += 30.0
+        node.tick(clock())
+    assert node.core.k == 1 and node.core.deadlines_missed == 0 and not node.failed
     # play the planner until the end
     for _ in range(100):
         if node.core.done:
@@ -99,7 +95,7 @@ def test_lockstep_protocol(hub, tmp_path):
     outcome = [e for e in pl.got["events"] if e.kind != "episode_start"]
     assert len(outcome) == 1 and outcome[0].kind == "success" and outcome[0].source == "world"
     data = outcome[0].data
-    assert data["deadlines_missed"] == 1 and data["stale_cmds"] == 1 and data["future_cmds"] == 1
+    assert data["deadlines_missed"] == 0 and data["stale_cmds"] == 1 and data["future_cmds"] == 1
     assert data["clock_mode"] == "lockstep" and data["path_length"] == pytest.approx(8.0)
     assert data["plan_ms_p50"] == 3.0
     seqs = [m.seq for m in pl.got["odom"]]
@@ -190,3 +186,65 @@ def test_run_world_cli_refuses_a_bad_scenario(tmp_path, capsys):
     bad.write_text("name: [unclosed\n")
     assert goanav(["run", "world", "--scenario", str(bad), "--lockstep", "--seed", "3"]) == 2
     assert "YAML error" in capsys.readouterr().err
+
+
+def test_lockstep_liveness_ends_the_run_with_an_error_not_an_outcome(hub, tmp_path):
+    node, clock, done = make_node(hub, tmp_path, clock_mode="lockstep", liveness_s=60.0)
+    pl = Planner(hub)
+    node.tick(clock())
+    pl.cmd(seq=0)
+    node.bus.drain()
+    clock.now += 59.0
+    node.tick(clock())
+    assert node.core.k == 1 and not node.failed
+    clock.now += 2.0
+    node.tick(clock())
+    events = pl.drain().got["events"]
+    assert node.failed and node.done and done == [True] and node.core.k == 1
+    assert [e.kind for e in events] == ["episode_start", "error"]
+    assert "liveness_s" in events[-1].detail
+
+
+def test_lockstep_pace_delays_steps_without_changing_them(hub, tmp_path):
+    """pace 1: cmd(k) is applied dt wall s after step k was published, never earlier."""
+    node, clock, _ = make_node(hub, tmp_path, clock_mode="lockstep", pace=1.0)
+    fast, fclock, _ = make_node(hub.__class__(), tmp_path, clock_mode="lockstep")
+    pl, fpl = Planner(hub), Planner(fast.bus.hub)
+    node.tick(clock())
+    fast.tick(fclock())
+    for k in range(5):
+        pl.cmd(seq=k)
+        node.bus.drain()
+        assert node.core.k == k                               # held for the pace
+        clock.now += node.core.dt * 0.99
+        node.tick(clock())
+        assert node.core.k == k
+        clock.now += node.core.dt * 0.02
+        node.tick(clock())
+        assert node.core.k == k + 1
+        fpl.cmd(seq=k)
+        fast.bus.drain()
+    assert pl.odom() == fpl.odom().model_copy(update={"run": pl.odom().run})
+
+
+def test_every_message_carries_the_run_and_foreign_commands_are_refused(hub, tmp_path):
+    node, clock, _ = make_node(hub, tmp_path, clock_mode="lockstep", run="runA")
+    pl = Planner(hub)
+    node.tick(clock())
+    pl.drain()
+    got = [m for msgs in pl.got.values() for m in msgs]
+    assert got and {m.run for m in got} == {"runA"}
+    assert pl.got["clock"][0].seed == node.core.seed == pl.got["truth"][0].seed
+    pl.bus.publish(CMD, VelocityCommand(stamp=0.0, seq=0, vx=5.0, vy=0.0, run="runB"))
+    node.bus.drain()
+    assert node.core.k == 0 and node.gate.counts["foreign_run"] == 1
+    assert node.bus.stats.topics[CMD.key()].rejected == {"foreign_run": 1}
+    pl.cmd(seq=0)                                   # run "" (not tied to a run): accepted
+    node.bus.drain()
+    assert node.core.k == 1
+
+
+def test_without_a_run_setting_the_world_makes_a_fresh_run_id(hub, tmp_path):
+    a, _, _ = make_node(hub, tmp_path)
+    b, _, _ = make_node(hub, tmp_path)
+    assert a.run and b.run and a.run != b.run
