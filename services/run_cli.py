@@ -33,6 +33,18 @@ def settings_from_args(cls, args: argparse.Namespace, **extra):
     return load_settings(cls, args.config, flags)
 
 
+def find_run_router(settings, tool: str) -> None:
+    """No router given (no --router, zenoh.connect setting or GOANAV_ZENOH__CONNECT): use
+    the newest live run's (its run file, services/launcher/runfile.py), else the default."""
+    if "connect" in settings.zenoh.model_fields_set or settings.zenoh.profile != "plain":
+        return
+    from .launcher.runfile import discover_router
+
+    router, info = discover_router(tool, sys.stderr)
+    if info is not None:
+        settings.zenoh.connect = [router]
+
+
 def _run(args: argparse.Namespace) -> int:
     mod = registry.load(args.service)
     extra = {}
@@ -52,14 +64,16 @@ def _run(args: argparse.Namespace) -> int:
     except SettingsError as exc:
         print(f"goanav run {args.service}: {exc}", file=sys.stderr)
         return 2
+    find_run_router(settings, f"goanav run {args.service}")
     return int(mod.main(settings) or 0)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="start one service alone",
                        description="Start one service as its own process. It connects to "
-                       "the Zenoh router given by --router / settings (default "
-                       "tcp/127.0.0.1:7447). Settings layer: file, then --set flags, then "
+                       "the Zenoh router given by --router / settings (default: the "
+                       "newest live run's, from its run file, else tcp/127.0.0.1:7447). "
+                       "Settings layer: file, then --set flags, then "
                        "environment (GOANAV_<FIELD>, GOANAV_<SERVICE>_<FIELD>).")
     p.add_argument("service", choices=sorted(registry.SERVICES), help="which service")
     p.add_argument("--scenario", metavar="FILE", help="scenario file (world, sensing)")

@@ -37,12 +37,6 @@ TIMING_KEYS = ("plan_ms_p50", "plan_ms_p99", "transport")
 message counters), not on the seed."""
 
 ZENOH_WALL_TIMEOUT_S = 900.0
-LOCKSTEP_WAIT_S = 60.0
-"""Wall s the planner waits for obstacles(k) (``lockstep_wait_s``) and the world for cmd(k)
-(``lockstep_deadline_s``) in --via-zenoh runs. The services' default 2 s is exceeded on a
-loaded machine (the planner then sends a zero 'stale' command and the robot holds a step
-the composed cores do not: another episode); a bench wants the same episode however slow
-the machine, so it waits longer."""
 SUSPECT_COUNTERS = ("stale_cmds", "future_cmds", "late_cmds", "overruns")
 """World service counters that, when non-zero in lockstep, may make a via-Zenoh episode
 differ from the composed one (a command for an older/newer step arrived)."""
@@ -141,9 +135,7 @@ def up_command(job: Job, port: int, wall_timeout_s: float = ZENOH_WALL_TIMEOUT_S
     argv = [sys.executable, "-m", "services.cli", "up", "--scenario", job.scenario_file,
             "--seed", str(job.seed), "--lockstep", "--headless", "--exit-on-done",
             "--picture", "none", "--router", f"tcp/127.0.0.1:{port}",
-            "--wall-timeout", f"{wall_timeout_s:g}", "--set", f"planner:planner={job.planner}",
-            "--set", f"planner:lockstep_wait_s={LOCKSTEP_WAIT_S:g}",
-            "--set", f"world:lockstep_deadline_s={LOCKSTEP_WAIT_S:g}"]
+            "--wall-timeout", f"{wall_timeout_s:g}", "--set", f"planner:planner={job.planner}"]
     for item in job.sets:                       # after ours: the user's --set wins
         argv += ["--set", item]
     return argv

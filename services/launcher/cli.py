@@ -15,6 +15,10 @@ from .graph import GraphError
 def _up(args: argparse.Namespace) -> int:
     from .up import up
 
+    if args.pace is not None and not 0.0 <= args.pace <= 1000.0:
+        print(f"goanav up: --pace {args.pace:g}: expected 0 (as fast as possible) .. 1000",
+              file=sys.stderr)
+        return 2
     extra: dict[str, dict] = {}
     for item in args.set:
         name, sep, kv = item.partition(":")
@@ -35,7 +39,7 @@ def _up(args: argparse.Namespace) -> int:
         return up(args.scenario, graph_path=args.graph, router=args.router, seed=args.seed,
                   lockstep=args.lockstep, headless=True, exit_on_done=args.exit_on_done,
                   picture=args.picture, wall_timeout_s=args.wall_timeout, extra_settings=extra,
-                  hosts_path=args.hosts, host=args.host)
+                  hosts_path=args.hosts, host=args.host, pace=args.pace, run=args.run)
     except GraphError as exc:
         print(f"goanav up: {exc}", file=sys.stderr)
         return 2
@@ -57,8 +61,9 @@ def _dry_run(args: argparse.Namespace, extra: dict[str, dict]) -> int:
             print(f"goanav up: {exc}", file=sys.stderr)
             return 2
     plan = launch_plan(args.scenario, seed, graph_path=args.graph, router=args.router,
-                       lockstep=args.lockstep, extra_settings=extra, hosts_path=args.hosts,
-                       host=args.host)
+                       lockstep=args.lockstep or args.pace is not None, extra_settings=extra,
+                       hosts_path=args.hosts, host=args.host, run=args.run or "",
+                       pace=args.pace)
     print(f"# router endpoint: {plan.router}" + ("" if plan.router_argv else
                                                    " (the router runs on another host)"))
     for argv in ([plan.router_argv] if plan.router_argv else []) + [a for _, a in plan.processes]:
@@ -71,7 +76,13 @@ def _router(args: argparse.Namespace) -> int:
 
     stop = threading.Event()
     install_stop_signals(stop)
-    with zenoh.open(build_config(router_settings(args.listen))):
+    try:
+        session = zenoh.open(build_config(router_settings(args.listen)))
+    except Exception as exc:  # zenoh raises its own error type
+        why = "the address is already in use" if "in use" in str(exc) else str(exc).split(" at ")[0]
+        print(f"goanav router: cannot listen on {args.listen}: {why}", file=sys.stderr)
+        return 2
+    with session:
         print(f"router listening on {args.listen}", flush=True)
         while not stop.wait(0.5):
             pass
@@ -92,13 +103,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", required=True, metavar="FILE", help="scenario file (YAML)")
     p.add_argument("--seed", type=int, help="run seed (default: the scenario's)")
     p.add_argument("--lockstep", action="store_true",
-                   help="lockstep clock: deterministic for a scenario and seed, as fast as the pipeline")
+                   help="lockstep clock: deterministic for a scenario and seed, as fast as the "
+                        "pipeline unless --pace")
+    p.add_argument("--pace", type=float, metavar="FACTOR",
+                   help="lockstep paced to the wall clock: at most FACTOR simulation s per "
+                        "wall s (1: live-looking; 0: as fast as the pipeline); implies "
+                        "--lockstep, same result whatever the pace")
+    p.add_argument("--run", metavar="ID",
+                   help="run id given to every service (default: a fresh one; with --host "
+                        "give the same on every host, or none: the services bind to the world's)")
     p.add_argument("--headless", action="store_true", help="no window (servers, tests)")
     p.add_argument("--exit-on-done", action="store_true", help="stop when the episode ends")
     p.add_argument("--graph", metavar="FILE", help="process graph (default deploy/graph.yaml)")
     p.add_argument("--router", metavar="ENDPOINT",
-                   help=f"router endpoint to listen on and connect to (default from the graph, "
-                        f"{DEFAULT_ROUTER}, or with --host from the hosts file: "
+                   help=f"router endpoint to listen on and connect to; refused when taken "
+                        f"(default: the graph's, {DEFAULT_ROUTER}, when free, else a free "
+                        f"loopback port; with --host from the hosts file: "
                         f"tcp/<router host's address>:<port>)")
     p.add_argument("--hosts", metavar="FILE",
                    help="distributed profile: which host runs the router and which processes "

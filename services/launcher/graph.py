@@ -91,9 +91,11 @@ def _yaml_value(v: Any) -> str:
 def command_lines(graph: Graph, router: str, scenario: str | None, seed: int | None,
                   lockstep: bool, extra_settings: dict[str, dict[str, Any]] | None = None,
                   python: str = sys.executable,
-                  only: Collection[str] | None = None) -> list[tuple[str, list[str]]]:
+                  only: Collection[str] | None = None, run: str = "",
+                  pace: float | None = None) -> list[tuple[str, list[str]]]:
     """(name, argv) for every enabled process of ``graph`` (only those named in ``only``,
-    when given: one host's share of a distributed profile)."""
+    when given: one host's share of a distributed profile). ``run``: the run id given to
+    every service; ``pace``: the lockstep pace of the world."""
     out = []
     for p in graph.processes:
         if not p.enabled or (only is not None and p.name not in only):
@@ -107,6 +109,10 @@ def command_lines(graph: Graph, router: str, scenario: str | None, seed: int | N
         if lockstep and "clock_mode" in fields:
             argv += ["--lockstep"]
         settings = dict(p.settings)
+        if run and "run" in fields:
+            settings["run"] = run
+        if pace is not None and lockstep and "pace" in fields:
+            settings["pace"] = pace
         settings.update((extra_settings or {}).get(p.name, {}))
         for k, v in settings.items():
             argv += ["--set", f"{k}={_yaml_value(v)}"]

@@ -15,10 +15,13 @@ from typing import Any
 from shared import messages as m
 from shared.bus import ZenohBus
 from shared.node import install_stop_signals
+from shared.run import RunGate, new_run_id
 from shared.topics import CMD, EVENTS, OBSTACLES, ODOM, SCAN, TRUTH
 from shared.zconfig import build_config, client_settings
 
 from .graph import command_lines, load_graph
+from .runfile import (EndpointTaken, choose_router, endpoint_free, new_info, remove_run_file,
+                      write_run_file)
 from .supervisor import Supervisor
 
 OUTCOMES = ("success", "collision", "timeout", "blocked")
@@ -86,10 +89,12 @@ class LaunchPlan:
 def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = None,
                 router: str | None = None, lockstep: bool = False,
                 extra_settings: dict[str, dict[str, Any]] | None = None,
-                hosts_path: str | None = None, host: str | None = None) -> LaunchPlan:
+                hosts_path: str | None = None, host: str | None = None, run: str = "",
+                pace: float | None = None) -> LaunchPlan:
     """The processes of the graph (default deploy/graph.yaml, all on this machine), or with
     ``host`` those of one host of the distributed profile ``hosts_path`` (default
-    deploy/distributed/hosts.yaml). GraphError on a bad file or an unknown host."""
+    deploy/distributed/hosts.yaml). GraphError on a bad file or an unknown host.
+    ``run``: the run id for every service; ``pace``: the world's lockstep pace."""
     from .graph import GraphError
     from .hosts import DEFAULT_HOSTS, select_host
 
@@ -100,7 +105,8 @@ def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = Non
         graph = load_graph(graph_path) if graph_path else load_graph()
         router = router or graph.router.listen
         return LaunchPlan(router, _router_argv(router),
-                          command_lines(graph, router, scenario, seed, lockstep, extra))
+                          command_lines(graph, router, scenario, seed, lockstep, extra,
+                                        run=run, pace=pace))
     if graph_path is not None:
         raise GraphError("--graph and --host do not go together: the hosts file names its graph")
     sel = select_host(hosts_path or DEFAULT_HOSTS, host, router)
@@ -108,7 +114,7 @@ def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = Non
         extra[name] = {"zenoh.connect_timeout_ms": sel.connect_timeout_ms, **extra.get(name, {})}
     return LaunchPlan(sel.router, _router_argv(sel.router) if sel.run_router else None,
                       command_lines(sel.graph, sel.router, scenario, seed, lockstep, extra,
-                                    only=sel.processes),
+                                    only=sel.processes, run=run, pace=pace),
                       sel.connect_timeout_ms)
 
 
@@ -116,14 +122,34 @@ def _router_argv(listen: str) -> list[str]:
     return [sys.executable, "-m", "services.cli", "router", "--listen", listen]
 
 
+def default_router(graph_path: str | None) -> str:
+    """The graph's router endpoint (GraphError on a bad graph file)."""
+    return (load_graph(graph_path) if graph_path else load_graph()).router.listen
+
+
+def _describe(run: str, scenario: str, seed: int | None, lockstep: bool,
+              pace: float | None, router: str) -> str:
+    clock = (f"lockstep, pace {pace or 0:g} ({'as fast as the pipeline' if not pace else 'paced to the wall clock'}; reproducible)"
+             if lockstep else "realtime (timing depends on the machine)")
+    return (f"goanav up: run {run or '(the world names it)'}: {Path(scenario).stem} seed {seed}, "
+            f"{clock}; router {router}\n")
+
+
 def up(scenario: str, *, graph_path: str | None = None, router: str | None = None,
        seed: int | None = None, lockstep: bool = False, headless: bool = True,
        exit_on_done: bool = False, picture: str | None = None, wall_timeout_s: float | None = None,
        extra_settings: dict[str, dict[str, Any]] | None = None,
-       hosts_path: str | None = None, host: str | None = None,
+       hosts_path: str | None = None, host: str | None = None, pace: float | None = None,
+       run: str | None = None,
        stop: threading.Event | None = None, out=sys.stdout, err=sys.stderr) -> int:
     """Run the system (or, with ``host``, one host's share of the distributed profile
-    ``hosts_path``) until the outcome (``exit_on_done``), a signal or ``wall_timeout_s``."""
+    ``hosts_path``) until the outcome (``exit_on_done``), a signal or ``wall_timeout_s``.
+
+    ``router``: the endpoint (refused with exit 2 when taken); default the graph's when
+    free, else a free loopback port. ``pace`` (implies lockstep): simulation s per wall s
+    at most (0: as fast as the pipeline). ``run``: the run id (default a fresh one; with
+    ``host`` none unless given: the services bind to the world's). The run file
+    (services/launcher/runfile.py) lets other tools find the run."""
     from shared.scenario import ScenarioError, load_scenario
 
     try:
@@ -133,14 +159,31 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
         return 2
     if seed is None:
         seed = sc.seed  # one run seed for every service
-    plan = launch_plan(scenario, seed, graph_path=graph_path, router=router, lockstep=lockstep,
-                       extra_settings=extra_settings, hosts_path=hosts_path, host=host)
+    lockstep = lockstep or pace is not None
+    note = None
+    try:
+        if host is None:
+            router, note = choose_router(router, default_router(graph_path))
+        run = run if run is not None else (new_run_id() if host is None else "")
+        plan = launch_plan(scenario, seed, graph_path=graph_path, router=router,
+                           lockstep=lockstep, extra_settings=extra_settings,
+                           hosts_path=hosts_path, host=host, run=run, pace=pace)
+        if plan.router_argv is not None and endpoint_free(plan.router) is False:
+            raise EndpointTaken(f"router endpoint {plan.router} is already taken (another "
+                                f"run?); give another --router")
+    except EndpointTaken as exc:
+        err.write(f"goanav up: {exc}\n")
+        return 2
     router = plan.router
+    if note:
+        err.write(f"goanav up: {note}\n")
+    err.write(_describe(run, scenario, seed, lockstep, pace, router))
     monitor_kw = {} if plan.connect_timeout_ms is None else {"connect_timeout_ms": plan.connect_timeout_ms}
     stop = stop or threading.Event()
     install_stop_signals(stop)
     sup = Supervisor(out=err)
     mon = Monitor()
+    gate = RunGate(run)              # the monitor shows this run only
     tty = err.isatty()
     status_shown = [False]
 
@@ -151,23 +194,30 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
 
     sup.on_line = clear_status
     rc = 0
+    run_file = None
     try:
         if plan.router_argv is not None:
             sup.start("router", plan.router_argv)
         for name, argv in plan.processes:
             sup.start(name, argv)
+        if run:
+            run_file = write_run_file(new_info(run, router, scenario, seed,
+                                               "lockstep" if lockstep else "realtime", pace))
+            err.write(f"goanav up: run file {run_file} (goanav status / snapshot / run find "
+                      f"this run), or: export GOANAV_ZENOH__CONNECT='[\"{router}\"]'\n")
         try:
             bus = ZenohBus(build_config(client_settings(router, **monitor_kw)), name="launcher")
         except Exception as exc:  # zenoh raises its own error types
             err.write(f"goanav up: cannot connect to the router at {router}: {exc}\n")
             return 1  # the finally below stops what was started
         with bus:
-            bus.subscribe(TRUTH, lambda x: setattr(mon, "truth", x), depth=1)
-            bus.subscribe(SCAN, lambda x: setattr(mon, "scan", x), depth=1)
-            bus.subscribe(OBSTACLES, lambda x: setattr(mon, "obstacles", x), depth=1)
-            bus.subscribe(CMD, lambda x: setattr(mon, "cmd", x), depth=1)
-            bus.subscribe(ODOM, mon.on_odom, depth=100_000)
-            bus.subscribe(EVENTS, mon.on_event, depth=1000)
+            g = gate.guard
+            bus.subscribe(TRUTH, g(lambda x: setattr(mon, "truth", x)), depth=1)
+            bus.subscribe(SCAN, g(lambda x: setattr(mon, "scan", x)), depth=1)
+            bus.subscribe(OBSTACLES, g(lambda x: setattr(mon, "obstacles", x)), depth=1)
+            bus.subscribe(CMD, g(lambda x: setattr(mon, "cmd", x)), depth=1)
+            bus.subscribe(ODOM, g(mon.on_odom), depth=100_000)
+            bus.subscribe(EVENTS, g(mon.on_event), depth=1000)
             start = time.monotonic()
             last_status = 0.0
             while not stop.is_set():
@@ -183,7 +233,8 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
                             err.write("[status   ] " + line + "\n")
                         err.flush()
                     last_status = now
-                dead = [c for c in sup.exited() if c.name in ("router", "world")]
+                dead = [c for c in sup.exited()
+                        if c.name in ("router", "world") or c.proc.returncode not in (0, None)]
                 if dead and not (mon.outcome and exit_on_done):
                     clear_status()
                     err.write(f"goanav up: {dead[0].name} exited with code "
@@ -201,6 +252,7 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
     finally:
         clear_status()
         codes = sup.stop()
+        remove_run_file(run_file)
     if mon.outcome is not None:
         res = episode_result(mon.outcome, scenario, seed)
         out.write(json.dumps(res) + "\n")

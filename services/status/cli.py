@@ -1,6 +1,7 @@
 """``goanav status``: which services are alive, and their health.
 
-    goanav status                          # router tcp/127.0.0.1:7447, robot r1
+    goanav status                          # the newest live run's router (run file), else
+                                           # tcp/127.0.0.1:7447; robot r1
     goanav status --router tcp/127.0.0.1:7447 --robot r1 --timeout 2 --json
     goanav status --set zenoh.profile=secure --set zenoh.identity=operator
 
@@ -20,7 +21,7 @@ from shared.health import ServiceStatus, query_status
 from shared.settings import ServiceSettings, SettingsError
 from shared.zconfig import build_config
 
-from ..run_cli import add_settings_args, settings_from_args
+from ..run_cli import add_settings_args, find_run_router, settings_from_args
 
 COLUMNS = ("SERVICE", "ALIVE", "PID", "HOST", "UPTIME_S", "IN", "OUT", "STALE", "MALFORMED",
            "REJECTED", "ERRORS", "LOOP_AGE_S", "LAST_ERROR")
@@ -110,6 +111,7 @@ def _status(args: argparse.Namespace) -> int:
         return 2
     try:
         settings = settings_from_args(Settings, args)
+        find_run_router(settings, "goanav status")
         if "connect_timeout_ms" not in settings.zenoh.model_fields_set:
             # do not wait the services' 10 s for a router that is not there
             settings.zenoh.connect_timeout_ms = int(args.timeout * 1000)
@@ -126,7 +128,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(goanav/<robot>/alive/<service>) and print their health replies "
         "(goanav/<robot>/health/<service>): pid, host, uptime, messages in and out, stale "
         "drops, malformed payloads and handler rejections by reason, errors, the last "
-        "error, and the same per key expression. Exit code 1 when nothing answers.",
+        "error, and the same per key expression. Exit code 1 when nothing answers. "
+        "Without --router (or zenoh.connect) it asks the router of the newest live run "
+        "started by goanav up (its run file), else tcp/127.0.0.1:7447.",
         epilog="secure profile: --set zenoh.profile=secure --set zenoh.identity=operator")
     add_settings_args(p)
     p.add_argument("--timeout", type=float, default=2.0, metavar="S",

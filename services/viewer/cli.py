@@ -6,15 +6,20 @@ import sys
 import time
 
 from shared.bus import ZenohBus
+from shared.run import RunGate
 from shared.topics import OBSTACLES, PLAN_DEBUG, SCAN, TRUTH
 from shared.zconfig import build_config, client_settings
 
 
-def snapshot(router: str, out: str, robot: str = "r1", timeout_s: float = 5.0) -> int:
+def snapshot(router: str, out: str, robot: str = "r1", timeout_s: float = 5.0,
+             run: str = "") -> int:
+    """A picture of run ``run`` (default: the first run seen) on ``router``."""
     latest: dict[str, object] = {}
+    gate = RunGate(run)
     with ZenohBus(build_config(client_settings(router)), robot=robot, name="snapshot") as bus:
         for topic in (TRUTH, SCAN, OBSTACLES, PLAN_DEBUG):
-            bus.subscribe(topic, lambda msg, n=topic.name: latest.__setitem__(n, msg), depth=1)
+            bus.subscribe(topic, gate.guard(lambda msg, n=topic.name: latest.__setitem__(n, msg)),
+                          depth=1)
         deadline = time.monotonic() + timeout_s
         # wait for the world, then a little more for a scan from the same time
         bus.spin(until=lambda: "truth" in latest and "scan" in latest or time.monotonic() > deadline)
@@ -34,7 +39,13 @@ def snapshot(router: str, out: str, robot: str = "r1", timeout_s: float = 5.0) -
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    return snapshot(args.router, args.out, args.robot, args.timeout)
+    router, run = args.router, ""
+    if router is None:
+        from services.launcher.runfile import discover_router
+
+        router, info = discover_router("goanav snapshot", sys.stderr)
+        run = info.run if info is not None else ""
+    return snapshot(router, args.out, args.robot, args.timeout, run)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -43,7 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "newest scan, and write a PNG of the world, the robot, the target, the "
                        "scan, the tracked obstacles and the planner's swarm.")
     p.add_argument("--out", default="snapshot.png", help="PNG file to write (default snapshot.png)")
-    p.add_argument("--router", default="tcp/127.0.0.1:7447", help="router endpoint")
+    p.add_argument("--router", help="router endpoint (default: the newest live run's, from "
+                   "its run file, else tcp/127.0.0.1:7447)")
     p.add_argument("--robot", default="r1", help="robot id")
     p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for data")
     p.set_defaults(func=_cmd)

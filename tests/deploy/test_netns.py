@@ -30,7 +30,6 @@ HOSTS = ROOT / "deploy" / "distributed" / "hosts.yaml"
 STATIC30 = str(SCENARIOS / "static30.yaml")
 CUT_S = 2.0          # wall s the planner's host is cut off
 START_CM = 15.0      # cut once the robot has travelled this far from its start, cm
-LOCKSTEP_WAIT_S = 20.0   # wall s the world / planner wait for a step's input in lockstep
 
 
 @pytest.fixture
@@ -166,14 +165,11 @@ def test_static30_lockstep_across_three_hosts(topo, tmp_path):
     from services.compose import run_episode
     from shared.scenario import load_scenario
 
-    # Lockstep is deterministic while no wall deadline passes. Started on three hosts at
-    # once on a loaded 2-core machine, a stage can take more than the default 2 s at
-    # start-up (imports, the first scan, a client's connect retry): give the waits room.
-    waits = ["--set", f"world:lockstep_deadline_s={LOCKSTEP_WAIT_S}",
-             "--set", f"planner:lockstep_wait_s={LOCKSTEP_WAIT_S}"]
+    # Lockstep waits for every step's inputs however long they take (no wall deadline):
+    # deterministic even when a stage is slow at start-up on a loaded machine.
     procs = {}
     for host in ("planner", "robot", "base"):      # the router's host last: clients wait
-        procs[host] = _up(topo, host, tmp_path, "--lockstep", *waits)
+        procs[host] = _up(topo, host, tmp_path, "--lockstep")
     # meanwhile the reference: the same cores composed in this process
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         reference = pool.submit(run_episode, STATIC30, seed=load_scenario(STATIC30).seed)

@@ -33,12 +33,12 @@ def test_bench_via_zenoh_writes_the_line(tiny, tmp_path, capsys):
     assert strip_timings(line) == strip_timings(run_job(Job(tiny, "goa", 4, FAST))), line["transport"]
 
 
-def test_up_command_waits_long_in_lockstep_and_user_sets_come_last(tiny):
+def test_up_command_is_lockstep_and_user_sets_come_last(tiny):
     from services.evaluation.runner import up_command
 
-    argv = up_command(Job(tiny, "pso", 2, ("planner:lockstep_wait_s=5",)), 7447)
+    argv = up_command(Job(tiny, "pso", 2, ("planner:planner=ga",)), 7447)
     assert argv[argv.index("--seed") + 1] == "2" and "--lockstep" in argv
     sets = [argv[i + 1] for i, a in enumerate(argv) if a == "--set"]
     assert sets[0] == "planner:planner=pso"
-    assert sets[-1] == "planner:lockstep_wait_s=5"           # the user's, after the default
-    assert any(x.startswith("world:lockstep_deadline_s=") for x in sets)
+    assert sets[-1] == "planner:planner=ga"                  # the user's, after ours
+    assert not any("lockstep_" in x for x in sets)           # no wall-clock waits to widen

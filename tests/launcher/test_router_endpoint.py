@@ -1,0 +1,97 @@
+"""The router endpoint of `goanav up` (a taken one is refused in one line, none asked for
+gives a free port) and the run file through which the other tools find a run."""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+
+import pytest
+
+from services.launcher import runfile
+from services.launcher.runfile import EndpointTaken, choose_router, discover_router, live_runs
+from tests.conftest import ROOT, SCENARIOS
+
+
+@pytest.fixture
+def taken():
+    """A loopback port that another process (here: a plain listening socket) holds."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    s.bind(("127.0.0.1", 0))
+    s.listen()
+    try:
+        yield f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    finally:
+        s.close()
+
+
+@pytest.fixture
+def run_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv(runfile.RUN_DIR_ENV, str(tmp_path / "runs"))
+    return tmp_path / "runs"
+
+
+def _goanav(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "services.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, **(env or {})})
+
+
+def test_a_taken_endpoint_asked_for_is_refused_and_none_asked_for_gives_a_free_port(taken):
+    assert runfile.endpoint_free(taken) is False
+    with pytest.raises(EndpointTaken, match="already taken"):
+        choose_router(taken, "tcp/127.0.0.1:7447")
+    ep, note = choose_router(None, taken)
+    assert ep != taken and runfile.endpoint_free(ep) is True and taken in note
+    free = runfile.free_endpoint()
+    assert choose_router(None, free) == (free, None)
+    assert choose_router(free, taken) == (free, None)
+
+
+def test_up_on_a_taken_router_endpoint_gives_one_line_and_a_non_zero_exit(taken, run_dir):
+    p = _goanav("up", "--scenario", str(SCENARIOS / "static30.yaml"), "--router", taken,
+                "--lockstep", "--headless", "--exit-on-done", "--picture", "none")
+    assert p.returncode == 2
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "already taken" in lines[0] and taken in lines[0], p.stderr
+    assert "Traceback" not in p.stderr and p.stdout == ""
+    assert not run_dir.exists() or not list(run_dir.iterdir())   # nothing was started
+
+
+def test_router_on_a_taken_endpoint_gives_one_line(taken):
+    p = _goanav("router", "--listen", taken)
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [
+        f"goanav router: cannot listen on {taken}: the address is already in use"]
+
+
+def test_run_files_of_live_launchers_are_found_and_stale_ones_dropped(run_dir):
+    mine = runfile.new_info("aa11", "tcp/127.0.0.1:40001", "s.yaml", 3, "lockstep", 1.0)
+    older = runfile.RunInfo(**{**mine.__dict__, "run": "bb22", "router": "tcp/127.0.0.1:40002",
+                               "started_at": mine.started_at - 10})
+    dead = runfile.RunInfo(**{**mine.__dict__, "run": "cc33", "pid": 2 ** 22 + 17})
+    for info in (mine, older, dead):
+        runfile.write_run_file(info)
+    assert [r.run for r in live_runs()] == ["aa11", "bb22"]      # newest first
+    assert not (run_dir / "cc33.json").exists()
+    assert json.loads((run_dir / "aa11.json").read_text())["seed"] == 3
+    router, info = discover_router("tool")
+    assert router == "tcp/127.0.0.1:40001" and info.run == "aa11"
+    runfile.remove_run_file(run_dir / "aa11.json")
+    runfile.remove_run_file(run_dir / "bb22.json")
+    assert discover_router("tool") == ("tcp/127.0.0.1:7447", None)
+
+
+@pytest.mark.zenoh
+def test_status_finds_the_run_through_its_run_file(router_endpoint, run_dir):
+    """`goanav status` without --router asks the router named by the live run file."""
+    runfile.write_run_file(runfile.new_info("dd44", router_endpoint, None, 1, "lockstep", None))
+    p = _goanav("status", "--timeout", "1", env={runfile.RUN_DIR_ENV: str(run_dir)})
+    assert f"via {router_endpoint}" in p.stdout, p.stderr
+    assert "run dd44" in p.stderr and "Traceback" not in p.stderr
+    # an explicit --router still wins
+    p = _goanav("status", "--timeout", "1", "--router", router_endpoint.replace(
+        router_endpoint.rsplit(":", 1)[1], "1"), env={runfile.RUN_DIR_ENV: str(run_dir)})
+    assert "run dd44" not in p.stderr and p.returncode == 1
