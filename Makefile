@@ -11,7 +11,7 @@ ARGS ?=
 .PHONY: certs
 
 help:
-	@echo "make up      run router + all services on $(SCENARIO) (Ctrl-C stops all)"
+	@echo "make up      run router + all services on $(SCENARIO), lockstep at PACE=$(PACE) x the wall clock (Ctrl-C stops all)"
 	@echo "make test    run the test suite"
 	@echo "make bench   run the benchmarks (figures printed, nothing asserted)"
 	@echo "make results regenerate docs/results.md: the paper's Tables 2 and 3 (RUNS=$(RUNS) runs each)"
@@ -25,8 +25,10 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# lockstep paced to the wall clock: live-looking and reproducible (PACE=0: as fast as possible)
+PACE ?= 1
 up: $(STAMP)
-	$(VENV)/bin/goanav up --scenario $(SCENARIO) --exit-on-done $(ARGS)
+	$(VENV)/bin/goanav up --scenario $(SCENARIO) --pace $(PACE) --exit-on-done $(ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest $(ARGS)

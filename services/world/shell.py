@@ -14,9 +14,10 @@ Clock modes (docs/architecture.md, "Time and the lockstep protocol"):
   clock (at most ``pace`` simulation s per wall s: a live-looking run, the same result);
   0 steps as fast as the pipeline. When a command is awaited for more than
   ``liveness_s`` wall s (after the first command) the world ends the run with an error
-  event and exit code 1, never with another result. At step 0 the state is re-published
-  every ``republish_period_s`` until the first command arrives. Commands whose seq is not
-  k are ignored and counted.
+  event and exit code 1, never with another result. Step k is re-published every
+  ``republish_period_s`` until cmd(k) arrives (step 0: until the first command; later: in
+  case a message was lost; every stage answers a repeated step with the same output).
+  Commands whose seq is not k are ignored and counted.
 * realtime: a step every ``dt / realtime_factor`` wall s with the newest command;
   braking to zero when it is older than ``cmd_timeout_s``. The first step waits for
   the first command (``wait_for_first_cmd``), re-publishing step 0 meanwhile.
@@ -101,7 +102,8 @@ class Settings(ServiceSettings):
     wait_for_first_cmd: bool = Field(True, description="realtime: hold step 0 until a first "
                                      "command arrives (lockstep always does)")
     republish_period_s: float = Field(0.5, gt=0.0, description="wall s between re-publications "
-                                      "of step 0 while waiting for the first command")
+                                      "of step 0 while waiting for the first command (lockstep: "
+                                      "of step k while waiting for cmd(k))")
     final_period_s: float = Field(1.0, gt=0.0, description="wall s between re-publications of "
                                   "the final truth after the episode")
 
@@ -245,6 +247,12 @@ class WorldNode:
                     self._advance(held.vx, held.vy, held.status, held.plan_ms, False, now)
             elif s.liveness_s is not None and now - self.step_at >= s.liveness_s:
                 self._fail(now)
+            elif now - self.published_at >= s.republish_period_s:
+                # a message of step k may have been lost (a newest-only queue downstream
+                # shared with another publisher): every stage answers a repeated step with
+                # the same output, so this only unblocks, never changes, the step
+                self.publish_state(now)
+                self.counts["republished"] += 1
             return
         if now < self.next_step_at:
             return

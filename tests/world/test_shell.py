@@ -85,6 +85,8 @@ def test_lockstep_protocol(hub, tmp_path):
         clock.now += 30.0
         node.tick(clock())
     assert node.core.k == 1 and node.core.deadlines_missed == 0 and not node.failed
+    # ... re-published meanwhile (a lost message downstream cannot block the run)
+    assert [m.seq for m in pl.drain().got["odom"]] == [0, 0, 0, 1, 1, 1, 1]
     # play the planner until the end
     for _ in range(100):
         if node.core.done:
@@ -99,7 +101,7 @@ def test_lockstep_protocol(hub, tmp_path):
     assert data["clock_mode"] == "lockstep" and data["path_length"] == pytest.approx(8.0)
     assert data["plan_ms_p50"] == 3.0
     seqs = [m.seq for m in pl.got["odom"]]
-    assert seqs[3:] == list(range(1, node.core.k + 1))       # one odom per step, in order
+    assert seqs[7:] == list(range(2, node.core.k + 1))       # one odom per step, in order
     assert done == [True] and node.done                       # exit_on_done
     pl.cmd(seq=node.core.k)
     node.bus.drain()
