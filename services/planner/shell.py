@@ -312,6 +312,10 @@ class PlannerNode:
                        f"{self.s.stale_after_s} s (wall)", now_s)
             self._moving_since_fresh = False
 
+    def health_extra(self) -> dict[str, Any]:
+        """The run this service serves, for health replies (``goanav status``)."""
+        return self.gate.status()
+
     def status(self) -> dict[str, Any]:
         return {"mode": self.mode, "last_planned": self.last_planned, "seed": self.s.seed,
                 **self.gate.status(), **self.counts}

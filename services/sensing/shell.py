@@ -128,6 +128,10 @@ class SensingNode:
             return {"malformed": dict(st.malformed), "handler_errors": st.handler_errors,
                     "stale_dropped": st.stale_dropped}
 
+    def health_extra(self) -> dict[str, Any]:
+        """The run this service serves, for health replies (``goanav status``)."""
+        return self.gate.status()
+
     def status(self) -> dict[str, Any]:
         return {"counts": self.core.counts.as_dict(), "seed": self.core.seed,
                 **self.gate.status(), **self.dropped_input()}

@@ -24,7 +24,7 @@ from shared.zconfig import build_config
 from ..run_cli import add_settings_args, find_run_router, settings_from_args
 
 COLUMNS = ("SERVICE", "ALIVE", "PID", "HOST", "UPTIME_S", "IN", "OUT", "STALE", "MALFORMED",
-           "REJECTED", "ERRORS", "LOOP_AGE_S", "LAST_ERROR")
+           "REJECTED", "ERRORS", "LOOP_AGE_S", "RUN", "LAST_ERROR")
 
 
 class Settings(ServiceSettings):
@@ -41,12 +41,12 @@ def _row(s: ServiceStatus) -> tuple[str, ...]:
     h = s.health
     if h is None:
         return (s.service, "yes" if s.alive else "no", "-", "-", "-", "-", "-", "-", "-", "-", "-",
-                "-", s.error)
+                "-", "-", s.error)
     loop = "-" if h.loop_age_s is None else f"{h.loop_age_s:.2f}"
     return (h.service, "yes" if s.alive else "no", str(h.pid), h.host, f"{h.uptime_s:.1f}",
             str(h.messages_in), str(h.messages_out), str(h.stale_dropped), _counts(h.malformed),
             _counts(h.rejected), str(h.handler_errors + h.tick_errors), loop,
-            (h.last_error or "")[:80])
+            str(h.extra.get("run") or "-"), (h.last_error or "")[:80])
 
 
 def format_table(rows: list[ServiceStatus], robot: str, router: str) -> str:

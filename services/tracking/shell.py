@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 import threading
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from shared.bus import Bus
 from shared.log import setup_logging
@@ -66,6 +66,10 @@ class TrackingNode:
         self.pub_obstacles.put(res.obstacles)
         if self.pub_rings is not None and res.rings is not None:
             self.pub_rings.put(res.rings)
+
+    def health_extra(self) -> dict[str, Any]:
+        """The run this service serves, for health replies (``goanav status``)."""
+        return self.gate.status()
 
     def stats(self) -> dict:
         return {"core": self.core.stats.as_dict(), "tracker": dict(self.core.tracker.stats),

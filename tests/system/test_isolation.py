@@ -27,6 +27,7 @@ TIMINGS = ("plan_ms_p50", "plan_ms_p99")
 def core_result(res: dict, seed: int) -> dict:
     """The seed-determined part of an episode result: the world's metrics, no timings."""
     keys = (set(WorldCore(load_scenario(TINY), seed).metrics()) | {"outcome"}) - set(TIMINGS)
+    keys.discard("scenario")                        # a path in one, the name in the other
     return {k: res.get(k) for k in sorted(keys)}
 
 
