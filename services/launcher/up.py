@@ -127,6 +127,20 @@ def default_router(graph_path: str | None) -> str:
     return (load_graph(graph_path) if graph_path else load_graph()).router.listen
 
 
+def _router_ready(child, timeout_s: float = 30.0) -> bool:
+    """Wait until the router child says it listens (True) or exits (False). After
+    ``timeout_s`` without either: True (the clients' connect retry takes over)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if any(line.startswith("router listening on") for line in list(child.lines)):
+            return True
+        if child.proc.poll() is not None:
+            child.reader.join(timeout=1.0)   # its last line (why) is printed
+            return False
+        time.sleep(0.02)
+    return True
+
+
 def _describe(run: str, scenario: str, seed: int | None, lockstep: bool,
               pace: float | None, router: str) -> str:
     clock = (f"lockstep, pace {pace or 0:g} ({'as fast as the pipeline' if not pace else 'paced to the wall clock'}; reproducible)"
@@ -196,8 +210,10 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
     rc = 0
     run_file = None
     try:
-        if plan.router_argv is not None:
-            sup.start("router", plan.router_argv)
+        if plan.router_argv is not None and not _router_ready(sup.start("router", plan.router_argv)):
+            err.write(f"goanav up: the router could not listen on {router} (taken meanwhile? "
+                      f"see its line above); stopping\n")
+            return 2                 # nothing else started; the finally stops the router
         for name, argv in plan.processes:
             sup.start(name, argv)
         if run:

@@ -95,3 +95,21 @@ def test_status_finds_the_run_through_its_run_file(router_endpoint, run_dir):
     p = _goanav("status", "--timeout", "1", "--router", router_endpoint.replace(
         router_endpoint.rsplit(":", 1)[1], "1"), env={runfile.RUN_DIR_ENV: str(run_dir)})
     assert "run dd44" not in p.stderr and p.returncode == 1
+
+
+def test_a_router_that_cannot_listen_stops_the_launch_before_any_service(taken, run_dir,
+                                                                         monkeypatch):
+    """The endpoint was free when checked and taken before the router bound it."""
+    import io
+
+    from services.launcher import up as up_mod
+
+    monkeypatch.setattr(up_mod, "endpoint_free", lambda ep: True)
+    monkeypatch.setattr(up_mod, "choose_router", lambda asked, default: (asked, None))
+    err = io.StringIO()
+    rc = up_mod.up(str(SCENARIOS / "static30.yaml"), router=taken, lockstep=True,
+                   exit_on_done=True, picture="none", out=io.StringIO(), err=err)
+    text = err.getvalue()
+    assert rc == 2 and "the router could not listen" in text, text
+    assert "already in use" in text and "Traceback" not in text
+    assert "[world" not in text and "[planner" not in text          # no service started
