@@ -3,8 +3,9 @@
 #
 # inputs/outputs name topics of the registry (shared/topics.py); `goanav up` checks that
 # every input has a producer. `settings` are passed to the service as --set KEY=VALUE.
-# The launcher adds --scenario, --seed (and --lockstep for the world) to every service
-# whose settings have those fields, and --router to all.
+# The launcher adds --scenario, --seed (and --lockstep, pace for the world) to every
+# service whose settings have those fields, and --router and the run id to all. The
+# router listens here when the endpoint is free, else on a free loopback port (docs/runs.md).
 router:
   listen: tcp/127.0.0.1:7447
 processes:

@@ -249,8 +249,7 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
                             err.write("[status   ] " + line + "\n")
                         err.flush()
                     last_status = now
-                dead = [c for c in sup.exited()
-                        if c.name in ("router", "world") or c.proc.returncode not in (0, None)]
+                dead = [c for c in sup.exited() if c.name in ("router", "world")]
                 if dead and not (mon.outcome and exit_on_done):
                     clear_status()
                     err.write(f"goanav up: {dead[0].name} exited with code "
