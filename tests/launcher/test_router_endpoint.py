@@ -113,3 +113,17 @@ def test_a_router_that_cannot_listen_stops_the_launch_before_any_service(taken, 
     assert rc == 2 and "the router could not listen" in text, text
     assert "already in use" in text and "Traceback" not in text
     assert "[world" not in text and "[planner" not in text          # no service started
+
+
+def test_goanav_run_without_a_router_takes_the_live_runs_and_an_explicit_one_wins(run_dir):
+    from services.planner.shell import Settings
+    from services.run_cli import find_run_router
+    from shared.settings import load_settings
+
+    runfile.write_run_file(runfile.new_info("ee55", "tcp/127.0.0.1:40005", None, 1, "lockstep", 0))
+    s = load_settings(Settings)
+    find_run_router(s, "goanav run planner")
+    assert s.zenoh.connect == ["tcp/127.0.0.1:40005"]
+    s = load_settings(Settings, flags={"zenoh": {"connect": ["tcp/127.0.0.1:40009"]}})
+    find_run_router(s, "goanav run planner")
+    assert s.zenoh.connect == ["tcp/127.0.0.1:40009"]
