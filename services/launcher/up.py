@@ -143,8 +143,9 @@ def _router_ready(child, timeout_s: float = 30.0) -> bool:
 
 def _describe(run: str, scenario: str, seed: int | None, lockstep: bool,
               pace: float | None, router: str) -> str:
-    clock = (f"lockstep, pace {pace or 0:g} ({'as fast as the pipeline' if not pace else 'paced to the wall clock'}; reproducible)"
-             if lockstep else "realtime (timing depends on the machine)")
+    how = "paced to the wall clock" if pace else "as fast as the pipeline"
+    clock = (f"lockstep, pace {pace or 0:g} ({how}; reproducible)" if lockstep
+             else "realtime (timing depends on the machine)")
     return (f"goanav up: run {run or '(the world names it)'}: {Path(scenario).stem} seed {seed}, "
             f"{clock}; router {router}\n")
 
