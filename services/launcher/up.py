@@ -250,7 +250,11 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
                             err.write("[status   ] " + line + "\n")
                         err.flush()
                     last_status = now
-                dead = [c for c in sup.exited() if c.name in ("router", "world")]
+                # the router or the world gone, or a service that failed by itself (exit
+                # code > 0: bad settings, no Zenoh); one killed by a signal may be
+                # restarted by hand (a lockstep step waits for it)
+                dead = [c for c in sup.exited() if c.name in ("router", "world")
+                        or (c.proc.returncode or 0) > 0]
                 if dead and not (mon.outcome and exit_on_done):
                     clear_status()
                     err.write(f"goanav up: {dead[0].name} exited with code "
