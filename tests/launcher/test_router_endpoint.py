@@ -127,3 +127,16 @@ def test_goanav_run_without_a_router_takes_the_live_runs_and_an_explicit_one_win
     s = load_settings(Settings, flags={"zenoh": {"connect": ["tcp/127.0.0.1:40009"]}})
     find_run_router(s, "goanav run planner")
     assert s.zenoh.connect == ["tcp/127.0.0.1:40009"]
+
+
+@pytest.mark.parametrize("run", ["3fa2b1c0d4e5", "123456789012", "12e456789012"])
+def test_every_service_gets_the_run_id_and_the_world_the_pace(run):
+    """Run ids that YAML would read as numbers still reach the services as strings."""
+    from services.launcher.up import launch_plan
+    from shared.settings import parse_set
+
+    plan = launch_plan(str(SCENARIOS / "static30.yaml"), 4, run=run, pace=1.0, lockstep=True)
+    for name, argv in plan.processes:
+        sets = parse_set([argv[i + 1] for i, a in enumerate(argv) if a == "--set"])
+        assert sets["run"] == run, name
+        assert ("pace" in sets) == (name == "world") and sets.get("pace", 1.0) == 1.0

@@ -173,3 +173,15 @@ def test_events_of_the_stages_carry_the_run():
     node.tick(1.0)
     rec.drain()
     assert events and {e.run for e in events} == {"A"}
+
+
+def test_sensing_started_by_hand_draws_from_the_seed_the_world_announces():
+    hub = MemoryHub()
+    node = SensingNode(hub.bus(name="sensing"), SensingCore(SensorSpec(beams=8), seed=0),
+                       follow_seed=True)
+    fixed = SensingNode(hub.bus(name="s2"), SensingCore(SensorSpec(beams=8), seed=5))
+    rec = hub.bus(name="rec")
+    rec.publish(TRUTH, _truths(1, "A")[0].model_copy(update={"seed": 7}))
+    node.bus.drain()
+    fixed.bus.drain()
+    assert node.core.seed == 7 and fixed.core.seed == 5
