@@ -100,20 +100,30 @@ def test_a_hand_started_world_of_another_run_on_the_same_router_is_refused(route
 
     from services import registry
 
+    from shared.bus import ZenohBus
+    from shared.topics import ODOM
+    from shared.zconfig import build_config, client_settings
+
     stop = threading.Event()
     world = registry.load("world")
     intruder = world.Settings(scenario=str(TINY), seed=5, clock_mode="lockstep", run="intruder",
                               zenoh={"connect": [router_endpoint]})
     t = threading.Thread(target=world.main, args=(intruder,), kwargs={"stop": stop}, daemon=True)
     t.start()
+    seen: set[str] = set()
+    spy = ZenohBus(build_config(client_settings(router_endpoint)), name="spy")
+    spy.subscribe(ODOM, lambda o: seen.add(o.run), depth=10_000)
     try:
         rec = run_pipeline(router_endpoint, str(TINY), seed=3,
                            overrides={n: {"run": "mine"} for n in ("world", "sensing",
                                                                    "tracking", "planner")}
                            | {"planner": {"run": "mine", "swarm_size": 20}})
+        spy.drain()
     finally:
+        spy.close()
         stop.set()
         t.join(timeout=15)
+    assert seen == {"intruder", "mine"}              # both worlds published on this router
     out = rec.outcome
     assert out is not None and out.run == "mine"
     assert core_result({**out.data, "outcome": out.kind}, 3) == in_process(3)
