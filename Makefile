@@ -11,7 +11,7 @@ ARGS ?=
 .PHONY: certs
 
 help:
-	@echo "make up      run router + all services on $(SCENARIO) (Ctrl-C stops all)"
+	@echo "make up      run router + all services on $(SCENARIO), lockstep at PACE=$(PACE) x the wall clock (Ctrl-C stops all)"
 	@echo "make test    run the whole test suite (what CI runs)"
 	@echo "make check   the quick suite for the edit loop: all but the slow and system tests"
 	@echo "make bench   run the benchmarks (figures printed, nothing asserted)"
@@ -30,8 +30,10 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# lockstep paced to the wall clock: live-looking and reproducible (PACE=0: as fast as possible)
+PACE ?= 1
 up: $(STAMP)
-	$(VENV)/bin/goanav up --scenario $(SCENARIO) --exit-on-done $(ARGS)
+	$(VENV)/bin/goanav up --scenario $(SCENARIO) --pace $(PACE) --exit-on-done $(ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest $(ARGS)

@@ -1,6 +1,7 @@
 """``goanav status``: which services are alive, and their health.
 
-    goanav status                          # router tcp/127.0.0.1:7447, robot r1
+    goanav status                          # the newest live run's router (run file), else
+                                           # tcp/127.0.0.1:7447; robot r1
     goanav status --router tcp/127.0.0.1:7447 --robot r1 --timeout 2 --json
     goanav status --set zenoh.profile=secure --set zenoh.identity=operator
 
@@ -20,10 +21,10 @@ from shared.health import ServiceStatus, query_status
 from shared.settings import ServiceSettings, SettingsError
 from shared.zconfig import build_config
 
-from ..run_cli import add_settings_args, settings_from_args
+from ..run_cli import add_settings_args, find_run_router, settings_from_args
 
 COLUMNS = ("SERVICE", "ALIVE", "PID", "HOST", "UPTIME_S", "IN", "OUT", "STALE", "MALFORMED",
-           "REJECTED", "ERRORS", "LOOP_AGE_S", "LAST_ERROR")
+           "REJECTED", "ERRORS", "LOOP_AGE_S", "RUN", "LAST_ERROR")
 
 
 class Settings(ServiceSettings):
@@ -40,12 +41,12 @@ def _row(s: ServiceStatus) -> tuple[str, ...]:
     h = s.health
     if h is None:
         return (s.service, "yes" if s.alive else "no", "-", "-", "-", "-", "-", "-", "-", "-", "-",
-                "-", s.error)
+                "-", "-", s.error)
     loop = "-" if h.loop_age_s is None else f"{h.loop_age_s:.2f}"
     return (h.service, "yes" if s.alive else "no", str(h.pid), h.host, f"{h.uptime_s:.1f}",
             str(h.messages_in), str(h.messages_out), str(h.stale_dropped), _counts(h.malformed),
             _counts(h.rejected), str(h.handler_errors + h.tick_errors), loop,
-            (h.last_error or "")[:80])
+            str(h.extra.get("run") or "-"), (h.last_error or "")[:80])
 
 
 def format_table(rows: list[ServiceStatus], robot: str, router: str) -> str:
@@ -110,6 +111,7 @@ def _status(args: argparse.Namespace) -> int:
         return 2
     try:
         settings = settings_from_args(Settings, args)
+        find_run_router(settings, "goanav status")
         if "connect_timeout_ms" not in settings.zenoh.model_fields_set:
             # do not wait the services' 10 s for a router that is not there
             settings.zenoh.connect_timeout_ms = int(args.timeout * 1000)
@@ -126,7 +128,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(goanav/<robot>/alive/<service>) and print their health replies "
         "(goanav/<robot>/health/<service>): pid, host, uptime, messages in and out, stale "
         "drops, malformed payloads and handler rejections by reason, errors, the last "
-        "error, and the same per key expression. Exit code 1 when nothing answers.",
+        "error, and the same per key expression. Exit code 1 when nothing answers. "
+        "Without --router (or zenoh.connect) it asks the router of the newest live run "
+        "started by goanav up (its run file), else tcp/127.0.0.1:7447.",
         epilog="secure profile: --set zenoh.profile=secure --set zenoh.identity=operator")
     add_settings_args(p)
     p.add_argument("--timeout", type=float, default=2.0, metavar="S",
