@@ -20,7 +20,7 @@ help:
 	@echo "make certs   the secure profile's test CA, certificates and configs (ARGS=--force: anew)"
 	@echo "make clean   remove .venv and build files"
 	@echo "make help    this list"
-	@echo "Variables: SCENARIO=FILE  ARGS='extra flags'  RUNS=N (results)"
+	@echo "Variables: SCENARIO=FILE  PACE=X (make up)  ARGS="extra flags"  RUNS=N (results)"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)

@@ -133,7 +133,7 @@ def free_port() -> int:
 def up_command(job: Job, port: int, wall_timeout_s: float = ZENOH_WALL_TIMEOUT_S) -> list[str]:
     """The ``goanav up`` command line that runs ``job`` through the services."""
     argv = [sys.executable, "-m", "services.cli", "up", "--scenario", job.scenario_file,
-            "--seed", str(job.seed), "--lockstep", "--headless", "--exit-on-done",
+            "--seed", str(job.seed), "--lockstep", "--headless", "--exit-on-done", "--json",
             "--picture", "none", "--router", f"tcp/127.0.0.1:{port}",
             "--wall-timeout", f"{wall_timeout_s:g}", "--set", f"planner:planner={job.planner}"]
     for item in job.sets:                       # after ours: the user's --set wins

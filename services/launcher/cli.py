@@ -30,16 +30,14 @@ def _up(args: argparse.Namespace) -> int:
         except SettingsError as exc:
             print(f"goanav up: {exc}", file=sys.stderr)
             return 2
-    if not args.headless and not args.dry_run:
-        print("goanav up: no live window in this version; showing the status line and "
-              "writing a picture at the end (same as --headless)", file=sys.stderr)
     try:
         if args.dry_run:
             return _dry_run(args, extra)
         return up(args.scenario, graph_path=args.graph, router=args.router, seed=args.seed,
                   lockstep=args.lockstep, headless=True, exit_on_done=args.exit_on_done,
                   picture=args.picture, wall_timeout_s=args.wall_timeout, extra_settings=extra,
-                  hosts_path=args.hosts, host=args.host, pace=args.pace, run=args.run)
+                  hosts_path=args.hosts, host=args.host, pace=args.pace, run=args.run,
+                  json_line=args.json)
     except GraphError as exc:
         print(f"goanav up: {exc}", file=sys.stderr)
         return 2
@@ -112,8 +110,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--run", metavar="ID",
                    help="run id given to every service (default: a fresh one; with --host "
                         "give the same on every host, or none: the services bind to the world's)")
-    p.add_argument("--headless", action="store_true", help="no window (servers, tests)")
-    p.add_argument("--exit-on-done", action="store_true", help="stop when the episode ends")
+    p.add_argument("--headless", action="store_true",
+                   help="accepted for scripts and servers; goanav up never opens a window (its "
+                        "views: the status line, the picture at the end, goanav snapshot)")
+    p.add_argument("--exit-on-done", action="store_true",
+                   help="stop when the episode ends: print its summary line (outcome, time, "
+                        "path, closest approach, with units), write the full line as JSON and "
+                        "a picture to out/")
+    p.add_argument("--json", action="store_true",
+                   help="print the full episode line as one JSON object (for scripts) instead "
+                        "of the summary")
     p.add_argument("--graph", metavar="FILE", help="process graph (default deploy/graph.yaml)")
     p.add_argument("--router", metavar="ENDPOINT",
                    help=f"router endpoint to listen on and connect to; refused when taken "

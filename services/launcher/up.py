@@ -155,7 +155,7 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
        exit_on_done: bool = False, picture: str | None = None, wall_timeout_s: float | None = None,
        extra_settings: dict[str, dict[str, Any]] | None = None,
        hosts_path: str | None = None, host: str | None = None, pace: float | None = None,
-       run: str | None = None,
+       run: str | None = None, json_line: bool = False,
        stop: threading.Event | None = None, out=sys.stdout, err=sys.stderr) -> int:
     """Run the system (or, with ``host``, one host's share of the distributed profile
     ``hosts_path``) until the outcome (``exit_on_done``), a signal or ``wall_timeout_s``.
@@ -275,16 +275,30 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
         remove_run_file(run_file)
     if mon.outcome is not None:
         res = episode_result(mon.outcome, scenario, seed)
-        out.write(json.dumps(res) + "\n")
+        truth = mon.truth
+        if truth is not None:
+            res.setdefault("unit", truth.unit)
+            if res.get("seed") is None and getattr(truth, "seed", None) is not None:
+                res["seed"] = truth.seed
+        name = Path(scenario).stem
+        stem = f"out/run-{name}-seed{res['seed'] if res.get('seed') is not None else 'default'}"
+        pic = picture or f"{stem}.png"
+        from services.viewer.summary import human_line, write_detail
+
+        out.write((json.dumps(res) if json_line else human_line(res, name, res.get("seed"))) + "\n")
         out.flush()
-        pic = picture or f"out/run-{Path(scenario).stem}-seed{seed if seed is not None else 'default'}.png"
+        try:
+            detail = write_detail(Path(pic).with_suffix(".json") if pic != "none" else f"{stem}.json",
+                                  res, run=run or None)
+            err.write(f"goanav up: the full episode line: {detail}\n")
+        except OSError as exc:
+            err.write(f"goanav up: could not write the episode line: {exc}\n")
         if pic != "none":
             try:
                 from services.viewer.draw import save_picture
 
-                save_picture(pic, truth=mon.truth, obstacles=mon.obstacles, trail=mon.trail,
-                             title=f"{Path(scenario).stem}: {res['outcome']}, path "
-                                   f"{_fmt(res.get('path_length'))}, t {_fmt(res.get('arrival_time'))} s")
+                save_picture(pic, truth=truth, obstacles=mon.obstacles, trail=mon.trail,
+                             title=f"{name}, seed {res.get('seed')}: {human_line(res).split(',')[0]}")
                 err.write(f"goanav up: picture of the run: {pic}\n")
             except Exception as exc:  # the result matters more than the picture
                 err.write(f"goanav up: could not draw the picture: {exc}\n")

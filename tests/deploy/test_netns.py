@@ -53,7 +53,7 @@ def topo():
 def _up(topo, host: str, tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, Path, Path]:
     out, err = tmp_path / f"{host}.out", tmp_path / f"{host}.err"
     argv = [sys.executable, "-m", "services.cli", "up", "--hosts", str(HOSTS), "--host", host,
-            "--scenario", STATIC30, "--headless", "--exit-on-done", "--picture", "none",
+            "--scenario", STATIC30, "--headless", "--exit-on-done", "--json", "--picture", "none",
             "--wall-timeout", "75", *extra]
     with out.open("w") as fo, err.open("w") as fe:
         p = topo.popen(host, argv, cwd=ROOT, stdout=fo, stderr=fe)

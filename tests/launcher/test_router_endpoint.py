@@ -52,7 +52,7 @@ def test_a_taken_endpoint_asked_for_is_refused_and_none_asked_for_gives_a_free_p
 
 def test_up_on_a_taken_router_endpoint_gives_one_line_and_a_non_zero_exit(taken, run_dir):
     p = _goanav("up", "--scenario", str(SCENARIOS / "static30.yaml"), "--router", taken,
-                "--lockstep", "--headless", "--exit-on-done", "--picture", "none")
+                "--lockstep", "--headless", "--exit-on-done", "--json", "--picture", "none")
     assert p.returncode == 2
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "already taken" in lines[0] and taken in lines[0], p.stderr

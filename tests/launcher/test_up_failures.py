@@ -17,7 +17,7 @@ def test_a_service_that_fails_at_start_stops_the_lockstep_run(tmp_path):
     p = subprocess.run(
         [sys.executable, "-m", "services.cli", "up", "--scenario", str(SCENARIOS / "static30.yaml"),
          "--router", f"tcp/127.0.0.1:{free_port()}", "--lockstep", "--headless",
-         "--exit-on-done", "--picture", "none", "--wall-timeout", "240",
+         "--exit-on-done", "--json", "--picture", "none", "--wall-timeout", "240",
          "--set", "planner:planner=no-such-planner"],
         cwd=ROOT, capture_output=True, text=True, timeout=300,
         env={**os.environ, "GOANAV_RUN_DIR": str(tmp_path)})

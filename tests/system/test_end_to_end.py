@@ -78,7 +78,7 @@ def test_up_exit_on_done_prints_the_episode_line(tmp_path):
     router = f"tcp/127.0.0.1:{free_port()}"
     pic = tmp_path / "run.png"
     p = _goanav("up", "--scenario", str(SCENARIOS / "static30.yaml"), "--lockstep", "--headless",
-                "--exit-on-done", "--router", router, "--picture", str(pic), "--wall-timeout", "240")
+                "--exit-on-done", "--json", "--router", router, "--picture", str(pic), "--wall-timeout", "240")
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err[-3000:]
     lines = [line for line in out.splitlines() if line.strip()]

@@ -50,7 +50,7 @@ def test_two_runs_at_once_each_reach_their_own_result(tmp_path):
     seeds = (3, 3)
     procs = [subprocess.Popen(
         [sys.executable, "-m", "services.cli", "up", "--scenario", str(TINY), "--seed", str(s),
-         "--graph", str(graph), "--lockstep", "--headless", "--exit-on-done", "--picture",
+         "--graph", str(graph), "--lockstep", "--headless", "--exit-on-done", "--json", "--picture",
          "none", "--wall-timeout", "400", *[a for f in FAST for a in ("--set", f)]],
         cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         for s in seeds]
