@@ -12,7 +12,7 @@ from shared.zconfig import build_config, client_settings
 
 
 def snapshot(router: str, out: str, robot: str = "r1", timeout_s: float = 5.0,
-             run: str = "") -> int:
+             run: str = "", scenario: str = "") -> int:
     """A picture of run ``run`` (default: the first run seen) on ``router``."""
     latest: dict[str, object] = {}
     gate = RunGate(run)
@@ -31,21 +31,26 @@ def snapshot(router: str, out: str, robot: str = "r1", timeout_s: float = 5.0,
     from .draw import save_picture
 
     truth = latest["truth"]
+    seed = getattr(truth, "seed", None)
+    head = ", ".join(x for x in (scenario, f"seed {seed}" if seed is not None else "") if x)
     path = save_picture(out, truth=truth, scan=latest.get("scan"), obstacles=latest.get("obstacles"),
                         debug=latest.get("plan_debug"),
-                        title=f"t = {truth.stamp:.1f} s, step {truth.seq}")
+                        title=(f"{head}: " if head else "") + f"t = {truth.stamp:.1f} s, step {truth.seq}")
     print(path)
     return 0
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    router, run = args.router, ""
+    router, run, scenario = args.router, "", ""
     if router is None:
+        from pathlib import Path
+
         from services.launcher.runfile import discover_router
 
         router, info = discover_router("goanav snapshot", sys.stderr)
         run = info.run if info is not None else ""
-    return snapshot(router, args.out, args.robot, args.timeout, run)
+        scenario = Path(info.scenario).stem if info is not None and info.scenario else ""
+    return snapshot(router, args.out, args.robot, args.timeout, run, scenario)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
