@@ -29,3 +29,17 @@ processes:
     outputs: [cmd, plan_debug, events]
     settings:
       planner: goa
+  # Optional processes, off unless `goanav up --view` / `goanav up --record FILE` starts
+  # them (docs/view.md, docs/recording.md). Viewers and recorders write no topic.
+  - name: view
+    service: view
+    inputs: [truth, odom, scan, obstacles, plan_debug, cmd]
+    outputs: []
+    enabled: false
+    settings: {}
+  - name: record
+    service: recorder
+    inputs: []
+    outputs: []
+    enabled: false
+    settings: {}

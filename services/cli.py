@@ -19,6 +19,8 @@ _COMMAND_MODULES = [
     "services.planner.cli",    # plan-related tools
     "services.status.cli",     # status
     "services.evaluation.cli", # bench (evaluation harness)
+    "services.foxglove.cli",   # view (Foxglove live view)
+    "services.recorder.cli",   # record, play (MCAP)
 ]
 
 

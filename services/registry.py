@@ -13,6 +13,8 @@ SERVICES: dict[str, str] = {
     "sensing": "services.sensing.shell",
     "tracking": "services.tracking.shell",
     "planner": "services.planner.shell",
+    "view": "services.foxglove.shell",
+    "recorder": "services.recorder.shell",
 }
 
 

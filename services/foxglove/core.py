@@ -19,6 +19,7 @@ Channels (Foxglove topic names, not Zenoh keys):
 """
 from __future__ import annotations
 
+import json
 import math
 from typing import Any, Iterable, Union
 
@@ -306,6 +307,22 @@ class ViewCore:
             out["tracks"] = len(self.obstacles.obstacles)
             out["moving_tracks"] = sum(o.motion == "moving" for o in self.obstacles.obstacles)
         return out
+
+
+def encode(msg: Any) -> bytes:
+    """A Foxglove message (protobuf) or a plot dict (JSON) as bytes."""
+    if isinstance(msg, dict):
+        return json.dumps(msg, allow_nan=False).encode()
+    return msg.encode()
+
+
+def schema_of(msg: Any) -> tuple[str, str, str, bytes]:
+    """(message encoding, schema name, schema encoding, schema data) of a ViewCore output."""
+    if isinstance(msg, dict):
+        return "json", PLOTS_SCHEMA["title"], "jsonschema", json.dumps(PLOTS_SCHEMA).encode()
+    s = type(msg).get_schema()
+    return "protobuf", s.name, s.encoding, bytes(s.data)
+
 
 
 HANDLERS = {"truth": ViewCore.on_truth, "odom": ViewCore.on_odom, "scan": ViewCore.on_scan,

@@ -13,7 +13,6 @@ result on foxglove-sdk channels of its own :class:`foxglove.Context`, served on
 """
 from __future__ import annotations
 
-import json
 import logging
 import threading
 import time
@@ -27,7 +26,7 @@ from shared.node import install_stop_signals, open_bus, run_node
 from shared.settings import ServiceSettings
 from shared.topics import TOPICS
 
-from .core import HANDLERS, PLOTS_SCHEMA, Out, ViewCore
+from .core import HANDLERS, Out, ViewCore, encode, schema_of
 
 log = logging.getLogger("goanav.view")
 
@@ -41,21 +40,6 @@ class Settings(ServiceSettings):
     port: int = Field(8765, ge=0, le=65535, description="WebSocket port (0: any free port, logged)")
     server_name: str = Field("goanav", description="server name shown by the Foxglove app")
     depth: int = Field(8, ge=1, description="pending messages kept per topic (the view shows the newest)")
-
-
-def encode(msg: Any) -> bytes:
-    """A Foxglove message (protobuf) or a plot dict (JSON) as bytes."""
-    if isinstance(msg, dict):
-        return json.dumps(msg, allow_nan=False).encode()
-    return msg.encode()
-
-
-def schema_of(msg: Any) -> tuple[str, str, str, bytes]:
-    """(message encoding, schema name, schema encoding, schema data) of a ViewCore output."""
-    if isinstance(msg, dict):
-        return "json", PLOTS_SCHEMA["title"], "jsonschema", json.dumps(PLOTS_SCHEMA).encode()
-    s = type(msg).get_schema()
-    return "protobuf", s.name, s.encoding, bytes(s.data)
 
 
 class FoxgloveSink:

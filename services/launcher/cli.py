@@ -26,6 +26,7 @@ def _up(args: argparse.Namespace) -> int:
         except SettingsError as exc:
             print(f"goanav up: {exc}", file=sys.stderr)
             return 2
+    enable = _optional_processes(args, extra)
     if not args.headless and not args.dry_run:
         print("goanav up: no live window in this version; showing the status line and "
               "writing a picture at the end (same as --headless)", file=sys.stderr)
@@ -35,10 +36,23 @@ def _up(args: argparse.Namespace) -> int:
         return up(args.scenario, graph_path=args.graph, router=args.router, seed=args.seed,
                   lockstep=args.lockstep, headless=True, exit_on_done=args.exit_on_done,
                   picture=args.picture, wall_timeout_s=args.wall_timeout, extra_settings=extra,
-                  hosts_path=args.hosts, host=args.host)
+                  hosts_path=args.hosts, host=args.host, enable=enable)
     except GraphError as exc:
         print(f"goanav up: {exc}", file=sys.stderr)
         return 2
+
+
+def _optional_processes(args: argparse.Namespace, extra: dict[str, dict]) -> tuple[str, ...]:
+    """--view and --record FILE: the graph's optional ``view`` / ``record`` processes."""
+    import os
+
+    enable = []
+    if args.view:
+        enable.append("view")
+    if args.record:
+        enable.append("record")
+        extra.setdefault("record", {}).setdefault("out", os.path.abspath(args.record))
+    return tuple(enable)
 
 
 def _dry_run(args: argparse.Namespace, extra: dict[str, dict]) -> int:
@@ -58,7 +72,7 @@ def _dry_run(args: argparse.Namespace, extra: dict[str, dict]) -> int:
             return 2
     plan = launch_plan(args.scenario, seed, graph_path=args.graph, router=args.router,
                        lockstep=args.lockstep, extra_settings=extra, hosts_path=args.hosts,
-                       host=args.host)
+                       host=args.host, enable=_optional_processes(args, extra))
     print(f"# router endpoint: {plan.router}" + ("" if plan.router_argv else
                                                    " (the router runs on another host)"))
     for argv in ([plan.router_argv] if plan.router_argv else []) + [a for _, a in plan.processes]:
@@ -114,6 +128,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--wall-timeout", type=float, metavar="S", help="give up after S wall seconds")
     p.add_argument("--set", action="append", default=[], metavar="PROCESS:KEY=VALUE",
                    help="override one setting of one process, e.g. --set planner:swarm_size=50")
+    p.add_argument("--view", action="store_true",
+                   help="also start the Foxglove live view on ws://127.0.0.1:8765 (--set view:port=N; docs/view.md)")
+    p.add_argument("--record", metavar="FILE.mcap",
+                   help="also record every topic to FILE.mcap (docs/recording.md)")
     p.set_defaults(func=_up)
 
     r = sub.add_parser("router", help="run a Zenoh router (loopback by default)",

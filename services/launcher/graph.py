@@ -91,12 +91,14 @@ def _yaml_value(v: Any) -> str:
 def command_lines(graph: Graph, router: str, scenario: str | None, seed: int | None,
                   lockstep: bool, extra_settings: dict[str, dict[str, Any]] | None = None,
                   python: str = sys.executable,
-                  only: Collection[str] | None = None) -> list[tuple[str, list[str]]]:
+                  only: Collection[str] | None = None,
+                  enable: Collection[str] = ()) -> list[tuple[str, list[str]]]:
     """(name, argv) for every enabled process of ``graph`` (only those named in ``only``,
-    when given: one host's share of a distributed profile)."""
+    when given: one host's share of a distributed profile). ``enable``: optional processes
+    (``enabled: false`` in the graph) to start as well, e.g. view, record."""
     out = []
     for p in graph.processes:
-        if not p.enabled or (only is not None and p.name not in only):
+        if not (p.enabled or p.name in enable) or (only is not None and p.name not in only):
             continue
         fields = registry.load(p.service).Settings.model_fields
         argv = [python, "-m", "services.cli", "run", p.service, "--router", router]

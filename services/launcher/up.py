@@ -86,7 +86,8 @@ class LaunchPlan:
 def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = None,
                 router: str | None = None, lockstep: bool = False,
                 extra_settings: dict[str, dict[str, Any]] | None = None,
-                hosts_path: str | None = None, host: str | None = None) -> LaunchPlan:
+                hosts_path: str | None = None, host: str | None = None,
+                enable: tuple[str, ...] = ()) -> LaunchPlan:
     """The processes of the graph (default deploy/graph.yaml, all on this machine), or with
     ``host`` those of one host of the distributed profile ``hosts_path`` (default
     deploy/distributed/hosts.yaml). GraphError on a bad file or an unknown host."""
@@ -100,7 +101,7 @@ def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = Non
         graph = load_graph(graph_path) if graph_path else load_graph()
         router = router or graph.router.listen
         return LaunchPlan(router, _router_argv(router),
-                          command_lines(graph, router, scenario, seed, lockstep, extra))
+                          command_lines(graph, router, scenario, seed, lockstep, extra, enable=enable))
     if graph_path is not None:
         raise GraphError("--graph and --host do not go together: the hosts file names its graph")
     sel = select_host(hosts_path or DEFAULT_HOSTS, host, router)
@@ -108,7 +109,7 @@ def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = Non
         extra[name] = {"zenoh.connect_timeout_ms": sel.connect_timeout_ms, **extra.get(name, {})}
     return LaunchPlan(sel.router, _router_argv(sel.router) if sel.run_router else None,
                       command_lines(sel.graph, sel.router, scenario, seed, lockstep, extra,
-                                    only=sel.processes),
+                                    only=sel.processes, enable=enable),
                       sel.connect_timeout_ms)
 
 
@@ -121,7 +122,8 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
        exit_on_done: bool = False, picture: str | None = None, wall_timeout_s: float | None = None,
        extra_settings: dict[str, dict[str, Any]] | None = None,
        hosts_path: str | None = None, host: str | None = None,
-       stop: threading.Event | None = None, out=sys.stdout, err=sys.stderr) -> int:
+       stop: threading.Event | None = None, out=sys.stdout, err=sys.stderr,
+       enable: tuple[str, ...] = ()) -> int:
     """Run the system (or, with ``host``, one host's share of the distributed profile
     ``hosts_path``) until the outcome (``exit_on_done``), a signal or ``wall_timeout_s``."""
     from shared.scenario import ScenarioError, load_scenario
@@ -134,7 +136,8 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
     if seed is None:
         seed = sc.seed  # one run seed for every service
     plan = launch_plan(scenario, seed, graph_path=graph_path, router=router, lockstep=lockstep,
-                       extra_settings=extra_settings, hosts_path=hosts_path, host=host)
+                       extra_settings=extra_settings, hosts_path=hosts_path, host=host,
+                       enable=enable)
     router = plan.router
     monitor_kw = {} if plan.connect_timeout_ms is None else {"connect_timeout_ms": plan.connect_timeout_ms}
     stop = stop or threading.Event()

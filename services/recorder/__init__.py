@@ -1,0 +1,1 @@
+"""Recording every topic to MCAP and playing it back (the mcap library)."""
