@@ -33,7 +33,7 @@ def _play(args: argparse.Namespace) -> int:
     if not args.rate >= 0:
         print(f"goanav play: --rate {args.rate}: must be >= 0 (0: as fast as possible)", file=sys.stderr)
         return 2
-    return run(args.file, args.router, args.rate, _names(args.replace), args.graph)
+    return run(args.file, args.router, args.rate, _names(args.replace), args.graph, args.lockstep)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -60,6 +60,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", metavar="FILE.mcap", help="recording to play")
     p.add_argument("--rate", type=float, default=1.0, help="pace factor (default 1; 0: as fast as possible)")
     p.add_argument("--replace", metavar="SERVICE,...", help="processes whose outputs are left out, e.g. tracking,planner")
+    p.add_argument("--lockstep", action="store_true",
+                   help="pace by world steps: wait for the live replacements' outputs of step k before step k+1 (ignores --rate)")
     p.add_argument("--router", default=DEFAULT_ROUTER, help=f"router endpoint (default {DEFAULT_ROUTER})")
     p.add_argument("--graph", metavar="FILE", help="process graph (default deploy/graph.yaml)")
     p.set_defaults(func=_play)

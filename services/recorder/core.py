@@ -67,6 +67,16 @@ def stamp_ns(payload: bytes) -> int | None:
     return int(round(t * 1e9)) if math.isfinite(t) and t >= 0 else None
 
 
+def seq_of(payload: bytes) -> int | None:
+    """The ``seq`` (world step) of a msgpack message, or None."""
+    try:
+        obj = msgpack.unpackb(payload, raw=False)
+        seq = obj.get("seq") if isinstance(obj, dict) else None
+    except Exception:
+        return None
+    return seq if isinstance(seq, int) and not isinstance(seq, bool) else None
+
+
 def source_of(payload: bytes) -> str | None:
     """The ``source`` field of a msgpack message (events), or None."""
     try:
@@ -119,6 +129,29 @@ def play_filter(outputs: Mapping[str, Iterable[str]], replace: Iterable[str],
                       shared_topics=frozenset(replaced & kept))
 
 
+class StepGate:
+    """Lockstep play: before the first message of world step ``s`` (its clock), every
+    left-out output recorded for the steps before ``s`` must have its live counterpart
+    (a message on that key with a seq at least as new)."""
+
+    def __init__(self, recorded: Mapping[str, Iterable[int]]):
+        self.recorded = {key: sorted(set(seqs)) for key, seqs in recorded.items() if seqs}
+        self.live: dict[str, int] = {}
+
+    def on_live(self, key: str, seq: int | None) -> None:
+        if seq is not None and seq > self.live.get(key, -2):
+            self.live[key] = seq
+
+    def missing(self, step: int | None) -> dict[str, int]:
+        """key -> the newest recorded seq before ``step`` (None: any step) not yet matched live."""
+        out = {}
+        for key, seqs in self.recorded.items():
+            before = [q for q in seqs if step is None or q < step]
+            if before and self.live.get(key, -2) < before[-1]:
+                out[key] = before[-1]
+        return out
+
+
 def wall_offsets(log_times_ns: list[int], rate: float) -> list[float]:
     """Wall s after the start at which each message is due, at ``rate`` times the
     recorded pace (0 or inf: as fast as possible, every offset 0)."""
@@ -132,10 +165,12 @@ def wall_offsets(log_times_ns: list[int], rate: float) -> list[float]:
 
 @dataclass
 class Counts:
-    """Messages per key: recorded/played, left out, unreadable."""
+    """Messages per key: recorded or played, and left out; lockstep steps whose live
+    outputs did not come in time."""
 
     by_key: dict[str, int] = field(default_factory=dict)
     left_out: dict[str, int] = field(default_factory=dict)
+    timeouts: int = 0
 
     def add(self, key: str, into: str = "by_key") -> None:
         d = getattr(self, into)
@@ -143,4 +178,4 @@ class Counts:
 
     def as_dict(self) -> dict[str, Any]:
         return {"messages": dict(sorted(self.by_key.items())), "left_out": dict(sorted(self.left_out.items())),
-                "total": sum(self.by_key.values())}
+                "total": sum(self.by_key.values()), "step_timeouts": self.timeouts}

@@ -3,6 +3,7 @@
     goanav play run.mcap                          # at the recorded pace
     goanav play run.mcap --rate 2                 # twice as fast (0: as fast as possible)
     goanav play run.mcap --replace planner        # leave out what the live planner makes
+    goanav play run.mcap --replace planner --lockstep   # step by step with the live planner
 
 Messages go out in log-time order, each at ``(log_time - first) / rate`` wall s after the
 start, with the payload bytes exactly as recorded, on the recorded topic and robot
@@ -10,6 +11,11 @@ start, with the payload bytes exactly as recorded, on the recorded topic and rob
 their output topics are left out, except that a topic another process also writes
 (events) keeps the messages whose ``source`` is not a replaced service. The Foxglove
 channels of a recording are not played (run ``goanav view`` beside it to watch).
+
+``--lockstep`` paces by world steps instead of the wall clock: before the clock of step
+k+1 it waits until the live replacement has published its outputs of step k (the
+left-out topics' seq), so the live service sees its inputs as in a lockstep run, however
+fast or slow it is.
 """
 from __future__ import annotations
 
@@ -60,31 +66,68 @@ def graph_filter(replace: Iterable[str], graph_path: str | None = None) -> core.
                             {p.name: p.service for p in procs})
 
 
+def step_gate(bus: Bus, path: str, keep: core.PlayFilter) -> core.StepGate:
+    """The StepGate of ``path`` for the topics ``keep`` leaves out whole; subscribes to
+    them on ``bus`` to see the live service's outputs."""
+    recorded: dict[str, list[int]] = {}
+    robots: dict[str, tuple[str, str]] = {}
+    for name, robot, key, _t, payload in read_channels(path):
+        if name in keep.drop_topics:
+            seq = core.seq_of(payload)
+            if seq is not None and seq >= 0:
+                recorded.setdefault(key, []).append(seq)
+                robots[key] = (name, robot)
+    gate = core.StepGate(recorded)
+    for key, (name, robot) in robots.items():
+        bus.subscribe(TOPICS[name], lambda b, key=key: gate.on_live(key, core.seq_of(b)),
+                      robot=robot, raw=True, depth=100_000)
+    return gate
+
+
 def play(bus: Bus, path: str, rate: float = 1.0, keep: core.PlayFilter | None = None,
-         stop: threading.Event | None = None, clock=time.monotonic, sleep=time.sleep) -> core.Counts:
-    """Publish the recording on ``bus``; returns what was played and left out."""
+         stop: threading.Event | None = None, lockstep: bool = False, step_timeout_s: float = 10.0,
+         clock=time.monotonic, sleep=time.sleep) -> core.Counts:
+    """Publish the recording on ``bus``; returns what was played and left out (and, in
+    lockstep, the steps whose live outputs did not come in time: ``timeouts``).
+
+    ``lockstep``: no wall pacing; before each world step's clock, wait (spinning ``bus``,
+    at most ``step_timeout_s``) until the live replacements have made the left-out outputs
+    of the steps before it, so their inputs arrive in the same order as in the recording."""
     keep = keep or core.PlayFilter()
     stop = stop or threading.Event()
     counts = core.Counts()
+    gate = step_gate(bus, path, keep) if lockstep else None
     start, t0 = clock(), None
+
+    def wait_for(step: int | None) -> None:
+        end = clock() + step_timeout_s
+        bus.spin(until=lambda: stop.is_set() or not gate.missing(step) or clock() > end)
+        if gate.missing(step):
+            counts.timeouts += 1
+
     for name, robot, key, log_time, payload in read_channels(path):
         if stop.is_set():
             break
         if not keep.keeps(name, payload):
             counts.add(key, "left_out")
             continue
-        if t0 is None:
-            t0 = log_time
-        due = start + core.wall_offsets([t0, log_time], rate)[1]
-        while not stop.is_set() and (left := due - clock()) > 0:
-            sleep(min(left, 0.1))
+        if gate is not None:
+            if name == "clock":
+                wait_for(core.seq_of(payload))
+        else:
+            t0 = log_time if t0 is None else t0
+            due = start + core.wall_offsets([t0, log_time], rate)[1]
+            while not stop.is_set() and (left := due - clock()) > 0:
+                sleep(min(left, 0.1))
         bus.publisher(TOPICS[name], robot).put_bytes(payload)
         counts.add(key)
+    if gate is not None and not stop.is_set():
+        wait_for(None)
     return counts
 
 
 def run(path: str, router: str, rate: float, replace: list[str], graph: str | None = None,
-        out: TextIO = sys.stdout, err: TextIO = sys.stderr) -> int:
+        lockstep: bool = False, out: TextIO = sys.stdout, err: TextIO = sys.stderr) -> int:
     """The command: exit 0 after playing, 2 on a bad file or --replace, 1 without a router."""
     from shared.bus import ZenohBus
     from shared.node import install_stop_signals
@@ -105,7 +148,7 @@ def run(path: str, router: str, rate: float, replace: list[str], graph: str | No
         return 1
     with bus:
         try:
-            counts = play(bus, path, rate, keep, stop)
+            counts = play(bus, path, rate, keep, stop, lockstep=lockstep)
         except ValueError as exc:
             err.write(f"goanav play: {exc}\n")
             return 2
