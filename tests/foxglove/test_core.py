@@ -158,3 +158,14 @@ def test_every_output_encodes_with_its_schema():
         enc, sname, senc, data = core.schema_of(msg)
         assert core.encode(msg) and data
         assert (enc, senc) in (("protobuf", "protobuf"), ("json", "jsonschema"))
+
+
+def test_the_layout_file_is_current_and_shows_every_channel():
+    from services.foxglove.layout import DEFAULT, PLOTS, layout_json
+
+    assert DEFAULT.read_text() == layout_json(), "regenerate: python -m services.foxglove.layout --write"
+    text = layout_json()
+    for ch in (core.CH_WORLD, core.CH_ROBOT, core.CH_TRACKS, core.CH_PLAN, core.CH_SCAN):
+        assert f'"{ch}"' in text
+    for field, _ in PLOTS:
+        assert field in core.PLOTS_SCHEMA["properties"] and f"{core.CH_PLOTS}.{field}" in text
