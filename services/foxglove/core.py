@@ -171,7 +171,11 @@ def clearance(truth: m.WorldTruth) -> float | None:
 class ViewCore:
     """Latest state of the run and its conversion to Foxglove messages."""
 
-    def __init__(self) -> None:
+    def __init__(self, full_every: int = 10) -> None:
+        # truths between two full /world updates, odometries between two /robot paths
+        self.full_every = max(1, int(full_every))
+        self._since_full = 0
+        self._odoms = 0
         self.truth: m.WorldTruth | None = None
         self.odom: m.Odometry | None = None
         self.cmd: m.VelocityCommand | None = None
@@ -180,15 +184,26 @@ class ViewCore:
 
     # -- per message ------------------------------------------------------------
     def on_truth(self, msg: m.WorldTruth) -> list[Out]:
-        self.truth = msg
+        """The arena, obstacles and target. Every ``full_every``-th truth (and whenever the
+        arena or the set of obstacles changes) is a full update, so that a client joining
+        late or a reader seeking in a recording sees everything; in between only what
+        moved is sent (entities keep their ids)."""
+        prev, self.truth = self.truth, msg
+        full = (prev is None or self._since_full + 1 >= self.full_every or prev.bounds != msg.bounds
+                or prev.unit != msg.unit or [o.id for o in prev.obstacles] != [o.id for o in msg.obstacles])
+        self._since_full = 0 if full else self._since_full + 1
         k = metres_per(msg.unit)
         b = msg.bounds
-        arena = entity("arena", msg.stamp, lines=[line(
-            [(b.xmin * k, b.ymin * k), (b.xmax * k, b.ymin * k), (b.xmax * k, b.ymax * k),
-             (b.xmin * k, b.ymax * k)], ARENA, loop=True, thickness=2 * THIN_M)])
-        ents = [arena]
+        ents = []
+        if full:
+            ents.append(entity("arena", msg.stamp, lines=[line(
+                [(b.xmin * k, b.ymin * k), (b.xmax * k, b.ymin * k), (b.xmax * k, b.ymax * k),
+                 (b.xmin * k, b.ymax * k)], ARENA, loop=True, thickness=2 * THIN_M)]))
         height = msg.robot.radius * k
+        before = {} if full else {o.id: o for o in prev.obstacles}
         for o in msg.obstacles:
+            if before.get(o.id) == o:
+                continue
             c = TRUTH_MOVING if o.moving else TRUTH_STATIC
             if o.shape == "circle":
                 prim = {"cylinders": [disc(o.x * k, o.y * k, o.radius * k, c, height)]}
@@ -196,11 +211,12 @@ class ViewCore:
                 prim = {"cubes": [box(o.x * k, o.y * k, o.width * k, o.height * k, o.theta, c, height)]}
             ents.append(entity(f"obstacle/{o.id}", msg.stamp, **prim))
         g = msg.target
-        ents.append(entity("target", msg.stamp,
-                           spheres=[sphere(g.x * k, g.y * k, height, TARGET, height / 2)],
-                           lines=[line(ellipse(g.x * k, g.y * k, [(g.tolerance * k) ** 2, 0, 0, (g.tolerance * k) ** 2], 1.0),
-                                       TARGET, loop=True)]))
-        return [(CH_WORLD, scene(msg.stamp, ents, replace=True))]
+        if full or prev.target != g:
+            tol = (g.tolerance * k) ** 2
+            ents.append(entity("target", msg.stamp,
+                               spheres=[sphere(g.x * k, g.y * k, height, TARGET, height / 2)],
+                               lines=[line(ellipse(g.x * k, g.y * k, [tol, 0, 0, tol], 1.0), TARGET, loop=True)]))
+        return [(CH_WORLD, scene(msg.stamp, ents, replace=full))]
 
     def on_odom(self, msg: m.Odometry) -> list[Out]:
         self.odom = msg
@@ -214,11 +230,14 @@ class ViewCore:
         robot = entity("robot", msg.stamp, cylinders=[disc(x, y, r, ROBOT, r / 2)],
                        arrows=[arrow(x, y, r * math.cos(heading) * 1.5, r * math.sin(heading) * 1.5,
                                      (1, 1, 1, 1), r / 4)])
-        path = entity("path", msg.stamp, lines=[line(self.path + [(x, y)], PATH)])
+        ents = [robot]
+        self._odoms += 1
+        if self._odoms % self.full_every == 1 or self.full_every == 1:   # the path: now and then
+            ents.append(entity("path", msg.stamp, lines=[line(self.path + [(x, y)], PATH)]))
         tf = fm.FrameTransform(timestamp=timestamp(msg.stamp), parent_frame_id=WORLD_FRAME,
                                child_frame_id=ROBOT_FRAME, translation=fm.Vector3(x=x, y=y, z=0.0),
                                rotation=yaw(msg.theta))
-        return [(CH_ROBOT, scene(msg.stamp, [robot, path])),
+        return [(CH_ROBOT, scene(msg.stamp, ents)),
                 (CH_TF, fm.FrameTransforms(transforms=[tf])),
                 (CH_PLOTS, self.plots(msg))]
 

@@ -27,7 +27,7 @@ def _up(args: argparse.Namespace) -> int:
             print(f"goanav up: {exc}", file=sys.stderr)
             return 2
     enable = _optional_processes(args, extra)
-    if not args.headless and not args.dry_run:
+    if not args.headless and not args.dry_run and not args.view:
         print("goanav up: no live window in this version; showing the status line and "
               "writing a picture at the end (same as --headless)", file=sys.stderr)
     try:

@@ -169,3 +169,18 @@ def test_the_layout_file_is_current_and_shows_every_channel():
         assert f'"{ch}"' in text
     for field, _ in PLOTS:
         assert field in core.PLOTS_SCHEMA["properties"] and f"{core.CH_PLOTS}.{field}" in text
+
+
+def test_world_updates_send_what_moved_and_everything_now_and_then():
+    view = core.ViewCore(full_every=3)
+    t0 = _truth("m", 1.0)
+    moved = t0.model_copy(update={"stamp": 1.6, "obstacles": [
+        t0.obstacles[0], t0.obstacles[1].model_copy(update={"x": 1.01})]})
+    ids = []
+    for t in (t0, moved, moved, moved):
+        (_, up), = conv(view.on_truth(t))
+        ids.append(([e.id for e in up.entities], bool(up.deletions)))
+    assert ids[0] == (["arena", "obstacle/0", "obstacle/1", "target"], True)
+    assert ids[1] == (["obstacle/1"], False)        # only the rectangle moved
+    assert ids[2] == ([], False)                    # nothing moved
+    assert ids[3] == (ids[0][0], True)              # the third after a full one is full again

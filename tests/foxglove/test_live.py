@@ -106,9 +106,21 @@ def test_scene_scan_and_tracks_arrive_and_decode_to_the_run_values():
             moving_seen += bool(e.arrows)
     assert moving_seen > 0, "mixed20-15 has moving obstacles: some tracks should be moving"
 
+    full = 0
     for up in got[core.CH_WORLD]:
+        if not up.entities:
+            continue                                  # nothing moved since the last update
         truth = next(x for (t, _), x in sent.items() if t == "truth" and abs(x.stamp - _stamp(up.entities[0].timestamp)) < 1e-6)
-        assert len([e for e in up.entities if e.id.startswith("obstacle/")]) == len(truth.obstacles)
+        shown = {e.id: e for e in up.entities if e.id.startswith("obstacle/")}
+        if up.deletions:                              # a full update: every obstacle
+            full += 1
+            assert len(shown) == len(truth.obstacles)
+        for o in truth.obstacles:
+            if f"obstacle/{o.id}" in shown:
+                e = shown[f"obstacle/{o.id}"]
+                prim = e.cubes[0] if e.cubes else e.cylinders[0]
+                assert (prim.pose.position.x, prim.pose.position.y) == pytest.approx((o.x * 0.01, o.y * 0.01))
+    assert full >= 1
 
     for p in got[core.CH_PLOTS]:
         odom = sent[("odom", p["seq"])]
