@@ -64,7 +64,8 @@ SWARM = (0.6, 0.2, 0.8, 0.7)
 INFEASIBLE = (0.6, 0.6, 0.6, 0.4)
 CHOSEN = (0.9, 0.1, 0.6, 1.0)
 
-THIN_M = 0.02           # line thickness, m
+LINE_RADII = 0.1        # line thickness, robot radii
+DEFAULT_RADIUS_M = 0.2  # robot radius assumed before any odometry or truth, m (display only)
 SIGMAS = 2.0            # covariance ellipses at 2 sigma
 ELLIPSE_POINTS = 24
 PATH_STEP_RADII = 0.25  # a path point is kept when the robot moved this many radii since the last
@@ -90,8 +91,8 @@ def pose(x: float, y: float, theta: float = 0.0, z: float = 0.0) -> fm.Pose:
     return fm.Pose(position=fm.Vector3(x=x, y=y, z=z), orientation=yaw(theta))
 
 
-def line(points: Iterable[tuple[float, float]], c, loop: bool = False, z: float = 0.0,
-         thickness: float = THIN_M) -> fm.LinePrimitive:
+def line(points: Iterable[tuple[float, float]], c, thickness: float, loop: bool = False,
+         z: float = 0.0) -> fm.LinePrimitive:
     kind = fm.LinePrimitiveLineType.LineLoop if loop else fm.LinePrimitiveLineType.LineStrip
     return fm.LinePrimitive(type=kind, pose=pose(0.0, 0.0), thickness=thickness,
                             points=[fm.Point3(x=x, y=y, z=z) for x, y in points], color=colour(c))
@@ -182,6 +183,20 @@ class ViewCore:
         self.obstacles: m.ObstacleList | None = None
         self.path: list[tuple[float, float]] = []   # m
 
+    @property
+    def radius_m(self) -> float:
+        """The robot's radius in metres (odometry, else truth): the scale of the drawing."""
+        if self.odom is not None:
+            return self.odom.radius * metres_per(self.odom.unit)
+        if self.truth is not None:
+            return self.truth.robot.radius * metres_per(self.truth.unit)
+        return DEFAULT_RADIUS_M
+
+    @property
+    def thin(self) -> float:
+        """Line thickness, m."""
+        return LINE_RADII * self.radius_m
+
     # -- per message ------------------------------------------------------------
     def on_truth(self, msg: m.WorldTruth) -> list[Out]:
         """The arena, obstacles and target. Every ``full_every``-th truth (and whenever the
@@ -198,7 +213,7 @@ class ViewCore:
         if full:
             ents.append(entity("arena", msg.stamp, lines=[line(
                 [(b.xmin * k, b.ymin * k), (b.xmax * k, b.ymin * k), (b.xmax * k, b.ymax * k),
-                 (b.xmin * k, b.ymax * k)], ARENA, loop=True, thickness=2 * THIN_M)]))
+                 (b.xmin * k, b.ymax * k)], ARENA, 2 * self.thin, loop=True)]))
         height = msg.robot.radius * k
         before = {} if full else {o.id: o for o in prev.obstacles}
         for o in msg.obstacles:
@@ -215,7 +230,7 @@ class ViewCore:
             tol = (g.tolerance * k) ** 2
             ents.append(entity("target", msg.stamp,
                                spheres=[sphere(g.x * k, g.y * k, height, TARGET, height / 2)],
-                               lines=[line(ellipse(g.x * k, g.y * k, [tol, 0, 0, tol], 1.0), TARGET, loop=True)]))
+                               lines=[line(ellipse(g.x * k, g.y * k, [tol, 0, 0, tol], 1.0), TARGET, self.thin, loop=True)]))
         return [(CH_WORLD, scene(msg.stamp, ents, replace=full))]
 
     def on_odom(self, msg: m.Odometry) -> list[Out]:
@@ -233,7 +248,7 @@ class ViewCore:
         ents = [robot]
         self._odoms += 1
         if self._odoms % self.full_every == 1 or self.full_every == 1:   # the path: now and then
-            ents.append(entity("path", msg.stamp, lines=[line(self.path + [(x, y)], PATH)]))
+            ents.append(entity("path", msg.stamp, lines=[line(self.path + [(x, y)], PATH, self.thin)]))
         tf = fm.FrameTransform(timestamp=timestamp(msg.stamp), parent_frame_id=WORLD_FRAME,
                                child_frame_id=ROBOT_FRAME, translation=fm.Vector3(x=x, y=y, z=0.0),
                                rotation=yaw(msg.theta))
@@ -269,7 +284,7 @@ class ViewCore:
     def on_obstacles(self, msg: m.ObstacleList) -> list[Out]:
         self.obstacles = msg
         k = metres_per(msg.unit)
-        height = (self.odom.radius * metres_per(self.odom.unit) if self.odom else 0.2) * 0.8
+        height, thin = self.radius_m * 0.8, self.thin
         ents = []
         for o in msg.obstacles:
             c = TRACK_MOVING if o.motion == "moving" else TRACK_STATIC
@@ -278,13 +293,13 @@ class ViewCore:
             if o.shape == "box" and o.length > 0 and o.width > 0:
                 prim["cubes"] = [box(x, y, o.length * k, o.width * k, o.theta, c, height)]
             else:
-                prim["cylinders"] = [disc(x, y, max(o.radius * k, THIN_M), c, height)]
-            prim["lines"] = [line(ellipse(x, y, [v * k * k for v in o.pos_cov]), c, loop=True, z=height)]
+                prim["cylinders"] = [disc(x, y, max(o.radius * k, thin), c, height)]
+            prim["lines"] = [line(ellipse(x, y, [v * k * k for v in o.pos_cov]), c, thin, loop=True, z=height)]
             if o.motion == "moving" and (o.vx or o.vy):
-                prim["arrows"] = [arrow(x, y, o.vx * k, o.vy * k, c, max(height / 4, THIN_M))]
+                prim["arrows"] = [arrow(x, y, o.vx * k, o.vy * k, c, max(height / 4, thin))]
             ents.append(entity(f"track/{o.id}", msg.stamp, **prim))
         if msg.static_points:
-            d = max(msg.static_sigma * k * 2, THIN_M)
+            d = max(msg.static_sigma * k * 2, thin)
             ents.append(entity("static_points", msg.stamp, spheres=[
                 sphere(p[0] * k, p[1] * k, d, TRACK_STATIC) for p in msg.static_points if len(p) >= 2]))
         return [(CH_TRACKS, scene(msg.stamp, ents, replace=True))]
@@ -292,7 +307,7 @@ class ViewCore:
     def on_plan_debug(self, msg: m.PlanDebug) -> list[Out]:
         """The swarm and the chosen point; PlanDebug has no unit: the odometry's is used."""
         k = metres_per(self.odom.unit) if self.odom is not None else 1.0
-        r = self.odom.radius * k if self.odom is not None else 0.2
+        r = self.radius_m
         spheres = []
         for i, p in enumerate(msg.swarm):
             if len(p) < 2:
