@@ -140,22 +140,29 @@ def test_record_a_lockstep_run_and_replay_it_into_a_live_planner(router_endpoint
     assert len(original) >= 30
 
     # play with the planner replaced by a live one (same seed): the same commands
-    pstop = threading.Event()
-    with ZenohBus(build_config(client_settings(router_endpoint)), name="test2") as bus:
+    commands, counts = _replay(router_endpoint, scenario, out, ["planner"], over)
+    assert commands == original
+    assert counts.timeouts == 0
+    assert counts.left_out.get("goanav/r1/cmd") == per_key["goanav/r1/cmd"]
+    assert "goanav/r1/cmd" not in counts.by_key and "goanav/r1/plan_debug" not in counts.by_key
+    assert counts.by_key["goanav/r1/odom"] == per_key["goanav/r1/odom"]
+
+
+def _replay(router: str, scenario: str, path, replaced: list[str], over):
+    """Live ``replaced`` services fed by ``goanav play --replace ... --lockstep``: (the
+    commands made, the player's counts)."""
+    stop = threading.Event()
+    with ZenohBus(build_config(client_settings(router)), name="player") as bus:
         live: list[bytes] = []
         bus.subscribe(CMD, live.append, depth=100_000, raw=True)
-        planner = _start("planner", settings_for("planner", router_endpoint, scenario, SEED, over), pstop)
+        threads = [_start(n, settings_for(n, router, scenario, SEED, over), stop) for n in replaced]
         try:
-            assert _wait(lambda: any(s.alive and s.service == "planner"
-                                     for s in query_status(bus.session, "r1", 1.0)), 20)
-            keep = graph_filter(["planner"])
-            counts = play(bus, str(out), keep=keep, lockstep=True)
-            assert counts.timeouts == 0
-            assert counts.left_out.get("goanav/r1/cmd") == per_key["goanav/r1/cmd"]
-            assert "goanav/r1/cmd" not in counts.by_key
-            assert counts.by_key["goanav/r1/odom"] == per_key["goanav/r1/odom"]
+            assert _wait(lambda: set(replaced) <= {s.service for s in query_status(bus.session, "r1", 1.0)
+                                                  if s.alive}, 20)
+            counts = play(bus, str(path), keep=graph_filter(replaced), lockstep=True)
             bus.spin(duration=0.3)
         finally:
-            pstop.set()
-            planner.join(15)
-    assert _commands(live) == original
+            stop.set()
+            for t in threads:
+                t.join(15)
+    return _commands(live), counts
