@@ -351,12 +351,19 @@ def encode(msg: Any) -> bytes:
 
 
 def schema_of(msg: Any) -> tuple[str, str, str, bytes]:
-    """(message encoding, schema name, schema encoding, schema data) of a ViewCore output."""
-    if isinstance(msg, dict):
+    """(message encoding, schema name, schema encoding, schema data) of a ViewCore output
+    (or of its type)."""
+    kind = msg if isinstance(msg, type) else type(msg)
+    if kind is dict:
         return "json", PLOTS_SCHEMA["title"], "jsonschema", json.dumps(PLOTS_SCHEMA).encode()
-    s = type(msg).get_schema()
+    s = kind.get_schema()
     return "protobuf", s.name, s.encoding, bytes(s.data)
 
+
+CHANNEL_TYPES: dict[str, type] = {
+    CH_WORLD: fm.SceneUpdate, CH_ROBOT: fm.SceneUpdate, CH_TRACKS: fm.SceneUpdate,
+    CH_PLAN: fm.SceneUpdate, CH_SCAN: fm.LaserScan, CH_TF: fm.FrameTransforms, CH_PLOTS: dict}
+"""What each channel carries (a client sees every channel advertised from the start)."""
 
 
 HANDLERS = {"truth": ViewCore.on_truth, "odom": ViewCore.on_odom, "scan": ViewCore.on_scan,

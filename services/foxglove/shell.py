@@ -26,7 +26,7 @@ from shared.node import install_stop_signals, open_bus, run_node
 from shared.settings import ServiceSettings
 from shared.topics import TOPICS
 
-from .core import HANDLERS, Out, ViewCore, encode, schema_of
+from .core import CHANNEL_TYPES, HANDLERS, Out, ViewCore, encode, schema_of
 
 log = logging.getLogger("goanav.view")
 
@@ -43,7 +43,8 @@ class Settings(ServiceSettings):
 
 
 class FoxgloveSink:
-    """foxglove-sdk channels of one Context, made on first use from the message's schema."""
+    """foxglove-sdk channels of one Context: every channel of the view from the start
+    (so a client sees them advertised before any data), others made on first use."""
 
     def __init__(self, context: Any):
         import foxglove
@@ -52,16 +53,21 @@ class FoxgloveSink:
         self.context = context
         self.channels: dict[str, Any] = {}
         self.logged: dict[str, int] = {}
+        for name, kind in CHANNEL_TYPES.items():
+            self._channel(name, kind)
+
+    def _channel(self, name: str, msg: Any) -> Any:
+        ch = self.channels.get(name)
+        if ch is None:
+            enc, sname, senc, data = schema_of(msg)
+            ch = self._fg.Channel(name, message_encoding=enc, context=self.context,
+                                  schema=self._fg.Schema(name=sname, encoding=senc, data=data))
+            self.channels[name] = ch
+        return ch
 
     def write(self, outputs: list[Out], log_time_ns: int | None = None) -> None:
         for name, msg in outputs:
-            ch = self.channels.get(name)
-            if ch is None:
-                enc, sname, senc, data = schema_of(msg)
-                ch = self._fg.Channel(name, message_encoding=enc, context=self.context,
-                                      schema=self._fg.Schema(name=sname, encoding=senc, data=data))
-                self.channels[name] = ch
-            ch.log(encode(msg), log_time=log_time_ns)
+            self._channel(name, msg).log(encode(msg), log_time=log_time_ns)
             self.logged[name] = self.logged.get(name, 0) + 1
 
 

@@ -138,3 +138,52 @@ def test_a_port_in_use_is_one_clear_line_and_exit_1(capsys):
     assert rc == 1
     out = capsys.readouterr().out.strip().splitlines()
     assert len(out) == 1 and f"127.0.0.1:{port}" in out[0]
+
+
+@pytest.mark.slow
+@pytest.mark.zenoh
+def test_the_view_service_during_a_lockstep_run_over_zenoh(router_endpoint, tmp_path):
+    """`goanav view`'s main() beside the four services (3 s of mixed20-15): a client sees the run."""
+    import yaml
+
+    from shared.bus import ZenohBus
+    from shared.zconfig import build_config, client_settings
+    from tests.system.pipeline import run_pipeline
+
+    info: dict = {}
+    started, stop = threading.Event(), threading.Event()
+    view = threading.Thread(target=main, daemon=True, kwargs=dict(
+        settings=Settings(port=0, zenoh=client_settings(router_endpoint).model_dump()),
+        stop=stop, started=started, info=info))
+    view.start()
+    assert started.wait(30)
+    got: dict = {}
+    subscribed = threading.Event()
+
+    def client():
+        got.update(asyncio.run(collect(f"ws://127.0.0.1:{info['port']}", {core.CH_SCAN, core.CH_TRACKS, core.CH_PLOTS},
+                                       want=10, timeout_s=90, on_subscribed=subscribed.set))[1])
+
+    scans: list = []
+    with ZenohBus(build_config(client_settings(router_endpoint)), name="scans") as bus:
+        bus.subscribe(SCAN, scans.append, depth=100_000)
+        watcher = threading.Thread(target=client, daemon=True)
+        watcher.start()
+        sc = yaml.safe_load((SCENARIOS / "mixed20-15.yaml").read_text())
+        (tmp_path / "short.yaml").write_text(yaml.safe_dump({**sc, "time_limit": 3.0}))
+        rec = run_pipeline(router_endpoint, str(tmp_path / "short.yaml"), seed=1)
+        watcher.join(90)
+        bus.spin(duration=0.3)
+    stop.set()
+    view.join(15)
+    assert rec.outcome is not None and not view.is_alive()
+    assert all(len(got.get(c, [])) >= 10 for c in (core.CH_SCAN, core.CH_TRACKS, core.CH_PLOTS)), \
+        {c: len(v) for c, v in got.items()}
+    by_stamp = {round(s.stamp, 6): s for s in scans}
+    for fs in got[core.CH_SCAN]:
+        scan = by_stamp[round(_stamp(fs.timestamp), 6)]
+        valid = [r * 0.01 for r in scan.ranges if math.isfinite(r) and scan.range_min <= r <= scan.range_max]
+        assert [r for r in fs.ranges if not math.isnan(r)] == pytest.approx(valid)
+    odom = {o.seq: o for o in rec.odom}
+    for p in got[core.CH_PLOTS]:
+        assert p["speed"] == pytest.approx(math.hypot(odom[p["seq"]].vx, odom[p["seq"]].vy) * 0.01)
