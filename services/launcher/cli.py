@@ -26,7 +26,11 @@ def _up(args: argparse.Namespace) -> int:
         except SettingsError as exc:
             print(f"goanav up: {exc}", file=sys.stderr)
             return 2
-    enable = _optional_processes(args, extra)
+    try:
+        enable = _optional_processes(args, extra)
+    except GraphError as exc:
+        print(f"goanav up: {exc}", file=sys.stderr)
+        return 2
     if not args.headless and not args.dry_run and not args.view:
         print("goanav up: no live window in this version; showing the status line and "
               "writing a picture at the end (same as --headless)", file=sys.stderr)
@@ -50,8 +54,11 @@ def _optional_processes(args: argparse.Namespace, extra: dict[str, dict]) -> tup
     if args.view:
         enable.append("view")
     if args.record:
+        path = os.path.abspath(args.record)
+        if os.path.exists(path) and not args.dry_run and not extra.get("record", {}).get("overwrite"):
+            raise GraphError(f"--record {args.record}: the file exists (--set record:overwrite=true to replace it)")
         enable.append("record")
-        extra.setdefault("record", {}).setdefault("out", os.path.abspath(args.record))
+        extra.setdefault("record", {}).setdefault("out", path)
     return tuple(enable)
 
 

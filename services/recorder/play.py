@@ -127,8 +127,9 @@ def play(bus: Bus, path: str, rate: float = 1.0, keep: core.PlayFilter | None = 
 
 
 def run(path: str, router: str, rate: float, replace: list[str], graph: str | None = None,
-        lockstep: bool = False, out: TextIO = sys.stdout, err: TextIO = sys.stderr) -> int:
+        lockstep: bool = False, out: TextIO | None = None, err: TextIO | None = None) -> int:
     """The command: exit 0 after playing, 2 on a bad file or --replace, 1 without a router."""
+    out, err = out or sys.stdout, err or sys.stderr
     from shared.bus import ZenohBus
     from shared.node import install_stop_signals
     from shared.zconfig import build_config, client_settings

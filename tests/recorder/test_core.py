@@ -14,7 +14,7 @@ from services.recorder.play import graph_filter, play
 from services.recorder.shell import McapOut, RecorderNode
 from shared import codec, messages as m
 from shared.bus import MemoryHub
-from shared.topics import CMD, EVENTS, ODOM, SCAN, TOPICS
+from shared.topics import CMD, EVENTS, ODOM, TOPICS
 
 GRAPH = {"world": ["clock", "truth", "odom", "target", "events"], "sensing": ["scan"],
          "tracking": ["obstacles", "rings"], "planner": ["cmd", "plan_debug", "events"]}

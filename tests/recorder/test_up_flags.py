@@ -39,7 +39,11 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(["play", str(ROOT / "README.md"), "--replace", "mapper"]) == 2
     assert main(["record", "--out", str(tmp_path / "x.mcap"), "--topics", "lidar"]) == 2
     assert main(["record", "--out", str(tmp_path / "no" / "x.mcap")]) == 2
+    (tmp_path / "old.mcap").write_bytes(b"")
+    assert main(["up", "--scenario", str(SCENARIOS / "static30.yaml"), "--record", str(tmp_path / "old.mcap")]) == 2
     err = capsys.readouterr()
     lines = [ln for ln in (err.err + err.out).splitlines() if ln.strip()]
-    assert len(lines) == 5 and all("Traceback" not in ln for ln in lines)
-    assert "missing.mcap" in lines[0] and "mapper" in lines[2] and "lidar" in lines[3]
+    assert len(lines) == 6 and all("Traceback" not in ln for ln in lines)
+    assert any("old.mcap" in ln and "exists" in ln for ln in lines)
+    for word in ("missing.mcap", "mapper", "lidar", "does not exist"):
+        assert any(word in ln for ln in lines), word
