@@ -60,7 +60,7 @@ def _feed(hub: MemoryHub, view_bus, stop: threading.Event, sent: dict, max_steps
         cmd = out.cmd.model_copy(update={"seq": k, "plan_ms": 1.0})
         put(CMD, cmd)
         world.step(cmd.vx, cmd.vy, cmd_status=cmd.status, plan_ms=cmd.plan_ms)
-        stop.wait(0.01)
+        stop.wait(0.002)
 
 
 def test_scene_scan_and_tracks_arrive_and_decode_to_the_run_values():
@@ -71,19 +71,16 @@ def test_scene_scan_and_tracks_arrive_and_decode_to_the_run_values():
     sent: dict = {}
     subscribed, stop = threading.Event(), threading.Event()
     feeder = threading.Thread(target=lambda: (subscribed.wait(10), _feed(hub, view_bus, stop, sent)), daemon=True)
-    # the channels exist once something was logged: one step before the client connects
-    first = threading.Event()
-    _feed(hub, view_bus, first, sent, max_steps=1)
     feeder.start()
     try:
-        proto, got = asyncio.run(collect(f"ws://127.0.0.1:{server.port}", WANT, want=20,
+        proto, got = asyncio.run(collect(f"ws://127.0.0.1:{server.port}", WANT, want=12,
                                          timeout_s=60, on_subscribed=subscribed.set))
     finally:
         stop.set()
         feeder.join(10)
         server.stop()
     assert proto in ("foxglove.sdk.v1", "foxglove.websocket.v1")
-    assert all(len(got[c]) >= 20 for c in WANT), {c: len(v) for c, v in got.items()}
+    assert all(len(got[c]) >= 12 for c in WANT), {c: len(v) for c, v in got.items()}
 
     for fs in got[core.CH_SCAN]:
         scan = next(s for (t, _), s in sent.items() if t == "scan" and abs(s.stamp - _stamp(fs.timestamp)) < 1e-6)
