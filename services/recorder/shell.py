@@ -110,17 +110,17 @@ class RecorderNode:
             except codec.DecodeError:
                 self.counts.add(key, "left_out")   # recorded raw, not shown
                 return
-            self._write_view(self._handlers[topic.name](self.view, msg), now)
+            self._write_view(self._handlers[topic.name](self.view, msg), now,
+                             now if stamp is None else stamp)
 
-    def _write_view(self, outputs: list, log_time: int) -> None:
+    def _write_view(self, outputs: list, log_time: int, publish_time: int) -> None:
+        """The view's messages made from one goanav message, with its times."""
         from services.foxglove.core import encode, schema_of
 
         for name, msg in outputs:
             enc, sname, senc, data = schema_of(msg)
             cid = self.out.channel(name, enc, (sname, senc, data))
-            stamp = getattr(msg, "timestamp", None)
-            pub = log_time if stamp is None else stamp.sec * 1_000_000_000 + stamp.nsec
-            self.out.write(cid, encode(msg), log_time, pub)
+            self.out.write(cid, encode(msg), log_time, publish_time)
             self.counts.add(name)
 
     def health_extra(self) -> dict[str, Any]:

@@ -104,6 +104,7 @@ def test_a_memory_recording_reads_back_raw_and_plays_in_order(tmp_path):
     odom1 = next(r for r in rows if r[0] == "goanav/r1/odom" and r[1] == payloads[3][1])
     assert odom1[3] == 100_000_000                                  # publish_time: stamp 0.1 s
     assert {"/robot", "/tf", "/plots"} <= {t for t, *_ in rows}
+    assert sorted(r[3] for r in rows if r[0] == "/robot") == [0, 100_000_000]   # the odometry's stamps
 
     hub = MemoryHub()
     sink, bus = hub.bus(name="sink"), hub.bus(name="play")
