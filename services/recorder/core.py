@@ -130,7 +130,7 @@ def play_filter(outputs: Mapping[str, Iterable[str]], replace: Iterable[str],
 
 
 class StepGate:
-    """Lockstep play: before the first message of world step ``s`` (its clock), every
+    """Lockstep play: before the first message of world step ``s``, every
     left-out output recorded for the steps before ``s`` must have its live counterpart
     (a message on that key with a seq at least as new)."""
 

@@ -12,10 +12,10 @@ their output topics are left out, except that a topic another process also write
 (events) keeps the messages whose ``source`` is not a replaced service. The Foxglove
 channels of a recording are not played (run ``goanav view`` beside it to watch).
 
-``--lockstep`` paces by world steps instead of the wall clock: before the clock of step
-k+1 it waits until the live replacement has published its outputs of step k (the
-left-out topics' seq), so the live service sees its inputs as in a lockstep run, however
-fast or slow it is.
+``--lockstep`` paces by world steps instead of the wall clock: before the first message
+of step k+1 (by seq) it waits until the live replacement has published its outputs of
+step k (the left-out topics' seq), so the live service sees its inputs as in a lockstep
+run, however fast or slow it is.
 """
 from __future__ import annotations
 
@@ -90,14 +90,16 @@ def play(bus: Bus, path: str, rate: float = 1.0, keep: core.PlayFilter | None = 
     """Publish the recording on ``bus``; returns what was played and left out (and, in
     lockstep, the steps whose live outputs did not come in time: ``timeouts``).
 
-    ``lockstep``: no wall pacing; before each world step's clock, wait (spinning ``bus``,
-    at most ``step_timeout_s``) until the live replacements have made the left-out outputs
-    of the steps before it, so their inputs arrive in the same order as in the recording."""
+    ``lockstep``: no wall pacing; before the first message of each world step (by seq:
+    the recorded order of the keys within a step is the recorder's, not the publishers'),
+    wait (spinning ``bus``, at most ``step_timeout_s``) until the live replacements have
+    made the left-out outputs of the steps before it, so that they see their inputs step
+    by step as in a lockstep run."""
     keep = keep or core.PlayFilter()
     stop = stop or threading.Event()
     counts = core.Counts()
     gate = step_gate(bus, path, keep) if lockstep else None
-    start, t0 = clock(), None
+    start, t0, step = clock(), None, -1
 
     def wait_for(step: int | None) -> None:
         end = clock() + step_timeout_s
@@ -112,8 +114,10 @@ def play(bus: Bus, path: str, rate: float = 1.0, keep: core.PlayFilter | None = 
             counts.add(key, "left_out")
             continue
         if gate is not None:
-            if name == "clock":
-                wait_for(core.seq_of(payload))
+            seq = core.seq_of(payload)
+            if seq is not None and seq > step:       # the first message of a new step
+                wait_for(seq)
+                step = seq
         else:
             t0 = log_time if t0 is None else t0
             due = start + core.wall_offsets([t0, log_time], rate)[1]

@@ -139,12 +139,15 @@ def test_record_a_lockstep_run_and_replay_it_into_a_live_planner(router_endpoint
     original = _commands(cmds)
     assert len(original) >= 30
 
-    # play with the planner replaced by a live one (same seed): the same commands
-    commands, counts = _replay(router_endpoint, scenario, out, ["planner"], over)
-    assert commands == original
-    assert counts.timeouts == 0
-    assert counts.left_out.get("goanav/r1/cmd") == per_key["goanav/r1/cmd"]
-    assert "goanav/r1/cmd" not in counts.by_key and "goanav/r1/plan_debug" not in counts.by_key
+    # play with the planner, then tracking and the planner, replaced by live ones (same
+    # seed): the same commands
+    for replaced in (["planner"], ["tracking", "planner"]):
+        commands, counts = _replay(router_endpoint, scenario, out, replaced, over)
+        assert commands == original, replaced
+        assert counts.timeouts == 0
+        assert counts.left_out.get("goanav/r1/cmd") == per_key["goanav/r1/cmd"]
+        assert "goanav/r1/cmd" not in counts.by_key and "goanav/r1/plan_debug" not in counts.by_key
+    assert counts.left_out.get("goanav/r1/obstacles") == per_key["goanav/r1/obstacles"]
     assert counts.by_key["goanav/r1/odom"] == per_key["goanav/r1/odom"]
 
 
