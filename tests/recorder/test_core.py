@@ -16,6 +16,8 @@ from shared import codec, messages as m
 from shared.bus import MemoryHub
 from shared.topics import CMD, EVENTS, ODOM, TOPICS
 
+KEY = {name: t.key("r1") for name, t in TOPICS.items()}
+
 GRAPH = {"world": ["clock", "truth", "odom", "target", "events"], "sensing": ["scan"],
          "tracking": ["obstacles", "rings"], "planner": ["cmd", "plan_debug", "events"]}
 
@@ -95,13 +97,13 @@ def test_a_memory_recording_reads_back_raw_and_plays_in_order(tmp_path):
                 (ODOM, bad), (ODOM, codec.encode(_odom(1))),
                 (EVENTS, codec.encode(m.Event(stamp=0.1, seq=1, kind="info", source="planner")))]
     node, path = _record(tmp_path, payloads, clock)
-    assert node.counts.by_key["goanav/r1/odom"] == 3
-    assert node.counts.left_out == {"goanav/r1/odom": 1}           # recorded raw, not viewable
+    assert node.counts.by_key[KEY["odom"]] == 3
+    assert node.counts.left_out == {KEY["odom"]: 1}           # recorded raw, not viewable
     with open(path, "rb") as f:
         rows = [(ch.topic, msg.data, msg.log_time, msg.publish_time) for _, ch, msg in make_reader(f).iter_messages()]
-    raw = [(t, d) for t, d, _, _ in rows if t.startswith("goanav/")]
+    raw = [(t, d) for t, d, _, _ in rows if t in KEY.values()]
     assert raw == [(t.key("r1"), p) for t, p in payloads]          # exactly as they travelled
-    odom1 = next(r for r in rows if r[0] == "goanav/r1/odom" and r[1] == payloads[3][1])
+    odom1 = next(r for r in rows if r[0] == KEY["odom"] and r[1] == payloads[3][1])
     assert odom1[3] == 100_000_000                                  # publish_time: stamp 0.1 s
     assert {"/robot", "/tf", "/plots"} <= {t for t, *_ in rows}
     assert sorted(r[3] for r in rows if r[0] == "/robot") == [0, 100_000_000]   # the odometry's stamps
@@ -122,6 +124,6 @@ def test_a_memory_recording_reads_back_raw_and_plays_in_order(tmp_path):
                   clock=lambda: now[0], sleep=sleep)
     sink.drain()
     assert [n for n, _ in got] == ["odom", "odom", "odom"]          # cmd and the planner's event left out
-    assert counts.left_out == {"goanav/r1/cmd": 1, "goanav/r1/events": 1}
+    assert counts.left_out == {KEY["cmd"]: 1, KEY["events"]: 1}
     # odom at wall 1 s, 3 s, 4 s (log times) -> due 0, 1, 1.5 s at rate 2
     assert sum(slept) == pytest.approx(1.5)

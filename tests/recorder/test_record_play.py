@@ -20,6 +20,7 @@ from shared.zconfig import build_config, client_settings
 from tests.conftest import SCENARIOS
 from tests.system.pipeline import settings_for
 
+KEY = {name: t.key("r1") for name, t in TOPICS.items()}
 pytestmark = pytest.mark.zenoh
 
 SEED = 3
@@ -134,8 +135,8 @@ def test_record_a_lockstep_run_and_replay_it_into_a_live_planner(router_endpoint
                 foxglove[ch.topic] += 1
     assert dict(per_key) == published
     assert {TOPICS[n].key("r1") for n in ("clock", "truth", "odom", "scan", "obstacles", "cmd")} <= set(per_key)
-    assert foxglove["/scan"] == per_key["goanav/r1/scan"]
-    assert foxglove["/tracks"] == per_key["goanav/r1/obstacles"]
+    assert foxglove["/scan"] == per_key[KEY["scan"]]
+    assert foxglove["/tracks"] == per_key[KEY["obstacles"]]
     original = _commands(cmds)
     assert len(original) >= 30
 
@@ -145,10 +146,10 @@ def test_record_a_lockstep_run_and_replay_it_into_a_live_planner(router_endpoint
         commands, counts = _replay(router_endpoint, scenario, out, replaced, over)
         assert commands == original, replaced
         assert counts.timeouts == 0
-        assert counts.left_out.get("goanav/r1/cmd") == per_key["goanav/r1/cmd"]
-        assert "goanav/r1/cmd" not in counts.by_key and "goanav/r1/plan_debug" not in counts.by_key
-    assert counts.left_out.get("goanav/r1/obstacles") == per_key["goanav/r1/obstacles"]
-    assert counts.by_key["goanav/r1/odom"] == per_key["goanav/r1/odom"]
+        assert counts.left_out.get(KEY["cmd"]) == per_key[KEY["cmd"]]
+        assert KEY["cmd"] not in counts.by_key and KEY["plan_debug"] not in counts.by_key
+    assert counts.left_out.get(KEY["obstacles"]) == per_key[KEY["obstacles"]]
+    assert counts.by_key[KEY["odom"]] == per_key[KEY["odom"]]
 
 
 def _replay(router: str, scenario: str, path, replaced: list[str], over):
