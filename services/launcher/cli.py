@@ -6,7 +6,7 @@ import sys
 import threading
 
 from shared.node import install_stop_signals
-from shared.settings import SettingsError, parse_set
+from shared.settings import SettingsError, merge_settings, parse_set
 from shared.zconfig import DEFAULT_ROUTER, build_config, router_settings
 
 from .graph import GraphError
@@ -26,10 +26,15 @@ def _up(args: argparse.Namespace) -> int:
             print(f"goanav up: --set {item!r}: expected PROCESS:KEY=VALUE", file=sys.stderr)
             return 2
         try:
-            extra.setdefault(name, {}).update(parse_set([kv]))
+            extra[name] = merge_settings(extra.get(name, {}), parse_set([kv]))
         except SettingsError as exc:
             print(f"goanav up: {exc}", file=sys.stderr)
             return 2
+    try:
+        enable = _optional_processes(args, extra)
+    except GraphError as exc:
+        print(f"goanav up: {exc}", file=sys.stderr)
+        return 2
     try:
         if args.dry_run:
             return _dry_run(args, extra)
@@ -37,10 +42,26 @@ def _up(args: argparse.Namespace) -> int:
                   lockstep=args.lockstep, headless=True, exit_on_done=args.exit_on_done,
                   picture=args.picture, wall_timeout_s=args.wall_timeout, extra_settings=extra,
                   hosts_path=args.hosts, host=args.host, pace=args.pace, run=args.run,
-                  json_line=args.json)
+                  json_line=args.json, enable=enable)
     except GraphError as exc:
         print(f"goanav up: {exc}", file=sys.stderr)
         return 2
+
+
+def _optional_processes(args: argparse.Namespace, extra: dict[str, dict]) -> tuple[str, ...]:
+    """--view and --record FILE: the graph's optional ``view`` / ``record`` processes."""
+    import os
+
+    enable = []
+    if args.view:
+        enable.append("view")
+    if args.record:
+        path = os.path.abspath(args.record)
+        if os.path.exists(path) and not args.dry_run and not extra.get("record", {}).get("overwrite"):
+            raise GraphError(f"--record {args.record}: the file exists (--set record:overwrite=true to replace it)")
+        enable.append("record")
+        extra.setdefault("record", {}).setdefault("out", path)
+    return tuple(enable)
 
 
 def _dry_run(args: argparse.Namespace, extra: dict[str, dict]) -> int:
@@ -61,7 +82,7 @@ def _dry_run(args: argparse.Namespace, extra: dict[str, dict]) -> int:
     plan = launch_plan(args.scenario, seed, graph_path=args.graph, router=args.router,
                        lockstep=args.lockstep or args.pace is not None, extra_settings=extra,
                        hosts_path=args.hosts, host=args.host, run=args.run or "",
-                       pace=args.pace)
+                       pace=args.pace, enable=_optional_processes(args, extra))
     print(f"# router endpoint: {plan.router}" + ("" if plan.router_argv else
                                                    " (the router runs on another host)"))
     for argv in ([plan.router_argv] if plan.router_argv else []) + [a for _, a in plan.processes]:
@@ -140,6 +161,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--wall-timeout", type=float, metavar="S", help="give up after S wall seconds")
     p.add_argument("--set", action="append", default=[], metavar="PROCESS:KEY=VALUE",
                    help="override one setting of one process, e.g. --set planner:swarm_size=50")
+    p.add_argument("--view", action="store_true",
+                   help="also start the Foxglove live view on ws://127.0.0.1:8765 (--set view:port=N; docs/view.md)")
+    p.add_argument("--record", metavar="FILE.mcap",
+                   help="also record every topic to FILE.mcap (docs/recording.md)")
     p.set_defaults(func=_up)
 
     r = sub.add_parser("router", help="run a Zenoh router (loopback by default)",

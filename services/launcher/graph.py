@@ -92,13 +92,15 @@ def command_lines(graph: Graph, router: str, scenario: str | None, seed: int | N
                   lockstep: bool, extra_settings: dict[str, dict[str, Any]] | None = None,
                   python: str = sys.executable,
                   only: Collection[str] | None = None, run: str = "",
-                  pace: float | None = None) -> list[tuple[str, list[str]]]:
+                  pace: float | None = None,
+                  enable: Collection[str] = ()) -> list[tuple[str, list[str]]]:
     """(name, argv) for every enabled process of ``graph`` (only those named in ``only``,
     when given: one host's share of a distributed profile). ``run``: the run id given to
-    every service; ``pace``: the lockstep pace of the world."""
+    every service; ``pace``: the lockstep pace of the world. ``enable``: optional processes
+    (``enabled: false`` in the graph) to start as well, e.g. view, record."""
     out = []
     for p in graph.processes:
-        if not p.enabled or (only is not None and p.name not in only):
+        if not (p.enabled or p.name in enable) or (only is not None and p.name not in only):
             continue
         fields = registry.load(p.service).Settings.model_fields
         argv = [python, "-m", "services.cli", "run", p.service, "--router", router]

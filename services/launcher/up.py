@@ -90,7 +90,7 @@ def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = Non
                 router: str | None = None, lockstep: bool = False,
                 extra_settings: dict[str, dict[str, Any]] | None = None,
                 hosts_path: str | None = None, host: str | None = None, run: str = "",
-                pace: float | None = None) -> LaunchPlan:
+                pace: float | None = None, enable: tuple[str, ...] = ()) -> LaunchPlan:
     """The processes of the graph (default deploy/graph.yaml, all on this machine), or with
     ``host`` those of one host of the distributed profile ``hosts_path`` (default
     deploy/distributed/hosts.yaml). GraphError on a bad file or an unknown host.
@@ -106,7 +106,7 @@ def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = Non
         router = router or graph.router.listen
         return LaunchPlan(router, _router_argv(router),
                           command_lines(graph, router, scenario, seed, lockstep, extra,
-                                        run=run, pace=pace))
+                                        run=run, pace=pace, enable=enable))
     if graph_path is not None:
         raise GraphError("--graph and --host do not go together: the hosts file names its graph")
     sel = select_host(hosts_path or DEFAULT_HOSTS, host, router)
@@ -114,7 +114,7 @@ def launch_plan(scenario: str, seed: int | None, *, graph_path: str | None = Non
         extra[name] = {"zenoh.connect_timeout_ms": sel.connect_timeout_ms, **extra.get(name, {})}
     return LaunchPlan(sel.router, _router_argv(sel.router) if sel.run_router else None,
                       command_lines(sel.graph, sel.router, scenario, seed, lockstep, extra,
-                                    only=sel.processes, run=run, pace=pace),
+                                    only=sel.processes, run=run, pace=pace, enable=enable),
                       sel.connect_timeout_ms)
 
 
@@ -156,7 +156,8 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
        extra_settings: dict[str, dict[str, Any]] | None = None,
        hosts_path: str | None = None, host: str | None = None, pace: float | None = None,
        run: str | None = None, json_line: bool = False,
-       stop: threading.Event | None = None, out=sys.stdout, err=sys.stderr) -> int:
+       stop: threading.Event | None = None, out=sys.stdout, err=sys.stderr,
+       enable: tuple[str, ...] = ()) -> int:
     """Run the system (or, with ``host``, one host's share of the distributed profile
     ``hosts_path``) until the outcome (``exit_on_done``), a signal or ``wall_timeout_s``.
 
@@ -182,7 +183,8 @@ def up(scenario: str, *, graph_path: str | None = None, router: str | None = Non
         run = run if run is not None else (new_run_id() if host is None else "")
         plan = launch_plan(scenario, seed, graph_path=graph_path, router=router,
                            lockstep=lockstep, extra_settings=extra_settings,
-                           hosts_path=hosts_path, host=host, run=run, pace=pace)
+                           hosts_path=hosts_path, host=host, run=run, pace=pace,
+                           enable=enable)
         if plan.router_argv is not None and endpoint_free(plan.router) is False:
             raise EndpointTaken(f"router endpoint {plan.router} is already taken (another "
                                 f"run?); give another --router")
