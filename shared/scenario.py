@@ -396,6 +396,129 @@ class Population(_Model):
         return self
 
 
+# =========================================================================== people
+def _count_choice(v: Any) -> int | tuple[int, int]:
+    if isinstance(v, (list, tuple)):
+        lo, hi = _range(v)
+        if lo < 0 or lo != int(lo) or hi != int(hi):
+            raise ValueError("expected [low, high] of whole numbers >= 0")
+        return int(lo), int(hi)
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise ValueError("expected a whole number >= 0 or [low, high]")
+    return int(v)
+
+
+Count = Annotated[Union[int, tuple[int, int]], PlainValidator(_count_choice),
+                  WithJsonSchema({"anyOf": [{"type": "integer"}, _RANGE_SCHEMA]})]
+
+
+class CircleLayout(_Model):
+    """People on a circle, each walking to the opposite point (the crowd-crossing protocol)."""
+
+    kind: Literal["circle"]
+    centre: Point = Field((0.0, 0.0), description="[x, y], length unit")
+    radius: float = Field(..., gt=0.0, description="circle radius, length unit")
+    jitter: float = Field(0.0, ge=0.0, description="uniform noise (+-) on each coordinate of "
+                          "every start and goal, length unit")
+
+
+class RegionsLayout(_Model):
+    """Starts drawn uniformly in ``start``; each person's first goal in one of ``goals``
+    (drawn at random); with ``at_goal: cycle`` the next goal is drawn in the next region."""
+
+    kind: Literal["regions"]
+    start: BoundsSpec = Field(..., description="where starts are drawn")
+    goals: list[BoundsSpec] = Field(..., min_length=1, description="goal regions")
+
+
+PeopleLayout = Annotated[Union[CircleLayout, RegionsLayout], Field(discriminator="kind")]
+
+
+class LegsSpec(_Model):
+    """Two legs with a walking gait: what a laser at shin height sees of a person. The
+    stance leg stays put while the other swings forward at twice the walking speed."""
+
+    radius: float = Field(..., gt=0.0, description="leg radius, length unit (about 0.04-0.05 m)")
+    spacing: float = Field(..., gt=0.0, description="side-to-side distance of the leg centres, "
+                           "length unit (about 0.2 m)")
+    step: float = Field(..., gt=0.0, description="step length (half a stride), length unit "
+                        "(about 0.3 m)")
+
+
+class PeopleSpec(_Model):
+    """A group of walking people: a body disc at a walking speed with heading wander,
+    avoiding each other (ORCA, rvo2) and the static obstacles and walls. Their paths are
+    simulated when the scenario is resolved (the robot is invisible to them) and replayed
+    as trajectories; see docs/world.md."""
+
+    name: str = Field("", description="optional label")
+    count: Count = Field(..., description="people, or [low, high] drawn per seed")
+    radius: float = Field(..., gt=0.0, description="body radius, length unit")
+    speed: SpeedChoice = Field(..., description="preferred walking speed, length unit/s, "
+                               "[low, high] (drawn per person) or 'random'")
+    layout: PeopleLayout
+    at_goal: Literal["stop", "cycle"] = Field("stop", description="stop at the goal, or walk "
+                                              "on to the next one (circle: back to the start)")
+    avoid: Literal["orca", "none"] = Field("orca", description="orca: avoid each other and the "
+                                           "static obstacles (rvo2); none: walk straight through")
+    heading_noise_deg: float = Field(0.0, ge=0.0, description="heading wander: std of the "
+                                     "stationary random heading offset, degrees")
+    wander_time: float = Field(2.0, gt=0.0, description="correlation time of the wander, s")
+    time_horizon: float = Field(5.0, gt=0.0, description="ORCA look-ahead among people, s")
+    separation: float | None = Field(None, ge=0.0, description="start and goal gap between "
+                                     "bodies, length unit; default one body radius")
+    clearance: float | None = Field(None, ge=0.0, description="start gap to the robot disc at "
+                                    "its start and at the target, length unit; default one robot diameter")
+    legs: LegsSpec | None = Field(None, description="two legs with a gait in place of the body "
+                                  "disc (what the laser sees and what the robot can hit)")
+    max_tries: int = Field(20_000, ge=1, le=10_000_000, description="placement budget")
+
+
+# =========================================================================== generators
+class CylinderField(_Model):
+    """Dense clutter: cylinders filling random cells of a square grid (neighbours touch
+    when the cell is a diameter), with a passable route carved by construction: a seeded
+    polyline from the robot start to the target along which no cylinder comes closer than
+    ``route_radii`` robot radii."""
+
+    kind: Literal["cylinder_field"]
+    region: BoundsSpec = Field(..., description="the grid's extent")
+    cell: float = Field(..., gt=0.0, description="grid cell, length unit")
+    cylinder_radius: float = Field(..., gt=0.0, description="length unit")
+    fill: Range = Field((0.15, 0.3), description="[low, high] share of filled cells, drawn per seed")
+    smooth: int = Field(0, ge=0, le=10, description="cellular-automaton passes that grow clumps "
+                        "(a cell is filled with >= 5 filled neighbours, kept with >= 4)")
+    bends: int = Field(3, ge=0, le=20, description="random waypoints of the carved route")
+    route_radii: float = Field(1.5, gt=1.0, description="half width of the carved route, robot radii")
+
+
+class WallsWithDoors(_Model):
+    """Walls across the straight line start -> target, each with one door at a random
+    lateral position; a thick wall makes its door a corridor."""
+
+    kind: Literal["walls"]
+    count: Count = Field((2, 3), description="walls, or [low, high] per seed")
+    door_robot_widths: float = Field(1.5, gt=1.0, description="door width, robot diameters")
+    thickness: Range = Field(..., description="[low, high] wall thickness along the line, "
+                             "length unit (thin: a door, thick: a corridor)")
+    span: Range = Field((0.25, 0.75), description="[first, last] wall position, fraction of "
+                        "the straight line")
+
+
+class UTrap(_Model):
+    """A U-shaped dead end across the straight line, opening towards the robot."""
+
+    kind: Literal["u_trap"]
+    at: Range = Field((0.5, 0.6), description="back wall position, fraction of the straight line")
+    offset: Range = Field((0.0, 0.0), description="lateral offset of the U's axis, length unit")
+    inner_width: Range = Field(..., description="[low, high] inner width, length unit")
+    depth: Range = Field(..., description="[low, high] arm length, length unit")
+    thickness: float = Field(..., gt=0.0, description="wall thickness, length unit")
+
+
+Generator = Annotated[Union[CylinderField, WallsWithDoors, UTrap], Field(discriminator="kind")]
+
+
 # =========================================================================== resolved
 class ResolvedObstacle(_Model):
     """A concrete obstacle: every random draw made, angles in rad."""
@@ -476,6 +599,11 @@ class Scenario(_Model):
     target: TargetSpec
     obstacles: list[ObstacleSpec] = Field(default_factory=list)
     populations: list[Population] = Field(default_factory=list)
+    generators: list[Generator] = Field(default_factory=list, description="seeded static "
+                                        "layouts (clutter, doors, dead ends), placed before "
+                                        "the populations")
+    people: list[PeopleSpec] = Field(default_factory=list, description="walking people, "
+                                     "simulated after every static obstacle is placed")
     sensor: SensorSpec = Field(default_factory=SensorSpec)
 
     _source: str = PrivateAttr("scenario")
@@ -874,11 +1002,91 @@ def _resolve(sc: Scenario, run_seed: int, seed: int) -> ResolvedWorld:
     placed = _ShapeSet()
     for o in obstacles:
         placed.add(_Shape(o.shape, o.start, o.radius, o.width, o.height, o.theta))
+    _place_generators(sc, seed, obstacles, placed, target)
     tpath = _target_path(target, max(sc.robot.radius / 4.0, 1e-3))
     for g, pop in enumerate(sc.populations):
         rng = stream_rng(seed, "scenario.population", g)
         _place_population(sc, g, pop, rng, obstacles, placed, target, tpath)
+    _place_people(sc, seed, obstacles, placed, target)
     return ResolvedWorld(scenario=sc, seed=run_seed, target=target, obstacles=obstacles)
+
+
+def _place_generators(sc: Scenario, seed: int, obstacles: list[ResolvedObstacle],
+                      placed: _ShapeSet, target: ResolvedTarget) -> None:
+    """The static shapes of every generator (appended to ``obstacles``)."""
+    from .layouts import LayoutError, layout
+
+    b = sc.bounds
+    for g, gen in enumerate(sc.generators):
+        rng = stream_rng(seed, "scenario.generator", g)
+        try:
+            shapes = layout(gen, rng, sc.robot.start, target.start, sc.robot.radius,
+                            (b.xmin, b.xmax, b.ymin, b.ymax))
+        except LayoutError as exc:
+            raise _PlaceError(f"generators.{g}: {exc}") from None
+        for j, (shape, c, radius, width, height, theta) in enumerate(shapes):
+            obstacles.append(ResolvedObstacle(
+                id=len(obstacles), source=f"generators.{g}[{j}]", shape=shape, radius=radius,
+                width=width, height=height, theta=theta, start=c, motion=StaticMotion()))
+            placed.add(_Shape(shape, c, radius, width, height, theta))
+
+
+PEOPLE_DT = 0.1   # s: the people's simulation step is at most this (an exact divisor of dt)
+
+
+def _place_people(sc: Scenario, seed: int, obstacles: list[ResolvedObstacle],
+                  placed: _ShapeSet, target: ResolvedTarget) -> None:
+    """Every people group placed (seeded), then walked together (services: shared.crowd)
+    and appended to ``obstacles`` as trajectory bodies (or two legs each)."""
+    from .crowd import CrowdError, headings, legs, place, simulate
+
+    if not sc.people:
+        return
+    robot_pts = np.asarray([sc.robot.start, target.start], float)
+    taken = _ShapeSet()
+    specs, starts, goals, regions, speeds, groups = [], [], [], [], [], []
+
+    def free(p: np.ndarray, r: float) -> bool:
+        disc = _Shape("circle", (float(p[0]), float(p[1])), r)
+        return (_point_wall_gap(tuple(p), sc.bounds) >= r and placed.min_gap(disc) >= 0
+                and taken.min_gap(disc) >= 0)
+
+    for g, ps in enumerate(sc.people):
+        rng = stream_rng(seed, "scenario.people", g)
+        try:
+            s, gl, k = place(ps, rng, robot_pts, sc.robot.radius, free)
+        except CrowdError as exc:
+            raise _PlaceError(f"people.{g}: {exc}") from None
+        for j in range(len(s)):
+            for q in (s[j], gl[j]):
+                taken.add(_Shape("circle", (float(q[0]), float(q[1])), ps.radius))
+            specs.append(ps)
+            speeds.append(_draw_speed(rng, ps.speed, sc))
+            groups.append((g, j))
+        starts += list(s)
+        goals += list(gl)
+        regions += list(k)
+    dt = sc.dt / math.ceil(sc.dt / PEOPLE_DT - 1e-9)
+    statics = [(o.shape, o.start, o.radius, o.width, o.height, o.theta)
+               for o in obstacles if not o.moving]
+    S, G = np.asarray(starts, float).reshape(-1, 2), np.asarray(goals, float).reshape(-1, 2)
+    times, P = simulate(specs, stream_rng(seed, "scenario.people.walk"), S, G,
+                        np.asarray(regions, int), np.asarray(speeds, float), statics,
+                        sc.bounds, dt, sc.time_limit + sc.dt)
+    H = headings(P, G - S)
+    for i, (ps, (g, j)) in enumerate(zip(specs, groups)):
+        if ps.legs is None:
+            tracks, radius, names = [P[:, i]], ps.radius, [f"people.{g}[{j}]"]
+        else:
+            L = legs(P[:, i:i + 1], H[:, i:i + 1], ps.legs.step, ps.legs.spacing)[:, 0]
+            tracks, radius = [L[:, 0], L[:, 1]], ps.legs.radius
+            names = [f"people.{g}[{j}].leg{m}" for m in (0, 1)]
+        for xy, name in zip(tracks, names):
+            pts = np.c_[times, xy].tolist()
+            obstacles.append(ResolvedObstacle(
+                id=len(obstacles), source=name, shape="circle", radius=radius,
+                start=(float(xy[0, 0]), float(xy[0, 1])),
+                motion=TrajectoryMotion(kind="trajectory", points=pts)))
 
 
 def _place_population(sc: Scenario, g: int, pop: Population, rng: np.random.Generator,
