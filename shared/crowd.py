@@ -49,9 +49,10 @@ def _uniform_in(rng: np.random.Generator, region: Any) -> np.ndarray:
 def place(spec: Any, rng: np.random.Generator, robot_points: np.ndarray, robot_radius: float,
           free: Callable[[np.ndarray, float], bool]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(starts (N, 2), first goals (N, 2), goal region index (N,)) of a group, by rejection
-    sampling: every start and goal keeps ``separation`` from the other people's starts and
-    goals and ``clearance`` from the robot disc at ``robot_points`` (P, 2); ``free(p, r)``
-    says whether a disc of radius r at p is clear of the static obstacles and the walls."""
+    sampling: every start (circle layout: and goal) keeps ``separation`` from the other
+    people's starts and goals and ``clearance`` from the robot disc at ``robot_points``
+    (P, 2); ``free(p, r)`` says whether a disc of radius r at p is clear of the static
+    obstacles, the walls and the people of the groups placed before."""
     n = _draw_count(rng, spec.count)
     r = spec.radius
     sep = r if spec.separation is None else spec.separation
@@ -76,10 +77,12 @@ def place(spec: Any, rng: np.random.Generator, robot_points: np.ndarray, robot_r
             p = _uniform_in(rng, lay.start)
             k = int(rng.integers(len(lay.goals)))
             g = _uniform_in(rng, lay.goals[k])
-        if not (_keeps(p, starts + goals, 2 * r + sep) and _keeps(g, starts + goals, 2 * r + sep)):
+        circle = lay.kind == "circle"          # regions: goals may be shared (ORCA)
+        if not (_keeps(p, starts + goals if circle else starts, 2 * r + sep)
+                and (not circle or _keeps(g, starts + goals, 2 * r + sep))):
             continue
         if not (_keeps(p, list(robot_points), r + robot_radius + clear)
-                and _keeps(g, list(robot_points), r + robot_radius + clear)):
+                and (not circle or _keeps(g, list(robot_points), r + robot_radius + clear))):
             continue
         if not (free(p, r) and free(g, r)):
             continue

@@ -8,6 +8,8 @@ scenarios), times in simulation s, angles in rad.
 - ``smoothness``: turning / path_length, rad per length unit (0 = a straight line; a
   quarter circle of radius R: (pi/2) / (pi R / 2) = 1/R). The world's outcome event
   computes the same quantity on the same displacements (services.world.core).
+- ``score``: success x OT / clip(AT, 4 OT, 8 OT), OT = shortest path / 2 m/s (the
+  clutter benchmark's per-run score, 0 for a failure, at most 0.25).
 - ``unsafe_time``: sim s during which the clearance (robot disc to the nearest obstacle
   surface) was below the safety distance: (number of such steps) x dt.
 """
@@ -83,6 +85,24 @@ def clearance_series(truths: Iterable[Any]) -> np.ndarray:
                                            [o.theta for o in rect]).min()))
         out.append(best - tr.robot.radius)
     return np.asarray(out, float)
+
+
+SCORE_SPEED_M_S = 2.0   # m/s: the reference speed of the optimal time OT
+
+
+def score(outcome: str | None, arrival_time: float | None, shortest_path: float | None,
+          unit: str, ref_speed_m_s: float = SCORE_SPEED_M_S) -> float | None:
+    """The clutter-benchmark score of one run, in [0, 0.25]:
+    success x OT / clip(AT, 4 OT, 8 OT), OT = shortest_path / ref_speed (``ref_speed_m_s``
+    converted into ``unit``/s), AT = arrival time (s). None without a shortest path."""
+    from shared.units import from_metres
+
+    if shortest_path is None or not math.isfinite(shortest_path) or shortest_path <= 0:
+        return None
+    if outcome != "success" or arrival_time is None:
+        return 0.0
+    ot = shortest_path / from_metres(ref_speed_m_s, unit)                 # OT, s
+    return float(ot / np.clip(arrival_time, 4.0 * ot, 8.0 * ot))
 
 
 # --------------------------------------------------------------------------- summary

@@ -26,10 +26,11 @@ from services.compose import RESULT_KEYS
 from shared.scenario import Scenario, load_scenario
 from shared.settings import SettingsError, parse_set
 
+from .metrics import score
 from .shortest import shortest_length
 
 LINE_KEYS = RESULT_KEYS + ("scenario", "planner", "seed", "shortest_path", "ratio_shortest",
-                           "ratio_straight", "unsafe_time", "smoothness")
+                           "ratio_straight", "unsafe_time", "smoothness", "score")
 """The first keys of every episodes.jsonl line (then every other metric of the world)."""
 
 TIMING_KEYS = ("plan_ms_p50", "plan_ms_p99", "transport")
@@ -95,7 +96,8 @@ def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
 
     ``shortest_path``: the reference path among the static obstacles (None for a moving
     target); ``ratio_shortest`` / ``ratio_straight``: path_length over it / over the
-    straight distance (None when undefined)."""
+    straight distance (None when undefined); ``score``: :func:`metrics.score` (None without
+    a shortest path)."""
     L_ref = shortest_length(sc.resolve(seed))
     L = result.get("path_length")
     straight = result.get("straight_distance")
@@ -103,7 +105,8 @@ def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
     line.update(scenario=sc.name, planner=planner, seed=int(seed), shortest_path=L_ref,
                 ratio_shortest=(L / L_ref if L is not None and L_ref else None),
                 ratio_straight=(L / straight if L is not None and straight else None),
-                unsafe_time=result.get("unsafe_time"), smoothness=result.get("smoothness"))
+                unsafe_time=result.get("unsafe_time"), smoothness=result.get("smoothness"),
+                score=score(result.get("outcome"), result.get("arrival_time"), L_ref, sc.units))
     for k, v in result.items():
         if k not in line and (transport_keys is None or k not in transport_keys):
             line[k] = v
