@@ -18,7 +18,8 @@ Legs (``legs:``): the stance leg stays on the ground while the swing leg travels
 the body's distance. With s the body's path length and L the step length, during step
 m = floor(s / L) the stance leg is at path length (m + 1/2) L and the swing leg at
 (m - 1/2) L + 2 (s - m L); the legs swap roles each step, and sit ``spacing`` / 2 to
-either side of the heading.
+either side of the heading (and never closer than ``spacing``, also where a turn folds the
+path).
 """
 from __future__ import annotations
 
@@ -231,4 +232,11 @@ def legs(P: np.ndarray, H: np.ndarray, step: float, spacing: float) -> np.ndarra
     normal = np.stack([-H[..., 1], H[..., 0]], -1)                      # left of the heading
     out[:, :, 0] += normal * spacing / 2
     out[:, :, 1] -= normal * spacing / 2
+    # turning on the spot folds the path: keep the legs at least `spacing` apart there
+    d = out[:, :, 0] - out[:, :, 1]
+    n = np.hypot(d[..., 0], d[..., 1])
+    axis = np.where((n > 1e-9)[..., None], d / np.maximum(n, 1e-12)[..., None], normal)
+    push = np.maximum(spacing - n, 0.0)[..., None] / 2 * axis
+    out[:, :, 0] += push
+    out[:, :, 1] -= push
     return out

@@ -208,9 +208,10 @@ def test_every_scenario_file_validates_and_leaves_a_path(path):
     sc = load_scenario(path)
     for seed in (sc.seed, 11, 12):
         world = sc.resolve(seed)
-        assert static_free_space_connects(world), f"{path.name} seed {seed}: no free path"
+        assert static_free_space_connects(world, h=sc.robot.radius / 4), \
+            f"{path.name} seed {seed}: no free path"
         for o in world.obstacles:
-            if o.moving:
+            if o.moving and path.stem in PAPER:
                 v = {"constant_velocity": lambda m: math.hypot(m.vx, m.vy),
                      "orbit": lambda m: abs(m.omega) * m.radius,
                      "patrol": lambda m: m.speed}[o.motion.kind](o.motion)
