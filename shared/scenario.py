@@ -55,6 +55,8 @@ class _Model(Strict):
 
 Point = tuple[float, float]          # [x, y], length unit
 MOTION_KINDS = ("static", "constant_velocity", "orbit", "patrol", "trajectory")
+LAYOUT_KINDS = ("circle", "regions")                     # people layouts
+GENERATOR_KINDS = ("cylinder_field", "walls", "u_trap")  # static generators
 RANDOM = "random"
 
 
@@ -678,7 +680,9 @@ def _clean_loc(loc: tuple) -> str:
     """Field path without pydantic's union tags (``motion.orbit.radius`` -> ``motion.radius``)."""
     out: list[str] = []
     for i, part in enumerate(loc):
-        if i > 0 and loc[i - 1] == "motion" and part in MOTION_KINDS:
+        if i > 0 and loc[i - 1] in ("motion", "layout") and part in MOTION_KINDS + LAYOUT_KINDS:
+            continue
+        if i > 1 and loc[i - 2] == "generators" and part in GENERATOR_KINDS:
             continue
         out.append(str(part))
     return ".".join(out)

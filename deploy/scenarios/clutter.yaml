@@ -3,8 +3,8 @@
 # Choices (units: m, s; see docs/world.md "Generators"):
 # - Cylinders of radius 0.075 m fill random cells of a 0.15 m grid over a 4.5 x 6 m
 #   field (30 x 40 cells), so neighbours touch; the share of filled cells is drawn per
-#   seed in 0.15-0.30, and one cellular-automaton pass is not used (clumps come from
-#   the fill itself).
+#   seed in 0.20-0.35 before the route is carved (no cellular-automaton smoothing: the
+#   clumps come from the fill itself).
 # - A passable route by construction: a seeded polyline from the start to the target
 #   through 3 waypoints spread across the field; no cylinder comes within 1.5 robot
 #   radii of it (a free lane at least 1.5 robot diameters wide).
@@ -27,7 +27,7 @@ generators:
     region: {xmin: 0.0, xmax: 4.5, ymin: 2.0, ymax: 8.0}
     cell: 0.15
     cylinder_radius: 0.075
-    fill: [0.15, 0.30]
+    fill: [0.20, 0.35]
     bends: 3
     route_radii: 1.5
 sensor: {beams: 720, fov_deg: 270, range_min: 0.05, range_max: 10.0}

@@ -9,7 +9,7 @@ import numpy as np
 import yaml
 from scipy import ndimage
 
-from shared.geometry import box_sdf, circle_sdf
+from shared.geometry import box_sdf
 from shared.scenario import ResolvedWorld, Scenario, scenario_from_dict
 
 BASE: dict[str, Any] = {
@@ -42,6 +42,19 @@ def write_scenario(path: Path, **over: Any) -> Path:
     return path
 
 
+def _circle_gap(P: np.ndarray, c: np.ndarray, rad: np.ndarray, r: float) -> np.ndarray:
+    """Distance (P,) from points to the nearest circle surface where it is below ``r``
+    (else ``r``): only circles whose centre is within r + max radius can be that close."""
+    from scipy.spatial import cKDTree
+
+    out = np.full(len(P), float(r))
+    pairs = cKDTree(P).sparse_distance_matrix(cKDTree(c), r + float(rad.max()),
+                                              output_type="ndarray")
+    if len(pairs):
+        np.minimum.at(out, pairs["i"], pairs["v"] - rad[pairs["j"]])
+    return out
+
+
 def static_free_space_connects(world: ResolvedWorld, h: float = 0.5) -> bool:
     """Grid check (cells of h length units): is the robot's start connected to the
     target's start through cells where the robot disc touches no static obstacle nor wall?"""
@@ -56,7 +69,8 @@ def static_free_space_connects(world: ResolvedWorld, h: float = 0.5) -> bool:
     circ = [o for o in st if o.shape == "circle"]
     rect = [o for o in st if o.shape == "rect"]
     if circ:
-        d = np.minimum(d, circle_sdf(P, [o.start for o in circ], [o.radius for o in circ]).min(1))
+        d = np.minimum(d, _circle_gap(P, np.array([o.start for o in circ]),
+                                      np.array([o.radius for o in circ]), r))
     if rect:
         d = np.minimum(d, box_sdf(P, [o.start for o in rect],
                                   [(o.width / 2, o.height / 2) for o in rect],
