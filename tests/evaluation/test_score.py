@@ -18,7 +18,7 @@ def test_score_formula_in_metres():
 def test_score_converts_the_reference_speed_into_the_scene_unit():
     # 1000 cm at 200 cm/s: OT = 5 s, as for 10 m
     assert score("success", 30.0, 1000.0, "cm") == pytest.approx(score("success", 30.0, 10.0, "m"))
-    assert score("success", 30.0, 10.0, "cm") == pytest.approx(0.25)       # a tiny course
+    assert score("success", 30.0, 10.0, "cm") == pytest.approx(0.125)      # a tiny course: floor
 
 
 def test_no_score_without_a_shortest_path():
