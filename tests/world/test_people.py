@@ -7,10 +7,10 @@ import pytest
 
 from services.world.core import WorldCore
 from shared.crowd import legs
+from shared.scenario import ScenarioError, load_scenario
 
 from ..conftest import SCENARIOS
 from .util import make_scenario
-from shared.scenario import ScenarioError, load_scenario
 
 M = {"units": "m", "bounds": {"xmin": -6, "xmax": 6, "ymin": -6, "ymax": 6}, "dt": 0.25,
      "time_limit": 20.0, "goal_tolerance": 0.3,
