@@ -149,3 +149,36 @@ def test_bad_people_fields_name_the_field():
         make_scenario(**M, people=[group(count=-1)])
     with pytest.raises(ScenarioError, match=r"people.0.legs.spacing: unknown key|people.0.legs.step"):
         make_scenario(**M, people=[group(legs={"radius": 0.05, "spacing": 0.2})])
+
+
+def test_a_laser_sees_two_leg_size_returns_of_a_walker():
+    """A person (legs) walking straight at the robot from 3.5 m: the simulated laser (0.25
+    deg beams) returns two separate clusters, each at most a leg diameter wide, 0.2-0.36 m
+    apart, and the nearer leg changes as they step (alternate motion)."""
+    from services.sensing.core import SensingCore
+    from services.viewer.draw import scan_points
+
+    sc = make_scenario(**{**M, "dt": 0.1, "time_limit": 6.0,
+                          "robot": {"start": [0, 0], "radius": 0.3, "max_speed": 1.0},
+                          "target": {"at": [0, -5]}, "sensor": {"beams": 1440, "range_min": 0.05,
+                                                                "range_max": 10.0}},
+                       people=[group(count=1, speed=1.0, legs={"radius": 0.045, "spacing": 0.2,
+                                                               "step": 0.3}, layout={
+                           "kind": "regions", "start": {"xmin": 0, "xmax": 0.001, "ymin": 3.5, "ymax": 3.501},
+                           "goals": [{"xmin": 0, "xmax": 0.001, "ymin": 1.2, "ymax": 1.201}]})])
+    core = WorldCore(sc, seed=0)
+    sensing = SensingCore(sc.sensor)
+    nearer = []
+    for _ in range(20):                                   # 2 s: from 3.5 m to 1.5 m
+        pts = scan_points(sensing.scan(core.truth()))
+        pts = pts[np.hypot(*pts.T) < 4.0]                 # the person only (no walls)
+        pts = pts[np.argsort(np.arctan2(pts[:, 1], pts[:, 0]))]
+        gaps = np.hypot(*np.diff(pts, axis=0).T)
+        clusters = np.split(pts, np.flatnonzero(gaps > 0.05) + 1)
+        assert len(clusters) == 2
+        assert max(np.hypot(*(c[-1] - c[0])) for c in clusters) <= 0.09 + 1e-6
+        centres = [c.mean(0) for c in clusters]
+        assert 0.15 < np.hypot(*(centres[0] - centres[1])) < 0.37
+        nearer.append(int(np.argmin([np.hypot(*c) for c in centres])))
+        core.step(0.0, 0.0)
+    assert 0 in nearer and 1 in nearer
