@@ -7,7 +7,7 @@ import pytest
 
 from services.world.core import WorldCore
 from shared.crowd import legs
-from shared.scenario import ScenarioError, load_scenario
+from shared.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 from ..conftest import SCENARIOS
 from .util import make_scenario
@@ -182,3 +182,19 @@ def test_a_laser_sees_two_leg_size_returns_of_a_walker():
         nearer.append(int(np.argmin([np.hypot(*c) for c in centres])))
         core.step(0.0, 0.0)
     assert 0 in nearer and 1 in nearer
+
+
+def test_the_same_crowd_in_cm_walks_the_same_paths():
+    """Every default is relative to the bodies and the robot: the crowd-crossing scene
+    written in cm walks the metre paths x 100."""
+    sc = load_scenario(SCENARIOS / "crowd-crossing.yaml")
+    d = sc.model_dump(exclude={"sensor"})
+    g = d["people"][0]
+    cm = {**d, "units": "cm", "bounds": {k: v * 100 for k, v in d["bounds"].items()},
+          "goal_tolerance": 30.0, "target": {"at": [0.0, 400.0]},
+          "robot": {"start": [0.0, -400.0], "radius": 30.0, "max_speed": 100.0},
+          "people": [{**g, "radius": 30.0, "speed": 100.0,
+                      "layout": {**g["layout"], "radius": 400.0, "jitter": 50.0}}]}
+    _, P_m = bodies(sc.resolve(4))
+    _, P_cm = bodies(scenario_from_dict(cm, "cm.yaml").resolve(4))
+    assert np.allclose(P_cm / 100.0, P_m, atol=1e-3)
