@@ -84,12 +84,17 @@ def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
 
 def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planner: str = "goa",
                 overrides: dict[str, dict[str, Any]] | None = None, keep_truth: bool = False,
-                roundtrip: bool = True, on_step: Callable[[int], None] | None = None) -> Episode:
+                roundtrip: bool = True, on_step: Callable[[int], None] | None = None,
+                perception: str = "tracked") -> Episode:
     """Run one lockstep episode in this process.
 
     ``roundtrip``: pass every message through msgpack encode/decode as Zenoh would (so the
     cores see exactly the bytes the services see). ``keep_truth``: keep every WorldTruth.
+    ``perception``: "tracked" (the tracker's obstacle list, as the services) or "truth"
+    (evaluation only: the true obstacles at each scan, services.evaluation.truth).
     """
+    if perception not in ("tracked", "truth"):
+        raise ValueError(f"perception {perception!r}: expected 'tracked' or 'truth'")
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     seed = sc.seed if seed is None else int(seed)
     world, sensing, tracking, plan = build_cores(sc, seed, planner, overrides)
@@ -107,7 +112,11 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
             ep.truths.append(truth)
         ep.trajectory.append((k, odom.x, odom.y))
         scan = sensing.scan(truth)
-        if scan is not None:
+        if scan is not None and perception == "truth":
+            from services.evaluation.truth import obstacles_from_truth
+
+            obstacles = rt(OBSTACLES, obstacles_from_truth(truth, scan))
+        elif scan is not None:
             res = tracking.step(rt(SCAN, scan))
             if res is not None:
                 obstacles = rt(OBSTACLES, res.obstacles)

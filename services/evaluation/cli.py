@@ -9,13 +9,10 @@ import shlex
 import sys
 from pathlib import Path
 
-from shared.scenario import ScenarioError
-from shared.settings import SettingsError
-
-from . import paper
-from .metrics import representative, summarise
-
 PROG = "goanav bench"
+TRUTH_NOTE = ("Perception: TRUTH. The planner was given the true obstacles (exact shapes and "
+              "velocities, evaluation only, never a service default), not the tracker's: "
+              "failures here are the planner's own.")
 
 
 class UsageError(ValueError):
@@ -42,6 +39,8 @@ def _planners(names: list[str]) -> list[str]:
 
 
 def _scenarios(files: list[str]) -> list[str]:
+    from shared.scenario import ScenarioError
+
     from .runner import _scenario
 
     names: dict[str, str] = {}
@@ -78,6 +77,8 @@ def _figures_module():
 
 def _paper_for(scen: str) -> dict[str, dict[str, float]] | None:
     """The paper's numbers for a scenario as {planner: {path_length, arrival_time}}."""
+    from . import paper
+
     if scen in paper.TABLE2:
         p = paper.TABLE2[scen]
         return {"goa": {"path_length": p["path_length"], "arrival_time": p["arrival_time"]}}
@@ -87,12 +88,29 @@ def _paper_for(scen: str) -> dict[str, dict[str, float]] | None:
     return None
 
 
+def _trajectory_task(job, scen: str, path: str) -> str:
+    """Re-run ``job`` keeping every truth and draw its trajectory figure at ``path``."""
+    from . import figures
+    from .runner import run_job_keep
+
+    sc, ep = run_job_keep(job)
+    tag = " (true perception)" if job.perception == "truth" else ""
+    return str(figures.trajectory_figure(
+        sc, ep, path, title=f"{scen} / {job.planner} / seed {job.seed}{tag}: {ep.outcome.kind}"))
+
+
 def write_figures(rows: list[dict], files: dict[str, str], sets: tuple[str, ...],
-                  out: Path) -> tuple[dict[str, list[str]], str | None]:
-    """One trajectory figure per scenario x planner (its representative seed re-run here
-    with keep_truth=True) and one comparison figure per scenario. Returns ({scenario:
-    [relative paths]}, message when skipped)."""
-    from .runner import Job, run_job_keep
+                  out: Path, perception: str = "tracked", n_jobs: int | None = None
+                  ) -> tuple[dict[str, list[str]], str | None]:
+    """One trajectory figure per scenario x planner (its representative seed re-run with
+    keep_truth=True: the only episodes run twice, drawn in parallel worker processes) and
+    one comparison figure per scenario. Returns ({scenario: [relative paths]}, message
+    when skipped)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .metrics import representative
+    from .runner import Job
+    from .sweep import warm
 
     figs, msg = _figures_module()
     if figs is None:
@@ -100,6 +118,7 @@ def write_figures(rows: list[dict], files: dict[str, str], sets: tuple[str, ...]
     made: dict[str, list[str]] = {}
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
+    tasks = []
     for scen, f in files.items():
         srows = [r for r in rows if r["scenario"] == scen and r.get("outcome") != "error"]
         if not srows:
@@ -111,14 +130,22 @@ def write_figures(rows: list[dict], files: dict[str, str], sets: tuple[str, ...]
             print(f"{PROG}: comparison figure of {scen} failed: {exc}", file=sys.stderr)
         for planner in dict.fromkeys(r["planner"] for r in srows):
             rep = representative([r for r in srows if r["planner"] == planner])
+            job = Job(f, planner, int(rep["seed"]), sets, perception)
+            tasks.append((scen, (job, scen, str(fig_dir / f"trajectory-{scen}-{planner}.png"))))
+    n = min(len(tasks), max(1, n_jobs or os.cpu_count() or 1))
+    pool = ProcessPoolExecutor(max_workers=n, initializer=warm) if n > 1 else None
+    try:
+        futs = [(scen, a, pool.submit(_trajectory_task, *a) if pool else None) for scen, a in tasks]
+        for scen, a, fut in futs:
             try:
-                sc, ep = run_job_keep(Job(f, planner, int(rep["seed"]), sets))
-                p = figs.trajectory_figure(
-                    sc, ep, fig_dir / f"trajectory-{scen}-{planner}.png",
-                    title=f"{scen} / {planner} / seed {rep['seed']}: {ep.outcome.kind}")
+                p = fut.result() if fut is not None else _trajectory_task(*a)
                 made.setdefault(scen, []).append(str(Path(p).relative_to(out)))
-            except Exception as exc:  # noqa: BLE001
-                print(f"{PROG}: trajectory figure of {scen}/{planner} failed: {exc}", file=sys.stderr)
+            except Exception as exc:  # noqa: BLE001 - a figure must not lose the results
+                print(f"{PROG}: trajectory figure of {scen}/{a[0].planner} failed: {exc}",
+                      file=sys.stderr)
+    finally:
+        if pool is not None:
+            pool.shutdown()
     return made, None
 
 
@@ -132,13 +159,13 @@ def _only(args: argparse.Namespace, sets: tuple[str, ...]) -> int:
         raise UsageError(f"--only: no scenario named {scen!r} among --scenario files nor in "
                          "deploy/scenarios/")
     _scenarios([f])
-    job = Job(f, planner, seed, sets)
+    job = Job(f, planner, seed, sets, args.perception)
     if args.gif is not None:
         figs, msg = _figures_module()
         if figs is None:
             raise UsageError(f"--gif: {msg}")
         sc, ep = run_job_keep(job)
-        line = episode_line(sc, ep.result, planner, seed)
+        line = episode_line(sc, ep.result, planner, seed, sets=sets, perception=args.perception)
         gif = Path(args.gif or Path(args.out or "out/bench") / f"{sc.name}-{planner}-seed{seed}.gif")
         gif.parent.mkdir(parents=True, exist_ok=True)
         figs.episode_gif(sc, ep, gif)
@@ -151,14 +178,23 @@ def _only(args: argparse.Namespace, sets: tuple[str, ...]) -> int:
 
 def bench(args: argparse.Namespace) -> int:
     """The ``goanav bench`` command."""
-    from .report import report_markdown, write_rows, write_summary_csv
-    from .runner import make_jobs, parse_sets, run_jobs
+    from shared.settings import SettingsError
+
+    from .metrics import summarise
+    from .report import report_markdown, write_summary_csv
+    from .runner import make_jobs, parse_sets
+    from .sweep import run_sweep
 
     try:
         sets = tuple(args.set)
         parse_sets(sets)
         if args.jobs is not None and args.jobs < 1:
             raise UsageError(f"--jobs {args.jobs}: must be at least 1")
+        if args.perception == "truth" and args.via_zenoh:
+            raise UsageError("--perception truth runs in process only (the services' planner "
+                             "always gets the tracker's obstacles); drop --via-zenoh")
+        if args.cluster and args.via_zenoh:
+            raise UsageError("--cluster runs the composed cores; it cannot be combined with --via-zenoh")
         if args.only:
             return _only(args, sets)
         if args.gif is not None:
@@ -176,23 +212,31 @@ def bench(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = make_jobs(files, planners, args.runs, args.seed, sets)
+    jobs = make_jobs(files, planners, args.runs, args.seed, sets, args.perception)
     n_jobs = args.jobs or (1 if args.via_zenoh else os.cpu_count() or 1)
+    where = (f"on the Dask cluster at {args.cluster}" if args.cluster else
+             "through the services over Zenoh" if args.via_zenoh else f"in process, {n_jobs} job(s)")
     print(f"{PROG}: {len(files)} scenario(s) x {len(planners)} planner(s) x {args.runs} run(s) "
-          f"= {len(jobs)} episodes, {n_jobs} job(s), "
-          f"{'through the services over Zenoh' if args.via_zenoh else 'in process'}", file=sys.stderr)
-    rows = run_jobs(jobs, n_jobs, via_zenoh=args.via_zenoh, progress=not args.no_progress)
-    write_rows(rows, out / "episodes.jsonl")
+          f"= {len(jobs)} episodes, {where}, perception {args.perception}"
+          + (" (evaluation only: the planner gets the true obstacles)"
+             if args.perception == "truth" else ""), file=sys.stderr)
+    try:
+        rows = run_sweep(jobs, out / "episodes.jsonl", n_jobs, via_zenoh=args.via_zenoh,
+                         cluster=args.cluster, resume=args.resume, progress=not args.no_progress)
+    except (OSError, RuntimeError, TimeoutError) as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
     write_summary_csv(summarise(rows), out / "summary.csv")
     from .runner import _scenario
 
     by_name = {_scenario(f).name: f for f in files}
     figures, msg = ({}, "figures not written (--no-figures)") if args.no_figures else \
-        write_figures(rows, by_name, sets, out)
+        write_figures(rows, by_name, sets, out, args.perception, n_jobs)
     if msg:
         print(f"{PROG}: {msg}", file=sys.stderr)
     command = _command(files, planners, args, sets)
-    (out / "report.md").write_text(report_markdown(rows, figures, command, msg))
+    note = "\n\n".join(x for x in (TRUTH_NOTE if args.perception == "truth" else None, msg) if x)
+    (out / "report.md").write_text(report_markdown(rows, figures, command, note or None))
     n_err = sum(r.get("outcome") == "error" for r in rows)
     print(f"{PROG}: wrote {out / 'episodes.jsonl'}, {out / 'summary.csv'}, {out / 'report.md'}"
           + (f"; {n_err} episode(s) could not run" if n_err else ""), file=sys.stderr)
@@ -206,6 +250,8 @@ def _command(files: list[str], planners: list[str], args: argparse.Namespace,
              "--runs", str(args.runs), "--seed", str(args.seed), "--out", str(args.out)]
     if args.via_zenoh:
         parts.append("--via-zenoh")
+    if args.perception != "tracked":
+        parts += ["--perception", args.perception]
     for item in sets:
         parts += ["--set", item]
     return " ".join(shlex.quote(x) for x in parts)
@@ -254,6 +300,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="SERVICE:KEY=VALUE",
                    help="override a setting, e.g. --set planner:swarm_size=50 (services: "
                         "world [blocked_timeout, safety_distance], sensing, tracking, planner)")
+    p.add_argument("--perception", choices=("tracked", "truth"), default="tracked",
+                   help="what the planner is given: the tracker's obstacles (tracked, the "
+                        "default, as the services) or the true obstacles with their exact "
+                        "velocities (truth: evaluation only, to tell tracker-caused failures "
+                        "from planner-caused ones)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the episodes already in DIR/episodes.jsonl (same scenario, "
+                        "planner, seed, --set items and perception) and run only the others")
+    p.add_argument("--cluster", metavar="ADDRESS",
+                   help="run the episodes on the Dask distributed cluster whose scheduler is "
+                        "at ADDRESS (e.g. tcp://127.0.0.1:8786; docs/evaluation.md); default: "
+                        "local worker processes")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_bench_entry)

@@ -6,6 +6,9 @@ timings.
 
     jobs = make_jobs(["deploy/scenarios/static30.yaml"], ["goa"], runs=5, seed=1)
     rows = run_jobs(jobs, n_jobs=2)            # list of episode lines (dicts), job order
+
+The sweep machinery (streaming, --resume, the process pool and Dask clusters) is in
+:mod:`services.evaluation.sweep`.
 """
 from __future__ import annotations
 
@@ -16,7 +19,6 @@ import socket
 import subprocess
 import sys
 import traceback
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -24,13 +26,14 @@ from typing import Any, Callable
 
 from services.compose import RESULT_KEYS
 from shared.scenario import Scenario, load_scenario
-from shared.settings import SettingsError, parse_set
+from shared.settings import SettingsError, _merge, parse_set
 
 from .shortest import shortest_length
 
 LINE_KEYS = RESULT_KEYS + ("scenario", "planner", "seed", "shortest_path", "ratio_shortest",
                            "ratio_straight", "unsafe_time", "smoothness")
-"""The first keys of every episodes.jsonl line (then every other metric of the world)."""
+"""The first keys of every episodes.jsonl line (then every other metric of the world, then
+``perception``, ``sets`` and ``transport``)."""
 
 TIMING_KEYS = ("plan_ms_p50", "plan_ms_p99", "transport")
 """Keys that depend on the machine and the wall clock (planning time; the world service's
@@ -50,32 +53,50 @@ differ from the composed one (a command for an older/newer step arrived)."""
 
 @dataclass
 class Job:
-    """One episode to run: scenario file, planner name, seed and --set overrides
-    ("SERVICE:KEY=VALUE", SERVICE one of world, sensing, tracking, planner)."""
+    """One episode to run: scenario file, planner name, seed, --set overrides
+    ("SERVICE:KEY=VALUE", SERVICE one of world, sensing, tracking, planner) and what the
+    planner perceives ("tracked": the tracker's obstacles; "truth": the true ones,
+    evaluation only)."""
 
     scenario_file: str
     planner: str
     seed: int
     sets: tuple[str, ...] = field(default_factory=tuple)
+    perception: str = "tracked"
 
 
 def parse_sets(sets: tuple[str, ...] | list[str]) -> dict[str, dict[str, Any]]:
-    """["planner:swarm_size=20"] -> {"planner": {"swarm_size": 20}}; SettingsError on bad
-    items."""
+    """["planner:swarm_size=20"] -> {"planner": {"swarm_size": 20}}; dotted keys merge
+    deeply (``planner:options.a=1`` and ``planner:options.b=2`` give both, the later item
+    winning on the same key), as ``goanav run --set``; SettingsError on bad items."""
     out: dict[str, dict[str, Any]] = {}
     for item in sets:
         name, sep, kv = item.partition(":")
         if not sep or not name or "=" not in kv:
             raise SettingsError(f"--set {item!r}: expected SERVICE:KEY=VALUE")
-        out.setdefault(name, {}).update(parse_set([kv]))
+        out[name] = _merge(out.get(name, {}), parse_set([kv]))
     return out
 
 
 def make_jobs(scenario_files: list[str], planners: list[str], runs: int, seed: int,
-              sets: tuple[str, ...] = ()) -> list[Job]:
+              sets: tuple[str, ...] = (), perception: str = "tracked") -> list[Job]:
     """Every scenario x planner x run; run i uses seed ``seed + i``."""
-    return [Job(str(f), p, seed + i, tuple(sets))
+    return [Job(str(f), p, seed + i, tuple(sets), perception)
             for f in scenario_files for p in planners for i in range(runs)]
+
+
+def job_key(job: Job) -> tuple:
+    """What identifies an episode (the --resume key): scenario name, planner, seed, the
+    --set items and the perception."""
+    return (_scenario(job.scenario_file).name, job.planner, int(job.seed), tuple(job.sets),
+            job.perception)
+
+
+def line_key(line: dict[str, Any]) -> tuple:
+    """:func:`job_key` of the job an episodes.jsonl line came from (lines without ``sets``
+    or ``perception`` were tracked runs without --set)."""
+    return (line.get("scenario"), line.get("planner"), int(line.get("seed", -1)),
+            tuple(line.get("sets") or ()), line.get("perception") or "tracked")
 
 
 @lru_cache(maxsize=64)
@@ -88,10 +109,12 @@ def _fin(x: Any) -> Any:
 
 
 def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
-                 transport_keys: set[str] | None = None) -> dict[str, Any]:
+                 transport_keys: set[str] | None = None, sets: tuple[str, ...] = (),
+                 perception: str = "tracked") -> dict[str, Any]:
     """The episodes.jsonl line: :data:`LINE_KEYS` first, then the world's other metrics,
-    last ``transport``: the world service's own counters (``transport_keys`` of
-    ``result``; None in process).
+    then ``perception`` ("tracked", or "truth": the planner was given the true obstacles,
+    an evaluation-only mode) and ``sets`` (the --set items), last ``transport``: the world
+    service's own counters (``transport_keys`` of ``result``; None in process).
 
     ``shortest_path``: the reference path among the static obstacles (None for a moving
     target); ``ratio_shortest`` / ``ratio_straight``: path_length over it / over the
@@ -107,6 +130,8 @@ def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
     for k, v in result.items():
         if k not in line and (transport_keys is None or k not in transport_keys):
             line[k] = v
+    line["perception"] = perception
+    line["sets"] = list(sets)
     line["transport"] = (None if not transport_keys else
                          {k: result[k] for k in result if k in transport_keys})
     return {k: _fin(v) for k, v in line.items()}
@@ -117,8 +142,10 @@ def run_job(job: Job) -> dict[str, Any]:
     from services.compose import run_episode
 
     sc = _scenario(job.scenario_file)
-    ep = run_episode(sc, seed=job.seed, planner=job.planner, overrides=parse_sets(job.sets))
-    return episode_line(sc, ep.result, job.planner, job.seed)
+    ep = run_episode(sc, seed=job.seed, planner=job.planner, overrides=parse_sets(job.sets),
+                     perception=job.perception)
+    return episode_line(sc, ep.result, job.planner, job.seed, sets=job.sets,
+                        perception=job.perception)
 
 
 def run_job_keep(job: Job):
@@ -127,7 +154,8 @@ def run_job_keep(job: Job):
 
     sc = _scenario(job.scenario_file)
     return sc, run_episode(sc, seed=job.seed, planner=job.planner,
-                           overrides=parse_sets(job.sets), keep_truth=True)
+                           overrides=parse_sets(job.sets), keep_truth=True,
+                           perception=job.perception)
 
 
 def free_port() -> int:
@@ -151,6 +179,8 @@ def up_command(job: Job, port: int, wall_timeout_s: float = ZENOH_WALL_TIMEOUT_S
 
 def run_job_zenoh(job: Job, wall_timeout_s: float = ZENOH_WALL_TIMEOUT_S) -> dict[str, Any]:
     """One episode through the services over Zenoh (separate processes, lockstep)."""
+    if job.perception != "tracked":
+        raise ValueError("--via-zenoh runs the services, whose planner always gets the tracker's obstacles")
     sc = _scenario(job.scenario_file)
     proc = subprocess.run(up_command(job, free_port(), wall_timeout_s), capture_output=True,
                           text=True, timeout=wall_timeout_s + 60,
@@ -163,7 +193,7 @@ def run_job_zenoh(job: Job, wall_timeout_s: float = ZENOH_WALL_TIMEOUT_S) -> dic
     from services.world.core import WorldCore
 
     core_keys = set(WorldCore(sc, job.seed).metrics()) | {"outcome", "scenario", "planner", "seed"}
-    line = episode_line(sc, res, job.planner, job.seed, set(res) - core_keys)
+    line = episode_line(sc, res, job.planner, job.seed, set(res) - core_keys, sets=job.sets)
     odd = {k: v for k, v in (line["transport"] or {}).items()
            if k in SUSPECT_COUNTERS and v} | ({"deadlines_missed": line["deadlines_missed"]}
                                              if line.get("deadlines_missed") else {})
@@ -182,6 +212,7 @@ def error_line(job: Job, exc: BaseException) -> dict[str, Any]:
         pass
     line: dict[str, Any] = {k: None for k in LINE_KEYS}
     line.update(outcome="error", scenario=name, planner=job.planner, seed=job.seed,
+                perception=job.perception, sets=list(job.sets),
                 error=f"{type(exc).__name__}: {exc}")
     return line
 
@@ -203,27 +234,16 @@ def _safe_zenoh(job: Job) -> dict:
 
 
 def run_jobs(jobs: list[Job], n_jobs: int | None = None, via_zenoh: bool = False,
-             progress: bool = True) -> list[dict[str, Any]]:
+             progress: bool = True, cluster: str | None = None) -> list[dict[str, Any]]:
     """Run every job; the lines come back in job order. ``n_jobs``: worker processes
-    (default: all cores); with ``via_zenoh`` each worker runs one ``goanav up`` at a time."""
-    n = max(1, n_jobs or os.cpu_count() or 1)
-    fn = _safe_zenoh if via_zenoh else _safe_local
-    from tqdm import tqdm
+    (default: all cores); with ``via_zenoh`` each worker runs one ``goanav up`` at a time;
+    ``cluster``: a Dask scheduler address instead of the local pool
+    (:func:`services.evaluation.sweep.stream`)."""
+    from .sweep import stream
 
     out: list[dict | None] = [None] * len(jobs)
-    with tqdm(total=len(jobs), unit="ep", desc="episodes", disable=not progress,
-              file=sys.stderr) as bar:
-        if n == 1 or len(jobs) <= 1:
-            for i, job in enumerate(jobs):
-                out[i] = fn(job)
-                bar.update(1)
-        else:
-            pool_cls = ThreadPoolExecutor if via_zenoh else ProcessPoolExecutor
-            with pool_cls(max_workers=min(n, len(jobs))) as pool:
-                futs = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
-                for fut in as_completed(futs):
-                    out[futs[fut]] = fut.result()
-                    bar.update(1)
+    for i, line in stream(jobs, n_jobs, via_zenoh=via_zenoh, cluster=cluster, progress=progress):
+        out[i] = line
     return [r for r in out if r is not None]
 
 
