@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 SCENARIO ?= deploy/scenarios/static30.yaml
 ARGS ?=
 
-.PHONY: install up test bench results clean help
+.PHONY: install up test bench results table4 clean help
 .PHONY: certs
 
 help:
@@ -15,6 +15,7 @@ help:
 	@echo "make test    run the test suite"
 	@echo "make bench   run the benchmarks (figures printed, nothing asserted)"
 	@echo "make results regenerate docs/results.md: the paper's Tables 2 and 3 (RUNS=$(RUNS) runs each)"
+	@echo "make table4  FAMILIES=\"a.yaml ...\": every planner x family, tracked and true perception"
 	@echo "make install create .venv and install goanav[dev,bench]"
 
 $(STAMP): pyproject.toml
@@ -42,11 +43,30 @@ RESULTS_MD ?= docs/results.md
 TABLE2 := static30 dynamic45 dynamic-target dynamic-target-static30 mixed20-15
 results: $(STAMP)
 	$(VENV)/bin/goanav bench --scenario $(TABLE2:%=deploy/scenarios/%.yaml) --planner goa \
-		--runs $(RUNS) --out $(RESULTS_OUT)/table2 $(ARGS)
+		--runs $(RUNS) --out $(RESULTS_OUT)/table2 $(BENCH_WHERE) $(ARGS)
 	$(VENV)/bin/goanav bench --scenario deploy/scenarios/comparison.yaml --planner all \
-		--runs $(RUNS) --out $(RESULTS_OUT)/table3 $(ARGS)
+		--runs $(RUNS) --out $(RESULTS_OUT)/table3 $(BENCH_WHERE) $(ARGS)
 	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
 		--out $(RESULTS_MD) --figures $(dir $(RESULTS_MD))img/results --command "make results RUNS=$(RUNS) $(ARGS)"
+	$(if $(FAMILIES),$(MAKE) table4 RUNS=$(RUNS) FAMILIES="$(FAMILIES)" ARGS="$(ARGS)")
+
+# Table 4: every registered planner on every scenario family in FAMILIES (scenario files),
+# RUNS seeds, with the tracker's perception and with true perception (evaluation only),
+# side by side with the failures split into tracker- and planner-caused (docs/evaluation.md).
+# `make results FAMILIES=...` runs it too. CLUSTER=tcp://HOST:PORT runs the episodes on Dask.
+FAMILIES ?=
+TABLE4_MD ?= docs/table4.md
+CLUSTER ?=
+BENCH_WHERE = $(if $(CLUSTER),--cluster $(CLUSTER))
+table4: $(STAMP)
+	@test -n "$(FAMILIES)" || { echo 'make table4: give FAMILIES="deploy/scenarios/A.yaml ..."'; exit 2; }
+	$(VENV)/bin/goanav bench --scenario $(FAMILIES) --planner all --runs $(RUNS) --resume \
+		--out $(RESULTS_OUT)/table4/tracked $(BENCH_WHERE) $(ARGS)
+	$(VENV)/bin/goanav bench --scenario $(FAMILIES) --planner all --runs $(RUNS) --resume \
+		--perception truth --out $(RESULTS_OUT)/table4/truth $(BENCH_WHERE) $(ARGS)
+	$(PY) -m services.evaluation.table4 --tracked $(RESULTS_OUT)/table4/tracked \
+		--truth $(RESULTS_OUT)/table4/truth --out $(TABLE4_MD) \
+		--figures $(dir $(TABLE4_MD))img/table4 --command "make table4 RUNS=$(RUNS) FAMILIES=\"$(FAMILIES)\" $(ARGS)"
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
