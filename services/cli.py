@@ -3,6 +3,10 @@
 Subcommands are registered by the modules listed in ``_COMMAND_MODULES``: each has
 ``register(subparsers)`` adding its parsers with ``set_defaults(func=...)``; ``func(args)``
 returns the exit code.
+
+Start-up is lazy: ``goanav COMMAND ...`` imports only the module of COMMAND (listed in
+``_COMMANDS``; a command not listed there makes every module load, as before), and
+``goanav --help`` imports none. A new command gets a line in ``_COMMANDS``.
 """
 from __future__ import annotations
 
@@ -21,8 +25,25 @@ _COMMAND_MODULES = [
     "services.evaluation.cli", # bench (evaluation harness)
 ]
 
+_COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("services.run_cli", "start one service alone"),
+    "scenario": ("services.world.cli", "check or show scenario files"),
+    "up": ("services.launcher.cli", "run the router and every service (the whole system)"),
+    "router": ("services.launcher.cli", "run a Zenoh router (loopback by default)"),
+    "snapshot": ("services.viewer.cli", "write a picture of the running world"),
+    "eval-tracking": ("services.tracking.cli", "score the tracker against ground truth (no Zenoh)"),
+    "replay": ("services.tracking.cli", "publish a ROS bag's laser scans on goanav/<robot>/scan"),
+    "goa-demo": ("services.planner.cli", "run GOA on a test function, print the best value"),
+    "status": ("services.status.cli", "list the live services and their health"),
+    "bench": ("services.evaluation.cli",
+              "evaluate planners on scenarios over seeded runs (the paper's tables)"),
+}
+"""command -> (module that registers it, one-line help shown by ``goanav --help``)."""
 
-def build_parser() -> argparse.ArgumentParser:
+
+def build_parser(modules: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser with the commands of ``modules`` (default: every module) registered in
+    full, and every other command of ``_COMMANDS`` as a name with its help line."""
     p = argparse.ArgumentParser(
         prog="goanav",
         description="Online path planning with the grasshopper optimisation algorithm "
@@ -31,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Run 'goanav COMMAND --help' for the options of a command.",
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in _COMMAND_MODULES:
+    for mod in _COMMAND_MODULES if modules is None else modules:
         try:
             m = importlib.import_module(mod)
         except ModuleNotFoundError as exc:
@@ -39,11 +60,24 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # that part is not built yet
             raise
         m.register(sub)
+    for name, (_, text) in _COMMANDS.items():
+        if name not in sub.choices:
+            sub.add_parser(name, help=text)
     return p
 
 
+def _parser_for(argv: list[str]) -> argparse.ArgumentParser:
+    """Only the module of the command in ``argv`` (none for bare options such as --help;
+    every module for a command not in ``_COMMANDS``)."""
+    cmd = next((a for a in argv if not a.startswith("-")), None)
+    if cmd is None:
+        return build_parser([])
+    return build_parser([_COMMANDS[cmd][0]] if cmd in _COMMANDS else None)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = _parser_for(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

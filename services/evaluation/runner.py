@@ -138,12 +138,14 @@ def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
 
 
 def run_job(job: Job) -> dict[str, Any]:
-    """One episode in this process (the composed cores)."""
+    """One episode in this process (the composed cores). The messages stay the objects
+    the cores built (no msgpack round trip nor re-validation: they never leave the
+    process); the lines are the same as with the round trip (tests/evaluation)."""
     from services.compose import run_episode
 
     sc = _scenario(job.scenario_file)
     ep = run_episode(sc, seed=job.seed, planner=job.planner, overrides=parse_sets(job.sets),
-                     perception=job.perception)
+                     perception=job.perception, roundtrip=False)
     return episode_line(sc, ep.result, job.planner, job.seed, sets=job.sets,
                         perception=job.perception)
 
@@ -155,7 +157,7 @@ def run_job_keep(job: Job):
     sc = _scenario(job.scenario_file)
     return sc, run_episode(sc, seed=job.seed, planner=job.planner,
                            overrides=parse_sets(job.sets), keep_truth=True,
-                           perception=job.perception)
+                           perception=job.perception, roundtrip=False)
 
 
 def free_port() -> int:
