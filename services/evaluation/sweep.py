@@ -66,7 +66,7 @@ def _dask_stream(jobs: list[Job], address: str) -> Iterator[tuple[int, Line]]:
     with Client(address, set_as_default=False, timeout="30s") as client:
         futs = {client.submit(_safe_local, job, key=f"goanav-episode-{tag}-{i}", pure=False): i
                 for i, job in enumerate(jobs)}
-        for fut in dask_completed(list(futs)):
+        for fut in dask_completed(list(futs), loop=client.loop):
             yield futs[fut], fut.result()
 
 

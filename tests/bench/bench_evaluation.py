@@ -1,28 +1,98 @@
-"""Evaluation harness benchmark: episodes per second of ``goanav bench`` on a short
-scenario (tests/evaluation/data/tiny.yaml, GOA with its default swarm of 100), in process
-with 1 worker and with every core, against --via-zenoh (goanav up --lockstep per episode:
-router + four services as processes); and (not quick) the wall time of the full Table 2
-set (the paper's five scenarios x GOA x 50 runs, all cores). Figures only, no assertions.
+"""Evaluation harness benchmark. Figures only, no assertions.
+
+- Episodes per second of ``goanav bench`` on a short scenario (tests/evaluation/data/
+  tiny.yaml, GOA with its default swarm of 100): in process with 1 worker and with every
+  core, on a Dask LocalCluster (loopback) with 1 and 2 worker processes, and --via-zenoh
+  (goanav up --lockstep per episode: router + four services as processes).
+- The Table 2 sample (the paper's five scenarios x GOA, one seed each; not quick: the full
+  set, 50 runs): CPU s per episode in one process.
+- With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit), the same Table 2
+  sample is run by that code in a subprocess in the same run: CPU s per episode of both,
+  the ratio old / new, and whether every line is the same (timing keys aside).
+
+    python -m tests.bench --only evaluation [--quick]
+    GOANAV_BENCH_BASELINE=/path/to/old/checkout python -m tests.bench --only evaluation --quick
 """
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
-from services.evaluation.runner import make_jobs, run_jobs
+from services.evaluation.runner import TIMING_KEYS, make_jobs, run_jobs
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ROOT / "tests" / "evaluation" / "data" / "tiny.yaml"
 TABLE2 = ["static30", "dynamic45", "dynamic-target", "dynamic-target-static30", "mixed20-15"]
+NEW_KEYS = ("perception", "sets")   # line keys added since the baseline may predate them
+
+_SAMPLE = """
+import json, sys, time
+from services.evaluation.runner import make_jobs, run_jobs
+files, runs = json.loads(sys.argv[1]), int(sys.argv[2])
+run_jobs(make_jobs([files[0]], ["goa"], 1, 1000), 1, progress=False)      # imports, warm-up
+t0, c0 = time.perf_counter(), time.process_time()
+rows = run_jobs(make_jobs(files, ["goa"], runs, 1), 1, progress=False)
+print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+                  "rows": rows}))
+"""
 
 
-def _rate(files: list[str], runs: int, n_jobs: int, via_zenoh: bool = False) -> tuple[float, float]:
+def _rate(files: list[str], runs: int, n_jobs: int, via_zenoh: bool = False,
+          cluster: str | None = None) -> tuple[float, float]:
     jobs = make_jobs(files, ["goa"], runs, 1)
     t0 = time.perf_counter()
-    rows = run_jobs(jobs, n_jobs, via_zenoh=via_zenoh, progress=False)
+    rows = run_jobs(jobs, n_jobs, via_zenoh=via_zenoh, progress=False, cluster=cluster)
     wall = time.perf_counter() - t0
     return len(rows) / wall, wall
+
+
+def sample(root: Path, files: list[str], runs: int) -> dict:
+    """The Table 2 sample run by the code at ``root`` in one subprocess (one core)."""
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    proc = subprocess.run([sys.executable, "-c", _SAMPLE, json.dumps(files), str(runs)],
+                          cwd=root, env=env, capture_output=True, text=True, check=True)
+    return json.loads(proc.stdout.splitlines()[-1])
+
+
+def _same(old: dict, new: dict) -> bool:
+    skip = set(TIMING_KEYS) | set(NEW_KEYS)
+    return {k: v for k, v in old.items() if k not in skip} == \
+        {k: v for k, v in new.items() if k not in skip}
+
+
+def table2_sample(runs: int) -> dict:
+    files = [str(ROOT / "deploy" / "scenarios" / f"{s}.yaml") for s in TABLE2]
+    new = sample(ROOT, files, runs)
+    n = len(new["rows"])
+    out: dict = {"episodes": n, "new_cpu_s_per_episode": new["cpu_s"] / n,
+                 "new_eps_per_cpu_s_hz": n / new["cpu_s"]}
+    base = os.environ.get("GOANAV_BENCH_BASELINE")
+    if base:
+        old = sample(Path(base), files, runs)
+        out["old_cpu_s_per_episode"] = old["cpu_s"] / n
+        out["old_eps_per_cpu_s_hz"] = n / old["cpu_s"]
+        out["speedup_old_over_new"] = old["cpu_s"] / new["cpu_s"]
+        out["lines_identical_except_timing"] = sum(_same(a, b) for a, b in zip(old["rows"], new["rows"]))
+    return out
+
+
+def _dask_rates(n: int) -> dict:
+    try:
+        from distributed import LocalCluster
+    except ImportError:
+        return {"dask": "not installed (pip install 'goanav[cluster]')"}
+    out = {}
+    for workers in (1, 2):
+        with LocalCluster(host="127.0.0.1", n_workers=workers, threads_per_worker=1,
+                          processes=True, dashboard_address=None) as cluster:
+            _rate([str(TINY)], workers, workers, cluster=cluster.scheduler_address)   # warm-up
+            rate, wall = _rate([str(TINY)], n, workers, cluster=cluster.scheduler_address)
+        out[f"dask_{workers}_workers_eps_hz"], out[f"dask_{workers}_workers_wall_s"] = rate, wall
+    return out
 
 
 def run(quick: bool) -> dict:
@@ -32,9 +102,11 @@ def run(quick: bool) -> dict:
     run_jobs(make_jobs([str(TINY)], ["goa"], 1, 1), 1, progress=False)     # warm-up (imports)
     out["in_process_jobs1_eps_hz"], out["in_process_jobs1_wall_s"] = _rate([str(TINY)], n, 1)
     out["in_process_all_cores_eps_hz"], out["in_process_all_cores_wall_s"] = _rate([str(TINY)], n, cores)
+    out.update(_dask_rates(n))
     nz = 1 if quick else 3
     out["via_zenoh_jobs1_eps_hz"], out["via_zenoh_jobs1_wall_s"] = _rate([str(TINY)], nz, 1, via_zenoh=True)
     out["speedup_in_process_vs_zenoh"] = out["in_process_jobs1_eps_hz"] / out["via_zenoh_jobs1_eps_hz"]
+    out["table2_sample"] = table2_sample(1 if quick else 2)
     if not quick:
         files = [str(ROOT / "deploy" / "scenarios" / f"{s}.yaml") for s in TABLE2]
         rate, wall = _rate(files, 50, cores)
