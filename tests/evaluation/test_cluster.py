@@ -14,7 +14,8 @@ from .conftest import FAST
 
 distributed = pytest.importorskip("distributed")
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow,
+              pytest.mark.filterwarnings("ignore:Port 8787 is already in use")]  # another cluster
 
 
 def test_cluster_lines_equal_the_pool_lines_even_when_a_worker_dies(tiny, tmp_path):
