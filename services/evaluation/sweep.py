@@ -49,10 +49,12 @@ def _pool_stream(jobs: list[Job], n: int, via_zenoh: bool) -> Iterator[tuple[int
         pool: Any = ThreadPoolExecutor(max_workers=min(n, len(jobs)))
     else:
         pool = ProcessPoolExecutor(max_workers=min(n, len(jobs)), initializer=warm)
-    with pool:
+    try:
         futs = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
         for fut in as_completed(futs):
             yield futs[fut], fut.result()
+    finally:   # also when the sweep is stopped: drop the episodes not started
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask_stream(jobs: list[Job], address: str) -> Iterator[tuple[int, Line]]:
