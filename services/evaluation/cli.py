@@ -226,6 +226,12 @@ def bench(args: argparse.Namespace) -> int:
     except (OSError, RuntimeError, TimeoutError) as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        from .sweep import read_done
+
+        print(f"\n{PROG}: stopped; {len(read_done(out / 'episodes.jsonl'))} finished episode(s) "
+              f"kept in {out / 'episodes.jsonl'} (--resume runs the rest)", file=sys.stderr)
+        return 130
     write_summary_csv(summarise(rows), out / "summary.csv")
     from .runner import _scenario
 
