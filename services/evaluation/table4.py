@@ -119,6 +119,7 @@ def family_figure(scen: str, tracked: list[dict], truth: list[dict], path: str |
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker  # noqa: F401 - MaxNLocator
 
     st = {s["planner"]: s for s in summarise(tracked) if s["scenario"] == scen}
     su = {s["planner"]: s for s in summarise(truth) if s["scenario"] == scen}
@@ -129,8 +130,9 @@ def family_figure(scen: str, tracked: list[dict], truth: list[dict], path: str |
     rate = lambda d, p: 100 * (d[p]["success_rate"] or 0.0) if p in d else np.nan  # noqa: E731
     ax1.bar(x - 0.2, [rate(st, p) for p in planners], 0.4, label="tracked perception")
     ax1.bar(x + 0.2, [rate(su, p) for p in planners], 0.4, label="true perception")
-    ax1.set(ylabel="success (% of runs)", ylim=(0, 105), title=f"{scen}: success")
-    ax2.set(ylabel="failed runs (count, tracked perception)", title=f"{scen}: who caused the failures")
+    ax1.set(ylabel="success (% of runs)", ylim=(0, 125), yticks=range(0, 101, 20),
+            title=f"{scen}: success")
+    ax2.set(ylabel="failed runs (count, paired by seed)", title=f"{scen}: who caused the failures")
     bottom = np.zeros(len(planners))
     for part, label in (("tracker", "tracker-caused (truth succeeds)"),
                         ("planner", "planner-caused (truth fails too)"),
@@ -138,10 +140,12 @@ def family_figure(scen: str, tracked: list[dict], truth: list[dict], path: str |
         v = np.array([split.get((scen, p), {}).get(part, 0) for p in planners], float)
         ax2.bar(x, v, 0.6, bottom=bottom, label=label)
         bottom += v
+    ax2.set_ylim(0, max(1.0, float(bottom.max(initial=0.0))) * 1.35)
+    ax2.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     for ax in (ax1, ax2):
         ax.set_xticks(x, planners, rotation=30, ha="right")
         ax.set_xlabel("planner")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper center", ncol=2 if ax is ax1 else 1)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
