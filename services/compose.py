@@ -21,6 +21,8 @@ from shared.scenario import Scenario, SensorSpec, load_scenario
 from shared.topics import CLOCK, CMD, OBSTACLES, ODOM, SCAN, TARGET, TRUTH
 
 from . import registry
+from .planner.drive import to_base
+from .world.drive import body_of
 
 RESULT_KEYS = ("outcome", "path_length", "arrival_time", "straight_distance", "min_clearance",
                "steps", "plan_ms_p50", "plan_ms_p99")
@@ -114,10 +116,10 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
         t0 = time.perf_counter()
         out = plan.plan(odom.stamp, odom, target, obstacles)
         plan_ms = (time.perf_counter() - t0) * 1e3
-        cmd = rt(CMD, out.cmd.model_copy(update={"seq": k, "plan_ms": plan_ms}))
+        cmd = rt(CMD, to_base(out.cmd.model_copy(update={"seq": k, "plan_ms": plan_ms}), odom))
         ep.events.extend(out.events)
         ep.commands.append((k, cmd.vx, cmd.vy, cmd.status))
-        world.step(cmd.vx, cmd.vy, cmd_status=cmd.status, plan_ms=cmd.plan_ms)
+        world.step(cmd.vx, cmd.vy, cmd_status=cmd.status, plan_ms=cmd.plan_ms, body=body_of(cmd))
         if on_step is not None:
             on_step(k)
     ep.trajectory.append((world.k, *map(float, world.p)))

@@ -138,6 +138,7 @@ class Odometry(Message):
         "holonomic", description="base type: holonomic disc or differential drive (unicycle)")
     max_omega: float = Field(0.0, ge=0.0, description="maximum heading rate, rad/s (0: no limit / holonomic)")
     max_accel: float = Field(0.0, ge=0.0, description="maximum linear acceleration, length unit/s^2 (0: no limit)")
+    forward: float = Field(0.0, description="body frame: forward speed (unicycle), length unit/s")
 
 
 # --------------------------------------------------------------------------- scan

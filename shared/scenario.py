@@ -319,12 +319,21 @@ class ObstacleSpec(_Placed):
 
 
 class RobotSpec(_Model):
-    """The robot: a disc with a holonomic velocity command (vx, vy), clamped to max_speed."""
+    """The robot: a disc with a holonomic velocity command (vx, vy), clamped to max_speed,
+    or (``drive: unicycle``) a differential-drive base commanded by forward speed and turn
+    rate (services/world/drive.py)."""
 
     start: Point = Field(..., description="[x, y] at t = 0, length unit")
     radius: float = Field(..., gt=0.0, description="disc radius, length unit")
     max_speed: float = Field(..., gt=0.0, description="length unit/s")
-    drive: Literal["holonomic"] = Field("holonomic", description="velocity command model")
+    drive: Literal["holonomic", "unicycle"] = Field(
+        "holonomic", description="velocity command model: holonomic disc or differential drive")
+    max_omega: float | None = Field(None, gt=0.0, description="unicycle: maximum turn rate, rad/s "
+                                    "(default max_speed / radius: wheels at the disc's rim)")
+    max_accel: float | None = Field(None, gt=0.0, description="unicycle: maximum linear "
+                                    "acceleration, length unit/s^2 (default: no limit)")
+    start_heading_deg: float = Field(0.0, description="unicycle: heading at t = 0, degrees "
+                                     "counter-clockwise from +x")
 
 
 class TargetSpec(_Placed):

@@ -43,6 +43,7 @@ from shared.settings import ServiceSettings
 from shared.topics import CLOCK, CMD, EVENTS, OBSTACLES, ODOM, PLAN_DEBUG, TARGET
 
 from .base import Planner, PlannerParams, PlanResult, make_planner
+from .drive import to_base
 
 log = logging.getLogger("goanav.planner")
 
@@ -256,6 +257,7 @@ class PlannerNode:
                               detail=f"{type(exc).__name__}: {exc}")])
         ms = (time.perf_counter() - t0) * 1e3
         cmd = res.cmd.model_copy(update={"plan_ms": ms, "seq": odom.seq, "planner": self.name})
+        cmd = to_base(cmd, odom)   # a unicycle base gets (forward, omega): planner/drive.py
         dbg = res.debug.model_copy(update={"plan_ms": ms, "seq": odom.seq})
         self.cmd_pub.put(cmd)
         self.debug_pub.put(dbg)

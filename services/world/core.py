@@ -28,6 +28,7 @@ from shared.messages import (Clock, Event, ObstacleTruth, Odometry, RobotTruth, 
                              TargetTruth, WorldTruth)
 from shared.scenario import ResolvedWorld, Scenario
 
+from .drive import make_base
 from .motion import MotionSet
 
 OUTCOMES = ("success", "collision", "timeout", "blocked")
@@ -133,6 +134,7 @@ class WorldCore:
                                  radius=float(o.radius), width=float(o.width),
                                  height=float(o.height), moving=o.moving) for o in obs]
         self.straight_distance = self.world.straight_distance
+        self.base = make_base(sc.robot)   # None: holonomic disc; else a unicycle (drive.py)
         self.reset()
 
     # -- episode --------------------------------------------------------------------
@@ -161,6 +163,8 @@ class WorldCore:
         c0 = self._swept(self.p[None].repeat(2, 0), np.stack([self.obs_p, self.obs_p]))
         self.min_clearance = float(c0.min()) if c0.size else math.inf
         self.min_wall_clearance = self._wall_clearance(self.p[None])[0]
+        if self.base is not None:
+            self.base.reset()
 
     @property
     def t(self) -> float:
@@ -181,12 +185,15 @@ class WorldCore:
         return v * (self.max_speed / s) if s > self.max_speed else v
 
     def step(self, cmd_vx: float, cmd_vy: float, cmd_status: str | None = None,
-             plan_ms: float | None = None, deadline_missed: bool = False) -> str:
+             plan_ms: float | None = None, deadline_missed: bool = False,
+             body: tuple[float, float] | None = None) -> str:
         """Apply the velocity command (length unit/s) for one dt and advance to k + 1.
 
         ``cmd_status``: status of the planner command applied (None: no command this
         step); ``plan_ms``: its planning time, ms (counted in the percentiles);
         ``deadline_missed``: the lockstep command did not come in time (the robot holds).
+        ``body``: a body-frame command (forward speed, length unit/s; turn rate, rad/s)
+        instead of (cmd_vx, cmd_vy) (see :meth:`_robot_path`).
         Returns the status: "running" or the outcome. A finished episode does not move.
         """
         if self.done:
@@ -197,18 +204,17 @@ class WorldCore:
             self.commands += 1
         if plan_ms is not None and math.isfinite(plan_ms):
             self.plan_ms.append(float(plan_ms))
-        v = self.clamp(cmd_vx, cmd_vy)
         t0, t1 = self.k * self.dt, (self.k + 1) * self.dt
         p0 = self.p
-        p1 = p0 + v * self.dt                                         # x' = x + v dt
+        path, robot_travel, fw = self._robot_path(cmd_vx, cmd_vy, body)
         # longest travel this step: the robot's, or the fastest obstacle's (upper bound)
-        travel = max(float(np.hypot(*(p1 - p0))), self.obs_vmax * self.dt)
+        travel = max(robot_travel, self.obs_vmax * self.dt)
         n = int(min(MAX_SUBSTEPS, max(1, math.ceil(travel / (SUBSTEP_FRACTION * self.radius)))))
         self.substeps_max = max(self.substeps_max, n)
         frac = np.linspace(0.0, 1.0, n + 1)
         PV, VV = self.motion.positions(np.linspace(t0, t1, n + 1))    # (n+1, N+1, 2)
         P = PV[:, :-1]
-        R = p0[None] + frac[:, None] * (p1 - p0)[None]                # robot at the sub-steps
+        R, TH = path(frac)                                            # robot at the sub-steps
         clear = self._swept(R, P)                                     # (n, N)
         wall = self._wall_clearance(R[1:])                            # (n,)
         per_sub = clear.min(1) if clear.shape[1] else np.full(n, math.inf)
@@ -228,6 +234,7 @@ class WorldCore:
             if self._heading is not None:
                 self.turning += abs(float(wrap_angle(h - self._heading)))
             self._heading = h
+        v = self._commit_base(TH, last + 1, fw)
         self.p, self.v = p_new, v
         self.k += 1
         self.obs_p, self.obs_v = PV[-1, :-1], VV[-1, :-1]
@@ -264,6 +271,43 @@ class WorldCore:
         self.status = status
         self.detail = detail
         self.v = np.zeros(2)
+        if self.base is not None:
+            self.base.stop()
+
+    # -- robot base -----------------------------------------------------------------
+    def _robot_path(self, cmd_vx: float, cmd_vy: float, body: tuple[float, float] | None):
+        """(path(frac) -> (positions (n+1, 2), headings (n+1,) or None), travel this step
+        (length unit), (v, omega) applied or the world velocity) for one command.
+
+        Holonomic: (vx, vy) clamped to max_speed, a straight segment; a body command
+        moves it ``forward`` along its last direction of travel. Unicycle: the base's
+        limits and exact arc (:class:`services.world.drive.UnicycleBase`)."""
+        p0, dt = self.p, self.dt
+        if self.base is None:
+            if body is not None:
+                h = self._heading if self._heading is not None else 0.0
+                cmd_vx, cmd_vy = body[0] * math.cos(h), body[0] * math.sin(h)
+            v = self.clamp(cmd_vx, cmd_vy)
+            d = (p0 + v * dt) - p0                                    # x' = x + v dt
+            return (lambda frac: (p0[None] + frac[:, None] * d[None], None),
+                    float(np.hypot(*d)), v)
+        fwd, w = body if body is not None else (0.0, 0.0)
+        frame = "body" if body is not None else "world"
+        vw = self.base.body_command(frame, cmd_vx, cmd_vy, fwd, w, dt)
+        if vw is None:
+            self.bad_commands += 1
+            vw = (0.0, 0.0) if self.base.max_accel <= 0.0 else self.base.limit(0.0, 0.0, dt)
+        v, w = vw
+        return (lambda frac: self.base.path(p0, v, w, frac, dt)), abs(v) * dt, (v, w)
+
+    def _commit_base(self, TH, i: int, applied) -> np.ndarray:
+        """World velocity after the step; a unicycle takes the heading at sub-step i."""
+        if self.base is None:
+            return applied
+        v, w = applied
+        th = float(TH[i])
+        self.base.commit(th, v, w)
+        return np.array([v * math.cos(th), v * math.sin(th)])
 
     # -- geometry -------------------------------------------------------------------
     def _swept(self, R: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -311,10 +355,14 @@ class WorldCore:
             obstacles=obs, status=status)
 
     def odom(self) -> Odometry:
+        b = self.base
+        extra = {} if b is None else dict(
+            theta=b.theta, omega=b.omega, forward=b.v, drive="unicycle",
+            max_omega=b.max_omega, max_accel=b.max_accel)
         return Odometry(stamp=self.t, seq=self.k, x=float(self.p[0]), y=float(self.p[1]),
                         vx=float(self.v[0]), vy=float(self.v[1]), radius=self.radius,
                         max_speed=self.max_speed, dt=self.dt, geofence=self._bounds_msg,
-                        unit=self.unit)
+                        unit=self.unit, **extra)
 
     def target(self) -> Target:
         return Target(stamp=self.t, seq=self.k, x=float(self.tgt_p[0]), y=float(self.tgt_p[1]),

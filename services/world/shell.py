@@ -53,6 +53,7 @@ from shared.topics import CLOCK, CMD, EVENTS, ODOM, TARGET, TRUTH
 from shared.zconfig import build_config
 
 from .core import WorldCore
+from .drive import body_of
 
 log = logging.getLogger("goanav.world")
 
@@ -138,8 +139,9 @@ class WorldNode:
         self.published_at = now
 
     def _advance(self, vx: float, vy: float, status: str | None, plan_ms: float | None,
-                 missed: bool, now: float) -> None:
-        self.core.step(vx, vy, cmd_status=status, plan_ms=plan_ms, deadline_missed=missed)
+                 missed: bool, now: float, body: tuple[float, float] | None = None) -> None:
+        self.core.step(vx, vy, cmd_status=status, plan_ms=plan_ms, deadline_missed=missed,
+                       body=body)
         self.publish_state(now)
         if self.core.done:
             self._finish(now)
@@ -172,7 +174,7 @@ class WorldNode:
             if msg.seq > self.core.k:
                 self._refuse("future_cmds", "seq_ahead", msg)
             self.first_cmd = True
-            self._advance(msg.vx, msg.vy, msg.status, msg.plan_ms, False, now)
+            self._advance(msg.vx, msg.vy, msg.status, msg.plan_ms, False, now, body_of(msg))
             return
         if msg.seq >= 0 and msg.seq <= self.last_cmd_seq:
             self._refuse("stale_cmds", "seq_not_newer", msg)
@@ -223,7 +225,7 @@ class WorldNode:
                 self._brake_end(now, cmd)
             plan = None if self.latest_used else cmd.plan_ms
             self.latest_used = True
-            self._advance(cmd.vx, cmd.vy, cmd.status, plan, False, now)
+            self._advance(cmd.vx, cmd.vy, cmd.status, plan, False, now, body_of(cmd))
         else:                                                          # brake: no fresh command
             self.latest = None                                         # never applied again
             if self.braking_since is None:

@@ -1,0 +1,50 @@
+"""Tracking controller: a holonomic planner's command made followable by a unicycle base.
+
+Every planner of goanav chooses a world-frame velocity (vx, vy), i.e. a next position
+p + (vx, vy) dt, as for a holonomic disc. When the odometry says the base is a
+differential drive (``odom.drive == "unicycle"``), :func:`to_base` turns that choice into
+a body-frame command (forward speed v, turn rate omega) by pure pursuit of the chosen next
+position (:func:`services.world.drive.pursue`): the circular arc tangent to the heading
+through that point, so that the base ends the step at the planner's point when its limits
+allow it (the arc stays within L/2 tan(e/2) of the straight step, e = bearing off the
+heading, at most 45 degrees; further off, the base turns on the spot first). With an
+acceleration limit (``odom.max_accel``) the forward speed is capped at what the base can
+reach this step and the turn rate then points the heading at the chosen point.
+
+A command already in the body frame and any command to a holonomic base pass unchanged.
+Pure: no I/O, no clock. Lengths in the odometry's unit, angles in rad, times in s.
+"""
+from __future__ import annotations
+
+import math
+
+from shared.messages import Odometry, VelocityCommand
+from services.world.drive import TURN_IN_PLACE, pursue, wrap
+
+
+def track(vx: float, vy: float, odom: Odometry,
+          turn_in_place: float = TURN_IN_PLACE) -> tuple[float, float]:
+    """(forward speed, length unit/s; turn rate, rad/s) following the world velocity
+    (vx, vy) for one control period ``odom.dt`` on the base ``odom`` describes."""
+    dt = odom.dt
+    if not (math.isfinite(vx) and math.isfinite(vy)):
+        return 0.0, 0.0
+    v, w = pursue(vx * dt, vy * dt, odom.theta, dt, odom.max_speed, odom.max_omega, turn_in_place)
+    if odom.max_accel > 0.0:
+        v_reach = abs(odom.forward) + odom.max_accel * dt   # fastest forward speed this step
+        if v > v_reach:
+            v = v_reach
+            e = wrap(math.atan2(vy, vx) - odom.theta)        # head at the chosen point
+            w = e / dt
+            if odom.max_omega > 0.0:
+                w = max(-odom.max_omega, min(odom.max_omega, w))
+    return v, w
+
+
+def to_base(cmd: VelocityCommand, odom: Odometry) -> VelocityCommand:
+    """``cmd`` as the base of ``odom`` can follow it: a world-frame command to a unicycle
+    becomes a body-frame one (vx, vy kept as the planner's intent); else unchanged."""
+    if odom.drive != "unicycle" or cmd.frame == "body":
+        return cmd
+    v, w = track(cmd.vx, cmd.vy, odom)
+    return cmd.model_copy(update={"frame": "body", "forward": v, "omega": w})

@@ -1,0 +1,58 @@
+"""The tracking controller: a holonomic planner's choice followed by a unicycle base."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.compose import run_episode
+from services.planner.drive import to_base, track
+from services.world.drive import arc_poses
+from shared.messages import Odometry, VelocityCommand
+from shared.scenario import load_scenario
+
+from ..conftest import SCENARIOS
+
+
+def odom(**kw) -> Odometry:
+    base = dict(stamp=0.0, x=0.0, y=0.0, radius=1.0, max_speed=5.0, dt=0.1,
+                drive="unicycle", max_omega=5.0, theta=0.3)
+    return Odometry(**{**base, **kw})
+
+
+def test_the_base_reaches_the_planners_next_position():
+    o = odom(max_omega=10.0)
+    vx, vy = 4.0 * math.cos(0.6), 4.0 * math.sin(0.6)        # 0.3 rad off the heading
+    v, w = track(vx, vy, o)
+    p, th = arc_poses(0.0, 0.0, o.theta, v, w, np.array([o.dt]))
+    assert p[0] == pytest.approx([vx * o.dt, vy * o.dt], abs=1e-12)
+    assert v <= o.max_speed and abs(w) <= o.max_omega
+
+
+def test_acceleration_limit_caps_forward_speed_and_points_at_the_goal():
+    o = odom(max_accel=10.0, forward=1.0)
+    v, w = track(5.0 * math.cos(0.5), 5.0 * math.sin(0.5), o)
+    assert v == pytest.approx(1.0 + 10.0 * 0.1)
+    assert w == pytest.approx(0.2 / 0.1)                     # the bearing, 0.2 rad, in one step
+
+
+def test_commands_are_converted_only_for_a_unicycle_world_frame():
+    cmd = VelocityCommand(stamp=0.0, vx=0.0, vy=3.0, status="optimised")
+    body = to_base(cmd, odom(theta=0.0))
+    assert body.frame == "body" and body.forward == 0.0 and body.omega > 0.0   # turns first
+    assert (body.vx, body.vy, body.status) == (0.0, 3.0, "optimised")
+    holo = odom(drive="holonomic", max_omega=0.0)
+    assert to_base(cmd, holo) is cmd
+    already = cmd.model_copy(update={"frame": "body", "forward": 1.0})
+    assert to_base(already, odom()) is already
+    assert track(math.nan, 0.0, odom()) == (0.0, 0.0)
+
+
+@pytest.mark.slow
+def test_goa_reaches_the_target_in_static30_with_a_unicycle_robot():
+    sc = load_scenario(SCENARIOS / "static30.yaml")
+    sc = sc.model_copy(update={"robot": sc.robot.model_copy(update={"drive": "unicycle"})})
+    ep = run_episode(sc, seed=1, planner="goa")
+    assert ep.result["outcome"] == "success", ep.result
+    assert ep.result["min_clearance"] > 0.0
