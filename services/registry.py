@@ -13,6 +13,7 @@ SERVICES: dict[str, str] = {
     "sensing": "services.sensing.shell",
     "tracking": "services.tracking.shell",
     "planner": "services.planner.shell",
+    "ros2": "services.ros2.shell",
 }
 
 

@@ -96,8 +96,10 @@ class BusStats:
 
 
 class Subscription:
-    def __init__(self, bus: "Bus", topic: Topic, key: str, handler: Handler, depth: int, raw: bool):
+    def __init__(self, bus: "Bus", topic: Topic, key: str, handler: Handler, depth: int, raw: bool,
+                 history: bool = False):
         self.bus, self.topic, self.key, self.handler, self.raw = bus, topic, key, handler, raw
+        self.history = history  # also fetch what publishers cached before we joined (Zenoh)
         self.pending: collections.deque = collections.deque()
         self.depth = depth
         self.closed = False
@@ -119,8 +121,9 @@ class Publisher:
             raise TypeError(f"{self.key} carries {self.topic.model.__name__}, not {type(msg).__name__}")
         self.put_bytes(codec.encode(msg))
 
-    def put_bytes(self, payload: bytes) -> None:
-        self.bus._put(self, payload)
+    def put_bytes(self, payload: bytes, attachment: bytes | None = None) -> None:
+        """Publish raw bytes; ``attachment``: Zenoh sample attachment (e.g. rmw_zenoh's)."""
+        self.bus._put(self, payload, attachment)
         with self.bus.stats._lock:
             self.bus.stats.topics[self.key].published += 1
 
@@ -157,15 +160,18 @@ class Bus:
         self.publisher(topic, robot).put(msg)
 
     def subscribe(self, topic: Topic, handler: Handler, *, robot: str | None = None,
-                  depth: int = 64, raw: bool = False, key: str | None = None) -> Subscription:
+                  depth: int = 64, raw: bool = False, key: str | None = None,
+                  history: bool = False) -> Subscription:
         """Call ``handler(msg)`` from spin for each message on ``topic``.
 
         ``depth``: pending messages kept (1 = newest only). ``raw``: hand over bytes
         undecoded. ``key``: an explicit key expression (e.g. a wildcard) instead of the
-        topic's key for ``robot``.
+        topic's key for ``robot``. ``history``: also receive what (advanced) publishers
+        cached before this subscription was made (Zenoh advanced subscriber; a late
+        joiner of "transient local" data such as ROS 2 /tf_static).
         """
         sub = Subscription(self, topic, key or topic.key(robot or self.robot), handler,
-                           max(1, depth), raw)
+                           max(1, depth), raw, history)
         self._declare_sub(sub)
         self._subs.append(sub)
         with self.stats._lock:
@@ -263,6 +269,16 @@ class Bus:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def count_malformed(self, key: str, reason: str, detail: str = "") -> None:
+        """Count (and log, rate-limited) a payload on ``key`` that a raw handler could not
+        decode (e.g. bad CDR), as the Bus counts its own decoder's refusals."""
+        with self.stats._lock:
+            mal = self.stats.topics[key].malformed
+            mal[reason] = mal.get(reason, 0) + 1
+            self.stats.last_error = f"{key}: {reason}: {detail}" if detail else f"{key}: {reason}"
+        self._rl.warning(f"malformed:{key}", "dropped malformed message on %s: %s %s", key,
+                         reason, detail)
+
     # -- shared machinery ---------------------------------------------------------
     def _enqueue(self, sub: Subscription, payload: bytes) -> None:
         """Called from the transport's thread with one received payload."""
@@ -319,7 +335,7 @@ class Bus:
     def _declare_pub(self, pub: Publisher) -> None:
         pass
 
-    def _put(self, pub: Publisher, payload: bytes) -> None:
+    def _put(self, pub: Publisher, payload: bytes, attachment: bytes | None = None) -> None:
         raise NotImplementedError
 
     def _close_transport(self) -> None:
@@ -383,7 +399,7 @@ class MemoryBus(Bus):
     def _declare_sub(self, sub: Subscription) -> None:
         pass
 
-    def _put(self, pub: Publisher, payload: bytes) -> None:
+    def _put(self, pub: Publisher, payload: bytes, attachment: bytes | None = None) -> None:
         self.hub.deliver(pub.key, payload)
 
     def _close_transport(self) -> None:
@@ -423,7 +439,12 @@ class ZenohBus(Bus):
             except Exception as exc:  # keep zenoh's callback thread alive
                 self.stats.last_error = f"enqueue: {exc}"
 
-        zsub = self.session.declare_subscriber(sub.key, cb)
+        if sub.history:
+            ext = self._zenoh.ext
+            zsub = ext.declare_advanced_subscriber(
+                self.session, sub.key, cb, history=ext.HistoryConfig(detect_late_publishers=True))
+        else:
+            zsub = self.session.declare_subscriber(sub.key, cb)
         self._zsubs.append(zsub)
         sub._undeclare = zsub.undeclare
 
@@ -436,8 +457,11 @@ class ZenohBus(Bus):
         self._zpubs[pub.key] = self.session.declare_publisher(
             pub.key, congestion_control=cc, priority=prio, express=t.express)
 
-    def _put(self, pub: Publisher, payload: bytes) -> None:
-        self._zpubs[pub.key].put(payload)
+    def _put(self, pub: Publisher, payload: bytes, attachment: bytes | None = None) -> None:
+        if attachment is None:
+            self._zpubs[pub.key].put(payload)
+        else:
+            self._zpubs[pub.key].put(payload, attachment=attachment)
 
     def _close_transport(self) -> None:
         try:
