@@ -8,8 +8,15 @@ In (CDR, as a ROS 2 robot publishes it; metres and radians, REP 103 / REP 105):
 * ``tf2_msgs/msg/TFMessage`` on /tf and /tf_static -> a 2D transform tree
   (:class:`TfTree`), planar part only (x, y, yaw).
 * ``sensor_msgs/msg/LaserScan`` -> goanav :class:`~shared.messages.LaserScan` with the
-  sensor pose in the world frame = odometry pose (x) the laser's mounting transform
-  (base frame -> ``header.frame_id``, from tf, else the ``laser_offset`` fallback), unit m.
+  sensor pose in the world frame = odometry pose at the scan's stamp (x) the laser's
+  mounting transform (base frame -> ``header.frame_id``, from tf, else the
+  ``laser_offset`` fallback), unit m. The odometry pose at the stamp is interpolated
+  between the two readings around it. A scan newer than the newest odometry waits for
+  the next odometry reading (as a tf2 message filter would; :meth:`BridgeCore.ready_scan`),
+  then is placed by interpolation, or by extrapolation along the newest twist (for at
+  most ``max_extrapolation_s``) when the odometry is still older. Scans and odometry
+  arrive independently, and a pose off by one reading of a turning base would rotate the
+  whole scan (static obstacles would seem to move).
 * ``geometry_msgs/msg/PoseStamped`` (a goal, e.g. RViz's /goal_pose) -> goanav Target,
   expressed in the odometry frame through tf when it is given in another frame.
 
@@ -22,6 +29,7 @@ contract, raise :class:`CdrError` (the shell drops and counts them).
 """
 from __future__ import annotations
 
+import collections
 import functools
 import math
 from dataclasses import dataclass, field
@@ -29,7 +37,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from services.world.drive import pursue
+from services.world.drive import arc_poses, pursue
 from shared import messages as m
 from shared.ros_keys import LASER_SCAN, ODOMETRY, POSE_STAMPED, TF_MESSAGE, TWIST
 
@@ -156,6 +164,8 @@ class BridgeParams:
     max_accel: float = 0.0
     goal_tolerance: float = 0.2
     geofence: tuple[float, float, float, float] | None = None     # xmin, xmax, ymin, ymax
+    max_extrapolation_s: float = 0.5   # s: a scan newer than the odometry by more is placed there
+    history: int = 64                  # odometry readings kept for interpolation
 
 
 class BridgeCore:
@@ -165,9 +175,12 @@ class BridgeCore:
         self.p = params or BridgeParams()
         self.tf = TfTree()
         self.odom: m.Odometry | None = None
+        self.poses: collections.deque[m.Odometry] = collections.deque(maxlen=self.p.history)
+        self.pending_scan: Any = None     # a scan newer than the newest odometry
         self.odom_seq = -1
         self.scan_seq = -1
         self.counts = {"odom": 0, "scans": 0, "scans_without_odom": 0, "scans_tf_fallback": 0,
+                       "scans_waited": 0, "scans_superseded": 0, "scans_extrapolated": 0,
                        "tf": 0, "goals": 0, "twists": 0}
 
     # -- in -------------------------------------------------------------------------
@@ -190,7 +203,10 @@ class BridgeCore:
                 max_accel=p.max_accel)
         except ValidationError as exc:
             raise CdrError("invalid", f"odometry: {exc.errors()[0]['msg']}") from None
+        if self.poses and odom.stamp < self.poses[-1].stamp:
+            self.poses.clear()                    # time went back: a restarted robot / bag
         self.odom, self.odom_seq = odom, odom.seq
+        self.poses.append(odom)
         self.counts["odom"] += 1
         return odom
 
@@ -209,12 +225,32 @@ class BridgeCore:
         return m.Pose2D(x=x, y=y, theta=yaw)
 
     def on_scan(self, payload: bytes) -> m.LaserScan | None:
-        """The goanav scan, or None before any odometry (counted)."""
+        """The goanav scan; None before any odometry (counted) or while it waits for the
+        odometry of its time (:meth:`ready_scan` gives it then)."""
         msg = decode(LASER_SCAN, payload)
         if self.odom is None:
             self.counts["scans_without_odom"] += 1
             return None
-        base = m.Pose2D(x=self.odom.x, y=self.odom.y, theta=self.odom.theta)
+        if ros_time(msg.header.stamp) > self.poses[-1].stamp:
+            if self.pending_scan is not None:
+                self.counts["scans_superseded"] += 1
+            self.pending_scan = msg
+            self.counts["scans_waited"] += 1
+            return None
+        return self._place(msg)
+
+    def ready_scan(self) -> m.LaserScan | None:
+        """The waiting scan, placed with the odometry received since (call after each
+        :meth:`on_odometry`); None if no scan waits."""
+        msg, self.pending_scan = self.pending_scan, None
+        if msg is None:
+            return None
+        if ros_time(msg.header.stamp) > self.poses[-1].stamp:
+            self.counts["scans_extrapolated"] += 1
+        return self._place(msg)
+
+    def _place(self, msg: Any) -> m.LaserScan:
+        base = self.pose_at(ros_time(msg.header.stamp))
         pose = compose(base, self.laser_mount(msg.header.frame_id))
         try:
             scan = m.LaserScan(
@@ -230,6 +266,23 @@ class BridgeCore:
         self.scan_seq = scan.seq
         self.counts["scans"] += 1
         return scan
+
+    def pose_at(self, stamp: float) -> m.Pose2D:
+        """The base pose (odometry frame) at ``stamp`` s, from the odometry history."""
+        h = self.poses
+        new = h[-1]
+        if stamp >= new.stamp:                    # newer: along the newest twist
+            dt = min(stamp - new.stamp, self.p.max_extrapolation_s)
+            p, th = arc_poses(new.x, new.y, new.theta, new.forward, new.omega, [dt])
+            return m.Pose2D(x=float(p[0, 0]), y=float(p[0, 1]), theta=math.remainder(float(th[0]), 2 * math.pi))
+        for a, b in zip(reversed(list(h)[:-1]), reversed(h)):
+            if a.stamp <= stamp:                  # a <= stamp < b: linear in x, y, heading
+                f = (stamp - a.stamp) / (b.stamp - a.stamp)
+                dth = math.remainder(b.theta - a.theta, 2 * math.pi)
+                return m.Pose2D(x=a.x + f * (b.x - a.x), y=a.y + f * (b.y - a.y),
+                                theta=math.remainder(a.theta + f * dth, 2 * math.pi))
+        old = h[0]                                # older than the history: its oldest pose
+        return m.Pose2D(x=old.x, y=old.y, theta=old.theta)
 
     def on_goal(self, payload: bytes) -> m.Target:
         """A goal pose -> Target in the odometry frame (CdrError when tf cannot place it)."""

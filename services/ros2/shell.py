@@ -96,6 +96,7 @@ class Ros2Bridge:
             (settings.tf_static_topic, rk.TF_MESSAGE, self.on_tf, 64, True, rk.STATIC_QOS),
             (settings.goal_topic, rk.POSE_STAMPED, self.on_goal, 4, False, rk.DEFAULT_QOS),
         ]
+        self.scan_key = rk.topic_key(d, settings.scan_topic, rk.LASER_SCAN)
         for topic, typ, handler, depth, history, _ in self.inputs:
             key = rk.topic_key(d, topic, typ)
             bus.subscribe(rk.bus_topic(key, typ), self._guard(key, handler), raw=True, key=key,
@@ -153,6 +154,13 @@ class Ros2Bridge:
         self.pubs["odom"].put(odom)
         if self.target is not None:
             self.pubs["target"].put(self.target.model_copy(update={"stamp": odom.stamp}))
+        try:
+            scan = self.core.ready_scan()       # a scan that waited for this odometry
+        except CdrError as exc:
+            self.bus.count_malformed(self.scan_key, exc.reason, str(exc))
+            return
+        if scan is not None:
+            self.pubs["scan"].put(scan)
 
     def on_scan(self, payload: bytes) -> None:
         scan = self.core.on_scan(payload)
