@@ -29,3 +29,12 @@ processes:
     outputs: [cmd, plan_debug, events]
     settings:
       planner: goa
+  # Optional: a ROS 2 robot (rmw_zenoh) instead of world and sensing (docs/ros2.md). Enable
+  # it and disable world and sensing in a copy of this file, or run it alone with
+  # `goanav run ros2 --router tcp/ROBOT:7447`.
+  - name: ros2
+    service: ros2
+    enabled: false
+    inputs: [cmd]
+    outputs: [clock, odom, scan, target]
+    settings: {}
