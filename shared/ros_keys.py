@@ -58,12 +58,23 @@ def type_hash(msgtype: str, distro: str = "jazzy") -> str:
     return get_typestore(Stores.ROS2_JAZZY).hash_rihs01(msgtype)
 
 
-def topic_key(domain: int, topic: str, msgtype: str, hash_chunk: str = ANY) -> str:
+KeyLayout = Literal["rmw_zenoh", "ros2dds"]
+
+
+def topic_key(domain: int, topic: str, msgtype: str, hash_chunk: str = ANY,
+              layout: KeyLayout = "rmw_zenoh", prefix: str = "") -> str:
     """Data key of ``topic`` (``/scan``) of type ``msgtype``; ``hash_chunk`` ANY matches
-    every type hash (Humble and Jazzy publishers alike)."""
+    every type hash (Humble and Jazzy publishers alike).
+
+    ``layout="ros2dds"``: the key zenoh-bridge-ros2dds routes a DDS topic on,
+    ``[<prefix>/]<topic without leading />`` (its ``namespace`` option gives the prefix;
+    no domain, type or hash chunks)."""
     name = topic.strip("/")
     if not name or "//" in name or set(name) & set("*$?#"):
         raise ValueError(f"ROS topic name {topic!r} is not valid")
+    if layout == "ros2dds":
+        pre = prefix.strip("/")
+        return f"{pre}/{name}" if pre else name
     return f"{domain}/{name}/{dds_type_name(msgtype)}/{hash_chunk}"
 
 

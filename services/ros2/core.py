@@ -320,9 +320,22 @@ class BridgeCore:
         return float(v), float(w)
 
     def twist(self, cmd: m.VelocityCommand) -> bytes:
-        """CDR geometry_msgs/msg/Twist (base frame) of a goanav command."""
+        """CDR geometry_msgs/msg/Twist (base frame) of a goanav command. A holonomic base
+        (``drive: holonomic``) gets a world-frame command as (linear.x, linear.y) in its
+        base frame; a unicycle gets (forward, turn rate)."""
         ts = typestore()
         T, V = ts.types[TWIST], ts.types["geometry_msgs/msg/Vector3"]
-        v, w = self.body_command(cmd)
+        lx, ly, w = self._twist_fields(cmd)
         self.counts["twists"] += 1
-        return encode(T(linear=V(x=v, y=0.0, z=0.0), angular=V(x=0.0, y=0.0, z=w)), TWIST)
+        return encode(T(linear=V(x=lx, y=ly, z=0.0), angular=V(x=0.0, y=0.0, z=w)), TWIST)
+
+    def _twist_fields(self, cmd: m.VelocityCommand) -> tuple[float, float, float]:
+        if self.p.drive == "holonomic" and cmd.frame == "world":
+            th = self.odom.theta if self.odom is not None else 0.0
+            c, s = math.cos(th), math.sin(th)
+            lx, ly = c * cmd.vx + s * cmd.vy, -s * cmd.vx + c * cmd.vy    # R(-theta) v
+            if math.isfinite(lx) and math.isfinite(ly):
+                return lx, ly, 0.0
+            return 0.0, 0.0, 0.0
+        v, w = self.body_command(cmd)
+        return v, 0.0, w

@@ -68,6 +68,9 @@ class Settings(ServiceSettings):
     geofence: tuple[float, float, float, float] | None = Field(
         None, description="operating area [xmin, xmax, ymin, ymax] in the odometry frame, m")
     graph: bool = Field(True, description="declare rmw_zenoh graph (liveliness) tokens")
+    key_layout: rk.KeyLayout = Field("rmw_zenoh", description="ROS data keys: rmw_zenoh, or "
+                                     "ros2dds (a DDS robot behind zenoh-bridge-ros2dds)")
+    key_prefix: str = Field("", description="ros2dds layout: the bridge's namespace option, if any")
 
 
 def bridge_params(s: Settings) -> BridgeParams:
@@ -96,12 +99,13 @@ class Ros2Bridge:
             (settings.tf_static_topic, rk.TF_MESSAGE, self.on_tf, 64, True, rk.STATIC_QOS),
             (settings.goal_topic, rk.POSE_STAMPED, self.on_goal, 4, False, rk.DEFAULT_QOS),
         ]
-        self.scan_key = rk.topic_key(d, settings.scan_topic, rk.LASER_SCAN)
+        layout = dict(layout=settings.key_layout, prefix=settings.key_prefix)
+        self.scan_key = rk.topic_key(d, settings.scan_topic, rk.LASER_SCAN, **layout)
         for topic, typ, handler, depth, history, _ in self.inputs:
-            key = rk.topic_key(d, topic, typ)
+            key = rk.topic_key(d, topic, typ, **layout)
             bus.subscribe(rk.bus_topic(key, typ), self._guard(key, handler), raw=True, key=key,
                           depth=depth, history=history)
-        twist_key = rk.topic_key(d, settings.cmd_vel_topic, rk.TWIST, self.hash[rk.TWIST])
+        twist_key = rk.topic_key(d, settings.cmd_vel_topic, rk.TWIST, self.hash[rk.TWIST], **layout)
         self.twist_pub = bus.publisher(rk.bus_topic(twist_key, rk.TWIST, block=True))
         self.pubs = {t.name: bus.publisher(t) for t in (CLOCK, ODOM, SCAN, TARGET)}
         bus.subscribe(CMD, self.on_cmd, depth=1)
@@ -109,7 +113,8 @@ class Ros2Bridge:
         self.tokens: list[Any] = []
         self.gid = rk.gid_of(twist_key)   # replaced by the publisher token's gid (graph)
         session = getattr(bus, "session", None)
-        if settings.graph and session is not None:
+        self.rmw_zenoh = settings.key_layout == "rmw_zenoh"
+        if settings.graph and self.rmw_zenoh and session is not None:
             self._declare_graph(session)
 
     # -- graph ----------------------------------------------------------------------
@@ -177,7 +182,8 @@ class Ros2Bridge:
     def on_cmd(self, cmd: VelocityCommand) -> None:
         payload = self.core.twist(cmd)
         self.twist_seq += 1
-        self.twist_pub.put_bytes(payload, rk.attachment(self.twist_seq, time.time_ns(), self.gid))
+        att = rk.attachment(self.twist_seq, time.time_ns(), self.gid) if self.rmw_zenoh else None
+        self.twist_pub.put_bytes(payload, att)
 
     def health_extra(self) -> dict[str, Any]:
         return {"counts": dict(self.core.counts), "graph_tokens": len(self.tokens),

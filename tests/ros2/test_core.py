@@ -145,3 +145,21 @@ def test_malformed_cdr_is_dropped_and_counted_and_the_bridge_goes_on(hub):
     assert h.topics[sub(KEYS["odom"])].malformed == {"cdr": 3}
     assert h.topics[sub(KEYS["scan"])].malformed == {"invalid": 1}
     assert h.handler_errors == 0 and sum(h.malformed.values()) == 4
+
+
+def test_holonomic_base_gets_its_world_command_in_the_base_frame(hub):
+    bus, node = bridge(hub, drive="holonomic")
+    probe, twists = collect(hub, rk.bus_topic(TWIST, rk.TWIST), raw=True, key=TWIST)
+    hub.deliver(KEYS["odom"], cdr.odometry(1.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0))
+    bus.drain()
+    hub.bus(name="planner").publish(CMD, m.VelocityCommand(stamp=1.1, vx=0.3, vy=0.1))
+    bus.drain(); probe.drain()
+    assert cdr.twist_of(twists[0]) == pytest.approx((0.1, -0.3, 0.0))   # facing +y
+
+
+def test_ros2dds_layout_uses_plain_topic_keys_and_no_graph(hub):
+    bus, node = bridge(hub, key_layout="ros2dds", key_prefix="bot1")
+    probe, odoms = collect(hub, ODOM)
+    hub.deliver("bot1/odom", cdr.odometry(1.0, 2.0, 3.0, 0.0, 0.0, 0.0))
+    bus.drain(); probe.drain()
+    assert [(o.x, o.y) for o in odoms] == [(2.0, 3.0)] and node.tokens == []

@@ -51,3 +51,8 @@ def test_gid_and_attachment_are_rmw_zenohs():
     assert rk.parse_attachment(att) == (5, 1_700_000_000_123_456_789, TALKER_GID)
     with pytest.raises(ValueError):
         rk.parse_attachment(att[:-1])
+
+
+def test_zenoh_bridge_ros2dds_layout():
+    assert rk.topic_key(0, "/scan", rk.LASER_SCAN, layout="ros2dds") == "scan"
+    assert rk.topic_key(0, "/cmd_vel", rk.TWIST, layout="ros2dds", prefix="/bot1") == "bot1/cmd_vel"
