@@ -28,7 +28,7 @@ def _alive(pid: int) -> bool:
 
 def test_default_graph_has_every_service_and_all_inputs_produced():
     g = load_graph()
-    assert {p.service for p in g.processes} == {"world", "sensing", "tracking", "planner"}
+    assert {p.service for p in g.processes if p.enabled} == {"world", "sensing", "tracking", "planner"}
     assert g.router.listen == "tcp/127.0.0.1:7447"
     produced = {t for p in g.processes for t in p.outputs}
     assert {t for p in g.processes for t in p.inputs} <= produced
