@@ -105,3 +105,26 @@ def test_non_finite_body_command_holds_and_is_counted():
     core = unicycle_core()
     core.step(0.0, 0.0, body=(math.inf, 0.0))
     assert core.bad_commands == 1 and (core.odom().x, core.odom().y) == (10.0, 50.0)
+
+
+def test_world_service_applies_body_frame_commands_to_a_unicycle(hub, tmp_path):
+    from services.world.shell import Settings, WorldNode, build_core
+    from shared.messages import VelocityCommand
+    from shared.topics import CMD, ODOM
+
+    from .util import write_scenario
+
+    path = write_scenario(tmp_path / "u.yaml", robot={"drive": "unicycle", "max_omega": 1.0})
+    s = Settings(scenario=str(path), clock_mode="lockstep")
+    node = WorldNode(hub.bus(name="world"), s, build_core(s), clock=lambda: 100.0)
+    pl = hub.bus(name="planner")
+    odoms = []
+    pl.subscribe(ODOM, odoms.append, depth=100)
+    node.tick(100.0)
+    pl.publish(CMD, VelocityCommand(stamp=0.0, seq=0, frame="body", forward=2.0, omega=0.5,
+                                    vx=99.0, vy=99.0))              # vx, vy ignored
+    node.bus.drain()
+    pl.drain()
+    o = odoms[-1]
+    assert o.seq == 1 and o.drive == "unicycle" and o.theta == pytest.approx(0.05)
+    assert o.forward == 2.0 and o.x == pytest.approx(10.0 + 4.0 * math.sin(0.05))
