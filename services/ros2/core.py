@@ -325,11 +325,11 @@ class BridgeCore:
         base frame; a unicycle gets (forward, turn rate)."""
         ts = typestore()
         T, V = ts.types[TWIST], ts.types["geometry_msgs/msg/Vector3"]
-        lx, ly, w = self._twist_fields(cmd)
+        lx, ly, w = self.twist_fields(cmd)
         self.counts["twists"] += 1
         return encode(T(linear=V(x=lx, y=ly, z=0.0), angular=V(x=0.0, y=0.0, z=w)), TWIST)
 
-    def _twist_fields(self, cmd: m.VelocityCommand) -> tuple[float, float, float]:
+    def twist_fields(self, cmd: m.VelocityCommand) -> tuple[float, float, float]:
         if self.p.drive == "holonomic" and cmd.frame == "world":
             th = self.odom.theta if self.odom is not None else 0.0
             c, s = math.cos(th), math.sin(th)

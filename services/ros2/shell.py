@@ -8,7 +8,9 @@ before the bridge started) and /goal_pose; publishes goanav's clock (realtime), 
 scan (sensor pose = odometry (x) laser mount, metres) and target; subscribes goanav's cmd
 and publishes it as geometry_msgs/msg/Twist on /cmd_vel in the base frame, with
 rmw_zenoh's attachment. Declares the rmw_zenoh graph tokens of its node, publisher and
-subscriptions (``ros2 node list`` / ``ros2 topic info`` see the bridge). Malformed CDR is
+subscriptions (``ros2 node list`` / ``ros2 topic info`` see the bridge). When goanav's
+commands stop (a planner gone) for ``cmd_timeout_s``, one zero Twist stops the base.
+Malformed CDR is
 dropped and counted by the Bus (health ``malformed``: ``cdr`` / ``invalid``). Topic names,
 frames, domain, the robot's description and the laser offset fallback are settings.
 """
@@ -68,6 +70,9 @@ class Settings(ServiceSettings):
     geofence: tuple[float, float, float, float] | None = Field(
         None, description="operating area [xmin, xmax, ymin, ymax] in the odometry frame, m")
     graph: bool = Field(True, description="declare rmw_zenoh graph (liveliness) tokens")
+    cmd_timeout_s: float | None = Field(None, gt=0.0, description="wall s without a goanav "
+                                        "command after which one zero Twist stops the base "
+                                        "(default two control periods)")
     key_layout: rk.KeyLayout = Field("rmw_zenoh", description="ROS data keys: rmw_zenoh, or "
                                      "ros2dds (a DDS robot behind zenoh-bridge-ros2dds)")
     key_prefix: str = Field("", description="ros2dds layout: the bridge's namespace option, if any")
@@ -85,8 +90,13 @@ def bridge_params(s: Settings) -> BridgeParams:
 class Ros2Bridge:
     """The bridge on a Bus (a ZenohBus also gets the graph tokens)."""
 
-    def __init__(self, bus: Bus, settings: Settings):
+    def __init__(self, bus: Bus, settings: Settings, clock=time.monotonic):
         self.bus, self.s = bus, settings
+        self._clock = clock
+        self.cmd_timeout = settings.cmd_timeout_s or 2.0 * settings.control_period_s
+        self.last_cmd_at: float | None = None   # wall s of the last command
+        self.moving = False                     # the last Twist sent was not zero
+        self.stops = 0                          # zero Twists sent for lack of commands
         self.core = BridgeCore(bridge_params(settings))
         d = settings.domain_id
         self.hash = {t: rk.type_hash(t, settings.distro) for t in
@@ -180,13 +190,26 @@ class Ros2Bridge:
         self.pubs["target"].put(self.target)
 
     def on_cmd(self, cmd: VelocityCommand) -> None:
+        self.last_cmd_at = self._clock()
+        self._send(cmd)
+
+    def tick(self, now: float) -> None:
+        """Stop the base once when commands stopped coming (``cmd_timeout_s``)."""
+        if self.moving and self.last_cmd_at is not None and now - self.last_cmd_at > self.cmd_timeout:
+            self._send(VelocityCommand(stamp=self.core.odom.stamp if self.core.odom else 0.0,
+                                       status="stale"))
+            self.stops += 1
+
+    def _send(self, cmd: VelocityCommand) -> None:
         payload = self.core.twist(cmd)
+        self.moving = any(abs(v) > 0.0 for v in self.core.twist_fields(cmd))
         self.twist_seq += 1
         att = rk.attachment(self.twist_seq, time.time_ns(), self.gid) if self.rmw_zenoh else None
         self.twist_pub.put_bytes(payload, att)
 
     def health_extra(self) -> dict[str, Any]:
         return {"counts": dict(self.core.counts), "graph_tokens": len(self.tokens),
+                "stops_for_lack_of_commands": self.stops,
                 "laser_frames_known": sorted(self.core.tf.edges)}
 
 

@@ -163,3 +163,19 @@ def test_ros2dds_layout_uses_plain_topic_keys_and_no_graph(hub):
     hub.deliver("bot1/odom", cdr.odometry(1.0, 2.0, 3.0, 0.0, 0.0, 0.0))
     bus.drain(); probe.drain()
     assert [(o.x, o.y) for o in odoms] == [(2.0, 3.0)] and node.tokens == []
+
+
+def test_the_base_is_stopped_once_when_commands_stop(hub):
+    now = [10.0]
+    bus = hub.bus(name="ros2")
+    node = Ros2Bridge(bus, Settings(control_period_s=0.1), clock=lambda: now[0])
+    probe, twists = collect(hub, rk.bus_topic(TWIST, rk.TWIST), raw=True, key=TWIST)
+    hub.bus(name="planner").publish(CMD, m.VelocityCommand(stamp=1.0, frame="body", forward=0.3))
+    bus.drain()
+    node.tick(10.15)                                       # within 2 control periods
+    now[0] = 10.3
+    node.tick(10.3)                                        # 0.3 s without a command: stop
+    node.tick(10.5)                                        # once
+    probe.drain()
+    assert [cdr.twist_of(p) for p in twists] == [(0.3, 0.0, 0.0), (0.0, 0.0, 0.0)]
+    assert node.stops == 1
