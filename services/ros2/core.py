@@ -274,7 +274,8 @@ class BridgeCore:
         if stamp >= new.stamp:                    # newer: along the newest twist
             dt = min(stamp - new.stamp, self.p.max_extrapolation_s)
             p, th = arc_poses(new.x, new.y, new.theta, new.forward, new.omega, [dt])
-            return m.Pose2D(x=float(p[0, 0]), y=float(p[0, 1]), theta=math.remainder(float(th[0]), 2 * math.pi))
+            return m.Pose2D(x=float(p[0, 0]), y=float(p[0, 1]),
+                            theta=math.remainder(float(th[0]), 2 * math.pi))
         for a, b in zip(reversed(list(h)[:-1]), reversed(h)):
             if a.stamp <= stamp:                  # a <= stamp < b: linear in x, y, heading
                 f = (stamp - a.stamp) / (b.stamp - a.stamp)
