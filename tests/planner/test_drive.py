@@ -56,3 +56,28 @@ def test_goa_reaches_the_target_in_static30_with_a_unicycle_robot():
     ep = run_episode(sc, seed=1, planner="goa")
     assert ep.result["outcome"] == "success", ep.result
     assert ep.result["min_clearance"] > 0.0
+
+
+def test_unicycle_lockstep_over_zenoh_equals_the_cores_in_one_process(router_endpoint, tmp_path):
+    """The world, sensing, tracking and planner services with a unicycle robot that must
+    turn round first: step for step the same as services.compose (body-frame commands
+    made in the planner service, applied by the world service)."""
+    from shared.scenario import load_scenario
+
+    from ..system.pipeline import run_pipeline
+    from ..world.util import write_scenario
+
+    path = write_scenario(
+        tmp_path / "turn.yaml", bounds={"xmin": 0, "xmax": 40, "ymin": 0, "ymax": 40},
+        robot={"start": [6.0, 20.0], "radius": 1.0, "max_speed": 5.0, "drive": "unicycle",
+               "start_heading_deg": 150.0},
+        target={"at": [16.0, 21.0]}, time_limit=20.0,
+        obstacles=[{"shape": "circle", "radius": 1.5, "at": [11.0, 20.5]}])
+    rec = run_pipeline(router_endpoint, str(path), seed=2, wall_timeout_s=60.0)
+    ep = run_episode(load_scenario(path), seed=2)
+    assert rec.outcome is not None and ep.outcome.kind == "success"
+    zen = rec.trajectory()
+    assert zen == ep.trajectory[: len(zen)] and len(zen) == ep.outcome.data["steps"] + 1
+    assert rec.outcome.data["path_length"] == pytest.approx(ep.outcome.data["path_length"], abs=1e-9)
+    headings = [o.theta for o in rec.odom]
+    assert headings[0] == pytest.approx(math.radians(150.0)) and abs(headings[-1]) < math.pi / 2
