@@ -9,7 +9,11 @@ through that point, so that the base ends the step at the planner's point when i
 allow it (the arc stays within L/2 tan(e/2) of the straight step, e = bearing off the
 heading, at most 45 degrees; further off, the base turns on the spot first). With an
 acceleration limit (``odom.max_accel``) the forward speed is capped at what the base can
-reach this step and the turn rate then points the heading at the chosen point.
+reach this step and the turn rate then points the heading at the chosen point. When the
+odometry gives a geofence and the arc would bring the disc over it where the chosen point
+does not (the arc bulges outwards of the straight step), the base turns on the spot
+towards the point instead: the controller's deviation never takes the robot out of its
+operating area.
 
 A command already in the body frame and any command to a holonomic base pass unchanged.
 Pure: no I/O, no clock. Lengths in the odometry's unit, angles in rad, times in s.
@@ -18,8 +22,29 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from shared.messages import Odometry, VelocityCommand
-from services.world.drive import TURN_IN_PLACE, pursue, wrap
+from services.world.drive import TURN_IN_PLACE, arc_poses, pursue, wrap
+
+ARC_SAMPLES = 8   # points along one step's arc checked against the geofence
+
+
+def fence_gap(odom: Odometry, pts: np.ndarray) -> float:
+    """Smallest gap (length unit) between the disc at pts (P, 2) and the geofence (inf:
+    none); negative: over it."""
+    g = odom.geofence
+    if g is None or len(pts) == 0:
+        return math.inf
+    return float(np.min(np.minimum.reduce([pts[:, 0] - g.xmin, g.xmax - pts[:, 0],
+                                           pts[:, 1] - g.ymin, g.ymax - pts[:, 1]])) - odom.radius)
+
+
+def _turn_towards(vx: float, vy: float, odom: Odometry) -> tuple[float, float]:
+    w = wrap(math.atan2(vy, vx) - odom.theta) / odom.dt
+    if odom.max_omega > 0.0:
+        w = max(-odom.max_omega, min(odom.max_omega, w))
+    return 0.0, w
 
 
 def track(vx: float, vy: float, odom: Odometry,
@@ -34,10 +59,13 @@ def track(vx: float, vy: float, odom: Odometry,
         v_reach = abs(odom.forward) + odom.max_accel * dt   # fastest forward speed this step
         if v > v_reach:
             v = v_reach
-            e = wrap(math.atan2(vy, vx) - odom.theta)        # head at the chosen point
-            w = e / dt
-            if odom.max_omega > 0.0:
-                w = max(-odom.max_omega, min(odom.max_omega, w))
+            w = _turn_towards(vx, vy, odom)[1]               # head at the chosen point
+    if v != 0.0 and odom.geofence is not None:
+        t = np.linspace(0.0, dt, ARC_SAMPLES + 1)[1:]
+        arc, _ = arc_poses(odom.x, odom.y, odom.theta, v, w, t)
+        chosen = np.array([[odom.x + vx * dt, odom.y + vy * dt]])
+        if fence_gap(odom, arc) < 0.0 <= fence_gap(odom, chosen):
+            return _turn_towards(vx, vy, odom)
     return v, w
 
 

@@ -81,3 +81,18 @@ def test_unicycle_lockstep_over_zenoh_equals_the_cores_in_one_process(router_end
     assert rec.outcome.data["path_length"] == pytest.approx(ep.outcome.data["path_length"], abs=1e-9)
     headings = [o.theta for o in rec.odom]
     assert headings[0] == pytest.approx(math.radians(150.0)) and abs(headings[-1]) < math.pi / 2
+
+
+def test_the_arc_never_takes_the_disc_over_the_geofence_where_the_point_does_not():
+    fence = {"xmin": 0.0, "xmax": 10.0, "ymin": 0.0, "ymax": 10.0}
+    # heading +y along the east wall, 1.005 from it (radius 1): the planner's point up and
+    # to the left is inside, but the arc towards it swings out to the right first
+    o = odom(x=8.995, y=5.0, theta=math.pi / 2 - 0.3, geofence=fence, max_omega=10.0)
+    vx, vy = 4.0 * math.cos(math.pi / 2 + 0.1), 4.0 * math.sin(math.pi / 2 + 0.1)
+    free = track(vx, vy, odom(x=8.995, y=5.0, theta=math.pi / 2 - 0.3, max_omega=10.0))
+    assert free[0] > 0.0
+    v, w = track(vx, vy, o)
+    assert v == 0.0 and w > 0.0                              # turns towards it on the spot
+    # away from the wall the same choice is followed on its arc
+    v2, _ = track(vx, vy, o.model_copy(update={"x": 5.0}))
+    assert v2 == pytest.approx(free[0])
