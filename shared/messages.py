@@ -330,7 +330,7 @@ class TopicHealth(Part):
     handled: int = Field(0, ge=0, description="messages decoded and handled without error, count")
     published: int = Field(0, ge=0, description="messages out: payloads published on this key expression, count")
     stale_dropped: int = Field(0, ge=0, description="pending messages dropped for newer ones (subscription depth), count")
-    malformed: dict[str, int] = Field(default_factory=dict, description="payloads refused by the decoder, count by reason (msgpack, not_a_map, version, validation, too_large)")
+    malformed: dict[str, int] = Field(default_factory=dict, description="payloads refused by the decoder, count by reason (msgpack, not_a_map, version, validation, too_large; ROS 2 CDR: cdr, invalid, no_transform)")
     rejected: dict[str, int] = Field(default_factory=dict, description="decoded messages the handler refused (shared.bus.Rejected), count by reason (e.g. seq_not_newer)")
     handler_errors: int = Field(0, ge=0, description="handler exceptions, count")
 
