@@ -39,6 +39,9 @@ _COMMANDS: dict[str, tuple[str, str]] = {
     "status": ("services.status.cli", "list the live services and their health"),
     "bench": ("services.evaluation.cli",
               "evaluate planners on scenarios over seeded runs (the paper's tables)"),
+    "view": ("services.foxglove.cli", "live view of a running system in Foxglove (WebSocket)"),
+    "record": ("services.recorder.cli", "record every topic of a running system to MCAP"),
+    "play": ("services.recorder.cli", "republish an MCAP recording on Zenoh"),
 }
 """command -> (module that registers it, one-line help shown by ``goanav --help``)."""
 

@@ -15,6 +15,7 @@ SERVICES: dict[str, str] = {
     "planner": "services.planner.shell",
     "view": "services.foxglove.shell",
     "recorder": "services.recorder.shell",
+    "ros2": "services.ros2.shell",
 }
 
 

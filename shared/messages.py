@@ -142,6 +142,7 @@ class Odometry(Message):
         "holonomic", description="base type: holonomic disc or differential drive (unicycle)")
     max_omega: float = Field(0.0, ge=0.0, description="maximum heading rate, rad/s (0: no limit / holonomic)")
     max_accel: float = Field(0.0, ge=0.0, description="maximum linear acceleration, length unit/s^2 (0: no limit)")
+    forward: float = Field(0.0, description="body frame: forward speed (unicycle), length unit/s")
 
 
 # --------------------------------------------------------------------------- scan
@@ -333,7 +334,7 @@ class TopicHealth(Part):
     handled: int = Field(0, ge=0, description="messages decoded and handled without error, count")
     published: int = Field(0, ge=0, description="messages out: payloads published on this key expression, count")
     stale_dropped: int = Field(0, ge=0, description="pending messages dropped for newer ones (subscription depth), count")
-    malformed: dict[str, int] = Field(default_factory=dict, description="payloads refused by the decoder, count by reason (msgpack, not_a_map, version, validation, too_large)")
+    malformed: dict[str, int] = Field(default_factory=dict, description="payloads refused by the decoder, count by reason (msgpack, not_a_map, version, validation, too_large; ROS 2 CDR: cdr, invalid, no_transform)")
     rejected: dict[str, int] = Field(default_factory=dict, description="decoded messages the handler refused (shared.bus.Rejected), count by reason (e.g. seq_not_newer)")
     handler_errors: int = Field(0, ge=0, description="handler exceptions, count")
 

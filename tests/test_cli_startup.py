@@ -38,3 +38,11 @@ def test_help_imports_no_command_module_nor_pydantic():
 def test_a_command_imports_its_module_only(argv, own, other):
     mods = _loaded(*argv)
     assert own in mods and other not in mods
+
+
+def test_every_registered_command_is_listed_for_the_lazy_start():
+    from services.cli import _COMMANDS, build_parser
+
+    full = build_parser()
+    sub = next(a for a in full._actions if a.dest == "command")
+    assert set(sub.choices) == set(_COMMANDS), "a command missing from services.cli._COMMANDS"
