@@ -80,7 +80,7 @@ def test_a_track_with_a_non_finite_covariance_is_deleted_and_counted():
     mt = _two_tracks()
     bad = mt.tracks[0].id
     mt.tab["Pm"][0, 0, 0, 0] = np.nan          # one model of the bank went NaN
-    mt._mix(np.array([0]))
+    mt.bank.mix(mt.tab, np.array([0]))
     assert diverged(mt.tab, TP.max_pos_std).tolist() == [True, False]
     mt.step(circle_detections([(5.0, 0.0), (0.0, 8.0)]), 0.5, 0.1, np.zeros(2), np.zeros(2))
     assert mt.stats["diverged"] == 1

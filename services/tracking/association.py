@@ -1,0 +1,169 @@
+"""Association of predicted tracks with the scan's detections: gated optimal assignment
+(scipy's linear_sum_assignment on d2 + ln det S) and the coverage test of merged clusters.
+Pure."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from .extent import gather_points
+from .filters import inv2
+from .segmentation import Detections
+
+BIG = 1e9
+
+
+def extent_cov(is_circle: np.ndarray, size: np.ndarray, theta: np.ndarray,
+               k: float) -> np.ndarray:
+    """(T, 2, 2) covariance of the unseen part of each track: (k size)^2 along a box's
+    axes, (k radius)^2 for circles. Widens the association gate: the centre of a partly
+    seen object is uncertain by a fraction of its extent."""
+    var = (k * size) ** 2  # (T, 2); circles: (k radius)^2 = (k size / 2)^2
+    var = np.where(is_circle[:, None], 0.25 * var, var)
+    c, s = np.cos(theta), np.sin(theta)
+    C = np.empty((size.shape[0], 2, 2))
+    C[:, 0, 0] = var[:, 0] * c * c + var[:, 1] * s * s
+    C[:, 0, 1] = C[:, 1, 0] = (var[:, 0] - var[:, 1]) * c * s
+    C[:, 1, 1] = var[:, 0] * s * s + var[:, 1] * c * c
+    return C
+
+
+
+@dataclass
+class AssignResult:
+    pairs: list[tuple[int, int]]       # (track index, detection index)
+    unassigned_tracks: list[int]
+    unassigned_dets: list[int]
+    gated: np.ndarray | None = None    # (T, D) pairs allowed by the gates
+
+
+def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
+              C_track: np.ndarray, z: np.ndarray, R: np.ndarray, ext_det: np.ndarray,
+              gate_chi2: float, gate_distance: float, size_ratio: float = math.inf,
+              x_last: np.ndarray | None = None, reach: np.ndarray | None = None,
+              size_abs: float = 0.0
+              ) -> AssignResult:
+    """Gated optimal assignment of T predicted tracks to D detections.
+
+    ``x_pred`` (T, 2) and ``P_pred`` (T, 2, 2): predicted positions and their covariance;
+    ``C_track`` (T, 2, 2): extra covariance of the tracks' unseen extent; ``z`` (D, 2),
+    ``R`` (D, 2, 2): detection centres and covariances; ``ext_track`` (T,), ``ext_det``
+    (D,): largest dimension of each, length unit.
+
+    Cost = d2 + ln det S with d2 = y^T S^-1 y, y = z - H x, S = H P H^T + R (+ extent).
+    A pair is allowed when d2 <= gate_chi2, |y| <= gate_distance + (ext_t + ext_d) / 2,
+    ext_d <= size_ratio * ext_t + size_abs and (given ``x_last`` (T, 2), where each
+    track was last seen, and ``reach`` (T,)) |z - x_last| <= reach + (ext_t + ext_d) / 2.
+    Solved by scipy.optimize.linear_sum_assignment.
+    """
+    T, D = x_pred.shape[0], z.shape[0]
+    if T == 0 or D == 0:
+        return AssignResult([], list(range(T)), list(range(D)), np.zeros((T, D), bool))
+    y = z[None, :, :] - x_pred[:, None, :]                      # y = z - H x     (T, D, 2)
+    S = P_pred[:, None] + R[None, :] + C_track[:, None]           # S = H P H^T + R (T, D, 2, 2)
+    Si, det = inv2(S)
+    y0, y1 = y[..., 0], y[..., 1]
+    d2 = Si[..., 0, 0] * y0 * y0 + 2.0 * Si[..., 0, 1] * y0 * y1 + Si[..., 1, 1] * y1 * y1
+    slack = 0.5 * (ext_track[:, None] + ext_det[None, :])
+    ok = (d2 <= gate_chi2) & (y0 * y0 + y1 * y1 <= (gate_distance + slack) ** 2)
+    # a detection much larger than the track is another object merged into its cluster
+    ok &= ext_det[None, :] <= size_ratio * ext_track[:, None] + size_abs
+    if reach is not None and x_last is not None:
+        # nothing moves faster than max_obstacle_speed: the centre cannot have gone
+        # farther from where it was last seen than reach (+ the extents' slack)
+        j = z[None, :, :] - x_last[:, None, :]
+        ok &= j[..., 0] ** 2 + j[..., 1] ** 2 <= (reach[:, None] + slack) ** 2
+    if not ok.any():
+        return AssignResult([], list(range(T)), list(range(D)), ok)
+    cost = d2 + np.log(det)
+    # shift so that every allowed cost is positive (ln det may be negative)
+    cost = np.where(ok, cost - cost[ok].min() + 1.0, BIG)
+    rows, cols = linear_sum_assignment(cost)
+    keep = ok[rows, cols]
+    rows, cols = rows[keep], cols[keep]
+    at = np.ones(T, bool)
+    at[rows] = False
+    ad = np.ones(D, bool)
+    ad[cols] = False
+    return AssignResult(list(zip(rows.tolist(), cols.tolist())), np.flatnonzero(at).tolist(),
+                        np.flatnonzero(ad).tolist(), ok)
+
+
+def covers(dets: Detections, js: np.ndarray, centres: np.ndarray, reach: np.ndarray
+           ) -> np.ndarray:
+    """(J, C) whether detection js[j] covers the track at ``centres`` (C, 2): one of its
+    returns lies within ``reach`` (C,) of the centre (length unit), i.e. within the track's
+    outline (its circumradius plus a margin); a detection without returns: its own
+    circumscribed disc overlaps that, |z - c| <= radius_d + reach."""
+    out = np.zeros((js.size, centres.shape[0]), bool)
+    if js.size == 0 or centres.shape[0] == 0:
+        return out
+    has = (dets.clusters.counts[js] > 0) if dets.xy.shape[0] else np.zeros(js.size, bool)
+    if has.any():
+        pts, _, st, _ = gather_points(dets, js[has])
+        d = np.hypot(pts[:, None, 0] - centres[None, :, 0], pts[:, None, 1] - centres[None, :, 1])
+        out[has] = np.minimum.reduceat(d, st, axis=0) <= reach[None, :]   # min_i |p_i - c|
+    if (~has).any():
+        z = dets.centre[js[~has]]
+        d = np.hypot(z[:, None, 0] - centres[None, :, 0], z[:, None, 1] - centres[None, :, 1])
+        out[~has] = d <= dets.radius[js[~has]][:, None] + reach[None, :]
+    return out
+
+
+def absorbed(tab: np.ndarray, dets: Detections, js: np.ndarray, large_extent: float,
+             margin: float) -> np.ndarray:
+    """(J,) True where every point of detection js lies within absorb_margin of a large
+    track's box (its remembered extent): a piece of a wall already tracked."""
+    size = tab["size"]
+    # only thin, long boxes (walls) seen this scan absorb: a big blob would swallow all
+    wall = ((tab["score"] <= 0) & (size.max(axis=1) > large_extent)
+            & (tab["last_detection"] >= 0) & (size[:, 1] <= 0.3 * size[:, 0]))
+    out = np.zeros(js.size, bool)
+    if not wall.any() or dets.xy.shape[0] == 0:
+        return out
+    has = dets.clusters.counts[js] > 0
+    if not has.any():
+        return out
+    w = np.flatnonzero(wall)
+    pts, lab, st, _ = gather_points(dets, js[has])
+    c, s = np.cos(tab["theta"][w]), np.sin(tab["theta"][w])
+    rel = pts[:, None, :] - tab["x"][w, :2][None]               # (N, W, 2)
+    # into each box's frame: R^T (p - c)
+    lx = np.abs(rel[..., 0] * c + rel[..., 1] * s) - 0.5 * size[w, 0]
+    ly = np.abs(-rel[..., 0] * s + rel[..., 1] * c) - 0.5 * size[w, 1]
+    out_d = np.maximum(np.maximum(lx, ly), 0.0)                   # (N, W)
+    worst = np.maximum.reduceat(out_d, st, axis=0)               # (J', W)
+    out[has] = (worst <= margin).any(axis=1)
+    return out
+
+
+
+def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarray,
+                dets: Detections, ext_t: np.ndarray, ext_d: np.ndarray, x_pred: np.ndarray,
+                merge_ratio: float) -> tuple[np.ndarray, np.ndarray]:
+    """Obstacles merged into one cluster (passing through each other): a detection much
+    larger than its track (``merge_ratio``) that another confirmed track, left without a
+    detection, also gates or whose outline its returns cover. Returns (mg (S,) the pairs
+    whose detection is such a merge, members (T,) every track in one of them)."""
+    T = tab.size
+    free = np.ones(T, bool)
+    free[rows] = False
+    cand = free & tab["confirmed"]
+    other = gated[:, js] & cand[:, None]
+    big = (ext_d[js] > merge_ratio * ext_t[rows]) & tab["confirmed"][rows]
+    if big.any() and cand.any():
+        # a free track whose outline the detection's returns cover is in the cluster too,
+        # even when the merged centre is outside its gate (three obstacles in one cluster,
+        # or one much larger than the other)
+        ci, bi = np.flatnonzero(cand), np.flatnonzero(big)
+        sd = np.sqrt(np.maximum(tab["P"][ci, 0, 0] + tab["P"][ci, 1, 1], 0.0))
+        cov = covers(dets, js[bi], x_pred[ci], tab["radius"][ci] + 3.0 * sd)
+        other[np.ix_(ci, bi)] |= cov.T
+    # a cluster holds each of its members: a track larger than the detection is not one
+    # of them (a stale giant track would freeze a well-seen one)
+    other &= ext_t[:, None] < ext_d[js][None, :]
+    mg = big & other.any(axis=0)
+    return mg, other[:, mg].any(axis=1)

@@ -1,0 +1,62 @@
+"""Tracker parameters (one frozen dataclass, filled by ``core.TrackingParams``)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Tracker parameters (length unit = the scan's; s; see docs/tracking.md)."""
+
+    accel_std: float               # process noise: white acceleration std, length unit/s^2
+    init_speed_std: float          # initial velocity std of a new track, length unit/s
+    gate_chi2: float               # Mahalanobis gate on the innovation (2 dof)
+    gate_distance: float           # and Euclidean gate beyond the extents, length unit
+    confirm_hits: int              # consecutive hits to confirm
+    delete_misses: int             # consecutive misses to delete a confirmed track
+    tentative_delete_misses: int   # ... a tentative one
+    partial_k: float               # R inflation per unit of unseen extent (std/slack)
+    large_extent: float            # boxes longer than this are large (walls), length unit
+    extent_decay: float            # per scan, how fast a moving box's remembered size
+    radius_alpha: float            # EMA weight of a new circle radius
+    shape_votes: int               # |score| cap of the circle/box vote
+    moving_chi2: float             # cv: v = 0 rejected (moving evidence) above this
+    static_chi2: float             # cv: v = 0 accepted (static evidence) below this
+    min_moving_speed: float        # moving evidence also needs this speed, length unit/s
+    moving_scans: int              # consecutive moving evidence to switch to moving
+    static_scans: int              # consecutive static evidence to switch back
+    approach_deadband: float       # |radial rate| below this keeps the last verdict, length unit/s
+    absorb_margin: float           # a spare detection within this of a large track is part of it
+    thin_frac: float = 0.5         # a box axis seen below this fraction of its size: near face only
+    face_frac: float = 0.7         # ... when the other axis is seen over this fraction (a whole face)
+    depth_k: float = 0.1           # R std per unit of depth completed behind a near face
+    theta_alpha: float = 0.3       # EMA weight of a new box orientation
+    extent_alpha: float = 0.2      # EMA weight of a box side that grew without being revealed
+    large_angle_rad: float = 0.17  # a view of a wall within this angle of it can extend it
+    size_ratio_gate: float = 2.0   # detections larger than this times the track (+ size_gate_abs)
+    size_gate_abs: float = 0.0     #   are another object merged in, length unit
+    rigid_min_extent: float = 0.0  # boxes smaller than this are not rigid: no extent memory
+    max_obstacle_speed: float = math.inf  # no obstacle moves faster, length unit/s
+    occluded_max_scans: int = 30   # a hidden confirmed track coasts this long before misses count
+    motion_model: str = "imm"      # "imm" (CV / manoeuvre bank) or "cv" (one CV filter)
+    maneuver_accel_std: float = 4.0    # imm: the manoeuvre model's acceleration std, length unit/s^2
+    p_switch: tuple = (0.05, 0.2)  # imm: per scan, CV -> manoeuvre, manoeuvre -> CV
+    mu0: tuple = (0.9, 0.1)        # imm: model probabilities of a new track (CV, manoeuvre)
+    static_pos_std: float = 0.05   # lr: static filter's position drift, length unit/sqrt(s)
+    motion_test: str = "lr"        # static/moving: "lr" (likelihood ratio of the motion
+    #                                models against a static filter), "chi2" (v = 0 test)
+    lr_moving: float = 1.0         # lr: moving evidence above this log-likelihood ratio
+    lr_static: float = -2.0        # lr: static evidence below it
+    lr_max: float = 8.0            # lr: |ratio| capped (how fast it can change its mind)
+    lr_skip: int = 2               # lr: detections before the ratio sums (velocity unknown)
+    merge_ratio: float = 0.0       # a detection this much larger than its track, also gated
+    #                                by a track left free, is a merge: both coast (0: off)
+    max_pos_std: float = math.inf  # a track whose position std (sqrt of the largest
+    #                                diagonal entry of P[:2, :2] or of a model's P_m) exceeds
+    #                                this is deleted as diverged, length unit; so is one with
+    #                                a non-finite state, covariance or extent, whatever this is
+
+    @property
+    def models(self) -> int:
+        return 2 if self.motion_model == "imm" else 1
+

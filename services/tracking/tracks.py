@@ -1,0 +1,238 @@
+"""Track life: the track table's row layout, the ``Track`` view of a row, births,
+classification (static / moving, approaching) and the divergence guard. Pure.
+
+Every per-track number lives in one numpy structured array (a row per track); ``Track``
+objects are views of a row, and each holds a filterpy ``KalmanFilter`` whose ``x`` (4, 1)
+and ``P`` (4, 4) are views of the row's mixed state.
+"""
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from .filters import H, inv_2x2, make_F
+from .params import TrackParams
+from .segmentation import Detections
+
+# ring verdicts as small integers in the track table
+RING_CODES = {"unknown": 0, "static": 1, "approaching": 2, "receding": 3}
+RING_NAMES = {v: k for k, v in RING_CODES.items()}
+
+
+def diverged(tab: np.ndarray, max_pos_std: float) -> np.ndarray:
+    """(T,) True for the rows of a track table whose filter diverged: a non-finite entry
+    in x, P, x_m, P_m, mu, radius, size or theta, or a position variance (a diagonal entry
+    of P[:2, :2] or of any model's P_m[:2, :2]) above ``max_pos_std``^2 (length unit^2)."""
+    T = tab.size
+    if T == 0:
+        return np.zeros(0, bool)
+    finite = np.ones(T, bool)
+    for name in ("x", "P", "xm", "Pm", "mu", "radius", "size", "theta"):
+        finite &= np.isfinite(tab[name].reshape(T, -1)).all(axis=1)
+    var = np.concatenate([tab["P"][:, None, :2, :2], tab["Pm"][:, :, :2, :2]], axis=1)
+    var = np.diagonal(var, axis1=2, axis2=3).reshape(T, -1)     # (T, 2 (M + 2))
+    with np.errstate(invalid="ignore"):
+        big = (var > max_pos_std * max_pos_std).any(axis=1)
+    return ~finite | big
+
+
+def track_dtype(models: int) -> np.dtype:
+    """One row of the track table (``models``: motion models of the bank)."""
+    M = models
+    return np.dtype([
+        ("id", np.int64),
+        # per model of the bank, and last the static filter of the lr test
+        ("xm", float, (M + 1, 4)), ("Pm", float, (M + 1, 4, 4)), ("mu", float, (M,)),
+        ("x", float, (4,)), ("P", float, (4, 4)),      # the mixture: the published state
+        ("score", float),        # circle (+) / box (-) vote
+        ("radius", float),       # circle radius, or box circumradius, length unit
+        ("size", float, (2,)),   # box sides along (theta, theta + pi/2), length unit
+        ("theta", float),        # box orientation, rad
+        ("x_last", float, (2,)),  # position after the last update / miss
+        ("x_seen", float, (2,)),  # position after the last update
+        ("t_seen", float),       # stamp of the last update, s
+        ("born", float),         # stamp of the birth, s
+        ("age", np.int64), ("hits", np.int64), ("hit_streak", np.int64),
+        ("misses", np.int64), ("occluded_scans", np.int64),
+        ("confirmed", bool), ("moving", bool), ("mv_count", np.int64), ("st_count", np.int64),
+        ("d2", float),           # chi-square statistic of v = 0
+        ("approaching", bool), ("radial_rate", float),
+        ("ring_moving", bool), ("ring_mv", np.int64), ("ring_st", np.int64),
+        ("ring_approaching", bool), ("ring_verdict", np.int8),
+        ("last_detection", np.int64),  # index of this scan's detection, -1 if missed
+        ("merged", bool),        # this scan: its detection held another track too
+        ("llr", float),          # ln p(z | moving) - ln p(z | static), summed, capped
+    ])
+
+
+class Track:
+    """A view of one row of the track table, with the track's filterpy KalmanFilter
+    (``kf.x`` (4, 1) and ``kf.P`` (4, 4) are views of the row's mixed state)."""
+
+    __slots__ = ("_mt", "row", "id", "kf")
+
+    def __init__(self, mt: "MultiTracker", row: int):
+        self._mt = mt
+        self.row = row
+        self.id = int(mt.tab["id"][row])
+        self.kf = KalmanFilter(dim_x=4, dim_z=2)
+        self.kf.H = H.copy()
+        self.kf.inv = inv_2x2  # S^-1 of the 2x2 innovation covariance in closed form
+        self.bind()
+
+    def bind(self) -> None:
+        """Point kf.x and kf.P at the row (after the table was rebuilt)."""
+        tab = self._mt.tab
+        self.kf.x = tab["x"][self.row][:, None]
+        self.kf.P = tab["P"][self.row]
+
+    def _get(self, name: str):
+        return self._mt.tab[name][self.row]
+
+    # -- views -------------------------------------------------------------------
+    @property
+    def pos(self) -> np.ndarray:
+        return self._get("x")[:2]
+
+    @property
+    def vel(self) -> np.ndarray:
+        return self._get("x")[2:]
+
+    @property
+    def pos_cov(self) -> np.ndarray:
+        return self._get("P")[:2, :2]
+
+    @property
+    def vel_cov(self) -> np.ndarray:
+        return self._get("P")[2:, 2:]
+
+    @property
+    def is_circle(self) -> bool:
+        return bool(self._get("score") > 0)
+
+    radius = property(lambda self: float(self._get("radius")))
+    size = property(lambda self: self._get("size"))
+    theta = property(lambda self: float(self._get("theta")))
+    age = property(lambda self: int(self._get("age")))
+    hits = property(lambda self: int(self._get("hits")))
+    misses = property(lambda self: int(self._get("misses")))
+    hit_streak = property(lambda self: int(self._get("hit_streak")))
+    confirmed = property(lambda self: bool(self._get("confirmed")))
+    moving = property(lambda self: bool(self._get("moving")))
+    approaching = property(lambda self: bool(self._get("approaching")))
+    radial_rate = property(lambda self: float(self._get("radial_rate")))
+    d2 = property(lambda self: float(self._get("d2")))
+    llr = property(lambda self: float(self._get("llr")))
+    occluded_scans = property(lambda self: int(self._get("occluded_scans")))
+    last_detection = property(lambda self: int(self._get("last_detection")))
+    ring_moving = property(lambda self: bool(self._get("ring_moving")))
+    ring_approaching = property(lambda self: bool(self._get("ring_approaching")))
+    ring_verdict = property(lambda self: RING_NAMES[int(self._get("ring_verdict"))])
+    model_probabilities = property(lambda self: self._get("mu").copy())
+
+    @property
+    def extent(self) -> float:
+        """Largest dimension, length unit."""
+        return 2.0 * self.radius if self.is_circle else float(self.size[0])
+
+    def is_large(self, p: TrackParams) -> bool:
+        return (not self.is_circle) and float(self.size.max()) > p.large_extent
+
+    def predict_position(self, horizon_s: float) -> np.ndarray:
+        """Position expected after ``horizon_s`` s under constant velocity, length unit."""
+        # p(t + h) = p(t) + v h
+        return self.pos + self.vel * float(horizon_s)
+
+    def predict_covariance(self, horizon_s: float) -> np.ndarray:
+        """Position covariance after ``horizon_s`` s without process noise, length unit^2."""
+        F = make_F(float(horizon_s))
+        return (F @ self.kf.P @ F.T)[:2, :2]  # P_h = F P F^T (position block)
+
+    def __repr__(self) -> str:
+        x = self.pos
+        return (f"Track(id={self.id}, x={x[0]:.3g}, y={x[1]:.3g}, "
+                f"{'moving' if self.moving else 'static'}, age={self.age})")
+
+
+def births(dets: Detections, js: np.ndarray, stamp: float, first_id: int, dtype: np.dtype,
+           mu0: np.ndarray, p: TrackParams) -> np.ndarray:
+    """New tentative rows for detections ``js`` at ``stamp`` s, ids from ``first_id``:
+    x = (z, 0, 0), P = diag(R, init_speed_std^2 I)."""
+    n = js.size
+    new = np.zeros(n, dtype)
+    new["id"] = first_id + np.arange(n)
+    z = dets.centre[js]
+    R = dets.R[js]
+    new["xm"][:, :, :2] = z[:, None, :]                  # x = (z, 0, 0)
+    new["Pm"][:, :, :2, :2] = R[:, None]                 # P = diag(R, s_v^2 I)
+    new["Pm"][:, :, 2, 2] = new["Pm"][:, :, 3, 3] = p.init_speed_std ** 2
+    new["mu"] = mu0
+    new["x"][:, :2] = z
+    new["P"][:, :2, :2] = R
+    new["P"][:, 2, 2] = new["P"][:, 3, 3] = p.init_speed_std ** 2
+    dc = dets.is_circle[js]
+    new["score"] = np.where(dc, 1.0, -1.0)
+    new["radius"] = dets.radius[js]
+    new["size"] = np.stack([dets.length[js], dets.width[js]], axis=1)
+    new["theta"] = dets.theta[js]
+    new["x_last"] = z
+    new["x_seen"] = z
+    new["t_seen"] = stamp
+    new["born"] = stamp
+    new["hits"] = 1
+    new["hit_streak"] = 1
+    new["confirmed"] = p.confirm_hits <= 1
+    new["last_detection"] = js
+    return new
+
+
+def classify(tab: np.ndarray, p: TrackParams) -> None:
+    """Static / moving with hysteresis. ``lr``: the log-likelihood ratio of the motion
+    models against the static filter, summed over the track's detections and capped
+    (``lr_max``), above ``lr_moving`` (and the speed above min_moving_speed) is moving
+    evidence, below ``lr_static`` (or a speed below half of it) static evidence.
+    ``chi2``: chi-square test of v = 0, d2 = v^T P_v^-1 v (2 dof), moving evidence
+    above moving_chi2 (and the speed), static evidence below static_chi2. Either way
+    ``moving_scans`` / ``static_scans`` consecutive scans of evidence switch."""
+    if tab.size == 0:
+        return
+    v = tab["x"][:, 2:]
+    Pv = tab["P"][:, 2:, 2:]
+    det = Pv[:, 0, 0] * Pv[:, 1, 1] - Pv[:, 0, 1] * Pv[:, 1, 0]
+    # d2 = v^T P_v^-1 v
+    num = Pv[:, 1, 1] * v[:, 0] ** 2 - 2.0 * Pv[:, 0, 1] * v[:, 0] * v[:, 1] \
+        + Pv[:, 0, 0] * v[:, 1] ** 2
+    d2 = np.where(det > 0.0, num / np.where(det > 0.0, det, 1.0), 0.0)
+    tab["d2"] = d2
+    speed = np.hypot(v[:, 0], v[:, 1])
+    if p.motion_test == "lr":
+        llr = tab["llr"]
+        moving_ev = (llr > p.lr_moving) & (speed > p.min_moving_speed)
+        static_ev = (llr < p.lr_static) | (speed < 0.5 * p.min_moving_speed)
+    else:
+        moving_ev = (d2 > p.moving_chi2) & (speed > p.min_moving_speed)
+        static_ev = (d2 < p.static_chi2) | (speed < 0.5 * p.min_moving_speed)
+    mv = tab["moving"]
+    mvc = np.where(moving_ev, tab["mv_count"] + 1, 0)
+    stc = np.where(static_ev, tab["st_count"] + 1, 0)
+    to_moving = ~mv & (mvc >= p.moving_scans)
+    to_static = mv & (stc >= p.static_scans)
+    # counters run in the state they can leave; reset on a switch
+    tab["mv_count"] = np.where(mv | to_moving, 0, mvc)
+    tab["st_count"] = np.where(~mv | to_static, 0, stc)
+    tab["moving"] = (mv | to_moving) & ~to_static
+
+def approach(tab: np.ndarray, robot_pos: np.ndarray, robot_vel: np.ndarray,
+             deadband: float) -> None:
+    """Sign of the relative radial velocity: rate = (p - p_r) . (v - v_r) / |p - p_r|."""
+    if tab.size == 0:
+        return
+    x = tab["x"]
+    d = x[:, :2] - robot_pos
+    n = np.hypot(d[:, 0], d[:, 1])
+    ok = n > 1e-12
+    rate = ((d * (x[:, 2:] - robot_vel)).sum(axis=1)) / np.where(ok, n, 1.0)
+    tab["radial_rate"] = np.where(ok, rate, tab["radial_rate"])
+    db = deadband
+    ap = tab["approaching"]
+    tab["approaching"] = np.where(ok & (rate < -db), True, np.where(ok & (rate > db), False, ap))
