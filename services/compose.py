@@ -108,6 +108,7 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
         ep.trajectory.append((k, odom.x, odom.y))
         scan = sensing.scan(truth)
         if scan is not None:
+            tracking.set_robot(odom)   # the tracker's lengths are relative to the robot
             res = tracking.step(rt(SCAN, scan))
             if res is not None:
                 obstacles = rt(OBSTACLES, res.obstacles)

@@ -138,7 +138,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and publish them on goanav/<robot>/scan, at the recorded speed (--rate) or as fast as "
         "possible (--fast). Stamps start at 0, seq counts from 0. The sensor pose is the bag's "
         "odometry (nearest in time) when it has nav_msgs/Odometry, else --pose. Lengths stay in "
-        "the bag's unit (m): run the tracker with --set preset=m. --summary runs the tracker "
+        "the bag's unit (m; the scans say unit m and the tracker takes it from them). --summary runs the tracker "
         "here instead (no Zenoh) and prints what it saw as JSON.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     r.add_argument("bag", metavar="FILE.bag", help="bag file (ROS 1 .bag, or a ROS 2 bag)")
@@ -157,5 +157,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--summary", action="store_true",
                    help="run the tracker in this process and print a JSON summary")
     r.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
-                   help="tracking setting for --summary (preset=m is the default there)")
+                   help="tracking setting for --summary")
     r.set_defaults(func=_replay)

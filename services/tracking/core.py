@@ -29,52 +29,33 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
                              TrackedObstacle)
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
+from shared.units import RobotScale, metres_per
 
 from .rings import RingResult, RingSensor
+from .scale import PRESETS, Basis, defaults, people_default  # noqa: F401
 from .segmentation import (Detections, FitParams, ScanView, cluster_points, detect,
                            scan_points, split_concave, split_corners)
 from .tracker import RING_CODES, MultiTracker, Track, TrackParams
 
-# Defaults per preset of the settings that depend on the length unit or on the sensor
-# (the scan's length unit; speeds in unit/s, accelerations in unit/s^2; the chi-square
-# thresholds are stricter for real lasers, whose errors are not gaussian).
-PRESETS: dict[str, dict[str, Any]] = {
-    "cm": {
-        "seg_gap": 0.3, "range_noise_abs": 0.02,
-        "min_radius": 0.2, "max_radius": 15.0, "fit_tol_abs": 0.3, "min_extent": 0.3,
-        "meas_std_abs": 0.05, "large_extent": 30.0,
-        "accel_std": 1.0, "init_speed_std": 2.5, "gate_distance": 5.0,
-        "min_moving_speed": 0.4, "approach_deadband": 0.1, "absorb_margin": 0.5,
-        "ring_tolerance": 0.5, "ring_match_gate": 5.0, "rigid_min_extent": 0.0,
-        "max_obstacle_speed": 10.0, "size_gate_abs": 2.0, "maneuver_accel_std": 3.0,
-        "static_pos_std": 0.05, "moving_chi2": 6.0, "static_chi2": 2.0, "motion_test": "lr",
-        "max_pos_std": 50.0,
-    },
-    "m": {
-        "seg_gap": 0.03, "range_noise_abs": 0.01,
-        "min_radius": 0.02, "max_radius": 0.6, "fit_tol_abs": 0.03, "min_extent": 0.03,
-        "meas_std_abs": 0.02, "large_extent": 1.0,
-        "accel_std": 1.5, "init_speed_std": 1.0, "gate_distance": 0.5,
-        "min_moving_speed": 0.15, "approach_deadband": 0.05, "absorb_margin": 0.05,
-        "ring_tolerance": 0.05, "ring_match_gate": 0.5, "rigid_min_extent": 0.6,
-        "max_obstacle_speed": 3.0, "size_gate_abs": 0.3, "maneuver_accel_std": 3.0,
-        "static_pos_std": 0.01, "moving_chi2": 13.82, "static_chi2": 4.61, "motion_test": "chi2",
-        "max_pos_std": 10.0,
-    },
-}
-
-
 def _len(desc: str) -> Any:
-    return Field(None, gt=0.0, description=desc + " (default from preset)")
+    return Field(None, gt=0.0, description=desc + " (default from the data: scale.py)")
 
 
 class TrackingParams(BaseModel):
-    """Every tracker setting, with units. ``None`` length settings take the preset's value."""
+    """Every tracker setting, with units (the scan's length unit). ``None`` settings are
+    filled from the data (the scan's unit, the robot's radius and speed: ``scale.py``)
+    when a stream starts; ``resolved(unit, robot)`` gives the filled copy."""
 
     model_config = ConfigDict(extra="forbid")
 
-    preset: Literal["cm", "m"] = Field(
-        "cm", description="defaults for length settings: cm (paper scenarios) or m (real lasers)")
+    preset: Literal["cm", "m"] | None = Field(
+        None, description="deprecated: fill the unset length settings from a fixed table (cm: "
+        "the paper's scenarios, m: real lasers) instead of from the data")
+    robot_radius: float | None = Field(None, gt=0.0, description="robot radius, length unit: the "
+                                       "length settings are multiples of it (default: from the "
+                                       "robot's odometry if the tracker gets it, else physical sizes)")
+    robot_max_speed: float | None = Field(None, gt=0.0, description="robot maximum speed, length "
+                                          "unit/s (with robot_radius)")
     classifier: Literal["kalman", "rings"] = Field(
         "kalman", description="what sets motion/approaching: kalman (v = 0 test) or rings (paper)")
     publish_tentative: bool = Field(False, description="publish tentative tracks too")
@@ -197,14 +178,38 @@ class TrackingParams(BaseModel):
 
     @model_validator(mode="after")
     def _fill_preset(self) -> "TrackingParams":
-        for name, value in PRESETS[self.preset].items():
-            if getattr(self, name) is None:
-                setattr(self, name, value)
-        if self.static_chi2 >= self.moving_chi2:
+        if self.preset is not None:
+            for name, value in PRESETS[self.preset].items():
+                if getattr(self, name) is None:
+                    setattr(self, name, value)
+        if self.static_chi2 is not None and self.moving_chi2 is not None \
+                and self.static_chi2 >= self.moving_chi2:
             raise ValueError("static_chi2 must be below moving_chi2 (hysteresis)")
         if self.lr_static >= self.lr_moving:
             raise ValueError("lr_static must be below lr_moving (hysteresis)")
         return self
+
+    def robot_scale(self) -> RobotScale | None:
+        """The robot given in the settings, if any."""
+        if self.robot_radius is None or self.robot_max_speed is None:
+            return None
+        # in the scan's unit, whatever it is ("": see TrackingCore._robot_in)
+        return RobotScale(radius=self.robot_radius, max_speed=self.robot_max_speed, dt=0.1,
+                          unit="")
+
+    def resolved(self, unit: str = "m", robot: RobotScale | None = None
+                 ) -> tuple["TrackingParams", Basis]:
+        """A copy with every unset setting filled for data in ``unit`` (robot-relative
+        with ``robot``, else physical; ``preset`` wins), and what the defaults came from."""
+        robot = robot if robot is not None else self.robot_scale()
+        if robot is not None and robot.unit != unit:
+            robot = RobotScale(robot.radius, robot.max_speed, robot.dt, unit)
+        vals, basis = defaults(unit, robot, self.preset)
+        d = self.tracking_params().model_dump()
+        for name, value in vals.items():
+            if d.get(name) is None:
+                d[name] = value
+        return TrackingParams(**d), basis
 
     def fit_params(self) -> FitParams:
         return FitParams(min_radius=self.min_radius, max_radius=self.max_radius,
@@ -265,13 +270,8 @@ class TrackingCore:
     """One sensor's obstacle tracker. Not thread-safe (the Bus never calls concurrently)."""
 
     def __init__(self, params: TrackingParams | None = None):
-        self.params = params.tracking_params() if params is not None else TrackingParams()
-        p = self.params
-        self.fit = p.fit_params()
-        self.tracker = MultiTracker(p.track_params())
-        self.rings = RingSensor(period_scans=p.ring_period_scans, tolerance=p.ring_tolerance,
-                                match_gate=p.ring_match_gate, method=p.ring_points,
-                                r1=p.ring_r1, r2=p.ring_r2, r3=p.ring_r3, r1_frac=p.ring_r1_frac)
+        self.settings = params.tracking_params() if params is not None else TrackingParams()
+        self.robot: RobotScale | None = self.settings.robot_scale()   # set_robot() overrides
         self.stats = CoreStats()
         self.last_stamp: float | None = None
         self.last_seq: int | None = None
@@ -279,7 +279,48 @@ class TrackingCore:
         self.scans_since_reset = 0   # scans handled since the start or the last reset
         self.last_origin: np.ndarray | None = None
         self.robot_vel = np.zeros(2)
+        self.tracker: MultiTracker | None = None
+        self._configure("m")
+
+    def _configure(self, unit: str) -> None:
+        """Fill the unset settings for a stream in ``unit`` (``scale.py``) and build the
+        pieces; the track ids go on."""
+        robot = self._robot_in(unit)
+        self.params, self.basis = self.settings.resolved(unit, robot)
+        self._key = (unit, robot)
+        p = self.params
+        self.fit = p.fit_params()
+        next_id = self.tracker.next_id if self.tracker is not None else 0
+        stats = self.tracker.stats if self.tracker is not None else None
+        self.tracker = MultiTracker(p.track_params())
+        self.tracker.next_id = next_id
+        if stats is not None:
+            self.tracker.stats = stats
+        self.rings = RingSensor(period_scans=p.ring_period_scans, tolerance=p.ring_tolerance,
+                                match_gate=p.ring_match_gate, method=p.ring_points,
+                                r1=p.ring_r1, r2=p.ring_r2, r3=p.ring_r3, r1_frac=p.ring_r1_frac)
         self.use_rings = p.publish_rings or p.classifier == "rings"
+
+    def _robot_in(self, unit: str) -> RobotScale | None:
+        """The known robot's scales in ``unit``."""
+        robot = self.robot
+        if robot is None or robot.unit in (unit, ""):
+            return None if robot is None else RobotScale(robot.radius, robot.max_speed,
+                                                         robot.dt, unit)
+        k = metres_per(robot.unit) / metres_per(unit)
+        return RobotScale(robot.radius * k, robot.max_speed * k, robot.dt, unit)
+
+    def set_robot(self, odom: object) -> None:
+        """The robot's own scales from its odometry (radius, max_speed, dt, unit): the
+        unset length settings become multiples of them from the next stream start (the
+        next scan if none was handled yet). Settings robot_radius/max_speed win."""
+        if self.settings.robot_scale() is not None:
+            return
+        try:
+            robot = RobotScale.of(odom)
+        except (AttributeError, TypeError, ValueError):
+            return
+        self.robot = robot
 
     # ------------------------------------------------------------------ time
     def reset(self) -> None:
@@ -329,6 +370,15 @@ class TrackingCore:
         dt = self._accept(scan)
         if dt is None:
             return None
+        unit = scan.unit
+        if self.scans_since_reset == 0:
+            if (unit, self._robot_in(unit)) != self._key:
+                self._configure(unit)
+        elif unit != self._key[0]:
+            # the unit changed within a stream: a new stream
+            self.stats.resets += 1
+            self.reset()
+            self._configure(unit)
         p = self.params
         pts = scan_points(scan)
         cl = cluster_points(pts, p.seg_gap, math.radians(p.seg_lambda_deg), p.range_noise,
@@ -404,7 +454,8 @@ class TrackingCore:
         rings = self.params.classifier == "rings"
         tab = self.tracker.tab
         sel = tab if self._publish_tentative() else tab[tab["confirmed"]]
-        return ObstacleList(stamp=scan.stamp, seq=scan.seq, classifier=self.params.classifier,
+        return ObstacleList(stamp=scan.stamp, seq=scan.seq, run=scan.run, unit=scan.unit,
+                            classifier=self.params.classifier,
                             sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
                             range_max=scan.range_max, obstacles=obstacle_messages(sel, rings))
 

@@ -465,6 +465,7 @@ def evaluate(scenario: str | Path, seed: int | None = None, noise: float = 0.01,
             history.reset()
             for core in cores.values():
                 core.reset()
+                core.set_robot(world.odom())   # lengths relative to the robot
             while done < steps:
                 truth = world.truth()
                 scan = sensing.scan(truth)
@@ -549,14 +550,14 @@ def bag_summary(scans: Iterable, params: dict[str, Any] | None = None,
                 speed_band: tuple[float, float] = (0.3, 2.0)) -> dict[str, Any]:
     """Run the tracker over recorded scans (no ground truth) and say what it saw.
 
-    ``params``: tracking settings (``preset: m`` unless given). Figures: scans, tracks
+    ``params``: tracking settings (defaults from the data: a bag is metres, no robot
+    known: physical sizes). Figures: scans, tracks
     born and confirmed; ``large_static_fraction``: of the (scan, confirmed track) samples
     whose extent exceeds ``large_extent`` (walls, furniture), the fraction classified
     static; ``moving_tracks_in_band``: confirmed tracks that were moving with a speed in
     ``speed_band`` (length unit/s) at some point (people walking past); scan time p50/p99.
     """
-    p = TrackingParams(**{"preset": "m", **(params or {})})
-    core = TrackingCore(p)
+    core = TrackingCore(TrackingParams(**(params or {})))
     large = static_large = 0
     in_band: set[int] = set()
     moving_ids: set[int] = set()
@@ -569,6 +570,7 @@ def bag_summary(scans: Iterable, params: dict[str, Any] | None = None,
         n += 1
         if res is None:
             continue
+        p = core.params
         for o in res.obstacles.obstacles:
             if not o.confirmed:
                 continue
@@ -583,7 +585,8 @@ def bag_summary(scans: Iterable, params: dict[str, Any] | None = None,
                     in_band.add(o.id)
     a = np.asarray(ms, float)
     return {
-        "scans": n, "preset": p.preset, "classifier": p.classifier,
+        "scans": n, "defaults": core.basis.regime, "unit": core.basis.unit,
+        "classifier": core.params.classifier,
         "tracks_born": core.tracker.stats["born"],
         "tracks_confirmed": core.tracker.stats["confirmed"],
         "large_samples": large,

@@ -7,8 +7,8 @@ publishes them on ``goanav/<robot>/scan``.
 Stamps are relative to the first scan (sim time >= 0) and ``seq`` counts the scans from 0.
 The sensor pose comes from the bag's odometry (``nav_msgs/msg/Odometry``, the sample
 nearest in time; the odometry pose is taken as the laser's pose, no mount offset), or is
-the fixed ``pose`` when the bag has none. Lengths stay in the bag's unit (metres): run
-the tracker with ``preset: m``.
+the fixed ``pose`` when the bag has none. Lengths stay in the bag's unit (metres, and
+the scans say so: ``unit="m"``).
 """
 from __future__ import annotations
 

@@ -8,10 +8,10 @@ from typing import ClassVar
 
 from shared.bus import Bus
 from shared.log import setup_logging
-from shared.messages import LaserScan
+from shared.messages import LaserScan, Odometry
 from shared.node import install_stop_signals, open_bus, run_node
 from shared.settings import ServiceSettings
-from shared.topics import OBSTACLES, RINGS, SCAN
+from shared.topics import OBSTACLES, ODOM, RINGS, SCAN
 
 from .core import TrackingCore, TrackingParams
 
@@ -34,7 +34,12 @@ class TrackingNode:
         self.pub_obstacles = bus.publisher(OBSTACLES)
         self.pub_rings = bus.publisher(RINGS) if self.core.params.publish_rings else None
         self.sub = bus.subscribe(SCAN, self.on_scan, depth=1)  # newest scan only
+        # the robot's radius and speed: the length settings' scale (services/tracking/scale.py)
+        self.sub_odom = bus.subscribe(ODOM, self.on_odom, depth=1)
         self._last = None  # the last ObstacleList published
+
+    def on_odom(self, odom: Odometry) -> None:
+        self.core.set_robot(odom)
 
     def on_scan(self, scan: LaserScan) -> None:
         res = self.core.step(scan)
@@ -69,8 +74,9 @@ def main(settings: Settings | None = None, stop: threading.Event | None = None) 
         return 1
     with bus:
         node = TrackingNode(bus, settings)
-        log.info("tracking %s: classifier %s, preset %s", SCAN.key(settings.robot),
-                 settings.classifier, settings.preset)
+        log.info("tracking %s: classifier %s, defaults from the data%s", SCAN.key(settings.robot),
+                 settings.classifier, f" (deprecated preset {settings.preset})"
+                 if settings.preset else "")
         run_node(bus, node, stop)
         log.info("tracking stopped: %s", node.stats()["core"])
     return 0

@@ -31,6 +31,7 @@ from tests.tracking.synth import Box, Circle, make_scan
 from .stats import summary
 
 BEAMS, OBSTACLES = 720, 30
+ROBOT = {"robot_radius": 1.5, "robot_max_speed": 5.0}   # the paper's scale
 
 
 def scene(seed: int = 0):
@@ -86,7 +87,7 @@ def time_core(params: TrackingParams, data, warmup: int, cpu: bool = False
 
 def time_stages(data, warmup: int) -> dict:
     """Median ms per scan of the pieces of TrackingCore.step (default settings)."""
-    core = TrackingCore(TrackingParams())
+    core = TrackingCore(TrackingParams(**ROBOT))
     p = core.params
     for s in data[:warmup]:
         core.step(s)
@@ -120,11 +121,11 @@ def run(quick: bool) -> dict:
     warmup = 20
     n = 100 if quick else 600
     data = scans(warmup + n)
-    t_default, ntr, ndet = time_core(TrackingParams(), data, warmup)
-    t_cpu, _, _ = time_core(TrackingParams(), data, warmup, cpu=True)
-    t_plain, _, _ = time_core(TrackingParams(publish_rings=False), data, warmup)
-    t_rings, _, _ = time_core(TrackingParams(classifier="rings"), data, warmup)
-    t_cv, _, _ = time_core(TrackingParams(motion_model="cv"), data, warmup)
+    t_default, ntr, ndet = time_core(TrackingParams(**ROBOT), data, warmup)
+    t_cpu, _, _ = time_core(TrackingParams(**ROBOT), data, warmup, cpu=True)
+    t_plain, _, _ = time_core(TrackingParams(publish_rings=False, **ROBOT), data, warmup)
+    t_rings, _, _ = time_core(TrackingParams(classifier="rings", **ROBOT), data, warmup)
+    t_cv, _, _ = time_core(TrackingParams(motion_model="cv", **ROBOT), data, warmup)
     return {
         "beams": BEAMS, "obstacles": OBSTACLES, "tracks": ntr, "detections": ndet,
         "step_ms": summary(t_default, "ms"),

@@ -102,3 +102,10 @@ def circle_detections(centres, radius=1.0, std=0.05, origin=(0.0, 0.0)):
                       width=2 * r, theta=np.zeros(k), rms=np.zeros(k), n=np.full(k, 10),
                       range=rng, nearest=rng - r, R=R, clusters=Clusters(e, e, e, e),
                       xy=np.zeros((0, 2)), origin=o)
+
+
+def cm_params(**kw):
+    """Tracker settings for the synthetic scenes (the paper's scale: a robot of radius 1.5
+    and maximum speed 5 length units/s), every default filled."""
+    from services.tracking.core import TrackingParams
+    return TrackingParams(**{"robot_radius": 1.5, "robot_max_speed": 5.0, **kw}).resolved()[0]

@@ -9,7 +9,7 @@ from pydantic import ValidationError
 from services.tracking.core import PRESETS, TrackingCore, TrackingParams
 from shared.seeding import stream_rng
 
-from .synth import Box, Circle, make_scan
+from .synth import Box, Circle, make_scan, cm_params
 
 
 def run(core, shapes, n, pose=(0.0, 0.0, 0.0), dt=0.1, noise=0.01, seed=0, t0=0.0, seq0=0):
@@ -24,7 +24,7 @@ def run(core, shapes, n, pose=(0.0, 0.0, 0.0), dt=0.1, noise=0.01, seed=0, t0=0.
 
 
 def test_obstacle_list_carries_the_scan_bookkeeping():
-    core = TrackingCore()
+    core = TrackingCore(cm_params())
     res = run(core, [Circle(8, 3, 2)], 5, pose=(1.0, -1.0, 0.5))[-1]
     ol = res.obstacles
     assert (ol.stamp, ol.seq, ol.range_max, ol.classifier) == (pytest.approx(0.4), 4, 25.0, "kalman")
@@ -38,16 +38,16 @@ def test_obstacle_list_carries_the_scan_bookkeeping():
 
 
 def test_only_confirmed_tracks_are_published_unless_asked():
-    core = TrackingCore(TrackingParams(warmup_tentative=False))
+    core = TrackingCore(cm_params(warmup_tentative=False))
     first = run(core, [Circle(8, 3, 2)], 1)[0]
     assert first.obstacles.obstacles == []
-    core = TrackingCore(TrackingParams(publish_tentative=True))
+    core = TrackingCore(cm_params(publish_tentative=True))
     first = run(core, [Circle(8, 3, 2)], 1)[0]
     assert [o.confirmed for o in first.obstacles.obstacles] == [False]
 
 
 def test_warm_up_publishes_tentative_tracks_so_a_fresh_list_is_never_empty_by_lag():
-    core = TrackingCore()                                    # warmup_tentative on by default
+    core = TrackingCore(cm_params())                                    # warmup_tentative on by default
     hits = core.params.confirm_hits
     res = run(core, [Circle(8, 3, 2)], hits + 2)
     assert [o.confirmed for o in res[0].obstacles.obstacles] == [False]   # scan 1: tentative
@@ -64,7 +64,7 @@ def test_warm_up_publishes_tentative_tracks_so_a_fresh_list_is_never_empty_by_la
 
 
 def test_scans_not_newer_are_ignored_and_counted():
-    core = TrackingCore()
+    core = TrackingCore(cm_params())
     run(core, [Circle(8, 3, 2)], 3)
     dup = make_scan([Circle(8, 3, 2)], stamp=0.2, seq=2)
     assert core.step(dup) is None
@@ -77,7 +77,7 @@ def test_scans_not_newer_are_ignored_and_counted():
 
 
 def test_time_going_back_a_lot_resets_the_tracks():
-    core = TrackingCore()
+    core = TrackingCore(cm_params())
     run(core, [Circle(8, 3, 2)], 30, t0=10.0, seq0=100)
     assert core.tracker.tracks and core.tracker.next_id == 1
     res = core.step(make_scan([Circle(-8, 3, 2)], stamp=0.0, seq=0))  # the bag restarted
@@ -86,7 +86,7 @@ def test_time_going_back_a_lot_resets_the_tracks():
 
 
 def test_a_long_gap_resets_the_tracks():
-    core = TrackingCore(TrackingParams(max_dt_s=1.0))
+    core = TrackingCore(cm_params(max_dt_s=1.0))
     run(core, [Circle(8, 3, 2)], 5)
     core.step(make_scan([Circle(8, 3, 2)], stamp=5.0, seq=50))
     assert core.stats.resets == 1 and len(core.tracker.tracks) == 1
@@ -94,7 +94,7 @@ def test_a_long_gap_resets_the_tracks():
 
 @pytest.mark.parametrize("classifier", ["kalman", "rings"])
 def test_both_classifiers_tell_moving_from_static(classifier):
-    core = TrackingCore(TrackingParams(classifier=classifier))
+    core = TrackingCore(cm_params(classifier=classifier))
     shapes = [Circle(8, 3, 2, vx=-3.0, vy=0.0), Box(-6, -6, 5, 3, 0.4), Circle(-4, 9, 1.5)]
     outs = run(core, shapes, 40)
     ol = outs[-1].obstacles
@@ -109,17 +109,28 @@ def test_both_classifiers_tell_moving_from_static(classifier):
 
 
 def test_approaching_is_reported_for_an_obstacle_driving_at_the_sensor():
-    core = TrackingCore()
+    core = TrackingCore(cm_params())
     o = run(core, [Circle(20, 0, 2, vx=-3.0)], 30)[-1].obstacles.obstacles[0]
     assert o.motion == "moving" and o.approaching
-    core = TrackingCore()
+    core = TrackingCore(cm_params())
     o = run(core, [Circle(6, 0, 2, vx=3.0)], 30)[-1].obstacles.obstacles[0]
     assert o.motion == "moving" and not o.approaching
 
 
-def test_the_metre_preset_scales_the_lengths():
-    cm, m = TrackingParams(), TrackingParams(preset="m")
+def test_defaults_come_from_the_data():
+    # robot-relative: multiples of the robot's radius and speed, whatever the unit
+    cm = cm_params()
+    in_m = TrackingParams(robot_radius=0.015, robot_max_speed=0.05).resolved("m")[0]
     assert cm.gate_distance == PRESETS["cm"]["gate_distance"]
+    assert in_m.gate_distance == pytest.approx(0.01 * cm.gate_distance)
+    assert in_m.max_obstacle_speed == pytest.approx(0.01 * cm.max_obstacle_speed)
+    # no robot known: physical sizes in metres, converted into the scan's unit
+    phys_m, phys_cm = TrackingParams().resolved("m")[0], TrackingParams().resolved("cm")[0]
+    assert phys_m.gate_distance == PRESETS["m"]["gate_distance"]
+    assert phys_cm.gate_distance == pytest.approx(100.0 * phys_m.gate_distance)
+    assert (phys_m.motion_test, cm.motion_test) == ("chi2", "lr")
+    # the deprecated preset still wins
+    m = TrackingParams(preset="m")
     assert m.gate_distance == PRESETS["m"]["gate_distance"] < cm.gate_distance
     # an explicit setting wins over the preset
     assert TrackingParams(preset="m", gate_distance=2.0).gate_distance == 2.0
@@ -142,8 +153,9 @@ def test_bad_settings_are_refused():
 
 
 def test_metre_scale_people_and_walls():
-    """The same scene in metres with the m preset behaves like the cm one."""
-    core = TrackingCore(TrackingParams(preset="m"))
+    """A scene in metres without a robot (physical defaults): a walker moves, a wall
+    stays static."""
+    core = TrackingCore(TrackingParams())
     shapes = [Circle(2.0, 1.0, 0.12, vx=0.0, vy=-1.0), Box(4.0, 0.0, 0.1, 8.0)]
     rng = stream_rng(1, "test.m")
     for k in range(30):
@@ -156,3 +168,26 @@ def test_metre_scale_people_and_walls():
     wall = max(obs, key=lambda o: o.length)
     assert person.motion == "moving" and abs(person.vy + 1.0) < 0.2
     assert wall.motion == "static" and wall.shape == "box" and wall.length > 5.0
+
+
+def test_a_scene_in_cm_and_the_same_in_metres_give_the_same_tracks():
+    """No preset: the defaults follow the robot (radius 1.5 cm = 0.015 m) and the unit."""
+    shapes = [Circle(8, 3, 2, vx=-1.0), Box(-6, 5, 6, 3, 0.4), Circle(3, -9, 1.5, vy=2.0)]
+    out = {}
+    for unit, k in (("cm", 1.0), ("m", 0.01)):
+        core = TrackingCore(TrackingParams(robot_radius=1.5 * k, robot_max_speed=5.0 * k))
+        rng = stream_rng(3, "test.units")
+        for i in range(25):
+            scan = make_scan([s.at(0.1 * i) for s in shapes], stamp=0.1 * i, seq=i, noise=0.01,
+                             rng=rng)
+            scan = scan.model_copy(update={"unit": unit, "range_min": scan.range_min * k,
+                                           "range_max": scan.range_max * k,
+                                           "ranges": [r * k for r in scan.ranges]})
+            res = core.step(scan)
+        assert res.obstacles.unit == unit and core.basis.regime == "robot"
+        out[unit] = sorted((o.id, o.x / k, o.y / k, o.vx / k, o.vy / k, o.motion)
+                           for o in res.obstacles.obstacles)
+    assert len(out["cm"]) == 3
+    for a, b in zip(out["cm"], out["m"], strict=True):
+        assert a[0] == b[0] and a[5] == b[5]
+        assert a[1:5] == pytest.approx(b[1:5], abs=1e-6)

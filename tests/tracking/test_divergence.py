@@ -13,9 +13,9 @@ from services.tracking.segmentation import (Clusters, cluster_points, detect, fi
                                             scan_points)
 from services.tracking.tracker import MultiTracker, diverged
 
-from .synth import Box, circle_detections, make_scan
+from .synth import Box, circle_detections, make_scan, cm_params
 
-P = TrackingParams()
+P = cm_params()
 TP = P.track_params()
 
 # three returns of a flat box face seen at ~23 length units in dynamic45 (seed 0): exactly
@@ -59,7 +59,7 @@ def test_three_collinear_returns_give_a_sane_detection_and_track():
     assert 0 < d.sigma[0] <= bound
     assert np.all(np.isfinite(d.R)) and d.R[0, 0, 0] <= bound ** 2 + 1e-12
     assert d.radius[0] < P.max_radius
-    core = TrackingCore(TrackingParams(publish_tentative=True))
+    core = TrackingCore(cm_params(publish_tentative=True))
     res = core.step(scan)
     (o,) = res.obstacles.obstacles
     assert o.pos_cov[0] <= bound ** 2 + 1e-12 and o.pos_cov[3] <= bound ** 2 + 1e-12
@@ -91,7 +91,7 @@ def test_a_track_with_a_non_finite_covariance_is_deleted_and_counted():
 
 
 def test_position_variance_beyond_the_bound_is_divergence():
-    p = TrackingParams().track_params()
+    p = cm_params().track_params()
     assert math.isfinite(p.max_pos_std)
     mt = _two_tracks()
     mt.tab["P"][1, 1, 1] = mt.tab["Pm"][1, :, 1, 1] = (1.01 * p.max_pos_std) ** 2
@@ -106,7 +106,7 @@ def test_position_variance_beyond_the_bound_is_divergence():
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the poisoned row, on purpose
 def test_the_core_never_publishes_a_diverged_track():
-    core = TrackingCore()
+    core = TrackingCore(cm_params())
     scans = [make_scan([Box(8.0, 2.0, 3.0, 2.0)], stamp=0.1 * k, seq=k) for k in range(6)]
     for s in scans[:5]:
         core.step(s)

@@ -22,7 +22,7 @@ from services.tracking.rings import (Outlines, RingSensor, box_crossings, circle
                                      ring_radii, ring_rule, sensor_matrix)
 from services.tracking.segmentation import cluster_points, detect, scan_points
 
-from .synth import Circle, circle_detections, make_scan
+from .synth import Circle, circle_detections, make_scan, cm_params
 
 RADII = np.array([3.0, 9.0, 10.0, 11.0])
 ORIGIN = np.zeros(2)
@@ -65,7 +65,7 @@ def test_box_crossings_match_the_hand_computed_points():
 
 
 def _scan_dets(shapes, pose=(0.0, 0.0, 0.0), beams=3600, range_max=11.0):
-    p = TrackingParams()
+    p = cm_params()
     scan = make_scan(shapes, pose=pose, beams=beams, range_max=range_max)
     pts = scan_points(scan)
     cl = cluster_points(pts, p.seg_gap, math.radians(p.seg_lambda_deg), p.range_noise,

@@ -11,9 +11,9 @@ from services.tracking.segmentation import (cluster_points, detect, fit_boxes, f
 from shared.messages import LaserScan, Pose2D
 from shared.seeding import stream_rng
 
-from .synth import Box, Circle, make_scan
+from .synth import Box, Circle, make_scan, cm_params
 
-P = TrackingParams()
+P = cm_params()
 
 
 def clusters_of(scan, p=P):
@@ -114,7 +114,7 @@ def test_a_straight_wall_is_a_box_not_a_circle():
 
 
 def test_small_clusters_become_small_circles_behind_the_points():
-    p = TrackingParams(min_points=2)
+    p = cm_params(min_points=2)
     scan = make_scan([Circle(20, 0, 0.25)], beams=720)
     pts, cl = clusters_of(scan, p)
     assert 2 <= pts.r.size <= 3

@@ -23,7 +23,7 @@ def scan_map(scan, **over):
 @pytest.fixture
 def rig(hub: MemoryHub):
     node_bus = hub.bus(name="tracking")
-    node = TrackingNode(node_bus, Settings())
+    node = TrackingNode(node_bus, Settings(robot_radius=1.5, robot_max_speed=5.0))
     feeder = hub.bus(name="feeder")
     got = {"obstacles": [], "rings": []}
     watcher = hub.bus(name="watcher")
@@ -110,7 +110,8 @@ def test_settings_layers(monkeypatch, tmp_path):
 
 def test_rings_can_be_turned_off(hub):
     node_bus = hub.bus(name="tracking")
-    TrackingNode(node_bus, Settings(publish_rings=False))
+    TrackingNode(node_bus, Settings(publish_rings=False, robot_radius=1.5,
+                                    robot_max_speed=5.0))
     got = []
     w = hub.bus()
     w.subscribe(RINGS, got.append)

@@ -12,9 +12,9 @@ from services.tracking.segmentation import Detections
 from services.tracking.tracker import MultiTracker, associate, make_F, make_Q
 from shared.seeding import stream_rng
 
-from .synth import Box, circle_detections, make_scan
+from .synth import Box, circle_detections, make_scan, cm_params
 
-P = TrackingParams()
+P = cm_params()
 TP = P.track_params()
 
 
@@ -263,7 +263,7 @@ def test_approaching_and_receding():
 def test_a_wall_seen_in_part_is_one_static_obstacle_that_grows():
     """The robot drives along a long wall: the visible part slides along it."""
     rng = stream_rng(7, "test.wall")
-    core = TrackingCore(TrackingParams())
+    core = TrackingCore(cm_params())
     wall = Box(0, 8, 200, 1)
     lengths, moving, ids = [], 0, set()
     for k in range(150):
@@ -287,7 +287,7 @@ def test_a_box_passed_by_keeps_still():
     """Driving past a box shows one face, then two, then the other: the visible centre
     moves by up to half the box, the track does not."""
     rng = stream_rng(8, "test.box")
-    core = TrackingCore(TrackingParams())
+    core = TrackingCore(cm_params())
     box = Box(0, 6, 8, 4, 0.0)
     speeds = []
     for k in range(120):
