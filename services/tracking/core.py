@@ -32,6 +32,7 @@ from shared.sequence import NOT_NEWER, RESTART, SeqGate
 from shared.units import RobotScale, metres_per
 
 from .rings import RingResult, RingSensor
+from .static import StaticGeometry, moving_clusters, static_geometry
 from .scale import PRESETS, Basis, defaults, people_default  # noqa: F401
 from .segmentation import (Detections, FitParams, ScanView, cluster_points, detect,
                            scan_points, split_concave, split_corners)
@@ -403,7 +404,12 @@ class TrackingCore:
         self.stats.scans += 1
         self.scans_since_reset += 1
         self.stats.detections += dets.k
-        obstacles = self._obstacle_list(scan)
+        tab = self.tracker.tab
+        mc = moving_clusters(dets.k, tab["last_detection"], tab["moving"],
+                             self.tracker.moving_merged)
+        geo = static_geometry(pts, cl, mc, p.seg_gap, math.radians(p.seg_lambda_deg),
+                              p.range_noise, p.range_noise_abs, p.seg_noise_k)
+        obstacles = self._obstacle_list(scan, geo)
         rings_msg = None
         if rres is not None and p.publish_rings:
             rings_msg = RingSensorState(
@@ -450,14 +456,23 @@ class TrackingCore:
         pub_tent = self._publish_tentative()
         return [t for t in self.tracker.tracks if t.confirmed or pub_tent]
 
-    def _obstacle_list(self, scan: LaserScan) -> ObstacleList:
+    def _obstacle_list(self, scan: LaserScan, geo: StaticGeometry | None = None) -> ObstacleList:
         rings = self.params.classifier == "rings"
         tab = self.tracker.tab
         sel = tab if self._publish_tentative() else tab[tab["confirmed"]]
         return ObstacleList(stamp=scan.stamp, seq=scan.seq, run=scan.run, unit=scan.unit,
                             classifier=self.params.classifier,
                             sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
-                            range_max=scan.range_max, obstacles=obstacle_messages(sel, rings))
+                            range_max=scan.range_max, obstacles=obstacle_messages(sel, rings),
+                            **static_fields(geo))
+
+
+def static_fields(geo: StaticGeometry | None) -> dict:
+    """The ObstacleList fields of the static geometry."""
+    if geo is None:
+        return {}
+    return {"static_points": geo.points.tolist(), "static_sigma": geo.sigma,
+            "static_segments": geo.segments.tolist()}
 
 
 def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObstacle]:
@@ -478,8 +493,10 @@ def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObst
             rows["id"].tolist(), rows["radius"].tolist(), rows["theta"].tolist(),
             rows["age"].tolist(), rows["hits"].tolist(), rows["confirmed"].tolist())):
         xi, c = x[i], circle[i]
+        # a static track has no velocity (its filter's small residual is not published)
+        vx, vy = (xi[2], xi[3]) if moving[i] else (0.0, 0.0)
         out.append(TrackedObstacle(
-            id=tid, x=xi[0], y=xi[1], vx=xi[2], vy=xi[3], pos_cov=pos_cov[i], vel_cov=vel_cov[i],
+            id=tid, x=xi[0], y=xi[1], vx=vx, vy=vy, pos_cov=pos_cov[i], vel_cov=vel_cov[i],
             shape="circle" if c else "box", radius=rad,
             length=0.0 if c else size[i][0], width=0.0 if c else size[i][1],
             theta=0.0 if c else th, motion="moving" if moving[i] else "static",

@@ -44,6 +44,7 @@ class MultiTracker:
         self.stats = {"born": 0, "deleted": 0, "confirmed": 0, "absorbed": 0, "merged": 0,
                       "diverged": 0}
         self._stamp = 0.0
+        self.moving_merged = np.zeros(0, np.intp)
 
     def reset(self) -> None:
         self.tab = np.zeros(0, self.dtype)
@@ -104,6 +105,7 @@ class MultiTracker:
         tab["merged"] = False
         tab["age"] += 1
         merged = np.zeros(0, np.intp)
+        self.moving_merged = np.zeros(0, np.intp)   # detections: merged clusters of movers
         if res.pairs:
             pr = np.array(res.pairs, np.intp)
             rows, js = pr[:, 0], pr[:, 1]
@@ -116,6 +118,7 @@ class MultiTracker:
                     tab["merged"][rows[mg]] = True
                     tab["merged"][members] = True
                     merged = rows[mg]
+                    self.moving_merged = js[mg][tab["moving"][rows[mg]]]
                     rows, js = rows[~mg], js[~mg]
             tab["last_detection"][rows] = js
             if rows.size:

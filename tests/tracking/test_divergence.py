@@ -130,10 +130,10 @@ def test_dynamic45_seed0_runs_to_an_outcome_with_finite_covariances(monkeypatch)
     cores = []
     orig = TrackingCore._obstacle_list
 
-    def checked(self, scan):
+    def checked(self, scan, geo=None):
         if self not in cores:
             cores.append(self)
-        ol = orig(self, scan)
+        ol = orig(self, scan, geo)
         seen["lists"] += 1
         for o in ol.obstacles:
             vals = (o.x, o.y, o.vx, o.vy, o.radius, *o.pos_cov, *o.vel_cov)

@@ -125,8 +125,9 @@ def test_a_short_run_on_a_paper_scenario_scores_both_classifiers():
     assert k["pairs"] > 100 and k["classification_accuracy"] > 0.8
     assert 0 < k["steady_fraction_moving"] < 1 and 0 < k["observed_fraction"] <= 1
     assert k["position_rmse"] < 2.0 and k["missed_rate"] < 0.3 and k["false_rate"] < 0.2
-    # the same tracks, only the motion class differs
-    assert g["position_rmse"] == k["position_rmse"] and g["velocity_rmse"] == k["velocity_rmse"]
+    # the same tracks, only the motion class differs (and with it the published velocity:
+    # a static track has none)
+    assert g["position_rmse"] == k["position_rmse"] and g["pairs"] == k["pairs"]
     assert k["scan_ms_p50"] > 0
 
 

@@ -1,0 +1,93 @@
+"""The static part of a scan as geometry a planner can trust: the returns themselves.
+
+Fitted shapes (circles, boxes) are good for tracking movers but lose the outline of
+static clutter (touching cylinders fitted as one box, rows as thin boxes behind their
+faces). So the obstacle list also carries the static returns of each scan:
+
+* ``static_points``: every valid return that belongs to no moving track (returns of
+  clusters too small to be a detection included: nothing seen is dropped), world frame;
+* ``static_sigma``: their 1-sigma position uncertainty, the largest range noise
+  ``range_noise * r + range_noise_abs`` among them (length unit);
+* ``static_segments``: neighbouring static returns (adjacent beams) joined where the
+  surface was seen between them, i.e. where the clustering's adaptive breakpoint
+  (``segmentation.breakpoint_threshold``) connects them and they are at most two beam
+  spacings (plus one range-noise sigma) apart (``join_spacings``: a longer segment may
+  bridge a gap between two objects). A planner that keeps clearance
+  from the segments and the points keeps it from the seen surface to within one beam
+  spacing.
+
+Pure, vectorised (numpy).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .segmentation import Clusters, ScanPoints, breakpoint_threshold
+
+
+@dataclass
+class StaticGeometry:
+    points: np.ndarray     # (N, 2) world frame, length unit
+    sigma: float           # 1-sigma of a point, length unit
+    segments: np.ndarray   # (S, 4) x1, y1, x2, y2, length unit
+
+
+def point_labels(n: int, cl: Clusters) -> np.ndarray:
+    """(n,) the cluster of each scan point, -1 for returns in no cluster."""
+    lab = np.full(n, -1, np.intp)
+    if cl.order.size:
+        lab[cl.order] = cl.label
+    return lab
+
+
+def static_geometry(pts: ScanPoints, cl: Clusters, moving_clusters: np.ndarray,
+                    gap_abs: float, lambda_rad: float, noise_frac: float, noise_abs: float,
+                    noise_k: float, join_spacings: float = 2.0) -> StaticGeometry:
+    """The static returns of the scan ``pts`` (clusters ``cl``; ``moving_clusters`` (K,)
+    True for the clusters of moving tracks), their sigma and the seen segments between
+    neighbouring ones (the breakpoint settings as in ``cluster_points``)."""
+    n = pts.r.size
+    if n == 0:
+        return StaticGeometry(np.zeros((0, 2)), 0.0, np.zeros((0, 4)))
+    lab = point_labels(n, cl)
+    moving = np.zeros(n, bool)
+    if moving_clusters.size and moving_clusters.any():
+        inc = lab >= 0
+        moving[inc] = moving_clusters[lab[inc]]
+    static = ~moving
+    xy, r, beam = pts.xy, pts.r, pts.beam
+    # neighbours: row i and i + 1 (beam order), and the seam of a 360-degree scan
+    a = np.arange(n - 1)
+    b = a + 1
+    if pts.full_circle and n > 1:
+        a, b = np.append(a, n - 1), np.append(b, 0)
+    db = (beam[b] - beam[a]) % pts.n_beams if pts.full_circle else beam[b] - beam[a]
+    step = np.hypot(*(xy[b] - xy[a]).T)
+    thr = breakpoint_threshold(r[a], r[b], db * pts.increment, gap_abs, lambda_rad,
+                               noise_frac, noise_abs, noise_k)
+    # a segment must stay within a beam spacing of the surface: no longer than
+    # ``join_spacings`` beam spacings at its range (a steeper step may be a gap between
+    # two objects, one behind the other: the returns stay points)
+    sig = math.sqrt(2.0) * (noise_frac * np.maximum(r[a], r[b]) + noise_abs)
+    near = step <= join_spacings * np.minimum(r[a], r[b]) * pts.increment + sig
+    join = (db == 1) & static[a] & static[b] & (step <= thr) & near
+    segments = np.concatenate([xy[a[join]], xy[b[join]]], axis=1)
+    sp = xy[static]
+    sigma = float(np.max(noise_frac * r[static] + noise_abs)) if sp.size else 0.0
+    return StaticGeometry(sp, sigma, segments)
+
+
+def moving_clusters(k: int, last_detection: np.ndarray, moving: np.ndarray,
+                    extra: np.ndarray | None = None) -> np.ndarray:
+    """(k,) True for the detections (= clusters) held by a moving track this scan:
+    ``last_detection`` (T,) and ``moving`` (T,) of the track table, ``extra`` detection
+    indices also held by one (a merged cluster)."""
+    out = np.zeros(k, bool)
+    j = last_detection[moving & (last_detection >= 0)]
+    out[j[j < k]] = True
+    if extra is not None and extra.size:
+        out[extra[extra < k]] = True
+    return out
