@@ -59,7 +59,9 @@ class TrackingParams(BaseModel):
                                           "unit/s (with robot_radius)")
     classifier: Literal["kalman", "rings"] = Field(
         "kalman", description="what sets motion/approaching: kalman (v = 0 test) or rings (paper)")
-    publish_tentative: bool = Field(False, description="publish tentative tracks too")
+    publish_tentative: bool = Field(True, description="publish tentative tracks too (with "
+                                    "confirmed false and their covariance): nothing seen is "
+                                    "hidden from the planner")
     warmup_tentative: bool = Field(True, description="publish tentative tracks too during the "
                                    "first confirm_hits scans after a start or reset, so that a "
                                    "planner never gets an empty list only because no track is "
@@ -103,10 +105,13 @@ class TrackingParams(BaseModel):
     init_speed_std: float | None = _len("velocity std of a new track, length unit/s")
     max_obstacle_speed: float | None = _len("no obstacle moves faster: gates jumps, caps velocities, "
                                             "length unit/s")
-    motion_model: Literal["imm", "cv"] = Field(
-        "imm", description="imm: an interacting multiple model bank of a constant-velocity "
-        "and a manoeuvre model (bounces, reversals, turns); cv: one constant-velocity filter "
-        "(the first design)")
+    motion_model: Literal["imm-ct", "imm", "cv"] = Field(
+        "imm-ct", description="imm-ct: an interacting multiple model bank of a constant-velocity "
+        "model and two coordinated-turn models (turn_rate left and right, with the manoeuvre "
+        "model's noise: orbits, turns, bounces); imm: constant velocity and a manoeuvre model; "
+        "cv: one constant-velocity filter (the first design)")
+    turn_rate: float = Field(0.5, gt=0.0, description="imm-ct: turn rate of the coordinated-turn "
+                             "models, rad/s")
     maneuver_accel_std: float | None = _len("imm: acceleration std of the manoeuvre model, "
                                             "length unit/s^2")
     p_maneuver: float = Field(0.05, gt=0.0, lt=0.5, description="imm: per scan, probability "
@@ -238,6 +243,7 @@ class TrackingParams(BaseModel):
             size_ratio_gate=self.size_ratio_gate, rigid_min_extent=self.rigid_min_extent,
             max_obstacle_speed=self.max_obstacle_speed, size_gate_abs=self.size_gate_abs,
             motion_model=self.motion_model, maneuver_accel_std=self.maneuver_accel_std,
+            turn_rate=self.turn_rate,
             static_pos_std=self.static_pos_std, p_switch=(self.p_maneuver, self.p_maneuver_end),
             motion_test=self.motion_test, lr_moving=self.lr_moving, lr_static=self.lr_static,
             lr_max=self.lr_max, merge_ratio=self.merge_ratio, max_pos_std=self.max_pos_std)

@@ -70,8 +70,23 @@ def model_matrices(dt: float, p: TrackParams) -> tuple[np.ndarray, np.ndarray]:
     F = make_F(dt)
     if p.models == 1:
         return np.stack([F, Fs]), np.stack([make_Q(dt, p.accel_std), Qs])
-    return (np.stack([F, F, Fs]),
-            np.stack([make_Q(dt, p.accel_std), make_Q(dt, p.maneuver_accel_std), Qs]))
+    Qm = make_Q(dt, p.maneuver_accel_std)
+    if p.motion_model == "imm-ct":
+        return (np.stack([F, make_F_ct(dt, p.turn_rate), make_F_ct(dt, -p.turn_rate), Fs]),
+                np.stack([make_Q(dt, p.accel_std), Qm, Qm, Qs]))
+    return np.stack([F, F, Fs]), np.stack([make_Q(dt, p.accel_std), Qm, Qs])
+
+
+def make_F_ct(dt: float, omega: float) -> np.ndarray:
+    """Coordinated turn at a known rate ``omega`` (rad/s, counter-clockwise) for dt s:
+    the velocity turns by omega dt, the position follows the arc."""
+    wt = omega * dt
+    s, c = math.sin(wt), math.cos(wt)
+    if abs(omega) < 1e-9:
+        return make_F(dt)
+    a, b = s / omega, (1.0 - c) / omega
+    # x' = x + a vx - b vy, y' = y + b vx + a vy, v' = Rot(omega dt) v
+    return np.array([[1.0, 0.0, a, -b], [0.0, 1.0, b, a], [0.0, 0.0, c, -s], [0.0, 0.0, s, c]])
 
 
 def transition_matrix(p: TrackParams) -> np.ndarray:
@@ -79,6 +94,11 @@ def transition_matrix(p: TrackParams) -> np.ndarray:
     if p.models == 1:
         return np.ones((1, 1))
     c_m, m_c = p.p_switch
+    if p.models == 3:
+        # CV -> either turn c_m / 2; a turn -> CV m_c, -> the other turn m_c / 4
+        o = 0.25 * m_c
+        return np.array([[1.0 - c_m, 0.5 * c_m, 0.5 * c_m],
+                         [m_c, 1.0 - m_c - o, o], [m_c, o, 1.0 - m_c - o]])
     return np.array([[1.0 - c_m, c_m], [m_c, 1.0 - m_c]])
 
 
@@ -104,8 +124,10 @@ class FilterBank:
         self.p = params
         self.M = params.models
         self.Pi = transition_matrix(params)
-        self.mu0 = (np.asarray(params.mu0, float) / np.sum(params.mu0)) if self.M > 1 \
-            else np.ones(1)
+        mu0 = np.asarray(params.mu0, float)
+        if self.M == 3:
+            mu0 = np.array([mu0[0], 0.5 * mu0[1], 0.5 * mu0[1]])
+        self.mu0 = mu0 / mu0.sum() if self.M > 1 else np.ones(1)
         self._dt_cache: tuple[float, np.ndarray, np.ndarray] | None = None
 
     def matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -217,3 +239,28 @@ class FilterBank:
         tab["Pm"][rows] = Pm
         self.mix(tab, rows)
 
+
+    def two_point(self, tab: np.ndarray, rows: np.ndarray, z: np.ndarray, R: np.ndarray,
+                  dt: np.ndarray) -> None:
+        """Initialise the motion models of tracks ``rows`` (S,) at their second detection z
+        (S, 2), R (S, 2, 2), dt (S,) s after the first (``x_seen``, ``R_seen``): the
+        two-point difference x = z, v = (z - z_1) / dt, P = [[R, R / dt],
+        [R / dt, (R + R_1) / dt^2]] (the static filter keeps its own update)."""
+        M = self.M
+        dt = np.maximum(dt, 1e-6)[:, None]
+        v = (z - tab["x_seen"][rows]) / dt
+        sp = np.hypot(v[:, 0], v[:, 1])
+        vmax = self.p.max_obstacle_speed
+        v = np.where((sp > vmax)[:, None], v * (vmax / np.maximum(sp, 1e-300))[:, None], v)
+        d = dt[:, :, None]
+        P = np.zeros((rows.size, 4, 4))
+        P[:, :2, :2] = R
+        P[:, :2, 2:] = P[:, 2:, :2] = R / d
+        P[:, 2:, 2:] = (R + tab["R_seen"][rows]) / (d * d)
+        xm, Pm = tab["xm"][rows], tab["Pm"][rows]
+        xm[:, :M, :2] = z[:, None]
+        xm[:, :M, 2:] = v[:, None]
+        Pm[:, :M] = P[:, None]
+        tab["xm"][rows] = xm
+        tab["Pm"][rows] = Pm
+        self.mix(tab, rows)

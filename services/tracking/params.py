@@ -38,10 +38,13 @@ class TrackParams:
     rigid_min_extent: float = 0.0  # boxes smaller than this are not rigid: no extent memory
     max_obstacle_speed: float = math.inf  # no obstacle moves faster, length unit/s
     occluded_max_scans: int = 30   # a hidden confirmed track coasts this long before misses count
-    motion_model: str = "imm"      # "imm" (CV / manoeuvre bank) or "cv" (one CV filter)
+    motion_model: str = "imm-ct"   # "imm-ct" (CV / coordinated turns left and right),
+    #                                "imm" (CV / manoeuvre bank) or "cv" (one CV filter)
+    turn_rate: float = 0.5         # imm-ct: turn rate of the coordinated-turn models, rad/s
     maneuver_accel_std: float = 4.0    # imm: the manoeuvre model's acceleration std, length unit/s^2
     p_switch: tuple = (0.05, 0.2)  # imm: per scan, CV -> manoeuvre, manoeuvre -> CV
-    mu0: tuple = (0.9, 0.1)        # imm: model probabilities of a new track (CV, manoeuvre)
+    mu0: tuple = (0.9, 0.1)        # imm: model probabilities of a new track (CV, manoeuvre;
+    #                                imm-ct: CV, the turns share the second)
     static_pos_std: float = 0.05   # lr: static filter's position drift, length unit/sqrt(s)
     motion_test: str = "lr"        # static/moving: "lr" (likelihood ratio of the motion
     #                                models against a static filter), "chi2" (v = 0 test)
@@ -58,5 +61,5 @@ class TrackParams:
 
     @property
     def models(self) -> int:
-        return 2 if self.motion_model == "imm" else 1
+        return {"imm": 2, "imm-ct": 3}.get(self.motion_model, 1)
 

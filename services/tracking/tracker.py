@@ -202,6 +202,18 @@ class MultiTracker:
         up = ~re
         if up.any():
             self.bank.update(tab, rows[up], m.z[up], m.R[up], m.zs[up])
+            # the second detection: velocity from the two-point difference, where it is
+            # better known than the prior (init_speed_std; a partial view's large R keeps
+            # the Kalman update's shrinkage toward 0)
+            dtv = np.maximum(self._stamp - tab["t_seen"][rows], 1e-6)
+            var_v = (np.trace(m.R, axis1=1, axis2=2) + np.trace(tab["R_seen"][rows], axis1=1,
+                                                                  axis2=2)) / dtv ** 2
+            second = up & (tab["hits"][rows] == 1) & (var_v < 2.0 * p.init_speed_std ** 2)
+            if second.any():
+                r2 = rows[second]
+                self.bank.two_point(tab, r2, m.z[second], m.R[second],
+                                    self._stamp - tab["t_seen"][r2])
+        tab["R_seen"][rows] = m.R
         pos = tab["x"][rows, :2]
         tab["x_last"][rows] = pos
         tab["x_seen"][rows] = pos

@@ -62,6 +62,7 @@ def track_dtype(models: int) -> np.dtype:
         ("last_detection", np.int64),  # index of this scan's detection, -1 if missed
         ("merged", bool),        # this scan: its detection held another track too
         ("llr", float),          # ln p(z | moving) - ln p(z | static), summed, capped
+        ("R_seen", float, (2, 2)),  # covariance of the last measurement, length unit^2
     ])
 
 
@@ -183,6 +184,7 @@ def births(dets: Detections, js: np.ndarray, stamp: float, first_id: int, dtype:
     new["hit_streak"] = 1
     new["confirmed"] = p.confirm_hits <= 1
     new["last_detection"] = js
+    new["R_seen"] = R
     return new
 
 
@@ -210,7 +212,10 @@ def classify(tab: np.ndarray, p: TrackParams) -> None:
         moving_ev = (llr > p.lr_moving) & (speed > p.min_moving_speed)
         static_ev = (llr < p.lr_static) | (speed < 0.5 * p.min_moving_speed)
     else:
-        moving_ev = (d2 > p.moving_chi2) & (speed > p.min_moving_speed)
+        # the velocity of the first two detections is their difference: evidence from
+        # the third one on (as the lr test)
+        moving_ev = (d2 > p.moving_chi2) & (speed > p.min_moving_speed) \
+            & (tab["hits"] > p.lr_skip)
         static_ev = (d2 < p.static_chi2) | (speed < 0.5 * p.min_moving_speed)
     mv = tab["moving"]
     mvc = np.where(moving_ev, tab["mv_count"] + 1, 0)

@@ -37,17 +37,17 @@ def test_obstacle_list_carries_the_scan_bookkeeping():
     assert res.rings is not None and res.rings.radii[-1] == 25.0
 
 
-def test_only_confirmed_tracks_are_published_unless_asked():
-    core = TrackingCore(cm_params(warmup_tentative=False))
+def test_tentative_tracks_are_published_unless_turned_off():
+    core = TrackingCore(cm_params(warmup_tentative=False, publish_tentative=False))
     first = run(core, [Circle(8, 3, 2)], 1)[0]
     assert first.obstacles.obstacles == []
-    core = TrackingCore(cm_params(publish_tentative=True))
+    core = TrackingCore(cm_params(warmup_tentative=False))   # nothing seen is hidden
     first = run(core, [Circle(8, 3, 2)], 1)[0]
     assert [o.confirmed for o in first.obstacles.obstacles] == [False]
 
 
 def test_warm_up_publishes_tentative_tracks_so_a_fresh_list_is_never_empty_by_lag():
-    core = TrackingCore(cm_params())                                    # warmup_tentative on by default
+    core = TrackingCore(cm_params(publish_tentative=False))   # warmup_tentative on by default
     hits = core.params.confirm_hits
     res = run(core, [Circle(8, 3, 2)], hits + 2)
     assert [o.confirmed for o in res[0].obstacles.obstacles] == [False]   # scan 1: tentative

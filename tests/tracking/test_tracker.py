@@ -171,6 +171,7 @@ def set_state(mt, v, var=0.01, llr=None):
     tab = mt.tab
     tab["x"][0, 2:] = v
     tab["P"][0, 2:, 2:] = np.eye(2) * var
+    tab["hits"][0] = 10   # an established track (not its first two detections)
     if llr is not None:
         tab["llr"][0] = llr
 
@@ -296,11 +297,13 @@ def test_a_box_passed_by_keeps_still():
                          rng=rng)
         res = core.step(scan)
         for o in res.obstacles.obstacles:
-            assert o.motion == "static"
-            # well seen: after the birth transient, and not at the edge of the range where
-            # 1 % noise (0.25) blurs a box corner into an arc
-            if o.age >= 10 and math.hypot(o.x - scan.pose.x, o.y - scan.pose.y) < 20:
-                speeds.append(math.hypot(o.vx, o.vy))
+            assert o.motion == "static" and o.vx == o.vy == 0.0
+        for t in core.tracker.tracks:
+            # the filter's own velocity (a static track publishes none), well seen: after
+            # the birth transient, and not at the edge of the range where 1 % noise (0.25)
+            # blurs a box corner into an arc
+            if t.age >= 10 and math.hypot(t.pos[0] - scan.pose.x, t.pos[1] - scan.pose.y) < 20:
+                speeds.append(float(np.hypot(*t.vel)))
     assert speeds and max(speeds) < 1.0 and np.median(speeds) < 0.3
     assert len({o.id for o in res.obstacles.obstacles}) == 1
 
