@@ -62,7 +62,7 @@ def _replay(args: argparse.Namespace) -> int:
     odom = None if args.no_odom else (args.odom_topic or "auto")
     stats = ReplayStats()
     scans = iter_bag_scans(args.bag, topic=args.topic, pose=args.pose, odom_topic=odom,
-                           stats=stats)
+                           stats=stats, laser_offset=args.laser_offset)
     try:
         if args.summary:
             from .evaluation import bag_summary
@@ -137,7 +137,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Read the sensor_msgs/LaserScan messages of a ROS 1 or ROS 2 bag (rosbags) "
         "and publish them on goanav/<robot>/scan, at the recorded speed (--rate) or as fast as "
         "possible (--fast). Stamps start at 0, seq counts from 0. The sensor pose is the bag's "
-        "odometry (nearest in time) when it has nav_msgs/Odometry, else --pose. Lengths stay in "
+        "odometry (interpolated to the scan's stamp) composed with the laser's mounting "
+        "offset (the bag's /tf and /tf_static, else --laser-offset), else --pose. Lengths stay in "
         "the bag's unit (m; the scans say unit m and the tracker takes it from them). --summary runs the tracker "
         "here instead (no Zenoh) and prints what it saw as JSON.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -148,6 +149,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     speed.add_argument("--fast", action="store_true", help="as fast as possible")
     r.add_argument("--pose", type=_pose, default=(0.0, 0.0, 0.0), metavar="X,Y,THETA",
                    help="fixed sensor pose (m, m, rad) when the bag has no odometry")
+    r.add_argument("--laser-offset", type=_pose, default=None, metavar="X,Y,YAW",
+                   help="the laser's pose on the robot (m, m, rad) where the bag has no tf "
+                   "from the odometry's base frame to the scan's frame")
     r.add_argument("--odom-topic", default=None, metavar="TOPIC",
                    help="odometry topic (default: the bag's first nav_msgs/Odometry topic)")
     r.add_argument("--no-odom", action="store_true", help="ignore the bag's odometry")

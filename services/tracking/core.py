@@ -29,8 +29,9 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
                              TrackedObstacle)
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
-from shared.units import RobotScale, metres_per
+from shared.units import RobotScale, from_metres, metres_per
 
+from .people import People, PeopleParams, person_messages
 from .rings import RingResult, RingSensor
 from .static import StaticGeometry, moving_clusters, static_geometry
 from .scale import PRESETS, Basis, defaults, people_default  # noqa: F401
@@ -67,6 +68,15 @@ class TrackingParams(BaseModel):
                                    "planner never gets an empty list only because no track is "
                                    "confirmed yet (it avoids unconfirmed tracks)")
     publish_rings: bool = Field(True, description="compute and publish the ring sensor state")
+    people: bool | None = Field(None, description="publish the two legs of a walking person as one "
+                                "track (default: on where the data is in metres, scale.py)")
+    people_leg_max_m: float = Field(0.3, gt=0.0, description="people: largest leg-size track, m")
+    people_pair_dist_m: float = Field(0.5, gt=0.0, description="people: legs of one person within "
+                                      "this of each other, m")
+    people_speed_tol_m: float = Field(1.5, gt=0.0, description="people: the legs' velocities "
+                                      "differ by less than this, m/s")
+    people_scans: int = Field(3, ge=1, description="people: consecutive scans moving alike "
+                              "before two legs are one person")
     # -- segmentation ------------------------------------------------------------
     seg_gap: float | None = _len("breakpoint distance added to the adaptive one, length unit")
     seg_lambda_deg: float = Field(10.0, gt=0.0, lt=90.0,
@@ -215,7 +225,16 @@ class TrackingParams(BaseModel):
         for name, value in vals.items():
             if d.get(name) is None:
                 d[name] = value
+        if d.get("people") is None:
+            d["people"] = people_default(unit, robot)
         return TrackingParams(**d), basis
+
+    def people_params(self, unit: str) -> PeopleParams:
+        """The people settings (physical sizes, m) in ``unit``."""
+        return PeopleParams(leg_max=from_metres(self.people_leg_max_m, unit),
+                            pair_dist=from_metres(self.people_pair_dist_m, unit),
+                            speed_tol=from_metres(self.people_speed_tol_m, unit),
+                            scans=self.people_scans)
 
     def fit_params(self) -> FitParams:
         return FitParams(min_radius=self.min_radius, max_radius=self.max_radius,
@@ -287,6 +306,7 @@ class TrackingCore:
         self.last_origin: np.ndarray | None = None
         self.robot_vel = np.zeros(2)
         self.tracker: MultiTracker | None = None
+        self._rescale = False   # set_robot() got another robot: rescale at the next scan
         self._configure("m")
 
     def _configure(self, unit: str) -> None:
@@ -307,6 +327,7 @@ class TrackingCore:
                                 match_gate=p.ring_match_gate, method=p.ring_points,
                                 r1=p.ring_r1, r2=p.ring_r2, r3=p.ring_r3, r1_frac=p.ring_r1_frac)
         self.use_rings = p.publish_rings or p.classifier == "rings"
+        self.people = People(p.people_params(unit)) if p.people else None
 
     def _robot_in(self, unit: str) -> RobotScale | None:
         """The known robot's scales in ``unit``."""
@@ -319,21 +340,26 @@ class TrackingCore:
 
     def set_robot(self, odom: object) -> None:
         """The robot's own scales from its odometry (radius, max_speed, dt, unit): the
-        unset length settings become multiples of them from the next stream start (the
-        next scan if none was handled yet). Settings robot_radius/max_speed win."""
+        unset length settings become multiples of them from the next scan (a robot that
+        becomes known, or changes, after the stream started resets the tracks once).
+        Settings robot_radius/max_speed win."""
         if self.settings.robot_scale() is not None:
             return
         try:
             robot = RobotScale.of(odom)
         except (AttributeError, TypeError, ValueError):
             return
-        self.robot = robot
+        if robot != self.robot:
+            self.robot = robot
+            self._rescale = True
 
     # ------------------------------------------------------------------ time
     def reset(self) -> None:
         """Forget every track (a new episode, a replayed bag restarted)."""
         self.tracker.reset()
         self.rings.reset()
+        if self.people is not None:
+            self.people.reset()
         self.last_stamp = None
         self.last_seq = None
         self.seq_gate.reset()
@@ -378,8 +404,14 @@ class TrackingCore:
         if dt is None:
             return None
         unit = scan.unit
-        if self.scans_since_reset == 0:
+        if self.scans_since_reset == 0 or self._rescale:
+            self._rescale = False
             if (unit, self._robot_in(unit)) != self._key:
+                if self.scans_since_reset:
+                    # the robot became known (or changed) after the stream started: the
+                    # tracks were made with other lengths, start again (counted)
+                    self.stats.resets += 1
+                    self.reset()
                 self._configure(unit)
         elif unit != self._key[0]:
             # the unit changed within a stream: a new stream
@@ -466,10 +498,21 @@ class TrackingCore:
         rings = self.params.classifier == "rings"
         tab = self.tracker.tab
         sel = tab if self._publish_tentative() else tab[tab["confirmed"]]
+        obstacles = []
+        if self.people is not None:
+            # two legs moving alike: one person track in place of both
+            pairs = self.people.step(sel)
+            if pairs:
+                moving = sel["ring_moving"] if rings else sel["moving"]
+                obstacles = person_messages(sel, pairs, moving)
+                keep = np.ones(sel.size, bool)
+                keep[[i for pr in pairs for i in pr]] = False
+                sel = sel[keep]
+        obstacles = obstacle_messages(sel, rings) + obstacles
         return ObstacleList(stamp=scan.stamp, seq=scan.seq, run=scan.run, unit=scan.unit,
                             classifier=self.params.classifier,
                             sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
-                            range_max=scan.range_max, obstacles=obstacle_messages(sel, rings),
+                            range_max=scan.range_max, obstacles=obstacles,
                             **static_fields(geo))
 
 

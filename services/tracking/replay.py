@@ -5,9 +5,11 @@
 publishes them on ``goanav/<robot>/scan``.
 
 Stamps are relative to the first scan (sim time >= 0) and ``seq`` counts the scans from 0.
-The sensor pose comes from the bag's odometry (``nav_msgs/msg/Odometry``, the sample
-nearest in time; the odometry pose is taken as the laser's pose, no mount offset), or is
-the fixed ``pose`` when the bag has none. Lengths stay in the bag's unit (metres, and
+The sensor pose is the bag's odometry (``nav_msgs/msg/Odometry``, interpolated to the
+scan's stamp) composed with the laser's mounting offset on the robot: the bag's /tf and
+/tf_static chain from the odometry's ``child_frame_id`` (the base) to the scan's
+``frame_id``, or ``laser_offset`` (x, y, yaw) where the bag has no tf; without odometry it
+is the fixed ``pose`` (composed with the offset likewise). Lengths stay in the bag's unit (metres, and
 the scans say so: ``unit="m"``).
 """
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pydantic import ValidationError
 from shared.messages import LaserScan, Pose2D
 
 ODOM_TYPE = "nav_msgs/msg/Odometry"
+TF_TYPE = "tf2_msgs/msg/TFMessage"
 SCAN_TYPE = "sensor_msgs/msg/LaserScan"
 
 
@@ -38,6 +41,9 @@ class ReplayStats:
     skipped: dict[str, int] = field(default_factory=dict)  # refused messages, by reason
     odom_topic: str | None = None  # where the pose came from (None: fixed pose)
     odom_messages: int = 0
+    base_frame: str | None = None  # the odometry's child frame
+    laser_offset: tuple[float, float, float] | None = None  # base -> scan frame (m, m, rad)
+    offset_from: str = "none"      # "tf", "argument" or "none"
     duration_s: float = 0.0        # stamp of the last scan yielded
 
     def skip(self, reason: str) -> None:
@@ -72,46 +78,103 @@ def _reader(path: Path):
         raise ReplayError(f"{path}: cannot open bag: {exc}") from None
 
 
-def _odometry(reader, topic: str | None) -> tuple[str | None, np.ndarray, np.ndarray]:
-    """(topic, times (N,) s, poses (N, 3)) of the odometry to use; topic None when none.
-    ``topic``: a topic name, "auto" (the first Odometry topic, if any) or None (none)."""
+def _odometry(reader, topic: str | None
+              ) -> tuple[str | None, np.ndarray, np.ndarray, str | None]:
+    """(topic, times (N,) s, poses (N, 3), child frame) of the odometry to use; topic None
+    when none. ``topic``: a topic name, "auto" (the first Odometry topic, if any) or None."""
     if topic is None:
-        return None, np.zeros(0), np.zeros((0, 3))
+        return None, np.zeros(0), np.zeros((0, 3)), None
     conns = [c for c in reader.connections if c.msgtype == ODOM_TYPE
              and (topic == "auto" or c.topic == topic)]
     if not conns:
         if topic != "auto":
             raise ReplayError(f"no {ODOM_TYPE} topic {topic!r} in the bag "
                               f"(topics: {sorted({c.topic for c in reader.connections})})")
-        return None, np.zeros(0), np.zeros((0, 3))
+        return None, np.zeros(0), np.zeros((0, 3)), None
     use = conns[0].topic
-    times, poses = [], []
+    times, poses, child = [], [], None
     for conn, t_ns, raw in reader.messages(connections=[c for c in conns if c.topic == use]):
         msg = reader.deserialize(raw, conn.msgtype)
         p = msg.pose.pose
+        child = child or (str(msg.child_frame_id) or None)
         times.append(_stamp_s(msg, t_ns))
         poses.append((p.position.x, p.position.y, yaw_of(p.orientation)))
     order = np.argsort(times)
-    return use, np.asarray(times)[order], np.asarray(poses, float).reshape(-1, 3)[order]
+    return use, np.asarray(times)[order], np.asarray(poses, float).reshape(-1, 3)[order], child
 
 
-def _nearest(times: np.ndarray, t: float) -> int:
+def compose(a, b) -> tuple[float, float, float]:
+    """Pose b (x, y, yaw) given in the frame of pose a, in a's parent frame: a (+) b."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1],
+            math.atan2(math.sin(a[2] + b[2]), math.cos(a[2] + b[2])))
+
+
+def _transforms(reader) -> dict[str, tuple[str, tuple[float, float, float]]]:
+    """child frame -> (parent frame, planar transform) from /tf_static and /tf (the first
+    one seen per child: mounting offsets do not change)."""
+    out: dict[str, tuple[str, tuple[float, float, float]]] = {}
+    conns = [c for c in reader.connections if c.msgtype == TF_TYPE]
+    if not conns:
+        return out
+    for conn, _, raw in reader.messages(connections=conns):
+        try:
+            msg = reader.deserialize(raw, conn.msgtype)
+        except Exception:
+            continue
+        for tr in msg.transforms:
+            child = str(tr.child_frame_id).lstrip("/")
+            if child not in out:
+                t = tr.transform.translation
+                out[child] = (str(tr.header.frame_id).lstrip("/"),
+                              (float(t.x), float(t.y), yaw_of(tr.transform.rotation)))
+    return out
+
+
+def mount_offset(tf: dict, base: str, frame: str) -> tuple[float, float, float] | None:
+    """The pose of ``frame`` in ``base`` along the tf chain (None when not connected)."""
+    chain, f = [], frame.lstrip("/")
+    base = base.lstrip("/")
+    for _ in range(32):
+        if f == base:
+            off = (0.0, 0.0, 0.0)
+            for t in reversed(chain):
+                off = compose(off, t)
+            return off
+        if f not in tf:
+            return None
+        parent, t = tf[f]
+        chain.append(t)
+        f = parent
+    return None
+
+
+def interpolate_pose(times: np.ndarray, poses: np.ndarray, t: float) -> tuple[float, ...]:
+    """Odometry pose at ``t`` s: linear between the samples around it (heading along the
+    shorter arc), the end sample outside."""
     i = int(np.searchsorted(times, t))
-    if i <= 0:
-        return 0
-    if i >= times.size:
-        return times.size - 1
-    return i if times[i] - t < t - times[i - 1] else i - 1
+    if i <= 0 or i >= times.size:
+        x, y, th = poses[0 if i <= 0 else -1]
+        return float(x), float(y), float(th)
+    t0, t1 = times[i - 1], times[i]
+    u = 0.0 if t1 <= t0 else (t - t0) / (t1 - t0)
+    a, b = poses[i - 1], poses[i]
+    dth = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
+    return (float(a[0] + u * (b[0] - a[0])), float(a[1] + u * (b[1] - a[1])),
+            float(math.atan2(math.sin(a[2] + u * dth), math.cos(a[2] + u * dth))))
 
 
 def iter_bag_scans(path: str | Path, topic: str = "/scan",
                    pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
                    odom_topic: str | None = "auto",
-                   stats: ReplayStats | None = None) -> Iterator[LaserScan]:
+                   stats: ReplayStats | None = None,
+                   laser_offset: tuple[float, float, float] | None = None) -> Iterator[LaserScan]:
     """The LaserScan messages of ``topic`` in the bag at ``path``, in bag order.
 
     ``pose`` (x, y, theta): the fixed sensor pose when there is no odometry;
-    ``odom_topic``: "auto" (use the bag's odometry if it has one), a topic, or None (never).
+    ``odom_topic``: "auto" (use the bag's odometry if it has one), a topic, or None (never);
+    ``laser_offset`` (x, y, yaw; m, m, rad): the laser's pose on the robot where the bag has
+    no tf from the odometry's base frame to the scan's frame (the tf wins when present).
     Stamps are relative to the first scan, seq counts from 0. Messages that do not make a
     valid LaserScan (e.g. negative ranges) are skipped and counted in ``stats.skipped``.
     """
@@ -129,8 +192,11 @@ def iter_bag_scans(path: str | Path, topic: str = "/scan",
                               f"{sorted({c.topic for c in reader.connections})})")
         if any(c.msgtype != SCAN_TYPE for c in conns):
             raise ReplayError(f"{path}: {topic} is {conns[0].msgtype}, not {SCAN_TYPE}")
-        otopic, otimes, oposes = _odometry(reader, odom_topic)
+        otopic, otimes, oposes, base = _odometry(reader, odom_topic)
         stats.odom_topic, stats.odom_messages = otopic, int(otimes.size)
+        stats.base_frame = base
+        tf = _transforms(reader)
+        offsets: dict[str, tuple[float, float, float] | None] = {}
         t0: float | None = None
         seq = 0
         for conn, t_ns, raw in reader.messages(connections=conns):
@@ -143,10 +209,16 @@ def iter_bag_scans(path: str | Path, topic: str = "/scan",
             if t0 is None:
                 t0 = t
             stamp = max(0.0, t - t0)
-            if otimes.size:
-                x, y, th = oposes[_nearest(otimes, t)]
-            else:
-                x, y, th = pose
+            base_pose = interpolate_pose(otimes, oposes, t) if otimes.size else tuple(pose)
+            frame = str(msg.header.frame_id or "laser")
+            if frame not in offsets:
+                off = mount_offset(tf, base, frame) if base else None
+                stats.offset_from = "tf" if off is not None else (
+                    "argument" if laser_offset is not None else "none")
+                offsets[frame] = off if off is not None else laser_offset
+                stats.laser_offset = offsets[frame]
+            off = offsets[frame]
+            x, y, th = compose(base_pose, off) if off is not None else base_pose
             ranges = np.asarray(msg.ranges, dtype=float)
             inten = np.asarray(getattr(msg, "intensities", []), dtype=float)
             try:
@@ -159,7 +231,7 @@ def iter_bag_scans(path: str | Path, topic: str = "/scan",
                     range_min=float(msg.range_min), range_max=float(msg.range_max),
                     ranges=ranges.tolist(),
                     intensities=inten.tolist() if inten.size == ranges.size else [],
-                    pose=Pose2D(x=float(x), y=float(y), theta=float(th)))
+                    pose=Pose2D(x=float(x), y=float(y), theta=float(th)), unit="m")
             except ValidationError as exc:
                 stats.skip(str(exc.errors()[0]["msg"])[:60])
                 continue
