@@ -28,6 +28,8 @@ def _eval(args: argparse.Namespace) -> int:
 
     from .evaluation import evaluate, format_report
 
+    if args.bag:
+        return _eval_bags(args)
     try:
         params = _params(args.set)
         result = evaluate(args.scenario, seed=args.seed, noise=args.noise, steps=args.steps,
@@ -42,6 +44,52 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         print(format_report(result))
     return 0
+
+
+def _eval_bags(args: argparse.Namespace) -> int:
+    """eval-tracking on recorded bags with a labels file: per bag and in all."""
+    from pathlib import Path
+
+    from .labels import LabelError, combine, evaluate_bag, load_labels
+    from .replay import ReplayError, ReplayStats, first_scan_topic, iter_bag_scans
+
+    if not args.labels:
+        print("goanav eval-tracking: --bag needs --labels FILE", file=sys.stderr)
+        return 2
+    try:
+        params = _params(args.set)
+        labels = load_labels(args.labels)
+        results = {}
+        for bag in args.bag:
+            name = Path(bag).name
+            mine = [lab for lab in labels if lab.bag in (None, name)]
+            topic = args.topic or first_scan_topic(bag)
+            st = ReplayStats()
+            scans = iter_bag_scans(bag, topic, stats=st, laser_offset=args.laser_offset)
+            r = evaluate_bag(scans, mine, t0=None if any(lab.scan_index is not None
+                                                         for lab in mine) else _t0(bag, topic),
+                             params=params)
+            r.pop("per_scan")
+            r["scans"], r["negative_ranges"] = st.scans, st.negative_ranges
+            results[name] = r
+    except (SettingsError, LabelError, ReplayError, ValueError) as exc:
+        print(f"goanav eval-tracking: {exc}", file=sys.stderr)
+        return 2
+    out = {"recordings": results, "all": combine(results)}
+    if args.json:
+        print(json.dumps(out, allow_nan=False, default=str))
+    else:
+        for name, r in {**results, "all": out["all"]}.items():
+            print(f"{name}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                                          for k, v in r.items()))
+    return 0
+
+
+def _t0(bag: str, topic: str) -> float:
+    """The absolute header stamp of the bag's first scan, s."""
+    from .replay import first_scan_stamp
+
+    return first_scan_stamp(bag, topic)
 
 
 def _pose(text: str) -> tuple[float, float, float]:
@@ -111,7 +159,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "reactive rule (pushed away from obstacles, using the truth); when an episode "
         "ends the next starts with the next seed. See docs/tracking.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    e.add_argument("--scenario", required=True, metavar="FILE", help="scenario YAML file")
+    src = e.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scenario", metavar="FILE", help="scenario YAML file")
+    src.add_argument("--bag", metavar="FILE", action="append",
+                     help="a recorded bag instead (repeatable; with --labels)")
+    e.add_argument("--labels", metavar="FILE", help="labels of the bags: CSV/JSON of time, id, "
+                   "x, y[, frame] (m), or the leg_tracker legs.csv (docs/tracking.md)")
+    e.add_argument("--topic", default=None, help="the bags' LaserScan topic (default: the first)")
+    e.add_argument("--laser-offset", type=_pose, default=None, metavar="X,Y,YAW",
+                   help="the laser's pose on the robot where a bag has no tf (m, m, rad)")
     e.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
     e.add_argument("--noise", type=float, default=0.01,
                    help="laser range noise std, fraction of the range")

@@ -44,6 +44,7 @@ class ReplayStats:
     base_frame: str | None = None  # the odometry's child frame
     laser_offset: tuple[float, float, float] | None = None  # base -> scan frame (m, m, rad)
     offset_from: str = "none"      # "tf", "argument" or "none"
+    negative_ranges: int = 0       # negative readings taken as no return (beams)
     duration_s: float = 0.0        # stamp of the last scan yielded
 
     def skip(self, reason: str) -> None:
@@ -176,7 +177,8 @@ def iter_bag_scans(path: str | Path, topic: str = "/scan",
     ``laser_offset`` (x, y, yaw; m, m, rad): the laser's pose on the robot where the bag has
     no tf from the odometry's base frame to the scan's frame (the tf wins when present).
     Stamps are relative to the first scan, seq counts from 0. Messages that do not make a
-    valid LaserScan (e.g. negative ranges) are skipped and counted in ``stats.skipped``.
+    valid LaserScan are skipped and counted in ``stats.skipped``; negative readings are "no
+    return" (+inf), counted in ``stats.negative_ranges``.
     """
     stats = stats if stats is not None else ReplayStats()
     path = Path(path)
@@ -220,6 +222,12 @@ def iter_bag_scans(path: str | Path, topic: str = "/scan",
             off = offsets[frame]
             x, y, th = compose(base_pose, off) if off is not None else base_pose
             ranges = np.asarray(msg.ranges, dtype=float)
+            neg = ranges < 0.0
+            if neg.any():
+                # some drivers write negative readings for "no return": outside
+                # [range_min, range_max], as ROS says, so no return (counted)
+                stats.negative_ranges += int(neg.sum())
+                ranges = np.where(neg, np.inf, ranges)
             inten = np.asarray(getattr(msg, "intensities", []), dtype=float)
             try:
                 scan = LaserScan(
@@ -266,3 +274,24 @@ def publish_scans(scans: Iterator[LaserScan], publish: Callable[[LaserScan], Non
         publish(scan)
         n += 1
     return n
+
+
+def first_scan_topic(path: str | Path) -> str:
+    """The bag's first LaserScan topic."""
+    reader = _reader(Path(path))
+    with reader:
+        topics = [c.topic for c in reader.connections if c.msgtype == SCAN_TYPE]
+    if not topics:
+        raise ReplayError(f"{path}: no {SCAN_TYPE} topic")
+    return topics[0]
+
+
+def first_scan_stamp(path: str | Path, topic: str) -> float:
+    """The header stamp of the first scan of ``topic``, s (the origin of the replayed
+    stamps)."""
+    reader = _reader(Path(path))
+    with reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            return _stamp_s(reader.deserialize(raw, conn.msgtype), t_ns)
+    raise ReplayError(f"{path}: no scans on {topic!r}")

@@ -60,16 +60,18 @@ def _write_bag(path, scans, odoms):
 def test_generator_stamps_seq_odometry_and_bad_messages(tmp_path):
     bag = tmp_path / "b"
     scans = [(100.0, [1.0, 2.0, float("inf")]), (100.1, [1.0, float("nan"), 0.0]),
-             (100.2, [1.0, -1.0, 2.0]),            # a negative range: refused, counted
+             (100.2, [1.0, -1.0, 2.0]),            # a negative reading: no return, counted
              (100.35, [3.0, 3.0, 3.0])]
     odoms = [(99.9, 0.0, 0.0, 0.0), (100.12, 1.0, 2.0, 0.5), (100.3, 5.0, 5.0, -1.0)]
     _write_bag(bag, scans, odoms)
     st = ReplayStats()
     out = list(iter_bag_scans(bag, "/scan", stats=st))
-    assert [s.seq for s in out] == [0, 1, 2]
-    np.testing.assert_allclose([s.stamp for s in out], [0.0, 0.1, 0.35], atol=1e-6)
-    assert st.odom_topic == "/odom" and st.odom_messages == 3 and st.scans == 3
-    assert sum(st.skipped.values()) == 1
+    assert [s.seq for s in out] == [0, 1, 2, 3]
+    np.testing.assert_allclose([s.stamp for s in out], [0.0, 0.1, 0.2, 0.35], atol=1e-6)
+    assert st.odom_topic == "/odom" and st.odom_messages == 3 and st.scans == 4
+    assert sum(st.skipped.values()) == 0 and st.negative_ranges == 1
+    assert out[2].ranges[1] == math.inf
+    out = [out[0], out[1], out[3]]
     # odometry interpolated to the scan's stamp: 100.0 is 0.1 / 0.22 of the way from 99.9
     # to 100.12, 100.1 0.2 / 0.22; 100.35 is after the last sample
     u0, u1 = 0.1 / 0.22, 0.2 / 0.22
