@@ -273,7 +273,8 @@ class TrackingCore:
             pairs = self.people.step(sel)
             if pairs:
                 moving = sel["ring_moving"] if rings else sel["moving"]
-                obstacles = person_messages(sel, pairs, moving)
+                p = self.params
+                obstacles = person_messages(sel, pairs, moving, p.moving_chi2, p.min_moving_speed)
                 keep = np.ones(sel.size, bool)
                 keep[[i for pr in pairs for i in pr]] = False
                 sel = sel[keep]

@@ -16,6 +16,7 @@ converted into the data's unit; the option is on by default where the data is in
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -88,11 +89,13 @@ class People:
         return out
 
 
-def person_messages(rows: np.ndarray, pairs: list[tuple[int, int]], moving: np.ndarray
+def person_messages(rows: np.ndarray, pairs: list[tuple[int, int]], moving: np.ndarray,
+                    moving_chi2: float = math.inf, min_speed: float = 0.0
                     ) -> list[TrackedObstacle]:
     """One TrackedObstacle per pair of leg rows: the mean state, covariance of the mean
-    plus the legs' spread, a circle reaching both legs; moving if a leg moves (one leg is
-    always swinging), id the smaller leg id."""
+    plus the legs' spread, a circle reaching both legs, id the smaller leg id. Moving if a
+    leg is moving or the mean velocity rejects v = 0: v^T P_v^-1 v > ``moving_chi2`` and
+    |v| > ``min_speed`` (a walker's legs stop in turn, the mean keeps going)."""
     out = []
     for a, b in pairs:
         xa, xb = rows["x"][a], rows["x"][b]
@@ -101,7 +104,12 @@ def person_messages(rows: np.ndarray, pairs: list[tuple[int, int]], moving: np.n
         P = 0.25 * (Pa + Pb)
         half = 0.5 * (xa[:2] - xb[:2])
         pos_cov = P[:2, :2] + np.outer(half, half)
-        mv = bool(moving[a] or moving[b])
+        v, Pv = x[2:], P[2:, 2:]
+        det = Pv[0, 0] * Pv[1, 1] - Pv[0, 1] * Pv[1, 0]
+        d2 = (Pv[1, 1] * v[0] ** 2 - 2 * Pv[0, 1] * v[0] * v[1] + Pv[0, 0] * v[1] ** 2) / det \
+            if det > 0 else 0.0
+        mv = bool(moving[a] or moving[b]
+                  or (d2 > moving_chi2 and math.hypot(v[0], v[1]) > min_speed))
         ra = max(float(rows["radius"][a]), float(rows["radius"][b]))
         out.append(TrackedObstacle(
             id=int(min(rows["id"][a], rows["id"][b])), x=float(x[0]), y=float(x[1]),

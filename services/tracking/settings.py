@@ -137,8 +137,7 @@ class TrackingParams(BaseModel):
     motion_test: Literal["lr", "chi2"] | None = Field(
         None, description="kalman classifier's test: lr (log-likelihood ratio of the motion "
         "models against a static filter, summed over the detections and capped), chi2 (v = 0 "
-        "test, the first design); default from preset (cm: lr; m: chi2, robust to the "
-        "non-gaussian errors of real lasers)")
+        "test, the first design); default lr (the deprecated preset m: chi2)")
     static_pos_std: float | None = _len("lr: drift of a static obstacle's measured centre "
                                         "(partial views), length unit/sqrt(s)")
     lr_moving: float = Field(1.0, description="lr: moving evidence above this log-likelihood ratio")

@@ -128,7 +128,8 @@ def test_defaults_come_from_the_data():
     phys_m, phys_cm = TrackingParams().resolved("m")[0], TrackingParams().resolved("cm")[0]
     assert phys_m.gate_distance == PRESETS["m"]["gate_distance"]
     assert phys_cm.gate_distance == pytest.approx(100.0 * phys_m.gate_distance)
-    assert (phys_m.motion_test, cm.motion_test) == ("chi2", "lr")
+    assert (phys_m.motion_test, cm.motion_test) == ("lr", "lr")
+    assert phys_m.rigid_min_extent == PRESETS["m"]["rigid_min_extent"]
     # the deprecated preset still wins
     m = TrackingParams(preset="m")
     assert m.gate_distance == PRESETS["m"]["gate_distance"] < cm.gate_distance
