@@ -119,6 +119,7 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
 
             obstacles = rt(OBSTACLES, obstacles_from_truth(truth, scan))
         elif scan is not None:
+            tracking.set_robot(odom)   # the tracker's lengths are relative to the robot
             res = tracking.step(rt(SCAN, scan))
             if res is not None:
                 obstacles = rt(OBSTACLES, res.obstacles)

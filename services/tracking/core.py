@@ -14,231 +14,31 @@ ignored (not newer than the last one: counted). Pipeline per scan:
    ``rings`` (the paper's four-ring rule, rings.py; velocities still from the filter),
 5. the messages.
 
-Lengths are in the scan's length unit. The length-valued parameters default from a
-``preset``: ``cm`` for the paper's scenarios, ``m`` for real lasers (docs/tracking.md).
+Lengths are in the scan's length unit (``scan.unit``). The unset length-valued settings
+are filled from the data when a stream starts (``scale.py``): multiples of the robot's
+radius and speed when the tracker knows its robot (``set_robot(odom)``), else physical
+sizes in metres converted into the unit. Settings: ``settings.TrackingParams``.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
                              TrackedObstacle)
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
+from shared.units import RobotScale, metres_per
 
+from .people import People, person_messages
 from .rings import RingResult, RingSensor
-from .segmentation import (Detections, FitParams, ScanView, cluster_points, detect,
+from .static import StaticGeometry, moving_clusters, static_geometry
+from .scale import PRESETS  # noqa: F401 (re-exported)
+from .segmentation import (Detections, ScanView, cluster_points, detect,
                            scan_points, split_concave, split_corners)
-from .tracker import RING_CODES, MultiTracker, Track, TrackParams
-
-# Defaults per preset of the settings that depend on the length unit or on the sensor
-# (the scan's length unit; speeds in unit/s, accelerations in unit/s^2; the chi-square
-# thresholds are stricter for real lasers, whose errors are not gaussian).
-PRESETS: dict[str, dict[str, Any]] = {
-    "cm": {
-        "seg_gap": 0.3, "range_noise_abs": 0.02,
-        "min_radius": 0.2, "max_radius": 15.0, "fit_tol_abs": 0.3, "min_extent": 0.3,
-        "meas_std_abs": 0.05, "large_extent": 30.0,
-        "accel_std": 1.0, "init_speed_std": 2.5, "gate_distance": 5.0,
-        "min_moving_speed": 0.4, "approach_deadband": 0.1, "absorb_margin": 0.5,
-        "ring_tolerance": 0.5, "ring_match_gate": 5.0, "rigid_min_extent": 0.0,
-        "max_obstacle_speed": 10.0, "size_gate_abs": 2.0, "maneuver_accel_std": 3.0,
-        "static_pos_std": 0.05, "moving_chi2": 6.0, "static_chi2": 2.0, "motion_test": "lr",
-        "max_pos_std": 50.0,
-    },
-    "m": {
-        "seg_gap": 0.03, "range_noise_abs": 0.01,
-        "min_radius": 0.02, "max_radius": 0.6, "fit_tol_abs": 0.03, "min_extent": 0.03,
-        "meas_std_abs": 0.02, "large_extent": 1.0,
-        "accel_std": 1.5, "init_speed_std": 1.0, "gate_distance": 0.5,
-        "min_moving_speed": 0.15, "approach_deadband": 0.05, "absorb_margin": 0.05,
-        "ring_tolerance": 0.05, "ring_match_gate": 0.5, "rigid_min_extent": 0.6,
-        "max_obstacle_speed": 3.0, "size_gate_abs": 0.3, "maneuver_accel_std": 3.0,
-        "static_pos_std": 0.01, "moving_chi2": 13.82, "static_chi2": 4.61, "motion_test": "chi2",
-        "max_pos_std": 10.0,
-    },
-}
-
-
-def _len(desc: str) -> Any:
-    return Field(None, gt=0.0, description=desc + " (default from preset)")
-
-
-class TrackingParams(BaseModel):
-    """Every tracker setting, with units. ``None`` length settings take the preset's value."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    preset: Literal["cm", "m"] = Field(
-        "cm", description="defaults for length settings: cm (paper scenarios) or m (real lasers)")
-    classifier: Literal["kalman", "rings"] = Field(
-        "kalman", description="what sets motion/approaching: kalman (v = 0 test) or rings (paper)")
-    publish_tentative: bool = Field(False, description="publish tentative tracks too")
-    warmup_tentative: bool = Field(True, description="publish tentative tracks too during the "
-                                   "first confirm_hits scans after a start or reset, so that a "
-                                   "planner never gets an empty list only because no track is "
-                                   "confirmed yet (it avoids unconfirmed tracks)")
-    publish_rings: bool = Field(True, description="compute and publish the ring sensor state")
-    # -- segmentation ------------------------------------------------------------
-    seg_gap: float | None = _len("breakpoint distance added to the adaptive one, length unit")
-    seg_lambda_deg: float = Field(10.0, gt=0.0, lt=90.0,
-                                  description="smallest surface incidence taken as continuous, deg")
-    range_noise: float = Field(0.01, ge=0.0, description="expected range noise std, fraction of range")
-    range_noise_abs: float | None = Field(None, ge=0.0,
-                                          description="expected additive range noise std, length unit")
-    seg_noise_k: float = Field(3.0, ge=0.0, description="noise sigmas added to the breakpoint distance")
-    grazing_deg: float = Field(20.0, ge=0.0, lt=90.0, description="a cluster end seen at less than this "
-                               "incidence is taken as cut off (the surface may run on), deg")
-    min_points: int = Field(3, ge=1, description="returns a cluster needs to be a detection")
-    seg_max_beam_gap: int = Field(4, ge=1, description="returns more beams apart than this never "
-                                  "connect (runs of missing beams split)")
-    # -- fitting -------------------------------------------------------------------
-    min_radius: float | None = _len("smallest circle radius, length unit")
-    max_radius: float | None = _len("largest circle radius; larger arcs are boxes, length unit")
-    circle_rms_ratio: float = Field(1.0, gt=0.0, description="circle kept when rms + margin <= ratio * box rms")
-    circle_margin: float = Field(0.5, ge=0.0, description="that margin, in range-noise sigmas")
-    fit_tol_abs: float | None = _len("circle fit rms tolerance, length unit")
-    fit_tol_frac: float = Field(0.02, ge=0.0, description="circle fit rms tolerance, fraction of range")
-    min_extent: float | None = _len("smallest reported box side / circle radius, length unit")
-    meas_std_abs: float | None = _len("centre measurement std (R), length unit")
-    meas_std_frac: float = Field(0.005, ge=0.0, description="centre measurement std, fraction of range")
-    meas_rms_k: float = Field(1.0, ge=0.0, description="centre std grows by this times the fit rms residual")
-    occluded_k: float = Field(0.5, ge=0.0, description="R std across the line of sight per unit of "
-                              "visible span, when an end of the cluster is hidden (occluder, field of view)")
-    large_extent: float | None = _len("boxes longer than this are large (walls), length unit")
-    large_k: float = Field(0.3, ge=0.0, description="R std along a large box, fraction of its length")
-    concave_k: float = Field(4.0, ge=0.0, description="split clusters at concave junctions deeper "
-                             "than this many range-noise sigmas (objects side by side); 0: off")
-    corner_dev_frac: float = Field(0.15, gt=0.0, description="clusters longer than large_extent that "
-                                   "bend by more than this fraction of it are split at the bend (wall corners)")
-    box_angles: int = Field(30, ge=4, le=360, description="orientations tried by the box fit (then refined)")
-    # -- filter and tracks ----------------------------------------------------------
-    accel_std: float | None = _len("process noise, white acceleration std, length unit/s^2")
-    init_speed_std: float | None = _len("velocity std of a new track, length unit/s")
-    max_obstacle_speed: float | None = _len("no obstacle moves faster: gates jumps, caps velocities, "
-                                            "length unit/s")
-    motion_model: Literal["imm", "cv"] = Field(
-        "imm", description="imm: an interacting multiple model bank of a constant-velocity "
-        "and a manoeuvre model (bounces, reversals, turns); cv: one constant-velocity filter "
-        "(the first design)")
-    maneuver_accel_std: float | None = _len("imm: acceleration std of the manoeuvre model, "
-                                            "length unit/s^2")
-    p_maneuver: float = Field(0.05, gt=0.0, lt=0.5, description="imm: per scan, probability "
-                              "that a constant-velocity motion starts a manoeuvre")
-    p_maneuver_end: float = Field(0.2, gt=0.0, lt=0.5, description="imm: per scan, "
-                                  "probability that a manoeuvre ends")
-    merge_ratio: float = Field(1.2, ge=0.0, description="a detection more than this times "
-                               "larger than its track, that another confirmed track left "
-                               "without a detection also gates, is two obstacles merged (passing "
-                               "through each other): both coast; 0: off")
-    gate_chi2: float = Field(13.82, gt=0.0, description="Mahalanobis gate (2 dof; 13.82 = 99.9 %)")
-    gate_distance: float | None = _len("Euclidean gate beyond the extents, length unit")
-    rigid_min_extent: float | None = Field(None, ge=0.0, description="boxes smaller than this are "
-                                           "not taken as rigid (people): no memory of hidden parts, "
-                                           "length unit (default from preset)")
-    size_ratio_gate: float = Field(2.0, gt=0.0, description="a detection larger than this times the "
-                                   "track's extent (plus size_gate_abs) is not that track")
-    size_gate_abs: float | None = _len("absolute slack of that size gate, length unit")
-    confirm_hits: int = Field(3, ge=1, description="consecutive hits to confirm a track")
-    delete_misses: int = Field(6, ge=1, description="consecutive misses to delete a confirmed track")
-    tentative_delete_misses: int = Field(2, ge=1, description="misses to delete a tentative track")
-    occluded_max_scans: int = Field(30, ge=0, description="a confirmed track hidden behind something "
-                                    "nearer coasts this many scans before its misses count")
-    partial_k: float = Field(0.3, ge=0.0, description="R std per unit of unseen extent")
-    extent_decay: float = Field(0.05, ge=0.0, le=1.0,
-                                description="per scan, how fast a remembered box side shrinks to what is seen")
-    radius_alpha: float = Field(0.2, gt=0.0, le=1.0, description="EMA weight of a new circle radius")
-    shape_votes: int = Field(5, ge=1, description="cap of the circle/box vote")
-    absorb_margin: float | None = _len("a spare detection within this of a large track is part of it, length unit")
-    max_pos_std: float | None = _len("a track whose position std exceeds this has diverged and is "
-                                     "deleted (counted as diverged; so is one with a non-finite "
-                                     "state), length unit")
-    max_dt_s: float = Field(2.0, gt=0.0, description="a gap between scans above this resets the tracks, s")
-    reset_backjump_s: float = Field(1.0, gt=0.0,
-                                    description="stamp going back by more than this resets (bag restarted), s")
-    # -- Kalman classifier --------------------------------------------------------------
-    motion_test: Literal["lr", "chi2"] | None = Field(
-        None, description="kalman classifier's test: lr (log-likelihood ratio of the motion "
-        "models against a static filter, summed over the detections and capped), chi2 (v = 0 "
-        "test, the first design); default from preset (cm: lr; m: chi2, robust to the "
-        "non-gaussian errors of real lasers)")
-    static_pos_std: float | None = _len("lr: drift of a static obstacle's measured centre "
-                                        "(partial views), length unit/sqrt(s)")
-    lr_moving: float = Field(1.0, description="lr: moving evidence above this log-likelihood ratio")
-    lr_static: float = Field(-2.0, description="lr: static evidence below this log-likelihood ratio")
-    lr_max: float = Field(8.0, gt=0.0, description="lr: the summed ratio is capped at +-this "
-                          "(how fast it can change its mind)")
-    moving_chi2: float | None = Field(None, gt=0.0, description="v = 0 test: moving evidence above "
-                                      "(2 dof; 5.99 = 95 %, 13.8 = 99.9 %; default from preset)")
-    static_chi2: float | None = Field(None, gt=0.0, description="v = 0 test: static evidence below "
-                                      "(2 dof; default from preset)")
-    min_moving_speed: float | None = _len("moving evidence also needs this speed, length unit/s")
-    moving_scans: int = Field(1, ge=1, description="consecutive moving evidence to switch to "
-                              "moving (the lr test sums its evidence already)")
-    static_scans: int = Field(8, ge=1, description="consecutive static evidence to switch back")
-    approach_deadband: float | None = _len("|radial rate| below this keeps the approach flag, length unit/s")
-    # -- rings ------------------------------------------------------------------------
-    ring_r1: float | None = Field(None, gt=0.0, description="R1 (minimum safe distance), length unit; "
-                                  "default ring_r1_frac * range_max")
-    ring_r2: float | None = Field(None, gt=0.0, description="R2, length unit; default evenly spaced")
-    ring_r3: float | None = Field(None, gt=0.0, description="R3, length unit; default evenly spaced")
-    ring_r1_frac: float = Field(0.2, gt=0.0, lt=1.0, description="R1 as a fraction of range_max")
-    ring_points: Literal["outline", "profile"] = Field(
-        "outline", description="intersections from the fitted outline or the range profile")
-    ring_period_scans: int = Field(5, ge=1, description="sampling period T of the ring rule, scans")
-    ring_tolerance: float | None = _len("ring points closer than this are unchanged, length unit")
-    ring_match_gate: float | None = _len("obstacles T apart matched within this, length unit")
-    ring_moving_scans: int = Field(2, ge=1, description="consecutive non-static verdicts to switch to moving")
-    ring_static_scans: int = Field(5, ge=1, description="consecutive static verdicts to switch back")
-
-    @model_validator(mode="after")
-    def _fill_preset(self) -> "TrackingParams":
-        for name, value in PRESETS[self.preset].items():
-            if getattr(self, name) is None:
-                setattr(self, name, value)
-        if self.static_chi2 >= self.moving_chi2:
-            raise ValueError("static_chi2 must be below moving_chi2 (hysteresis)")
-        if self.lr_static >= self.lr_moving:
-            raise ValueError("lr_static must be below lr_moving (hysteresis)")
-        return self
-
-    def fit_params(self) -> FitParams:
-        return FitParams(min_radius=self.min_radius, max_radius=self.max_radius,
-                         circle_rms_ratio=self.circle_rms_ratio, fit_tol_abs=self.fit_tol_abs,
-                         fit_tol_frac=self.fit_tol_frac, min_extent=self.min_extent,
-                         meas_std_abs=self.meas_std_abs, meas_std_frac=self.meas_std_frac,
-                         large_extent=self.large_extent, large_k=self.large_k,
-                         box_angles=self.box_angles, rms_k=self.meas_rms_k,
-                         occluded_k=self.occluded_k, noise_frac=self.range_noise,
-                         noise_abs=self.range_noise_abs, circle_margin=self.circle_margin,
-                         grazing_rad=math.radians(self.grazing_deg))
-
-    def track_params(self) -> TrackParams:
-        return TrackParams(
-            accel_std=self.accel_std, init_speed_std=self.init_speed_std,
-            gate_chi2=self.gate_chi2, gate_distance=self.gate_distance,
-            confirm_hits=self.confirm_hits, delete_misses=self.delete_misses,
-            tentative_delete_misses=self.tentative_delete_misses, partial_k=self.partial_k,
-            large_extent=self.large_extent, extent_decay=self.extent_decay,
-            radius_alpha=self.radius_alpha, shape_votes=self.shape_votes,
-            moving_chi2=self.moving_chi2, static_chi2=self.static_chi2,
-            min_moving_speed=self.min_moving_speed, moving_scans=self.moving_scans,
-            static_scans=self.static_scans, approach_deadband=self.approach_deadband,
-            absorb_margin=self.absorb_margin, occluded_max_scans=self.occluded_max_scans,
-            size_ratio_gate=self.size_ratio_gate, rigid_min_extent=self.rigid_min_extent,
-            max_obstacle_speed=self.max_obstacle_speed, size_gate_abs=self.size_gate_abs,
-            motion_model=self.motion_model, maneuver_accel_std=self.maneuver_accel_std,
-            static_pos_std=self.static_pos_std, p_switch=(self.p_maneuver, self.p_maneuver_end),
-            motion_test=self.motion_test, lr_moving=self.lr_moving, lr_static=self.lr_static,
-            lr_max=self.lr_max, merge_ratio=self.merge_ratio, max_pos_std=self.max_pos_std)
-
-    def tracking_params(self) -> "TrackingParams":
-        """Only the tracker's fields (a Settings subclass carries more)."""
-        return TrackingParams(**{k: getattr(self, k) for k in TrackingParams.model_fields})
+from .settings import TrackingParams  # noqa: F401 (the settings live in settings.py)
+from .tracker import RING_CODES, MultiTracker, Track
 
 
 @dataclass
@@ -265,13 +65,8 @@ class TrackingCore:
     """One sensor's obstacle tracker. Not thread-safe (the Bus never calls concurrently)."""
 
     def __init__(self, params: TrackingParams | None = None):
-        self.params = params.tracking_params() if params is not None else TrackingParams()
-        p = self.params
-        self.fit = p.fit_params()
-        self.tracker = MultiTracker(p.track_params())
-        self.rings = RingSensor(period_scans=p.ring_period_scans, tolerance=p.ring_tolerance,
-                                match_gate=p.ring_match_gate, method=p.ring_points,
-                                r1=p.ring_r1, r2=p.ring_r2, r3=p.ring_r3, r1_frac=p.ring_r1_frac)
+        self.settings = params.tracking_params() if params is not None else TrackingParams()
+        self.robot: RobotScale | None = self.settings.robot_scale()   # set_robot() overrides
         self.stats = CoreStats()
         self.last_stamp: float | None = None
         self.last_seq: int | None = None
@@ -279,13 +74,61 @@ class TrackingCore:
         self.scans_since_reset = 0   # scans handled since the start or the last reset
         self.last_origin: np.ndarray | None = None
         self.robot_vel = np.zeros(2)
+        self.tracker: MultiTracker | None = None
+        self._rescale = False   # set_robot() got another robot: rescale at the next scan
+        self._configure("m")
+
+    def _configure(self, unit: str) -> None:
+        """Fill the unset settings for a stream in ``unit`` (``scale.py``) and build the
+        pieces; the track ids go on."""
+        robot = self._robot_in(unit)
+        self.params, self.basis = self.settings.resolved(unit, robot)
+        self._key = (unit, robot)
+        p = self.params
+        self.fit = p.fit_params()
+        next_id = self.tracker.next_id if self.tracker is not None else 0
+        stats = self.tracker.stats if self.tracker is not None else None
+        self.tracker = MultiTracker(p.track_params())
+        self.tracker.next_id = next_id
+        if stats is not None:
+            self.tracker.stats = stats
+        self.rings = RingSensor(period_scans=p.ring_period_scans, tolerance=p.ring_tolerance,
+                                match_gate=p.ring_match_gate, method=p.ring_points,
+                                r1=p.ring_r1, r2=p.ring_r2, r3=p.ring_r3, r1_frac=p.ring_r1_frac)
         self.use_rings = p.publish_rings or p.classifier == "rings"
+        self.people = People(p.people_params(unit)) if p.people else None
+
+    def _robot_in(self, unit: str) -> RobotScale | None:
+        """The known robot's scales in ``unit``."""
+        robot = self.robot
+        if robot is None or robot.unit in (unit, ""):
+            return None if robot is None else RobotScale(robot.radius, robot.max_speed,
+                                                         robot.dt, unit)
+        k = metres_per(robot.unit) / metres_per(unit)
+        return RobotScale(robot.radius * k, robot.max_speed * k, robot.dt, unit)
+
+    def set_robot(self, odom: object) -> None:
+        """The robot's own scales from its odometry (radius, max_speed, dt, unit): the
+        unset length settings become multiples of them from the next scan (a robot that
+        becomes known, or changes, after the stream started resets the tracks once).
+        Settings robot_radius/max_speed win."""
+        if self.settings.robot_scale() is not None:
+            return
+        try:
+            robot = RobotScale.of(odom)
+        except (AttributeError, TypeError, ValueError):
+            return
+        if robot != self.robot:
+            self.robot = robot
+            self._rescale = True
 
     # ------------------------------------------------------------------ time
     def reset(self) -> None:
         """Forget every track (a new episode, a replayed bag restarted)."""
         self.tracker.reset()
         self.rings.reset()
+        if self.people is not None:
+            self.people.reset()
         self.last_stamp = None
         self.last_seq = None
         self.seq_gate.reset()
@@ -329,6 +172,21 @@ class TrackingCore:
         dt = self._accept(scan)
         if dt is None:
             return None
+        unit = scan.unit
+        if self.scans_since_reset == 0 or self._rescale:
+            self._rescale = False
+            if (unit, self._robot_in(unit)) != self._key:
+                if self.scans_since_reset:
+                    # the robot became known (or changed) after the stream started: the
+                    # tracks were made with other lengths, start again (counted)
+                    self.stats.resets += 1
+                    self.reset()
+                self._configure(unit)
+        elif unit != self._key[0]:
+            # the unit changed within a stream: a new stream
+            self.stats.resets += 1
+            self.reset()
+            self._configure(unit)
         p = self.params
         pts = scan_points(scan)
         cl = cluster_points(pts, p.seg_gap, math.radians(p.seg_lambda_deg), p.range_noise,
@@ -353,7 +211,12 @@ class TrackingCore:
         self.stats.scans += 1
         self.scans_since_reset += 1
         self.stats.detections += dets.k
-        obstacles = self._obstacle_list(scan)
+        tab = self.tracker.tab
+        mc = moving_clusters(dets.k, tab["last_detection"], tab["moving"],
+                             self.tracker.moving_merged)
+        geo = static_geometry(pts, cl, mc, p.seg_gap, math.radians(p.seg_lambda_deg),
+                              p.range_noise, p.range_noise_abs, p.seg_noise_k)
+        obstacles = self._obstacle_list(scan, geo)
         rings_msg = None
         if rres is not None and p.publish_rings:
             rings_msg = RingSensorState(
@@ -400,13 +263,35 @@ class TrackingCore:
         pub_tent = self._publish_tentative()
         return [t for t in self.tracker.tracks if t.confirmed or pub_tent]
 
-    def _obstacle_list(self, scan: LaserScan) -> ObstacleList:
+    def _obstacle_list(self, scan: LaserScan, geo: StaticGeometry | None = None) -> ObstacleList:
         rings = self.params.classifier == "rings"
         tab = self.tracker.tab
         sel = tab if self._publish_tentative() else tab[tab["confirmed"]]
-        return ObstacleList(stamp=scan.stamp, seq=scan.seq, classifier=self.params.classifier,
+        obstacles = []
+        if self.people is not None:
+            # two legs moving alike: one person track in place of both
+            pairs = self.people.step(sel)
+            if pairs:
+                moving = sel["ring_moving"] if rings else sel["moving"]
+                p = self.params
+                obstacles = person_messages(sel, pairs, moving, p.moving_chi2, p.min_moving_speed)
+                keep = np.ones(sel.size, bool)
+                keep[[i for pr in pairs for i in pr]] = False
+                sel = sel[keep]
+        obstacles = obstacle_messages(sel, rings) + obstacles
+        return ObstacleList(stamp=scan.stamp, seq=scan.seq, run=scan.run, unit=scan.unit,
+                            classifier=self.params.classifier,
                             sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
-                            range_max=scan.range_max, obstacles=obstacle_messages(sel, rings))
+                            range_max=scan.range_max, obstacles=obstacles,
+                            **static_fields(geo))
+
+
+def static_fields(geo: StaticGeometry | None) -> dict:
+    """The ObstacleList fields of the static geometry."""
+    if geo is None:
+        return {}
+    return {"static_points": geo.points.tolist(), "static_sigma": geo.sigma,
+            "static_segments": geo.segments.tolist()}
 
 
 def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObstacle]:
@@ -427,8 +312,10 @@ def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObst
             rows["id"].tolist(), rows["radius"].tolist(), rows["theta"].tolist(),
             rows["age"].tolist(), rows["hits"].tolist(), rows["confirmed"].tolist())):
         xi, c = x[i], circle[i]
+        # a static track has no velocity (its filter's small residual is not published)
+        vx, vy = (xi[2], xi[3]) if moving[i] else (0.0, 0.0)
         out.append(TrackedObstacle(
-            id=tid, x=xi[0], y=xi[1], vx=xi[2], vy=xi[3], pos_cov=pos_cov[i], vel_cov=vel_cov[i],
+            id=tid, x=xi[0], y=xi[1], vx=vx, vy=vy, pos_cov=pos_cov[i], vel_cov=vel_cov[i],
             shape="circle" if c else "box", radius=rad,
             length=0.0 if c else size[i][0], width=0.0 if c else size[i][1],
             theta=0.0 if c else th, motion="moving" if moving[i] else "static",

@@ -12,11 +12,11 @@ from typing import Any, ClassVar
 
 from shared.bus import Bus
 from shared.log import setup_logging
-from shared.messages import LaserScan
+from shared.messages import LaserScan, Odometry
 from shared.node import install_stop_signals, open_bus, run_node
 from shared.run import RunGate
 from shared.settings import ServiceSettings
-from shared.topics import OBSTACLES, RINGS, SCAN
+from shared.topics import OBSTACLES, ODOM, RINGS, SCAN
 
 from .core import TrackingCore, TrackingParams
 
@@ -44,12 +44,17 @@ class TrackingNode:
         self.pub_rings = (self.gate.publisher(bus, RINGS) if self.core.params.publish_rings
                           else None)
         self.sub = bus.subscribe(SCAN, self.gate.guard(self.on_scan), depth=1)  # newest only
+        # the robot's radius and speed: the length settings' scale (services/tracking/scale.py)
+        self.sub_odom = bus.subscribe(ODOM, self.gate.guard(self.on_odom), depth=1)
         self._last = None  # the last ObstacleList published
 
     def restart(self) -> None:
         """A new run: a fresh tracker."""
         self.core = TrackingCore(self.params)
         self._last = None
+
+    def on_odom(self, odom: Odometry) -> None:
+        self.core.set_robot(odom)
 
     def on_scan(self, scan: LaserScan) -> None:
         res = self.core.step(scan)
@@ -88,8 +93,9 @@ def main(settings: Settings | None = None, stop: threading.Event | None = None) 
         return 1
     with bus:
         node = TrackingNode(bus, settings)
-        log.info("tracking %s: classifier %s, preset %s", SCAN.key(settings.robot),
-                 settings.classifier, settings.preset)
+        log.info("tracking %s: classifier %s, defaults from the data%s", SCAN.key(settings.robot),
+                 settings.classifier, f" (deprecated preset {settings.preset})"
+                 if settings.preset else "")
         run_node(bus, node, stop)
         log.info("tracking stopped: %s", node.stats()["core"])
     return 0
