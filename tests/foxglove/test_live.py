@@ -50,6 +50,7 @@ def _feed(hub: MemoryHub, view_bus, stop: threading.Event, sent: dict, max_steps
         scan = sensing.scan(truth)
         if scan is not None:
             put(SCAN, scan)
+            tracking.set_robot(odom)   # lengths relative to the robot, as compose does
             res = tracking.step(scan)
             if res is not None:
                 obstacles = res.obstacles

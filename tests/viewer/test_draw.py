@@ -25,6 +25,7 @@ def _mid_run(name: str, steps: int = 30):
         s = sensing.scan(truth)
         if s is not None:
             scan = s
+            tracking.set_robot(odom)
             res = tracking.step(s)
             if res is not None:
                 obstacles = res.obstacles
