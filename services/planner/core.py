@@ -67,26 +67,14 @@ from shared.messages import (Event, ObstacleList, Odometry, PlanDebug, Target,
 from shared.seeding import stream_rng
 
 from . import goa
-from .base import PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner, register
+from .base import (PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner,
+                   params_from, register)
 
 __all__ = ["GOAPlanner", "PLANNERS", "make_planner", "ObstacleSet", "params_from"]
 
 PENALTY = 1e6        # objective offset of "recovery" candidates (inside the margin)
 STEP_SHRINK = 1.0 - 1e-9   # keeps |c - p| / dt strictly under max_speed (no re-capping)
 MOVING_FRAC = 0.1    # the straight guard counts obstacles faster than this x max_speed as moving
-
-
-def params_from(settings: Any) -> PlannerParams:
-    """PlannerParams from a PlannerParams (or subclass), a dict, or any object with
-    attributes of the same names (missing ones keep their defaults)."""
-    if settings is None:
-        return PlannerParams()
-    if isinstance(settings, PlannerParams):
-        return settings
-    if isinstance(settings, dict):
-        return PlannerParams(**{k: v for k, v in settings.items() if k in PlannerParams.model_fields})
-    return PlannerParams(**{k: getattr(settings, k) for k in PlannerParams.model_fields
-                            if hasattr(settings, k)})
 
 
 # --------------------------------------------------------------------------- obstacles
@@ -304,6 +292,24 @@ class ObstacleSet:
         return self.subset(keep_c, keep_b)
 
 
+def goal_margin(goal: np.ndarray, tolerance: float, R: float, margin: float,
+                still: ObstacleSet, fence: Any = None) -> float:
+    """The safety margin to keep near the goal, where the tolerance wins over it:
+    ``margin`` when some point of the goal disc (radius ``tolerance`` about ``goal``:
+    the centre and 16 points on each of the rings at 1/2 and 19/20 of the radius) keeps
+    it from every still obstacle and the geofence; else half the best clearance (beyond
+    the robot radius R) such a point has, at least 0."""
+    a = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
+    ring = np.stack([np.cos(a), np.sin(a)], axis=1)
+    pts = np.concatenate([goal[None], goal[None] + 0.5 * tolerance * ring,
+                          goal[None] + 0.95 * tolerance * ring])
+    d = still.sdf(pts, np.zeros(1))[:, 0] if len(still) else np.full(len(pts), np.inf)
+    if fence is not None:
+        d = np.minimum(d, bounds_sdf(pts, fence.xmin, fence.xmax, fence.ymin, fence.ymax))
+    best = float(np.max(d - R))
+    return margin if best >= margin else max(0.0, 0.5 * best)
+
+
 # --------------------------------------------------------------------------- search space
 def square_to_disc(U: np.ndarray) -> np.ndarray:
     """Radial stretch of the square [-1, 1]^2 onto the unit disc: u |u|_inf / |u|_2."""
@@ -346,6 +352,7 @@ class _Cycle:
     fence: Any            # Bounds or None
     t_hold: np.ndarray    # (K,) look-ahead times, s
     clr_stay: float       # predicted clearance when standing still
+    margin: float = 0.0   # safety margin of this cycle (safety_margin, or less at the goal)
     prep_static: PreparedSet | None = None   # near fixed obstacles (one time)
     prep_mid: PreparedSet | None = None      # near moving obstacles at dt/2
     prep_hold: PreparedSet | None = None     # near moving obstacles at dt, 2 dt, ..., K dt
@@ -360,10 +367,6 @@ class GOAPlanner(Planner):
     """The paper's planner: reachability check, then GOA over the next position (eq. 12)."""
 
     name = "goa"
-
-    def __init__(self, settings: Any = None):
-        self.params = params_from(settings)
-        self.reset()
 
     def reset(self) -> None:
         self._prev_step: np.ndarray | None = None
@@ -450,19 +453,20 @@ class GOAPlanner(Planner):
         clr_step, clr_all, survive = self.assess(C, cy)
         clr_obj = np.where(self._clr_obj > 0.0, self._clr_obj, clr_step)   # min over the
         K = len(cy.t_hold)                                            # objective look-ahead if clear
-        g = (prm.lambda1 / np.maximum(clr_obj, 1e-9)                  # (12) lambda1 / min D_GO
+        g = (prm.lambda1 / np.maximum(clr_obj, 1e-9 * cy.step)        # (12) lambda1 / min D_GO
              + prm.lambda2 * cy.goal_weight * np.hypot(*(C - cy.goal[None]).T))   # + lambda2 D_GT
-        margin = max(prm.safety_margin, 1e-9)
-        if clr_all.min() >= prm.safety_margin:                       # all safe (the usual case)
+        sm = cy.margin                                                # safety margin this cycle
+        margin = max(sm, 1e-9 * cy.step)
+        if clr_all.min() >= sm:                                       # all safe (the usual case)
             f = g
         else:
-            intrusion = np.clip((prm.safety_margin - clr_step) / margin, 0.0, 1.0)
+            intrusion = np.clip((sm - clr_step) / margin, 0.0, 1.0)
             if prm.recovery_flee:                                     # unsafe: clearance, not goal
-                g_bad = prm.lambda1 / np.maximum(clr_step, 1e-9) - prm.lambda2 * clr_all
+                g_bad = prm.lambda1 / np.maximum(clr_step, 1e-9 * cy.step) - prm.lambda2 * clr_all
             else:
                 g_bad = g
-            f = np.where(clr_all >= prm.safety_margin, g,
-                         PENALTY * (1.0 + np.clip((prm.safety_margin - clr_all) / margin, 0.0, 1.0)) + g_bad)
+            f = np.where(clr_all >= sm, g,
+                         PENALTY * (1.0 + np.clip((sm - clr_all) / margin, 0.0, 1.0)) + g_bad)
             depth = np.clip(-clr_all / max(cy.R, 1e-9), 0.0, 1.0)      # worst overlap, in radii
             f = np.where(survive < K, PENALTY * (3.0 + 2.0 * (K - survive) + depth + intrusion) + g_bad, f)
         bad = clr_step < 0.0                                          # collision during the step
@@ -481,8 +485,8 @@ class GOAPlanner(Planner):
         dist = float(np.hypot(*(target - p)))
         if dist <= 0.0:
             return True
-        need = cy.R + self.params.safety_margin
-        h = max(min(cy.step, 0.5 * need), 1e-6)                       # sample spacing
+        need = cy.R + cy.margin
+        h = max(min(cy.step, 0.5 * need), 1e-6 * cy.step)             # sample spacing
         m = max(1, int(math.ceil(dist / h)))
         s = np.linspace(dist / m, dist, m)                            # arc length of samples
         pts = p[None] + (s / dist)[:, None] * (target - p)[None]
@@ -550,7 +554,7 @@ class GOAPlanner(Planner):
         (with ``escape_static_only``: a still one; else any obstacle near the robot)."""
         if not self.params.escape_static_only:
             return bool(len(cy.obs))
-        reach = self.params.escape_probe * cy.step + cy.R + self.params.safety_margin
+        reach = self.params.escape_probe * cy.step + cy.R + cy.margin
         return bool(len(cy.wall_obs.near(cy.p, reach)))
 
     # ----------------------------------------------------------------- helpers
@@ -577,7 +581,8 @@ class GOAPlanner(Planner):
         self._prev_step = None
         return self._result(now, odom, status, np.zeros(2), events=events, **kw)
 
-    def _make_cycle(self, odom: Odometry, goal: np.ndarray, obstacles: ObstacleList) -> _Cycle:
+    def _make_cycle(self, odom: Odometry, goal: np.ndarray, obstacles: ObstacleList,
+                    target: np.ndarray | None = None, tolerance: float = 0.0) -> _Cycle:
         prm = self.params
         p = np.array([odom.x, odom.y], float)
         step = odom.max_speed * odom.dt * STEP_SHRINK
@@ -595,9 +600,14 @@ class GOAPlanner(Planner):
                  + (prm.max_cov_inflation if all_obs.inflates else 0.0) + max(comfort, step))
         if prm.contingency == "hold_or_continue":                     # it may travel K steps
             reach += step * K
+        margin = prm.safety_margin
+        if (prm.goal_first and target is not None
+                and np.hypot(*(target - p)) <= tolerance + odom.radius + margin + step * K):
+            still = all_obs.slower_than(MOVING_FRAC * odom.max_speed)
+            margin = goal_margin(target, tolerance, odom.radius, margin, still, odom.geofence)
         cy = _Cycle(p=p, goal=goal, step=step, dt=odom.dt, R=odom.radius,
                     obs=all_obs.near(p, reach), all_obs=all_obs, fence=odom.geofence,
-                    t_hold=t_hold, clr_stay=math.inf)
+                    t_hold=t_hold, clr_stay=math.inf, margin=margin)
         fixed, moving = cy.obs.split_static()
         cy.prep_static = fixed.prepare(np.zeros(1))
         cy.prep_mid = moving.prepare(np.array([0.5 * odom.dt]))
@@ -634,12 +644,12 @@ class GOAPlanner(Planner):
         s = prm.escape_probe * cy.step * np.arange(1, S + 1) / S          # samples along a ray
         pts = cy.p[None, None] + s[None, :, None] * dirs[:, None, :]      # (M, S, 2)
         walls = cy.all_obs if cy.wall_obs is None else cy.wall_obs     # escape_static_only
-        reach = s[-1] + cy.R + prm.safety_margin + walls.max_speed() * cy.dt
+        reach = s[-1] + cy.R + cy.margin + walls.max_speed() * cy.dt
         obs = walls.near(cy.p, reach)                                     # only those rays can meet
         if not len(obs):
             return dirs, np.ones(M, bool)
         d = obs.sdf(pts.reshape(-1, 2), cy.t_hold[:1])[:, 0].reshape(M, S) - cy.R
-        return dirs, (d >= prm.safety_margin).all(axis=1)
+        return dirs, (d >= cy.margin).all(axis=1)
 
     def _target_clear(self, cy: _Cycle, target: np.ndarray) -> bool:
         to = math.atan2(target[1] - cy.p[1], target[0] - cy.p[0])
@@ -657,7 +667,7 @@ class GOAPlanner(Planner):
     def _start_escape(self, cy: _Cycle, target: np.ndarray, dist: float, now: float) -> _Escape:
         """Pick the side: the tangent of the nearest obstacle closer to the target's
         direction (tie: the one with a clear ray; then left)."""
-        h = max(1e-3, 0.05 * cy.step)
+        h = 0.05 * cy.step
         pts = cy.p[None] + np.array([[h, 0], [-h, 0], [0, h], [0, -h]], float)
         walls = cy.all_obs if cy.wall_obs is None else cy.wall_obs
         d = walls.sdf(pts, cy.t_hold[:1])[:, 0]
@@ -703,6 +713,7 @@ class GOAPlanner(Planner):
     # ----------------------------------------------------------------- the cycle
     def plan(self, now: float, odom: Odometry, target: Target | None,
              obstacles: ObstacleList | None) -> PlanResult:
+        self.rescale(odom)                                            # lengths for this robot
         prm = self.params
         self._cycle_no += 1
         if target is None:
@@ -727,7 +738,7 @@ class GOAPlanner(Planner):
 
         # target one step ahead (moving targets), what eq. (12) pulls to
         tgt_next = tgt_now + odom.dt * np.array([target.vx, target.vy])
-        cy = self._make_cycle(odom, tgt_next, obstacles)
+        cy = self._make_cycle(odom, tgt_next, obstacles, tgt_now, target.tolerance)
         events: list[Event] = []
 
         # 2. reachability check: straight to the target
@@ -801,7 +812,7 @@ class GOAPlanner(Planner):
             return self._blocked(now, odom, events, swarm, fit, "no collision-free candidate")
         if res.best_f >= PENALTY:                                     # recovery tiers
             f_best = float(self.objective(chosen[None], cy)[0])
-            if not f_best < cy.f_stay - 1e-9 or not np.hypot(*(chosen - p)) > 1e-9:
+            if not f_best < cy.f_stay - 1e-9 or not np.hypot(*(chosen - p)) > 1e-9 * cy.step:
                 return self._blocked(now, odom, events, swarm, fit,
                                      "no candidate keeps the safety margin")
             mode = "recovery"

@@ -41,10 +41,10 @@ def test_straight_guard_refuses_straight_next_to_a_closing_obstacle():
 
     closing = [sim.Obs("circle", 46, 53.5, radius=1, vx=-1.0)]
     assert status(0.0, closing) == "straight"
-    assert status(8.0, closing) == "optimised"
+    assert status(16.0, closing) == "optimised"          # 16 steps = 8 cm
     # one running away faster than the robot, or a still one, does not trigger it
     for o in (sim.Obs("circle", 46, 53.5, radius=1, vx=6.0), sim.Obs("circle", 46, 53.5, radius=1)):
-        assert status(8.0, [o]) == "straight"
+        assert status(16.0, [o]) == "straight"
 
 
 def test_manoeuvre_allowance_refuses_straight_just_clear_of_a_moving_obstacle():
