@@ -34,12 +34,19 @@ class SensorSpec(Strict):
 
     beams: int = Field(360, ge=1, le=100_000, description="beams per scan")
     fov_deg: float = Field(360.0, gt=0.0, le=360.0, description="field of view, degrees, centred on the heading")
-    range_min: float = Field(0.5, ge=0.0, description="minimum range, length unit")
+    range_min: float | None = Field(None, ge=0.0, description="minimum range, length unit; "
+                                    "None: a third of the robot radius (only the robot's own "
+                                    "body is hidden: 0.5 cm for the paper's 1.5 cm robot, 0.1 m "
+                                    "for a 0.3 m robot)")
     range_max: float = Field(25.0, gt=0.0, description="maximum range, length unit")
     noise_std: float = Field(0.0, ge=0.0, description="range noise std as a fraction of the range (0.01 = 1 %)")
     noise_std_abs: float = Field(0.0, ge=0.0, description="additive range noise std, length unit")
     dropout: float = Field(0.0, ge=0.0, le=1.0, description="probability a beam returns nothing")
     rate_hz: float | None = Field(None, gt=0.0, description="scans per second; None = one per world step")
+
+    def min_range(self, robot_radius: float) -> float:
+        """The minimum range in force for a robot of this radius (length unit)."""
+        return float(self.range_min) if self.range_min is not None else robot_radius / 3.0
 
 
 # =========================================================================== basics

@@ -205,7 +205,7 @@ class SensingCore:
     gate: SeqGate = field(default_factory=SeqGate)
 
     def __post_init__(self) -> None:
-        if self.spec.range_min >= self.spec.range_max:
+        if self.spec.range_min is not None and self.spec.range_min >= self.spec.range_max:
             raise ValueError(f"range_min {self.spec.range_min} must be below range_max "
                              f"{self.spec.range_max}")
         self.layout = beam_layout(self.spec.beams, self.spec.fov_deg)
@@ -234,13 +234,16 @@ class SensingCore:
         return stamp - self.last_scan_stamp >= 1.0 / self.spec.rate_hz - STAMP_EPS_S
 
     # -- the model ------------------------------------------------------------------
-    def measure(self, true_ranges: np.ndarray) -> np.ndarray:
-        """Noisy readings (B,) from exact ranges (B,): gaussian noise, dropout, range_min.
+    def measure(self, true_ranges: np.ndarray, range_min: float | None = None) -> np.ndarray:
+        """Noisy readings (B,) from exact ranges (B,): gaussian noise, dropout, range_min
+        (default: the spec's, 0 if it has none).
 
         Draws exactly 2 B numbers per call whatever the geometry, so that the stream stays
         aligned from scan to scan.
         """
         s = self.spec
+        if range_min is None:
+            range_min = s.range_min or 0.0
         z = self.rng.standard_normal(true_ranges.shape[0])
         u = self.rng.random(true_ranges.shape[0])
         hit = np.isfinite(true_ranges) & (true_ranges > 0.0)      # no noise on inf / inside
@@ -248,7 +251,7 @@ class SensingCore:
         sigma = s.noise_std * r + s.noise_std_abs                 # sigma = k * r + sigma_abs
         out = np.where(hit, r + sigma * z, true_ranges)           # z ~ N(0, 1)
         out = np.where(u < s.dropout, np.inf, out)                # dropout: no return
-        return np.where(out < s.range_min, np.inf, out)           # too close: no return
+        return np.where(out < range_min, np.inf, out)             # too close: no return
 
     def scan(self, truth: WorldTruth) -> LaserScan | None:
         """The scan for ``truth`` (same stamp and seq), or None for a duplicate or a truth
@@ -269,7 +272,9 @@ class SensingCore:
         circles, boxes = truth_shapes(truth)
         exact = cast_unit_rays((truth.robot.x, truth.robot.y), self._dirs, circles, boxes,
                                self.spec.range_max)
-        ranges = self.measure(exact)
+        range_min = min(self.spec.min_range(truth.robot.radius),  # default: R / 3
+                        0.999 * self.spec.range_max)              # (below range_max)
+        ranges = self.measure(exact, range_min)
         scan_time = 0.0 if self.last_scan_stamp is None else max(0.0, truth.stamp - self.last_scan_stamp)
         self.last_scan_stamp = truth.stamp
         self.counts.scans += 1
@@ -278,7 +283,7 @@ class SensingCore:
             stamp=truth.stamp, seq=truth.seq, frame_id="laser",
             angle_min=lay.angle_min, angle_max=lay.angle_max, angle_increment=lay.angle_increment,
             time_increment=0.0, scan_time=scan_time,
-            range_min=self.spec.range_min, range_max=self.spec.range_max,
+            range_min=range_min, range_max=self.spec.range_max,
             ranges=ranges.tolist(),
             pose=Pose2D(x=truth.robot.x, y=truth.robot.y, theta=self.heading),
             unit=truth.unit,

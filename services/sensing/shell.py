@@ -144,9 +144,10 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
         return 1
     with bus:
         node = SensingNode(bus, core, settings.report_period_s)
-        slog.info("sensing %s: %d beams over %.0f deg, range %.3g..%.3g, noise %.3g*r+%.3g, "
+        slog.info("sensing %s: %d beams over %.0f deg, range %s..%.3g, noise %.3g*r+%.3g, "
                   "dropout %.3g, rate %s, seed %d", SCAN.key(settings.robot), spec.beams,
-                  spec.fov_deg, spec.range_min, spec.range_max, spec.noise_std,
+                  spec.fov_deg, "R/3" if spec.range_min is None else f"{spec.range_min:.3g}",
+                  spec.range_max, spec.noise_std,
                   spec.noise_std_abs, spec.dropout, spec.rate_hz or "every truth", settings.seed)
         run_node(bus, node, stop)
         slog.info("stopped: %s", node.status())

@@ -9,10 +9,9 @@ import math
 
 import numpy as np
 import pytest
-from pydantic import ValidationError
 
 from services.compose import run_episode
-from services.planner.base import PlannerParams, make_planner
+from services.planner.base import OptionsError, PlannerParams, make_planner
 from services.planner.baselines import dstar_lite, orca
 from services.planner.baselines._grid import Grid, rasterise
 from shared import messages as m
@@ -112,7 +111,7 @@ def test_stale_or_missing_obstacles_stop_the_robot(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_options_are_validated_by_the_planners_own_model(name):
-    with pytest.raises(ValidationError, match="bogus"):
+    with pytest.raises(OptionsError, match=rf"planner '{name}': options\.{name}\.bogus"):
         make_planner(name, PlannerParams(options={name: {"bogus": 1.0}}))
     first = next(iter(type(make_planner(name).opt).model_fields))          # a real option is taken
     default = getattr(make_planner(name).opt, first)
@@ -228,7 +227,7 @@ def test_orca_takes_full_responsibility_for_a_head_on_obstacle():
 
 
 def test_dwa_samples_stay_in_the_dynamic_window_and_the_speed_disc():
-    pl = make_planner("dwa", PlannerParams(options={"dwa": {"accel": 10.0, "samples": 7}}))
+    pl = make_planner("dwa", PlannerParams(options={"dwa": {"accel": 2.0, "samples": 7}}))   # 2 max_speed/s
     od = odom(vx=4.5, vy=0.0)
     out = pl.plan(5.0, od, target(), tracks(5.0))
     v = np.array([out.cmd.vx, out.cmd.vy])

@@ -11,7 +11,8 @@ import pytest
 from services.compose import run_episode
 from services.planner.base import PlannerParams, make_planner
 from services.planner.baselines import swarm
-from services.planner.baselines._common import OptionsError, cast_rays, guard_step
+from services.planner.base import OptionsError
+from services.planner.baselines._common import cast_rays, guard_step
 from services.planner.baselines.apf import APFPlanner
 from services.planner.baselines.neuro_fuzzy import NeuroFuzzyOptions, infer, rule_table
 from services.planner.core import GOAPlanner, ObstacleSet
@@ -88,7 +89,7 @@ def test_options_reach_the_planner_through_the_settings():
     sc = small_scenario(ON_THE_LINE, name="one")
     base = run_episode(sc, seed=0, planner="apf")
     wide = run_episode(sc, seed=0, planner="apf",
-                       overrides={"planner": {"options": {"apf": {"rho0": 8.0, "eta": 30.0}}}})
+                       overrides={"planner": {"options": {"apf": {"rho0": 16.0, "eta": 48.0}}}})   # 8 cm, 30 cm^4/s
     check_clean_success(wide)
     ys_b = np.abs(np.array([y for _, _, y in base.trajectory]) - 15.0).max()
     ys_w = np.abs(np.array([y for _, _, y in wide.trajectory]) - 15.0).max()

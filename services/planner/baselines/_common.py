@@ -1,7 +1,7 @@
-"""Helpers shared by the baseline planners (pure: no I/O, no clock).
+"""Geometry helpers shared by the baseline planners (pure: no I/O, no clock). Their one
+front (checks, results, events) is services.planner.baselines._plan_common
+``BaselinePlanner``; options and their error are services.planner.base's.
 
-- :func:`planner_options`: a planner's own parameters, validated from
-  ``settings.options[name]`` with its pydantic model (unknown keys refused).
 - :func:`predict_target`: the target at the odometry time, and one step ahead.
 - :func:`obstacle_sdf`: signed distance from points to EACH tracked obstacle (not only the
   nearest), at predicted positions x + v t (shared.geometry circle_sdf / box_sdf).
@@ -9,53 +9,22 @@
   inflated by the robot radius and to the geofence (analytic, vectorised over rays x
   obstacles).
 - :func:`guard_step`: the last-moment step check of the reactive baselines.
-- :class:`ReactiveBase`: what every reactive baseline does around its own rule (idle,
-  arrived, stale, results and rate-limited events), with the same vocabulary as GOA.
 
 Units: the scenario's length unit (cm in the paper's scenarios), s, rad.
 """
 from __future__ import annotations
 
 import math
-from typing import Any, TypeVar
 
 import numpy as np
-from pydantic import BaseModel, ValidationError
 
 from shared.geometry import bounds_sdf, box_sdf, circle_sdf
-from shared.messages import (Bounds, Event, ObstacleList, Odometry, PlanDebug, Target,
-                             VelocityCommand)
+from shared.messages import Bounds, Odometry, Target
 
-from ..base import EventGate, Planner, PlanResult
-from ..core import ObstacleSet, params_from
+from ..core import ObstacleSet
 
-__all__ = ["planner_options", "predict_target", "obstacle_sdf", "sdf_gradient", "cast_rays",
-           "guard_step", "ReactiveBase", "OptionsError"]
-
-M = TypeVar("M", bound=BaseModel)
-
-
-class OptionsError(ValueError):
-    """Bad ``options.<name>`` entry: the message names the planner and the field."""
-
-
-def planner_options(settings: Any, name: str, model: type[M]) -> M:
-    """``model`` validated from ``settings.options.get(name, {})`` (dict of dicts; missing:
-    defaults). Raises :class:`OptionsError` naming ``options.<name>.<field>``."""
-    opts = getattr(settings, "options", None) or {}
-    if isinstance(settings, dict):
-        opts = settings.get("options", {}) or {}
-    raw = opts.get(name, {}) if isinstance(opts, dict) else {}
-    if raw is None:
-        raw = {}
-    if isinstance(raw, BaseModel):
-        raw = raw.model_dump()
-    try:
-        return model.model_validate(raw)
-    except ValidationError as exc:
-        where = "; ".join(f"options.{name}." + ".".join(str(x) for x in e["loc"]) + f": {e['msg']}"
-                          for e in exc.errors())
-        raise OptionsError(f"planner {name!r}: {where}") from None
+__all__ = ["predict_target", "obstacle_sdf", "sdf_gradient", "cast_rays", "clearance",
+           "guard_step"]
 
 
 def predict_target(odom: Odometry, target: Target) -> tuple[np.ndarray, np.ndarray, float]:
@@ -89,9 +58,9 @@ def obstacle_sdf(points: np.ndarray, obs: ObstacleSet, t: float | np.ndarray) ->
 
 
 def sdf_gradient(p: np.ndarray, obs: ObstacleSet, t: float | np.ndarray,
-                 h: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+                 h: float) -> tuple[np.ndarray, np.ndarray]:
     """(distance (M,) from point p to each obstacle, unit outward gradient (M, 2)) by
-    central differences of step h (length unit): grad d = [(d(p+h ex) - d(p-h ex)),
+    central differences of step h (length unit; e.g. a small fraction of a step): grad d = [(d(p+h ex) - d(p-h ex)),
     (d(p+h ey) - d(p-h ey))] / 2h, normalised."""
     p = np.asarray(p, float)
     pts = p[None] + np.array([[0, 0], [h, 0], [-h, 0], [0, h], [0, -h]], float)
@@ -217,7 +186,8 @@ def guard_step(p: np.ndarray, v: np.ndarray, obs: ObstacleSet, R: float, dt: flo
     if speed <= 0.0:
         return v, False
     H = max(horizon_s, 0.0)
-    reach = max(speed, max_speed or 0.0) * max(dt, H) + R + margin + obs.max_speed() * max(dt, H) + 1e-6
+    reach = (max(speed, max_speed or 0.0) * max(dt, H) + R + margin
+             + obs.max_speed() * max(dt, H)) * (1.0 + 1e-6)
     obs = obs.near(p, reach)                                          # the reachable ones
     k = int(round(180.0 / fan_deg))
     offs = np.radians(fan_deg) * np.concatenate([[0.0], np.ravel(np.c_[np.arange(1, k + 1),
@@ -253,84 +223,3 @@ def guard_step(p: np.ndarray, v: np.ndarray, obs: ObstacleSet, R: float, dt: flo
     score = np.where(safe_step, score, -np.inf)
     i = int(np.argmax(score))
     return V[i], True
-
-
-class ReactiveBase(Planner):
-    """Common frame of the reactive baselines (APF, neuro-fuzzy): the caller implements
-    :meth:`steer`. Vocabulary as GOA: ``idle`` (no target), ``arrived`` (within the
-    tolerance), ``stale`` (no obstacle list or one older than ``stale_after_s``: zero
-    command, event ``stale_inputs``), ``straight`` (nothing shaped the command: straight at
-    the target), ``optimised`` (the method's command), ``blocked`` (no clear step: zero,
-    event ``blocked``)."""
-
-    name = ""
-
-    def __init__(self, settings: Any = None):
-        self.params = params_from(settings)
-        self.reset()
-
-    def reset(self) -> None:
-        self._events = EventGate(self.params.event_period_s)
-        self._cycle_no = 0
-
-    # subclasses: return (velocity (2,), status "straight"/"optimised", debug mode)
-    def steer(self, now: float, odom: Odometry, p: np.ndarray, goal: np.ndarray,
-              tgt_now: np.ndarray, dist: float, obs: ObstacleSet) -> tuple[np.ndarray, str, str]:
-        raise NotImplementedError
-
-    def on_stop(self) -> None:
-        """Called when the robot is stopped (arrived, stale, idle, blocked)."""
-
-    def plan(self, now: float, odom: Odometry, target: Target | None,
-             obstacles: ObstacleList | None) -> PlanResult:
-        prm = self.params
-        self._cycle_no += 1
-        if target is None:
-            self.on_stop()
-            return self._result(now, odom, "idle", np.zeros(2))
-        p = np.array([odom.x, odom.y], float)
-        tgt_now, goal, dist = predict_target(odom, target)
-        if dist <= target.tolerance:
-            self.on_stop()
-            return self._result(now, odom, "arrived", np.zeros(2), chosen=p)
-        if obstacles is None or odom.stamp - obstacles.stamp > prm.stale_after_s:
-            age = math.inf if obstacles is None else odom.stamp - obstacles.stamp
-            ev = self._event(now, odom, "stale_inputs",
-                             "no obstacle list yet" if obstacles is None else
-                             f"obstacle list {age:.3f} s older than odometry",
-                             {"age_s": age if math.isfinite(age) else -1.0,
-                              "stale_after_s": prm.stale_after_s}, status="stale")
-            self.on_stop()
-            return self._result(now, odom, "stale", np.zeros(2), events=ev)
-        obs = ObstacleSet.from_message(obstacles, odom.stamp, use_unconfirmed=prm.use_unconfirmed)
-        v, status, mode = self.steer(now, odom, p, goal, tgt_now, dist, obs)
-        v = np.asarray(v, float)
-        cap = min(odom.max_speed, dist / odom.dt)                     # never above max, no overshoot
-        sp = float(np.hypot(*v))
-        if sp > cap:
-            v = v * (cap / sp)
-        if not np.all(np.isfinite(v)):
-            v = np.zeros(2)
-        if float(np.hypot(*v)) <= 0.0 and status != "blocked":
-            status = "blocked"
-        if status == "blocked":
-            ev = self._event(now, odom, "blocked", f"{self.name}: no clear step",
-                             {"x": odom.x, "y": odom.y}, status="blocked")
-            self.on_stop()
-            return self._result(now, odom, "blocked", np.zeros(2), mode=mode, events=ev, chosen=p)
-        return self._result(now, odom, status, v, mode=mode, chosen=p + v * odom.dt)
-
-    def _event(self, now: float, odom: Odometry, kind: str, detail: str,
-               data: dict | None = None, status: str = "") -> list[Event]:
-        return self._events.event(now, odom.seq, kind, detail, data, status)
-
-    def _result(self, now: float, odom: Odometry, status: str, v: np.ndarray,
-                mode: str | None = None, events: list[Event] | None = None,
-                chosen: np.ndarray | None = None, best: float | None = None) -> PlanResult:
-        self._events.status = status
-        cmd = VelocityCommand(stamp=max(now, 0.0), seq=odom.seq, vx=float(v[0]), vy=float(v[1]),
-                              planner=self.name, status=status)
-        dbg = PlanDebug(stamp=max(now, 0.0), seq=odom.seq, planner=self.name, mode=mode or status,
-                        chosen=[] if chosen is None else [float(x) for x in chosen],
-                        best_fitness=None if best is None else float(best))
-        return PlanResult(cmd=cmd, debug=dbg, events=events or [])

@@ -1,12 +1,16 @@
-"""What the global and local baselines (dstar-lite, rrt-star, dwa, orca) share: reading
-their options, the checks every planner makes before planning (idle, arrived, stale), the
-result and event helpers, the tracked obstacles as arrays, and a one-step collision guard.
+"""The one front of the baselines (pso and ga excepted: they are GOA's planner with
+another optimiser): the checks every planner makes before planning (idle, arrived,
+stale), the result and event helpers, the tracked obstacles as arrays, a one-step
+collision guard, and the post-processing of a reactive rule's velocity (apf, neuro-fuzzy).
 
-A baseline subclasses :class:`BaselinePlanner`, sets ``name`` and ``Options`` (a pydantic
-model, extra="forbid", units in the descriptions) and implements :meth:`BaselinePlanner.step`.
-Common parameters (``safety_margin``, ``stale_after_s``, ``seed``, ``use_unconfirmed``,
-``event_period_s``) come from the planner settings (services.planner.base.PlannerParams);
-its own from ``settings.options[name]``. Pure: no clock, no I/O.
+A baseline subclasses :class:`BaselinePlanner`, sets ``name`` and ``Options`` (a
+:class:`services.planner.base.PlannerOptions`, robot-relative lengths declared with
+``scaled``, units in the descriptions) and implements :meth:`BaselinePlanner.step`; its
+settings arrive in ``self.opt`` and ``self.params`` in the odometry's length unit
+(services.planner.base ``Planner.rescale``). Common parameters (``safety_margin``,
+``stale_after_s``, ``seed``, ``use_unconfirmed``, ``event_period_s``, ``goal_first``) come
+from the planner settings (services.planner.base.PlannerParams); its own from
+``settings.options[name]``. Pure: no clock, no I/O.
 """
 from __future__ import annotations
 
@@ -16,21 +20,14 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
 
 from shared.geometry import bounds_sdf
 from shared.messages import Event, ObstacleList, Odometry, PlanDebug, Target, VelocityCommand
 
-from ..base import EventGate, Planner, PlanResult
-from ..core import ObstacleSet, params_from
+from ..base import EventGate, Planner, PlannerOptions, PlanResult
+from ..core import MOVING_FRAC, ObstacleSet, goal_margin
 
 SPEED_SHRINK = 1.0 - 1e-9     # keeps |v| strictly under max_speed (the world never re-caps)
-
-
-class BaselineOptions(BaseModel):
-    """Base of the baselines' own parameter models: unknown keys refused."""
-
-    model_config = ConfigDict(extra="forbid")
 
 
 @dataclass
@@ -71,26 +68,14 @@ class Cycle:
         return d - self.R
 
 
-def options_of(settings: Any, name: str, model: type[BaseModel]) -> BaseModel:
-    """``settings.options[name]`` validated by ``model`` (pydantic ValidationError on an
-    unknown key or a bad value)."""
-    opts = getattr(settings, "options", None)
-    if opts is None and isinstance(settings, dict):
-        opts = settings.get("options")
-    raw = (opts or {}).get(name, {})
-    return model.model_validate(raw or {})
-
-
 class BaselinePlanner(Planner):
-    """Common front of the baselines: checks, then :meth:`step` on a :class:`Cycle`."""
+    """Common front of the baselines: checks, then :meth:`step` on a :class:`Cycle`.
+    Vocabulary as GOA: ``idle`` (no target), ``arrived`` (within the tolerance), ``stale``
+    (no obstacle list or one older than ``stale_after_s``: zero command, event
+    ``stale_inputs``), ``straight``, ``optimised``, ``blocked`` (zero, event ``blocked``)."""
 
     name = ""
-    Options: type[BaseModel] = BaselineOptions
-
-    def __init__(self, settings: Any = None):
-        self.params = params_from(settings)
-        self.opt = options_of(self.params if settings is None else settings, self.name, self.Options)
-        self.reset()
+    Options: type[PlannerOptions] | None = PlannerOptions
 
     def reset(self) -> None:
         self._events = EventGate(self.params.event_period_s)
@@ -100,6 +85,9 @@ class BaselinePlanner(Planner):
     def reset_state(self) -> None:
         """Forget the planner's own state (override)."""
 
+    def on_stop(self) -> None:
+        """Called whenever the robot is stopped (idle, arrived, stale, blocked; override)."""
+
     def seq_of(self, odom: Odometry) -> int:
         """The index of this cycle's random stream: the odometry's step, else a counter."""
         return odom.seq if odom.seq >= 0 else self._cycle_no
@@ -107,6 +95,7 @@ class BaselinePlanner(Planner):
     # ----------------------------------------------------------------- the cycle
     def plan(self, now: float, odom: Odometry, target: Target | None,
              obstacles: ObstacleList | None) -> PlanResult:
+        self.rescale(odom)                                            # lengths for this robot
         prm = self.params
         self._cycle_no += 1
         if target is None:
@@ -128,9 +117,15 @@ class BaselinePlanner(Planner):
         try:
             obs = ObstacleSet.from_message(obstacles, odom.stamp,
                                            use_unconfirmed=prm.use_unconfirmed)
+            margin = prm.safety_margin
+            if prm.goal_first and dist <= (target.tolerance + odom.radius + margin
+                                           + prm.lookahead_steps * odom.max_speed * odom.dt):
+                still = obs.slower_than(MOVING_FRAC * odom.max_speed)
+                margin = goal_margin(goal, target.tolerance, odom.radius, margin, still,
+                                     odom.geofence)
             cy = Cycle(now=now, odom=odom, p=p, v=np.array([odom.vx, odom.vy], float),
                        goal=goal, goal_v=np.array([target.vx, target.vy], float), dist=dist,
-                       obs=obs, R=odom.radius, margin=prm.safety_margin,
+                       obs=obs, R=odom.radius, margin=margin,
                        vmax=odom.max_speed * SPEED_SHRINK, dt=odom.dt)
             return self.step(cy, obstacles)
         except Exception as exc:                                      # never raise on odd input
@@ -156,7 +151,8 @@ class BaselinePlanner(Planner):
         if s == 0.0:
             return v
         f = np.array([1.0, 0.5, 0.25])
-        reach = float(np.hypot(*v)) * cy.dt + cy.R + cy.obs.max_speed() * cy.dt + 1.0
+        reach = (float(np.hypot(*v)) * cy.dt + cy.R + cy.obs.max_speed() * cy.dt
+                 + 2.0 * cy.odom.max_speed * cy.dt)
         near = cy.narrowed(reach)
         here = float(near.clearance(cy.p[None], 0.0)[0])
         c1 = near.clearance(cy.p[None] + f[:, None] * v[None] * cy.dt, cy.dt)           # end of step
@@ -177,15 +173,18 @@ class BaselinePlanner(Planner):
     def result(self, now: float, odom: Odometry, status: str, v: np.ndarray,
                mode: str | None = None, events: list[Event] | None = None,
                points: np.ndarray | None = None, scores: np.ndarray | None = None,
-               chosen: np.ndarray | None = None, best: float | None = None) -> PlanResult:
-        """PlanResult with the command v (length unit/s), never above max_speed."""
+               chosen: np.ndarray | None = None, best: float | None = None,
+               shrink: bool = True) -> PlanResult:
+        """PlanResult with the command v (length unit/s), never above max_speed (strictly
+        under it with ``shrink``)."""
         self._events.status = status
         v = np.asarray(v, float)
         s = float(np.hypot(*v))
         if not np.isfinite(s):
             v, s = np.zeros(2), 0.0
-        if s > odom.max_speed * SPEED_SHRINK:
-            v = v * (odom.max_speed * SPEED_SHRINK / s)
+        cap = odom.max_speed * (SPEED_SHRINK if shrink else 1.0)
+        if s > cap:
+            v = v * (cap / s)
         cmd = VelocityCommand(stamp=max(now, 0.0), seq=odom.seq, vx=float(v[0]), vy=float(v[1]),
                               planner=self.name, status=status)
 
@@ -205,6 +204,7 @@ class BaselinePlanner(Planner):
 
     def stop(self, now: float, odom: Odometry, status: str,
              events: list[Event] | None = None, **kw: Any) -> PlanResult:
+        self.on_stop()
         return self.result(now, odom, status, np.zeros(2), events=events, **kw)
 
     def blocked(self, cy: Cycle, why: str, events: list[Event] | None = None,
@@ -226,21 +226,42 @@ class BaselinePlanner(Planner):
                            chosen=cy.p + g * cy.dt, **kw)
 
 
+    def react(self, cy: Cycle, v: np.ndarray, status: str, mode: str) -> PlanResult:
+        """The command of a reactive rule's velocity v (status ``straight``/``optimised``
+        or ``blocked``, debug ``mode``): capped at min(max_speed, distance / dt) (never
+        overshoots the target); a zero or non-finite velocity is ``blocked``."""
+        odom = cy.odom
+        v = np.asarray(v, float)
+        cap = min(odom.max_speed, cy.dist / odom.dt)
+        sp = float(np.hypot(*v))
+        if sp > cap:
+            v = v * (cap / sp)
+        if not np.all(np.isfinite(v)):
+            v = np.zeros(2)
+        if float(np.hypot(*v)) <= 0.0 or status == "blocked":
+            ev = self.event(cy.now, odom, "blocked", f"{self.name}: no clear step",
+                            {"x": odom.x, "y": odom.y}, status="blocked")
+            return self.stop(cy.now, odom, "blocked", mode="blocked", events=ev, chosen=cy.p)
+        return self.result(cy.now, odom, status, v, mode=mode, chosen=cy.p + v * odom.dt,
+                           shrink=False)
+
+
 def escape(planner: BaselinePlanner, cy: Cycle, why: str, horizon_s: float = 1.0,
            directions: int = 16) -> PlanResult:
     """Recovery when the planner has no plan: among standing still and ``directions``
     velocities at max_speed held for ``horizon_s`` s, the one whose smallest clearance over
-    that time (obstacles moving at their tracked velocities; capped at 5 length units) is
+    that time (obstacles moving at their tracked velocities; capped at 10 full-speed steps) is
     largest, nearer the target on ties (1 % of the clearance); moving only when that beats
     standing still and keeps clear (mode ``recovery``), else ``blocked``."""
     a = np.linspace(0.0, 2.0 * math.pi, directions, endpoint=False)
     V = np.concatenate([np.zeros((1, 2)), cy.vmax * np.stack([np.cos(a), np.sin(a)], axis=1)])
     K = max(1, int(round(horizon_s / cy.dt)))
     t = cy.dt * np.arange(1, K + 1)
-    near = cy.narrowed(cy.vmax * t[-1] + cy.R + cy.margin + cy.obs.max_speed() * t[-1] + 5.0)
+    cap = 10.0 * cy.odom.max_speed * cy.dt                            # 5 cm for the paper's robot
+    near = cy.narrowed(cy.vmax * t[-1] + cy.R + cy.margin + cy.obs.max_speed() * t[-1] + cap)
     P = cy.p[None, None] + t[None, :, None] * V[:, None, :]           # (S, K, 2) p + v t
     clr = np.stack([near.clearance(P[:, k], t[k]) for k in range(K)], axis=1)   # loop over times
-    c_min = np.minimum(clr.min(axis=1), 5.0)
+    c_min = np.minimum(clr.min(axis=1), cap)
     d_end = np.hypot(*(P[:, -1] - cy.goal[None]).T)
     score = c_min - 0.01 * d_end / max(cy.vmax * t[-1], 1e-9)
     i = int(np.argmax(score))

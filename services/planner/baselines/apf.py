@@ -40,34 +40,35 @@ import math
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from shared.geometry import bounds_sdf
-from shared.messages import Odometry
+from shared.messages import ObstacleList, Odometry
 from shared.seeding import stream_rng
 
-from ..base import register
+from ..base import PlannerOptions, PlanResult, register, scaled
 from ..core import ObstacleSet
-from ._common import ReactiveBase, guard_step, planner_options, sdf_gradient
+from ._common import guard_step, sdf_gradient
+from ._plan_common import BaselinePlanner, Cycle
 
 __all__ = ["APFOptions", "APFPlanner", "apf_force"]
 
 
-class APFOptions(BaseModel):
-    """``options.apf``: potential field parameters."""
-
-    model_config = ConfigDict(extra="forbid")
+class APFOptions(PlannerOptions):
+    """``options.apf``: potential field parameters (robot-relative; the paper's robot,
+    one step = 0.5 cm: d_star 5 cm, eta 8 cm^4/s, rho0 4 cm, rho_min 0.05 cm, guard_margin
+    0.2 cm)."""
 
     k_att: float = Field(2.0, gt=0.0, description="attractive gain: commanded speed per unit "
                          "distance to the target inside d_star, 1/s")
-    d_star: float = Field(5.0, gt=0.0, description="distance to the target where the attractive "
-                          "potential turns from quadratic to conic, length unit")
-    eta: float = Field(8.0, ge=0.0, description="repulsive gain of Khatib's F_rep, length "
-                       "unit^4/s (speed = eta (1/rho - 1/rho0) / rho^2)")
-    rho0: float = Field(4.0, gt=0.0, description="influence distance: obstacles (and walls) "
-                        "repel only within this clearance, length unit")
-    rho_min: float = Field(0.05, gt=0.0, description="floor of the clearance in F_rep (no "
-                           "division by zero), length unit")
+    d_star: float = scaled(10.0, "steps", "distance to the target where the attractive "
+                           "potential turns from quadratic to conic", gt=0.0)
+    eta: float = scaled(12.8, "steps4_per_s", "repulsive gain of Khatib's F_rep (speed = eta "
+                        "(1/rho - 1/rho0) / rho^2, length unit^4/s)", ge=0.0)
+    rho0: float = scaled(8.0, "steps", "influence distance: obstacles (and walls) repel only "
+                         "within this clearance", gt=0.0)
+    rho_min: float = scaled(0.1, "steps", "floor of the clearance in F_rep (no division by "
+                            "zero)", gt=0.0)
     predict_s: float = Field(0.5, ge=0.0, description="each obstacle is taken at the nearer of "
                              "its positions now and this far ahead (x + v t), s")
     walls: bool = Field(True, description="the geofence walls repel as obstacles")
@@ -80,17 +81,19 @@ class APFOptions(BaseModel):
     k_tan: float = Field(1.0, ge=0.0, description="tangential escape force, fraction of max_speed")
     guard: bool = Field(True, description="check each step for a collision and turn away "
                         "(module doc)")
-    guard_margin: float = Field(0.2, ge=0.0, description="clearance the step check keeps, "
-                                "length unit")
+    guard_margin: float = scaled(0.4, "steps", "clearance the step check keeps", ge=0.0)
     guard_horizon_s: float = Field(1.0, ge=0.0, description="the step check also refuses a "
                                    "velocity that, kept, comes within guard_margin of a moving "
                                    "obstacle this far ahead, s")
 
 
 def apf_force(p: np.ndarray, goal: np.ndarray, obs: ObstacleSet, R: float, o: APFOptions,
-              fence: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+              fence: Any = None, h: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                           np.ndarray]:
     """(attractive force (2,), repulsive force (2,), clearances (M,), unit outward normals
-    (M, 2)) at p (module doc equations; walls appended last when ``o.walls`` and a fence)."""
+    (M, 2)) at p (module doc equations; walls appended last when ``o.walls`` and a fence).
+    ``o`` in the data's length unit (APFOptions.at); ``h``: finite-difference step of the
+    normals, length unit."""
     e = p - goal
     d = float(np.hypot(*e))
     if d <= o.d_star:
@@ -99,9 +102,8 @@ def apf_force(p: np.ndarray, goal: np.ndarray, obs: ObstacleSet, R: float, o: AP
         f_att = -o.k_att * o.d_star * e / d                           # F = -k_att d* (p - g) / d
     near = obs.near(p, o.rho0 + R + obs.max_speed() * o.predict_s)
     times = np.array([0.0, o.predict_s]) if near.max_speed() > 0 else np.zeros(1)
-    dist, grad = sdf_gradient(p, near, times)
+    dist, grad = sdf_gradient(p, near, times, h)
     if fence is not None and o.walls:
-        h = 1e-3
         pts = p[None] + np.array([[0, 0], [h, 0], [-h, 0], [0, h], [0, -h]], float)
         w = bounds_sdf(pts, fence.xmin, fence.xmax, fence.ymin, fence.ymax)
         gw = np.array([w[1] - w[2], w[3] - w[4]]) / (2 * h)
@@ -116,17 +118,13 @@ def apf_force(p: np.ndarray, goal: np.ndarray, obs: ObstacleSet, R: float, o: AP
 
 
 @register("apf")
-class APFPlanner(ReactiveBase):
+class APFPlanner(BaselinePlanner):
     """Khatib's artificial potential field with a tangential escape (module doc)."""
 
     name = "apf"
+    Options = APFOptions
 
-    def __init__(self, settings: Any = None):
-        super().__init__(settings)
-        self.opts = planner_options(self.params, self.name, APFOptions)
-
-    def reset(self) -> None:
-        super().reset()
+    def reset_state(self) -> None:
         self._progress: collections.deque[tuple[float, float]] = collections.deque()
         self._escape_until = -math.inf
         self._side = 0
@@ -136,7 +134,7 @@ class APFPlanner(ReactiveBase):
         self._escape_until = -math.inf
 
     def _trapped(self, now: float, dist: float, odom: Odometry) -> bool:
-        o = self.opts
+        o = self.opt
         self._progress.append((now, dist))
         while self._progress and now - self._progress[0][0] > o.stall_window_s + 1e-9:
             self._progress.popleft()
@@ -145,10 +143,16 @@ class APFPlanner(ReactiveBase):
             return False
         return d0 - dist < o.stall_progress * odom.max_speed * o.stall_window_s
 
-    def steer(self, now, odom, p, goal, tgt_now, dist, obs):
-        o = self.opts
+    def step(self, cy: Cycle, obstacles: ObstacleList) -> PlanResult:
+        return self.react(cy, *self.steer(cy))
+
+    def steer(self, cy: Cycle) -> tuple[np.ndarray, str, str]:
+        """(velocity (2,), status ``straight``/``optimised``/``blocked``, debug mode)."""
+        o, odom, now, p, dist, obs = self.opt, cy.odom, cy.now, cy.p, cy.dist, cy.obs
+        goal = cy.goal + odom.dt * cy.goal_v                          # target one period ahead
         R = odom.radius
-        f_att, f_rep, rho, grad = apf_force(p, goal, obs, R, o, odom.geofence)
+        h = 0.002 * odom.max_speed * odom.dt                          # 1e-3 cm, paper robot
+        f_att, f_rep, rho, grad = apf_force(p, goal, obs, R, o, odom.geofence, h)
         shaped = bool(len(rho) and (rho <= o.rho0).any())
         mode = "field" if shaped else "attract"
         v = f_att + f_rep

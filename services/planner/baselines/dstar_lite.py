@@ -49,27 +49,29 @@ from pydantic import Field
 
 from shared.messages import ObstacleList
 
-from ..base import PlanResult, register
+from ..base import PlannerOptions, PlanResult, register, scaled
 from ._grid import Grid, line_free, rasterise, walls
-from ._plan_common import (BaselineOptions, BaselinePlanner, Cycle, escape, follow_polyline,
+from ._plan_common import (BaselinePlanner, Cycle, escape, follow_polyline,
                            towards)
 
 INF = math.inf
 SQRT2 = math.sqrt(2.0)
 
 
-class DStarLiteOptions(BaselineOptions):
-    """``options.dstar-lite``: parameters of the D* Lite baseline."""
+class DStarLiteOptions(PlannerOptions):
+    """``options.dstar-lite``: parameters of the D* Lite baseline (robot-relative; the
+    paper's robot, one step = 0.5 cm: cell 1, cell_pad 0.5, lookahead 2.5, moving_range 15,
+    world_margin 20 cm)."""
 
-    cell: float = Field(1.0, gt=0.0, description="grid cell size, length unit")
-    cell_pad: float = Field(0.5, ge=0.0, description="extra inflation of obstacles beyond "
-                            "robot radius + safety_margin (covers the cell discretisation), length unit")
-    lookahead: float = Field(2.5, gt=0.0, description="pure-pursuit distance along the path, length unit")
+    cell: float = scaled(2.0, "steps", "grid cell size", gt=0.0)
+    cell_pad: float = scaled(1.0, "steps", "extra inflation of obstacles beyond robot radius "
+                             "+ safety_margin (covers the cell discretisation)", ge=0.0)
+    lookahead: float = scaled(5.0, "steps", "pure-pursuit distance along the path", gt=0.0)
     predict_s: float = Field(1.0, ge=0.0, description="moving obstacles also occupy their "
                              "predicted cells up to this far ahead, s")
     predict_samples: int = Field(3, ge=1, le=20, description="prediction times in [0, predict_s]")
-    moving_range: float = Field(15.0, ge=0.0, description="only moving obstacles whose surface "
-                                "is within this distance of the robot occupy cells, length unit")
+    moving_range: float = scaled(30.0, "steps", "only moving obstacles whose surface is "
+                                 "within this distance of the robot occupy cells", ge=0.0)
     forget_range_frac: float = Field(0.8, gt=0.0, le=1.0, description="a remembered static "
                                      "obstacle whose centre is within this fraction of the "
                                      "sensor range and is not reported any more is forgotten")
@@ -80,8 +82,8 @@ class DStarLiteOptions(BaselineOptions):
                                    "cell moves by more than this many cells (Chebyshev)")
     max_expansions: int = Field(50_000, ge=100, description="cap of vertex expansions per "
                                 "cycle (the search resumes next cycle)")
-    world_margin: float = Field(20.0, ge=0.0, description="without a geofence: the grid covers "
-                                "start and target plus this margin, length unit")
+    world_margin: float = scaled(40.0, "steps", "without a geofence: the grid covers start "
+                                 "and target plus this margin", ge=0.0)
 
 
 class DStarLite:

@@ -37,15 +37,16 @@ from pydantic import Field
 from shared.geometry import bounds_sdf
 from shared.messages import ObstacleList
 
-from ..base import PlanResult, register
-from ._plan_common import BaselineOptions, BaselinePlanner, Cycle
+from ..base import PlannerOptions, PlanResult, register, scaled
+from ._plan_common import BaselinePlanner, Cycle
 
 
-class DWAOptions(BaselineOptions):
-    """``options.dwa``: parameters of the dynamic window baseline."""
+class DWAOptions(PlannerOptions):
+    """``options.dwa``: parameters of the dynamic window baseline (robot-relative; the
+    paper's robot: accel 25 cm/s^2, clearance_cap 5 cm)."""
 
-    accel: float = Field(25.0, gt=0.0, description="acceleration limit per axis (window "
-                         "half width = accel x dt), length unit/s^2")
+    accel: float = scaled(5.0, "max_speed_per_s", "acceleration limit per axis (window half "
+                          "width = accel x dt)", gt=0.0)
     samples: int = Field(11, ge=2, le=101, description="velocity samples per axis of the window")
     horizon_s: float = Field(2.0, gt=0.0, description="rollout horizon, s")
     rollout_steps: int = Field(10, ge=1, le=200, description="rollout time steps over the horizon")
@@ -56,8 +57,8 @@ class DWAOptions(BaselineOptions):
     min_ttc_s: float = Field(1.0, ge=0.0, description="admissible only if the rollout keeps "
                              "the margin at least this long (moving obstacles do not stop "
                              "when the robot brakes), s")
-    clearance_cap: float = Field(5.0, gt=0.0, description="clearance beyond this counts as "
-                                 "this (clearance term normalisation), length unit")
+    clearance_cap: float = scaled(10.0, "steps", "clearance beyond this counts as this "
+                                  "(clearance term normalisation)", gt=0.0)
 
 
 @register("dwa")
@@ -76,7 +77,7 @@ class DWAPlanner(BaselinePlanner):
         V = cy.v[None] + w * np.stack([gx.ravel(), gy.ravel()], axis=1)
         extra = [np.zeros(2), cy.v]
         vs = cy.straight_velocity()
-        if np.all(np.abs(vs - cy.v) <= w + 1e-12):
+        if np.all(np.abs(vs - cy.v) <= w * (1.0 + 1e-12)):
             extra.append(vs)
         V = np.concatenate([V, np.array(extra)])
         s = np.hypot(*V.T)
@@ -119,7 +120,7 @@ class DWAPlanner(BaselinePlanner):
         admissible = t_c >= np.maximum(speed / (2.0 * o.accel) + cy.dt, o.min_ttc_s)   # can brake; ttc
         to = cy.goal - cy.p
         ang = np.abs(np.arctan2(to[0] * V[:, 1] - to[1] * V[:, 0], V @ to))   # angle(v, target - p)
-        heading = np.where(speed > 1e-12, 1.0 - ang / math.pi, 0.5)
+        heading = np.where(speed > 1e-12 * cy.vmax, 1.0 - ang / math.pi, 0.5)
         progress = (cy.dist - np.minimum(d.min(axis=1), cy.dist)) / max(cy.vmax * o.horizon_s, 1e-9)
         cmin = clr.min(axis=1)
         G = (o.w_heading * heading + o.w_progress * progress
@@ -133,7 +134,7 @@ class DWAPlanner(BaselinePlanner):
         # nothing admissible: the velocity that stays clear longest, then the clearest
         tc = np.where(np.isfinite(t_c), t_c, 1e9)
         i = int(np.lexsort((-cmin, -tc))[0])
-        if speed[i] <= 1e-12:
+        if speed[i] <= 1e-12 * cy.vmax:
             return self.blocked(cy, "no admissible velocity in the dynamic window",
                                 points=ends, scores=score)
         return self.command(cy, V[i], mode="recovery", points=ends, scores=score)

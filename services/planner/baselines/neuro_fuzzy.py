@@ -44,10 +44,13 @@ import math
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
-from ..base import register
-from ._common import ReactiveBase, cast_rays, guard_step, planner_options
+from shared.messages import ObstacleList
+
+from ..base import PlannerOptions, PlanResult, register, scaled
+from ._common import cast_rays, guard_step
+from ._plan_common import BaselinePlanner, Cycle
 
 __all__ = ["NeuroFuzzyOptions", "NeuroFuzzyPlanner", "rule_table", "memberships", "infer"]
 
@@ -55,17 +58,16 @@ NEAR, MED, FAR = 0, 1, 2
 H_PEAKS_DEG = np.array([-90.0, -30.0, 0.0, 30.0, 90.0])   # NB, NS, Z, PS, PB
 
 
-class NeuroFuzzyOptions(BaseModel):
-    """``options.neuro-fuzzy``: fuzzy sets, rules and sensing (hand-set, not trained)."""
+class NeuroFuzzyOptions(PlannerOptions):
+    """``options.neuro-fuzzy``: fuzzy sets, rules and sensing (hand-set, not trained).
+    Robot-relative (the paper's robot, one step = 0.5 cm: d_near 1, d_mid 3, d_far 6,
+    range_max 25, guard_margin 0.2 cm)."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    d_near: float = Field(1.0, ge=0.0, description="free distance at or below which a "
-                          "reading is fully 'near', length unit")
-    d_mid: float = Field(3.0, gt=0.0, description="peak of 'medium' (near and far are 0 "
-                         "there), length unit")
-    d_far: float = Field(6.0, gt=0.0, description="free distance at or above which a "
-                         "reading is fully 'far', length unit")
+    d_near: float = scaled(2.0, "steps", "free distance at or below which a reading is "
+                           "fully 'near'", ge=0.0)
+    d_mid: float = scaled(6.0, "steps", "peak of 'medium' (near and far are 0 there)", gt=0.0)
+    d_far: float = scaled(12.0, "steps", "free distance at or above which a reading is "
+                          "fully 'far'", gt=0.0)
     turn_deg: float = Field(75.0, gt=0.0, le=180.0, description="steering angle of the "
                             "'front near' rules, degrees")
     max_turn_deg: float = Field(45.0, gt=0.0, le=180.0, description="largest heading change "
@@ -79,13 +81,12 @@ class NeuroFuzzyOptions(BaseModel):
     side_deg: float = Field(100.0, gt=0.0, le=180.0, description="the left / right sectors "
                             "reach this far from the heading, degrees")
     rays: int = Field(5, ge=1, le=90, description="rays per sector")
-    range_max: float = Field(25.0, gt=0.0, description="longest reading, length unit "
-                             "(the paper's range sensor)")
+    range_max: float = scaled(50.0, "steps", "longest reading (the paper's range sensor)",
+                              gt=0.0)
     predict_s: float = Field(0.5, ge=0.0, description="each obstacle is taken at the nearer "
                              "of its positions now and this far ahead (x + v t), s")
     guard: bool = Field(True, description="check each step for a collision and turn away")
-    guard_margin: float = Field(0.2, ge=0.0, description="clearance the step check keeps, "
-                                "length unit")
+    guard_margin: float = scaled(0.4, "steps", "clearance the step check keeps", ge=0.0)
     guard_horizon_s: float = Field(1.0, ge=0.0, description="the step check also refuses a "
                                    "velocity that, kept, comes within guard_margin of a moving "
                                    "obstacle this far ahead, s")
@@ -192,16 +193,16 @@ def _wrap(a: float) -> float:
 
 
 @register("neuro-fuzzy")
-class NeuroFuzzyPlanner(ReactiveBase):
+class NeuroFuzzyPlanner(BaselinePlanner):
     """Hand-set Sugeno fuzzy controller with the structure of Mohanty & Parhi's ANFIS."""
 
     name = "neuro-fuzzy"
+    Options = NeuroFuzzyOptions
 
     def __init__(self, settings: Any = None):
         super().__init__(settings)
-        self.opts = planner_options(self.params, self.name, NeuroFuzzyOptions)
-        self.table = rule_table(self.opts)
-        o = self.opts
+        o = self.config_opt                                           # angles and fractions only
+        self.table = rule_table(o)
         n = o.rays
         half_f = math.radians(o.front_deg) / 2.0
         side = math.radians(o.side_deg)
@@ -210,13 +211,12 @@ class NeuroFuzzyPlanner(ReactiveBase):
         self._offsets = np.concatenate([front, left, -left])          # ray angles from the heading
         self._sector = np.repeat([0, 1, 2], [len(front), len(left), len(left)])
 
-    def reset(self) -> None:
-        super().reset()
+    def reset_state(self) -> None:
         self._heading: float | None = None
 
     def readings(self, p: np.ndarray, heading: float, obs, R: float, fence) -> np.ndarray:
         """FOD, LOD, ROD (3,): the smallest free distance of each sector's rays."""
-        o = self.opts
+        o = self.opt
         ang = heading + self._offsets
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
         near = obs.near(p, o.range_max + obs.max_speed() * o.predict_s)
@@ -224,8 +224,13 @@ class NeuroFuzzyPlanner(ReactiveBase):
         free = cast_rays(p, dirs, near, R, times, fence, o.range_max)
         return np.array([free[self._sector == k].min() for k in range(3)])
 
-    def steer(self, now, odom, p, goal, tgt_now, dist, obs):
-        o = self.opts
+    def step(self, cy: Cycle, obstacles: ObstacleList) -> PlanResult:
+        return self.react(cy, *self.steer(cy))
+
+    def steer(self, cy: Cycle) -> tuple[np.ndarray, str, str]:
+        """(velocity (2,), status ``straight``/``optimised``/``blocked``, debug mode)."""
+        o, odom, p, obs = self.opt, cy.odom, cy.p, cy.obs
+        goal = cy.goal + odom.dt * cy.goal_v                          # target one period ahead
         to_goal = math.atan2(goal[1] - p[1], goal[0] - p[0])
         if self._heading is None:
             self._heading = to_goal

@@ -37,8 +37,8 @@ from pydantic import Field
 from shared.messages import ObstacleList
 from shared.seeding import stream_rng
 
-from ..base import PlanResult, register
-from ._plan_common import BaselineOptions, BaselinePlanner, Cycle
+from ..base import PlannerOptions, PlanResult, register, scaled
+from ._plan_common import BaselinePlanner, Cycle
 
 try:
     import rvo2                                  # pyrvo2-danieldugas: RVO2 (ORCA) in C++
@@ -50,15 +50,16 @@ EPS = 1e-5
 Line = tuple[np.ndarray, np.ndarray]             # (point, unit direction); allowed: left of it
 
 
-class ORCAOptions(BaselineOptions):
-    """``options.orca``: parameters of the ORCA baseline."""
+class ORCAOptions(PlannerOptions):
+    """``options.orca``: parameters of the ORCA baseline (robot-relative; the paper's
+    robot: neighbor_dist 15 cm)."""
 
     time_horizon: float = Field(3.0, gt=0.0, description="time horizon of the velocity "
                                 "obstacles of moving obstacles, s")
     time_horizon_obst: float = Field(1.5, gt=0.0, description="time horizon of static "
                                      "obstacles and walls (polygons), s")
-    neighbor_dist: float = Field(15.0, gt=0.0, description="moving obstacles whose surface "
-                                 "is within this distance of the robot are neighbours, length unit")
+    neighbor_dist: float = scaled(30.0, "steps", "moving obstacles whose surface is within "
+                                  "this distance of the robot are neighbours", gt=0.0)
     max_neighbors: int = Field(12, ge=1, le=1000, description="nearest moving obstacles considered")
     responsibility: float = Field(1.0, gt=0.0, le=1.0, description="share of the avoidance "
                                   "the robot takes (1: the obstacles do not reciprocate)")
@@ -226,14 +227,15 @@ class ORCAPlanner(BaselinePlanner):
         rad = cy.R + cy.margin
         reach = o.time_horizon_obst * cy.vmax + rad
         polys = []
-        near = fixed.near(cy.p, reach + 1.0)
+        step = cy.odom.max_speed * cy.dt                              # 0.5 cm, paper robot
+        near = fixed.near(cy.p, reach + 2.0 * step)
         for c, r in zip(near.cc, near.cr):
             polys.append(circle_polygon(c, float(r), o.circle_sides))
         for c, h, th in zip(near.bc, near.bh, near.bt):
             polys.append(box_polygon(c, h, float(th)))
         fb = cy.odom.geofence
         if fb is not None:
-            T = 10.0
+            T = 20.0 * step                                           # wall thickness
             x0, x1, y0, y1 = fb.xmin, fb.xmax, fb.ymin, fb.ymax
             walls = [((x0 - T, y0 - T), (x1 + T, y0)), ((x0 - T, y1), (x1 + T, y1 + T)),
                      ((x0 - T, y0 - T), (x0, y1 + T)), ((x1, y0 - T), (x1 + T, y1 + T))]

@@ -40,8 +40,8 @@ from shared.geometry import bounds_sdf
 from shared.messages import ObstacleList
 from shared.seeding import stream_rng
 
-from ..base import PlanResult, register
-from ._plan_common import (BaselineOptions, BaselinePlanner, Cycle, escape, follow_polyline,
+from ..base import PlannerOptions, PlanResult, register, scaled
+from ._plan_common import (BaselinePlanner, Cycle, escape, follow_polyline,
                            towards)
 
 try:                                            # OMPL's own Python bindings (nanobind)
@@ -54,27 +54,29 @@ except ImportError:                             # pragma: no cover - ompl is a d
     HAVE_OMPL = False
 
 
-class RRTStarOptions(BaselineOptions):
-    """``options.rrt-star``: parameters of the RRT* baseline."""
+class RRTStarOptions(PlannerOptions):
+    """``options.rrt-star``: parameters of the RRT* baseline (robot-relative; the paper's
+    robot, one step = 0.5 cm: window 30, range 3, goal_threshold 0.5, resolution 0.5,
+    lookahead 2.5 cm)."""
 
-    window: float = Field(30.0, gt=0.0, description="side of the square planning window "
-                          "centred on the robot, length unit")
+    window: float = scaled(60.0, "steps", "side of the square planning window centred on "
+                           "the robot", gt=0.0)
     iterations: int = Field(300, ge=10, le=100_000, description="RRT* iterations per replan "
                             "(termination by count, reproducible)")
-    range: float = Field(3.0, gt=0.0, description="maximum extension of one RRT* step "
-                         "(OMPL setRange), length unit")
+    range: float = scaled(6.0, "steps", "maximum extension of one RRT* step (OMPL setRange)",
+                          gt=0.0)
     goal_bias: float = Field(0.05, ge=0.0, le=1.0, description="probability of sampling the goal")
-    goal_threshold: float = Field(0.5, gt=0.0, description="a tree state this close to the "
-                                  "local goal solves the problem, length unit")
-    resolution: float = Field(0.5, gt=0.0, description="cell of the validity raster and "
-                              "motion-checking step, length unit")
+    goal_threshold: float = scaled(1.0, "steps", "a tree state this close to the local goal "
+                                   "solves the problem", gt=0.0)
+    resolution: float = scaled(1.0, "steps", "cell of the validity raster and "
+                               "motion-checking step", gt=0.0)
     predict_s: float = Field(1.0, ge=0.0, description="moving obstacles are swept over "
                              "their predictions up to this far ahead, s")
     predict_samples: int = Field(3, ge=1, le=20, description="prediction times in [0, predict_s]")
     check_s: float = Field(0.5, ge=0.0, description="each cycle the rest of the path must "
                            "be clear of obstacles predicted up to this far ahead, s")
     replan_every: int = Field(10, ge=1, description="replan at least every this many cycles")
-    lookahead: float = Field(2.5, gt=0.0, description="pure-pursuit distance along the path, length unit")
+    lookahead: float = scaled(5.0, "steps", "pure-pursuit distance along the path", gt=0.0)
 
 
 def segment_clear(cy: Cycle, a: np.ndarray, b: np.ndarray, speed: float, horizon: float,
@@ -174,7 +176,7 @@ class RRTStarPlanner(BaselinePlanner):
         goal = self._local_goal(cy, lo, hi, valid, nx, ny, pts)
         if goal is None:
             return None
-        self.path_to_target = bool(np.hypot(*(goal - cy.goal)) <= 1e-9)
+        self.path_to_target = bool(np.hypot(*(goal - cy.goal)) <= 1e-9 * res)
         vb = bytes(valid.astype(np.uint8))
         x0, y0, inv = float(lo[0]), float(lo[1]), 1.0 / res
 
@@ -217,7 +219,7 @@ class RRTStarPlanner(BaselinePlanner):
             return None
         p = ss.getSolutionPath()
         path = np.array([[p.getState(k)[0], p.getState(k)[1]] for k in range(p.getStateCount())])
-        if len(path) < 2 or float(np.hypot(*(path[-1] - path[0]))) < 1e-6:
+        if len(path) < 2 or float(np.hypot(*(path[-1] - path[0]))) < 1e-6 * res:
             return None
         if not ss.haveExactSolutionPath():
             self.path_to_target = False

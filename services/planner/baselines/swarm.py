@@ -31,22 +31,19 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
-from ..base import register
+from ..base import PlannerOptions, register
 from ..core import GOAPlanner
 from ..goa import GOAResult, Objective, _evaluate
-from ._common import planner_options
 
 __all__ = ["PSOOptions", "GAOptions", "pso_minimise", "ga_minimise", "PSOPlanner", "GAPlanner"]
 
 
 # --------------------------------------------------------------------------- options
-class PSOOptions(BaseModel):
+class PSOOptions(PlannerOptions):
     """``options.pso``: particle swarm parameters (search coordinates are dimensionless:
     the box [-1, 1]^2 mapped onto the reachable disc of radius max_speed x dt)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     w_start: float = Field(0.9, ge=0.0, le=2.0, description="inertia weight at the first "
                            "update, dimensionless (Shi & Eberhart: 0.9)")
@@ -62,11 +59,9 @@ class PSOOptions(BaseModel):
                           "+-v_init (ub - lb), fraction of the search range")
 
 
-class GAOptions(BaseModel):
+class GAOptions(PlannerOptions):
     """``options.ga``: real-coded genetic algorithm parameters (dimensionless search
     coordinates, as for PSO)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     tournament: int = Field(3, ge=1, le=100, description="tournament size, individuals")
     crossover: Literal["sbx", "blend"] = Field("sbx", description="SBX (simulated binary) or "
@@ -215,15 +210,12 @@ class PSOPlanner(GOAPlanner):
     """GOA's planner with PSO as the optimiser (module doc)."""
 
     name = "pso"
-
-    def __init__(self, settings: Any = None):
-        super().__init__(settings)
-        self.opts = planner_options(self.params, self.name, PSOOptions)
+    Options = PSOOptions
 
     def optimise(self, f, lb, ub, init, rng) -> GOAResult:
         prm = self.params
         return pso_minimise(f, lb, ub, prm.swarm_size, prm.iterations, rng=rng, init=init,
-                            opts=self.opts)
+                            opts=self.opt)
 
 
 @register("ga")
@@ -231,12 +223,9 @@ class GAPlanner(GOAPlanner):
     """GOA's planner with a real-coded GA as the optimiser (module doc)."""
 
     name = "ga"
-
-    def __init__(self, settings: Any = None):
-        super().__init__(settings)
-        self.opts = planner_options(self.params, self.name, GAOptions)
+    Options = GAOptions
 
     def optimise(self, f, lb, ub, init, rng) -> GOAResult:
         prm = self.params
         return ga_minimise(f, lb, ub, prm.swarm_size, prm.iterations, rng=rng, init=init,
-                           opts=self.opts)
+                           opts=self.opt)
