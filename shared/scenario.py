@@ -985,3 +985,57 @@ def _draw_pop_motion(pm: Any, rng: np.random.Generator, sc: Scenario, p0: Point,
 
 
 ResolvedWorld.model_rebuild()
+
+
+# =========================================================================== unit change
+LENGTH_KEYS = frozenset({
+    "at", "start", "radius", "width", "height", "xmin", "xmax", "ymin", "ymax",
+    "goal_tolerance", "centre", "waypoints", "circle_radius", "rect_width", "rect_height",
+    "separation", "clearance", "wall_clearance", "leg_length", "range_min", "range_max",
+    "noise_std_abs"})
+"""Scenario keys whose values (numbers, pairs, lists of points) are lengths."""
+SPEED_KEYS = frozenset({"max_speed", "vx", "vy", "speed"})
+"""Scenario keys whose values are speeds (length unit/s; 'random' stays)."""
+
+
+def _times(v: Any, k: float) -> Any:
+    """Every number in v (nested lists) multiplied by k; strings and None unchanged."""
+    if isinstance(v, bool) or v is None or isinstance(v, str):
+        return v
+    if isinstance(v, (int, float)):
+        return float(v) * k
+    if isinstance(v, (list, tuple)):
+        return [_times(x, k) for x in v]
+    return v
+
+
+def _scale_tree(node: Any, k: float) -> Any:
+    if isinstance(node, list):
+        return [_scale_tree(x, k) for x in node]
+    if not isinstance(node, dict):
+        return node
+    out = {}
+    for key, v in node.items():
+        if key == "waypoints" and not isinstance(v, (list, tuple)):     # a population's count
+            out[key] = v
+        elif key in LENGTH_KEYS or key in SPEED_KEYS:
+            out[key] = _times(v, k)
+        elif key == "points" and node.get("kind") == "trajectory":   # [[t, x, y], ...]
+            out[key] = [[p[0], *_times(list(p[1:]), k)] for p in v]
+        else:
+            out[key] = _scale_tree(v, k)
+    return out
+
+
+def rescale_scenario(sc: Scenario, units: str) -> Scenario:
+    """The same scenario with every length and speed expressed in ``units`` ("m", "cm",
+    "mm"): e.g. the paper's cm scenarios in metres (every length x 0.01). Times, angles,
+    counts, fractions and seeds are unchanged, so the same seed resolves to the same world
+    (up to rounding)."""
+    from .units import metres_per
+
+    k = metres_per(sc.units) / metres_per(units)
+    data = _scale_tree(sc.model_dump(exclude_none=True), k)
+    data["units"] = units
+    out = scenario_from_dict(data, source=f"{sc.source} (in {units})")
+    return out

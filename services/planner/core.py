@@ -358,6 +358,8 @@ class _Cycle:
     prep_hold: PreparedSet | None = None     # near moving obstacles at dt, 2 dt, ..., K dt
     fence_here: float = 0.0           # robot's own clearance to the geofence now
     goal_weight: float = 1.0          # multiplies lambda2 (escape_weight while escaping)
+    arrive: np.ndarray | None = None  # goal-first: (x, y, tolerance) of the goal disc
+    lambda1: float | None = None      # eq. (12)'s lambda1 this cycle (None: the setting)
     f_stay: float = math.inf          # objective of standing still (recovery must beat it)
     wall_obs: ObstacleSet | None = None   # what boundary following follows (escape_static_only)
 
@@ -453,8 +455,13 @@ class GOAPlanner(Planner):
         clr_step, clr_all, survive = self.assess(C, cy)
         clr_obj = np.where(self._clr_obj > 0.0, self._clr_obj, clr_step)   # min over the
         K = len(cy.t_hold)                                            # objective look-ahead if clear
-        g = (prm.lambda1 / np.maximum(clr_obj, 1e-9 * cy.step)        # (12) lambda1 / min D_GO
-             + prm.lambda2 * cy.goal_weight * np.hypot(*(C - cy.goal[None]).T))   # + lambda2 D_GT
+        lam1 = prm.lambda1 if cy.lambda1 is None else cy.lambda1
+        d_goal = np.hypot(*(C - cy.goal[None]).T)
+        g = (lam1 / np.maximum(clr_obj, 1e-9 * cy.step)               # (12) lambda1 / min D_GO
+             + prm.lambda2 * cy.goal_weight * d_goal)                 # + lambda2 D_GT
+        if cy.arrive is not None:                                     # goal-first: inside the
+            inside = np.hypot(*(C - cy.arrive[None, :2]).T) <= 0.95 * cy.arrive[2]   # goal disc
+            g = np.where(inside, prm.lambda2 * d_goal, g)             # arriving wins
         sm = cy.margin                                                # safety margin this cycle
         margin = max(sm, 1e-9 * cy.step)
         if clr_all.min() >= sm:                                       # all safe (the usual case)
@@ -608,6 +615,9 @@ class GOAPlanner(Planner):
         cy = _Cycle(p=p, goal=goal, step=step, dt=odom.dt, R=odom.radius,
                     obs=all_obs.near(p, reach), all_obs=all_obs, fence=odom.geofence,
                     t_hold=t_hold, clr_stay=math.inf, margin=margin)
+        if margin < prm.safety_margin:                                # the goal disc is tight:
+            cy.arrive = np.array([target[0], target[1], tolerance])   # a safe step into it wins,
+            cy.lambda1 = prm.lambda1 * (margin / prm.safety_margin) ** 2   # comfort shrinks too
         fixed, moving = cy.obs.split_static()
         cy.prep_static = fixed.prepare(np.zeros(1))
         cy.prep_mid = moving.prepare(np.array([0.5 * odom.dt]))
