@@ -292,15 +292,16 @@ def params_from(settings: Any) -> PlannerParams:
 # --------------------------------------------------------------------------- the base
 class Planner(ABC):
     """Base of every planner plug-in (module doc). Subclasses set ``name`` and, when they
-    have options of their own, ``Options``; they implement :meth:`plan`."""
+    have options of their own, ``Options`` (default: none, an ``options.<name>`` entry with
+    any key is refused); they implement :meth:`plan`."""
 
     name: str = ""
-    Options: type[PlannerOptions] | None = None
+    Options: type[PlannerOptions] = PlannerOptions     # none of its own: any entry refused
 
     def __init__(self, settings: Any = None):
         self.config = params_from(settings)
-        self.config_opt = (options_of(self.config if settings is None else settings, self.name,
-                                      self.Options) if self.Options is not None else None)
+        self.config_opt = options_of(self.config if settings is None else settings, self.name,
+                                     self.Options)
         self.params = self.config
         self.opt = self.config_opt
         self.scale: RobotScale | None = None
@@ -313,7 +314,7 @@ class Planner(ABC):
         if sc != self.scale:
             self.scale = sc
             self.params = self.config.at(sc)
-            self.opt = None if self.config_opt is None else self.config_opt.at(sc)
+            self.opt = self.config_opt.at(sc)
         return sc
 
     @abstractmethod

@@ -12,6 +12,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+SNAP = 1e-9   # a coordinate within 1e-9 cells of a cell edge counts as on it: the same cell
+              # in any length unit (0.2 m / 0.01 m is 20.000000000000004, 20 cm / 1 cm is 20)
+
+
+def cell_index(u: np.ndarray | float) -> np.ndarray | int:
+    """floor(u) of a coordinate in cells, snapped to the nearer edge within SNAP."""
+    if isinstance(u, np.ndarray):
+        return np.floor(u + SNAP).astype(int)
+    return int(math.floor(u + SNAP))
+
+
+def cell_count(u: float) -> int:
+    """ceil(u) of an extent in cells, snapped within SNAP."""
+    return int(math.ceil(u - SNAP))
+
 
 @dataclass(frozen=True)
 class Grid:
@@ -29,10 +44,10 @@ class Grid:
         """The grid of ``cell`` size covering the box (cells coarsened if more than
         ``max_cells`` would be needed)."""
         w, h = max(xmax - xmin, cell), max(ymax - ymin, cell)
-        while math.ceil(w / cell) * math.ceil(h / cell) > max_cells:
+        while cell_count(w / cell) * cell_count(h / cell) > max_cells:
             cell *= 2.0
-        return cls(float(xmin), float(ymin), float(cell), int(math.ceil(w / cell)),
-                   int(math.ceil(h / cell)))
+        return cls(float(xmin), float(ymin), float(cell), cell_count(w / cell),
+                   cell_count(h / cell))
 
     @property
     def size(self) -> int:
@@ -46,8 +61,8 @@ class Grid:
 
     def cell_of(self, p: np.ndarray) -> int:
         """Flat index of the cell holding point p (clamped into the grid)."""
-        i = min(max(int(math.floor((p[0] - self.x0) / self.cell)), 0), self.nx - 1)
-        j = min(max(int(math.floor((p[1] - self.y0) / self.cell)), 0), self.ny - 1)
+        i = min(max(cell_index((p[0] - self.x0) / self.cell), 0), self.nx - 1)
+        j = min(max(cell_index((p[1] - self.y0) / self.cell), 0), self.ny - 1)
         return i * self.ny + j
 
     def centre(self, k: int) -> np.ndarray:
@@ -92,8 +107,8 @@ def rasterise(grid: Grid, cc: np.ndarray, cr: np.ndarray, bc: np.ndarray, bh: np
     half = int(math.ceil(float(reach.max()) / grid.cell)) + 1          # patch half width, cells
     off = np.arange(-half, half + 1)
     oi, oj = np.meshgrid(off, off, indexing="ij")
-    ci = np.floor((c[:, 0] - grid.x0) / grid.cell).astype(int)
-    cj = np.floor((c[:, 1] - grid.y0) / grid.cell).astype(int)
+    ci = cell_index((c[:, 0] - grid.x0) / grid.cell)
+    cj = cell_index((c[:, 1] - grid.y0) / grid.cell)
     I = ci[:, None] + oi.ravel()[None]                                # (M, P) cell indices
     J = cj[:, None] + oj.ravel()[None]
     inside = (I >= 0) & (I < grid.nx) & (J >= 0) & (J < grid.ny)
@@ -117,6 +132,6 @@ def line_free(grid: Grid, occ: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool
     n = max(2, int(math.ceil(float(np.hypot(*(b - a))) / (0.5 * grid.cell))) + 1)
     s = np.linspace(0.0, 1.0, n)[:, None]
     q = a[None] + s * (b - a)[None]
-    i = np.clip(np.floor((q[:, 0] - grid.x0) / grid.cell).astype(int), 0, grid.nx - 1)
-    j = np.clip(np.floor((q[:, 1] - grid.y0) / grid.cell).astype(int), 0, grid.ny - 1)
+    i = np.clip(cell_index((q[:, 0] - grid.x0) / grid.cell), 0, grid.nx - 1)
+    j = np.clip(cell_index((q[:, 1] - grid.y0) / grid.cell), 0, grid.ny - 1)
     return not bool(occ[i * grid.ny + j].any())

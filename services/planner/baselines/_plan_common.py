@@ -24,7 +24,7 @@ import numpy as np
 from shared.geometry import bounds_sdf
 from shared.messages import Event, ObstacleList, Odometry, PlanDebug, Target, VelocityCommand
 
-from ..base import EventGate, Planner, PlannerOptions, PlanResult
+from ..base import EventGate, Planner, PlanResult
 from ..core import MOVING_FRAC, ObstacleSet, goal_margin
 
 SPEED_SHRINK = 1.0 - 1e-9     # keeps |v| strictly under max_speed (the world never re-caps)
@@ -75,7 +75,6 @@ class BaselinePlanner(Planner):
     ``stale_inputs``), ``straight``, ``optimised``, ``blocked`` (zero, event ``blocked``)."""
 
     name = ""
-    Options: type[PlannerOptions] | None = PlannerOptions
 
     def reset(self) -> None:
         self._events = EventGate(self.params.event_period_s)
@@ -263,7 +262,8 @@ def escape(planner: BaselinePlanner, cy: Cycle, why: str, horizon_s: float = 1.0
     clr = np.stack([near.clearance(P[:, k], t[k]) for k in range(K)], axis=1)   # loop over times
     c_min = np.minimum(clr.min(axis=1), cap)
     d_end = np.hypot(*(P[:, -1] - cy.goal[None]).T)
-    score = c_min - 0.01 * d_end / max(cy.vmax * t[-1], 1e-9)
+    unit = 2.0 * cy.odom.max_speed * cy.dt                            # 1 cm for the paper's robot
+    score = c_min - 0.01 * unit * d_end / max(cy.vmax * t[-1], 1e-300)   # length unit
     i = int(np.argmax(score))
     if i == 0 or not score[i] > score[0] or c_min[i] <= 0.0:
         return planner.blocked(cy, why, points=P[:, -1], scores=score)

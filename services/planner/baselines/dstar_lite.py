@@ -15,7 +15,8 @@ tracker reports (the obstacles of the scans, nothing of the ground truth):
   safety_margin + ``cell_pad`` (numpy rasterisation, services/planner/baselines/_grid.py);
   the walls of the geofence likewise.
 
-Edge costs: c(u, v) = cell x (1 or sqrt 2) between 8-neighbours, inf when u or v is occupied.
+Edge costs: c(u, v) = 1 or sqrt 2 cells between 8-neighbours (in cells: the same search
+in any length unit), inf when u or v is occupied.
 D* Lite searches from the goal to the robot (g = cost-to-goal), keys
 
     k(s) = [min(g(s), rhs(s)) + h(s_start, s) + k_m ; min(g(s), rhs(s))]
@@ -50,7 +51,7 @@ from pydantic import Field
 from shared.messages import ObstacleList
 
 from ..base import PlannerOptions, PlanResult, register, scaled
-from ._grid import Grid, line_free, rasterise, walls
+from ._grid import Grid, cell_count, line_free, rasterise, walls
 from ._plan_common import (BaselinePlanner, Cycle, escape, follow_polyline,
                            towards)
 
@@ -93,7 +94,7 @@ class DStarLite:
     def __init__(self, grid: Grid, blocked: np.ndarray, start: int, goal: int):
         self.grid = grid
         self.ny = grid.ny
-        self.cell = grid.cell
+        self.cell = 1.0                               # costs in cells, not length units
         n = grid.size
         self.blocked = blocked.astype(bool).tolist()
         self.g = [INF] * n
@@ -118,13 +119,13 @@ class DStarLite:
         k = i * grid.ny + j
         for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)):
             ok = (i + di >= 0) & (i + di < grid.nx) & (j + dj >= 0) & (j + dj < grid.ny)
-            w = grid.cell * (SQRT2 if di and dj else 1.0)
+            w = SQRT2 if di and dj else 1.0                          # cells
             for a, b in zip(k[ok].tolist(), ((i[ok] + di) * grid.ny + j[ok] + dj).tolist()):
                 out[a].append((b, w))
         return out
 
     def h(self, a: int, b: int) -> float:
-        """Octile distance between cells a and b, length unit (consistent heuristic)."""
+        """Octile distance between cells a and b, cells (consistent heuristic)."""
         ai, aj = divmod(a, self.ny)
         bi, bj = divmod(b, self.ny)
         dx, dy = abs(ai - bi), abs(aj - bj)
@@ -362,7 +363,7 @@ class DStarLitePlanner(BaselinePlanner):
             return self.command(cy, cy.straight_velocity(), points=np.array([cy.p, cy.goal]))
         if not math.isfinite(ds.g[s]) and not math.isfinite(ds.rhs[s]):
             return self._recover(cy)
-        n_cells = int(math.ceil(o.lookahead / grid.cell)) + 3
+        n_cells = cell_count(o.lookahead / grid.cell) + 3
         cells = ds.path(n_cells)
         pts = grid.centres_of(np.array(cells))
         pts[0] = cy.p
@@ -372,7 +373,8 @@ class DStarLitePlanner(BaselinePlanner):
             pts = np.vstack([pts[:-1], cy.goal])
         aim, _ = follow_polyline(pts, cy.p, o.lookahead)
         v = towards(cy.p, aim, cy.vmax, cy.dt)
-        return self.command(cy, v, mode="optimised", points=pts, best=float(ds.g[s]))
+        return self.command(cy, v, mode="optimised", points=pts,
+                            best=float(ds.g[s]) * grid.cell)          # length unit
 
     def _recover(self, cy: Cycle) -> PlanResult:
         return escape(self, cy, 'no path on the grid')

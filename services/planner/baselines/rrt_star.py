@@ -41,6 +41,7 @@ from shared.messages import ObstacleList
 from shared.seeding import stream_rng
 
 from ..base import PlannerOptions, PlanResult, register, scaled
+from ._grid import SNAP, cell_count, cell_index
 from ._plan_common import (BaselinePlanner, Cycle, escape, follow_polyline,
                            towards)
 
@@ -115,8 +116,8 @@ class RRTStarPlanner(BaselinePlanner):
     def _raster(self, cy: Cycle, lo: np.ndarray, hi: np.ndarray):
         o = self.opt
         res = o.resolution
-        nx = max(1, int(math.ceil((hi[0] - lo[0]) / res)))
-        ny = max(1, int(math.ceil((hi[1] - lo[1]) / res)))
+        nx = max(1, cell_count((hi[0] - lo[0]) / res))
+        ny = max(1, cell_count((hi[1] - lo[1]) / res))
         i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
         pts = np.stack([lo[0] + (i.ravel() + 0.5) * res, lo[1] + (j.ravel() + 0.5) * res], axis=1)
         ts = np.linspace(0.0, o.predict_s, o.predict_samples) if o.predict_s > 0 else np.zeros(1)
@@ -133,8 +134,8 @@ class RRTStarPlanner(BaselinePlanner):
         res = self.opt.resolution
 
         def ok(q):
-            i = int((q[0] - lo[0]) / res)
-            j = int((q[1] - lo[1]) / res)
+            i = cell_index((q[0] - lo[0]) / res)
+            j = cell_index((q[1] - lo[1]) / res)
             return 0 <= i < nx and 0 <= j < ny and bool(valid[i * ny + j])
 
         if np.all(cy.goal >= lo) and np.all(cy.goal <= hi):
@@ -170,7 +171,7 @@ class RRTStarPlanner(BaselinePlanner):
             return None
         valid, nx, ny, pts = self._raster(cy, lo, hi)
         res = o.resolution
-        si = int((cy.p[0] - lo[0]) / res) * ny + int((cy.p[1] - lo[1]) / res)
+        si = cell_index((cy.p[0] - lo[0]) / res) * ny + cell_index((cy.p[1] - lo[1]) / res)
         if not (0 <= si < len(valid)) or not valid[si]:
             return None                                               # start inside the margin
         goal = self._local_goal(cy, lo, hi, valid, nx, ny, pts)
@@ -181,8 +182,8 @@ class RRTStarPlanner(BaselinePlanner):
         x0, y0, inv = float(lo[0]), float(lo[1]), 1.0 / res
 
         def is_valid(state) -> bool:                                  # OMPL's validity checker
-            i = int((state[0] - x0) * inv)
-            j = int((state[1] - y0) * inv)
+            i = int((state[0] - x0) * inv + SNAP)                     # (state >= lo: floor)
+            j = int((state[1] - y0) * inv + SNAP)
             return 0 <= i < nx and 0 <= j < ny and vb[i * ny + j] == 1
 
         rng = stream_rng(self.params.seed, "planner.rrt-star", self.seq_of(cy.odom))
