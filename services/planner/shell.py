@@ -322,7 +322,7 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
         return 1
     with bus:
         node = PlannerNode(bus, settings, planner)
-        slog.info("planner %s: N=%d, %d iterations, lambda1=%g, lambda2=%g, margin=%g, seed=%d",
+        slog.info("planner %s: N=%d, %d iterations, lambda1=%g, lambda2=%g, margin=%g steps, seed=%d",
                   settings.planner, settings.swarm_size, settings.iterations, settings.lambda1,
                   settings.lambda2, settings.safety_margin, settings.seed)
         run_node(bus, node, stop, tick_period=settings.tick_period_s)
