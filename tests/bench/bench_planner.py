@@ -149,6 +149,7 @@ def objective_gap(n: int, iterations=(0, 5, 10, 20), variants=("paper", "referen
     gaps = {(v, k): [] for v in variants for k in iterations}
     for i in pick:
         pl, od, tg, ol = cycles[i]
+        pl.rescale(od)                                                # settings in cm
         cy = pl._make_cycle(od, np.array([tg.x, tg.y]), ol)
         f = lambda U: pl.objective(pl.candidates(U, cy), cy)
         opt = float(f(G).min())
@@ -222,8 +223,10 @@ def world_episodes(scenarios, seeds, params: dict | None = None) -> dict[str, An
 
 SWEEPS: dict[str, list[dict]] = {
     "variant": [{"goa_variant": "paper"}, {"goa_variant": "reference"}],
-    "lambda": [{"lambda1": l1, "lambda2": 0.1} for l1 in (1.0, 0.3, 0.1, 0.03)]
-              + [{"lambda1": 1.0, "lambda2": 0.01}, {"lambda1": 0.1, "lambda2": 0.001}],
+    # robot-relative (lambda1 in steps, lambda2 per step; the paper robot's step is 0.5 cm):
+    # lambda1 1, 0.3, 0.1, 0.03 cm with lambda2 0.1 / cm; then (1, 0.01) and (0.1, 0.001)
+    "lambda": [{"lambda1": 2.0 * l1, "lambda2": 0.05} for l1 in (1.0, 0.3, 0.1, 0.03)]
+              + [{"lambda1": 2.0, "lambda2": 0.005}, {"lambda1": 0.2, "lambda2": 0.0005}],
     "iterations": [{"iterations": k} for k in (0, 5, 10, 20, 40)],
     "lookahead": [{"lookahead_steps": k} for k in (1, 5, 10, 20)],
     "escape": [{"escape_enabled": True}, {"escape_enabled": False}],
