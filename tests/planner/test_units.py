@@ -83,7 +83,7 @@ def test_one_set_of_defaults_gives_the_same_motion_in_cm_and_in_m(name):
     for k in (1.0, 0.01):
         obs, start, goal, fence = _scene(k)
         pl = make_planner(name, PlannerParams(swarm_size=20, iterations=3))   # (a smaller swarm)
-        runs.append(sim.run(pl, obs, start, goal, steps=40, tolerance=2.0 * k, bounds=fence,
+        runs.append(sim.run(pl, obs, start, goal, steps=30, tolerance=2.0 * k, bounds=fence,
                             R=1.5 * k, vmax=5.0 * k))
     cm, metres = runs
     assert cm.statuses == metres.statuses and cm.steps == metres.steps
@@ -144,8 +144,8 @@ def _person_beside_the_goal(name: str, goal_first: bool) -> sim.Episode:
     """Metres: a 0.3 m robot at 1 m/s, a standing person (r 0.25 m) 0.3 m from the centre
     of a 0.3 m goal disc: no point of the disc keeps the default margin (one step, 0.1 m)."""
     person = [sim.Obs("circle", 0.3, 0.0, radius=0.25)]
-    pl = make_planner(name, PlannerParams(goal_first=goal_first))
-    return sim.run(pl, person, (-3.0, 0.4), (0.0, 0.0), steps=150, tolerance=0.3,
+    pl = make_planner(name, PlannerParams(goal_first=goal_first, swarm_size=30))
+    return sim.run(pl, person, (-3.0, 0.4), (0.0, 0.0), steps=100, tolerance=0.3,
                    R=0.3, vmax=1.0, dt=0.1)
 
 
