@@ -6,7 +6,7 @@ tracking, planner: services.compose.run_episode), one seed each.
 The tracker is given its cm preset expressed in metres (:func:`tracking_in`): these tests
 are about the planners and the world; the tracker's own unit handling is tested with it.
 Always on: the shortest scenario with GOA. The full matrix (54 pairs of episodes, about
-an hour on one core) is ``slow`` and runs only with ``GOANAV_SCALE_MATRIX=1``.
+half an hour on a loaded machine) is ``slow`` and runs only with ``GOANAV_SCALE_MATRIX=1``.
 """
 from __future__ import annotations
 
