@@ -34,12 +34,19 @@ class SensorSpec(Strict):
 
     beams: int = Field(360, ge=1, le=100_000, description="beams per scan")
     fov_deg: float = Field(360.0, gt=0.0, le=360.0, description="field of view, degrees, centred on the heading")
-    range_min: float = Field(0.5, ge=0.0, description="minimum range, length unit")
+    range_min: float | None = Field(None, ge=0.0, description="minimum range, length unit; "
+                                    "None: a third of the robot radius (only the robot's own "
+                                    "body is hidden: 0.5 cm for the paper's 1.5 cm robot, 0.1 m "
+                                    "for a 0.3 m robot)")
     range_max: float = Field(25.0, gt=0.0, description="maximum range, length unit")
     noise_std: float = Field(0.0, ge=0.0, description="range noise std as a fraction of the range (0.01 = 1 %)")
     noise_std_abs: float = Field(0.0, ge=0.0, description="additive range noise std, length unit")
     dropout: float = Field(0.0, ge=0.0, le=1.0, description="probability a beam returns nothing")
     rate_hz: float | None = Field(None, gt=0.0, description="scans per second; None = one per world step")
+
+    def min_range(self, robot_radius: float) -> float:
+        """The minimum range in force for a robot of this radius (length unit)."""
+        return float(self.range_min) if self.range_min is not None else robot_radius / 3.0
 
 
 # =========================================================================== basics
@@ -1130,3 +1137,57 @@ def _draw_pop_motion(pm: Any, rng: np.random.Generator, sc: Scenario, p0: Point,
 
 
 ResolvedWorld.model_rebuild()
+
+
+# =========================================================================== unit change
+LENGTH_KEYS = frozenset({
+    "at", "start", "radius", "width", "height", "xmin", "xmax", "ymin", "ymax",
+    "goal_tolerance", "centre", "waypoints", "circle_radius", "rect_width", "rect_height",
+    "separation", "clearance", "wall_clearance", "leg_length", "range_min", "range_max",
+    "noise_std_abs"})
+"""Scenario keys whose values (numbers, pairs, lists of points) are lengths."""
+SPEED_KEYS = frozenset({"max_speed", "vx", "vy", "speed"})
+"""Scenario keys whose values are speeds (length unit/s; 'random' stays)."""
+
+
+def _times(v: Any, k: float) -> Any:
+    """Every number in v (nested lists) multiplied by k; strings and None unchanged."""
+    if isinstance(v, bool) or v is None or isinstance(v, str):
+        return v
+    if isinstance(v, (int, float)):
+        return float(v) * k
+    if isinstance(v, (list, tuple)):
+        return [_times(x, k) for x in v]
+    return v
+
+
+def _scale_tree(node: Any, k: float) -> Any:
+    if isinstance(node, list):
+        return [_scale_tree(x, k) for x in node]
+    if not isinstance(node, dict):
+        return node
+    out = {}
+    for key, v in node.items():
+        if key == "waypoints" and not isinstance(v, (list, tuple)):     # a population's count
+            out[key] = v
+        elif key in LENGTH_KEYS or key in SPEED_KEYS:
+            out[key] = _times(v, k)
+        elif key == "points" and node.get("kind") == "trajectory":   # [[t, x, y], ...]
+            out[key] = [[p[0], *_times(list(p[1:]), k)] for p in v]
+        else:
+            out[key] = _scale_tree(v, k)
+    return out
+
+
+def rescale_scenario(sc: Scenario, units: str) -> Scenario:
+    """The same scenario with every length and speed expressed in ``units`` ("m", "cm",
+    "mm"): e.g. the paper's cm scenarios in metres (every length x 0.01). Times, angles,
+    counts, fractions and seeds are unchanged, so the same seed resolves to the same world
+    (up to rounding)."""
+    from .units import metres_per
+
+    k = metres_per(sc.units) / metres_per(units)
+    data = _scale_tree(sc.model_dump(exclude_none=True), k)
+    data["units"] = units
+    out = scenario_from_dict(data, source=f"{sc.source} (in {units})")
+    return out

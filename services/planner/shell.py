@@ -339,7 +339,7 @@ def main(settings: Settings, stop: threading.Event | None = None) -> int:
         return 1
     with bus:
         node = PlannerNode(bus, settings)
-        slog.info("planner %s: N=%d, %d iterations, lambda1=%g, lambda2=%g, margin=%g, seed=%s",
+        slog.info("planner %s: N=%d, %d iterations, lambda1=%g, lambda2=%g, margin=%g steps, seed=%s",
                   settings.planner, settings.swarm_size, settings.iterations, settings.lambda1,
                   settings.lambda2, settings.safety_margin,
                   "the world's" if settings.seed is None else settings.seed)

@@ -15,7 +15,8 @@ tracker reports (the obstacles of the scans, nothing of the ground truth):
   safety_margin + ``cell_pad`` (numpy rasterisation, services/planner/baselines/_grid.py);
   the walls of the geofence likewise.
 
-Edge costs: c(u, v) = cell x (1 or sqrt 2) between 8-neighbours, inf when u or v is occupied.
+Edge costs: c(u, v) = 1 or sqrt 2 cells between 8-neighbours (in cells: the same search
+in any length unit), inf when u or v is occupied.
 D* Lite searches from the goal to the robot (g = cost-to-goal), keys
 
     k(s) = [min(g(s), rhs(s)) + h(s_start, s) + k_m ; min(g(s), rhs(s))]
@@ -49,27 +50,29 @@ from pydantic import Field
 
 from shared.messages import ObstacleList
 
-from ..base import PlanResult, register
-from ._grid import Grid, line_free, rasterise, walls
-from ._plan_common import (BaselineOptions, BaselinePlanner, Cycle, escape, follow_polyline,
+from ..base import PlannerOptions, PlanResult, register, scaled
+from ._grid import Grid, cell_count, line_free, rasterise, walls
+from ._plan_common import (BaselinePlanner, Cycle, escape, follow_polyline,
                            towards)
 
 INF = math.inf
 SQRT2 = math.sqrt(2.0)
 
 
-class DStarLiteOptions(BaselineOptions):
-    """``options.dstar-lite``: parameters of the D* Lite baseline."""
+class DStarLiteOptions(PlannerOptions):
+    """``options.dstar-lite``: parameters of the D* Lite baseline (robot-relative; the
+    paper's robot, one step = 0.5 cm: cell 1, cell_pad 0.5, lookahead 2.5, moving_range 15,
+    world_margin 20 cm)."""
 
-    cell: float = Field(1.0, gt=0.0, description="grid cell size, length unit")
-    cell_pad: float = Field(0.5, ge=0.0, description="extra inflation of obstacles beyond "
-                            "robot radius + safety_margin (covers the cell discretisation), length unit")
-    lookahead: float = Field(2.5, gt=0.0, description="pure-pursuit distance along the path, length unit")
+    cell: float = scaled(2.0, "steps", "grid cell size", gt=0.0)
+    cell_pad: float = scaled(1.0, "steps", "extra inflation of obstacles beyond robot radius "
+                             "+ safety_margin (covers the cell discretisation)", ge=0.0)
+    lookahead: float = scaled(5.0, "steps", "pure-pursuit distance along the path", gt=0.0)
     predict_s: float = Field(1.0, ge=0.0, description="moving obstacles also occupy their "
                              "predicted cells up to this far ahead, s")
     predict_samples: int = Field(3, ge=1, le=20, description="prediction times in [0, predict_s]")
-    moving_range: float = Field(15.0, ge=0.0, description="only moving obstacles whose surface "
-                                "is within this distance of the robot occupy cells, length unit")
+    moving_range: float = scaled(30.0, "steps", "only moving obstacles whose surface is "
+                                 "within this distance of the robot occupy cells", ge=0.0)
     forget_range_frac: float = Field(0.8, gt=0.0, le=1.0, description="a remembered static "
                                      "obstacle whose centre is within this fraction of the "
                                      "sensor range and is not reported any more is forgotten")
@@ -80,8 +83,8 @@ class DStarLiteOptions(BaselineOptions):
                                    "cell moves by more than this many cells (Chebyshev)")
     max_expansions: int = Field(50_000, ge=100, description="cap of vertex expansions per "
                                 "cycle (the search resumes next cycle)")
-    world_margin: float = Field(20.0, ge=0.0, description="without a geofence: the grid covers "
-                                "start and target plus this margin, length unit")
+    world_margin: float = scaled(40.0, "steps", "without a geofence: the grid covers start "
+                                 "and target plus this margin", ge=0.0)
 
 
 class DStarLite:
@@ -91,7 +94,7 @@ class DStarLite:
     def __init__(self, grid: Grid, blocked: np.ndarray, start: int, goal: int):
         self.grid = grid
         self.ny = grid.ny
-        self.cell = grid.cell
+        self.cell = 1.0                               # costs in cells, not length units
         n = grid.size
         self.blocked = blocked.astype(bool).tolist()
         self.g = [INF] * n
@@ -116,13 +119,13 @@ class DStarLite:
         k = i * grid.ny + j
         for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)):
             ok = (i + di >= 0) & (i + di < grid.nx) & (j + dj >= 0) & (j + dj < grid.ny)
-            w = grid.cell * (SQRT2 if di and dj else 1.0)
+            w = SQRT2 if di and dj else 1.0                          # cells
             for a, b in zip(k[ok].tolist(), ((i[ok] + di) * grid.ny + j[ok] + dj).tolist()):
                 out[a].append((b, w))
         return out
 
     def h(self, a: int, b: int) -> float:
-        """Octile distance between cells a and b, length unit (consistent heuristic)."""
+        """Octile distance between cells a and b, cells (consistent heuristic)."""
         ai, aj = divmod(a, self.ny)
         bi, bj = divmod(b, self.ny)
         dx, dy = abs(ai - bi), abs(aj - bj)
@@ -360,7 +363,7 @@ class DStarLitePlanner(BaselinePlanner):
             return self.command(cy, cy.straight_velocity(), points=np.array([cy.p, cy.goal]))
         if not math.isfinite(ds.g[s]) and not math.isfinite(ds.rhs[s]):
             return self._recover(cy)
-        n_cells = int(math.ceil(o.lookahead / grid.cell)) + 3
+        n_cells = cell_count(o.lookahead / grid.cell) + 3
         cells = ds.path(n_cells)
         pts = grid.centres_of(np.array(cells))
         pts[0] = cy.p
@@ -370,7 +373,8 @@ class DStarLitePlanner(BaselinePlanner):
             pts = np.vstack([pts[:-1], cy.goal])
         aim, _ = follow_polyline(pts, cy.p, o.lookahead)
         v = towards(cy.p, aim, cy.vmax, cy.dt)
-        return self.command(cy, v, mode="optimised", points=pts, best=float(ds.g[s]))
+        return self.command(cy, v, mode="optimised", points=pts,
+                            best=float(ds.g[s]) * grid.cell)          # length unit
 
     def _recover(self, cy: Cycle) -> PlanResult:
         return escape(self, cy, 'no path on the grid')
