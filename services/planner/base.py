@@ -180,6 +180,7 @@ PLANNERS: dict[str, Callable[[Any], Planner]] = {}
 PLUGIN_MODULES: list[str] = [
     "services.planner.core",        # goa
     "services.planner.baselines",   # pso, ga, apf, dwa, orca ... (when written)
+    "services.planner.goa_mpc",     # goa-mpc
 ]
 
 

@@ -1,0 +1,432 @@
+"""``goa-mpc``: GOA over a short-horizon trajectory, one cost and one constraint set.
+
+Every cycle GOA (services/planner/goa.py, eqs. 7, 8) optimises K control knots over a
+horizon of J control periods (T = J dt): world-frame velocities (vx, vy) for a holonomic
+base, (v, omega) for a unicycle (``odom.drive``). Velocities between knots are linear in
+time; the rollout applies the speed / turn-rate limits (the knots' box) and the
+acceleration limit (``odom.max_accel``), so those hold by construction.
+
+Hard constraint, at every sample j (t_j = j dt) of a candidate's rollout q_j:
+
+    min( d_mov(q_j, t_j), d_static(q_j), d_fence(q_j) ) - R >= m(q_j)
+
+d_mov: signed distance to each track predicted at t_j, inflated by k-sigma of
+pos_cov + vel_cov t^2 (+ a manoeuvre allowance), services/planner/obstacles.py; d_static:
+to the remembered static points (KD-tree), or the static tracks when no point has come;
+d_fence: to the geofence walls. m = margin, fading to 0 within ``goal_fade_radii`` radii
+of the target (near the goal the tolerance wins over the margin).
+
+One cost (dimensionless; L = max_speed T, the horizon's reach):
+
+    J = w_p (V(q_J) + mean_k V(q_k)) / 2L            progress along the route (route.py V)
+      + w_ttc max_m exp(-tau_m / T)                  time to contact after the horizon
+      + w_c mean_j g (phi(c_mov,j) + phi(c_wall,j))   free space to movers AND walls
+      + w_s sum_k |u_k - u_k-1|^2 / K                smoothness (knots / limits; k=0: now)
+      + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
+
+phi(c) = clip(1 - c / soft, 0, 1)^2, c = clearance minus R, g the same goal fade. A
+candidate breaking the constraint scores PENALTY (1 + sum_j gamma^j deficit_j / R): when
+none is feasible the least (and latest) violation wins, so the robot moves away rather
+than freeze. The swarm starts from: the previous solution shifted by dt, a brake, the
+route at full and half speed, straight to the target, a ring of evasive motions, the rest
+uniform. The command is the rollout's first step. Every setting is relative to the robot
+(radius R, max speed, dt): the same defaults serve cm and m scenes.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from shared.messages import Event, ObstacleList, Odometry, PlanDebug, Target, VelocityCommand
+from shared.seeding import stream_rng
+from shared.units import RobotScale
+
+from .base import EventGate, Planner, PlanResult, register
+from .goa import GOASwarm
+from .obstacles import Movers, StaticPoints, fence_sdf, static_returns, ttc
+from .route import Route, RouteConfig
+
+NAME = "goa-mpc"
+PENALTY = 1e3          # offset of an infeasible candidate's score (feasible ones are O(1))
+SHRINK = 1.0 - 1e-9    # keeps commands strictly under the limits (the world never re-caps)
+
+
+class GoaMpcOptions(BaseModel):
+    """``options.goa-mpc``: lengths in robot radii R, times in control periods dt."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    horizon_steps: int = Field(25, ge=2, le=200, description="horizon J, control periods")
+    knots: int = Field(5, ge=2, le=12, description="control knots K over the horizon")
+    swarm_size: int = Field(24, ge=4, le=1000, description="grasshoppers N")
+    iterations: int = Field(4, ge=0, le=200, description="GOA updates per cycle")
+    goa_variant: str = Field("paper", pattern="^(paper|reference)$", description="GOA variant")
+    margin_radii: float = Field(1 / 3, ge=0.0, description="safety margin beyond R, radii")
+    k_sigma: float = Field(2.0, ge=0.0, description="movers inflated by this many sigma")
+    manoeuvre_frac: float = Field(0.1, ge=0.0, description="movers inflated by this "
+                                  "fraction of speed x t (turns, bounces)")
+    inflation_cap_radii: float = Field(1.0, ge=0.0, description="cap of a mover's inflation, radii")
+    static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
+                                  "many static_sigma")
+    soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")
+    goal_fade_radii: float = Field(2.0, ge=0.0, description="margin and clearance cost fade "
+                                   "to 0 within this distance of the target, radii")
+    w_progress: float = Field(1.0, ge=0.0, description="weight of the distance to go")
+    w_ttc: float = Field(0.5, ge=0.0, description="weight of the time-to-contact term")
+    w_clear: float = Field(0.5, ge=0.0, description="weight of the clearance soft term")
+    w_smooth: float = Field(0.2, ge=0.0, description="weight of knot changes")
+    w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
+    violation_discount: float = Field(0.9, gt=0.0, le=1.0, description="gamma per sample of "
+                                      "the constraint violation of infeasible candidates")
+    evasive_directions: int = Field(8, ge=0, le=64, description="constant-velocity escape "
+                                    "candidates among the initial swarm")
+    reverse_frac: float = Field(0.3, ge=0.0, le=1.0, description="unicycle: reverse speed, "
+                                "fraction of max_speed")
+    omega_per_radius: float = Field(1.0, gt=0.0, description="unicycle without max_omega: "
+                                    "turn rate limit = this x max_speed / R, rad/s")
+    route_cell_radii: float = Field(0.5, gt=0.0, description="route grid cell, radii")
+    route_spread_radii: float = Field(2.0, ge=0.0, description="costly band beside walls, radii")
+    route_weight: float = Field(4.0, ge=0.0, description="extra route cost next to walls")
+    route_refresh_steps: int = Field(10, ge=1, description="replan at most this often (dt) "
+                                     "when the map changed off the route")
+    route_max_cells: int = Field(25_000, ge=100, description="route grid size cap, cells")
+    world_margin_radii: float = Field(40.0, ge=0.0, description="grid margin without geofence, radii")
+    point_resolution_radii: float = Field(0.25, gt=0.0, description="static points kept one "
+                                          "per cell of this size, radii")
+    static_speed_frac: float = Field(0.1, ge=0.0, description="static tracks enter the route "
+                                     "map only when slower than this fraction of max_speed")
+    forget_range_frac: float = Field(0.8, gt=0.0, le=1.0, description="a remembered static "
+                                     "track within this fraction of the sensor range that is "
+                                     "not reported any more is forgotten")
+    stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
+                                     "(control periods) stop the robot")
+    use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
+    debug_swarm: bool = Field(True, description="send the candidates' end points in plan_debug")
+
+
+def options_of(settings: Any) -> GoaMpcOptions:
+    """``settings.options['goa-mpc']`` validated; ValueError naming options.goa-mpc.<field>."""
+    opts = (settings.get("options") if isinstance(settings, dict)
+            else getattr(settings, "options", None)) or {}
+    raw = opts.get(NAME) or {}
+    try:
+        return GoaMpcOptions.model_validate(raw)
+    except ValidationError as exc:
+        where = "; ".join(f"options.{NAME}." + ".".join(map(str, e["loc"])) + f": {e['msg']}"
+                          for e in exc.errors())
+        raise ValueError(f"planner {NAME!r}: {where}") from None
+
+
+def _setting(settings: Any, name: str, default: Any) -> Any:
+    if isinstance(settings, dict):
+        return settings.get(name, default)
+    return getattr(settings, name, default)
+
+
+def phi(c: np.ndarray, soft: float) -> np.ndarray:
+    """Soft clearance cost: (1 - c / soft)^2 for c < soft, else 0."""
+    return np.clip(1.0 - c / soft, 0.0, 1.0) ** 2
+
+
+@register(NAME)
+class GoaMpcPlanner(Planner):
+    """GOA over K knots of a J-step trajectory; see the module doc."""
+
+    name = NAME
+
+    def __init__(self, settings: Any = None):
+        self.opt = options_of(settings or {})
+        self.seed = int(_setting(settings, "seed", 0))
+        self.event_period_s = float(_setting(settings, "event_period_s", 2.0))
+        self.reset()
+
+    def reset(self) -> None:
+        self.gate = EventGate(self.event_period_s)
+        self.prev: np.ndarray | None = None           # previous knots (K, 2), physical
+        self.route: Route | None = None
+        self.points: StaticPoints | None = None
+        self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
+        self.cycle = 0
+
+    # ----------------------------------------------------------------- front
+    def plan(self, now: float, odom: Odometry, target: Target | None,
+             obstacles: ObstacleList | None) -> PlanResult:
+        self.cycle += 1
+        if target is None:
+            return self._stop(now, odom, "idle")
+        lag = odom.stamp - target.stamp
+        goal = np.array([target.x + target.vx * lag, target.y + target.vy * lag])
+        p = np.array([odom.x, odom.y], float)
+        if float(np.hypot(*(goal - p))) <= target.tolerance:
+            self.prev = None
+            return self._stop(now, odom, "arrived")
+        stale = self.opt.stale_after_steps * odom.dt
+        if obstacles is None or odom.stamp - obstacles.stamp > stale:
+            ev = self._event(now, odom, "stale_inputs", "no obstacle list yet" if obstacles is None
+                             else f"obstacle list {odom.stamp - obstacles.stamp:.3f} s older "
+                                  "than odometry", "stale")
+            return self._stop(now, odom, "stale", ev)
+        try:
+            return self._cycle(now, odom, target, obstacles, p, goal)
+        except Exception as exc:                                   # never raise on odd input
+            ev = self._event(now, odom, "error", f"{NAME}: {type(exc).__name__}: {exc}", "error")
+            return self._stop(now, odom, "blocked", ev)
+
+    # ----------------------------------------------------------------- world model
+    def _static(self, obstacles: ObstacleList, movers: Movers, sc: RobotScale,
+                p: np.ndarray) -> tuple[np.ndarray, tuple | None, np.ndarray, tuple | None]:
+        """(remembered points, remembered static tracks, points now, static tracks now);
+        static tracks only while no static point ever came."""
+        o = self.opt
+        if self.points is None:
+            self.points = StaticPoints(o.point_resolution_radii * sc.radius)
+        now_pts = static_returns(obstacles, o.point_resolution_radii * sc.radius)
+        self.points.add(now_pts, obstacles.static_sigma)
+        if len(self.points):
+            return self.points.array(), None, now_pts, None
+        slow = o.static_speed_frac * sc.max_speed
+        now_tr = {t.id: t for t in obstacles.obstacles if t.motion == "static"
+                  and math.hypot(t.vx, t.vy) <= slow and (o.use_unconfirmed or t.confirmed)}
+        seen = {t.id for t in obstacles.obstacles}
+        sp = obstacles.sensor_pose
+        rng = o.forget_range_frac * obstacles.range_max if sp is not None else -1.0
+        # forget a track reported as moving now, or not reported where it should be seen
+        self.tracks = {k: v for k, v in self.tracks.items() if k in now_tr or (
+            k not in seen and (rng <= 0.0 or math.hypot(v.x - sp.x, v.y - sp.y) > rng))}
+        self.tracks.update(now_tr)
+        return np.zeros((0, 2)), _shapes(self.tracks.values()), np.zeros((0, 2)), _shapes(now_tr.values())
+
+    # ----------------------------------------------------------------- the cycle
+    def _cycle(self, now, odom, target, obstacles, p, goal) -> PlanResult:
+        o, sc = self.opt, RobotScale.of(odom)
+        R, dt, J, K = sc.radius, sc.dt, o.horizon_steps, o.knots
+        T = J * dt
+        fence = odom.geofence
+        movers = Movers.from_message(obstacles, odom.stamp, o.use_unconfirmed)
+        pts, tracks, pts_now, tracks_now = self._static(obstacles, movers, sc, p)
+        if len(self.points):
+            movers = movers.select(~movers.static)                 # statics are the points
+        # ---- route
+        if self.route is None:
+            self.route = Route(RouteConfig(
+                radius=R, cell=o.route_cell_radii * R, spread=o.route_spread_radii * R,
+                weight=o.route_weight, max_cells=o.route_max_cells,
+                world_margin=o.world_margin_radii * R, refresh_s=o.route_refresh_steps * dt))
+        route = self.route
+        route.update(now, p, goal, fence, pts, tracks)
+        if not route.reachable(p):                                 # try what is seen now only
+            route.replan_with(now, p, pts_now, tracks_now)
+            if not route.reachable(p):
+                self.prev = None
+                ev = self._event(now, odom, "blocked", "target unreachable: no route on the "
+                                 "map seen so far", "blocked", {"x": odom.x, "y": odom.y})
+                return self._stop(now, odom, "blocked", ev)
+            self.points.clear()                                    # the memory was wrong
+            self.points.add(pts_now, obstacles.static_sigma)
+            self.tracks = {}
+        # ---- local problem
+        soft, margin = o.soft_radii * R, o.margin_radii * R
+        reach = sc.max_speed * T + R + soft + margin
+        movers = movers.near(p, reach, T)
+        t = dt * np.arange(1, J + 1)
+        infl = movers.inflation(t, o.k_sigma, o.manoeuvre_frac, o.inflation_cap_radii * R)
+        pred = movers.predict(t, infl, fence)
+        CT, r_ttc = pred.C[-1], R + margin + movers.extent
+        self.points.local(p, reach + soft)
+        uni = odom.drive == "unicycle"
+        vmax = sc.max_speed * SHRINK
+        wmax = (odom.max_omega or o.omega_per_radius * sc.max_speed / R) * SHRINK
+        vmin = -o.reverse_frac * vmax if uni else 0.0
+        tk = np.linspace(0.0, (J - 1) * dt, K)                      # knot times
+        Mi = _interp_matrix(dt * np.arange(J), tk)                  # (J, K)
+        v0 = np.array([odom.vx, odom.vy], float)
+        L = max(sc.max_speed * T, 1e-12)
+        V0 = float(route.value(p[None])[0])
+        gfade = R * max(o.goal_fade_radii, 1e-9)
+        kn = np.round(np.linspace(0, J - 1, K)).astype(int)
+
+        def decode(U):                                             # (N, 2K) -> (N, K, 2) physical
+            u = U.reshape(len(U), K, 2)
+            if uni:
+                return np.stack([vmin + (u[..., 0] + 1) * 0.5 * (vmax - vmin), u[..., 1] * wmax], -1)
+            n2 = np.hypot(u[..., 0], u[..., 1])
+            ninf = np.abs(u).max(axis=-1)
+            return u * (vmax * ninf / np.where(n2 > 0, n2, 1.0))[..., None]   # square -> disc
+
+        def encode(X):                                             # (M, K, 2) physical -> (M, 2K)
+            if uni:
+                u = np.stack([2 * (X[..., 0] - vmin) / max(vmax - vmin, 1e-12) - 1,
+                              X[..., 1] / wmax], -1)
+            else:
+                w = X / vmax
+                n2, ninf = np.hypot(w[..., 0], w[..., 1]), np.abs(w).max(axis=-1)
+                u = w * (n2 / np.where(ninf > 0, ninf, 1.0))[..., None]
+            return np.clip(u, -1, 1).reshape(len(X), 2 * K)
+
+        def rollout(X):                                            # knots -> (Q, world vel) (N, J, 2)
+            S = np.einsum("jk,nkc->njc", Mi, X)                    # per-step controls
+            if uni:
+                th = odom.theta + np.cumsum(S[..., 1], axis=1) * dt - 0.5 * S[..., 1] * dt
+                Vw = S[..., :1] * np.stack([np.cos(th), np.sin(th)], -1)
+            else:
+                Vw = S
+            if odom.max_accel > 0.0:                                # |dv| <= a dt per step
+                Vw = _accel_clamp(Vw, v0, odom.max_accel * dt)
+            return p[None, None] + np.cumsum(Vw, axis=1) * dt, Vw
+
+        def cost(U, full=False):
+            X = decode(U)
+            Q, Vw = rollout(X)
+            dm = pred.sdf(Q) - R                                   # (N, J)
+            dw = np.minimum(self.points.sdf(Q, o.static_k_sigma, reach), fence_sdf(Q, fence)) - R
+            clr = np.minimum(dm, dw)
+            g = np.clip(np.hypot(Q[..., 0] - goal[0], Q[..., 1] - goal[1]) / gfade, 0, 1)
+            deficit = np.maximum(margin * g - clr, 0.0)             # hard constraint
+            viol = (deficit * o.violation_discount ** np.arange(J)[None]).sum(axis=1) / R
+            Vq = np.minimum(route.value(Q[:, kn].reshape(-1, 2)).reshape(len(U), K), V0 + 2 * L)
+            prog = 0.5 * (Vq[:, -1] + Vq.mean(axis=1)) / L
+            clear = (g * (phi(dm, soft) + phi(dw, soft))).mean(axis=1)
+            if len(movers):
+                tau = ttc(Q[:, -1, None] - CT[None], Vw[:, -1, None] - movers.v[None], r_ttc[None])
+                risk = np.exp(-tau / T).max(axis=1)
+            else:
+                risk = np.zeros(len(U))
+            scale = np.array([max(vmax, 1e-12), wmax if uni else max(vmax, 1e-12)])
+            first = (np.array([float(np.hypot(*v0)), odom.omega]) if uni else v0)
+            dX = np.diff(np.concatenate([np.broadcast_to(first, (len(U), 1, 2)), X], 1), axis=1) / scale
+            smooth = (dX ** 2).sum(axis=(1, 2)) / K
+            speed_end = np.hypot(*Vw[:, -1].T) / max(vmax, 1e-12)
+            term = speed_end * phi(clr[:, -1], soft)
+            Jc = (o.w_progress * prog + o.w_ttc * risk + o.w_clear * clear
+                  + o.w_smooth * smooth + o.w_terminal * term)
+            f = np.where(viol > 0.0, PENALTY * (1.0 + viol), Jc)
+            return (f, Q, Vw, viol) if full else f
+
+        seeds = self._seeds(p, goal, odom, vmax, wmax, vmin, tk, dt, uni)
+        rng = stream_rng(self.seed, f"planner.{NAME}", odom.seq if odom.seq >= 0 else self.cycle)
+        sw = GOASwarm(cost, -np.ones(2 * K), np.ones(2 * K), max(o.swarm_size, len(seeds)),
+                      rng=rng, variant=o.goa_variant, init=encode(seeds))
+        res = sw.run(o.iterations)
+        self.last = (cost, encode(seeds), res)                     # for inspection
+        f, Q, Vw, viol = cost(res.best_x[None], full=True)
+        X = decode(res.best_x[None])[0]
+        self.prev = X
+        cmd_v = Vw[0, 0]
+        infeasible = bool(viol[0] > 0.0)
+        if infeasible and float(np.hypot(*cmd_v)) <= 1e-9 * vmax and (not uni or abs(X[0, 1]) <= 1e-9):
+            ev = self._event(now, odom, "blocked", "no admissible motion: every candidate "
+                             "breaks the clearance", "blocked", {"x": odom.x, "y": odom.y})
+            return self._stop(now, odom, "blocked", ev)
+        mode = "recovery" if infeasible else "optimised"
+        Qe, fe = (Q[0, :, :], res.fitness) if o.debug_swarm else (np.zeros((0, 2)), [])
+        ends = np.vstack([route.path[:: max(1, len(route.path) // 40)], Qe]) if o.debug_swarm else Qe
+        return self._result(now, odom, "optimised", cmd_v, X[0] if uni else None, mode,
+                            chosen=Q[0, 0], swarm=ends, fitness=fe, best=float(f[0]))
+
+    # ----------------------------------------------------------------- candidates
+    def _seeds(self, p, goal, odom, vmax, wmax, vmin, tk, dt, uni) -> np.ndarray:
+        """Initial knots (M, K, 2): shifted previous, brake, route at full and half speed,
+        straight to the target, evasive motions."""
+        K, route = len(tk), self.route
+        rows = []
+        if self.prev is not None:
+            rows.append(np.stack([np.interp(tk + dt, tk, self.prev[:, c]) for c in (0, 1)], -1))
+        rows.append(np.zeros((K, 2)))                              # brake (the rollout limits decel)
+        for frac in (1.0, 0.5):
+            s = frac * vmax * tk
+            P = route.lookahead(p, s)
+            Pn = route.lookahead(p, s + frac * vmax * dt)
+            Vk = (Pn - P) / dt
+            rows.append(_to_unicycle(Vk, odom.theta, tk, wmax, vmin, vmax) if uni else Vk)
+        d = goal - p
+        n = float(np.hypot(*d))
+        Vg = np.tile(d / max(n, 1e-12) * min(vmax, n / max(tk[-1] + dt, dt)), (K, 1))
+        rows.append(_to_unicycle(Vg, odom.theta, tk, wmax, vmin, vmax) if uni else Vg)
+        E = self.opt.evasive_directions
+        for a in np.linspace(0.0, 2 * math.pi, E, endpoint=False):
+            if uni:
+                rows.append(np.tile([vmax if a < math.pi else vmin, wmax * math.cos(a)], (K, 1)))
+            else:
+                rows.append(np.tile(vmax * np.array([math.cos(a), math.sin(a)]), (K, 1)))
+        return np.array(rows)
+
+    # ----------------------------------------------------------------- outputs
+    def _event(self, now, odom, kind, detail, status, data=None) -> list[Event]:
+        return self.gate.event(now, odom.seq, kind, detail, data, status)
+
+    def _result(self, now, odom, status, v, knot=None, mode=None, events=None, chosen=None,
+                swarm=None, fitness=(), best=None) -> PlanResult:
+        self.gate.status = status
+        v = np.where(np.isfinite(v), v, 0.0)
+        s = float(np.hypot(*v))
+        if s > odom.max_speed * SHRINK:
+            v = v * (odom.max_speed * SHRINK / s)
+        body = {}
+        if knot is not None:                                       # unicycle: body frame
+            body = {"frame": "body", "forward": float(knot[0]), "omega": float(knot[1])}
+        cmd = VelocityCommand(stamp=max(now, 0.0), seq=odom.seq, vx=float(v[0]), vy=float(v[1]),
+                              planner=NAME, status=status, **body)
+        sw = [] if swarm is None else np.asarray(swarm, float).reshape(-1, 2)
+        dbg = PlanDebug(stamp=max(now, 0.0), seq=odom.seq, planner=NAME, mode=mode or status,
+                        swarm=[list(map(float, r)) for r in sw if np.isfinite(r).all()],
+                        fitness=[float(x) if np.isfinite(x) else math.inf for x in fitness],
+                        chosen=[] if chosen is None else [float(x) for x in chosen],
+                        best_fitness=best if best is not None and math.isfinite(best) else None)
+        return PlanResult(cmd=cmd, debug=dbg, events=events or [])
+
+    def _stop(self, now, odom, status, events=None) -> PlanResult:
+        knot = np.zeros(2) if odom.drive == "unicycle" else None
+        return self._result(now, odom, status, np.zeros(2), knot, events=events,
+                            chosen=[odom.x, odom.y])
+
+
+# --------------------------------------------------------------------------- helpers
+def _shapes(tracks) -> tuple:
+    """(cc, cr, bc, bh, bt) arrays of tracked shapes (circles, boxes)."""
+    tr = list(tracks)
+    c = [t for t in tr if t.shape == "circle"]
+    b = [t for t in tr if t.shape == "box"]
+    return (np.array([(t.x, t.y) for t in c], float).reshape(-1, 2),
+            np.array([t.radius for t in c], float),
+            np.array([(t.x, t.y) for t in b], float).reshape(-1, 2),
+            0.5 * np.array([(t.length, t.width) for t in b], float).reshape(-1, 2),
+            np.array([t.theta for t in b], float))
+
+
+def _interp_matrix(ts: np.ndarray, tk: np.ndarray) -> np.ndarray:
+    """(J, K) weights: controls at times ts linear between knots at tk (held after)."""
+    M = np.zeros((len(ts), len(tk)))
+    idx = np.clip(np.searchsorted(tk, ts, side="right") - 1, 0, len(tk) - 2)
+    f = np.clip((ts - tk[idx]) / (tk[idx + 1] - tk[idx]), 0.0, 1.0)
+    M[np.arange(len(ts)), idx] = 1.0 - f
+    M[np.arange(len(ts)), idx + 1] += f
+    return M
+
+
+def _accel_clamp(V: np.ndarray, v0: np.ndarray, dv: float) -> np.ndarray:
+    """Velocities (N, J, 2) with every step's change capped at dv (loop over steps)."""
+    out = np.empty_like(V)
+    prev = np.broadcast_to(v0, V[:, 0].shape)
+    for j in range(V.shape[1]):
+        d = V[:, j] - prev
+        n = np.hypot(d[:, 0], d[:, 1])
+        prev = prev + d * np.minimum(1.0, dv / np.where(n > 0, n, 1.0))[:, None]
+        out[:, j] = prev
+    return out
+
+
+def _to_unicycle(Vk, theta, tk, wmax, vmin, vmax) -> np.ndarray:
+    """(v, omega) knots (K, 2) that follow world velocities Vk (K, 2) from heading theta:
+    turn towards each velocity within the knot interval, forward speed by the cosine."""
+    out, th = [], theta
+    gaps = np.diff(np.append(tk, tk[-1] + (tk[-1] - tk[-2] if len(tk) > 1 else 1.0)))
+    for vk, gap in zip(Vk, gaps):
+        s = float(np.hypot(*vk))
+        err = (math.atan2(vk[1], vk[0]) - th + math.pi) % (2 * math.pi) - math.pi if s > 0 else 0.0
+        w = float(np.clip(err / max(gap, 1e-9), -wmax, wmax))
+        out.append([float(np.clip(s * math.cos(err), vmin, vmax)), w])
+        th += w * gap
+    return np.array(out)

@@ -1,0 +1,280 @@
+"""What a trajectory planner knows of the world, as arrays: tracked movers predicted over a
+horizon with an uncertainty that grows with time, static geometry as points (a KD-tree,
+``scipy.spatial.cKDTree``), and the geofence; signed distances vectorised over
+candidates x samples (x obstacles).
+
+Lengths in the scene's unit, times in s. Every shape is a *rounded box*: half extents h
+along its own axes, rotation theta, rounding radius r; a circle is h = 0, a box r = 0, so
+one expression serves both (signed distance of the box, minus r).
+
+Prediction of mover m at time t ahead of the odometry (constant velocity, reflected off
+the geofence as the world bounces its obstacles)::
+
+    c_m(t) = fold(c_m + v_m t)                     (centre)
+    s_m(t) = sqrt(lam_max(P_m) + lam_max(V_m) t^2)   (1-sigma, P / V: pos_cov / vel_cov)
+    i_m(t) = min(cap, k s_m(t) + f |v_m| t)         (inflation: k-sigma + manoeuvre allowance)
+
+A static point q_s (the scan's static returns, remembered) is a disc of radius
+``k static_sigma``. :func:`ttc` gives the time to contact at constant relative velocity.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from shared.messages import Bounds, ObstacleList
+
+
+def lam_max(cov: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue (M,) of 2x2 symmetric matrices given row major (M, 4)."""
+    cov = np.asarray(cov, float).reshape(-1, 4)
+    a, b, d = cov[:, 0], 0.5 * (cov[:, 1] + cov[:, 2]), cov[:, 3]
+    return np.maximum(0.5 * (a + d) + np.sqrt((0.5 * (a - d)) ** 2 + b * b), 0.0)
+
+
+def fold(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Reflect x into [lo, hi] (a mirror bounce off both walls; lo <= hi elementwise)."""
+    span = np.maximum(hi - lo, 1e-12)
+    u = np.mod(x - lo, 2.0 * span)
+    return lo + np.where(u > span, 2.0 * span - u, u)
+
+
+def rounded_box_sdf(d: np.ndarray, h: np.ndarray, cos: np.ndarray, sin: np.ndarray,
+                    r: np.ndarray) -> np.ndarray:
+    """Signed distance of offsets d (..., 2) (point - centre) to rounded boxes of half
+    extents h (..., 2), rotation cos/sin (...), rounding r (...); all broadcast."""
+    lx = np.abs(cos * d[..., 0] + sin * d[..., 1]) - h[..., 0]       # R(-theta) d
+    ly = np.abs(-sin * d[..., 0] + cos * d[..., 1]) - h[..., 1]
+    out = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0)) + np.minimum(np.maximum(lx, ly), 0.0)
+    return out - r
+
+
+def fence_sdf(points: np.ndarray, fence: Bounds | None) -> np.ndarray:
+    """Distance (...) from points (..., 2) to the nearest geofence wall, positive inside;
+    +inf without a geofence."""
+    if fence is None:
+        return np.full(points.shape[:-1], np.inf)
+    x, y = points[..., 0], points[..., 1]
+    return np.minimum(np.minimum(x - fence.xmin, fence.xmax - x),
+                      np.minimum(y - fence.ymin, fence.ymax - y))
+
+
+@dataclass
+class Movers:
+    """Tracked obstacles at the odometry time: centres c (M, 2), velocities v (M, 2),
+    half extents h (M, 2), rotations theta (M,), rounding r (M,), position and velocity
+    variances var_p, var_v (M,) (largest eigenvalue, length unit^2, (length unit/s)^2)."""
+
+    c: np.ndarray
+    v: np.ndarray
+    h: np.ndarray
+    theta: np.ndarray
+    r: np.ndarray
+    var_p: np.ndarray
+    var_v: np.ndarray
+    static: np.ndarray        # (M,) bool: the tracker calls it static
+
+    @classmethod
+    def empty(cls) -> "Movers":
+        z2, z1 = np.zeros((0, 2)), np.zeros(0)
+        return cls(z2, z2, z2, z1, z1, z1, z1, np.zeros(0, bool))
+
+    @classmethod
+    def from_message(cls, msg: ObstacleList | None, t0: float,
+                     use_unconfirmed: bool = True) -> "Movers":
+        """The tracks of ``msg`` extrapolated from its stamp to t0 (s): x + v (t0 - stamp)."""
+        if msg is None:
+            return cls.empty()
+        obs = [o for o in msg.obstacles if use_unconfirmed or o.confirmed]
+        if not obs:
+            return cls.empty()
+        lag = t0 - msg.stamp
+        v = np.array([(o.vx, o.vy) for o in obs], float)
+        c = np.array([(o.x, o.y) for o in obs], float) + v * lag
+        box = np.array([o.shape == "box" for o in obs])
+        h = np.where(box[:, None], 0.5 * np.array([(o.length, o.width) for o in obs], float), 0.0)
+        r = np.where(box, 0.0, np.array([o.radius for o in obs], float))
+        return cls(c=c, v=v, h=h, theta=np.array([o.theta for o in obs], float), r=r,
+                   var_p=lam_max(np.array([o.pos_cov for o in obs])),
+                   var_v=lam_max(np.array([o.vel_cov for o in obs])),
+                   static=np.array([o.motion == "static" for o in obs]))
+
+    def __len__(self) -> int:
+        return len(self.r)
+
+    def select(self, keep: np.ndarray) -> "Movers":
+        return Movers(self.c[keep], self.v[keep], self.h[keep], self.theta[keep], self.r[keep],
+                      self.var_p[keep], self.var_v[keep], self.static[keep])
+
+    @property
+    def extent(self) -> np.ndarray:
+        """Circumradius (M,) of each shape, length unit."""
+        return np.hypot(self.h[:, 0], self.h[:, 1]) + self.r
+
+    @property
+    def speed(self) -> np.ndarray:
+        return np.hypot(self.v[:, 0], self.v[:, 1])
+
+    def near(self, p: np.ndarray, reach: float, horizon: float) -> "Movers":
+        """Those whose surface can come within ``reach`` of p within ``horizon`` s."""
+        gap = np.hypot(*(self.c - p[None]).T) - self.extent - self.speed * horizon
+        return self.select(gap <= reach)
+
+    def inflation(self, t: np.ndarray, k_sigma: float, manoeuvre: float,
+                  cap: float) -> np.ndarray:
+        """i_m(t) (J, M): k-sigma of pos_cov + vel_cov t^2, plus manoeuvre |v| t, capped."""
+        t = np.asarray(t, float)[:, None]
+        s = np.sqrt(self.var_p[None] + self.var_v[None] * t * t)
+        return np.minimum(k_sigma * s + manoeuvre * self.speed[None] * t, cap)
+
+    def centres(self, t: np.ndarray, fence: Bounds | None) -> np.ndarray:
+        """Predicted centres (J, M, 2) at times t (J,), reflected off the geofence."""
+        C = self.c[None] + np.asarray(t, float)[:, None, None] * self.v[None]
+        if fence is None or not len(self):
+            return C
+        half = np.abs(self.h) + self.r[:, None]                       # axis-aligned reach (approx.)
+        lo = np.array([fence.xmin, fence.ymin])[None] + half
+        hi = np.maximum(np.array([fence.xmax, fence.ymax])[None] - half, lo)
+        moving = (self.speed > 0.0)[None, :, None]
+        return np.where(moving, fold(C, lo[None], hi[None]), C)
+
+    def predict(self, t: np.ndarray, inflate: np.ndarray,
+                fence: Bounds | None = None) -> "Prediction":
+        """The movers at times t (J,), inflated by ``inflate`` (J, M)."""
+        return Prediction(C=self.centres(t, fence), h=self.h, cos=np.cos(self.theta),
+                          sin=np.sin(self.theta), r=self.r[None] + inflate)
+
+    def sdf(self, Q: np.ndarray, t: np.ndarray, inflate: np.ndarray,
+            fence: Bounds | None = None) -> np.ndarray:
+        """Signed distance (N, J) from candidate samples Q (N, J, 2) at times t (J,) to the
+        nearest mover predicted at t and inflated by ``inflate`` (J, M); +inf if none."""
+        return self.predict(t, inflate, fence).sdf(Q)
+
+
+@dataclass
+class Prediction:
+    """Movers predicted at J times: centres C (J, M, 2), rounding r (J, M) (radius +
+    inflation), half extents h (M, 2), rotation cos / sin (M,)."""
+
+    C: np.ndarray
+    h: np.ndarray
+    cos: np.ndarray
+    sin: np.ndarray
+    r: np.ndarray
+
+    def sdf(self, Q: np.ndarray) -> np.ndarray:
+        """Signed distance (N, J) from samples Q (N, J, 2) (sample j at time j) to the
+        nearest predicted mover; +inf if none."""
+        N, J = Q.shape[:2]
+        if not self.C.shape[1]:
+            return np.full((N, J), np.inf)
+        d = Q[:, :, None, :] - self.C[None]                          # (N, J, M, 2)
+        return rounded_box_sdf(d, self.h, self.cos, self.sin, self.r[None]).min(axis=2)
+
+
+def ttc(p: np.ndarray, w: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Time to contact (...) of relative positions p (..., 2) moving at relative velocity
+    w (..., 2) with contact distance r (...): the least tau >= 0 with |p + w tau| = r;
+    0 if already within r, +inf if never."""
+    a = np.einsum("...i,...i->...", w, w)
+    b = 2.0 * np.einsum("...i,...i->...", p, w)
+    c = np.einsum("...i,...i->...", p, p) - r * r
+    disc = b * b - 4.0 * a * c
+    ok = (disc >= 0.0) & (b < 0.0) & (a > 0.0)
+    tau = np.where(ok, (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * np.where(a > 0, a, 1.0)), np.inf)
+    return np.where(c <= 0.0, 0.0, tau)
+
+
+class StaticPoints:
+    """Static geometry as remembered points: each static return (and points sampled along
+    static segments) is kept once per cell of ``resolution`` (length unit); at most
+    ``max_points`` (the oldest go first). Distances via a KD-tree of the points near the
+    robot, rebuilt once per cycle (:meth:`local`)."""
+
+    def __init__(self, resolution: float, max_points: int = 50_000):
+        self.resolution = float(resolution)
+        self.max_points = int(max_points)
+        self.cells: dict[tuple[int, int], tuple[float, float]] = {}
+        self.sigma = 0.0
+        self.tree: cKDTree | None = None
+        self.version = 0            # bumps when a new cell gets a point
+
+    def __len__(self) -> int:
+        return len(self.cells)
+
+    def clear(self) -> None:
+        self.cells.clear()
+        self.tree = None
+        self.version += 1
+
+    def add(self, points: np.ndarray, sigma: float = 0.0) -> int:
+        """Remember points (P, 2); returns how many new cells they filled."""
+        pts = np.asarray(points, float).reshape(-1, 2)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        self.sigma = max(self.sigma, float(sigma))
+        if not len(pts):
+            return 0
+        keys = np.floor(pts / self.resolution).astype(np.int64)
+        _, first = np.unique(keys, axis=0, return_index=True)
+        new = 0
+        for k in first.tolist():                                     # loop over new cells only
+            key = (int(keys[k, 0]), int(keys[k, 1]))
+            if key not in self.cells:
+                self.cells[key] = (float(pts[k, 0]), float(pts[k, 1]))
+                new += 1
+        while len(self.cells) > self.max_points:
+            self.cells.pop(next(iter(self.cells)))
+        if new:
+            self.version += 1
+        return new
+
+    def array(self) -> np.ndarray:
+        return np.array(list(self.cells.values()), float).reshape(-1, 2)
+
+    def local(self, p: np.ndarray, reach: float) -> None:
+        """Build the KD-tree of the points within ``reach`` of p (None if there are none)."""
+        pts = self.array()
+        if len(pts):
+            pts = pts[np.hypot(*(pts - p[None]).T) <= reach]
+        self.tree = cKDTree(pts) if len(pts) else None
+
+    def sdf(self, Q: np.ndarray, k_sigma: float, upper: float) -> np.ndarray:
+        """Distance (...) from points Q (..., 2) to the nearest local static point minus
+        k_sigma x static_sigma; ``upper``: beyond this the answer is +inf (faster)."""
+        shape = Q.shape[:-1]
+        if self.tree is None:
+            return np.full(shape, np.inf)
+        d, _ = self.tree.query(Q.reshape(-1, 2), k=1, distance_upper_bound=upper)
+        return d.reshape(shape) - k_sigma * self.sigma
+
+
+def segment_points(segments: np.ndarray, spacing: float) -> np.ndarray:
+    """Points (P, 2) every ``spacing`` along segments (S, 4) [x1, y1, x2, y2], ends included."""
+    S = np.asarray(segments, float).reshape(-1, 4)
+    if not len(S):
+        return np.zeros((0, 2))
+    L = np.hypot(S[:, 2] - S[:, 0], S[:, 3] - S[:, 1])
+    n = np.maximum(np.ceil(L / max(spacing, 1e-12)).astype(int), 1)
+    n = np.minimum(n, 1000)
+    rows = []
+    for s, k in zip(S, n.tolist()):                                  # loop over segments
+        f = np.linspace(0.0, 1.0, k + 1)[:, None]
+        rows.append(s[None, :2] + f * (s[None, 2:] - s[None, :2]))
+    return np.concatenate(rows)
+
+
+def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
+    """The static geometry of an obstacle list as points (P, 2): its static points and
+    points along its static segments."""
+    pts = np.asarray(msg.static_points, float).reshape(-1, 2)
+    if msg.static_segments:
+        pts = np.concatenate([pts, segment_points(np.asarray(msg.static_segments), spacing)])
+    return pts
+
+
+def robot_reach(vmax: float, horizon: float, radius: float) -> float:
+    """How far (length unit) the robot's surface can get within the horizon."""
+    return vmax * horizon + radius + math.ulp(1.0)

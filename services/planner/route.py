@@ -1,0 +1,292 @@
+"""The route a local planner follows: an online occupancy grid of the static geometry the
+robot has seen, and the cost-to-go to the target over it (Dijkstra, scipy.sparse.csgraph).
+
+Grid: square cells of ``cell`` (length unit) over the geofence (or over start and target
+plus a margin without one), indexed as services/planner/baselines/_grid.py (flat k = i ny + j).
+Obstacle cells are those holding a static point, or covered by a static track (rasterised
+with the shared numpy code); unknown cells are free (optimistic). From the Euclidean
+distance transform D (length unit) of the obstacle cells and of the geofence:
+
+- *lethal* cells: D < radius - cell / 2 (no robot centre fits there, up to the cells);
+- traversal cost of a cell: 1 + w (1 - (D - radius) / spread)^2 within ``spread`` of the
+  lethal band (the route keeps off the walls where it can);
+- edges between 8-neighbours cost step length x mean cell cost; lethal cells have none.
+
+The cost-to-go ``ctg`` is the shortest such path length from each cell to the target
+(a virtual source joined to the free cells near the target, at their distance to it).
+The value of any point q is ``V(q) = min over the cells c around q of ctg(c) + |q - c|``,
+continuous up to the cells and exact near the target: the distance to go along the route.
+
+Replanning: when the target moves to another cell, when a cell of the current route (or
+next to it) turns lethal, when the robot's value is infinite, or at most every
+``refresh_s`` when the grid changed elsewhere. A target with no finite value from the
+robot is *unreachable* (the planner reports ``blocked``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from shared.messages import Bounds
+
+from .baselines._grid import Grid, rasterise
+
+INF = math.inf
+NEIGHBOURS = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+
+
+@dataclass
+class RouteConfig:
+    """Route settings in the scene's length unit (the planner derives them from the robot)."""
+
+    radius: float             # robot radius
+    cell: float               # grid cell size
+    spread: float             # width of the costly band beyond the lethal one
+    weight: float = 4.0       # extra cost at the lethal band's edge (dimensionless)
+    max_cells: int = 25_000   # cells are enlarged to stay under this
+    world_margin: float = 0.0 # without a geofence: margin around start and target
+    refresh_s: float = 1.0    # replan at most this often when the grid changed off the route
+
+
+def grid_over(fence: Bounds | None, a: np.ndarray, b: np.ndarray, cfg: RouteConfig) -> Grid:
+    """The grid over the geofence (or the box of a, b plus the margin), cells enlarged
+    until at most ``max_cells``."""
+    if fence is not None:
+        x0, x1, y0, y1 = fence.xmin, fence.xmax, fence.ymin, fence.ymax
+    else:
+        m = cfg.world_margin
+        x0, x1 = min(a[0], b[0]) - m, max(a[0], b[0]) + m
+        y0, y1 = min(a[1], b[1]) - m, max(a[1], b[1]) + m
+    cell = max(cfg.cell, math.sqrt((x1 - x0) * (y1 - y0) / cfg.max_cells))
+    return Grid(float(x0), float(y0), float(cell), max(1, int(math.ceil((x1 - x0) / cell))),
+                max(1, int(math.ceil((y1 - y0) / cell))))
+
+
+def _edges(grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All directed 8-neighbour edges (a, b, length) of the grid."""
+    i, j = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    A, B, W = [], [], []
+    for di, dj in NEIGHBOURS:                                      # 8 directions, vectorised
+        ok = (i + di >= 0) & (i + di < grid.nx) & (j + dj >= 0) & (j + dj < grid.ny)
+        A.append((i * grid.ny + j)[ok])
+        B.append(((i + di) * grid.ny + j + dj)[ok])
+        W.append(np.full(int(ok.sum()), grid.cell * math.hypot(di, dj)))
+    return np.concatenate(A), np.concatenate(B), np.concatenate(W)
+
+
+class Route:
+    """Occupancy grid + cost-to-go to the target. Feed it each cycle with
+    :meth:`update`, then ask :meth:`value` (vectorised) and :attr:`path`."""
+
+    def __init__(self, cfg: RouteConfig):
+        self.cfg = cfg
+        self.grid: Grid | None = None
+        self.replans = 0
+        self._offsets: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        self.grid = None
+        self.obst: np.ndarray | None = None       # (nx*ny,) bool obstacle cells
+        self.lethal: np.ndarray | None = None
+        self.ctg: np.ndarray | None = None        # (nx*ny,) cost-to-go, inf = none
+        self.pred: np.ndarray | None = None       # next cell towards the target (-9999: none)
+        self.path = np.zeros((0, 2))              # route polyline from the robot, (P, 2)
+        self.path_cells = np.zeros(0, int)
+        self.goal: np.ndarray | None = None
+        self.goal_cell = -1
+        self.last_plan_t = -INF
+        self.dirty = False                        # grid changed since the last plan
+        self._tracks_key: bytes | None = None     # rasterised static tracks, cached
+        self._tracks_occ: np.ndarray | None = None
+
+    # ----------------------------------------------------------------- the map
+    def _start(self, fence: Bounds | None, p: np.ndarray, goal: np.ndarray) -> None:
+        g = self.grid = grid_over(fence, p, goal, self.cfg)
+        self.A, self.B, self.W = _edges(g)
+        self.centres = g.centres()
+        self.fence_d = (np.minimum.reduce([self.centres[:, 0] - fence.xmin,
+                                           fence.xmax - self.centres[:, 0],
+                                           self.centres[:, 1] - fence.ymin,
+                                           fence.ymax - self.centres[:, 1]])
+                        if fence is not None else np.full(g.size, INF))
+
+    def occupancy(self, points: np.ndarray, tracks: tuple | None) -> np.ndarray:
+        """Obstacle cells (nx*ny,) of static points (P, 2) and static tracks
+        ``(cc, cr, bc, bh, bt)`` (circles: centres, radii; boxes: centres, half extents,
+        rotations)."""
+        g = self.grid
+        occ = np.zeros(g.size, bool)
+        pts = np.asarray(points, float).reshape(-1, 2)
+        if len(pts):
+            i = np.floor((pts[:, 0] - g.x0) / g.cell).astype(int)
+            j = np.floor((pts[:, 1] - g.y0) / g.cell).astype(int)
+            ok = (i >= 0) & (i < g.nx) & (j >= 0) & (j < g.ny)
+            occ[i[ok] * g.ny + j[ok]] = True
+        if tracks is not None and sum(len(x) for x in tracks):
+            q = 0.5 * g.cell                                       # shapes moved < q: same cells
+            key = b"".join(np.round(np.asarray(x, float) / q).astype(np.int64).tobytes()
+                           for x in tracks)
+            if self._tracks_key != key:
+                cc, cr, bc, bh, bt = tracks
+                self._tracks_key = key
+                self._tracks_occ = rasterise(g, cc, cr, bc, bh, bt, 0.5 * g.cell)
+            occ |= self._tracks_occ
+        return occ
+
+    def _field(self, obst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lethal (nx*ny,) bool, cell cost (nx*ny,)) from the obstacle cells."""
+        g, cfg = self.grid, self.cfg
+        if obst.any():
+            D = distance_transform_edt(~obst.reshape(g.nx, g.ny)).ravel() * g.cell
+        else:
+            D = np.full(g.size, INF)
+        D = np.minimum(D, self.fence_d)
+        lethal = D < cfg.radius - 0.5 * g.cell
+        x = np.clip(1.0 - (D - cfg.radius) / max(cfg.spread, 1e-12), 0.0, 1.0)
+        return lethal, 1.0 + cfg.weight * x * x
+
+    # ----------------------------------------------------------------- planning
+    def _plan(self, now: float, p: np.ndarray, obst: np.ndarray) -> None:
+        """Dijkstra from the target over the free cells of ``obst``."""
+        g = self.grid
+        lethal, w = self._field(obst)
+        s = g.cell_of(p)
+        near_p = np.hypot(*(self.centres - p[None]).T) <= self.cfg.radius
+        lethal = lethal & ~near_p                                   # it may leave where it is
+        ok = ~lethal[self.A] & ~lethal[self.B]
+        n = g.size
+        A, B = self.A[ok], self.B[ok]
+        W = self.W[ok] * 0.5 * (w[A] + w[B])
+        # virtual source n: joined to the free cells near the target at their distance
+        dg = np.hypot(*(self.centres - self.goal[None]).T)
+        rho = 1.5 * g.cell
+        src = np.flatnonzero((dg <= rho) & ~lethal)
+        while not len(src) and rho < 4.0 * self.cfg.radius + 2.0 * g.cell:
+            rho *= 1.5
+            src = np.flatnonzero((dg <= rho) & ~lethal)
+        # the graph is symmetric: distances from the target = costs to go to it
+        rows = np.concatenate([np.full(len(src), n), B])
+        cols = np.concatenate([src, A])
+        vals = np.concatenate([np.maximum(dg[src], 1e-12), W])
+        G = csr_matrix((vals, (rows, cols)), shape=(n + 1, n + 1))
+        dist, pred = dijkstra(G, directed=True, indices=n, return_predecessors=True)
+        self.ctg, self.pred = dist[:n], pred[:n]
+        self.lethal = lethal
+        self.obst = obst
+        self.last_plan_t = now
+        self.dirty = False
+        self.replans += 1
+        self._trace(s, p)
+
+    def _trace(self, s: int, p: np.ndarray) -> None:
+        """The route polyline from p: cells following the predecessors to the target."""
+        g = self.grid
+        n = g.size
+        k = self._best_cell(p)
+        cells = []
+        while 0 <= k < n and len(cells) <= n:
+            cells.append(k)
+            k = int(self.pred[k])
+        self.path_cells = np.array(cells, int)
+        pts = g.centres_of(self.path_cells) if cells else np.zeros((0, 2))
+        self.path = np.vstack([p[None], pts, self.goal[None]]) if cells else np.zeros((0, 2))
+
+    def _best_cell(self, p: np.ndarray) -> int:
+        """The cell around p (within a robot radius) with the least ctg + distance."""
+        g = self.grid
+        w = int(math.ceil(self.cfg.radius / g.cell)) + 1
+        ks, d = self._around(p[None], w)
+        v = self.ctg[ks[0]] + d[0]
+        i = int(np.argmin(v))
+        return int(ks[0, i]) if np.isfinite(v[i]) else -1
+
+    def _around(self, Q: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+        """Cells (N, (2w+1)^2) around points Q (N, 2) and the distances to their centres."""
+        g = self.grid
+        if w not in self._offsets:
+            off = np.arange(-w, w + 1)
+            oi, oj = np.meshgrid(off, off, indexing="ij")
+            self._offsets[w] = (oi.ravel()[None], oj.ravel()[None])
+        oi, oj = self._offsets[w]
+        i = np.floor((Q[:, 0] - g.x0) / g.cell).astype(int)[:, None]
+        j = np.floor((Q[:, 1] - g.y0) / g.cell).astype(int)[:, None]
+        I = np.clip(i + oi, 0, g.nx - 1)
+        J = np.clip(j + oj, 0, g.ny - 1)
+        dx = Q[:, 0, None] - (g.x0 + (I + 0.5) * g.cell)
+        dy = Q[:, 1, None] - (g.y0 + (J + 0.5) * g.cell)
+        return I * g.ny + J, np.sqrt(dx * dx + dy * dy)
+
+    def update(self, now: float, p: np.ndarray, goal: np.ndarray, fence: Bounds | None,
+               points: np.ndarray, tracks: tuple | None) -> bool:
+        """Take this cycle's static geometry (all that is remembered); replan if needed.
+        Returns True when it replanned."""
+        if self.grid is None:
+            self._start(fence, p, goal)
+        g = self.grid
+        obst = self.occupancy(points, tracks)
+        gcell = g.cell_of(goal)
+        moved = self.goal is None or gcell != self.goal_cell
+        if moved:
+            self.goal, self.goal_cell = np.asarray(goal, float).copy(), gcell
+        if self.ctg is None or moved:
+            self._plan(now, p, obst)
+            return True
+        changed = obst != self.obst
+        if changed.any():
+            self.dirty = True
+        blocked_route = False
+        if changed.any() and len(self.path_cells):
+            lethal, _ = self._field(obst)
+            turned = lethal & ~self.lethal
+            if turned.any():
+                ks, _ = self._around(g.centres_of(self.path_cells), 1)
+                blocked_route = bool(turned[ks.ravel()].any())
+        if (blocked_route or not math.isfinite(self.value(p[None])[0])
+                or (self.dirty and now - self.last_plan_t >= self.cfg.refresh_s)):
+            self._plan(now, p, obst)
+            return True
+        self._trace(g.cell_of(p), p)
+        return False
+
+    def replan_with(self, now: float, p: np.ndarray, points: np.ndarray,
+                    tracks: tuple | None) -> None:
+        """Replan now on the given geometry only (e.g. what is seen now)."""
+        self._plan(now, p, self.occupancy(points, tracks))
+
+    # ----------------------------------------------------------------- queries
+    def value(self, Q: np.ndarray) -> np.ndarray:
+        """V(q) (N,): distance to go along the route from points Q (N, 2), length unit;
+        +inf where no route. Near the target (within a cell) the straight distance."""
+        Q = np.asarray(Q, float).reshape(-1, 2)
+        if self.ctg is None:
+            return np.hypot(*(Q - (self.goal if self.goal is not None else Q)).T)
+        ks, d = self._around(Q, 1)
+        v = (self.ctg[ks] + d).min(axis=1)
+        dg = np.hypot(*(Q - self.goal[None]).T)
+        return np.where(dg <= self.grid.cell, np.minimum(v, dg), v)
+
+    def reachable(self, p: np.ndarray) -> bool:
+        """True when the robot at p has a route to the target."""
+        return self.ctg is not None and self._best_cell(p) >= 0
+
+    def lookahead(self, p: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Route points (S, 2) at arc lengths s (S,) (length unit) along the route
+        polyline from p (its end beyond the last)."""
+        s = np.atleast_1d(np.asarray(s, float))
+        P = self.path
+        if len(P) < 2:
+            end = self.goal if self.goal is not None else p
+            return np.tile(end, (len(s), 1))
+        seg = np.hypot(*(P[1:] - P[:-1]).T)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        sc = np.clip(s, 0.0, cum[-1])
+        j = np.clip(np.searchsorted(cum, sc, side="right") - 1, 0, len(seg) - 1)
+        f = np.clip((sc - cum[j]) / np.maximum(seg[j], 1e-18), 0.0, 1.0)[:, None]
+        return P[j] + f * (P[j + 1] - P[j])
