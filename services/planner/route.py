@@ -98,6 +98,7 @@ class Route:
         self.ctg: np.ndarray | None = None        # (nx*ny,) cost-to-go, inf = none
         self.pred: np.ndarray | None = None       # next cell towards the target (-9999: none)
         self.path = np.zeros((0, 2))              # route polyline from the robot, (P, 2)
+        self.taut = np.zeros((0, 2))              # the taut route of the last plan
         self.path_cells = np.zeros(0, int)
         self.goal: np.ndarray | None = None
         self.goal_cell = -1
@@ -186,7 +187,9 @@ class Route:
         self._trace(s, p)
 
     def _trace(self, s: int, p: np.ndarray) -> None:
-        """The route polyline from p: cells following the predecessors to the target."""
+        """The route polyline from p: the cells following the predecessors to the target,
+        pulled taut (a vertex is skipped when the segment past it crosses no lethal cell),
+        so that equal-cost grid paths give the same route."""
         g = self.grid
         n = g.size
         k = self._best_cell(p)
@@ -195,13 +198,45 @@ class Route:
             cells.append(k)
             k = int(self.pred[k])
         self.path_cells = np.array(cells, int)
-        pts = g.centres_of(self.path_cells) if cells else np.zeros((0, 2))
-        self.path = np.vstack([p[None], pts, self.goal[None]]) if cells else np.zeros((0, 2))
+        if not cells:
+            self.taut = self.path = np.zeros((0, 2))
+            return
+        P = np.vstack([p[None], g.centres_of(self.path_cells), self.goal[None]])
+        out, i = [P[0]], 0
+        while i < len(P) - 1:                                      # greedy line of sight
+            vis = self._visible(P[i], P[i + 1:])
+            bad = np.flatnonzero(~vis)
+            i = i + 1 + max(int(bad[0]) - 1 if len(bad) else len(vis) - 1, 0)
+            out.append(P[i])
+        self.taut = self.path = np.array(out)
+
+    def _visible(self, a: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """(len(B),) True where the segment a-b crosses no lethal cell (samples every half
+        cell, the end cells excluded)."""
+        g = self.grid
+        L = float(np.hypot(*(B - a[None]).T).max()) if len(B) else 0.0
+        M = int(min(max(2, math.ceil(L / (0.5 * g.cell))), 400))
+        f = np.linspace(0.0, 1.0, M)[1:-1]
+        S = a[None, None] + f[None, :, None] * (B - a[None])[:, None]          # (B, M-2, 2)
+        i = np.clip(np.floor((S[..., 0] - g.x0) / g.cell).astype(int), 0, g.nx - 1)
+        j = np.clip(np.floor((S[..., 1] - g.y0) / g.cell).astype(int), 0, g.ny - 1)
+        return ~self.lethal[i * g.ny + j].any(axis=1)
+
+    def _follow(self, p: np.ndarray) -> None:
+        """The route from p: p, then the taut polyline from the vertex after p's projection."""
+        P = self.taut
+        if len(P) < 2:
+            return
+        a, ab = P[:-1], P[1:] - P[:-1]
+        L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+        t = np.clip(np.einsum("ij,ij->i", p[None] - a, ab) / L2, 0.0, 1.0)
+        i = int(np.argmin(np.hypot(*(a + t[:, None] * ab - p[None]).T)))
+        self.path = np.vstack([p[None], P[i + 1:]])
 
     def _best_cell(self, p: np.ndarray) -> int:
         """The cell around p (within a robot radius) with the least ctg + distance."""
         g = self.grid
-        w = int(math.ceil(self.cfg.radius / g.cell)) + 1
+        w = int(math.ceil(self.cfg.radius / g.cell - 1e-9)) + 1
         ks, d = self._around(p[None], w)
         v = self.ctg[ks[0]] + d[0]
         i = int(np.argmin(v))
@@ -252,7 +287,7 @@ class Route:
                 or (self.dirty and now - self.last_plan_t >= self.cfg.refresh_s)):
             self._plan(now, p, obst)
             return True
-        self._trace(g.cell_of(p), p)
+        self._follow(p)
         return False
 
     def replan_with(self, now: float, p: np.ndarray, points: np.ndarray,
