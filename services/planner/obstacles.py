@@ -144,8 +144,11 @@ class Movers:
     def predict(self, t: np.ndarray, inflate: np.ndarray,
                 fence: Bounds | None = None) -> "Prediction":
         """The movers at times t (J,), inflated by ``inflate`` (J, M)."""
-        return Prediction(C=self.centres(t, fence), h=self.h, cos=np.cos(self.theta),
-                          sin=np.sin(self.theta), r=self.r[None] + inflate)
+        C, r = self.centres(t, fence), self.r[None] + inflate
+        box = np.any(self.h > 0.0, axis=1)
+        circ = ~box
+        return Prediction(C=C, r=r, cc=C[:, circ], cr=r[:, circ], bc=C[:, box], br=r[:, box],
+                          bh=self.h[box], cos=np.cos(self.theta[box]), sin=np.sin(self.theta[box]))
 
     def sdf(self, Q: np.ndarray, t: np.ndarray, inflate: np.ndarray,
             fence: Bounds | None = None) -> np.ndarray:
@@ -156,23 +159,33 @@ class Movers:
 
 @dataclass
 class Prediction:
-    """Movers predicted at J times: centres C (J, M, 2), rounding r (J, M) (radius +
-    inflation), half extents h (M, 2), rotation cos / sin (M,)."""
+    """Movers predicted at J times: centres C (J, M, 2) and rounding r (J, M) (radius +
+    inflation); split into circles (cc, cr) and boxes (bc, br, half extents bh, cos / sin
+    of their rotation), which take different expressions."""
 
     C: np.ndarray
-    h: np.ndarray
+    r: np.ndarray
+    cc: np.ndarray
+    cr: np.ndarray
+    bc: np.ndarray
+    br: np.ndarray
+    bh: np.ndarray
     cos: np.ndarray
     sin: np.ndarray
-    r: np.ndarray
 
     def sdf(self, Q: np.ndarray) -> np.ndarray:
         """Signed distance (N, J) from samples Q (N, J, 2) (sample j at time j) to the
         nearest predicted mover; +inf if none."""
-        N, J = Q.shape[:2]
-        if not self.C.shape[1]:
-            return np.full((N, J), np.inf)
-        d = Q[:, :, None, :] - self.C[None]                          # (N, J, M, 2)
-        return rounded_box_sdf(d, self.h, self.cos, self.sin, self.r[None]).min(axis=2)
+        out = np.full(Q.shape[:2], np.inf)
+        if self.cc.shape[1]:
+            dx = Q[:, :, None, 0] - self.cc[None, :, :, 0]          # (N, J, Mc)
+            dy = Q[:, :, None, 1] - self.cc[None, :, :, 1]
+            out = (np.sqrt(dx * dx + dy * dy) - self.cr[None]).min(axis=2)
+        if self.bc.shape[1]:
+            d = Q[:, :, None, :] - self.bc[None]                      # (N, J, Mb, 2)
+            out = np.minimum(out, rounded_box_sdf(d, self.bh, self.cos, self.sin,
+                                                  self.br[None]).min(axis=2))
+        return out
 
 
 def ttc(p: np.ndarray, w: np.ndarray, r: np.ndarray) -> np.ndarray:
