@@ -81,8 +81,9 @@ class GoaMpcOptions(BaseModel):
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
     violation_discount: float = Field(0.9, gt=0.0, le=1.0, description="gamma per sample of "
                                       "the constraint violation of infeasible candidates")
-    evasive_directions: int = Field(8, ge=0, le=64, description="constant-velocity escape "
-                                    "candidates among the initial swarm")
+    evasive_directions: int = Field(8, ge=0, le=64, description="constant-velocity "
+                                    "candidates in a fan around the route's direction (denser "
+                                    "ahead), plus straight back, among the initial swarm")
     reverse_frac: float = Field(0.3, ge=0.0, le=1.0, description="unicycle: reverse speed, "
                                 "fraction of max_speed")
     omega_per_radius: float = Field(1.0, gt=0.0, description="unicycle without max_omega: "
@@ -346,11 +347,17 @@ class GoaMpcPlanner(Planner):
         Vg = np.tile(d / max(n, 1e-12) * min(vmax, n / max(tk[-1] + dt, dt)), (K, 1))
         rows.append(_to_unicycle(Vg, odom.theta, tk, wmax, vmin, vmax) if uni else Vg)
         E = self.opt.evasive_directions
-        for a in np.linspace(0.0, 2 * math.pi, E, endpoint=False):
+        r0 = route.lookahead(p, vmax * dt * 4.0)[0] - p           # the route's direction
+        a0 = math.atan2(r0[1], r0[0]) if float(np.hypot(*r0)) > 0 else 0.0
+        u = np.linspace(-1.0, 1.0, E + 2)[1:-1] if E else np.zeros(0)
+        for a in a0 + math.pi * np.sign(u) * np.abs(u) ** 1.5:    # a fan, denser ahead
             if uni:
-                rows.append(np.tile([vmax if a < math.pi else vmin, wmax * math.cos(a)], (K, 1)))
+                rows.append(np.tile([vmax if abs(a - a0) < math.pi / 2 else vmin,
+                                     wmax * math.sin(a - a0)], (K, 1)))
             else:
                 rows.append(np.tile(vmax * np.array([math.cos(a), math.sin(a)]), (K, 1)))
+        if E and not uni:
+            rows.append(np.tile(-vmax * np.array([math.cos(a0), math.sin(a0)]), (K, 1)))
         return np.array(rows)
 
     # ----------------------------------------------------------------- outputs
