@@ -248,3 +248,27 @@ def test_u_dead_end_with_the_real_pipeline():
                    "noise_std": 0.0}})
     ep = run_episode(sc, seed=1, planner="goa-mpc")
     assert ep.outcome.kind == "success", ep.outcome.detail
+
+
+def test_not_herded_into_a_corner():
+    # a mover sweeps diagonally into the corner where the robot stands; the target is
+    # behind the mover: fleeing ahead of it into the corner would be a dead end
+    fence = m.Bounds(xmin=0, xmax=60, ymin=0, ymax=60)
+    pl = GoaMpcPlanner({})
+    p = np.array([8.0, 8.0])
+    worst_mover, worst_wall = math.inf, math.inf
+    for k in range(120):
+        t = k * 0.1
+        c = np.array([30.0, 30.0]) - 2.5 / math.sqrt(2) * t      # towards the corner, 2.5 cm/s
+        mv = track(0, float(c[0]), float(c[1]), r=5.0, vx=-2.5 / math.sqrt(2), vy=-2.5 / math.sqrt(2))
+        od = m.Odometry(stamp=t, seq=k, x=p[0], y=p[1], radius=1.5, max_speed=5.0, dt=0.1,
+                        geofence=fence, unit="cm")
+        out = pl.plan(t, od, m.Target(stamp=t, x=50.0, y=50.0, tolerance=2.0),
+                      m.ObstacleList(stamp=t, obstacles=[mv], unit="cm"))
+        assert out.cmd.status != "blocked"
+        p = p + 0.1 * np.array([out.cmd.vx, out.cmd.vy])
+        c_next = c - 0.1 * 2.5 / math.sqrt(2)
+        worst_mover = min(worst_mover, float(np.hypot(*(p - c_next))) - 5.0 - 1.5)
+        worst_wall = min(worst_wall, float(min(p[0], p[1])) - 1.5)
+    assert worst_mover > 0.0 and worst_wall > 0.0
+    assert float(np.hypot(p[0] - 50.0, p[1] - 50.0)) < math.hypot(42.0, 42.0) - 10.0   # got past it
