@@ -311,7 +311,7 @@ class GoaMpcPlanner(Planner):
         sw = GOASwarm(cost, -np.ones(2 * K), np.ones(2 * K), max(o.swarm_size, len(seeds)),
                       rng=rng, variant=o.goa_variant, init=encode(seeds))
         res = sw.run(o.iterations)
-        self.last = (cost, encode(seeds), res)                     # for inspection
+        self.last = (cost, encode(seeds), res)     # (cost, initial agents, GOA result): inspection
         f, Q, Vw, viol = cost(res.best_x[None], full=True)
         X = decode(res.best_x[None])[0]
         self.prev = X
