@@ -102,6 +102,8 @@ class GoaMpcOptions(BaseModel):
     forget_range_frac: float = Field(0.8, gt=0.0, le=1.0, description="a remembered static "
                                      "track within this fraction of the sensor range that is "
                                      "not reported any more is forgotten")
+    coast_steps: float = Field(10.0, ge=0.0, description="a moving track that vanishes is "
+                               "still avoided (predicted, growing uncertainty) this long, dt")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
@@ -150,6 +152,7 @@ class GoaMpcPlanner(Planner):
         self.route: Route | None = None
         self.points: StaticPoints | None = None
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
+        self.seen: dict[int, tuple] = {}              # moving tracks by id: (stamp, track)
         self.cycle = 0
 
     # ----------------------------------------------------------------- front
@@ -200,13 +203,34 @@ class GoaMpcPlanner(Planner):
         self.tracks.update(now_tr)
         return np.zeros((0, 2)), _shapes(self.tracks.values()), np.zeros((0, 2)), _shapes(now_tr.values())
 
+    def _coasted(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
+        """The list plus the moving tracks lost within ``coast_steps`` periods, predicted
+        from where they were last seen (x + v lag) with their position variance grown by
+        (|v| lag)^2: a track the tracker drops (merged, occluded) is still avoided."""
+        now, keep = obstacles.stamp, self.opt.coast_steps * sc.dt
+        ids = {t.id for t in obstacles.obstacles}
+        for t in obstacles.obstacles:
+            if t.motion == "moving":
+                self.seen[t.id] = (now, t)
+        self.seen = {k: v for k, v in self.seen.items() if now - v[0] <= keep}
+        lost = []
+        for k, (t0, t) in self.seen.items():
+            if k in ids or now <= t0:
+                continue
+            lag = now - t0
+            grow = (math.hypot(t.vx, t.vy) * lag) ** 2
+            lost.append(t.model_copy(update={
+                "x": t.x + t.vx * lag, "y": t.y + t.vy * lag,
+                "pos_cov": [t.pos_cov[0] + grow, t.pos_cov[1], t.pos_cov[2], t.pos_cov[3] + grow]}))
+        return obstacles.model_copy(update={"obstacles": obstacles.obstacles + lost}) if lost else obstacles
+
     # ----------------------------------------------------------------- the cycle
     def _cycle(self, now, odom, target, obstacles, p, goal) -> PlanResult:
         o, sc = self.opt, RobotScale.of(odom)
         R, dt, J, K = sc.radius, sc.dt, o.horizon_steps, o.knots
         T = J * dt
         fence = odom.geofence
-        movers = Movers.from_message(obstacles, odom.stamp, o.use_unconfirmed)
+        movers = Movers.from_message(self._coasted(obstacles, sc), odom.stamp, o.use_unconfirmed)
         pts, tracks, pts_now, tracks_now = self._static(obstacles, movers, sc, p)
         if len(self.points):
             movers = movers.select(~movers.static)                 # statics are the points
