@@ -39,3 +39,22 @@ def test_help(cmd, capsys):
 def test_no_command_prints_help_and_exits_2(capsys):
     assert main([]) == 2
     assert "COMMAND" in capsys.readouterr().out
+
+
+def test_no_option_states_its_default_twice():
+    """Every command's --help gives an option's default at most once."""
+    import contextlib
+    import io
+
+    from services.cli import _COMMANDS, main as goanav_main
+
+    for cmd in _COMMANDS:
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf), pytest.raises(SystemExit):
+            goanav_main([cmd, "--help"])
+        import re
+
+        for entry in re.split(r"\n  (?=-)", buf.getvalue()):      # one option per entry
+            flat = " ".join(entry.split())
+            assert flat.count("(default") <= 1, (cmd, flat)
+            assert "(default: None)" not in flat and "(default: False)" not in flat, (cmd, flat)

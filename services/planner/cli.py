@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from services.helpfmt import DefaultsHelpFormatter
 from . import goa
 
 
@@ -35,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Minimise a standard test function with the grasshopper "
                        "optimisation algorithm (services.planner.goa) and print the best "
                        "value found. Box: [-w, w]^dim with the function's usual w.",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                       formatter_class=DefaultsHelpFormatter)
     p.add_argument("--function", choices=sorted(goa.FUNCTIONS), default="sphere",
                    help="test function (minimum 0)")
     p.add_argument("--dim", type=int, default=2, help="dimensions D")

@@ -7,6 +7,7 @@ import math
 import sys
 import threading
 
+from services.helpfmt import DefaultsHelpFormatter
 from shared.settings import SettingsError, parse_set
 
 
@@ -158,7 +159,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and false tracks, scan time p50/p99. The robot drives toward the target with a simple "
         "reactive rule (pushed away from obstacles, using the truth); when an episode "
         "ends the next starts with the next seed. See docs/tracking.md.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=DefaultsHelpFormatter)
     src = e.add_mutually_exclusive_group(required=True)
     src.add_argument("--scenario", metavar="FILE", help="scenario YAML file")
     src.add_argument("--bag", metavar="FILE", action="append",
@@ -197,7 +198,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "offset (the bag's /tf and /tf_static, else --laser-offset), else --pose. Lengths stay in "
         "the bag's unit (m; the scans say unit m and the tracker takes it from them). --summary runs the tracker "
         "here instead (no Zenoh) and prints what it saw as JSON.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=DefaultsHelpFormatter)
     r.add_argument("bag", metavar="FILE.bag", help="bag file (ROS 1 .bag, or a ROS 2 bag)")
     r.add_argument("--topic", default="/scan", help="LaserScan topic in the bag")
     speed = r.add_mutually_exclusive_group()
