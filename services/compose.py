@@ -40,6 +40,10 @@ class Episode:
     outcome: m.Event | None = None
     events: list[m.Event] = field(default_factory=list)
     truths: list[m.WorldTruth] = field(default_factory=list)
+    # keep_perception: per step (as trajectory, without its final point) the latest scan
+    # and obstacle list the planner had (None before the first)
+    scans: list[m.LaserScan | None] = field(default_factory=list)
+    obstacle_lists: list[m.ObstacleList | None] = field(default_factory=list)
 
     @property
     def result(self) -> dict[str, Any]:
@@ -87,13 +91,15 @@ def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
 def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planner: str = "goa",
                 overrides: dict[str, dict[str, Any]] | None = None, keep_truth: bool = False,
                 roundtrip: bool = True, on_step: Callable[[int], None] | None = None,
-                perception: str = "tracked") -> Episode:
+                perception: str = "tracked", keep_perception: bool = False) -> Episode:
     """Run one lockstep episode in this process.
 
     ``roundtrip``: pass every message through msgpack encode/decode as Zenoh would (so the
     cores see exactly the bytes the services see). ``keep_truth``: keep every WorldTruth.
     ``perception``: "tracked" (the tracker's obstacle list, as the services) or "truth"
     (evaluation only: the true obstacles at each scan, services.evaluation.truth).
+    ``keep_perception``: keep, per step, the latest scan and obstacle list (for the GIF's
+    knowledge panel; off by default: memory).
     """
     if perception not in ("tracked", "truth"):
         raise ValueError(f"perception {perception!r}: expected 'tracked' or 'truth'")
@@ -104,6 +110,7 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
     ep = Episode(scenario=str(name), seed=seed, planner=planner)
     rt = _rt if roundtrip else (lambda topic, msg: msg)
     obstacles: m.ObstacleList | None = None
+    last_scan: m.LaserScan | None = None
     while not world.done:
         k = world.k
         rt(CLOCK, world.clock("lockstep"))  # the planner learns the mode from it
@@ -114,6 +121,7 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
             ep.truths.append(truth)
         ep.trajectory.append((k, odom.x, odom.y))
         scan = sensing.scan(truth)
+        last_scan = scan if scan is not None else last_scan
         if scan is not None and perception == "truth":
             from services.evaluation.truth import obstacles_from_truth
 
@@ -122,6 +130,9 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
             res = tracking.step(rt(SCAN, scan))
             if res is not None:
                 obstacles = rt(OBSTACLES, res.obstacles)
+        if keep_perception:
+            ep.scans.append(last_scan)
+            ep.obstacle_lists.append(obstacles)
         t0 = time.perf_counter()
         out = plan.plan(odom.stamp, odom, target, obstacles)
         plan_ms = (time.perf_counter() - t0) * 1e3

@@ -67,6 +67,20 @@ def _parse_only(text: str) -> tuple[str, str, int]:
         raise UsageError(f"--only {text!r}: SEED must be an integer") from None
 
 
+def _check_scenario_sets(files: list[str], sets: tuple[str, ...], via_zenoh: bool) -> None:
+    """The ``--set scenario:...`` items (and --drive) give a valid scenario for every file
+    (SettingsError naming the field otherwise) and are not combined with --via-zenoh."""
+    from .runner import SCENARIO_SET, _scenario, parse_sets, with_overrides
+
+    ov = parse_sets(sets).get(SCENARIO_SET)
+    if not ov:
+        return
+    if via_zenoh:
+        raise UsageError(f"--set {SCENARIO_SET}:... / --drive run in process only; drop --via-zenoh")
+    for f in files:
+        with_overrides(_scenario(f), ov)
+
+
 def _figures_module():
     try:
         from . import figures
@@ -95,6 +109,7 @@ def _trajectory_task(job, scen: str, path: str) -> str:
 
     sc, ep = run_job_keep(job)
     tag = " (true perception)" if job.perception == "truth" else ""
+    tag += f" ({sc.robot.drive} robot)" if sc.robot.drive != "holonomic" else ""
     return str(figures.trajectory_figure(
         sc, ep, path, title=f"{scen} / {job.planner} / seed {job.seed}{tag}: {ep.outcome.kind}"))
 
@@ -159,16 +174,17 @@ def _only(args: argparse.Namespace, sets: tuple[str, ...]) -> int:
         raise UsageError(f"--only: no scenario named {scen!r} among --scenario files nor in "
                          "deploy/scenarios/")
     _scenarios([f])
+    _check_scenario_sets([f], sets, args.via_zenoh)
     job = Job(f, planner, seed, sets, args.perception)
     if args.gif is not None:
         figs, msg = _figures_module()
         if figs is None:
             raise UsageError(f"--gif: {msg}")
-        sc, ep = run_job_keep(job)
+        sc, ep = run_job_keep(job, keep_perception=args.gif_knowledge)
         line = episode_line(sc, ep.result, planner, seed, sets=sets, perception=args.perception)
         gif = Path(args.gif or Path(args.out or "out/bench") / f"{sc.name}-{planner}-seed{seed}.gif")
         gif.parent.mkdir(parents=True, exist_ok=True)
-        figs.episode_gif(sc, ep, gif)
+        figs.episode_gif(sc, ep, gif, knowledge=args.gif_knowledge)
         print(f"{PROG}: wrote {gif}", file=sys.stderr)
     else:
         line = run_job_zenoh(job) if args.via_zenoh else run_job(job)
@@ -182,12 +198,15 @@ def bench(args: argparse.Namespace) -> int:
 
     from .metrics import summarise
     from .report import report_markdown, write_summary_csv
-    from .runner import make_jobs, parse_sets
+    from .runner import SCENARIO_SET, make_jobs, parse_sets
     from .sweep import run_sweep
 
     try:
-        sets = tuple(args.set)
+        sets = tuple(args.set) + ((f"{SCENARIO_SET}:robot.drive={args.drive}",)
+                                  if args.drive else ())
         parse_sets(sets)
+        if args.gif_knowledge and args.gif is None:
+            raise UsageError("--gif-knowledge draws the GIF's second panel; give --gif too")
         if args.jobs is not None and args.jobs < 1:
             raise UsageError(f"--jobs {args.jobs}: must be at least 1")
         if args.perception == "truth" and args.via_zenoh:
@@ -206,6 +225,7 @@ def bench(args: argparse.Namespace) -> int:
         if not args.out:
             raise UsageError("--out DIR is required (except with --only)")
         files = _scenarios(args.scenario)
+        _check_scenario_sets(files, sets, args.via_zenoh)
         planners = _planners(args.planner or ["goa"])
     except (UsageError, SettingsError) as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
@@ -303,9 +323,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--gif", nargs="?", const="", metavar="FILE.gif",
                    help="with --only: also write an animated GIF of the episode "
                         "(default DIR/SCENARIO-PLANNER-seedN.gif)")
+    p.add_argument("--gif-knowledge", action="store_true",
+                   help="with --gif: a second panel per frame with what the robot knew (the "
+                        "laser returns, the tracks coloured static/moving/tentative with their "
+                        "velocity arrows, the tracker's static returns) beside the truth")
+    p.add_argument("--drive", choices=("holonomic", "unicycle"),
+                   help="run every scenario with this robot drive (= --set "
+                        "scenario:robot.drive=NAME; unicycle: a differential-drive base with "
+                        "the scenario's max_omega / start_heading_deg or their defaults)")
     p.add_argument("--set", action="append", default=[], metavar="SERVICE:KEY=VALUE",
                    help="override a setting, e.g. --set planner:swarm_size=50 (services: "
-                        "world [blocked_timeout, safety_distance], sensing, tracking, planner)")
+                        "world [blocked_timeout, safety_distance], sensing, tracking, planner; "
+                        "scenario:KEY=VALUE rewrites the scenario, e.g. scenario:robot.drive=unicycle)")
     p.add_argument("--perception", choices=("tracked", "truth"), default="tracked",
                    help="what the planner is given: the tracker's obstacles (tracked, the "
                         "default, as the services) or the true obstacles with their exact "

@@ -430,12 +430,58 @@ def gif_frames(n_points: int, stride: int, max_frames: int = GIF_MAX_FRAMES) -> 
     return idx
 
 
+def _truth_legend(ax, truths: Sequence[m.WorldTruth], radius: float) -> None:
+    """The legend of the GIF's truth panel (every mark it draws), below the axes."""
+    obs = truths[0].obstacles
+    h: list[Any] = []
+    if any(not o.moving for o in obs):
+        h.append(patches.Patch(fc=STATIC_STYLE["fc"], ec=STATIC_STYLE["ec"], label="static obstacle"))
+    if any(o.moving for o in obs):
+        h.append(patches.Patch(fc=MOVING_STYLE["fc"], ec=MOVING_STYLE["ec"], label="moving obstacle"))
+    h += [patches.Patch(fc="tab:blue", ec="navy", label=f"robot (radius {radius:g})"),
+          Line2D([], [], color="tab:blue", lw=1.5, label="path so far"),
+          Line2D([], [], marker="h", ls="none", ms=8, mfc="tab:blue", mec="black", label="start"),
+          Line2D([], [], marker="s", ls="none", ms=7, mfc="tab:green", mec="black", label="target"),
+          patches.Patch(fill=False, ec="darkgreen", ls=":", label="goal tolerance")]
+    ax.legend(handles=h, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7,
+              frameon=False)
+
+
+def draw_knowledge(ax, truth: m.WorldTruth, scan: m.LaserScan | None,
+                   obstacles: m.ObstacleList | None, trail: Sequence[tuple[float, float]],
+                   bounds, units: str) -> None:
+    """What the robot knew at one step, on ``ax`` (cleared): its own disc, path and target
+    (odometry and target messages), the latest laser returns and the tracker's obstacle
+    list (tracks coloured static/moving/tentative with velocity arrows and 2-sigma
+    ellipses, the static returns), drawn by services.viewer.draw so that the GIF and the
+    snapshot share one legend; the true obstacles are left out."""
+    from services.viewer.draw import draw_world
+
+    ax.clear()
+    draw_world(ax, truth=truth.model_copy(update={"obstacles": []}), scan=scan,
+               obstacles=obstacles, trail=trail)
+    leg = ax.get_legend()
+    if leg is not None:                        # the same entries, below the axes
+        handles, labels = leg.legend_handles, [t.get_text() for t in leg.get_texts()]
+        leg.remove()
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2,
+                  fontsize=7, frameon=False)
+    _frame_axes(ax, bounds, units)
+    ax.xaxis.label.set_fontsize(8)
+    ax.yaxis.label.set_fontsize(8)
+    ax.tick_params(labelsize=7)
+    ax.set_title("what the robot knew: scan and tracks" + ("" if obstacles is not None
+                                                            else " (no tracks yet)"), fontsize=8)
+
+
 def episode_gif(scenario: Scenario, episode: Any, path: str | Path, *, fps: int = 10,
-                stride: int = 2) -> Path:
-    """Animated GIF (480 px wide) of an episode: obstacles moving, the robot disc, its path
-    so far, the target. Every ``stride``-th step is drawn (raised automatically to keep
-    at most ~100 frames); the last frame is held for about 1 s. Needs
-    ``run_episode(..., keep_truth=True)``."""
+                stride: int = 2, knowledge: bool = False) -> Path:
+    """Animated GIF (480 px wide per panel) of an episode: obstacles moving, the robot
+    disc, its path so far, the target, with a legend. Every ``stride``-th step is drawn
+    (raised automatically to keep at most ~100 frames); the last frame is held for about
+    1 s. Needs ``run_episode(..., keep_truth=True)``; ``knowledge``: a second panel with
+    what the robot knew at each frame (:func:`draw_knowledge`), which needs
+    ``run_episode(..., keep_perception=True)`` too."""
     from tqdm import tqdm
 
     if int(fps) < 1 or int(stride) < 1:
@@ -446,6 +492,11 @@ def episode_gif(scenario: Scenario, episode: Any, path: str | Path, *, fps: int 
                          "run_episode(..., keep_truth=True)")
     if not episode.trajectory:
         raise ValueError("episode_gif: the episode has no trajectory")
+    scans = list(getattr(episode, "scans", []))
+    lists = list(getattr(episode, "obstacle_lists", []))
+    if knowledge and not (scans and lists):
+        raise ValueError("episode_gif: knowledge=True needs the episode's scans and obstacle "
+                         "lists; run it with run_episode(..., keep_perception=True)")
     out = _prepare(path)
     xy = np.asarray([(x, y) for _, x, y in episode.trajectory], float)
     seqs = [s for s, _, _ in episode.trajectory]
@@ -453,12 +504,21 @@ def episode_gif(scenario: Scenario, episode: Any, path: str | Path, *, fps: int 
     frames += [frames[-1]] * max(0, int(round(GIF_HOLD_S * fps)) - 1)
     nums = _episode_numbers(scenario, episode)
     units = scenario.units
+    drive = getattr(scenario.robot, "drive", "holonomic")
 
-    fig, ax = plt.subplots(figsize=(GIF_WIDTH_PX / 100, 1.06 * GIF_WIDTH_PX / 100), dpi=100)
+    w = GIF_WIDTH_PX / 100
+    if knowledge:
+        fig, (ax, kax) = plt.subplots(1, 2, figsize=(2 * w, 1.45 * w), dpi=100)
+        fig.subplots_adjust(left=0.06, right=0.99, bottom=0.3, top=0.88, wspace=0.18)
+    else:
+        fig, ax = plt.subplots(figsize=(w, 1.4 * w), dpi=100)
+        fig.subplots_adjust(left=0.11, right=0.98, bottom=0.3, top=0.9)
+        kax = None
     try:
-        fig.subplots_adjust(left=0.11, right=0.98, bottom=0.08, top=0.9)
         _frame_axes(ax, scenario.bounds, units)
-        ax.tick_params(labelsize=7)
+        for a in (ax, kax):
+            if a is not None:
+                a.tick_params(labelsize=7)
         ax.xaxis.label.set_fontsize(8)
         ax.yaxis.label.set_fontsize(8)
         first = truths[0]
@@ -476,7 +536,12 @@ def episode_gif(scenario: Scenario, episode: Any, path: str | Path, *, fps: int 
                          zorder=6)
         robot = ax.add_patch(patches.Circle((xy[0, 0], xy[0, 1]), scenario.robot.radius, fc="tab:blue",
                                             ec="navy", zorder=7))
-        head = ax.set_title("", fontsize=9)
+        _truth_legend(ax, truths, scenario.robot.radius)
+        if kax is not None:
+            ax.set_title("truth (the world)", fontsize=8)
+            head = fig.suptitle("", fontsize=9)
+        else:
+            head = ax.set_title("", fontsize=9)
 
         def draw(k: int):
             tr = truths[min(k, len(truths) - 1)]
@@ -494,8 +559,12 @@ def episode_gif(scenario: Scenario, episode: Any, path: str | Path, *, fps: int 
             tgt.set_data([tr.target.x], [tr.target.y])
             tgt_tol.set_center((tr.target.x, tr.target.y))
             state = nums["outcome"] if k == len(xy) - 1 else "running"
-            head.set_text(f"{episode.scenario}: {episode.planner}, seed {episode.seed}\n"
-                          f"t = {seqs[k] * scenario.dt:.1f} s, {state}")
+            head.set_text(f"{episode.scenario}: {episode.planner}, seed {episode.seed}"
+                          + (f" ({drive} robot)" if drive != "holonomic" else "")
+                          + f"\nt = {seqs[k] * scenario.dt:.1f} s, {state}")
+            if kax is not None:
+                j = min(k, len(scans) - 1)
+                draw_knowledge(kax, tr, scans[j], lists[j], xy[: k + 1], scenario.bounds, units)
 
         # PillowWriter driven frame by frame (FuncAnimation.save would draw each frame twice)
         writer = PillowWriter(fps=int(fps))

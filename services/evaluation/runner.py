@@ -99,6 +99,33 @@ def _scenario(path: str) -> Scenario:
     return load_scenario(path)
 
 
+SCENARIO_SET = "scenario"
+"""``--set scenario:KEY=VALUE`` rewrites the scenario itself when it is loaded, e.g.
+``--set scenario:robot.drive=unicycle`` runs any scenario with a differential-drive robot
+(the other fields of the file kept; the scenario's name is unchanged, the item is in the
+line's ``sets`` and its ``drive``)."""
+
+
+def with_overrides(sc: Scenario, overrides: dict[str, Any] | None) -> Scenario:
+    """``sc`` with the nested fields of ``overrides`` replaced (validated as a file would
+    be); SettingsError naming the field when the result is not a valid scenario."""
+    if not overrides:
+        return sc
+    from pydantic import ValidationError
+
+    try:
+        return Scenario.model_validate(merge_settings(sc.model_dump(), overrides))
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(x) for x in err["loc"])
+        raise SettingsError(f"--set {SCENARIO_SET}:{where}: {err['msg']}") from None
+
+
+def job_scenario(job: Job) -> Scenario:
+    """The scenario ``job`` runs: its file with the job's ``scenario:`` --set items applied."""
+    return with_overrides(_scenario(job.scenario_file), parse_sets(job.sets).get(SCENARIO_SET))
+
+
 def _fin(x: Any) -> Any:
     return None if isinstance(x, float) and not math.isfinite(x) else x
 
@@ -107,7 +134,7 @@ def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
                  transport_keys: set[str] | None = None, sets: tuple[str, ...] = (),
                  perception: str = "tracked") -> dict[str, Any]:
     """The episodes.jsonl line: :data:`LINE_KEYS` first, then the world's other metrics,
-    then ``perception`` ("tracked", or "truth": the planner was given the true obstacles,
+    then ``drive`` (the robot's: holonomic or unicycle), ``perception`` ("tracked", or "truth": the planner was given the true obstacles,
     an evaluation-only mode) and ``sets`` (the --set items), last ``transport``: the world
     service's own counters (``transport_keys`` of ``result``; None in process).
 
@@ -127,6 +154,7 @@ def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
     for k, v in result.items():
         if k not in line and (transport_keys is None or k not in transport_keys):
             line[k] = v
+    line["drive"] = sc.robot.drive
     line["perception"] = perception
     line["sets"] = list(sets)
     line["transport"] = (None if not transport_keys else
@@ -140,21 +168,23 @@ def run_job(job: Job) -> dict[str, Any]:
     process); the lines are the same as with the round trip (tests/evaluation)."""
     from services.compose import run_episode
 
-    sc = _scenario(job.scenario_file)
+    sc = job_scenario(job)
     ep = run_episode(sc, seed=job.seed, planner=job.planner, overrides=parse_sets(job.sets),
                      perception=job.perception, roundtrip=False)
     return episode_line(sc, ep.result, job.planner, job.seed, sets=job.sets,
                         perception=job.perception)
 
 
-def run_job_keep(job: Job):
-    """(scenario, Episode with every WorldTruth kept): for figures and GIFs."""
+def run_job_keep(job: Job, keep_perception: bool = False):
+    """(scenario, Episode with every WorldTruth kept, and with ``keep_perception`` every
+    step's scan and obstacle list): for figures and GIFs."""
     from services.compose import run_episode
 
-    sc = _scenario(job.scenario_file)
+    sc = job_scenario(job)
     return sc, run_episode(sc, seed=job.seed, planner=job.planner,
                            overrides=parse_sets(job.sets), keep_truth=True,
-                           perception=job.perception, roundtrip=False)
+                           perception=job.perception, roundtrip=False,
+                           keep_perception=keep_perception)
 
 
 def free_port() -> int:
@@ -178,6 +208,9 @@ def run_job_zenoh(job: Job, wall_timeout_s: float = ZENOH_WALL_TIMEOUT_S) -> dic
     """One episode through the services over Zenoh (separate processes, lockstep)."""
     if job.perception != "tracked":
         raise ValueError("--via-zenoh runs the services, whose planner always gets the tracker's obstacles")
+    if SCENARIO_SET in parse_sets(job.sets):
+        raise ValueError(f"--set {SCENARIO_SET}:... runs in process only (the services load "
+                         "the scenario file); drop --via-zenoh or write a scenario file")
     sc = _scenario(job.scenario_file)
     proc = subprocess.run(up_command(job, free_port(), wall_timeout_s), capture_output=True,
                           text=True, timeout=wall_timeout_s + 60,
