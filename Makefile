@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 SCENARIO ?= deploy/scenarios/static30.yaml
 ARGS ?=
 
-.PHONY: install up test check bench results table4 clean help
+.PHONY: install up test check bench results results-drive table4 clean help
 .PHONY: certs
 
 help:
@@ -16,12 +16,13 @@ help:
 	@echo "make check   the quick suite for the edit loop: all but the slow and system tests"
 	@echo "make bench   run the benchmarks (figures printed, nothing asserted)"
 	@echo "make results regenerate docs/results.md: the paper's Tables 2 and 3 (RUNS=$(RUNS) runs each)"
+	@echo "make results-drive  the same scenarios with DRIVE=$(DRIVE) beside holonomic (RUNS=N): DRIVE_MD"
 	@echo "make table4  FAMILIES=\"a.yaml ...\": every planner x family, tracked and true perception"
 	@echo "make install create .venv and install goanav[dev,bench]"
 	@echo "make certs   the secure profile's test CA, certificates and configs (ARGS=--force: anew)"
 	@echo "make clean   remove .venv and build files"
 	@echo "make help    this list"
-	@echo "Variables: SCENARIO=FILE  PACE=X (make up)  ARGS="extra flags"  RUNS=N (results)"
+	@echo "Variables: SCENARIO=FILE  PACE=X (make up)  ARGS="extra flags"  RUNS=N (results)  DRIVES="unicycle" (results)  DRIVE=NAME (results-drive)"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -56,9 +57,35 @@ results: $(STAMP)
 		--runs $(RUNS) --out $(RESULTS_OUT)/table2 $(BENCH_WHERE) $(ARGS)
 	$(VENV)/bin/goanav bench --scenario deploy/scenarios/comparison.yaml --planner all \
 		--runs $(RUNS) --out $(RESULTS_OUT)/table3 $(BENCH_WHERE) $(ARGS)
+	$(if $(DRIVES),$(MAKE) drive-runs RUNS=$(RUNS) ARGS="$(ARGS)")
 	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
+		$(foreach d,$(DRIVES),--drive $(d)=$(RESULTS_OUT)/$(d)) \
 		--out $(RESULTS_MD) --figures $(dir $(RESULTS_MD))img/results --command "make results RUNS=$(RUNS) $(ARGS)"
 	$(if $(FAMILIES),$(MAKE) table4 RUNS=$(RUNS) FAMILIES="$(FAMILIES)" ARGS="$(ARGS)")
+
+# The same Table 2 and Table 3 runs with the robot's drive rewritten when the scenario is
+# loaded (goanav bench --drive NAME), beside the holonomic ones: `make results` runs them for
+# every drive in DRIVES (DRIVES= skips them) and docs/results.md gains a section per drive;
+# `make results-drive DRIVE=unicycle` runs one drive and its holonomic baseline (both with
+# --resume) and writes only DRIVE_MD.
+DRIVES ?= unicycle
+DRIVE ?= unicycle
+DRIVE_MD ?= $(RESULTS_OUT)/drive-$(DRIVE).md
+drive-runs: $(STAMP)
+	$(foreach d,$(or $(DRIVES),$(DRIVE)),\
+	$(VENV)/bin/goanav bench --scenario $(TABLE2:%=deploy/scenarios/%.yaml) --planner goa --drive $(d) \
+		--runs $(RUNS) --resume --out $(RESULTS_OUT)/$(d)/table2 $(BENCH_WHERE) $(ARGS) && \
+	$(VENV)/bin/goanav bench --scenario deploy/scenarios/comparison.yaml --planner all --drive $(d) \
+		--runs $(RUNS) --resume --out $(RESULTS_OUT)/$(d)/table3 $(BENCH_WHERE) $(ARGS) && ) true
+results-drive: $(STAMP)
+	$(VENV)/bin/goanav bench --scenario $(TABLE2:%=deploy/scenarios/%.yaml) --planner goa \
+		--runs $(RUNS) --resume --out $(RESULTS_OUT)/table2 $(BENCH_WHERE) $(ARGS)
+	$(VENV)/bin/goanav bench --scenario deploy/scenarios/comparison.yaml --planner all \
+		--runs $(RUNS) --resume --out $(RESULTS_OUT)/table3 $(BENCH_WHERE) $(ARGS)
+	$(MAKE) drive-runs DRIVES=$(DRIVE) RUNS=$(RUNS) ARGS="$(ARGS)"
+	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
+		--drive $(DRIVE)=$(RESULTS_OUT)/$(DRIVE) --drive-only --out $(DRIVE_MD) \
+		--command "make results-drive DRIVE=$(DRIVE) RUNS=$(RUNS) $(ARGS)"
 
 # Table 4: every registered planner on every scenario family in FAMILIES (scenario files),
 # RUNS seeds, with the tracker's perception and with true perception (evaluation only),

@@ -3,6 +3,8 @@ paper's Tables 2 and 3 regenerated from bench output directories).
 
     python -m services.evaluation.report --table2 out/results/table2 \
         --table3 out/results/table3 --out docs/results.md
+    # + the differential-drive runs (goanav bench --drive unicycle) beside the holonomic:
+    ...  --drive unicycle=out/results/unicycle     (DIR/table2, DIR/table3)
 """
 from __future__ import annotations
 
@@ -234,6 +236,74 @@ def results_markdown(table2_rows: list[dict], table3_rows: list[dict],
     return "\n".join(out) + "\n"
 
 
+# --------------------------------------------------------------------------- drives
+def drive_of(row: dict) -> str:
+    """The robot drive an episode line ran with: its ``drive``, else a
+    ``scenario:robot.drive=NAME`` --set item, else holonomic (lines before drives)."""
+    if row.get("drive"):
+        return str(row["drive"])
+    for item in row.get("sets") or ():
+        if item.replace(" ", "").startswith("scenario:robot.drive="):
+            return item.split("=", 1)[1].strip()
+    return "holonomic"
+
+
+def _pair(a: Any, b: Any, fmt) -> str:
+    return f"{fmt(a)} / {fmt(b)}"
+
+
+def drive_section(holonomic_rows: list[dict], other_rows: list[dict], drive: str) -> list[str]:
+    """Markdown: per scenario x planner (in the order of first appearance), the holonomic
+    robot beside the ``drive`` one (success, collisions, path and arrival over the
+    successful runs); rows of another drive in either list are left out."""
+    h = {(s["scenario"], s["planner"]): s
+         for s in summarise([r for r in holonomic_rows if drive_of(r) == "holonomic"])}
+    o = {(s["scenario"], s["planner"]): s
+         for s in summarise([r for r in other_rows if drive_of(r) == drive])}
+    keys = list(dict.fromkeys([*h, *o]))
+    lines = [f"## Differential drive: {drive} beside holonomic", "",
+             f"The same scenarios, planners and seeds with the robot's drive rewritten when "
+             f"the scenario is loaded (`goanav bench --drive {drive}`: forward speed and turn "
+             "rate limits, heading from `start_heading_deg`, the planners' next positions "
+             "followed by the tracking controller); each cell is holonomic / "
+             f"{drive}. Lengths in the scenario's unit, times in simulation s, path and "
+             "arrival over the successful runs.", "",
+             "| scenario | planner | runs | success | collisions | timeouts | path mean | "
+             "arrival mean (s) | path change |", "|" + "---|" * 9]
+    if not keys:
+        return lines + ["", "No runs."]
+    for k in keys:
+        a, b = h.get(k), o.get(k)
+        g = (lambda s, key: None if s is None else s[key])
+        runs = _pair(g(a, "runs"), g(b, "runs"), lambda x: "0" if x is None else str(x))
+        la, lb = g(a, "path_length_mean"), g(b, "path_length_mean")
+        change = f"{100 * (lb / la - 1):+.1f} %" if la and lb is not None else "–"
+        lines.append(f"| {k[0]} | {k[1]} | {runs} | "
+                     f"{_pair(g(a, 'success_rate'), g(b, 'success_rate'), _pct)} | "
+                     f"{_pair(g(a, 'collisions'), g(b, 'collisions'), lambda x: '–' if x is None else str(x))} | "
+                     f"{_pair(g(a, 'timeouts'), g(b, 'timeouts'), lambda x: '–' if x is None else str(x))} | "
+                     f"{_pair(la, lb, _f)} | "
+                     f"{_pair(g(a, 'arrival_time_mean'), g(b, 'arrival_time_mean'), _f)} | {change} |")
+    return lines
+
+
+def _drive_dirs(items: list[str]) -> list[tuple[str, Path]]:
+    """["unicycle=out/results/unicycle"] -> [("unicycle", Path(...))]; ValueError if malformed."""
+    out = []
+    for it in items or []:
+        name, sep, d = it.partition("=")
+        if not sep or not name or not d:
+            raise ValueError(f"--drive {it!r}: expected NAME=DIR (DIR/table2, DIR/table3)")
+        out.append((name, Path(d)))
+    return out
+
+
+def _rows_of(d: Path) -> list[dict]:
+    """Every line of the bench output directories d/table2 and d/table3 that exist."""
+    return [r for sub in ("table2", "table3") if (d / sub / "episodes.jsonl").exists()
+            for r in read_rows(d / sub)]
+
+
 def copy_figures(table2: str | Path, table3: str | Path, dest: str | Path) -> list[Path]:
     """Copy GOA's trajectory figure of every Table 2 scenario and every Table 3 figure
     (PNG, from the bench output's figures/) into ``dest``; the copies, in that order."""
@@ -281,15 +351,32 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--figures", metavar="DIR", help="copy the runs' figures (GOA's trajectory "
                     "per Table 2 scenario, every Table 3 figure) into DIR and show them in the "
                     "file, linked relative to it (make results: docs/img/results)")
+    ap.add_argument("--drive", action="append", default=[], metavar="NAME=DIR",
+                    help="also the same runs with robot drive NAME (bench --drive NAME) in "
+                         "DIR/table2 and DIR/table3: a section beside the holonomic ones")
+    ap.add_argument("--drive-only", action="store_true",
+                    help="write only the --drive sections (not the paper's tables)")
     a = ap.parse_args(argv)
     try:
         t2, t3 = read_rows(a.table2), read_rows(a.table3)
     except (OSError, json.JSONDecodeError) as exc:
         print(f"report: cannot read the bench output: {exc}", file=sys.stderr)
         return 2
+    try:
+        drives = [(n, _rows_of(d)) for n, d in _drive_dirs(a.drive)]
+    except (ValueError, OSError, json.JSONDecodeError) as exc:
+        print(f"report: {exc}", file=sys.stderr)
+        return 2
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    md = results_markdown(t2, t3, a.command)
-    if a.figures:
+    if a.drive_only:
+        now = _dt.datetime.now(_dt.timezone.utc)
+        md = "\n".join([f"# Results by robot drive", "", f"Generated {now:%Y-%m-%d %H:%M} UTC on "
+                        f"{machine()}.", ""] + (["```", a.command, "```", ""] if a.command else []))
+    else:
+        md = results_markdown(t2, t3, a.command)
+    for name, rows in drives:
+        md += "\n" + "\n".join(drive_section(t2 + t3, rows, name)) + "\n"
+    if a.figures and not a.drive_only:
         md += figures_section(a.table2, a.table3, a.figures, Path(a.out).parent)
     Path(a.out).write_text(md)
     print(f"wrote {a.out}", file=sys.stderr)

@@ -252,3 +252,90 @@ def test_episode_gif_needs_truths(scenario, episode, tmp_path):
     with pytest.raises(ValueError):
         figures.episode_gif(scenario, episode, tmp_path / "x.gif", stride=0)
     assert plt.get_fignums() == []
+
+
+# --------------------------------------------------------------------------- knowledge
+@pytest.fixture(scope="module")
+def kepisode(scenario):
+    return run_episode(scenario, keep_truth=True, keep_perception=True)
+
+
+def _legend_labels(ax):
+    leg = ax.get_legend()
+    return [t.get_text() for t in leg.get_texts()] if leg is not None else []
+
+
+def test_keep_perception_keeps_one_scan_and_list_per_step(scenario, episode, kepisode):
+    assert episode.scans == [] and episode.obstacle_lists == []          # off by default
+    assert len(kepisode.scans) == len(kepisode.obstacle_lists) == len(kepisode.trajectory) - 1
+    assert kepisode.trajectory == episode.trajectory                    # keeping changes nothing
+    assert kepisode.scans[-1] is not None and kepisode.obstacle_lists[-1] is not None
+
+
+def _tracks(k_scan):
+    """An obstacle list of each kind the tracker reports: static, moving, tentative, and
+    static returns (length unit of the scan)."""
+    from shared import messages as msg
+
+    return msg.ObstacleList(stamp=k_scan.stamp, unit=k_scan.unit, static_points=[[13.0, 9.5], [15.5, 12.0]],
+                            obstacles=[msg.TrackedObstacle(id=1, x=13.0, y=12.0, radius=2.5),
+                                       msg.TrackedObstacle(id=2, x=18.0, y=14.0, vx=2.0, vy=-1.0,
+                                                           radius=1.5, motion="moving",
+                                                           pos_cov=[0.2, 0.0, 0.0, 0.1]),
+                                       msg.TrackedObstacle(id=3, x=8.0, y=20.0, radius=1.0,
+                                                           confirmed=False)])
+
+
+def test_knowledge_panel_draws_scan_and_tracks_with_arrows(scenario, kepisode):
+    from matplotlib.patches import Circle, Ellipse, FancyArrow
+
+    k = len(kepisode.scans) // 2
+    scan, ol = kepisode.scans[k], _tracks(kepisode.scans[k])
+    fig, ax = plt.subplots()
+    try:
+        xy = [(x, y) for _, x, y in kepisode.trajectory[: k + 1]]
+        figures.draw_knowledge(ax, kepisode.truths[k], scan, ol, xy, scenario.bounds, scenario.units)
+        labels = _legend_labels(ax)
+        for want in ("laser returns", "sensor range", "static track", "moving track",
+                     "tentative track", "static returns (tracker)", "robot", "target", "path"):
+            assert want in labels, (want, labels)
+        assert any(lab.startswith("tracked velocity") for lab in labels)
+        arrows = [a for a in ax.patches if isinstance(a, FancyArrow)]
+        assert len(arrows) == 1                                          # the moving track only
+        assert sum(type(a) is Ellipse for a in ax.patches) == 1       # its 2-sigma ellipse
+        assert not any(lab.endswith("(truth)") for lab in labels)        # no true obstacles
+        returns = [ln for ln in ax.lines if ln.get_marker() == "."]
+        assert returns and len(returns[0].get_xdata()) > 0
+        centres = {tuple(np.round(c.center, 6)) for c in ax.patches if isinstance(c, Circle)}
+        assert {(13.0, 12.0), (18.0, 14.0), (8.0, 20.0)} <= centres
+        assert ax.get_xlabel() == f"x ({scenario.units})"
+    finally:
+        plt.close(fig)
+
+
+def test_knowledge_panel_before_any_track(scenario, kepisode):
+    fig, ax = plt.subplots()
+    try:
+        figures.draw_knowledge(ax, kepisode.truths[0], None, None, [], scenario.bounds, scenario.units)
+        assert "no tracks yet" in ax.get_title()
+        assert "laser returns" not in _legend_labels(ax) and "robot" in _legend_labels(ax)
+    finally:
+        plt.close(fig)
+
+
+def test_episode_gif_with_knowledge_has_two_panels(scenario, kepisode, tmp_path, captured):
+    out = figures.episode_gif(scenario, kepisode, tmp_path / "k.gif", fps=2, stride=40,
+                              knowledge=True)
+    with Image.open(out) as im:
+        assert im.size[0] == 2 * figures.GIF_WIDTH_PX and im.n_frames > 1
+    fig = captured[-1]
+    truth_ax, know_ax = fig.axes[:2]
+    assert "static obstacle" in _legend_labels(truth_ax) and "goal tolerance" in _legend_labels(truth_ax)
+    assert "laser returns" in _legend_labels(know_ax)
+    assert f"{kepisode.scenario}: {kepisode.planner}, seed {kepisode.seed}" in fig._suptitle.get_text()
+
+
+def test_episode_gif_knowledge_needs_perception(scenario, episode, tmp_path):
+    with pytest.raises(ValueError, match="keep_perception"):
+        figures.episode_gif(scenario, episode, tmp_path / "x.gif", knowledge=True)
+    assert plt.get_fignums() == []
