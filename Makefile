@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 SCENARIO ?= deploy/scenarios/static30.yaml
 ARGS ?=
 
-.PHONY: install up test check bench results results-drive table4 clean help
+.PHONY: install up test check bench results results-drive drive-runs table4 clean help
 .PHONY: certs
 
 help:
