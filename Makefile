@@ -84,7 +84,7 @@ results-drive: $(STAMP)
 		--runs $(RUNS) --resume --out $(RESULTS_OUT)/table3 $(BENCH_WHERE) $(ARGS)
 	$(MAKE) drive-runs DRIVES=$(DRIVE) RUNS=$(RUNS) ARGS="$(ARGS)"
 	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
-		--drive $(DRIVE)=$(RESULTS_OUT)/$(DRIVE) --drive-only --out $(DRIVE_MD) \
+		--drive $(DRIVE)=$(RESULTS_OUT)/$(DRIVE) --drive-only --out $(DRIVE_MD) --figures $(dir $(DRIVE_MD))img \
 		--command "make results-drive DRIVE=$(DRIVE) RUNS=$(RUNS) $(ARGS)"
 
 # Table 4: every registered planner on every scenario family in FAMILIES (scenario files),

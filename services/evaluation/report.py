@@ -287,6 +287,26 @@ def drive_section(holonomic_rows: list[dict], other_rows: list[dict], drive: str
     return lines
 
 
+def drive_figures(holonomic_rows: list[dict], other_rows: list[dict], drive: str,
+                  dest: str | Path) -> list[Path]:
+    """Comparison figures (services.evaluation.figures) with every planner twice,
+    "planner/holonomic" beside "planner/DRIVE"; one figure (a row of panels per scenario)
+    for the scenarios run with the same planners: DEST/drive-DRIVE-FIRSTSCENARIO.png."""
+    from .figures import comparison_figure
+
+    rows = [dict(r, planner=f"{r['planner']}/{d}", _base=r["planner"], _other=d != "holonomic")
+            for d, rs in (("holonomic", holonomic_rows), (drive, other_rows))
+            for r in rs if drive_of(r) == d]
+    rows.sort(key=lambda r: (r["_base"], r["_other"]))
+    groups: dict[tuple, list[str]] = {}
+    for scen in dict.fromkeys(r["scenario"] for r in rows):
+        key = tuple(sorted({r["_base"] for r in rows if r["scenario"] == scen}))
+        groups.setdefault(key, []).append(scen)
+    return [comparison_figure([r for r in rows if r["scenario"] in scens],
+                              Path(dest) / f"drive-{drive}-{scens[0]}.png")
+            for scens in groups.values()]
+
+
 def _drive_dirs(items: list[str]) -> list[tuple[str, Path]]:
     """["unicycle=out/results/unicycle"] -> [("unicycle", Path(...))]; ValueError if malformed."""
     out = []
@@ -370,13 +390,16 @@ def main(argv: list[str] | None = None) -> int:
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     if a.drive_only:
         now = _dt.datetime.now(_dt.timezone.utc)
-        md = "\n".join([f"# Results by robot drive", "", f"Generated {now:%Y-%m-%d %H:%M} UTC on "
+        md = "\n".join(["# Results by robot drive", "", f"Generated {now:%Y-%m-%d %H:%M} UTC on "
                         f"{machine()}.", ""] + (["```", a.command, "```", ""] if a.command else []))
     else:
         md = results_markdown(t2, t3, a.command)
     for name, rows in drives:
         md += "\n" + "\n".join(drive_section(t2 + t3, rows, name)) + "\n"
-    if a.figures and not a.drive_only:
+        if a.figures:
+            for f in drive_figures(t2 + t3, rows, name, a.figures):
+                md += f"\n![{f.stem}]({Path(os.path.relpath(f, Path(a.out).parent)).as_posix()})\n"
+    if a.figures and not a.drive_only:  # (the drive figures are above, after their section)
         md += figures_section(a.table2, a.table3, a.figures, Path(a.out).parent)
     Path(a.out).write_text(md)
     print(f"wrote {a.out}", file=sys.stderr)

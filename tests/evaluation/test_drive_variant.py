@@ -2,8 +2,6 @@
 holonomic file run with a unicycle robot), and the report section beside the holonomic."""
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from services.cli import main as goanav
@@ -94,4 +92,14 @@ def test_report_cli_writes_the_drive_section(tmp_path):
     assert "| comparison | goa | 1 / 1 | 100 % / 0 % | 0 / 0 | 0 / 1 |" in md
     assert report_main(["--table2", str(tmp_path / "h/table2"), "--table3", str(tmp_path / "h/table3"),
                         "--drive", "nodir", "--out", str(out)]) == 2
-    json.dumps(md)
+
+
+def test_drive_figures_one_per_planner_set(tmp_path):
+    from services.evaluation.report import drive_figures
+
+    holo = [_line("static30", "goa", 1), _line("dynamic45", "goa", 1),
+            _line("comparison", "goa", 1), _line("comparison", "pso", 1)]
+    uni = [dict(r, drive="unicycle", path_length=r["path_length"] + 5) for r in holo]
+    files = drive_figures(holo, uni, "unicycle", tmp_path)
+    assert [f.name for f in files] == ["drive-unicycle-static30.png", "drive-unicycle-comparison.png"]
+    assert all(f.stat().st_size > 0 for f in files)
