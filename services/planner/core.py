@@ -75,6 +75,7 @@ __all__ = ["GOAPlanner", "PLANNERS", "make_planner", "ObstacleSet", "params_from
 PENALTY = 1e6        # objective offset of "recovery" candidates (inside the margin)
 STEP_SHRINK = 1.0 - 1e-9   # keeps |c - p| / dt strictly under max_speed (no re-capping)
 MOVING_FRAC = 0.1    # the straight guard counts obstacles faster than this x max_speed as moving
+SAME_SEED = 1e-6     # warm-start seeds closer than this (in steps) are one seed (snap_seeds)
 
 
 # --------------------------------------------------------------------------- obstacles
@@ -311,6 +312,20 @@ def goal_margin(goal: np.ndarray, tolerance: float, R: float, margin: float,
 
 
 # --------------------------------------------------------------------------- search space
+def snap_seeds(D: np.ndarray, tol: float = SAME_SEED) -> np.ndarray:
+    """Warm-start seeds D (M, 2), in steps: a seed within ``tol`` of an earlier one becomes
+    an exact copy of it. GOA's social force between two agents apart by rounding only
+    (the previous choice was the straight step, computed in cm or in m) points along a
+    unit vector of rounding noise; exact copies feel none, in any unit."""
+    D = np.array(D, float)
+    for i in range(1, len(D)):
+        d = np.hypot(*(D[:i] - D[i][None]).T)
+        j = int(np.argmin(d))
+        if d[j] <= tol:
+            D[i] = D[j]
+    return D
+
+
 def square_to_disc(U: np.ndarray) -> np.ndarray:
     """Radial stretch of the square [-1, 1]^2 onto the unit disc: u |u|_inf / |u|_2."""
     n2 = np.hypot(U[:, 0], U[:, 1])
@@ -810,7 +825,7 @@ class GOAPlanner(Planner):
                 seeds.append(self._prev_step)
             D = np.array(seeds) / cy.step
             n = np.maximum(np.hypot(D[:, 0], D[:, 1]), 1.0)
-            D = D / n[:, None]
+            D = snap_seeds(D / n[:, None])
             init = disc_to_square(D) if prm.search_region == "disc" else D
         res = self.optimise(lambda U: self.objective(self.candidates(U, cy), cy),
                             -np.ones(2), np.ones(2), init, rng)

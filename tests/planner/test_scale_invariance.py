@@ -3,10 +3,12 @@ with its default settings, the same outcome and path length / straight distance 
 1 %) as in cm. Episodes run in process through the whole pipeline (world, sensing,
 tracking, planner: services.compose.run_episode), one seed each.
 
-The tracker is given its cm preset expressed in metres (:func:`tracking_in`): these tests
-are about the planners and the world; the tracker's own unit handling is tested with it.
-Always on: the shortest scenario with GOA. The full matrix (54 pairs of episodes, about
-half an hour on a loaded machine) is ``slow`` and runs only with ``GOANAV_SCALE_MATRIX=1``.
+Every service keeps its defaults: the tracker's lengths follow the robot it is given
+(TrackingCore.set_robot), the planners' the odometry's robot. Always on: GOA on the
+shortest scenario and on mixed20-15 (moving and static obstacles: the one that once
+differed, through GOA warm-start seeds apart by rounding only). The full matrix (54 pairs
+of episodes, about half an hour on a loaded machine) is ``slow`` and runs only with
+``GOANAV_SCALE_MATRIX=1``.
 """
 from __future__ import annotations
 
@@ -15,7 +17,6 @@ import os
 import pytest
 
 from services.compose import run_episode
-from services.tracking.core import PRESETS
 from shared.scenario import load_scenario, rescale_scenario
 
 from tests.conftest import SCENARIOS
@@ -23,13 +24,7 @@ from tests.conftest import SCENARIOS
 PLANNERS = ("goa", "pso", "ga", "apf", "neuro-fuzzy", "dwa", "orca", "dstar-lite", "rrt-star")
 SHORT_FIRST = ("dynamic-target", "comparison", "static30", "dynamic-target-static30",
                "mixed20-15", "dynamic45")
-UNITLESS = {"moving_chi2", "static_chi2", "motion_test"}    # the preset's dimensionless entries
-
-
-def tracking_in(unit: str, per_cm: float) -> dict:
-    """The tracker's cm preset with its lengths (speeds, accelerations) in ``unit``
-    (``per_cm``: that unit per cm, 0.01 for metres)."""
-    return {k: v * per_cm for k, v in PRESETS["cm"].items() if k not in UNITLESS}
+ALWAYS_ON = (("dynamic-target", "goa"), ("mixed20-15", "goa"))
 
 
 def test_rescaled_scenario_is_the_same_world_in_metres():
@@ -56,8 +51,7 @@ def _ratio(r: dict) -> float:
 def _same_in_metres(scenario: str, planner: str, seed: int = 1) -> None:
     sc = load_scenario(SCENARIOS / f"{scenario}.yaml")
     cm = run_episode(sc, seed=seed, planner=planner).result
-    m = run_episode(rescale_scenario(sc, "m"), seed=seed, planner=planner,
-                    overrides={"tracking": tracking_in("m", 0.01)}).result
+    m = run_episode(rescale_scenario(sc, "m"), seed=seed, planner=planner).result
     assert m["outcome"] == cm["outcome"]
     if cm["outcome"] == "success":
         assert _ratio(m) == pytest.approx(_ratio(cm), rel=0.01)
@@ -65,8 +59,9 @@ def _same_in_metres(scenario: str, planner: str, seed: int = 1) -> None:
 
 
 @pytest.mark.slow
-def test_goa_in_metres_as_in_cm():
-    _same_in_metres("dynamic-target", "goa")
+@pytest.mark.parametrize("scenario,planner", ALWAYS_ON)
+def test_goa_in_metres_as_in_cm(scenario, planner):
+    _same_in_metres(scenario, planner)
 
 
 @pytest.mark.slow
@@ -75,6 +70,6 @@ def test_goa_in_metres_as_in_cm():
 @pytest.mark.parametrize("planner", PLANNERS)
 @pytest.mark.parametrize("scenario", SHORT_FIRST)
 def test_every_planner_in_metres_as_in_cm(scenario, planner):
-    if (scenario, planner) == ("dynamic-target", "goa"):
+    if (scenario, planner) in ALWAYS_ON:
         pytest.skip("always-on test above")
     _same_in_metres(scenario, planner)

@@ -10,6 +10,7 @@ import pytest
 from services.planner.base import (PLANNERS, OptionsError, Planner, PlannerOptions,
                                    PlannerParams, PlanResult, load_plugins, make_planner,
                                    params_from, register, scale_of, scaled)
+from services.planner.core import snap_seeds
 from services.sensing.core import SensingCore
 from shared import messages as m
 from shared.scenario import SensorSpec
@@ -91,6 +92,31 @@ def test_one_set_of_defaults_gives_the_same_motion_in_cm_and_in_m(name):
     # the same path up to float rounding (amplified by the optimisers): 1/50 of a step
     assert np.allclose(np.array(metres.path) * 100.0, np.array(cm.path), rtol=0, atol=0.01)
     assert np.hypot(*np.subtract(cm.path[-1], cm.path[0])) > 1.0      # it did move
+
+
+def test_goa_with_its_defaults_takes_the_same_path_in_cm_and_in_m_up_to_rounding():
+    """The full default swarm, warm-started from the previous choice. A moving obstacle
+    beside the way: GOA runs (the straight guard) and often picks the straight step, so
+    the next cycle's seeds "previous choice" and "straight" differ by rounding only; they
+    are one seed (snap_seeds), else GOA turns that rounding into 1e-3 step differences."""
+    runs = []
+    for k in (1.0, 0.01):
+        obs = [sim.Obs("circle", 20 * k, 30 * k, radius=2 * k, vx=1.0 * k)]
+        fence = m.Bounds(xmin=0.0, xmax=100 * k, ymin=0.0, ymax=100 * k)
+        runs.append(sim.run(make_planner("goa", PlannerParams()), obs, (20 * k, 20 * k),
+                            (60 * k, 55 * k), steps=30, tolerance=2.0 * k, bounds=fence,
+                            R=1.5 * k, vmax=5.0 * k))
+    cm, metres = runs
+    assert cm.statuses == metres.statuses and cm.statuses.get("optimised", 0) > 0
+    step = 0.5                                                          # cm
+    assert np.allclose(np.array(metres.path) * 100.0, np.array(cm.path), rtol=0, atol=1e-6 * step)
+
+
+def test_snap_seeds_makes_rounding_twins_exact_copies():
+    D = np.array([[0.0, 0.0], [0.6, 0.8], [0.6 + 1e-13, 0.8 - 1e-13], [0.6, 0.79]])
+    S = snap_seeds(D)
+    assert np.array_equal(S[2], S[1])                                   # twins: one seed
+    assert np.array_equal(S[[0, 1, 3]], D[[0, 1, 3]])                   # distinct ones kept
 
 
 # --------------------------------------------------------------------------- one front
