@@ -10,6 +10,8 @@ import logging
 import threading
 from typing import Any, ClassVar
 
+from pydantic import Field
+
 from shared.bus import Bus
 from shared.log import setup_logging
 from shared.messages import LaserScan, Odometry
@@ -28,6 +30,10 @@ class Settings(ServiceSettings, TrackingParams):
     (:class:`services.tracking.core.TrackingParams`; units in docs/tracking.md)."""
 
     service: ClassVar[str] = "tracking"
+    robot_wait_scans: int = Field(
+        5, ge=0, description="scans (distinct seq) held back until the robot's odometry "
+        "says its scale, before tracking without it (a sensor with no odometry); counted "
+        "in scans, not in wall time, so a lockstep run does not depend on the load")
 
 
 class TrackingNode:
@@ -47,16 +53,39 @@ class TrackingNode:
         # the robot's radius and speed: the length settings' scale (services/tracking/scale.py)
         self.sub_odom = bus.subscribe(ODOM, self.gate.guard(self.on_odom), depth=1)
         self._last = None  # the last ObstacleList published
+        self._wait_scans = int(getattr(self.params, "robot_wait_scans", 0))
+        self._robot_known = self.params.robot_scale() is not None
+        self._held: LaserScan | None = None   # the newest scan, before the robot is known
+        self._held_seqs: set[tuple[int, float]] = set()   # (seq, stamp) of held scans
 
     def restart(self) -> None:
         """A new run: a fresh tracker."""
         self.core = TrackingCore(self.params)
         self._last = None
+        self._robot_known = self.params.robot_scale() is not None
+        self._held, self._held_seqs = None, set()
 
     def on_odom(self, odom: Odometry) -> None:
         self.core.set_robot(odom)
+        self._robot_known = True
+        held, self._held = self._held, None
+        if held is not None:
+            self._track(held)
 
     def on_scan(self, scan: LaserScan) -> None:
+        """Track the scan; until the robot's scale is known (its odometry), hold the newest
+        scan back, for at most ``robot_wait_scans`` distinct scans: the first scans of a
+        run are then tracked as the composed cores track them, whichever of odometry and
+        scan arrived first."""
+        key = (scan.seq, scan.stamp)                    # a repeated step is one scan
+        if not self._robot_known and len(self._held_seqs | {key}) <= self._wait_scans:
+            self._held_seqs.add(key)
+            self._held = scan
+            return
+        self._held = None
+        self._track(scan)
+
+    def _track(self, scan: LaserScan) -> None:
         res = self.core.step(scan)
         if res is None:
             # not newer than the last one: counted in core.stats.stale. A repeat of the

@@ -90,10 +90,9 @@ def test_record_a_lockstep_run_and_replay_it_into_a_live_planner(router_endpoint
     out = tmp_path / "run.mcap"
     zen = client_settings(router_endpoint).model_dump()
     pipeline = ("world", "sensing", "tracking", "planner")
-    # the planner never gives up waiting for obstacles(k) (a 'stale' zero command is a
-    # wall-clock decision a replay cannot repeat); the world publishes nothing after the end
-    over = {"world": {"exit_on_done": False, "final_period_s": 1000.0},
-            "planner": {"lockstep_wait_s": 60.0}}
+    # the world publishes nothing after the end (lockstep has no wall-clock deadline, so
+    # the replay meets the same steps)
+    over = {"world": {"exit_on_done": False, "final_period_s": 1000.0}}
     rstop, sstop = threading.Event(), threading.Event()
     threads = []
     with ZenohBus(build_config(client_settings(router_endpoint)), name="test") as bus:

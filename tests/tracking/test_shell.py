@@ -119,3 +119,40 @@ def test_rings_can_be_turned_off(hub):
     node_bus.drain()
     w.drain()
     assert got == []
+
+
+def test_scans_before_the_robot_is_known_are_held_then_tracked_as_the_cores_do(hub):
+    """Whichever of odometry and scan arrives first, the first scan is tracked with the
+    robot's scale (as compose does); a sensor with no odometry is tracked after
+    robot_wait_scans distinct scans."""
+    from services.compose import build_cores
+    from services.tracking.shell import Settings, TrackingNode
+    from shared.scenario import load_scenario
+    from shared.topics import OBSTACLES, ODOM, SCAN
+    from tests.conftest import SCENARIOS
+
+    world, sensing, tracking, _ = build_cores(load_scenario(SCENARIOS / "static30.yaml"), 1)
+    odom, scan = world.odom(), sensing.scan(world.truth())
+    tracking.set_robot(odom)
+    want = tracking.step(scan).obstacles
+
+    pub, out = hub.bus(name="world"), hub.bus(name="planner")
+    got: list = []
+    out.subscribe(OBSTACLES, got.append)
+    bus = hub.bus(name="tracking")
+    TrackingNode(bus, Settings())
+    pub.publish(SCAN, scan)
+    bus.drain(); out.drain()
+    assert got == [], "held until the robot is known"
+    pub.publish(SCAN, scan)                      # the world repeats its step: still one scan
+    pub.publish(ODOM, odom)
+    bus.drain(); out.drain()
+    assert len(got) == 1 and got[0].model_dump() == want.model_dump()
+
+    blind = hub.bus(name="tracking-2")
+    got.clear()
+    TrackingNode(blind, Settings(robot_wait_scans=2))
+    for k in range(3):
+        pub.publish(SCAN, scan.model_copy(update={"seq": -1, "stamp": scan.stamp + k}))
+        blind.drain(); out.drain()
+    assert len(got) == 1, "no odometry: tracked from the third distinct scan on"
