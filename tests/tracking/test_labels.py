@@ -3,17 +3,14 @@ hand count over the same scans."""
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import pytest
 
 from services.tracking.core import TrackingCore, TrackingParams
 from services.tracking.labels import evaluate_bag, load_labels
 from services.tracking.replay import iter_bag_scans
-from tests.conftest import HANDOUTS
+from tests.conftest import DATA
 
-DATA = Path(os.environ.get("GOANAV_DATA", HANDOUTS / "data"))
 TRAIN = DATA / "leg_tracker_training"
 BAG = "positive_2.bag"
 pytestmark = pytest.mark.skipif(not (TRAIN / BAG).exists(), reason=(

@@ -10,14 +10,15 @@ import pytest
 from services.tracking.evaluation import bag_summary
 from services.tracking.replay import (ReplayError, ReplayStats, iter_bag_scans,
                                       publish_scans, yaw_of)
-from tests.conftest import HANDOUTS
+from tests.conftest import DATA
 
-LEG_BAG = HANDOUTS / "data" / "leg_tracker_demo" / "demo_stationary_simple_environment.bag"
+LEG_BAG = DATA / "leg_tracker_demo" / "demo_stationary_simple_environment.bag"
 
 
-def _write_bag(path, scans, odoms):
-    """A ROS 2 bag with /scan (t_s, ranges) and /odom (t_s, x, y, yaw) messages."""
-    from rosbags.rosbag2 import Writer
+def _write_bag(path, scans, odoms, storage="sqlite3"):
+    """A ROS 2 bag with /scan (t_s, ranges) and /odom (t_s, x, y, yaw) messages, stored
+    as sqlite3 or MCAP."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_HUMBLE)
@@ -29,7 +30,8 @@ def _write_bag(path, scans, odoms):
         sec = int(t)
         return Header(stamp=Time(sec=sec, nanosec=int(round((t - sec) * 1e9))), frame_id="laser")
 
-    with Writer(path, version=8) as w:
+    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
+    with Writer(path, version=8, storage_plugin=plugin) as w:
         cs = w.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=ts)
         co = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ts)
         msgs = []
@@ -55,6 +57,17 @@ def _write_bag(path, scans, odoms):
             msgs.append((t, co, ts.serialize_cdr(m, "nav_msgs/msg/Odometry")))
         for t, c, raw in sorted(msgs, key=lambda m: m[0]):
             w.write(c, int(t * 1e9), raw)
+
+
+def test_a_ros2_mcap_bag_replays_like_a_sqlite3_one(tmp_path):
+    scans = [(10.0, [1.0, 2.0, 3.0]), (10.1, [1.5, float("inf"), 2.5])]
+    odoms = [(9.95, 0.0, 0.0, 0.0), (10.2, 1.0, 0.0, 0.2)]
+    _write_bag(tmp_path / "s", scans, odoms, "sqlite3")
+    _write_bag(tmp_path / "m", scans, odoms, "mcap")
+    assert list((tmp_path / "m").glob("*.mcap")), "rosbags wrote an MCAP storage file"
+    a = [s.model_dump() for s in iter_bag_scans(tmp_path / "s", "/scan")]
+    b = [s.model_dump() for s in iter_bag_scans(tmp_path / "m", "/scan")]
+    assert len(a) == 2 and a == b
 
 
 def test_generator_stamps_seq_odometry_and_bad_messages(tmp_path):
@@ -146,7 +159,7 @@ def test_publish_fast_does_not_sleep_and_stops_when_asked():
 
 
 @pytest.mark.skipif(not LEG_BAG.exists(), reason=f"real recording not found at {LEG_BAG} "
-                    "(handouts ../shared/data/leg_tracker_demo beside the checkout)")
+                    "(set GOANAV_DATA to the folder that holds leg_tracker_demo/)")
 def test_the_real_recording_walls_static_people_moving():
     st = ReplayStats()
     res = bag_summary(iter_bag_scans(LEG_BAG, "/scan", stats=st))
