@@ -131,7 +131,7 @@ def test_sensing_refuses_a_foreign_run_and_stamps_its_scans():
 
 def test_tracking_refuses_a_foreign_run_instead_of_restarting():
     hub = MemoryHub()
-    node = TrackingNode(hub.bus(name="tracking"), TrackingSettings())
+    node = TrackingNode(hub.bus(name="tracking"), TrackingSettings(robot_wait_scans=0))   # no odometry here
     rec = hub.bus(name="rec")
     got: list[m.ObstacleList] = []
     rec.subscribe(OBSTACLES, got.append, depth=1000)

@@ -63,9 +63,20 @@ def test_fake_ros2_robot_reaches_its_target_through_bridge_tracking_and_planner(
         planner = PlannerNode(zbus("planner"), PlannerSettings(seed=1))
         for b, node in ((bus, bridge), (tracking.bus, tracking), (planner.bus, planner)):
             threads.append(run_in_thread(run_node, b, node))
-        time.sleep(0.3)                         # subscriptions reach the router
-        robot.put_raw("scan", b"\x00\x01\x00\x00 not a laser scan")   # dropped, counted
-        robot.put_raw("odom", b"\x07garbage")
+        scan_key = rk.topic_key(0, "/scan", rk.LASER_SCAN)
+        odom_key = rk.topic_key(0, "/odom", rk.ODOMETRY)
+
+        def bad_counts():
+            h = bus.health()
+            return tuple(h.topics[k].malformed.get("cdr", 0) if k in h.topics else 0
+                         for k in (scan_key, odom_key))
+
+        sent = 0                                # dropped and counted, once the bridge's
+        while min(bad_counts()) == 0 and sent < 100:   # subscriptions reach the router
+            robot.put_raw("scan", b"\x00\x01\x00\x00 not a laser scan")
+            robot.put_raw("odom", b"\x07garbage")
+            sent += 1
+            time.sleep(0.1)
         robot.publish_goal()                    # once, in the map frame, as RViz does
         status = robot.run(max_steps=900)
         d = float(((robot.world.p - robot.world.tgt_p) ** 2).sum() ** 0.5)
@@ -78,9 +89,9 @@ def test_fake_ros2_robot_reaches_its_target_through_bridge_tracking_and_planner(
         assert [a[0] for a in atts[:3]] == [1, 2, 3] and {a[2] for a in atts} == {bridge.gid}
         assert bridge.gid == rk.gid_of(bridge.graph_keys(zid)[1])
         h = bus.health()
-        scan_key = rk.topic_key(0, "/scan", rk.LASER_SCAN)
-        assert h.topics[scan_key].malformed == {"cdr": 1}
-        assert h.topics[rk.topic_key(0, "/odom", rk.ODOMETRY)].malformed == {"cdr": 1}
+        for key in (scan_key, odom_key):        # every garbage payload that arrived, no more
+            assert set(h.topics[key].malformed) == {"cdr"}
+            assert 1 <= h.topics[key].malformed["cdr"] <= sent
         assert h.topics[scan_key].handled >= robot.steps
     finally:
         for t, stop in threads:
