@@ -13,7 +13,7 @@ ARGS ?=
 help:
 	@echo "make up      run router + all services on $(SCENARIO), lockstep at PACE=$(PACE) x the wall clock (Ctrl-C stops all)"
 	@echo "make test    run the whole test suite (what CI runs)"
-	@echo "make check   the quick suite for the edit loop: all but the slow and system tests"
+	@echo "make check   the quick suite for the edit loop: no slow, Zenoh or system tests"
 	@echo "make bench   run the benchmarks (figures printed, nothing asserted)"
 	@echo "make results regenerate docs/results.md: the paper's Tables 2 and 3 (RUNS=$(RUNS) runs each)"
 	@echo "make results-drive  the same scenarios with DRIVE=$(DRIVE) beside holonomic (RUNS=N): DRIVE_MD"
@@ -41,7 +41,7 @@ test: $(STAMP)
 	$(PY) -m pytest $(ARGS)
 
 check: $(STAMP)
-	$(PY) -m pytest -q -m "not slow" --ignore=tests/system $(ARGS)
+	$(PY) -m pytest -q -m "not slow and not zenoh" --ignore=tests/system $(ARGS)
 
 bench: $(STAMP)
 	$(PY) -m tests.bench $(ARGS)
