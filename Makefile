@@ -22,7 +22,7 @@ help:
 	@echo "make certs   the secure profile's test CA, certificates and configs (ARGS=--force: anew)"
 	@echo "make clean   remove .venv and build files"
 	@echo "make help    this list"
-	@echo "Variables: SCENARIO=FILE  PACE=X (make up)  ARGS="extra flags"  RUNS=N (results)  DRIVES="unicycle" (results)  DRIVE=NAME (results-drive)"
+	@echo "Variables: SCENARIO=FILE  PACE=X (make up)  TEST_JOBS=N (test, check; 0: one process)  ARGS="extra flags"  RUNS=N (results)  DRIVES="unicycle" (results)  DRIVE=NAME (results-drive)"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -37,11 +37,14 @@ PACE ?= 1
 up: $(STAMP)
 	$(VENV)/bin/goanav up --scenario $(SCENARIO) --pace $(PACE) --exit-on-done $(ARGS)
 
+# the suite in TEST_JOBS worker processes (pytest-xdist; a file's tests stay together);
+# TEST_JOBS=0 runs it in this one process
+TEST_JOBS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest $(ARGS)
+	$(PY) -m pytest -n $(TEST_JOBS) --dist loadfile $(ARGS)
 
 check: $(STAMP)
-	$(PY) -m pytest -q -m "not slow and not zenoh" --ignore=tests/system $(ARGS)
+	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile -m "not slow and not zenoh" --ignore=tests/system $(ARGS)
 
 bench: $(STAMP)
 	$(PY) -m tests.bench $(ARGS)

@@ -13,6 +13,8 @@ from shared.zconfig import build_config, client_settings, router_settings
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "deploy" / "scenarios"
+# short.yaml: an ordinary ~12 s static episode for the tests that run the whole system
+SHORT = ROOT / "tests" / "data" / "short.yaml"
 HANDOUTS = ROOT.parent / "shared"  # ../shared beside the checkout: paper, notes, data
 DATA = Path(os.environ.get("GOANAV_DATA") or HANDOUTS / "data")
 """The real laser recordings (leg_tracker_demo, leg_tracker_training): ../shared/data

@@ -500,7 +500,7 @@ def episode_gif(scenario: Scenario, episode: Any, path: str | Path, *, fps: int 
     out = _prepare(path)
     xy = np.asarray([(x, y) for _, x, y in episode.trajectory], float)
     seqs = [s for s, _, _ in episode.trajectory]
-    frames = gif_frames(len(xy), stride)
+    frames = gif_frames(len(xy), stride, GIF_MAX_FRAMES)
     frames += [frames[-1]] * max(0, int(round(GIF_HOLD_S * fps)) - 1)
     nums = _episode_numbers(scenario, episode)
     units = scenario.units

@@ -247,11 +247,22 @@ def error_line(job: Job, exc: BaseException) -> dict[str, Any]:
     return line
 
 
+def _user_errors() -> tuple[type[Exception], ...]:
+    from services.planner.base import OptionsError
+    from shared.scenario import ScenarioError
+    return ScenarioError, SettingsError, OptionsError
+
+
 def _safe(fn: Callable[[Job], dict], job: Job) -> dict:
+    _USER_ERRORS = _user_errors()
     try:
         return fn(job)
+    except _USER_ERRORS as exc:   # a bad scenario, setting or option: one line, no trace
+        print(f"goanav bench: {Path(job.scenario_file).name} {job.planner} seed {job.seed}: "
+              f"{exc}", file=sys.stderr)
+        return error_line(job, exc)
     except Exception as exc:  # noqa: BLE001 - one bad episode must not lose the others
-        traceback.print_exc(file=sys.stderr)
+        traceback.print_exc(file=sys.stderr)   # a fault of the code: the whole trace
         return error_line(job, exc)
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from services.launcher.hosts import load_hosts
-from tests.conftest import ROOT, SCENARIOS
+from tests.conftest import ROOT, SCENARIOS, SHORT
 
 from . import netns
 
@@ -28,6 +28,7 @@ pytestmark = pytest.mark.zenoh
 
 HOSTS = ROOT / "deploy" / "distributed" / "hosts.yaml"
 STATIC30 = str(SCENARIOS / "static30.yaml")
+EPISODE = str(SHORT)   # what the multi-host runs drive: ~12 s of sim time
 CUT_S = 2.0          # wall s the planner's host is cut off
 START_CM = 15.0      # cut once the robot has travelled this far from its start, cm
 
@@ -53,7 +54,7 @@ def topo():
 def _up(topo, host: str, tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, Path, Path]:
     out, err = tmp_path / f"{host}.out", tmp_path / f"{host}.err"
     argv = [sys.executable, "-m", "services.cli", "up", "--hosts", str(HOSTS), "--host", host,
-            "--scenario", STATIC30, "--headless", "--exit-on-done", "--json", "--picture", "none",
+            "--scenario", EPISODE, "--headless", "--exit-on-done", "--json", "--picture", "none",
             "--wall-timeout", "75", *extra]
     with out.open("w") as fo, err.open("w") as fe:
         p = topo.popen(host, argv, cwd=ROOT, stdout=fo, stderr=fe)
@@ -161,7 +162,7 @@ def test_unknown_host_is_refused_with_the_hosts_it_knows():
         launch_plan(STATIC30, 1, hosts_path=str(HOSTS))
 
 
-def test_static30_lockstep_across_three_hosts(topo, tmp_path):
+def test_lockstep_across_three_hosts(topo, tmp_path):
     from services.compose import run_episode
     from shared.scenario import load_scenario
 
@@ -172,7 +173,7 @@ def test_static30_lockstep_across_three_hosts(topo, tmp_path):
         procs[host] = _up(topo, host, tmp_path, "--lockstep")
     # meanwhile the reference: the same cores composed in this process
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        reference = pool.submit(run_episode, STATIC30, seed=load_scenario(STATIC30).seed)
+        reference = pool.submit(run_episode, EPISODE, seed=load_scenario(EPISODE).seed)
         codes = _wait_all(procs, 80)
         local = reference.result(timeout=120).outcome
     for host in procs:
@@ -193,7 +194,7 @@ def test_static30_lockstep_across_three_hosts(topo, tmp_path):
     assert "[sensing  ]" in robot and "[tracking ]" in robot and "[world    ]" not in robot
     assert "[planner  ]" in planner and "[router   ]" not in planner and "[world    ]" not in planner
     # lockstep across the links is the same episode as the cores composed in one process
-    assert res["seed"] == load_scenario(STATIC30).seed
+    assert res["seed"] == load_scenario(EPISODE).seed
     assert local.kind == res["outcome"]
     assert local.data["steps"] == res["steps"]
     assert local.data["path_length"] == pytest.approx(res["path_length"], abs=1e-9)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import textwrap
 
 import pytest
 
@@ -121,8 +122,12 @@ def test_bad_scenario_file_names_the_problem(tmp_path, capsys):
     assert "bad.yaml" in capsys.readouterr().err
 
 
-def test_only_with_gif_writes_the_animation_and_the_same_line(bench_out, tiny, tmp_path, capsys):
-    pytest.importorskip("services.evaluation.figures")
+def test_only_with_gif_writes_the_animation_and_the_same_line(bench_out, tiny, tmp_path, capsys,
+                                                             monkeypatch):
+    figures = pytest.importorskip("services.evaluation.figures")
+    # the wiring is what is tested here (frames are tests/evaluation/test_figures.py's)
+    monkeypatch.setattr(figures, "GIF_MAX_FRAMES", 4)
+    monkeypatch.setattr(figures, "GIF_HOLD_S", 0.0)
     _, out = bench_out
     gif = tmp_path / "ep.gif"
     capsys.readouterr()
@@ -135,7 +140,29 @@ def test_only_with_gif_writes_the_animation_and_the_same_line(bench_out, tiny, t
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
 
 
-def test_an_episode_that_raises_is_kept_as_an_error_line(tiny, monkeypatch):
+def test_a_scenario_that_cannot_be_built_is_one_line_not_a_traceback(tmp_path, capsys):
+    bad = tmp_path / "crowded.yaml"
+    bad.write_text(textwrap.dedent("""\
+        name: crowded
+        units: cm
+        bounds: {xmin: 0, xmax: 10, ymin: 0, ymax: 10}
+        dt: 0.1
+        time_limit: 5
+        goal_tolerance: 0.5
+        robot: {start: [1, 1], radius: 0.5, max_speed: 1}
+        target: {at: [9, 9]}
+        populations:
+          - {name: s, count: 40, shapes: {circle: 1.0}, circle_radius: [1.0, 1.0], separation: 3.0}
+        """))
+    rows = run_jobs(make_jobs([str(bad)], ["goa"], 1, 1, FAST), n_jobs=1, progress=False)
+    err = capsys.readouterr().err
+    assert rows[0]["outcome"] == "error" and "placed only" in rows[0]["error"]
+    assert "Traceback" not in err
+    assert [x for x in err.splitlines() if "placed only" in x] == [
+        next(x for x in err.splitlines() if x.startswith("goanav bench: crowded.yaml goa seed 1:"))]
+
+
+def test_an_episode_that_raises_is_kept_as_an_error_line(tiny, monkeypatch, capsys):
     from services.planner import base
 
     class Broken(base.Planner):
@@ -153,6 +180,7 @@ def test_an_episode_that_raises_is_kept_as_an_error_line(tiny, monkeypatch):
     rows = run_jobs(jobs, n_jobs=1, progress=False)
     assert [r["planner"] for r in rows] == ["broken-test", "goa"]
     assert rows[0]["outcome"] == "error" and "planner exploded" in rows[0]["error"]
+    assert "Traceback" in capsys.readouterr().err       # a fault of the code: the trace
     assert rows[0]["scenario"] == "tiny" and rows[0]["seed"] == 5
     assert rows[1]["outcome"] != "error"
     s = {x["planner"]: x for x in M.summarise(rows)}

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from services.compose import run_episode
-from tests.conftest import ROOT, SCENARIOS, free_port
+from tests.conftest import ROOT, SCENARIOS, SHORT, free_port
 
 from .pipeline import run_pipeline
 
@@ -49,7 +49,7 @@ def test_paper_scenarios_reach_the_target_without_collision(router_endpoint, nam
 
 def test_start_order_does_not_matter(router_endpoint):
     """The planner first, the world last: still one deterministic episode."""
-    scenario = str(SCENARIOS / "static30.yaml")
+    scenario = str(SHORT)
     rec = run_pipeline(router_endpoint, scenario, seed=2,
                        start_order=("planner", "tracking", "sensing", "world"))
     assert rec.outcome is not None and rec.outcome.kind == "success"
@@ -77,7 +77,7 @@ def _goanav(*args: str, **kw) -> subprocess.Popen:
 def test_up_exit_on_done_prints_the_episode_line(tmp_path):
     router = f"tcp/127.0.0.1:{free_port()}"
     pic = tmp_path / "run.png"
-    p = _goanav("up", "--scenario", str(SCENARIOS / "static30.yaml"), "--lockstep", "--headless",
+    p = _goanav("up", "--scenario", str(SHORT), "--lockstep", "--headless",
                 "--exit-on-done", "--json", "--router", router, "--picture", str(pic), "--wall-timeout", "240")
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err[-3000:]
@@ -88,7 +88,9 @@ def test_up_exit_on_done_prints_the_episode_line(tmp_path):
                 "steps", "plan_ms_p50", "plan_ms_p99"):
         assert key in res, key
     assert res["outcome"] == "success"
-    assert res["path_length"] >= res["straight_distance"] > 100
+    # arrival is within the goal tolerance (2 cm) of the target: the path can be that much
+    # shorter than the straight line to the target itself
+    assert res["path_length"] >= res["straight_distance"] - 2.0 and res["straight_distance"] > 50
     assert pic.exists() and pic.stat().st_size > 10_000
     # every service's log lines are prefixed with its name
     for name in ("router", "world", "sensing", "tracking", "planner"):
@@ -97,7 +99,7 @@ def test_up_exit_on_done_prints_the_episode_line(tmp_path):
 
 def test_up_is_stopped_by_sigterm_leaving_no_process(tmp_path):
     router = f"tcp/127.0.0.1:{free_port()}"
-    p = _goanav("up", "--scenario", str(SCENARIOS / "static30.yaml"), "--headless",
+    p = _goanav("up", "--scenario", str(SHORT), "--headless",
                 "--router", router, "--picture", "none")
     try:
         deadline = time.monotonic() + 60

@@ -21,14 +21,14 @@ import time
 import pytest
 
 from shared.scenario import load_scenario
-from tests.conftest import SCENARIOS, free_port
+from tests.conftest import SHORT, free_port
 
 from .faults import (SERVICES, Recorder, System, empty_lists_after, first_moving, still_run,
                      wait_until, write_figures)
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]   # 2-2.7 min for the four
 
-SCENARIO = SCENARIOS / "static30.yaml"
+SCENARIO = SHORT             # ~12 s of sim time, static obstacles
 SEED = 1
 # sim s per wall s. 2 would halve the run time, but on 2 loaded cores (load 15-20) the
 # planner (p90 50-70 ms per plan) then falls several 50 ms periods behind and the world
