@@ -21,7 +21,7 @@ from shared.scenario import Scenario, SensorSpec, load_scenario
 from shared.topics import CLOCK, CMD, OBSTACLES, ODOM, SCAN, TARGET, TRUTH
 
 from . import registry
-from .planner.drive import to_base
+from .planner.guard import CommandGuard, for_base
 from .world.drive import body_of
 
 RESULT_KEYS = ("outcome", "path_length", "arrival_time", "straight_distance", "min_clearance",
@@ -82,10 +82,15 @@ def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
     sensing = SensingCore(spec, seed=seed, heading=math.radians(sens_ov.get("heading_deg", 0.0)))
     track_settings = registry.load("tracking").Settings(**ov.get("tracking", {}))
     tracking = TrackingCore(track_settings)
-    plan_settings = registry.load("planner").Settings(**{"seed": seed, "planner": planner,
-                                                         **ov.get("planner", {})})
+    plan_settings = planner_settings(seed, planner, ov)
     plan = make_planner(plan_settings.planner, plan_settings)
     return world, sensing, tracking, plan
+
+
+def planner_settings(seed: int, planner: str, overrides: dict[str, dict[str, Any]] | None):
+    """The planner service's settings for this run, as the service would have them."""
+    ov = (overrides or {}).get("planner", {})
+    return registry.load("planner").Settings(**{"seed": seed, "planner": planner, **ov})
 
 
 def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planner: str = "goa",
@@ -106,6 +111,7 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     seed = sc.seed if seed is None else int(seed)
     world, sensing, tracking, plan = build_cores(sc, seed, planner, overrides)
+    guard = CommandGuard(planner_settings(seed, planner, overrides).guard)
     name = getattr(sc, "name", None) or (Path(scenario).stem if not isinstance(scenario, Scenario) else "scenario")
     ep = Episode(scenario=str(name), seed=seed, planner=planner)
     rt = _rt if roundtrip else (lambda topic, msg: msg)
@@ -137,8 +143,10 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
         t0 = time.perf_counter()
         out = plan.plan(odom.stamp, odom, target, obstacles)
         plan_ms = (time.perf_counter() - t0) * 1e3
-        cmd = rt(CMD, to_base(out.cmd.model_copy(update={"seq": k, "plan_ms": plan_ms}), odom))
-        ep.events.extend(out.events)
+        cmd, guarded = for_base(out.cmd.model_copy(update={"seq": k, "plan_ms": plan_ms}), odom,
+                                obstacles, guard)   # unicycle base, command guard
+        cmd = rt(CMD, cmd)
+        ep.events.extend([*out.events, *guarded])
         ep.commands.append((k, cmd.vx, cmd.vy, cmd.status))
         world.step(cmd.vx, cmd.vy, cmd_status=cmd.status, plan_ms=cmd.plan_ms, body=body_of(cmd))
         if on_step is not None:

@@ -294,7 +294,8 @@ class VelocityCommand(Message):
 
 # --------------------------------------------------------------------------- events
 EventKind = Literal[
-    "episode_start", "success", "collision", "timeout", "blocked", "stale_inputs", "info", "error"
+    "episode_start", "success", "collision", "timeout", "blocked", "stale_inputs", "info", "error",
+    "guard",
 ]
 
 

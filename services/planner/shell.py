@@ -48,7 +48,7 @@ from shared.settings import ServiceSettings
 from shared.topics import CLOCK, CMD, EVENTS, OBSTACLES, ODOM, PLAN_DEBUG, TARGET
 
 from .base import Planner, PlannerParams, PlanResult, make_planner
-from .drive import to_base
+from .guard import CommandGuard, GuardOptions, for_base
 
 log = logging.getLogger("goanav.planner")
 
@@ -66,6 +66,9 @@ class Settings(ServiceSettings, PlannerParams):
                              "seed, 'planner.<name>', seq); default the seed the world "
                              "announces on the clock")
     tick_period_s: float = Field(0.05, gt=0.0, description="wall s between two ticks (staleness checks)")
+    guard: GuardOptions = Field(default_factory=GuardOptions, description="the command guard "
+                                "(services/planner/guard.py): every command checked against "
+                                "what the robot has seen before it is sent")
 
 
 class PlannerNode:
@@ -79,6 +82,7 @@ class PlannerNode:
             settings = settings.model_copy(update={"seed": 0})
         self.bus, self.s = bus, settings
         self.planner = planner or make_planner(settings.planner, settings)
+        self.guard = CommandGuard(settings.guard)
         self.name = settings.planner
         self._clock = clock
         self._rl = RateLimitedLog(log)
@@ -273,11 +277,11 @@ class PlannerNode:
                               detail=f"{type(exc).__name__}: {exc}")])
         ms = (time.perf_counter() - t0) * 1e3
         cmd = res.cmd.model_copy(update={"plan_ms": ms, "seq": odom.seq, "planner": self.name})
-        cmd = to_base(cmd, odom)   # a unicycle base gets (forward, omega): planner/drive.py
+        cmd, guarded = for_base(cmd, odom, obstacles, self.guard)   # unicycle, guard
         dbg = res.debug.model_copy(update={"plan_ms": ms, "seq": odom.seq})
         self.cmd_pub.put(cmd)
         self.debug_pub.put(dbg)
-        for ev in res.events:
+        for ev in [*res.events, *guarded]:
             self.event_pub.put(ev)
         self.last_cmd = cmd
         self.last_planned = max(self.last_planned, odom.seq)

@@ -1,0 +1,176 @@
+"""The command guard: a collision monitor that every planner's command passes on its way to
+the base (as Nav2's collision_monitor sits between the controller and the base).
+
+The command is followed as the base would drive it, for one control period and then, for
+a base with an acceleration limit, braking to rest along the same arc: holonomic
+``p + v t``; unicycle the arc of (forward, omega), the forward speed within what the base
+can reach this period (``odom.max_accel``). Along it, ``samples_per_step`` points per
+period are checked against what the robot knows, never the truth:
+
+- the static returns of the obstacle list (the scan's outline as points and segments);
+- every track not called static, at its predicted position ``c + v t``;
+- static tracks only when the list carries no static returns (fitted shapes of touching
+  obstacles can cover free space, so they do not stop the robot where it is free);
+- the geofence.
+
+A command is **admitted** when its least clearance over the check (robot surface to the
+nearest of those, length unit) stays >= ``margin_radii`` x radius, or does not fall below
+the clearance the robot has now (moving away from a contact is always allowed).
+Otherwise its speed is scaled by the first admitted factor of :data:`SCALES` (direction
+and turn rate kept); when none is admitted (a mover comes whatever the robot does), the
+factor with the largest least clearance is sent. The robot's own motion never brings it
+into contact with what it has seen.
+
+Pure: no I/O, no clock. Lengths in the odometry's unit, times in s.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from shared.messages import Event, ObstacleList, Odometry, VelocityCommand
+from services.world.drive import arc_poses
+
+from .drive import to_base
+from .obstacles import Movers, fence_sdf, static_returns
+
+SCALES = (1.0, 0.75, 0.5, 0.25, 0.1, 0.0)   # speed factors tried, in order
+
+
+class GuardOptions(BaseModel):
+    """The command guard's settings (planner service: ``guard.*``)."""
+
+    model_config = ConfigDict(extra="forbid")
+    enabled: bool = Field(True, description="check every command against what the robot "
+                          "has seen before it is sent, and slow or stop it short of contact")
+    margin_radii: float = Field(0.05, ge=0.0, le=2.0, description="least clearance a "
+                                "command may leave, robot radii (0.05: 5 % of the radius)")
+    samples_per_step: int = Field(4, ge=1, le=64, description="points checked per control "
+                                  "period along the path the base would drive")
+
+
+@dataclass
+class Scene:
+    """What the guard checks against, at the odometry time: static points (P, 2), the
+    tracks that count (as Movers), the geofence."""
+
+    points: np.ndarray
+    movers: Movers
+    fence: object | None
+
+    @classmethod
+    def of(cls, odom: Odometry, obstacles: ObstacleList | None) -> "Scene":
+        pts = np.zeros((0, 2))
+        movers = Movers.empty()
+        if obstacles is not None:
+            pts = static_returns(obstacles, spacing=0.25 * odom.radius)
+            movers = Movers.from_message(obstacles, odom.stamp)
+            if len(pts) and len(movers):
+                movers = movers.select(~movers.static)
+        return cls(points=pts, movers=movers, fence=odom.geofence)
+
+    def clearance(self, Q: np.ndarray, t: np.ndarray, radius: float) -> np.ndarray:
+        """Least clearance (N,) of the robot disc at Q (N, S, 2) at times t (S,)."""
+        c = np.full(Q.shape[:2], np.inf)
+        if len(self.points):
+            d = Q[:, :, None, :] - self.points[None, None]               # (N, S, P, 2)
+            c = np.minimum(c, np.sqrt((d * d).sum(-1)).min(-1))
+        if len(self.movers):
+            c = np.minimum(c, self.movers.sdf(Q, t, np.zeros((len(t), len(self.movers)))))
+        if self.fence is not None:
+            c = np.minimum(c, fence_sdf(Q, self.fence))
+        return (c - radius).min(axis=1)
+
+
+def _paths(cmd: VelocityCommand, odom: Odometry, scales: np.ndarray,
+           samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (N, S, 2) at times t (S,) of the robot following ``cmd`` scaled by each of
+    ``scales`` (N,) for one period, then braking to rest (acceleration limit only)."""
+    dt, p0 = odom.dt, np.array([odom.x, odom.y], float)
+    t1 = np.linspace(0.0, dt, samples + 1)[1:]
+    if cmd.frame != "body":                                          # holonomic (or intent)
+        v = np.array([cmd.vx, cmd.vy], float)
+        Q = p0[None, None] + scales[:, None, None] * t1[None, :, None] * v[None, None]
+        return Q, t1
+    a = odom.max_accel
+    rows, T = [], t1
+    brake = 0.0
+    for s in scales:                                                 # loop over 6 factors
+        v = s * cmd.forward
+        if a > 0.0:
+            v = max(odom.forward - a * dt, min(odom.forward + a * dt, v))
+            brake = max(brake, abs(v) / a)
+        rows.append(v)
+    if brake > 0.0:                                                  # then braking at a
+        nb = max(1, math.ceil(brake / dt * samples))
+        T = np.concatenate([t1, dt + np.linspace(0.0, brake, nb + 1)[1:]])
+    out = np.empty((len(scales), len(T), 2))
+    for i, v in enumerate(rows):
+        xy, th = arc_poses(odom.x, odom.y, odom.theta, v, cmd.omega, t1)
+        out[i, :samples] = xy
+        if len(T) > samples:
+            tb = T[samples:] - dt
+            tb_stop = np.minimum(tb, abs(v) / a)                       # travelled time
+            s_b = v * tb_stop - np.sign(v) * 0.5 * a * tb_stop ** 2  # distance while braking
+            out[i, samples:, 0] = xy[-1, 0] + s_b * math.cos(th[-1])
+            out[i, samples:, 1] = xy[-1, 1] + s_b * math.sin(th[-1])
+    return out, T
+
+
+def for_base(cmd: VelocityCommand, odom: Odometry, obstacles: ObstacleList | None,
+             guard: "CommandGuard") -> tuple[VelocityCommand, list[Event]]:
+    """The planner's command as it leaves for the base: made followable by a unicycle
+    (:func:`services.planner.drive.to_base`), then checked by the guard."""
+    return guard.check(to_base(cmd, odom), odom, obstacles)
+
+
+@dataclass
+class CommandGuard:
+    """One per planner: :meth:`check` admits, slows or stops each command; says so with
+    an event when it starts to intervene, and counts the interventions."""
+
+    options: GuardOptions = field(default_factory=GuardOptions)
+    interventions: int = 0
+    active: bool = False
+
+    def check(self, cmd: VelocityCommand, odom: Odometry,
+              obstacles: ObstacleList | None) -> tuple[VelocityCommand, list[Event]]:
+        o = self.options
+        moving = (cmd.forward != 0.0) if cmd.frame == "body" else (cmd.vx != 0.0 or cmd.vy != 0.0)
+        if not o.enabled or not moving or odom.dt <= 0.0:
+            self.active = False
+            return cmd, []
+        scene = Scene.of(odom, obstacles)
+        if not (len(scene.points) or len(scene.movers) or scene.fence is not None):
+            self.active = False
+            return cmd, []
+        R = odom.radius
+        scales = np.array(SCALES)
+        Q, t = _paths(cmd, odom, scales, o.samples_per_step)
+        now = scene.clearance(np.array([[[odom.x, odom.y]]]), np.zeros(1), R)[0]
+        clear = scene.clearance(Q, t, R)                                # (N,)
+        ok = clear >= min(o.margin_radii * R, now)
+        i = int(np.argmax(ok)) if ok.any() else int(np.argmax(clear))
+        if i == 0 and ok[0]:
+            self.active = False
+            return cmd, []
+        s = float(scales[i])
+        self.interventions += 1
+        if cmd.frame == "body":
+            out = cmd.model_copy(update={"forward": s * cmd.forward, "vx": s * cmd.vx,
+                                         "vy": s * cmd.vy})
+        else:
+            out = cmd.model_copy(update={"vx": s * cmd.vx, "vy": s * cmd.vy})
+        events = []
+        if not self.active:
+            events.append(Event(stamp=odom.stamp, seq=odom.seq, kind="guard", source="planner",
+                                detail=f"command slowed to {s:g} x its speed: the robot would "
+                                       f"come within {max(float(clear[0]), 0.0):.3g} of what it "
+                                       f"has seen (margin {o.margin_radii * R:.3g})",
+                                data={"scale": s, "clearance": float(clear[0]),
+                                      "clearance_now": float(now)}))
+        self.active = True
+        return out, events
