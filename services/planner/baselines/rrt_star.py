@@ -13,7 +13,8 @@ Each replan:
    state validity checker (a Python function) looks the state up in it;
 3. the local goal: the target when it is in the window (and valid); otherwise the valid
    point of the window's border (or of the raster) nearest to the target;
-4. OMPL RRT* from the robot to the local goal with ``iterations`` iterations (an
+4. OMPL RRT* (in raster-cell coordinates, rounded to 1e-9 cell: the same problem in any
+   length unit) from the robot to the local goal with ``iterations`` iterations (an
    iteration-count termination condition, not wall time, so that a seed gives one
    episode), extension ``range``, goal bias ``goal_bias``; OMPL's random generator is
    seeded (``ompl.util.RNG.setSeed``) from ``stream_rng(seed, "planner.rrt-star", seq)``
@@ -179,32 +180,35 @@ class RRTStarPlanner(BaselinePlanner):
             return None
         self.path_to_target = bool(np.hypot(*(goal - cy.goal)) <= 1e-9 * res)
         vb = bytes(valid.astype(np.uint8))
-        x0, y0, inv = float(lo[0]), float(lo[1]), 1.0 / res
+        # OMPL plans in raster cells (u = (q - lo) / resolution, rounded to 1e-9 cells):
+        # the same problem, bit for bit, whatever the length unit of the scene
+        def to_cells(q) -> list[float]:
+            return [round(float((q[d] - lo[d]) / res), 9) for d in range(2)]
 
         def is_valid(state) -> bool:                                  # OMPL's validity checker
-            i = int((state[0] - x0) * inv + SNAP)                     # (state >= lo: floor)
-            j = int((state[1] - y0) * inv + SNAP)
+            i = int(state[0] + SNAP)                                  # (state >= 0: floor)
+            j = int(state[1] + SNAP)
             return 0 <= i < nx and 0 <= j < ny and vb[i * ny + j] == 1
 
         rng = stream_rng(self.params.seed, "planner.rrt-star", self.seq_of(cy.odom))
         ou.RNG.setSeed(int(rng.integers(1, 2**31 - 1)))   # OMPL's seed (> 0), before any OMPL object
         space = ob.RealVectorStateSpace(2)
         bounds = ob.RealVectorBounds(2)
-        for d in range(2):
-            bounds.setLow(d, float(lo[d]))
-            bounds.setHigh(d, float(hi[d]))
+        for d, high in enumerate(to_cells(hi)):
+            bounds.setLow(d, 0.0)
+            bounds.setHigh(d, high)
         space.setBounds(bounds)
         ss = og.SimpleSetup(space)
         ss.setStateValidityChecker(is_valid)
         si_ = ss.getSpaceInformation()
-        si_.setStateValidityCheckingResolution(
-            min(1.0, 0.5 * res / max(space.getMaximumExtent(), 1e-9)))
+        si_.setStateValidityCheckingResolution(          # half a cell, as a share of the
+            min(1.0, 0.5 / max(space.getMaximumExtent(), 1e-9)))   # window's extent
         start, target = space.allocState(), space.allocState()
-        start[0], start[1] = float(cy.p[0]), float(cy.p[1])
-        target[0], target[1] = float(goal[0]), float(goal[1])
-        ss.setStartAndGoalStates(start, target, o.goal_threshold)
+        start[0], start[1] = to_cells(cy.p)
+        target[0], target[1] = to_cells(goal)
+        ss.setStartAndGoalStates(start, target, round(o.goal_threshold / res, 9))
         planner = og.RRTstar(si_)
-        planner.setRange(o.range)
+        planner.setRange(round(o.range / res, 9))
         planner.setGoalBias(o.goal_bias)
         ss.setPlanner(planner)
         count = [0]
@@ -219,9 +223,10 @@ class RRTStarPlanner(BaselinePlanner):
         if not ss.haveSolutionPath():
             return None
         p = ss.getSolutionPath()
-        path = np.array([[p.getState(k)[0], p.getState(k)[1]] for k in range(p.getStateCount())])
-        if len(path) < 2 or float(np.hypot(*(path[-1] - path[0]))) < 1e-6 * res:
+        cells = np.array([[p.getState(k)[0], p.getState(k)[1]] for k in range(p.getStateCount())])
+        if len(cells) < 2 or float(np.hypot(*(cells[-1] - cells[0]))) < 1e-6:
             return None
+        path = lo[None] + cells * res                                 # back to the scene's unit
         if not ss.haveExactSolutionPath():
             self.path_to_target = False
         return path
