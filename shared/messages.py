@@ -253,6 +253,9 @@ class ObstacleList(Message):
     classifier: str = Field("kalman", description="which classifier set `motion`: kalman or rings")
     sensor_pose: Pose2D | None = Field(None, description="sensor pose of the scan these come from")
     range_max: float = Field(0.0, ge=0.0, description="sensing range of that scan, length unit")
+    fov: list[float] = Field(default_factory=list, max_length=2, description="[angle_min, "
+                             "angle_max] of that scan, rad, sensor frame; empty: unknown "
+                             "(taken as all round)")
     obstacles: list[TrackedObstacle] = Field(default_factory=list, fail_fast=True,
                                              description="tracked obstacles")
     unit: LengthUnit = Field("m", description="length unit of every length in this message")

@@ -7,7 +7,9 @@ a base with an acceleration limit, braking to rest along the same arc: holonomic
 can reach this period (``odom.max_accel``). Along it, ``samples_per_step`` points per
 period are checked against what the robot knows, never the truth:
 
-- the static returns of the obstacle list (the scan's outline as points and segments);
+- the static returns of the obstacle lists (the scan's outline as points and segments),
+  remembered where the sensor does not look now (:class:`SeenMap`: a 270-degree laser
+  does not see what the robot backs into);
 - every track not called static, at its predicted position ``c + v t``;
 - static tracks only when the list carries no static returns (fitted shapes of touching
   obstacles can cover free space, so they do not stop the robot where it is free);
@@ -52,6 +54,53 @@ class GuardOptions(BaseModel):
                                   "period along the path the base would drive")
 
 
+class SeenMap:
+    """Static returns remembered in the world frame, one per cell of ``cell`` (length
+    unit): each obstacle list replaces what lies within its sensor's field of view and
+    range (what the laser can see now, it says) and adds its returns; what lies outside
+    is kept, at most ``max_points`` (the oldest go first). The points known are the
+    list's own returns, exactly, and the remembered ones out of its view."""
+
+    def __init__(self, cell: float, max_points: int = 20_000):
+        self.cell, self.max_points = float(cell), int(max_points)
+        self.cells: dict[tuple[int, int], tuple[float, float]] = {}
+        self.points = np.zeros((0, 2))
+        self.kept = np.zeros((0, 2))
+
+    def update(self, msg: ObstacleList, now: np.ndarray) -> np.ndarray:
+        """Fold in the list's static returns ``now`` (P, 2); all points remembered (Q, 2)."""
+        pts = self.points
+        if len(pts) and msg.sensor_pose is not None and msg.range_max > 0.0:
+            sp = msg.sensor_pose
+            d = pts - np.array([sp.x, sp.y])[None]
+            seen = np.hypot(d[:, 0], d[:, 1]) <= msg.range_max
+            if len(msg.fov) == 2 and msg.fov[1] - msg.fov[0] < 2.0 * math.pi:
+                a = np.arctan2(d[:, 1], d[:, 0]) - sp.theta - msg.fov[0]
+                seen &= np.mod(a, 2.0 * math.pi) <= msg.fov[1] - msg.fov[0]
+            if seen.any():
+                keys = np.floor(pts[seen] / self.cell).astype(np.int64)
+                for k in map(tuple, keys.tolist()):                   # loop over cleared cells
+                    self.cells.pop(k, None)
+        self.kept = np.array(list(self.cells.values()), float).reshape(-1, 2)
+        if len(now):
+            keys = np.floor(now / self.cell).astype(np.int64)
+            for k, q in zip(map(tuple, keys.tolist()), now.tolist()):  # loop over returns
+                self.cells.pop(k, None)
+                self.cells[k] = (q[0], q[1])                          # newest last
+        while len(self.cells) > self.max_points:
+            self.cells.pop(next(iter(self.cells)))
+        self.points = np.array(list(self.cells.values()), float).reshape(-1, 2)
+        return self.known(now)
+
+    def known(self, now: np.ndarray) -> np.ndarray:
+        """The list's returns (P, 2) and the remembered points out of its view."""
+        return np.concatenate([now.reshape(-1, 2), self.kept]) if len(self.kept) else now.reshape(-1, 2)
+
+    def clear(self) -> None:
+        self.cells.clear()
+        self.points = np.zeros((0, 2))
+
+
 @dataclass
 class Scene:
     """What the guard checks against, at the odometry time: static points (P, 2), the
@@ -62,15 +111,18 @@ class Scene:
     fence: object | None
 
     @classmethod
-    def of(cls, odom: Odometry, obstacles: ObstacleList | None) -> "Scene":
-        pts = np.zeros((0, 2))
+    def of(cls, odom: Odometry, obstacles: ObstacleList | None, points: np.ndarray,
+           reach: float) -> "Scene":
+        """``points``: the static points known (P, 2); those within ``reach`` count."""
         movers = Movers.empty()
+        if len(points):
+            p = np.array([odom.x, odom.y])
+            points = points[np.hypot(*(points - p[None]).T) <= reach]
         if obstacles is not None:
-            pts = static_returns(obstacles, spacing=0.25 * odom.radius)
             movers = Movers.from_message(obstacles, odom.stamp)
-            if len(pts) and len(movers):
+            if (len(points) or obstacles.static_points or obstacles.static_segments) and len(movers):
                 movers = movers.select(~movers.static)
-        return cls(points=pts, movers=movers, fence=odom.geofence)
+        return cls(points=points, movers=movers, fence=odom.geofence)
 
     def clearance(self, Q: np.ndarray, t: np.ndarray, radius: float) -> np.ndarray:
         """Least clearance (N,) of the robot disc at Q (N, S, 2) at times t (S,)."""
@@ -135,15 +187,40 @@ class CommandGuard:
     options: GuardOptions = field(default_factory=GuardOptions)
     interventions: int = 0
     active: bool = False
+    seen: SeenMap | None = None
+    _last_list: tuple | None = None
+    _known: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+    def reset(self) -> None:
+        self.seen, self._last_list, self.active = None, None, False
+        self._known = np.zeros((0, 2))
+
+    def _static(self, odom: Odometry, obstacles: ObstacleList | None) -> np.ndarray:
+        """The static points known now: the remembered ones, updated once per list."""
+        if self.seen is None:
+            self.seen = SeenMap(0.125 * odom.radius)
+        key = None if obstacles is None else (obstacles.run, obstacles.seq, obstacles.stamp)
+        if key is not None and key != self._last_list:
+            self._last_list = key
+            self._known = self.seen.update(obstacles, static_returns(obstacles, 0.1 * odom.radius))
+        return self._known
 
     def check(self, cmd: VelocityCommand, odom: Odometry,
               obstacles: ObstacleList | None) -> tuple[VelocityCommand, list[Event]]:
         o = self.options
         moving = (cmd.forward != 0.0) if cmd.frame == "body" else (cmd.vx != 0.0 or cmd.vy != 0.0)
-        if not o.enabled or not moving or odom.dt <= 0.0:
+        if not o.enabled or odom.dt <= 0.0:
             self.active = False
             return cmd, []
-        scene = Scene.of(odom, obstacles)
+        points = self._static(odom, obstacles)
+        if not moving:
+            self.active = False
+            return cmd, []
+        a = odom.max_accel if cmd.frame == "body" else 0.0
+        v = abs(cmd.forward) if cmd.frame == "body" else math.hypot(cmd.vx, cmd.vy)
+        reach = odom.radius * (2.0 + o.margin_radii) + v * odom.dt + (
+            (v + a * odom.dt) ** 2 / (2.0 * a) if a > 0.0 else 0.0)
+        scene = Scene.of(odom, obstacles, points, reach)
         if not (len(scene.points) or len(scene.movers) or scene.fence is not None):
             self.active = False
             return cmd, []

@@ -143,6 +143,7 @@ class PlannerNode:
 
     def reset(self) -> None:
         self.planner.reset()
+        self.guard.reset()
         self.pending_odom.clear()
         self.pending_obs.clear()
         self.pending_target.clear()

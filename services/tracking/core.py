@@ -282,7 +282,8 @@ class TrackingCore:
         return ObstacleList(stamp=scan.stamp, seq=scan.seq, run=scan.run, unit=scan.unit,
                             classifier=self.params.classifier,
                             sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
-                            range_max=scan.range_max, obstacles=obstacles,
+                            range_max=scan.range_max, fov=[scan.angle_min, scan.angle_max],
+                            obstacles=obstacles,
                             **static_fields(geo))
 
 

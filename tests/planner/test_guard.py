@@ -146,3 +146,22 @@ def test_a_blind_planner_hits_the_square_and_the_guard_stops_it_short(monkeypatc
     assert off.outcome.kind == "collision"
     assert on.outcome.kind != "collision" and on.outcome.data["min_clearance"] > 0.0
     assert [e.kind for e in on.events].count("guard") >= 1
+
+
+def test_what_the_laser_cannot_see_now_is_remembered_and_what_it_sees_replaces_it():
+    # a 180-degree laser looking along +x; a wall at x = -1.3 (behind) seen earlier
+    g = CommandGuard()
+    pose = {"x": 0.0, "y": 0.0, "theta": math.pi}
+    seen_before = ObstacleList(stamp=0.0, seq=1, sensor_pose=pose, range_max=10.0,
+                               fov=[-math.pi / 2, math.pi / 2], static_points=wall_points(-1.3))
+    g.check(cmd(0.0), odom(), seen_before)                       # (stands: only remembers)
+    ahead = dict(pose, theta=0.0)
+    now = ObstacleList(stamp=0.1, seq=2, sensor_pose=ahead, range_max=10.0,
+                       fov=[-math.pi / 2, math.pi / 2], static_points=wall_points(3.0))
+    back, events = g.check(cmd(-5.0), odom(stamp=0.1), now)
+    assert back.vx > -5.0 and [e.kind for e in events] == ["guard"]
+    # looking back at the place where the wall was, and seeing nothing there: forgotten
+    empty_back = ObstacleList(stamp=0.2, seq=3, sensor_pose=pose, range_max=10.0,
+                              fov=[-math.pi / 2, math.pi / 2])
+    c = cmd(-5.0)
+    assert g.check(c, odom(stamp=0.2), empty_back)[0] is c
