@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -39,6 +40,8 @@ from .segmentation import (Detections, ScanView, cluster_points, detect,
                            scan_points, split_concave, split_corners)
 from .settings import TrackingParams  # noqa: F401 (the settings live in settings.py)
 from .tracker import RING_CODES, MultiTracker, Track
+
+M = TypeVar("M")
 
 
 @dataclass
@@ -279,11 +282,27 @@ class TrackingCore:
                 keep[[i for pr in pairs for i in pr]] = False
                 sel = sel[keep]
         obstacles = obstacle_messages(sel, rings) + obstacles
-        return ObstacleList(stamp=scan.stamp, seq=scan.seq, run=scan.run, unit=scan.unit,
-                            classifier=self.params.classifier,
-                            sensor_pose=Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta),
-                            range_max=scan.range_max, obstacles=obstacles,
-                            **static_fields(geo))
+        return obstacle_list(scan, self.params.classifier, obstacles, geo)
+
+
+def obstacle_list(scan: LaserScan, classifier: str, obstacles: list[TrackedObstacle],
+                  geo: StaticGeometry | None) -> ObstacleList:
+    """The ObstacleList of one scan: its stamp, seq, run, unit and sensor pose (the scan
+    was validated where it came in), the track messages and the static geometry. Built
+    trusted when the static geometry is finite, else validated (the schema's error)."""
+    fields = {"stamp": scan.stamp, "seq": scan.seq, "run": scan.run, "unit": scan.unit,
+              "classifier": classifier,
+              "sensor_pose": trusted(Pose2D, {"x": scan.pose.x, "y": scan.pose.y,
+                                              "theta": scan.pose.theta}),
+              "range_max": scan.range_max, "obstacles": obstacles}
+    if geo is not None:
+        ok = (np.isfinite(geo.points).all() and np.isfinite(geo.segments).all()
+              and math.isfinite(geo.sigma) and geo.sigma >= 0.0)
+        fields.update(static_fields(geo))
+        if not ok:
+            fields["sensor_pose"] = Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta)
+            return ObstacleList(**fields)
+    return trusted(ObstacleList, fields)
 
 
 def static_fields(geo: StaticGeometry | None) -> dict:
@@ -294,9 +313,69 @@ def static_fields(geo: StaticGeometry | None) -> dict:
             "static_segments": geo.segments.tolist()}
 
 
+_set = object.__setattr__
+
+
+def trusted(cls: type[M], given: dict) -> M:
+    """A message built from values this process has just computed and checked (the
+    right Python types: float, int, bool, str, lists of them, trusted parts), without
+    re-validation: validation stays where messages cross a process boundary (the Bus
+    decode). Fields not in ``given`` take their defaults; the instance equals, field for
+    field, the one ``cls(**given)`` validates."""
+    fields = given
+    if len(given) < len(cls.model_fields):
+        fields = {name: given[name] if name in given else f.get_default(call_default_factory=True)
+                  for name, f in cls.model_fields.items()}
+    m = cls.__new__(cls)
+    _set(m, "__dict__", fields)
+    _set(m, "__pydantic_fields_set__", set(given))
+    _set(m, "__pydantic_extra__", None)
+    _set(m, "__pydantic_private__", None)
+    return m
+
+
 def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObstacle]:
     """TrackedObstacle messages of track-table rows (motion from the ring rule when
-    ``rings``)."""
+    ``rings``). Built trusted (``trusted``) when every number is finite and every
+    extent, id, age and hit count non-negative, as the schema asks; else validated
+    (``validated_obstacle_messages``: the schema's error is raised, as before)."""
+    if rows.size == 0:
+        return []
+    moving = rows["ring_moving"] if rings else rows["moving"]
+    circle = rows["score"] > 0
+    x, P, size = rows["x"], rows["P"], rows["size"]
+    # one row of numbers per track: x y vx vy pos_cov(4) vel_cov(4) radius length width theta
+    num = np.empty((rows.size, 16))
+    num[:, 0:2] = x[:, :2]
+    # a static track has no velocity (its filter's small residual is not published)
+    num[:, 2:4] = np.where(moving[:, None], x[:, 2:4], 0.0)
+    num[:, 4:8] = P[:, :2, :2].reshape(-1, 4)
+    num[:, 8:12] = P[:, 2:, 2:].reshape(-1, 4)
+    num[:, 12] = rows["radius"]
+    num[:, 13] = np.where(circle, 0.0, size[:, 0])
+    num[:, 14] = np.where(circle, 0.0, size[:, 1])
+    num[:, 15] = np.where(circle, 0.0, rows["theta"])
+    ints = np.stack([rows["id"], rows["age"], rows["hits"]], axis=1)
+    with np.errstate(invalid="ignore"):
+        ok = bool(np.isfinite(num).all() and (num[:, 12:15] >= 0.0).all() and (ints >= 0).all())
+    if not ok:
+        return validated_obstacle_messages(rows, rings)
+    appr = (rows["ring_approaching"] if rings else rows["approaching"]).tolist()
+    conf = rows["confirmed"].tolist()
+    mot = ["moving" if m else "static" for m in moving.tolist()]
+    shp = ["circle" if c else "box" for c in circle.tolist()]
+    return [trusted(TrackedObstacle, {
+        "id": tid, "x": v[0], "y": v[1], "vx": v[2], "vy": v[3], "pos_cov": v[4:8],
+        "vel_cov": v[8:12], "shape": sh, "radius": v[12], "length": v[13], "width": v[14],
+        "theta": v[15], "motion": mo, "approaching": ap, "age": age, "hits": hits,
+        "confirmed": co})
+        for v, (tid, age, hits), sh, mo, ap, co in zip(num.tolist(), ints.tolist(), shp, mot,
+                                                        appr, conf)]
+
+
+def validated_obstacle_messages(rows: np.ndarray, rings: bool = False
+                                ) -> list[TrackedObstacle]:
+    """``obstacle_messages`` through the schema's validation (one model at a time)."""
     if rows.size == 0:
         return []
     x = rows["x"].tolist()
@@ -312,7 +391,6 @@ def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObst
             rows["id"].tolist(), rows["radius"].tolist(), rows["theta"].tolist(),
             rows["age"].tolist(), rows["hits"].tolist(), rows["confirmed"].tolist())):
         xi, c = x[i], circle[i]
-        # a static track has no velocity (its filter's small residual is not published)
         vx, vy = (xi[2], xi[3]) if moving[i] else (0.0, 0.0)
         out.append(TrackedObstacle(
             id=tid, x=xi[0], y=xi[1], vx=vx, vy=vy, pos_cov=pos_cov[i], vel_cov=vel_cov[i],

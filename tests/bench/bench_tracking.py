@@ -14,11 +14,24 @@ shared machine), ``step_no_rings_ms`` (publish_rings off), ``step_rings_classifi
 ``stages_ms``: median per scan of the pieces of ``TrackingCore.step`` called one by one
 (segmentation and fits, the tracker, the ring sensor, the messages); ``tracks`` and
 ``detections`` seen in the timed part.
+
+With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit), the same scans go
+through both that code and this one, each in a subprocess of its own, in alternating
+rounds (``baseline``): CPU ms per step of both (default settings), the ratio old / new,
+and how many of the published obstacle lists (msgpack bytes) are identical.
+
+    GOANAV_BENCH_BASELINE=/path/to/old/checkout python -m tests.bench --only tracking --quick
 """
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -117,6 +130,56 @@ def time_stages(data, warmup: int) -> dict:
     return {k: round(float(np.median(v)), 3) for k, v in acc.items()}
 
 
+ROOT = Path(__file__).resolve().parents[2]
+
+# run by a checkout's own interpreter path: its TrackingCore over the scans in argv[1]
+_SAMPLE = """
+import hashlib, json, sys, time
+import msgpack
+from shared.messages import LaserScan
+from services.tracking.core import TrackingCore, TrackingParams
+scans = [LaserScan.model_validate(d) for d in json.load(open(sys.argv[1]))]
+warmup, robot = int(sys.argv[2]), json.loads(sys.argv[3])
+core = TrackingCore(TrackingParams(**robot))
+cpu, digests = [], []
+for k, s in enumerate(scans):
+    t0 = time.thread_time_ns()
+    res = core.step(s)
+    t1 = time.thread_time_ns()
+    if k >= warmup:
+        cpu.append(t1 - t0)
+    digests.append(hashlib.sha1(msgpack.packb(res.obstacles.model_dump(mode="python"),
+                                              use_bin_type=True)).hexdigest())
+print(json.dumps({"cpu_ns": cpu, "digests": digests}))
+"""
+
+
+def _sample(root: Path, path: str, warmup: int) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    out = subprocess.run([sys.executable, "-c", _SAMPLE, path, str(warmup), json.dumps(ROBOT)],
+                         cwd=root, env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def baseline(base: Path, data, warmup: int, rounds: int = 2) -> dict:
+    """This code and the checkout ``base`` on the same scans, in alternating subprocess
+    rounds: CPU ms per step of both, old / new, identical obstacle lists."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(Path(tmp) / "scans.json")
+        with open(path, "w") as f:
+            json.dump([s.model_dump(mode="json") for s in data], f)
+        old, new = [], []
+        for _ in range(rounds):
+            old.append(_sample(base, path, warmup))
+            new.append(_sample(ROOT, path, warmup))
+    t_old = np.concatenate([r["cpu_ns"] for r in old]) * 1e-9
+    t_new = np.concatenate([r["cpu_ns"] for r in new]) * 1e-9
+    same = sum(a == b for a, b in zip(old[0]["digests"], new[0]["digests"]))
+    return {"old_step_cpu_ms": summary(t_old, "ms"), "new_step_cpu_ms": summary(t_new, "ms"),
+            "p50_old_over_new": float(np.median(t_old) / np.median(t_new)),
+            "obstacle_lists_identical": f"{same} of {len(data)}"}
+
+
 def run(quick: bool) -> dict:
     warmup = 20
     n = 100 if quick else 600
@@ -134,4 +197,6 @@ def run(quick: bool) -> dict:
         "step_rings_classifier_ms": summary(t_rings, "ms"),
         "step_cv_ms": summary(t_cv, "ms"),
         "stages_ms": time_stages(data, warmup),
+        **({"baseline": baseline(Path(os.environ["GOANAV_BENCH_BASELINE"]), data, warmup)}
+           if os.environ.get("GOANAV_BENCH_BASELINE") else {}),
     }
