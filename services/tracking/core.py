@@ -203,7 +203,8 @@ class TrackingCore:
         if self.last_origin is not None and dt > 0.0:
             # robot velocity from consecutive sensor positions: v_r = (o_k - o_k-1) / dt
             self.robot_vel = (origin - self.last_origin) / dt
-        self.tracker.step(dets, scan.stamp, dt, origin, self.robot_vel, ScanView.of(scan))
+        self.tracker.step(dets, scan.stamp, dt, origin, self.robot_vel,
+                          ScanView.of_points(pts, scan))
         rres = self.rings.step(dets, scan.range_max) if self.use_rings else None
         if rres is not None:
             self._apply_rings(rres)
@@ -314,6 +315,7 @@ def static_fields(geo: StaticGeometry | None) -> dict:
 
 
 _set = object.__setattr__
+_DEFAULTS: dict[type, list] = {}   # per model: (field, default factory, default)
 
 
 def trusted(cls: type[M], given: dict) -> M:
@@ -322,10 +324,14 @@ def trusted(cls: type[M], given: dict) -> M:
     re-validation: validation stays where messages cross a process boundary (the Bus
     decode). Fields not in ``given`` take their defaults; the instance equals, field for
     field, the one ``cls(**given)`` validates."""
+    defaults = _DEFAULTS.get(cls)
+    if defaults is None:
+        defaults = _DEFAULTS[cls] = [(name, f.default_factory, f.default)
+                                     for name, f in cls.model_fields.items()]
     fields = given
-    if len(given) < len(cls.model_fields):
-        fields = {name: given[name] if name in given else f.get_default(call_default_factory=True)
-                  for name, f in cls.model_fields.items()}
+    if len(given) < len(defaults):
+        fields = {name: given[name] if name in given else (make() if make else value)
+                  for name, make, value in defaults}
     m = cls.__new__(cls)
     _set(m, "__dict__", fields)
     _set(m, "__pydantic_fields_set__", set(given))
