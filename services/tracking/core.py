@@ -36,7 +36,7 @@ from .people import People, person_messages
 from .rings import RingResult, RingSensor
 from .static import StaticGeometry, moving_clusters, static_geometry
 from .scale import PRESETS  # noqa: F401 (re-exported)
-from .segmentation import (Detections, ScanView, cluster_points, detect,
+from .segmentation import (Detections, ScanView, cluster_points, detect, neighbour_gaps,
                            scan_points, split_concave, split_corners)
 from .settings import TrackingParams  # noqa: F401 (the settings live in settings.py)
 from .tracker import RING_CODES, MultiTracker, Track
@@ -192,8 +192,11 @@ class TrackingCore:
             self._configure(unit)
         p = self.params
         pts = scan_points(scan)
-        cl = cluster_points(pts, p.seg_gap, math.radians(p.seg_lambda_deg), p.range_noise,
-                            p.range_noise_abs, p.seg_noise_k, p.min_points, p.seg_max_beam_gap)
+        lam = math.radians(p.seg_lambda_deg)
+        gaps = neighbour_gaps(pts, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
+                              p.seg_noise_k)
+        cl = cluster_points(pts, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
+                            p.seg_noise_k, p.min_points, p.seg_max_beam_gap, gaps)
         if p.concave_k > 0:
             cl = split_concave(pts, cl, p.range_noise, p.range_noise_abs, p.concave_k,
                                p.min_points)
@@ -218,8 +221,8 @@ class TrackingCore:
         tab = self.tracker.tab
         mc = moving_clusters(dets.k, tab["last_detection"], tab["moving"],
                              self.tracker.moving_merged)
-        geo = static_geometry(pts, cl, mc, p.seg_gap, math.radians(p.seg_lambda_deg),
-                              p.range_noise, p.range_noise_abs, p.seg_noise_k)
+        geo = static_geometry(pts, cl, mc, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
+                              p.seg_noise_k, gaps=gaps)
         obstacles = self._obstacle_list(scan, geo)
         rings_msg = None
         if rres is not None and p.publish_rings:

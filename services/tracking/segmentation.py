@@ -176,9 +176,39 @@ def breakpoint_threshold(r_prev: np.ndarray, r_next: np.ndarray, dphi: np.ndarra
     return d + gap_abs + noise_k * sigma
 
 
+@dataclass(frozen=True)
+class Gaps:
+    """Between each pair of consecutive returns i, i + 1 of a scan (all (N - 1,)): their
+    distance ``step`` (length unit), beams apart ``dbeam``, the adaptive breakpoint
+    threshold ``thr`` (``breakpoint_threshold``, length unit), the nearer range ``rmin``
+    and the two readings' range noise ``sigma`` = sqrt(2) (noise_frac r_max + noise_abs)
+    (length unit). Computed once per scan for the clustering and the static geometry."""
+
+    step: np.ndarray
+    dbeam: np.ndarray
+    thr: np.ndarray
+    rmin: np.ndarray
+    sigma: np.ndarray
+
+
+def neighbour_gaps(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
+                   noise_abs: float, noise_k: float = 3.0) -> Gaps:
+    """The ``Gaps`` of the consecutive returns of ``pts`` (the seam of a 360-degree scan
+    is not among them)."""
+    xy, r, beam = pts.xy, pts.r, pts.beam
+    d = xy[1:] - xy[:-1]
+    step = np.hypot(d[:, 0], d[:, 1])
+    dbeam = beam[1:] - beam[:-1]
+    r0, r1 = r[:-1], r[1:]
+    thr = breakpoint_threshold(r0, r1, dbeam * pts.increment, gap_abs, lambda_rad, noise_frac,
+                               noise_abs, noise_k)
+    sigma = math.sqrt(2.0) * (noise_frac * np.maximum(r0, r1) + noise_abs)
+    return Gaps(step, dbeam, thr, np.minimum(r0, r1), sigma)
+
+
 def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
                    noise_abs: float, noise_k: float = 3.0, min_points: int = 2,
-                   max_beam_gap: int = 4) -> Clusters:
+                   max_beam_gap: int = 4, gaps: Gaps | None = None) -> Clusters:
     """Split the returns into clusters where consecutive returns are farther apart than
     the adaptive breakpoint threshold (a range jump or a lateral gap both split).
 
@@ -186,7 +216,8 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
     a dropout in the middle of a surface does not split it; but returns more than
     ``max_beam_gap`` beams apart never connect. For a 360-degree scan the last
     and the first runs are joined when they are close. Clusters with fewer than
-    ``min_points`` returns are dropped.
+    ``min_points`` returns are dropped. ``gaps``: ``neighbour_gaps`` of ``pts`` with
+    the same settings, when the caller has them.
     """
     m = pts.r.size
     empty = np.zeros(0, dtype=np.intp)
@@ -194,11 +225,9 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
         return Clusters(empty, empty, empty, empty)
     xy, r, beam = pts.xy, pts.r, pts.beam
     if m > 1:
-        step = np.hypot(*(xy[1:] - xy[:-1]).T)
-        dphi = (beam[1:] - beam[:-1]) * pts.increment
-        thr = breakpoint_threshold(r[:-1], r[1:], dphi, gap_abs, lambda_rad, noise_frac,
-                                   noise_abs, noise_k)
-        brk = (step > thr) | (beam[1:] - beam[:-1] > max_beam_gap)
+        if gaps is None:
+            gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
+        brk = (gaps.step > gaps.thr) | (gaps.dbeam > max_beam_gap)
     else:
         brk = np.zeros(0, dtype=bool)
     starts = np.concatenate(([0], np.flatnonzero(brk) + 1))
@@ -255,15 +284,21 @@ def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: f
     big = 4.0 * (float(r.max()) + 1.0)
     # smooth over three returns (within a cluster) against single-beam noise
     rs = r.copy()
-    same_prev = np.r_[False, lab[1:] == lab[:-1]]
-    same_next = np.r_[lab[:-1] == lab[1:], False]
-    inner = same_prev & same_next
-    rs[inner] = (r[np.flatnonzero(inner) - 1] + r[inner] + r[np.flatnonzero(inner) + 1]) / 3.0
+    m = r.size
+    # inner returns: the same cluster before and after (clusters are contiguous runs)
+    inner = np.zeros(m, bool)
+    inner[1:-1] = (lab[1:-1] == lab[:-2]) & (lab[1:-1] == lab[2:])
+    ii = np.flatnonzero(inner)
+    rs[ii] = (r[ii - 1] + r[ii] + r[ii + 1]) / 3.0
     # running minima from each cluster's start and from its end
-    left = np.minimum.accumulate(rs - lab * big) + lab * big
+    off = lab * big
+    left = np.minimum.accumulate(rs - off) + off
     rev = (L - 1 - lab)[::-1]
     right = (np.minimum.accumulate(rs[::-1] - rev * big) + rev * big)[::-1]
-    is_max = inner & (rs >= np.r_[rs[0], rs[:-1]]) & (rs >= np.r_[rs[1:], rs[-1]])
+    # local maxima (ends compare with themselves)
+    is_max = inner.copy()
+    is_max[1:] &= rs[1:] >= rs[:-1]
+    is_max[:-1] &= rs[:-1] >= rs[1:]
     prominence = rs - np.maximum(left, right)
     sigma = noise_frac * rs + noise_abs
     cut_at = np.flatnonzero(is_max & (prominence > k * sigma + 1e-12))

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .segmentation import Clusters, ScanPoints, breakpoint_threshold
+from .segmentation import Clusters, Gaps, ScanPoints, breakpoint_threshold, neighbour_gaps
 
 
 @dataclass
@@ -45,10 +45,12 @@ def point_labels(n: int, cl: Clusters) -> np.ndarray:
 
 def static_geometry(pts: ScanPoints, cl: Clusters, moving_clusters: np.ndarray,
                     gap_abs: float, lambda_rad: float, noise_frac: float, noise_abs: float,
-                    noise_k: float, join_spacings: float = 2.0) -> StaticGeometry:
+                    noise_k: float, join_spacings: float = 2.0,
+                    gaps: Gaps | None = None) -> StaticGeometry:
     """The static returns of the scan ``pts`` (clusters ``cl``; ``moving_clusters`` (K,)
     True for the clusters of moving tracks), their sigma and the seen segments between
-    neighbouring ones (the breakpoint settings as in ``cluster_points``)."""
+    neighbouring ones (the breakpoint settings as in ``cluster_points``; ``gaps``: the
+    ``neighbour_gaps`` of ``pts`` with them, when the caller has them)."""
     n = pts.r.size
     if n == 0:
         return StaticGeometry(np.zeros((0, 2)), 0.0, np.zeros((0, 4)))
@@ -58,26 +60,43 @@ def static_geometry(pts: ScanPoints, cl: Clusters, moving_clusters: np.ndarray,
         inc = lab >= 0
         moving[inc] = moving_clusters[lab[inc]]
     static = ~moving
-    xy, r, beam = pts.xy, pts.r, pts.beam
+    xy, r = pts.xy, pts.r
     # neighbours: row i and i + 1 (beam order), and the seam of a 360-degree scan
+    if gaps is None:
+        gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
     a = np.arange(n - 1)
+    db, step, thr, rmin, sig = gaps.dbeam, gaps.step, gaps.thr, gaps.rmin, gaps.sigma
+    if pts.full_circle and n > 1:
+        seam = seam_gap(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
+        a = np.append(a, n - 1)
+        db, step, thr, rmin, sig = (np.append(v, w) for v, w in
+                                    zip((db, step, thr, rmin, sig), seam))
     b = a + 1
     if pts.full_circle and n > 1:
-        a, b = np.append(a, n - 1), np.append(b, 0)
-    db = (beam[b] - beam[a]) % pts.n_beams if pts.full_circle else beam[b] - beam[a]
-    step = np.hypot(*(xy[b] - xy[a]).T)
-    thr = breakpoint_threshold(r[a], r[b], db * pts.increment, gap_abs, lambda_rad,
-                               noise_frac, noise_abs, noise_k)
+        b[-1] = 0
     # a segment must stay within a beam spacing of the surface: no longer than
     # ``join_spacings`` beam spacings at its range (a steeper step may be a gap between
     # two objects, one behind the other: the returns stay points)
-    sig = math.sqrt(2.0) * (noise_frac * np.maximum(r[a], r[b]) + noise_abs)
-    near = step <= join_spacings * np.minimum(r[a], r[b]) * pts.increment + sig
+    near = step <= join_spacings * rmin * pts.increment + sig
     join = (db == 1) & static[a] & static[b] & (step <= thr) & near
     segments = np.concatenate([xy[a[join]], xy[b[join]]], axis=1)
     sp = xy[static]
     sigma = float(np.max(noise_frac * r[static] + noise_abs)) if sp.size else 0.0
     return StaticGeometry(sp, sigma, segments)
+
+
+def seam_gap(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
+             noise_abs: float, noise_k: float) -> tuple[np.ndarray, ...]:
+    """The ``Gaps`` fields (dbeam, step, thr, rmin, sigma), one value each, of the last
+    and the first return of a 360-degree scan."""
+    xy, r, beam = pts.xy, pts.r, pts.beam
+    db = np.array([(beam[0] - beam[-1]) % pts.n_beams])
+    d = xy[0] - xy[-1]
+    r0, r1 = r[-1:], r[:1]
+    thr = breakpoint_threshold(r0, r1, db * pts.increment, gap_abs, lambda_rad, noise_frac,
+                               noise_abs, noise_k)
+    sig = math.sqrt(2.0) * (noise_frac * np.maximum(r0, r1) + noise_abs)
+    return db, np.array([np.hypot(d[0], d[1])]), thr, np.minimum(r0, r1), sig
 
 
 def moving_clusters(k: int, last_detection: np.ndarray, moving: np.ndarray,
