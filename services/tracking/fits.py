@@ -70,7 +70,9 @@ def fit_circles(xy: np.ndarray, cl: Clusters, iterations: int = 3,
     # r^2 = a^2 + b^2 + mean(u^2 + v^2); degenerate: a = b = 0, r^2 = mean(u^2 + v^2)
     a, b = np.where(ok, a, 0.0), np.where(ok, b, 0.0)
     rad = np.sqrt(a * a + b * b + (suu + svv) / n)
-    c = mean + np.stack([a, b], axis=1)
+    ab = np.empty((a.size, 2))
+    ab[:, 0], ab[:, 1] = a, b
+    c = mean + ab
     J = np.empty((M, 8))
     jx, jy, e, dist = J[:, 3], J[:, 4], J[:, 7], np.empty(M)
     d = np.empty((M, 2))
@@ -109,7 +111,9 @@ def fit_circles(xy: np.ndarray, cl: Clusters, iterations: int = 3,
         s1 = (c01 * r0 + c11 * r1 + c12 * r2) / dt
         s2 = (c02 * r0 + c12 * r1 + c22 * r2) / dt
         good &= np.isfinite(s0) & np.isfinite(s1) & np.isfinite(s2)
-        c = c + np.where(good[:, None], np.stack([s0, s1], axis=1), 0.0)
+        step = np.empty((s0.size, 2))
+        step[:, 0], step[:, 1] = s0, s1
+        c = c + np.where(good[:, None], step, 0.0)
         rad = np.where(good, np.abs(rad + s2), rad)
     np.subtract(xy, np.repeat(c, cnt, axis=0), out=d)
     np.hypot(d[:, 0], d[:, 1], out=dist)

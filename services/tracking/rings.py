@@ -31,9 +31,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import clip, flatnonzero, stack
 from .segmentation import Detections
 
 HALF_PI = 0.5 * math.pi
+_NEXT = np.array([1, 2, 3, 0])   # a box's corners: the next one counter-clockwise
 
 
 def ring_radii(range_max: float, r1: float | None = None, r2: float | None = None,
@@ -54,10 +56,12 @@ def quadrant(angle: np.ndarray) -> np.ndarray:
     """Quadrant index of world-frame bearings (rad): 0 [0, 90), 1 [90, 180], 2 [-180, -90),
     3 [-90, 0) degrees."""
     a = np.asarray(angle, dtype=float)
-    a = np.where(a > math.pi, a - 2 * math.pi, a)
-    a = np.where(a < -math.pi, a + 2 * math.pi, a)
-    q = np.where(a >= 0.0, np.where(a < HALF_PI, 0, 1), np.where(a < -HALF_PI, 2, 3))
-    q = np.where(a == -math.pi, 1, q)  # -180 and 180 are the same bearing: Q2 holds 180
+    if a.size and not (a.max() <= math.pi and a.min() >= -math.pi):   # NaN: as before
+        a = np.where(a > math.pi, a - 2 * math.pi, a)
+        a = np.where(a < -math.pi, a + 2 * math.pi, a)
+    # [0, 90): 0, [90, 180]: 1, [-180, -90): 2, [-90, 0): 3
+    q = np.where(a >= 0.0, (a >= HALF_PI).astype(np.intp), 3 - (a < -HALF_PI))
+    q[a == -math.pi] = 1  # -180 and 180 are the same bearing: Q2 holds 180
     return q.astype(np.intp)
 
 
@@ -130,18 +134,18 @@ def circle_crossings(centre: np.ndarray, radius: np.ndarray, origin: np.ndarray,
     phi = np.arctan2(dv[:, 1], dv[:, 0])[:, None]
     rho = radius[:, None]
     R = radii[None, :]                                  # (1, 4)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cos_a = (d * d + R * R - rho * rho) / (2.0 * d * R)  # law of cosines
+    # law of cosines (d = 0: no crossing; the division is then by 1, and not used)
+    cos_a = (d * d + R * R - rho * rho) / np.where(d > 0, 2.0 * d * R, 1.0)
     hit = (np.abs(cos_a) <= 1.0) & (d > 0)
-    alpha = np.arccos(np.clip(cos_a, -1.0, 1.0))
+    alpha = np.arccos(clip(cos_a, -1.0, 1.0))
     two = hit & (alpha > 1e-12)
-    ki, ri = np.nonzero(hit)
-    ki2, ri2 = np.nonzero(two)
+    ki, ri = hit.nonzero()
+    ki2, ri2 = two.nonzero()
     ang = np.concatenate([phi[ki, 0] + alpha[ki, ri], phi[ki2, 0] - alpha[ki2, ri2]])
     obst = np.concatenate([ki, ki2])
     ring = np.concatenate([ri, ri2])
     rr = radii[ring]
-    pts = origin[None, :] + rr[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    pts = origin[None, :] + rr[:, None] * stack([np.cos(ang), np.sin(ang)], 1)
     return obst, ring, pts
 
 
@@ -156,7 +160,7 @@ def box_corners(centre: np.ndarray, length: np.ndarray, width: np.ndarray,
     ly = hw[:, None] * sy[None, :]
     x = centre[:, 0:1] + c[:, None] * lx - s[:, None] * ly
     y = centre[:, 1:2] + s[:, None] * lx + c[:, None] * ly
-    return np.stack([x, y], axis=2)
+    return stack([x, y], 2)
 
 
 def box_crossings(centre: np.ndarray, length: np.ndarray, width: np.ndarray,
@@ -168,7 +172,7 @@ def box_crossings(centre: np.ndarray, length: np.ndarray, width: np.ndarray,
     if K == 0:
         return np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((0, 2))
     A = box_corners(centre, length, width, theta)      # (K, 4, 2)
-    g = A[:, [1, 2, 3, 0]] - A                         # edge a -> b: g = b - a
+    g = A[:, _NEXT] - A                                # edge a -> b: g = b - a
     f = A - origin                                     # (K, 4, 2)
     fx, fy, gx, gy = f[..., 0], f[..., 1], g[..., 0], g[..., 1]
     qa = (gx * gx + gy * gy)[..., None]                # a = g.g
@@ -178,18 +182,18 @@ def box_crossings(centre: np.ndarray, length: np.ndarray, width: np.ndarray,
     sq = np.sqrt(np.maximum(disc, 0.0))
     den = np.where(qa > 0, 2.0 * qa, 1.0)
     # both roots at once: (2, K, 4 edges, 4 rings)
-    t = np.stack([(-qb - sq) / den, (-qb + sq) / den])
+    t = stack([(-qb - sq) / den, (-qb + sq) / den])
     okd = (disc >= 0.0) & (qa > 0)
     m = okd & (t >= 0.0) & (t < 1.0)
     m[1] &= disc > 0.0
-    w, k, e, r = np.nonzero(m)
+    w, k, e, r = m.nonzero()
     return k, r, A[k, e] + t[w, k, e, r][:, None] * g[k, e]
 
 
 def outline_crossings(ol: Outlines, origin: np.ndarray, radii: np.ndarray) -> Crossings:
     """Intersection points of every outline with the rings around ``origin``."""
-    ci = np.flatnonzero(ol.is_circle)
-    bi = np.flatnonzero(~ol.is_circle)
+    ci = flatnonzero(ol.is_circle)
+    bi = flatnonzero(~ol.is_circle)
     k1, r1, p1 = circle_crossings(ol.centre[ci], ol.radius[ci], origin, radii)
     k2, r2, p2 = box_crossings(ol.centre[bi], ol.length[bi], ol.width[bi], ol.theta[bi],
                                origin, radii)
@@ -246,18 +250,19 @@ def ring_features(cr: Crossings, k: int) -> tuple[np.ndarray, np.ndarray]:
     if cr.ring.size:
         cell = cr.obstacle * 4 + cr.ring             # per (obstacle, ring): count and sums
         n = np.bincount(cell, minlength=4 * k).reshape(k, 4).astype(float)
-        s = np.stack([np.bincount(cell, cr.xy[:, 0], 4 * k), np.bincount(cell, cr.xy[:, 1], 4 * k)],
-                     axis=1).reshape(k, 4, 2)
+        s = stack([np.bincount(cell, cr.xy[:, 0], 4 * k), np.bincount(cell, cr.xy[:, 1], 4 * k)],
+                  1).reshape(k, 4, 2)
+    if n.all():
+        return n, s / n[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
-        mean = s / n[..., None]
-    return n, mean
+        return n, s / n[..., None]   # NaN where none: 0 / 0
 
 
 def nearest_distance(ol: Outlines, origin: np.ndarray) -> np.ndarray:
     """(K,) distance from ``origin`` to each outline (0 inside), length unit."""
     d = np.hypot(*(ol.centre - origin).T)
     out = np.maximum(d - ol.radius, 0.0)
-    bi = np.flatnonzero(~ol.is_circle)
+    bi = flatnonzero(~ol.is_circle)
     if bi.size:
         c, s = np.cos(ol.theta[bi]), np.sin(ol.theta[bi])
         v = origin[None, :] - ol.centre[bi]
@@ -289,17 +294,17 @@ def ring_rule(n_prev_ego: np.ndarray, m_prev_ego: np.ndarray, n_cur: np.ndarray,
     J = n_cur.shape[0]
     if J == 0:
         return [], np.zeros(0, bool)
-    same_n = np.all(n_prev_ego == n_cur, axis=1)
+    same_n = (n_prev_ego == n_cur).all(axis=1)
     shift = np.hypot(*(m_prev_ego - m_cur).transpose(2, 0, 1))  # (J, 4)
     shift = np.where(n_cur > 0, shift, 0.0)
-    unchanged = same_n & np.all(shift <= tolerance, axis=1)
+    unchanged = same_n & (shift <= tolerance).all(axis=1)
     total_cur = n_cur.sum(axis=1)
     rising = total_cur > total_prev
     falling = total_cur < total_prev
     closer = near_cur < near_prev - tolerance
     approaching = rising | (~falling & closer)
     verdicts = [STATIC if u else (APPROACHING if a else RECEDING)
-                for u, a in zip(unchanged, approaching)]
+                for u, a in zip(unchanged.tolist(), approaching.tolist())]
     return verdicts, approaching
 
 
@@ -384,8 +389,8 @@ class RingSensor:
                             .transpose(2, 0, 1))
             jprev = np.argmin(dist, axis=1)
             ok = dist[np.arange(ol.k), jprev] <= self.match_gate
-            if np.any(ok):
-                cur_i = np.flatnonzero(ok)
+            if ok.any():
+                cur_i = flatnonzero(ok)
                 pi = jprev[ok]
                 # the earlier obstacles, seen from where the sensor is now
                 if pcr is None:
@@ -394,8 +399,8 @@ class RingSensor:
                 v, a = ring_rule(n_pe[pi], m_pe[pi], n_cur[cur_i], m_cur[cur_i],
                                  prev.total[pi], prev.near[pi], near_cur[cur_i],
                                  self.tolerance)
-                for idx, vv, aa in zip(cur_i, v, a):
-                    verdicts[int(idx)] = vv
-                    approaching[int(idx)] = bool(aa)
+                for idx, vv in zip(cur_i.tolist(), v):
+                    verdicts[idx] = vv
+                approaching[cur_i] = a
         self.history.append(RingFrame(dets, ol, origin.copy(), n_cur.sum(axis=1), near_cur))
         return RingResult(radii, matrix, counts, cr, verdicts, approaching)
