@@ -32,6 +32,7 @@ from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
 from shared.units import RobotScale, metres_per
 
+from .arrays import stack
 from .people import People, person_messages
 from .rings import RingResult, RingSensor
 from .static import StaticGeometry, moving_clusters, static_geometry
@@ -364,9 +365,8 @@ def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObst
     num[:, 13] = np.where(circle, 0.0, size[:, 0])
     num[:, 14] = np.where(circle, 0.0, size[:, 1])
     num[:, 15] = np.where(circle, 0.0, rows["theta"])
-    ints = np.stack([rows["id"], rows["age"], rows["hits"]], axis=1)
-    with np.errstate(invalid="ignore"):
-        ok = bool(np.isfinite(num).all() and (num[:, 12:15] >= 0.0).all() and (ints >= 0).all())
+    ints = stack([rows["id"], rows["age"], rows["hits"]], 1)
+    ok = bool(np.isfinite(num).all() and (num[:, 12:15] >= 0.0).all() and (ints >= 0).all())
     if not ok:
         return validated_obstacle_messages(rows, rings)
     appr = (rows["ring_approaching"] if rings else rows["approaching"]).tolist()

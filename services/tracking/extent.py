@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import clip, flatnonzero, sigma2_eye, stack
 from .params import TrackParams
 from .segmentation import Detections
 
@@ -67,7 +68,7 @@ def centres_known_radius(pts: np.ndarray, lab: np.ndarray, starts: np.ndarray,
         a, dd = a + 1e-9, dd + 1e-9
         det = a * dd - b * b
         # (J^T J) delta = -J^T e, 2x2 in closed form
-        c = c + np.stack([-(dd * g0 - b * g1) / det, -(a * g1 - b * g0) / det], axis=1)
+        c = c + stack([-(dd * g0 - b * g1) / det, -(a * g1 - b * g0) / det], 1)
     return c
 
 
@@ -86,7 +87,7 @@ def align_box(theta_t, theta_d, length_d, width_d):
     (-pi/4, pi/4]. Arrays or scalars."""
     delta = wrap_pi(np.asarray(theta_d, float) - theta_t)
     # a box axis is defined modulo pi/2 (with the sides swapped)
-    k = np.round(delta / HALF_PI)
+    k = np.rint(delta / HALF_PI)   # = np.round
     delta = delta - k * HALF_PI
     odd = (k.astype(np.int64) % 2) != 0
     return delta, np.where(odd, width_d, length_d), np.where(odd, length_d, width_d)
@@ -140,10 +141,10 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     npts = dets.clusters.counts[js] if has_pts else np.zeros(S, np.intp)
     # shape vote: + circle, - box, weighted by the returns seen (n / 10 in [0.2, 2]),
     # capped at +-shape_votes: a near, well-seen view outweighs far, noisy ones
-    w = np.clip(dets.n[js].astype(float) / 10.0, 0.2, 2.0)
+    w = clip(dets.n[js].astype(float) / 10.0, 0.2, 2.0)
     score0 = tab["score"][rows]
     was_c = score0 > 0
-    score = np.clip(score0 + np.where(dc, w, -w), -p.shape_votes, p.shape_votes)
+    score = clip(score0 + np.where(dc, w, -w), -p.shape_votes, p.shape_votes)
     score = np.where(score == 0.0, np.where(dc, 1e-3, -1e-3), score)
     is_c = score > 0
     tab["score"][rows] = score
@@ -156,7 +157,7 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     # the track changed shape: its remembered extent was of the other shape
     radius = np.where(changed & is_c, rd, radius)
     theta = np.where(changed & ~is_c, thd, theta)
-    size = np.where((changed & ~is_c)[:, None], np.stack([ld0, wd0], axis=1), size)
+    size = np.where((changed & ~is_c)[:, None], stack([ld0, wd0], 1), size)
     zc = dets.centre[js]
     z = zc.copy()
     R = dets.R[js].copy()
@@ -167,18 +168,18 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     known = is_c & (dets.occluded[js] | ~dc) & (npts >= 3)
     if known.any():
         # partly hidden or badly fitted: the centre at the track's radius from the returns
-        k = np.flatnonzero(known)
+        k = flatnonzero(known)
         pts, lab, st, cnt = gather_points(dets, js[k])
         c0 = np.where(dc[k][:, None], zc[k], xp[k])
         z[k] = centres_known_radius(pts, lab, st, cnt, radius[k], c0, origin)
-        R[k] = np.eye(2) * (sigma[k] ** 2)[:, None, None]
+        R[k] = sigma2_eye(sigma[k] ** 2)
     fit = is_c & ~known & dc
     radius = np.where(fit, radius + p.radius_alpha * (rd - radius), radius)
     behind = is_c & ~known & ~dc
     if behind.any():
         # a circle track seen as a box (few points, noise): centre behind the nearest
         # return, one radius away along the bearing of the visible part
-        k = np.flatnonzero(behind)
+        k = flatnonzero(behind)
         b = zc[k] - origin
         nb = np.hypot(b[:, 0], b[:, 1])
         ok = nb > 0
@@ -188,10 +189,10 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     # -- small boxes, not rigid
     small = ~is_c & (size.max(axis=1) < p.rigid_min_extent)
     if small.any():
-        k = np.flatnonzero(small)
+        k = flatnonzero(small)
         delta, ld, wd = align_box(theta[k], thd[k], ld0[k], wd0[k])
         th = np.where(dc[k], theta[k], wrap_pi(theta[k] + p.theta_alpha * delta))
-        sz = size[k] + p.extent_alpha * (np.stack([ld, wd], axis=1) - size[k])
+        sz = size[k] + p.extent_alpha * (stack([ld, wd], 1) - size[k])
         swap = sz[:, 1] > sz[:, 0]
         theta[k] = np.where(swap, wrap_pi(th + HALF_PI), th)
         size[k] = np.where(swap[:, None], sz[:, ::-1], sz)
@@ -199,21 +200,21 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     # -- rigid boxes
     rigid = ~is_c & ~small
     if rigid.any():
-        k = np.flatnonzero(rigid)
+        k = flatnonzero(rigid)
         zb, Rb, sh, th, sz, pin, th_m = measure_boxes(tab, rows[k], js[k], dets, xp[k],
                                                       theta[k], size[k], dc[k], p)
         z[k], R[k], shift[k], theta[k], size[k] = zb, Rb, sh, th, sz
         if pin.any():
             # the static filter's own position on the axes measured from the track's
             # state (a wall along itself, a revealed part): no evidence there either way
-            q = np.flatnonzero(pin.any(axis=1))
+            q = flatnonzero(pin.any(axis=1))
             c, sn = np.cos(th_m[q]), np.sin(th_m[q])
             xs = tab["xm"][rows[k[q]], -1, :2] + sh[q]
             zq = zb[q]
             # in the box axes: zn = R^T z, then back: z = R zn
             a1 = np.where(pin[q, 0], c * xs[:, 0] + sn * xs[:, 1], c * zq[:, 0] + sn * zq[:, 1])
             a2 = np.where(pin[q, 1], -sn * xs[:, 0] + c * xs[:, 1], -sn * zq[:, 0] + c * zq[:, 1])
-            pin_rows, pin_zs = k[q], np.stack([c * a1 - sn * a2, sn * a1 + c * a2], axis=1)
+            pin_rows, pin_zs = k[q], stack([c * a1 - sn * a2, sn * a1 + c * a2], 1)
         radius[k] = 0.5 * np.hypot(sz[:, 0], sz[:, 1])
     zs = z.copy()             # the measurement of the static filter (lr test)
     if pin_rows is not None:
@@ -227,7 +228,7 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
         # bounded by the size of a large object (an extent beyond it is a wall's, whose
         # centre the box measurement handles)
         rad = np.minimum(radius[infl], p.large_extent)
-        R[infl] += np.eye(2) * ((p.partial_k * rad) ** 2)[:, None, None]
+        R[infl] += sigma2_eye((p.partial_k * rad) ** 2)
     return Measurement(z, R, shift, changed, zs)
 
 
@@ -270,7 +271,7 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     cc, ss = c[:, None], sn[:, None]
     zc = dets.centre[js]
     # the vectors needed in the box axes e1 = (c, s), e2 = (-s, c): R^T v
-    V = np.stack([zc, xp, tab["x_last"][rows], zc - dets.origin], axis=1)   # (B, 4, 2)
+    V = stack([zc, xp, tab["x_last"][rows], zc - dets.origin], 1)   # (B, 4, 2)
     Vb = np.empty_like(V)
     Vb[..., 0] = cc * V[..., 0] + ss * V[..., 1]
     Vb[..., 1] = cc * V[..., 1] - ss * V[..., 0]
@@ -279,10 +280,10 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     has = npts >= 2
     # without returns: the detection's box in the track's axes
     _, ldn, wdn = align_box(theta, thd, ld0, wd0)
-    sd = np.maximum(np.stack([ldn, wdn], axis=1), 0.0)
+    sd = np.maximum(stack([ldn, wdn], 1), 0.0)
     zl = zl.copy()
     if has.any():
-        k = np.flatnonzero(has)
+        k = flatnonzero(has)
         pts, lab, st, _ = gather_points(dets, js[k])
         ck, sk = c[k][lab], sn[k][lab]
         q = np.empty_like(pts)
@@ -330,7 +331,7 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
         face, zl + away * 0.5 * slack, np.where(inpart, z_part, zl))))
     var = np.where(face, (p.depth_k * slack) ** 2, np.where(inpart, var_part, 0.0))
     # back to the world frame: z = R zn, shift likewise
-    W = np.stack([zn, shift], axis=1)                  # (B, 2, 2)
+    W = stack([zn, shift], 1)                  # (B, 2, 2)
     Ww = np.empty_like(W)
     Ww[..., 0] = cc * W[..., 0] - ss * W[..., 1]
     Ww[..., 1] = ss * W[..., 0] + cc * W[..., 1]

@@ -16,6 +16,7 @@ import numpy as np
 
 from shared.messages import LaserScan
 
+from .arrays import clip, stack
 from .fits import centred, fit_boxes, fit_circles, wrap_half_pi  # noqa: F401 (re-exported)
 
 TWO_PI = 2.0 * math.pi
@@ -59,7 +60,7 @@ def scan_points(scan: LaserScan) -> ScanPoints:
     ranges = np.asarray(scan.ranges, dtype=float)
     n = ranges.size
     keep = valid_mask(ranges, scan.range_min, scan.range_max)
-    beam = np.flatnonzero(keep)
+    beam = keep.nonzero()[0]
     r = ranges[beam]
     # a_i = angle_min + i * angle_increment + theta (sensor frame -> world frame)
     a = scan.angle_min + beam * scan.angle_increment + scan.pose.theta
@@ -126,10 +127,11 @@ class ScanView:
             i = np.mod(i, n)
         else:
             inside = (i >= 0) & (i < n)
-            i = np.clip(i, 0, n - 1)
-        idx = np.stack([np.clip(i - 1, 0, n - 1), i, np.clip(i + 1, 0, n - 1)], axis=1)
+            i = clip(i, 0, n - 1)
         if self.full_circle:
-            idx = np.mod(np.stack([i - 1, i, i + 1], axis=1), n)
+            idx = np.mod(stack([i - 1, i, i + 1], 1), n)
+        else:
+            idx = stack([clip(i - 1, 0, n - 1), i, clip(i + 1, 0, n - 1)], 1)
         near = self.ranges[idx].min(axis=1)
         in_view = inside & (dist - radius < self.range_max)
         occluded = in_view & (near < dist - radius - margin)
@@ -230,7 +232,7 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
         brk = (gaps.step > gaps.thr) | (gaps.dbeam > max_beam_gap)
     else:
         brk = np.zeros(0, dtype=bool)
-    starts = np.concatenate(([0], np.flatnonzero(brk) + 1))
+    starts = np.concatenate(([0], brk.nonzero()[0] + 1))
     order = np.arange(m)
     if pts.full_circle and starts.size > 1:
         # wrap: do the last return and the first one belong together?
@@ -242,9 +244,10 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
             last = starts[-1]
             order = np.concatenate((np.arange(last, m), np.arange(0, last)))
             starts = np.concatenate(([0], starts[1:-1] + (m - last)))
-    counts = np.diff(np.concatenate((starts, [m])))
+    ends = np.concatenate((starts[1:], [m]))
+    counts = ends - starts
     keep = counts >= min_points
-    if not np.all(keep):
+    if not keep.all():
         sel = np.repeat(keep, counts)
         order = order[sel]
         counts = counts[keep]
@@ -258,10 +261,10 @@ def _recluster(cl: Clusters, cut: np.ndarray, min_points: int) -> Clusters:
     """``cl`` with new clusters starting at the positions ``cut`` (indices into order);
     clusters below ``min_points`` dropped."""
     starts = np.unique(np.concatenate([cl.starts, cut])).astype(np.intp)
-    counts = np.diff(np.concatenate([starts, [cl.order.size]])).astype(np.intp)
+    counts = (np.concatenate([starts[1:], [cl.order.size]]) - starts).astype(np.intp)
     keep = counts >= min_points
     order = cl.order
-    if not np.all(keep):
+    if not keep.all():
         order = order[np.repeat(keep, counts)]
         counts = counts[keep]
         starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.intp) if counts.size \
@@ -288,7 +291,7 @@ def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: f
     # inner returns: the same cluster before and after (clusters are contiguous runs)
     inner = np.zeros(m, bool)
     inner[1:-1] = (lab[1:-1] == lab[:-2]) & (lab[1:-1] == lab[2:])
-    ii = np.flatnonzero(inner)
+    ii = inner.nonzero()[0]
     rs[ii] = (r[ii - 1] + r[ii] + r[ii + 1]) / 3.0
     # running minima from each cluster's start and from its end
     off = lab * big
@@ -301,7 +304,7 @@ def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: f
     is_max[:-1] &= rs[:-1] >= rs[1:]
     prominence = rs - np.maximum(left, right)
     sigma = noise_frac * rs + noise_abs
-    cut_at = np.flatnonzero(is_max & (prominence > k * sigma + 1e-12))
+    cut_at = (is_max & (prominence > k * sigma + 1e-12)).nonzero()[0]
     if cut_at.size == 0:
         return cl
     # the junction return goes with the nearer side: a new cluster starts after it
@@ -324,7 +327,7 @@ def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float
         ab = b - a
         span = np.hypot(ab[:, 0], ab[:, 1])
         cand = (span > min_span) & (cl.counts >= 6)
-        if not np.any(cand):
+        if not cand.any():
             return cl
         lab = cl.label
         # distance of each return to its cluster's chord: |ab x (p - a)| / |ab|
@@ -333,11 +336,11 @@ def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float
         dev = np.where(cand[lab], dev, -1.0)
         mx = np.maximum.reduceat(dev, cl.starts)
         split = cand & (mx > min_dev)
-        if not np.any(split):
+        if not split.any():
             return cl
         # the index (within order) of each split cluster's farthest return
         is_max = (dev == mx[lab]) & split[lab]
-        idx = np.flatnonzero(is_max)
+        idx = is_max.nonzero()[0]
         first = np.unique(lab[idx], return_index=True)[1]
         cut = idx[first] + 1  # a new cluster starts after the corner return
         ends = cl.starts + cl.counts
@@ -346,7 +349,7 @@ def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float
         if cut.size == 0:
             return cl
         starts = np.sort(np.concatenate([cl.starts, cut]))
-        counts = np.diff(np.concatenate([starts, [cl.order.size]]))
+        counts = np.concatenate([starts[1:], [cl.order.size]]) - starts
         cl = Clusters(order=cl.order, starts=starts.astype(np.intp), counts=counts.astype(np.intp),
                       label=np.repeat(np.arange(counts.size), counts))
     return cl
@@ -397,17 +400,14 @@ def occluded_ends(pts: ScanPoints, cl: Clusters, max_beam_gap: int = 3,
     # cut by the breakpoint detector: the surface runs on at a grazing angle (the end
     # segment makes less than grazing_rad with the line of sight)
     if grazing_rad > 0.0:
-        two = cl.counts >= 2
-        k0 = cl.order[cl.starts + np.where(two, 1, 0)]
-        k1 = cl.order[cl.starts + cl.counts - np.where(two, 2, 1)]
-        for ends, inner, occ in ((i0, k0, occ0), (i1, k1, occ1)):
+        for ends, inner, occ in ((i0, n0, occ0), (i1, n1, occ1)):
             seg = pts.xy[ends] - pts.xy[inner]
             ray = pts.xy[ends] - pts.origin
             # sin(incidence) = |ray x seg| / (|ray| |seg|)
             cross = np.abs(ray[:, 0] * seg[:, 1] - ray[:, 1] * seg[:, 0])
-            norm = np.hypot(*ray.T) * np.hypot(*seg.T)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                sin_inc = np.where(norm > 0, cross / norm, 1.0)
+            norm = np.hypot(ray[:, 0], ray[:, 1]) * np.hypot(seg[:, 0], seg[:, 1])
+            pos = norm > 0
+            sin_inc = np.where(pos, cross / np.where(pos, norm, 1.0), 1.0)
             occ |= two & (sin_inc < math.sin(grazing_rad))
     return occ0, occ1
 
@@ -537,7 +537,7 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
     small = (cnt < 4) & (bl < 2.0 * fp.max_radius)
     rs = np.maximum(0.5 * span, fp.min_extent)
     bearing = np.arctan2(mean[:, 1] - pts.origin[1], mean[:, 0] - pts.origin[0])
-    cs_small = pts.origin + (near + rs)[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], 1)
+    cs_small = pts.origin + (near + rs)[:, None] * stack([np.cos(bearing), np.sin(bearing)], 1)
     is_circle = is_circle | small
     cc = np.where(small[:, None], cs_small, cc)
     cr = np.where(small, rs, cr)
@@ -567,18 +567,18 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
     # bearing
     back = np.minimum(cnt - 1, 4)
     last, first = st + cnt - 1, st
-    ends = np.stack([first, last], axis=1)
-    inner = np.stack([first + back, last - back], axis=1)
+    ends = stack([first, last], 1)
+    inner = stack([first + back, last - back], 1)
     u = xy[ends] - xy[inner]                                   # (K, 2 ends, 2)
     nu = np.hypot(u[..., 0], u[..., 1])
-    ub = np.stack([-np.sin(bearing), np.cos(bearing)], axis=1)[:, None, :]
+    ub = stack([-np.sin(bearing), np.cos(bearing)], 1)[:, None, :]
     end_dir = np.where((nu > 0)[..., None], u / np.maximum(nu, 1e-300)[..., None], ub)
     # the surface may run on past a hidden end: R_occ = (occluded_k span)^2 u u^T there
-    w = np.where(np.stack([occ0, occ1], axis=1), (fp.occluded_k * span[:, None]) ** 2, 0.0)
+    w = np.where(stack([occ0, occ1], 1), (fp.occluded_k * span[:, None]) ** 2, 0.0)
     R_occ = np.einsum("ke,kei,kej->kij", w, end_dir, end_dir)
     R += R_occ
     large = (~is_circle) & (length > fp.large_extent)
-    if np.any(large):
+    if large.any():
         var = np.where(large, (fp.large_k * length) ** 2, 0.0)
         c, s = np.cos(theta), np.sin(theta)
         R[:, 0, 0] += var * c * c
