@@ -227,10 +227,12 @@ class TrackingCore:
         obstacles = self._obstacle_list(scan, geo)
         rings_msg = None
         if rres is not None and p.publish_rings:
-            rings_msg = RingSensorState(
-                stamp=scan.stamp, seq=scan.seq, radii=[float(r) for r in rres.radii],
-                matrix=rres.matrix.tolist(), counts=rres.counts.tolist(),
-                verdicts=list(rres.verdicts))
+            fields = {"stamp": scan.stamp, "seq": scan.seq, "radii": rres.radii.tolist(),
+                      "matrix": rres.matrix.tolist(), "counts": rres.counts.tolist(),
+                      "verdicts": list(rres.verdicts)}
+            # the radii come from the scan's range_max (validated where it came in)
+            rings_msg = (trusted(RingSensorState, fields) if np.isfinite(rres.radii).all()
+                         else RingSensorState(**fields))
         return StepResult(obstacles, rings_msg, dets, rres)
 
     def _apply_rings(self, rres: RingResult) -> None:

@@ -1,12 +1,17 @@
-"""The first (allocation-heavy) versions of the cluster fits, kept as the reference that
-``test_fits.py`` compares the fast ones (services/tracking/fits.py) with, bit for bit."""
+"""The first versions of the functions of the tracker's hot path that were rewritten for
+speed (the cluster fits, now services/tracking/fits.py; the static geometry, the concave
+split, the ring sensor's quadrants, circle crossings and features), kept as the reference
+that ``test_fits.py`` and ``test_fast_paths.py`` compare the fast ones with, bit for bit."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from services.tracking.segmentation import Clusters
+from services.tracking.rings import HALF_PI, Crossings
+from services.tracking.segmentation import (Clusters, ScanPoints, _recluster,
+                                            breakpoint_threshold)
+from services.tracking.static import StaticGeometry, point_labels
 
 
 def _csum(v: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -149,3 +154,132 @@ def wrap_half_pi(theta: np.ndarray) -> np.ndarray:
     """Axis angle modulo pi, into (-pi/2, pi/2]."""
     t = np.mod(np.asarray(theta, float) + 0.5 * math.pi, math.pi) - 0.5 * math.pi
     return np.where(t <= -0.5 * math.pi, t + math.pi, t)
+
+
+def static_geometry(pts: ScanPoints, cl: Clusters, moving_clusters: np.ndarray,
+                    gap_abs: float, lambda_rad: float, noise_frac: float, noise_abs: float,
+                    noise_k: float, join_spacings: float = 2.0) -> StaticGeometry:
+    """The static returns of the scan ``pts`` (clusters ``cl``; ``moving_clusters`` (K,)
+    True for the clusters of moving tracks), their sigma and the seen segments between
+    neighbouring ones (the breakpoint settings as in ``cluster_points``)."""
+    n = pts.r.size
+    if n == 0:
+        return StaticGeometry(np.zeros((0, 2)), 0.0, np.zeros((0, 4)))
+    lab = point_labels(n, cl)
+    moving = np.zeros(n, bool)
+    if moving_clusters.size and moving_clusters.any():
+        inc = lab >= 0
+        moving[inc] = moving_clusters[lab[inc]]
+    static = ~moving
+    xy, r, beam = pts.xy, pts.r, pts.beam
+    # neighbours: row i and i + 1 (beam order), and the seam of a 360-degree scan
+    a = np.arange(n - 1)
+    b = a + 1
+    if pts.full_circle and n > 1:
+        a, b = np.append(a, n - 1), np.append(b, 0)
+    db = (beam[b] - beam[a]) % pts.n_beams if pts.full_circle else beam[b] - beam[a]
+    step = np.hypot(*(xy[b] - xy[a]).T)
+    thr = breakpoint_threshold(r[a], r[b], db * pts.increment, gap_abs, lambda_rad,
+                               noise_frac, noise_abs, noise_k)
+    # a segment must stay within a beam spacing of the surface: no longer than
+    # ``join_spacings`` beam spacings at its range (a steeper step may be a gap between
+    # two objects, one behind the other: the returns stay points)
+    sig = math.sqrt(2.0) * (noise_frac * np.maximum(r[a], r[b]) + noise_abs)
+    near = step <= join_spacings * np.minimum(r[a], r[b]) * pts.increment + sig
+    join = (db == 1) & static[a] & static[b] & (step <= thr) & near
+    segments = np.concatenate([xy[a[join]], xy[b[join]]], axis=1)
+    sp = xy[static]
+    sigma = float(np.max(noise_frac * r[static] + noise_abs)) if sp.size else 0.0
+    return StaticGeometry(sp, sigma, segments)
+
+
+def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: float,
+                  k: float = 4.0, min_points: int = 2) -> Clusters:
+    """Split clusters at concave junctions: an interior local maximum of the range that
+    stands out by more than ``k`` range-noise sigmas above the nearest returns on both
+    sides. Convex shapes (a circle, a box face or corner, a flat wall) have none; two
+    objects side by side (touching, or passing through each other) meet in one."""
+    if cl.k == 0 or cl.order.size < 5:
+        return cl
+    r = pts.r[cl.order]
+    lab = cl.label
+    L = cl.k
+    big = 4.0 * (float(r.max()) + 1.0)
+    # smooth over three returns (within a cluster) against single-beam noise
+    rs = r.copy()
+    same_prev = np.r_[False, lab[1:] == lab[:-1]]
+    same_next = np.r_[lab[:-1] == lab[1:], False]
+    inner = same_prev & same_next
+    rs[inner] = (r[np.flatnonzero(inner) - 1] + r[inner] + r[np.flatnonzero(inner) + 1]) / 3.0
+    # running minima from each cluster's start and from its end
+    left = np.minimum.accumulate(rs - lab * big) + lab * big
+    rev = (L - 1 - lab)[::-1]
+    right = (np.minimum.accumulate(rs[::-1] - rev * big) + rev * big)[::-1]
+    is_max = inner & (rs >= np.r_[rs[0], rs[:-1]]) & (rs >= np.r_[rs[1:], rs[-1]])
+    prominence = rs - np.maximum(left, right)
+    sigma = noise_frac * rs + noise_abs
+    cut_at = np.flatnonzero(is_max & (prominence > k * sigma + 1e-12))
+    if cut_at.size == 0:
+        return cl
+    # the junction return goes with the nearer side: a new cluster starts after it
+    return _recluster(cl, cut_at + 1, min_points)
+
+
+def quadrant(angle: np.ndarray) -> np.ndarray:
+    """Quadrant index of world-frame bearings (rad): 0 [0, 90), 1 [90, 180], 2 [-180, -90),
+    3 [-90, 0) degrees."""
+    a = np.asarray(angle, dtype=float)
+    a = np.where(a > math.pi, a - 2 * math.pi, a)
+    a = np.where(a < -math.pi, a + 2 * math.pi, a)
+    q = np.where(a >= 0.0, np.where(a < HALF_PI, 0, 1), np.where(a < -HALF_PI, 2, 3))
+    q = np.where(a == -math.pi, 1, q)  # -180 and 180 are the same bearing: Q2 holds 180
+    return q.astype(np.intp)
+
+
+# ---------------------------------------------------------------------------- outlines
+
+
+def circle_crossings(centre: np.ndarray, radius: np.ndarray, origin: np.ndarray,
+                     radii: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Intersections of K circles (centre, radius) with the rings around ``origin``.
+
+    With d = |c - o| and phi the bearing of c: ring R meets the circle where
+    |d - rho| <= R <= d + rho, at bearings phi +- alpha, cos alpha = (d^2 + R^2 - rho^2) / (2 d R).
+    Returns (obstacle index, ring index, points (P, 2)); a tangent ring gives one point.
+    """
+    K = centre.shape[0]
+    if K == 0:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((0, 2))
+    dv = centre - origin
+    d = np.hypot(dv[:, 0], dv[:, 1])[:, None]          # (K, 1)
+    phi = np.arctan2(dv[:, 1], dv[:, 0])[:, None]
+    rho = radius[:, None]
+    R = radii[None, :]                                  # (1, 4)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cos_a = (d * d + R * R - rho * rho) / (2.0 * d * R)  # law of cosines
+    hit = (np.abs(cos_a) <= 1.0) & (d > 0)
+    alpha = np.arccos(np.clip(cos_a, -1.0, 1.0))
+    two = hit & (alpha > 1e-12)
+    ki, ri = np.nonzero(hit)
+    ki2, ri2 = np.nonzero(two)
+    ang = np.concatenate([phi[ki, 0] + alpha[ki, ri], phi[ki2, 0] - alpha[ki2, ri2]])
+    obst = np.concatenate([ki, ki2])
+    ring = np.concatenate([ri, ri2])
+    rr = radii[ring]
+    pts = origin[None, :] + rr[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    return obst, ring, pts
+
+
+def ring_features(cr: Crossings, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per obstacle: counts (K, 4) of intersection points on each ring and their mean
+    point (K, 4, 2) (NaN where none)."""
+    n = np.zeros((k, 4))
+    s = np.zeros((k, 4, 2))
+    if cr.ring.size:
+        cell = cr.obstacle * 4 + cr.ring             # per (obstacle, ring): count and sums
+        n = np.bincount(cell, minlength=4 * k).reshape(k, 4).astype(float)
+        s = np.stack([np.bincount(cell, cr.xy[:, 0], 4 * k), np.bincount(cell, cr.xy[:, 1], 4 * k)],
+                     axis=1).reshape(k, 4, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = s / n[..., None]
+    return n, mean
