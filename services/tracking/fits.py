@@ -127,26 +127,27 @@ def _box_distances(u: np.ndarray, cosv: np.ndarray, sinv: np.ndarray, cl: Cluste
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For box axes e1 = (cos, sin), e2 = (-sin, cos) (``cosv``/``sinv`` (A,): the same
     for all clusters; (M, 1): one per point), the coordinates c1 = u . e1, c2 = u . e2
-    of the centred points ``u`` (M, 2), their per-cluster maxima and minima (K, 2, A) and
-    each point's distance to the nearest edge of its cluster's box (M, A)."""
+    of the centred points ``u`` (M, 2), their per-cluster maxima and minima (2, K, A)
+    and each point's distance to the nearest edge of its cluster's box (M, A). The two
+    axes are the outer dimension, so that every pass runs over contiguous memory."""
     st, cnt = cl.starts, cl.counts
     M, A = u.shape[0], np.shape(cosv)[-1]
     ux, uy = u[:, 0, None], u[:, 1, None]
-    cc = np.empty((M, 2, A))
+    cc = np.empty((2, M, A))
     tmp = np.empty((M, A))
-    np.multiply(ux, cosv, out=cc[:, 0])
+    np.multiply(ux, cosv, out=cc[0])
     np.multiply(uy, sinv, out=tmp)
-    cc[:, 0] += tmp
-    np.multiply(uy, cosv, out=cc[:, 1])
+    cc[0] += tmp
+    np.multiply(uy, cosv, out=cc[1])
     np.multiply(ux, sinv, out=tmp)
-    cc[:, 1] -= tmp
-    mx, mn = np.maximum.reduceat(cc, st, axis=0), np.minimum.reduceat(cc, st, axis=0)
-    hi = np.repeat(mx, cnt, axis=0)
+    cc[1] -= tmp
+    mx, mn = np.maximum.reduceat(cc, st, axis=1), np.minimum.reduceat(cc, st, axis=1)
+    hi = np.repeat(mx, cnt, axis=1)
     np.subtract(hi, cc, out=hi)                      # max - c
-    lo = np.repeat(mn, cnt, axis=0)
+    lo = np.repeat(mn, cnt, axis=1)
     np.subtract(cc, lo, out=lo)                      # c - min
     np.minimum(hi, lo, out=hi)
-    d = np.minimum(hi[:, 0], hi[:, 1])
+    d = np.minimum(hi[0], hi[1])
     return mx, mn, d
 
 
@@ -182,7 +183,7 @@ def fit_boxes(xy: np.ndarray, cl: Clusters, n_angles: int = 30, d0: float = 1e-3
     cth, sth = np.cos(th), np.sin(th)
     mx, mn, d = _box_distances(u, np.repeat(cth, cnt)[:, None], np.repeat(sth, cnt)[:, None], cl)
     d = d[:, 0]
-    mn1, mx1, mn2, mx2 = mn[:, 0, 0], mx[:, 0, 0], mn[:, 1, 0], mx[:, 1, 0]
+    mn1, mx1, mn2, mx2 = mn[0, :, 0], mx[0, :, 0], mn[1, :, 0], mx[1, :, 0]
     rms = np.sqrt(_csum(d * d, st) / cnt)
     m1, m2 = 0.5 * (mn1 + mx1), 0.5 * (mn2 + mx2)
     # centre = mean + m1 e1 + m2 e2
