@@ -17,7 +17,7 @@ import numpy as np
 from shared.messages import LaserScan
 
 from .arrays import clip, stack
-from .fits import centred, fit_boxes, fit_circles, wrap_half_pi  # noqa: F401 (re-exported)
+from .fits import centred, fit_boxes, fit_circles  # noqa: F401 (fit_*: re-exported)
 
 TWO_PI = 2.0 * math.pi
 
@@ -510,7 +510,7 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
         return Detections.empty(pts.origin)
     xy = pts.xy[cl.order]
     r = pts.r[cl.order]
-    st, cnt, lab = cl.starts, cl.counts, cl.label
+    st, cnt = cl.starts, cl.counts
     n = cnt.astype(float)
     mean_r = _csum(r, st) / n
     near = np.minimum.reduceat(r, st)

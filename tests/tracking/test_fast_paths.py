@@ -33,7 +33,8 @@ def scans(seed: int, n: int, fov_deg: float = 360.0):
         v = float(rng.uniform(0.5, 2.0)) if i % 3 == 0 else 0.0
         x, y, h = d * math.cos(a), d * math.sin(a), a + math.pi / 2
         if i % 2:
-            shapes.append(Circle(x, y, float(rng.uniform(0.2, 1.0)), v * math.cos(h), v * math.sin(h)))
+            shapes.append(Circle(x, y, float(rng.uniform(0.2, 1.0)), v * math.cos(h),
+                                 v * math.sin(h)))
         else:
             shapes.append(Box(x, y, float(rng.uniform(0.5, 2.5)), float(rng.uniform(0.3, 1.2)),
                               float(rng.uniform(0, 3)), v * math.cos(h), v * math.sin(h)))
