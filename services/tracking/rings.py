@@ -312,13 +312,22 @@ def ring_rule(n_prev_ego: np.ndarray, m_prev_ego: np.ndarray, n_cur: np.ndarray,
 class RingFrame:
     """What the ring sensor keeps of one scan: its detections and outlines, the sensor
     origin, each obstacle's intersection count with that scan's rings, and its nearest
-    distance."""
+    distance; the rings and the per-ring features (counts, mean points) of that scan, which
+    are those of the earlier outlines seen from a sensor that has not moved."""
 
     dets: Detections
     outlines: Outlines
     origin: np.ndarray
     total: np.ndarray      # (K,)
     near: np.ndarray       # (K,)
+    radii: np.ndarray | None = None   # (4,)
+    n: np.ndarray | None = None       # (K, 4)
+    mean: np.ndarray | None = None    # (K, 4, 2)
+
+    def seen_from(self, origin: np.ndarray, radii: np.ndarray) -> bool:
+        """Were these features taken with the same rings around the same origin?"""
+        return (self.n is not None and origin.tobytes() == self.origin.tobytes()
+                and radii.tobytes() == self.radii.tobytes())
 
 
 @dataclass
@@ -368,8 +377,10 @@ class RingSensor:
         radii = self.radii(range_max)
         ol = Outlines.of(dets)
         ready = len(self.history) >= self.period and ol.k and self.history[0].outlines.k
+        # a sensor that has not moved sees the earlier outlines as it saw them then
+        still = bool(ready) and self.history[0].seen_from(origin, radii)
         pcr = None
-        if ready and self.method == "outline":
+        if ready and self.method == "outline" and not still:
             # the earlier outlines meet the rings where the sensor is now: one call for both
             prev_ol = self.history[0].outlines
             both = outline_crossings(Outlines.concat(ol, prev_ol), origin, radii)
@@ -393,14 +404,18 @@ class RingSensor:
                 cur_i = flatnonzero(ok)
                 pi = jprev[ok]
                 # the earlier obstacles, seen from where the sensor is now
-                if pcr is None:
-                    pcr = self.crossings(prev.dets, prev.outlines, origin, radii)
-                n_pe, m_pe = ring_features(pcr, prev.outlines.k)
+                if still:
+                    n_pe, m_pe = prev.n, prev.mean
+                else:
+                    if pcr is None:
+                        pcr = self.crossings(prev.dets, prev.outlines, origin, radii)
+                    n_pe, m_pe = ring_features(pcr, prev.outlines.k)
                 v, a = ring_rule(n_pe[pi], m_pe[pi], n_cur[cur_i], m_cur[cur_i],
                                  prev.total[pi], prev.near[pi], near_cur[cur_i],
                                  self.tolerance)
                 for idx, vv in zip(cur_i.tolist(), v):
                     verdicts[idx] = vv
                 approaching[cur_i] = a
-        self.history.append(RingFrame(dets, ol, origin.copy(), n_cur.sum(axis=1), near_cur))
+        self.history.append(RingFrame(dets, ol, origin.copy(), n_cur.sum(axis=1), near_cur,
+                                      radii, n_cur, m_cur))
         return RingResult(radii, matrix, counts, cr, verdicts, approaching)

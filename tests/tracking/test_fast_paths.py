@@ -11,7 +11,7 @@ from pydantic import ValidationError
 from services.tracking import rings
 from services.tracking.core import (TrackingCore, obstacle_list, obstacle_messages,
                                     validated_obstacle_messages)
-from services.tracking.segmentation import (ScanView, cluster_points, neighbour_gaps,
+from services.tracking.segmentation import (ScanView, cluster_points, detect, neighbour_gaps,
                                             scan_points, split_concave)
 from services.tracking.static import moving_clusters, static_geometry
 from shared.messages import ObstacleList, Pose2D
@@ -138,3 +138,30 @@ def test_non_finite_values_still_fail_validation():
     geo.points[0, 0] = 0.0
     msg = obstacle_list(scan, "kalman", [], geo)
     assert msg.sensor_pose == Pose2D(x=scan.pose.x, y=scan.pose.y, theta=scan.pose.theta)
+
+
+@pytest.mark.parametrize("method", ["outline", "profile"])
+def test_still_sensor_reuses_ring_features(monkeypatch, method):
+    """A sensor that has not moved reuses the earlier scan's ring features: the same
+    verdicts, matrices and crossings as computing them again."""
+    data = [make_scan([s.at(0.1 * k) for s in (Circle(6.0, 0.0, 1.0, 0.0, 1.5),
+                                                  Circle(0.0, 7.0, 0.8),
+                                                  Box(-6.0, -3.0, 2.0, 1.0, 0.3, 1.0, 0.0))],
+                      stamp=0.1 * k, seq=k, beams=720, range_max=20.0) for k in range(12)]
+
+    def run():
+        sensor = rings.RingSensor(period_scans=3, method=method)
+        out = []
+        for scan in data:
+            pts = scan_points(scan)
+            cl = cluster_points(pts, **SEG)
+            res = sensor.step(detect(pts, cl, cm_params().fit_params()), scan.range_max)
+            out.append((res.verdicts, res.approaching.tolist(), res.matrix.tolist(),
+                        res.counts.tolist(), res.crossings.xy.tobytes()))
+        return out
+
+    fast = run()
+    monkeypatch.setattr(rings.RingFrame, "seen_from", lambda self, origin, radii: False)
+    slow = run()
+    assert fast == slow
+    assert any(v != rings.UNKNOWN for verdicts, *_ in fast for v in verdicts)
