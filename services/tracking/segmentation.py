@@ -16,6 +16,9 @@ import numpy as np
 
 from shared.messages import LaserScan
 
+from .arrays import clip, stack
+from .fits import centred, fit_boxes, fit_circles  # noqa: F401 (fit_*: re-exported)
+
 TWO_PI = 2.0 * math.pi
 
 
@@ -57,7 +60,7 @@ def scan_points(scan: LaserScan) -> ScanPoints:
     ranges = np.asarray(scan.ranges, dtype=float)
     n = ranges.size
     keep = valid_mask(ranges, scan.range_min, scan.range_max)
-    beam = np.flatnonzero(keep)
+    beam = keep.nonzero()[0]
     r = ranges[beam]
     # a_i = angle_min + i * angle_increment + theta (sensor frame -> world frame)
     a = scan.angle_min + beam * scan.angle_increment + scan.pose.theta
@@ -89,6 +92,15 @@ class ScanView:
     full_circle: bool
 
     @staticmethod
+    def of_points(pts: ScanPoints, scan: LaserScan) -> "ScanView":
+        """The view of ``scan`` from its points (``scan_points(scan)``): the same as
+        ``of(scan)`` without reading the ranges again."""
+        r = np.full(pts.n_beams, np.inf)
+        r[pts.beam] = pts.r
+        return ScanView(pts.origin, scan.angle_min + scan.pose.theta, scan.angle_increment, r,
+                        scan.range_max, pts.full_circle)
+
+    @staticmethod
     def of(scan: LaserScan) -> "ScanView":
         r = np.asarray(scan.ranges, dtype=float)
         r = np.where(valid_mask(r, scan.range_min, scan.range_max), r, np.inf)
@@ -115,10 +127,11 @@ class ScanView:
             i = np.mod(i, n)
         else:
             inside = (i >= 0) & (i < n)
-            i = np.clip(i, 0, n - 1)
-        idx = np.stack([np.clip(i - 1, 0, n - 1), i, np.clip(i + 1, 0, n - 1)], axis=1)
+            i = clip(i, 0, n - 1)
         if self.full_circle:
-            idx = np.mod(np.stack([i - 1, i, i + 1], axis=1), n)
+            idx = np.mod(stack([i - 1, i, i + 1], 1), n)
+        else:
+            idx = stack([clip(i - 1, 0, n - 1), i, clip(i + 1, 0, n - 1)], 1)
         near = self.ranges[idx].min(axis=1)
         in_view = inside & (dist - radius < self.range_max)
         occluded = in_view & (near < dist - radius - margin)
@@ -165,9 +178,39 @@ def breakpoint_threshold(r_prev: np.ndarray, r_next: np.ndarray, dphi: np.ndarra
     return d + gap_abs + noise_k * sigma
 
 
+@dataclass(frozen=True)
+class Gaps:
+    """Between each pair of consecutive returns i, i + 1 of a scan (all (N - 1,)): their
+    distance ``step`` (length unit), beams apart ``dbeam``, the adaptive breakpoint
+    threshold ``thr`` (``breakpoint_threshold``, length unit), the nearer range ``rmin``
+    and the two readings' range noise ``sigma`` = sqrt(2) (noise_frac r_max + noise_abs)
+    (length unit). Computed once per scan for the clustering and the static geometry."""
+
+    step: np.ndarray
+    dbeam: np.ndarray
+    thr: np.ndarray
+    rmin: np.ndarray
+    sigma: np.ndarray
+
+
+def neighbour_gaps(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
+                   noise_abs: float, noise_k: float = 3.0) -> Gaps:
+    """The ``Gaps`` of the consecutive returns of ``pts`` (the seam of a 360-degree scan
+    is not among them)."""
+    xy, r, beam = pts.xy, pts.r, pts.beam
+    d = xy[1:] - xy[:-1]
+    step = np.hypot(d[:, 0], d[:, 1])
+    dbeam = beam[1:] - beam[:-1]
+    r0, r1 = r[:-1], r[1:]
+    thr = breakpoint_threshold(r0, r1, dbeam * pts.increment, gap_abs, lambda_rad, noise_frac,
+                               noise_abs, noise_k)
+    sigma = math.sqrt(2.0) * (noise_frac * np.maximum(r0, r1) + noise_abs)
+    return Gaps(step, dbeam, thr, np.minimum(r0, r1), sigma)
+
+
 def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
                    noise_abs: float, noise_k: float = 3.0, min_points: int = 2,
-                   max_beam_gap: int = 4) -> Clusters:
+                   max_beam_gap: int = 4, gaps: Gaps | None = None) -> Clusters:
     """Split the returns into clusters where consecutive returns are farther apart than
     the adaptive breakpoint threshold (a range jump or a lateral gap both split).
 
@@ -175,7 +218,8 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
     a dropout in the middle of a surface does not split it; but returns more than
     ``max_beam_gap`` beams apart never connect. For a 360-degree scan the last
     and the first runs are joined when they are close. Clusters with fewer than
-    ``min_points`` returns are dropped.
+    ``min_points`` returns are dropped. ``gaps``: ``neighbour_gaps`` of ``pts`` with
+    the same settings, when the caller has them.
     """
     m = pts.r.size
     empty = np.zeros(0, dtype=np.intp)
@@ -183,14 +227,12 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
         return Clusters(empty, empty, empty, empty)
     xy, r, beam = pts.xy, pts.r, pts.beam
     if m > 1:
-        step = np.hypot(*(xy[1:] - xy[:-1]).T)
-        dphi = (beam[1:] - beam[:-1]) * pts.increment
-        thr = breakpoint_threshold(r[:-1], r[1:], dphi, gap_abs, lambda_rad, noise_frac,
-                                   noise_abs, noise_k)
-        brk = (step > thr) | (beam[1:] - beam[:-1] > max_beam_gap)
+        if gaps is None:
+            gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
+        brk = (gaps.step > gaps.thr) | (gaps.dbeam > max_beam_gap)
     else:
         brk = np.zeros(0, dtype=bool)
-    starts = np.concatenate(([0], np.flatnonzero(brk) + 1))
+    starts = np.concatenate(([0], brk.nonzero()[0] + 1))
     order = np.arange(m)
     if pts.full_circle and starts.size > 1:
         # wrap: do the last return and the first one belong together?
@@ -202,9 +244,10 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
             last = starts[-1]
             order = np.concatenate((np.arange(last, m), np.arange(0, last)))
             starts = np.concatenate(([0], starts[1:-1] + (m - last)))
-    counts = np.diff(np.concatenate((starts, [m])))
+    ends = np.concatenate((starts[1:], [m]))
+    counts = ends - starts
     keep = counts >= min_points
-    if not np.all(keep):
+    if not keep.all():
         sel = np.repeat(keep, counts)
         order = order[sel]
         counts = counts[keep]
@@ -218,10 +261,10 @@ def _recluster(cl: Clusters, cut: np.ndarray, min_points: int) -> Clusters:
     """``cl`` with new clusters starting at the positions ``cut`` (indices into order);
     clusters below ``min_points`` dropped."""
     starts = np.unique(np.concatenate([cl.starts, cut])).astype(np.intp)
-    counts = np.diff(np.concatenate([starts, [cl.order.size]])).astype(np.intp)
+    counts = (np.concatenate([starts[1:], [cl.order.size]]) - starts).astype(np.intp)
     keep = counts >= min_points
     order = cl.order
-    if not np.all(keep):
+    if not keep.all():
         order = order[np.repeat(keep, counts)]
         counts = counts[keep]
         starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.intp) if counts.size \
@@ -244,18 +287,24 @@ def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: f
     big = 4.0 * (float(r.max()) + 1.0)
     # smooth over three returns (within a cluster) against single-beam noise
     rs = r.copy()
-    same_prev = np.r_[False, lab[1:] == lab[:-1]]
-    same_next = np.r_[lab[:-1] == lab[1:], False]
-    inner = same_prev & same_next
-    rs[inner] = (r[np.flatnonzero(inner) - 1] + r[inner] + r[np.flatnonzero(inner) + 1]) / 3.0
+    m = r.size
+    # inner returns: the same cluster before and after (clusters are contiguous runs)
+    inner = np.zeros(m, bool)
+    inner[1:-1] = (lab[1:-1] == lab[:-2]) & (lab[1:-1] == lab[2:])
+    ii = inner.nonzero()[0]
+    rs[ii] = (r[ii - 1] + r[ii] + r[ii + 1]) / 3.0
     # running minima from each cluster's start and from its end
-    left = np.minimum.accumulate(rs - lab * big) + lab * big
+    off = lab * big
+    left = np.minimum.accumulate(rs - off) + off
     rev = (L - 1 - lab)[::-1]
     right = (np.minimum.accumulate(rs[::-1] - rev * big) + rev * big)[::-1]
-    is_max = inner & (rs >= np.r_[rs[0], rs[:-1]]) & (rs >= np.r_[rs[1:], rs[-1]])
+    # local maxima (ends compare with themselves)
+    is_max = inner.copy()
+    is_max[1:] &= rs[1:] >= rs[:-1]
+    is_max[:-1] &= rs[:-1] >= rs[1:]
     prominence = rs - np.maximum(left, right)
     sigma = noise_frac * rs + noise_abs
-    cut_at = np.flatnonzero(is_max & (prominence > k * sigma + 1e-12))
+    cut_at = (is_max & (prominence > k * sigma + 1e-12)).nonzero()[0]
     if cut_at.size == 0:
         return cl
     # the junction return goes with the nearer side: a new cluster starts after it
@@ -278,7 +327,7 @@ def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float
         ab = b - a
         span = np.hypot(ab[:, 0], ab[:, 1])
         cand = (span > min_span) & (cl.counts >= 6)
-        if not np.any(cand):
+        if not cand.any():
             return cl
         lab = cl.label
         # distance of each return to its cluster's chord: |ab x (p - a)| / |ab|
@@ -287,11 +336,11 @@ def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float
         dev = np.where(cand[lab], dev, -1.0)
         mx = np.maximum.reduceat(dev, cl.starts)
         split = cand & (mx > min_dev)
-        if not np.any(split):
+        if not split.any():
             return cl
         # the index (within order) of each split cluster's farthest return
         is_max = (dev == mx[lab]) & split[lab]
-        idx = np.flatnonzero(is_max)
+        idx = is_max.nonzero()[0]
         first = np.unique(lab[idx], return_index=True)[1]
         cut = idx[first] + 1  # a new cluster starts after the corner return
         ends = cl.starts + cl.counts
@@ -300,7 +349,7 @@ def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float
         if cut.size == 0:
             return cl
         starts = np.sort(np.concatenate([cl.starts, cut]))
-        counts = np.diff(np.concatenate([starts, [cl.order.size]]))
+        counts = np.concatenate([starts[1:], [cl.order.size]]) - starts
         cl = Clusters(order=cl.order, starts=starts.astype(np.intp), counts=counts.astype(np.intp),
                       label=np.repeat(np.arange(counts.size), counts))
     return cl
@@ -351,17 +400,14 @@ def occluded_ends(pts: ScanPoints, cl: Clusters, max_beam_gap: int = 3,
     # cut by the breakpoint detector: the surface runs on at a grazing angle (the end
     # segment makes less than grazing_rad with the line of sight)
     if grazing_rad > 0.0:
-        two = cl.counts >= 2
-        k0 = cl.order[cl.starts + np.where(two, 1, 0)]
-        k1 = cl.order[cl.starts + cl.counts - np.where(two, 2, 1)]
-        for ends, inner, occ in ((i0, k0, occ0), (i1, k1, occ1)):
+        for ends, inner, occ in ((i0, n0, occ0), (i1, n1, occ1)):
             seg = pts.xy[ends] - pts.xy[inner]
             ray = pts.xy[ends] - pts.origin
             # sin(incidence) = |ray x seg| / (|ray| |seg|)
             cross = np.abs(ray[:, 0] * seg[:, 1] - ray[:, 1] * seg[:, 0])
-            norm = np.hypot(*ray.T) * np.hypot(*seg.T)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                sin_inc = np.where(norm > 0, cross / norm, 1.0)
+            norm = np.hypot(ray[:, 0], ray[:, 1]) * np.hypot(seg[:, 0], seg[:, 1])
+            pos = norm > 0
+            sin_inc = np.where(pos, cross / np.where(pos, norm, 1.0), 1.0)
             occ |= two & (sin_inc < math.sin(grazing_rad))
     return occ0, occ1
 
@@ -428,143 +474,6 @@ def _csum(v: np.ndarray, starts: np.ndarray) -> np.ndarray:
     return np.add.reduceat(v, starts, axis=0)
 
 
-def fit_circles(xy: np.ndarray, cl: Clusters, iterations: int = 3
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Least-squares circles through each cluster: algebraic (Kasa) start, then
-    ``iterations`` Gauss-Newton steps on the geometric residual |p - c| - r.
-
-    Returns centres (K, 2), radii (K,) and RMS geometric residuals (K,), all finite and
-    bounded by the cluster's size. A degenerate cluster (two points, or collinear ones:
-    the Kasa system is singular) gets the fallback circle centred on the points' mean with
-    the RMS distance from it as radius, r^2 = mean(|p - mean|^2), and no Gauss-Newton step;
-    its centre is not behind the points, so the caller never takes it for a circle. (The
-    first fallback was a radius of 1e9: its residual, ~1e9, became the detection's
-    measurement std and a new track's P ~ 1e18.) The per-cluster sums of each step are one
-    ``np.add.reduceat`` over a stack of the per-point terms.
-    """
-    st, n, lab = cl.starts, cl.counts.astype(float), cl.label
-    mean = _csum(xy, st) / n[:, None]
-    u = xy - mean[lab]
-    uu, vv = u[:, 0] * u[:, 0], u[:, 1] * u[:, 1]
-    w = uu + vv
-    terms = np.empty((xy.shape[0], 5))
-    terms[:, 0], terms[:, 1], terms[:, 2] = uu, vv, u[:, 0] * u[:, 1]
-    terms[:, 3], terms[:, 4] = u[:, 0] * w, u[:, 1] * w
-    suu, svv, suv, bu, bv = _csum(terms, st).T
-    # Kasa in centred coordinates: [Suu Suv; Suv Svv] [a; b] = 0.5 [Su(u2+v2); Sv(u2+v2)]
-    det = suu * svv - suv * suv
-    eps = 1e-12 * (suu + svv) ** 2 + 1e-300
-    ok = np.abs(det) > eps
-    det_s = np.where(ok, det, 1.0)
-    a = 0.5 * (svv * bu - suv * bv) / det_s
-    b = 0.5 * (suu * bv - suv * bu) / det_s
-    # r^2 = a^2 + b^2 + mean(u^2 + v^2); degenerate: a = b = 0, r^2 = mean(u^2 + v^2)
-    a, b = np.where(ok, a, 0.0), np.where(ok, b, 0.0)
-    rad = np.sqrt(a * a + b * b + (suu + svv) / n)
-    c = mean + np.stack([a, b], axis=1)
-    J = np.empty((xy.shape[0], 8))
-    for _ in range(iterations):
-        d = xy - c[lab]
-        dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
-        e = dist - rad[lab]  # residual e_i = |p_i - c| - r
-        # Jacobian rows J_i = [-(p-c)/|p-c|, -1]
-        jx, jy = -d[:, 0] / dist, -d[:, 1] / dist
-        J[:, 0], J[:, 1], J[:, 2] = jx * jx, jx * jy, jy * jy
-        J[:, 3], J[:, 4] = jx, jy
-        J[:, 5], J[:, 6], J[:, 7] = jx * e, jy * e, e
-        sxx, sxy, syy, sx, sy, gx, gy, ge = _csum(J, st).T
-        # Gauss-Newton: (J^T J) delta = -J^T e, J^T J = [[sxx, sxy, -sx], [sxy, syy, -sy],
-        # [-sx, -sy, n]] (+ a small ridge), solved by Cramer's rule
-        ridge = 1e-9 * (sxx + syy + n + 1.0)
-        a00, a11, a22 = sxx + ridge, syy + ridge, n + ridge
-        a01, a02, a12 = sxy, -sx, -sy
-        r0, r1, r2 = -gx, -gy, ge
-        c00 = a11 * a22 - a12 * a12
-        c01 = a02 * a12 - a01 * a22
-        c02 = a01 * a12 - a02 * a11
-        dt = a00 * c00 + a01 * c01 + a02 * c02
-        good = ok & (np.abs(dt) > 1e-300)
-        dt = np.where(good, dt, 1.0)
-        c11 = a00 * a22 - a02 * a02
-        c12 = a01 * a02 - a00 * a12
-        c22 = a00 * a11 - a01 * a01
-        s0 = (c00 * r0 + c01 * r1 + c02 * r2) / dt
-        s1 = (c01 * r0 + c11 * r1 + c12 * r2) / dt
-        s2 = (c02 * r0 + c12 * r1 + c22 * r2) / dt
-        good &= np.isfinite(s0) & np.isfinite(s1) & np.isfinite(s2)
-        c = c + np.where(good[:, None], np.stack([s0, s1], axis=1), 0.0)
-        rad = np.where(good, np.abs(rad + s2), rad)
-    d = xy - c[lab]
-    e = np.hypot(d[:, 0], d[:, 1]) - rad[lab]
-    rms = np.sqrt(_csum(e * e, st) / n)
-    return c, rad, rms
-
-
-def fit_boxes(xy: np.ndarray, cl: Clusters, n_angles: int = 30, d0: float = 1e-3
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Oriented boxes around each cluster: the search-based L-shape fit of Zhang et al.
-    (2017) with the closeness criterion over ``n_angles`` orientations in [0, pi/2),
-    refined by a parabola through the best score and its neighbours.
-
-    Returns centres (K, 2), length (K,) along theta, width (K,) across (length >= width),
-    theta (K,) in (-pi/2, pi/2], and RMS distance of the points to the nearest box edge.
-    ``d0`` (length unit): floor of the closeness distance.
-    """
-    st, lab = cl.starts, cl.label
-    mean = _csum(xy, st) / cl.counts[:, None]
-    u = xy - mean[lab]  # centred for precision
-    ang = np.arange(n_angles) * (0.5 * math.pi / n_angles)
-    cs, sn = np.cos(ang), np.sin(ang)
-
-    def score_at(cosv: np.ndarray, sinv: np.ndarray, per_point: bool):
-        # c1 = p . e1, c2 = p . e2 with e1 = (cos, sin), e2 = (-sin, cos); both in one
-        # array (M, 2, A) so that each reduction is one call
-        ux, uy = u[:, 0, None], u[:, 1, None]
-        if per_point:
-            cosv, sinv = cosv[:, None], sinv[:, None]
-        cc = np.empty((u.shape[0], 2, np.shape(cosv)[-1]))
-        cc[:, 0] = ux * cosv + uy * sinv
-        cc[:, 1] = uy * cosv - ux * sinv
-        mx, mn = np.maximum.reduceat(cc, st, axis=0), np.minimum.reduceat(cc, st, axis=0)
-        dd = np.minimum(mx[lab] - cc, cc - mn[lab])
-        d = np.minimum(dd[:, 0], dd[:, 1])
-        if per_point:
-            d = d[:, 0]
-            mx, mn = mx[..., 0], mn[..., 0]
-        # closeness score = sum_i 1 / max(d_i, d0)
-        return _csum(1.0 / np.maximum(d, d0), st), (mn[:, 0], mx[:, 0], mn[:, 1], mx[:, 1]), d
-
-    score, _, _ = score_at(cs, sn, per_point=False)  # (K, A)
-    best = np.argmax(score, axis=1)
-    k = np.arange(cl.k)
-    s0 = score[k, (best - 1) % n_angles]
-    s1 = score[k, best]
-    s2 = score[k, (best + 1) % n_angles]
-    den = s0 - 2.0 * s1 + s2
-    # parabola vertex offset: (s0 - s2) / (2 (s0 - 2 s1 + s2)), in units of the step
-    off = np.where(den < 0, 0.5 * (s0 - s2) / np.where(den < 0, den, -1.0), 0.0)
-    th = ang[best] + np.clip(off, -0.5, 0.5) * (0.5 * math.pi / n_angles)
-    cth, sth = np.cos(th), np.sin(th)
-    _, (mn1, mx1, mn2, mx2), d = score_at(cth[lab], sth[lab], per_point=True)
-    rms = np.sqrt(_csum(d * d, st) / cl.counts)
-    m1, m2 = 0.5 * (mn1 + mx1), 0.5 * (mn2 + mx2)
-    # centre = mean + m1 e1 + m2 e2
-    centre = mean + np.stack([m1 * cth - m2 * sth, m1 * sth + m2 * cth], axis=1)
-    e1, e2 = mx1 - mn1, mx2 - mn2
-    swap = e2 > e1
-    length = np.where(swap, e2, e1)
-    width = np.where(swap, e1, e2)
-    theta = np.where(swap, th + 0.5 * math.pi, th)
-    theta = wrap_half_pi(theta)
-    return centre, length, width, theta, rms
-
-
-def wrap_half_pi(theta: np.ndarray) -> np.ndarray:
-    """Axis angle modulo pi, into (-pi/2, pi/2]."""
-    t = np.mod(np.asarray(theta, float) + 0.5 * math.pi, math.pi) - 0.5 * math.pi
-    return np.where(t <= -0.5 * math.pi, t + math.pi, t)
-
-
 @dataclass(frozen=True)
 class FitParams:
     """What ``detect`` needs to know (length unit unless said)."""
@@ -601,14 +510,16 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
         return Detections.empty(pts.origin)
     xy = pts.xy[cl.order]
     r = pts.r[cl.order]
-    st, cnt, lab = cl.starts, cl.counts, cl.label
+    st, cnt = cl.starts, cl.counts
     n = cnt.astype(float)
     mean_r = _csum(r, st) / n
     near = np.minimum.reduceat(r, st)
-    mean = _csum(xy, st) / n[:, None]
+    mean_u = centred(xy, cl)
+    mean = mean_u[0]
 
-    cc, cr, crms = fit_circles(xy, cl, fp.circle_iterations)
-    bc, bl, bw, bt, brms = fit_boxes(xy, cl, fp.box_angles, d0=max(1e-9, 0.01 * fp.fit_tol_abs))
+    cc, cr, crms = fit_circles(xy, cl, fp.circle_iterations, mean_u)
+    bc, bl, bw, bt, brms = fit_boxes(xy, cl, fp.box_angles, max(1e-9, 0.01 * fp.fit_tol_abs),
+                                     mean_u)
 
     # the circle's centre must lie behind the points: farther than their mean from the sensor
     dc = np.hypot(*(cc - pts.origin).T)
@@ -626,7 +537,7 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
     small = (cnt < 4) & (bl < 2.0 * fp.max_radius)
     rs = np.maximum(0.5 * span, fp.min_extent)
     bearing = np.arctan2(mean[:, 1] - pts.origin[1], mean[:, 0] - pts.origin[0])
-    cs_small = pts.origin + (near + rs)[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], 1)
+    cs_small = pts.origin + (near + rs)[:, None] * stack([np.cos(bearing), np.sin(bearing)], 1)
     is_circle = is_circle | small
     cc = np.where(small[:, None], cs_small, cc)
     cr = np.where(small, rs, cr)
@@ -656,18 +567,18 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
     # bearing
     back = np.minimum(cnt - 1, 4)
     last, first = st + cnt - 1, st
-    ends = np.stack([first, last], axis=1)
-    inner = np.stack([first + back, last - back], axis=1)
+    ends = stack([first, last], 1)
+    inner = stack([first + back, last - back], 1)
     u = xy[ends] - xy[inner]                                   # (K, 2 ends, 2)
     nu = np.hypot(u[..., 0], u[..., 1])
-    ub = np.stack([-np.sin(bearing), np.cos(bearing)], axis=1)[:, None, :]
+    ub = stack([-np.sin(bearing), np.cos(bearing)], 1)[:, None, :]
     end_dir = np.where((nu > 0)[..., None], u / np.maximum(nu, 1e-300)[..., None], ub)
     # the surface may run on past a hidden end: R_occ = (occluded_k span)^2 u u^T there
-    w = np.where(np.stack([occ0, occ1], axis=1), (fp.occluded_k * span[:, None]) ** 2, 0.0)
+    w = np.where(stack([occ0, occ1], 1), (fp.occluded_k * span[:, None]) ** 2, 0.0)
     R_occ = np.einsum("ke,kei,kej->kij", w, end_dir, end_dir)
     R += R_occ
     large = (~is_circle) & (length > fp.large_extent)
-    if np.any(large):
+    if large.any():
         var = np.where(large, (fp.large_k * length) ** 2, 0.0)
         c, s = np.cos(theta), np.sin(theta)
         R[:, 0, 0] += var * c * c

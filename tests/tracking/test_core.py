@@ -192,3 +192,10 @@ def test_a_scene_in_cm_and_the_same_in_metres_give_the_same_tracks():
     for a, b in zip(out["cm"], out["m"], strict=True):
         assert a[0] == b[0] and a[5] == b[5]
         assert a[1:5] == pytest.approx(b[1:5], abs=1e-6)
+
+
+def test_the_obstacle_list_says_which_field_of_view_its_scan_covered():
+    scan = make_scan([Circle(5.0, 0.0, 1.0)], fov_deg=270.0, beams=271)
+    ol = TrackingCore(TrackingParams()).step(scan).obstacles
+    assert ol.fov == [scan.angle_min, scan.angle_max]
+    assert ol.fov[1] - ol.fov[0] == pytest.approx(math.radians(270.0))
