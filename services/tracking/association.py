@@ -44,7 +44,7 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
               C_track: np.ndarray, z: np.ndarray, R: np.ndarray, ext_det: np.ndarray,
               gate_chi2: float, gate_distance: float, size_ratio: float = math.inf,
               x_last: np.ndarray | None = None, reach: np.ndarray | None = None,
-              size_abs: float = 0.0
+              size_abs: float = 0.0, allowed: np.ndarray | None = None
               ) -> AssignResult:
     """Gated optimal assignment of T predicted tracks to D detections.
 
@@ -56,8 +56,9 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     Cost = d2 + ln det S with d2 = y^T S^-1 y, y = z - H x, S = H P H^T + R (+ extent).
     A pair is allowed when d2 <= gate_chi2, |y| <= gate_distance + (ext_t + ext_d) / 2,
     ext_d <= size_ratio * ext_t + size_abs and (given ``x_last`` (T, 2), where each
-    track was last seen, and ``reach`` (T,)) |z - x_last| <= reach + (ext_t + ext_d) / 2.
-    Solved by scipy.optimize.linear_sum_assignment.
+    track was last seen, and ``reach`` (T,)) |z - x_last| <= reach + (ext_t + ext_d) / 2,
+    and ``allowed`` (T, D) where given (``on_walls``). Solved by
+    scipy.optimize.linear_sum_assignment.
     """
     T, D = x_pred.shape[0], z.shape[0]
     if T == 0 or D == 0:
@@ -76,6 +77,8 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
         # farther from where it was last seen than reach (+ the extents' slack)
         j = z[None, :, :] - x_last[:, None, :]
         ok &= j[..., 0] ** 2 + j[..., 1] ** 2 <= (reach[:, None] + slack) ** 2
+    if allowed is not None:
+        ok &= allowed
     if not ok.any():
         return AssignResult([], list(range(T)), list(range(D)), ok)
     cost = d2 + np.log(det)
@@ -90,6 +93,28 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     ad[cols] = False
     return AssignResult(list(zip(rows.tolist(), cols.tolist())), np.flatnonzero(at).tolist(),
                         np.flatnonzero(ad).tolist(), ok)
+
+
+def on_walls(tab: np.ndarray, z: np.ndarray, R: np.ndarray, large_extent: float,
+             k: float = 3.0) -> np.ndarray:
+    """(T, D) False where track t is a wall (a box longer than ``large_extent``, at most
+    0.3 times as thick) and detection d's centre lies off it: farther from the wall's
+    axis than half its thickness plus ``k`` std of R across it. A person walking along a
+    wall, seen apart from it, is not a piece of the wall (before, the wall took the
+    person's detection and grew over it). Every other pair: True."""
+    T, D = tab.size, z.shape[0]
+    out = np.ones((T, D), bool)
+    size = tab["size"]
+    wall = ((tab["score"] <= 0) & (size[:, 0] > large_extent)
+            & (size[:, 1] <= 0.3 * size[:, 0]))
+    if not wall.any() or D == 0:
+        return out
+    w = np.flatnonzero(wall)
+    n = np.stack([-np.sin(tab["theta"][w]), np.cos(tab["theta"][w])], axis=1)  # (W, 2) normal
+    off = np.abs(np.einsum("wdk,wk->wd", z[None, :, :] - tab["x"][w, None, :2], n))
+    var = np.einsum("wk,dkl,wl->wd", n, R, n)                 # n^T R n
+    out[w] = off <= 0.5 * size[w, 1][:, None] + k * np.sqrt(np.maximum(var, 0.0))
+    return out
 
 
 def covers(dets: Detections, js: np.ndarray, centres: np.ndarray, reach: np.ndarray

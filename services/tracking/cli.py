@@ -55,8 +55,7 @@ def _eval_bags(args: argparse.Namespace) -> int:
     from .replay import ReplayError, ReplayStats, first_scan_topic, iter_bag_scans
 
     if not args.labels:
-        print("goanav eval-tracking: --bag needs --labels FILE", file=sys.stderr)
-        return 2
+        return _walkers(args)
     try:
         params = _params(args.set)
         labels = load_labels(args.labels)
@@ -83,6 +82,31 @@ def _eval_bags(args: argparse.Namespace) -> int:
         for name, r in {**results, "all": out["all"]}.items():
             print(f"{name}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
                                           for k, v in r.items()))
+    return 0
+
+
+def _walkers(args: argparse.Namespace) -> int:
+    """eval-tracking on unlabelled bags: the walker check (``walkers.py``), per bag."""
+    from pathlib import Path
+
+    from .replay import ReplayError, first_scan_topic, iter_bag_scans
+    from .walkers import check_walkers, format_walkers
+
+    try:
+        params = _params(args.set)
+        results = {}
+        for bag in args.bag:
+            topic = args.topic or first_scan_topic(bag)
+            scans = iter_bag_scans(bag, topic, laser_offset=args.laser_offset)
+            results[Path(bag).name] = check_walkers(scans, params)
+    except (SettingsError, ReplayError, ValueError) as exc:
+        print(f"goanav eval-tracking: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps({"recordings": results}, allow_nan=False, default=str))
+    else:
+        for name, r in results.items():
+            print(format_walkers(name, {k: v for k, v in r.items() if k != "per_walker"}))
     return 0
 
 
@@ -165,7 +189,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     src.add_argument("--bag", metavar="FILE", action="append",
                      help="a recorded bag instead (repeatable; with --labels)")
     e.add_argument("--labels", metavar="FILE", help="labels of the bags: CSV/JSON of time, id, "
-                   "x, y[, frame] (m), or the leg_tracker legs.csv (docs/tracking.md)")
+                   "x, y[, frame] (m), or the leg_tracker legs.csv (docs/tracking.md); without "
+                   "labels, a bag gets the walker check (walkers moving within 0.5 s, walls static)")
     e.add_argument("--topic", default=None, help="the bags' LaserScan topic (default: the first)")
     e.add_argument("--laser-offset", type=_pose, default=None, metavar="X,Y,YAW",
                    help="the laser's pose on the robot where a bag has no tf (m, m, rad)")

@@ -19,7 +19,7 @@ from typing import Iterable
 import numpy as np
 
 from .association import (AssignResult, absorbed, associate, covers, extent_cov,  # noqa: F401
-                          find_merges)
+                          find_merges, on_walls)
 from .extent import (Measurement, align_box, centre_known_radius,  # noqa: F401
                      centres_known_radius, gather_points, measure, measure_boxes, revealed,
                      wrap_pi)
@@ -98,9 +98,11 @@ class MultiTracker:
         ext_d = np.maximum(dets.length, dets.width) if dets.k else np.zeros(0)
         # how far a track can have gone since it was last seen: v_max * time + noise
         reach = p.max_obstacle_speed * (stamp - tab["t_seen"]) + p.gate_distance
+        # a wall takes only detections on it (not a person walking along it)
+        walls = on_walls(tab, dets.centre, dets.R, p.large_extent) if T and dets.k else None
         res = associate(x_pred, tab["P"][:, :2, :2], ext_t, C_t, dets.centre, dets.R, ext_d,
                         p.gate_chi2, p.gate_distance, p.size_ratio_gate, tab["x_seen"], reach,
-                        p.size_gate_abs)
+                        p.size_gate_abs, walls)
         tab["last_detection"] = -1
         tab["merged"] = False
         tab["age"] += 1
