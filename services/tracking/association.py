@@ -168,11 +168,12 @@ def absorbed(tab: np.ndarray, dets: Detections, js: np.ndarray, large_extent: fl
 
 def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarray,
                 dets: Detections, ext_t: np.ndarray, ext_d: np.ndarray, x_pred: np.ndarray,
-                merge_ratio: float) -> tuple[np.ndarray, np.ndarray]:
+                merge_ratio: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Obstacles merged into one cluster (passing through each other): a detection much
     larger than its track (``merge_ratio``) that another confirmed track, left without a
     detection, also gates or whose outline its returns cover. Returns (mg (S,) the pairs
-    whose detection is such a merge, members (T,) every track in one of them)."""
+    whose detection is such a merge, members (T,) every track in one of them, owner (T,)
+    the detection of each member's cluster, -1 for the others)."""
     T = tab.size
     free = np.ones(T, bool)
     free[rows] = False
@@ -191,4 +192,7 @@ def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.nda
     # of them (a stale giant track would freeze a well-seen one)
     other &= ext_t[:, None] < ext_d[js][None, :]
     mg = big & other.any(axis=0)
-    return mg, other[:, mg].any(axis=1)
+    held = other[:, mg]
+    # the cluster each member is in (the first, when several claim it), -1: none
+    owner = np.where(held.any(axis=1), js[mg][np.argmax(held, axis=1)] if held.size else -1, -1)
+    return mg, held.any(axis=1), owner

@@ -113,13 +113,20 @@ class MultiTracker:
             rows, js = pr[:, 0], pr[:, 1]
             if p.merge_ratio > 0 and T > 1:
                 # obstacles merged into one cluster: its centre is none's, all coast
-                mg, members = find_merges(tab, res.gated, rows, js, dets, ext_t, ext_d,
-                                          x_pred, p.merge_ratio)
+                mg, members, owner = find_merges(tab, res.gated, rows, js, dets, ext_t, ext_d,
+                                                 x_pred, p.merge_ratio)
                 if mg.any():
                     self.stats["merged"] += int(mg.sum())
                     tab["merged"][rows[mg]] = True
                     tab["merged"][members] = True
                     merged = rows[mg]
+                    owner[rows[mg]] = js[mg]
+                    # members of clusters no larger than a wall piece follow their
+                    # cluster; walls, and what merged with one, coast
+                    g = np.flatnonzero((owner >= 0) & (ext_t <= p.large_extent))
+                    g = g[ext_d[owner[g]] <= p.large_extent]
+                    if g.size:
+                        self._group_update(g, owner[g], dets)
                     self.moving_merged = js[mg][tab["moving"][rows[mg]]]
                     rows, js = rows[~mg], js[~mg]
             tab["last_detection"][rows] = js
@@ -154,6 +161,23 @@ class MultiTracker:
         return res
 
     # ------------------------------------------------------------------ internals
+    def _group_update(self, rows: np.ndarray, js: np.ndarray, dets: Detections) -> None:
+        """Tracks ``rows`` inside merged clusters ``js``: each somewhere within its
+        cluster, so updated with the cluster's centre and R plus the spread of a point
+        over the cluster's extent, ((length^2 + width^2) / 12) I; their shape, extent,
+        model probabilities and motion evidence stay (the cluster's centre says nothing
+        of them). Before, they coasted on their last velocity and drifted away from the
+        cluster (two legs passing each other, a person beside a pillar)."""
+        tab = self.tab
+        spread = (dets.length[js] ** 2 + dets.width[js] ** 2) / 12.0
+        R = dets.R[js] + spread[:, None, None] * np.eye(2)
+        z = dets.centre[js]
+        keep_llr, keep_mu = tab["llr"][rows].copy(), tab["mu"][rows].copy()
+        self.bank.update(tab, rows, z, R, z)
+        tab["llr"][rows] = keep_llr
+        tab["mu"][rows] = keep_mu
+        self.bank.mix(tab, rows)
+
     def _missed(self, ut: np.ndarray, x_pred: np.ndarray, ext_t: np.ndarray,
                 view: "ScanView | None") -> None:
         """Tracks ``ut`` without a detection: x, P stay the prediction; a confirmed one

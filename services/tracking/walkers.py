@@ -18,8 +18,9 @@ A check of a recording without labels (``goanav eval-tracking --bag FILE`` witho
    published confirmed *moving* track lies within ``match_m`` (0.5 m) of the walker's
    blob; ``time_to_moving_s`` is that time (or none).
 
-Also ``wall_static_fraction``: of the (scan, confirmed track) samples larger than
-``wall_m`` (1 m: walls, furniture), the share published static. Sizes are metres,
+Also ``wall_static_fraction``: of the (scan, confirmed track) samples that are walls (a
+box longer than ``wall_m``, 1 m, at most ``wall_thin`` (0.3) times as thick: not two
+people side by side), the share published static. Sizes are metres,
 converted with the scans' unit. Pure apart from running the tracker.
 """
 from __future__ import annotations
@@ -48,6 +49,7 @@ class WalkerCheck:
     within_s: float = 0.5
     match_m: float = 0.5
     wall_m: float = 1.0
+    wall_thin: float = 0.3
 
 
 @dataclass
@@ -120,8 +122,9 @@ def check_walkers(scans: Iterable, params: dict[str, Any] | None = None,
         mv = [(o.x, o.y) for o in res.obstacles.obstacles if o.confirmed and o.motion == "moving"]
         published.append((scan.stamp, np.array(mv, float).reshape(-1, 2)))
         for o in res.obstacles.obstacles:
-            size = 2.0 * o.radius if o.shape == "circle" else max(o.length, o.width)
-            if o.confirmed and size > m(chk.wall_m):
+            long, thin = max(o.length, o.width), min(o.length, o.width)
+            if o.confirmed and o.shape == "box" and long > m(chk.wall_m) \
+                    and thin <= chk.wall_thin * long:
                 wall += 1
                 wall_static += o.motion == "static"
         k += 1

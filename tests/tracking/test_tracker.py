@@ -400,3 +400,28 @@ def test_three_obstacles_in_one_cluster_all_coast():
     assert {t.id for t in mt.tracks} == {0, 1, 2}
     ta = max(mt.tracks, key=lambda t: t.vel[0])
     np.testing.assert_allclose(ta.pos, a0 + va * 2.3, atol=0.1)
+
+
+def test_tracks_inside_a_merged_cluster_stay_with_it():
+    """Two targets walk toward each other and stop side by side: for 20 scans the scan
+    shows one cluster, twice their size, that does not move. Their tracks stay inside the
+    cluster (updated with its centre, R widened by its extent) instead of coasting on
+    their last velocity out of it (before: 4 length units away after 2 s)."""
+    p = dataclasses.replace(TP, merge_ratio=1.2)
+    mt = MultiTracker(p)
+    va, vb = np.array([2.0, 0.0]), np.array([-2.0, 0.0])
+    a0, b0 = np.array([-4.0, 0.3]), np.array([4.0, -0.3])
+    for k in range(40):
+        ts = 0.1 * k
+        if k < 18:
+            a, b = a0 + va * ts, b0 + vb * ts
+            mt.step(dets_at([a, b], radius=0.5), ts, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+            centre = (a + b) / 2
+        else:
+            mt.step(circle_detections([centre], radius=2.0, std=0.05), ts, 0.1, np.zeros(2),
+                    np.zeros(2))
+    assert mt.stats["merged"] >= 20
+    assert {t.id for t in mt.tracks} == {0, 1}
+    for t in mt.tracks:
+        assert np.hypot(*(t.pos - centre)) <= 2.0          # inside the cluster
+        assert np.hypot(*t.vel) < 1.0                      # no longer walking on

@@ -58,10 +58,12 @@ def test_blobs_join_the_two_legs_of_a_person():
 
 def test_walkers_of_the_demo_recording_are_moving_and_walls_static():
     bag = data_path("leg_tracker_demo", "demo_stationary_simple_environment.bag")
-    # 360 scans (36 s) with 27 walkers and walls in view
+    # 360 scans (36 s) with 27 walkers and walls in view; measured 22 of 27 walkers moving
+    # within 0.5 s (before the merged clusters' update and the wall gate: 16), 98 % of the
+    # wall samples static
     r = check_walkers(islice(iter_bag_scans(bag, "/scan"), 640, 1000))
     assert r["scans"] == 360 and r["walkers"] >= 20
-    assert r["wall_static_fraction"] >= 0.98
-    assert r["moving_within_share"] >= 0.55
+    assert r["wall_samples"] > 300 and r["wall_static_fraction"] >= 0.97
+    assert r["moving_within_share"] >= 0.75
     for w in r["per_walker"]:
         assert w["time_to_moving_s"] is None or 0.0 <= w["time_to_moving_s"] <= 0.5 + 1e-6
