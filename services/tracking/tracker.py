@@ -19,7 +19,7 @@ from typing import Iterable
 import numpy as np
 
 from .association import (AssignResult, absorbed, associate, covers, extent_cov,  # noqa: F401
-                          find_merges)
+                          find_merges, on_walls)
 from .extent import (Measurement, align_box, centre_known_radius,  # noqa: F401
                      centres_known_radius, gather_points, measure, measure_boxes, revealed,
                      wrap_pi)
@@ -98,9 +98,11 @@ class MultiTracker:
         ext_d = np.maximum(dets.length, dets.width) if dets.k else np.zeros(0)
         # how far a track can have gone since it was last seen: v_max * time + noise
         reach = p.max_obstacle_speed * (stamp - tab["t_seen"]) + p.gate_distance
+        # a wall takes only detections on it (not a person walking along it)
+        walls = on_walls(tab, dets.centre, dets.R, p.large_extent) if T and dets.k else None
         res = associate(x_pred, tab["P"][:, :2, :2], ext_t, C_t, dets.centre, dets.R, ext_d,
                         p.gate_chi2, p.gate_distance, p.size_ratio_gate, tab["x_seen"], reach,
-                        p.size_gate_abs)
+                        p.size_gate_abs, walls)
         tab["last_detection"] = -1
         tab["merged"] = False
         tab["age"] += 1
@@ -111,13 +113,20 @@ class MultiTracker:
             rows, js = pr[:, 0], pr[:, 1]
             if p.merge_ratio > 0 and T > 1:
                 # obstacles merged into one cluster: its centre is none's, all coast
-                mg, members = find_merges(tab, res.gated, rows, js, dets, ext_t, ext_d,
-                                          x_pred, p.merge_ratio)
+                mg, members, owner = find_merges(tab, res.gated, rows, js, dets, ext_t, ext_d,
+                                                 x_pred, p.merge_ratio)
                 if mg.any():
                     self.stats["merged"] += int(mg.sum())
                     tab["merged"][rows[mg]] = True
                     tab["merged"][members] = True
                     merged = rows[mg]
+                    owner[rows[mg]] = js[mg]
+                    # members of clusters no larger than a wall piece follow their
+                    # cluster; walls, and what merged with one, coast
+                    g = np.flatnonzero((owner >= 0) & (ext_t <= p.large_extent))
+                    g = g[ext_d[owner[g]] <= p.large_extent]
+                    if g.size:
+                        self._group_update(g, owner[g], dets)
                     self.moving_merged = js[mg][tab["moving"][rows[mg]]]
                     rows, js = rows[~mg], js[~mg]
             tab["last_detection"][rows] = js
@@ -152,6 +161,23 @@ class MultiTracker:
         return res
 
     # ------------------------------------------------------------------ internals
+    def _group_update(self, rows: np.ndarray, js: np.ndarray, dets: Detections) -> None:
+        """Tracks ``rows`` inside merged clusters ``js``: each somewhere within its
+        cluster, so updated with the cluster's centre and R plus the spread of a point
+        over the cluster's extent, ((length^2 + width^2) / 12) I; their shape, extent,
+        model probabilities and motion evidence stay (the cluster's centre says nothing
+        of them). Before, they coasted on their last velocity and drifted away from the
+        cluster (two legs passing each other, a person beside a pillar)."""
+        tab = self.tab
+        spread = (dets.length[js] ** 2 + dets.width[js] ** 2) / 12.0
+        R = dets.R[js] + spread[:, None, None] * np.eye(2)
+        z = dets.centre[js]
+        keep_llr, keep_mu = tab["llr"][rows].copy(), tab["mu"][rows].copy()
+        self.bank.update(tab, rows, z, R, z)
+        tab["llr"][rows] = keep_llr
+        tab["mu"][rows] = keep_mu
+        self.bank.mix(tab, rows)
+
     def _missed(self, ut: np.ndarray, x_pred: np.ndarray, ext_t: np.ndarray,
                 view: "ScanView | None") -> None:
         """Tracks ``ut`` without a detection: x, P stay the prediction; a confirmed one
