@@ -143,7 +143,11 @@ def test_dynamic45_seed0_runs_to_an_outcome_with_finite_covariances(monkeypatch)
         return ol
 
     monkeypatch.setattr(TrackingCore, "_obstacle_list", checked)
-    ep = compose.run_episode(SCENARIOS / "dynamic45.yaml", seed=0)
+    from shared.scenario import load_scenario
+
+    # the first 15 s (150 steps) hold the step that crashed; the rest adds nothing here
+    sc = load_scenario(SCENARIOS / "dynamic45.yaml").model_copy(update={"time_limit": 15.0})
+    ep = compose.run_episode(sc, seed=0)
     assert ep.outcome is not None
     assert ep.result["outcome"] in {"success", "collision", "timeout", "blocked"}
     assert ep.result["steps"] > 111
