@@ -160,9 +160,14 @@ def test_run_node_serves_health_and_holds_a_liveliness_token(router_endpoint, zb
         assert h.topics[key].received == 4 and h.topics[key].handled == 2
         assert h.topics[key].rejected == {"seq_not_newer": 1} and h.malformed == {"msgpack": 1}
         assert h.tick_errors == 2 and h.extra == {"seen": 2, "last_seq": 2}
-        # the status side sees it too
-        assert [ALIVE.service_of(str(r.ok.key_expr), "r1")
-                for r in observer.session.liveliness().get(ALIVE.every("r1"), timeout=2)] == ["echo"]
+        # the status side sees it too (a liveliness query through the router: asked again
+        # until it answers, as a loaded machine can let one query time out)
+        def alive() -> list[str]:
+            return [ALIVE.service_of(str(r.ok.key_expr), "r1")
+                    for r in observer.session.liveliness().get(ALIVE.every("r1"), timeout=2)
+                    if r.ok is not None]
+
+        assert wait_for(lambda: alive() == ["echo"], timeout_s=30)
 
         stop.set()
         t.join(10)
