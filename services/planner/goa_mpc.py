@@ -25,9 +25,10 @@ One cost (dimensionless; L = max_speed T, the horizon's reach):
       + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
 
 phi(c) = clip(1 - c / soft, 0, 1)^2, c = clearance minus R, g the same goal fade. A
-candidate breaking the constraint scores PENALTY (1 + sum_j gamma^j deficit_j / R): when
-none is feasible the least (and latest) violation wins, so the robot moves away rather
-than freeze. The swarm starts from: the previous solution shifted by dt, a brake, the
+candidate breaking the constraint scores PENALTY (1 + sum_j gamma^j deficit_j / R) + J,
+a deficit to walls (static geometry, geofence) weighted ``static_violation_weight`` over
+one to predicted movers: when none is feasible the least (and latest) violation wins, so
+the robot moves away rather than freeze, and keeps off walls while it does. The swarm starts from: the previous solution shifted by dt, a brake, the
 route at full and half speed, straight to the target, a ring of evasive motions, the rest
 uniform. The command is the rollout's first step. Every setting is relative to the robot
 (radius R, max speed, dt): the same defaults serve cm and m scenes.
@@ -47,7 +48,8 @@ from shared.units import RobotScale
 from .base import EventGate, Planner, PlannerOptions, PlanResult, register
 from .base import options_of as _options_of
 from .goa import GOASwarm
-from .obstacles import Movers, StaticPoints, fence_sdf, static_returns, ttc
+from .obstacles import (Movers, ScanView, StaticPoints, beam_spacing, fence_sdf,
+                        static_returns, ttc)
 from .route import Route, RouteConfig
 
 NAME = "goa-mpc"
@@ -82,6 +84,11 @@ class GoaMpcOptions(PlannerOptions):
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
     violation_discount: float = Field(0.9, gt=0.0, le=1.0, description="gamma per sample of "
                                       "the constraint violation of infeasible candidates")
+    static_violation_weight: float = Field(10.0, ge=1.0, description="an infeasible "
+                                           "candidate's clearance deficit to static geometry "
+                                           "and the geofence counts this many times one to a "
+                                           "predicted mover (walls are certain, predictions "
+                                           "are not): cornered, it keeps off the wall")
     evasive_directions: int = Field(8, ge=0, le=64, description="constant-velocity "
                                     "candidates in a fan around the route's direction (denser "
                                     "ahead), plus straight back, among the initial swarm")
@@ -147,6 +154,9 @@ class GoaMpcPlanner(Planner):
         self.points: StaticPoints | None = None
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
         self.seen: dict[int, tuple] = {}              # moving tracks by id: (stamp, track)
+        self.view_stamp = math.nan                    # stamp of the last scan's evidence
+        self.spacing = math.inf                       # beam spacing estimate, rad
+        self.half_fov = 0.0                           # field of view estimate (half), rad
         self.cycle = 0
 
     # ----------------------------------------------------------------- front
@@ -182,6 +192,9 @@ class GoaMpcPlanner(Planner):
         if self.points is None:
             self.points = StaticPoints(o.point_resolution_radii * sc.radius)
         now_pts = static_returns(obstacles, o.point_resolution_radii * sc.radius)
+        if obstacles.stamp != self.view_stamp:                       # a new scan's evidence
+            self.view_stamp = obstacles.stamp
+            self._forget_free(obstacles, now_pts, sc)
         self.points.add(now_pts, obstacles.static_sigma)
         if len(self.points):
             return self.points.array(), None, now_pts, None
@@ -196,6 +209,30 @@ class GoaMpcPlanner(Planner):
             k not in seen and (rng <= 0.0 or math.hypot(v.x - sp.x, v.y - sp.y) > rng))}
         self.tracks.update(now_tr)
         return np.zeros((0, 2)), _shapes(self.tracks.values()), np.zeros((0, 2)), _shapes(now_tr.values())
+
+    def _forget_free(self, obstacles: ObstacleList, now_pts: np.ndarray, sc: RobotScale) -> None:
+        """Forget remembered static points this scan saw through (obstacles.ScanView): the
+        beam spacing and the field of view are learnt from the returns (the list does not
+        carry them), so the rule only acts where the scan has shown free space."""
+        sp = obstacles.sensor_pose
+        if sp is None or obstacles.range_max <= 0.0:
+            return
+        s = np.array([sp.x, sp.y])
+        tr = obstacles.obstacles
+        ext = [(t.x, t.y, math.hypot(0.5 * t.length, 0.5 * t.width) if t.shape == "box"
+                else t.radius) for t in tr]
+        seen = np.vstack([now_pts.reshape(-1, 2), np.array([e[:2] for e in ext]).reshape(-1, 2)])
+        if len(seen):
+            a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
+            self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
+        self.spacing = min(self.spacing, beam_spacing(now_pts, s))
+        if not len(self.points) or not math.isfinite(self.spacing):
+            return
+        res = self.opt.point_resolution_radii * sc.radius
+        view = ScanView(s, sp.theta, now_pts, np.array(ext, float).reshape(-1, 3),
+                        2.0 * self.spacing, self.half_fov, obstacles.range_max)
+        self.points.forget_seen_free(s, self.opt.forget_range_frac * obstacles.range_max, view,
+                                     tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
 
     def _coasted(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
         """The list plus the moving tracks lost within ``coast_steps`` periods, predicted
@@ -266,6 +303,7 @@ class GoaMpcPlanner(Planner):
         V0 = float(route.value(p[None])[0])
         gfade = R * max(o.goal_fade_radii, 1e-9)
         kn = np.round(np.linspace(0, J - 1, K)).astype(int)
+        gam = o.violation_discount ** np.arange(J)[None]
 
         def decode(U):                                             # (N, 2K) -> (N, K, 2) physical
             u = U.reshape(len(U), K, 2)
@@ -303,8 +341,10 @@ class GoaMpcPlanner(Planner):
             dw = np.minimum(self.points.sdf(Q, o.static_k_sigma, reach), fence_sdf(Q, fence)) - R
             clr = np.minimum(dm, dw)
             g = np.clip(np.hypot(Q[..., 0] - goal[0], Q[..., 1] - goal[1]) / gfade, 0, 1)
-            deficit = np.maximum(margin * g - clr, 0.0)             # hard constraint
-            viol = (deficit * o.violation_discount ** np.arange(J)[None]).sum(axis=1) / R
+            mg = margin * g                                         # hard constraint:
+            deficit = (np.maximum(mg - dm, 0.0)                     # movers (predicted),
+                       + o.static_violation_weight * np.maximum(mg - dw, 0.0))  # walls (sure)
+            viol = (deficit * gam).sum(axis=1) / R
             Vq = np.minimum(route.value(Q[:, kn].reshape(-1, 2)).reshape(len(U), K), V0 + 2 * L)
             prog = 0.5 * (Vq[:, -1] + Vq.mean(axis=1)) / L
             clear = (g * (phi(dm, soft) + phi(dw, soft))).mean(axis=1)
@@ -321,7 +361,7 @@ class GoaMpcPlanner(Planner):
             term = speed_end * phi(clr[:, -1], soft)
             Jc = (o.w_progress * prog + o.w_ttc * risk + o.w_clear * clear
                   + o.w_smooth * smooth + o.w_terminal * term)
-            f = np.where(viol > 0.0, PENALTY * (1.0 + viol), Jc)
+            f = np.where(viol > 0.0, PENALTY * (1.0 + viol) + Jc, Jc)
             return (f, Q, Vw, viol) if full else f
 
         seeds = self._seeds(p, goal, odom, vmax, wmax, vmin, tk, dt, uni)

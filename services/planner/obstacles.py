@@ -213,7 +213,9 @@ class StaticPoints:
         self.cells: dict[tuple[int, int], tuple[float, float]] = {}
         self.sigma = 0.0
         self.tree: cKDTree | None = None
-        self.version = 0            # bumps when a new cell gets a point
+        self.version = 0            # bumps when a cell gets or loses its point
+        self._array: np.ndarray | None = None
+        self._array_version = -1
 
     def __len__(self) -> int:
         return len(self.cells)
@@ -222,6 +224,7 @@ class StaticPoints:
         self.cells.clear()
         self.tree = None
         self.version += 1
+        self._array = None
 
     def add(self, points: np.ndarray, sigma: float = 0.0) -> int:
         """Remember points (P, 2); returns how many new cells they filled."""
@@ -245,7 +248,34 @@ class StaticPoints:
         return new
 
     def array(self) -> np.ndarray:
-        return np.array(list(self.cells.values()), float).reshape(-1, 2)
+        if self._array is None or self._array_version != self.version:
+            self._array = np.array(list(self.cells.values()), float).reshape(-1, 2)
+            self._array_version = self.version
+        return self._array
+
+    def forget_seen_free(self, sensor: np.ndarray, reach: float, view: "ScanView",
+                         tol: float, near: float) -> int:
+        """Forget the remembered points the scan saw through: within ``reach`` of the
+        sensor (x, y) and farther than ``near``, whose bearing (and both neighbouring
+        bearings) of ``view`` returned nothing closer than the point plus ``tol`` (a
+        first return beyond it, or none inside the field of view). A mover once taken
+        for static leaves no wall behind. Returns how many were forgotten."""
+        if not self.cells or view is None:
+            return 0
+        pts = self.array()
+        d = np.hypot(pts[:, 0] - sensor[0], pts[:, 1] - sensor[1])
+        cand = np.flatnonzero((d <= reach) & (d > near))
+        if not len(cand):
+            return 0
+        free = view.seen_through(pts[cand], d[cand] + tol)
+        if not free.any():
+            return 0
+        keys = list(self.cells.keys())
+        for k in cand[free].tolist():
+            del self.cells[keys[k]]
+        self.tree = None
+        self.version += 1
+        return int(free.sum())
 
     def local(self, p: np.ndarray, reach: float) -> None:
         """Build the KD-tree of the points within ``reach`` of p (None if there are none)."""
@@ -262,6 +292,71 @@ class StaticPoints:
             return np.full(shape, np.inf)
         d, _ = self.tree.query(Q.reshape(-1, 2), k=1, distance_upper_bound=upper)
         return d.reshape(shape) - k_sigma * self.sigma
+
+
+class ScanView:
+    """What one scan saw, per bearing bin from the sensor: the first return's range.
+
+    The planner does not get the scan itself; the obstacle list carries its returns that
+    are static (``static_points``) and the tracks (a track hides what is behind it: its
+    bins get the range of its near side, ``dist - extent``). Bins are ``bin_w`` rad wide
+    (two beam spacings, estimated from the returns); a bin with no return is *empty*, and
+    counts as seen through to the range only inside the field of view ``half_fov`` (rad,
+    about the sensor heading, estimated from where returns ever came)."""
+
+    def __init__(self, sensor: np.ndarray, theta: float, returns: np.ndarray,
+                 discs: np.ndarray, bin_w: float, half_fov: float, range_max: float):
+        self.s, self.theta = np.asarray(sensor, float), float(theta)
+        self.n = max(int(math.ceil(2.0 * math.pi / max(bin_w, 1e-6))), 8)
+        self.bin_w = 2.0 * math.pi / self.n
+        self.half_fov, self.range_max = float(half_fov), float(range_max)
+        first = np.full(self.n, np.inf)
+        E = np.asarray(returns, float).reshape(-1, 2)
+        if len(E):
+            r = np.hypot(E[:, 0] - self.s[0], E[:, 1] - self.s[1])
+            np.minimum.at(first, self._bin(E), r)
+        D = np.asarray(discs, float).reshape(-1, 3)                    # x, y, extent
+        for x, y, e in D.tolist():                                      # loop over tracks
+            dist = math.hypot(x - self.s[0], y - self.s[1])
+            if dist <= e:
+                first[:] = np.minimum(first, 0.0)                       # the sensor is inside
+                continue
+            half = math.asin(min(1.0, e / dist)) + self.bin_w
+            a = math.atan2(y - self.s[1], x - self.s[0])
+            k = np.arange(int(math.floor((a - half) / self.bin_w)),
+                          int(math.floor((a + half) / self.bin_w)) + 1) % self.n
+            first[k] = np.minimum(first[k], dist - e)
+        self.first = first
+
+    def _bin(self, Q: np.ndarray) -> np.ndarray:
+        a = np.arctan2(Q[:, 1] - self.s[1], Q[:, 0] - self.s[0])
+        return np.floor(a / self.bin_w).astype(int) % self.n
+
+    def seen_through(self, Q: np.ndarray, rng: np.ndarray) -> np.ndarray:
+        """(len(Q),) True where the scan saw past points Q at ranges ``rng`` in their bin
+        and both neighbours: no first return closer, and (if no return) inside the field
+        of view and the range."""
+        k = self._bin(Q)
+        a = np.arctan2(Q[:, 1] - self.s[1], Q[:, 0] - self.s[0]) - self.theta
+        rel = np.abs((a + math.pi) % (2.0 * math.pi) - math.pi)
+        in_view = (rel <= self.half_fov - self.bin_w) & (rng <= self.range_max)
+        ok = np.ones(len(Q), bool)
+        for dk in (-1, 0, 1):
+            f = self.first[(k + dk) % self.n]
+            ok &= np.where(np.isfinite(f), f > rng, in_view)
+        return ok
+
+
+def beam_spacing(returns: np.ndarray, sensor: np.ndarray) -> float:
+    """An estimate of the angle (rad) between neighbouring beams: the lower quartile of
+    the positive bearing gaps between the returns; inf with fewer than 8 returns."""
+    E = np.asarray(returns, float).reshape(-1, 2)
+    if len(E) < 8:
+        return math.inf
+    a = np.sort(np.arctan2(E[:, 1] - sensor[1], E[:, 0] - sensor[0]))
+    g = np.diff(a)
+    g = g[g > 1e-9]
+    return float(np.quantile(g, 0.25)) if len(g) >= 4 else math.inf
 
 
 def segment_points(segments: np.ndarray, spacing: float) -> np.ndarray:
