@@ -67,7 +67,11 @@ class GoaMpcOptions(PlannerOptions):
     swarm_size: int = Field(24, ge=4, le=1000, description="grasshoppers N")
     iterations: int = Field(4, ge=0, le=200, description="GOA updates per cycle")
     goa_variant: str = Field("paper", pattern="^(paper|reference)$", description="GOA variant")
-    margin_radii: float = Field(1 / 3, ge=0.0, description="safety margin beyond R, radii")
+    margin_radii: float = Field(1 / 3, ge=0.0, description="safety margin beyond R to "
+                                "movers (their predictions err), radii")
+    static_margin_radii: float = Field(0.1, ge=0.0, description="safety margin beyond R to "
+                                       "static points and the geofence (seen where they are, "
+                                       "their noise counted by static_k_sigma), radii")
     k_sigma: float = Field(2.0, ge=0.0, description="movers inflated by this many sigma")
     manoeuvre_frac: float = Field(0.1, ge=0.0, description="movers inflated by this "
                                   "fraction of speed x t (turns, bounces)")
@@ -195,7 +199,7 @@ class GoaMpcPlanner(Planner):
         if obstacles.stamp != self.view_stamp:                       # a new scan's evidence
             self.view_stamp = obstacles.stamp
             self._forget_free(obstacles, now_pts, sc)
-        self.points.add(now_pts, obstacles.static_sigma)
+        self.points.add(now_pts, point_sigmas(now_pts, obstacles))
         if len(self.points):
             return self.points.array(), None, now_pts, None
         slow = o.static_speed_frac * sc.max_speed
@@ -221,7 +225,7 @@ class GoaMpcPlanner(Planner):
         tr = obstacles.obstacles
         ext = [(t.x, t.y, math.hypot(0.5 * t.length, 0.5 * t.width) if t.shape == "box"
                 else t.radius) for t in tr]
-        seen = np.vstack([now_pts.reshape(-1, 2), np.array([e[:2] for e in ext]).reshape(-1, 2)])
+        seen = now_pts.reshape(-1, 2)                 # returns only (tracks outlive the view)
         if len(seen):
             a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
             self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
@@ -281,15 +285,15 @@ class GoaMpcPlanner(Planner):
                                  "map seen so far", "blocked", {"x": odom.x, "y": odom.y})
                 return self._stop(now, odom, "blocked", ev)
             self.points.clear()                                    # the memory was wrong
-            self.points.add(pts_now, obstacles.static_sigma)
+            self.points.add(pts_now, point_sigmas(pts_now, obstacles))
             self.tracks = {}
         # ---- local problem
-        soft, margin = o.soft_radii * R, o.margin_radii * R
+        soft, margin, smargin = o.soft_radii * R, o.margin_radii * R, o.static_margin_radii * R
         reach = sc.max_speed * T + R + soft + margin
         movers = movers.near(p, reach, T)
         t = dt * np.arange(1, J + 1)
         infl = movers.inflation(t, o.k_sigma, o.manoeuvre_frac, o.inflation_cap_radii * R)
-        pred = movers.predict(t, infl, fence)
+        pred = movers.predict(t, infl, fence).prune(p, sc.max_speed * t, R + max(soft, margin))
         CT, r_ttc = pred.C[-1], R + margin + movers.extent
         self.points.local(p, reach + soft)
         uni = odom.drive == "unicycle"
@@ -341,9 +345,8 @@ class GoaMpcPlanner(Planner):
             dw = np.minimum(self.points.sdf(Q, o.static_k_sigma, reach), fence_sdf(Q, fence)) - R
             clr = np.minimum(dm, dw)
             g = np.clip(np.hypot(Q[..., 0] - goal[0], Q[..., 1] - goal[1]) / gfade, 0, 1)
-            mg = margin * g                                         # hard constraint:
-            deficit = (np.maximum(mg - dm, 0.0)                     # movers (predicted),
-                       + o.static_violation_weight * np.maximum(mg - dw, 0.0))  # walls (sure)
+            deficit = (np.maximum(margin * g - dm, 0.0)             # hard constraint: movers
+                       + o.static_violation_weight * np.maximum(smargin * g - dw, 0.0))  # walls
             viol = (deficit * gam).sum(axis=1) / R
             Vq = np.minimum(route.value(Q[:, kn].reshape(-1, 2)).reshape(len(U), K), V0 + 2 * L)
             prog = 0.5 * (Vq[:, -1] + Vq.mean(axis=1)) / L
@@ -459,6 +462,20 @@ def _shapes(tracks) -> tuple:
             np.array([(t.x, t.y) for t in b], float).reshape(-1, 2),
             0.5 * np.array([(t.length, t.width) for t in b], float).reshape(-1, 2),
             np.array([t.theta for t in b], float))
+
+
+def point_sigmas(points: np.ndarray, msg: ObstacleList) -> np.ndarray:
+    """1-sigma (P,) of each static return: ``static_sigma`` is the largest among the
+    scan's returns (range noise grows with range), so a return at range r gets
+    static_sigma x r / r_far (r_far: the farthest return); all static_sigma without a
+    sensor pose. The near returns, the ones the robot must clear, are then not inflated
+    by the far ones' noise."""
+    P = np.asarray(points, float).reshape(-1, 2)
+    sp = msg.sensor_pose
+    if sp is None or not len(P):
+        return np.full(len(P), msg.static_sigma)
+    r = np.hypot(P[:, 0] - sp.x, P[:, 1] - sp.y)
+    return msg.static_sigma * r / max(float(r.max()), 1e-300)
 
 
 def _interp_matrix(ts: np.ndarray, tk: np.ndarray) -> np.ndarray:

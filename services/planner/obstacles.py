@@ -145,10 +145,7 @@ class Movers:
                 fence: Bounds | None = None) -> "Prediction":
         """The movers at times t (J,), inflated by ``inflate`` (J, M)."""
         C, r = self.centres(t, fence), self.r[None] + inflate
-        box = np.any(self.h > 0.0, axis=1)
-        circ = ~box
-        return Prediction(C=C, r=r, cc=C[:, circ], cr=r[:, circ], bc=C[:, box], br=r[:, box],
-                          bh=self.h[box], cos=np.cos(self.theta[box]), sin=np.sin(self.theta[box]))
+        return Prediction(C=C, r=r, h=self.h, cos=np.cos(self.theta), sin=np.sin(self.theta))
 
     def sdf(self, Q: np.ndarray, t: np.ndarray, inflate: np.ndarray,
             fence: Bounds | None = None) -> np.ndarray:
@@ -159,32 +156,44 @@ class Movers:
 
 @dataclass
 class Prediction:
-    """Movers predicted at J times: centres C (J, M, 2) and rounding r (J, M) (radius +
-    inflation); split into circles (cc, cr) and boxes (bc, br, half extents bh, cos / sin
-    of their rotation), which take different expressions."""
+    """Movers predicted at J times: centres C (J, M, 2), rounding r (J, M) (radius +
+    inflation), half extents h (M, 2), cos / sin of their rotations (M,).
+
+    :meth:`prune` keeps only the (time, mover) pairs that can matter to samples within a
+    known distance of a point (a robot's reach at each time): distances are then computed
+    for those pairs alone, one rounded-box expression for circles and boxes alike."""
 
     C: np.ndarray
     r: np.ndarray
-    cc: np.ndarray
-    cr: np.ndarray
-    bc: np.ndarray
-    br: np.ndarray
-    bh: np.ndarray
+    h: np.ndarray
     cos: np.ndarray
     sin: np.ndarray
+    pairs: tuple | None = None          # (j, m) of the kept pairs, sorted by j; see prune
+
+    def prune(self, p: np.ndarray, reach: np.ndarray, beyond: float) -> "Prediction":
+        """Keep the pairs (j, m) whose surface can come within ``beyond`` of a sample
+        within ``reach[j]`` of p at time j (distances past ``beyond`` then read +inf)."""
+        ext = np.hypot(self.h[:, 0], self.h[:, 1])[None] + self.r            # (J, M)
+        gap = np.hypot(self.C[..., 0] - p[0], self.C[..., 1] - p[1]) - ext - np.asarray(reach)[:, None]
+        jj, mm = np.nonzero(gap <= beyond)                                  # row major: j sorted
+        return Prediction(self.C, self.r, self.h, self.cos, self.sin, pairs=(jj, mm))
 
     def sdf(self, Q: np.ndarray) -> np.ndarray:
         """Signed distance (N, J) from samples Q (N, J, 2) (sample j at time j) to the
-        nearest predicted mover; +inf if none."""
-        out = np.full(Q.shape[:2], np.inf)
-        if self.cc.shape[1]:
-            dx = Q[:, :, None, 0] - self.cc[None, :, :, 0]          # (N, J, Mc)
-            dy = Q[:, :, None, 1] - self.cc[None, :, :, 1]
-            out = (np.sqrt(dx * dx + dy * dy) - self.cr[None]).min(axis=2)
-        if self.bc.shape[1]:
-            d = Q[:, :, None, :] - self.bc[None]                      # (N, J, Mb, 2)
-            out = np.minimum(out, rounded_box_sdf(d, self.bh, self.cos, self.sin,
-                                                  self.br[None]).min(axis=2))
+        nearest predicted mover (of the kept pairs after :meth:`prune`); +inf if none."""
+        N, J = Q.shape[:2]
+        out = np.full((N, J), np.inf)
+        jj, mm = self.pairs if self.pairs is not None else np.nonzero(np.ones(self.r.shape, bool))
+        if not len(jj):
+            return out
+        d = Q[:, jj] - self.C[jj, mm][None]                                  # (N, P, 2)
+        c, s = self.cos[mm], self.sin[mm]
+        lx = np.abs(c * d[..., 0] + s * d[..., 1]) - self.h[mm, 0]
+        ly = np.abs(c * d[..., 1] - s * d[..., 0]) - self.h[mm, 1]
+        v = (np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
+             + np.minimum(np.maximum(lx, ly), 0.0) - self.r[jj, mm])
+        starts = np.flatnonzero(np.r_[True, jj[1:] != jj[:-1]])
+        out[:, jj[starts]] = np.minimum.reduceat(v, starts, axis=1)
         return out
 
 
@@ -203,19 +212,21 @@ def ttc(p: np.ndarray, w: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 class StaticPoints:
     """Static geometry as remembered points: each static return (and points sampled along
-    static segments) is kept once per cell of ``resolution`` (length unit); at most
-    ``max_points`` (the oldest go first). Distances via a KD-tree of the points near the
-    robot, rebuilt once per cycle (:meth:`local`)."""
+    static segments) is kept once per cell of ``resolution`` (length unit), with its own
+    1-sigma; a later return in the cell with a smaller sigma (seen from closer) replaces
+    it. At most ``max_points`` (the oldest go first). Distances via a KD-tree of the
+    points near the robot, rebuilt once per cycle (:meth:`local`)."""
 
     def __init__(self, resolution: float, max_points: int = 50_000):
         self.resolution = float(resolution)
         self.max_points = int(max_points)
-        self.cells: dict[tuple[int, int], tuple[float, float]] = {}
-        self.sigma = 0.0
+        self.cells: dict[tuple[int, int], tuple[float, float, float]] = {}   # x, y, sigma
+        self.sigma = 0.0            # the largest sigma ever given
         self.tree: cKDTree | None = None
+        self.tree_sigma = np.zeros(0)
         self.version = 0            # bumps when a cell gets or loses its point
         self._array: np.ndarray | None = None
-        self._array_version = -1
+        self._stale = True
 
     def __len__(self) -> int:
         return len(self.cells)
@@ -224,34 +235,49 @@ class StaticPoints:
         self.cells.clear()
         self.tree = None
         self.version += 1
-        self._array = None
+        self._stale = True
 
-    def add(self, points: np.ndarray, sigma: float = 0.0) -> int:
-        """Remember points (P, 2); returns how many new cells they filled."""
+    def add(self, points: np.ndarray, sigma: float | np.ndarray = 0.0) -> int:
+        """Remember points (P, 2) of 1-sigma ``sigma`` (scalar or (P,)); returns how many
+        new cells they filled."""
         pts = np.asarray(points, float).reshape(-1, 2)
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        self.sigma = max(self.sigma, float(sigma))
+        sig = np.broadcast_to(np.asarray(sigma, float), (len(pts),))
+        ok = np.isfinite(pts).all(axis=1)
+        pts, sig = pts[ok], sig[ok]
         if not len(pts):
             return 0
+        self.sigma = max(self.sigma, float(sig.max()))
         keys = np.floor(pts / self.resolution).astype(np.int64)
-        _, first = np.unique(keys, axis=0, return_index=True)
+        order = np.lexsort((sig, keys[:, 1], keys[:, 0]))           # per cell, least sigma first
+        ks = keys[order]
+        first = order[np.r_[True, (ks[1:] != ks[:-1]).any(axis=1)]]
         new = 0
-        for k in first.tolist():                                     # loop over new cells only
+        for k in first.tolist():                                     # loop over cells seen
             key = (int(keys[k, 0]), int(keys[k, 1]))
-            if key not in self.cells:
-                self.cells[key] = (float(pts[k, 0]), float(pts[k, 1]))
-                new += 1
+            old = self.cells.get(key)
+            if old is None or sig[k] < old[2]:
+                self.cells[key] = (float(pts[k, 0]), float(pts[k, 1]), float(sig[k]))
+                self._stale = True
+                new += old is None
         while len(self.cells) > self.max_points:
             self.cells.pop(next(iter(self.cells)))
         if new:
             self.version += 1
         return new
 
-    def array(self) -> np.ndarray:
-        if self._array is None or self._array_version != self.version:
-            self._array = np.array(list(self.cells.values()), float).reshape(-1, 2)
-            self._array_version = self.version
+    def _table(self) -> np.ndarray:
+        if self._stale or self._array is None:
+            self._array = np.array(list(self.cells.values()), float).reshape(-1, 3)
+            self._stale = False
         return self._array
+
+    def array(self) -> np.ndarray:
+        """The remembered points (P, 2)."""
+        return self._table()[:, :2]
+
+    def sigmas(self) -> np.ndarray:
+        """Their 1-sigmas (P,)."""
+        return self._table()[:, 2]
 
     def forget_seen_free(self, sensor: np.ndarray, reach: float, view: "ScanView",
                          tol: float, near: float) -> int:
@@ -275,23 +301,25 @@ class StaticPoints:
             del self.cells[keys[k]]
         self.tree = None
         self.version += 1
+        self._stale = True
         return int(free.sum())
 
     def local(self, p: np.ndarray, reach: float) -> None:
         """Build the KD-tree of the points within ``reach`` of p (None if there are none)."""
-        pts = self.array()
-        if len(pts):
-            pts = pts[np.hypot(*(pts - p[None]).T) <= reach]
-        self.tree = cKDTree(pts) if len(pts) else None
+        tab = self._table()
+        if len(tab):
+            tab = tab[np.hypot(tab[:, 0] - p[0], tab[:, 1] - p[1]) <= reach]
+        self.tree = cKDTree(tab[:, :2]) if len(tab) else None
+        self.tree_sigma = np.append(tab[:, 2], 0.0)                    # [-1]: none in range
 
     def sdf(self, Q: np.ndarray, k_sigma: float, upper: float) -> np.ndarray:
         """Distance (...) from points Q (..., 2) to the nearest local static point minus
-        k_sigma x static_sigma; ``upper``: beyond this the answer is +inf (faster)."""
+        k_sigma x that point's sigma; ``upper``: beyond this the answer is +inf (faster)."""
         shape = Q.shape[:-1]
         if self.tree is None:
             return np.full(shape, np.inf)
-        d, _ = self.tree.query(Q.reshape(-1, 2), k=1, distance_upper_bound=upper)
-        return d.reshape(shape) - k_sigma * self.sigma
+        d, i = self.tree.query(Q.reshape(-1, 2), k=1, distance_upper_bound=upper)
+        return (d - k_sigma * self.tree_sigma[i]).reshape(shape)
 
 
 class ScanView:
