@@ -10,8 +10,9 @@ import pytest
 from shared import messages as m
 from shared.scenario import scenario_from_dict
 from services.planner.base import make_planner
-from services.planner.goa_mpc import GoaMpcOptions, GoaMpcPlanner
-from services.planner.obstacles import Movers, StaticPoints, fold, segment_points, ttc
+from services.planner.goa_mpc import GoaMpcOptions, GoaMpcPlanner, point_sigmas
+from services.planner.obstacles import (Movers, ScanView, StaticPoints, fold, segment_points,
+                                        ttc)
 from services.planner.route import Route, RouteConfig
 
 
@@ -61,11 +62,36 @@ def test_ttc_head_on_and_missing():
 def test_static_points_dedupe_and_distance():
     sp = StaticPoints(resolution=0.5)
     assert sp.add(np.array([[1.0, 1.0], [1.1, 1.1], [3.0, 1.0]]), sigma=0.1) == 2
-    assert sp.add(np.array([[1.05, 1.05]])) == 0
+    assert sp.add(np.array([[1.05, 1.05]]), sigma=0.1) == 0     # same cell, no better
     sp.local(np.zeros(2), reach=10.0)
     d = sp.sdf(np.array([[[1.0, 2.0]]]), k_sigma=2.0, upper=5.0)
     assert d[0, 0] == pytest.approx(1.0 - 0.2)
+    assert sp.add(np.array([[1.2, 1.2]]), sigma=0.02) == 0      # seen closer: it replaces
+    sp.local(np.zeros(2), reach=10.0)
+    d = sp.sdf(np.array([[[1.2, 2.0]]]), k_sigma=2.0, upper=5.0)
+    assert d[0, 0] == pytest.approx(0.8 - 0.04)
     assert len(segment_points(np.array([[0, 0, 1, 0]]), 0.25)) == 5
+
+
+def test_points_the_scan_saw_through_are_forgotten():
+    """A remembered point with a return behind it (or none, inside the field of view)
+    is forgotten; one hidden behind a track, or outside the field of view, is kept."""
+    sp = StaticPoints(resolution=0.1)
+    sp.add(np.array([[2.0, 0.0], [0.0, 2.0], [-2.0, 0.0], [0.0, -2.0]]), sigma=0.0)
+    ring = 5.0 * np.stack([np.cos(np.linspace(-2.0, 2.0, 400)), np.sin(np.linspace(-2.0, 2.0, 400))], 1)
+    returns = ring[np.abs(ring[:, 1]) > 1.0]                    # none straight ahead (+x)
+    disc = np.array([[0.0, 1.0, 0.3]])                          # a track in front of (0, 2)
+    view = ScanView(np.zeros(2), 0.0, returns, disc, bin_w=0.02, half_fov=2.2, range_max=8.0)
+    n = sp.forget_seen_free(np.zeros(2), reach=6.0, view=view, tol=0.1, near=0.5)
+    kept = {tuple(np.round(q, 1)) for q in sp.array()}
+    assert n == 2                                               # ahead (no return) and (0, -2)
+    assert kept == {(0.0, 2.0), (-2.0, 0.0)}                    # occluded; behind, out of view
+
+
+def test_near_static_returns_get_their_own_sigma():
+    msg = m.ObstacleList(stamp=0.0, sensor_pose=m.Pose2D(x=0.0, y=0.0), range_max=10.0,
+                         static_points=[[1.0, 0.0], [0.0, 4.0]], static_sigma=0.08)
+    assert point_sigmas(np.array(msg.static_points), msg) == pytest.approx([0.02, 0.08])
 
 
 # --------------------------------------------------------------------------- route
