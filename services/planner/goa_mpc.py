@@ -62,7 +62,11 @@ class GoaMpcOptions(PlannerOptions):
     periods dt (``*_steps``), speeds as fractions of max_speed (``*_frac``): every length
     setting is relative to the robot by construction, multiplied out in the cycle."""
 
-    horizon_steps: int = Field(25, ge=2, le=200, description="horizon J, control periods")
+    horizon_radii: float = Field(8.0, gt=0.0, description="horizon T = this x R / max_speed "
+                                 "(the time to cover this many radii at full speed: 2.4 s "
+                                 "for the paper's robot and for a 0.3 m one at 1 m/s), s")
+    horizon_steps: int | None = Field(None, ge=2, le=200, description="horizon J in control "
+                                      "periods; None: T / dt from horizon_radii (4 to 60)")
     knots: int = Field(5, ge=2, le=12, description="control knots K over the horizon")
     swarm_size: int = Field(24, ge=4, le=1000, description="grasshoppers N")
     iterations: int = Field(4, ge=0, le=200, description="GOA updates per cycle")
@@ -116,6 +120,9 @@ class GoaMpcOptions(PlannerOptions):
                                      "not reported any more is forgotten")
     coast_steps: float = Field(10.0, ge=0.0, description="a moving track that vanishes is "
                                "still avoided (predicted, growing uncertainty) this long, dt")
+    velocity_window_steps: float = Field(4.0, ge=0.0, description="tracks are predicted with "
+                                         "their mean velocity over this many periods (dt), "
+                                         "the spread added to their velocity variance; 0: off")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
@@ -159,6 +166,8 @@ class GoaMpcPlanner(Planner):
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
         self.seen: dict[int, tuple] = {}              # moving tracks by id: (stamp, track)
         self.view_stamp = math.nan                    # stamp of the last scan's evidence
+        self.vhist: dict[int, list] = {}              # velocities by track id: (stamp, vx, vy)
+        self.hist_stamp = math.nan
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
         self.cycle = 0
@@ -238,6 +247,34 @@ class GoaMpcPlanner(Planner):
         self.points.forget_seen_free(s, self.opt.forget_range_frac * obstacles.range_max, view,
                                      tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
 
+    def _steadied(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
+        """The tracks with their velocity averaged over the last ``velocity_window_steps``
+        periods and its spread over them added to vel_cov: motion that stops and starts
+        (the legs of a walking person stand and swing in turn) is predicted by its mean,
+        with an uncertainty growing by its spread; a steady mover is unchanged."""
+        W = self.opt.velocity_window_steps * sc.dt
+        now = obstacles.stamp
+        if W <= 0.0:
+            return obstacles
+        if now != self.hist_stamp:                                   # a new list: record it
+            self.hist_stamp = now
+            for t in obstacles.obstacles:
+                self.vhist.setdefault(t.id, []).append((now, t.vx, t.vy))
+            self.vhist = {k: kept for k, h in self.vhist.items()
+                          if (kept := [e for e in h if now - e[0] < W - 1e-9 * W])}
+        out, changed = [], False
+        for t in obstacles.obstacles:
+            h = np.array(self.vhist.get(t.id, ()), float).reshape(-1, 3)[:, 1:]
+            if len(h) < 2 or np.ptp(h, axis=0).max() <= 0.0:
+                out.append(t)
+                continue
+            vm, var = h.mean(axis=0), h.var(axis=0)
+            c = t.vel_cov
+            out.append(t.model_copy(update={"vx": float(vm[0]), "vy": float(vm[1]),
+                                            "vel_cov": [c[0] + var[0], c[1], c[2], c[3] + var[1]]}))
+            changed = True
+        return obstacles.model_copy(update={"obstacles": out}) if changed else obstacles
+
     def _coasted(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
         """The list plus the moving tracks lost within ``coast_steps`` periods, predicted
         from where they were last seen (x + v lag) with their position variance grown by
@@ -262,13 +299,16 @@ class GoaMpcPlanner(Planner):
     # ----------------------------------------------------------------- the cycle
     def _cycle(self, now, odom, target, obstacles, p, goal) -> PlanResult:
         o, sc = self.opt, RobotScale.of(odom)
-        R, dt, J, K = sc.radius, sc.dt, o.horizon_steps, o.knots
+        R, dt, K = sc.radius, sc.dt, o.knots
+        J = o.horizon_steps or horizon_samples(o.horizon_radii * R / max(sc.max_speed, 1e-12), dt)
         T = J * dt
         fence = odom.geofence
+        obstacles = self._steadied(obstacles, sc)
         movers = Movers.from_message(self._coasted(obstacles, sc), odom.stamp, o.use_unconfirmed)
         pts, tracks, pts_now, tracks_now = self._static(obstacles, movers, sc, p)
         if len(self.points):
-            movers = movers.select(~movers.static)                 # statics are the points
+            slow = o.static_speed_frac * sc.max_speed              # statics are the points
+            movers = movers.select(~(movers.static & (movers.speed <= slow)))
         # ---- route
         if self.route is None:
             self.route = Route(RouteConfig(
@@ -462,6 +502,12 @@ def _shapes(tracks) -> tuple:
             np.array([(t.x, t.y) for t in b], float).reshape(-1, 2),
             0.5 * np.array([(t.length, t.width) for t in b], float).reshape(-1, 2),
             np.array([t.theta for t in b], float))
+
+
+def horizon_samples(T: float, dt: float) -> int:
+    """Samples J (one per control period) covering a horizon of T s: round(T / dt) in
+    [4, 60] (few enough for one cycle, enough for a trajectory)."""
+    return int(min(max(round(T / max(dt, 1e-12)), 4), 60))
 
 
 def point_sigmas(points: np.ndarray, msg: ObstacleList) -> np.ndarray:

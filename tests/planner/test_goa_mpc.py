@@ -10,7 +10,8 @@ import pytest
 from shared import messages as m
 from shared.scenario import scenario_from_dict
 from services.planner.base import make_planner
-from services.planner.goa_mpc import GoaMpcOptions, GoaMpcPlanner, point_sigmas
+from services.planner.goa_mpc import (GoaMpcOptions, GoaMpcPlanner, horizon_samples,
+                                      point_sigmas)
 from services.planner.obstacles import (Movers, ScanView, StaticPoints, fold, segment_points,
                                         ttc)
 from services.planner.route import Route, RouteConfig
@@ -172,7 +173,9 @@ def test_options_are_validated_by_name():
     with pytest.raises(ValueError, match="options.goa-mpc.knots"):
         GoaMpcPlanner({"options": {"goa-mpc": {"knots": 1}}})
     assert isinstance(make_planner("goa-mpc"), GoaMpcPlanner)
-    assert GoaMpcOptions().horizon_steps * 0.1 == pytest.approx(2.5)   # 2.5 s at dt 0.1
+    o = GoaMpcOptions()                                         # 2.4 s for R / v = 0.3 s
+    assert horizon_samples(o.horizon_radii * 1.5 / 5.0, 0.1) == 24
+    assert horizon_samples(o.horizon_radii * 0.3 / 1.0, 0.25) == 10
 
 
 def test_free_space_goes_to_the_goal_and_arrives():
