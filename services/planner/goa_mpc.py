@@ -66,7 +66,11 @@ class GoaMpcOptions(PlannerOptions):
                                  "(the time to cover this many radii at full speed: 2.4 s "
                                  "for the paper's robot and for a 0.3 m one at 1 m/s), s")
     horizon_steps: int | None = Field(None, ge=2, le=200, description="horizon J in control "
-                                      "periods; None: T / dt from horizon_radii (4 to 60)")
+                                      "periods; None: T / dt from horizon_radii, at least 4 "
+                                      "and at most horizon_max_steps")
+    horizon_max_steps: int = Field(25, ge=4, le=200, description="most samples J of a derived "
+                                   "horizon (bounds the cycle's work; a slow robot's horizon "
+                                   "is then shorter than horizon_radii)")
     knots: int = Field(5, ge=2, le=12, description="control knots K over the horizon")
     swarm_size: int = Field(24, ge=4, le=1000, description="grasshoppers N")
     iterations: int = Field(4, ge=0, le=200, description="GOA updates per cycle")
@@ -120,9 +124,10 @@ class GoaMpcOptions(PlannerOptions):
                                      "not reported any more is forgotten")
     coast_steps: float = Field(10.0, ge=0.0, description="a moving track that vanishes is "
                                "still avoided (predicted, growing uncertainty) this long, dt")
-    velocity_window_steps: float = Field(4.0, ge=0.0, description="tracks are predicted with "
-                                         "their mean velocity over this many periods (dt), "
-                                         "the spread added to their velocity variance; 0: off")
+    velocity_window_steps: float = Field(0.0, ge=0.0, description="tracks are predicted with "
+                                         "the velocity of their displacement over this many "
+                                         "periods (dt), the spread of their reported "
+                                         "velocities added to their variance; 0: off")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
@@ -166,7 +171,7 @@ class GoaMpcPlanner(Planner):
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
         self.seen: dict[int, tuple] = {}              # moving tracks by id: (stamp, track)
         self.view_stamp = math.nan                    # stamp of the last scan's evidence
-        self.vhist: dict[int, list] = {}              # velocities by track id: (stamp, vx, vy)
+        self.vhist: dict[int, list] = {}              # by track id: (stamp, x, y, vx, vy)
         self.hist_stamp = math.nan
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
@@ -248,10 +253,12 @@ class GoaMpcPlanner(Planner):
                                      tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
 
     def _steadied(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
-        """The tracks with their velocity averaged over the last ``velocity_window_steps``
-        periods and its spread over them added to vel_cov: motion that stops and starts
-        (the legs of a walking person stand and swing in turn) is predicted by its mean,
-        with an uncertainty growing by its spread; a steady mover is unchanged."""
+        """The tracks with the velocity of their displacement over the last
+        ``velocity_window_steps`` periods, (c_now - c_then) / (t_now - t_then), and the
+        spread of their reported velocities over it added to vel_cov: motion that stops and
+        starts (the legs of a walking person stand and swing in turn) is predicted by its
+        mean, a fitted clump that jitters in place by its standing still; a steady mover is
+        unchanged. Tracks younger than half the window keep their velocity."""
         W = self.opt.velocity_window_steps * sc.dt
         now = obstacles.stamp
         if W <= 0.0:
@@ -259,16 +266,18 @@ class GoaMpcPlanner(Planner):
         if now != self.hist_stamp:                                   # a new list: record it
             self.hist_stamp = now
             for t in obstacles.obstacles:
-                self.vhist.setdefault(t.id, []).append((now, t.vx, t.vy))
+                self.vhist.setdefault(t.id, []).append((now, t.x, t.y, t.vx, t.vy))
             self.vhist = {k: kept for k, h in self.vhist.items()
-                          if (kept := [e for e in h if now - e[0] < W - 1e-9 * W])}
+                          if (kept := [e for e in h if now - e[0] <= W * (1 + 1e-9)])}
         out, changed = [], False
         for t in obstacles.obstacles:
-            h = np.array(self.vhist.get(t.id, ()), float).reshape(-1, 3)[:, 1:]
-            if len(h) < 2 or np.ptp(h, axis=0).max() <= 0.0:
-                out.append(t)
+            e = self.vhist.get(t.id, ())
+            if len(e) < 2 or now - e[0][0] < 0.5 * W or all(x[1:] == e[0][1:] for x in e):
+                out.append(t)                                        # young, or steady
                 continue
-            vm, var = h.mean(axis=0), h.var(axis=0)
+            h = np.array(e, float)
+            vm = (h[-1, 1:3] - h[0, 1:3]) / (h[-1, 0] - h[0, 0])
+            var = h[:, 3:].var(axis=0)
             c = t.vel_cov
             out.append(t.model_copy(update={"vx": float(vm[0]), "vy": float(vm[1]),
                                             "vel_cov": [c[0] + var[0], c[1], c[2], c[3] + var[1]]}))
@@ -300,7 +309,8 @@ class GoaMpcPlanner(Planner):
     def _cycle(self, now, odom, target, obstacles, p, goal) -> PlanResult:
         o, sc = self.opt, RobotScale.of(odom)
         R, dt, K = sc.radius, sc.dt, o.knots
-        J = o.horizon_steps or horizon_samples(o.horizon_radii * R / max(sc.max_speed, 1e-12), dt)
+        J = o.horizon_steps or horizon_samples(o.horizon_radii * R / max(sc.max_speed, 1e-12), dt,
+                                               o.horizon_max_steps)
         T = J * dt
         fence = odom.geofence
         obstacles = self._steadied(obstacles, sc)
@@ -348,6 +358,7 @@ class GoaMpcPlanner(Planner):
         gfade = R * max(o.goal_fade_radii, 1e-9)
         kn = np.round(np.linspace(0, J - 1, K)).astype(int)
         gam = o.violation_discount ** np.arange(J)[None]
+        far = R + max(soft, smargin) + o.static_k_sigma * self.points.sigma   # farther: no cost
 
         def decode(U):                                             # (N, 2K) -> (N, K, 2) physical
             u = U.reshape(len(U), K, 2)
@@ -382,7 +393,7 @@ class GoaMpcPlanner(Planner):
             X = decode(U)
             Q, Vw = rollout(X)
             dm = pred.sdf(Q) - R                                   # (N, J)
-            dw = np.minimum(self.points.sdf(Q, o.static_k_sigma, reach), fence_sdf(Q, fence)) - R
+            dw = np.minimum(self.points.sdf(Q, o.static_k_sigma, far), fence_sdf(Q, fence)) - R
             clr = np.minimum(dm, dw)
             g = np.clip(np.hypot(Q[..., 0] - goal[0], Q[..., 1] - goal[1]) / gfade, 0, 1)
             deficit = (np.maximum(margin * g - dm, 0.0)             # hard constraint: movers
@@ -504,10 +515,10 @@ def _shapes(tracks) -> tuple:
             np.array([t.theta for t in b], float))
 
 
-def horizon_samples(T: float, dt: float) -> int:
+def horizon_samples(T: float, dt: float, most: int = 25) -> int:
     """Samples J (one per control period) covering a horizon of T s: round(T / dt) in
-    [4, 60] (few enough for one cycle, enough for a trajectory)."""
-    return int(min(max(round(T / max(dt, 1e-12)), 4), 60))
+    [4, most] (enough for a trajectory, few enough for one cycle)."""
+    return int(min(max(round(T / max(dt, 1e-12)), 4), most))
 
 
 def point_sigmas(points: np.ndarray, msg: ObstacleList) -> np.ndarray:

@@ -388,18 +388,17 @@ def beam_spacing(returns: np.ndarray, sensor: np.ndarray) -> float:
 
 
 def segment_points(segments: np.ndarray, spacing: float) -> np.ndarray:
-    """Points (P, 2) every ``spacing`` along segments (S, 4) [x1, y1, x2, y2], ends included."""
+    """Points (P, 2) every ``spacing`` along segments (S, 4) [x1, y1, x2, y2], ends included
+    (at most 1000 intervals a segment); vectorised over all segments."""
     S = np.asarray(segments, float).reshape(-1, 4)
     if not len(S):
         return np.zeros((0, 2))
     L = np.hypot(S[:, 2] - S[:, 0], S[:, 3] - S[:, 1])
-    n = np.maximum(np.ceil(L / max(spacing, 1e-12)).astype(int), 1)
-    n = np.minimum(n, 1000)
-    rows = []
-    for s, k in zip(S, n.tolist()):                                  # loop over segments
-        f = np.linspace(0.0, 1.0, k + 1)[:, None]
-        rows.append(s[None, :2] + f * (s[None, 2:] - s[None, :2]))
-    return np.concatenate(rows)
+    n = np.clip(np.ceil(L / max(spacing, 1e-12)), 1, 1000).astype(int)   # intervals
+    seg = np.repeat(np.arange(len(S)), n + 1)
+    start = np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
+    f = ((np.arange(len(seg)) - start) / n[seg])[:, None]               # 0 .. 1 per segment
+    return S[seg, :2] + f * (S[seg, 2:] - S[seg, :2])
 
 
 def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
