@@ -124,10 +124,6 @@ class GoaMpcOptions(PlannerOptions):
                                      "not reported any more is forgotten")
     coast_steps: float = Field(10.0, ge=0.0, description="a moving track that vanishes is "
                                "still avoided (predicted, growing uncertainty) this long, dt")
-    velocity_window_steps: float = Field(0.0, ge=0.0, description="tracks are predicted with "
-                                         "the velocity of their displacement over this many "
-                                         "periods (dt), the spread of their reported "
-                                         "velocities added to their variance; 0: off")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
@@ -171,8 +167,6 @@ class GoaMpcPlanner(Planner):
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
         self.seen: dict[int, tuple] = {}              # moving tracks by id: (stamp, track)
         self.view_stamp = math.nan                    # stamp of the last scan's evidence
-        self.vhist: dict[int, list] = {}              # by track id: (stamp, x, y, vx, vy)
-        self.hist_stamp = math.nan
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
         self.cycle = 0
@@ -252,38 +246,6 @@ class GoaMpcPlanner(Planner):
         self.points.forget_seen_free(s, self.opt.forget_range_frac * obstacles.range_max, view,
                                      tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
 
-    def _steadied(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
-        """The tracks with the velocity of their displacement over the last
-        ``velocity_window_steps`` periods, (c_now - c_then) / (t_now - t_then), and the
-        spread of their reported velocities over it added to vel_cov: motion that stops and
-        starts (the legs of a walking person stand and swing in turn) is predicted by its
-        mean, a fitted clump that jitters in place by its standing still; a steady mover is
-        unchanged. Tracks younger than half the window keep their velocity."""
-        W = self.opt.velocity_window_steps * sc.dt
-        now = obstacles.stamp
-        if W <= 0.0:
-            return obstacles
-        if now != self.hist_stamp:                                   # a new list: record it
-            self.hist_stamp = now
-            for t in obstacles.obstacles:
-                self.vhist.setdefault(t.id, []).append((now, t.x, t.y, t.vx, t.vy))
-            self.vhist = {k: kept for k, h in self.vhist.items()
-                          if (kept := [e for e in h if now - e[0] <= W * (1 + 1e-9)])}
-        out, changed = [], False
-        for t in obstacles.obstacles:
-            e = self.vhist.get(t.id, ())
-            if len(e) < 2 or now - e[0][0] < 0.5 * W or all(x[1:] == e[0][1:] for x in e):
-                out.append(t)                                        # young, or steady
-                continue
-            h = np.array(e, float)
-            vm = (h[-1, 1:3] - h[0, 1:3]) / (h[-1, 0] - h[0, 0])
-            var = h[:, 3:].var(axis=0)
-            c = t.vel_cov
-            out.append(t.model_copy(update={"vx": float(vm[0]), "vy": float(vm[1]),
-                                            "vel_cov": [c[0] + var[0], c[1], c[2], c[3] + var[1]]}))
-            changed = True
-        return obstacles.model_copy(update={"obstacles": out}) if changed else obstacles
-
     def _coasted(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
         """The list plus the moving tracks lost within ``coast_steps`` periods, predicted
         from where they were last seen (x + v lag) with their position variance grown by
@@ -313,7 +275,6 @@ class GoaMpcPlanner(Planner):
                                                o.horizon_max_steps)
         T = J * dt
         fence = odom.geofence
-        obstacles = self._steadied(obstacles, sc)
         movers = Movers.from_message(self._coasted(obstacles, sc), odom.stamp, o.use_unconfirmed)
         pts, tracks, pts_now, tracks_now = self._static(obstacles, movers, sc, p)
         if len(self.points):
