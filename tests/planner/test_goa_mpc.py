@@ -313,3 +313,29 @@ def test_a_vanished_mover_is_coasted_then_dropped():
     assert (ghost.id, ghost.x) == (7, pytest.approx(11.0))
     assert ghost.pos_cov[0] == pytest.approx(0.1 + (2.0 * 0.5) ** 2)
     assert not pl._coasted(m.ObstacleList(stamp=2.5, obstacles=[]), sc).obstacles  # > 1 s
+
+
+def test_a_phantom_wall_the_scan_sees_through_is_forgotten():
+    """The first scan reports a wall across the way (a mover's returns before the tracker
+    called it moving); the next scans see nothing there. The robot forgets the wall and
+    drives straight instead of going round it (dynamic45's phantom maze)."""
+    pl = GoaMpcPlanner({})
+    fence = m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)
+    ys = np.arange(20.0, 80.0, 0.5)
+    wall = np.stack([np.full_like(ys, 30.0), ys], 1).tolist()
+    p, goal, path = np.array([10.0, 50.0]), (90.0, 50.0), []
+    for k in range(260):
+        t = 0.1 * k
+        od = m.Odometry(stamp=t, seq=k, x=float(p[0]), y=float(p[1]), radius=1.5, max_speed=5.0,
+                        dt=0.1, geofence=fence, unit="cm")
+        ol = m.ObstacleList(stamp=t, unit="cm", sensor_pose=m.Pose2D(x=float(p[0]), y=float(p[1])),
+                            range_max=60.0, static_points=wall if k == 0 else [])
+        out = pl.plan(t, od, m.Target(stamp=t, x=goal[0], y=goal[1], tolerance=2.0), ol)
+        if out.cmd.status == "arrived":
+            break
+        p = p + 0.1 * np.array([out.cmd.vx, out.cmd.vy])
+        path.append(p.copy())
+    assert out.cmd.status == "arrived"
+    assert len(pl.points) <= 0.1 * len(wall)                    # at most the wall's ends
+    length = float(np.hypot(*np.diff(np.array(path), axis=0).T).sum())
+    assert length <= 1.05 * 80.0                                # straight, not round
