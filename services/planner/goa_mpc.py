@@ -49,8 +49,9 @@ from .base import EventGate, Planner, PlannerOptions, PlanResult, register
 from .base import options_of as _options_of
 from .goa import GOASwarm
 from .obstacles import (Movers, ScanView, StaticPoints, beam_spacing, fence_sdf,
-                        static_returns, ttc)
+                        point_sigmas, static_returns, ttc)
 from .route import Route, RouteConfig
+from .trajectory import accel_clamp, horizon_samples, interp_matrix, to_unicycle
 
 NAME = "goa-mpc"
 PENALTY = 1e3          # offset of an infeasible candidate's score (feasible ones are O(1))
@@ -312,7 +313,7 @@ class GoaMpcPlanner(Planner):
         wmax = (odom.max_omega or o.omega_per_radius * sc.max_speed / R) * SHRINK
         vmin = -o.reverse_frac * vmax if uni else 0.0
         tk = np.linspace(0.0, (J - 1) * dt, K)                      # knot times
-        Mi = _interp_matrix(dt * np.arange(J), tk)                  # (J, K)
+        Mi = interp_matrix(dt * np.arange(J), tk)                  # (J, K)
         v0 = np.array([odom.vx, odom.vy], float)
         L = max(sc.max_speed * T, 1e-12)
         V0 = float(route.value(p[None])[0])
@@ -347,7 +348,7 @@ class GoaMpcPlanner(Planner):
             else:
                 Vw = S
             if odom.max_accel > 0.0:                                # |dv| <= a dt per step
-                Vw = _accel_clamp(Vw, v0, odom.max_accel * dt)
+                Vw = accel_clamp(Vw, v0, odom.max_accel * dt)
             return p[None, None] + np.cumsum(Vw, axis=1) * dt, Vw
 
         def cost(U, full=False):
@@ -414,11 +415,11 @@ class GoaMpcPlanner(Planner):
             P = route.lookahead(p, s)
             Pn = route.lookahead(p, s + frac * vmax * dt)
             Vk = (Pn - P) / dt
-            rows.append(_to_unicycle(Vk, odom.theta, tk, wmax, vmin, vmax) if uni else Vk)
+            rows.append(to_unicycle(Vk, odom.theta, tk, wmax, vmin, vmax) if uni else Vk)
         d = goal - p
         n = float(np.hypot(*d))
         Vg = np.tile(d / max(n, 1e-12) * min(vmax, n / max(tk[-1] + dt, dt)), (K, 1))
-        rows.append(_to_unicycle(Vg, odom.theta, tk, wmax, vmin, vmax) if uni else Vg)
+        rows.append(to_unicycle(Vg, odom.theta, tk, wmax, vmin, vmax) if uni else Vg)
         E = self.opt.evasive_directions
         r0 = route.lookahead(p, vmax * dt * 4.0)[0] - p           # the route's direction
         a0 = math.atan2(r0[1], r0[0]) if float(np.hypot(*r0)) > 0 else 0.0
@@ -474,59 +475,3 @@ def _shapes(tracks) -> tuple:
             np.array([(t.x, t.y) for t in b], float).reshape(-1, 2),
             0.5 * np.array([(t.length, t.width) for t in b], float).reshape(-1, 2),
             np.array([t.theta for t in b], float))
-
-
-def horizon_samples(T: float, dt: float, most: int = 25) -> int:
-    """Samples J (one per control period) covering a horizon of T s: round(T / dt) in
-    [4, most] (enough for a trajectory, few enough for one cycle)."""
-    return int(min(max(round(T / max(dt, 1e-12)), 4), most))
-
-
-def point_sigmas(points: np.ndarray, msg: ObstacleList) -> np.ndarray:
-    """1-sigma (P,) of each static return: ``static_sigma`` is the largest among the
-    scan's returns (range noise grows with range), so a return at range r gets
-    static_sigma x r / r_far (r_far: the farthest return); all static_sigma without a
-    sensor pose. The near returns, the ones the robot must clear, are then not inflated
-    by the far ones' noise."""
-    P = np.asarray(points, float).reshape(-1, 2)
-    sp = msg.sensor_pose
-    if sp is None or not len(P):
-        return np.full(len(P), msg.static_sigma)
-    r = np.hypot(P[:, 0] - sp.x, P[:, 1] - sp.y)
-    return msg.static_sigma * r / max(float(r.max()), 1e-300)
-
-
-def _interp_matrix(ts: np.ndarray, tk: np.ndarray) -> np.ndarray:
-    """(J, K) weights: controls at times ts linear between knots at tk (held after)."""
-    M = np.zeros((len(ts), len(tk)))
-    idx = np.clip(np.searchsorted(tk, ts, side="right") - 1, 0, len(tk) - 2)
-    f = np.clip((ts - tk[idx]) / (tk[idx + 1] - tk[idx]), 0.0, 1.0)
-    M[np.arange(len(ts)), idx] = 1.0 - f
-    M[np.arange(len(ts)), idx + 1] += f
-    return M
-
-
-def _accel_clamp(V: np.ndarray, v0: np.ndarray, dv: float) -> np.ndarray:
-    """Velocities (N, J, 2) with every step's change capped at dv (loop over steps)."""
-    out = np.empty_like(V)
-    prev = np.broadcast_to(v0, V[:, 0].shape)
-    for j in range(V.shape[1]):
-        d = V[:, j] - prev
-        n = np.hypot(d[:, 0], d[:, 1])
-        prev = prev + d * np.minimum(1.0, dv / np.where(n > 0, n, 1.0))[:, None]
-        out[:, j] = prev
-    return out
-
-
-def _to_unicycle(Vk, theta, tk, wmax, vmin, vmax) -> np.ndarray:
-    """(v, omega) knots (K, 2) that follow world velocities Vk (K, 2) from heading theta:
-    turn towards each velocity within the knot interval, forward speed by the cosine."""
-    out, th = [], theta
-    gaps = np.diff(np.append(tk, tk[-1] + (tk[-1] - tk[-2] if len(tk) > 1 else 1.0)))
-    for vk, gap in zip(Vk, gaps):
-        s = float(np.hypot(*vk))
-        err = (math.atan2(vk[1], vk[0]) - th + math.pi) % (2 * math.pi) - math.pi if s > 0 else 0.0
-        w = float(np.clip(err / max(gap, 1e-9), -wmax, wmax))
-        out.append([float(np.clip(s * math.cos(err), vmin, vmax)), w])
-        th += w * gap
-    return np.array(out)

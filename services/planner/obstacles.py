@@ -413,3 +413,17 @@ def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
 def robot_reach(vmax: float, horizon: float, radius: float) -> float:
     """How far (length unit) the robot's surface can get within the horizon."""
     return vmax * horizon + radius + math.ulp(1.0)
+
+
+def point_sigmas(points: np.ndarray, msg: ObstacleList) -> np.ndarray:
+    """1-sigma (P,) of each static return: ``static_sigma`` is the largest among the
+    scan's returns (range noise grows with range), so a return at range r gets
+    static_sigma x r / r_far (r_far: the farthest return); all static_sigma without a
+    sensor pose. The near returns, the ones the robot must clear, are then not inflated
+    by the far ones' noise."""
+    P = np.asarray(points, float).reshape(-1, 2)
+    sp = msg.sensor_pose
+    if sp is None or not len(P):
+        return np.full(len(P), msg.static_sigma)
+    r = np.hypot(P[:, 0] - sp.x, P[:, 1] - sp.y)
+    return msg.static_sigma * r / max(float(r.max()), 1e-300)

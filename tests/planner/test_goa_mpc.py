@@ -10,10 +10,10 @@ import pytest
 from shared import messages as m
 from shared.scenario import scenario_from_dict
 from services.planner.base import make_planner
-from services.planner.goa_mpc import (GoaMpcOptions, GoaMpcPlanner, horizon_samples,
-                                      point_sigmas)
-from services.planner.obstacles import (Movers, ScanView, StaticPoints, fold, segment_points,
-                                        ttc)
+from services.planner.goa_mpc import GoaMpcOptions, GoaMpcPlanner
+from services.planner.obstacles import (Movers, ScanView, StaticPoints, fold, point_sigmas,
+                                        segment_points, ttc)
+from services.planner.trajectory import horizon_samples
 from services.planner.route import Route, RouteConfig
 
 
