@@ -25,9 +25,10 @@ One cost (dimensionless; L = max_speed T, the horizon's reach):
       + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
 
 phi(c) = clip(1 - c / soft, 0, 1)^2, c = clearance minus R, g the same goal fade. A
-candidate breaking the constraint scores PENALTY (1 + sum_j gamma^j deficit_j / R): when
-none is feasible the least (and latest) violation wins, so the robot moves away rather
-than freeze. The swarm starts from: the previous solution shifted by dt, a brake, the
+candidate breaking the constraint scores PENALTY (1 + sum_j gamma^j deficit_j / R) + J,
+a deficit to walls (static geometry, geofence) weighted ``static_violation_weight`` over
+one to predicted movers: when none is feasible the least (and latest) violation wins, so
+the robot moves away rather than freeze, and keeps off walls while it does. The swarm starts from: the previous solution shifted by dt, a brake, the
 route at full and half speed, straight to the target, a ring of evasive motions, the rest
 uniform. The command is the rollout's first step. Every setting is relative to the robot
 (radius R, max speed, dt): the same defaults serve cm and m scenes.
@@ -47,8 +48,10 @@ from shared.units import RobotScale
 from .base import EventGate, Planner, PlannerOptions, PlanResult, register
 from .base import options_of as _options_of
 from .goa import GOASwarm
-from .obstacles import Movers, StaticPoints, fence_sdf, static_returns, ttc
+from .obstacles import (Movers, ScanView, StaticPoints, beam_spacing, fence_sdf,
+                        point_sigmas, static_returns, ttc)
 from .route import Route, RouteConfig
+from .trajectory import accel_clamp, horizon_samples, interp_matrix, to_unicycle
 
 NAME = "goa-mpc"
 PENALTY = 1e3          # offset of an infeasible candidate's score (feasible ones are O(1))
@@ -60,12 +63,24 @@ class GoaMpcOptions(PlannerOptions):
     periods dt (``*_steps``), speeds as fractions of max_speed (``*_frac``): every length
     setting is relative to the robot by construction, multiplied out in the cycle."""
 
-    horizon_steps: int = Field(25, ge=2, le=200, description="horizon J, control periods")
+    horizon_radii: float = Field(8.0, gt=0.0, description="horizon T = this x R / max_speed "
+                                 "(the time to cover this many radii at full speed: 2.4 s "
+                                 "for the paper's robot and for a 0.3 m one at 1 m/s), s")
+    horizon_steps: int | None = Field(None, ge=2, le=200, description="horizon J in control "
+                                      "periods; None: T / dt from horizon_radii, at least 4 "
+                                      "and at most horizon_max_steps")
+    horizon_max_steps: int = Field(25, ge=4, le=200, description="most samples J of a derived "
+                                   "horizon (bounds the cycle's work; a slow robot's horizon "
+                                   "is then shorter than horizon_radii)")
     knots: int = Field(5, ge=2, le=12, description="control knots K over the horizon")
     swarm_size: int = Field(24, ge=4, le=1000, description="grasshoppers N")
     iterations: int = Field(4, ge=0, le=200, description="GOA updates per cycle")
     goa_variant: str = Field("paper", pattern="^(paper|reference)$", description="GOA variant")
-    margin_radii: float = Field(1 / 3, ge=0.0, description="safety margin beyond R, radii")
+    margin_radii: float = Field(1 / 3, ge=0.0, description="safety margin beyond R to "
+                                "movers (their predictions err), radii")
+    static_margin_radii: float = Field(0.1, ge=0.0, description="safety margin beyond R to "
+                                       "static points and the geofence (seen where they are, "
+                                       "their noise counted by static_k_sigma), radii")
     k_sigma: float = Field(2.0, ge=0.0, description="movers inflated by this many sigma")
     manoeuvre_frac: float = Field(0.1, ge=0.0, description="movers inflated by this "
                                   "fraction of speed x t (turns, bounces)")
@@ -82,6 +97,11 @@ class GoaMpcOptions(PlannerOptions):
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
     violation_discount: float = Field(0.9, gt=0.0, le=1.0, description="gamma per sample of "
                                       "the constraint violation of infeasible candidates")
+    static_violation_weight: float = Field(10.0, ge=1.0, description="an infeasible "
+                                           "candidate's clearance deficit to static geometry "
+                                           "and the geofence counts this many times one to a "
+                                           "predicted mover (walls are certain, predictions "
+                                           "are not): cornered, it keeps off the wall")
     evasive_directions: int = Field(8, ge=0, le=64, description="constant-velocity "
                                     "candidates in a fan around the route's direction (denser "
                                     "ahead), plus straight back, among the initial swarm")
@@ -147,6 +167,9 @@ class GoaMpcPlanner(Planner):
         self.points: StaticPoints | None = None
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
         self.seen: dict[int, tuple] = {}              # moving tracks by id: (stamp, track)
+        self.view_stamp = math.nan                    # stamp of the last scan's evidence
+        self.spacing = math.inf                       # beam spacing estimate, rad
+        self.half_fov = 0.0                           # field of view estimate (half), rad
         self.cycle = 0
 
     # ----------------------------------------------------------------- front
@@ -182,7 +205,10 @@ class GoaMpcPlanner(Planner):
         if self.points is None:
             self.points = StaticPoints(o.point_resolution_radii * sc.radius)
         now_pts = static_returns(obstacles, o.point_resolution_radii * sc.radius)
-        self.points.add(now_pts, obstacles.static_sigma)
+        if obstacles.stamp != self.view_stamp:                       # a new scan's evidence
+            self.view_stamp = obstacles.stamp
+            self._forget_free(obstacles, now_pts, sc)
+        self.points.add(now_pts, point_sigmas(now_pts, obstacles))
         if len(self.points):
             return self.points.array(), None, now_pts, None
         slow = o.static_speed_frac * sc.max_speed
@@ -196,6 +222,30 @@ class GoaMpcPlanner(Planner):
             k not in seen and (rng <= 0.0 or math.hypot(v.x - sp.x, v.y - sp.y) > rng))}
         self.tracks.update(now_tr)
         return np.zeros((0, 2)), _shapes(self.tracks.values()), np.zeros((0, 2)), _shapes(now_tr.values())
+
+    def _forget_free(self, obstacles: ObstacleList, now_pts: np.ndarray, sc: RobotScale) -> None:
+        """Forget remembered static points this scan saw through (obstacles.ScanView): the
+        beam spacing and the field of view are learnt from the returns (the list does not
+        carry them), so the rule only acts where the scan has shown free space."""
+        sp = obstacles.sensor_pose
+        if sp is None or obstacles.range_max <= 0.0:
+            return
+        s = np.array([sp.x, sp.y])
+        tr = obstacles.obstacles
+        ext = [(t.x, t.y, math.hypot(0.5 * t.length, 0.5 * t.width) if t.shape == "box"
+                else t.radius) for t in tr]
+        seen = now_pts.reshape(-1, 2)                 # returns only (tracks outlive the view)
+        if len(seen):
+            a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
+            self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
+        self.spacing = min(self.spacing, beam_spacing(now_pts, s))
+        if not len(self.points) or not math.isfinite(self.spacing):
+            return
+        res = self.opt.point_resolution_radii * sc.radius
+        view = ScanView(s, sp.theta, now_pts, np.array(ext, float).reshape(-1, 3),
+                        2.0 * self.spacing, self.half_fov, obstacles.range_max)
+        self.points.forget_seen_free(s, self.opt.forget_range_frac * obstacles.range_max, view,
+                                     tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
 
     def _coasted(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
         """The list plus the moving tracks lost within ``coast_steps`` periods, predicted
@@ -221,13 +271,16 @@ class GoaMpcPlanner(Planner):
     # ----------------------------------------------------------------- the cycle
     def _cycle(self, now, odom, target, obstacles, p, goal) -> PlanResult:
         o, sc = self.opt, RobotScale.of(odom)
-        R, dt, J, K = sc.radius, sc.dt, o.horizon_steps, o.knots
+        R, dt, K = sc.radius, sc.dt, o.knots
+        J = o.horizon_steps or horizon_samples(o.horizon_radii * R / max(sc.max_speed, 1e-12), dt,
+                                               o.horizon_max_steps)
         T = J * dt
         fence = odom.geofence
         movers = Movers.from_message(self._coasted(obstacles, sc), odom.stamp, o.use_unconfirmed)
         pts, tracks, pts_now, tracks_now = self._static(obstacles, movers, sc, p)
         if len(self.points):
-            movers = movers.select(~movers.static)                 # statics are the points
+            slow = o.static_speed_frac * sc.max_speed              # statics are the points
+            movers = movers.select(~(movers.static & (movers.speed <= slow)))
         # ---- route
         if self.route is None:
             self.route = Route(RouteConfig(
@@ -244,15 +297,15 @@ class GoaMpcPlanner(Planner):
                                  "map seen so far", "blocked", {"x": odom.x, "y": odom.y})
                 return self._stop(now, odom, "blocked", ev)
             self.points.clear()                                    # the memory was wrong
-            self.points.add(pts_now, obstacles.static_sigma)
+            self.points.add(pts_now, point_sigmas(pts_now, obstacles))
             self.tracks = {}
         # ---- local problem
-        soft, margin = o.soft_radii * R, o.margin_radii * R
+        soft, margin, smargin = o.soft_radii * R, o.margin_radii * R, o.static_margin_radii * R
         reach = sc.max_speed * T + R + soft + margin
         movers = movers.near(p, reach, T)
         t = dt * np.arange(1, J + 1)
         infl = movers.inflation(t, o.k_sigma, o.manoeuvre_frac, o.inflation_cap_radii * R)
-        pred = movers.predict(t, infl, fence)
+        pred = movers.predict(t, infl, fence).prune(p, sc.max_speed * t, R + max(soft, margin))
         CT, r_ttc = pred.C[-1], R + margin + movers.extent
         self.points.local(p, reach + soft)
         uni = odom.drive == "unicycle"
@@ -260,12 +313,14 @@ class GoaMpcPlanner(Planner):
         wmax = (odom.max_omega or o.omega_per_radius * sc.max_speed / R) * SHRINK
         vmin = -o.reverse_frac * vmax if uni else 0.0
         tk = np.linspace(0.0, (J - 1) * dt, K)                      # knot times
-        Mi = _interp_matrix(dt * np.arange(J), tk)                  # (J, K)
+        Mi = interp_matrix(dt * np.arange(J), tk)                  # (J, K)
         v0 = np.array([odom.vx, odom.vy], float)
         L = max(sc.max_speed * T, 1e-12)
         V0 = float(route.value(p[None])[0])
         gfade = R * max(o.goal_fade_radii, 1e-9)
         kn = np.round(np.linspace(0, J - 1, K)).astype(int)
+        gam = o.violation_discount ** np.arange(J)[None]
+        far = R + max(soft, smargin) + o.static_k_sigma * self.points.sigma   # farther: no cost
 
         def decode(U):                                             # (N, 2K) -> (N, K, 2) physical
             u = U.reshape(len(U), K, 2)
@@ -293,18 +348,19 @@ class GoaMpcPlanner(Planner):
             else:
                 Vw = S
             if odom.max_accel > 0.0:                                # |dv| <= a dt per step
-                Vw = _accel_clamp(Vw, v0, odom.max_accel * dt)
+                Vw = accel_clamp(Vw, v0, odom.max_accel * dt)
             return p[None, None] + np.cumsum(Vw, axis=1) * dt, Vw
 
         def cost(U, full=False):
             X = decode(U)
             Q, Vw = rollout(X)
             dm = pred.sdf(Q) - R                                   # (N, J)
-            dw = np.minimum(self.points.sdf(Q, o.static_k_sigma, reach), fence_sdf(Q, fence)) - R
+            dw = np.minimum(self.points.sdf(Q, o.static_k_sigma, far), fence_sdf(Q, fence)) - R
             clr = np.minimum(dm, dw)
             g = np.clip(np.hypot(Q[..., 0] - goal[0], Q[..., 1] - goal[1]) / gfade, 0, 1)
-            deficit = np.maximum(margin * g - clr, 0.0)             # hard constraint
-            viol = (deficit * o.violation_discount ** np.arange(J)[None]).sum(axis=1) / R
+            deficit = (np.maximum(margin * g - dm, 0.0)             # hard constraint: movers
+                       + o.static_violation_weight * np.maximum(smargin * g - dw, 0.0))  # walls
+            viol = (deficit * gam).sum(axis=1) / R
             Vq = np.minimum(route.value(Q[:, kn].reshape(-1, 2)).reshape(len(U), K), V0 + 2 * L)
             prog = 0.5 * (Vq[:, -1] + Vq.mean(axis=1)) / L
             clear = (g * (phi(dm, soft) + phi(dw, soft))).mean(axis=1)
@@ -321,7 +377,7 @@ class GoaMpcPlanner(Planner):
             term = speed_end * phi(clr[:, -1], soft)
             Jc = (o.w_progress * prog + o.w_ttc * risk + o.w_clear * clear
                   + o.w_smooth * smooth + o.w_terminal * term)
-            f = np.where(viol > 0.0, PENALTY * (1.0 + viol), Jc)
+            f = np.where(viol > 0.0, PENALTY * (1.0 + viol) + Jc, Jc)
             return (f, Q, Vw, viol) if full else f
 
         seeds = self._seeds(p, goal, odom, vmax, wmax, vmin, tk, dt, uni)
@@ -359,11 +415,11 @@ class GoaMpcPlanner(Planner):
             P = route.lookahead(p, s)
             Pn = route.lookahead(p, s + frac * vmax * dt)
             Vk = (Pn - P) / dt
-            rows.append(_to_unicycle(Vk, odom.theta, tk, wmax, vmin, vmax) if uni else Vk)
+            rows.append(to_unicycle(Vk, odom.theta, tk, wmax, vmin, vmax) if uni else Vk)
         d = goal - p
         n = float(np.hypot(*d))
         Vg = np.tile(d / max(n, 1e-12) * min(vmax, n / max(tk[-1] + dt, dt)), (K, 1))
-        rows.append(_to_unicycle(Vg, odom.theta, tk, wmax, vmin, vmax) if uni else Vg)
+        rows.append(to_unicycle(Vg, odom.theta, tk, wmax, vmin, vmax) if uni else Vg)
         E = self.opt.evasive_directions
         r0 = route.lookahead(p, vmax * dt * 4.0)[0] - p           # the route's direction
         a0 = math.atan2(r0[1], r0[0]) if float(np.hypot(*r0)) > 0 else 0.0
@@ -419,39 +475,3 @@ def _shapes(tracks) -> tuple:
             np.array([(t.x, t.y) for t in b], float).reshape(-1, 2),
             0.5 * np.array([(t.length, t.width) for t in b], float).reshape(-1, 2),
             np.array([t.theta for t in b], float))
-
-
-def _interp_matrix(ts: np.ndarray, tk: np.ndarray) -> np.ndarray:
-    """(J, K) weights: controls at times ts linear between knots at tk (held after)."""
-    M = np.zeros((len(ts), len(tk)))
-    idx = np.clip(np.searchsorted(tk, ts, side="right") - 1, 0, len(tk) - 2)
-    f = np.clip((ts - tk[idx]) / (tk[idx + 1] - tk[idx]), 0.0, 1.0)
-    M[np.arange(len(ts)), idx] = 1.0 - f
-    M[np.arange(len(ts)), idx + 1] += f
-    return M
-
-
-def _accel_clamp(V: np.ndarray, v0: np.ndarray, dv: float) -> np.ndarray:
-    """Velocities (N, J, 2) with every step's change capped at dv (loop over steps)."""
-    out = np.empty_like(V)
-    prev = np.broadcast_to(v0, V[:, 0].shape)
-    for j in range(V.shape[1]):
-        d = V[:, j] - prev
-        n = np.hypot(d[:, 0], d[:, 1])
-        prev = prev + d * np.minimum(1.0, dv / np.where(n > 0, n, 1.0))[:, None]
-        out[:, j] = prev
-    return out
-
-
-def _to_unicycle(Vk, theta, tk, wmax, vmin, vmax) -> np.ndarray:
-    """(v, omega) knots (K, 2) that follow world velocities Vk (K, 2) from heading theta:
-    turn towards each velocity within the knot interval, forward speed by the cosine."""
-    out, th = [], theta
-    gaps = np.diff(np.append(tk, tk[-1] + (tk[-1] - tk[-2] if len(tk) > 1 else 1.0)))
-    for vk, gap in zip(Vk, gaps):
-        s = float(np.hypot(*vk))
-        err = (math.atan2(vk[1], vk[0]) - th + math.pi) % (2 * math.pi) - math.pi if s > 0 else 0.0
-        w = float(np.clip(err / max(gap, 1e-9), -wmax, wmax))
-        out.append([float(np.clip(s * math.cos(err), vmin, vmax)), w])
-        th += w * gap
-    return np.array(out)

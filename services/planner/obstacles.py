@@ -145,10 +145,7 @@ class Movers:
                 fence: Bounds | None = None) -> "Prediction":
         """The movers at times t (J,), inflated by ``inflate`` (J, M)."""
         C, r = self.centres(t, fence), self.r[None] + inflate
-        box = np.any(self.h > 0.0, axis=1)
-        circ = ~box
-        return Prediction(C=C, r=r, cc=C[:, circ], cr=r[:, circ], bc=C[:, box], br=r[:, box],
-                          bh=self.h[box], cos=np.cos(self.theta[box]), sin=np.sin(self.theta[box]))
+        return Prediction(C=C, r=r, h=self.h, cos=np.cos(self.theta), sin=np.sin(self.theta))
 
     def sdf(self, Q: np.ndarray, t: np.ndarray, inflate: np.ndarray,
             fence: Bounds | None = None) -> np.ndarray:
@@ -159,32 +156,44 @@ class Movers:
 
 @dataclass
 class Prediction:
-    """Movers predicted at J times: centres C (J, M, 2) and rounding r (J, M) (radius +
-    inflation); split into circles (cc, cr) and boxes (bc, br, half extents bh, cos / sin
-    of their rotation), which take different expressions."""
+    """Movers predicted at J times: centres C (J, M, 2), rounding r (J, M) (radius +
+    inflation), half extents h (M, 2), cos / sin of their rotations (M,).
+
+    :meth:`prune` keeps only the (time, mover) pairs that can matter to samples within a
+    known distance of a point (a robot's reach at each time): distances are then computed
+    for those pairs alone, one rounded-box expression for circles and boxes alike."""
 
     C: np.ndarray
     r: np.ndarray
-    cc: np.ndarray
-    cr: np.ndarray
-    bc: np.ndarray
-    br: np.ndarray
-    bh: np.ndarray
+    h: np.ndarray
     cos: np.ndarray
     sin: np.ndarray
+    pairs: tuple | None = None          # (j, m) of the kept pairs, sorted by j; see prune
+
+    def prune(self, p: np.ndarray, reach: np.ndarray, beyond: float) -> "Prediction":
+        """Keep the pairs (j, m) whose surface can come within ``beyond`` of a sample
+        within ``reach[j]`` of p at time j (distances past ``beyond`` then read +inf)."""
+        ext = np.hypot(self.h[:, 0], self.h[:, 1])[None] + self.r            # (J, M)
+        gap = np.hypot(self.C[..., 0] - p[0], self.C[..., 1] - p[1]) - ext - np.asarray(reach)[:, None]
+        jj, mm = np.nonzero(gap <= beyond)                                  # row major: j sorted
+        return Prediction(self.C, self.r, self.h, self.cos, self.sin, pairs=(jj, mm))
 
     def sdf(self, Q: np.ndarray) -> np.ndarray:
         """Signed distance (N, J) from samples Q (N, J, 2) (sample j at time j) to the
-        nearest predicted mover; +inf if none."""
-        out = np.full(Q.shape[:2], np.inf)
-        if self.cc.shape[1]:
-            dx = Q[:, :, None, 0] - self.cc[None, :, :, 0]          # (N, J, Mc)
-            dy = Q[:, :, None, 1] - self.cc[None, :, :, 1]
-            out = (np.sqrt(dx * dx + dy * dy) - self.cr[None]).min(axis=2)
-        if self.bc.shape[1]:
-            d = Q[:, :, None, :] - self.bc[None]                      # (N, J, Mb, 2)
-            out = np.minimum(out, rounded_box_sdf(d, self.bh, self.cos, self.sin,
-                                                  self.br[None]).min(axis=2))
+        nearest predicted mover (of the kept pairs after :meth:`prune`); +inf if none."""
+        N, J = Q.shape[:2]
+        out = np.full((N, J), np.inf)
+        jj, mm = self.pairs if self.pairs is not None else np.nonzero(np.ones(self.r.shape, bool))
+        if not len(jj):
+            return out
+        d = Q[:, jj] - self.C[jj, mm][None]                                  # (N, P, 2)
+        c, s = self.cos[mm], self.sin[mm]
+        lx = np.abs(c * d[..., 0] + s * d[..., 1]) - self.h[mm, 0]
+        ly = np.abs(c * d[..., 1] - s * d[..., 0]) - self.h[mm, 1]
+        v = (np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
+             + np.minimum(np.maximum(lx, ly), 0.0) - self.r[jj, mm])
+        starts = np.flatnonzero(np.r_[True, jj[1:] != jj[:-1]])
+        out[:, jj[starts]] = np.minimum.reduceat(v, starts, axis=1)
         return out
 
 
@@ -203,17 +212,21 @@ def ttc(p: np.ndarray, w: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 class StaticPoints:
     """Static geometry as remembered points: each static return (and points sampled along
-    static segments) is kept once per cell of ``resolution`` (length unit); at most
-    ``max_points`` (the oldest go first). Distances via a KD-tree of the points near the
-    robot, rebuilt once per cycle (:meth:`local`)."""
+    static segments) is kept once per cell of ``resolution`` (length unit), with its own
+    1-sigma; a later return in the cell with a smaller sigma (seen from closer) replaces
+    it. At most ``max_points`` (the oldest go first). Distances via a KD-tree of the
+    points near the robot, rebuilt once per cycle (:meth:`local`)."""
 
     def __init__(self, resolution: float, max_points: int = 50_000):
         self.resolution = float(resolution)
         self.max_points = int(max_points)
-        self.cells: dict[tuple[int, int], tuple[float, float]] = {}
-        self.sigma = 0.0
+        self.cells: dict[tuple[int, int], tuple[float, float, float]] = {}   # x, y, sigma
+        self.sigma = 0.0            # the largest sigma ever given
         self.tree: cKDTree | None = None
-        self.version = 0            # bumps when a new cell gets a point
+        self.tree_sigma = np.zeros(0)
+        self.version = 0            # bumps when a cell gets or loses its point
+        self._array: np.ndarray | None = None
+        self._stale = True
 
     def __len__(self) -> int:
         return len(self.cells)
@@ -222,61 +235,170 @@ class StaticPoints:
         self.cells.clear()
         self.tree = None
         self.version += 1
+        self._stale = True
 
-    def add(self, points: np.ndarray, sigma: float = 0.0) -> int:
-        """Remember points (P, 2); returns how many new cells they filled."""
+    def add(self, points: np.ndarray, sigma: float | np.ndarray = 0.0) -> int:
+        """Remember points (P, 2) of 1-sigma ``sigma`` (scalar or (P,)); returns how many
+        new cells they filled."""
         pts = np.asarray(points, float).reshape(-1, 2)
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        self.sigma = max(self.sigma, float(sigma))
+        sig = np.broadcast_to(np.asarray(sigma, float), (len(pts),))
+        ok = np.isfinite(pts).all(axis=1)
+        pts, sig = pts[ok], sig[ok]
         if not len(pts):
             return 0
+        self.sigma = max(self.sigma, float(sig.max()))
         keys = np.floor(pts / self.resolution).astype(np.int64)
-        _, first = np.unique(keys, axis=0, return_index=True)
+        order = np.lexsort((sig, keys[:, 1], keys[:, 0]))           # per cell, least sigma first
+        ks = keys[order]
+        first = order[np.r_[True, (ks[1:] != ks[:-1]).any(axis=1)]]
         new = 0
-        for k in first.tolist():                                     # loop over new cells only
+        for k in first.tolist():                                     # loop over cells seen
             key = (int(keys[k, 0]), int(keys[k, 1]))
-            if key not in self.cells:
-                self.cells[key] = (float(pts[k, 0]), float(pts[k, 1]))
-                new += 1
+            old = self.cells.get(key)
+            if old is None or sig[k] < old[2]:
+                self.cells[key] = (float(pts[k, 0]), float(pts[k, 1]), float(sig[k]))
+                self._stale = True
+                new += old is None
         while len(self.cells) > self.max_points:
             self.cells.pop(next(iter(self.cells)))
         if new:
             self.version += 1
         return new
 
+    def _table(self) -> np.ndarray:
+        if self._stale or self._array is None:
+            self._array = np.array(list(self.cells.values()), float).reshape(-1, 3)
+            self._stale = False
+        return self._array
+
     def array(self) -> np.ndarray:
-        return np.array(list(self.cells.values()), float).reshape(-1, 2)
+        """The remembered points (P, 2)."""
+        return self._table()[:, :2]
+
+    def sigmas(self) -> np.ndarray:
+        """Their 1-sigmas (P,)."""
+        return self._table()[:, 2]
+
+    def forget_seen_free(self, sensor: np.ndarray, reach: float, view: "ScanView",
+                         tol: float, near: float) -> int:
+        """Forget the remembered points the scan saw through: within ``reach`` of the
+        sensor (x, y) and farther than ``near``, whose bearing (and both neighbouring
+        bearings) of ``view`` returned nothing closer than the point plus ``tol`` (a
+        first return beyond it, or none inside the field of view). A mover once taken
+        for static leaves no wall behind. Returns how many were forgotten."""
+        if not self.cells or view is None:
+            return 0
+        pts = self.array()
+        d = np.hypot(pts[:, 0] - sensor[0], pts[:, 1] - sensor[1])
+        cand = np.flatnonzero((d <= reach) & (d > near))
+        if not len(cand):
+            return 0
+        free = view.seen_through(pts[cand], d[cand] + tol)
+        if not free.any():
+            return 0
+        keys = list(self.cells.keys())
+        for k in cand[free].tolist():
+            del self.cells[keys[k]]
+        self.tree = None
+        self.version += 1
+        self._stale = True
+        return int(free.sum())
 
     def local(self, p: np.ndarray, reach: float) -> None:
         """Build the KD-tree of the points within ``reach`` of p (None if there are none)."""
-        pts = self.array()
-        if len(pts):
-            pts = pts[np.hypot(*(pts - p[None]).T) <= reach]
-        self.tree = cKDTree(pts) if len(pts) else None
+        tab = self._table()
+        if len(tab):
+            tab = tab[np.hypot(tab[:, 0] - p[0], tab[:, 1] - p[1]) <= reach]
+        self.tree = cKDTree(tab[:, :2]) if len(tab) else None
+        self.tree_sigma = np.append(tab[:, 2], 0.0)                    # [-1]: none in range
 
     def sdf(self, Q: np.ndarray, k_sigma: float, upper: float) -> np.ndarray:
         """Distance (...) from points Q (..., 2) to the nearest local static point minus
-        k_sigma x static_sigma; ``upper``: beyond this the answer is +inf (faster)."""
+        k_sigma x that point's sigma; ``upper``: beyond this the answer is +inf (faster)."""
         shape = Q.shape[:-1]
         if self.tree is None:
             return np.full(shape, np.inf)
-        d, _ = self.tree.query(Q.reshape(-1, 2), k=1, distance_upper_bound=upper)
-        return d.reshape(shape) - k_sigma * self.sigma
+        d, i = self.tree.query(Q.reshape(-1, 2), k=1, distance_upper_bound=upper)
+        return (d - k_sigma * self.tree_sigma[i]).reshape(shape)
+
+
+class ScanView:
+    """What one scan saw, per bearing bin from the sensor: the first return's range.
+
+    The planner does not get the scan itself; the obstacle list carries its returns that
+    are static (``static_points``) and the tracks (a track hides what is behind it: its
+    bins get the range of its near side, ``dist - extent``). Bins are ``bin_w`` rad wide
+    (two beam spacings, estimated from the returns); a bin with no return is *empty*, and
+    counts as seen through to the range only inside the field of view ``half_fov`` (rad,
+    about the sensor heading, estimated from where returns ever came)."""
+
+    def __init__(self, sensor: np.ndarray, theta: float, returns: np.ndarray,
+                 discs: np.ndarray, bin_w: float, half_fov: float, range_max: float):
+        self.s, self.theta = np.asarray(sensor, float), float(theta)
+        self.n = max(int(math.ceil(2.0 * math.pi / max(bin_w, 1e-6))), 8)
+        self.bin_w = 2.0 * math.pi / self.n
+        self.half_fov, self.range_max = float(half_fov), float(range_max)
+        first = np.full(self.n, np.inf)
+        E = np.asarray(returns, float).reshape(-1, 2)
+        if len(E):
+            r = np.hypot(E[:, 0] - self.s[0], E[:, 1] - self.s[1])
+            np.minimum.at(first, self._bin(E), r)
+        D = np.asarray(discs, float).reshape(-1, 3)                    # x, y, extent
+        for x, y, e in D.tolist():                                      # loop over tracks
+            dist = math.hypot(x - self.s[0], y - self.s[1])
+            if dist <= e:
+                first[:] = np.minimum(first, 0.0)                       # the sensor is inside
+                continue
+            half = math.asin(min(1.0, e / dist)) + self.bin_w
+            a = math.atan2(y - self.s[1], x - self.s[0])
+            k = np.arange(int(math.floor((a - half) / self.bin_w)),
+                          int(math.floor((a + half) / self.bin_w)) + 1) % self.n
+            first[k] = np.minimum(first[k], dist - e)
+        self.first = first
+
+    def _bin(self, Q: np.ndarray) -> np.ndarray:
+        a = np.arctan2(Q[:, 1] - self.s[1], Q[:, 0] - self.s[0])
+        return np.floor(a / self.bin_w).astype(int) % self.n
+
+    def seen_through(self, Q: np.ndarray, rng: np.ndarray) -> np.ndarray:
+        """(len(Q),) True where the scan saw past points Q at ranges ``rng`` in their bin
+        and both neighbours: no first return closer, and (if no return) inside the field
+        of view and the range."""
+        k = self._bin(Q)
+        a = np.arctan2(Q[:, 1] - self.s[1], Q[:, 0] - self.s[0]) - self.theta
+        rel = np.abs((a + math.pi) % (2.0 * math.pi) - math.pi)
+        in_view = (rel <= self.half_fov - self.bin_w) & (rng <= self.range_max)
+        ok = np.ones(len(Q), bool)
+        for dk in (-1, 0, 1):
+            f = self.first[(k + dk) % self.n]
+            ok &= np.where(np.isfinite(f), f > rng, in_view)
+        return ok
+
+
+def beam_spacing(returns: np.ndarray, sensor: np.ndarray) -> float:
+    """An estimate of the angle (rad) between neighbouring beams: the lower quartile of
+    the positive bearing gaps between the returns; inf with fewer than 8 returns."""
+    E = np.asarray(returns, float).reshape(-1, 2)
+    if len(E) < 8:
+        return math.inf
+    a = np.sort(np.arctan2(E[:, 1] - sensor[1], E[:, 0] - sensor[0]))
+    g = np.diff(a)
+    g = g[g > 1e-9]
+    return float(np.quantile(g, 0.25)) if len(g) >= 4 else math.inf
 
 
 def segment_points(segments: np.ndarray, spacing: float) -> np.ndarray:
-    """Points (P, 2) every ``spacing`` along segments (S, 4) [x1, y1, x2, y2], ends included."""
+    """Points (P, 2) every ``spacing`` along segments (S, 4) [x1, y1, x2, y2], ends included
+    (at most 1000 intervals a segment); vectorised over all segments."""
     S = np.asarray(segments, float).reshape(-1, 4)
     if not len(S):
         return np.zeros((0, 2))
     L = np.hypot(S[:, 2] - S[:, 0], S[:, 3] - S[:, 1])
-    n = np.maximum(np.ceil(L / max(spacing, 1e-12)).astype(int), 1)
-    n = np.minimum(n, 1000)
-    rows = []
-    for s, k in zip(S, n.tolist()):                                  # loop over segments
-        f = np.linspace(0.0, 1.0, k + 1)[:, None]
-        rows.append(s[None, :2] + f * (s[None, 2:] - s[None, :2]))
-    return np.concatenate(rows)
+    n = np.clip(np.ceil(L / max(spacing, 1e-12)), 1, 1000).astype(int)   # intervals
+    seg = np.repeat(np.arange(len(S)), n + 1)
+    start = np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
+    f = ((np.arange(len(seg)) - start) / n[seg])[:, None]               # 0 .. 1 per segment
+    return S[seg, :2] + f * (S[seg, 2:] - S[seg, :2])
 
 
 def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
@@ -291,3 +413,17 @@ def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
 def robot_reach(vmax: float, horizon: float, radius: float) -> float:
     """How far (length unit) the robot's surface can get within the horizon."""
     return vmax * horizon + radius + math.ulp(1.0)
+
+
+def point_sigmas(points: np.ndarray, msg: ObstacleList) -> np.ndarray:
+    """1-sigma (P,) of each static return: ``static_sigma`` is the largest among the
+    scan's returns (range noise grows with range), so a return at range r gets
+    static_sigma x r / r_far (r_far: the farthest return); all static_sigma without a
+    sensor pose. The near returns, the ones the robot must clear, are then not inflated
+    by the far ones' noise."""
+    P = np.asarray(points, float).reshape(-1, 2)
+    sp = msg.sensor_pose
+    if sp is None or not len(P):
+        return np.full(len(P), msg.static_sigma)
+    r = np.hypot(P[:, 0] - sp.x, P[:, 1] - sp.y)
+    return msg.static_sigma * r / max(float(r.max()), 1e-300)

@@ -11,7 +11,9 @@ from shared import messages as m
 from shared.scenario import scenario_from_dict
 from services.planner.base import make_planner
 from services.planner.goa_mpc import GoaMpcOptions, GoaMpcPlanner
-from services.planner.obstacles import Movers, StaticPoints, fold, segment_points, ttc
+from services.planner.obstacles import (Movers, ScanView, StaticPoints, fold, point_sigmas,
+                                        segment_points, ttc)
+from services.planner.trajectory import horizon_samples
 from services.planner.route import Route, RouteConfig
 
 
@@ -61,11 +63,36 @@ def test_ttc_head_on_and_missing():
 def test_static_points_dedupe_and_distance():
     sp = StaticPoints(resolution=0.5)
     assert sp.add(np.array([[1.0, 1.0], [1.1, 1.1], [3.0, 1.0]]), sigma=0.1) == 2
-    assert sp.add(np.array([[1.05, 1.05]])) == 0
+    assert sp.add(np.array([[1.05, 1.05]]), sigma=0.1) == 0     # same cell, no better
     sp.local(np.zeros(2), reach=10.0)
     d = sp.sdf(np.array([[[1.0, 2.0]]]), k_sigma=2.0, upper=5.0)
     assert d[0, 0] == pytest.approx(1.0 - 0.2)
+    assert sp.add(np.array([[1.2, 1.2]]), sigma=0.02) == 0      # seen closer: it replaces
+    sp.local(np.zeros(2), reach=10.0)
+    d = sp.sdf(np.array([[[1.2, 2.0]]]), k_sigma=2.0, upper=5.0)
+    assert d[0, 0] == pytest.approx(0.8 - 0.04)
     assert len(segment_points(np.array([[0, 0, 1, 0]]), 0.25)) == 5
+
+
+def test_points_the_scan_saw_through_are_forgotten():
+    """A remembered point with a return behind it (or none, inside the field of view)
+    is forgotten; one hidden behind a track, or outside the field of view, is kept."""
+    sp = StaticPoints(resolution=0.1)
+    sp.add(np.array([[2.0, 0.0], [0.0, 2.0], [-2.0, 0.0], [0.0, -2.0]]), sigma=0.0)
+    ring = 5.0 * np.stack([np.cos(np.linspace(-2.0, 2.0, 400)), np.sin(np.linspace(-2.0, 2.0, 400))], 1)
+    returns = ring[np.abs(ring[:, 1]) > 1.0]                    # none straight ahead (+x)
+    disc = np.array([[0.0, 1.0, 0.3]])                          # a track in front of (0, 2)
+    view = ScanView(np.zeros(2), 0.0, returns, disc, bin_w=0.02, half_fov=2.2, range_max=8.0)
+    n = sp.forget_seen_free(np.zeros(2), reach=6.0, view=view, tol=0.1, near=0.5)
+    kept = {tuple(np.round(q, 1)) for q in sp.array()}
+    assert n == 2                                               # ahead (no return) and (0, -2)
+    assert kept == {(0.0, 2.0), (-2.0, 0.0)}                    # occluded; behind, out of view
+
+
+def test_near_static_returns_get_their_own_sigma():
+    msg = m.ObstacleList(stamp=0.0, sensor_pose=m.Pose2D(x=0.0, y=0.0), range_max=10.0,
+                         static_points=[[1.0, 0.0], [0.0, 4.0]], static_sigma=0.08)
+    assert point_sigmas(np.array(msg.static_points), msg) == pytest.approx([0.02, 0.08])
 
 
 # --------------------------------------------------------------------------- route
@@ -146,7 +173,9 @@ def test_options_are_validated_by_name():
     with pytest.raises(ValueError, match="options.goa-mpc.knots"):
         GoaMpcPlanner({"options": {"goa-mpc": {"knots": 1}}})
     assert isinstance(make_planner("goa-mpc"), GoaMpcPlanner)
-    assert GoaMpcOptions().horizon_steps * 0.1 == pytest.approx(2.5)   # 2.5 s at dt 0.1
+    o = GoaMpcOptions()                                         # 2.4 s for R / v = 0.3 s
+    assert horizon_samples(o.horizon_radii * 1.5 / 5.0, 0.1) == 24
+    assert horizon_samples(o.horizon_radii * 0.3 / 1.0, 0.25) == 10
 
 
 def test_free_space_goes_to_the_goal_and_arrives():
@@ -284,3 +313,29 @@ def test_a_vanished_mover_is_coasted_then_dropped():
     assert (ghost.id, ghost.x) == (7, pytest.approx(11.0))
     assert ghost.pos_cov[0] == pytest.approx(0.1 + (2.0 * 0.5) ** 2)
     assert not pl._coasted(m.ObstacleList(stamp=2.5, obstacles=[]), sc).obstacles  # > 1 s
+
+
+def test_a_phantom_wall_the_scan_sees_through_is_forgotten():
+    """The first scan reports a wall across the way (a mover's returns before the tracker
+    called it moving); the next scans see nothing there. The robot forgets the wall and
+    drives straight instead of going round it (dynamic45's phantom maze)."""
+    pl = GoaMpcPlanner({})
+    fence = m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)
+    ys = np.arange(20.0, 80.0, 0.5)
+    wall = np.stack([np.full_like(ys, 30.0), ys], 1).tolist()
+    p, goal, path = np.array([10.0, 50.0]), (90.0, 50.0), []
+    for k in range(260):
+        t = 0.1 * k
+        od = m.Odometry(stamp=t, seq=k, x=float(p[0]), y=float(p[1]), radius=1.5, max_speed=5.0,
+                        dt=0.1, geofence=fence, unit="cm")
+        ol = m.ObstacleList(stamp=t, unit="cm", sensor_pose=m.Pose2D(x=float(p[0]), y=float(p[1])),
+                            range_max=60.0, static_points=wall if k == 0 else [])
+        out = pl.plan(t, od, m.Target(stamp=t, x=goal[0], y=goal[1], tolerance=2.0), ol)
+        if out.cmd.status == "arrived":
+            break
+        p = p + 0.1 * np.array([out.cmd.vx, out.cmd.vy])
+        path.append(p.copy())
+    assert out.cmd.status == "arrived"
+    assert len(pl.points) <= 0.1 * len(wall)                    # at most the wall's ends
+    length = float(np.hypot(*np.diff(np.array(path), axis=0).T).sum())
+    assert length <= 1.05 * 80.0                                # straight, not round
