@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -67,6 +67,7 @@ from shared.messages import (Event, ObstacleList, Odometry, PlanDebug, Target,
 from shared.seeding import stream_rng
 
 from . import goa
+from .prepared import PreparedSet
 from .base import (PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner,
                    params_from, register)
 
@@ -83,51 +84,6 @@ def _lam_max(cov: np.ndarray) -> np.ndarray:
     """Largest eigenvalue of 2x2 symmetric matrices given row major (M, 4)."""
     a, b, d = cov[:, 0], 0.5 * (cov[:, 1] + cov[:, 2]), cov[:, 3]
     return np.maximum(0.5 * (a + d) + np.sqrt((0.5 * (a - d)) ** 2 + b * b), 0.0)
-
-
-@dataclass
-class PreparedSet:
-    """Obstacles at T given times, flattened time-major for one geometry call each."""
-
-    T: int
-    cc: np.ndarray    # (T*C, 2) circle centres
-    cr: np.ndarray    # (T*C,) radii (+ inflation)
-    bc: np.ndarray    # (T*B, 2) box centres
-    bh: np.ndarray    # (T*B, 2) half extents
-    bt: np.ndarray    # (T*B,) rotations, rad
-    bi: np.ndarray    # (T*B,) inflation, length unit
-
-    def sdf(self, points: np.ndarray) -> np.ndarray:
-        """Signed distance (P, T) from each point to the nearest obstacle at each time."""
-        p = np.asarray(points, float).reshape(-1, 2)
-        out = None
-        if len(self.cr):
-            d = circle_sdf(p, self.cc, self.cr)                       # shared.geometry
-            out = d.reshape(len(p), self.T, -1).min(axis=2)
-        if len(self.bt):
-            d = box_sdf(p, self.bc, self.bh, self.bt) - self.bi[None]   # shared.geometry
-            d = d.reshape(len(p), self.T, -1).min(axis=2)
-            out = d if out is None else np.minimum(out, d)
-        return np.full((len(p), self.T), np.inf) if out is None else out
-
-    def sdf_at(self, points: np.ndarray) -> np.ndarray:
-        """Signed distance (P, T) from point (p, t) (points (P, T, 2)) to the nearest
-        obstacle at time t only (one geometry call per time: T is the look-ahead)."""
-        P = points.shape[0]
-        out = np.full((P, self.T), np.inf)
-        nc, nb = len(self.cr) // self.T, len(self.bt) // self.T
-        for t in range(self.T):                                       # loop over look-ahead times
-            if nc:
-                sl = slice(t * nc, (t + 1) * nc)
-                out[:, t] = circle_sdf(points[:, t], self.cc[sl], self.cr[sl]).min(axis=1)
-            if nb:
-                sl = slice(t * nb, (t + 1) * nb)
-                d = box_sdf(points[:, t], self.bc[sl], self.bh[sl], self.bt[sl]) - self.bi[sl][None]
-                out[:, t] = np.minimum(out[:, t], d.min(axis=1))
-        return out
-
-    def __len__(self) -> int:
-        return len(self.cr) + len(self.bt)
 
 
 @dataclass
@@ -368,9 +324,10 @@ class _Cycle:
     t_hold: np.ndarray    # (K,) look-ahead times, s
     clr_stay: float       # predicted clearance when standing still
     margin: float = 0.0   # safety margin of this cycle (safety_margin, or less at the goal)
-    prep_static: PreparedSet | None = None   # near fixed obstacles (one time)
-    prep_mid: PreparedSet | None = None      # near moving obstacles at dt/2
-    prep_hold: PreparedSet | None = None     # near moving obstacles at dt, 2 dt, ..., K dt
+    prep: PreparedSet | None = None   # near obstacles: column 0 at dt/2, k at k dt (the fixed
+    moving: bool = False              # ones in every column); one column when none moves
+    reach: float = 0.0                # candidates within this of p: the cached culling holds
+    layout: dict = field(default_factory=dict)  # (cont, N) -> (columns, culled pairs of prep)
     fence_here: float = 0.0           # robot's own clearance to the geofence now
     goal_weight: float = 1.0          # multiplies lambda2 (escape_weight while escaping)
     arrive: np.ndarray | None = None  # goal-first: (x, y, tolerance) of the goal disc
@@ -407,11 +364,17 @@ class GOAPlanner(Planner):
         is the better (longer collision-free, then clearer) of holding C and keeping the
         velocity (C - p) / dt. The minimum clearance over the first ``objective_lookahead``
         steps is kept in ``self._clr_obj`` for eq. (12)."""
-        mid, hold, survive = self._assess_hold(C, cy)
-        if self.params.contingency == "hold_or_continue" and len(cy.t_hold) > 1:
-            cont = self._continue_clearance(C, cy)                    # (N, K)
+        contingent = self.params.contingency == "hold_or_continue" and len(cy.t_hold) > 1
+        mid, hold, cont = self._clearances(C, cy, contingent)
+        K = len(cy.t_hold)
+        hit = hold < 0.0
+        if hold.shape[1] == 1:                                        # fixed: all or nothing
+            survive = np.where(hit[:, 0], 0, K)
+        else:
+            survive = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
+        if contingent:
             hit = cont < 0.0
-            s_c = np.where(hit.any(axis=1), hit.argmax(axis=1), len(cy.t_hold))
+            s_c = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
             better = (s_c > survive) | ((s_c == survive) & (cont.min(axis=1) > hold.min(axis=1)))
             hold = np.where(better[:, None], cont, hold)
             survive = np.where(better, s_c, survive)
@@ -419,41 +382,48 @@ class GOAPlanner(Planner):
         self._clr_obj = np.minimum(mid, hold[:, :m].min(axis=1))
         return np.minimum(mid, hold[:, 0]), np.minimum(mid, hold.min(axis=1)), survive
 
-    def _continue_clearance(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
-        """(N, K) clearance of the robot keeping the velocity (C - p) / dt: at k dt it is at
-        p + k (C - p), k = 1..K (static obstacles, moving ones at k dt, the geofence)."""
-        K = len(cy.t_hold)
-        k = np.arange(1, K + 1, dtype=float)
-        Q = cy.p[None, None] + k[None, :, None] * (C - cy.p[None])[:, None, :]   # p + k (c - p)
-        n = len(C)
-        d = cy.prep_static.sdf(Q.reshape(-1, 2))[:, 0].reshape(n, K)
-        if len(cy.prep_hold):
-            d = np.minimum(d, cy.prep_hold.sdf_at(Q))
+    def _clearances(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
+        """Clearances (signed distance minus the robot radius) of next positions C (N, 2),
+        all in one array operation over the points x times x near obstacles:
+        mid-step (N,) (the point at dt/2), held (N, K') (C at dt .. K dt; K' = 1 when
+        nothing moves), and with ``cont`` keeping the velocity (N, K) (at k dt at
+        p + k (C - p), the geofence too), else None."""
+        n, K = len(C), len(cy.t_hold)
+        Kh = K if cy.moving else 1
+        cx, cy_ = C[:, 0], C[:, 1]
+        px, py = float(cy.p[0]), float(cy.p[1])
+        # query columns (Q, N): the mid-step point, C held Kh times, then p + k (C - p)
+        xs = [(0.5 * (cy.p[None] + C))[None, :, 0], np.broadcast_to(cx, (Kh, n))]
+        ys = [(0.5 * (cy.p[None] + C))[None, :, 1], np.broadcast_to(cy_, (Kh, n))]
+        if cont:
+            k = np.arange(1, K + 1, dtype=float)[:, None]
+            qx, qy = px + k * (cx - px)[None], py + k * (cy_ - py)[None]   # p + k (c - p)
+            xs.append(qx)
+            ys.append(qy)
+        X, Y = np.concatenate(xs), np.concatenate(ys)
+        key = (cont, n)
+        if key not in cy.layout:
+            cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
+            if cont:
+                cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
+            cols = np.concatenate(cols)
+            k = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
+            ctr = np.broadcast_to(cy.p[None], (len(k), 2))
+            cy.layout[key] = (cols, cy.prep.pairs(ctr, k * cy.reach, cols))
+        cols, pairs = cy.layout[key]
+        dx, dy = cx - px, cy_ - py
+        if float(np.sqrt(dx * dx + dy * dy).max(initial=0.0)) > cy.reach:   # beyond the step
+            pairs = None                                              # disc: cull for these
+        d = cy.prep.sdf_xy(X, Y, cols, pairs)                         # (Q, N)
+        mid, hold = d[0] - cy.R, (d[1:1 + Kh] - cy.R).T
+        if not cont:
+            return mid, hold, None
+        dq = d[1 + Kh:]
         if cy.fence is not None:
             fb = cy.fence
-            d = np.minimum(d, bounds_sdf(Q.reshape(-1, 2), fb.xmin, fb.xmax, fb.ymin,
-                                         fb.ymax).reshape(n, K))
-        return d - cy.R
-
-    def _assess_hold(self, C: np.ndarray, cy: _Cycle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(mid-step clearance (N,), held clearances (N, K') (K' = 1 when nothing moves),
-        steps survived (N,)) of the robot holding C."""
-        n = len(C)
-        M = 0.5 * (cy.p[None] + C)                                    # mid-step points
-        # fixed obstacles: one call for the mid-step points and the next positions
-        ds = cy.prep_static.sdf(np.concatenate([M, C]))[:, 0] - cy.R
-        if len(cy.prep_hold):
-            mid = np.minimum(ds[:n], cy.prep_mid.sdf(M)[:, 0] - cy.R)     # at dt/2
-            hold = np.minimum(ds[n:, None], cy.prep_hold.sdf(C) - cy.R)   # (N, K) at dt .. K dt
-        else:
-            mid, hold = ds[:n], ds[n:, None]                          # nothing moves: one time
-        K = len(cy.t_hold)
-        hit = hold < 0.0
-        if hold.shape[1] == 1:                                        # fixed: all or nothing
-            survive = np.where(hit[:, 0], 0, K)
-        else:
-            survive = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
-        return mid, hold, survive
+            dq = np.minimum(dq, np.minimum.reduce([qx - fb.xmin, fb.xmax - qx,   # bounds_sdf
+                                                   qy - fb.ymin, fb.ymax - qy]))
+        return mid, hold, (dq - cy.R).T
 
     def objective(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
         """Eq. (12) over next positions C (N, 2), in tiers (lower is better):
@@ -522,18 +492,25 @@ class GOAPlanner(Planner):
         width = max(cy.dt * 5.0, 0.25)                                # time bins, s
         nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
         edges = np.minimum(np.arange(nb + 1) * width, H)
-        for k in range(nb + 1):                                       # loop over time bins
+        sels, t_mid, half = [], [], []                                # the samples of each bin
+        for k in range(nb + 1):
             if k < nb:
-                sel = (tau >= edges[k]) & (tau <= edges[k + 1]) if k else tau <= edges[1]
-                t_mid, half = 0.5 * (edges[k] + edges[k + 1]), 0.5 * (edges[k + 1] - edges[k])
+                sels.append((tau >= edges[k]) & (tau <= edges[k + 1]) if k else tau <= edges[1])
+                t_mid.append(0.5 * (edges[k] + edges[k + 1]))
+                half.append(0.5 * (edges[k + 1] - edges[k]))
             else:
-                sel = tau > H
-                t_mid, half = H, 0.0
-            if not sel.any():
-                continue
-            d = obs.sdf(pts[sel], np.array([t_mid]), np.array([half]))   # swept within the bin
-            if d.min() < need:
+                sels.append(tau > H)
+                t_mid.append(H)
+                half.append(0.0)
+        idx = [np.flatnonzero(sel) for sel in sels]                   # a sample on an edge: in both
+        col = np.concatenate([np.full(len(i), k, np.intp) for k, i in enumerate(idx)])
+        prep = obs.prepare(np.array(t_mid), np.array(half))           # swept within each bin
+        d = prep.sdf_at(pts[np.concatenate(idx)][None], col)[0]       # one call, every bin
+        start = 0
+        for i in idx:                                                 # bins in time order
+            if len(i) and d[start:start + len(i)].min() < need:
                 return False
+            start += len(i)
         return True
 
     def _guarded(self, cy: _Cycle, v_robot: np.ndarray, max_speed: float) -> bool:
@@ -634,9 +611,11 @@ class GOAPlanner(Planner):
             cy.arrive = np.array([target[0], target[1], tolerance])   # a safe step into it wins,
             cy.lambda1 = prm.lambda1 * (margin / prm.safety_margin) ** 2   # comfort shrinks too
         fixed, moving = cy.obs.split_static()
-        cy.prep_static = fixed.prepare(np.zeros(1))
-        cy.prep_mid = moving.prepare(np.array([0.5 * odom.dt]))
-        cy.prep_hold = moving.prepare(t_hold)
+        cy.prep = fixed.prepare(np.zeros(1))
+        cy.moving = bool(len(moving))
+        cy.reach = step * (1.0 if prm.search_region == "disc" else math.sqrt(2.0)) * (1.0 + 1e-6)
+        if cy.moving:                                                 # dt/2, then dt .. K dt
+            cy.prep = PreparedSet.stack(cy.prep, moving.prepare(np.concatenate([[0.5 * odom.dt], t_hold])))
         if cy.fence is not None:
             fb = cy.fence
             cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R

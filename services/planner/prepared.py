@@ -1,0 +1,284 @@
+"""Prepared obstacle sets: signed distances from many points at many times in one go.
+
+A :class:`PreparedSet` holds every circle and box of a planning cycle at T given times
+(built once per cycle by ``ObstacleSet.prepare``), flattened time-major: column t holds
+the obstacles as they are at time t. :meth:`PreparedSet.sdf_at` answers, for points
+(P, Q, 2) and a column per query column (Q,), the signed distance from point (p, q) to
+the nearest obstacle of its column: (P, Q), negative inside. One array expression over
+points x columns x obstacles per shape replaces a Python loop over times or obstacles.
+
+Exactness. Each point-obstacle distance is the same expression, element by element, as
+``shared.geometry.circle_sdf`` / ``box_sdf`` (so the same bits), and the minimum over
+obstacles does not depend on their order. Before that, obstacles that cannot be the
+nearest are left out per query column (``cull``): all points of a column lie in a disc
+(centre c, radius rho, the half diagonal of their bounding box), an obstacle's distance
+from any of them is at least |c - o| - rho - r_out (r_out: its circumradius, radius or
+half diagonal, plus inflation) and at most |c - o| + rho - r_in (r_in: its inradius,
+radius or smaller half extent, plus inflation); an obstacle whose lower bound exceeds the
+smallest upper bound of the column (with a relative slack of 1e-8 for rounding) is never
+the minimum, so leaving it out changes no result, not even its last bit.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+CULL_MIN_POINTS = 4     # culling pays when a column has at least this many points ...
+CULL_MIN_OBSTACLES = 6  # ... and this many obstacles
+SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
+TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
+
+
+def circle_dist(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+                r: np.ndarray) -> np.ndarray:
+    """Signed distance to circles, broadcasting: the expression of shared.geometry.circle_sdf."""
+    return np.hypot(px - cx, py - cy) - r
+
+
+def box_dist(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+             cos: np.ndarray, sin: np.ndarray, hx: np.ndarray, hy: np.ndarray) -> np.ndarray:
+    """Signed distance to rotated boxes (cos, sin of their rotation; half extents hx, hy),
+    broadcasting: the expression of shared.geometry.box_sdf."""
+    dx = px - cx
+    dy = py - cy
+    lx = np.abs(cos * dx + sin * dy) - hx                     # R(-theta) (p - c), |.| - h
+    ly = np.abs(-sin * dx + cos * dy) - hy
+    outside = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
+    inside = np.minimum(np.maximum(lx, ly), 0.0)
+    return outside + inside
+
+
+@dataclass
+class PreparedSet:
+    """Obstacles at T given times, flattened time-major (column t: rows t*C .. t*C + C - 1
+    of the circles, t*B .. of the boxes). Lengths in the scene's unit."""
+
+    T: int
+    cc: np.ndarray    # (T*C, 2) circle centres
+    cr: np.ndarray    # (T*C,) radii (+ inflation)
+    bc: np.ndarray    # (T*B, 2) box centres
+    bh: np.ndarray    # (T*B, 2) half extents
+    bt: np.ndarray    # (T*B,) rotations, rad
+    bi: np.ndarray    # (T*B,) inflation, length unit
+
+    def __post_init__(self) -> None:
+        T = max(int(self.T), 1)
+        self.nc, self.nb = len(self.cr) // T, len(self.bt) // T
+        cos, sin = np.cos(self.bt), np.sin(self.bt)
+        # per column (T, n, k): what the distance needs, and the culling radii
+        self._c = (self.cc.reshape(T, self.nc, 2), self.cr.reshape(T, self.nc))
+        self._b = (self.bc.reshape(T, self.nb, 2), cos.reshape(T, self.nb),
+                   sin.reshape(T, self.nb), self.bh.reshape(T, self.nb, 2),
+                   self.bi.reshape(T, self.nb))
+        r_out = np.hypot(self.bh[:, 0], self.bh[:, 1]) + self.bi        # circumradius
+        r_in = np.minimum(self.bh[:, 0], self.bh[:, 1]) + self.bi        # inradius
+        self._b_r = (r_out.reshape(T, self.nb), r_in.reshape(T, self.nb))
+        arrays = (self.cc, self.cr, self.bc, self.bh, self.bt, self.bi)
+        self.finite = all(np.isfinite(a).all() for a in arrays)
+        self.r_max = float(max(np.abs(self.cr).max(initial=0.0), np.abs(r_out).max(initial=0.0)))
+
+    @classmethod
+    def stack(cls, fixed: "PreparedSet", moving: "PreparedSet") -> "PreparedSet":
+        """One set with the obstacles of ``fixed`` (prepared at one time: they do not
+        move) in every column of ``moving`` (T times), before the moving ones."""
+        T = moving.T
+
+        def cat(a: np.ndarray, b: np.ndarray, n_a: int, n_b: int) -> np.ndarray:
+            tail = a.shape[1:]                                        # () or (2,)
+            a = np.broadcast_to(a.reshape((1, n_a) + tail), (T, n_a) + tail)
+            return np.concatenate([a, b.reshape((T, n_b) + tail)], axis=1).reshape((-1,) + tail)
+
+        c, b = (fixed.nc, moving.nc), (fixed.nb, moving.nb)
+        return cls(T, cat(fixed.cc, moving.cc, *c), cat(fixed.cr, moving.cr, *c),
+                   cat(fixed.bc, moving.bc, *b), cat(fixed.bh, moving.bh, *b),
+                   cat(fixed.bt, moving.bt, *b), cat(fixed.bi, moving.bi, *b))
+
+    def __len__(self) -> int:
+        return len(self.cr) + len(self.bt)
+
+    # ----------------------------------------------------------------- distances
+    def sdf(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (P, T) from each point (P, 2) to the nearest obstacle at each time."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        return self.sdf_at(np.broadcast_to(p[:, None, :], (len(p), self.T, 2)))
+
+    def sdf_at(self, points: np.ndarray, cols: np.ndarray | None = None,
+               pairs: "Pairs | None" = None) -> np.ndarray:
+        """Signed distance (P, Q) from point (p, q) (points (P, Q, 2)) to the nearest
+        obstacle of column cols[q] (cols (Q,) ints in [0, T); default: q, Q = T).
+        ``pairs``: from :meth:`pairs` for discs that hold the points of each query
+        column (a cycle's cache); None: made for these points."""
+        pts = np.asarray(points, float)
+        return self.sdf_xy(np.ascontiguousarray(pts[:, :, 0].T),
+                           np.ascontiguousarray(pts[:, :, 1].T), cols, pairs).T
+
+    def sdf_xy(self, px: np.ndarray, py: np.ndarray, cols: np.ndarray | None = None,
+               pairs: "Pairs | None" = None) -> np.ndarray:
+        """:meth:`sdf_at` with the points given as coordinates px, py (Q, P) (query
+        column first) and the result (Q, P)."""
+        Q, P = px.shape
+        cols = np.arange(Q) if cols is None else np.asarray(cols, dtype=np.intp)
+        if not len(self) or P == 0 or Q == 0:
+            return np.full((Q, P), np.inf)
+        if not (self.finite and np.isfinite(px).all() and np.isfinite(py).all()):
+            return self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols).T
+        if pairs is None:
+            pairs = self.pairs(*discs_xy(px, py), cols, cull=P >= CULL_MIN_POINTS)
+        return pairs.sdf_xy(px, py)
+
+    def exact_sdf_at(self, points: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`sdf_at` the plain way: every obstacle of the column, shared.geometry's
+        expressions as they are (the reference; non-finite inputs)."""
+        pts = np.asarray(points, float)
+        P, Q = pts.shape[0], pts.shape[1]
+        cols = np.arange(Q) if cols is None else np.asarray(cols, dtype=np.intp)
+        px = np.ascontiguousarray(pts[:, :, 0].T)[:, None, :]          # (Q, 1, P)
+        py = np.ascontiguousarray(pts[:, :, 1].T)[:, None, :]
+        out = np.full((Q, P), np.inf)
+        if self.nc:
+            cc, cr = (a[cols] for a in self._c)                       # (Q, C, ...)
+            d = circle_dist(px, py, cc[:, :, 0, None], cc[:, :, 1, None], cr[:, :, None])
+            out = d.min(axis=1)
+        if self.nb:
+            bc, cos, sin, bh, bi = (a[cols] for a in self._b)
+            d = box_dist(px, py, bc[:, :, 0, None], bc[:, :, 1, None], cos[:, :, None],
+                         sin[:, :, None], bh[:, :, 0, None], bh[:, :, 1, None]) - bi[:, :, None]
+            out = np.minimum(out, d.min(axis=1)) if self.nc else d.min(axis=1)
+        return out.T
+
+    def pairs(self, ctr: np.ndarray, rho: np.ndarray, cols: np.ndarray,
+              cull: bool = True) -> "Pairs":
+        """The (query column, obstacle) pairs to evaluate for points within the discs
+        (centre ctr (Q, 2), radius rho (Q,)) of each query column (cols (Q,)): the
+        obstacles that may be the nearest to some point of the disc (module doc), or all
+        of them (``cull`` False, or culling would not pay)."""
+        cols = np.asarray(cols, dtype=np.intp)
+        Q = len(cols)
+        keep_c = np.ones((Q, self.nc), bool)
+        keep_b = np.ones((Q, self.nb), bool)
+        if cull and self.nc + self.nb >= CULL_MIN_OBSTACLES:
+            ctr = np.asarray(ctr, float).reshape(Q, 2)
+            rho = np.asarray(rho, float).reshape(Q, 1)
+            lo_c = hi_c = lo_b = hi_b = np.zeros((Q, 0))
+            if self.nc:
+                cc, cr = self._c[0][cols], self._c[1][cols]
+                D = np.hypot(ctr[:, None, 0] - cc[:, :, 0], ctr[:, None, 1] - cc[:, :, 1])
+                lo_c, hi_c = D - rho - cr, D + rho - cr
+            if self.nb:
+                bc, r_out, r_in = self._b[0][cols], self._b_r[0][cols], self._b_r[1][cols]
+                D = np.hypot(ctr[:, None, 0] - bc[:, :, 0], ctr[:, None, 1] - bc[:, :, 1])
+                lo_b, hi_b = D - rho - r_out, D + rho - r_in
+            thr = np.minimum(hi_c.min(axis=1, initial=np.inf), hi_b.min(axis=1, initial=np.inf))
+            size = (np.abs(ctr).max(axis=1) + rho[:, 0] + self.r_max
+                    + np.abs(thr))[:, None]                            # the scene's size here
+            thr = thr[:, None] + SLACK * size
+            if np.isfinite(thr).all():
+                keep_c, keep_b = ~(lo_c > thr), ~(lo_b > thr)
+        return Pairs.build(self, cols, keep_c, keep_b)
+
+
+def discs(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per query column of points (P, Q, 2): a disc holding its points, (centre (Q, 2),
+    radius (Q,)): the bounding box's centre and half diagonal."""
+    return discs_xy(points[:, :, 0].T, points[:, :, 1].T)
+
+
+def discs_xy(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`discs` of coordinates px, py (Q, P)."""
+    x0, x1, y0, y1 = px.min(axis=1), px.max(axis=1), py.min(axis=1), py.max(axis=1)
+    return np.stack([0.5 * (x0 + x1), 0.5 * (y0 + y1)], axis=1), 0.5 * np.hypot(x1 - x0, y1 - y0)
+
+
+@dataclass
+class Pairs:
+    """Flat (query column, obstacle) pairs, rows grouped by query column (each column at
+    least one row): per shape the rows, query columns and obstacle parameters (L, 1);
+    ``pad`` (Q, m) the rows of each column, padded with row L (+inf)."""
+
+    Q: int
+    pad: np.ndarray       # (Q, m) rows of each query column; L: none
+    rc: np.ndarray        # (Lc,) rows of circle pairs
+    qc: np.ndarray        # (Lc,) their query columns
+    circ: tuple           # cx, cy, r: (Lc, 1) each
+    rb: np.ndarray        # (Lb,) rows of box pairs
+    qb: np.ndarray
+    box: tuple            # cx, cy, cos, sin, hx, hy, bi: (Lb, 1) each
+    rows: tuple           # (L + 1,) each: cx, cy, cos, sin, hx, hy, bi of every row
+    L: int                # number of pairs
+    r_max: float          # largest obstacle size of the set (rounding tolerance)
+
+    @classmethod
+    def build(cls, s: PreparedSet, cols: np.ndarray, keep_c: np.ndarray,
+              keep_b: np.ndarray) -> "Pairs":
+        Q = len(cols)
+        n_c, n_b = keep_c.sum(axis=1), keep_b.sum(axis=1)
+        n = n_c + n_b
+        starts = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(np.intp)
+        qc, jc = np.nonzero(keep_c)                                   # sorted by column
+        qb, jb = np.nonzero(keep_b)
+        first_c = np.concatenate([[0], np.cumsum(n_c)[:-1]])
+        first_b = np.concatenate([[0], np.cumsum(n_b)[:-1]])
+        rc = starts[qc] + np.arange(len(qc)) - first_c[qc]
+        rb = starts[qb] + n_c[qb] + np.arange(len(qb)) - first_b[qb]
+        L = int(n.sum())
+        m = np.arange(int(n.max(initial=0)))
+        pad = np.where(m[None] < n[:, None], starts[:, None] + m[None], L)
+        cq, bq = cols[qc], cols[qb]
+        circ = (s._c[0][cq, jc, 0, None], s._c[0][cq, jc, 1, None], s._c[1][cq, jc, None])
+        box = (s._b[0][bq, jb, 0, None], s._b[0][bq, jb, 1, None], s._b[1][bq, jb, None],
+               s._b[2][bq, jb, None], s._b[3][bq, jb, 0, None], s._b[3][bq, jb, 1, None],
+               s._b[4][bq, jb, None])
+        rows = tuple(np.zeros(L + 1) for _ in range(7))               # every row as a box
+        rows[2][rc] = 1.0                                             # circle: cos 1, sin 0,
+        for a, c, b in zip(rows, circ[:2] + (None,) * 5, box):        # no extent, bi = r
+            if c is not None:
+                a[rc] = c[:, 0]
+            a[rb] = b[:, 0]
+        rows[6][rc] = circ[2][:, 0]
+        return cls(Q, pad, rc, qc, circ, rb, qb, box, rows, L, s.r_max)
+
+    def sdf_xy(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """(Q, P) distances of finite points px, py (Q, P), each query column's pairs
+        only. Every pair first with sqrt(x^2 + y^2) for np.hypot (a few times cheaper,
+        within a few units in the last place); then shared.geometry's expression, np.hypot
+        included, again on the pairs within a rounding tolerance of each point's minimum:
+        the result has the same bits as the plain computation."""
+        Q, P = px.shape
+        D = np.full((self.L + 1, P), np.inf)                     # row L: +inf (padding)
+        if len(self.rc):
+            cx, cy, r = self.circ
+            dx, dy = px[self.qc] - cx, py[self.qc] - cy
+            D[self.rc] = np.sqrt(dx * dx + dy * dy) - r
+        if len(self.rb):
+            D[self.rb] = _box_approx(px[self.qb], py[self.qb], *self.box)
+        Dp = D[self.pad]                                              # (Q, m, P)
+        m = Dp.min(axis=1)[:, None]                                   # nearly the minimum
+        near = Dp <= m + TIE * (np.abs(m) + 2.0 * self.r_max)         # pairs that may be it
+        n_near = near.sum(axis=1)                                     # (Q, P), at least 1
+        if n_near.max() == 1:                                         # one each (the usual case)
+            j = (near * np.arange(Dp.shape[1])[None, :, None]).sum(axis=1)
+            rows = np.take_along_axis(self.pad, j, axis=1).reshape(-1)
+            return self._exact(px.reshape(-1), py.reshape(-1), rows).reshape(Q, P)
+        q, j, p = np.nonzero(near)                                    # ties: every candidate
+        vals = self._exact(px[q, p], py[q, p], self.pad[q, j])
+        out = np.full((Q, P), np.inf)
+        np.minimum.at(out, (q, p), vals)
+        return out
+
+    def _exact(self, x: np.ndarray, y: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """shared.geometry's distance from points (x, y) to the obstacle of each row: a
+        circle is a box of no extent, cos 1, sin 0, inflated by its radius (the same
+        bits: |dx|, |dy| -> hypot(dx, dy) + 0 - r)."""
+        cx, cy, cos, sin, hx, hy, bi = (a[rows] for a in self.rows)
+        return box_dist(x, y, cx, cy, cos, sin, hx, hy) - bi
+
+
+def _box_approx(px, py, cx, cy, cos, sin, hx, hy, bi):
+    """box_dist - bi with sqrt(x^2 + y^2) in place of np.hypot (Pairs.sdf_xy)."""
+    dx = px - cx
+    dy = py - cy
+    lx = np.abs(cos * dx + sin * dy) - hx
+    ly = np.abs(-sin * dx + cos * dy) - hy
+    ox, oy = np.maximum(lx, 0.0), np.maximum(ly, 0.0)
+    return np.sqrt(ox * ox + oy * oy) + np.minimum(np.maximum(lx, ly), 0.0) - bi

@@ -1,0 +1,98 @@
+"""The prepared obstacle set's one-array distances against the per-obstacle reference
+(shared.geometry's circle_sdf / box_sdf, one obstacle and one time at a time), on random
+scenes: the same values to the last bit, with and without the culling of far obstacles."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.planner.core import ObstacleSet
+from services.planner.prepared import PreparedSet, discs
+from shared.geometry import box_sdf, circle_sdf
+
+
+def _random_set(rng: np.random.Generator, n_c: int, n_b: int, scale: float) -> ObstacleSet:
+    z = np.zeros((0, 2))
+    cc = rng.uniform(0, 100, (n_c, 2)) * scale
+    bc = rng.uniform(0, 100, (n_b, 2)) * scale
+    return ObstacleSet(
+        cc=cc, cr=rng.uniform(0.5, 4, n_c) * scale, cv=rng.uniform(-3, 3, (n_c, 2)) * scale,
+        cvar=np.abs(rng.normal(0, 0.3, (n_c, 2))) * scale ** 2,
+        bc=bc, bh=rng.uniform(0.3, 4, (n_b, 2)) * scale, bt=rng.uniform(-np.pi, np.pi, n_b),
+        bv=rng.uniform(-3, 3, (n_b, 2)) * scale, bvar=np.abs(rng.normal(0, 0.3, (n_b, 2))) * scale ** 2,
+        sigma=1.0, cap=2.0 * scale, manoeuvre=0.5) if n_c + n_b else ObstacleSet(z, z[:, 0], z, z, z, z, z[:, 0], z, z)
+
+
+def _reference(prep: PreparedSet, points: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Nearest obstacle of each point's column, one geometry call per obstacle."""
+    P, Q = points.shape[:2]
+    out = np.full((P, Q), np.inf)
+    nc, nb = len(prep.cr) // prep.T, len(prep.bt) // prep.T
+    for q, t in enumerate(cols):
+        for j in range(t * nc, (t + 1) * nc):
+            out[:, q] = np.minimum(out[:, q], circle_sdf(points[:, q], prep.cc[j], prep.cr[j:j + 1])[:, 0])
+        for j in range(t * nb, (t + 1) * nb):
+            d = box_sdf(points[:, q], prep.bc[j], prep.bh[j], prep.bt[j:j + 1])[:, 0] - prep.bi[j]
+            out[:, q] = np.minimum(out[:, q], d)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_sdf_at_equals_the_per_obstacle_reference(seed):
+    rng = np.random.default_rng(seed)
+    scale = [1.0, 0.01, 100.0][seed % 3]                            # cm, m, "mm-like" scenes
+    obs = _random_set(rng, int(rng.integers(0, 25)), int(rng.integers(0, 25)), scale)
+    t = np.sort(rng.uniform(0, 2, int(rng.integers(1, 12))))
+    prep = obs.prepare(t)
+    P, Q = int(rng.integers(1, 60)), int(rng.integers(1, 30))
+    centre = rng.uniform(20, 80, 2) * scale
+    spread = rng.uniform(0.1, 30) * scale
+    points = centre + rng.uniform(-spread, spread, (P, Q, 2))
+    cols = rng.integers(0, prep.T, Q)
+    ref = _reference(prep, points, cols)
+    np.testing.assert_array_equal(prep.sdf_at(points, cols), ref)   # bit for bit
+    np.testing.assert_array_equal(prep.exact_sdf_at(points, cols), ref)
+    # pairs culled for discs larger than the points' own: still the same bits
+    ctr, rho = discs(points)
+    pairs = prep.pairs(ctr, rho * rng.uniform(1, 3), cols)
+    np.testing.assert_array_equal(prep.sdf_at(points, cols, pairs), ref)
+
+
+def test_culling_leaves_out_far_obstacles_and_keeps_ties():
+    rng = np.random.default_rng(5)
+    obs = _random_set(rng, 40, 40, 1.0)
+    prep = obs.prepare(np.zeros(1))
+    points = np.array([50.0, 50.0]) + rng.uniform(-0.5, 0.5, (100, 1, 2))
+    pairs = prep.pairs(*discs(points), np.zeros(1, int))
+    assert pairs.L < 80                                         # far ones left out
+    np.testing.assert_array_equal(prep.sdf_at(points), _reference(prep, points, [0]))
+    # identical obstacles (exact ties), many points: every tie resolved to the same value
+    twin = ObstacleSet(np.full((6, 2), 50.0), np.full(6, 1.0), np.zeros((6, 2)), np.zeros((6, 2)),
+                       np.full((3, 2), 52.0), np.full((3, 2), 1.0), np.zeros(3), np.zeros((3, 2)),
+                       np.zeros((3, 2)))
+    tp = twin.prepare(np.zeros(1))
+    pts = rng.uniform(45, 55, (50, 1, 2))
+    np.testing.assert_array_equal(tp.sdf_at(pts), _reference(tp, pts, [0]))
+
+
+def test_stack_puts_the_fixed_obstacles_in_every_column():
+    rng = np.random.default_rng(1)
+    fixed = _random_set(rng, 4, 3, 1.0).prepare(np.zeros(1))
+    moving = _random_set(rng, 5, 2, 1.0).prepare(np.array([0.05, 0.1, 0.2]))
+    both = PreparedSet.stack(fixed, moving)
+    points = rng.uniform(30, 70, (20, 3, 2))
+    expect = np.minimum(fixed.sdf_at(points, np.zeros(3, int)), moving.sdf_at(points))
+    np.testing.assert_array_equal(both.sdf_at(points), expect)
+
+
+def test_non_finite_points_take_the_plain_path():
+    rng = np.random.default_rng(2)
+    prep = _random_set(rng, 8, 8, 1.0).prepare(np.array([0.0, 0.5]))
+    points = rng.uniform(30, 70, (10, 2, 2))
+    points[3, 1, 0] = np.nan
+    points[4, 0, 1] = np.inf
+    got = prep.sdf_at(points)
+    ref = _reference(prep, points, [0, 1])
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
+    np.testing.assert_array_equal(got[~np.isnan(ref)], ref[~np.isnan(ref)])
+    assert np.isnan(got[3, 1])
