@@ -217,8 +217,8 @@ class ObstacleSet:
         bhalf = np.stack([c * self.bh[:, 0] + s_ * self.bh[:, 1],     # axis-aligned half extents
                           s_ * self.bh[:, 0] + c * self.bh[:, 1]], axis=1)
         bc = self._moved(self.bc, self.bv, bhalf, t).reshape(-1, 2)
-        bh = np.broadcast_to(self.bh[None], (len(t),) + self.bh.shape).reshape(-1, 2)
-        bt = np.broadcast_to(self.bt[None], (len(t), len(self.bt))).reshape(-1)
+        bh = np.repeat(self.bh[None], len(t), axis=0).reshape(-1, 2)  # the same at every time
+        bt = np.repeat(self.bt[None], len(t), axis=0).reshape(-1)
         bi = (self._inflation(self.bvar, self.bv, t) + ex[:, None] * np.hypot(*self.bv.T)[None]).reshape(-1)
         return PreparedSet(len(t), cc, cr, bc, bh, bt, bi)
 
@@ -327,7 +327,7 @@ class _Cycle:
     prep: PreparedSet | None = None   # near obstacles: column 0 at dt/2, k at k dt (the fixed
     moving: bool = False              # ones in every column); one column when none moves
     reach: float = 0.0                # candidates within this of p: the cached culling holds
-    layout: dict = field(default_factory=dict)  # (cont, N) -> (columns, culled pairs of prep)
+    layout: dict = field(default_factory=dict)  # cont -> (query columns, culled pairs of prep)
     fence_here: float = 0.0           # robot's own clearance to the geofence now
     goal_weight: float = 1.0          # multiplies lambda2 (escape_weight while escaping)
     arrive: np.ndarray | None = None  # goal-first: (x, y, tolerance) of the goal disc
@@ -393,22 +393,23 @@ class GOAPlanner(Planner):
         cx, cy_ = C[:, 0], C[:, 1]
         px, py = float(cy.p[0]), float(cy.p[1])
         # query columns (Q, N): the mid-step point, C held Kh times, then p + k (C - p)
-        xs = [(0.5 * (cy.p[None] + C))[None, :, 0], np.broadcast_to(cx, (Kh, n))]
-        ys = [(0.5 * (cy.p[None] + C))[None, :, 1], np.broadcast_to(cy_, (Kh, n))]
+        M = 0.5 * (cy.p[None] + C)                                    # mid-step points
+        xs = [M[None, :, 0], np.repeat(cx[None], Kh, axis=0)]
+        ys = [M[None, :, 1], np.repeat(cy_[None], Kh, axis=0)]
         if cont:
             k = np.arange(1, K + 1, dtype=float)[:, None]
             qx, qy = px + k * (cx - px)[None], py + k * (cy_ - py)[None]   # p + k (c - p)
             xs.append(qx)
             ys.append(qy)
         X, Y = np.concatenate(xs), np.concatenate(ys)
-        key = (cont, n)
+        key = cont                                                    # any N: the same columns
         if key not in cy.layout:
             cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
             if cont:
                 cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
             cols = np.concatenate(cols)
             k = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
-            ctr = np.broadcast_to(cy.p[None], (len(k), 2))
+            ctr = np.tile(cy.p, (len(k), 1))
             cy.layout[key] = (cols, cy.prep.pairs(ctr, k * cy.reach, cols))
         cols, pairs = cy.layout[key]
         dx, dy = cx - px, cy_ - py
@@ -437,7 +438,7 @@ class GOAPlanner(Planner):
         - colliding during the step, outside the geofence, beyond the step: +inf.
         """
         prm = self.params
-        clr_step, clr_all, survive = self.assess(C, cy)
+        clr_step, clr_all, survive = self._assessed = self.assess(C, cy)
         clr_obj = np.where(self._clr_obj > 0.0, self._clr_obj, clr_step)   # min over the
         K = len(cy.t_hold)                                            # objective look-ahead if clear
         lam1 = prm.lambda1 if cy.lambda1 is None else cy.lambda1
@@ -503,14 +504,16 @@ class GOAPlanner(Planner):
                 t_mid.append(H)
                 half.append(0.0)
         idx = [np.flatnonzero(sel) for sel in sels]                   # a sample on an edge: in both
-        col = np.concatenate([np.full(len(i), k, np.intp) for k, i in enumerate(idx)])
+        used = [k for k, i in enumerate(idx) if len(i)]
+        if not used:
+            return True
+        width_p = max(len(idx[k]) for k in used)                      # one column per bin, padded
+        pad = np.array([np.resize(idx[k], width_p) for k in used])    # by repeating its samples
         prep = obs.prepare(np.array(t_mid), np.array(half))           # swept within each bin
-        d = prep.sdf_at(pts[np.concatenate(idx)][None], col)[0]       # one call, every bin
-        start = 0
-        for i in idx:                                                 # bins in time order
-            if len(i) and d[start:start + len(i)].min() < need:
+        d = prep.sdf_xy(pts[pad, 0], pts[pad, 1], np.array(used))     # one call, every bin
+        for row in d:                                                 # bins in time order
+            if row.min() < need:
                 return False
-            start += len(i)
         return True
 
     def _guarded(self, cy: _Cycle, v_robot: np.ndarray, max_speed: float) -> bool:
@@ -621,8 +624,8 @@ class GOAPlanner(Planner):
             cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R
         cy.wall_obs = (all_obs.slower_than(MOVING_FRAC * odom.max_speed)
                        if prm.escape_static_only else all_obs)
-        cy.clr_stay = float(self.assess(p[None], cy)[1][0])
         cy.f_stay = float(self.objective(p[None], cy)[0])
+        cy.clr_stay = float(self._assessed[1][0])                     # that objective's assess
         return cy
 
     # ----------------------------------------------------------------- local minima

@@ -130,12 +130,8 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
             S[:, k] = (w * dx).sum(axis=1)                          # sum_j s(d^) (x_j - x_i)/(d+eps)
             S[:, k + 1] = (w * dy).sum(axis=1)
     else:        # one D-dimensional distance: agent-first, (N_i, N_j, D)
-        cols = [X[None, :, k] - X[:, None, k] for k in range(dim)]  # x_j - x_i, per coordinate
-        diff = np.stack(cols, axis=-1)                              # (N_i, N_j, D)
-        if dim == 2:                                                # the same sum, bit for bit
-            d = np.sqrt(cols[0] * cols[0] + cols[1] * cols[1])[None]
-        else:
-            d = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))[None]   # d_ij: (1, N, N)
+        diff = X[None, :, :] - X[:, None, :]                        # x_j - x_i
+        d = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))[None]     # d_ij: (1, N, N)
         s = social_force(normalise_distances(d, normalise), f_attr, l_attr)   # s(d^_ij)
         w = s[0] / (d[0] + EPS)                                     # s / (d_ij + eps)
         S = np.einsum("ij,ijk->ik", w, diff)                        # sum_j s(d^) (x_j - x_i)/(d+eps)

@@ -86,7 +86,7 @@ class PreparedSet:
 
         def cat(a: np.ndarray, b: np.ndarray, n_a: int, n_b: int) -> np.ndarray:
             tail = a.shape[1:]                                        # () or (2,)
-            a = np.broadcast_to(a.reshape((1, n_a) + tail), (T, n_a) + tail)
+            a = np.repeat(a.reshape((1, n_a) + tail), T, axis=0)
             return np.concatenate([a, b.reshape((T, n_b) + tail)], axis=1).reshape((-1,) + tail)
 
         c, b = (fixed.nc, moving.nc), (fixed.nb, moving.nb)
