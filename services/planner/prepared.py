@@ -192,20 +192,25 @@ def discs_xy(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class Pairs:
-    """Flat (query column, obstacle) pairs, rows grouped by query column (each column at
-    least one row): per shape the rows, query columns and obstacle parameters (L, 1);
-    ``pad`` (Q, m) the rows of each column, padded with row L (+inf)."""
+    """The (query column, obstacle) pairs to evaluate, every obstacle written as a box
+    (cx, cy, cos, sin, hx, hy, bi; a circle: cos 1, sin 0, no extent, bi its radius: the
+    same bits as its own expression, |dx|, |dy| -> hypot(dx, dy) + 0 - r). A query column
+    with one pair is computed directly (``single``); the others (``multi``) first with
+    sqrt(x^2 + y^2) for np.hypot over all their pairs, then exactly on the pairs within a
+    rounding tolerance of each point's minimum."""
 
     Q: int
-    pad: np.ndarray       # (Q, m) rows of each query column; L: none
-    rc: np.ndarray        # (Lc,) rows of circle pairs
-    qc: np.ndarray        # (Lc,) their query columns
-    circ: tuple           # cx, cy, r: (Lc, 1) each
-    rb: np.ndarray        # (Lb,) rows of box pairs
+    single: np.ndarray    # (Q1,) query columns with one pair
+    s_par: tuple          # its obstacle, 7 x (Q1, 1)
+    multi: np.ndarray     # (Q2,) query columns with several pairs
+    pad: np.ndarray       # (Q2, m) their rows; row L: none (+inf)
+    rc: np.ndarray        # (Lc,) rows of circle pairs, and their query columns (in multi)
+    qc: np.ndarray
+    rb: np.ndarray        # (Lb,) rows of box pairs, and their query columns (in multi)
     qb: np.ndarray
-    box: tuple            # cx, cy, cos, sin, hx, hy, bi: (Lb, 1) each
-    rows: tuple           # (L + 1,) each: cx, cy, cos, sin, hx, hy, bi of every row
-    L: int                # number of pairs
+    rows: tuple           # 7 x (L + 1,): the obstacle of every row
+    L: int                # rows of the multi columns
+    empty: np.ndarray     # (Q0,) query columns without a pair (+inf)
     r_max: float          # largest obstacle size of the set (rounding tolerance)
 
     @classmethod
@@ -214,52 +219,71 @@ class Pairs:
         Q = len(cols)
         n_c, n_b = keep_c.sum(axis=1), keep_b.sum(axis=1)
         n = n_c + n_b
-        starts = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(np.intp)
         qc, jc = np.nonzero(keep_c)                                   # sorted by column
         qb, jb = np.nonzero(keep_b)
+        cq, bq = cols[qc], cols[qb]
+        # every pair as a box row, grouped by query column (its circles, then its boxes)
+        starts = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(np.intp)
         first_c = np.concatenate([[0], np.cumsum(n_c)[:-1]])
         first_b = np.concatenate([[0], np.cumsum(n_b)[:-1]])
         rc = starts[qc] + np.arange(len(qc)) - first_c[qc]
         rb = starts[qb] + n_c[qb] + np.arange(len(qb)) - first_b[qb]
-        L = int(n.sum())
-        m = np.arange(int(n.max(initial=0)))
-        pad = np.where(m[None] < n[:, None], starts[:, None] + m[None], L)
-        cq, bq = cols[qc], cols[qb]
-        circ = (s._c[0][cq, jc, 0, None], s._c[0][cq, jc, 1, None], s._c[1][cq, jc, None])
-        box = (s._b[0][bq, jb, 0, None], s._b[0][bq, jb, 1, None], s._b[1][bq, jb, None],
-               s._b[2][bq, jb, None], s._b[3][bq, jb, 0, None], s._b[3][bq, jb, 1, None],
-               s._b[4][bq, jb, None])
-        rows = tuple(np.zeros(L + 1) for _ in range(7))               # every row as a box
-        rows[2][rc] = 1.0                                             # circle: cos 1, sin 0,
-        for a, c, b in zip(rows, circ[:2] + (None,) * 5, box):        # no extent, bi = r
-            if c is not None:
-                a[rc] = c[:, 0]
-            a[rb] = b[:, 0]
-        rows[6][rc] = circ[2][:, 0]
-        return cls(Q, pad, rc, qc, circ, rb, qb, box, rows, L, s.r_max)
+        rows = tuple(np.zeros(int(n.sum())) for _ in range(7))
+        cc, cr = s._c[0][cq, jc], s._c[1][cq, jc]
+        rows[0][rc], rows[1][rc], rows[2][rc], rows[6][rc] = cc[:, 0], cc[:, 1], 1.0, cr
+        bc, cos, sin, bh, bi = (a[bq, jb] for a in s._b)
+        for a, v in zip(rows, (bc[:, 0], bc[:, 1], cos, sin, bh[:, 0], bh[:, 1], bi)):
+            a[rb] = v
+        single, multi = np.flatnonzero(n == 1), np.flatnonzero(n > 1)
+        s_par = tuple(a[starts[single], None] for a in rows)
+        # the multi columns' rows, renumbered
+        in_multi = np.repeat(n > 1, n)
+        new = np.cumsum(in_multi) - 1
+        local = np.full(Q, -1)
+        local[multi] = np.arange(len(multi))
+        kc, kb = in_multi[rc], in_multi[rb]
+        L = int(in_multi.sum())
+        n_m = n[multi]
+        starts_m = np.concatenate([[0], np.cumsum(n_m)[:-1]]).astype(np.intp)
+        m = np.arange(int(n_m.max(initial=0)))
+        pad = np.where(m[None] < n_m[:, None], starts_m[:, None] + m[None], L)
+        rows_m = tuple(np.append(a[in_multi], 0.0) for a in rows)
+        return cls(Q, single, s_par, multi, pad, new[rc[kc]], local[qc[kc]], new[rb[kb]],
+                   local[qb[kb]], rows_m, L, np.flatnonzero(n == 0), s.r_max)
 
     def sdf_xy(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        """(Q, P) distances of finite points px, py (Q, P), each query column's pairs
-        only. Every pair first with sqrt(x^2 + y^2) for np.hypot (a few times cheaper,
-        within a few units in the last place); then shared.geometry's expression, np.hypot
-        included, again on the pairs within a rounding tolerance of each point's minimum:
-        the result has the same bits as the plain computation."""
+        """(Q, P) distances of finite points px, py (Q, P): the same bits as the plain
+        computation (class doc)."""
+        out = np.empty(px.shape)
+        if len(self.single):
+            i = self.single
+            cx, cy, cos, sin, hx, hy, bi = self.s_par
+            out[i] = box_dist(px[i], py[i], cx, cy, cos, sin, hx, hy) - bi
+        if len(self.multi):
+            i = self.multi
+            out[i] = self._multi(px[i], py[i])
+        if len(self.empty):
+            out[self.empty] = np.inf
+        return out
+
+    def _multi(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """The multi columns (their points px, py (Q2, P))."""
         Q, P = px.shape
-        D = np.full((self.L + 1, P), np.inf)                     # row L: +inf (padding)
+        D = np.full((self.L + 1, P), np.inf)                          # row L: +inf (padding)
+        cx, cy, cos, sin, hx, hy, bi = self.rows
         if len(self.rc):
-            cx, cy, r = self.circ
-            dx, dy = px[self.qc] - cx, py[self.qc] - cy
-            D[self.rc] = np.sqrt(dx * dx + dy * dy) - r
+            r, q = self.rc, self.qc
+            dx, dy = px[q] - cx[r, None], py[q] - cy[r, None]
+            D[r] = np.sqrt(dx * dx + dy * dy) - bi[r, None]
         if len(self.rb):
-            D[self.rb] = _box_approx(px[self.qb], py[self.qb], *self.box)
+            r, q = self.rb, self.qb
+            D[r] = _box_approx(px[q], py[q], *(a[r, None] for a in self.rows))
         Dp = D[self.pad]                                              # (Q, m, P)
         m = Dp.min(axis=1)[:, None]                                   # nearly the minimum
         near = Dp <= m + TIE * (np.abs(m) + 2.0 * self.r_max)         # pairs that may be it
-        n_near = near.sum(axis=1)                                     # (Q, P), at least 1
-        if n_near.max() == 1:                                         # one each (the usual case)
-            j = (near * np.arange(Dp.shape[1])[None, :, None]).sum(axis=1)
-            rows = np.take_along_axis(self.pad, j, axis=1).reshape(-1)
-            return self._exact(px.reshape(-1), py.reshape(-1), rows).reshape(Q, P)
+        rows = (near * self.pad[:, :, None]).sum(axis=1)              # the row, if only one
+        if near.sum() == Q * P:                                       # one each (the usual case)
+            return self._exact(px.reshape(-1), py.reshape(-1), rows.reshape(-1)).reshape(Q, P)
         q, j, p = np.nonzero(near)                                    # ties: every candidate
         vals = self._exact(px[q, p], py[q, p], self.pad[q, j])
         out = np.full((Q, P), np.inf)
@@ -267,9 +291,7 @@ class Pairs:
         return out
 
     def _exact(self, x: np.ndarray, y: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """shared.geometry's distance from points (x, y) to the obstacle of each row: a
-        circle is a box of no extent, cos 1, sin 0, inflated by its radius (the same
-        bits: |dx|, |dy| -> hypot(dx, dy) + 0 - r)."""
+        """shared.geometry's distance from points (x, y) to the obstacle of each row."""
         cx, cy, cos, sin, hx, hy, bi = (a[rows] for a in self.rows)
         return box_dist(x, y, cx, cy, cos, sin, hx, hy) - bi
 
