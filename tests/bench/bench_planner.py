@@ -4,13 +4,18 @@ a holonomic robot integrating its own commands, perfect tracking within 25 cm) f
 choices documented in docs/planner.md. Figures only, no assertions.
 
     python -m tests.bench --only planner [--quick]
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only planner --quick   # old vs new cycle
     python -m tests.bench.bench_planner --sweep variant|lambda|iterations|lookahead|escape [--seeds 20]
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -86,6 +91,35 @@ def time_cycles(n: int, params: PlannerParams | None = None) -> dict[str, Any]:
             "cycle_straight_ms": summary(straight, "ms"),
             "cycle_escape_ms": summary(escape, "ms"),
             "goa_share": len(samples["optimised"]) / max(1, n)}
+
+
+_CPU_CYCLES = """
+import json, sys, time
+from tests.bench import bench_planner as bp
+bp.time = type("cpu", (), {"perf_counter": staticmethod(time.thread_time)})   # thread CPU time
+print(json.dumps(bp.time_cycles(int(sys.argv[1]))["cycle_goa_30obs_ms"]))
+"""
+
+
+def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
+    """GOA-mode cycle p50 / p99 (CPU time of the planning thread, ms) of this checkout and
+    of the one at $GOANAV_BENCH_BASELINE, each in its own process, alternately ``rounds``
+    times in the same run; the medians over rounds and the ratios old / new."""
+    roots = {"new": Path(__file__).resolve().parents[2],
+             "old": Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve()}
+    got: dict[str, list[dict]] = {"new": [], "old": []}
+    for _ in range(rounds):
+        for name, root in roots.items():
+            env = {**os.environ, "PYTHONPATH": str(root)}
+            out = subprocess.run([sys.executable, "-c", _CPU_CYCLES, str(n)], cwd=root, env=env,
+                                 capture_output=True, text=True, check=True).stdout
+            got[name].append(json.loads(out.splitlines()[-1]))
+    res: dict[str, Any] = {}
+    for q in ("p50", "p99"):
+        for name in roots:
+            res[f"{name}_cycle_{q}_ms"] = float(np.median([g[q] for g in got[name]]))
+        res[f"ratio_old_over_new_{q}"] = res[f"old_cycle_{q}_ms"] / res[f"new_cycle_{q}_ms"]
+    return res
 
 
 def episodes(params: dict, seeds, n_moving: int = 0, kind: str = "field",
@@ -249,6 +283,8 @@ def sweep(name: str, seeds: int) -> dict[str, Any]:
 
 def run(quick: bool) -> dict:
     figures: dict[str, Any] = time_cycles(100 if quick else 1000)
+    if os.environ.get("GOANAV_BENCH_BASELINE"):
+        figures["cycle_old_vs_new"] = cycles_old_new(100 if quick else 300)
     seeds = range(2 if quick else 10)
     figures["episodes_default"] = {"static30": episodes({}, seeds, 0),
                                    "mixed15_15": episodes({}, seeds, 15)}
