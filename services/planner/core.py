@@ -410,7 +410,8 @@ class GOAPlanner(Planner):
             cols = np.concatenate(cols)
             k = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
             ctr = np.tile(cy.p, (len(k), 1))
-            cy.layout[key] = (cols, cy.prep.pairs(ctr, k * cy.reach, cols))
+            same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
+            cy.layout[key] = (cols, cy.prep.pairs(ctr, k * cy.reach, cols, same=same))
         cols, pairs = cy.layout[key]
         dx, dy = cx - px, cy_ - py
         if float(np.sqrt(dx * dx + dy * dy).max(initial=0.0)) > cy.reach:   # beyond the step

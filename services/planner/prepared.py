@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 CULL_MIN_POINTS = 4     # culling pays when a column has at least this many points ...
-CULL_MIN_OBSTACLES = 6  # ... and this many obstacles
+CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
 TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
 
@@ -148,11 +148,13 @@ class PreparedSet:
         return out.T
 
     def pairs(self, ctr: np.ndarray, rho: np.ndarray, cols: np.ndarray,
-              cull: bool = True) -> "Pairs":
+              cull: bool = True, same: np.ndarray | None = None) -> "Pairs":
         """The (query column, obstacle) pairs to evaluate for points within the discs
         (centre ctr (Q, 2), radius rho (Q,)) of each query column (cols (Q,)): the
         obstacles that may be the nearest to some point of the disc (module doc), or all
-        of them (``cull`` False, or culling would not pay)."""
+        of them (``cull`` False, or culling would not pay). ``same`` (Q,) ints: query
+        columns with equal values always get the same points (a point held over several
+        times): one left with the same single obstacle is computed once."""
         cols = np.asarray(cols, dtype=np.intp)
         Q = len(cols)
         keep_c = np.ones((Q, self.nc), bool)
@@ -175,7 +177,7 @@ class PreparedSet:
             thr = thr[:, None] + SLACK * size
             if np.isfinite(thr).all():
                 keep_c, keep_b = ~(lo_c > thr), ~(lo_b > thr)
-        return Pairs.build(self, cols, keep_c, keep_b)
+        return Pairs.build(self, cols, keep_c, keep_b, same)
 
 
 def discs(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -200,8 +202,9 @@ class Pairs:
     rounding tolerance of each point's minimum."""
 
     Q: int
-    single: np.ndarray    # (Q1,) query columns with one pair
+    single: np.ndarray    # (Q1,) query columns with one pair, each once (see ``copies``)
     s_par: tuple          # its obstacle, 7 x (Q1, 1)
+    copies: tuple         # (columns, the single column they copy): same points and obstacle
     multi: np.ndarray     # (Q2,) query columns with several pairs
     pad: np.ndarray       # (Q2, m) their rows; row L: none (+inf)
     rc: np.ndarray        # (Lc,) rows of circle pairs, and their query columns (in multi)
@@ -215,7 +218,7 @@ class Pairs:
 
     @classmethod
     def build(cls, s: PreparedSet, cols: np.ndarray, keep_c: np.ndarray,
-              keep_b: np.ndarray) -> "Pairs":
+              keep_b: np.ndarray, same: np.ndarray | None = None) -> "Pairs":
         Q = len(cols)
         n_c, n_b = keep_c.sum(axis=1), keep_b.sum(axis=1)
         n = n_c + n_b
@@ -235,7 +238,17 @@ class Pairs:
         for a, v in zip(rows, (bc[:, 0], bc[:, 1], cos, sin, bh[:, 0], bh[:, 1], bi)):
             a[rb] = v
         single, multi = np.flatnonzero(n == 1), np.flatnonzero(n > 1)
-        s_par = tuple(a[starts[single], None] for a in rows)
+        s_par = tuple(a[starts[single]] for a in rows)
+        copies = (np.zeros(0, np.intp), np.zeros(0, np.intp))
+        if same is not None and len(single):                          # same points, same obstacle:
+            key = np.stack((np.asarray(same, float)[single],) + s_par, axis=1)   # computed once
+            _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+            inv = inv.reshape(-1)
+            dup = first[inv] != np.arange(len(single))
+            copies = (single[dup], single[first[inv][dup]])
+            s_par = tuple(a[~dup] for a in s_par)
+            single = single[~dup]
+        s_par = tuple(a[:, None] for a in s_par)
         # the multi columns' rows, renumbered
         in_multi = np.repeat(n > 1, n)
         new = np.cumsum(in_multi) - 1
@@ -248,7 +261,7 @@ class Pairs:
         m = np.arange(int(n_m.max(initial=0)))
         pad = np.where(m[None] < n_m[:, None], starts_m[:, None] + m[None], L)
         rows_m = tuple(np.append(a[in_multi], 0.0) for a in rows)
-        return cls(Q, single, s_par, multi, pad, new[rc[kc]], local[qc[kc]], new[rb[kb]],
+        return cls(Q, single, s_par, copies, multi, pad, new[rc[kc]], local[qc[kc]], new[rb[kb]],
                    local[qb[kb]], rows_m, L, np.flatnonzero(n == 0), s.r_max)
 
     def sdf_xy(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
@@ -262,6 +275,8 @@ class Pairs:
         if len(self.multi):
             i = self.multi
             out[i] = self._multi(px[i], py[i])
+        if len(self.copies[0]):
+            out[self.copies[0]] = out[self.copies[1]]
         if len(self.empty):
             out[self.empty] = np.inf
         return out

@@ -56,6 +56,11 @@ def test_sdf_at_equals_the_per_obstacle_reference(seed):
     ctr, rho = discs(points)
     pairs = prep.pairs(ctr, rho * rng.uniform(1, 3), cols)
     np.testing.assert_array_equal(prep.sdf_at(points, cols, pairs), ref)
+    # columns holding the same points (one point held over several times), computed once
+    same = rng.integers(0, min(3, Q), Q)
+    held = points[:, same]                                          # column q: group same[q]'s points
+    pairs = prep.pairs(*discs(held), cols, same=same)
+    np.testing.assert_array_equal(prep.sdf_at(held, cols, pairs), _reference(prep, held, cols))
 
 
 def test_culling_leaves_out_far_obstacles_and_keeps_ties():
@@ -66,6 +71,12 @@ def test_culling_leaves_out_far_obstacles_and_keeps_ties():
     pairs = prep.pairs(*discs(points), np.zeros(1, int))
     assert pairs.L < 80                                         # far ones left out
     np.testing.assert_array_equal(prep.sdf_at(points), _reference(prep, points, [0]))
+    # the same points in four columns of the same time: the one nearest obstacle once
+    held = np.repeat(points, 4, axis=1)
+    pairs = prep.pairs(*discs(held), np.zeros(4, int), same=np.zeros(4))
+    assert pairs.L == 0 and len(pairs.copies[0]) == 3                # one obstacle: 3 copies
+    np.testing.assert_array_equal(prep.sdf_at(held, np.zeros(4, int), pairs),
+                                  _reference(prep, held, [0] * 4))
     # identical obstacles (exact ties), many points: every tie resolved to the same value
     twin = ObstacleSet(np.full((6, 2), 50.0), np.full(6, 1.0), np.zeros((6, 2)), np.zeros((6, 2)),
                        np.full((3, 2), 52.0), np.full((3, 2), 1.0), np.zeros(3), np.zeros((3, 2)),
