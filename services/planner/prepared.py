@@ -216,6 +216,11 @@ class Pairs:
     empty: np.ndarray     # (Q0,) query columns without a pair (+inf)
     r_max: float          # largest obstacle size of the set (rounding tolerance)
 
+    def __post_init__(self) -> None:
+        rc, rb = self.rc, self.rb                                     # per row, (L, 1) columns
+        self.c_par = (self.rows[0][rc, None], self.rows[1][rc, None], self.rows[6][rc, None])
+        self.b_par = tuple(a[rb, None] for a in self.rows)
+
     @classmethod
     def build(cls, s: PreparedSet, cols: np.ndarray, keep_c: np.ndarray,
               keep_b: np.ndarray, same: np.ndarray | None = None) -> "Pairs":
@@ -285,14 +290,13 @@ class Pairs:
         """The multi columns (their points px, py (Q2, P))."""
         Q, P = px.shape
         D = np.full((self.L + 1, P), np.inf)                          # row L: +inf (padding)
-        cx, cy, cos, sin, hx, hy, bi = self.rows
         if len(self.rc):
-            r, q = self.rc, self.qc
-            dx, dy = px[q] - cx[r, None], py[q] - cy[r, None]
-            D[r] = np.sqrt(dx * dx + dy * dy) - bi[r, None]
+            q, (cx, cy, r) = self.qc, self.c_par
+            dx, dy = px[q] - cx, py[q] - cy
+            D[self.rc] = np.sqrt(dx * dx + dy * dy) - r
         if len(self.rb):
-            r, q = self.rb, self.qb
-            D[r] = _box_approx(px[q], py[q], *(a[r, None] for a in self.rows))
+            q = self.qb
+            D[self.rb] = _box_approx(px[q], py[q], *self.b_par)
         Dp = D[self.pad]                                              # (Q, m, P)
         m = Dp.min(axis=1)[:, None]                                   # nearly the minimum
         near = Dp <= m + TIE * (np.abs(m) + 2.0 * self.r_max)         # pairs that may be it
