@@ -27,6 +27,7 @@ import numpy as np
 CULL_MIN_POINTS = 4     # culling pays when a column has at least this many points ...
 CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
+PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
 TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
 
 
@@ -77,6 +78,7 @@ class PreparedSet:
         arrays = (self.cc, self.cr, self.bc, self.bh, self.bt, self.bi)
         self.finite = all(np.isfinite(a).all() for a in arrays)
         self.r_max = float(max(np.abs(self.cr).max(initial=0.0), np.abs(r_out).max(initial=0.0)))
+        self.still = (0, 0)   # obstacles 0 .. still-1 of each shape: the same in every column
 
     @classmethod
     def stack(cls, fixed: "PreparedSet", moving: "PreparedSet") -> "PreparedSet":
@@ -90,9 +92,16 @@ class PreparedSet:
             return np.concatenate([a, b.reshape((T, n_b) + tail)], axis=1).reshape((-1,) + tail)
 
         c, b = (fixed.nc, moving.nc), (fixed.nb, moving.nb)
-        return cls(T, cat(fixed.cc, moving.cc, *c), cat(fixed.cr, moving.cr, *c),
-                   cat(fixed.bc, moving.bc, *b), cat(fixed.bh, moving.bh, *b),
-                   cat(fixed.bt, moving.bt, *b), cat(fixed.bi, moving.bi, *b))
+        out = cls(T, cat(fixed.cc, moving.cc, *c), cat(fixed.cr, moving.cr, *c),
+                  cat(fixed.bc, moving.bc, *b), cat(fixed.bh, moving.bh, *b),
+                  cat(fixed.bt, moving.bt, *b), cat(fixed.bi, moving.bi, *b))
+        out.still = (fixed.nc, fixed.nb)                              # the same in every column
+        return out
+
+    def identity(self, shape: int, j: int, col: int) -> tuple:
+        """Obstacle j of a column (shape 0: circle, 1: box), the same key in every column
+        for one of the ``still`` ones (stacked fixed obstacles)."""
+        return (shape, j, -1 if j < self.still[shape] else col)
 
     def __len__(self) -> int:
         return len(self.cr) + len(self.bt)
@@ -124,6 +133,8 @@ class PreparedSet:
         if not (self.finite and np.isfinite(px).all() and np.isfinite(py).all()):
             return self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols).T
         if pairs is None:
+            if Q * P * (self.nc + self.nb) <= PLAIN_MAX:              # small: culling cannot pay
+                return self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols).T
             pairs = self.pairs(*discs_xy(px, py), cols, cull=P >= CULL_MIN_POINTS)
         return pairs.sdf_xy(px, py)
 
@@ -246,11 +257,14 @@ class Pairs:
         s_par = tuple(a[starts[single]] for a in rows)
         copies = (np.zeros(0, np.intp), np.zeros(0, np.intp))
         if same is not None and len(single):                          # same points, same obstacle:
-            key = np.stack((np.asarray(same, float)[single],) + s_par, axis=1)   # computed once
-            _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-            inv = inv.reshape(-1)
-            dup = first[inv] != np.arange(len(single))
-            copies = (single[dup], single[first[inv][dup]])
+            j_of = np.full((2, Q), -1)                                # computed once
+            j_of[0, qc], j_of[1, qb] = jc, jb
+            first: dict = {}
+            rep = np.array([first.setdefault(s.identity(int(n_c[q] == 0), int(j_of[int(n_c[q] == 0), q]),
+                                                        int(cols[q])) + (float(same[q]),), q)
+                            for q in single])
+            dup = rep != single
+            copies = (single[dup], rep[dup])
             s_par = tuple(a[~dup] for a in s_par)
             single = single[~dup]
         s_par = tuple(a[:, None] for a in s_par)
