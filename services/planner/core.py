@@ -67,7 +67,7 @@ from shared.messages import (Event, ObstacleList, Odometry, PlanDebug, Target,
 from shared.seeding import stream_rng
 
 from . import goa
-from .prepared import PreparedSet
+from .prepared import CULL_MIN_POINTS, PreparedSet
 from .base import (PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner,
                    params_from, register)
 
@@ -327,7 +327,7 @@ class _Cycle:
     prep: PreparedSet | None = None   # near obstacles: column 0 at dt/2, k at k dt (the fixed
     moving: bool = False              # ones in every column); one column when none moves
     reach: float = 0.0                # candidates within this of p: the cached culling holds
-    layout: dict = field(default_factory=dict)  # cont -> (query columns, culled pairs of prep)
+    layout: dict = field(default_factory=dict)  # cont -> the culled pairs of prep (a swarm's)
     fence_here: float = 0.0           # robot's own clearance to the geofence now
     goal_weight: float = 1.0          # multiplies lambda2 (escape_weight while escaping)
     arrive: np.ndarray | None = None  # goal-first: (x, y, tolerance) of the goal disc
@@ -402,20 +402,20 @@ class GOAPlanner(Planner):
             xs.append(qx)
             ys.append(qy)
         X, Y = np.concatenate(xs), np.concatenate(ys)
-        key = cont                                                    # any N: the same columns
-        if key not in cy.layout:
-            cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
-            if cont:
-                cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
-            cols = np.concatenate(cols)
-            k = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
-            ctr = np.tile(cy.p, (len(k), 1))
-            same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
-            cy.layout[key] = (cols, cy.prep.pairs(ctr, k * cy.reach, cols, same=same))
-        cols, pairs = cy.layout[key]
-        dx, dy = cx - px, cy_ - py
-        if float(np.sqrt(dx * dx + dy * dy).max(initial=0.0)) > cy.reach:   # beyond the step
-            pairs = None                                              # disc: cull for these
+        cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
+        if cont:
+            cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
+        cols = np.concatenate(cols)
+        pairs = None                                                  # a few points: plainly
+        if n >= CULL_MIN_POINTS:                                      # a swarm: this cycle's culling
+            dx, dy = cx - px, cy_ - py
+            if float(np.sqrt(dx * dx + dy * dy).max(initial=0.0)) <= cy.reach:   # in the step disc
+                if cont not in cy.layout:                             # any N: the same columns
+                    k = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
+                    same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
+                    cy.layout[cont] = cy.prep.pairs(np.tile(cy.p, (len(k), 1)), k * cy.reach, cols,
+                                                    same=same)
+                pairs = cy.layout[cont]
         d = cy.prep.sdf_xy(X, Y, cols, pairs)                         # (Q, N)
         mid, hold = d[0] - cy.R, (d[1:1 + Kh] - cy.R).T
         if not cont:

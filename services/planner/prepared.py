@@ -133,9 +133,9 @@ class PreparedSet:
         if not (self.finite and np.isfinite(px).all() and np.isfinite(py).all()):
             return self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols).T
         if pairs is None:
-            if Q * P * (self.nc + self.nb) <= PLAIN_MAX:              # small: culling cannot pay
-                return self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols).T
-            pairs = self.pairs(*discs_xy(px, py), cols, cull=P >= CULL_MIN_POINTS)
+            if P < CULL_MIN_POINTS or Q * P * (self.nc + self.nb) <= PLAIN_MAX:   # culling
+                return self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols).T   # cannot pay
+            pairs = self.pairs(*discs_xy(px, py), cols)
         return pairs.sdf_xy(px, py)
 
     def exact_sdf_at(self, points: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
