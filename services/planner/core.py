@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -332,7 +332,8 @@ class _Cycle:
     goal_weight: float = 1.0          # multiplies lambda2 (escape_weight while escaping)
     arrive: np.ndarray | None = None  # goal-first: (x, y, tolerance) of the goal disc
     lambda1: float | None = None      # eq. (12)'s lambda1 this cycle (None: the setting)
-    f_stay: float = math.inf          # objective of standing still (recovery must beat it)
+    f_stay: float = math.inf          # objective of standing still (recovery must beat it;
+    goal0: np.ndarray | None = None   # GOAPlanner._f_stay), towards goal0: the cycle's goal
     wall_obs: ObstacleSet | None = None   # what boundary following follows (escape_static_only)
 
 
@@ -610,7 +611,7 @@ class GOAPlanner(Planner):
             margin = goal_margin(target, tolerance, odom.radius, margin, still, odom.geofence)
         cy = _Cycle(p=p, goal=goal, step=step, dt=odom.dt, R=odom.radius,
                     obs=all_obs.near(p, reach), all_obs=all_obs, fence=odom.geofence,
-                    t_hold=t_hold, clr_stay=math.inf, margin=margin)
+                    t_hold=t_hold, clr_stay=math.inf, margin=margin, goal0=goal)
         if margin < prm.safety_margin:                                # the goal disc is tight:
             cy.arrive = np.array([target[0], target[1], tolerance])   # a safe step into it wins,
             cy.lambda1 = prm.lambda1 * (margin / prm.safety_margin) ** 2   # comfort shrinks too
@@ -625,9 +626,15 @@ class GOAPlanner(Planner):
             cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R
         cy.wall_obs = (all_obs.slower_than(MOVING_FRAC * odom.max_speed)
                        if prm.escape_static_only else all_obs)
-        cy.f_stay = float(self.objective(p[None], cy)[0])
-        cy.clr_stay = float(self._assessed[1][0])                     # that objective's assess
         return cy
+
+    def _f_stay(self, cy: _Cycle) -> float:
+        """Eq. (12) of standing still, towards the cycle's own goal (not an escape's
+        sub-goal): what a recovery move must beat. Computed when first needed."""
+        still = replace(cy, goal=cy.goal0, goal_weight=1.0)
+        cy.f_stay = float(self.objective(cy.p[None], still)[0])
+        cy.clr_stay = float(self._assessed[1][0])                     # that objective's assess
+        return cy.f_stay
 
     # ----------------------------------------------------------------- local minima
     def _update_progress(self, now: float, dist: float, odom: Odometry) -> bool:
@@ -820,7 +827,7 @@ class GOAPlanner(Planner):
             return self._blocked(now, odom, events, swarm, fit, "no collision-free candidate")
         if res.best_f >= PENALTY:                                     # recovery tiers
             f_best = float(self.objective(chosen[None], cy)[0])
-            if not f_best < cy.f_stay - 1e-9 or not np.hypot(*(chosen - p)) > 1e-9 * cy.step:
+            if not f_best < self._f_stay(cy) - 1e-9 or not np.hypot(*(chosen - p)) > 1e-9 * cy.step:
                 return self._blocked(now, odom, events, swarm, fit,
                                      "no candidate keeps the safety margin")
             mode = "recovery"
