@@ -10,13 +10,17 @@ points x columns x obstacles per shape replaces a Python loop over times or obst
 Exactness. Each point-obstacle distance is the same expression, element by element, as
 ``shared.geometry.circle_sdf`` / ``box_sdf`` (so the same bits), and the minimum over
 obstacles does not depend on their order. Before that, obstacles that cannot be the
-nearest are left out per query column (``cull``): all points of a column lie in a disc
+nearest are left out per query column (:meth:`PreparedSet.pairs`, kept by a planning
+cycle for all its swarm's evaluations): all points of a column lie in a disc
 (centre c, radius rho, the half diagonal of their bounding box), an obstacle's distance
 from any of them is at least |c - o| - rho - r_out (r_out: its circumradius, radius or
 half diagonal, plus inflation) and at most |c - o| + rho - r_in (r_in: its inradius,
 radius or smaller half extent, plus inflation); an obstacle whose lower bound exceeds the
 smallest upper bound of the column (with a relative slack of 1e-8 for rounding) is never
-the minimum, so leaving it out changes no result, not even its last bit.
+the minimum, so leaving it out changes no result, not even its last bit. The remaining
+pairs are first computed with sqrt(x^2 + y^2) in place of the slow np.hypot, then exactly
+where it matters (:class:`Pairs`). tests/planner/test_prepared.py checks all of it
+against the per-obstacle loop, bit for bit.
 """
 from __future__ import annotations
 
