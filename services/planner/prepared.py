@@ -1,0 +1,343 @@
+"""Prepared obstacle sets: signed distances from many points at many times in one go.
+
+A :class:`PreparedSet` holds every circle and box of a planning cycle at T given times
+(built once per cycle by ``ObstacleSet.prepare``), flattened time-major: column t holds
+the obstacles as they are at time t. :meth:`PreparedSet.sdf_at` answers, for points
+(P, Q, 2) and a column per query column (Q,), the signed distance from point (p, q) to
+the nearest obstacle of its column: (P, Q), negative inside. One array expression over
+points x columns x obstacles per shape replaces a Python loop over times or obstacles.
+
+Exactness. Each point-obstacle distance is the same expression, element by element, as
+``shared.geometry.circle_sdf`` / ``box_sdf`` (so the same bits), and the minimum over
+obstacles does not depend on their order. Before that, obstacles that cannot be the
+nearest are left out per query column (:meth:`PreparedSet.pairs`, kept by a planning
+cycle for all its swarm's evaluations): all points of a column lie in a disc
+(centre c, radius rho, the half diagonal of their bounding box), an obstacle's distance
+from any of them is at least |c - o| - rho - r_out (r_out: its circumradius, radius or
+half diagonal, plus inflation) and at most |c - o| + rho - r_in (r_in: its inradius,
+radius or smaller half extent, plus inflation); an obstacle whose lower bound exceeds the
+smallest upper bound of the column (with a relative slack of 1e-8 for rounding) is never
+the minimum, so leaving it out changes no result, not even its last bit. The remaining
+pairs are first computed with sqrt(x^2 + y^2) in place of the slow np.hypot, then exactly
+where it matters (:class:`Pairs`). tests/planner/test_prepared.py checks all of it
+against the per-obstacle loop, bit for bit.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+CULL_MIN_POINTS = 4     # culling pays when a column has at least this many points ...
+CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
+SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
+PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
+TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
+
+
+def circle_dist(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+                r: np.ndarray) -> np.ndarray:
+    """Signed distance to circles, broadcasting: the expression of shared.geometry.circle_sdf."""
+    return np.hypot(px - cx, py - cy) - r
+
+
+def box_dist(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+             cos: np.ndarray, sin: np.ndarray, hx: np.ndarray, hy: np.ndarray) -> np.ndarray:
+    """Signed distance to rotated boxes (cos, sin of their rotation; half extents hx, hy),
+    broadcasting: the expression of shared.geometry.box_sdf."""
+    dx = px - cx
+    dy = py - cy
+    lx = np.abs(cos * dx + sin * dy) - hx                     # R(-theta) (p - c), |.| - h
+    ly = np.abs(-sin * dx + cos * dy) - hy
+    outside = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
+    inside = np.minimum(np.maximum(lx, ly), 0.0)
+    return outside + inside
+
+
+@dataclass
+class PreparedSet:
+    """Obstacles at T given times, flattened time-major (column t: rows t*C .. t*C + C - 1
+    of the circles, t*B .. of the boxes). Lengths in the scene's unit."""
+
+    T: int
+    cc: np.ndarray    # (T*C, 2) circle centres
+    cr: np.ndarray    # (T*C,) radii (+ inflation)
+    bc: np.ndarray    # (T*B, 2) box centres
+    bh: np.ndarray    # (T*B, 2) half extents
+    bt: np.ndarray    # (T*B,) rotations, rad
+    bi: np.ndarray    # (T*B,) inflation, length unit
+
+    def __post_init__(self) -> None:
+        T = max(int(self.T), 1)
+        self.nc, self.nb = len(self.cr) // T, len(self.bt) // T
+        cos, sin = np.cos(self.bt), np.sin(self.bt)
+        # per column (T, n, k): what the distance needs, and the culling radii
+        self._c = (self.cc.reshape(T, self.nc, 2), self.cr.reshape(T, self.nc))
+        self._b = (self.bc.reshape(T, self.nb, 2), cos.reshape(T, self.nb),
+                   sin.reshape(T, self.nb), self.bh.reshape(T, self.nb, 2),
+                   self.bi.reshape(T, self.nb))
+        r_out = np.hypot(self.bh[:, 0], self.bh[:, 1]) + self.bi        # circumradius
+        r_in = np.minimum(self.bh[:, 0], self.bh[:, 1]) + self.bi        # inradius
+        self._b_r = (r_out.reshape(T, self.nb), r_in.reshape(T, self.nb))
+        arrays = (self.cc, self.cr, self.bc, self.bh, self.bt, self.bi)
+        self.finite = all(np.isfinite(a).all() for a in arrays)
+        self.r_max = float(max(np.abs(self.cr).max(initial=0.0), np.abs(r_out).max(initial=0.0)))
+        self.still = (0, 0)   # obstacles 0 .. still-1 of each shape: the same in every column
+
+    @classmethod
+    def stack(cls, fixed: "PreparedSet", moving: "PreparedSet") -> "PreparedSet":
+        """One set with the obstacles of ``fixed`` (prepared at one time: they do not
+        move) in every column of ``moving`` (T times), before the moving ones."""
+        T = moving.T
+
+        def cat(a: np.ndarray, b: np.ndarray, n_a: int, n_b: int) -> np.ndarray:
+            tail = a.shape[1:]                                        # () or (2,)
+            a = np.repeat(a.reshape((1, n_a) + tail), T, axis=0)
+            return np.concatenate([a, b.reshape((T, n_b) + tail)], axis=1).reshape((-1,) + tail)
+
+        c, b = (fixed.nc, moving.nc), (fixed.nb, moving.nb)
+        out = cls(T, cat(fixed.cc, moving.cc, *c), cat(fixed.cr, moving.cr, *c),
+                  cat(fixed.bc, moving.bc, *b), cat(fixed.bh, moving.bh, *b),
+                  cat(fixed.bt, moving.bt, *b), cat(fixed.bi, moving.bi, *b))
+        out.still = (fixed.nc, fixed.nb)                              # the same in every column
+        return out
+
+    def identity(self, shape: int, j: int, col: int) -> tuple:
+        """Obstacle j of a column (shape 0: circle, 1: box), the same key in every column
+        for one of the ``still`` ones (stacked fixed obstacles)."""
+        return (shape, j, -1 if j < self.still[shape] else col)
+
+    def __len__(self) -> int:
+        return len(self.cr) + len(self.bt)
+
+    # ----------------------------------------------------------------- distances
+    def sdf(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (P, T) from each point (P, 2) to the nearest obstacle at each time."""
+        p = np.asarray(points, float).reshape(-1, 2)
+        return self.sdf_at(np.broadcast_to(p[:, None, :], (len(p), self.T, 2)))
+
+    def sdf_at(self, points: np.ndarray, cols: np.ndarray | None = None,
+               pairs: "Pairs | None" = None) -> np.ndarray:
+        """Signed distance (P, Q) from point (p, q) (points (P, Q, 2)) to the nearest
+        obstacle of column cols[q] (cols (Q,) ints in [0, T); default: q, Q = T).
+        ``pairs``: from :meth:`pairs` for discs that hold the points of each query
+        column (a cycle's cache); None: made for these points."""
+        pts = np.asarray(points, float)
+        return self.sdf_xy(np.ascontiguousarray(pts[:, :, 0].T),
+                           np.ascontiguousarray(pts[:, :, 1].T), cols, pairs).T
+
+    def sdf_xy(self, px: np.ndarray, py: np.ndarray, cols: np.ndarray | None = None,
+               pairs: "Pairs | None" = None) -> np.ndarray:
+        """:meth:`sdf_at` with the points given as coordinates px, py (Q, P) (query
+        column first) and the result (Q, P)."""
+        Q, P = px.shape
+        cols = np.arange(Q) if cols is None else np.asarray(cols, dtype=np.intp)
+        if not len(self) or P == 0 or Q == 0:
+            return np.full((Q, P), np.inf)
+        if not (self.finite and np.isfinite(px).all() and np.isfinite(py).all()):
+            return self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols).T
+        if pairs is None:
+            if P < CULL_MIN_POINTS or Q * P * (self.nc + self.nb) <= PLAIN_MAX:   # culling
+                return self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols).T   # cannot pay
+            pairs = self.pairs(*discs_xy(px, py), cols)
+        return pairs.sdf_xy(px, py)
+
+    def exact_sdf_at(self, points: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`sdf_at` the plain way: every obstacle of the column, shared.geometry's
+        expressions as they are (the reference; non-finite inputs)."""
+        pts = np.asarray(points, float)
+        P, Q = pts.shape[0], pts.shape[1]
+        cols = np.arange(Q) if cols is None else np.asarray(cols, dtype=np.intp)
+        px = np.ascontiguousarray(pts[:, :, 0].T)[:, None, :]          # (Q, 1, P)
+        py = np.ascontiguousarray(pts[:, :, 1].T)[:, None, :]
+        out = np.full((Q, P), np.inf)
+        if self.nc:
+            cc, cr = (a[cols] for a in self._c)                       # (Q, C, ...)
+            d = circle_dist(px, py, cc[:, :, 0, None], cc[:, :, 1, None], cr[:, :, None])
+            out = d.min(axis=1)
+        if self.nb:
+            bc, cos, sin, bh, bi = (a[cols] for a in self._b)
+            d = box_dist(px, py, bc[:, :, 0, None], bc[:, :, 1, None], cos[:, :, None],
+                         sin[:, :, None], bh[:, :, 0, None], bh[:, :, 1, None]) - bi[:, :, None]
+            out = np.minimum(out, d.min(axis=1)) if self.nc else d.min(axis=1)
+        return out.T
+
+    def pairs(self, ctr: np.ndarray, rho: np.ndarray, cols: np.ndarray,
+              cull: bool = True, same: np.ndarray | None = None) -> "Pairs":
+        """The (query column, obstacle) pairs to evaluate for points within the discs
+        (centre ctr (Q, 2), radius rho (Q,)) of each query column (cols (Q,)): the
+        obstacles that may be the nearest to some point of the disc (module doc), or all
+        of them (``cull`` False, or culling would not pay). ``same`` (Q,) ints: query
+        columns with equal values always get the same points (a point held over several
+        times): one left with the same single obstacle is computed once."""
+        cols = np.asarray(cols, dtype=np.intp)
+        Q = len(cols)
+        keep_c = np.ones((Q, self.nc), bool)
+        keep_b = np.ones((Q, self.nb), bool)
+        if cull and self.nc + self.nb >= CULL_MIN_OBSTACLES:
+            ctr = np.asarray(ctr, float).reshape(Q, 2)
+            rho = np.asarray(rho, float).reshape(Q, 1)
+            lo_c = hi_c = lo_b = hi_b = np.zeros((Q, 0))
+            if self.nc:
+                cc, cr = self._c[0][cols], self._c[1][cols]
+                D = np.hypot(ctr[:, None, 0] - cc[:, :, 0], ctr[:, None, 1] - cc[:, :, 1])
+                lo_c, hi_c = D - rho - cr, D + rho - cr
+            if self.nb:
+                bc, r_out, r_in = self._b[0][cols], self._b_r[0][cols], self._b_r[1][cols]
+                D = np.hypot(ctr[:, None, 0] - bc[:, :, 0], ctr[:, None, 1] - bc[:, :, 1])
+                lo_b, hi_b = D - rho - r_out, D + rho - r_in
+            thr = np.minimum(hi_c.min(axis=1, initial=np.inf), hi_b.min(axis=1, initial=np.inf))
+            size = (np.abs(ctr).max(axis=1) + rho[:, 0] + self.r_max
+                    + np.abs(thr))[:, None]                            # the scene's size here
+            thr = thr[:, None] + SLACK * size
+            if np.isfinite(thr).all():
+                keep_c, keep_b = ~(lo_c > thr), ~(lo_b > thr)
+        return Pairs.build(self, cols, keep_c, keep_b, same)
+
+
+def discs(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per query column of points (P, Q, 2): a disc holding its points, (centre (Q, 2),
+    radius (Q,)): the bounding box's centre and half diagonal."""
+    return discs_xy(points[:, :, 0].T, points[:, :, 1].T)
+
+
+def discs_xy(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`discs` of coordinates px, py (Q, P)."""
+    x0, x1, y0, y1 = px.min(axis=1), px.max(axis=1), py.min(axis=1), py.max(axis=1)
+    return np.stack([0.5 * (x0 + x1), 0.5 * (y0 + y1)], axis=1), 0.5 * np.hypot(x1 - x0, y1 - y0)
+
+
+@dataclass
+class Pairs:
+    """The (query column, obstacle) pairs to evaluate, every obstacle written as a box
+    (cx, cy, cos, sin, hx, hy, bi; a circle: cos 1, sin 0, no extent, bi its radius: the
+    same bits as its own expression, |dx|, |dy| -> hypot(dx, dy) + 0 - r). A query column
+    with one pair is computed directly (``single``); the others (``multi``) first with
+    sqrt(x^2 + y^2) for np.hypot over all their pairs, then exactly on the pairs within a
+    rounding tolerance of each point's minimum."""
+
+    Q: int
+    single: np.ndarray    # (Q1,) query columns with one pair, each once (see ``copies``)
+    s_par: tuple          # its obstacle, 7 x (Q1, 1)
+    copies: tuple         # (columns, the single column they copy): same points and obstacle
+    multi: np.ndarray     # (Q2,) query columns with several pairs
+    pad: np.ndarray       # (Q2, m) their rows; row L: none (+inf)
+    rc: np.ndarray        # (Lc,) rows of circle pairs, and their query columns (in multi)
+    qc: np.ndarray
+    rb: np.ndarray        # (Lb,) rows of box pairs, and their query columns (in multi)
+    qb: np.ndarray
+    rows: tuple           # 7 x (L + 1,): the obstacle of every row
+    L: int                # rows of the multi columns
+    empty: np.ndarray     # (Q0,) query columns without a pair (+inf)
+    r_max: float          # largest obstacle size of the set (rounding tolerance)
+
+    def __post_init__(self) -> None:
+        rc, rb = self.rc, self.rb                                     # per row, (L, 1) columns
+        self.c_par = (self.rows[0][rc, None], self.rows[1][rc, None], self.rows[6][rc, None])
+        self.b_par = tuple(a[rb, None] for a in self.rows)
+
+    @classmethod
+    def build(cls, s: PreparedSet, cols: np.ndarray, keep_c: np.ndarray,
+              keep_b: np.ndarray, same: np.ndarray | None = None) -> "Pairs":
+        Q = len(cols)
+        n_c, n_b = keep_c.sum(axis=1), keep_b.sum(axis=1)
+        n = n_c + n_b
+        qc, jc = np.nonzero(keep_c)                                   # sorted by column
+        qb, jb = np.nonzero(keep_b)
+        cq, bq = cols[qc], cols[qb]
+        # every pair as a box row, grouped by query column (its circles, then its boxes)
+        starts = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(np.intp)
+        first_c = np.concatenate([[0], np.cumsum(n_c)[:-1]])
+        first_b = np.concatenate([[0], np.cumsum(n_b)[:-1]])
+        rc = starts[qc] + np.arange(len(qc)) - first_c[qc]
+        rb = starts[qb] + n_c[qb] + np.arange(len(qb)) - first_b[qb]
+        rows = tuple(np.zeros(int(n.sum())) for _ in range(7))
+        cc, cr = s._c[0][cq, jc], s._c[1][cq, jc]
+        rows[0][rc], rows[1][rc], rows[2][rc], rows[6][rc] = cc[:, 0], cc[:, 1], 1.0, cr
+        bc, cos, sin, bh, bi = (a[bq, jb] for a in s._b)
+        for a, v in zip(rows, (bc[:, 0], bc[:, 1], cos, sin, bh[:, 0], bh[:, 1], bi)):
+            a[rb] = v
+        single, multi = np.flatnonzero(n == 1), np.flatnonzero(n > 1)
+        s_par = tuple(a[starts[single]] for a in rows)
+        copies = (np.zeros(0, np.intp), np.zeros(0, np.intp))
+        if same is not None and len(single):                          # same points, same obstacle:
+            j_of = np.full((2, Q), -1)                                # computed once
+            j_of[0, qc], j_of[1, qb] = jc, jb
+            first: dict = {}
+            rep = np.array([first.setdefault(s.identity(int(n_c[q] == 0), int(j_of[int(n_c[q] == 0), q]),
+                                                        int(cols[q])) + (float(same[q]),), q)
+                            for q in single])
+            dup = rep != single
+            copies = (single[dup], rep[dup])
+            s_par = tuple(a[~dup] for a in s_par)
+            single = single[~dup]
+        s_par = tuple(a[:, None] for a in s_par)
+        # the multi columns' rows, renumbered
+        in_multi = np.repeat(n > 1, n)
+        new = np.cumsum(in_multi) - 1
+        local = np.full(Q, -1)
+        local[multi] = np.arange(len(multi))
+        kc, kb = in_multi[rc], in_multi[rb]
+        L = int(in_multi.sum())
+        n_m = n[multi]
+        starts_m = np.concatenate([[0], np.cumsum(n_m)[:-1]]).astype(np.intp)
+        m = np.arange(int(n_m.max(initial=0)))
+        pad = np.where(m[None] < n_m[:, None], starts_m[:, None] + m[None], L)
+        rows_m = tuple(np.append(a[in_multi], 0.0) for a in rows)
+        return cls(Q, single, s_par, copies, multi, pad, new[rc[kc]], local[qc[kc]], new[rb[kb]],
+                   local[qb[kb]], rows_m, L, np.flatnonzero(n == 0), s.r_max)
+
+    def sdf_xy(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """(Q, P) distances of finite points px, py (Q, P): the same bits as the plain
+        computation (class doc)."""
+        out = np.empty(px.shape)
+        if len(self.single):
+            i = self.single
+            cx, cy, cos, sin, hx, hy, bi = self.s_par
+            out[i] = box_dist(px[i], py[i], cx, cy, cos, sin, hx, hy) - bi
+        if len(self.multi):
+            i = self.multi
+            out[i] = self._multi(px[i], py[i])
+        if len(self.copies[0]):
+            out[self.copies[0]] = out[self.copies[1]]
+        if len(self.empty):
+            out[self.empty] = np.inf
+        return out
+
+    def _multi(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """The multi columns (their points px, py (Q2, P))."""
+        Q, P = px.shape
+        D = np.full((self.L + 1, P), np.inf)                          # row L: +inf (padding)
+        if len(self.rc):
+            q, (cx, cy, r) = self.qc, self.c_par
+            dx, dy = px[q] - cx, py[q] - cy
+            D[self.rc] = np.sqrt(dx * dx + dy * dy) - r
+        if len(self.rb):
+            q = self.qb
+            D[self.rb] = _box_approx(px[q], py[q], *self.b_par)
+        Dp = D[self.pad]                                              # (Q, m, P)
+        m = Dp.min(axis=1)[:, None]                                   # nearly the minimum
+        near = Dp <= m + TIE * (np.abs(m) + 2.0 * self.r_max)         # pairs that may be it
+        rows = (near * self.pad[:, :, None]).sum(axis=1)              # the row, if only one
+        if near.sum() == Q * P:                                       # one each (the usual case)
+            return self._exact(px.reshape(-1), py.reshape(-1), rows.reshape(-1)).reshape(Q, P)
+        q, j, p = np.nonzero(near)                                    # ties: every candidate
+        vals = self._exact(px[q, p], py[q, p], self.pad[q, j])
+        out = np.full((Q, P), np.inf)
+        np.minimum.at(out, (q, p), vals)
+        return out
+
+    def _exact(self, x: np.ndarray, y: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """shared.geometry's distance from points (x, y) to the obstacle of each row."""
+        cx, cy, cos, sin, hx, hy, bi = (a[rows] for a in self.rows)
+        return box_dist(x, y, cx, cy, cos, sin, hx, hy) - bi
+
+
+def _box_approx(px, py, cx, cy, cos, sin, hx, hy, bi):
+    """box_dist - bi with sqrt(x^2 + y^2) in place of np.hypot (Pairs.sdf_xy)."""
+    dx = px - cx
+    dy = py - cy
+    lx = np.abs(cos * dx + sin * dy) - hx
+    ly = np.abs(-sin * dx + cos * dy) - hy
+    ox, oy = np.maximum(lx, 0.0), np.maximum(ly, 0.0)
+    return np.sqrt(ox * ox + oy * oy) + np.minimum(np.maximum(lx, ly), 0.0) - bi
