@@ -55,50 +55,28 @@ class GuardOptions(BaseModel):
 
 
 class SeenMap:
-    """Static returns remembered in the world frame, one per cell of ``cell`` (length
-    unit): each obstacle list replaces what lies within its sensor's field of view and
-    range (what the laser can see now, it says) and adds its returns; what lies outside
-    is kept, at most ``max_points`` (the oldest go first). The points known are the
-    list's own returns, exactly, and the remembered ones out of its view."""
+    """Static returns remembered in the world frame where the laser does not look now:
+    each obstacle list keeps, of what was remembered, only the points within its range
+    and outside its field of view (what the laser can see now, it says; what is out of
+    range cannot be near), and adds its own returns; at most ``max_points`` (the newest
+    kept). With a field of view all round this is the list's returns alone."""
 
-    def __init__(self, cell: float, max_points: int = 20_000):
-        self.cell, self.max_points = float(cell), int(max_points)
-        self.cells: dict[tuple[int, int], tuple[float, float]] = {}
+    def __init__(self, max_points: int = 20_000):
+        self.max_points = int(max_points)
         self.points = np.zeros((0, 2))
-        self.kept = np.zeros((0, 2))
 
     def update(self, msg: ObstacleList, now: np.ndarray) -> np.ndarray:
-        """Fold in the list's static returns ``now`` (P, 2); all points remembered (Q, 2)."""
-        pts = self.points
-        if len(pts) and msg.sensor_pose is not None and msg.range_max > 0.0:
-            sp = msg.sensor_pose
-            d = pts - np.array([sp.x, sp.y])[None]
-            seen = np.hypot(d[:, 0], d[:, 1]) <= msg.range_max
-            if len(msg.fov) == 2 and msg.fov[1] - msg.fov[0] < 2.0 * math.pi:
-                a = np.arctan2(d[:, 1], d[:, 0]) - sp.theta - msg.fov[0]
-                seen &= np.mod(a, 2.0 * math.pi) <= msg.fov[1] - msg.fov[0]
-            if seen.any():
-                keys = np.floor(pts[seen] / self.cell).astype(np.int64)
-                for k in map(tuple, keys.tolist()):                   # loop over cleared cells
-                    self.cells.pop(k, None)
-        self.kept = np.array(list(self.cells.values()), float).reshape(-1, 2)
-        if len(now):
-            keys = np.floor(now / self.cell).astype(np.int64)
-            for k, q in zip(map(tuple, keys.tolist()), now.tolist()):  # loop over returns
-                self.cells.pop(k, None)
-                self.cells[k] = (q[0], q[1])                          # newest last
-        while len(self.cells) > self.max_points:
-            self.cells.pop(next(iter(self.cells)))
-        self.points = np.array(list(self.cells.values()), float).reshape(-1, 2)
-        return self.known(now)
-
-    def known(self, now: np.ndarray) -> np.ndarray:
-        """The list's returns (P, 2) and the remembered points out of its view."""
-        return np.concatenate([now.reshape(-1, 2), self.kept]) if len(self.kept) else now.reshape(-1, 2)
-
-    def clear(self) -> None:
-        self.cells.clear()
-        self.points = np.zeros((0, 2))
+        """Fold in the list's static returns ``now`` (P, 2); the points known (Q, 2)."""
+        kept = self.points[:0]
+        sp = msg.sensor_pose
+        if len(self.points) and sp is not None and msg.range_max > 0.0 and len(msg.fov) == 2 \
+                and msg.fov[1] - msg.fov[0] < 2.0 * math.pi:
+            d = self.points - np.array([sp.x, sp.y])[None]
+            a = np.arctan2(d[:, 1], d[:, 0]) - sp.theta - msg.fov[0]
+            blind = np.mod(a, 2.0 * math.pi) > msg.fov[1] - msg.fov[0]
+            kept = self.points[blind & (np.hypot(d[:, 0], d[:, 1]) <= msg.range_max)]
+        self.points = np.concatenate([now.reshape(-1, 2), kept])[:self.max_points]
+        return self.points
 
 
 @dataclass
@@ -187,23 +165,19 @@ class CommandGuard:
     options: GuardOptions = field(default_factory=GuardOptions)
     interventions: int = 0
     active: bool = False
-    seen: SeenMap | None = None
+    seen: SeenMap = field(default_factory=SeenMap)
     _last_list: tuple | None = None
-    _known: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     def reset(self) -> None:
-        self.seen, self._last_list, self.active = None, None, False
-        self._known = np.zeros((0, 2))
+        self.seen, self._last_list, self.active = SeenMap(), None, False
 
     def _static(self, odom: Odometry, obstacles: ObstacleList | None) -> np.ndarray:
         """The static points known now: the remembered ones, updated once per list."""
-        if self.seen is None:
-            self.seen = SeenMap(0.125 * odom.radius)
         key = None if obstacles is None else (obstacles.run, obstacles.seq, obstacles.stamp)
         if key is not None and key != self._last_list:
             self._last_list = key
-            self._known = self.seen.update(obstacles, static_returns(obstacles, 0.1 * odom.radius))
-        return self._known
+            self.seen.update(obstacles, static_returns(obstacles, 0.1 * odom.radius))
+        return self.seen.points
 
     def check(self, cmd: VelocityCommand, odom: Odometry,
               obstacles: ObstacleList | None) -> tuple[VelocityCommand, list[Event]]:
