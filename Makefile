@@ -54,6 +54,8 @@ bench: $(STAMP)
 RUNS ?= 50
 RESULTS_OUT ?= out/results
 RESULTS_MD ?= docs/results.md
+# ARGS as the reports quote the command that made them
+QARGS = $(if $(ARGS), ARGS=\"$(ARGS)\")
 TABLE2 := static30 dynamic45 dynamic-target dynamic-target-static30 mixed20-15
 results: $(STAMP)
 	$(VENV)/bin/goanav bench --scenario $(TABLE2:%=deploy/scenarios/%.yaml) --planner goa \
@@ -63,7 +65,7 @@ results: $(STAMP)
 	$(if $(DRIVES),$(MAKE) drive-runs RUNS=$(RUNS) ARGS="$(ARGS)")
 	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
 		$(foreach d,$(DRIVES),--drive $(d)=$(RESULTS_OUT)/$(d)) \
-		--out $(RESULTS_MD) --figures $(dir $(RESULTS_MD))img/results --command "make results RUNS=$(RUNS) $(ARGS)"
+		--out $(RESULTS_MD) --figures $(dir $(RESULTS_MD))img/results --command "make results RUNS=$(RUNS)$(QARGS)"
 	$(if $(FAMILIES),$(MAKE) table4 RUNS=$(RUNS) FAMILIES="$(FAMILIES)" ARGS="$(ARGS)")
 
 # The same Table 2 and Table 3 runs with the robot's drive rewritten when the scenario is
@@ -88,7 +90,7 @@ results-drive: $(STAMP)
 	$(MAKE) drive-runs DRIVES=$(DRIVE) RUNS=$(RUNS) ARGS="$(ARGS)"
 	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
 		--drive $(DRIVE)=$(RESULTS_OUT)/$(DRIVE) --drive-only --out $(DRIVE_MD) --figures $(dir $(DRIVE_MD))img \
-		--command "make results-drive DRIVE=$(DRIVE) RUNS=$(RUNS) $(ARGS)"
+		--command "make results-drive DRIVE=$(DRIVE) RUNS=$(RUNS)$(QARGS)"
 
 # Table 4: every registered planner on every scenario family in FAMILIES (scenario files),
 # RUNS seeds, with the tracker's perception and with true perception (evaluation only),
@@ -106,7 +108,7 @@ table4: $(STAMP)
 		--perception truth --out $(RESULTS_OUT)/table4/truth $(BENCH_WHERE) $(ARGS)
 	$(PY) -m services.evaluation.table4 --tracked $(RESULTS_OUT)/table4/tracked \
 		--truth $(RESULTS_OUT)/table4/truth --out $(TABLE4_MD) \
-		--figures $(dir $(TABLE4_MD))img/table4 --command "make table4 RUNS=$(RUNS) FAMILIES=\"$(FAMILIES)\" $(ARGS)"
+		--figures $(dir $(TABLE4_MD))img/table4 --command "make table4 RUNS=$(RUNS) FAMILIES=\"$(FAMILIES)\"$(QARGS)"
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
