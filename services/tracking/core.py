@@ -33,6 +33,7 @@ from shared.sequence import NOT_NEWER, RESTART, SeqGate
 from shared.units import RobotScale, metres_per
 
 from .arrays import stack
+from .freespace import FreeSpace
 from .people import People, person_messages
 from .rings import RingResult, RingSensor
 from .static import StaticGeometry, moving_clusters, static_geometry
@@ -101,6 +102,8 @@ class TrackingCore:
                                 r1=p.ring_r1, r2=p.ring_r2, r3=p.ring_r3, r1_frac=p.ring_r1_frac)
         self.use_rings = p.publish_rings or p.classifier == "rings"
         self.people = People(p.people_params(unit)) if p.people else None
+        self.freespace = (FreeSpace(p.fs_lags, p.fs_k, p.range_noise, p.range_noise_abs)
+                          if p.fs_window > 0 else None)
 
     def _robot_in(self, unit: str) -> RobotScale | None:
         """The known robot's scales in ``unit``."""
@@ -131,6 +134,8 @@ class TrackingCore:
         """Forget every track (a new episode, a replayed bag restarted)."""
         self.tracker.reset()
         self.rings.reset()
+        if self.freespace is not None:
+            self.freespace.reset()
         if self.people is not None:
             self.people.reset()
         self.last_stamp = None
@@ -207,8 +212,11 @@ class TrackingCore:
         if self.last_origin is not None and dt > 0.0:
             # robot velocity from consecutive sensor positions: v_r = (o_k - o_k-1) / dt
             self.robot_vel = (origin - self.last_origin) / dt
-        self.tracker.step(dets, scan.stamp, dt, origin, self.robot_vel,
-                          ScanView.of_points(pts, scan))
+        view = ScanView.of_points(pts, scan)
+        free = self.freespace.evidence(dets, view) if self.freespace is not None else None
+        self.tracker.step(dets, scan.stamp, dt, origin, self.robot_vel, view, free)
+        if self.freespace is not None:
+            self.freespace.remember(dets, view, self.tracker.tab)
         rres = self.rings.step(dets, scan.range_max) if self.use_rings else None
         if rres is not None:
             self._apply_rings(rres)

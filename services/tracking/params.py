@@ -54,6 +54,10 @@ class TrackParams:
     lr_skip: int = 2               # lr: detections before the ratio sums (velocity unknown)
     merge_ratio: float = 0.0       # a detection this much larger than its track, also gated
     #                                by a track left free, is a merge: both coast (0: off)
+    fs_window: int = 0             # moving needs free-space evidence within this many
+    #                                scans (freespace.py; 0: off)
+    fs_moving: bool = True         # ... and evidence this scan is moving evidence
+    fs_llr: float = 0.0            #     where the lr is above this
     max_pos_std: float = math.inf  # a track whose position std (sqrt of the largest
     #                                diagonal entry of P[:2, :2] or of a model's P_m) exceeds
     #                                this is deleted as diverged, length unit; so is one with

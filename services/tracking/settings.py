@@ -152,6 +152,18 @@ class TrackingParams(BaseModel):
     moving_scans: int = Field(1, ge=1, description="consecutive moving evidence to switch to "
                               "moving (the lr test sums its evidence already)")
     static_scans: int = Field(8, ge=1, description="consecutive static evidence to switch back")
+    fs_window: int = Field(30, ge=0, description="moving needs free-space evidence (a return "
+                           "where an earlier scan saw free space, or an earlier return of the "
+                           "track where this scan does) within this many scans; 0: off")
+    fs_moving: bool = Field(True, description="free-space evidence this scan is moving "
+                            "evidence by itself (with the speed) where the lr test's ratio is "
+                            "above fs_llr (short of lr_moving)")
+    fs_llr: float = Field(0.0, description="free-space test: the log-likelihood ratio above "
+                          "which this scan's free-space evidence is moving evidence")
+    fs_lags: tuple[int, ...] = Field((1, 2, 4, 8, 16), description="free-space test: the earlier "
+                                     "scans compared, scans back")
+    fs_k: float = Field(3.0, gt=0.0, description="free-space test: range noise sigmas a beam "
+                        "must go beyond a return")
     approach_deadband: float | None = _len("|radial rate| below this keeps the approach flag, length unit/s")
     # -- rings ------------------------------------------------------------------------
     ring_r1: float | None = Field(None, gt=0.0, description="R1 (minimum safe distance), length unit; "
@@ -240,7 +252,8 @@ class TrackingParams(BaseModel):
             turn_rate=self.turn_rate,
             static_pos_std=self.static_pos_std, p_switch=(self.p_maneuver, self.p_maneuver_end),
             motion_test=self.motion_test, lr_moving=self.lr_moving, lr_static=self.lr_static,
-            lr_max=self.lr_max, merge_ratio=self.merge_ratio, max_pos_std=self.max_pos_std)
+            lr_max=self.lr_max, merge_ratio=self.merge_ratio, max_pos_std=self.max_pos_std,
+            fs_window=self.fs_window, fs_moving=self.fs_moving, fs_llr=self.fs_llr)
 
     def tracking_params(self) -> "TrackingParams":
         """Only the tracker's fields (a Settings subclass carries more)."""

@@ -23,11 +23,12 @@ from .association import (AssignResult, absorbed, associate, covers, extent_cov,
 from .extent import (Measurement, align_box, centre_known_radius,  # noqa: F401
                      centres_known_radius, gather_points, measure, measure_boxes, revealed,
                      wrap_pi)
+from .freespace import attribute
 from .filters import FilterBank, H, inv_2x2, make_F, make_Q, model_matrices  # noqa: F401
 from .params import TrackParams
 from .segmentation import Detections, ScanView
-from .tracks import (RING_CODES, RING_NAMES, Track, approach, births, classify,  # noqa: F401
-                     diverged, track_dtype)
+from .tracks import (FS_NEVER, RING_CODES, RING_NAMES, Track, approach,  # noqa: F401
+                     births, classify, diverged, track_dtype)
 
 
 class MultiTracker:
@@ -81,10 +82,12 @@ class MultiTracker:
 
     # ------------------------------------------------------------------ step
     def step(self, dets: Detections, stamp: float, dt: float, robot_pos: np.ndarray,
-             robot_vel: np.ndarray, view: "ScanView | None" = None) -> AssignResult:
+             robot_vel: np.ndarray, view: "ScanView | None" = None,
+             free: "tuple[np.ndarray, np.ndarray, np.ndarray] | None" = None) -> AssignResult:
         """Predict by ``dt`` s, associate, update, manage tracks, classify. ``view`` (the
         scan's ranges): a missed track hidden behind something nearer is occluded, not
-        missed (up to ``occluded_max_scans``)."""
+        missed (up to ``occluded_max_scans``). ``free``: the free-space evidence of this
+        scan (``FreeSpace.evidence``: per detection, and per track id)."""
         p = self.p
         self._stamp = stamp
         self.predict(dt)
@@ -106,6 +109,8 @@ class MultiTracker:
         tab["last_detection"] = -1
         tab["merged"] = False
         tab["age"] += 1
+        # without the free-space evidence (no returns given) nothing is vetoed
+        tab["fs_age"] = np.minimum(tab["fs_age"] + 1, FS_NEVER) if free is not None else 0
         merged = np.zeros(0, np.intp)
         self.moving_merged = np.zeros(0, np.intp)   # detections: merged clusters of movers
         if res.pairs:
@@ -132,6 +137,12 @@ class MultiTracker:
             tab["last_detection"][rows] = js
             if rows.size:
                 self._measure_and_update(rows, js, dets, x_pred[rows])
+        if free is not None and T:
+            # returns in an earlier scan's free space, to the track they are nearest to;
+            # earlier returns of a track now in free space: it left that place
+            hit = attribute(free[0], free[1], tab, x_pred, p.gate_distance, 2)
+            hit |= np.isin(tab["id"], free[2][free[3]])
+            tab["fs_age"][hit] = 0
         ut = np.array(res.unassigned_tracks, np.intp)
         if merged.size:
             ut = np.concatenate([ut, merged])
@@ -148,6 +159,11 @@ class MultiTracker:
         keep = tab["misses"] < limit
         self.stats["deleted"] += int((~keep).sum())
         new = self._births(dets, newborn, stamp) if newborn.size else None
+        if new is not None:
+            # a new track's own returns in free space count from its first scan
+            new["fs_age"] = 0 if free is None else np.where(
+                attribute(free[0], free[1], new, new["x"][:, :2], p.gate_distance, 2),
+                0, new["fs_age"])
         # the guard: a diverged track (non-finite, or P beyond max_pos_std^2) is deleted
         # before anything publishes it
         div = keep & diverged(tab, p.max_pos_std)

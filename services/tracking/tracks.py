@@ -17,6 +17,7 @@ from .segmentation import Detections
 # ring verdicts as small integers in the track table
 RING_CODES = {"unknown": 0, "static": 1, "approaching": 2, "receding": 3}
 RING_NAMES = {v: k for k, v in RING_CODES.items()}
+FS_NEVER = 1 << 40   # fs_age of a track whose returns never showed free-space evidence
 
 
 def diverged(tab: np.ndarray, max_pos_std: float) -> np.ndarray:
@@ -63,6 +64,7 @@ def track_dtype(models: int) -> np.dtype:
         ("merged", bool),        # this scan: its detection held another track too
         ("llr", float),          # ln p(z | moving) - ln p(z | static), summed, capped
         ("R_seen", float, (2, 2)),  # covariance of the last measurement, length unit^2
+        ("fs_age", np.int64),    # scans since its returns last showed free-space evidence
     ])
 
 
@@ -185,6 +187,7 @@ def births(dets: Detections, js: np.ndarray, stamp: float, first_id: int, dtype:
     new["confirmed"] = p.confirm_hits <= 1
     new["last_detection"] = js
     new["R_seen"] = R
+    new["fs_age"] = FS_NEVER
     return new
 
 
@@ -217,6 +220,15 @@ def classify(tab: np.ndarray, p: TrackParams) -> None:
         moving_ev = (d2 > p.moving_chi2) & (speed > p.min_moving_speed) \
             & (tab["hits"] > p.lr_skip)
         static_ev = (d2 < p.static_chi2) | (speed < 0.5 * p.min_moving_speed)
+    if p.fs_window > 0:
+        # a static surface is never hit where an earlier beam went through: moving needs
+        # that evidence lately (freespace.py)
+        moving_ev &= tab["fs_age"] < p.fs_window
+        if p.fs_moving:
+            # and this scan's evidence is moving evidence where the likelihood ratio
+            # leans to motion (above fs_llr, short of lr_moving)
+            moving_ev |= (tab["fs_age"] == 0) & (speed > p.min_moving_speed) \
+                & (tab["hits"] >= p.lr_skip) & (tab["llr"] >= p.fs_llr)
     mv = tab["moving"]
     mvc = np.where(moving_ev, tab["mv_count"] + 1, 0)
     stc = np.where(static_ev, tab["st_count"] + 1, 0)

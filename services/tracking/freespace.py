@@ -1,0 +1,172 @@
+"""Free-space evidence of motion: a return where an earlier scan saw free space.
+
+A static surface can never be hit where an earlier beam went through: the earlier beam
+stopped at the surface (or nearer, at an occluder). So a return of the current scan that
+lies in the free space of an earlier scan (the earlier beams at its bearing, seen from the
+earlier sensor position, all went farther by more than the range noise), or a return of
+an earlier scan of a track that lies in the free space of the current one (the object
+left that place), is evidence of motion that no partial view, parallax or sliding
+centroid can fake: it needs no centre at all (Petrovskaya & Thrun's "virtual scans";
+the free-space violation test of occupancy-based moving-object detection).
+
+Used as a condition of the moving decision (``tracks.classify``): a track becomes moving
+only when its returns gave such evidence within the last ``fs_window`` scans; the
+likelihood-ratio test still decides with its hysteresis. Earlier scans are compared at
+lags of 1, 2, 4, ... scans (``fs_lags``) so that slow movers show too. Pure, batched
+(a few array operations per lag).
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .segmentation import Detections, ScanView
+
+TWO_PI = 2.0 * math.pi
+
+
+def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
+                  noise_abs: float) -> np.ndarray:
+    """(N,) True where the points ``xy`` (N, 2) lie in the free space ``view`` saw: inside
+    its field of view, nearer than its ``range_max`` by ``k`` noise sigmas, and every beam
+    bracketing the point's bearing (the two nearest and one more on each side) returned
+    farther than the point by ``k`` sigmas of the difference of two readings
+    (sigma = noise_frac * range + noise_abs per reading; no return: free up to range_max)."""
+    n = view.ranges.size
+    if xy.shape[0] == 0 or n == 0 or view.inc == 0:
+        return np.zeros(xy.shape[0], bool)
+    d = xy - view.origin
+    dist = np.hypot(d[:, 0], d[:, 1])
+    b = np.arctan2(d[:, 1], d[:, 0])
+    if view.inc > 0:
+        fi = np.mod(b - view.angle0, TWO_PI) / view.inc
+    else:
+        fi = -np.mod(view.angle0 - b, TWO_PI) / view.inc
+    i0 = np.floor(fi).astype(np.int64)
+    idx = i0[:, None] + np.arange(-1, 3)[None, :]          # (N, 4)
+    if view.full_circle:
+        inside = np.ones(xy.shape[0], bool)
+        idx = np.mod(idx, n)
+    else:
+        inside = (idx[:, 0] >= 0) & (idx[:, -1] < n)
+        idx = np.clip(idx, 0, n - 1)
+    r = view.ranges[idx]
+    r = np.where(np.isfinite(r), r, view.range_max).min(axis=1)
+    sig = noise_frac * dist + noise_abs
+    margin = k * math.sqrt(2.0) * sig
+    return inside & (dist + margin < r) & (dist + k * sig < view.range_max)
+
+
+@dataclass
+class _Scan:
+    view: ScanView
+    xy: np.ndarray        # (N, 2) returns of the detections associated with a track
+    ids: np.ndarray       # (N,) the track id of each
+
+
+class FreeSpace:
+    """The last scans' views and tracked returns, and the motion evidence of a new scan
+    against them."""
+
+    def __init__(self, lags: tuple[int, ...] = (1, 2, 4, 8), k: float = 3.0,
+                 noise_frac: float = 0.01, noise_abs: float = 0.0, min_points: int = 2,
+                 min_frac: float = 0.1):
+        self.lags = tuple(sorted(int(x) for x in lags if x >= 1))
+        self.k, self.noise_frac, self.noise_abs = k, noise_frac, noise_abs
+        self.min_points, self.min_frac = min_points, min_frac
+        self.past: deque[_Scan] = deque(maxlen=max(self.lags, default=1))
+
+    def reset(self) -> None:
+        self.past.clear()
+
+    def _earlier(self):
+        n = len(self.past)
+        return [self.past[n - lag] for lag in self.lags if lag <= n]
+
+    def evidence(self, dets: Detections, view: ScanView
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The returns of this scan's detections that lie in an earlier scan's free space
+        (V, 2), at any lag, and their tolerance (V,: k range sigmas); and the track ids (U,) of earlier returns now in this scan's
+        free space, with whether each is evidence (U,) (at least ``min_points`` and
+        ``min_frac`` of that track's earlier returns, at one lag)."""
+        earlier = self._earlier()
+        none = np.zeros(0, np.int64), np.zeros(0, bool)
+        if not earlier:
+            return np.zeros((0, 2)), np.zeros(0), *none
+        xy = dets.xy
+        fwd = np.zeros(xy.shape[0], bool)
+        ids_all, ev_all = [], []
+        for old in earlier:
+            if xy.shape[0]:
+                fwd |= in_free_space(old.view, xy, self.k, self.noise_frac, self.noise_abs)
+            if old.ids.size:
+                v = in_free_space(view, old.xy, self.k, self.noise_frac, self.noise_abs)
+                u, inv = np.unique(old.ids, return_inverse=True)
+                tot = np.bincount(inv, minlength=u.size)
+                hit = np.bincount(inv[v], minlength=u.size)
+                ids_all.append(u)
+                ev_all.append(hit >= np.maximum(self.min_points, self.min_frac * tot))
+        sig = self.noise_frac * np.hypot(*(xy - view.origin).T) + self.noise_abs
+        out = xy[fwd], self.k * sig[fwd]
+        if not ids_all:
+            return *out, *none
+        ids = np.concatenate(ids_all)
+        ev = np.concatenate(ev_all)
+        u, inv = np.unique(ids, return_inverse=True)
+        return *out, u, np.bincount(inv, weights=ev, minlength=u.size) > 0
+
+    def remember(self, dets: Detections, view: ScanView, tab: np.ndarray) -> None:
+        """Keep this scan: its view, and the returns of the detections associated with a
+        track (``tab``: the track table after the update; ``last_detection``), each return
+        only if that track's outline is the nearest to it and it is not deep inside it (a
+        cluster that held another object too gives each only its own)."""
+        det_of_track, track_ids = tab["last_detection"], tab["id"]
+        sel = np.flatnonzero(det_of_track >= 0)
+        xy, ids = np.zeros((0, 2)), np.zeros(0, np.int64)
+        if sel.size and dets.xy.shape[0]:
+            js = det_of_track[sel]
+            cnt = dets.clusters.counts[js]
+            st = dets.clusters.starts[js]
+            idx = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) \
+                + np.repeat(st, cnt)
+            xy, row = dets.xy[idx], np.repeat(sel, cnt)
+            d = outline_distance(xy, tab, tab["x"][:, :2])
+            best = np.argmin(np.abs(d), axis=1)
+            tol = self.k * (self.noise_frac * np.hypot(*(xy - view.origin).T) + self.noise_abs)
+            own = (best == row) & (d[np.arange(xy.shape[0]), best] >= -tol)
+            xy, ids = xy[own], track_ids[row[own]]
+        self.past.append(_Scan(view, xy, ids))
+
+
+def outline_distance(points: np.ndarray, tab: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """(V, T) signed distance of each point to each track's outline (negative inside):
+    a circle of the track's radius or its oriented box, placed at ``centres`` (T, 2)."""
+    dx = points[:, None, 0] - centres[None, :, 0]
+    dy = points[:, None, 1] - centres[None, :, 1]
+    c, s = np.cos(tab["theta"])[None, :], np.sin(tab["theta"])[None, :]
+    qx, qy = np.abs(c * dx + s * dy), np.abs(c * dy - s * dx)   # in the box axes
+    hx, hy = 0.5 * tab["size"][None, :, 0], 0.5 * tab["size"][None, :, 1]
+    ox, oy = np.maximum(qx - hx, 0.0), np.maximum(qy - hy, 0.0)
+    box = np.hypot(ox, oy) + np.minimum(np.maximum(qx - hx, qy - hy), 0.0)
+    circle = np.hypot(dx, dy) - tab["radius"][None, :]
+    return np.where((tab["score"] > 0)[None, :], circle, box)
+
+
+def attribute(points: np.ndarray, tol: np.ndarray, tab: np.ndarray, centres: np.ndarray,
+              gate: float, min_points: int) -> np.ndarray:
+    """(T,) True for the tracks (``tab`` rows, predicted ``centres`` (T, 2)) that at least
+    ``min_points`` of the free-space ``points`` (V, 2) belong to: nearest to its outline,
+    within ``gate`` outside it and not deeper inside than ``tol`` (V,) (a surface is not
+    hit inside the object: such a return is another object passing through it). The
+    evidence goes to the object the returns belong to, not to a neighbour."""
+    T = centres.shape[0]
+    if points.shape[0] == 0 or T == 0:
+        return np.zeros(T, bool)
+    d = outline_distance(points, tab, centres)
+    best = np.argmin(np.abs(d), axis=1)
+    db = d[np.arange(points.shape[0]), best]
+    ok = (db <= gate) & (db >= -tol)
+    return np.bincount(best[ok], minlength=T) >= min_points
