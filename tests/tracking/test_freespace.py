@@ -1,0 +1,81 @@
+"""Free-space evidence of motion: a static surface is never hit where an earlier beam went
+through, so a static obstacle seen from a moving robot (parallax, partial views, clumps
+whose visible centre slides) never becomes moving, while a mover does."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.tracking.core import TrackingCore, TrackingParams
+from services.tracking.freespace import in_free_space
+from services.tracking.segmentation import ScanView
+from shared.seeding import stream_rng
+
+from .synth import Circle, make_scan
+
+
+def wall_view(scale: float) -> ScanView:
+    """A 360-beam view from the origin: a wall at range 5 scale on every bearing."""
+    return ScanView(np.zeros(2), -math.pi, 2 * math.pi / 360, np.full(360, 5.0 * scale),
+                    25.0 * scale, True)
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_a_point_is_in_free_space_only_where_the_beams_went_beyond_it(scale):
+    v = wall_view(scale)
+    pts = scale * np.array([[3.0, 0.0],     # in front of the wall: the beam went through
+                            [5.0, 0.0],     # on the wall
+                            [6.0, 0.0],     # behind it (hidden)
+                            [0.0, 4.9]])    # within the noise of the wall
+    free = in_free_space(v, pts, 3.0, 0.01, 0.0)
+    assert free.tolist() == [True, False, False, False]
+
+
+def test_no_return_is_free_up_to_range_max_and_outside_the_view_is_unknown():
+    r = np.full(181, np.inf)             # nothing seen, 180 degrees in front
+    v = ScanView(np.zeros(2), -math.pi / 2, math.pi / 180, r, 10.0, False)
+    pts = np.array([[5.0, 0.0], [9.95, 0.0], [-5.0, 0.0]])   # ahead, at range_max, behind
+    assert in_free_space(v, pts, 3.0, 0.01, 0.0).tolist() == [True, False, False]
+
+
+def run_scenes(shapes_at, poses, scale: float, unit: str, noise: float = 0.01):
+    """Track ray-cast scans of ``shapes_at(t)`` seen from ``poses`` (one per scan)."""
+    core = TrackingCore(TrackingParams())
+    rng = stream_rng(5, "test.freespace")
+    out = []
+    for k, pose in enumerate(poses):
+        t = 0.1 * k
+        scan = make_scan(shapes_at(t), pose=pose, stamp=t, seq=k, beams=720,
+                         range_max=10.0 * scale, range_min=0.05 * scale, noise=noise, rng=rng)
+        scan = scan.model_copy(update={"unit": unit})
+        out.append(core.step(scan).obstacles)
+    return out
+
+
+@pytest.mark.parametrize("scale,unit", [(1.0, "m"), (100.0, "cm")])
+def test_a_clump_of_touching_cylinders_passed_by_never_moves(scale, unit):
+    # a clump of cylinders (r 0.075 m on a 0.15 m grid, neighbours touch) passed at 0.5 m/s
+    # 1-2 m away: its visible outline and centre change with the view
+    cells = [(0, 0), (1, 0), (1, 1), (2, 1), (0, 2), (3, 0), (3, 2)]
+    clump = [Circle(scale * (2.0 + 0.15 * i), scale * (1.2 + 0.15 * j), scale * 0.075)
+             for i, j in cells]
+    poses = [(scale * 0.05 * k, 0.0, 0.0) for k in range(60)]
+    lists = run_scenes(lambda t: clump, poses, scale, unit)
+    seen = [o for ol in lists for o in ol.obstacles if o.confirmed]
+    assert len(seen) > 50
+    assert all(o.motion == "static" and o.vx == 0.0 and o.vy == 0.0 for o in seen)
+
+
+@pytest.mark.parametrize("scale,unit", [(1.0, "m"), (100.0, "cm")])
+def test_a_mover_crossing_in_front_of_a_moving_robot_is_moving(scale, unit):
+    person = Circle(scale * 3.0, scale * -1.5, scale * 0.2, 0.0, scale * 1.0)
+    poses = [(scale * 0.05 * k, 0.0, 0.0) for k in range(30)]
+    lists = run_scenes(lambda t: [person.at(t)], poses, scale, unit)
+    last = [o for o in lists[-1].obstacles if o.confirmed]
+    assert len(last) == 1 and last[0].motion == "moving"
+    assert math.hypot(last[0].vx, last[0].vy - scale * 1.0) < 0.2 * scale
+    # moving within 0.5 s of first sight (5 scans at 10 Hz)
+    first = next(k for k, ol in enumerate(lists) if ol.obstacles)
+    assert any(o.motion == "moving" for ol in lists[first:first + 6] for o in ol.obstacles)
