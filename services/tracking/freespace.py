@@ -29,12 +29,14 @@ TWO_PI = 2.0 * math.pi
 
 
 def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
-                  noise_abs: float) -> np.ndarray:
+                  noise_abs: float, no_return_free: bool = True) -> np.ndarray:
     """(N,) True where the points ``xy`` (N, 2) lie in the free space ``view`` saw: inside
     its field of view, nearer than its ``range_max`` by ``k`` noise sigmas, and every beam
     bracketing the point's bearing (the two nearest and one more on each side) returned
     farther than the point by ``k`` sigmas of the difference of two readings
-    (sigma = noise_frac * range + noise_abs per reading; no return: free up to range_max)."""
+    (sigma = noise_frac * range + noise_abs per reading). A beam without a return is free
+    up to range_max (``no_return_free``; without it unknown: measured, treating it so
+    loses most movers in open space, 90.5 -> 82.7 % on dynamic45)."""
     n = view.ranges.size
     if xy.shape[0] == 0 or n == 0 or view.inc == 0:
         return np.zeros(xy.shape[0], bool)
@@ -54,7 +56,7 @@ def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
         inside = (idx[:, 0] >= 0) & (idx[:, -1] < n)
         idx = np.clip(idx, 0, n - 1)
     r = view.ranges[idx]
-    r = np.where(np.isfinite(r), r, view.range_max).min(axis=1)
+    r = np.where(np.isfinite(r), r, view.range_max if no_return_free else 0.0).min(axis=1)
     sig = noise_frac * dist + noise_abs
     margin = k * math.sqrt(2.0) * sig
     return inside & (dist + margin < r) & (dist + k * sig < view.range_max)

@@ -33,11 +33,17 @@ def test_a_point_is_in_free_space_only_where_the_beams_went_beyond_it(scale):
     assert free.tolist() == [True, False, False, False]
 
 
-def test_no_return_is_free_up_to_range_max_and_outside_the_view_is_unknown():
+def test_no_return_is_free_up_to_range_max_or_unknown_and_outside_the_view_unknown():
     r = np.full(181, np.inf)             # nothing seen, 180 degrees in front
+    r[100:] = 8.0                        # ... but for a wall at 8 on the left
     v = ScanView(np.zeros(2), -math.pi / 2, math.pi / 180, r, 10.0, False)
-    pts = np.array([[5.0, 0.0], [9.95, 0.0], [-5.0, 0.0]])   # ahead, at range_max, behind
-    assert in_free_space(v, pts, 3.0, 0.01, 0.0).tolist() == [True, False, False]
+    pts = np.array([[5.0, 0.0],          # ahead, where no beam returned
+                    [9.95, 0.0],         # at range_max
+                    [-5.0, 0.0],         # behind the sensor (outside the view)
+                    [1.0, 5.0]])         # in front of the wall
+    assert in_free_space(v, pts, 3.0, 0.01, 0.0).tolist() == [True, False, False, True]
+    unknown = in_free_space(v, pts, 3.0, 0.01, 0.0, no_return_free=False)
+    assert unknown.tolist() == [False, False, False, True]
 
 
 def run_scenes(shapes_at, poses, scale: float, unit: str, noise: float = 0.01):
