@@ -10,7 +10,8 @@ ignored (not newer than the last one: counted). Pipeline per scan:
    IMM bank (constant velocity + manoeuvre), the arithmetic batched over all tracks
    (tracker),
 4. static / moving classification: ``kalman`` (the likelihood-ratio test of the motion
-   models against a static filter, or the chi-square test of v = 0, with hysteresis) or
+   models against a static filter, or the chi-square test of v = 0, with hysteresis;
+   moving only with free-space evidence, freespace.py) or
    ``rings`` (the paper's four-ring rule, rings.py; velocities still from the filter),
 5. the messages.
 

@@ -9,9 +9,13 @@ left that place), is evidence of motion that no partial view, parallax or slidin
 centroid can fake: it needs no centre at all (Petrovskaya & Thrun's "virtual scans";
 the free-space violation test of occupancy-based moving-object detection).
 
-Used as a condition of the moving decision (``tracks.classify``): a track becomes moving
-only when its returns gave such evidence within the last ``fs_window`` scans; the
-likelihood-ratio test still decides with its hysteresis. Earlier scans are compared at
+The returns in earlier free space go to the track whose outline they are nearest to (not
+deeper inside it than the noise: a return inside an object is another object passing
+through it), a track's earlier returns are kept only where its own outline was the
+nearest. Used in the moving decision (``tracks.classify``): a track becomes moving only
+when its returns gave such evidence within the last ``fs_window`` scans, and this scan's
+evidence is moving evidence where the likelihood ratio leans to motion; the test keeps
+its hysteresis. Earlier scans are compared at
 lags of 1, 2, 4, ... scans (``fs_lags``) so that slow movers show too. Pure, batched
 (a few array operations per lag).
 """
@@ -91,9 +95,10 @@ class FreeSpace:
     def evidence(self, dets: Detections, view: ScanView
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The returns of this scan's detections that lie in an earlier scan's free space
-        (V, 2), at any lag, and their tolerance (V,: k range sigmas); and the track ids (U,) of earlier returns now in this scan's
-        free space, with whether each is evidence (U,) (at least ``min_points`` and
-        ``min_frac`` of that track's earlier returns, at one lag)."""
+        (V, 2), at any lag, and their tolerance (V,: k range sigmas); and the track ids
+        (U,) of earlier returns now in this scan's free space, with whether each is
+        evidence (U,) (at least ``min_points`` and ``min_frac`` of that track's earlier
+        returns, at one lag)."""
         earlier = self._earlier()
         none = np.zeros(0, np.int64), np.zeros(0, bool)
         if not earlier:

@@ -11,6 +11,8 @@ another confirmed track (left without a detection) also gates, or whose returns 
 a track's outline, is obstacles merged into one cluster (``merge_ratio``): none is updated
 with its centre, all coast. A track whose numbers are not finite or whose position std
 exceeds ``max_pos_std`` is deleted before it is published (``stats["diverged"]``).
+Free-space evidence (``freespace.py``, given per scan by the core) goes to the track whose
+outline its returns are nearest to (``fs_age``: scans since the last).
 """
 from __future__ import annotations
 
@@ -109,8 +111,8 @@ class MultiTracker:
         tab["last_detection"] = -1
         tab["merged"] = False
         tab["age"] += 1
-        # without the free-space evidence (no returns given) nothing is vetoed
-        tab["fs_age"] = np.minimum(tab["fs_age"] + 1, FS_NEVER) if free is not None else 0
+        # without the free-space evidence (no returns given): unknown (-1), nothing vetoed
+        tab["fs_age"] = np.minimum(tab["fs_age"] + 1, FS_NEVER) if free is not None else -1
         merged = np.zeros(0, np.intp)
         self.moving_merged = np.zeros(0, np.intp)   # detections: merged clusters of movers
         if res.pairs:
@@ -161,7 +163,7 @@ class MultiTracker:
         new = self._births(dets, newborn, stamp) if newborn.size else None
         if new is not None:
             # a new track's own returns in free space count from its first scan
-            new["fs_age"] = 0 if free is None else np.where(
+            new["fs_age"] = -1 if free is None else np.where(
                 attribute(free[0], free[1], new, new["x"][:, :2], p.gate_distance, 2),
                 0, new["fs_age"])
         # the guard: a diverged track (non-finite, or P beyond max_pos_std^2) is deleted

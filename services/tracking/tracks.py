@@ -65,6 +65,7 @@ def track_dtype(models: int) -> np.dtype:
         ("llr", float),          # ln p(z | moving) - ln p(z | static), summed, capped
         ("R_seen", float, (2, 2)),  # covariance of the last measurement, length unit^2
         ("fs_age", np.int64),    # scans since its returns last showed free-space evidence
+        #                          (-1: unknown, the tracker was given no returns)
     ])
 
 
