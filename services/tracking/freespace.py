@@ -70,7 +70,9 @@ def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
 class _Scan:
     view: ScanView
     xy: np.ndarray        # (N, 2) returns of the detections associated with a track
-    ids: np.ndarray       # (N,) the track id of each
+    ids: np.ndarray       # (U,) the track ids among them
+    inv: np.ndarray       # (N,) the index into ids of each return
+    need: np.ndarray      # (U,) returns of each track that make evidence
 
 
 class FreeSpace:
@@ -93,37 +95,24 @@ class FreeSpace:
         return [self.past[n - lag] for lag in self.lags if lag <= n]
 
     def evidence(self, dets: Detections, view: ScanView
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The returns of this scan's detections that lie in an earlier scan's free space
-        (V, 2), at any lag, and their tolerance (V,: k range sigmas); and the track ids
-        (U,) of earlier returns now in this scan's free space, with whether each is
-        evidence (U,) (at least ``min_points`` and ``min_frac`` of that track's earlier
-        returns, at one lag)."""
-        earlier = self._earlier()
-        none = np.zeros(0, np.int64), np.zeros(0, bool)
-        if not earlier:
-            return np.zeros((0, 2)), np.zeros(0), *none
+        (V, 2), at any lag, and their tolerance (V,: k range sigmas); and the ids of the
+        tracks whose earlier returns are now in this scan's free space (at least
+        ``min_points`` and ``min_frac`` of that track's earlier returns, at one lag)."""
         xy = dets.xy
         fwd = np.zeros(xy.shape[0], bool)
-        ids_all, ev_all = [], []
-        for old in earlier:
+        ids = []
+        for old in self._earlier():
             if xy.shape[0]:
                 fwd |= in_free_space(old.view, xy, self.k, self.noise_frac, self.noise_abs)
             if old.ids.size:
                 v = in_free_space(view, old.xy, self.k, self.noise_frac, self.noise_abs)
-                u, inv = np.unique(old.ids, return_inverse=True)
-                tot = np.bincount(inv, minlength=u.size)
-                hit = np.bincount(inv[v], minlength=u.size)
-                ids_all.append(u)
-                ev_all.append(hit >= np.maximum(self.min_points, self.min_frac * tot))
-        sig = self.noise_frac * np.hypot(*(xy - view.origin).T) + self.noise_abs
-        out = xy[fwd], self.k * sig[fwd]
-        if not ids_all:
-            return *out, *none
-        ids = np.concatenate(ids_all)
-        ev = np.concatenate(ev_all)
-        u, inv = np.unique(ids, return_inverse=True)
-        return *out, u, np.bincount(inv, weights=ev, minlength=u.size) > 0
+                hit = np.bincount(old.inv[v], minlength=old.ids.size)
+                ids.append(old.ids[hit >= old.need])
+        sig = self.noise_frac * np.hypot(*(xy[fwd] - view.origin).T) + self.noise_abs
+        left = np.unique(np.concatenate(ids)) if ids else np.zeros(0, np.int64)
+        return xy[fwd], self.k * sig, left
 
     def remember(self, dets: Detections, view: ScanView, tab: np.ndarray) -> None:
         """Keep this scan: its view, and the returns of the detections associated with a
@@ -145,7 +134,9 @@ class FreeSpace:
             tol = self.k * (self.noise_frac * np.hypot(*(xy - view.origin).T) + self.noise_abs)
             own = (best == row) & (d[np.arange(xy.shape[0]), best] >= -tol)
             xy, ids = xy[own], track_ids[row[own]]
-        self.past.append(_Scan(view, xy, ids))
+        u, inv = np.unique(ids, return_inverse=True)
+        need = np.maximum(self.min_points, self.min_frac * np.bincount(inv, minlength=u.size))
+        self.past.append(_Scan(view, xy, u, inv, need))
 
 
 def outline_distance(points: np.ndarray, tab: np.ndarray, centres: np.ndarray) -> np.ndarray:

@@ -143,7 +143,7 @@ class MultiTracker:
             # returns in an earlier scan's free space, to the track they are nearest to;
             # earlier returns of a track now in free space: it left that place
             hit = attribute(free[0], free[1], tab, x_pred, p.gate_distance, 2)
-            hit |= np.isin(tab["id"], free[2][free[3]])
+            hit |= np.isin(tab["id"], free[2])
             tab["fs_age"][hit] = 0
         ut = np.array(res.unassigned_tracks, np.intp)
         if merged.size:
