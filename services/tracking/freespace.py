@@ -30,6 +30,7 @@ import numpy as np
 from .segmentation import Detections, ScanView
 
 TWO_PI = 2.0 * math.pi
+MIN_POINTS = 2      # returns in free space that make evidence (one may be noise)
 
 
 def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
@@ -80,7 +81,7 @@ class FreeSpace:
     against them."""
 
     def __init__(self, lags: tuple[int, ...] = (1, 2, 4, 8), k: float = 3.0,
-                 noise_frac: float = 0.01, noise_abs: float = 0.0, min_points: int = 2,
+                 noise_frac: float = 0.01, noise_abs: float = 0.0, min_points: int = MIN_POINTS,
                  min_frac: float = 0.1):
         self.lags = tuple(sorted(int(x) for x in lags if x >= 1))
         self.k, self.noise_frac, self.noise_abs = k, noise_frac, noise_abs

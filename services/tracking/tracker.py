@@ -25,7 +25,7 @@ from .association import (AssignResult, absorbed, associate, covers, extent_cov,
 from .extent import (Measurement, align_box, centre_known_radius,  # noqa: F401
                      centres_known_radius, gather_points, measure, measure_boxes, revealed,
                      wrap_pi)
-from .freespace import attribute
+from .freespace import MIN_POINTS, attribute
 from .filters import FilterBank, H, inv_2x2, make_F, make_Q, model_matrices  # noqa: F401
 from .params import TrackParams
 from .segmentation import Detections, ScanView
@@ -89,7 +89,8 @@ class MultiTracker:
         """Predict by ``dt`` s, associate, update, manage tracks, classify. ``view`` (the
         scan's ranges): a missed track hidden behind something nearer is occluded, not
         missed (up to ``occluded_max_scans``). ``free``: the free-space evidence of this
-        scan (``FreeSpace.evidence``: per detection, and per track id)."""
+        scan (``FreeSpace.evidence``: returns in earlier free space and their tolerance,
+        ids of the tracks whose earlier returns are in this scan's free space)."""
         p = self.p
         self._stamp = stamp
         self.predict(dt)
@@ -142,7 +143,7 @@ class MultiTracker:
         if free is not None and T:
             # returns in an earlier scan's free space, to the track they are nearest to;
             # earlier returns of a track now in free space: it left that place
-            hit = attribute(free[0], free[1], tab, x_pred, p.gate_distance, 2)
+            hit = attribute(free[0], free[1], tab, x_pred, p.gate_distance, MIN_POINTS)
             hit |= np.isin(tab["id"], free[2])
             tab["fs_age"][hit] = 0
         ut = np.array(res.unassigned_tracks, np.intp)
@@ -164,7 +165,7 @@ class MultiTracker:
         if new is not None:
             # a new track's own returns in free space count from its first scan
             new["fs_age"] = -1 if free is None else np.where(
-                attribute(free[0], free[1], new, new["x"][:, :2], p.gate_distance, 2),
+                attribute(free[0], free[1], new, new["x"][:, :2], p.gate_distance, MIN_POINTS),
                 0, new["fs_age"])
         # the guard: a diverged track (non-finite, or P beyond max_pos_std^2) is deleted
         # before anything publishes it
