@@ -46,9 +46,9 @@ def test_no_return_is_free_up_to_range_max_or_unknown_and_outside_the_view_unkno
     assert unknown.tolist() == [False, False, False, True]
 
 
-def run_scenes(shapes_at, poses, scale: float, unit: str, noise: float = 0.01):
+def run_scenes(shapes_at, poses, scale: float, unit: str, noise: float = 0.01, **settings):
     """Track ray-cast scans of ``shapes_at(t)`` seen from ``poses`` (one per scan)."""
-    core = TrackingCore(TrackingParams())
+    core = TrackingCore(TrackingParams(**settings))
     rng = stream_rng(5, "test.freespace")
     out = []
     for k, pose in enumerate(poses):
@@ -85,3 +85,20 @@ def test_a_mover_crossing_in_front_of_a_moving_robot_is_moving(scale, unit):
     # moving within 0.5 s of first sight (5 scans at 10 Hz)
     first = next(k for k, ol in enumerate(lists) if ol.obstacles)
     assert any(o.motion == "moving" for ol in lists[first:first + 6] for o in ol.obstacles)
+
+
+@pytest.mark.parametrize("scale,unit", [(1.0, "m"), (100.0, "cm")])
+def test_a_person_passing_close_by_a_pillar_leaves_the_pillar_static(scale, unit):
+    # a person (a body disc, larger than a leg) passes 5 cm from the pillar (their returns
+    # can join one cluster): the free-space evidence goes to the outline the returns
+    # belong to (checked with the evidence moving evidence whatever the lr test says)
+    pillar = Circle(scale * 3.0, scale * 0.3, scale * 0.1)
+    person = Circle(scale * 3.35, scale * -2.0, scale * 0.2, 0.0, scale * 1.0)
+    poses = [(scale * 0.02 * k, 0.0, 0.0) for k in range(50)]
+    lists = run_scenes(lambda t: [pillar, person.at(t)], poses, scale, unit, fs_llr=-1e9)
+    pid = min(lists[5].obstacles, key=lambda o: math.hypot(o.x - pillar.x, o.y - pillar.y)).id
+    own = [[o for o in ol.obstacles if o.id == pid] for ol in lists[5:]]
+    assert all(len(n) == 1 for n in own)                  # published in every scan
+    assert all(o.motion == "static" and o.vx == 0.0 and o.vy == 0.0 for n in own for o in n)
+    mover = [o for o in lists[-1].obstacles if o.confirmed and o.motion == "moving"]
+    assert len(mover) == 1 and abs(mover[0].y - person.at(4.9).y) < 0.1 * scale
