@@ -48,7 +48,8 @@ from shared.units import RobotScale
 from .base import EventGate, Planner, PlannerOptions, PlanResult, register
 from .base import options_of as _options_of
 from .goa import GOASwarm
-from .obstacles import (Movers, ScanView, StaticPoints, beam_spacing, fence_sdf,
+from .memory import MoverMemory
+from .obstacles import (Movers, ScanView, blind_cone, blind_depth, StaticPoints, beam_spacing, fence_sdf,
                         point_sigmas, static_returns, ttc)
 from .route import Route, RouteConfig
 from .trajectory import accel_clamp, horizon_samples, interp_matrix, to_unicycle
@@ -125,6 +126,17 @@ class GoaMpcOptions(PlannerOptions):
                                      "not reported any more is forgotten")
     coast_steps: float = Field(10.0, ge=0.0, description="a moving track that vanishes is "
                                "still avoided (predicted, growing uncertainty) this long, dt")
+    blind_tolerance_radii: float | None = Field(1 / 3, ge=0.0, description="a sample "
+                                                "deeper than this (radii) in the sector the "
+                                                "sensor does not see (the list's fov) counts as "
+                                                "a clearance deficit: the robot does not back "
+                                                "into what it cannot see; None: off")
+    velocity_window_steps: float = Field(4.0, ge=0.0, description="a moving track's "
+                                         "velocity is averaged over this window (dt): its "
+                                         "spread joins the velocity variance and a track far "
+                                         "from its mean gets a twin at the mean (memory.py); 0: off")
+    twin_split_frac: float = Field(0.25, ge=0.0, description="|v - mean| beyond this "
+                                   "fraction of max_speed gets the mean-velocity twin")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
@@ -166,7 +178,7 @@ class GoaMpcPlanner(Planner):
         self.route: Route | None = None
         self.points: StaticPoints | None = None
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
-        self.seen: dict[int, tuple] = {}              # moving tracks by id: (stamp, track)
+        self.memory: MoverMemory | None = None        # coasting, velocity history
         self.view_stamp = math.nan                    # stamp of the last scan's evidence
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
@@ -247,26 +259,13 @@ class GoaMpcPlanner(Planner):
         self.points.forget_seen_free(s, self.opt.forget_range_frac * obstacles.range_max, view,
                                      tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
 
-    def _coasted(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
-        """The list plus the moving tracks lost within ``coast_steps`` periods, predicted
-        from where they were last seen (x + v lag) with their position variance grown by
-        (|v| lag)^2: a track the tracker drops (merged, occluded) is still avoided."""
-        now, keep = obstacles.stamp, self.opt.coast_steps * sc.dt
-        ids = {t.id for t in obstacles.obstacles}
-        for t in obstacles.obstacles:
-            if t.motion == "moving":
-                self.seen[t.id] = (now, t)
-        self.seen = {k: v for k, v in self.seen.items() if now - v[0] <= keep}
-        lost = []
-        for k, (t0, t) in self.seen.items():
-            if k in ids or now <= t0:
-                continue
-            lag = now - t0
-            grow = (math.hypot(t.vx, t.vy) * lag) ** 2
-            lost.append(t.model_copy(update={
-                "x": t.x + t.vx * lag, "y": t.y + t.vy * lag,
-                "pos_cov": [t.pos_cov[0] + grow, t.pos_cov[1], t.pos_cov[2], t.pos_cov[3] + grow]}))
-        return obstacles.model_copy(update={"obstacles": obstacles.obstacles + lost}) if lost else obstacles
+    def _remembered(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
+        """The list with coasted tracks and velocity history applied (memory.py)."""
+        o = self.opt
+        if self.memory is None:
+            self.memory = MoverMemory(coast=o.coast_steps * sc.dt, tau=o.velocity_window_steps * sc.dt,
+                                      split=o.twin_split_frac * sc.max_speed)
+        return self.memory.update(obstacles)
 
     # ----------------------------------------------------------------- the cycle
     def _cycle(self, now, odom, target, obstacles, p, goal) -> PlanResult:
@@ -276,7 +275,7 @@ class GoaMpcPlanner(Planner):
                                                o.horizon_max_steps)
         T = J * dt
         fence = odom.geofence
-        movers = Movers.from_message(self._coasted(obstacles, sc), odom.stamp, o.use_unconfirmed)
+        movers = Movers.from_message(self._remembered(obstacles, sc), odom.stamp, o.use_unconfirmed)
         pts, tracks, pts_now, tracks_now = self._static(obstacles, movers, sc, p)
         if len(self.points):
             slow = o.static_speed_frac * sc.max_speed              # statics are the points
@@ -320,6 +319,8 @@ class GoaMpcPlanner(Planner):
         gfade = R * max(o.goal_fade_radii, 1e-9)
         kn = np.round(np.linspace(0, J - 1, K)).astype(int)
         gam = o.violation_discount ** np.arange(J)[None]
+        cone = blind_cone(obstacles) if o.blind_tolerance_radii is not None else None
+        blind_tol = (o.blind_tolerance_radii or 0.0) * R
         far = R + max(soft, smargin) + o.static_k_sigma * self.points.sigma   # farther: no cost
 
         def decode(U):                                             # (N, 2K) -> (N, K, 2) physical
@@ -360,6 +361,8 @@ class GoaMpcPlanner(Planner):
             g = np.clip(np.hypot(Q[..., 0] - goal[0], Q[..., 1] - goal[1]) / gfade, 0, 1)
             deficit = (np.maximum(margin * g - dm, 0.0)             # hard constraint: movers
                        + o.static_violation_weight * np.maximum(smargin * g - dw, 0.0))  # walls
+            if cone is not None:                                   # not where it cannot see
+                deficit = deficit + np.maximum(blind_depth(Q - p, cone) - blind_tol, 0.0)
             viol = (deficit * gam).sum(axis=1) / R
             Vq = np.minimum(route.value(Q[:, kn].reshape(-1, 2)).reshape(len(U), K), V0 + 2 * L)
             prog = 0.5 * (Vq[:, -1] + Vq.mean(axis=1)) / L
@@ -432,6 +435,11 @@ class GoaMpcPlanner(Planner):
                 rows.append(np.tile(vmax * np.array([math.cos(a), math.sin(a)]), (K, 1)))
         if E and not uni:
             rows.append(np.tile(-vmax * np.array([math.cos(a0), math.sin(a0)]), (K, 1)))
+            for a in a0 + np.array([-0.5, 0.5, -0.25, 0.25]) * math.pi:   # step aside, then stop
+                for run in (1, 2):
+                    row = np.zeros((K, 2))
+                    row[:run] = vmax * np.array([math.cos(a), math.sin(a)])
+                    rows.append(row)
         return np.array(rows)
 
     # ----------------------------------------------------------------- outputs

@@ -427,3 +427,25 @@ def point_sigmas(points: np.ndarray, msg: ObstacleList) -> np.ndarray:
         return np.full(len(P), msg.static_sigma)
     r = np.hypot(P[:, 0] - sp.x, P[:, 1] - sp.y)
     return msg.static_sigma * r / max(float(r.max()), 1e-300)
+
+
+def blind_cone(obstacles: ObstacleList | None) -> tuple[float, float] | None:
+    """(axis, half-angle) in rad, world frame, of the sector the list's sensor does not
+    see (the list's ``fov`` about its sensor heading); None when it sees all round or the
+    list does not say."""
+    if obstacles is None or obstacles.sensor_pose is None or len(obstacles.fov) != 2:
+        return None
+    a0, a1 = obstacles.fov
+    half_fov = 0.5 * (a1 - a0)
+    if half_fov >= math.pi - 1e-9:
+        return None
+    return obstacles.sensor_pose.theta + 0.5 * (a0 + a1) + math.pi, math.pi - half_fov
+
+
+def blind_depth(d: np.ndarray, cone: tuple[float, float]) -> np.ndarray:
+    """How far (...) offsets d (..., 2) from the sensor lie inside the blind cone (axis,
+    half-angle): the distance to its boundary rays, 0 outside."""
+    axis, alpha = cone
+    n = np.hypot(d[..., 0], d[..., 1])
+    ang = np.abs((np.arctan2(d[..., 1], d[..., 0]) - axis + math.pi) % (2.0 * math.pi) - math.pi)
+    return np.where(ang < alpha, n * np.sin(np.minimum(alpha - ang, 0.5 * math.pi)), 0.0)
