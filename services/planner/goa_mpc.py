@@ -131,12 +131,10 @@ class GoaMpcOptions(PlannerOptions):
                                                 "sensor does not see (the list's fov) counts as "
                                                 "a clearance deficit: the robot does not back "
                                                 "into what it cannot see; None: off")
-    velocity_window_steps: float = Field(4.0, ge=0.0, description="a moving track's "
-                                         "velocity is averaged over this window (dt): its "
-                                         "spread joins the velocity variance and a track far "
-                                         "from its mean gets a twin at the mean (memory.py); 0: off")
-    twin_split_frac: float = Field(0.25, ge=0.0, description="|v - mean| beyond this "
-                                   "fraction of max_speed gets the mean-velocity twin")
+    blind_coast_steps: float = Field(100.0, ge=0.0, description="a moving track lost "
+                                     "where the sensor does not look (its prediction in the "
+                                     "blind sector) is coasted while it stays there, at most "
+                                     "this long, dt")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
@@ -178,7 +176,7 @@ class GoaMpcPlanner(Planner):
         self.route: Route | None = None
         self.points: StaticPoints | None = None
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
-        self.memory: MoverMemory | None = None        # coasting, velocity history
+        self.memory: MoverMemory | None = None        # coasted tracks
         self.view_stamp = math.nan                    # stamp of the last scan's evidence
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
@@ -260,11 +258,10 @@ class GoaMpcPlanner(Planner):
                                      tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
 
     def _remembered(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
-        """The list with coasted tracks and velocity history applied (memory.py)."""
+        """The list with the coasted tracks (memory.py)."""
         o = self.opt
         if self.memory is None:
-            self.memory = MoverMemory(coast=o.coast_steps * sc.dt, tau=o.velocity_window_steps * sc.dt,
-                                      split=o.twin_split_frac * sc.max_speed)
+            self.memory = MoverMemory(coast=o.coast_steps * sc.dt, blind_keep=o.blind_coast_steps * sc.dt)
         return self.memory.update(obstacles)
 
     # ----------------------------------------------------------------- the cycle
