@@ -122,3 +122,4 @@ def test_gives_way_to_two_people_walking_head_on(scale, unit):
     assert worst > 0.0                                     # never touches a leg
     assert back < 0.25 * R                                 # no backing into the blind sector
     assert float(np.hypot(*(path[-1] - goal))) <= R        # and on to the target
+
