@@ -36,6 +36,7 @@ uniform. The command is the rollout's first step. Every setting is relative to t
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -181,6 +182,7 @@ class GoaMpcPlanner(Planner):
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
         self.cycle = 0
+        self.progress: deque = deque()                # (stamp, distance to go V0)
 
     # ----------------------------------------------------------------- front
     def plan(self, now: float, odom: Odometry, target: Target | None,
@@ -380,6 +382,7 @@ class GoaMpcPlanner(Planner):
             f = np.where(viol > 0.0, PENALTY * (1.0 + viol) + Jc, Jc)
             return (f, Q, Vw, viol) if full else f
 
+        route_row = 2 if self.prev is not None else 1             # the route at full speed
         seeds = self._seeds(p, goal, odom, vmax, wmax, vmin, tk, dt, uni)
         rng = stream_rng(self.seed, f"planner.{NAME}", odom.seq if odom.seq >= 0 else self.cycle)
         sw = GOASwarm(cost, -np.ones(2 * K), np.ones(2 * K), max(o.swarm_size, len(seeds)),
@@ -396,10 +399,27 @@ class GoaMpcPlanner(Planner):
                              "breaks the clearance", "blocked", {"x": odom.x, "y": odom.y})
             return self._stop(now, odom, "blocked", ev)
         mode = "recovery" if infeasible else "optimised"
+        if self._stalled(now, V0, R, T) and not len(pred.pairs[0]):  # no mover explains it
+            Qr = rollout(seeds[route_row][None])[0][0]
+            dw = np.minimum(self.points.sdf(Qr[None], o.static_k_sigma, far), fence_sdf(Qr[None], fence))[0] - R
+            g = np.clip(np.hypot(Qr[:, 0] - goal[0], Qr[:, 1] - goal[1]) / gfade, 0, 1)
+            bad = np.flatnonzero(dw < smargin * g)
+            if len(bad):                                           # the route's way is closed
+                route.ban(Qr[bad[0]])
+                self.progress.clear()
         Qe, fe = (Q[0, :, :], res.fitness) if o.debug_swarm else (np.zeros((0, 2)), [])
         ends = np.vstack([route.path[:: max(1, len(route.path) // 40)], Qe]) if o.debug_swarm else Qe
         return self._result(now, odom, "optimised", cmd_v, X[0] if uni else None, mode,
                             chosen=Q[0, 0], swarm=ends, fitness=fe, best=float(f[0]))
+
+    def _stalled(self, now: float, V0: float, R: float, T: float) -> bool:
+        """True when the distance to go along the route has not fallen by R over the
+        last horizon T (s)."""
+        self.progress.append((now, V0))
+        while len(self.progress) > 1 and now - self.progress[1][0] >= T:
+            self.progress.popleft()
+        t0, v0 = self.progress[0]
+        return now - t0 >= T and v0 - V0 < R
 
     # ----------------------------------------------------------------- candidates
     def _seeds(self, p, goal, odom, vmax, wmax, vmin, tk, dt, uni) -> np.ndarray:

@@ -106,12 +106,15 @@ class Route:
         self.dirty = False                        # grid changed since the last plan
         self._tracks_key: bytes | None = None     # rasterised static tracks, cached
         self._tracks_occ: np.ndarray | None = None
+        self.banned: np.ndarray | None = None     # (nx*ny,) cells the robot found impassable
+        self.force = False                        # replan at the next update
 
     # ----------------------------------------------------------------- the map
     def _start(self, fence: Bounds | None, p: np.ndarray, goal: np.ndarray) -> None:
         g = self.grid = grid_over(fence, p, goal, self.cfg)
         self.A, self.B, self.W = _edges(g)
         self.centres = g.centres()
+        self.banned = np.zeros(g.size, bool)
         self.fence_d = (np.minimum.reduce([self.centres[:, 0] - fence.xmin,
                                            fence.xmax - self.centres[:, 0],
                                            self.centres[:, 1] - fence.ymin,
@@ -161,6 +164,9 @@ class Route:
         s = g.cell_of(p)
         near_p = np.hypot(*(self.centres - p[None]).T) <= self.cfg.radius
         lethal = lethal & ~near_p                                   # it may leave where it is
+        if self.banned.any():
+            lethal = lethal | self.banned
+            lethal[s] = False
         ok = ~lethal[self.A] & ~lethal[self.B]
         n = g.size
         A, B = self.A[ok], self.B[ok]
@@ -182,7 +188,7 @@ class Route:
         self.lethal = lethal
         self.obst = obst
         self.last_plan_t = now
-        self.dirty = False
+        self.dirty = self.force = False
         self.replans += 1
         self._trace(s, p)
 
@@ -283,7 +289,7 @@ class Route:
             if turned.any():
                 ks, _ = self._around(g.centres_of(self.path_cells), 1)
                 blocked_route = bool(turned[ks.ravel()].any())
-        if (blocked_route or not math.isfinite(self.value(p[None])[0])
+        if (blocked_route or self.force or not math.isfinite(self.value(p[None])[0])
                 or (self.dirty and now - self.last_plan_t >= self.cfg.refresh_s)):
             self._plan(now, p, obst)
             return True
@@ -292,8 +298,20 @@ class Route:
 
     def replan_with(self, now: float, p: np.ndarray, points: np.ndarray,
                     tracks: tuple | None) -> None:
-        """Replan now on the given geometry only (e.g. what is seen now)."""
+        """Replan now on the given geometry only (e.g. what is seen now; no ban)."""
+        if self.banned is not None:
+            self.banned[:] = False
         self._plan(now, p, self.occupancy(points, tracks))
+
+    def ban(self, q: np.ndarray) -> None:
+        """The cells within a cell of q are impassable (the robot found the route's way
+        there closed by the local clearance, which the grid's half-cell optimism let
+        through): lethal from the next plan on, replanned at the next update."""
+        if self.grid is None:
+            return
+        ks, d = self._around(np.asarray(q, float).reshape(1, 2), 1)
+        self.banned[ks[0][d[0] <= 1.5 * self.grid.cell]] = True
+        self.force = True
 
     # ----------------------------------------------------------------- queries
     def value(self, Q: np.ndarray) -> np.ndarray:

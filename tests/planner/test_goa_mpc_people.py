@@ -1,6 +1,7 @@
 """goa-mpc among people: tracks lost where the laser does not look (memory.py), the blind
 sector as a constraint, and giving way to people walking head-on in a corridor (step
-aside, not back away), in cm and in m."""
+aside, not back away); a gap the route grid lets through but the margin does not is
+banned from the route when the robot stalls there. In cm and in m."""
 from __future__ import annotations
 
 import math
@@ -123,3 +124,23 @@ def test_gives_way_to_two_people_walking_head_on(scale, unit):
     assert back < 0.25 * R                                 # no backing into the blind sector
     assert float(np.hypot(*(path[-1] - goal))) <= R        # and on to the target
 
+
+
+# --------------------------------------------------------------------------- route ban
+@pytest.mark.parametrize("R, unit", [(0.25, "m"), (1.5, "cm")])
+def test_a_gap_the_grid_lets_through_but_the_margin_does_not_is_banned(R, unit):
+    """A wall across the straight line with a gap exactly one robot width wide (2 R) on
+    the straight line, open on the route grid (optimistic by half a cell) but closed by
+    the static margin, and a wide opening far to one side. The robot, stalled at the gap
+    for a horizon, bans the gap's cells and goes round through the opening."""
+    from tests.planner.test_goa_mpc import loop
+    ys = np.arange(0.0, 40.0 * R + 1e-9, 0.25 * R)
+    keep = (np.abs(ys - 20.0 * R) >= 1.0 * R) & (ys < 32.0 * R)  # gap 2 R at y = 20 R; open above 32 R
+    wall = np.c_[np.full(keep.sum(), 20.0 * R), ys[keep]]
+    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=40.0 * R)
+    vmax = 2.0 * R
+    path, st, _, clr = loop(GoaMpcPlanner({}), (8.0 * R, 20.0 * R), (32.0 * R, 20.0 * R),
+                            points=wall, R=R, vmax=vmax, dt=0.1, steps=1200, fence=fence,
+                            unit=unit, tol=R)
+    assert st[-1] == "arrived" and clr > 0.0
+    assert path[:, 1].max() > 32.0 * R                            # round through the opening
