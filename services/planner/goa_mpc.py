@@ -14,7 +14,10 @@ d_mov: signed distance to each track predicted at t_j, inflated by k-sigma of
 pos_cov + vel_cov t^2 (+ a manoeuvre allowance), services/planner/obstacles.py; d_static:
 to the remembered static points (KD-tree), or the static tracks when no point has come;
 d_fence: to the geofence walls. m = margin, fading to 0 within ``goal_fade_radii`` radii
-of the target (near the goal the tolerance wins over the margin).
+of the target (near the goal the tolerance wins over the margin). With a sensor that does
+not look all round (the list's ``fov``), a sample's depth inside the blind sector behind
+the sensor, beyond ``blind_tolerance_radii``, is a deficit too: the robot does not back
+into what it cannot see.
 
 One cost (dimensionless; L = max_speed T, the horizon's reach):
 
@@ -29,8 +32,9 @@ candidate breaking the constraint scores PENALTY (1 + sum_j gamma^j deficit_j / 
 a deficit to walls (static geometry, geofence) weighted ``static_violation_weight`` over
 one to predicted movers: when none is feasible the least (and latest) violation wins, so
 the robot moves away rather than freeze, and keeps off walls while it does. The swarm starts from: the previous solution shifted by dt, a brake, the
-route at full and half speed, straight to the target, a ring of evasive motions, the rest
-uniform. The command is the rollout's first step. Every setting is relative to the robot
+route at full and half speed, straight to the target, a ring of evasive motions, steps
+aside then stopped (a place to wait beside the way), the rest uniform. A stall no mover
+explains bans the route's cells where its own way breaks the static clearance. The command is the rollout's first step. Every setting is relative to the robot
 (radius R, max speed, dt): the same defaults serve cm and m scenes.
 """
 from __future__ import annotations
