@@ -461,6 +461,12 @@ class GoaMpcPlanner(Planner):
                     row = np.zeros((K, 2))
                     row[:run] = vmax * np.array([math.cos(a), math.sin(a)])
                     rows.append(row)
+        elif E:                                                   # unicycle: arc aside, then stop
+            for w in (-wmax, -0.5 * wmax, 0.5 * wmax, wmax):
+                for run in (1, 2):
+                    row = np.zeros((K, 2))
+                    row[:run] = (vmax, w)
+                    rows.append(row)
         return np.array(rows)
 
     # ----------------------------------------------------------------- outputs

@@ -144,3 +144,24 @@ def test_a_gap_the_grid_lets_through_but_the_margin_does_not_is_banned(R, unit):
                             unit=unit, tol=R)
     assert st[-1] == "arrived" and clr > 0.0
     assert path[:, 1].max() > 32.0 * R                            # round through the opening
+
+
+def test_a_unicycle_is_offered_arcs_aside_that_end_stopped():
+    """The initial agents of a unicycle include arcs at full speed turning either way for
+    one or two knots and then stopped (its way to step aside and wait)."""
+    R, vmax = 0.3, 1.0
+    pl = GoaMpcPlanner({"seed": 1})
+    od = m.Odometry(stamp=0.0, seq=0, x=1.0, y=1.5, radius=R, max_speed=vmax, dt=0.25,
+                    geofence=m.Bounds(xmin=0, xmax=10, ymin=0, ymax=3), unit="m",
+                    drive="unicycle", theta=0.0, max_omega=2.0)
+    msg = m.ObstacleList(stamp=0.0, obstacles=[], unit="m")
+    out = pl.plan(0.0, od, m.Target(stamp=0.0, x=9.0, y=1.5, tolerance=R), msg)
+    assert out.cmd.frame == "body" and abs(out.cmd.omega) <= 2.0
+    cost, init, _ = pl.last
+    K = init.shape[1] // 2
+    X = init.reshape(len(init), K, 2)                  # encoded knots in [-1, 1]: (v, omega)
+    forward = X[..., 0] > 0.99                         # full speed (encoded 1)
+    stopped = np.isclose(X[..., 0], 2 * 0.3 / 1.3 - 1)   # v = 0 in [-0.3 vmax, vmax]
+    arcs = [k for k in range(len(X)) if forward[k, 0] and stopped[k, -1] and abs(X[k, 0, 1]) > 0.4]
+    turns = {float(np.sign(X[k, 0, 1])) for k in arcs}
+    assert len(arcs) >= 4 and turns == {-1.0, 1.0}
