@@ -14,7 +14,10 @@ d_mov: signed distance to each track predicted at t_j, inflated by k-sigma of
 pos_cov + vel_cov t^2 (+ a manoeuvre allowance), services/planner/obstacles.py; d_static:
 to the remembered static points (KD-tree), or the static tracks when no point has come;
 d_fence: to the geofence walls. m = margin, fading to 0 within ``goal_fade_radii`` radii
-of the target (near the goal the tolerance wins over the margin).
+of the target (near the goal the tolerance wins over the margin). With a sensor that does
+not look all round (the list's ``fov``), a sample's depth inside the blind sector behind
+the sensor, beyond ``blind_tolerance_radii``, is a deficit too: the robot does not back
+into what it cannot see.
 
 One cost (dimensionless; L = max_speed T, the horizon's reach):
 
@@ -29,13 +32,15 @@ candidate breaking the constraint scores PENALTY (1 + sum_j gamma^j deficit_j / 
 a deficit to walls (static geometry, geofence) weighted ``static_violation_weight`` over
 one to predicted movers: when none is feasible the least (and latest) violation wins, so
 the robot moves away rather than freeze, and keeps off walls while it does. The swarm starts from: the previous solution shifted by dt, a brake, the
-route at full and half speed, straight to the target, a ring of evasive motions, the rest
-uniform. The command is the rollout's first step. Every setting is relative to the robot
+route at full and half speed, straight to the target, a ring of evasive motions, steps
+aside then stopped (a place to wait beside the way), the rest uniform. A stall no mover
+explains bans the route's cells where its own way breaks the static clearance. The command is the rollout's first step. Every setting is relative to the robot
 (radius R, max speed, dt): the same defaults serve cm and m scenes.
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -48,7 +53,8 @@ from shared.units import RobotScale
 from .base import EventGate, Planner, PlannerOptions, PlanResult, register
 from .base import options_of as _options_of
 from .goa import GOASwarm
-from .obstacles import (Movers, ScanView, StaticPoints, beam_spacing, fence_sdf,
+from .memory import MoverMemory
+from .obstacles import (Movers, ScanView, blind_cone, blind_depth, StaticPoints, beam_spacing, fence_sdf,
                         point_sigmas, static_returns, ttc)
 from .route import Route, RouteConfig
 from .trajectory import accel_clamp, horizon_samples, interp_matrix, to_unicycle
@@ -125,6 +131,15 @@ class GoaMpcOptions(PlannerOptions):
                                      "not reported any more is forgotten")
     coast_steps: float = Field(10.0, ge=0.0, description="a moving track that vanishes is "
                                "still avoided (predicted, growing uncertainty) this long, dt")
+    blind_tolerance_radii: float | None = Field(1 / 3, ge=0.0, description="a sample "
+                                                "deeper than this (radii) in the sector the "
+                                                "sensor does not see (the list's fov) counts as "
+                                                "a clearance deficit: the robot does not back "
+                                                "into what it cannot see; None: off")
+    blind_coast_steps: float = Field(100.0, ge=0.0, description="a moving track lost "
+                                     "where the sensor does not look (its prediction in the "
+                                     "blind sector) is coasted while it stays there, at most "
+                                     "this long, dt")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
@@ -166,11 +181,12 @@ class GoaMpcPlanner(Planner):
         self.route: Route | None = None
         self.points: StaticPoints | None = None
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
-        self.seen: dict[int, tuple] = {}              # moving tracks by id: (stamp, track)
+        self.memory: MoverMemory | None = None        # coasted tracks
         self.view_stamp = math.nan                    # stamp of the last scan's evidence
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
         self.cycle = 0
+        self.progress: deque = deque()                # (stamp, distance to go V0)
 
     # ----------------------------------------------------------------- front
     def plan(self, now: float, odom: Odometry, target: Target | None,
@@ -247,26 +263,12 @@ class GoaMpcPlanner(Planner):
         self.points.forget_seen_free(s, self.opt.forget_range_frac * obstacles.range_max, view,
                                      tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
 
-    def _coasted(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
-        """The list plus the moving tracks lost within ``coast_steps`` periods, predicted
-        from where they were last seen (x + v lag) with their position variance grown by
-        (|v| lag)^2: a track the tracker drops (merged, occluded) is still avoided."""
-        now, keep = obstacles.stamp, self.opt.coast_steps * sc.dt
-        ids = {t.id for t in obstacles.obstacles}
-        for t in obstacles.obstacles:
-            if t.motion == "moving":
-                self.seen[t.id] = (now, t)
-        self.seen = {k: v for k, v in self.seen.items() if now - v[0] <= keep}
-        lost = []
-        for k, (t0, t) in self.seen.items():
-            if k in ids or now <= t0:
-                continue
-            lag = now - t0
-            grow = (math.hypot(t.vx, t.vy) * lag) ** 2
-            lost.append(t.model_copy(update={
-                "x": t.x + t.vx * lag, "y": t.y + t.vy * lag,
-                "pos_cov": [t.pos_cov[0] + grow, t.pos_cov[1], t.pos_cov[2], t.pos_cov[3] + grow]}))
-        return obstacles.model_copy(update={"obstacles": obstacles.obstacles + lost}) if lost else obstacles
+    def _remembered(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
+        """The list with the coasted tracks (memory.py)."""
+        o = self.opt
+        if self.memory is None:
+            self.memory = MoverMemory(coast=o.coast_steps * sc.dt, blind_keep=o.blind_coast_steps * sc.dt)
+        return self.memory.update(obstacles)
 
     # ----------------------------------------------------------------- the cycle
     def _cycle(self, now, odom, target, obstacles, p, goal) -> PlanResult:
@@ -276,7 +278,7 @@ class GoaMpcPlanner(Planner):
                                                o.horizon_max_steps)
         T = J * dt
         fence = odom.geofence
-        movers = Movers.from_message(self._coasted(obstacles, sc), odom.stamp, o.use_unconfirmed)
+        movers = Movers.from_message(self._remembered(obstacles, sc), odom.stamp, o.use_unconfirmed)
         pts, tracks, pts_now, tracks_now = self._static(obstacles, movers, sc, p)
         if len(self.points):
             slow = o.static_speed_frac * sc.max_speed              # statics are the points
@@ -320,6 +322,8 @@ class GoaMpcPlanner(Planner):
         gfade = R * max(o.goal_fade_radii, 1e-9)
         kn = np.round(np.linspace(0, J - 1, K)).astype(int)
         gam = o.violation_discount ** np.arange(J)[None]
+        cone = blind_cone(obstacles) if o.blind_tolerance_radii is not None else None
+        blind_tol = (o.blind_tolerance_radii or 0.0) * R
         far = R + max(soft, smargin) + o.static_k_sigma * self.points.sigma   # farther: no cost
 
         def decode(U):                                             # (N, 2K) -> (N, K, 2) physical
@@ -360,6 +364,8 @@ class GoaMpcPlanner(Planner):
             g = np.clip(np.hypot(Q[..., 0] - goal[0], Q[..., 1] - goal[1]) / gfade, 0, 1)
             deficit = (np.maximum(margin * g - dm, 0.0)             # hard constraint: movers
                        + o.static_violation_weight * np.maximum(smargin * g - dw, 0.0))  # walls
+            if cone is not None:                                   # not where it cannot see
+                deficit = deficit + np.maximum(blind_depth(Q - p, cone) - blind_tol, 0.0)
             viol = (deficit * gam).sum(axis=1) / R
             Vq = np.minimum(route.value(Q[:, kn].reshape(-1, 2)).reshape(len(U), K), V0 + 2 * L)
             prog = 0.5 * (Vq[:, -1] + Vq.mean(axis=1)) / L
@@ -380,6 +386,7 @@ class GoaMpcPlanner(Planner):
             f = np.where(viol > 0.0, PENALTY * (1.0 + viol) + Jc, Jc)
             return (f, Q, Vw, viol) if full else f
 
+        route_row = 2 if self.prev is not None else 1             # the route at full speed
         seeds = self._seeds(p, goal, odom, vmax, wmax, vmin, tk, dt, uni)
         rng = stream_rng(self.seed, f"planner.{NAME}", odom.seq if odom.seq >= 0 else self.cycle)
         sw = GOASwarm(cost, -np.ones(2 * K), np.ones(2 * K), max(o.swarm_size, len(seeds)),
@@ -396,10 +403,27 @@ class GoaMpcPlanner(Planner):
                              "breaks the clearance", "blocked", {"x": odom.x, "y": odom.y})
             return self._stop(now, odom, "blocked", ev)
         mode = "recovery" if infeasible else "optimised"
+        if self._stalled(now, V0, R, T) and not len(pred.pairs[0]):  # no mover explains it
+            Qr = rollout(seeds[route_row][None])[0][0]
+            dw = np.minimum(self.points.sdf(Qr[None], o.static_k_sigma, far), fence_sdf(Qr[None], fence))[0] - R
+            g = np.clip(np.hypot(Qr[:, 0] - goal[0], Qr[:, 1] - goal[1]) / gfade, 0, 1)
+            bad = np.flatnonzero(dw < smargin * g)
+            if len(bad):                                           # the route's way is closed
+                route.ban(Qr[bad[0]])
+                self.progress.clear()
         Qe, fe = (Q[0, :, :], res.fitness) if o.debug_swarm else (np.zeros((0, 2)), [])
         ends = np.vstack([route.path[:: max(1, len(route.path) // 40)], Qe]) if o.debug_swarm else Qe
         return self._result(now, odom, "optimised", cmd_v, X[0] if uni else None, mode,
                             chosen=Q[0, 0], swarm=ends, fitness=fe, best=float(f[0]))
+
+    def _stalled(self, now: float, V0: float, R: float, T: float) -> bool:
+        """True when the distance to go along the route has not fallen by R over the
+        last horizon T (s)."""
+        self.progress.append((now, V0))
+        while len(self.progress) > 1 and now - self.progress[1][0] >= T:
+            self.progress.popleft()
+        t0, v0 = self.progress[0]
+        return now - t0 >= T and v0 - V0 < R
 
     # ----------------------------------------------------------------- candidates
     def _seeds(self, p, goal, odom, vmax, wmax, vmin, tk, dt, uni) -> np.ndarray:
@@ -432,6 +456,17 @@ class GoaMpcPlanner(Planner):
                 rows.append(np.tile(vmax * np.array([math.cos(a), math.sin(a)]), (K, 1)))
         if E and not uni:
             rows.append(np.tile(-vmax * np.array([math.cos(a0), math.sin(a0)]), (K, 1)))
+            for a in a0 + np.array([-0.5, 0.5, -0.25, 0.25]) * math.pi:   # step aside, then stop
+                for run in (1, 2):
+                    row = np.zeros((K, 2))
+                    row[:run] = vmax * np.array([math.cos(a), math.sin(a)])
+                    rows.append(row)
+        elif E:                                                   # unicycle: arc aside, then stop
+            for w in (-wmax, -0.5 * wmax, 0.5 * wmax, wmax):
+                for run in (1, 2):
+                    row = np.zeros((K, 2))
+                    row[:run] = (vmax, w)
+                    rows.append(row)
         return np.array(rows)
 
     # ----------------------------------------------------------------- outputs

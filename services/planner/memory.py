@@ -1,0 +1,62 @@
+"""What a trajectory planner remembers of the movers between obstacle lists: coasting.
+
+A moving track the tracker drops (merged, occluded) is still avoided for ``coast`` s,
+predicted from where it was last seen (x + v lag) with its position variance grown by
+(|v| lag)^2. A track whose prediction lies in the sector the sensor does not see (a
+person the robot overtook, now walking behind it; the list's ``fov``) is not gone, only
+unseen: it is coasted for as long as its prediction stays there (at most ``blind_keep``
+s), and dropped once the prediction comes back into view, where the sensor would have
+seen it.
+
+Pure: no I/O, no clock (times are the lists' stamps). Lengths in the list's unit.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from shared.messages import ObstacleList
+
+from .obstacles import blind_cone, blind_depth
+
+
+@dataclass
+class MoverMemory:
+    """Per planner: :meth:`update` folds in one obstacle list and returns it with the
+    coasted tracks added. ``coast``: how long a vanished moving track is still avoided,
+    s; ``blind_keep``: how long one lost inside the sensor's blind sector is, while its
+    prediction stays there, s."""
+
+    coast: float
+    blind_keep: float = 0.0
+    seen: dict[int, tuple] = field(default_factory=dict)          # id -> (stamp, track)
+
+    def update(self, obstacles: ObstacleList) -> ObstacleList:
+        now = obstacles.stamp
+        ids = {t.id for t in obstacles.obstacles}
+        for t in obstacles.obstacles:
+            if t.motion == "moving":
+                self.seen[t.id] = (now, t)
+        cone, sp = blind_cone(obstacles), obstacles.sensor_pose
+        lost, keep = [], {}
+        for k, (t0, t) in self.seen.items():
+            lag = now - t0
+            if k in ids or lag <= 0.0:
+                keep[k] = (t0, t)
+                continue
+            x, y = t.x + t.vx * lag, t.y + t.vy * lag
+            unseen = cone is not None and lag <= self.blind_keep and float(
+                blind_depth(np.array([x - sp.x, y - sp.y]), cone)) > 0.0
+            if lag > self.coast and not unseen:
+                continue                                 # the sensor would have seen it
+            keep[k] = (t0, t)
+            grow = (math.hypot(t.vx, t.vy) * lag) ** 2
+            lost.append(t.model_copy(update={
+                "x": x, "y": y,
+                "pos_cov": [t.pos_cov[0] + grow, t.pos_cov[1], t.pos_cov[2], t.pos_cov[3] + grow]}))
+        self.seen = keep
+        if not lost:
+            return obstacles
+        return obstacles.model_copy(update={"obstacles": obstacles.obstacles + lost})

@@ -1,0 +1,167 @@
+"""goa-mpc among people: tracks lost where the laser does not look (memory.py), the blind
+sector as a constraint, and giving way to people walking head-on in a corridor (step
+aside, not back away); a gap the route grid lets through but the margin does not is
+banned from the route when the robot stalls there. In cm and in m."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from shared import messages as m
+from services.planner.goa_mpc import GoaMpcPlanner
+from services.planner.memory import MoverMemory
+from services.planner.obstacles import blind_cone, blind_depth
+
+
+def leg(i, x, y, vx, vy=0.0, r=0.045):
+    return m.TrackedObstacle(id=i, x=x, y=y, vx=vx, vy=vy, radius=r, motion="moving",
+                             pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0])
+
+
+# --------------------------------------------------------------------------- memory
+def _list(stamp, tracks, x=0.0, fov=(-0.75 * math.pi, 0.75 * math.pi)):
+    return m.ObstacleList(stamp=stamp, obstacles=tracks, sensor_pose=m.Pose2D(x=x, y=0.0, theta=0.0),
+                          range_max=10.0, fov=list(fov))
+
+
+def test_a_track_lost_behind_the_robot_is_coasted_while_unseen():
+    """A person the robot overtook (walking +x at 0.5 behind it) drops out of the list:
+    it is predicted on for as long as its prediction stays in the blind sector, far
+    longer than the coasting of a track lost in view, and dropped once it would be seen."""
+    mem = MoverMemory(coast=0.5, blind_keep=20.0)
+    mem.update(_list(0.0, [leg(4, -1.0, 0.0, 0.5)]))
+    (ghost,) = mem.update(_list(2.0, [], x=2.0)).obstacles       # 4 coast periods later
+    assert (ghost.id, ghost.x) == (4, pytest.approx(-1.0 + 0.5 * 2.0))
+    assert ghost.pos_cov[0] == pytest.approx((0.5 * 2.0) ** 2)   # uncertainty grown
+    # the robot drives on at 1 m/s: the prediction stays behind it, still unseen
+    assert mem.update(_list(4.0, [], x=4.0)).obstacles
+    # the robot stops; the prediction catches up into the field of view: dropped
+    assert not mem.update(_list(12.0, [], x=4.0)).obstacles
+
+
+def test_a_track_lost_in_view_or_with_an_all_round_sensor_is_dropped_after_coasting():
+    for fov in ((-0.75 * math.pi, 0.75 * math.pi), (-math.pi, math.pi)):
+        mem = MoverMemory(coast=0.5, blind_keep=20.0)
+        ahead = 1.0 if fov[1] < math.pi else -1.0                 # in view / behind, 360 deg
+        mem.update(_list(0.0, [leg(2, 3.0 * ahead, 0.0, 0.2 * ahead)], fov=fov))
+        assert mem.update(_list(0.4, [], fov=fov)).obstacles      # within the coast
+        assert not mem.update(_list(1.0, [], fov=fov)).obstacles  # the sensor would see it
+
+
+# --------------------------------------------------------------------------- blind sector
+def test_blind_cone_of_a_270_degree_laser():
+    pose = m.Pose2D(x=0.0, y=0.0, theta=0.0)
+    msg = m.ObstacleList(stamp=0.0, sensor_pose=pose, range_max=10.0,
+                         fov=[-0.75 * math.pi, 0.75 * math.pi])
+    axis, half = blind_cone(msg)
+    assert (math.cos(axis), half) == (pytest.approx(-1.0), pytest.approx(0.25 * math.pi))
+    d = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 1.0]])
+    assert blind_depth(d, (axis, half)) == pytest.approx([math.sin(0.25 * math.pi), 0, 0, 0])
+    assert blind_cone(msg.model_copy(update={"fov": [-math.pi, math.pi]})) is None
+    assert blind_cone(msg.model_copy(update={"fov": []})) is None      # the list does not say
+
+
+# --------------------------------------------------------------------------- closed loop
+def _legs(s: float, x0: float, y: float, direction: float, step: float, spacing: float,
+          leg_r: float, ids: tuple[int, int]) -> list:
+    """The two legs of a person who has walked s from x0 along +x (direction 1) or -x
+    (-1): the stance leg stays, the swing leg travels at twice the walking speed; they
+    swap every ``step`` (docs/world.md, people's legs). Velocities per unit walking speed."""
+    n = math.floor(s / step)
+    stance = x0 + direction * (n + 0.5) * step
+    swing = x0 + direction * ((n - 0.5) * step + 2.0 * (s - n * step))
+    xs = [(stance, 0.0), (swing, 2.0 * direction)] if n % 2 == 0 else [(swing, 2.0 * direction), (stance, 0.0)]
+    return [(i, x, y + (k - 0.5) * spacing, v, leg_r) for k, (i, (x, v)) in enumerate(zip(ids, xs))]
+
+
+def _corridor_walk(scale: float, unit: str, people: list[tuple[float, float, float]]):
+    """A robot (R = 0.3 scale, 1 scale/s) from x = 4 R to x = 26 R along the middle of a
+    corridor 10 R wide; people (x0, y, direction), lengths in R, each two legs (docs/world.md)
+    walking at 0.9 x the robot's speed; the laser sees 270 deg about +x, the planner gets
+    every leg as a track with its velocity now. Returns the robot's path, the least
+    clearance to a leg over the swept motion, and the longest backward step (scene unit)."""
+    R, vmax, dt = 0.3 * scale, 1.0 * scale, 0.25
+    fence = m.Bounds(xmin=0.0, xmax=30.0 * R, ymin=0.0, ymax=10.0 * R)
+    goal = np.array([26.0 * R, 5.0 * R])
+    pl = GoaMpcPlanner({"seed": 1})
+    p = np.array([4.0 * R, 5.0 * R])
+    u = 0.9 * vmax
+    worst, back, path = math.inf, 0.0, [p.copy()]
+    fov = [-0.75 * math.pi, 0.75 * math.pi]
+    for k in range(100):
+        t = k * dt
+        legs = [g for j, (x0, y, d) in enumerate(people)
+                for g in _legs(u * t, x0 * R, y * R, d, 1.0 * R, 0.67 * R, 0.15 * R, (2 * j, 2 * j + 1))]
+        tracks = [leg(i, x, y, v * u, r=r) for i, x, y, v, r in legs]
+        od = m.Odometry(stamp=t, seq=k, x=float(p[0]), y=float(p[1]), radius=R, max_speed=vmax,
+                        dt=dt, geofence=fence, unit=unit)
+        msg = m.ObstacleList(stamp=t, obstacles=tracks, unit=unit, range_max=30.0 * R, fov=fov,
+                             sensor_pose=m.Pose2D(x=float(p[0]), y=float(p[1]), theta=0.0))
+        out = pl.plan(t, od, m.Target(stamp=t, x=float(goal[0]), y=float(goal[1]), tolerance=R), msg)
+        p0 = p.copy()
+        p = p + dt * np.array([out.cmd.vx, out.cmd.vy])
+        path.append(p.copy())
+        back = max(back, p0[0] - p[0])
+        for i, x, y, v, r in legs:                         # swept: start and end of the step
+            for a in (0.0, 0.5, 1.0):
+                q = p0 + a * (p - p0)
+                worst = min(worst, math.hypot(q[0] - x - a * dt * v * u, q[1] - y) - R - r)
+        if out.cmd.status == "arrived":
+            break
+    return np.array(path), worst, back, goal
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_gives_way_to_two_people_walking_head_on(scale, unit):
+    """Two people side by side come head-on: the robot steps aside into the free lane and
+    lets them pass, instead of backing away into what it cannot see (before: 0.6 R
+    backward steps)."""
+    path, worst, back, goal = _corridor_walk(scale, unit, [(20.0, 3.5, -1.0), (20.0, 6.5, -1.0)])
+    R = 0.3 * scale
+    assert worst > 0.0                                     # never touches a leg
+    assert back < 0.25 * R                                 # no backing into the blind sector
+    assert float(np.hypot(*(path[-1] - goal))) <= R        # and on to the target
+
+
+
+# --------------------------------------------------------------------------- route ban
+@pytest.mark.parametrize("R, unit", [(0.25, "m"), (1.5, "cm")])
+def test_a_gap_the_grid_lets_through_but_the_margin_does_not_is_banned(R, unit):
+    """A wall across the straight line with a gap exactly one robot width wide (2 R) on
+    the straight line, open on the route grid (optimistic by half a cell) but closed by
+    the static margin, and a wide opening far to one side. The robot, stalled at the gap
+    for a horizon, bans the gap's cells and goes round through the opening."""
+    from tests.planner.test_goa_mpc import loop
+    ys = np.arange(0.0, 40.0 * R + 1e-9, 0.25 * R)
+    keep = (np.abs(ys - 20.0 * R) >= 1.0 * R) & (ys < 32.0 * R)  # gap 2 R at y = 20 R; open above 32 R
+    wall = np.c_[np.full(keep.sum(), 20.0 * R), ys[keep]]
+    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=40.0 * R)
+    vmax = 2.0 * R
+    path, st, _, clr = loop(GoaMpcPlanner({}), (8.0 * R, 20.0 * R), (32.0 * R, 20.0 * R),
+                            points=wall, R=R, vmax=vmax, dt=0.1, steps=1200, fence=fence,
+                            unit=unit, tol=R)
+    assert st[-1] == "arrived" and clr > 0.0
+    assert path[:, 1].max() > 32.0 * R                            # round through the opening
+
+
+def test_a_unicycle_is_offered_arcs_aside_that_end_stopped():
+    """The initial agents of a unicycle include arcs at full speed turning either way for
+    one or two knots and then stopped (its way to step aside and wait)."""
+    R, vmax = 0.3, 1.0
+    pl = GoaMpcPlanner({"seed": 1})
+    od = m.Odometry(stamp=0.0, seq=0, x=1.0, y=1.5, radius=R, max_speed=vmax, dt=0.25,
+                    geofence=m.Bounds(xmin=0, xmax=10, ymin=0, ymax=3), unit="m",
+                    drive="unicycle", theta=0.0, max_omega=2.0)
+    msg = m.ObstacleList(stamp=0.0, obstacles=[], unit="m")
+    out = pl.plan(0.0, od, m.Target(stamp=0.0, x=9.0, y=1.5, tolerance=R), msg)
+    assert out.cmd.frame == "body" and abs(out.cmd.omega) <= 2.0
+    cost, init, _ = pl.last
+    K = init.shape[1] // 2
+    X = init.reshape(len(init), K, 2)                  # encoded knots in [-1, 1]: (v, omega)
+    forward = X[..., 0] > 0.99                         # full speed (encoded 1)
+    stopped = np.isclose(X[..., 0], 2 * 0.3 / 1.3 - 1)   # v = 0 in [-0.3 vmax, vmax]
+    arcs = [k for k in range(len(X)) if forward[k, 0] and stopped[k, -1] and abs(X[k, 0, 1]) > 0.4]
+    turns = {float(np.sign(X[k, 0, 1])) for k in arcs}
+    assert len(arcs) >= 4 and turns == {-1.0, 1.0}
