@@ -490,33 +490,32 @@ class GOAPlanner(Planner):
         obs = cy.all_obs.along(p, target, need + cy.all_obs.max_speed() * H)   # the whole way
         if not len(obs):
             return True
-        if obs.max_speed() == 0.0:                                    # all static: one call
-            return bool(obs.sdf(pts, np.zeros(1)).min() >= need)
-        width = max(cy.dt * 5.0, 0.25)                                # time bins, s
-        nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
-        edges = np.minimum(np.arange(nb + 1) * width, H)
-        sels, t_mid, half = [], [], []                                # the samples of each bin
-        for k in range(nb + 1):
-            if k < nb:
-                sels.append((tau >= edges[k]) & (tau <= edges[k + 1]) if k else tau <= edges[1])
-                t_mid.append(0.5 * (edges[k] + edges[k + 1]))
-                half.append(0.5 * (edges[k + 1] - edges[k]))
-            else:
-                sels.append(tau > H)
-                t_mid.append(H)
-                half.append(0.0)
-        idx = [np.flatnonzero(sel) for sel in sels]                   # a sample on an edge: in both
-        used = [k for k, i in enumerate(idx) if len(i)]
-        if not used:
-            return True
-        width_p = max(len(idx[k]) for k in used)                      # one column per bin, padded
-        pad = np.array([np.resize(idx[k], width_p) for k in used])    # by repeating its samples
-        prep = obs.prepare(np.array(t_mid), np.array(half))           # swept within each bin
-        d = prep.sdf_xy(pts[pad, 0], pts[pad, 1], np.array(used))     # one call, every bin
-        for row in d:                                                 # bins in time order
-            if row.min() < need:
-                return False
-        return True
+        if obs.max_speed() == 0.0:                                    # all static: one column
+            prep = obs.prepare(np.zeros(1))
+            qx, qy, cols, starts = pts[None, :, 0], pts[None, :, 1], np.zeros(1, np.intp), None
+        else:
+            width = max(cy.dt * 5.0, 0.25)                            # time bins, s
+            nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
+            edges = np.minimum(np.arange(nb + 1) * width, H)
+            member = np.empty((nb + 1, m), bool)                      # bin k holds sample i
+            member[:nb] = (tau[None] >= edges[:-1, None]) & (tau[None] <= edges[1:, None])
+            member[0] = tau <= edges[1]                               # a sample on an edge: in both
+            member[nb] = tau > H                                      # beyond the horizon
+            b, i = np.nonzero(member)                                 # one query per (bin, sample)
+            if not len(b):
+                return True
+            t_mid = np.append(0.5 * (edges[:-1] + edges[1:]), H)
+            half = np.append(0.5 * (edges[1:] - edges[:-1]), 0.0)
+            prep = obs.prepare(t_mid, half)                           # swept within each bin
+            qx, qy, cols = pts[i, 0, None], pts[i, 1, None], b
+            starts = np.flatnonzero(np.diff(b, prepend=-1))           # the bins' first queries
+        below = prep.any_below(qx, qy, cols, need)                    # None: a non-finite input
+        if below is not None:
+            return not below
+        d = prep.exact_sdf_at(np.stack([qx.T, qy.T], axis=-1), cols).T
+        if starts is None:                                            # static: the overall minimum
+            return bool(d.min() >= need)
+        return not bool((np.minimum.reduceat(d[:, 0], starts) < need).any())   # per bin
 
     def _guarded(self, cy: _Cycle, v_robot: np.ndarray, max_speed: float) -> bool:
         """True when a moving obstacle (speed above MOVING_FRAC x max_speed) is within

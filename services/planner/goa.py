@@ -32,6 +32,7 @@ or keep a :class:`GOASwarm` and call :meth:`GOASwarm.rescore` with the new objec
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Callable, Literal
 
@@ -102,6 +103,25 @@ def normalise_distances(d: np.ndarray, how: Normalise) -> np.ndarray:
     raise ValueError(f"unknown distance normalisation {how!r}")
 
 
+@functools.lru_cache(maxsize=8)
+def _triangle(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices of the (N, N) entries i <= j, and of their mirrors j, i."""
+    i, j = np.triu_indices(n)
+    return i * n + j, j * n + i
+
+
+def _symmetric_force(r: np.ndarray, f: float, l: float) -> np.ndarray:
+    """s(r) of eq. (3) for a symmetric (N, N) r: the exponentials (the dear part) on the
+    upper triangle only, mirrored (element by element the same values as on all of r)."""
+    n = r.shape[0]
+    upper, lower = _triangle(n)
+    s_u = social_force(r.reshape(-1)[upper], f, l)
+    s = np.empty(n * n)
+    s[upper] = s_u
+    s[lower] = s_u
+    return s.reshape(n, n)
+
+
 def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.ndarray, *,
                distance: Distance = "full", normalise: Normalise = "max",
                f_attr: float = F_ATTR, l_attr: float = L_ATTR) -> np.ndarray:
@@ -125,15 +145,15 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
             dx = x[None, :] - x[:, None]                            # x_j - x_i: (N_i, N_j)
             dy = y[None, :] - y[:, None]
             d = np.sqrt(dx * dx + dy * dy)                          # d_ij = |x_j - x_i|
-            s = social_force(normalise_distances(d[None], normalise)[0], f_attr, l_attr)  # s(d^_ij)
+            s = _symmetric_force(normalise_distances(d[None], normalise)[0], f_attr, l_attr)
             w = s / (d + EPS)                                       # s / (d_ij + eps)
             S[:, k] = (w * dx).sum(axis=1)                          # sum_j s(d^) (x_j - x_i)/(d+eps)
             S[:, k + 1] = (w * dy).sum(axis=1)
     else:        # one D-dimensional distance: agent-first, (N_i, N_j, D)
         diff = X[None, :, :] - X[:, None, :]                        # x_j - x_i
         d = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))[None]     # d_ij: (1, N, N)
-        s = social_force(normalise_distances(d, normalise), f_attr, l_attr)   # s(d^_ij)
-        w = s[0] / (d[0] + EPS)                                     # s / (d_ij + eps)
+        s = _symmetric_force(normalise_distances(d, normalise)[0], f_attr, l_attr)   # s(d^_ij)
+        w = s / (d[0] + EPS)                                        # s / (d_ij + eps)
         S = np.einsum("ij,ijk->ik", w, diff)                        # sum_j s(d^) (x_j - x_i)/(d+eps)
     half = (np.asarray(ub, float) - np.asarray(lb, float)) / 2.0   # (ub_d - lb_d) / 2
     X_new = c * (c * half[None, :] * S) + np.asarray(T, float)[None, :]   # (7)

@@ -33,6 +33,7 @@ CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
 PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
 TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
+TINY = float(np.sqrt(np.finfo(float).tiny))   # absolute floor of that tolerance (underflow)
 
 
 def circle_dist(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray,
@@ -161,6 +162,38 @@ class PreparedSet:
                          sin[:, :, None], bh[:, :, 0, None], bh[:, :, 1, None]) - bi[:, :, None]
             out = np.minimum(out, d.min(axis=1)) if self.nc else d.min(axis=1)
         return out.T
+
+    def any_below(self, px: np.ndarray, py: np.ndarray, cols: np.ndarray,
+                  level: float) -> bool | None:
+        """Whether some point (px, py (Q, P), query column q in column cols[q]) is nearer
+        than ``level`` to an obstacle of its column, as ``(sdf_xy(...) < level).any()``
+        would say, decided on sqrt(x^2 + y^2) distances to every obstacle (no culling,
+        no exact pass) unless one lies within the rounding tolerance of ``level``; None
+        for non-finite inputs (then ask :meth:`exact_sdf_at`)."""
+        if not len(self) or px.size == 0:
+            return False                                              # +inf everywhere
+        if not (self.finite and np.isfinite(px).all() and np.isfinite(py).all()):
+            return None
+        cols = np.asarray(cols, dtype=np.intp)
+        X, Y = px[:, None, :], py[:, None, :]                         # (Q, 1, P)
+        a = np.full(px.shape, np.inf)
+        if self.nc:
+            cc, cr = self._c[0][cols], self._c[1][cols]
+            dx, dy = X - cc[:, :, 0, None], Y - cc[:, :, 1, None]
+            a = (np.sqrt(dx * dx + dy * dy) - cr[:, :, None]).min(axis=1)
+        if self.nb:
+            bc, cos, sin, bh, bi = (v[cols] for v in self._b)        # (Q, B, ...)
+            d = _box_approx(X, Y, bc[:, :, 0, None], bc[:, :, 1, None], cos[:, :, None],
+                            sin[:, :, None], bh[:, :, 0, None], bh[:, :, 1, None],
+                            bi[:, :, None]).min(axis=1)
+            a = np.minimum(a, d)
+        tol = TIE * (np.abs(a) + 2.0 * self.r_max) + TINY             # |sqrt form - hypot form|
+        if (a < level - tol).any():                                   # surely below
+            return True
+        if (a >= level + tol).all():                                  # surely not
+            return False
+        d = self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols)  # too close to call
+        return bool((d < level).any())
 
     def pairs(self, ctr: np.ndarray, rho: np.ndarray, cols: np.ndarray,
               cull: bool = True, same: np.ndarray | None = None) -> "Pairs":
