@@ -391,42 +391,51 @@ class GOAPlanner(Planner):
         p + k (C - p), the geofence too), else None."""
         n, K = len(C), len(cy.t_hold)
         Kh = K if cy.moving else 1
-        cx, cy_ = C[:, 0], C[:, 1]
-        px, py = float(cy.p[0]), float(cy.p[1])
-        # query columns (Q, N): the mid-step point, C held Kh times, then p + k (C - p)
-        M = 0.5 * (cy.p[None] + C)                                    # mid-step points
-        xs = [M[None, :, 0], np.repeat(cx[None], Kh, axis=0)]
-        ys = [M[None, :, 1], np.repeat(cy_[None], Kh, axis=0)]
+        cols, k, Q = self._columns(cy, cont)
+        # query points (Q, 2, N): the mid-step point, C held Kh times, then p + k (C - p)
+        CT, p2 = C.T, cy.p[:, None]
+        XY = np.empty((Q, 2, n))
+        np.multiply(0.5, np.add(p2, CT), out=XY[0])                   # 0.5 (p + C)
+        XY[1:1 + Kh] = CT
+        step = CT - p2                                                # C - p
         if cont:
-            k = np.arange(1, K + 1, dtype=float)[:, None]
-            qx, qy = px + k * (cx - px)[None], py + k * (cy_ - py)[None]   # p + k (c - p)
-            xs.append(qx)
-            ys.append(qy)
-        X, Y = np.concatenate(xs), np.concatenate(ys)
-        cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
-        if cont:
-            cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
-        cols = np.concatenate(cols)
+            np.add(np.multiply(k, step), p2, out=XY[1 + Kh:])        # p + k (C - p)
+        X, Y = XY[:, 0], XY[:, 1]                                     # (Q, N) each
         pairs = None                                                  # a few points: plainly
         if n >= CULL_MIN_POINTS:                                      # a swarm: this cycle's culling
-            dx, dy = cx - px, cy_ - py
-            if float(np.sqrt(dx * dx + dy * dy).max(initial=0.0)) <= cy.reach:   # in the step disc
-                if cont not in cy.layout:                             # any N: the same columns
-                    k = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
+            r2 = step * step
+            if float(np.sqrt(r2[0] + r2[1]).max(initial=0.0)) <= cy.reach:   # in the step disc
+                pairs = cy.layout.get(cont)
+                if pairs is None:                                     # any N: the same columns
+                    kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
                     same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
-                    cy.layout[cont] = cy.prep.pairs(np.tile(cy.p, (len(k), 1)), k * cy.reach, cols,
-                                                    same=same)
-                pairs = cy.layout[cont]
-        d = cy.prep.sdf_xy(X, Y, cols, pairs)                         # (Q, N)
-        mid, hold = d[0] - cy.R, (d[1:1 + Kh] - cy.R).T
-        if not cont:
-            return mid, hold, None
-        dq = d[1 + Kh:]
-        if cy.fence is not None:
-            fb = cy.fence
-            dq = np.minimum(dq, np.minimum.reduce([qx - fb.xmin, fb.xmax - qx,   # bounds_sdf
-                                                   qy - fb.ymin, fb.ymax - qy]))
-        return mid, hold, (dq - cy.R).T
+                    pairs = cy.layout[cont] = cy.prep.pairs(np.tile(cy.p, (Q, 1)), kk * cy.reach,
+                                                            cols, same=same)
+        if pairs is not None and cy.prep.finite and np.isfinite(XY).all():
+            d = pairs.sdf_xy(X, Y)                                    # (Q, N)
+        else:
+            d = cy.prep.sdf_xy(X, Y, cols, pairs)
+        if cont and cy.fence is not None:                             # bounds_sdf of p + k (C - p)
+            fb, qx, qy = cy.fence, X[1 + Kh:], Y[1 + Kh:]
+            d[1 + Kh:] = np.minimum(d[1 + Kh:], np.minimum.reduce([qx - fb.xmin, fb.xmax - qx,
+                                                                   qy - fb.ymin, fb.ymax - qy]))
+        d -= cy.R                                                     # (min(a, b) - R: the same
+        return d[0], d[1:1 + Kh].T, (d[1 + Kh:].T if cont else None)  # as min(a - R, b - R))
+
+    def _columns(self, cy: _Cycle, cont: bool) -> tuple[np.ndarray, np.ndarray, int]:
+        """The query columns of :meth:`_clearances` (their columns of ``cy.prep``), the
+        multiples k (K, 1, 1) of the step continued, and their number; once per cycle."""
+        key = ("columns", cont)
+        got = cy.layout.get(key)
+        if got is None:
+            K = len(cy.t_hold)
+            Kh = K if cy.moving else 1
+            cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
+            if cont:
+                cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
+            c = np.concatenate(cols)
+            got = cy.layout[key] = (c, np.arange(1, K + 1, dtype=float)[:, None, None], len(c))
+        return got
 
     def objective(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
         """Eq. (12) over next positions C (N, 2), in tiers (lower is better):

@@ -151,9 +151,18 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
             S[:, k + 1] = (w * dy).sum(axis=1)
     else:        # one D-dimensional distance: agent-first, (N_i, N_j, D)
         diff = X[None, :, :] - X[:, None, :]                        # x_j - x_i
-        d = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))[None]     # d_ij: (1, N, N)
-        s = _symmetric_force(normalise_distances(d, normalise)[0], f_attr, l_attr)   # s(d^_ij)
-        w = s / (d[0] + EPS)                                        # s / (d_ij + eps)
+        d2 = np.einsum("ijk,ijk->ij", diff, diff)                   # d_ij^2: (N, N)
+        if normalise == "minmax":                                   # needs the whole matrix
+            d = np.sqrt(d2)[None]                                   # d_ij: (1, N, N)
+            s = _symmetric_force(normalise_distances(d, normalise)[0], f_attr, l_attr)
+            w = s / (d[0] + EPS)                                    # s / (d_ij + eps)
+        else:                                                       # d symmetric: i <= j only
+            upper, lower = _triangle(n)
+            d = np.sqrt(d2.reshape(-1)[upper])                      # d_ij, i <= j
+            s = social_force(normalise_distances(d[None, None], normalise)[0, 0], f_attr, l_attr)
+            w = np.empty(n * n)
+            w[upper] = w[lower] = s / (d + EPS)                     # s(d^_ij) / (d_ij + eps)
+            w = w.reshape(n, n)
         S = np.einsum("ij,ijk->ik", w, diff)                        # sum_j s(d^) (x_j - x_i)/(d+eps)
     half = (np.asarray(ub, float) - np.asarray(lb, float)) / 2.0   # (ub_d - lb_d) / 2
     X_new = c * (c * half[None, :] * S) + np.asarray(T, float)[None, :]   # (7)

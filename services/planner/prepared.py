@@ -32,6 +32,7 @@ CULL_MIN_POINTS = 4     # culling pays when a column has at least this many poin
 CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
 PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
+SPLIT_MIN = 2048        # point-obstacle pairs from which circles and boxes are apart (Pairs)
 TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
 TINY = float(np.sqrt(np.finfo(float).tiny))   # absolute floor of that tolerance (underflow)
 
@@ -225,7 +226,7 @@ class PreparedSet:
             thr = thr[:, None] + SLACK * size
             if np.isfinite(thr).all():
                 keep_c, keep_b = ~(lo_c > thr), ~(lo_b > thr)
-        return Pairs.build(self, cols, keep_c, keep_b, same)
+        return Pairs.build(self, cols, keep_c, keep_b, same, np.broadcast_to(np.asarray(rho, float).reshape(-1), (Q,)))
 
 
 def discs(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -244,126 +245,171 @@ def discs_xy(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class Pairs:
     """The (query column, obstacle) pairs to evaluate, every obstacle written as a box
     (cx, cy, cos, sin, hx, hy, bi; a circle: cos 1, sin 0, no extent, bi its radius: the
-    same bits as its own expression, |dx|, |dy| -> hypot(dx, dy) + 0 - r). A query column
-    with one pair is computed directly (``single``); the others (``multi``) first with
-    sqrt(x^2 + y^2) for np.hypot over all their pairs, then exactly on the pairs within a
-    rounding tolerance of each point's minimum."""
+    same bits as its own expression, |dx|, |dy| -> hypot(dx, dy) + 0 - r), grouped by
+    query column. Query columns that always get the same points as an earlier one and
+    keep the same obstacles (a point held over times, still obstacles) are copies of it.
+
+    Per call (:meth:`sdf_xy`) each computed column is culled again for the disc of its
+    actual points (a swarm contracts: after its first iterations most columns keep one
+    obstacle); a column left with several pairs is first computed with sqrt(x^2 + y^2)
+    for np.hypot, and every point is then computed exactly against its nearest (or, on a
+    near tie within the rounding tolerance, every candidate)."""
 
     Q: int
-    single: np.ndarray    # (Q1,) query columns with one pair, each once (see ``copies``)
-    s_par: tuple          # its obstacle, 7 x (Q1, 1)
-    copies: tuple         # (columns, the single column they copy): same points and obstacle
-    multi: np.ndarray     # (Q2,) query columns with several pairs
-    pad: np.ndarray       # (Q2, m) their rows; row L: none (+inf)
-    rc: np.ndarray        # (Lc,) rows of circle pairs, and their query columns (in multi)
-    qc: np.ndarray
-    rb: np.ndarray        # (Lb,) rows of box pairs, and their query columns (in multi)
-    qb: np.ndarray
-    rows: tuple           # 7 x (L + 1,): the obstacle of every row
-    L: int                # rows of the multi columns
+    calc: np.ndarray      # (Qc,) query columns computed (others: copies, or no pair: +inf)
+    start: np.ndarray     # (Qc,) their first row; rows of a column are consecutive
+    rq: np.ndarray        # (R,) the computed column (index into calc) of each row
+    par: np.ndarray       # (7, R) the obstacle of each row
+    r_out: np.ndarray     # (R,) its circumradius and inradius (+ inflation), length unit
+    r_in: np.ndarray
+    copies: tuple         # (columns, the computed column they copy)
     empty: np.ndarray     # (Q0,) query columns without a pair (+inf)
     r_max: float          # largest obstacle size of the set (rounding tolerance)
+    rho: np.ndarray | None = None   # (Qc,) radius of the discs culled for (None: unknown)
 
     def __post_init__(self) -> None:
-        rc, rb = self.rc, self.rb                                     # per row, (L, 1) columns
-        self.c_par = (self.rows[0][rc, None], self.rows[1][rc, None], self.rows[6][rc, None])
-        self.b_par = tuple(a[rb, None] for a in self.rows)
+        cnt = np.bincount(self.rq, minlength=len(self.calc))
+        self.circle = (self.par[2] == 1.0) & (self.par[3] == 0.0) & (self.par[4] == 0.0) \
+            & (self.par[5] == 0.0)                                    # rows of circles
+        self.L = int(cnt[cnt > 1].sum())                              # rows of multi columns
+        src = np.full(self.Q, len(self.calc), np.intp)                # row Qc: +inf
+        src[self.calc] = np.arange(len(self.calc))
+        src[self.copies[0]] = src[self.copies[1]]
+        self.src = None if np.array_equal(src, np.arange(self.Q)) else src
+        self.rows = np.arange(len(self.rq))
+        self.r2 = 2.0 * self.r_max
 
     @classmethod
     def build(cls, s: PreparedSet, cols: np.ndarray, keep_c: np.ndarray,
-              keep_b: np.ndarray, same: np.ndarray | None = None) -> "Pairs":
+              keep_b: np.ndarray, same: np.ndarray | None = None,
+              rho: np.ndarray | None = None) -> "Pairs":
         Q = len(cols)
-        n_c, n_b = keep_c.sum(axis=1), keep_b.sum(axis=1)
-        n = n_c + n_b
         qc, jc = np.nonzero(keep_c)                                   # sorted by column
         qb, jb = np.nonzero(keep_b)
         cq, bq = cols[qc], cols[qb]
-        # every pair as a box row, grouped by query column (its circles, then its boxes)
-        starts = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(np.intp)
-        first_c = np.concatenate([[0], np.cumsum(n_c)[:-1]])
-        first_b = np.concatenate([[0], np.cumsum(n_b)[:-1]])
-        rc = starts[qc] + np.arange(len(qc)) - first_c[qc]
-        rb = starts[qb] + n_c[qb] + np.arange(len(qb)) - first_b[qb]
-        rows = tuple(np.zeros(int(n.sum())) for _ in range(7))
         cc, cr = s._c[0][cq, jc], s._c[1][cq, jc]
-        rows[0][rc], rows[1][rc], rows[2][rc], rows[6][rc] = cc[:, 0], cc[:, 1], 1.0, cr
         bc, cos, sin, bh, bi = (a[bq, jb] for a in s._b)
-        for a, v in zip(rows, (bc[:, 0], bc[:, 1], cos, sin, bh[:, 0], bh[:, 1], bi)):
-            a[rb] = v
-        single, multi = np.flatnonzero(n == 1), np.flatnonzero(n > 1)
-        s_par = tuple(a[starts[single]] for a in rows)
-        copies = (np.zeros(0, np.intp), np.zeros(0, np.intp))
-        if same is not None and len(single):                          # same points, same obstacle:
-            j_of = np.full((2, Q), -1)                                # computed once
-            j_of[0, qc], j_of[1, qb] = jc, jb
-            first: dict = {}
-            rep = np.array([first.setdefault(s.identity(int(n_c[q] == 0), int(j_of[int(n_c[q] == 0), q]),
-                                                        int(cols[q])) + (float(same[q]),), q)
-                            for q in single])
-            dup = rep != single
-            copies = (single[dup], rep[dup])
-            s_par = tuple(a[~dup] for a in s_par)
-            single = single[~dup]
-        s_par = tuple(a[:, None] for a in s_par)
-        # the multi columns' rows, renumbered
-        in_multi = np.repeat(n > 1, n)
-        new = np.cumsum(in_multi) - 1
-        local = np.full(Q, -1)
-        local[multi] = np.arange(len(multi))
-        kc, kb = in_multi[rc], in_multi[rb]
-        L = int(in_multi.sum())
-        n_m = n[multi]
-        starts_m = np.concatenate([[0], np.cumsum(n_m)[:-1]]).astype(np.intp)
-        m = np.arange(int(n_m.max(initial=0)))
-        pad = np.where(m[None] < n_m[:, None], starts_m[:, None] + m[None], L)
-        rows_m = tuple(np.append(a[in_multi], 0.0) for a in rows)
-        return cls(Q, single, s_par, copies, multi, pad, new[rc[kc]], local[qc[kc]], new[rb[kb]],
-                   local[qb[kb]], rows_m, L, np.flatnonzero(n == 0), s.r_max)
+        one = np.ones(len(qc))
+        par_c = np.stack([cc[:, 0], cc[:, 1], one, 0.0 * one, 0.0 * one, 0.0 * one, cr])
+        par_b = np.stack([bc[:, 0], bc[:, 1], cos, sin, bh[:, 0], bh[:, 1], bi])
+        # rows grouped by column (its circles, then its boxes)
+        q = np.concatenate([qc, qb])
+        order = np.argsort(q, kind="stable")
+        q = q[order]
+        par = np.concatenate([par_c, par_b], axis=1)[:, order]
+        r_out = np.concatenate([cr, s._b_r[0][bq, jb]])[order]
+        r_in = np.concatenate([cr, s._b_r[1][bq, jb]])[order]
+        key = [(0, int(j), int(cols[k])) for k, j in zip(qc, jc)] + \
+              [(1, int(j), int(cols[k])) for k, j in zip(qb, jb)]
+        key = [s.identity(*key[i]) for i in order]                    # still: one key, any column
+        n = np.bincount(q, minlength=Q)
+        first = np.concatenate([[0], np.cumsum(n)[:-1]])
+        calc, copy_of, seen = [], {}, {}
+        for c in range(Q):
+            if n[c] == 0:
+                continue
+            ident = (None if same is None else float(same[c]),
+                     tuple(sorted(key[first[c]:first[c] + n[c]])))
+            if same is not None and ident in seen:
+                copy_of[c] = seen[ident]                              # same points, same obstacles
+            else:
+                seen[ident] = c
+                calc.append(c)
+        calc = np.array(calc, np.intp)
+        keep_row = np.isin(q, calc)
+        local = np.full(Q, -1, np.intp)
+        local[calc] = np.arange(len(calc))
+        rq = local[q[keep_row]]
+        start = np.searchsorted(rq, np.arange(len(calc)))
+        copies = (np.array(list(copy_of), np.intp), np.array(list(copy_of.values()), np.intp))
+        return cls(Q, calc, start.astype(np.intp), rq, np.ascontiguousarray(par[:, keep_row]),
+                   r_out[keep_row], r_in[keep_row], copies, np.flatnonzero(n == 0), s.r_max,
+                   None if rho is None else np.asarray(rho, float).reshape(-1)[calc])
 
     def sdf_xy(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """(Q, P) distances of finite points px, py (Q, P): the same bits as the plain
         computation (class doc)."""
-        out = np.empty(px.shape)
-        if len(self.single):
-            i = self.single
-            cx, cy, cos, sin, hx, hy, bi = self.s_par
-            out[i] = box_dist(px[i], py[i], cx, cy, cos, sin, hx, hy) - bi
-        if len(self.multi):
-            i = self.multi
-            out[i] = self._multi(px[i], py[i])
-        if len(self.copies[0]):
-            out[self.copies[0]] = out[self.copies[1]]
+        P = px.shape[1]
+        Qc = len(self.calc)
+        if Qc == 0:
+            return np.full((self.Q, P), np.inf)
+        X, Y = px[self.calc], py[self.calc]                           # (Qc, P)
+        keep = self._cull(X, Y)
+        start, rq = self.start, self.rq
+        nk = np.add.reduceat(keep, start, dtype=np.intp)              # pairs left per column
+        sel = np.add.reduceat(keep * self.rows, start)[:, None]       # the row, if only one
+        ties = None
+        if (nk > 1).any():
+            sel = np.repeat(sel, P, axis=1)
+            multi = np.flatnonzero(nk > 1)
+            kr = np.flatnonzero(keep & (nk > 1)[rq])                  # their rows, grouped
+            g = rq[kr]
+            A = self._approx(X, Y, kr, g)                             # sqrt form, (k, P)
+            first = np.flatnonzero(np.diff(g, prepend=-1))
+            m = np.minimum.reduceat(A, first, axis=0)                 # nearly the minimum
+            grp = np.cumsum(np.diff(g, prepend=-1) != 0) - 1
+            near = A <= (m + TIE * (np.abs(m) + self.r2))[grp]        # pairs that may be it
+            if np.count_nonzero(near) == len(multi) * P:              # one each (the usual case)
+                sel[multi] = np.add.reduceat(near * kr[:, None], first, axis=0)
+            else:                                                     # a valid row for now
+                sel[multi] = kr[first][:, None]
+                ties = (multi, kr, grp, near)
+        G = self.par[:, sel]                                          # (7, Qc, P or 1)
+        E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
+        if ties is not None:
+            E[ties[0]] = self._ties(X, Y, *ties)
+        if self.src is None:
+            return E
         if len(self.empty):
-            out[self.empty] = np.inf
-        return out
+            E = np.concatenate([E, np.full((1, P), np.inf)])
+        return E[self.src]
 
-    def _multi(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        """The multi columns (their points px, py (Q2, P))."""
-        Q, P = px.shape
-        D = np.full((self.L + 1, P), np.inf)                          # row L: +inf (padding)
-        if len(self.rc):
-            q, (cx, cy, r) = self.qc, self.c_par
-            dx, dy = px[q] - cx, py[q] - cy
-            D[self.rc] = np.sqrt(dx * dx + dy * dy) - r
-        if len(self.rb):
-            q = self.qb
-            D[self.rb] = _box_approx(px[q], py[q], *self.b_par)
-        Dp = D[self.pad]                                              # (Q, m, P)
-        m = Dp.min(axis=1)[:, None]                                   # nearly the minimum
-        near = Dp <= m + TIE * (np.abs(m) + 2.0 * self.r_max)         # pairs that may be it
-        rows = (near * self.pad[:, :, None]).sum(axis=1)              # the row, if only one
-        if near.sum() == Q * P:                                       # one each (the usual case)
-            return self._exact(px.reshape(-1), py.reshape(-1), rows.reshape(-1)).reshape(Q, P)
-        q, j, p = np.nonzero(near)                                    # ties: every candidate
-        vals = self._exact(px[q, p], py[q, p], self.pad[q, j])
-        out = np.full((Q, P), np.inf)
-        np.minimum.at(out, (q, p), vals)
-        return out
+    def _cull(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """(R,) bool: the rows that may still be the nearest for some point of their
+        column, for the disc of this call's points (PreparedSet.pairs' test)."""
+        x0, x1, y0, y1 = X.min(axis=1), X.max(axis=1), Y.min(axis=1), Y.max(axis=1)
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        rho = 0.5 * np.hypot(x1 - x0, y1 - y0)
+        rq = self.rq
+        if self.rho is not None and not (rho < 0.5 * self.rho).any():   # no tighter: keep
+            return np.ones(len(rq), bool)
+        D = np.hypot(cx[rq] - self.par[0], cy[rq] - self.par[1])
+        r = rho[rq]
+        lo, hi = D - r - self.r_out, D + r - self.r_in
+        thr = np.minimum.reduceat(hi, self.start)
+        size = np.maximum(np.abs(cx), np.abs(cy)) + rho + self.r_max + np.abs(thr)
+        thr = thr + SLACK * size
+        if not np.isfinite(thr).all():
+            return np.ones(len(rq), bool)
+        return ~(lo > thr[rq])
 
-    def _exact(self, x: np.ndarray, y: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """shared.geometry's distance from points (x, y) to the obstacle of each row."""
-        cx, cy, cos, sin, hx, hy, bi = (a[rows] for a in self.rows)
-        return box_dist(x, y, cx, cy, cos, sin, hx, hy) - bi
+    def _approx(self, X: np.ndarray, Y: np.ndarray, kr: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """The sqrt(x^2 + y^2) distances of rows kr (their columns g) to their columns'
+        points (k, P); the circles' rows apart when there are many (fewer operations)."""
+        if len(kr) * X.shape[1] < SPLIT_MIN:
+            return _box_approx(X[g], Y[g], *self.par[:, kr, None])
+        A = np.empty((len(kr), X.shape[1]))
+        c = self.circle[kr]
+        i, j = np.flatnonzero(c), np.flatnonzero(~c)
+        if len(i):
+            cx, cy, r = self.par[0, kr[i], None], self.par[1, kr[i], None], self.par[6, kr[i], None]
+            dx, dy = X[g[i]] - cx, Y[g[i]] - cy
+            A[i] = np.sqrt(dx * dx + dy * dy) - r
+        if len(j):
+            A[j] = _box_approx(X[g[j]], Y[g[j]], *self.par[:, kr[j], None])
+        return A
+
+    def _ties(self, X: np.ndarray, Y: np.ndarray, multi: np.ndarray, kr: np.ndarray,
+              grp: np.ndarray, near: np.ndarray) -> np.ndarray:
+        """The multi columns where some point has several pairs within the tolerance: the
+        exact distance of each candidate, their minimum; (len(multi), P)."""
+        i, p = np.nonzero(near)                                       # (row among kr, point)
+        cx, cy, cos, sin, hx, hy, bi = self.par[:, kr[i]]
+        q = multi[grp[i]]
+        vals = box_dist(X[q, p], Y[q, p], cx, cy, cos, sin, hx, hy) - bi
+        out = np.full((len(multi), X.shape[1]), np.inf)
+        np.minimum.at(out, (grp[i], p), vals)
+        return out
 
 
 def _box_approx(px, py, cx, cy, cos, sin, hx, hy, bi):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from services.planner.core import ObstacleSet
-from services.planner.prepared import PreparedSet, discs
+from services.planner.prepared import Pairs, PreparedSet, discs
 from shared.geometry import box_sdf, circle_sdf
 
 
@@ -107,3 +107,39 @@ def test_non_finite_points_take_the_plain_path():
     np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
     np.testing.assert_array_equal(got[~np.isnan(ref)], ref[~np.isnan(ref)])
     assert np.isnan(got[3, 1])
+
+
+def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch):
+    """The cycle's pairs (culled for a large disc) against points that have contracted
+    (a later GOA iteration), exact ties among identical obstacles, copies of multi columns."""
+    calls = {"ties": 0}
+    ties = Pairs._ties
+
+    def counted(self, *a):
+        calls["ties"] += 1
+        return ties(self, *a)
+
+    monkeypatch.setattr(Pairs, "_ties", counted)
+    rng = np.random.default_rng(7)
+    obs = _random_set(rng, 20, 20, 1.0)
+    fixed = obs.subset(np.arange(20) < 10, np.arange(20) < 10)
+    fixed.cv[:], fixed.bv[:] = 0.0, 0.0
+    prep = PreparedSet.stack(fixed.prepare(np.zeros(1)), obs.prepare(np.array([0.05, 0.1, 0.2, 0.3])))
+    cols = np.array([0, 1, 1, 2, 3])
+    same = np.array([0.0, 1.0, 1.0, 2.0, 3.0])
+    pairs = prep.pairs(np.full((5, 2), 50.0), np.full(5, 30.0), cols, same=same)
+    assert list(pairs.copies[0]) == [2] and pairs.L > 0             # a multi column copied
+    for spread in (20.0, 2.0, 0.05):                                  # the swarm contracts
+        pts = np.array([50.0, 50.0]) + rng.uniform(-spread, spread, (64, 5, 2))
+        pts[:, 2] = pts[:, 1]                                         # same points, same column
+        got = prep.sdf_at(pts, cols, pairs)
+        np.testing.assert_array_equal(got, _reference(prep, pts, cols))
+    twin = ObstacleSet(np.array([[50.0, 50.0]] * 3 + [[60.0, 50.0]]), np.full(4, 1.0),
+                       np.zeros((4, 2)), np.zeros((4, 2)), np.full((3, 2), 52.0),
+                       np.full((3, 2), 1.0), np.zeros(3), np.zeros((3, 2)), np.zeros((3, 2)))
+    tp = twin.prepare(np.zeros(1))
+    pts = rng.uniform(40, 60, (80, 2, 2))
+    pairs = tp.pairs(np.full((2, 2), 50.0), np.full(2, 15.0), np.zeros(2, int))
+    np.testing.assert_array_equal(tp.sdf_at(pts, np.zeros(2, int), pairs),
+                                  _reference(tp, pts, [0, 0]))
+    assert calls["ties"] > 0
