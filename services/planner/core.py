@@ -123,25 +123,16 @@ class ObstacleSet:
         off it (see :meth:`prepare`)."""
         if msg is None:
             return cls.empty()
-        obs = [o for o in msg.obstacles if use_unconfirmed or o.confirmed]
         lag = t0 - msg.stamp
-        circ = [o for o in obs if o.shape == "circle"]
-        box = [o for o in obs if o.shape == "box"]
-
-        def arr(rows, width):
-            return np.asarray(rows, float).reshape(-1, width)
-
-        cv = arr([(o.vx, o.vy) for o in circ], 2)
-        cc = arr([(o.x, o.y) for o in circ], 2) + cv * lag
-        bv = arr([(o.vx, o.vy) for o in box], 2)
-        bc = arr([(o.x, o.y) for o in box], 2) + bv * lag
-        cvar = np.stack([_lam_max(arr([o.pos_cov for o in circ], 4)),
-                         _lam_max(arr([o.vel_cov for o in circ], 4))], axis=1)
-        bvar = np.stack([_lam_max(arr([o.pos_cov for o in box], 4)),
-                         _lam_max(arr([o.vel_cov for o in box], 4))], axis=1)
-        return cls(cc=cc, cr=arr([o.radius for o in circ], 1).reshape(-1), cv=cv, cvar=cvar,
-                   bc=bc, bh=0.5 * arr([(o.length, o.width) for o in box], 2),
-                   bt=arr([o.theta for o in box], 1).reshape(-1), bv=bv, bvar=bvar,
+        kind = {"circle": 1.0, "box": 2.0}
+        A = np.array([(kind.get(o.shape, 0.0), o.x, o.y, o.vx, o.vy, o.radius, o.length, o.width,
+                       o.theta, *o.pos_cov, *o.vel_cov)
+                      for o in msg.obstacles if use_unconfirmed or o.confirmed], float).reshape(-1, 17)
+        var = np.stack([_lam_max(A[:, 9:13]), _lam_max(A[:, 13:17])], axis=1)
+        c, b = A[:, 0] == 1.0, A[:, 0] == 2.0                         # circles, boxes
+        cv, bv = A[c, 3:5], A[b, 3:5]
+        return cls(cc=A[c, 1:3] + cv * lag, cr=A[c, 5], cv=cv, cvar=var[c],
+                   bc=A[b, 1:3] + bv * lag, bh=0.5 * A[b, 6:8], bt=A[b, 8], bv=bv, bvar=var[b],
                    sigma=sigma, cap=cap, manoeuvre=manoeuvre,
                    fence=None if fence is None else
                    np.array([fence.xmin, fence.ymin, fence.xmax, fence.ymax], float))
@@ -204,23 +195,60 @@ class ObstacleSet:
         folded = lo[None] + np.where(m > Ls[None], 2.0 * Ls[None] - m, m)
         return np.where(ok[None], folded, u)
 
+    def _state(self, t: np.ndarray, extra: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """Circles then boxes at times t (T,), one pass over both: centres (T, C, 2),
+        radii (T, C), box centres (T, B, 2), box inflations (T, B) (see :meth:`prepare`)."""
+        C = len(self.cr)
+        c, s_ = np.abs(np.cos(self.bt)), np.abs(np.sin(self.bt))
+        bhalf = np.stack([c * self.bh[:, 0] + s_ * self.bh[:, 1],     # axis-aligned half extents
+                          s_ * self.bh[:, 0] + c * self.bh[:, 1]], axis=1)
+        x = np.concatenate([self.cc, self.bc])
+        v = np.concatenate([self.cv, self.bv])
+        half = np.concatenate([np.repeat(self.cr[:, None], 2, axis=1), bhalf])
+        pos = self._moved(x, v, half, t)                              # (T, C + B, 2)
+        ex = np.zeros(len(t)) if extra is None else np.asarray(extra, float)
+        base = np.concatenate([self.cr, np.zeros(len(self.bt))])      # a box: 0 + its inflation
+        infl = self._inflation(np.concatenate([self.cvar, self.bvar]), v, t)
+        r = (base[None] + infl) + ex[:, None] * np.hypot(*v.T)[None]  # + its own motion
+        return pos[:, :C], r[:, :C], pos[:, C:], r[:, C:]
+
     def prepare(self, t: np.ndarray, extra: np.ndarray | None = None) -> "PreparedSet":
         """The obstacles at times t (T,) (s after t0): x + v t (reflected off the fence
         if known), inflated by their uncertainty and by ``extra`` (T,) s of their own
         motion (a time bin's half width)."""
         t = np.atleast_1d(np.asarray(t, float))
-        ex = np.zeros(len(t)) if extra is None else np.asarray(extra, float)
-        cc = self._moved(self.cc, self.cv, np.repeat(self.cr[:, None], 2, axis=1), t).reshape(-1, 2)
-        cr = (self.cr[None] + self._inflation(self.cvar, self.cv, t)
-              + ex[:, None] * np.hypot(*self.cv.T)[None]).reshape(-1)
-        c, s_ = np.abs(np.cos(self.bt)), np.abs(np.sin(self.bt))
-        bhalf = np.stack([c * self.bh[:, 0] + s_ * self.bh[:, 1],     # axis-aligned half extents
-                          s_ * self.bh[:, 0] + c * self.bh[:, 1]], axis=1)
-        bc = self._moved(self.bc, self.bv, bhalf, t).reshape(-1, 2)
-        bh = np.repeat(self.bh[None], len(t), axis=0).reshape(-1, 2)  # the same at every time
-        bt = np.repeat(self.bt[None], len(t), axis=0).reshape(-1)
-        bi = (self._inflation(self.bvar, self.bv, t) + ex[:, None] * np.hypot(*self.bv.T)[None]).reshape(-1)
-        return PreparedSet(len(t), cc, cr, bc, bh, bt, bi)
+        cc, cr, bc, bi = self._state(t, extra)
+        T = len(t)
+        bh = np.repeat(self.bh[None], T, axis=0).reshape(-1, 2)       # the same at every time
+        bt = np.repeat(self.bt[None], T, axis=0).reshape(-1)
+        return PreparedSet(T, cc.reshape(-1, 2), cr.reshape(-1), bc.reshape(-1, 2), bh, bt,
+                           bi.reshape(-1))
+
+    def prepare_cycle(self, t: np.ndarray) -> tuple["PreparedSet", bool]:
+        """A planning cycle's set: the obstacles that do not change with time (see
+        :meth:`split_static`) as they are now, in every column, before the others at times
+        t (T,); one column (now) when none moves. Returns (set, whether some move): the
+        same numbers as ``PreparedSet.stack(fixed.prepare([0]), moving.prepare(t))``."""
+        still = lambda v, var: ~np.any(v != 0.0, axis=1) & ((var[:, 1] == 0.0) if self.sigma > 0 else True)
+        fc, fb = still(self.cv, self.cvar), still(self.bv, self.bvar)
+        if fc.all() and fb.all():
+            return self.prepare(np.zeros(1)), False
+        t = np.atleast_1d(np.asarray(t, float))
+        T = len(t)
+        cc, cr, bc, bi = self._state(np.concatenate([[0.0], t]))     # row 0: now, rows 1..: t
+
+        def cols(a: np.ndarray, keep: np.ndarray) -> np.ndarray:      # (T, fixed + moving, ...)
+            return np.concatenate([np.repeat(a[:1, keep], T, axis=0), a[1:, ~keep]], axis=1)
+
+        bh = np.concatenate([self.bh[fb], self.bh[~fb]])
+        bt = np.concatenate([self.bt[fb], self.bt[~fb]])
+        out = PreparedSet(T, cols(cc, fc).reshape(-1, 2), cols(cr, fc).reshape(-1),
+                          cols(bc, fb).reshape(-1, 2),
+                          np.repeat(bh[None], T, axis=0).reshape(-1, 2),
+                          np.repeat(bt[None], T, axis=0).reshape(-1),
+                          cols(bi, fb).reshape(-1))
+        out.still = (int(fc.sum()), int(fb.sum()))                    # the same in every column
+        return out, True
 
     def sdf(self, points: np.ndarray, t: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """Signed distance (P, T) from each point to the nearest obstacle, each at its
@@ -623,12 +651,8 @@ class GOAPlanner(Planner):
         if margin < prm.safety_margin:                                # the goal disc is tight:
             cy.arrive = np.array([target[0], target[1], tolerance])   # a safe step into it wins,
             cy.lambda1 = prm.lambda1 * (margin / prm.safety_margin) ** 2   # comfort shrinks too
-        fixed, moving = cy.obs.split_static()
-        cy.prep = fixed.prepare(np.zeros(1))
-        cy.moving = bool(len(moving))
+        cy.prep, cy.moving = cy.obs.prepare_cycle(np.concatenate([[0.5 * odom.dt], t_hold]))
         cy.reach = step * (1.0 if prm.search_region == "disc" else math.sqrt(2.0)) * (1.0 + 1e-6)
-        if cy.moving:                                                 # dt/2, then dt .. K dt
-            cy.prep = PreparedSet.stack(cy.prep, moving.prepare(np.concatenate([[0.5 * odom.dt], t_hold])))
         if cy.fence is not None:
             fb = cy.fence
             cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R

@@ -104,11 +104,6 @@ class PreparedSet:
         out.still = (fixed.nc, fixed.nb)                              # the same in every column
         return out
 
-    def identity(self, shape: int, j: int, col: int) -> tuple:
-        """Obstacle j of a column (shape 0: circle, 1: box), the same key in every column
-        for one of the ``still`` ones (stacked fixed obstacles)."""
-        return (shape, j, -1 if j < self.still[shape] else col)
-
     def __len__(self) -> int:
         return len(self.cr) + len(self.bt)
 
@@ -299,26 +294,28 @@ class Pairs:
         par = np.concatenate([par_c, par_b], axis=1)[:, order]
         r_out = np.concatenate([cr, s._b_r[0][bq, jb]])[order]
         r_in = np.concatenate([cr, s._b_r[1][bq, jb]])[order]
-        key = [(0, int(j), int(cols[k])) for k, j in zip(qc, jc)] + \
-              [(1, int(j), int(cols[k])) for k, j in zip(qb, jb)]
-        key = [s.identity(*key[i]) for i in order]                    # still: one key, any column
         n = np.bincount(q, minlength=Q)
         first = np.concatenate([[0], np.cumsum(n)[:-1]])
-        calc, copy_of, seen = [], {}, {}
-        for c in range(Q):
-            if n[c] == 0:
-                continue
-            ident = (None if same is None else float(same[c]),
-                     tuple(sorted(key[first[c]:first[c] + n[c]])))
-            if same is not None and ident in seen:
-                copy_of[c] = seen[ident]                              # same points, same obstacles
-            else:
-                seen[ident] = c
-                calc.append(c)
-        calc = np.array(calc, np.intp)
-        keep_row = np.isin(q, calc)
+        if same is None:
+            calc, copy_of = np.flatnonzero(n), {}
+        else:                                                         # identity of each row's
+            j = np.concatenate([jc, jb])                              # obstacle (PreparedSet.identity):
+            shape = np.concatenate([np.zeros(len(jc), np.intp), np.ones(len(jb), np.intp)])
+            moves = j >= np.where(shape == 0, s.still[0], s.still[1])  # moving: its column too
+            code = ((shape * (max(s.nc, s.nb) + 1) + j) * (s.T + 1)
+                    + np.where(moves, np.concatenate([cq, bq]) + 1, 0))[order].tolist()
+            calc, copy_of, seen = [], {}, {}
+            for c in np.flatnonzero(n).tolist():
+                ident = (float(same[c]), tuple(code[first[c]:first[c] + n[c]]))
+                if ident in seen:
+                    copy_of[c] = seen[ident]                          # same points, same obstacles
+                else:
+                    seen[ident] = c
+                    calc.append(c)
+            calc = np.array(calc, np.intp)
         local = np.full(Q, -1, np.intp)
         local[calc] = np.arange(len(calc))
+        keep_row = local[q] >= 0
         rq = local[q[keep_row]]
         start = np.searchsorted(rq, np.arange(len(calc)))
         copies = (np.array(list(copy_of), np.intp), np.array(list(copy_of.values()), np.intp))
@@ -345,9 +342,11 @@ class Pairs:
             kr = np.flatnonzero(keep & (nk > 1)[rq])                  # their rows, grouped
             g = rq[kr]
             A = self._approx(X, Y, kr, g)                             # sqrt form, (k, P)
-            first = np.flatnonzero(np.diff(g, prepend=-1))
+            new = np.empty(len(g), bool)                              # a column's first row
+            new[0], new[1:] = True, g[1:] != g[:-1]
+            first = np.flatnonzero(new)
             m = np.minimum.reduceat(A, first, axis=0)                 # nearly the minimum
-            grp = np.cumsum(np.diff(g, prepend=-1) != 0) - 1
+            grp = np.cumsum(new) - 1
             near = A <= (m + TIE * (np.abs(m) + self.r2))[grp]        # pairs that may be it
             if np.count_nonzero(near) == len(multi) * P:              # one each (the usual case)
                 sel[multi] = np.add.reduceat(near * kr[:, None], first, axis=0)

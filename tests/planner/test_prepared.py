@@ -143,3 +143,25 @@ def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch):
     np.testing.assert_array_equal(tp.sdf_at(pts, np.zeros(2, int), pairs),
                                   _reference(tp, pts, [0, 0]))
     assert calls["ties"] > 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_prepare_cycle_equals_the_stacked_fixed_and_moving_sets(seed):
+    rng = np.random.default_rng(seed)
+    obs = _random_set(rng, 12, 12, [1.0, 0.01][seed % 2])
+    obs.cv[::3], obs.bv[::2] = 0.0, 0.0                               # some still ones
+    obs.sigma = 0.0 if seed < 2 else 1.0                              # with sigma: var must be 0 too
+    obs.fence = None if seed % 2 else np.array([0.0, 0.0, 100.0, 100.0]) * (1.0 if seed % 2 == 0 else 0.01)
+    t = np.array([0.05, 0.1, 0.2, 0.3])
+    fixed, moving = obs.split_static()
+    expect = PreparedSet.stack(fixed.prepare(np.zeros(1)), moving.prepare(t))
+    got, moves = obs.prepare_cycle(t)
+    assert moves and got.still == expect.still
+    for a, b in zip((got.cc, got.cr, got.bc, got.bh, got.bt, got.bi),
+                    (expect.cc, expect.cr, expect.bc, expect.bh, expect.bt, expect.bi)):
+        np.testing.assert_array_equal(a, b)
+    still = obs.subset(np.ones(len(obs.cr), bool), np.ones(len(obs.bt), bool))   # a copy
+    still.cv[:], still.bv[:], still.cvar[:, 1], still.bvar[:, 1] = 0.0, 0.0, 0.0, 0.0
+    one, moves = still.prepare_cycle(t)
+    assert not moves and one.T == 1
+    np.testing.assert_array_equal(one.cc, still.prepare(np.zeros(1)).cc)
