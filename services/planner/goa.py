@@ -122,6 +122,24 @@ def _symmetric_force(r: np.ndarray, f: float, l: float) -> np.ndarray:
     return s.reshape(n, n)
 
 
+def _weights(dx: np.ndarray, dy: np.ndarray, normalise: Normalise, f: float,
+             l: float) -> np.ndarray:
+    """s(d^_ij) / (d_ij + eps) (N, N) of one pair of coordinates, d_ij = |x_j - x_i|:
+    symmetric, so computed on the upper triangle (i <= j) and mirrored, element by element
+    the same values as on the whole matrix (``minmax`` needs the whole: it is)."""
+    if normalise == "minmax":
+        d = np.sqrt(dx * dx + dy * dy)
+        return _symmetric_force(normalise_distances(d[None], normalise)[0], f, l) / (d + EPS)
+    n = dx.shape[0]
+    upper, lower = _triangle(n)
+    x, y = dx.reshape(-1)[upper], dy.reshape(-1)[upper]
+    d = np.sqrt(x * x + y * y)                                      # d_ij, i <= j
+    w = np.empty(n * n)
+    w[upper] = w[lower] = social_force(normalise_distances(d[None, None], normalise)[0, 0],
+                                       f, l) / (d + EPS)
+    return w.reshape(n, n)
+
+
 def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.ndarray, *,
                distance: Distance = "full", normalise: Normalise = "max",
                f_attr: float = F_ATTR, l_attr: float = L_ATTR) -> np.ndarray:
@@ -144,9 +162,7 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
             x, y = X[:, k], X[:, k + 1]
             dx = x[None, :] - x[:, None]                            # x_j - x_i: (N_i, N_j)
             dy = y[None, :] - y[:, None]
-            d = np.sqrt(dx * dx + dy * dy)                          # d_ij = |x_j - x_i|
-            s = _symmetric_force(normalise_distances(d[None], normalise)[0], f_attr, l_attr)
-            w = s / (d + EPS)                                       # s / (d_ij + eps)
+            w = _weights(dx, dy, normalise, f_attr, l_attr)         # s(d^_ij) / (d_ij + eps)
             S[:, k] = (w * dx).sum(axis=1)                          # sum_j s(d^) (x_j - x_i)/(d+eps)
             S[:, k + 1] = (w * dy).sum(axis=1)
     else:        # one D-dimensional distance: agent-first, (N_i, N_j, D)
