@@ -198,30 +198,48 @@ class PreparedSet:
         obstacles that may be the nearest to some point of the disc (module doc), or all
         of them (``cull`` False, or culling would not pay). ``same`` (Q,) ints: query
         columns with equal values always get the same points (a point held over several
-        times): one left with the same single obstacle is computed once."""
+        times): one left with the same obstacles is computed once."""
         cols = np.asarray(cols, dtype=np.intp)
         Q = len(cols)
-        keep_c = np.ones((Q, self.nc), bool)
-        keep_b = np.ones((Q, self.nb), bool)
+        rho = np.broadcast_to(np.asarray(rho, float).reshape(-1), (Q,))
+        par, r_out, r_in = self._rows()                               # (7, T, n), (T, n) x 2
+        keep = np.ones((Q, self.nc + self.nb), bool)
         if cull and self.nc + self.nb >= CULL_MIN_OBSTACLES:
             ctr = np.asarray(ctr, float).reshape(Q, 2)
-            rho = np.asarray(rho, float).reshape(Q, 1)
-            lo_c = hi_c = lo_b = hi_b = np.zeros((Q, 0))
-            if self.nc:
-                cc, cr = self._c[0][cols], self._c[1][cols]
-                D = np.hypot(ctr[:, None, 0] - cc[:, :, 0], ctr[:, None, 1] - cc[:, :, 1])
-                lo_c, hi_c = D - rho - cr, D + rho - cr
-            if self.nb:
-                bc, r_out, r_in = self._b[0][cols], self._b_r[0][cols], self._b_r[1][cols]
-                D = np.hypot(ctr[:, None, 0] - bc[:, :, 0], ctr[:, None, 1] - bc[:, :, 1])
-                lo_b, hi_b = D - rho - r_out, D + rho - r_in
-            thr = np.minimum(hi_c.min(axis=1, initial=np.inf), hi_b.min(axis=1, initial=np.inf))
-            size = (np.abs(ctr).max(axis=1) + rho[:, 0] + self.r_max
-                    + np.abs(thr))[:, None]                            # the scene's size here
-            thr = thr[:, None] + SLACK * size
+            D = np.hypot(ctr[:, 0, None] - par[0][cols], ctr[:, 1, None] - par[1][cols])
+            lo, hi = D - rho[:, None] - r_out[cols], D + rho[:, None] - r_in[cols]
+            thr = hi.min(axis=1, initial=np.inf)
+            size = np.abs(ctr).max(axis=1) + rho + self.r_max + np.abs(thr)   # the scene's size
+            thr = thr + SLACK * size
             if np.isfinite(thr).all():
-                keep_c, keep_b = ~(lo_c > thr), ~(lo_b > thr)
-        return Pairs.build(self, cols, keep_c, keep_b, same, np.broadcast_to(np.asarray(rho, float).reshape(-1), (Q,)))
+                keep = ~(lo > thr[:, None])
+        q, j = np.nonzero(keep)                                       # by column: circles, boxes
+        t = cols[q]
+        code = None
+        if same is not None:                                          # each row's obstacle: one
+            box = j >= self.nc                                        # code in every column for
+            still = np.where(box, j - self.nc < self.still[1], j < self.still[0])   # a still one
+            code = j * (self.T + 1) + np.where(still, 0, t + 1)
+        return Pairs.build(Q, q, par[:, t, j], r_out[t, j], r_in[t, j], same, code, rho,
+                           self.r_max)
+
+    def _rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every obstacle of every column written as a box row (Pairs): (7, T, n) params,
+        circumradius and inradius (T, n); circles first. Made once per set."""
+        got = getattr(self, "_rows_cache", None)
+        if got is None:
+            T, nc, nb = max(int(self.T), 1), self.nc, self.nb
+            par = np.empty((7, T, nc + nb))
+            cc, cr = self._c
+            bc, cos, sin, bh, bi = self._b
+            par[0, :, :nc], par[1, :, :nc], par[6, :, :nc] = cc[..., 0], cc[..., 1], cr
+            par[2, :, :nc], par[3:6, :, :nc] = 1.0, 0.0               # cos 1, sin 0, no extent
+            for k, v in enumerate((bc[..., 0], bc[..., 1], cos, sin, bh[..., 0], bh[..., 1], bi)):
+                par[k, :, nc:] = v
+            r_out = np.concatenate([cr, self._b_r[0]], axis=1)
+            r_in = np.concatenate([cr, self._b_r[1]], axis=1)
+            got = self._rows_cache = (par, r_out, r_in)
+        return got
 
 
 def discs(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -275,44 +293,29 @@ class Pairs:
         self.r2 = 2.0 * self.r_max
 
     @classmethod
-    def build(cls, s: PreparedSet, cols: np.ndarray, keep_c: np.ndarray,
-              keep_b: np.ndarray, same: np.ndarray | None = None,
-              rho: np.ndarray | None = None) -> "Pairs":
-        Q = len(cols)
-        qc, jc = np.nonzero(keep_c)                                   # sorted by column
-        qb, jb = np.nonzero(keep_b)
-        cq, bq = cols[qc], cols[qb]
-        cc, cr = s._c[0][cq, jc], s._c[1][cq, jc]
-        bc, cos, sin, bh, bi = (a[bq, jb] for a in s._b)
-        one = np.ones(len(qc))
-        par_c = np.stack([cc[:, 0], cc[:, 1], one, 0.0 * one, 0.0 * one, 0.0 * one, cr])
-        par_b = np.stack([bc[:, 0], bc[:, 1], cos, sin, bh[:, 0], bh[:, 1], bi])
-        # rows grouped by column (its circles, then its boxes)
-        q = np.concatenate([qc, qb])
-        order = np.argsort(q, kind="stable")
-        q = q[order]
-        par = np.concatenate([par_c, par_b], axis=1)[:, order]
-        r_out = np.concatenate([cr, s._b_r[0][bq, jb]])[order]
-        r_in = np.concatenate([cr, s._b_r[1][bq, jb]])[order]
+    def build(cls, Q: int, q: np.ndarray, par: np.ndarray, r_out: np.ndarray,
+              r_in: np.ndarray, same: np.ndarray | None, code: np.ndarray | None,
+              rho: np.ndarray | None, r_max: float) -> "Pairs":
+        """From the rows (query column q (R,), sorted; the obstacle's params (7, R) and
+        radii (R,)); with ``same`` (Q,) and ``code`` (R,) (an obstacle's identity, the
+        same in every column for a still one), columns that get the same points and keep
+        the same obstacles as an earlier one become its copies."""
         n = np.bincount(q, minlength=Q)
-        first = np.concatenate([[0], np.cumsum(n)[:-1]])
-        if same is None:
-            calc, copy_of = np.flatnonzero(n), {}
-        else:                                                         # identity of each row's
-            j = np.concatenate([jc, jb])                              # obstacle (PreparedSet.identity):
-            shape = np.concatenate([np.zeros(len(jc), np.intp), np.ones(len(jb), np.intp)])
-            moves = j >= np.where(shape == 0, s.still[0], s.still[1])  # moving: its column too
-            code = ((shape * (max(s.nc, s.nb) + 1) + j) * (s.T + 1)
-                    + np.where(moves, np.concatenate([cq, bq]) + 1, 0))[order].tolist()
-            calc, copy_of, seen = [], {}, {}
-            for c in np.flatnonzero(n).tolist():
-                ident = (float(same[c]), tuple(code[first[c]:first[c] + n[c]]))
+        first = np.concatenate([[0], np.cumsum(n)[:-1]]).tolist()
+        nz = np.flatnonzero(n).tolist()
+        copy_of: dict = {}
+        if same is None or code is None:
+            calc = np.array(nz, np.intp)
+        else:
+            code, n_l, calc_l, seen = code.tolist(), n.tolist(), [], {}
+            for c in nz:
+                ident = (float(same[c]), tuple(code[first[c]:first[c] + n_l[c]]))
                 if ident in seen:
                     copy_of[c] = seen[ident]                          # same points, same obstacles
                 else:
                     seen[ident] = c
-                    calc.append(c)
-            calc = np.array(calc, np.intp)
+                    calc_l.append(c)
+            calc = np.array(calc_l, np.intp)
         local = np.full(Q, -1, np.intp)
         local[calc] = np.arange(len(calc))
         keep_row = local[q] >= 0
@@ -320,8 +323,8 @@ class Pairs:
         start = np.searchsorted(rq, np.arange(len(calc)))
         copies = (np.array(list(copy_of), np.intp), np.array(list(copy_of.values()), np.intp))
         return cls(Q, calc, start.astype(np.intp), rq, np.ascontiguousarray(par[:, keep_row]),
-                   r_out[keep_row], r_in[keep_row], copies, np.flatnonzero(n == 0), s.r_max,
-                   None if rho is None else np.asarray(rho, float).reshape(-1)[calc])
+                   r_out[keep_row], r_in[keep_row], copies, np.flatnonzero(n == 0), r_max,
+                   None if rho is None else np.asarray(rho, float)[calc])
 
     def sdf_xy(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """(Q, P) distances of finite points px, py (Q, P): the same bits as the plain
