@@ -141,9 +141,19 @@ class ObstacleSet:
         return len(self.cr) + len(self.bt)
 
     def subset(self, keep_c: np.ndarray, keep_b: np.ndarray) -> "ObstacleSet":
-        return ObstacleSet(self.cc[keep_c], self.cr[keep_c], self.cv[keep_c], self.cvar[keep_c],
-                           self.bc[keep_b], self.bh[keep_b], self.bt[keep_b], self.bv[keep_b],
-                           self.bvar[keep_b], self.sigma, self.cap, self.manoeuvre, self.fence)
+        out = ObstacleSet(self.cc[keep_c], self.cr[keep_c], self.cv[keep_c], self.cvar[keep_c],
+                          self.bc[keep_b], self.bh[keep_b], self.bt[keep_b], self.bv[keep_b],
+                          self.bvar[keep_b], self.sigma, self.cap, self.manoeuvre, self.fence)
+        if "_spd" in self.__dict__:                                   # the speeds come along
+            out._spd = (self._spd[0][keep_c], self._spd[1][keep_b])
+        return out
+
+    def speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tracked speeds |v| of the circles (C,) and boxes (B,), length unit/s (made once:
+        the arrays of an ObstacleSet are not changed after it is made)."""
+        if "_spd" not in self.__dict__:
+            self._spd = (np.hypot(*self.cv.T), np.hypot(*self.bv.T))
+        return self._spd
 
     def split_static(self) -> tuple["ObstacleSet", "ObstacleSet"]:
         """(obstacles that do not change with time, the others): zero velocity and no
@@ -157,11 +167,12 @@ class ObstacleSet:
     def slower_than(self, speed: float) -> "ObstacleSet":
         """Only the obstacles whose tracked speed is at most ``speed`` (length unit/s): the
         static geometry as a tracker sees it (its velocities of still objects are noisy)."""
-        return self.subset(np.hypot(*self.cv.T) <= speed if len(self.cr) else np.zeros(0, bool),
-                           np.hypot(*self.bv.T) <= speed if len(self.bt) else np.zeros(0, bool))
+        sc, sb = self.speeds()
+        return self.subset(sc <= speed if len(self.cr) else np.zeros(0, bool),
+                           sb <= speed if len(self.bt) else np.zeros(0, bool))
 
     def max_speed(self) -> float:
-        v = np.concatenate([np.hypot(*self.cv.T), np.hypot(*self.bv.T)]) if len(self) else np.zeros(1)
+        v = np.concatenate(self.speeds()) if len(self) else np.zeros(1)
         return float(v.max(initial=0.0))
 
     @property
@@ -169,12 +180,13 @@ class ObstacleSet:
         """True when predictions grow with time (uncertainty or manoeuvre allowance)."""
         return self.sigma > 0.0 or self.manoeuvre > 0.0
 
-    def _inflation(self, var: np.ndarray, v: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """(T, M) extra radius: sigma sqrt(var_pos + t^2 var_vel) + manoeuvre |v| t, capped."""
+    def _inflation(self, var: np.ndarray, spd: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(T, M) extra radius: sigma sqrt(var_pos + t^2 var_vel) + manoeuvre |v| t, capped
+        (spd: |v|)."""
         if not self.inflates or len(var) == 0:
             return np.zeros((len(t), len(var)))
         sd = np.sqrt(var[None, :, 0] + (t[:, None] ** 2) * var[None, :, 1])
-        grow = self.manoeuvre * t[:, None] * np.hypot(*v.T)[None]     # a |v| t
+        grow = self.manoeuvre * t[:, None] * spd[None]                # a |v| t
         return np.minimum(self.sigma * sd + grow, self.cap)
 
     def _moved(self, x: np.ndarray, v: np.ndarray, half: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -208,8 +220,9 @@ class ObstacleSet:
         pos = self._moved(x, v, half, t)                              # (T, C + B, 2)
         ex = np.zeros(len(t)) if extra is None else np.asarray(extra, float)
         base = np.concatenate([self.cr, np.zeros(len(self.bt))])      # a box: 0 + its inflation
-        infl = self._inflation(np.concatenate([self.cvar, self.bvar]), v, t)
-        r = (base[None] + infl) + ex[:, None] * np.hypot(*v.T)[None]  # + its own motion
+        spd = np.concatenate(self.speeds())                           # |v|
+        infl = self._inflation(np.concatenate([self.cvar, self.bvar]), spd, t)
+        r = (base[None] + infl) + ex[:, None] * spd[None]             # + its own motion
         return pos[:, :C], r[:, :C], pos[:, C:], r[:, C:]
 
     def prepare(self, t: np.ndarray, extra: np.ndarray | None = None) -> "PreparedSet":
@@ -271,10 +284,13 @@ class ObstacleSet:
         """Only the obstacles whose surface is within ``reach`` of point p now."""
         if not len(self):
             return self
-        keep_c = circle_sdf(p, self.cc, self.cr)[0] <= reach if len(self.cr) else np.zeros(0, bool)
-        keep_b = (box_sdf(p, self.bc, self.bh, self.bt)[0] <= reach if len(self.bt)
-                  else np.zeros(0, bool))
-        return self.subset(keep_c, keep_b)
+        key = np.asarray(p, float).tobytes()
+        got = self.__dict__.get("_surface")
+        if got is None or got[0] != key:                              # distances from p, once
+            dc = circle_sdf(p, self.cc, self.cr)[0] if len(self.cr) else np.zeros(0)
+            db = box_sdf(p, self.bc, self.bh, self.bt)[0] if len(self.bt) else np.zeros(0)
+            got = self._surface = (key, dc, db)
+        return self.subset(got[1] <= reach, got[2] <= reach)
 
 
 def goal_margin(goal: np.ndarray, tolerance: float, R: float, margin: float,
@@ -362,7 +378,8 @@ class _Cycle:
     lambda1: float | None = None      # eq. (12)'s lambda1 this cycle (None: the setting)
     f_stay: float = math.inf          # objective of standing still (recovery must beat it;
     goal0: np.ndarray | None = None   # GOAPlanner._f_stay), towards goal0: the cycle's goal
-    wall_obs: ObstacleSet | None = None   # what boundary following follows (escape_static_only)
+    wall_obs: ObstacleSet | None = None   # what boundary following follows (GOAPlanner._walls)
+    vmax: float = 0.0                     # the robot's max speed, length unit/s
 
 
 @register("goa")
@@ -595,7 +612,7 @@ class GOAPlanner(Planner):
         if not self.params.escape_static_only:
             return bool(len(cy.obs))
         reach = self.params.escape_probe * cy.step + cy.R + cy.margin
-        return bool(len(cy.wall_obs.near(cy.p, reach)))
+        return bool(len(self._walls(cy).near(cy.p, reach)))
 
     # ----------------------------------------------------------------- helpers
     def _event(self, now: float, odom: Odometry, kind: str, detail: str,
@@ -656,9 +673,16 @@ class GOAPlanner(Planner):
         if cy.fence is not None:
             fb = cy.fence
             cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R
-        cy.wall_obs = (all_obs.slower_than(MOVING_FRAC * odom.max_speed)
-                       if prm.escape_static_only else all_obs)
+        cy.vmax = odom.max_speed
         return cy
+
+    def _walls(self, cy: _Cycle) -> ObstacleSet:
+        """What boundary following follows: the obstacles slower than MOVING_FRAC x max
+        speed (``escape_static_only``), else all; made when first needed in a cycle."""
+        if cy.wall_obs is None:
+            cy.wall_obs = (cy.all_obs.slower_than(MOVING_FRAC * cy.vmax)
+                           if self.params.escape_static_only else cy.all_obs)
+        return cy.wall_obs
 
     def _f_stay(self, cy: _Cycle) -> float:
         """Eq. (12) of standing still, towards the cycle's own goal (not an escape's
@@ -690,7 +714,7 @@ class GOAPlanner(Planner):
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
         s = prm.escape_probe * cy.step * np.arange(1, S + 1) / S          # samples along a ray
         pts = cy.p[None, None] + s[None, :, None] * dirs[:, None, :]      # (M, S, 2)
-        walls = cy.all_obs if cy.wall_obs is None else cy.wall_obs     # escape_static_only
+        walls = self._walls(cy)                                       # escape_static_only
         reach = s[-1] + cy.R + cy.margin + walls.max_speed() * cy.dt
         obs = walls.near(cy.p, reach)                                     # only those rays can meet
         if not len(obs):
@@ -716,7 +740,7 @@ class GOAPlanner(Planner):
         direction (tie: the one with a clear ray; then left)."""
         h = 0.05 * cy.step
         pts = cy.p[None] + np.array([[h, 0], [-h, 0], [0, h], [0, -h]], float)
-        walls = cy.all_obs if cy.wall_obs is None else cy.wall_obs
+        walls = self._walls(cy)
         d = walls.sdf(pts, cy.t_hold[:1])[:, 0]
         normal = np.array([d[0] - d[1], d[2] - d[3]])                 # outward (grad of clearance)
         nn = float(np.hypot(*normal))
