@@ -5,6 +5,7 @@ choices documented in docs/planner.md. Figures only, no assertions.
 
     python -m tests.bench --only planner [--quick]
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only planner --quick   # old vs new cycle
+    python -m tests.bench.bench_planner --profile [--cycles 100]          # where a cycle goes
     python -m tests.bench.bench_planner --sweep variant|lambda|iterations|lookahead|escape [--seeds 20]
 """
 from __future__ import annotations
@@ -99,6 +100,36 @@ from tests.bench import bench_planner as bp
 bp.time = type("cpu", (), {"perf_counter": staticmethod(time.thread_time)})   # thread CPU time
 print(json.dumps(bp.time_cycles(int(sys.argv[1]))["cycle_goa_30obs_ms"]))
 """
+
+
+def profile_cycles(n: int, top: int = 15) -> str:
+    """cProfile of n GOA-mode cycles of :func:`time_cycles`' scenes (after a warm-up):
+    the top lines by own time and by number of calls, as text."""
+    import cProfile
+    import io
+    import pstats
+
+    pl = GOAPlanner(PlannerParams())
+    tgt = m.Target(stamp=0.0, x=90.0, y=50.0, tolerance=2.0)
+    scenes = [_cycle_scene(s) for s in range(8)]
+    inputs = []
+    for i in range(n):
+        obs, p = scenes[i % len(scenes)]
+        p = p + np.random.default_rng(i).uniform(-0.5, 0.5, 2)
+        inputs.append((0.1 * i, sim.odom(p, i, 0.1 * i, B), tgt, sim.obstacle_list(obs, i, 0.1 * i)))
+    for a in inputs[:10]:
+        pl.reset()
+        pl.plan(*a)
+    prof = cProfile.Profile()
+    prof.enable()
+    for a in inputs:
+        pl.reset()
+        pl.plan(*a)
+    prof.disable()
+    out = io.StringIO()
+    for key in ("tottime", "ncalls"):
+        pstats.Stats(prof, stream=out).sort_stats(key).print_stats(top)
+    return out.getvalue()
 
 
 def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
@@ -310,7 +341,12 @@ if __name__ == "__main__":
                     "(gap: GOA vs a grid search on recorded planning problems)")
     ap.add_argument("--seeds", type=int, default=20, help="random fields per configuration")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--profile", action="store_true", help="cProfile of GOA-mode cycles")
+    ap.add_argument("--cycles", type=int, default=100, help="cycles to profile")
     a = ap.parse_args()
+    if a.profile:
+        print(profile_cycles(a.cycles))
+        raise SystemExit(0)
     if a.sweep == "gap":
         res = objective_gap(150, (0, 5, 10, 20))
     else:
