@@ -33,6 +33,7 @@ CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
 PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
 SPLIT_MIN = 2048        # point-obstacle pairs from which circles and boxes are apart (Pairs)
+EXACT_MAX = 3072        # extra pairs (beyond one per point) up to which all are computed exactly
 TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
 TINY = float(np.sqrt(np.finfo(float).tiny))   # absolute floor of that tolerance (underflow)
 
@@ -336,35 +337,53 @@ class Pairs:
         X, Y = px[self.calc], py[self.calc]                           # (Qc, P)
         keep = self._cull(X, Y)
         start, rq = self.start, self.rq
-        nk = np.add.reduceat(keep, start, dtype=np.intp)              # pairs left per column
-        sel = np.add.reduceat(keep * self.rows, start)[:, None]       # the row, if only one
-        ties = None
-        if (nk > 1).any():
-            sel = np.repeat(sel, P, axis=1)
-            multi = np.flatnonzero(nk > 1)
-            kr = np.flatnonzero(keep & (nk > 1)[rq])                  # their rows, grouped
+        extra = int(np.count_nonzero(keep)) - Qc                      # rows beyond one a column
+        if extra == 0:                                                # one each: that one
+            sel = np.add.reduceat(keep * self.rows, start)[:, None]
+            G = self.par[:, sel]                                      # (7, Qc, 1)
+            E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
+        elif extra * P <= EXACT_MAX:                                  # a few more: all exactly
+            kr = np.flatnonzero(keep)
             g = rq[kr]
-            A = self._approx(X, Y, kr, g)                             # sqrt form, (k, P)
+            G = self.par[:, kr, None]                                 # (7, k, 1)
+            D = box_dist(X[g], Y[g], G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
             new = np.empty(len(g), bool)                              # a column's first row
             new[0], new[1:] = True, g[1:] != g[:-1]
-            first = np.flatnonzero(new)
-            m = np.minimum.reduceat(A, first, axis=0)                 # nearly the minimum
-            grp = np.cumsum(new) - 1
-            near = A <= (m + TIE * (np.abs(m) + self.r2))[grp]        # pairs that may be it
-            if np.count_nonzero(near) == len(multi) * P:              # one each (the usual case)
-                sel[multi] = np.add.reduceat(near * kr[:, None], first, axis=0)
-            else:                                                     # a valid row for now
-                sel[multi] = kr[first][:, None]
-                ties = (multi, kr, grp, near)
-        G = self.par[:, sel]                                          # (7, Qc, P or 1)
-        E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
-        if ties is not None:
-            E[ties[0]] = self._ties(X, Y, *ties)
+            E = np.minimum.reduceat(D, np.flatnonzero(new), axis=0)   # (Qc, P)
+        else:
+            E = self._nearest_first(X, Y, keep)
         if self.src is None:
             return E
         if len(self.empty):
             E = np.concatenate([E, np.full((1, P), np.inf)])
         return E[self.src]
+
+    def _nearest_first(self, X: np.ndarray, Y: np.ndarray, keep: np.ndarray) -> np.ndarray:
+        """(Qc, P) for many pairs: the columns with several first with sqrt(x^2 + y^2),
+        then one exact pass, each point against its nearest (all candidates on a tie)."""
+        P, start, rq = X.shape[1], self.start, self.rq
+        nk = np.add.reduceat(keep, start, dtype=np.intp)              # pairs left per column
+        sel = np.repeat(np.add.reduceat(keep * self.rows, start)[:, None], P, axis=1)
+        multi = np.flatnonzero(nk > 1)
+        kr = np.flatnonzero(keep & (nk > 1)[rq])                      # their rows, grouped
+        g = rq[kr]
+        A = self._approx(X, Y, kr, g)                                 # sqrt form, (k, P)
+        new = np.empty(len(g), bool)                                  # a column's first row
+        new[0], new[1:] = True, g[1:] != g[:-1]
+        first = np.flatnonzero(new)
+        m = np.minimum.reduceat(A, first, axis=0)                     # nearly the minimum
+        grp = np.cumsum(new) - 1
+        near = A <= (m + TIE * (np.abs(m) + self.r2))[grp]            # pairs that may be it
+        ties = np.count_nonzero(near) != len(multi) * P
+        if not ties:                                                  # one each (the usual case)
+            sel[multi] = np.add.reduceat(near * kr[:, None], first, axis=0)
+        else:                                                         # a valid row for now
+            sel[multi] = kr[first][:, None]
+        G = self.par[:, sel]                                          # (7, Qc, P)
+        E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
+        if ties:
+            E[multi] = self._ties(X, Y, multi, kr, grp, near)
+        return E
 
     def _cull(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """(R,) bool: the rows that may still be the nearest for some point of their

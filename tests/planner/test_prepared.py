@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from services.planner.core import ObstacleSet
+from services.planner import prepared
 from services.planner.prepared import Pairs, PreparedSet, discs
 from shared.geometry import box_sdf, circle_sdf
 
@@ -109,9 +110,12 @@ def test_non_finite_points_take_the_plain_path():
     assert np.isnan(got[3, 1])
 
 
-def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch):
+@pytest.mark.parametrize("exact_max", [0, prepared.EXACT_MAX, 10 ** 9])
+def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch, exact_max):
     """The cycle's pairs (culled for a large disc) against points that have contracted
-    (a later GOA iteration), exact ties among identical obstacles, copies of multi columns."""
+    (a later GOA iteration), exact ties among identical obstacles, copies of multi columns;
+    the columns with several pairs nearest first (sqrt pass) or all exactly."""
+    monkeypatch.setattr(prepared, "EXACT_MAX", exact_max)
     calls = {"ties": 0}
     ties = Pairs._ties
 
@@ -142,7 +146,7 @@ def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch):
     pairs = tp.pairs(np.full((2, 2), 50.0), np.full(2, 15.0), np.zeros(2, int))
     np.testing.assert_array_equal(tp.sdf_at(pts, np.zeros(2, int), pairs),
                                   _reference(tp, pts, [0, 0]))
-    assert calls["ties"] > 0
+    assert (calls["ties"] > 0) == (exact_max == 0)                  # ties: on the sqrt path
 
 
 @pytest.mark.parametrize("seed", range(4))
