@@ -411,22 +411,22 @@ class GOAPlanner(Planner):
         velocity (C - p) / dt. The minimum clearance over the first ``objective_lookahead``
         steps is kept in ``self._clr_obj`` for eq. (12)."""
         contingent = self.params.contingency == "hold_or_continue" and len(cy.t_hold) > 1
-        mid, hold, cont = self._clearances(C, cy, contingent)
+        mid, hold, cont = self._clearances_kn(C, cy, contingent)     # (N,), (K', N), (K, N)
         K = len(cy.t_hold)
         hit = hold < 0.0
-        if hold.shape[1] == 1:                                        # fixed: all or nothing
-            survive = np.where(hit[:, 0], 0, K)
+        if hold.shape[0] == 1:                                        # fixed: all or nothing
+            survive = np.where(hit[0], 0, K)
         else:
-            survive = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
+            survive = np.where(hit.any(axis=0), hit.argmax(axis=0), K)
         if contingent:
             hit = cont < 0.0
-            s_c = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
-            better = (s_c > survive) | ((s_c == survive) & (cont.min(axis=1) > hold.min(axis=1)))
-            hold = np.where(better[:, None], cont, hold)
+            s_c = np.where(hit.any(axis=0), hit.argmax(axis=0), K)
+            better = (s_c > survive) | ((s_c == survive) & (cont.min(axis=0) > hold.min(axis=0)))
+            hold = np.where(better[None], cont, hold)
             survive = np.where(better, s_c, survive)
-        m = min(self.params.objective_lookahead, hold.shape[1])
-        self._clr_obj = np.minimum(mid, hold[:, :m].min(axis=1))
-        return np.minimum(mid, hold[:, 0]), np.minimum(mid, hold.min(axis=1)), survive
+        m = min(self.params.objective_lookahead, hold.shape[0])
+        self._clr_obj = np.minimum(mid, hold[:m].min(axis=0))
+        return np.minimum(mid, hold[0]), np.minimum(mid, hold.min(axis=0)), survive
 
     def _clearances(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
         """Clearances (signed distance minus the robot radius) of next positions C (N, 2),
@@ -434,6 +434,11 @@ class GOAPlanner(Planner):
         mid-step (N,) (the point at dt/2), held (N, K') (C at dt .. K dt; K' = 1 when
         nothing moves), and with ``cont`` keeping the velocity (N, K) (at k dt at
         p + k (C - p), the geofence too), else None."""
+        mid, hold, go = self._clearances_kn(C, cy, cont)
+        return mid, hold.T, (None if go is None else go.T)
+
+    def _clearances_kn(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
+        """:meth:`_clearances` time-major: mid (N,), held (K', N), continued (K, N)."""
         n, K = len(C), len(cy.t_hold)
         Kh = K if cy.moving else 1
         cols, k, Q = self._columns(cy, cont)
@@ -461,11 +466,11 @@ class GOAPlanner(Planner):
         else:
             d = cy.prep.sdf_xy(X, Y, cols, pairs)
         if cont and cy.fence is not None:                             # bounds_sdf of p + k (C - p)
-            fb, qx, qy = cy.fence, X[1 + Kh:], Y[1 + Kh:]
-            d[1 + Kh:] = np.minimum(d[1 + Kh:], np.minimum.reduce([qx - fb.xmin, fb.xmax - qx,
-                                                                   qy - fb.ymin, fb.ymax - qy]))
+            fb, qx, qy, dq = cy.fence, X[1 + Kh:], Y[1 + Kh:], d[1 + Kh:]
+            np.minimum(dq, np.minimum(np.minimum(qx - fb.xmin, fb.xmax - qx),
+                                      np.minimum(qy - fb.ymin, fb.ymax - qy)), out=dq)
         d -= cy.R                                                     # (min(a, b) - R: the same
-        return d[0], d[1:1 + Kh].T, (d[1 + Kh:].T if cont else None)  # as min(a - R, b - R))
+        return d[0], d[1:1 + Kh], (d[1 + Kh:] if cont else None)     # as min(a - R, b - R))
 
     def _columns(self, cy: _Cycle, cont: bool) -> tuple[np.ndarray, np.ndarray, int]:
         """The query columns of :meth:`_clearances` (their columns of ``cy.prep``), the

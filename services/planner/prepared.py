@@ -292,6 +292,7 @@ class Pairs:
         self.src = None if np.array_equal(src, np.arange(self.Q)) else src
         self.rows = np.arange(len(self.rq))
         self.r2 = 2.0 * self.r_max
+        self.one = self.par[:, self.start, None] if self.L == 0 else None   # (7, Qc, 1)
 
     @classmethod
     def build(cls, Q: int, q: np.ndarray, par: np.ndarray, r_out: np.ndarray,
@@ -335,6 +336,10 @@ class Pairs:
         if Qc == 0:
             return np.full((self.Q, P), np.inf)
         X, Y = px[self.calc], py[self.calc]                           # (Qc, P)
+        if self.L == 0:                                               # one pair a column
+            G = self.one                                              # (7, Qc, 1)
+            E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
+            return self._out(E)
         keep = self._cull(X, Y)
         start, rq = self.start, self.rq
         extra = int(np.count_nonzero(keep)) - Qc                      # rows beyond one a column
@@ -352,10 +357,14 @@ class Pairs:
             E = np.minimum.reduceat(D, np.flatnonzero(new), axis=0)   # (Qc, P)
         else:
             E = self._nearest_first(X, Y, keep)
+        return self._out(E)
+
+    def _out(self, E: np.ndarray) -> np.ndarray:
+        """(Q, P) from the computed columns' (Qc, P): copies and empty columns filled."""
         if self.src is None:
             return E
         if len(self.empty):
-            E = np.concatenate([E, np.full((1, P), np.inf)])
+            E = np.concatenate([E, np.full((1, E.shape[1]), np.inf)])
         return E[self.src]
 
     def _nearest_first(self, X: np.ndarray, Y: np.ndarray, keep: np.ndarray) -> np.ndarray:
