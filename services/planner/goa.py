@@ -105,21 +105,21 @@ def normalise_distances(d: np.ndarray, how: Normalise) -> np.ndarray:
 
 @functools.lru_cache(maxsize=8)
 def _triangle(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Flat indices of the (N, N) entries i <= j, and of their mirrors j, i."""
+    """Flat indices of the (N, N) entries i <= j, and for every entry (i, j) of the
+    matrix the position of (min(i, j), max(i, j)) among them (the mirror map)."""
     i, j = np.triu_indices(n)
-    return i * n + j, j * n + i
+    upper = i * n + j
+    full = np.empty(n * n, np.intp)
+    full[upper] = full[j * n + i] = np.arange(len(upper))
+    return upper, full
 
 
 def _symmetric_force(r: np.ndarray, f: float, l: float) -> np.ndarray:
     """s(r) of eq. (3) for a symmetric (N, N) r: the exponentials (the dear part) on the
     upper triangle only, mirrored (element by element the same values as on all of r)."""
     n = r.shape[0]
-    upper, lower = _triangle(n)
-    s_u = social_force(r.reshape(-1)[upper], f, l)
-    s = np.empty(n * n)
-    s[upper] = s_u
-    s[lower] = s_u
-    return s.reshape(n, n)
+    upper, full = _triangle(n)
+    return social_force(r.reshape(-1)[upper], f, l)[full].reshape(n, n)
 
 
 def _weights(dx: np.ndarray, dy: np.ndarray, normalise: Normalise, f: float,
@@ -131,13 +131,11 @@ def _weights(dx: np.ndarray, dy: np.ndarray, normalise: Normalise, f: float,
         d = np.sqrt(dx * dx + dy * dy)
         return _symmetric_force(normalise_distances(d[None], normalise)[0], f, l) / (d + EPS)
     n = dx.shape[0]
-    upper, lower = _triangle(n)
+    upper, full = _triangle(n)
     x, y = dx.reshape(-1)[upper], dy.reshape(-1)[upper]
     d = np.sqrt(x * x + y * y)                                      # d_ij, i <= j
-    w = np.empty(n * n)
-    w[upper] = w[lower] = social_force(normalise_distances(d[None, None], normalise)[0, 0],
-                                       f, l) / (d + EPS)
-    return w.reshape(n, n)
+    w = social_force(normalise_distances(d[None, None], normalise)[0, 0], f, l) / (d + EPS)
+    return w[full].reshape(n, n)                                    # mirrored
 
 
 def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.ndarray, *,
@@ -173,12 +171,10 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
             s = _symmetric_force(normalise_distances(d, normalise)[0], f_attr, l_attr)
             w = s / (d[0] + EPS)                                    # s / (d_ij + eps)
         else:                                                       # d symmetric: i <= j only
-            upper, lower = _triangle(n)
+            upper, full = _triangle(n)
             d = np.sqrt(d2.reshape(-1)[upper])                      # d_ij, i <= j
             s = social_force(normalise_distances(d[None, None], normalise)[0, 0], f_attr, l_attr)
-            w = np.empty(n * n)
-            w[upper] = w[lower] = s / (d + EPS)                     # s(d^_ij) / (d_ij + eps)
-            w = w.reshape(n, n)
+            w = (s / (d + EPS))[full].reshape(n, n)                 # s(d^_ij) / (d_ij + eps)
         S = np.einsum("ij,ijk->ik", w, diff)                        # sum_j s(d^) (x_j - x_i)/(d+eps)
     half = (np.asarray(ub, float) - np.asarray(lb, float)) / 2.0   # (ub_d - lb_d) / 2
     X_new = c * (c * half[None, :] * S) + np.asarray(T, float)[None, :]   # (7)
