@@ -466,11 +466,20 @@ class GOAPlanner(Planner):
         else:
             d = cy.prep.sdf_xy(X, Y, cols, pairs)
         if cont and cy.fence is not None:                             # bounds_sdf of p + k (C - p)
-            fb, qx, qy, dq = cy.fence, X[1 + Kh:], Y[1 + Kh:], d[1 + Kh:]
-            np.minimum(dq, np.minimum(np.minimum(qx - fb.xmin, fb.xmax - qx),
-                                      np.minimum(qy - fb.ymin, fb.ymax - qy)), out=dq)
+            lo, hi = self._fence_arrays(cy)                           # (2, 1) each
+            q, dq = XY[1 + Kh:], d[1 + Kh:]                           # (K, 2, N), (K, N)
+            np.minimum(dq, np.minimum(q - lo, hi - q).min(axis=1), out=dq)
         d -= cy.R                                                     # (min(a, b) - R: the same
         return d[0], d[1:1 + Kh], (d[1 + Kh:] if cont else None)     # as min(a - R, b - R))
+
+    def _fence_arrays(self, cy: _Cycle) -> tuple[np.ndarray, np.ndarray]:
+        """(xmin, ymin) and (xmax, ymax) of the geofence as (2, 1) columns; once per cycle."""
+        got = cy.layout.get("fence")
+        if got is None:
+            fb = cy.fence
+            got = cy.layout["fence"] = (np.array([[fb.xmin], [fb.ymin]], float),
+                                        np.array([[fb.xmax], [fb.ymax]], float))
+        return got
 
     def _columns(self, cy: _Cycle, cont: bool) -> tuple[np.ndarray, np.ndarray, int]:
         """The query columns of :meth:`_clearances` (their columns of ``cy.prep``), the
