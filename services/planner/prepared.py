@@ -33,7 +33,7 @@ CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
 PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
 SPLIT_MIN = 2048        # point-obstacle pairs from which circles and boxes are apart (Pairs)
-EXACT_MAX = 3072        # extra pairs (beyond one per point) up to which all are computed exactly
+EXACT_MAX = 16384       # extra pairs (beyond one per point) up to which all are computed exactly
 TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
 TINY = float(np.sqrt(np.finfo(float).tiny))   # absolute floor of that tolerance (underflow)
 
@@ -335,7 +335,7 @@ class Pairs:
         Qc = len(self.calc)
         if Qc == 0:
             return np.full((self.Q, P), np.inf)
-        X, Y = px[self.calc], py[self.calc]                           # (Qc, P)
+        X, Y = (px, py) if self.src is None else (px[self.calc], py[self.calc])   # (Qc, P)
         if self.L == 0:                                               # one pair a column
             G = self.one                                              # (7, Qc, 1)
             E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
@@ -408,9 +408,7 @@ class Pairs:
         lo, hi = D - r - self.r_out, D + r - self.r_in
         thr = np.minimum.reduceat(hi, self.start)
         size = np.maximum(np.abs(cx), np.abs(cy)) + rho + self.r_max + np.abs(thr)
-        thr = thr + SLACK * size
-        if not np.isfinite(thr).all():
-            return np.ones(len(rq), bool)
+        thr = thr + SLACK * size                                      # (NaN, +inf: keeps all)
         return ~(lo > thr[rq])
 
     def _approx(self, X: np.ndarray, Y: np.ndarray, kr: np.ndarray, g: np.ndarray) -> np.ndarray:
