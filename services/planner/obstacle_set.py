@@ -1,0 +1,233 @@
+"""Tracked obstacles as arrays for a planning cycle (:class:`ObstacleSet`): read from an
+ObstacleList, subsets (near a point, along a segment, slower than a speed, still or
+moving), and prepared at given times (``prepare``, ``prepare_cycle``: positions x + v t
+reflected off the geofence, inflated by uncertainty and manoeuvre allowance) into a
+:class:`services.planner.prepared.PreparedSet`, whose signed distances the planners use.
+Lengths in the scene's unit, times in s after the reference time t0.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from shared.geometry import box_sdf, circle_sdf, segment_point_distance
+from shared.messages import ObstacleList
+
+from .prepared import PreparedSet
+
+__all__ = ["ObstacleSet"]
+
+
+def _lam_max(cov: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of 2x2 symmetric matrices given row major (M, 4)."""
+    a, b, d = cov[:, 0], 0.5 * (cov[:, 1] + cov[:, 2]), cov[:, 3]
+    return np.maximum(0.5 * (a + d) + np.sqrt((0.5 * (a - d)) ** 2 + b * b), 0.0)
+
+
+@dataclass
+class ObstacleSet:
+    """Tracked obstacles as arrays, positions at the reference time t0 (odometry time).
+
+    circles: centres cc (C, 2), radii cr (C,), velocities cv (C, 2); boxes: centres bc
+    (B, 2), half extents bh (B, 2), rotations bt (B,), velocities bv (B, 2); per obstacle
+    the largest position / velocity variance (length unit^2, (length unit/s)^2).
+    """
+
+    cc: np.ndarray
+    cr: np.ndarray
+    cv: np.ndarray
+    cvar: np.ndarray     # (C, 2): [pos var, vel var]
+    bc: np.ndarray
+    bh: np.ndarray
+    bt: np.ndarray
+    bv: np.ndarray
+    bvar: np.ndarray     # (B, 2)
+    sigma: float = 0.0
+    cap: float = 0.0
+    manoeuvre: float = 0.0   # allowance: this fraction of the speed x t (turns, bounces)
+    fence: np.ndarray | None = None   # (xmin, ymin, xmax, ymax): predictions bounce off it
+
+    @classmethod
+    def empty(cls) -> "ObstacleSet":
+        z2, z1 = np.zeros((0, 2)), np.zeros(0)
+        return cls(z2, z1, z2, z2, z2, z2, z1, z2, z2)
+
+    @classmethod
+    def from_message(cls, msg: ObstacleList | None, t0: float, *, sigma: float = 0.0,
+                     cap: float = 0.0, use_unconfirmed: bool = True,
+                     manoeuvre: float = 0.0, fence: Any = None) -> "ObstacleSet":
+        """From an ObstacleList, extrapolated from its stamp to t0 (sim s): x + v (t0 - stamp).
+        ``fence``: a Bounds (or None): predictions of moving obstacles are then reflected
+        off it (see :meth:`prepare`)."""
+        if msg is None:
+            return cls.empty()
+        lag = t0 - msg.stamp
+        kind = {"circle": 1.0, "box": 2.0}
+        A = np.array([(kind.get(o.shape, 0.0), o.x, o.y, o.vx, o.vy, o.radius, o.length, o.width,
+                       o.theta, *o.pos_cov, *o.vel_cov)
+                      for o in msg.obstacles if use_unconfirmed or o.confirmed], float).reshape(-1, 17)
+        var = np.stack([_lam_max(A[:, 9:13]), _lam_max(A[:, 13:17])], axis=1)
+        c, b = A[:, 0] == 1.0, A[:, 0] == 2.0                         # circles, boxes
+        cv, bv = A[c, 3:5], A[b, 3:5]
+        return cls(cc=A[c, 1:3] + cv * lag, cr=A[c, 5], cv=cv, cvar=var[c],
+                   bc=A[b, 1:3] + bv * lag, bh=0.5 * A[b, 6:8], bt=A[b, 8], bv=bv, bvar=var[b],
+                   sigma=sigma, cap=cap, manoeuvre=manoeuvre,
+                   fence=None if fence is None else
+                   np.array([fence.xmin, fence.ymin, fence.xmax, fence.ymax], float))
+
+    def __len__(self) -> int:
+        return len(self.cr) + len(self.bt)
+
+    def subset(self, keep_c: np.ndarray, keep_b: np.ndarray) -> "ObstacleSet":
+        out = ObstacleSet(self.cc[keep_c], self.cr[keep_c], self.cv[keep_c], self.cvar[keep_c],
+                          self.bc[keep_b], self.bh[keep_b], self.bt[keep_b], self.bv[keep_b],
+                          self.bvar[keep_b], self.sigma, self.cap, self.manoeuvre, self.fence)
+        if "_spd" in self.__dict__:                                   # the speeds come along
+            out._spd = (self._spd[0][keep_c], self._spd[1][keep_b])
+        return out
+
+    def speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tracked speeds |v| of the circles (C,) and boxes (B,), length unit/s (made once:
+        the arrays of an ObstacleSet are not changed after it is made)."""
+        if "_spd" not in self.__dict__:
+            self._spd = (np.hypot(*self.cv.T), np.hypot(*self.bv.T))
+        return self._spd
+
+    def split_static(self) -> tuple["ObstacleSet", "ObstacleSet"]:
+        """(obstacles that do not change with time, the others): zero velocity and no
+        growing uncertainty (cov_sigma 0 or no velocity variance)."""
+        def fixed(v, var):
+            still = ~np.any(v != 0.0, axis=1)
+            return still & ((var[:, 1] == 0.0) if self.sigma > 0 else True)
+        fc, fb = fixed(self.cv, self.cvar), fixed(self.bv, self.bvar)
+        return self.subset(fc, fb), self.subset(~fc, ~fb)
+
+    def slower_than(self, speed: float) -> "ObstacleSet":
+        """Only the obstacles whose tracked speed is at most ``speed`` (length unit/s): the
+        static geometry as a tracker sees it (its velocities of still objects are noisy)."""
+        sc, sb = self.speeds()
+        return self.subset(sc <= speed if len(self.cr) else np.zeros(0, bool),
+                           sb <= speed if len(self.bt) else np.zeros(0, bool))
+
+    def max_speed(self) -> float:
+        v = np.concatenate(self.speeds()) if len(self) else np.zeros(1)
+        return float(v.max(initial=0.0))
+
+    @property
+    def inflates(self) -> bool:
+        """True when predictions grow with time (uncertainty or manoeuvre allowance)."""
+        return self.sigma > 0.0 or self.manoeuvre > 0.0
+
+    def _inflation(self, var: np.ndarray, spd: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(T, M) extra radius: sigma sqrt(var_pos + t^2 var_vel) + manoeuvre |v| t, capped
+        (spd: |v|)."""
+        if not self.inflates or len(var) == 0:
+            return np.zeros((len(t), len(var)))
+        sd = np.sqrt(var[None, :, 0] + (t[:, None] ** 2) * var[None, :, 1])
+        grow = self.manoeuvre * t[:, None] * spd[None]                # a |v| t
+        return np.minimum(self.sigma * sd + grow, self.cap)
+
+    def _moved(self, x: np.ndarray, v: np.ndarray, half: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(T, M, 2) positions x + v t, reflected off the fence (mirror bounce, each
+        coordinate a triangle wave on [lo + half, hi - half], as the world moves
+        constant-velocity bodies) when a fence is known; ``half`` (M, 2): axis-aligned
+        half extents."""
+        u = x[None] + t[:, None, None] * v[None]                      # x + v t
+        if self.fence is None or not len(x):
+            return u
+        lo = self.fence[None, :2] + half                              # (M, 2)
+        L = self.fence[None, 2:] - half - lo
+        ok = (L > 0.0) & (v != 0.0)                                   # room to move, moving
+        Ls = np.where(ok, L, 1.0)
+        x0 = np.clip(x, lo, lo + np.maximum(L, 0.0))                  # a track beyond its lane
+        u = x0[None] + t[:, None, None] * v[None]
+        m = np.mod(u - lo[None], 2.0 * Ls[None])                      # m = u mod 2L
+        folded = lo[None] + np.where(m > Ls[None], 2.0 * Ls[None] - m, m)
+        return np.where(ok[None], folded, u)
+
+    def _state(self, t: np.ndarray, extra: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """Circles then boxes at times t (T,), one pass over both: centres (T, C, 2),
+        radii (T, C), box centres (T, B, 2), box inflations (T, B) (see :meth:`prepare`)."""
+        C = len(self.cr)
+        c, s_ = np.abs(np.cos(self.bt)), np.abs(np.sin(self.bt))
+        bhalf = np.stack([c * self.bh[:, 0] + s_ * self.bh[:, 1],     # axis-aligned half extents
+                          s_ * self.bh[:, 0] + c * self.bh[:, 1]], axis=1)
+        x = np.concatenate([self.cc, self.bc])
+        v = np.concatenate([self.cv, self.bv])
+        half = np.concatenate([np.repeat(self.cr[:, None], 2, axis=1), bhalf])
+        pos = self._moved(x, v, half, t)                              # (T, C + B, 2)
+        ex = np.zeros(len(t)) if extra is None else np.asarray(extra, float)
+        base = np.concatenate([self.cr, np.zeros(len(self.bt))])      # a box: 0 + its inflation
+        spd = np.concatenate(self.speeds())                           # |v|
+        infl = self._inflation(np.concatenate([self.cvar, self.bvar]), spd, t)
+        r = (base[None] + infl) + ex[:, None] * spd[None]             # + its own motion
+        return pos[:, :C], r[:, :C], pos[:, C:], r[:, C:]
+
+    def prepare(self, t: np.ndarray, extra: np.ndarray | None = None) -> "PreparedSet":
+        """The obstacles at times t (T,) (s after t0): x + v t (reflected off the fence
+        if known), inflated by their uncertainty and by ``extra`` (T,) s of their own
+        motion (a time bin's half width)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        cc, cr, bc, bi = self._state(t, extra)
+        T = len(t)
+        bh = np.repeat(self.bh[None], T, axis=0).reshape(-1, 2)       # the same at every time
+        bt = np.repeat(self.bt[None], T, axis=0).reshape(-1)
+        return PreparedSet(T, cc.reshape(-1, 2), cr.reshape(-1), bc.reshape(-1, 2), bh, bt,
+                           bi.reshape(-1))
+
+    def prepare_cycle(self, t: np.ndarray) -> tuple["PreparedSet", bool]:
+        """A planning cycle's set: the obstacles that do not change with time (see
+        :meth:`split_static`) as they are now, in every column, before the others at times
+        t (T,); one column (now) when none moves. Returns (set, whether some move): the
+        same numbers as ``PreparedSet.stack(fixed.prepare([0]), moving.prepare(t))``."""
+        still = lambda v, var: ~np.any(v != 0.0, axis=1) & ((var[:, 1] == 0.0) if self.sigma > 0 else True)
+        fc, fb = still(self.cv, self.cvar), still(self.bv, self.bvar)
+        if fc.all() and fb.all():
+            return self.prepare(np.zeros(1)), False
+        t = np.atleast_1d(np.asarray(t, float))
+        T = len(t)
+        cc, cr, bc, bi = self._state(np.concatenate([[0.0], t]))     # row 0: now, rows 1..: t
+
+        def cols(a: np.ndarray, keep: np.ndarray) -> np.ndarray:      # (T, fixed + moving, ...)
+            return np.concatenate([np.repeat(a[:1, keep], T, axis=0), a[1:, ~keep]], axis=1)
+
+        bh = np.concatenate([self.bh[fb], self.bh[~fb]])
+        bt = np.concatenate([self.bt[fb], self.bt[~fb]])
+        out = PreparedSet(T, cols(cc, fc).reshape(-1, 2), cols(cr, fc).reshape(-1),
+                          cols(bc, fb).reshape(-1, 2),
+                          np.repeat(bh[None], T, axis=0).reshape(-1, 2),
+                          np.repeat(bt[None], T, axis=0).reshape(-1),
+                          cols(bi, fb).reshape(-1))
+        out.still = (int(fc.sum()), int(fb.sum()))                    # the same in every column
+        return out, True
+
+    def sdf(self, points: np.ndarray, t: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+        """Signed distance (P, T) from each point to the nearest obstacle, each at its
+        position at each time t (s after t0); see :meth:`prepare`. +inf: no obstacles."""
+        return self.prepare(t, extra).sdf(points)
+
+    def along(self, a: np.ndarray, b: np.ndarray, reach: float) -> "ObstacleSet":
+        """Only the obstacles that may come within ``reach`` of the segment a-b (bounding
+        circles: circle radius, box half diagonal, plus their uncertainty cap)."""
+        if not len(self):
+            return self
+        extra = self.cap if self.inflates else 0.0
+        keep_c = (segment_point_distance(a, b, self.cc) - self.cr - extra <= reach
+                  if len(self.cr) else np.zeros(0, bool))
+        keep_b = (segment_point_distance(a, b, self.bc) - np.hypot(*self.bh.T) - extra <= reach
+                  if len(self.bt) else np.zeros(0, bool))
+        return self.subset(keep_c, keep_b)
+
+    def near(self, p: np.ndarray, reach: float) -> "ObstacleSet":
+        """Only the obstacles whose surface is within ``reach`` of point p now."""
+        if not len(self):
+            return self
+        key = np.asarray(p, float).tobytes()
+        got = self.__dict__.get("_surface")
+        if got is None or got[0] != key:                              # distances from p, once
+            dc = circle_sdf(p, self.cc, self.cr)[0] if len(self.cr) else np.zeros(0)
+            db = box_sdf(p, self.bc, self.bh, self.bt)[0] if len(self.bt) else np.zeros(0)
+            got = self._surface = (key, dc, db)
+        return self.subset(got[1] <= reach, got[2] <= reach)
