@@ -60,7 +60,8 @@ DEFAULT_VARIANT: Variant = "paper"   # chosen by measurement: see docs/planner.m
 # --------------------------------------------------------------------------- pieces
 def social_force(r: np.ndarray, f: float = F_ATTR, l: float = L_ATTR) -> np.ndarray:
     """s(r) of eq. (3): attraction (> 0) far, repulsion (< 0) near; r dimensionless."""
-    return f * np.exp(-r / l) - np.exp(-r)   # (3) s(r) = f e^(-r/l) - e^(-r)
+    nr = -np.asarray(r)
+    return f * np.exp(nr / l) - np.exp(nr)   # (3) s(r) = f e^(-r/l) - e^(-r)
 
 
 def c_schedule(iterations: int, c_max: float = 1.0, c_min: float = 1e-5,
@@ -134,7 +135,12 @@ def _weights(dx: np.ndarray, dy: np.ndarray, normalise: Normalise, f: float,
     upper, full = _triangle(n)
     x, y = dx.reshape(-1)[upper], dy.reshape(-1)[upper]
     d = np.sqrt(x * x + y * y)                                      # d_ij, i <= j
-    w = social_force(normalise_distances(d[None, None], normalise)[0, 0], f, l) / (d + EPS)
+    if normalise == "max":                                          # one block: scalars
+        dmax = float(d.max())
+        r = 1.0 + d * (3.0 / dmax if dmax > 0.0 else 0.0)           # 1 + 3 d / max d
+    else:
+        r = normalise_distances(d[None, None], normalise)[0, 0]
+    w = social_force(r, f, l) / (d + EPS)
     return w[full].reshape(n, n)                                    # mirrored
 
 
