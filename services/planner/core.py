@@ -215,17 +215,12 @@ class GOAPlanner(Planner):
         self._clr_obj = np.minimum(mid, hold[:m].min(axis=0))
         return np.minimum(mid, hold[0]), np.minimum(mid, hold.min(axis=0)), survive
 
-    def _clearances(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
-        """Clearances (signed distance minus the robot radius) of next positions C (N, 2),
-        all in one array operation over the points x times x near obstacles:
-        mid-step (N,) (the point at dt/2), held (N, K') (C at dt .. K dt; K' = 1 when
-        nothing moves), and with ``cont`` keeping the velocity (N, K) (at k dt at
-        p + k (C - p), the geofence too), else None."""
-        mid, hold, go = self._clearances_kn(C, cy, cont)
-        return mid, hold.T, (None if go is None else go.T)
-
     def _clearances_kn(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
-        """:meth:`_clearances` time-major: mid (N,), held (K', N), continued (K, N)."""
+        """Clearances (signed distance minus the robot radius) of next positions C (N, 2),
+        all in one array operation over the points x times x near obstacles, time-major:
+        mid-step (N,) (the point at dt/2), held (K', N) (C at dt .. K dt; K' = 1 when
+        nothing moves), and with ``cont`` keeping the velocity (K, N) (at k dt at
+        p + k (C - p), the geofence too), else None."""
         n, K = len(C), len(cy.t_hold)
         Kh = K if cy.moving else 1
         cols, k, Q = self._columns(cy, cont)
@@ -269,7 +264,7 @@ class GOAPlanner(Planner):
         return got
 
     def _columns(self, cy: _Cycle, cont: bool) -> tuple[np.ndarray, np.ndarray, int]:
-        """The query columns of :meth:`_clearances` (their columns of ``cy.prep``), the
+        """The query columns of :meth:`_clearances_kn` (their columns of ``cy.prep``), the
         multiples k (K, 1, 1) of the step continued, and their number; once per cycle."""
         key = ("columns", cont)
         got = cy.layout.get(key)

@@ -1,7 +1,7 @@
 """Prepared obstacle sets: signed distances from many points at many times in one go.
 
 A :class:`PreparedSet` holds every circle and box of a planning cycle at T given times
-(built once per cycle by ``ObstacleSet.prepare``), flattened time-major: column t holds
+(built once per cycle by ``ObstacleSet.prepare_cycle``), flattened time-major: column t holds
 the obstacles as they are at time t. :meth:`PreparedSet.sdf_at` answers, for points
 (P, Q, 2) and a column per query column (Q,), the signed distance from point (p, q) to
 the nearest obstacle of its column: (P, Q), negative inside. One array expression over
@@ -17,10 +17,11 @@ from any of them is at least |c - o| - rho - r_out (r_out: its circumradius, rad
 half diagonal, plus inflation) and at most |c - o| + rho - r_in (r_in: its inradius,
 radius or smaller half extent, plus inflation); an obstacle whose lower bound exceeds the
 smallest upper bound of the column (with a relative slack of 1e-8 for rounding) is never
-the minimum, so leaving it out changes no result, not even its last bit. The remaining
-pairs are first computed with sqrt(x^2 + y^2) in place of the slow np.hypot, then exactly
-where it matters (:class:`Pairs`). tests/planner/test_prepared.py checks all of it
-against the per-obstacle loop, bit for bit.
+the minimum, so leaving it out changes no result, not even its last bit. Each evaluation
+culls the cycle's pairs again for the disc of its own points (:class:`Pairs`); the pairs
+left are computed exactly in one pass (very many: first with sqrt(x^2 + y^2) in place of
+the slow np.hypot, then exactly where it matters). tests/planner/test_prepared.py checks
+all of it against the per-obstacle loop, bit for bit.
 """
 from __future__ import annotations
 
