@@ -424,7 +424,7 @@ class GOAPlanner(Planner):
                               planner=self.name, status=status)
         dbg = PlanDebug(stamp=max(now, 0.0), seq=odom.seq, planner=self.name, mode=mode or status,
                         swarm=[] if swarm is None else swarm.tolist(),
-                        fitness=[] if fitness is None else [float(x) for x in fitness],
+                        fitness=[] if fitness is None else np.asarray(fitness, float).tolist(),
                         chosen=[] if chosen is None else [float(x) for x in chosen],
                         best_fitness=None if best is None else float(best))
         return PlanResult(cmd=cmd, debug=dbg, events=events or [])
