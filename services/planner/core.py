@@ -61,12 +61,13 @@ from typing import Any
 
 import numpy as np
 
-from shared.geometry import bounds_sdf, box_sdf, circle_sdf, segment_point_distance
+from shared.geometry import bounds_sdf
 from shared.messages import (Event, ObstacleList, Odometry, PlanDebug, Target,
                              VelocityCommand)
 from shared.seeding import stream_rng
 
 from . import goa
+from .obstacle_set import ObstacleSet
 from .prepared import CULL_MIN_POINTS, PreparedSet
 from .base import (PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner,
                    params_from, register)
@@ -77,176 +78,6 @@ PENALTY = 1e6        # objective offset of "recovery" candidates (inside the mar
 STEP_SHRINK = 1.0 - 1e-9   # keeps |c - p| / dt strictly under max_speed (no re-capping)
 MOVING_FRAC = 0.1    # the straight guard counts obstacles faster than this x max_speed as moving
 SAME_SEED = 1e-6     # warm-start seeds closer than this (in steps) are one seed (snap_seeds)
-
-
-# --------------------------------------------------------------------------- obstacles
-def _lam_max(cov: np.ndarray) -> np.ndarray:
-    """Largest eigenvalue of 2x2 symmetric matrices given row major (M, 4)."""
-    a, b, d = cov[:, 0], 0.5 * (cov[:, 1] + cov[:, 2]), cov[:, 3]
-    return np.maximum(0.5 * (a + d) + np.sqrt((0.5 * (a - d)) ** 2 + b * b), 0.0)
-
-
-@dataclass
-class ObstacleSet:
-    """Tracked obstacles as arrays, positions at the reference time t0 (odometry time).
-
-    circles: centres cc (C, 2), radii cr (C,), velocities cv (C, 2); boxes: centres bc
-    (B, 2), half extents bh (B, 2), rotations bt (B,), velocities bv (B, 2); per obstacle
-    the largest position / velocity variance (length unit^2, (length unit/s)^2).
-    """
-
-    cc: np.ndarray
-    cr: np.ndarray
-    cv: np.ndarray
-    cvar: np.ndarray     # (C, 2): [pos var, vel var]
-    bc: np.ndarray
-    bh: np.ndarray
-    bt: np.ndarray
-    bv: np.ndarray
-    bvar: np.ndarray     # (B, 2)
-    sigma: float = 0.0
-    cap: float = 0.0
-    manoeuvre: float = 0.0   # allowance: this fraction of the speed x t (turns, bounces)
-    fence: np.ndarray | None = None   # (xmin, ymin, xmax, ymax): predictions bounce off it
-
-    @classmethod
-    def empty(cls) -> "ObstacleSet":
-        z2, z1 = np.zeros((0, 2)), np.zeros(0)
-        return cls(z2, z1, z2, z2, z2, z2, z1, z2, z2)
-
-    @classmethod
-    def from_message(cls, msg: ObstacleList | None, t0: float, *, sigma: float = 0.0,
-                     cap: float = 0.0, use_unconfirmed: bool = True,
-                     manoeuvre: float = 0.0, fence: Any = None) -> "ObstacleSet":
-        """From an ObstacleList, extrapolated from its stamp to t0 (sim s): x + v (t0 - stamp).
-        ``fence``: a Bounds (or None): predictions of moving obstacles are then reflected
-        off it (see :meth:`prepare`)."""
-        if msg is None:
-            return cls.empty()
-        obs = [o for o in msg.obstacles if use_unconfirmed or o.confirmed]
-        lag = t0 - msg.stamp
-        circ = [o for o in obs if o.shape == "circle"]
-        box = [o for o in obs if o.shape == "box"]
-
-        def arr(rows, width):
-            return np.asarray(rows, float).reshape(-1, width)
-
-        cv = arr([(o.vx, o.vy) for o in circ], 2)
-        cc = arr([(o.x, o.y) for o in circ], 2) + cv * lag
-        bv = arr([(o.vx, o.vy) for o in box], 2)
-        bc = arr([(o.x, o.y) for o in box], 2) + bv * lag
-        cvar = np.stack([_lam_max(arr([o.pos_cov for o in circ], 4)),
-                         _lam_max(arr([o.vel_cov for o in circ], 4))], axis=1)
-        bvar = np.stack([_lam_max(arr([o.pos_cov for o in box], 4)),
-                         _lam_max(arr([o.vel_cov for o in box], 4))], axis=1)
-        return cls(cc=cc, cr=arr([o.radius for o in circ], 1).reshape(-1), cv=cv, cvar=cvar,
-                   bc=bc, bh=0.5 * arr([(o.length, o.width) for o in box], 2),
-                   bt=arr([o.theta for o in box], 1).reshape(-1), bv=bv, bvar=bvar,
-                   sigma=sigma, cap=cap, manoeuvre=manoeuvre,
-                   fence=None if fence is None else
-                   np.array([fence.xmin, fence.ymin, fence.xmax, fence.ymax], float))
-
-    def __len__(self) -> int:
-        return len(self.cr) + len(self.bt)
-
-    def subset(self, keep_c: np.ndarray, keep_b: np.ndarray) -> "ObstacleSet":
-        return ObstacleSet(self.cc[keep_c], self.cr[keep_c], self.cv[keep_c], self.cvar[keep_c],
-                           self.bc[keep_b], self.bh[keep_b], self.bt[keep_b], self.bv[keep_b],
-                           self.bvar[keep_b], self.sigma, self.cap, self.manoeuvre, self.fence)
-
-    def split_static(self) -> tuple["ObstacleSet", "ObstacleSet"]:
-        """(obstacles that do not change with time, the others): zero velocity and no
-        growing uncertainty (cov_sigma 0 or no velocity variance)."""
-        def fixed(v, var):
-            still = ~np.any(v != 0.0, axis=1)
-            return still & ((var[:, 1] == 0.0) if self.sigma > 0 else True)
-        fc, fb = fixed(self.cv, self.cvar), fixed(self.bv, self.bvar)
-        return self.subset(fc, fb), self.subset(~fc, ~fb)
-
-    def slower_than(self, speed: float) -> "ObstacleSet":
-        """Only the obstacles whose tracked speed is at most ``speed`` (length unit/s): the
-        static geometry as a tracker sees it (its velocities of still objects are noisy)."""
-        return self.subset(np.hypot(*self.cv.T) <= speed if len(self.cr) else np.zeros(0, bool),
-                           np.hypot(*self.bv.T) <= speed if len(self.bt) else np.zeros(0, bool))
-
-    def max_speed(self) -> float:
-        v = np.concatenate([np.hypot(*self.cv.T), np.hypot(*self.bv.T)]) if len(self) else np.zeros(1)
-        return float(v.max(initial=0.0))
-
-    @property
-    def inflates(self) -> bool:
-        """True when predictions grow with time (uncertainty or manoeuvre allowance)."""
-        return self.sigma > 0.0 or self.manoeuvre > 0.0
-
-    def _inflation(self, var: np.ndarray, v: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """(T, M) extra radius: sigma sqrt(var_pos + t^2 var_vel) + manoeuvre |v| t, capped."""
-        if not self.inflates or len(var) == 0:
-            return np.zeros((len(t), len(var)))
-        sd = np.sqrt(var[None, :, 0] + (t[:, None] ** 2) * var[None, :, 1])
-        grow = self.manoeuvre * t[:, None] * np.hypot(*v.T)[None]     # a |v| t
-        return np.minimum(self.sigma * sd + grow, self.cap)
-
-    def _moved(self, x: np.ndarray, v: np.ndarray, half: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """(T, M, 2) positions x + v t, reflected off the fence (mirror bounce, each
-        coordinate a triangle wave on [lo + half, hi - half], as the world moves
-        constant-velocity bodies) when a fence is known; ``half`` (M, 2): axis-aligned
-        half extents."""
-        u = x[None] + t[:, None, None] * v[None]                      # x + v t
-        if self.fence is None or not len(x):
-            return u
-        lo = self.fence[None, :2] + half                              # (M, 2)
-        L = self.fence[None, 2:] - half - lo
-        ok = (L > 0.0) & (v != 0.0)                                   # room to move, moving
-        Ls = np.where(ok, L, 1.0)
-        x0 = np.clip(x, lo, lo + np.maximum(L, 0.0))                  # a track beyond its lane
-        u = x0[None] + t[:, None, None] * v[None]
-        m = np.mod(u - lo[None], 2.0 * Ls[None])                      # m = u mod 2L
-        folded = lo[None] + np.where(m > Ls[None], 2.0 * Ls[None] - m, m)
-        return np.where(ok[None], folded, u)
-
-    def prepare(self, t: np.ndarray, extra: np.ndarray | None = None) -> "PreparedSet":
-        """The obstacles at times t (T,) (s after t0): x + v t (reflected off the fence
-        if known), inflated by their uncertainty and by ``extra`` (T,) s of their own
-        motion (a time bin's half width)."""
-        t = np.atleast_1d(np.asarray(t, float))
-        ex = np.zeros(len(t)) if extra is None else np.asarray(extra, float)
-        cc = self._moved(self.cc, self.cv, np.repeat(self.cr[:, None], 2, axis=1), t).reshape(-1, 2)
-        cr = (self.cr[None] + self._inflation(self.cvar, self.cv, t)
-              + ex[:, None] * np.hypot(*self.cv.T)[None]).reshape(-1)
-        c, s_ = np.abs(np.cos(self.bt)), np.abs(np.sin(self.bt))
-        bhalf = np.stack([c * self.bh[:, 0] + s_ * self.bh[:, 1],     # axis-aligned half extents
-                          s_ * self.bh[:, 0] + c * self.bh[:, 1]], axis=1)
-        bc = self._moved(self.bc, self.bv, bhalf, t).reshape(-1, 2)
-        bh = np.repeat(self.bh[None], len(t), axis=0).reshape(-1, 2)  # the same at every time
-        bt = np.repeat(self.bt[None], len(t), axis=0).reshape(-1)
-        bi = (self._inflation(self.bvar, self.bv, t) + ex[:, None] * np.hypot(*self.bv.T)[None]).reshape(-1)
-        return PreparedSet(len(t), cc, cr, bc, bh, bt, bi)
-
-    def sdf(self, points: np.ndarray, t: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
-        """Signed distance (P, T) from each point to the nearest obstacle, each at its
-        position at each time t (s after t0); see :meth:`prepare`. +inf: no obstacles."""
-        return self.prepare(t, extra).sdf(points)
-
-    def along(self, a: np.ndarray, b: np.ndarray, reach: float) -> "ObstacleSet":
-        """Only the obstacles that may come within ``reach`` of the segment a-b (bounding
-        circles: circle radius, box half diagonal, plus their uncertainty cap)."""
-        if not len(self):
-            return self
-        extra = self.cap if self.inflates else 0.0
-        keep_c = (segment_point_distance(a, b, self.cc) - self.cr - extra <= reach
-                  if len(self.cr) else np.zeros(0, bool))
-        keep_b = (segment_point_distance(a, b, self.bc) - np.hypot(*self.bh.T) - extra <= reach
-                  if len(self.bt) else np.zeros(0, bool))
-        return self.subset(keep_c, keep_b)
-
-    def near(self, p: np.ndarray, reach: float) -> "ObstacleSet":
-        """Only the obstacles whose surface is within ``reach`` of point p now."""
-        if not len(self):
-            return self
-        keep_c = circle_sdf(p, self.cc, self.cr)[0] <= reach if len(self.cr) else np.zeros(0, bool)
-        keep_b = (box_sdf(p, self.bc, self.bh, self.bt)[0] <= reach if len(self.bt)
-                  else np.zeros(0, bool))
-        return self.subset(keep_c, keep_b)
 
 
 def goal_margin(goal: np.ndarray, tolerance: float, R: float, margin: float,
@@ -334,7 +165,8 @@ class _Cycle:
     lambda1: float | None = None      # eq. (12)'s lambda1 this cycle (None: the setting)
     f_stay: float = math.inf          # objective of standing still (recovery must beat it;
     goal0: np.ndarray | None = None   # GOAPlanner._f_stay), towards goal0: the cycle's goal
-    wall_obs: ObstacleSet | None = None   # what boundary following follows (escape_static_only)
+    wall_obs: ObstacleSet | None = None   # what boundary following follows (GOAPlanner._walls)
+    vmax: float = 0.0                     # the robot's max speed, length unit/s
 
 
 @register("goa")
@@ -366,67 +198,85 @@ class GOAPlanner(Planner):
         velocity (C - p) / dt. The minimum clearance over the first ``objective_lookahead``
         steps is kept in ``self._clr_obj`` for eq. (12)."""
         contingent = self.params.contingency == "hold_or_continue" and len(cy.t_hold) > 1
-        mid, hold, cont = self._clearances(C, cy, contingent)
+        mid, hold, cont = self._clearances_kn(C, cy, contingent)     # (N,), (K', N), (K, N)
         K = len(cy.t_hold)
         hit = hold < 0.0
-        if hold.shape[1] == 1:                                        # fixed: all or nothing
-            survive = np.where(hit[:, 0], 0, K)
+        if hold.shape[0] == 1:                                        # fixed: all or nothing
+            survive = np.where(hit[0], 0, K)
         else:
-            survive = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
+            survive = np.where(hit.any(axis=0), hit.argmax(axis=0), K)
         if contingent:
             hit = cont < 0.0
-            s_c = np.where(hit.any(axis=1), hit.argmax(axis=1), K)
-            better = (s_c > survive) | ((s_c == survive) & (cont.min(axis=1) > hold.min(axis=1)))
-            hold = np.where(better[:, None], cont, hold)
+            s_c = np.where(hit.any(axis=0), hit.argmax(axis=0), K)
+            better = (s_c > survive) | ((s_c == survive) & (cont.min(axis=0) > hold.min(axis=0)))
+            hold = np.where(better[None], cont, hold)
             survive = np.where(better, s_c, survive)
-        m = min(self.params.objective_lookahead, hold.shape[1])
-        self._clr_obj = np.minimum(mid, hold[:, :m].min(axis=1))
-        return np.minimum(mid, hold[:, 0]), np.minimum(mid, hold.min(axis=1)), survive
+        m = min(self.params.objective_lookahead, hold.shape[0])
+        self._clr_obj = np.minimum(mid, hold[:m].min(axis=0))
+        return np.minimum(mid, hold[0]), np.minimum(mid, hold.min(axis=0)), survive
 
-    def _clearances(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
+    def _clearances_kn(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
         """Clearances (signed distance minus the robot radius) of next positions C (N, 2),
-        all in one array operation over the points x times x near obstacles:
-        mid-step (N,) (the point at dt/2), held (N, K') (C at dt .. K dt; K' = 1 when
-        nothing moves), and with ``cont`` keeping the velocity (N, K) (at k dt at
+        all in one array operation over the points x times x near obstacles, time-major:
+        mid-step (N,) (the point at dt/2), held (K', N) (C at dt .. K dt; K' = 1 when
+        nothing moves), and with ``cont`` keeping the velocity (K, N) (at k dt at
         p + k (C - p), the geofence too), else None."""
         n, K = len(C), len(cy.t_hold)
         Kh = K if cy.moving else 1
-        cx, cy_ = C[:, 0], C[:, 1]
-        px, py = float(cy.p[0]), float(cy.p[1])
-        # query columns (Q, N): the mid-step point, C held Kh times, then p + k (C - p)
-        M = 0.5 * (cy.p[None] + C)                                    # mid-step points
-        xs = [M[None, :, 0], np.repeat(cx[None], Kh, axis=0)]
-        ys = [M[None, :, 1], np.repeat(cy_[None], Kh, axis=0)]
+        cols, k, Q = self._columns(cy, cont)
+        # query points (Q, 2, N): the mid-step point, C held Kh times, then p + k (C - p)
+        CT, p2 = C.T, cy.p[:, None]
+        XY = np.empty((Q, 2, n))
+        np.multiply(0.5, np.add(p2, CT), out=XY[0])                   # 0.5 (p + C)
+        XY[1:1 + Kh] = CT
+        step = CT - p2                                                # C - p
         if cont:
-            k = np.arange(1, K + 1, dtype=float)[:, None]
-            qx, qy = px + k * (cx - px)[None], py + k * (cy_ - py)[None]   # p + k (c - p)
-            xs.append(qx)
-            ys.append(qy)
-        X, Y = np.concatenate(xs), np.concatenate(ys)
-        cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
-        if cont:
-            cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
-        cols = np.concatenate(cols)
+            np.add(np.multiply(k, step), p2, out=XY[1 + Kh:])        # p + k (C - p)
+        X, Y = XY[:, 0], XY[:, 1]                                     # (Q, N) each
         pairs = None                                                  # a few points: plainly
         if n >= CULL_MIN_POINTS:                                      # a swarm: this cycle's culling
-            dx, dy = cx - px, cy_ - py
-            if float(np.sqrt(dx * dx + dy * dy).max(initial=0.0)) <= cy.reach:   # in the step disc
-                if cont not in cy.layout:                             # any N: the same columns
-                    k = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
+            r2 = step * step
+            if float(np.sqrt(r2[0] + r2[1]).max(initial=0.0)) <= cy.reach:   # in the step disc
+                pairs = cy.layout.get(cont)
+                if pairs is None:                                     # any N: the same columns
+                    kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
                     same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
-                    cy.layout[cont] = cy.prep.pairs(np.tile(cy.p, (len(k), 1)), k * cy.reach, cols,
-                                                    same=same)
-                pairs = cy.layout[cont]
-        d = cy.prep.sdf_xy(X, Y, cols, pairs)                         # (Q, N)
-        mid, hold = d[0] - cy.R, (d[1:1 + Kh] - cy.R).T
-        if not cont:
-            return mid, hold, None
-        dq = d[1 + Kh:]
-        if cy.fence is not None:
+                    pairs = cy.layout[cont] = cy.prep.pairs(np.tile(cy.p, (Q, 1)), kk * cy.reach,
+                                                            cols, same=same)
+        if pairs is not None and cy.prep.finite and np.isfinite(XY).all():
+            d = pairs.sdf_xy(X, Y)                                    # (Q, N)
+        else:
+            d = cy.prep.sdf_xy(X, Y, cols, pairs)
+        if cont and cy.fence is not None:                             # bounds_sdf of p + k (C - p)
+            lo, hi = self._fence_arrays(cy)                           # (2, 1) each
+            q, dq = XY[1 + Kh:], d[1 + Kh:]                           # (K, 2, N), (K, N)
+            np.minimum(dq, np.minimum(q - lo, hi - q).min(axis=1), out=dq)
+        d -= cy.R                                                     # (min(a, b) - R: the same
+        return d[0], d[1:1 + Kh], (d[1 + Kh:] if cont else None)     # as min(a - R, b - R))
+
+    def _fence_arrays(self, cy: _Cycle) -> tuple[np.ndarray, np.ndarray]:
+        """(xmin, ymin) and (xmax, ymax) of the geofence as (2, 1) columns; once per cycle."""
+        got = cy.layout.get("fence")
+        if got is None:
             fb = cy.fence
-            dq = np.minimum(dq, np.minimum.reduce([qx - fb.xmin, fb.xmax - qx,   # bounds_sdf
-                                                   qy - fb.ymin, fb.ymax - qy]))
-        return mid, hold, (dq - cy.R).T
+            got = cy.layout["fence"] = (np.array([[fb.xmin], [fb.ymin]], float),
+                                        np.array([[fb.xmax], [fb.ymax]], float))
+        return got
+
+    def _columns(self, cy: _Cycle, cont: bool) -> tuple[np.ndarray, np.ndarray, int]:
+        """The query columns of :meth:`_clearances_kn` (their columns of ``cy.prep``), the
+        multiples k (K, 1, 1) of the step continued, and their number; once per cycle."""
+        key = ("columns", cont)
+        got = cy.layout.get(key)
+        if got is None:
+            K = len(cy.t_hold)
+            Kh = K if cy.moving else 1
+            cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
+            if cont:
+                cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
+            c = np.concatenate(cols)
+            got = cy.layout[key] = (c, np.arange(1, K + 1, dtype=float)[:, None, None], len(c))
+        return got
 
     def objective(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
         """Eq. (12) over next positions C (N, 2), in tiers (lower is better):
@@ -490,33 +340,32 @@ class GOAPlanner(Planner):
         obs = cy.all_obs.along(p, target, need + cy.all_obs.max_speed() * H)   # the whole way
         if not len(obs):
             return True
-        if obs.max_speed() == 0.0:                                    # all static: one call
-            return bool(obs.sdf(pts, np.zeros(1)).min() >= need)
-        width = max(cy.dt * 5.0, 0.25)                                # time bins, s
-        nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
-        edges = np.minimum(np.arange(nb + 1) * width, H)
-        sels, t_mid, half = [], [], []                                # the samples of each bin
-        for k in range(nb + 1):
-            if k < nb:
-                sels.append((tau >= edges[k]) & (tau <= edges[k + 1]) if k else tau <= edges[1])
-                t_mid.append(0.5 * (edges[k] + edges[k + 1]))
-                half.append(0.5 * (edges[k + 1] - edges[k]))
-            else:
-                sels.append(tau > H)
-                t_mid.append(H)
-                half.append(0.0)
-        idx = [np.flatnonzero(sel) for sel in sels]                   # a sample on an edge: in both
-        used = [k for k, i in enumerate(idx) if len(i)]
-        if not used:
-            return True
-        width_p = max(len(idx[k]) for k in used)                      # one column per bin, padded
-        pad = np.array([np.resize(idx[k], width_p) for k in used])    # by repeating its samples
-        prep = obs.prepare(np.array(t_mid), np.array(half))           # swept within each bin
-        d = prep.sdf_xy(pts[pad, 0], pts[pad, 1], np.array(used))     # one call, every bin
-        for row in d:                                                 # bins in time order
-            if row.min() < need:
-                return False
-        return True
+        if obs.max_speed() == 0.0:                                    # all static: one column
+            prep = obs.prepare(np.zeros(1))
+            qx, qy, cols, starts = pts[None, :, 0], pts[None, :, 1], np.zeros(1, np.intp), None
+        else:
+            width = max(cy.dt * 5.0, 0.25)                            # time bins, s
+            nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
+            edges = np.minimum(np.arange(nb + 1) * width, H)
+            member = np.empty((nb + 1, m), bool)                      # bin k holds sample i
+            member[:nb] = (tau[None] >= edges[:-1, None]) & (tau[None] <= edges[1:, None])
+            member[0] = tau <= edges[1]                               # a sample on an edge: in both
+            member[nb] = tau > H                                      # beyond the horizon
+            b, i = np.nonzero(member)                                 # one query per (bin, sample)
+            if not len(b):
+                return True
+            t_mid = np.append(0.5 * (edges[:-1] + edges[1:]), H)
+            half = np.append(0.5 * (edges[1:] - edges[:-1]), 0.0)
+            prep = obs.prepare(t_mid, half)                           # swept within each bin
+            qx, qy, cols = pts[i, 0, None], pts[i, 1, None], b
+            starts = np.flatnonzero(np.diff(b, prepend=-1))           # the bins' first queries
+        below = prep.any_below(qx, qy, cols, need)                    # None: a non-finite input
+        if below is not None:
+            return not below
+        d = prep.exact_sdf_at(np.stack([qx.T, qy.T], axis=-1), cols).T
+        if starts is None:                                            # static: the overall minimum
+            return bool(d.min() >= need)
+        return not bool((np.minimum.reduceat(d[:, 0], starts) < need).any())   # per bin
 
     def _guarded(self, cy: _Cycle, v_robot: np.ndarray, max_speed: float) -> bool:
         """True when a moving obstacle (speed above MOVING_FRAC x max_speed) is within
@@ -559,7 +408,7 @@ class GOAPlanner(Planner):
         if not self.params.escape_static_only:
             return bool(len(cy.obs))
         reach = self.params.escape_probe * cy.step + cy.R + cy.margin
-        return bool(len(cy.wall_obs.near(cy.p, reach)))
+        return bool(len(self._walls(cy).near(cy.p, reach)))
 
     # ----------------------------------------------------------------- helpers
     def _event(self, now: float, odom: Odometry, kind: str, detail: str,
@@ -575,7 +424,7 @@ class GOAPlanner(Planner):
                               planner=self.name, status=status)
         dbg = PlanDebug(stamp=max(now, 0.0), seq=odom.seq, planner=self.name, mode=mode or status,
                         swarm=[] if swarm is None else swarm.tolist(),
-                        fitness=[] if fitness is None else [float(x) for x in fitness],
+                        fitness=[] if fitness is None else np.asarray(fitness, float).tolist(),
                         chosen=[] if chosen is None else [float(x) for x in chosen],
                         best_fitness=None if best is None else float(best))
         return PlanResult(cmd=cmd, debug=dbg, events=events or [])
@@ -615,18 +464,21 @@ class GOAPlanner(Planner):
         if margin < prm.safety_margin:                                # the goal disc is tight:
             cy.arrive = np.array([target[0], target[1], tolerance])   # a safe step into it wins,
             cy.lambda1 = prm.lambda1 * (margin / prm.safety_margin) ** 2   # comfort shrinks too
-        fixed, moving = cy.obs.split_static()
-        cy.prep = fixed.prepare(np.zeros(1))
-        cy.moving = bool(len(moving))
+        cy.prep, cy.moving = cy.obs.prepare_cycle(np.concatenate([[0.5 * odom.dt], t_hold]))
         cy.reach = step * (1.0 if prm.search_region == "disc" else math.sqrt(2.0)) * (1.0 + 1e-6)
-        if cy.moving:                                                 # dt/2, then dt .. K dt
-            cy.prep = PreparedSet.stack(cy.prep, moving.prepare(np.concatenate([[0.5 * odom.dt], t_hold])))
         if cy.fence is not None:
             fb = cy.fence
             cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R
-        cy.wall_obs = (all_obs.slower_than(MOVING_FRAC * odom.max_speed)
-                       if prm.escape_static_only else all_obs)
+        cy.vmax = odom.max_speed
         return cy
+
+    def _walls(self, cy: _Cycle) -> ObstacleSet:
+        """What boundary following follows: the obstacles slower than MOVING_FRAC x max
+        speed (``escape_static_only``), else all; made when first needed in a cycle."""
+        if cy.wall_obs is None:
+            cy.wall_obs = (cy.all_obs.slower_than(MOVING_FRAC * cy.vmax)
+                           if self.params.escape_static_only else cy.all_obs)
+        return cy.wall_obs
 
     def _f_stay(self, cy: _Cycle) -> float:
         """Eq. (12) of standing still, towards the cycle's own goal (not an escape's
@@ -658,7 +510,7 @@ class GOAPlanner(Planner):
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
         s = prm.escape_probe * cy.step * np.arange(1, S + 1) / S          # samples along a ray
         pts = cy.p[None, None] + s[None, :, None] * dirs[:, None, :]      # (M, S, 2)
-        walls = cy.all_obs if cy.wall_obs is None else cy.wall_obs     # escape_static_only
+        walls = self._walls(cy)                                       # escape_static_only
         reach = s[-1] + cy.R + cy.margin + walls.max_speed() * cy.dt
         obs = walls.near(cy.p, reach)                                     # only those rays can meet
         if not len(obs):
@@ -684,7 +536,7 @@ class GOAPlanner(Planner):
         direction (tie: the one with a clear ray; then left)."""
         h = 0.05 * cy.step
         pts = cy.p[None] + np.array([[h, 0], [-h, 0], [0, h], [0, -h]], float)
-        walls = cy.all_obs if cy.wall_obs is None else cy.wall_obs
+        walls = self._walls(cy)
         d = walls.sdf(pts, cy.t_hold[:1])[:, 0]
         normal = np.array([d[0] - d[1], d[2] - d[3]])                 # outward (grad of clearance)
         nn = float(np.hypot(*normal))

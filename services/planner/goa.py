@@ -32,6 +32,7 @@ or keep a :class:`GOASwarm` and call :meth:`GOASwarm.rescore` with the new objec
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Callable, Literal
 
@@ -59,7 +60,8 @@ DEFAULT_VARIANT: Variant = "paper"   # chosen by measurement: see docs/planner.m
 # --------------------------------------------------------------------------- pieces
 def social_force(r: np.ndarray, f: float = F_ATTR, l: float = L_ATTR) -> np.ndarray:
     """s(r) of eq. (3): attraction (> 0) far, repulsion (< 0) near; r dimensionless."""
-    return f * np.exp(-r / l) - np.exp(-r)   # (3) s(r) = f e^(-r/l) - e^(-r)
+    nr = -np.asarray(r)
+    return f * np.exp(nr / l) - np.exp(nr)   # (3) s(r) = f e^(-r/l) - e^(-r)
 
 
 def c_schedule(iterations: int, c_max: float = 1.0, c_min: float = 1e-5,
@@ -102,6 +104,46 @@ def normalise_distances(d: np.ndarray, how: Normalise) -> np.ndarray:
     raise ValueError(f"unknown distance normalisation {how!r}")
 
 
+@functools.lru_cache(maxsize=8)
+def _triangle(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices of the (N, N) entries i <= j, and for every entry (i, j) of the
+    matrix the position of (min(i, j), max(i, j)) among them (the mirror map)."""
+    i, j = np.triu_indices(n)
+    upper = i * n + j
+    full = np.empty(n * n, np.intp)
+    full[upper] = full[j * n + i] = np.arange(len(upper))
+    return upper, full
+
+
+def _symmetric_force(r: np.ndarray, f: float, l: float) -> np.ndarray:
+    """s(r) of eq. (3) for a symmetric (N, N) r: the exponentials (the dear part) on the
+    upper triangle only, mirrored (element by element the same values as on all of r)."""
+    n = r.shape[0]
+    upper, full = _triangle(n)
+    return social_force(r.reshape(-1)[upper], f, l)[full].reshape(n, n)
+
+
+def _weights(dx: np.ndarray, dy: np.ndarray, normalise: Normalise, f: float,
+             l: float) -> np.ndarray:
+    """s(d^_ij) / (d_ij + eps) (N, N) of one pair of coordinates, d_ij = |x_j - x_i|:
+    symmetric, so computed on the upper triangle (i <= j) and mirrored, element by element
+    the same values as on the whole matrix (``minmax`` needs the whole: it is)."""
+    if normalise == "minmax":
+        d = np.sqrt(dx * dx + dy * dy)
+        return _symmetric_force(normalise_distances(d[None], normalise)[0], f, l) / (d + EPS)
+    n = dx.shape[0]
+    upper, full = _triangle(n)
+    x, y = dx.reshape(-1)[upper], dy.reshape(-1)[upper]
+    d = np.sqrt(x * x + y * y)                                      # d_ij, i <= j
+    if normalise == "max":                                          # one block: scalars
+        dmax = float(d.max())
+        r = 1.0 + d * (3.0 / dmax if dmax > 0.0 else 0.0)           # 1 + 3 d / max d
+    else:
+        r = normalise_distances(d[None, None], normalise)[0, 0]
+    w = social_force(r, f, l) / (d + EPS)
+    return w[full].reshape(n, n)                                    # mirrored
+
+
 def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.ndarray, *,
                distance: Distance = "full", normalise: Normalise = "max",
                f_attr: float = F_ATTR, l_attr: float = L_ATTR) -> np.ndarray:
@@ -124,16 +166,21 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
             x, y = X[:, k], X[:, k + 1]
             dx = x[None, :] - x[:, None]                            # x_j - x_i: (N_i, N_j)
             dy = y[None, :] - y[:, None]
-            d = np.sqrt(dx * dx + dy * dy)                          # d_ij = |x_j - x_i|
-            s = social_force(normalise_distances(d[None], normalise)[0], f_attr, l_attr)  # s(d^_ij)
-            w = s / (d + EPS)                                       # s / (d_ij + eps)
+            w = _weights(dx, dy, normalise, f_attr, l_attr)         # s(d^_ij) / (d_ij + eps)
             S[:, k] = (w * dx).sum(axis=1)                          # sum_j s(d^) (x_j - x_i)/(d+eps)
             S[:, k + 1] = (w * dy).sum(axis=1)
     else:        # one D-dimensional distance: agent-first, (N_i, N_j, D)
         diff = X[None, :, :] - X[:, None, :]                        # x_j - x_i
-        d = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))[None]     # d_ij: (1, N, N)
-        s = social_force(normalise_distances(d, normalise), f_attr, l_attr)   # s(d^_ij)
-        w = s[0] / (d[0] + EPS)                                     # s / (d_ij + eps)
+        d2 = np.einsum("ijk,ijk->ij", diff, diff)                   # d_ij^2: (N, N)
+        if normalise == "minmax":                                   # needs the whole matrix
+            d = np.sqrt(d2)[None]                                   # d_ij: (1, N, N)
+            s = _symmetric_force(normalise_distances(d, normalise)[0], f_attr, l_attr)
+            w = s / (d[0] + EPS)                                    # s / (d_ij + eps)
+        else:                                                       # d symmetric: i <= j only
+            upper, full = _triangle(n)
+            d = np.sqrt(d2.reshape(-1)[upper])                      # d_ij, i <= j
+            s = social_force(normalise_distances(d[None, None], normalise)[0, 0], f_attr, l_attr)
+            w = (s / (d + EPS))[full].reshape(n, n)                 # s(d^_ij) / (d_ij + eps)
         S = np.einsum("ij,ijk->ik", w, diff)                        # sum_j s(d^) (x_j - x_i)/(d+eps)
     half = (np.asarray(ub, float) - np.asarray(lb, float)) / 2.0   # (ub_d - lb_d) / 2
     X_new = c * (c * half[None, :] * S) + np.asarray(T, float)[None, :]   # (7)

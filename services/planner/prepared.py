@@ -1,7 +1,7 @@
 """Prepared obstacle sets: signed distances from many points at many times in one go.
 
 A :class:`PreparedSet` holds every circle and box of a planning cycle at T given times
-(built once per cycle by ``ObstacleSet.prepare``), flattened time-major: column t holds
+(built once per cycle by ``ObstacleSet.prepare_cycle``), flattened time-major: column t holds
 the obstacles as they are at time t. :meth:`PreparedSet.sdf_at` answers, for points
 (P, Q, 2) and a column per query column (Q,), the signed distance from point (p, q) to
 the nearest obstacle of its column: (P, Q), negative inside. One array expression over
@@ -17,10 +17,11 @@ from any of them is at least |c - o| - rho - r_out (r_out: its circumradius, rad
 half diagonal, plus inflation) and at most |c - o| + rho - r_in (r_in: its inradius,
 radius or smaller half extent, plus inflation); an obstacle whose lower bound exceeds the
 smallest upper bound of the column (with a relative slack of 1e-8 for rounding) is never
-the minimum, so leaving it out changes no result, not even its last bit. The remaining
-pairs are first computed with sqrt(x^2 + y^2) in place of the slow np.hypot, then exactly
-where it matters (:class:`Pairs`). tests/planner/test_prepared.py checks all of it
-against the per-obstacle loop, bit for bit.
+the minimum, so leaving it out changes no result, not even its last bit. Each evaluation
+culls the cycle's pairs again for the disc of its own points (:class:`Pairs`); the pairs
+left are computed exactly in one pass (very many: first with sqrt(x^2 + y^2) in place of
+the slow np.hypot, then exactly where it matters). tests/planner/test_prepared.py checks
+all of it against the per-obstacle loop, bit for bit.
 """
 from __future__ import annotations
 
@@ -32,7 +33,10 @@ CULL_MIN_POINTS = 4     # culling pays when a column has at least this many poin
 CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
 PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
+SPLIT_MIN = 2048        # point-obstacle pairs from which circles and boxes are apart (Pairs)
+EXACT_MAX = 16384       # extra pairs (beyond one per point) up to which all are computed exactly
 TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
+TINY = float(np.sqrt(np.finfo(float).tiny))   # absolute floor of that tolerance (underflow)
 
 
 def circle_dist(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray,
@@ -102,11 +106,6 @@ class PreparedSet:
         out.still = (fixed.nc, fixed.nb)                              # the same in every column
         return out
 
-    def identity(self, shape: int, j: int, col: int) -> tuple:
-        """Obstacle j of a column (shape 0: circle, 1: box), the same key in every column
-        for one of the ``still`` ones (stacked fixed obstacles)."""
-        return (shape, j, -1 if j < self.still[shape] else col)
-
     def __len__(self) -> int:
         return len(self.cr) + len(self.bt)
 
@@ -162,6 +161,38 @@ class PreparedSet:
             out = np.minimum(out, d.min(axis=1)) if self.nc else d.min(axis=1)
         return out.T
 
+    def any_below(self, px: np.ndarray, py: np.ndarray, cols: np.ndarray,
+                  level: float) -> bool | None:
+        """Whether some point (px, py (Q, P), query column q in column cols[q]) is nearer
+        than ``level`` to an obstacle of its column, as ``(sdf_xy(...) < level).any()``
+        would say, decided on sqrt(x^2 + y^2) distances to every obstacle (no culling,
+        no exact pass) unless one lies within the rounding tolerance of ``level``; None
+        for non-finite inputs (then ask :meth:`exact_sdf_at`)."""
+        if not len(self) or px.size == 0:
+            return False                                              # +inf everywhere
+        if not (self.finite and np.isfinite(px).all() and np.isfinite(py).all()):
+            return None
+        cols = np.asarray(cols, dtype=np.intp)
+        X, Y = px[:, None, :], py[:, None, :]                         # (Q, 1, P)
+        a = np.full(px.shape, np.inf)
+        if self.nc:
+            cc, cr = self._c[0][cols], self._c[1][cols]
+            dx, dy = X - cc[:, :, 0, None], Y - cc[:, :, 1, None]
+            a = (np.sqrt(dx * dx + dy * dy) - cr[:, :, None]).min(axis=1)
+        if self.nb:
+            bc, cos, sin, bh, bi = (v[cols] for v in self._b)        # (Q, B, ...)
+            d = _box_approx(X, Y, bc[:, :, 0, None], bc[:, :, 1, None], cos[:, :, None],
+                            sin[:, :, None], bh[:, :, 0, None], bh[:, :, 1, None],
+                            bi[:, :, None]).min(axis=1)
+            a = np.minimum(a, d)
+        tol = TIE * (np.abs(a) + 2.0 * self.r_max) + TINY             # |sqrt form - hypot form|
+        if (a < level - tol).any():                                   # surely below
+            return True
+        if (a >= level + tol).all():                                  # surely not
+            return False
+        d = self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols)  # too close to call
+        return bool((d < level).any())
+
     def pairs(self, ctr: np.ndarray, rho: np.ndarray, cols: np.ndarray,
               cull: bool = True, same: np.ndarray | None = None) -> "Pairs":
         """The (query column, obstacle) pairs to evaluate for points within the discs
@@ -169,30 +200,48 @@ class PreparedSet:
         obstacles that may be the nearest to some point of the disc (module doc), or all
         of them (``cull`` False, or culling would not pay). ``same`` (Q,) ints: query
         columns with equal values always get the same points (a point held over several
-        times): one left with the same single obstacle is computed once."""
+        times): one left with the same obstacles is computed once."""
         cols = np.asarray(cols, dtype=np.intp)
         Q = len(cols)
-        keep_c = np.ones((Q, self.nc), bool)
-        keep_b = np.ones((Q, self.nb), bool)
+        rho = np.broadcast_to(np.asarray(rho, float).reshape(-1), (Q,))
+        par, r_out, r_in = self._rows()                               # (7, T, n), (T, n) x 2
+        keep = np.ones((Q, self.nc + self.nb), bool)
         if cull and self.nc + self.nb >= CULL_MIN_OBSTACLES:
             ctr = np.asarray(ctr, float).reshape(Q, 2)
-            rho = np.asarray(rho, float).reshape(Q, 1)
-            lo_c = hi_c = lo_b = hi_b = np.zeros((Q, 0))
-            if self.nc:
-                cc, cr = self._c[0][cols], self._c[1][cols]
-                D = np.hypot(ctr[:, None, 0] - cc[:, :, 0], ctr[:, None, 1] - cc[:, :, 1])
-                lo_c, hi_c = D - rho - cr, D + rho - cr
-            if self.nb:
-                bc, r_out, r_in = self._b[0][cols], self._b_r[0][cols], self._b_r[1][cols]
-                D = np.hypot(ctr[:, None, 0] - bc[:, :, 0], ctr[:, None, 1] - bc[:, :, 1])
-                lo_b, hi_b = D - rho - r_out, D + rho - r_in
-            thr = np.minimum(hi_c.min(axis=1, initial=np.inf), hi_b.min(axis=1, initial=np.inf))
-            size = (np.abs(ctr).max(axis=1) + rho[:, 0] + self.r_max
-                    + np.abs(thr))[:, None]                            # the scene's size here
-            thr = thr[:, None] + SLACK * size
+            D = np.hypot(ctr[:, 0, None] - par[0][cols], ctr[:, 1, None] - par[1][cols])
+            lo, hi = D - rho[:, None] - r_out[cols], D + rho[:, None] - r_in[cols]
+            thr = hi.min(axis=1, initial=np.inf)
+            size = np.abs(ctr).max(axis=1) + rho + self.r_max + np.abs(thr)   # the scene's size
+            thr = thr + SLACK * size
             if np.isfinite(thr).all():
-                keep_c, keep_b = ~(lo_c > thr), ~(lo_b > thr)
-        return Pairs.build(self, cols, keep_c, keep_b, same)
+                keep = ~(lo > thr[:, None])
+        q, j = np.nonzero(keep)                                       # by column: circles, boxes
+        t = cols[q]
+        code = None
+        if same is not None:                                          # each row's obstacle: one
+            box = j >= self.nc                                        # code in every column for
+            still = np.where(box, j - self.nc < self.still[1], j < self.still[0])   # a still one
+            code = j * (self.T + 1) + np.where(still, 0, t + 1)
+        return Pairs.build(Q, q, par[:, t, j], r_out[t, j], r_in[t, j], same, code, rho,
+                           self.r_max)
+
+    def _rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every obstacle of every column written as a box row (Pairs): (7, T, n) params,
+        circumradius and inradius (T, n); circles first. Made once per set."""
+        got = getattr(self, "_rows_cache", None)
+        if got is None:
+            T, nc, nb = max(int(self.T), 1), self.nc, self.nb
+            par = np.empty((7, T, nc + nb))
+            cc, cr = self._c
+            bc, cos, sin, bh, bi = self._b
+            par[0, :, :nc], par[1, :, :nc], par[6, :, :nc] = cc[..., 0], cc[..., 1], cr
+            par[2, :, :nc], par[3:6, :, :nc] = 1.0, 0.0               # cos 1, sin 0, no extent
+            for k, v in enumerate((bc[..., 0], bc[..., 1], cos, sin, bh[..., 0], bh[..., 1], bi)):
+                par[k, :, nc:] = v
+            r_out = np.concatenate([cr, self._b_r[0]], axis=1)
+            r_in = np.concatenate([cr, self._b_r[1]], axis=1)
+            got = self._rows_cache = (par, r_out, r_in)
+        return got
 
 
 def discs(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -211,126 +260,185 @@ def discs_xy(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class Pairs:
     """The (query column, obstacle) pairs to evaluate, every obstacle written as a box
     (cx, cy, cos, sin, hx, hy, bi; a circle: cos 1, sin 0, no extent, bi its radius: the
-    same bits as its own expression, |dx|, |dy| -> hypot(dx, dy) + 0 - r). A query column
-    with one pair is computed directly (``single``); the others (``multi``) first with
-    sqrt(x^2 + y^2) for np.hypot over all their pairs, then exactly on the pairs within a
-    rounding tolerance of each point's minimum."""
+    same bits as its own expression, |dx|, |dy| -> hypot(dx, dy) + 0 - r), grouped by
+    query column. Query columns that always get the same points as an earlier one and
+    keep the same obstacles (a point held over times, still obstacles) are copies of it.
+
+    Per call (:meth:`sdf_xy`) each computed column is culled again for the disc of its
+    actual points (a swarm contracts: after its first iterations most columns keep one
+    obstacle); a column left with several pairs is first computed with sqrt(x^2 + y^2)
+    for np.hypot, and every point is then computed exactly against its nearest (or, on a
+    near tie within the rounding tolerance, every candidate)."""
 
     Q: int
-    single: np.ndarray    # (Q1,) query columns with one pair, each once (see ``copies``)
-    s_par: tuple          # its obstacle, 7 x (Q1, 1)
-    copies: tuple         # (columns, the single column they copy): same points and obstacle
-    multi: np.ndarray     # (Q2,) query columns with several pairs
-    pad: np.ndarray       # (Q2, m) their rows; row L: none (+inf)
-    rc: np.ndarray        # (Lc,) rows of circle pairs, and their query columns (in multi)
-    qc: np.ndarray
-    rb: np.ndarray        # (Lb,) rows of box pairs, and their query columns (in multi)
-    qb: np.ndarray
-    rows: tuple           # 7 x (L + 1,): the obstacle of every row
-    L: int                # rows of the multi columns
+    calc: np.ndarray      # (Qc,) query columns computed (others: copies, or no pair: +inf)
+    start: np.ndarray     # (Qc,) their first row; rows of a column are consecutive
+    rq: np.ndarray        # (R,) the computed column (index into calc) of each row
+    par: np.ndarray       # (7, R) the obstacle of each row
+    r_out: np.ndarray     # (R,) its circumradius and inradius (+ inflation), length unit
+    r_in: np.ndarray
+    copies: tuple         # (columns, the computed column they copy)
     empty: np.ndarray     # (Q0,) query columns without a pair (+inf)
     r_max: float          # largest obstacle size of the set (rounding tolerance)
+    rho: np.ndarray | None = None   # (Qc,) radius of the discs culled for (None: unknown)
 
     def __post_init__(self) -> None:
-        rc, rb = self.rc, self.rb                                     # per row, (L, 1) columns
-        self.c_par = (self.rows[0][rc, None], self.rows[1][rc, None], self.rows[6][rc, None])
-        self.b_par = tuple(a[rb, None] for a in self.rows)
+        cnt = np.bincount(self.rq, minlength=len(self.calc))
+        self.circle = (self.par[2] == 1.0) & (self.par[3] == 0.0) & (self.par[4] == 0.0) \
+            & (self.par[5] == 0.0)                                    # rows of circles
+        self.L = int(cnt[cnt > 1].sum())                              # rows of multi columns
+        src = np.full(self.Q, len(self.calc), np.intp)                # row Qc: +inf
+        src[self.calc] = np.arange(len(self.calc))
+        src[self.copies[0]] = src[self.copies[1]]
+        self.src = None if np.array_equal(src, np.arange(self.Q)) else src
+        self.rows = np.arange(len(self.rq))
+        self.r2 = 2.0 * self.r_max
+        self.one = self.par[:, self.start, None] if self.L == 0 else None   # (7, Qc, 1)
 
     @classmethod
-    def build(cls, s: PreparedSet, cols: np.ndarray, keep_c: np.ndarray,
-              keep_b: np.ndarray, same: np.ndarray | None = None) -> "Pairs":
-        Q = len(cols)
-        n_c, n_b = keep_c.sum(axis=1), keep_b.sum(axis=1)
-        n = n_c + n_b
-        qc, jc = np.nonzero(keep_c)                                   # sorted by column
-        qb, jb = np.nonzero(keep_b)
-        cq, bq = cols[qc], cols[qb]
-        # every pair as a box row, grouped by query column (its circles, then its boxes)
-        starts = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(np.intp)
-        first_c = np.concatenate([[0], np.cumsum(n_c)[:-1]])
-        first_b = np.concatenate([[0], np.cumsum(n_b)[:-1]])
-        rc = starts[qc] + np.arange(len(qc)) - first_c[qc]
-        rb = starts[qb] + n_c[qb] + np.arange(len(qb)) - first_b[qb]
-        rows = tuple(np.zeros(int(n.sum())) for _ in range(7))
-        cc, cr = s._c[0][cq, jc], s._c[1][cq, jc]
-        rows[0][rc], rows[1][rc], rows[2][rc], rows[6][rc] = cc[:, 0], cc[:, 1], 1.0, cr
-        bc, cos, sin, bh, bi = (a[bq, jb] for a in s._b)
-        for a, v in zip(rows, (bc[:, 0], bc[:, 1], cos, sin, bh[:, 0], bh[:, 1], bi)):
-            a[rb] = v
-        single, multi = np.flatnonzero(n == 1), np.flatnonzero(n > 1)
-        s_par = tuple(a[starts[single]] for a in rows)
-        copies = (np.zeros(0, np.intp), np.zeros(0, np.intp))
-        if same is not None and len(single):                          # same points, same obstacle:
-            j_of = np.full((2, Q), -1)                                # computed once
-            j_of[0, qc], j_of[1, qb] = jc, jb
-            first: dict = {}
-            rep = np.array([first.setdefault(s.identity(int(n_c[q] == 0), int(j_of[int(n_c[q] == 0), q]),
-                                                        int(cols[q])) + (float(same[q]),), q)
-                            for q in single])
-            dup = rep != single
-            copies = (single[dup], rep[dup])
-            s_par = tuple(a[~dup] for a in s_par)
-            single = single[~dup]
-        s_par = tuple(a[:, None] for a in s_par)
-        # the multi columns' rows, renumbered
-        in_multi = np.repeat(n > 1, n)
-        new = np.cumsum(in_multi) - 1
-        local = np.full(Q, -1)
-        local[multi] = np.arange(len(multi))
-        kc, kb = in_multi[rc], in_multi[rb]
-        L = int(in_multi.sum())
-        n_m = n[multi]
-        starts_m = np.concatenate([[0], np.cumsum(n_m)[:-1]]).astype(np.intp)
-        m = np.arange(int(n_m.max(initial=0)))
-        pad = np.where(m[None] < n_m[:, None], starts_m[:, None] + m[None], L)
-        rows_m = tuple(np.append(a[in_multi], 0.0) for a in rows)
-        return cls(Q, single, s_par, copies, multi, pad, new[rc[kc]], local[qc[kc]], new[rb[kb]],
-                   local[qb[kb]], rows_m, L, np.flatnonzero(n == 0), s.r_max)
+    def build(cls, Q: int, q: np.ndarray, par: np.ndarray, r_out: np.ndarray,
+              r_in: np.ndarray, same: np.ndarray | None, code: np.ndarray | None,
+              rho: np.ndarray | None, r_max: float) -> "Pairs":
+        """From the rows (query column q (R,), sorted; the obstacle's params (7, R) and
+        radii (R,)); with ``same`` (Q,) and ``code`` (R,) (an obstacle's identity, the
+        same in every column for a still one), columns that get the same points and keep
+        the same obstacles as an earlier one become its copies."""
+        n = np.bincount(q, minlength=Q)
+        first = np.concatenate([[0], np.cumsum(n)[:-1]]).tolist()
+        nz = np.flatnonzero(n).tolist()
+        copy_of: dict = {}
+        if same is None or code is None:
+            calc = np.array(nz, np.intp)
+        else:
+            code, n_l, calc_l, seen = code.tolist(), n.tolist(), [], {}
+            for c in nz:
+                ident = (float(same[c]), tuple(code[first[c]:first[c] + n_l[c]]))
+                if ident in seen:
+                    copy_of[c] = seen[ident]                          # same points, same obstacles
+                else:
+                    seen[ident] = c
+                    calc_l.append(c)
+            calc = np.array(calc_l, np.intp)
+        local = np.full(Q, -1, np.intp)
+        local[calc] = np.arange(len(calc))
+        keep_row = local[q] >= 0
+        rq = local[q[keep_row]]
+        start = np.searchsorted(rq, np.arange(len(calc)))
+        copies = (np.array(list(copy_of), np.intp), np.array(list(copy_of.values()), np.intp))
+        return cls(Q, calc, start.astype(np.intp), rq, np.ascontiguousarray(par[:, keep_row]),
+                   r_out[keep_row], r_in[keep_row], copies, np.flatnonzero(n == 0), r_max,
+                   None if rho is None else np.asarray(rho, float)[calc])
 
     def sdf_xy(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """(Q, P) distances of finite points px, py (Q, P): the same bits as the plain
         computation (class doc)."""
-        out = np.empty(px.shape)
-        if len(self.single):
-            i = self.single
-            cx, cy, cos, sin, hx, hy, bi = self.s_par
-            out[i] = box_dist(px[i], py[i], cx, cy, cos, sin, hx, hy) - bi
-        if len(self.multi):
-            i = self.multi
-            out[i] = self._multi(px[i], py[i])
-        if len(self.copies[0]):
-            out[self.copies[0]] = out[self.copies[1]]
+        P = px.shape[1]
+        Qc = len(self.calc)
+        if Qc == 0:
+            return np.full((self.Q, P), np.inf)
+        X, Y = (px, py) if self.src is None else (px[self.calc], py[self.calc])   # (Qc, P)
+        if self.L == 0:                                               # one pair a column
+            G = self.one                                              # (7, Qc, 1)
+            E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
+            return self._out(E)
+        keep = self._cull(X, Y)
+        start, rq = self.start, self.rq
+        extra = int(np.count_nonzero(keep)) - Qc                      # rows beyond one a column
+        if extra == 0:                                                # one each: that one
+            sel = np.add.reduceat(keep * self.rows, start)[:, None]
+            G = self.par[:, sel]                                      # (7, Qc, 1)
+            E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
+        elif extra * P <= EXACT_MAX:                                  # a few more: all exactly
+            kr = np.flatnonzero(keep)
+            g = rq[kr]
+            G = self.par[:, kr, None]                                 # (7, k, 1)
+            D = box_dist(X[g], Y[g], G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
+            new = np.empty(len(g), bool)                              # a column's first row
+            new[0], new[1:] = True, g[1:] != g[:-1]
+            E = np.minimum.reduceat(D, np.flatnonzero(new), axis=0)   # (Qc, P)
+        else:
+            E = self._nearest_first(X, Y, keep)
+        return self._out(E)
+
+    def _out(self, E: np.ndarray) -> np.ndarray:
+        """(Q, P) from the computed columns' (Qc, P): copies and empty columns filled."""
+        if self.src is None:
+            return E
         if len(self.empty):
-            out[self.empty] = np.inf
-        return out
+            E = np.concatenate([E, np.full((1, E.shape[1]), np.inf)])
+        return E[self.src]
 
-    def _multi(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        """The multi columns (their points px, py (Q2, P))."""
-        Q, P = px.shape
-        D = np.full((self.L + 1, P), np.inf)                          # row L: +inf (padding)
-        if len(self.rc):
-            q, (cx, cy, r) = self.qc, self.c_par
-            dx, dy = px[q] - cx, py[q] - cy
-            D[self.rc] = np.sqrt(dx * dx + dy * dy) - r
-        if len(self.rb):
-            q = self.qb
-            D[self.rb] = _box_approx(px[q], py[q], *self.b_par)
-        Dp = D[self.pad]                                              # (Q, m, P)
-        m = Dp.min(axis=1)[:, None]                                   # nearly the minimum
-        near = Dp <= m + TIE * (np.abs(m) + 2.0 * self.r_max)         # pairs that may be it
-        rows = (near * self.pad[:, :, None]).sum(axis=1)              # the row, if only one
-        if near.sum() == Q * P:                                       # one each (the usual case)
-            return self._exact(px.reshape(-1), py.reshape(-1), rows.reshape(-1)).reshape(Q, P)
-        q, j, p = np.nonzero(near)                                    # ties: every candidate
-        vals = self._exact(px[q, p], py[q, p], self.pad[q, j])
-        out = np.full((Q, P), np.inf)
-        np.minimum.at(out, (q, p), vals)
-        return out
+    def _nearest_first(self, X: np.ndarray, Y: np.ndarray, keep: np.ndarray) -> np.ndarray:
+        """(Qc, P) for many pairs: the columns with several first with sqrt(x^2 + y^2),
+        then one exact pass, each point against its nearest (all candidates on a tie)."""
+        P, start, rq = X.shape[1], self.start, self.rq
+        nk = np.add.reduceat(keep, start, dtype=np.intp)              # pairs left per column
+        sel = np.repeat(np.add.reduceat(keep * self.rows, start)[:, None], P, axis=1)
+        multi = np.flatnonzero(nk > 1)
+        kr = np.flatnonzero(keep & (nk > 1)[rq])                      # their rows, grouped
+        g = rq[kr]
+        A = self._approx(X, Y, kr, g)                                 # sqrt form, (k, P)
+        new = np.empty(len(g), bool)                                  # a column's first row
+        new[0], new[1:] = True, g[1:] != g[:-1]
+        first = np.flatnonzero(new)
+        m = np.minimum.reduceat(A, first, axis=0)                     # nearly the minimum
+        grp = np.cumsum(new) - 1
+        near = A <= (m + TIE * (np.abs(m) + self.r2))[grp]            # pairs that may be it
+        ties = np.count_nonzero(near) != len(multi) * P
+        if not ties:                                                  # one each (the usual case)
+            sel[multi] = np.add.reduceat(near * kr[:, None], first, axis=0)
+        else:                                                         # a valid row for now
+            sel[multi] = kr[first][:, None]
+        G = self.par[:, sel]                                          # (7, Qc, P)
+        E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
+        if ties:
+            E[multi] = self._ties(X, Y, multi, kr, grp, near)
+        return E
 
-    def _exact(self, x: np.ndarray, y: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """shared.geometry's distance from points (x, y) to the obstacle of each row."""
-        cx, cy, cos, sin, hx, hy, bi = (a[rows] for a in self.rows)
-        return box_dist(x, y, cx, cy, cos, sin, hx, hy) - bi
+    def _cull(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """(R,) bool: the rows that may still be the nearest for some point of their
+        column, for the disc of this call's points (PreparedSet.pairs' test)."""
+        x0, x1, y0, y1 = X.min(axis=1), X.max(axis=1), Y.min(axis=1), Y.max(axis=1)
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        rho = 0.5 * np.hypot(x1 - x0, y1 - y0)
+        rq = self.rq
+        if self.rho is not None and not (rho < 0.5 * self.rho).any():   # no tighter: keep
+            return np.ones(len(rq), bool)
+        D = np.hypot(cx[rq] - self.par[0], cy[rq] - self.par[1])
+        r = rho[rq]
+        lo, hi = D - r - self.r_out, D + r - self.r_in
+        thr = np.minimum.reduceat(hi, self.start)
+        size = np.maximum(np.abs(cx), np.abs(cy)) + rho + self.r_max + np.abs(thr)
+        thr = thr + SLACK * size                                      # (NaN, +inf: keeps all)
+        return ~(lo > thr[rq])
+
+    def _approx(self, X: np.ndarray, Y: np.ndarray, kr: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """The sqrt(x^2 + y^2) distances of rows kr (their columns g) to their columns'
+        points (k, P); the circles' rows apart when there are many (fewer operations)."""
+        if len(kr) * X.shape[1] < SPLIT_MIN:
+            return _box_approx(X[g], Y[g], *self.par[:, kr, None])
+        A = np.empty((len(kr), X.shape[1]))
+        c = self.circle[kr]
+        i, j = np.flatnonzero(c), np.flatnonzero(~c)
+        if len(i):
+            cx, cy, r = self.par[0, kr[i], None], self.par[1, kr[i], None], self.par[6, kr[i], None]
+            dx, dy = X[g[i]] - cx, Y[g[i]] - cy
+            A[i] = np.sqrt(dx * dx + dy * dy) - r
+        if len(j):
+            A[j] = _box_approx(X[g[j]], Y[g[j]], *self.par[:, kr[j], None])
+        return A
+
+    def _ties(self, X: np.ndarray, Y: np.ndarray, multi: np.ndarray, kr: np.ndarray,
+              grp: np.ndarray, near: np.ndarray) -> np.ndarray:
+        """The multi columns where some point has several pairs within the tolerance: the
+        exact distance of each candidate, their minimum; (len(multi), P)."""
+        i, p = np.nonzero(near)                                       # (row among kr, point)
+        cx, cy, cos, sin, hx, hy, bi = self.par[:, kr[i]]
+        q = multi[grp[i]]
+        vals = box_dist(X[q, p], Y[q, p], cx, cy, cos, sin, hx, hy) - bi
+        out = np.full((len(multi), X.shape[1]), np.inf)
+        np.minimum.at(out, (grp[i], p), vals)
+        return out
 
 
 def _box_approx(px, py, cx, cy, cos, sin, hx, hy, bi):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from services.planner.core import ObstacleSet
-from services.planner.prepared import PreparedSet, discs
+from services.planner import prepared
+from services.planner.prepared import Pairs, PreparedSet, discs
 from shared.geometry import box_sdf, circle_sdf
 
 
@@ -107,3 +108,64 @@ def test_non_finite_points_take_the_plain_path():
     np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
     np.testing.assert_array_equal(got[~np.isnan(ref)], ref[~np.isnan(ref)])
     assert np.isnan(got[3, 1])
+
+
+@pytest.mark.parametrize("exact_max", [0, prepared.EXACT_MAX, 10 ** 9])
+def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch, exact_max):
+    """The cycle's pairs (culled for a large disc) against points that have contracted
+    (a later GOA iteration), exact ties among identical obstacles, copies of multi columns;
+    the columns with several pairs nearest first (sqrt pass) or all exactly."""
+    monkeypatch.setattr(prepared, "EXACT_MAX", exact_max)
+    calls = {"ties": 0}
+    ties = Pairs._ties
+
+    def counted(self, *a):
+        calls["ties"] += 1
+        return ties(self, *a)
+
+    monkeypatch.setattr(Pairs, "_ties", counted)
+    rng = np.random.default_rng(7)
+    obs = _random_set(rng, 20, 20, 1.0)
+    fixed = obs.subset(np.arange(20) < 10, np.arange(20) < 10)
+    fixed.cv[:], fixed.bv[:] = 0.0, 0.0
+    prep = PreparedSet.stack(fixed.prepare(np.zeros(1)), obs.prepare(np.array([0.05, 0.1, 0.2, 0.3])))
+    cols = np.array([0, 1, 1, 2, 3])
+    same = np.array([0.0, 1.0, 1.0, 2.0, 3.0])
+    pairs = prep.pairs(np.full((5, 2), 50.0), np.full(5, 30.0), cols, same=same)
+    assert list(pairs.copies[0]) == [2] and pairs.L > 0             # a multi column copied
+    for spread in (20.0, 2.0, 0.05):                                  # the swarm contracts
+        pts = np.array([50.0, 50.0]) + rng.uniform(-spread, spread, (64, 5, 2))
+        pts[:, 2] = pts[:, 1]                                         # same points, same column
+        got = prep.sdf_at(pts, cols, pairs)
+        np.testing.assert_array_equal(got, _reference(prep, pts, cols))
+    twin = ObstacleSet(np.array([[50.0, 50.0]] * 3 + [[60.0, 50.0]]), np.full(4, 1.0),
+                       np.zeros((4, 2)), np.zeros((4, 2)), np.full((3, 2), 52.0),
+                       np.full((3, 2), 1.0), np.zeros(3), np.zeros((3, 2)), np.zeros((3, 2)))
+    tp = twin.prepare(np.zeros(1))
+    pts = rng.uniform(40, 60, (80, 2, 2))
+    pairs = tp.pairs(np.full((2, 2), 50.0), np.full(2, 15.0), np.zeros(2, int))
+    np.testing.assert_array_equal(tp.sdf_at(pts, np.zeros(2, int), pairs),
+                                  _reference(tp, pts, [0, 0]))
+    assert (calls["ties"] > 0) == (exact_max == 0)                  # ties: on the sqrt path
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_prepare_cycle_equals_the_stacked_fixed_and_moving_sets(seed):
+    rng = np.random.default_rng(seed)
+    obs = _random_set(rng, 12, 12, [1.0, 0.01][seed % 2])
+    obs.cv[::3], obs.bv[::2] = 0.0, 0.0                               # some still ones
+    obs.sigma = 0.0 if seed < 2 else 1.0                              # with sigma: var must be 0 too
+    obs.fence = None if seed % 2 else np.array([0.0, 0.0, 100.0, 100.0]) * (1.0 if seed % 2 == 0 else 0.01)
+    t = np.array([0.05, 0.1, 0.2, 0.3])
+    fixed, moving = obs.split_static()
+    expect = PreparedSet.stack(fixed.prepare(np.zeros(1)), moving.prepare(t))
+    got, moves = obs.prepare_cycle(t)
+    assert moves and got.still == expect.still
+    for a, b in zip((got.cc, got.cr, got.bc, got.bh, got.bt, got.bi),
+                    (expect.cc, expect.cr, expect.bc, expect.bh, expect.bt, expect.bi)):
+        np.testing.assert_array_equal(a, b)
+    still = obs.subset(np.ones(len(obs.cr), bool), np.ones(len(obs.bt), bool))   # a copy
+    still.cv[:], still.bv[:], still.cvar[:, 1], still.bvar[:, 1] = 0.0, 0.0, 0.0, 0.0
+    one, moves = still.prepare_cycle(t)
+    assert not moves and one.T == 1
+    np.testing.assert_array_equal(one.cc, still.prepare(np.zeros(1)).cc)
