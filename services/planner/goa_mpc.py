@@ -183,6 +183,8 @@ class GoaMpcPlanner(Planner):
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
         self.memory: MoverMemory | None = None        # coasted tracks
         self.view_stamp = math.nan                    # stamp of the last scan's evidence
+        self.view_cache: tuple = (np.zeros((0, 2)), None)   # its static returns and view
+        self.view_cycle = -1                          # the cycle that built it
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
         self.cycle = 0
@@ -220,10 +222,13 @@ class GoaMpcPlanner(Planner):
         o = self.opt
         if self.points is None:
             self.points = StaticPoints(o.point_resolution_radii * sc.radius)
-        now_pts = static_returns(obstacles, o.point_resolution_radii * sc.radius)
-        if obstacles.stamp != self.view_stamp:                       # a new scan's evidence
-            self.view_stamp = obstacles.stamp
-            self._forget_free(obstacles, now_pts, sc)
+        now_pts, view, fresh = self._view(obstacles, sc)
+        if fresh and view is not None and len(self.points):          # a new scan's evidence
+            res = o.point_resolution_radii * sc.radius
+            self.points.forget_seen_free(np.array([view.s[0], view.s[1]]),
+                                         o.forget_range_frac * obstacles.range_max, view,
+                                         tol=2.0 * res + 3.0 * obstacles.static_sigma,
+                                         near=sc.radius)
         self.points.add(now_pts, point_sigmas(now_pts, obstacles))
         if len(self.points):
             return self.points.array(), None, now_pts, None
@@ -239,36 +244,40 @@ class GoaMpcPlanner(Planner):
         self.tracks.update(now_tr)
         return np.zeros((0, 2)), _shapes(self.tracks.values()), np.zeros((0, 2)), _shapes(now_tr.values())
 
-    def _forget_free(self, obstacles: ObstacleList, now_pts: np.ndarray, sc: RobotScale) -> None:
-        """Forget remembered static points this scan saw through (obstacles.ScanView): the
-        beam spacing and the field of view are learnt from the returns (the list does not
-        carry them), so the rule only acts where the scan has shown free space."""
+    def _view(self, obstacles: ObstacleList, sc: RobotScale
+              ) -> tuple[np.ndarray, "ScanView | None", bool]:
+        """(static returns now, what this scan saw through (obstacles.ScanView) or None,
+        whether the list is a new scan in this cycle). The beam spacing and the field of view are learnt
+        from the returns (the list does not carry them), so the view only acts where the
+        scan has shown free space. Built once per scan."""
+        if obstacles.stamp == self.view_stamp:       # new in this cycle: still fresh
+            return self.view_cache[0], self.view_cache[1], self.view_cycle == self.cycle
+        self.view_stamp, self.view_cycle = obstacles.stamp, self.cycle
+        now_pts = static_returns(obstacles, self.opt.point_resolution_radii * sc.radius)
+        view = None
         sp = obstacles.sensor_pose
-        if sp is None or obstacles.range_max <= 0.0:
-            return
-        s = np.array([sp.x, sp.y])
-        tr = obstacles.obstacles
-        ext = [(t.x, t.y, math.hypot(0.5 * t.length, 0.5 * t.width) if t.shape == "box"
-                else t.radius) for t in tr]
-        seen = now_pts.reshape(-1, 2)                 # returns only (tracks outlive the view)
-        if len(seen):
-            a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
-            self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
-        self.spacing = min(self.spacing, beam_spacing(now_pts, s))
-        if not len(self.points) or not math.isfinite(self.spacing):
-            return
-        res = self.opt.point_resolution_radii * sc.radius
-        view = ScanView(s, sp.theta, now_pts, np.array(ext, float).reshape(-1, 3),
-                        2.0 * self.spacing, self.half_fov, obstacles.range_max)
-        self.points.forget_seen_free(s, self.opt.forget_range_frac * obstacles.range_max, view,
-                                     tol=2.0 * res + 3.0 * obstacles.static_sigma, near=sc.radius)
+        if sp is not None and obstacles.range_max > 0.0:
+            s = np.array([sp.x, sp.y])
+            ext = [(t.x, t.y, math.hypot(0.5 * t.length, 0.5 * t.width) if t.shape == "box"
+                    else t.radius) for t in obstacles.obstacles]
+            seen = now_pts.reshape(-1, 2)             # returns only (tracks outlive the view)
+            if len(seen):
+                a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
+                self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
+            self.spacing = min(self.spacing, beam_spacing(now_pts, s))
+            if math.isfinite(self.spacing):
+                view = ScanView(s, sp.theta, now_pts, np.array(ext, float).reshape(-1, 3),
+                                2.0 * self.spacing, self.half_fov, obstacles.range_max)
+        self.view_cache = (now_pts, view)
+        return now_pts, view, True
 
     def _remembered(self, obstacles: ObstacleList, sc: RobotScale) -> ObstacleList:
         """The list with the coasted tracks (memory.py)."""
         o = self.opt
         if self.memory is None:
             self.memory = MoverMemory(coast=o.coast_steps * sc.dt, blind_keep=o.blind_coast_steps * sc.dt)
-        return self.memory.update(obstacles)
+        _, view, fresh = self._view(obstacles, sc)
+        return self.memory.update(obstacles, view if fresh else None, near=sc.radius)
 
     # ----------------------------------------------------------------- the cycle
     def _cycle(self, now, odom, target, obstacles, p, goal) -> PlanResult:

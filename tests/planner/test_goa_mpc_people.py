@@ -50,6 +50,30 @@ def test_a_track_lost_in_view_or_with_an_all_round_sensor_is_dropped_after_coast
         assert not mem.update(_list(1.0, [], fov=fov)).obstacles  # the sensor would see it
 
 
+def _view(returns, x=0.0, scale=1.0):
+    """What a 270 deg scan from (x, 0) saw: its returns (a wall at y = 2 scale from x - 5
+    to x + 5 scale, one point every 0.02 scale), no track."""
+    from services.planner.obstacles import ScanView
+    E = np.asarray(returns, float).reshape(-1, 2)
+    return ScanView(np.array([x, 0.0]), 0.0, E, np.zeros((0, 3)), 0.01, 0.75 * math.pi,
+                    10.0 * scale)
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_a_coasted_track_the_scan_saw_through_is_dropped_at_once(scale):
+    """A leg track lost in view is coasted, unless the newest scan saw past where it is
+    predicted (the beams there went on to the wall behind): then it is gone at once. A
+    track predicted behind the wall (no beam went past it) is still coasted."""
+    wall = np.stack([np.arange(-5.0, 5.0, 0.02) * scale, np.full(500, 2.0 * scale)], axis=1)
+    lost = [leg(7, 0.5 * scale, 1.0 * scale, 0.0, 0.4 * scale),       # in front of the wall
+            leg(8, 0.5 * scale, 2.6 * scale, 0.0, 0.4 * scale)]       # behind it
+    for view, kept in ((None, {7, 8}), (_view(wall, scale=scale), {8})):
+        mem = MoverMemory(coast=0.5, blind_keep=20.0)
+        mem.update(_list(0.0, lost))
+        out = mem.update(_list(0.25, []), view, near=0.3 * scale).obstacles
+        assert {t.id for t in out} == kept
+
+
 # --------------------------------------------------------------------------- blind sector
 def test_blind_cone_of_a_270_degree_laser():
     pose = m.Pose2D(x=0.0, y=0.0, theta=0.0)
