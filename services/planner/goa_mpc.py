@@ -143,6 +143,10 @@ class GoaMpcOptions(PlannerOptions):
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")
+    velocity_hits: int = Field(3, ge=0, description="a moving track's velocity is followed "
+                               "once it was detected in this many scans; before, it stays "
+                               "where seen with its speed as velocity uncertainty (any "
+                               "heading); 0: always followed")
     debug_swarm: bool = Field(True, description="send the candidates' end points in plan_debug")
 
 
@@ -287,7 +291,8 @@ class GoaMpcPlanner(Planner):
                                                o.horizon_max_steps)
         T = J * dt
         fence = odom.geofence
-        movers = Movers.from_message(self._remembered(obstacles, sc), odom.stamp, o.use_unconfirmed)
+        movers = Movers.from_message(self._remembered(obstacles, sc), odom.stamp, o.use_unconfirmed,
+                                     o.velocity_hits)
         pts, tracks, pts_now, tracks_now = self._static(obstacles, movers, sc, p)
         if len(self.points):
             slow = o.static_speed_frac * sc.max_speed              # statics are the points

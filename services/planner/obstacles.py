@@ -84,8 +84,12 @@ class Movers:
 
     @classmethod
     def from_message(cls, msg: ObstacleList | None, t0: float,
-                     use_unconfirmed: bool = True) -> "Movers":
-        """The tracks of ``msg`` extrapolated from its stamp to t0 (s): x + v (t0 - stamp)."""
+                     use_unconfirmed: bool = True, velocity_hits: int = 0) -> "Movers":
+        """The tracks of ``msg`` extrapolated from its stamp to t0 (s): x + v (t0 - stamp).
+        A moving track detected in fewer than ``velocity_hits`` scans has a heading that
+        is not known yet (a velocity from two centroids of a leg that swings and stands):
+        it stays where it is seen, its speed (squared) added to its velocity variance, so
+        it may move any way at that speed (hits 0: not said, followed)."""
         if msg is None:
             return cls.empty()
         obs = [o for o in msg.obstacles if use_unconfirmed or o.confirmed]
@@ -93,14 +97,16 @@ class Movers:
             return cls.empty()
         lag = t0 - msg.stamp
         v = np.array([(o.vx, o.vy) for o in obs], float)
+        young = np.array([o.motion == "moving" and 0 < o.hits < velocity_hits for o in obs])
+        var_v = lam_max(np.array([o.vel_cov for o in obs])) + np.where(young, (v * v).sum(axis=1), 0.0)
+        v[young] = 0.0
         c = np.array([(o.x, o.y) for o in obs], float) + v * lag
         box = np.array([o.shape == "box" for o in obs])
         h = np.where(box[:, None], 0.5 * np.array([(o.length, o.width) for o in obs], float), 0.0)
         r = np.where(box, 0.0, np.array([o.radius for o in obs], float))
         return cls(c=c, v=v, h=h, theta=np.array([o.theta for o in obs], float), r=r,
                    var_p=lam_max(np.array([o.pos_cov for o in obs])),
-                   var_v=lam_max(np.array([o.vel_cov for o in obs])),
-                   static=np.array([o.motion == "static" for o in obs]))
+                   var_v=var_v, static=np.array([o.motion == "static" for o in obs]))
 
     def __len__(self) -> int:
         return len(self.r)

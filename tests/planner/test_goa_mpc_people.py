@@ -74,6 +74,22 @@ def test_a_coasted_track_the_scan_saw_through_is_dropped_at_once(scale):
         assert {t.id for t in out} == kept
 
 
+def test_a_young_moving_track_stays_where_seen_with_its_speed_as_uncertainty():
+    """A leg track moving at 1.2 after two detections is not extrapolated along that
+    heading (it may be a swing leg): it stays put, its speed squared added to its velocity
+    variance; from ``velocity_hits`` detections on its velocity is followed."""
+    from services.planner.obstacles import Movers
+    young = leg(3, 2.0, 0.0, -1.2).model_copy(update={"hits": 2})
+    old = young.model_copy(update={"id": 4, "hits": 3})
+    unsaid = young.model_copy(update={"id": 5, "hits": 0})        # the producer did not say
+    msg = _list(0.0, [young, old, unsaid])
+    mv = Movers.from_message(msg, 0.5, velocity_hits=3)
+    assert mv.v.tolist() == [[0.0, 0.0], [-1.2, 0.0], [-1.2, 0.0]]
+    assert mv.c.tolist() == [[2.0, 0.0], [pytest.approx(1.4), 0.0], [pytest.approx(1.4), 0.0]]
+    assert mv.var_v.tolist() == [pytest.approx(1.44), 0.0, 0.0]
+    assert Movers.from_message(msg, 0.5).v[0].tolist() == [-1.2, 0.0]             # 0: off
+
+
 # --------------------------------------------------------------------------- blind sector
 def test_blind_cone_of_a_270_degree_laser():
     pose = m.Pose2D(x=0.0, y=0.0, theta=0.0)
