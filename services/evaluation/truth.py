@@ -21,10 +21,16 @@ from shared import messages as m
 PERCEPTIONS = ("tracked", "truth")
 """What the planner is given: the tracker's obstacle list, or :func:`obstacles_from_truth`."""
 
+SEEN_ALL_ALONG = 1_000_000
+"""``age`` and ``hits`` of a true obstacle: a perfect tracker has seen it all along, so a
+planner that distrusts the velocity of a young track (goa-mpc's ``velocity_hits``) follows
+the exact one."""
+
 
 def _track(o: m.ObstacleTruth) -> m.TrackedObstacle:
     common = dict(id=o.id, x=o.x, y=o.y, vx=o.vx, vy=o.vy,
-                  motion="moving" if o.moving else "static", age=1, hits=1, confirmed=True)
+                  motion="moving" if o.moving else "static", age=SEEN_ALL_ALONG,
+                  hits=SEEN_ALL_ALONG, confirmed=True)
     if o.shape == "circle":
         return m.TrackedObstacle.model_construct(shape="circle", radius=o.radius, **common,
                                                  pos_cov=[0.0] * 4, vel_cov=[0.0] * 4)

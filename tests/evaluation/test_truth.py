@@ -37,6 +37,18 @@ def test_circles_and_rects_become_tracks_with_exact_velocities_and_motion():
     assert all(o.confirmed and o.pos_cov == [0.0] * 4 for o in ol.obstacles)
 
 
+def test_true_movers_are_followed_along_their_velocity_by_goa_mpc():
+    # goa-mpc does not project a young track (fewer than velocity_hits detections) along
+    # its velocity; a true obstacle is known all along, so it is projected
+    from services.planner.obstacles import Movers
+    truth = _truth([m.ObstacleTruth(id=3, shape="circle", x=15, y=10, radius=2, vx=1.5,
+                                    vy=-0.5, moving=True)])
+    ol = obstacles_from_truth(truth, _scan())
+    mv = Movers.from_message(ol, t0=ol.stamp + 2.0, velocity_hits=3)
+    assert mv.v.tolist() == [[1.5, -0.5]] and mv.c.tolist() == [[18.0, 9.0]]
+    assert mv.var_v.tolist() == [0.0]
+
+
 def test_range_counts_to_the_surface_of_a_rotated_rect():
     rect = m.ObstacleTruth(id=1, shape="rect", x=40, y=10, width=20, height=2, theta=0.0)
     assert [o.id for o in obstacles_from_truth(_truth([rect]), _scan(range_max=20.5)).obstacles] == [1]
