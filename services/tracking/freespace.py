@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shared.geometry import box_sdf, circle_sdf
+
 from .segmentation import Detections, ScanView
 
 TWO_PI = 2.0 * math.pi
@@ -143,14 +145,8 @@ class FreeSpace:
 def outline_distance(points: np.ndarray, tab: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """(V, T) signed distance of each point to each track's outline (negative inside):
     a circle of the track's radius or its oriented box, placed at ``centres`` (T, 2)."""
-    dx = points[:, None, 0] - centres[None, :, 0]
-    dy = points[:, None, 1] - centres[None, :, 1]
-    c, s = np.cos(tab["theta"])[None, :], np.sin(tab["theta"])[None, :]
-    qx, qy = np.abs(c * dx + s * dy), np.abs(c * dy - s * dx)   # in the box axes
-    hx, hy = 0.5 * tab["size"][None, :, 0], 0.5 * tab["size"][None, :, 1]
-    ox, oy = np.maximum(qx - hx, 0.0), np.maximum(qy - hy, 0.0)
-    box = np.hypot(ox, oy) + np.minimum(np.maximum(qx - hx, qy - hy), 0.0)
-    circle = np.hypot(dx, dy) - tab["radius"][None, :]
+    circle = circle_sdf(points, centres, tab["radius"])
+    box = box_sdf(points, centres, 0.5 * tab["size"], tab["theta"])
     return np.where((tab["score"] > 0)[None, :], circle, box)
 
 
