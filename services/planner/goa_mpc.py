@@ -57,7 +57,8 @@ from .memory import MoverMemory
 from .obstacles import (Movers, ScanView, blind_cone, blind_depth, StaticPoints, beam_spacing, fence_sdf,
                         point_sigmas, static_returns, ttc)
 from .route import Route, RouteConfig
-from .trajectory import accel_clamp, horizon_samples, interp_matrix, to_unicycle
+from .trajectory import (accel_clamp, evasive_knots, horizon_samples, interp_matrix,
+                         to_unicycle)
 
 NAME = "goa-mpc"
 PENALTY = 1e3          # offset of an infeasible candidate's score (feasible ones are O(1))
@@ -461,26 +462,7 @@ class GoaMpcPlanner(Planner):
         E = self.opt.evasive_directions
         r0 = route.lookahead(p, vmax * dt * 4.0)[0] - p           # the route's direction
         a0 = math.atan2(r0[1], r0[0]) if float(np.hypot(*r0)) > 0 else 0.0
-        u = np.linspace(-1.0, 1.0, E + 2)[1:-1] if E else np.zeros(0)
-        for a in a0 + math.pi * np.sign(u) * np.abs(u) ** 1.5:    # a fan, denser ahead
-            if uni:
-                rows.append(np.tile([vmax if abs(a - a0) < math.pi / 2 else vmin,
-                                     wmax * math.sin(a - a0)], (K, 1)))
-            else:
-                rows.append(np.tile(vmax * np.array([math.cos(a), math.sin(a)]), (K, 1)))
-        if E and not uni:
-            rows.append(np.tile(-vmax * np.array([math.cos(a0), math.sin(a0)]), (K, 1)))
-            for a in a0 + np.array([-0.5, 0.5, -0.25, 0.25]) * math.pi:   # step aside, then stop
-                for run in (1, 2):
-                    row = np.zeros((K, 2))
-                    row[:run] = vmax * np.array([math.cos(a), math.sin(a)])
-                    rows.append(row)
-        elif E:                                                   # unicycle: arc aside, then stop
-            for w in (-wmax, -0.5 * wmax, 0.5 * wmax, wmax):
-                for run in (1, 2):
-                    row = np.zeros((K, 2))
-                    row[:run] = (vmax, w)
-                    rows.append(row)
+        rows.extend(evasive_knots(a0, K, E, vmax, vmin, wmax, uni))
         return np.array(rows)
 
     # ----------------------------------------------------------------- outputs

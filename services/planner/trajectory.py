@@ -48,3 +48,33 @@ def to_unicycle(Vk, theta, tk, wmax, vmin, vmax) -> np.ndarray:
         out.append([float(np.clip(s * math.cos(err), vmin, vmax)), w])
         th += w * gap
     return np.array(out)
+
+
+def evasive_knots(a0: float, K: int, E: int, vmax: float, vmin: float, wmax: float,
+                  uni: bool) -> list[np.ndarray]:
+    """Evasive candidates, each (K, 2) knots about the route's direction a0 (rad): a fan
+    of E directions, denser ahead, at full speed; and (E > 0) straight back plus
+    step-aside-then-stop (one or two knots sideways, then 0) for a holonomic robot, or
+    arcs aside that end stopped for a unicycle (knots (v, omega))."""
+    rows = []
+    u = np.linspace(-1.0, 1.0, E + 2)[1:-1] if E else np.zeros(0)
+    for a in a0 + math.pi * np.sign(u) * np.abs(u) ** 1.5:    # a fan, denser ahead
+        if uni:
+            rows.append(np.tile([vmax if abs(a - a0) < math.pi / 2 else vmin,
+                                 wmax * math.sin(a - a0)], (K, 1)))
+        else:
+            rows.append(np.tile(vmax * np.array([math.cos(a), math.sin(a)]), (K, 1)))
+    if E and not uni:
+        rows.append(np.tile(-vmax * np.array([math.cos(a0), math.sin(a0)]), (K, 1)))
+        for a in a0 + np.array([-0.5, 0.5, -0.25, 0.25]) * math.pi:   # step aside, then stop
+            for run in (1, 2):
+                row = np.zeros((K, 2))
+                row[:run] = vmax * np.array([math.cos(a), math.sin(a)])
+                rows.append(row)
+    elif E:                                                   # unicycle: arc aside, then stop
+        for w in (-wmax, -0.5 * wmax, 0.5 * wmax, wmax):
+            for run in (1, 2):
+                row = np.zeros((K, 2))
+                row[:run] = (vmax, w)
+                rows.append(row)
+    return rows
