@@ -1,0 +1,110 @@
+"""The numpy versions of the tracker's detection stages that compiled kernels replaced
+(``services/tracking/detect_kernel.py``, ``scan_kernels.py``): the kernels must give
+their bits (``test_kernels.py``)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from services.tracking.arrays import stack
+from services.tracking.fits import centred, fit_boxes, fit_circles
+from services.tracking.segmentation import (Clusters, Detections, FitParams, ScanPoints,
+                                            occluded_ends)
+
+
+def _csum(v: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    return np.add.reduceat(v, starts, axis=0)
+
+
+def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
+    """Fit every cluster with a circle and a box and keep the better one.
+
+    A circle is kept when it is plausible (radius within [min_radius, max_radius], centre
+    behind the points as seen from the sensor, small residual) and fits at least about as
+    well as the box. Clusters too small to fit a circle (two or three returns) become
+    circles of half their span, centred behind the points along the mean bearing.
+    """
+    if cl.k == 0:
+        return Detections.empty(pts.origin)
+    xy = pts.xy[cl.order]
+    r = pts.r[cl.order]
+    st, cnt = cl.starts, cl.counts
+    n = cnt.astype(float)
+    mean_r = _csum(r, st) / n
+    near = np.minimum.reduceat(r, st)
+    mean_u = centred(xy, cl)
+    mean = mean_u[0]
+
+    cc, cr, crms = fit_circles(xy, cl, fp.circle_iterations, mean_u)
+    bc, bl, bw, bt, brms = fit_boxes(xy, cl, fp.box_angles, max(1e-9, 0.01 * fp.fit_tol_abs),
+                                     mean_u)
+
+    # the circle's centre must lie behind the points: farther than their mean from the sensor
+    dc = np.hypot(*(cc - pts.origin).T)
+    dm = np.hypot(*(mean - pts.origin).T)
+    tol = fp.fit_tol_abs + fp.fit_tol_frac * mean_r
+    plausible = ((cr >= fp.min_radius) & (cr <= fp.max_radius) & (dc > dm) & (crms <= tol)
+                 & (cnt >= 4))
+    # a circle must fit clearly better than a box: by circle_margin range-noise sigmas
+    # (where noise hides the shape, e.g. a box corner far away, it stays a box)
+    sigma_r = fp.noise_frac * mean_r + fp.noise_abs
+    is_circle = plausible & (crms + fp.circle_margin * sigma_r <= fp.circle_rms_ratio * brms)
+
+    # small clusters: a circle of half the span, behind the points on the mean bearing
+    span = np.hypot(*(xy[st + cnt - 1] - xy[st]).T)
+    small = (cnt < 4) & (bl < 2.0 * fp.max_radius)
+    rs = np.maximum(0.5 * span, fp.min_extent)
+    bearing = np.arctan2(mean[:, 1] - pts.origin[1], mean[:, 0] - pts.origin[0])
+    cs_small = pts.origin + (near + rs)[:, None] * stack([np.cos(bearing), np.sin(bearing)], 1)
+    is_circle = is_circle | small
+    cc = np.where(small[:, None], cs_small, cc)
+    cr = np.where(small, rs, cr)
+
+    centre = np.where(is_circle[:, None], cc, bc)
+    bw = np.maximum(bw, fp.min_extent)
+    bl = np.maximum(bl, fp.min_extent)
+    radius = np.where(is_circle, np.maximum(cr, fp.min_extent), 0.5 * np.hypot(bl, bw))
+    length = np.where(is_circle, 2.0 * radius, bl)
+    width = np.where(is_circle, 2.0 * radius, bw)
+    theta = np.where(is_circle, 0.0, bt)
+    rms = np.where(is_circle, crms, brms)
+
+    # R = sigma^2 I (sigma = abs + frac * range + rms_k * fit rms), plus
+    # (large_k * length)^2 along large boxes
+    sig = fp.meas_std_abs + fp.meas_std_frac * mean_r + fp.rms_k * rms
+    R = np.zeros((cl.k, 2, 2))
+    R[:, 0, 0] = R[:, 1, 1] = sig * sig
+    # an end hidden by an occluder (or the field of view): the centre is uncertain across
+    # the line of sight by a fraction of the visible span
+    occ0, occ1 = occluded_ends(pts, cl, margin=3.0 * fp.fit_tol_abs,
+                               range_slack=3.0 * (fp.noise_frac * pts.range_max + fp.noise_abs),
+                               grazing_rad=fp.grazing_rad)
+    occluded = occ0 | occ1
+    # the direction in which the surface runs on at each end: u, the unit vector from a
+    # few returns in (steadier than the last two) to the end; single returns: across the
+    # bearing
+    back = np.minimum(cnt - 1, 4)
+    last, first = st + cnt - 1, st
+    ends = stack([first, last], 1)
+    inner = stack([first + back, last - back], 1)
+    u = xy[ends] - xy[inner]                                   # (K, 2 ends, 2)
+    nu = np.hypot(u[..., 0], u[..., 1])
+    ub = stack([-np.sin(bearing), np.cos(bearing)], 1)[:, None, :]
+    end_dir = np.where((nu > 0)[..., None], u / np.maximum(nu, 1e-300)[..., None], ub)
+    # the surface may run on past a hidden end: R_occ = (occluded_k span)^2 u u^T there
+    w = np.where(stack([occ0, occ1], 1), (fp.occluded_k * span[:, None]) ** 2, 0.0)
+    R_occ = np.einsum("ke,kei,kej->kij", w, end_dir, end_dir)
+    R += R_occ
+    large = (~is_circle) & (length > fp.large_extent)
+    if large.any():
+        var = np.where(large, (fp.large_k * length) ** 2, 0.0)
+        c, s = np.cos(theta), np.sin(theta)
+        R[:, 0, 0] += var * c * c
+        R[:, 0, 1] += var * c * s
+        R[:, 1, 0] += var * c * s
+        R[:, 1, 1] += var * s * s
+    return Detections(centre=centre, is_circle=is_circle, radius=radius, length=length,
+                      width=width, theta=theta, rms=rms, n=cnt, range=mean_r, nearest=near,
+                      R=R, clusters=cl, xy=xy, origin=pts.origin, sigma=sig,
+                      occluded=occluded, R_occ=R_occ)

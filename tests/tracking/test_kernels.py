@@ -1,0 +1,148 @@
+"""The compiled detection kernels give the numpy versions' bits (tests/tracking/
+reference_numpy.py): numpy's summation order, the detection of whole scans (cm and m,
+full circle and a limited field of view), empty scans, single returns and ties."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from services.tracking.pairwise import array_sum, pairwise_sum, segment_sum
+from services.tracking.segmentation import (Clusters, ScanPoints, cluster_points, detect,
+                                            scan_points, split_concave)
+from shared.seeding import stream_rng
+from tests.tracking import reference_numpy as ref
+from tests.tracking.synth import Box, Circle, cm_params, make_scan
+
+
+def same(a, b) -> bool:
+    return np.array_equal(a, b, equal_nan=True) and np.asarray(a).dtype == np.asarray(b).dtype \
+        and np.signbit(np.asarray(a, float)).tolist() == np.signbit(np.asarray(b, float)).tolist()
+
+
+def same_detections(a, b) -> bool:
+    fields = ("centre", "is_circle", "radius", "length", "width", "theta", "rms", "n", "range",
+              "nearest", "R", "xy", "sigma", "occluded", "R_occ")
+    bad = [f for f in fields if not same(getattr(a, f), getattr(b, f))]
+    assert not bad, bad
+    return True
+
+
+def wide_values(rng, n):
+    """Values of many magnitudes and both signs (summation order shows in the last bits)."""
+    return rng.normal(size=n) * 10.0 ** rng.integers(-4, 6, size=n)
+
+
+# ----------------------------------------------------------------------- summation order
+def test_segment_sums_are_numpys_reduceat():
+    rng = np.random.default_rng(1)
+    for m in (1, 2, 7, 8, 9, 16, 17, 127, 128, 129, 130, 255, 256, 257, 700, 1500):
+        v = wide_values(rng, m)
+        for k in (1, 3, 11):
+            st = np.unique(np.concatenate(([0], rng.integers(0, m, size=k - 1))))
+            want = np.add.reduceat(v, st)
+            cnt = np.diff(np.append(st, m))
+            got = np.array([segment_sum(v, int(s), int(c)) for s, c in zip(st, cnt)])
+            assert same(got, want), (m, k)
+
+
+def test_strided_sums_are_numpys_reduceat_along_axis_0():
+    rng = np.random.default_rng(2)
+    for m in (5, 9, 140, 300):
+        v = wide_values(rng, m * 3).reshape(m, 3)
+        st = np.array([0, m // 3, m // 2])
+        want = np.add.reduceat(v, st, axis=0)
+        cnt = np.diff(np.append(st, m))
+        flat = v.ravel()
+        got = np.array([[flat[s * 3 + a] + pairwise_sum(flat, (s + 1) * 3 + a, c - 1, 3)
+                         for a in range(3)] for s, c in zip(st, cnt)])
+        assert same(got, want)
+
+
+def test_array_sum_is_np_sum_including_signed_zeros():
+    rng = np.random.default_rng(3)
+    for m in (0, 1, 5, 8, 100, 128, 129, 1000, 4099):
+        v = wide_values(rng, m)
+        assert same(array_sum(v, m), np.sum(v))
+    z = np.array([-0.0, -0.0])
+    assert same(array_sum(z, 2), np.sum(z))
+    assert same(segment_sum(z, 0, 2), np.add.reduceat(z, [0])[0])
+
+
+# ----------------------------------------------------------------------- detection
+def scene_scan(seed: int, scale: float, fov_deg: float = 360.0, beams: int = 720):
+    """Circles, boxes (some touching) and a long wall, 1 % range noise."""
+    rng = stream_rng(seed, "test.kernels")
+    shapes = [Box(0.0, 9.0 * scale, 18.0 * scale, 0.2 * scale, 0.05)]
+    for i in range(14):
+        a = 2 * math.pi * i / 14 + 0.1
+        d = float(rng.uniform(1.5, 8.0)) * scale
+        x, y = d * math.cos(a), d * math.sin(a)
+        if i % 2:
+            shapes.append(Circle(x, y, float(rng.uniform(0.03, 0.9)) * scale))
+        else:
+            shapes.append(Box(x, y, float(rng.uniform(0.2, 2.5)) * scale,
+                              float(rng.uniform(0.1, 1.0)) * scale, float(rng.uniform(0, 3))))
+    return make_scan(shapes, pose=(0.3 * scale, -0.2 * scale, 0.4), beams=beams,
+                     fov_deg=fov_deg, range_min=0.01 * scale, range_max=10.0 * scale,
+                     noise=0.01, rng=stream_rng(seed, "test.kernels.noise"))
+
+
+def clusters_of(scan, scale: float, min_points: int = 2):
+    pts = scan_points(scan)
+    cl = cluster_points(pts, 0.1 * scale, math.radians(10.0), 0.01, 0.0, 3.0, min_points, 4)
+    return pts, split_concave(pts, cl, 0.01, 0.0, 4.0, min_points)
+
+
+def fit_params(scale: float, **kw):
+    fp = cm_params().fit_params()
+    lengths = ("min_radius", "max_radius", "fit_tol_abs", "min_extent", "meas_std_abs",
+               "large_extent", "noise_abs")
+    fp = dataclasses.replace(fp, **{f: getattr(fp, f) * scale / 100.0 for f in lengths})
+    return dataclasses.replace(fp, **kw)
+
+
+@pytest.mark.parametrize("seed,scale,fov", [(1, 1.0, 360.0), (2, 100.0, 360.0),
+                                            (3, 1.0, 270.0), (4, 100.0, 200.0)])
+def test_detect_equals_numpy(seed, scale, fov):
+    scan = scene_scan(seed, scale, fov)
+    pts, cl = clusters_of(scan, scale)
+    assert cl.k >= 10
+    fp = fit_params(scale)
+    assert same_detections(detect(pts, cl, fp), ref.detect(pts, cl, fp))
+    # other settings: no grazing test, every box large, fewer angles and iterations
+    fp2 = dataclasses.replace(fp, grazing_rad=0.0, large_extent=0.0, box_angles=7,
+                              circle_iterations=1)
+    assert same_detections(detect(pts, cl, fp2), ref.detect(pts, cl, fp2))
+
+
+def test_detect_single_returns_and_empty():
+    scan = scene_scan(5, 1.0, 300.0, beams=200)
+    pts, cl = clusters_of(scan, 1.0, min_points=1)
+    assert (cl.counts == 1).any()
+    fp = fit_params(1.0)
+    with np.errstate(all="ignore"):
+        assert same_detections(detect(pts, cl, fp), ref.detect(pts, cl, fp))
+    e = np.zeros(0, np.intp)
+    empty = Clusters(e, e, e, e)
+    assert detect(pts, empty, fp).k == 0
+
+
+def test_detect_ties_and_degenerate_clusters():
+    """Repeated points, collinear points, a point on the mean, two points: the fallbacks
+    and the ties of the box search agree."""
+    xy = np.array([[1.0, 1.0], [2.0, 1.0],                      # two points
+                   [0.0, 3.0], [1.0, 3.0], [2.0, 3.0],          # collinear
+                   [5.0, 5.0], [5.0, 5.0], [5.0, 5.0],          # one point three times
+                   [4.0, 0.0], [5.0, 0.0], [5.0, 1.0], [4.0, 1.0], [4.5, 0.5]])  # square
+    d = np.hypot(xy[:, 0], xy[:, 1])
+    pts = ScanPoints(xy=xy, r=d, a=np.arctan2(xy[:, 1], xy[:, 0]), beam=np.arange(13) * 2,
+                     origin=np.zeros(2), increment=0.01, full_circle=False, n_beams=40,
+                     range_max=5.5)
+    cl = Clusters(order=np.arange(13), starts=np.array([0, 2, 5, 8]),
+                  counts=np.array([2, 3, 3, 5]), label=np.repeat(np.arange(4), [2, 3, 3, 5]))
+    fp = fit_params(100.0)
+    with np.errstate(all="ignore"):
+        assert same_detections(detect(pts, cl, fp), ref.detect(pts, cl, fp))
