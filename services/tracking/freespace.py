@@ -43,30 +43,14 @@ def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
     farther than the point by ``k`` sigmas of the difference of two readings
     (sigma = noise_frac * range + noise_abs per reading). A beam without a return is free
     up to range_max (``no_return_free``; without it unknown: measured, treating it so
-    loses most movers in open space, 90.5 -> 82.7 % on dynamic45)."""
-    n = view.ranges.size
-    if xy.shape[0] == 0 or n == 0 or view.inc == 0:
+    loses most movers in open space, 90.5 -> 82.7 % on dynamic45). Compiled
+    (``freespace_kernel.free_mask``, numba, imported on the first call)."""
+    if xy.shape[0] == 0 or view.ranges.size == 0 or view.inc == 0:
         return np.zeros(xy.shape[0], bool)
-    d = xy - view.origin
-    dist = np.hypot(d[:, 0], d[:, 1])
-    b = np.arctan2(d[:, 1], d[:, 0])
-    if view.inc > 0:
-        fi = np.mod(b - view.angle0, TWO_PI) / view.inc
-    else:
-        fi = -np.mod(view.angle0 - b, TWO_PI) / view.inc
-    i0 = np.floor(fi).astype(np.int64)
-    idx = i0[:, None] + np.arange(-1, 3)[None, :]          # (N, 4)
-    if view.full_circle:
-        inside = np.ones(xy.shape[0], bool)
-        idx = np.mod(idx, n)
-    else:
-        inside = (idx[:, 0] >= 0) & (idx[:, -1] < n)
-        idx = np.clip(idx, 0, n - 1)
-    r = view.ranges[idx]
-    r = np.where(np.isfinite(r), r, view.range_max if no_return_free else 0.0).min(axis=1)
-    sig = noise_frac * dist + noise_abs
-    margin = k * math.sqrt(2.0) * sig
-    return inside & (dist + margin < r) & (dist + k * sig < view.range_max)
+    from .freespace_kernel import free_mask
+    return free_mask(view.ranges, view.origin, float(view.angle0), float(view.inc),
+                     float(view.range_max), bool(view.full_circle), xy, float(k),
+                     float(noise_frac), float(noise_abs), bool(no_return_free))
 
 
 @dataclass
@@ -132,10 +116,9 @@ class FreeSpace:
             idx = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) \
                 + np.repeat(st, cnt)
             xy, row = dets.xy[idx], np.repeat(sel, cnt)
-            d = outline_distance(xy, tab, tab["x"][:, :2])
-            best = np.argmin(np.abs(d), axis=1)
+            best, db = nearest(xy, tab, tab["x"][:, :2])
             tol = self.k * (self.noise_frac * np.hypot(*(xy - view.origin).T) + self.noise_abs)
-            own = (best == row) & (d[np.arange(xy.shape[0]), best] >= -tol)
+            own = (best == row) & (db >= -tol)
             xy, ids = xy[own], track_ids[row[own]]
         u, inv = np.unique(ids, return_inverse=True)
         need = np.maximum(self.min_points, self.min_frac * np.bincount(inv, minlength=u.size))
@@ -150,6 +133,21 @@ def outline_distance(points: np.ndarray, tab: np.ndarray, centres: np.ndarray) -
     return np.where((tab["score"] > 0)[None, :], circle, box)
 
 
+def nearest(points: np.ndarray, tab: np.ndarray, centres: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """For each point (V, 2), the track (``tab`` row, outline placed at ``centres`` (T, 2),
+    T >= 1) whose outline is nearest (the first where two are equally near) and the signed
+    distance to it: ``argmin(|outline_distance|, axis=1)`` and that distance. Compiled
+    (``freespace_kernel.nearest_outline``)."""
+    from .freespace_kernel import nearest_outline
+    c = np.ascontiguousarray
+    half = 0.5 * tab["size"]
+    return nearest_outline(c(points, dtype=float), c(centres[:, 0], dtype=float),
+                           c(centres[:, 1], dtype=float), c(tab["radius"], dtype=float),
+                           c(half[:, 0]), c(half[:, 1]), c(tab["theta"], dtype=float),
+                           c(tab["score"] > 0))
+
+
 def attribute(points: np.ndarray, tol: np.ndarray, tab: np.ndarray, centres: np.ndarray,
               gate: float, min_points: int) -> np.ndarray:
     """(T,) True for the tracks (``tab`` rows, predicted ``centres`` (T, 2)) that at least
@@ -160,8 +158,6 @@ def attribute(points: np.ndarray, tol: np.ndarray, tab: np.ndarray, centres: np.
     T = centres.shape[0]
     if points.shape[0] == 0 or T == 0:
         return np.zeros(T, bool)
-    d = outline_distance(points, tab, centres)
-    best = np.argmin(np.abs(d), axis=1)
-    db = d[np.arange(points.shape[0]), best]
+    best, db = nearest(points, tab, centres)
     ok = (db <= gate) & (db >= -tol)
     return np.bincount(best[ok], minlength=T) >= min_points

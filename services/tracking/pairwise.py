@@ -14,49 +14,91 @@ numpy, bit for bit.
 """
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 BLOCK = 128   # numpy's PW_BLOCKSIZE
 
 
 @njit(cache=True)
-def pairwise_sum(a, s, n, stride):
-    """numpy's pairwise sum of the ``n`` terms a[s], a[s + stride], ... (a 1-D array)."""
+def _block(a, s, n, stride):
+    """numpy's pairwise sum of at most ``BLOCK`` terms a[s], a[s + stride], ..."""
     if n < 8:
         res = -0.0
         for i in range(n):
             res += a[s + i * stride]
         return res
-    if n <= BLOCK:
-        r0 = a[s]
-        r1 = a[s + stride]
-        r2 = a[s + 2 * stride]
-        r3 = a[s + 3 * stride]
-        r4 = a[s + 4 * stride]
-        r5 = a[s + 5 * stride]
-        r6 = a[s + 6 * stride]
-        r7 = a[s + 7 * stride]
-        m = n - n % 8
-        i = 8
-        while i < m:
-            b = s + i * stride
-            r0 += a[b]
-            r1 += a[b + stride]
-            r2 += a[b + 2 * stride]
-            r3 += a[b + 3 * stride]
-            r4 += a[b + 4 * stride]
-            r5 += a[b + 5 * stride]
-            r6 += a[b + 6 * stride]
-            r7 += a[b + 7 * stride]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[s + i * stride]
-            i += 1
-        return res
+    r0 = a[s]
+    r1 = a[s + stride]
+    r2 = a[s + 2 * stride]
+    r3 = a[s + 3 * stride]
+    r4 = a[s + 4 * stride]
+    r5 = a[s + 5 * stride]
+    r6 = a[s + 6 * stride]
+    r7 = a[s + 7 * stride]
+    m = n - n % 8
+    i = 8
+    while i < m:
+        b = s + i * stride
+        r0 += a[b]
+        r1 += a[b + stride]
+        r2 += a[b + 2 * stride]
+        r3 += a[b + 3 * stride]
+        r4 += a[b + 4 * stride]
+        r5 += a[b + 5 * stride]
+        r6 += a[b + 6 * stride]
+        r7 += a[b + 7 * stride]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[s + i * stride]
+        i += 1
+    return res
+
+
+@njit(cache=True, inline="always")
+def _half(n):
+    """Where numpy splits a run of n > BLOCK terms: n // 2 less its remainder modulo 8."""
     n2 = n // 2
-    n2 -= n2 % 8
-    return pairwise_sum(a, s, n2, stride) + pairwise_sum(a, s + n2 * stride, n - n2, stride)
+    return n2 - n2 % 8
+
+
+@njit(cache=True)
+def pairwise_sum(a, s, n, stride):
+    """numpy's pairwise sum of the ``n`` terms a[s], a[s + stride], ... (a 1-D array).
+    Runs longer than ``BLOCK`` are split as numpy's recursion splits them, the halves
+    summed depth first from an explicit stack (a recursive compiled function does not
+    survive numba's cache)."""
+    if n <= BLOCK:
+        return _block(a, s, n, stride)
+    fs = np.empty(64, np.int64)      # frame: first index, terms, left half's sum, phase
+    fn = np.empty(64, np.int64)
+    lv = np.empty(64)
+    ph = np.zeros(64, np.int64)
+    depth = 0
+    fs[0], fn[0], ph[0] = s, n, 0
+    while True:
+        cs, cn = fs[depth], fn[depth]
+        if cn > BLOCK:
+            # descend into the left half
+            depth += 1
+            fs[depth], fn[depth], ph[depth] = cs, _half(cn), 0
+            continue
+        ret = _block(a, cs, cn, stride)
+        depth -= 1
+        while depth >= 0:
+            if ph[depth] == 0:
+                # the left half is done: keep its sum, descend into the right half
+                lv[depth], ph[depth] = ret, 1
+                n2 = _half(fn[depth])
+                fs[depth + 1] = fs[depth] + n2 * stride
+                fn[depth + 1], ph[depth + 1] = fn[depth] - n2, 0
+                depth += 1
+                break
+            ret = lv[depth] + ret
+            depth -= 1
+        if depth < 0:
+            return ret
 
 
 @njit(cache=True)

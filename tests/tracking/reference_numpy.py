@@ -108,3 +108,54 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
                       width=width, theta=theta, rms=rms, n=cnt, range=mean_r, nearest=near,
                       R=R, clusters=cl, xy=xy, origin=pts.origin, sigma=sig,
                       occluded=occluded, R_occ=R_occ)
+
+
+# ---------------------------------------------------------------- free space
+TWO_PI = 2.0 * math.pi
+
+
+def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
+                  noise_abs: float, no_return_free: bool = True) -> np.ndarray:
+    """(N,) True where the points ``xy`` (N, 2) lie in the free space ``view`` saw: inside
+    its field of view, nearer than its ``range_max`` by ``k`` noise sigmas, and every beam
+    bracketing the point's bearing (the two nearest and one more on each side) returned
+    farther than the point by ``k`` sigmas of the difference of two readings
+    (sigma = noise_frac * range + noise_abs per reading). A beam without a return is free
+    up to range_max (``no_return_free``; without it unknown: measured, treating it so
+    loses most movers in open space, 90.5 -> 82.7 % on dynamic45)."""
+    n = view.ranges.size
+    if xy.shape[0] == 0 or n == 0 or view.inc == 0:
+        return np.zeros(xy.shape[0], bool)
+    d = xy - view.origin
+    dist = np.hypot(d[:, 0], d[:, 1])
+    b = np.arctan2(d[:, 1], d[:, 0])
+    if view.inc > 0:
+        fi = np.mod(b - view.angle0, TWO_PI) / view.inc
+    else:
+        fi = -np.mod(view.angle0 - b, TWO_PI) / view.inc
+    i0 = np.floor(fi).astype(np.int64)
+    idx = i0[:, None] + np.arange(-1, 3)[None, :]          # (N, 4)
+    if view.full_circle:
+        inside = np.ones(xy.shape[0], bool)
+        idx = np.mod(idx, n)
+    else:
+        inside = (idx[:, 0] >= 0) & (idx[:, -1] < n)
+        idx = np.clip(idx, 0, n - 1)
+    r = view.ranges[idx]
+    r = np.where(np.isfinite(r), r, view.range_max if no_return_free else 0.0).min(axis=1)
+    sig = noise_frac * dist + noise_abs
+    margin = k * math.sqrt(2.0) * sig
+    return inside & (dist + margin < r) & (dist + k * sig < view.range_max)
+
+
+def attribute(points, tol, tab, centres, gate, min_points):
+    """``freespace.attribute`` with the (V, T) outline distances of ``outline_distance``."""
+    from services.tracking.freespace import outline_distance
+    T = centres.shape[0]
+    if points.shape[0] == 0 or T == 0:
+        return np.zeros(T, bool)
+    d = outline_distance(points, tab, centres)
+    best = np.argmin(np.abs(d), axis=1)
+    db = d[np.arange(points.shape[0]), best]
+    ok = (db <= gate) & (db >= -tol)
+    return np.bincount(best[ok], minlength=T) >= min_points

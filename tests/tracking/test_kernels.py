@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from services.tracking.pairwise import array_sum, pairwise_sum, segment_sum
-from services.tracking.segmentation import (Clusters, ScanPoints, cluster_points, detect,
+from services.tracking.segmentation import (Clusters, ScanPoints, ScanView, cluster_points, detect,
                                             scan_points, split_concave)
 from shared.seeding import stream_rng
 from tests.tracking import reference_numpy as ref
@@ -146,3 +146,60 @@ def test_detect_ties_and_degenerate_clusters():
     fp = fit_params(100.0)
     with np.errstate(all="ignore"):
         assert same_detections(detect(pts, cl, fp), ref.detect(pts, cl, fp))
+
+
+# ----------------------------------------------------------------------- free space
+def random_view(rng, n, full, inc_sign, scale, holes=0.2):
+    r = rng.uniform(0.5, 9.0, n) * scale
+    r[rng.random(n) < holes] = np.inf
+    inc = inc_sign * (2 * math.pi / n if full else math.radians(270.0) / n)
+    return ScanView(rng.normal(size=2) * scale, float(rng.uniform(-math.pi, math.pi)), inc, r,
+                    10.0 * scale, full)
+
+
+@pytest.mark.parametrize("full,inc_sign,scale", [(True, 1, 1.0), (False, 1, 100.0),
+                                                 (False, -1, 1.0), (True, -1, 0.01)])
+def test_in_free_space_equals_numpy(full, inc_sign, scale):
+    from services.tracking.freespace import in_free_space
+    rng = np.random.default_rng(7)
+    view = random_view(rng, 360, full, inc_sign, scale)
+    xy = view.origin + rng.uniform(-10.0, 10.0, (3000, 2)) * scale
+    xy[:5] = view.origin          # on the sensor
+    for nrf in (True, False):
+        got = in_free_space(view, xy, 3.0, 0.01, 0.002 * scale, nrf)
+        want = ref.in_free_space(view, xy, 3.0, 0.01, 0.002 * scale, nrf)
+        assert got.dtype == bool and np.array_equal(got, want)
+        assert 0 < got.sum() < got.size
+    assert in_free_space(view, np.zeros((0, 2)), 3.0, 0.01, 0.0).shape == (0,)
+
+
+def track_table(rng, T, scale):
+    tab = np.zeros(T, dtype=[("x", float, (4,)), ("score", float), ("radius", float),
+                             ("size", float, (2,)), ("theta", float)])
+    tab["x"][:, :2] = rng.uniform(-5, 5, (T, 2)) * scale
+    tab["score"] = rng.choice([-1.0, 1.0], T)
+    tab["radius"] = rng.uniform(0.1, 1.0, T) * scale
+    tab["size"] = rng.uniform(0.2, 2.0, (T, 2)) * scale
+    tab["theta"] = rng.uniform(-3, 3, T)
+    return tab
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_nearest_outline_and_attribute_equal_numpy(scale):
+    from services.tracking.freespace import attribute, nearest, outline_distance
+    rng = np.random.default_rng(11)
+    for T in (1, 2, 30):
+        tab = track_table(rng, T, scale)
+        if T > 1:   # a twin: ties go to the first of the two, as np.argmin
+            tab[1] = tab[0]
+        pts = rng.uniform(-6, 6, (800, 2)) * scale
+        pts[:3] = tab["x"][0, :2]                     # at a centre
+        c = tab["x"][:, :2]
+        d = outline_distance(pts, tab, c)
+        best = np.argmin(np.abs(d), axis=1)
+        got_best, got_d = nearest(pts, tab, c)
+        assert np.array_equal(got_best, best) and same(got_d, d[np.arange(pts.shape[0]), best])
+        tol = 0.03 * scale * np.ones(pts.shape[0])
+        for gate in (0.1 * scale, 1.0 * scale):
+            want = ref.attribute(pts, tol, tab, c, gate, 2)
+            assert np.array_equal(attribute(pts, tol, tab, c, gate, 2), want)

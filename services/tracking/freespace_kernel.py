@@ -1,0 +1,97 @@
+"""The free-space test compiled (numba): ``freespace.in_free_space`` and the nearest track
+outline of each point (``freespace.outline_distance`` and its argmin), in one pass over
+the points.
+
+The same elementwise expressions as the numpy versions (kept in
+``tests/tracking/reference_numpy.py``; the signed distances of ``shared.geometry``'s
+``circle_sdf`` and ``box_sdf``), numpy's ``maximum`` / ``minimum`` and ``argmin``
+semantics (the first of equal values, NaN propagated), no fast-math: the same bits
+(``tests/tracking/test_kernels.py``). Units: the scan's length unit, rad.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .detect_kernel import fmax, fmin
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_frac,
+              noise_abs, no_return_free):
+    """``freespace.in_free_space`` of the points ``xy`` (N, 2) against one scan's view
+    (``ranges`` (n,), +inf for no return; ``angle0``, ``inc``, ``range_max``,
+    ``full_circle``): (N,) booleans."""
+    N, n = xy.shape[0], ranges.size
+    out = np.zeros(N, np.bool_)
+    if N == 0 or n == 0 or inc == 0:
+        return out
+    fill = range_max if no_return_free else 0.0
+    km = k * math.sqrt(2.0)
+    for p in range(N):
+        dx, dy = xy[p, 0] - origin[0], xy[p, 1] - origin[1]
+        dist = math.hypot(dx, dy)
+        b = math.atan2(dy, dx)
+        if inc > 0:
+            fi = np.mod(b - angle0, TWO_PI) / inc
+        else:
+            fi = -np.mod(angle0 - b, TWO_PI) / inc
+        i0 = np.int64(math.floor(fi))
+        inside = True
+        if not full_circle:
+            inside = i0 - 1 >= 0 and i0 + 2 < n
+        # the nearest of the four beams bracketing the bearing (no return: fill)
+        rmin = 0.0
+        for o in range(4):
+            i = i0 - 1 + o
+            if full_circle:
+                i = i % n
+            else:
+                i = min(max(i, 0), n - 1)
+            r = ranges[i]
+            if not math.isfinite(r):
+                r = fill
+            rmin = r if o == 0 else fmin(rmin, r)
+        sig = noise_frac * dist + noise_abs
+        out[p] = inside and dist + km * sig < rmin and dist + k * sig < range_max
+    return out
+
+
+@njit(cache=True)
+def nearest_outline(points, cx, cy, radius, hx, hy, theta, circle):
+    """For each point (V, 2): the track whose outline is nearest (``argmin`` of the
+    absolute signed distance over T tracks: circles of ``radius`` where ``circle``, else
+    boxes of half extents ``hx``, ``hy`` rotated by ``theta``) and the signed distance to
+    it. Returns (best (V,) int64, distance (V,))."""
+    V, T = points.shape[0], cx.size
+    best, dbest = np.zeros(V, np.int64), np.empty(V)
+    cs, sn = np.empty(T), np.empty(T)
+    for t in range(T):
+        cs[t], sn[t] = math.cos(theta[t]), math.sin(theta[t])
+    for p in range(V):
+        px, py = points[p, 0], points[p, 1]
+        bi, bd, ba = 0, 0.0, 0.0
+        for t in range(T):
+            dx, dy = px - cx[t], py - cy[t]
+            if circle[t]:
+                d = math.hypot(dx, dy) - radius[t]
+            else:
+                lx = abs(cs[t] * dx + sn[t] * dy) - hx[t]
+                ly = abs(-sn[t] * dx + cs[t] * dy) - hy[t]
+                d = (math.hypot(fmax(lx, 0.0), fmax(ly, 0.0))
+                     + fmin(fmax(lx, ly), 0.0))
+            a = abs(d)
+            if t == 0:
+                bi, bd, ba = 0, d, a
+                if a != a:
+                    break
+            elif not a >= ba:       # np.argmin: the first minimum, the first NaN
+                bi, bd, ba = t, d, a
+                if a != a:
+                    break
+        best[p], dbest[p] = bi, bd
+    return best, dbest
