@@ -22,19 +22,19 @@ from .pairwise import segment_sum
 HALF_PI = 0.5 * math.pi
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def fmax(a, b):
     """``np.maximum`` of two floats: the first when equal, NaN propagated."""
     return a if (a >= b or a != a) else b
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def fmin(a, b):
     """``np.minimum`` of two floats: the first when equal, NaN propagated."""
     return a if (a <= b or a != a) else b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _argmax(v):
     """``np.argmax`` of a 1-D float array (the first maximum; the first NaN)."""
     best, mp = 0, v[0]
@@ -48,7 +48,7 @@ def _argmax(v):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _box_pass(ux, uy, c, cth, sth, buf):
     """Box axes e1 = (cth, sth), e2 = (-sth, cth) of one cluster's centred points
     (``ux``, ``uy``, ``c`` of them): the extremes (mn1, mx1, mn2, mx2) of c1 = u . e1,
@@ -69,7 +69,7 @@ def _box_pass(ux, uy, c, cth, sth, buf):
     return mn1, mx1, mn2, mx2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _circle(x, y, ux, uy, c, mean_x, mean_y, iterations, T):
     """Kasa start and Gauss-Newton steps of one cluster (``fits.fit_circles``): centre,
     radius, rms. ``T`` (8, >= c) scratch for the per-point terms."""
@@ -133,7 +133,7 @@ def _circle(x, y, ux, uy, c, mean_x, mean_y, iterations, T):
     return cx, cy, rad, math.sqrt(segment_sum(T[0], 0, c) / nf)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _box(ux, uy, c, mean_x, mean_y, cosv, sinv, d0, score, buf):
     """The L-shape box search of one cluster (``fits.fit_boxes``): centre, length, width,
     theta, rms. ``score`` (A,) and ``buf`` (>= c) scratch."""
@@ -172,7 +172,7 @@ def _box(ux, uy, c, mean_x, mean_y, cosv, sinv, d0, score, buf):
     return cx, cy, length, width, t, rms
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def occluded_ends_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_circle,
                          range_max, max_beam_gap, margin, range_slack, grazing_rad):
     """``segmentation.occluded_ends`` of the clusters (``order``, ``starts``, ``counts``)
@@ -220,7 +220,7 @@ def occluded_ends_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams,
     return occ0, occ1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_circle,
                   range_max, fp):
     """All of ``segmentation.detect`` but the ``Detections`` it builds: ``fp`` the

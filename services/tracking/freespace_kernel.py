@@ -20,7 +20,7 @@ from .detect_kernel import fmax, fmin
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_frac,
               noise_abs, no_return_free):
     """``freespace.in_free_space`` of the points ``xy`` (N, 2) against one scan's view
@@ -61,7 +61,7 @@ def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nearest_outline(points, cx, cy, radius, hx, hy, theta, circle):
     """For each point (V, 2): the track whose outline is nearest (``argmin`` of the
     absolute signed distance over T tracks: circles of ``radius`` where ``circle``, else

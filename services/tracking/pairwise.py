@@ -20,7 +20,7 @@ from numba import njit
 BLOCK = 128   # numpy's PW_BLOCKSIZE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _block(a, s, n, stride):
     """numpy's pairwise sum of at most ``BLOCK`` terms a[s], a[s + stride], ..."""
     if n < 8:
@@ -56,14 +56,14 @@ def _block(a, s, n, stride):
     return res
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _half(n):
     """Where numpy splits a run of n > BLOCK terms: n // 2 less its remainder modulo 8."""
     n2 = n // 2
     return n2 - n2 % 8
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pairwise_sum(a, s, n, stride):
     """numpy's pairwise sum of the ``n`` terms a[s], a[s + stride], ... (a 1-D array).
     Runs longer than ``BLOCK`` are split as numpy's recursion splits them, the halves
@@ -101,14 +101,14 @@ def pairwise_sum(a, s, n, stride):
             return ret
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def segment_sum(a, s, n):
     """One segment of ``np.add.reduceat`` over a 1-D array: a[s] + the pairwise sum of
     a[s + 1 : s + n] (n >= 1)."""
     return a[s] + pairwise_sum(a, s + 1, n - 1, 1)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def array_sum(a, n):
     """``np.sum`` of the first ``n`` elements of a contiguous 1-D array."""
     return 0.0 + pairwise_sum(a, 0, n, 1)

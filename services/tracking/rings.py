@@ -191,14 +191,13 @@ def box_crossings(centre: np.ndarray, length: np.ndarray, width: np.ndarray,
 
 
 def outline_crossings(ol: Outlines, origin: np.ndarray, radii: np.ndarray) -> Crossings:
-    """Intersection points of every outline with the rings around ``origin``."""
-    ci = flatnonzero(ol.is_circle)
-    bi = flatnonzero(~ol.is_circle)
-    k1, r1, p1 = circle_crossings(ol.centre[ci], ol.radius[ci], origin, radii)
-    k2, r2, p2 = box_crossings(ol.centre[bi], ol.length[bi], ol.width[bi], ol.theta[bi],
-                               origin, radii)
-    return _crossings(np.concatenate([ci[k1], bi[k2]]), np.concatenate([r1, r2]),
-                      np.concatenate([p1, p2]), origin)
+    """Intersection points of every outline with the rings around ``origin``: those of the
+    circles (``circle_crossings``), then those of the boxes (``box_crossings``). Compiled
+    (``rings_kernel.crossings_arrays``, numba, imported on the first call)."""
+    from .rings_kernel import crossings_arrays
+    obst, ring, xy, bearing = crossings_arrays(ol.centre, ol.is_circle, ol.radius, ol.length,
+                                               ol.width, ol.theta, origin, radii)
+    return Crossings(obst, ring, xy, bearing)
 
 
 def profile_crossings(dets: Detections, origin: np.ndarray, radii: np.ndarray) -> Crossings:
@@ -228,48 +227,25 @@ def sensor_matrix(dets: Detections, cr: Crossings, origin: np.ndarray, radii: np
                   ) -> tuple[np.ndarray, np.ndarray]:
     """(matrix, counts), each (4 rings, 4 quadrants): matrix 1 where a return lies in ring
     k's annulus [R_{k-1}, R_k) of quadrant q or an intersection point lies on circle k in
-    quadrant q; counts: intersection points per ring and quadrant."""
-    counts = np.bincount(cr.ring * 4 + cr.quadrant, minlength=16).reshape(4, 4) if cr.ring.size \
-        else np.zeros((4, 4), dtype=np.int64)
-    occ = counts > 0
-    if dets.xy.shape[0]:
-        d = dets.xy - origin
-        rng = np.hypot(d[:, 0], d[:, 1])
-        ring = np.searchsorted(radii, rng, side="right")  # 0: r < R1, ..., 3: R3 <= r < R4
-        q = quadrant(np.arctan2(d[:, 1], d[:, 0]))
-        inside = ring < 4
-        occ[ring[inside], q[inside]] = True
-    return occ.astype(np.int64), counts
+    quadrant q; counts: intersection points per ring and quadrant. Compiled
+    (``rings_kernel.sensor_matrix_arrays``)."""
+    from .rings_kernel import sensor_matrix_arrays
+    return sensor_matrix_arrays(dets.xy, cr.ring, cr.bearing, origin, radii)
 
 
 def ring_features(cr: Crossings, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Per obstacle: counts (K, 4) of intersection points on each ring and their mean
-    point (K, 4, 2) (NaN where none)."""
-    n = np.zeros((k, 4))
-    s = np.zeros((k, 4, 2))
-    if cr.ring.size:
-        cell = cr.obstacle * 4 + cr.ring             # per (obstacle, ring): count and sums
-        n = np.bincount(cell, minlength=4 * k).reshape(k, 4).astype(float)
-        s = stack([np.bincount(cell, cr.xy[:, 0], 4 * k), np.bincount(cell, cr.xy[:, 1], 4 * k)],
-                  1).reshape(k, 4, 2)
-    if n.all():
-        return n, s / n[..., None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return n, s / n[..., None]   # NaN where none: 0 / 0
+    point (K, 4, 2) (NaN where none). Compiled (``rings_kernel.features_arrays``)."""
+    from .rings_kernel import features_arrays
+    return features_arrays(cr.obstacle, cr.ring, cr.xy, int(k))
 
 
 def nearest_distance(ol: Outlines, origin: np.ndarray) -> np.ndarray:
-    """(K,) distance from ``origin`` to each outline (0 inside), length unit."""
-    d = np.hypot(*(ol.centre - origin).T)
-    out = np.maximum(d - ol.radius, 0.0)
-    bi = flatnonzero(~ol.is_circle)
-    if bi.size:
-        c, s = np.cos(ol.theta[bi]), np.sin(ol.theta[bi])
-        v = origin[None, :] - ol.centre[bi]
-        lx = np.abs(c * v[:, 0] + s * v[:, 1]) - 0.5 * ol.length[bi]
-        ly = np.abs(-s * v[:, 0] + c * v[:, 1]) - 0.5 * ol.width[bi]
-        out[bi] = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
-    return out
+    """(K,) distance from ``origin`` to each outline (0 inside), length unit. Compiled
+    (``rings_kernel.nearest_arrays``)."""
+    from .rings_kernel import nearest_arrays
+    return nearest_arrays(ol.centre, ol.is_circle, ol.radius, ol.length, ol.width, ol.theta,
+                          origin)
 
 
 # ---------------------------------------------------------------------------- the rule

@@ -18,7 +18,8 @@ shared machine), ``step_no_rings_ms`` (publish_rings off), ``step_rings_classifi
 With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit), the same scans go
 through both that code and this one, each in a subprocess of its own, in alternating
 rounds (``baseline``): CPU ms per step of both (default settings), the ratio old / new,
-and how many of the published obstacle lists (msgpack bytes) are identical.
+and how many of the published obstacle lists and ring sensor states (msgpack
+bytes) are identical.
 
     GOANAV_BENCH_BASELINE=/path/to/old/checkout python -m tests.bench --only tracking --quick
 """
@@ -141,16 +142,18 @@ from services.tracking.core import TrackingCore, TrackingParams
 scans = [LaserScan.model_validate(d) for d in json.load(open(sys.argv[1]))]
 warmup, robot = int(sys.argv[2]), json.loads(sys.argv[3])
 core = TrackingCore(TrackingParams(**robot))
-cpu, digests = [], []
+cpu, digests, rings = [], [], []
+digest = lambda m: hashlib.sha1(msgpack.packb(m.model_dump(mode="python"),
+                                              use_bin_type=True)).hexdigest()
 for k, s in enumerate(scans):
     t0 = time.thread_time_ns()
     res = core.step(s)
     t1 = time.thread_time_ns()
     if k >= warmup:
         cpu.append(t1 - t0)
-    digests.append(hashlib.sha1(msgpack.packb(res.obstacles.model_dump(mode="python"),
-                                              use_bin_type=True)).hexdigest())
-print(json.dumps({"cpu_ns": cpu, "digests": digests}))
+    digests.append(digest(res.obstacles))
+    rings.append(digest(res.rings) if res.rings is not None else "")
+print(json.dumps({"cpu_ns": cpu, "digests": digests, "rings": rings}))
 """
 
 
@@ -175,9 +178,11 @@ def baseline(base: Path, data, warmup: int, rounds: int = 2) -> dict:
     t_old = np.concatenate([r["cpu_ns"] for r in old]) * 1e-9
     t_new = np.concatenate([r["cpu_ns"] for r in new]) * 1e-9
     same = sum(a == b for a, b in zip(old[0]["digests"], new[0]["digests"]))
+    same_rings = sum(a == b for a, b in zip(old[0]["rings"], new[0]["rings"]))
     return {"old_step_cpu_ms": summary(t_old, "ms"), "new_step_cpu_ms": summary(t_new, "ms"),
             "p50_old_over_new": float(np.median(t_old) / np.median(t_new)),
-            "obstacle_lists_identical": f"{same} of {len(data)}"}
+            "obstacle_lists_identical": f"{same} of {len(data)}",
+            "ring_states_identical": f"{same_rings} of {len(data)}"}
 
 
 def run(quick: bool) -> dict:

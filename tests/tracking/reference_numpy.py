@@ -7,10 +7,12 @@ import math
 
 import numpy as np
 
-from services.tracking.arrays import stack
+from services.tracking.arrays import flatnonzero, stack
 from services.tracking.fits import centred, fit_boxes, fit_circles
+from services.tracking.rings import (Crossings, Outlines, _crossings, box_crossings,
+                                     circle_crossings, quadrant)
 from services.tracking.segmentation import (Clusters, Detections, FitParams, ScanPoints,
-                                            occluded_ends)
+                                            ScanView, occluded_ends)
 
 
 def _csum(v: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -159,3 +161,63 @@ def attribute(points, tol, tab, centres, gate, min_points):
     db = d[np.arange(points.shape[0]), best]
     ok = (db <= gate) & (db >= -tol)
     return np.bincount(best[ok], minlength=T) >= min_points
+
+
+# ---------------------------------------------------------------- ring sensor
+def outline_crossings(ol: Outlines, origin: np.ndarray, radii: np.ndarray) -> Crossings:
+    """Intersection points of every outline with the rings around ``origin``."""
+    ci = flatnonzero(ol.is_circle)
+    bi = flatnonzero(~ol.is_circle)
+    k1, r1, p1 = circle_crossings(ol.centre[ci], ol.radius[ci], origin, radii)
+    k2, r2, p2 = box_crossings(ol.centre[bi], ol.length[bi], ol.width[bi], ol.theta[bi],
+                               origin, radii)
+    return _crossings(np.concatenate([ci[k1], bi[k2]]), np.concatenate([r1, r2]),
+                      np.concatenate([p1, p2]), origin)
+
+
+def sensor_matrix(dets: Detections, cr: Crossings, origin: np.ndarray, radii: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(matrix, counts), each (4 rings, 4 quadrants): matrix 1 where a return lies in ring
+    k's annulus [R_{k-1}, R_k) of quadrant q or an intersection point lies on circle k in
+    quadrant q; counts: intersection points per ring and quadrant."""
+    counts = np.bincount(cr.ring * 4 + cr.quadrant, minlength=16).reshape(4, 4) if cr.ring.size \
+        else np.zeros((4, 4), dtype=np.int64)
+    occ = counts > 0
+    if dets.xy.shape[0]:
+        d = dets.xy - origin
+        rng = np.hypot(d[:, 0], d[:, 1])
+        ring = np.searchsorted(radii, rng, side="right")  # 0: r < R1, ..., 3: R3 <= r < R4
+        q = quadrant(np.arctan2(d[:, 1], d[:, 0]))
+        inside = ring < 4
+        occ[ring[inside], q[inside]] = True
+    return occ.astype(np.int64), counts
+
+
+def ring_features(cr: Crossings, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per obstacle: counts (K, 4) of intersection points on each ring and their mean
+    point (K, 4, 2) (NaN where none)."""
+    n = np.zeros((k, 4))
+    s = np.zeros((k, 4, 2))
+    if cr.ring.size:
+        cell = cr.obstacle * 4 + cr.ring             # per (obstacle, ring): count and sums
+        n = np.bincount(cell, minlength=4 * k).reshape(k, 4).astype(float)
+        s = stack([np.bincount(cell, cr.xy[:, 0], 4 * k), np.bincount(cell, cr.xy[:, 1], 4 * k)],
+                  1).reshape(k, 4, 2)
+    if n.all():
+        return n, s / n[..., None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return n, s / n[..., None]   # NaN where none: 0 / 0
+
+
+def nearest_distance(ol: Outlines, origin: np.ndarray) -> np.ndarray:
+    """(K,) distance from ``origin`` to each outline (0 inside), length unit."""
+    d = np.hypot(*(ol.centre - origin).T)
+    out = np.maximum(d - ol.radius, 0.0)
+    bi = flatnonzero(~ol.is_circle)
+    if bi.size:
+        c, s = np.cos(ol.theta[bi]), np.sin(ol.theta[bi])
+        v = origin[None, :] - ol.centre[bi]
+        lx = np.abs(c * v[:, 0] + s * v[:, 1]) - 0.5 * ol.length[bi]
+        ly = np.abs(-s * v[:, 0] + c * v[:, 1]) - 0.5 * ol.width[bi]
+        out[bi] = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
+    return out

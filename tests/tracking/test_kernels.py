@@ -203,3 +203,46 @@ def test_nearest_outline_and_attribute_equal_numpy(scale):
         for gate in (0.1 * scale, 1.0 * scale):
             want = ref.attribute(pts, tol, tab, c, gate, 2)
             assert np.array_equal(attribute(pts, tol, tab, c, gate, 2), want)
+
+
+# ----------------------------------------------------------------------- ring sensor
+def random_outlines(rng, K, scale):
+    from services.tracking.rings import Outlines
+    ang = rng.uniform(-math.pi, math.pi, K)
+    ang[:4] = [0.0, math.pi, -math.pi / 2, math.pi / 2]     # on the quadrant borders
+    d = rng.uniform(0.0, 12.0, K) * scale
+    d[4] = 0.0                                              # on the sensor
+    c = np.stack([d * np.cos(ang), d * np.sin(ang)], 1)
+    circ = rng.random(K) < 0.5
+    r = rng.uniform(0.05, 3.0, K) * scale
+    length, width = rng.uniform(0.1, 6.0, K) * scale, rng.uniform(0.05, 2.0, K) * scale
+    return Outlines(c, circ, np.where(circ, r, 0.5 * np.hypot(length, width)),
+                    np.where(circ, 2 * r, length), np.where(circ, 2 * r, width),
+                    np.where(circ, 0.0, rng.uniform(-1.6, 1.6, K)))
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_ring_geometry_equals_numpy(scale):
+    from services.tracking import rings
+    rng = np.random.default_rng(5)
+    radii = rings.ring_radii(10.0 * scale)
+    for K in (0, 1, 40):
+        ol = random_outlines(rng, max(K, 5), scale)
+        if K < 5:
+            ol = rings.Outlines(*(getattr(ol, f)[:K] for f in
+                                  ("centre", "is_circle", "radius", "length", "width", "theta")))
+        o = np.zeros(2) if K == 1 else rng.normal(size=2) * scale
+        got, want = rings.outline_crossings(ol, o, radii), ref.outline_crossings(ol, o, radii)
+        for f in ("obstacle", "ring", "xy", "bearing"):
+            assert same(getattr(got, f), getattr(want, f)), f
+        if K == 40:
+            assert got.ring.size > 20 and len(set(got.ring.tolist())) == 4
+        assert all(same(a, b) for a, b in zip(rings.ring_features(got, ol.k),
+                                              ref.ring_features(want, ol.k)))
+        assert same(rings.nearest_distance(ol, o), ref.nearest_distance(ol, o))
+        scan = scene_scan(K + 1, scale)
+        pts, cl = clusters_of(scan, scale)
+        dets = detect(pts, cl, fit_params(scale))
+        for a, b in zip(rings.sensor_matrix(dets, got, o, radii),
+                        ref.sensor_matrix(dets, want, o, radii)):
+            assert same(a, b)
