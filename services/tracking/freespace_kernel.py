@@ -61,37 +61,57 @@ def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_
     return out
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _signed(px, py, cx, cy, radius, hx, hy, cs, sn, circle):
+    """Signed distance of (px, py) to one outline (``circle_sdf`` / ``box_sdf``)."""
+    dx, dy = px - cx, py - cy
+    if circle:
+        return math.hypot(dx, dy) - radius
+    lx = abs(cs * dx + sn * dy) - hx
+    ly = abs(-sn * dx + cs * dy) - hy
+    return math.hypot(fmax(lx, 0.0), fmax(ly, 0.0)) + fmin(fmax(lx, ly), 0.0)
+
+
 @njit(cache=True, error_model="numpy")
 def nearest_outline(points, cx, cy, radius, hx, hy, theta, circle):
     """For each point (V, 2): the track whose outline is nearest (``argmin`` of the
-    absolute signed distance over T tracks: circles of ``radius`` where ``circle``, else
-    boxes of half extents ``hx``, ``hy`` rotated by ``theta``) and the signed distance to
-    it. Returns (best (V,) int64, distance (V,))."""
+    absolute signed distance over T >= 1 tracks: circles of ``radius`` where ``circle``,
+    else boxes of half extents ``hx``, ``hy`` rotated by ``theta``) and the signed
+    distance to it. Returns (best (V,) int64, distance (V,)).
+
+    An outline lies within its circumcircle (radius Rc), so |d| >= |p - c| - Rc: a track
+    whose centre is farther than (bound + Rc) (1 + 1e-9) from the point, the bound being
+    the distance to the outline of the nearest centre, cannot be the nearest outline and
+    is skipped (the margin covers rounding; NaN is never skipped). The others are
+    compared in order as ``np.argmin`` does (the first minimum, the first NaN)."""
     V, T = points.shape[0], cx.size
     best, dbest = np.zeros(V, np.int64), np.empty(V)
-    cs, sn = np.empty(T), np.empty(T)
+    cs, sn, rc = np.empty(T), np.empty(T), np.empty(T)
     for t in range(T):
         cs[t], sn[t] = math.cos(theta[t]), math.sin(theta[t])
+        rc[t] = radius[t] if circle[t] else math.hypot(hx[t], hy[t])
     for p in range(V):
         px, py = points[p, 0], points[p, 1]
-        bi, bd, ba = 0, 0.0, 0.0
+        ts, qs = 0, math.inf
         for t in range(T):
             dx, dy = px - cx[t], py - cy[t]
-            if circle[t]:
-                d = math.hypot(dx, dy) - radius[t]
-            else:
-                lx = abs(cs[t] * dx + sn[t] * dy) - hx[t]
-                ly = abs(-sn[t] * dx + cs[t] * dy) - hy[t]
-                d = (math.hypot(fmax(lx, 0.0), fmax(ly, 0.0))
-                     + fmin(fmax(lx, ly), 0.0))
+            q = dx * dx + dy * dy
+            if q < qs:
+                ts, qs = t, q
+        bound = abs(_signed(px, py, cx[ts], cy[ts], radius[ts], hx[ts], hy[ts], cs[ts],
+                            sn[ts], circle[ts]))
+        bi, bd, ba = -1, 0.0, 0.0
+        for t in range(T):
+            dx, dy = px - cx[t], py - cy[t]
+            lim = (bound + rc[t]) * (1.0 + 1e-9)
+            if dx * dx + dy * dy > lim * lim:
+                continue
+            d = _signed(px, py, cx[t], cy[t], radius[t], hx[t], hy[t], cs[t], sn[t],
+                        circle[t])
             a = abs(d)
-            if t == 0:
-                bi, bd, ba = 0, d, a
-                if a != a:
-                    break
-            elif not a >= ba:       # np.argmin: the first minimum, the first NaN
+            if bi < 0 or not a >= ba:       # np.argmin: the first minimum, the first NaN
                 bi, bd, ba = t, d, a
                 if a != a:
                     break
-        best[p], dbest[p] = bi, bd
+        best[p], dbest[p] = max(bi, 0), bd
     return best, dbest
