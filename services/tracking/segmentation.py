@@ -196,16 +196,12 @@ class Gaps:
 def neighbour_gaps(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
                    noise_abs: float, noise_k: float = 3.0) -> Gaps:
     """The ``Gaps`` of the consecutive returns of ``pts`` (the seam of a 360-degree scan
-    is not among them)."""
-    xy, r, beam = pts.xy, pts.r, pts.beam
-    d = xy[1:] - xy[:-1]
-    step = np.hypot(d[:, 0], d[:, 1])
-    dbeam = beam[1:] - beam[:-1]
-    r0, r1 = r[:-1], r[1:]
-    thr = breakpoint_threshold(r0, r1, dbeam * pts.increment, gap_abs, lambda_rad, noise_frac,
-                               noise_abs, noise_k)
-    sigma = math.sqrt(2.0) * (noise_frac * np.maximum(r0, r1) + noise_abs)
-    return Gaps(step, dbeam, thr, np.minimum(r0, r1), sigma)
+    is not among them). Compiled (``cluster_kernel.gaps_arrays``, numba, imported on the
+    first call)."""
+    from .cluster_kernel import gaps_arrays
+    return Gaps(*gaps_arrays(pts.xy, pts.r, pts.beam, float(pts.increment), float(gap_abs),
+                             float(lambda_rad), float(noise_frac), float(noise_abs),
+                             float(noise_k)))
 
 
 def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
@@ -219,42 +215,21 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
     ``max_beam_gap`` beams apart never connect. For a 360-degree scan the last
     and the first runs are joined when they are close. Clusters with fewer than
     ``min_points`` returns are dropped. ``gaps``: ``neighbour_gaps`` of ``pts`` with
-    the same settings, when the caller has them.
+    the same settings, when the caller has them. Compiled
+    (``cluster_kernel.cluster_arrays``).
     """
     m = pts.r.size
-    empty = np.zeros(0, dtype=np.intp)
     if m == 0:
+        empty = np.zeros(0, dtype=np.intp)
         return Clusters(empty, empty, empty, empty)
-    xy, r, beam = pts.xy, pts.r, pts.beam
-    if m > 1:
-        if gaps is None:
-            gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
-        brk = (gaps.step > gaps.thr) | (gaps.dbeam > max_beam_gap)
-    else:
-        brk = np.zeros(0, dtype=bool)
-    starts = np.concatenate(([0], brk.nonzero()[0] + 1))
-    order = np.arange(m)
-    if pts.full_circle and starts.size > 1:
-        # wrap: do the last return and the first one belong together?
-        dphi_w = ((beam[0] + pts.n_beams) - beam[-1]) * pts.increment
-        thr_w = breakpoint_threshold(r[-1:], r[:1], np.array([dphi_w]), gap_abs, lambda_rad,
-                                     noise_frac, noise_abs, noise_k)[0]
-        if float(np.hypot(*(xy[0] - xy[-1]))) <= thr_w and \
-                (beam[0] + pts.n_beams) - beam[-1] <= max_beam_gap:
-            last = starts[-1]
-            order = np.concatenate((np.arange(last, m), np.arange(0, last)))
-            starts = np.concatenate(([0], starts[1:-1] + (m - last)))
-    ends = np.concatenate((starts[1:], [m]))
-    counts = ends - starts
-    keep = counts >= min_points
-    if not keep.all():
-        sel = np.repeat(keep, counts)
-        order = order[sel]
-        counts = counts[keep]
-        starts = np.concatenate(([0], np.cumsum(counts)[:-1])) if counts.size else empty
-    label = np.repeat(np.arange(counts.size), counts)
-    return Clusters(order=order, starts=starts.astype(np.intp), counts=counts.astype(np.intp),
-                    label=label)
+    if gaps is None:
+        gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
+    from .cluster_kernel import cluster_arrays
+    return Clusters(*cluster_arrays(pts.xy, pts.r, pts.beam, int(pts.n_beams),
+                                    float(pts.increment), bool(pts.full_circle), gaps.step,
+                                    gaps.dbeam, gaps.thr, float(gap_abs), float(lambda_rad),
+                                    float(noise_frac), float(noise_abs), float(noise_k),
+                                    int(min_points), int(max_beam_gap)))
 
 
 def _recluster(cl: Clusters, cut: np.ndarray, min_points: int) -> Clusters:
@@ -278,37 +253,17 @@ def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: f
     """Split clusters at concave junctions: an interior local maximum of the range that
     stands out by more than ``k`` range-noise sigmas above the nearest returns on both
     sides. Convex shapes (a circle, a box face or corner, a flat wall) have none; two
-    objects side by side (touching, or passing through each other) meet in one."""
+    objects side by side (touching, or passing through each other) meet in one.
+    Compiled (``cluster_kernel.concave_cuts``)."""
     if cl.k == 0 or cl.order.size < 5:
         return cl
-    r = pts.r[cl.order]
-    lab = cl.label
-    L = cl.k
-    big = 4.0 * (float(r.max()) + 1.0)
-    # smooth over three returns (within a cluster) against single-beam noise
-    rs = r.copy()
-    m = r.size
-    # inner returns: the same cluster before and after (clusters are contiguous runs)
-    inner = np.zeros(m, bool)
-    inner[1:-1] = (lab[1:-1] == lab[:-2]) & (lab[1:-1] == lab[2:])
-    ii = inner.nonzero()[0]
-    rs[ii] = (r[ii - 1] + r[ii] + r[ii + 1]) / 3.0
-    # running minima from each cluster's start and from its end
-    off = lab * big
-    left = np.minimum.accumulate(rs - off) + off
-    rev = (L - 1 - lab)[::-1]
-    right = (np.minimum.accumulate(rs[::-1] - rev * big) + rev * big)[::-1]
-    # local maxima (ends compare with themselves)
-    is_max = inner.copy()
-    is_max[1:] &= rs[1:] >= rs[:-1]
-    is_max[:-1] &= rs[:-1] >= rs[1:]
-    prominence = rs - np.maximum(left, right)
-    sigma = noise_frac * rs + noise_abs
-    cut_at = (is_max & (prominence > k * sigma + 1e-12)).nonzero()[0]
+    from .cluster_kernel import concave_cuts
+    cut_at = concave_cuts(pts.r, cl.order, cl.label, cl.k, float(noise_frac), float(noise_abs),
+                          float(k))
     if cut_at.size == 0:
         return cl
     # the junction return goes with the nearer side: a new cluster starts after it
-    return _recluster(cl, cut_at + 1, min_points)
+    return _recluster(cl, cut_at, min_points)
 
 
 def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float,

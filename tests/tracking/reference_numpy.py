@@ -1,5 +1,5 @@
 """The numpy versions of the tracker's detection stages that compiled kernels replaced
-(``services/tracking/detect_kernel.py``, ``scan_kernels.py``): the kernels must give
+(``services/tracking/*_kernel.py``): the kernels must give
 their bits (``test_kernels.py``)."""
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from services.tracking.arrays import flatnonzero, stack
 from services.tracking.fits import centred, fit_boxes, fit_circles
 from services.tracking.rings import (Crossings, Outlines, _crossings, box_crossings,
                                      circle_crossings, quadrant)
-from services.tracking.segmentation import (Clusters, Detections, FitParams, ScanPoints,
-                                            ScanView, occluded_ends)
+from services.tracking.segmentation import (Clusters, Detections, FitParams, Gaps, ScanPoints,
+                                            ScanView, breakpoint_threshold, occluded_ends)
 
 
 def _csum(v: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -221,3 +221,107 @@ def nearest_distance(ol: Outlines, origin: np.ndarray) -> np.ndarray:
         ly = np.abs(-s * v[:, 0] + c * v[:, 1]) - 0.5 * ol.width[bi]
         out[bi] = np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
     return out
+
+
+# ---------------------------------------------------------------- clustering
+def neighbour_gaps(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
+                   noise_abs: float, noise_k: float = 3.0) -> Gaps:
+    """The ``Gaps`` of the consecutive returns of ``pts`` (the seam of a 360-degree scan
+    is not among them)."""
+    xy, r, beam = pts.xy, pts.r, pts.beam
+    d = xy[1:] - xy[:-1]
+    step = np.hypot(d[:, 0], d[:, 1])
+    dbeam = beam[1:] - beam[:-1]
+    r0, r1 = r[:-1], r[1:]
+    thr = breakpoint_threshold(r0, r1, dbeam * pts.increment, gap_abs, lambda_rad, noise_frac,
+                               noise_abs, noise_k)
+    sigma = math.sqrt(2.0) * (noise_frac * np.maximum(r0, r1) + noise_abs)
+    return Gaps(step, dbeam, thr, np.minimum(r0, r1), sigma)
+
+
+def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
+                   noise_abs: float, noise_k: float = 3.0, min_points: int = 2,
+                   max_beam_gap: int = 4, gaps: Gaps | None = None) -> Clusters:
+    """Split the returns into clusters where consecutive returns are farther apart than
+    the adaptive breakpoint threshold (a range jump or a lateral gap both split).
+
+    Missing beams between two returns widen the angle between them and so the threshold:
+    a dropout in the middle of a surface does not split it; but returns more than
+    ``max_beam_gap`` beams apart never connect. For a 360-degree scan the last
+    and the first runs are joined when they are close. Clusters with fewer than
+    ``min_points`` returns are dropped. ``gaps``: ``neighbour_gaps`` of ``pts`` with
+    the same settings, when the caller has them.
+    """
+    m = pts.r.size
+    empty = np.zeros(0, dtype=np.intp)
+    if m == 0:
+        return Clusters(empty, empty, empty, empty)
+    xy, r, beam = pts.xy, pts.r, pts.beam
+    if m > 1:
+        if gaps is None:
+            gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
+        brk = (gaps.step > gaps.thr) | (gaps.dbeam > max_beam_gap)
+    else:
+        brk = np.zeros(0, dtype=bool)
+    starts = np.concatenate(([0], brk.nonzero()[0] + 1))
+    order = np.arange(m)
+    if pts.full_circle and starts.size > 1:
+        # wrap: do the last return and the first one belong together?
+        dphi_w = ((beam[0] + pts.n_beams) - beam[-1]) * pts.increment
+        thr_w = breakpoint_threshold(r[-1:], r[:1], np.array([dphi_w]), gap_abs, lambda_rad,
+                                     noise_frac, noise_abs, noise_k)[0]
+        if float(np.hypot(*(xy[0] - xy[-1]))) <= thr_w and \
+                (beam[0] + pts.n_beams) - beam[-1] <= max_beam_gap:
+            last = starts[-1]
+            order = np.concatenate((np.arange(last, m), np.arange(0, last)))
+            starts = np.concatenate(([0], starts[1:-1] + (m - last)))
+    ends = np.concatenate((starts[1:], [m]))
+    counts = ends - starts
+    keep = counts >= min_points
+    if not keep.all():
+        sel = np.repeat(keep, counts)
+        order = order[sel]
+        counts = counts[keep]
+        starts = np.concatenate(([0], np.cumsum(counts)[:-1])) if counts.size else empty
+    label = np.repeat(np.arange(counts.size), counts)
+    return Clusters(order=order, starts=starts.astype(np.intp), counts=counts.astype(np.intp),
+                    label=label)
+
+
+def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: float,
+                  k: float = 4.0, min_points: int = 2) -> Clusters:
+    """Split clusters at concave junctions: an interior local maximum of the range that
+    stands out by more than ``k`` range-noise sigmas above the nearest returns on both
+    sides. Convex shapes (a circle, a box face or corner, a flat wall) have none; two
+    objects side by side (touching, or passing through each other) meet in one."""
+    if cl.k == 0 or cl.order.size < 5:
+        return cl
+    r = pts.r[cl.order]
+    lab = cl.label
+    L = cl.k
+    big = 4.0 * (float(r.max()) + 1.0)
+    # smooth over three returns (within a cluster) against single-beam noise
+    rs = r.copy()
+    m = r.size
+    # inner returns: the same cluster before and after (clusters are contiguous runs)
+    inner = np.zeros(m, bool)
+    inner[1:-1] = (lab[1:-1] == lab[:-2]) & (lab[1:-1] == lab[2:])
+    ii = inner.nonzero()[0]
+    rs[ii] = (r[ii - 1] + r[ii] + r[ii + 1]) / 3.0
+    # running minima from each cluster's start and from its end
+    off = lab * big
+    left = np.minimum.accumulate(rs - off) + off
+    rev = (L - 1 - lab)[::-1]
+    right = (np.minimum.accumulate(rs[::-1] - rev * big) + rev * big)[::-1]
+    # local maxima (ends compare with themselves)
+    is_max = inner.copy()
+    is_max[1:] &= rs[1:] >= rs[:-1]
+    is_max[:-1] &= rs[:-1] >= rs[1:]
+    prominence = rs - np.maximum(left, right)
+    sigma = noise_frac * rs + noise_abs
+    cut_at = (is_max & (prominence > k * sigma + 1e-12)).nonzero()[0]
+    if cut_at.size == 0:
+        return cl
+    # the junction return goes with the nearer side: a new cluster starts after it
+    from services.tracking.segmentation import _recluster
+    return _recluster(cl, cut_at + 1, min_points)

@@ -246,3 +246,46 @@ def test_ring_geometry_equals_numpy(scale):
         for a, b in zip(rings.sensor_matrix(dets, got, o, radii),
                         ref.sensor_matrix(dets, want, o, radii)):
             assert same(a, b)
+
+
+# ----------------------------------------------------------------------- clustering
+def same_clusters(a, b) -> bool:
+    return all(same(getattr(a, f), getattr(b, f)) for f in ("order", "starts", "counts", "label"))
+
+
+@pytest.mark.parametrize("seed,scale,fov", [(1, 1.0, 360.0), (2, 100.0, 360.0),
+                                            (3, 1.0, 270.0), (6, 0.01, 360.0)])
+def test_clustering_equals_numpy(seed, scale, fov):
+    from services.tracking.segmentation import neighbour_gaps
+    scan = scene_scan(seed, scale, fov)
+    pts = scan_points(scan)
+    seg = (0.1 * scale, math.radians(10.0), 0.01, 0.001 * scale, 3.0)
+    g, gr = neighbour_gaps(pts, *seg), ref.neighbour_gaps(pts, *seg)
+    assert all(same(getattr(g, f), getattr(gr, f)) for f in ("step", "dbeam", "thr", "rmin",
+                                                             "sigma"))
+    for min_points in (1, 2, 3):
+        for gap in (g, None):
+            cl = cluster_points(pts, *seg, min_points, 4, gap)
+            want = ref.cluster_points(pts, *seg, min_points, 4)
+            assert same_clusters(cl, want)
+        assert cl.k >= 5
+        for k in (4.0, 1.0):
+            assert same_clusters(split_concave(pts, cl, 0.01, 0.0, k, min_points),
+                                 ref.split_concave(pts, cl, 0.01, 0.0, k, min_points))
+
+
+def test_clustering_wraps_a_full_circle_and_takes_empty_and_single_returns():
+    from services.tracking.segmentation import neighbour_gaps
+    seg = (0.3, math.radians(10.0), 0.01, 0.0, 3.0)
+    # a wall across the seam of a 360-degree scan (beams from -pi): one cluster
+    scan = make_scan([Box(-5.0, 0.0, 0.2, 6.0)], beams=360, range_max=20.0)
+    pts = scan_points(scan)
+    cl = cluster_points(pts, *seg, 2, 4)
+    assert same_clusters(cl, ref.cluster_points(pts, *seg, 2, 4))
+    assert cl.k == 1 and cl.order[0] != 0
+    for n in (0, 1, 2):
+        sub = ScanPoints(pts.xy[:n], pts.r[:n], pts.a[:n], pts.beam[:n], pts.origin,
+                         pts.increment, True, pts.n_beams, pts.range_max)
+        assert same_clusters(cluster_points(sub, *seg, 1, 4), ref.cluster_points(sub, *seg, 1, 4))
+        g = neighbour_gaps(sub, *seg)
+        assert g.step.shape == ref.neighbour_gaps(sub, *seg).step.shape

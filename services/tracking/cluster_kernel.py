@@ -1,0 +1,150 @@
+"""The clustering of one scan compiled (numba): the gaps between consecutive returns, the
+adaptive-breakpoint clusters and the concave-junction splits in passes over the points
+(``segmentation.neighbour_gaps``, ``cluster_points``, ``split_concave``).
+
+The same elementwise expressions as the numpy versions (kept in
+``tests/tracking/reference_numpy.py``): the gaps' bits, the same clusters
+(``test_kernels.py``). Units: the scan's length unit, rad.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .detect_kernel import fmax, fmin
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def threshold(r0, r1, dphi, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k):
+    """``segmentation.breakpoint_threshold`` of one pair of readings."""
+    rmin = fmin(r0, r1)
+    d = rmin * math.sin(dphi) / math.sin(lambda_rad - dphi)
+    if not dphi < lambda_rad:
+        d = -math.inf
+    sigma = math.sqrt(2.0) * (noise_frac * fmax(r0, r1) + noise_abs)
+    return d + gap_abs + noise_k * sigma
+
+
+@njit(cache=True, error_model="numpy")
+def gaps_arrays(xy, r, beam, increment, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k):
+    """``segmentation.neighbour_gaps``: (step, dbeam, thr, rmin, sigma), each (N - 1,)."""
+    n = max(r.size - 1, 0)
+    step, thr, rmin, sig = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    dbeam = np.empty(n, beam.dtype)
+    for i in range(n):
+        step[i] = math.hypot(xy[i + 1, 0] - xy[i, 0], xy[i + 1, 1] - xy[i, 1])
+        dbeam[i] = beam[i + 1] - beam[i]
+        r0, r1 = r[i], r[i + 1]
+        thr[i] = threshold(r0, r1, dbeam[i] * increment, gap_abs, lambda_rad, noise_frac,
+                           noise_abs, noise_k)
+        rmin[i] = fmin(r0, r1)
+        sig[i] = math.sqrt(2.0) * (noise_frac * fmax(r0, r1) + noise_abs)
+    return step, dbeam, thr, rmin, sig
+
+
+@njit(cache=True, error_model="numpy")
+def _runs(order, starts, min_points):
+    """Clusters (order, starts, counts, label) from the runs of ``order`` beginning at
+    ``starts``, those with fewer than ``min_points`` rows dropped."""
+    m, K = order.size, starts.size
+    keep_rows = np.empty(m, order.dtype)
+    counts = np.empty(K, np.intp)
+    M, k = 0, 0
+    for j in range(K):
+        end = starts[j + 1] if j + 1 < K else m
+        c = end - starts[j]
+        if c >= min_points:
+            for i in range(starts[j], end):
+                keep_rows[M] = order[i]
+                M += 1
+            counts[k] = c
+            k += 1
+    new_starts = np.empty(k, np.intp)
+    label = np.empty(M, np.int64)
+    s = 0
+    for j in range(k):
+        new_starts[j] = s
+        for i in range(s, s + counts[j]):
+            label[i] = j
+        s += counts[j]
+    return keep_rows[:M].copy(), new_starts, counts[:k].copy(), label
+
+
+@njit(cache=True, error_model="numpy")
+def cluster_arrays(xy, r, beam, n_beams, increment, full_circle, step, dbeam, thr, gap_abs,
+                   lambda_rad, noise_frac, noise_abs, noise_k, min_points, max_beam_gap):
+    """``segmentation.cluster_points`` from the gaps (``step``, ``dbeam``, ``thr``):
+    (order, starts, counts, label)."""
+    m = r.size
+    starts = np.empty(max(m, 1), np.intp)
+    starts[0] = 0
+    K = 1
+    for i in range(m - 1):
+        if step[i] > thr[i] or dbeam[i] > max_beam_gap:
+            starts[K] = i + 1
+            K += 1
+    order = np.arange(m)
+    if full_circle and K > 1:
+        # wrap: do the last return and the first one belong together?
+        db_w = (beam[0] + n_beams) - beam[m - 1]
+        thr_w = threshold(r[m - 1], r[0], db_w * increment, gap_abs, lambda_rad, noise_frac,
+                          noise_abs, noise_k)
+        d_w = math.hypot(xy[0, 0] - xy[m - 1, 0], xy[0, 1] - xy[m - 1, 1])
+        if d_w <= thr_w and db_w <= max_beam_gap:
+            last = starts[K - 1]
+            for i in range(m):
+                order[i] = (last + i) % m
+            # the last run goes first: the others start (m - last) later
+            for j in range(1, K - 1):
+                starts[j] += m - last
+            K -= 1
+    return _runs(order, starts[:K].copy(), min_points)
+
+
+@njit(cache=True, error_model="numpy")
+def concave_cuts(r_all, order, label, K, noise_frac, noise_abs, k):
+    """The positions (into ``order``) after the concave junctions of
+    ``segmentation.split_concave`` (a new cluster starts at each): (C,) int64."""
+    m = order.size
+    r = np.empty(m)
+    for i in range(m):
+        r[i] = r_all[order[i]]
+    rmax = r[0]
+    for i in range(1, m):
+        rmax = fmax(rmax, r[i])
+    big = 4.0 * (rmax + 1.0)
+    rs = r.copy()
+    inner = np.zeros(m, np.bool_)
+    for i in range(1, m - 1):
+        inner[i] = label[i] == label[i - 1] and label[i] == label[i + 1]
+        if inner[i]:
+            rs[i] = (r[i - 1] + r[i] + r[i + 1]) / 3.0
+    # running minima from each cluster's start and from its end (offset by cluster)
+    left, right = np.empty(m), np.empty(m)
+    acc = 0.0
+    for i in range(m):
+        off = label[i] * big
+        v = rs[i] - off
+        acc = v if i == 0 else fmin(acc, v)
+        left[i] = acc + off
+    for i in range(m - 1, -1, -1):
+        off = (K - 1 - label[i]) * big
+        v = rs[i] - off
+        acc = v if i == m - 1 else fmin(acc, v)
+        right[i] = acc + off
+    cuts = np.empty(m, np.int64)
+    C = 0
+    for i in range(m):
+        is_max = inner[i]
+        if i > 0:
+            is_max = is_max and rs[i] >= rs[i - 1]
+        if i < m - 1:
+            is_max = is_max and rs[i] >= rs[i + 1]
+        prominence = rs[i] - fmax(left[i], right[i])
+        sigma = noise_frac * rs[i] + noise_abs
+        if is_max and prominence > k * sigma + 1e-12:
+            cuts[C] = i + 1
+            C += 1
+    return cuts[:C].copy()
