@@ -148,3 +148,54 @@ def concave_cuts(r_all, order, label, K, noise_frac, noise_abs, k):
             cuts[C] = i + 1
             C += 1
     return cuts[:C].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def static_arrays(xy, r, beam, n_beams, increment, full_circle, order, label, moving_clusters,
+                  step, dbeam, thr, rmin, sig, gap_abs, lambda_rad, noise_frac, noise_abs,
+                  noise_k, join_spacings):
+    """``static.static_geometry`` of a scan with N >= 1 returns: (points (P, 2), sigma,
+    segments (S, 4)) from the clusters (``order``, ``label``), the moving clusters (K,)
+    and the gaps (``step``, ``dbeam``, ``thr``, ``rmin``, ``sig``, (N - 1,))."""
+    n = r.size
+    static = np.ones(n, np.bool_)
+    if moving_clusters.size:
+        for i in range(order.size):
+            if moving_clusters[label[i]]:
+                static[order[i]] = False
+    pairs = n - 1 + (1 if full_circle and n > 1 else 0)
+    seg = np.empty((pairs, 4))
+    S = 0
+    for p in range(pairs):
+        if p < n - 1:
+            a, b = p, p + 1
+            db, st, th, rm, sg = dbeam[p], step[p], thr[p], rmin[p], sig[p]
+        else:
+            # the seam of a 360-degree scan: the last return and the first
+            a, b = n - 1, 0
+            db = (beam[0] - beam[n - 1]) % n_beams
+            st = math.hypot(xy[0, 0] - xy[n - 1, 0], xy[0, 1] - xy[n - 1, 1])
+            r0, r1 = r[n - 1], r[0]
+            th = threshold(r0, r1, db * increment, gap_abs, lambda_rad, noise_frac, noise_abs,
+                           noise_k)
+            rm = fmin(r0, r1)
+            sg = math.sqrt(2.0) * (noise_frac * fmax(r0, r1) + noise_abs)
+        # no longer than join_spacings beam spacings at its range (plus a noise sigma)
+        near = st <= join_spacings * rm * increment + sg
+        if db == 1 and static[a] and static[b] and st <= th and near:
+            seg[S, 0], seg[S, 1], seg[S, 2], seg[S, 3] = xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1]
+            S += 1
+    P = 0
+    for i in range(n):
+        if static[i]:
+            P += 1
+    pts = np.empty((P, 2))
+    sigma = 0.0
+    j = 0
+    for i in range(n):
+        if static[i]:
+            pts[j, 0], pts[j, 1] = xy[i, 0], xy[i, 1]
+            s = noise_frac * r[i] + noise_abs
+            sigma = s if j == 0 else fmax(sigma, s)
+            j += 1
+    return pts, sigma, seg[:S].copy()

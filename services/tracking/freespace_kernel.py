@@ -49,7 +49,11 @@ def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_
         for o in range(4):
             i = i0 - 1 + o
             if full_circle:
-                i = i % n
+                # i mod n (floor): i is within a turn of [0, n) but for a bearing of NaN
+                if i < 0:
+                    i = i + n if i >= -n else i % n
+                elif i >= n:
+                    i = i - n if i < 2 * n else i % n
             else:
                 i = min(max(i, 0), n - 1)
             r = ranges[i]

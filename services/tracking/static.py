@@ -16,7 +16,8 @@ faces). So the obstacle list also carries the static returns of each scan:
   from the segments and the points keeps it from the seen surface to within one beam
   spacing.
 
-Pure, vectorised (numpy).
+Pure; compiled (``cluster_kernel.static_arrays``, numba; the numpy version is kept in
+``tests/tracking/reference_numpy.py``, the same bits).
 """
 from __future__ import annotations
 
@@ -54,35 +55,15 @@ def static_geometry(pts: ScanPoints, cl: Clusters, moving_clusters: np.ndarray,
     n = pts.r.size
     if n == 0:
         return StaticGeometry(np.zeros((0, 2)), 0.0, np.zeros((0, 4)))
-    lab = point_labels(n, cl)
-    moving = np.zeros(n, bool)
-    if moving_clusters.size and moving_clusters.any():
-        inc = lab >= 0
-        moving[inc] = moving_clusters[lab[inc]]
-    static = ~moving
-    xy, r = pts.xy, pts.r
-    # neighbours: row i and i + 1 (beam order), and the seam of a 360-degree scan
     if gaps is None:
         gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
-    a = np.arange(n - 1)
-    db, step, thr, rmin, sig = gaps.dbeam, gaps.step, gaps.thr, gaps.rmin, gaps.sigma
-    if pts.full_circle and n > 1:
-        seam = seam_gap(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
-        a = np.append(a, n - 1)
-        db, step, thr, rmin, sig = (np.append(v, w) for v, w in
-                                    zip((db, step, thr, rmin, sig), seam))
-    b = a + 1
-    if pts.full_circle and n > 1:
-        b[-1] = 0
-    # a segment must stay within a beam spacing of the surface: no longer than
-    # ``join_spacings`` beam spacings at its range (a steeper step may be a gap between
-    # two objects, one behind the other: the returns stay points)
-    near = step <= join_spacings * rmin * pts.increment + sig
-    join = (db == 1) & static[a] & static[b] & (step <= thr) & near
-    segments = np.concatenate([xy[a[join]], xy[b[join]]], axis=1)
-    sp = xy[static]
-    sigma = float(np.max(noise_frac * r[static] + noise_abs)) if sp.size else 0.0
-    return StaticGeometry(sp, sigma, segments)
+    from .cluster_kernel import static_arrays
+    points, sigma, segments = static_arrays(
+        pts.xy, pts.r, pts.beam, int(pts.n_beams), float(pts.increment), bool(pts.full_circle),
+        cl.order, cl.label, np.ascontiguousarray(moving_clusters, dtype=bool), gaps.step,
+        gaps.dbeam, gaps.thr, gaps.rmin, gaps.sigma, float(gap_abs), float(lambda_rad),
+        float(noise_frac), float(noise_abs), float(noise_k), float(join_spacings))
+    return StaticGeometry(points, float(sigma), segments)
 
 
 def seam_gap(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,

@@ -325,3 +325,44 @@ def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: f
     # the junction return goes with the nearer side: a new cluster starts after it
     from services.tracking.segmentation import _recluster
     return _recluster(cl, cut_at + 1, min_points)
+
+
+# ---------------------------------------------------------------- static geometry
+def static_geometry(pts, cl, moving_clusters, gap_abs, lambda_rad, noise_frac, noise_abs,
+                    noise_k, join_spacings=2.0, gaps=None):
+    """``static.static_geometry`` in numpy."""
+    from services.tracking.static import StaticGeometry, point_labels, seam_gap
+    n = pts.r.size
+    if n == 0:
+        return StaticGeometry(np.zeros((0, 2)), 0.0, np.zeros((0, 4)))
+    lab = point_labels(n, cl)
+    moving = np.zeros(n, bool)
+    if moving_clusters.size and moving_clusters.any():
+        inc = lab >= 0
+        moving[inc] = moving_clusters[lab[inc]]
+    static = ~moving
+    xy, r = pts.xy, pts.r
+    # neighbours: row i and i + 1 (beam order), and the seam of a 360-degree scan
+    if gaps is None:
+        gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
+    a = np.arange(n - 1)
+    db, step, thr, rmin, sig = gaps.dbeam, gaps.step, gaps.thr, gaps.rmin, gaps.sigma
+    if pts.full_circle and n > 1:
+        seam = seam_gap(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
+        a = np.append(a, n - 1)
+        db, step, thr, rmin, sig = (np.append(v, w) for v, w in
+                                    zip((db, step, thr, rmin, sig), seam))
+    b = a + 1
+    if pts.full_circle and n > 1:
+        b[-1] = 0
+    # a segment must stay within a beam spacing of the surface: no longer than
+    # ``join_spacings`` beam spacings at its range (a steeper step may be a gap between
+    # two objects, one behind the other: the returns stay points)
+    near = step <= join_spacings * rmin * pts.increment + sig
+    join = (db == 1) & static[a] & static[b] & (step <= thr) & near
+    segments = np.concatenate([xy[a[join]], xy[b[join]]], axis=1)
+    sp = xy[static]
+    sigma = float(np.max(noise_frac * r[static] + noise_abs)) if sp.size else 0.0
+    return StaticGeometry(sp, sigma, segments)
+
+

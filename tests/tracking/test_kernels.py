@@ -289,3 +289,25 @@ def test_clustering_wraps_a_full_circle_and_takes_empty_and_single_returns():
         assert same_clusters(cluster_points(sub, *seg, 1, 4), ref.cluster_points(sub, *seg, 1, 4))
         g = neighbour_gaps(sub, *seg)
         assert g.step.shape == ref.neighbour_gaps(sub, *seg).step.shape
+
+
+@pytest.mark.parametrize("seed,scale,fov", [(1, 1.0, 360.0), (2, 100.0, 360.0),
+                                            (3, 1.0, 270.0)])
+def test_static_geometry_equals_numpy(seed, scale, fov):
+    from services.tracking.static import static_geometry
+    scan = scene_scan(seed, scale, fov)
+    pts, cl = clusters_of(scan, scale)
+    seg = dict(gap_abs=0.1 * scale, lambda_rad=math.radians(10.0), noise_frac=0.01,
+               noise_abs=0.001 * scale, noise_k=3.0)
+    rng = np.random.default_rng(seed)
+    for moving in (np.zeros(cl.k, bool), rng.random(cl.k) < 0.4, np.zeros(0, bool)):
+        got = static_geometry(pts, cl, moving, **seg)
+        want = ref.static_geometry(pts, cl, moving, **seg)
+        assert same(got.points, want.points) and same(got.segments, want.segments)
+        assert got.sigma == want.sigma and got.segments.shape[0] > 10
+    one = ScanPoints(pts.xy[:1], pts.r[:1], pts.a[:1], pts.beam[:1], pts.origin, pts.increment,
+                     pts.full_circle, pts.n_beams, pts.range_max)
+    e = np.zeros(0, np.intp)
+    got = static_geometry(one, Clusters(e, e, e, e), np.zeros(0, bool), **seg)
+    want = ref.static_geometry(one, Clusters(e, e, e, e), np.zeros(0, bool), **seg)
+    assert same(got.points, want.points) and same(got.segments, want.segments)
