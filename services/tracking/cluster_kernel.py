@@ -16,7 +16,7 @@ from numba import njit
 from .detect_kernel import fmax, fmin
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def threshold(r0, r1, dphi, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k):
     """``segmentation.breakpoint_threshold`` of one pair of readings."""
     rmin = fmin(r0, r1)

@@ -22,13 +22,13 @@ from .pairwise import segment_sum
 HALF_PI = 0.5 * math.pi
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def fmax(a, b):
     """``np.maximum`` of two floats: the first when equal, NaN propagated."""
     return a if (a >= b or a != a) else b
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def fmin(a, b):
     """``np.minimum`` of two floats: the first when equal, NaN propagated."""
     return a if (a <= b or a != a) else b
@@ -70,6 +70,14 @@ def _box_pass(ux, uy, c, cth, sth, buf):
 
 
 @njit(cache=True, error_model="numpy")
+def _row_sums(T, rows, c, out):
+    """out[i] = ``np.add.reduceat``'s sum of T[i, :c] for the first ``rows`` rows (one call
+    site of the summation: the kernel compiles faster)."""
+    for i in range(rows):
+        out[i] = segment_sum(T[i], 0, c)
+
+
+@njit(cache=True, error_model="numpy")
 def _circle(x, y, ux, uy, c, mean_x, mean_y, iterations, T):
     """Kasa start and Gauss-Newton steps of one cluster (``fits.fit_circles``): centre,
     radius, rms. ``T`` (8, >= c) scratch for the per-point terms."""
@@ -80,8 +88,9 @@ def _circle(x, y, ux, uy, c, mean_x, mean_y, iterations, T):
         w = t0 + t1
         T[0, i], T[1, i], T[2, i] = t0, t1, ux[i] * uy[i]
         T[3, i], T[4, i] = ux[i] * w, uy[i] * w
-    suu, svv, suv = segment_sum(T[0], 0, c), segment_sum(T[1], 0, c), segment_sum(T[2], 0, c)
-    bu, bv = segment_sum(T[3], 0, c), segment_sum(T[4], 0, c)
+    S = np.empty(8)
+    _row_sums(T, 5, c, S)
+    suu, svv, suv, bu, bv = S[0], S[1], S[2], S[3], S[4]
     det = suu * svv - suv * suv
     q = suu + svv
     eps = 1e-12 * (q * q) + 1e-300
@@ -102,9 +111,8 @@ def _circle(x, y, ux, uy, c, mean_x, mean_y, iterations, T):
             T[0, i], T[1, i], T[2, i] = jx * jx, jx * jy, jy * jy
             T[3, i], T[4, i] = jx, jy
             T[5, i], T[6, i], T[7, i] = jx * e, jy * e, e
-        sxx, sxy, syy = segment_sum(T[0], 0, c), segment_sum(T[1], 0, c), segment_sum(T[2], 0, c)
-        sx, sy = segment_sum(T[3], 0, c), segment_sum(T[4], 0, c)
-        gx, gy, ge = segment_sum(T[5], 0, c), segment_sum(T[6], 0, c), segment_sum(T[7], 0, c)
+        _row_sums(T, 8, c, S)
+        sxx, sxy, syy, sx, sy, gx, gy, ge = S[0], S[1], S[2], S[3], S[4], S[5], S[6], S[7]
         ridge = 1e-9 * (sxx + syy + nf + 1.0)
         a00, a11, a22 = sxx + ridge, syy + ridge, nf + ridge
         a01, a02, a12 = sxy, -sx, -sy
@@ -130,7 +138,8 @@ def _circle(x, y, ux, uy, c, mean_x, mean_y, iterations, T):
     for i in range(c):
         e = math.hypot(x[i] - cx, y[i] - cy) - rad
         T[0, i] = e * e
-    return cx, cy, rad, math.sqrt(segment_sum(T[0], 0, c) / nf)
+    _row_sums(T, 1, c, S)
+    return cx, cy, rad, math.sqrt(S[0] / nf)
 
 
 @njit(cache=True, error_model="numpy")

@@ -5,7 +5,9 @@ The per-point work is done in preallocated arrays (``out=``), the per-cluster va
 spread back to their points with ``np.repeat`` (clusters are contiguous runs), and every
 per-cluster sum is one ``np.add.reduceat`` over the same stacked terms as before, so the
 results are bit for bit those of the first, allocation-heavy, version
-(``tests/tracking/reference.py`` keeps it; ``test_fits.py`` compares).
+(``tests/tracking/reference.py`` keeps it; ``test_fits.py`` compares). ``segmentation.detect``
+runs the compiled port of these fits (``detect_kernel.py``, numba), which gives their bits
+(``tests/tracking/test_kernels.py``); these numpy versions are the readable statement.
 
 Units: lengths in the scan's length unit, angles in rad.
 """

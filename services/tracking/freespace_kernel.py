@@ -65,7 +65,7 @@ def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_
     return out
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _signed(px, py, cx, cy, radius, hx, hy, cs, sn, circle):
     """Signed distance of (px, py) to one outline (``circle_sdf`` / ``box_sdf``)."""
     dx, dy = px - cx, py - cy

@@ -56,7 +56,7 @@ def _block(a, s, n, stride):
     return res
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _half(n):
     """Where numpy splits a run of n > BLOCK terms: n // 2 less its remainder modulo 8."""
     n2 = n // 2

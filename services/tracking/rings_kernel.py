@@ -110,7 +110,7 @@ def crossings_arrays(centre, is_circle, radius, length, width, theta, origin, ra
     return obst[:P].copy(), ring[:P].copy(), xy[:P].copy(), bearing
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def quadrant_of(a):
     """``rings.quadrant`` of one bearing (rad)."""
     if a > math.pi:

@@ -1,6 +1,8 @@
-"""Laser scan -> world-frame points -> clusters -> fitted shapes (pure, vectorised numpy).
+"""Laser scan -> world-frame points -> clusters -> fitted shapes (pure).
 
-Every function here works on whole scans at once: no Python loop per beam or per cluster.
+Every function here works on whole scans at once: vectorised numpy, or a compiled kernel
+(numba, ``*_kernel.py``, imported on the first call) for the clustering, the concave splits
+and the fits, with the numpy versions' bits (``tests/tracking/test_kernels.py``).
 Clusters are contiguous runs of the valid returns in beam order, so that per-cluster sums,
 minima and maxima are ``np.*.reduceat`` over the run starts.
 
@@ -422,11 +424,6 @@ class Detections:
         e = np.zeros(0, dtype=np.intp)
         return Detections(np.zeros((0, 2)), np.zeros(0, bool), z, z, z, z, z, e, z, z,
                           np.zeros((0, 2, 2)), Clusters(e, e, e, e), np.zeros((0, 2)), origin)
-
-
-def _csum(v: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """Per-cluster sums of v (M,) or (M, A) along axis 0."""
-    return np.add.reduceat(v, starts, axis=0)
 
 
 @dataclass(frozen=True)
