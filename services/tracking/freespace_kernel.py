@@ -21,6 +21,12 @@ TWO_PI = 2.0 * math.pi
 
 
 @njit(cache=True, error_model="numpy")
+def _fill(r, fill):
+    """A reading, or ``fill`` where there was no return (not finite)."""
+    return r if math.isfinite(r) else fill
+
+
+@njit(cache=True, error_model="numpy")
 def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_frac,
               noise_abs, no_return_free):
     """``freespace.in_free_space`` of the points ``xy`` (N, 2) against one scan's view
@@ -45,21 +51,21 @@ def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_
         if not full_circle:
             inside = i0 - 1 >= 0 and i0 + 2 < n
         # the nearest of the four beams bracketing the bearing (no return: fill)
-        rmin = 0.0
-        for o in range(4):
-            i = i0 - 1 + o
-            if full_circle:
-                # i mod n (floor): i is within a turn of [0, n) but for a bearing of NaN
-                if i < 0:
-                    i = i + n if i >= -n else i % n
-                elif i >= n:
-                    i = i - n if i < 2 * n else i % n
-            else:
-                i = min(max(i, 0), n - 1)
-            r = ranges[i]
-            if not math.isfinite(r):
-                r = fill
-            rmin = r if o == 0 else fmin(rmin, r)
+        if i0 >= 1 and i0 + 2 < n:
+            rmin = _fill(ranges[i0 - 1], fill)
+            rmin = fmin(rmin, _fill(ranges[i0], fill))
+            rmin = fmin(rmin, _fill(ranges[i0 + 1], fill))
+            rmin = fmin(rmin, _fill(ranges[i0 + 2], fill))
+        else:
+            rmin = 0.0
+            for o in range(4):
+                i = i0 - 1 + o
+                if full_circle:
+                    i = i % n
+                else:
+                    i = min(max(i, 0), n - 1)
+                r = _fill(ranges[i], fill)
+                rmin = r if o == 0 else fmin(rmin, r)
         sig = noise_frac * dist + noise_abs
         out[p] = inside and dist + km * sig < rmin and dist + k * sig < range_max
     return out
