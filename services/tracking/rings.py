@@ -250,6 +250,7 @@ def nearest_distance(ol: Outlines, origin: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- the rule
 STATIC, APPROACHING, RECEDING, UNKNOWN = "static", "approaching", "receding", "unknown"
+_VERDICTS = (UNKNOWN, STATIC, APPROACHING, RECEDING)   # codes of rings_kernel.rule_arrays
 
 
 def ring_rule(n_prev_ego: np.ndarray, m_prev_ego: np.ndarray, n_cur: np.ndarray,
@@ -371,14 +372,10 @@ class RingSensor:
         verdicts = [UNKNOWN] * ol.k
         approaching = np.zeros(ol.k, bool)
         if ready:
+            from .rings_kernel import match_arrays, rule_arrays
             prev = self.history[0]  # the scan period_scans before this one
-            dist = np.hypot(*(ol.centre[:, None, :] - prev.outlines.centre[None, :, :])
-                            .transpose(2, 0, 1))
-            jprev = np.argmin(dist, axis=1)
-            ok = dist[np.arange(ol.k), jprev] <= self.match_gate
-            if ok.any():
-                cur_i = flatnonzero(ok)
-                pi = jprev[ok]
+            jprev = match_arrays(ol.centre, prev.outlines.centre, self.match_gate)
+            if (jprev >= 0).any():
                 # the earlier obstacles, seen from where the sensor is now
                 if still:
                     n_pe, m_pe = prev.n, prev.mean
@@ -386,12 +383,9 @@ class RingSensor:
                     if pcr is None:
                         pcr = self.crossings(prev.dets, prev.outlines, origin, radii)
                     n_pe, m_pe = ring_features(pcr, prev.outlines.k)
-                v, a = ring_rule(n_pe[pi], m_pe[pi], n_cur[cur_i], m_cur[cur_i],
-                                 prev.total[pi], prev.near[pi], near_cur[cur_i],
-                                 self.tolerance)
-                for idx, vv in zip(cur_i.tolist(), v):
-                    verdicts[idx] = vv
-                approaching[cur_i] = a
+                code, approaching = rule_arrays(jprev, n_pe, m_pe, n_cur, m_cur, prev.total,
+                                                prev.near, near_cur, self.tolerance)
+                verdicts = [_VERDICTS[c] for c in code.tolist()]
         self.history.append(RingFrame(dets, ol, origin.copy(), n_cur.sum(axis=1), near_cur,
                                       radii, n_cur, m_cur))
         return RingResult(radii, matrix, counts, cr, verdicts, approaching)

@@ -181,3 +181,55 @@ def nearest_arrays(centre, is_circle, radius, length, width, theta, origin):
             ly = abs(-s * vx + c * vy) - 0.5 * width[k]
             out[k] = math.hypot(fmax(lx, 0.0), fmax(ly, 0.0))
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def match_arrays(centre, prev_centre, gate):
+    """For each outline (K, 2), the earlier outline (Kp, 2) with the nearest centre
+    (``np.argmin``: the first minimum) when within ``gate``, else -1."""
+    K, Kp = centre.shape[0], prev_centre.shape[0]
+    out = np.full(K, -1, np.int64)
+    if Kp == 0:
+        return out
+    for k in range(K):
+        best, bd = 0, 0.0
+        for j in range(Kp):
+            d = math.hypot(centre[k, 0] - prev_centre[j, 0], centre[k, 1] - prev_centre[j, 1])
+            if j == 0:
+                bd = d
+                if d != d:
+                    break
+            elif not d >= bd:
+                best, bd = j, d
+                if d != d:
+                    break
+        if bd <= gate:
+            out[k] = best
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def rule_arrays(jprev, n_pe, m_pe, n_cur, m_cur, total_prev, near_prev, near_cur, tolerance):
+    """``rings.ring_rule`` for the outlines matched to an earlier one (``jprev`` >= 0):
+    codes (K,) int64 (0 not matched, 1 static, 2 approaching, 3 receding) and
+    approaching (K,)."""
+    K = jprev.size
+    code, appr = np.zeros(K, np.int64), np.zeros(K, np.bool_)
+    for k in range(K):
+        j = jprev[k]
+        if j < 0:
+            continue
+        unchanged = True
+        total = 0.0
+        for r in range(n_cur.shape[1]):
+            unchanged = unchanged and n_pe[j, r] == n_cur[k, r]
+            shift = 0.0
+            if n_cur[k, r] > 0:
+                shift = math.hypot(m_pe[j, r, 0] - m_cur[k, r, 0], m_pe[j, r, 1] - m_cur[k, r, 1])
+            unchanged = unchanged and shift <= tolerance
+            total += n_cur[k, r]
+        rising, falling = total > total_prev[j], total < total_prev[j]
+        closer = near_cur[k] < near_prev[j] - tolerance
+        appr[k] = rising or (not falling and closer)
+        code[k] = 1 if unchanged else (2 if appr[k] else 3)
+    return code, appr

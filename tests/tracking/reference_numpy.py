@@ -366,3 +366,23 @@ def static_geometry(pts, cl, moving_clusters, gap_abs, lambda_rad, noise_frac, n
     return StaticGeometry(sp, sigma, segments)
 
 
+
+
+def ring_verdicts(ol, prev, n_cur, m_cur, near_cur, origin, radii, match_gate, tolerance, n_pe,
+                  m_pe):
+    """The matching and rule of ``RingSensor.step`` in numpy: verdicts, approaching."""
+    from services.tracking.rings import UNKNOWN, ring_rule
+    verdicts, approaching = [UNKNOWN] * ol.k, np.zeros(ol.k, bool)
+    dist = np.hypot(*(ol.centre[:, None, :] - prev.outlines.centre[None, :, :])
+                    .transpose(2, 0, 1))
+    jprev = np.argmin(dist, axis=1)
+    ok = dist[np.arange(ol.k), jprev] <= match_gate
+    if ok.any():
+        cur_i = flatnonzero(ok)
+        pi = jprev[ok]
+        v, a = ring_rule(n_pe[pi], m_pe[pi], n_cur[cur_i], m_cur[cur_i], prev.total[pi],
+                         prev.near[pi], near_cur[cur_i], tolerance)
+        for idx, vv in zip(cur_i.tolist(), v):
+            verdicts[idx] = vv
+        approaching[cur_i] = a
+    return verdicts, approaching

@@ -311,3 +311,33 @@ def test_static_geometry_equals_numpy(seed, scale, fov):
     got = static_geometry(one, Clusters(e, e, e, e), np.zeros(0, bool), **seg)
     want = ref.static_geometry(one, Clusters(e, e, e, e), np.zeros(0, bool), **seg)
     assert same(got.points, want.points) and same(got.segments, want.segments)
+
+
+@pytest.mark.parametrize("tolerance,gate", [(0.5, 5.0), (0.0, 1.0), (3.0, 50.0)])
+def test_ring_rule_equals_numpy(tolerance, gate):
+    """Detections of a moving robot five scans apart: the matching and the four-ring rule."""
+    from services.tracking import rings
+    from services.tracking.rings_kernel import match_arrays, rule_arrays
+    from tests.tracking.test_fast_paths import scans as moving_scans
+    data = moving_scans(3, 12)
+    radii = rings.ring_radii(25.0)
+    verdicts_seen = set()
+    for a, b in ((0, 5), (3, 8), (6, 11)):
+        d_p, d_c = (detect(*clusters_of(data[i], 1.0), fit_params(100.0)) for i in (a, b))
+        ol_p, ol = rings.Outlines.of(d_p), rings.Outlines.of(d_c)
+        n_p, m_p = rings.ring_features(rings.outline_crossings(ol_p, d_p.origin, radii), ol_p.k)
+        prev = rings.RingFrame(d_p, ol_p, d_p.origin, n_p.sum(axis=1),
+                               rings.nearest_distance(ol_p, d_p.origin), radii, n_p, m_p)
+        n_c, m_c = rings.ring_features(rings.outline_crossings(ol, d_c.origin, radii), ol.k)
+        n_pe, m_pe = rings.ring_features(rings.outline_crossings(ol_p, d_c.origin, radii),
+                                         ol_p.k)
+        near = rings.nearest_distance(ol, d_c.origin)
+        jprev = match_arrays(ol.centre, ol_p.centre, gate)
+        code, appr = rule_arrays(jprev, n_pe, m_pe, n_c, m_c, prev.total, prev.near, near,
+                                 tolerance)
+        want_v, want_a = ref.ring_verdicts(ol, prev, n_c, m_c, near, d_c.origin, radii, gate,
+                                           tolerance, n_pe, m_pe)
+        assert [rings._VERDICTS[c] for c in code.tolist()] == want_v
+        assert np.array_equal(appr, want_a)
+        verdicts_seen |= set(want_v)
+    assert len(verdicts_seen) >= 2
