@@ -106,20 +106,14 @@ class FreeSpace:
         track (``tab``: the track table after the update; ``last_detection``), each return
         only if that track's outline is the nearest to it and it is not deep inside it (a
         cluster that held another object too gives each only its own)."""
-        det_of_track, track_ids = tab["last_detection"], tab["id"]
-        sel = np.flatnonzero(det_of_track >= 0)
         xy, ids = np.zeros((0, 2)), np.zeros(0, np.int64)
-        if sel.size and dets.xy.shape[0]:
-            js = det_of_track[sel]
-            cnt = dets.clusters.counts[js]
-            st = dets.clusters.starts[js]
-            idx = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) \
-                + np.repeat(st, cnt)
-            xy, row = dets.xy[idx], np.repeat(sel, cnt)
-            best, db = nearest(xy, tab, tab["x"][:, :2])
-            tol = self.k * (self.noise_frac * np.hypot(*(xy - view.origin).T) + self.noise_abs)
-            own = (best == row) & (db >= -tol)
-            xy, ids = xy[own], track_ids[row[own]]
+        if (tab["last_detection"] >= 0).any() and dets.xy.shape[0]:
+            from .freespace_kernel import own_returns
+            c = np.ascontiguousarray
+            xy, ids = own_returns(dets.xy, dets.clusters.starts, dets.clusters.counts,
+                                  c(tab["last_detection"]), c(tab["id"]),
+                                  *_outline_args(tab, tab["x"][:, :2]), view.origin,
+                                  float(self.k), float(self.noise_frac), float(self.noise_abs))
         u, inv = np.unique(ids, return_inverse=True)
         need = np.maximum(self.min_points, self.min_frac * np.bincount(inv, minlength=u.size))
         self.past.append(_Scan(view, xy, u, inv, need))
@@ -140,12 +134,18 @@ def nearest(points: np.ndarray, tab: np.ndarray, centres: np.ndarray
     distance to it: ``argmin(|outline_distance|, axis=1)`` and that distance. Compiled
     (``freespace_kernel.nearest_outline``)."""
     from .freespace_kernel import nearest_outline
+    return nearest_outline(np.ascontiguousarray(points, dtype=float),
+                           *_outline_args(tab, centres))
+
+
+def _outline_args(tab: np.ndarray, centres: np.ndarray) -> tuple:
+    """The outlines of the track table (placed at ``centres`` (T, 2)) as the free-space
+    kernels take them: centre x, y, radius, half extents, theta, circle (T,) each."""
     c = np.ascontiguousarray
     half = 0.5 * tab["size"]
-    return nearest_outline(c(points, dtype=float), c(centres[:, 0], dtype=float),
-                           c(centres[:, 1], dtype=float), c(tab["radius"], dtype=float),
-                           c(half[:, 0]), c(half[:, 1]), c(tab["theta"], dtype=float),
-                           c(tab["score"] > 0))
+    return (c(centres[:, 0], dtype=float), c(centres[:, 1], dtype=float),
+            c(tab["radius"], dtype=float), c(half[:, 0]), c(half[:, 1]),
+            c(tab["theta"], dtype=float), c(tab["score"] > 0))
 
 
 def attribute(points: np.ndarray, tol: np.ndarray, tab: np.ndarray, centres: np.ndarray,

@@ -83,6 +83,44 @@ def _signed(px, py, cx, cy, radius, hx, hy, cs, sn, circle):
 
 
 @njit(cache=True, error_model="numpy")
+def _prepare(radius, hx, hy, theta, circle):
+    """cos, sin of each track's theta and the radius of its outline's circumcircle."""
+    T = radius.size
+    cs, sn, rc = np.empty(T), np.empty(T), np.empty(T)
+    for t in range(T):
+        cs[t], sn[t] = math.cos(theta[t]), math.sin(theta[t])
+        rc[t] = radius[t] if circle[t] else math.hypot(hx[t], hy[t])
+    return cs, sn, rc
+
+
+@njit(cache=True, error_model="numpy")
+def _nearest_one(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle):
+    """(track, signed distance) of the outline nearest to (px, py) (``nearest_outline``)."""
+    T = cx.size
+    ts, qs = 0, math.inf
+    for t in range(T):
+        dx, dy = px - cx[t], py - cy[t]
+        q = dx * dx + dy * dy
+        if q < qs:
+            ts, qs = t, q
+    bound = abs(_signed(px, py, cx[ts], cy[ts], radius[ts], hx[ts], hy[ts], cs[ts], sn[ts],
+                        circle[ts]))
+    bi, bd, ba = -1, 0.0, 0.0
+    for t in range(T):
+        dx, dy = px - cx[t], py - cy[t]
+        lim = (bound + rc[t]) * (1.0 + 1e-9)
+        if dx * dx + dy * dy > lim * lim:
+            continue
+        d = _signed(px, py, cx[t], cy[t], radius[t], hx[t], hy[t], cs[t], sn[t], circle[t])
+        a = abs(d)
+        if bi < 0 or not a >= ba:       # np.argmin: the first minimum, the first NaN
+            bi, bd, ba = t, d, a
+            if a != a:
+                break
+    return max(bi, 0), bd
+
+
+@njit(cache=True, error_model="numpy")
 def nearest_outline(points, cx, cy, radius, hx, hy, theta, circle):
     """For each point (V, 2): the track whose outline is nearest (``argmin`` of the
     absolute signed distance over T >= 1 tracks: circles of ``radius`` where ``circle``,
@@ -94,34 +132,38 @@ def nearest_outline(points, cx, cy, radius, hx, hy, theta, circle):
     the distance to the outline of the nearest centre, cannot be the nearest outline and
     is skipped (the margin covers rounding; NaN is never skipped). The others are
     compared in order as ``np.argmin`` does (the first minimum, the first NaN)."""
-    V, T = points.shape[0], cx.size
+    V = points.shape[0]
     best, dbest = np.zeros(V, np.int64), np.empty(V)
-    cs, sn, rc = np.empty(T), np.empty(T), np.empty(T)
-    for t in range(T):
-        cs[t], sn[t] = math.cos(theta[t]), math.sin(theta[t])
-        rc[t] = radius[t] if circle[t] else math.hypot(hx[t], hy[t])
+    cs, sn, rc = _prepare(radius, hx, hy, theta, circle)
     for p in range(V):
-        px, py = points[p, 0], points[p, 1]
-        ts, qs = 0, math.inf
-        for t in range(T):
-            dx, dy = px - cx[t], py - cy[t]
-            q = dx * dx + dy * dy
-            if q < qs:
-                ts, qs = t, q
-        bound = abs(_signed(px, py, cx[ts], cy[ts], radius[ts], hx[ts], hy[ts], cs[ts],
-                            sn[ts], circle[ts]))
-        bi, bd, ba = -1, 0.0, 0.0
-        for t in range(T):
-            dx, dy = px - cx[t], py - cy[t]
-            lim = (bound + rc[t]) * (1.0 + 1e-9)
-            if dx * dx + dy * dy > lim * lim:
-                continue
-            d = _signed(px, py, cx[t], cy[t], radius[t], hx[t], hy[t], cs[t], sn[t],
-                        circle[t])
-            a = abs(d)
-            if bi < 0 or not a >= ba:       # np.argmin: the first minimum, the first NaN
-                bi, bd, ba = t, d, a
-                if a != a:
-                    break
-        best[p], dbest[p] = max(bi, 0), bd
+        best[p], dbest[p] = _nearest_one(points[p, 0], points[p, 1], cx, cy, radius, hx, hy,
+                                         cs, sn, rc, circle)
     return best, dbest
+
+
+@njit(cache=True, error_model="numpy")
+def own_returns(xy, starts, counts, det_of_track, track_ids, cx, cy, radius, hx, hy, theta,
+                circle, origin, k, noise_frac, noise_abs):
+    """``FreeSpace.remember``'s returns: those of the detections held by a track
+    (``det_of_track`` >= 0), track by track, whose nearest outline is that track's and
+    that are not deeper inside it than k range sigmas. Returns (xy (N, 2), ids (N,))."""
+    T = det_of_track.size
+    cs, sn, rc = _prepare(radius, hx, hy, theta, circle)
+    n = 0
+    for t in range(T):
+        if det_of_track[t] >= 0:
+            n += counts[det_of_track[t]]
+    out, ids = np.empty((n, 2)), np.empty(n, track_ids.dtype)
+    N = 0
+    for t in range(T):
+        j = det_of_track[t]
+        if j < 0:
+            continue
+        for i in range(starts[j], starts[j] + counts[j]):
+            px, py = xy[i, 0], xy[i, 1]
+            bi, bd = _nearest_one(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle)
+            tol = k * (noise_frac * math.hypot(px - origin[0], py - origin[1]) + noise_abs)
+            if bi == t and bd >= -tol:
+                out[N, 0], out[N, 1], ids[N] = px, py, track_ids[t]
+                N += 1
+    return out[:N].copy(), ids[:N].copy()

@@ -386,3 +386,24 @@ def ring_verdicts(ol, prev, n_cur, m_cur, near_cur, origin, radii, match_gate, t
             verdicts[idx] = vv
         approaching[cur_i] = a
     return verdicts, approaching
+
+
+def remember_returns(dets, view, tab, k, noise_frac, noise_abs):
+    """The returns ``FreeSpace.remember`` keeps, in numpy: (xy (N, 2), ids (N,))."""
+    from services.tracking.freespace import outline_distance
+    det_of_track, track_ids = tab["last_detection"], tab["id"]
+    sel = np.flatnonzero(det_of_track >= 0)
+    xy, ids = np.zeros((0, 2)), np.zeros(0, np.int64)
+    if sel.size and dets.xy.shape[0]:
+        js = det_of_track[sel]
+        cnt = dets.clusters.counts[js]
+        st = dets.clusters.starts[js]
+        idx = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) \
+            + np.repeat(st, cnt)
+        xy, row = dets.xy[idx], np.repeat(sel, cnt)
+        d = outline_distance(xy, tab, tab["x"][:, :2])
+        best = np.argmin(np.abs(d), axis=1)
+        tol = k * (noise_frac * np.hypot(*(xy - view.origin).T) + noise_abs)
+        own = (best == row) & (d[np.arange(xy.shape[0]), best] >= -tol)
+        xy, ids = xy[own], track_ids[row[own]]
+    return xy, ids

@@ -341,3 +341,22 @@ def test_ring_rule_equals_numpy(tolerance, gate):
         assert np.array_equal(appr, want_a)
         verdicts_seen |= set(want_v)
     assert len(verdicts_seen) >= 2
+
+
+def test_remembered_returns_equal_numpy():
+    """The returns the free-space test keeps of each tracked detection, scan by scan of a
+    moving robot (tracks merge, split and cross)."""
+    from services.tracking.core import TrackingCore
+    from tests.tracking.test_fast_paths import scans as moving_scans
+    core = TrackingCore(cm_params())
+    kept = 0
+    for scan in moving_scans(4, 25):
+        res = core.step(scan)
+        fs = core.freespace
+        got = fs.past[-1]
+        xy, ids = ref.remember_returns(res.detections, got.view, core.tracker.tab, fs.k,
+                                       fs.noise_frac, fs.noise_abs)
+        assert same(got.xy, xy)
+        assert np.array_equal(got.ids[got.inv], ids)
+        kept += xy.shape[0]
+    assert kept > 100
