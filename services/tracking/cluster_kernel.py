@@ -199,3 +199,27 @@ def static_arrays(xy, r, beam, n_beams, increment, full_circle, order, label, mo
             sigma = s if j == 0 else fmax(sigma, s)
             j += 1
     return pts, sigma, seg[:S].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def points_arrays(ranges, range_min, range_max, angle_min, angle_increment, theta, ox, oy):
+    """``segmentation.scan_points``'s arrays: the valid returns (finite, > 0, >= range_min,
+    < range_max) in beam order: (xy (N, 2), r (N,), a (N,), beam (N,) int64)."""
+    n = ranges.size
+    N = 0
+    for i in range(n):
+        v = ranges[i]
+        if math.isfinite(v) and v > 0.0 and v >= range_min and v < range_max:
+            N += 1
+    xy, r, a, beam = np.empty((N, 2)), np.empty(N), np.empty(N), np.empty(N, np.int64)
+    j = 0
+    for i in range(n):
+        v = ranges[i]
+        if math.isfinite(v) and v > 0.0 and v >= range_min and v < range_max:
+            # a_i = angle_min + i * angle_increment + theta; p_i = o + r_i (cos a_i, sin a_i)
+            ai = angle_min + i * angle_increment + theta
+            beam[j], r[j], a[j] = i, v, ai
+            xy[j, 0] = ox + v * math.cos(ai)
+            xy[j, 1] = oy + v * math.sin(ai)
+            j += 1
+    return xy, r, a, beam

@@ -58,19 +58,17 @@ def valid_mask(ranges: np.ndarray, range_min: float, range_max: float) -> np.nda
 
 
 def scan_points(scan: LaserScan) -> ScanPoints:
-    """World-frame points of the valid returns of ``scan`` (sensor pose from the scan)."""
+    """World-frame points of the valid returns of ``scan`` (sensor pose from the scan):
+    a_i = angle_min + i angle_increment + theta, p_i = o + r_i (cos a_i, sin a_i) for the
+    returns of ``valid_mask``. Compiled (``cluster_kernel.points_arrays``)."""
+    from .cluster_kernel import points_arrays
     ranges = np.asarray(scan.ranges, dtype=float)
     n = ranges.size
-    keep = valid_mask(ranges, scan.range_min, scan.range_max)
-    beam = keep.nonzero()[0]
-    r = ranges[beam]
-    # a_i = angle_min + i * angle_increment + theta (sensor frame -> world frame)
-    a = scan.angle_min + beam * scan.angle_increment + scan.pose.theta
-    origin = np.array([scan.pose.x, scan.pose.y], dtype=float)
-    # p_i = o + r_i (cos a_i, sin a_i)
-    xy = np.empty((beam.size, 2))
-    xy[:, 0] = origin[0] + r * np.cos(a)
-    xy[:, 1] = origin[1] + r * np.sin(a)
+    pose = scan.pose
+    xy, r, a, beam = points_arrays(ranges, float(scan.range_min), float(scan.range_max),
+                                   float(scan.angle_min), float(scan.angle_increment),
+                                   float(pose.theta), float(pose.x), float(pose.y))
+    origin = np.array([pose.x, pose.y], dtype=float)
     inc = abs(scan.angle_increment)
     full = n * inc >= TWO_PI - 1.5 * inc
     return ScanPoints(xy=xy, r=r, a=a, beam=beam, origin=origin, increment=inc,

@@ -407,3 +407,24 @@ def remember_returns(dets, view, tab, k, noise_frac, noise_abs):
         own = (best == row) & (d[np.arange(xy.shape[0]), best] >= -tol)
         xy, ids = xy[own], track_ids[row[own]]
     return xy, ids
+
+
+def scan_points(scan):
+    """World-frame points of the valid returns of ``scan`` (sensor pose from the scan)."""
+    ranges = np.asarray(scan.ranges, dtype=float)
+    n = ranges.size
+    from services.tracking.segmentation import TWO_PI, valid_mask
+    keep = valid_mask(ranges, scan.range_min, scan.range_max)
+    beam = keep.nonzero()[0]
+    r = ranges[beam]
+    # a_i = angle_min + i * angle_increment + theta (sensor frame -> world frame)
+    a = scan.angle_min + beam * scan.angle_increment + scan.pose.theta
+    origin = np.array([scan.pose.x, scan.pose.y], dtype=float)
+    # p_i = o + r_i (cos a_i, sin a_i)
+    xy = np.empty((beam.size, 2))
+    xy[:, 0] = origin[0] + r * np.cos(a)
+    xy[:, 1] = origin[1] + r * np.sin(a)
+    inc = abs(scan.angle_increment)
+    full = n * inc >= TWO_PI - 1.5 * inc
+    return ScanPoints(xy=xy, r=r, a=a, beam=beam, origin=origin, increment=inc,
+                      full_circle=bool(full), n_beams=n, range_max=float(scan.range_max))

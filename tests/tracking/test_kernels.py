@@ -360,3 +360,22 @@ def test_remembered_returns_equal_numpy():
         assert np.array_equal(got.ids[got.inv], ids)
         kept += xy.shape[0]
     assert kept > 100
+
+
+@pytest.mark.parametrize("seed,scale,fov", [(1, 1.0, 360.0), (2, 100.0, 270.0)])
+def test_scan_points_equal_numpy(seed, scale, fov):
+    scan = scene_scan(seed, scale, fov)
+    r = np.asarray(scan.ranges, float)
+    r[::17] = np.inf
+    r[5::23] = np.nan
+    r[7::29] = 0.0
+    r[9::31] = scan.range_max
+    r[11::37] = 0.5 * scan.range_min
+    for inc in (scan.angle_increment, -scan.angle_increment):
+        s = scan.model_copy(update={"ranges": r.tolist(), "angle_increment": inc})
+        got, want = scan_points(s), ref.scan_points(s)
+        for f in ("xy", "r", "a", "beam", "origin"):
+            assert same(getattr(got, f), getattr(want, f)), f
+        assert (got.increment, got.full_circle, got.n_beams, got.range_max) == \
+            (want.increment, want.full_circle, want.n_beams, want.range_max)
+        assert got.r.size > 100
