@@ -12,7 +12,8 @@ Figures (ms per scan): ``step_ms`` (default settings: kalman classifier, rings p
 shared machine), ``step_no_rings_ms`` (publish_rings off), ``step_rings_classifier_ms``
 (classifier rings), ``step_cv_ms`` (motion_model cv, the first design's single filter);
 ``stages_ms``: median per scan of the pieces of ``TrackingCore.step`` called one by one
-(segmentation and fits, the tracker, the ring sensor, the messages); ``tracks`` and
+(segmentation and fits, the free-space test, the tracker, the ring sensor, the static
+geometry and messages); ``tracks`` and
 ``detections`` seen in the timed part.
 
 With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit), the same scans go
@@ -37,8 +38,9 @@ from pathlib import Path
 import numpy as np
 
 from services.tracking.core import TrackingCore, TrackingParams
-from services.tracking.segmentation import (ScanView, cluster_points, detect, scan_points,
-                                            split_concave, split_corners)
+from services.tracking.segmentation import (ScanView, cluster_points, detect, neighbour_gaps,
+                                            scan_points, split_concave, split_corners)
+from services.tracking.static import moving_clusters, static_geometry
 from shared.seeding import stream_rng
 from tests.tracking.synth import Box, Circle, make_scan
 
@@ -100,34 +102,50 @@ def time_core(params: TrackingParams, data, warmup: int, cpu: bool = False
 
 
 def time_stages(data, warmup: int) -> dict:
-    """Median ms per scan of the pieces of TrackingCore.step (default settings)."""
+    """Median ms per scan of the pieces of TrackingCore.step (default settings), called as
+    the step calls them: the segmentation (points, gaps, clusters, splits, fits), the
+    free-space test (its evidence before the tracker, the returns kept after), the
+    tracker, the ring sensor, the static geometry and the messages."""
     core = TrackingCore(TrackingParams(**ROBOT))
     p = core.params
     for s in data[:warmup]:
         core.step(s)
-    acc: dict[str, list[float]] = {"segmentation": [], "tracker": [], "rings": [],
-                                   "messages": []}
+    names = ("segmentation", "freespace", "tracker", "rings", "messages")
+    acc: dict[str, list[float]] = {k: [] for k in names}
+    lam = math.radians(p.seg_lambda_deg)
     for scan in data[warmup:]:
         t0 = time.perf_counter()
         dt = core._accept(scan)
         pts = scan_points(scan)
-        cl = cluster_points(pts, p.seg_gap, math.radians(p.seg_lambda_deg), p.range_noise,
-                            p.range_noise_abs, p.seg_noise_k, p.min_points, p.seg_max_beam_gap)
+        gaps = neighbour_gaps(pts, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
+                              p.seg_noise_k)
+        cl = cluster_points(pts, p.seg_gap, lam, p.range_noise, p.range_noise_abs, p.seg_noise_k,
+                            p.min_points, p.seg_max_beam_gap, gaps)
         cl = split_concave(pts, cl, p.range_noise, p.range_noise_abs, p.concave_k, p.min_points)
         cl = split_corners(pts, cl, p.large_extent, p.corner_dev_frac * p.large_extent)
         dets = detect(pts, cl, core.fit)
         t1 = time.perf_counter()
-        core.tracker.step(dets, scan.stamp, dt, pts.origin, core.robot_vel, ScanView.of(scan))
+        view = ScanView.of_points(pts, scan)
+        free = core.freespace.evidence(dets, view)
         t2 = time.perf_counter()
+        core.tracker.step(dets, scan.stamp, dt, pts.origin, core.robot_vel, view, free)
+        t3 = time.perf_counter()
+        core.freespace.remember(dets, view, core.tracker.tab)
+        t4 = time.perf_counter()
         rres = core.rings.step(dets, scan.range_max)
         core._apply_rings(rres)
-        t3 = time.perf_counter()
+        t5 = time.perf_counter()
         core.last_stamp, core.last_seq = scan.stamp, scan.seq
-        core._obstacle_list(scan)
-        t4 = time.perf_counter()
-        for name, a, b in (("segmentation", t0, t1), ("tracker", t1, t2), ("rings", t2, t3),
-                           ("messages", t3, t4)):
-            acc[name].append(1e3 * (b - a))
+        tab = core.tracker.tab
+        mc = moving_clusters(dets.k, tab["last_detection"], tab["moving"],
+                             core.tracker.moving_merged)
+        geo = static_geometry(pts, cl, mc, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
+                              p.seg_noise_k, gaps=gaps)
+        core._obstacle_list(scan, geo)
+        t6 = time.perf_counter()
+        for name, dt_s in zip(names, (t1 - t0, (t2 - t1) + (t4 - t3), t3 - t2, t5 - t4,
+                                      t6 - t5)):
+            acc[name].append(1e3 * dt_s)
     return {k: round(float(np.median(v)), 3) for k, v in acc.items()}
 
 
