@@ -5,6 +5,8 @@ elements (one per cluster or track) costs several times the arithmetic itself (a
 """
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 
 try:   # numpy >= 2
@@ -49,3 +51,17 @@ def outer_sum2(w: np.ndarray, u: np.ndarray) -> np.ndarray:
     wu = w[:, :, None] * u                                # (K, e, i)
     p = wu[:, :, :, None] * u[:, :, None, :]              # (K, e, i, j)
     return (0.0 + p[:, 0]) + p[:, 1]
+
+
+class LazyModule:
+    """A module imported at the first use of one of its attributes, each attribute then kept
+    on this object (a plain lookup afterwards). The tracker's compiled kernels are reached
+    through these, so that importing the tracker does not import numba."""
+
+    def __init__(self, name: str):
+        self._name = name
+
+    def __getattr__(self, attr: str):
+        value = getattr(importlib.import_module(self._name), attr)
+        setattr(self, attr, value)
+        return value

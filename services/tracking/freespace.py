@@ -29,10 +29,13 @@ import numpy as np
 
 from shared.geometry import box_sdf, circle_sdf
 
+from .arrays import LazyModule
 from .segmentation import Detections, ScanView
 
 TWO_PI = 2.0 * math.pi
 MIN_POINTS = 2      # returns in free space that make evidence (one may be noise)
+
+_fk = LazyModule(f"{__package__}.freespace_kernel")   # compiled kernels (numba), on first use
 
 
 def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
@@ -47,10 +50,9 @@ def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
     (``freespace_kernel.free_mask``, numba, imported on the first call)."""
     if xy.shape[0] == 0 or view.ranges.size == 0 or view.inc == 0:
         return np.zeros(xy.shape[0], bool)
-    from .freespace_kernel import free_mask
-    return free_mask(view.ranges, view.origin, float(view.angle0), float(view.inc),
-                     float(view.range_max), bool(view.full_circle), xy, float(k),
-                     float(noise_frac), float(noise_abs), bool(no_return_free))
+    return _fk.free_mask(view.ranges, view.origin, float(view.angle0), float(view.inc),
+                         float(view.range_max), bool(view.full_circle), xy, float(k),
+                         float(noise_frac), float(noise_abs), bool(no_return_free))
 
 
 @dataclass
@@ -108,12 +110,11 @@ class FreeSpace:
         cluster that held another object too gives each only its own)."""
         xy, ids = np.zeros((0, 2)), np.zeros(0, np.int64)
         if (tab["last_detection"] >= 0).any() and dets.xy.shape[0]:
-            from .freespace_kernel import own_returns
             c = np.ascontiguousarray
-            xy, ids = own_returns(dets.xy, dets.clusters.starts, dets.clusters.counts,
-                                  c(tab["last_detection"]), c(tab["id"]),
-                                  *_outline_args(tab, tab["x"][:, :2]), view.origin,
-                                  float(self.k), float(self.noise_frac), float(self.noise_abs))
+            xy, ids = _fk.own_returns(dets.xy, dets.clusters.starts, dets.clusters.counts,
+                                      c(tab["last_detection"]), c(tab["id"]),
+                                      *_outline_args(tab, tab["x"][:, :2]), view.origin,
+                                      float(self.k), float(self.noise_frac), float(self.noise_abs))
         u, inv = np.unique(ids, return_inverse=True)
         need = np.maximum(self.min_points, self.min_frac * np.bincount(inv, minlength=u.size))
         self.past.append(_Scan(view, xy, u, inv, need))
@@ -133,9 +134,8 @@ def nearest(points: np.ndarray, tab: np.ndarray, centres: np.ndarray
     T >= 1) whose outline is nearest (the first where two are equally near) and the signed
     distance to it: ``argmin(|outline_distance|, axis=1)`` and that distance. Compiled
     (``freespace_kernel.nearest_outline``)."""
-    from .freespace_kernel import nearest_outline
-    return nearest_outline(np.ascontiguousarray(points, dtype=float),
-                           *_outline_args(tab, centres))
+    return _fk.nearest_outline(np.ascontiguousarray(points, dtype=float),
+                               *_outline_args(tab, centres))
 
 
 def _outline_args(tab: np.ndarray, centres: np.ndarray) -> tuple:

@@ -31,11 +31,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arrays import clip, flatnonzero, stack
+from .arrays import LazyModule, clip, stack
 from .segmentation import Detections
 
 HALF_PI = 0.5 * math.pi
 _NEXT = np.array([1, 2, 3, 0])   # a box's corners: the next one counter-clockwise
+
+_rk = LazyModule(f"{__package__}.rings_kernel")   # compiled kernels (numba), on first use
 
 
 def ring_radii(range_max: float, r1: float | None = None, r2: float | None = None,
@@ -194,9 +196,8 @@ def outline_crossings(ol: Outlines, origin: np.ndarray, radii: np.ndarray) -> Cr
     """Intersection points of every outline with the rings around ``origin``: those of the
     circles (``circle_crossings``), then those of the boxes (``box_crossings``). Compiled
     (``rings_kernel.crossings_arrays``, numba, imported on the first call)."""
-    from .rings_kernel import crossings_arrays
-    obst, ring, xy, bearing = crossings_arrays(ol.centre, ol.is_circle, ol.radius, ol.length,
-                                               ol.width, ol.theta, origin, radii)
+    obst, ring, xy, bearing = _rk.crossings_arrays(ol.centre, ol.is_circle, ol.radius, ol.length,
+                                                   ol.width, ol.theta, origin, radii)
     return Crossings(obst, ring, xy, bearing)
 
 
@@ -229,23 +230,20 @@ def sensor_matrix(dets: Detections, cr: Crossings, origin: np.ndarray, radii: np
     k's annulus [R_{k-1}, R_k) of quadrant q or an intersection point lies on circle k in
     quadrant q; counts: intersection points per ring and quadrant. Compiled
     (``rings_kernel.sensor_matrix_arrays``)."""
-    from .rings_kernel import sensor_matrix_arrays
-    return sensor_matrix_arrays(dets.xy, cr.ring, cr.bearing, origin, radii)
+    return _rk.sensor_matrix_arrays(dets.xy, cr.ring, cr.bearing, origin, radii)
 
 
 def ring_features(cr: Crossings, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Per obstacle: counts (K, 4) of intersection points on each ring and their mean
     point (K, 4, 2) (NaN where none). Compiled (``rings_kernel.features_arrays``)."""
-    from .rings_kernel import features_arrays
-    return features_arrays(cr.obstacle, cr.ring, cr.xy, int(k))
+    return _rk.features_arrays(cr.obstacle, cr.ring, cr.xy, int(k))
 
 
 def nearest_distance(ol: Outlines, origin: np.ndarray) -> np.ndarray:
     """(K,) distance from ``origin`` to each outline (0 inside), length unit. Compiled
     (``rings_kernel.nearest_arrays``)."""
-    from .rings_kernel import nearest_arrays
-    return nearest_arrays(ol.centre, ol.is_circle, ol.radius, ol.length, ol.width, ol.theta,
-                          origin)
+    return _rk.nearest_arrays(ol.centre, ol.is_circle, ol.radius, ol.length, ol.width, ol.theta,
+                              origin)
 
 
 # ---------------------------------------------------------------------------- the rule
@@ -372,9 +370,8 @@ class RingSensor:
         verdicts = [UNKNOWN] * ol.k
         approaching = np.zeros(ol.k, bool)
         if ready:
-            from .rings_kernel import match_arrays, rule_arrays
             prev = self.history[0]  # the scan period_scans before this one
-            jprev = match_arrays(ol.centre, prev.outlines.centre, self.match_gate)
+            jprev = _rk.match_arrays(ol.centre, prev.outlines.centre, self.match_gate)
             if (jprev >= 0).any():
                 # the earlier obstacles, seen from where the sensor is now
                 if still:
@@ -383,8 +380,8 @@ class RingSensor:
                     if pcr is None:
                         pcr = self.crossings(prev.dets, prev.outlines, origin, radii)
                     n_pe, m_pe = ring_features(pcr, prev.outlines.k)
-                code, approaching = rule_arrays(jprev, n_pe, m_pe, n_cur, m_cur, prev.total,
-                                                prev.near, near_cur, self.tolerance)
+                code, approaching = _rk.rule_arrays(jprev, n_pe, m_pe, n_cur, m_cur, prev.total,
+                                                    prev.near, near_cur, self.tolerance)
                 verdicts = [_VERDICTS[c] for c in code.tolist()]
         self.history.append(RingFrame(dets, ol, origin.copy(), n_cur.sum(axis=1), near_cur,
                                       radii, n_cur, m_cur))

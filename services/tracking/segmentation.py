@@ -18,10 +18,14 @@ import numpy as np
 
 from shared.messages import LaserScan
 
-from .arrays import clip, stack
+from .arrays import LazyModule, clip, stack
 from .fits import centred, fit_boxes, fit_circles  # noqa: F401 (fit_*: re-exported)
 
 TWO_PI = 2.0 * math.pi
+
+# the compiled kernels (numba), imported on their first use
+_ck = LazyModule(f"{__package__}.cluster_kernel")
+_dk = LazyModule(f"{__package__}.detect_kernel")
 
 
 # ---------------------------------------------------------------------------- points
@@ -61,13 +65,12 @@ def scan_points(scan: LaserScan) -> ScanPoints:
     """World-frame points of the valid returns of ``scan`` (sensor pose from the scan):
     a_i = angle_min + i angle_increment + theta, p_i = o + r_i (cos a_i, sin a_i) for the
     returns of ``valid_mask``. Compiled (``cluster_kernel.points_arrays``)."""
-    from .cluster_kernel import points_arrays
     ranges = np.asarray(scan.ranges, dtype=float)
     n = ranges.size
     pose = scan.pose
-    xy, r, a, beam = points_arrays(ranges, float(scan.range_min), float(scan.range_max),
-                                   float(scan.angle_min), float(scan.angle_increment),
-                                   float(pose.theta), float(pose.x), float(pose.y))
+    xy, r, a, beam = _ck.points_arrays(ranges, float(scan.range_min), float(scan.range_max),
+                                       float(scan.angle_min), float(scan.angle_increment),
+                                       float(pose.theta), float(pose.x), float(pose.y))
     origin = np.array([pose.x, pose.y], dtype=float)
     inc = abs(scan.angle_increment)
     full = n * inc >= TWO_PI - 1.5 * inc
@@ -198,10 +201,9 @@ def neighbour_gaps(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
     """The ``Gaps`` of the consecutive returns of ``pts`` (the seam of a 360-degree scan
     is not among them). Compiled (``cluster_kernel.gaps_arrays``, numba, imported on the
     first call)."""
-    from .cluster_kernel import gaps_arrays
-    return Gaps(*gaps_arrays(pts.xy, pts.r, pts.beam, float(pts.increment), float(gap_abs),
-                             float(lambda_rad), float(noise_frac), float(noise_abs),
-                             float(noise_k)))
+    return Gaps(*_ck.gaps_arrays(pts.xy, pts.r, pts.beam, float(pts.increment), float(gap_abs),
+                                 float(lambda_rad), float(noise_frac), float(noise_abs),
+                                 float(noise_k)))
 
 
 def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_frac: float,
@@ -224,12 +226,11 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
         return Clusters(empty, empty, empty, empty)
     if gaps is None:
         gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
-    from .cluster_kernel import cluster_arrays
-    return Clusters(*cluster_arrays(pts.xy, pts.r, pts.beam, int(pts.n_beams),
-                                    float(pts.increment), bool(pts.full_circle), gaps.step,
-                                    gaps.dbeam, gaps.thr, float(gap_abs), float(lambda_rad),
-                                    float(noise_frac), float(noise_abs), float(noise_k),
-                                    int(min_points), int(max_beam_gap)))
+    return Clusters(*_ck.cluster_arrays(pts.xy, pts.r, pts.beam, int(pts.n_beams),
+                                        float(pts.increment), bool(pts.full_circle), gaps.step,
+                                        gaps.dbeam, gaps.thr, float(gap_abs), float(lambda_rad),
+                                        float(noise_frac), float(noise_abs), float(noise_k),
+                                        int(min_points), int(max_beam_gap)))
 
 
 def _recluster(cl: Clusters, cut: np.ndarray, min_points: int) -> Clusters:
@@ -257,9 +258,8 @@ def split_concave(pts: ScanPoints, cl: Clusters, noise_frac: float, noise_abs: f
     Compiled (``cluster_kernel.concave_cuts``)."""
     if cl.k == 0 or cl.order.size < 5:
         return cl
-    from .cluster_kernel import concave_cuts
-    cut_at = concave_cuts(pts.r, cl.order, cl.label, cl.k, float(noise_frac), float(noise_abs),
-                          float(k))
+    cut_at = _ck.concave_cuts(pts.r, cl.order, cl.label, cl.k, float(noise_frac),
+                              float(noise_abs), float(k))
     if cut_at.size == 0:
         return cl
     # the junction return goes with the nearer side: a new cluster starts after it
@@ -475,11 +475,11 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
     """
     if cl.k == 0:
         return Detections.empty(pts.origin)
-    from .detect_kernel import detect_arrays
     (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R, sig,
-     occluded, R_occ) = detect_arrays(pts.xy, pts.r, pts.beam, cl.order, cl.starts, cl.counts,
-                                      pts.origin, int(pts.n_beams), bool(pts.full_circle),
-                                      float(pts.range_max), fit_tuple(fp))
+     occluded, R_occ) = _dk.detect_arrays(pts.xy, pts.r, pts.beam, cl.order, cl.starts,
+                                          cl.counts, pts.origin, int(pts.n_beams),
+                                          bool(pts.full_circle), float(pts.range_max),
+                                          fit_tuple(fp))
     return Detections(centre=centre, is_circle=is_circle, radius=radius, length=length,
                       width=width, theta=theta, rms=rms, n=cl.counts, range=mean_r,
                       nearest=near, R=R, clusters=cl, xy=xy, origin=pts.origin, sigma=sig,

@@ -26,7 +26,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import LazyModule
 from .segmentation import Clusters, Gaps, ScanPoints, breakpoint_threshold, neighbour_gaps
+
+_ck = LazyModule(f"{__package__}.cluster_kernel")   # compiled kernels (numba), on first use
 
 
 @dataclass
@@ -57,8 +60,7 @@ def static_geometry(pts: ScanPoints, cl: Clusters, moving_clusters: np.ndarray,
         return StaticGeometry(np.zeros((0, 2)), 0.0, np.zeros((0, 4)))
     if gaps is None:
         gaps = neighbour_gaps(pts, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
-    from .cluster_kernel import static_arrays
-    points, sigma, segments = static_arrays(
+    points, sigma, segments = _ck.static_arrays(
         pts.xy, pts.r, pts.beam, int(pts.n_beams), float(pts.increment), bool(pts.full_circle),
         cl.order, cl.label, np.ascontiguousarray(moving_clusters, dtype=bool), gaps.step,
         gaps.dbeam, gaps.thr, gaps.rmin, gaps.sigma, float(gap_abs), float(lambda_rad),
