@@ -28,6 +28,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev,bench]'
+	$(VENV)/bin/goanav warm --quiet
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -41,9 +42,11 @@ up: $(STAMP)
 # TEST_JOBS=0 runs it in this one process
 TEST_JOBS ?= 2
 test: $(STAMP)
+	$(VENV)/bin/goanav warm --quiet
 	$(PY) -m pytest -n $(TEST_JOBS) --dist loadfile $(ARGS)
 
 check: $(STAMP)
+	$(VENV)/bin/goanav warm --quiet
 	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile -m "not slow and not zenoh" --ignore=tests/system $(ARGS)
 
 bench: $(STAMP)

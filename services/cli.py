@@ -25,6 +25,7 @@ _COMMAND_MODULES = [
     "services.evaluation.cli", # bench (evaluation harness)
     "services.foxglove.cli",   # view (Foxglove live view)
     "services.recorder.cli",   # record, play (MCAP)
+    "services.warm",           # warm (compile the kernels)
 ]
 
 _COMMANDS: dict[str, tuple[str, str]] = {
@@ -42,6 +43,7 @@ _COMMANDS: dict[str, tuple[str, str]] = {
     "view": ("services.foxglove.cli", "live view of a running system in Foxglove (WebSocket)"),
     "record": ("services.recorder.cli", "record every topic of a running system to MCAP"),
     "play": ("services.recorder.cli", "republish an MCAP recording on Zenoh"),
+    "warm": ("services.warm", "compile the numba kernels ahead of their first use"),
 }
 """command -> (module that registers it, one-line help shown by ``goanav --help``)."""
 
