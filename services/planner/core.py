@@ -68,7 +68,7 @@ from shared.seeding import stream_rng
 
 from . import goa
 from .obstacle_set import ObstacleSet
-from .prepared import CULL_MIN_POINTS, PreparedSet
+from .prepared import CULL_MIN_POINTS, PreparedSet, kernels as _kernels
 from .base import (PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner,
                    params_from, register)
 
@@ -185,8 +185,8 @@ class GOAPlanner(Planner):
     # ----------------------------------------------------------------- objective
     def candidates(self, U: np.ndarray, cy: _Cycle) -> np.ndarray:
         """GOA coordinates U (N, 2) in [-1, 1]^2 -> next positions (N, 2), length unit."""
-        if self.params.search_region == "disc":
-            return cy.p[None] + cy.step * square_to_disc(U)
+        if self.params.search_region == "disc":                       # p + step square_to_disc(U)
+            return _kernels().square_to_disc(np.ascontiguousarray(U, dtype=float), cy.p, cy.step)
         return cy.p[None] + cy.step * U
 
     def assess(self, C: np.ndarray, cy: _Cycle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -217,7 +217,8 @@ class GOAPlanner(Planner):
 
     def _clearances_kn(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
         """Clearances (signed distance minus the robot radius) of next positions C (N, 2),
-        all in one array operation over the points x times x near obstacles, time-major:
+        the plain numpy way (the reference of :meth:`objective`'s kernel; non-finite
+        inputs), time-major:
         mid-step (N,) (the point at dt/2), held (K', N) (C at dt .. K dt; K' = 1 when
         nothing moves), and with ``cont`` keeping the velocity (K, N) (at k dt at
         p + k (C - p), the geofence too), else None."""
@@ -233,20 +234,7 @@ class GOAPlanner(Planner):
         if cont:
             np.add(np.multiply(k, step), p2, out=XY[1 + Kh:])        # p + k (C - p)
         X, Y = XY[:, 0], XY[:, 1]                                     # (Q, N) each
-        pairs = None                                                  # a few points: plainly
-        if n >= CULL_MIN_POINTS:                                      # a swarm: this cycle's culling
-            r2 = step * step
-            if float(np.sqrt(r2[0] + r2[1]).max(initial=0.0)) <= cy.reach:   # in the step disc
-                pairs = cy.layout.get(cont)
-                if pairs is None:                                     # any N: the same columns
-                    kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
-                    same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
-                    pairs = cy.layout[cont] = cy.prep.pairs(np.tile(cy.p, (Q, 1)), kk * cy.reach,
-                                                            cols, same=same)
-        if pairs is not None and cy.prep.finite and np.isfinite(XY).all():
-            d = pairs.sdf_xy(X, Y)                                    # (Q, N)
-        else:
-            d = cy.prep.sdf_xy(X, Y, cols, pairs)
+        d = cy.prep.exact_sdf_at(np.stack([X.T, Y.T], axis=-1), cols).T   # (Q, N), plainly
         if cont and cy.fence is not None:                             # bounds_sdf of p + k (C - p)
             lo, hi = self._fence_arrays(cy)                           # (2, 1) each
             q, dq = XY[1 + Kh:], d[1 + Kh:]                           # (K, 2, N), (K, N)
@@ -279,6 +267,56 @@ class GOAPlanner(Planner):
         return got
 
     def objective(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
+        """Eq. (12) over next positions C (N, 2), in tiers: :meth:`objective_reference`,
+        compiled (services/planner/kernels.py ``evaluate``: the query points, their
+        distances to the cycle's culled obstacle rows, the geofence, the assessment of
+        :meth:`assess` and the tiers; the same bits). Sets ``self._assessed`` (clearance
+        during the step, over the look-ahead, steps survived) and ``self._clr_obj``.
+        Non-finite inputs take the reference."""
+        C = np.ascontiguousarray(C, dtype=float)
+        rows = self._kernel_rows(C, cy)
+        if rows is None:
+            return self.objective_reference(C, cy)
+        prm = self.params
+        K = len(cy.t_hold)
+        cont = prm.contingency == "hold_or_continue" and K > 1
+        fb = cy.fence
+        fence = (np.array([fb.xmin, fb.xmax, fb.ymin, fb.ymax], float) if fb is not None
+                 else np.zeros(4))
+        lam1 = prm.lambda1 if cy.lambda1 is None else cy.lambda1
+        arrive = cy.arrive if cy.arrive is not None else np.zeros(3)
+        f, clr_step, clr_all, survive, self._clr_obj = _kernels().evaluate(
+            C, cy.p, np.asarray(cy.goal, float), K if cy.moving else 1, K, cont, *rows,
+            fence, cont and fb is not None, fb is not None and cy.fence_here < 2.0 * cy.step,
+            float(cy.fence_here), float(cy.R), float(cy.margin), 1e-9 * cy.step, float(lam1),
+            prm.lambda2 * cy.goal_weight, float(prm.lambda1), float(prm.lambda2), arrive,
+            cy.arrive is not None, prm.recovery_flee, int(prm.objective_lookahead),
+            prm.search_region != "disc", float(cy.step))
+        self._assessed = (clr_step, clr_all, survive)
+        return f
+
+    def _kernel_rows(self, C: np.ndarray, cy: _Cycle) -> tuple | None:
+        """The obstacle rows of the query columns for :meth:`objective`'s kernel: the
+        cycle's culled pairs when C (a swarm) lies in the step disc, else every near
+        obstacle of each column; None for non-finite inputs. Made once per cycle."""
+        if not (cy.prep.finite and np.isfinite(C).all()):
+            return None
+        K = len(cy.t_hold)
+        cont = self.params.contingency == "hold_or_continue" and K > 1
+        culled = len(C) >= CULL_MIN_POINTS and _kernels().max_step(C, cy.p) <= cy.reach
+        key = ("rows", cont, culled)
+        got = cy.layout.get(key)
+        if got is None:
+            cols, _, Q = self._columns(cy, cont)
+            Kh = K if cy.moving else 1
+            kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
+            same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
+            pairs = cy.prep.pairs(np.tile(cy.p, (Q, 1)), kk * cy.reach, cols, cull=culled,
+                                  same=same)
+            got = cy.layout[key] = pairs.kernel_rows()
+        return got
+
+    def objective_reference(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
         """Eq. (12) over next positions C (N, 2), in tiers (lower is better):
 
         - safe: clear by the margin during the step and the look-ahead: G of eq. (12);

@@ -25,6 +25,7 @@ all of it against the per-obstacle loop, bit for bit.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,9 +34,7 @@ CULL_MIN_POINTS = 4     # culling pays when a column has at least this many poin
 CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
 PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
-SPLIT_MIN = 2048        # point-obstacle pairs from which circles and boxes are apart (Pairs)
-EXACT_MAX = 16384       # extra pairs (beyond one per point) up to which all are computed exactly
-TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (Pairs.sdf)
+TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (any_below)
 TINY = float(np.sqrt(np.finfo(float).tiny))   # absolute floor of that tolerance (underflow)
 
 
@@ -283,17 +282,22 @@ class Pairs:
     rho: np.ndarray | None = None   # (Qc,) radius of the discs culled for (None: unknown)
 
     def __post_init__(self) -> None:
-        cnt = np.bincount(self.rq, minlength=len(self.calc))
-        self.circle = (self.par[2] == 1.0) & (self.par[3] == 0.0) & (self.par[4] == 0.0) \
-            & (self.par[5] == 0.0)                                    # rows of circles
-        self.L = int(cnt[cnt > 1].sum())                              # rows of multi columns
-        src = np.full(self.Q, len(self.calc), np.intp)                # row Qc: +inf
-        src[self.calc] = np.arange(len(self.calc))
-        src[self.copies[0]] = src[self.copies[1]]
-        self.src = None if np.array_equal(src, np.arange(self.Q)) else src
-        self.rows = np.arange(len(self.rq))
-        self.r2 = 2.0 * self.r_max
-        self.one = self.par[:, self.start, None] if self.L == 0 else None   # (7, Qc, 1)
+        self._rows: tuple | None = None
+
+    def kernel_rows(self) -> tuple:
+        """The rows as the kernels take them (kernels.sdf_rows): per query column its
+        first row and row count (0: +inf) and the earlier column it copies (-1: none),
+        the rows' params (7, R) and twice the largest obstacle size."""
+        if self._rows is None:
+            start = np.zeros(self.Q, np.int64)
+            count = np.zeros(self.Q, np.int64)
+            copy = np.full(self.Q, -1, np.int64)
+            start[self.calc] = self.start
+            count[self.calc] = np.bincount(self.rq, minlength=len(self.calc))
+            copy[self.copies[0]] = self.copies[1]
+            self._rows = (start, count, copy, np.ascontiguousarray(self.par, dtype=float),
+                          2.0 * float(self.r_max))
+        return self._rows
 
     @classmethod
     def build(cls, Q: int, q: np.ndarray, par: np.ndarray, r_out: np.ndarray,
@@ -331,114 +335,18 @@ class Pairs:
 
     def sdf_xy(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """(Q, P) distances of finite points px, py (Q, P): the same bits as the plain
-        computation (class doc)."""
-        P = px.shape[1]
-        Qc = len(self.calc)
-        if Qc == 0:
-            return np.full((self.Q, P), np.inf)
-        X, Y = (px, py) if self.src is None else (px[self.calc], py[self.calc])   # (Qc, P)
-        if self.L == 0:                                               # one pair a column
-            G = self.one                                              # (7, Qc, 1)
-            E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
-            return self._out(E)
-        keep = self._cull(X, Y)
-        start, rq = self.start, self.rq
-        extra = int(np.count_nonzero(keep)) - Qc                      # rows beyond one a column
-        if extra == 0:                                                # one each: that one
-            sel = np.add.reduceat(keep * self.rows, start)[:, None]
-            G = self.par[:, sel]                                      # (7, Qc, 1)
-            E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
-        elif extra * P <= EXACT_MAX:                                  # a few more: all exactly
-            kr = np.flatnonzero(keep)
-            g = rq[kr]
-            G = self.par[:, kr, None]                                 # (7, k, 1)
-            D = box_dist(X[g], Y[g], G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
-            new = np.empty(len(g), bool)                              # a column's first row
-            new[0], new[1:] = True, g[1:] != g[:-1]
-            E = np.minimum.reduceat(D, np.flatnonzero(new), axis=0)   # (Qc, P)
-        else:
-            E = self._nearest_first(X, Y, keep)
-        return self._out(E)
+        computation (class doc), compiled (kernels.sdf_rows)."""
+        X = np.ascontiguousarray(px, dtype=float)
+        Y = np.ascontiguousarray(py, dtype=float)
+        out = np.empty((self.Q, X.shape[1]))
+        return kernels().sdf_rows(X, Y, *self.kernel_rows(), out)
 
-    def _out(self, E: np.ndarray) -> np.ndarray:
-        """(Q, P) from the computed columns' (Qc, P): copies and empty columns filled."""
-        if self.src is None:
-            return E
-        if len(self.empty):
-            E = np.concatenate([E, np.full((1, E.shape[1]), np.inf)])
-        return E[self.src]
 
-    def _nearest_first(self, X: np.ndarray, Y: np.ndarray, keep: np.ndarray) -> np.ndarray:
-        """(Qc, P) for many pairs: the columns with several first with sqrt(x^2 + y^2),
-        then one exact pass, each point against its nearest (all candidates on a tie)."""
-        P, start, rq = X.shape[1], self.start, self.rq
-        nk = np.add.reduceat(keep, start, dtype=np.intp)              # pairs left per column
-        sel = np.repeat(np.add.reduceat(keep * self.rows, start)[:, None], P, axis=1)
-        multi = np.flatnonzero(nk > 1)
-        kr = np.flatnonzero(keep & (nk > 1)[rq])                      # their rows, grouped
-        g = rq[kr]
-        A = self._approx(X, Y, kr, g)                                 # sqrt form, (k, P)
-        new = np.empty(len(g), bool)                                  # a column's first row
-        new[0], new[1:] = True, g[1:] != g[:-1]
-        first = np.flatnonzero(new)
-        m = np.minimum.reduceat(A, first, axis=0)                     # nearly the minimum
-        grp = np.cumsum(new) - 1
-        near = A <= (m + TIE * (np.abs(m) + self.r2))[grp]            # pairs that may be it
-        ties = np.count_nonzero(near) != len(multi) * P
-        if not ties:                                                  # one each (the usual case)
-            sel[multi] = np.add.reduceat(near * kr[:, None], first, axis=0)
-        else:                                                         # a valid row for now
-            sel[multi] = kr[first][:, None]
-        G = self.par[:, sel]                                          # (7, Qc, P)
-        E = box_dist(X, Y, G[0], G[1], G[2], G[3], G[4], G[5]) - G[6]
-        if ties:
-            E[multi] = self._ties(X, Y, multi, kr, grp, near)
-        return E
-
-    def _cull(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
-        """(R,) bool: the rows that may still be the nearest for some point of their
-        column, for the disc of this call's points (PreparedSet.pairs' test)."""
-        x0, x1, y0, y1 = X.min(axis=1), X.max(axis=1), Y.min(axis=1), Y.max(axis=1)
-        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
-        rho = 0.5 * np.hypot(x1 - x0, y1 - y0)
-        rq = self.rq
-        if self.rho is not None and not (rho < 0.5 * self.rho).any():   # no tighter: keep
-            return np.ones(len(rq), bool)
-        D = np.hypot(cx[rq] - self.par[0], cy[rq] - self.par[1])
-        r = rho[rq]
-        lo, hi = D - r - self.r_out, D + r - self.r_in
-        thr = np.minimum.reduceat(hi, self.start)
-        size = np.maximum(np.abs(cx), np.abs(cy)) + rho + self.r_max + np.abs(thr)
-        thr = thr + SLACK * size                                      # (NaN, +inf: keeps all)
-        return ~(lo > thr[rq])
-
-    def _approx(self, X: np.ndarray, Y: np.ndarray, kr: np.ndarray, g: np.ndarray) -> np.ndarray:
-        """The sqrt(x^2 + y^2) distances of rows kr (their columns g) to their columns'
-        points (k, P); the circles' rows apart when there are many (fewer operations)."""
-        if len(kr) * X.shape[1] < SPLIT_MIN:
-            return _box_approx(X[g], Y[g], *self.par[:, kr, None])
-        A = np.empty((len(kr), X.shape[1]))
-        c = self.circle[kr]
-        i, j = np.flatnonzero(c), np.flatnonzero(~c)
-        if len(i):
-            cx, cy, r = self.par[0, kr[i], None], self.par[1, kr[i], None], self.par[6, kr[i], None]
-            dx, dy = X[g[i]] - cx, Y[g[i]] - cy
-            A[i] = np.sqrt(dx * dx + dy * dy) - r
-        if len(j):
-            A[j] = _box_approx(X[g[j]], Y[g[j]], *self.par[:, kr[j], None])
-        return A
-
-    def _ties(self, X: np.ndarray, Y: np.ndarray, multi: np.ndarray, kr: np.ndarray,
-              grp: np.ndarray, near: np.ndarray) -> np.ndarray:
-        """The multi columns where some point has several pairs within the tolerance: the
-        exact distance of each candidate, their minimum; (len(multi), P)."""
-        i, p = np.nonzero(near)                                       # (row among kr, point)
-        cx, cy, cos, sin, hx, hy, bi = self.par[:, kr[i]]
-        q = multi[grp[i]]
-        vals = box_dist(X[q, p], Y[q, p], cx, cy, cos, sin, hx, hy) - bi
-        out = np.full((len(multi), X.shape[1]), np.inf)
-        np.minimum.at(out, (grp[i], p), vals)
-        return out
+@functools.lru_cache(maxsize=1)
+def kernels():
+    """services.planner.kernels, imported when first needed (numba is not light)."""
+    from . import kernels as k
+    return k
 
 
 def _box_approx(px, py, cx, cy, cos, sin, hx, hy, bi):

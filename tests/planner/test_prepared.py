@@ -70,12 +70,12 @@ def test_culling_leaves_out_far_obstacles_and_keeps_ties():
     prep = obs.prepare(np.zeros(1))
     points = np.array([50.0, 50.0]) + rng.uniform(-0.5, 0.5, (100, 1, 2))
     pairs = prep.pairs(*discs(points), np.zeros(1, int))
-    assert pairs.L < 80                                         # far ones left out
+    assert len(pairs.rq) < 80                                   # far ones left out
     np.testing.assert_array_equal(prep.sdf_at(points), _reference(prep, points, [0]))
     # the same points in four columns of the same time: the one nearest obstacle once
     held = np.repeat(points, 4, axis=1)
     pairs = prep.pairs(*discs(held), np.zeros(4, int), same=np.zeros(4))
-    assert pairs.L == 0 and len(pairs.copies[0]) == 3                # one obstacle: 3 copies
+    assert len(pairs.rq) == 1 and len(pairs.copies[0]) == 3          # one obstacle: 3 copies
     np.testing.assert_array_equal(prep.sdf_at(held, np.zeros(4, int), pairs),
                                   _reference(prep, held, [0] * 4))
     # identical obstacles (exact ties), many points: every tie resolved to the same value
@@ -110,20 +110,10 @@ def test_non_finite_points_take_the_plain_path():
     assert np.isnan(got[3, 1])
 
 
-@pytest.mark.parametrize("exact_max", [0, prepared.EXACT_MAX, 10 ** 9])
-def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch, exact_max):
+def test_swarm_pairs_for_contracted_points_ties_and_copies():
     """The cycle's pairs (culled for a large disc) against points that have contracted
-    (a later GOA iteration), exact ties among identical obstacles, copies of multi columns;
-    the columns with several pairs nearest first (sqrt pass) or all exactly."""
-    monkeypatch.setattr(prepared, "EXACT_MAX", exact_max)
-    calls = {"ties": 0}
-    ties = Pairs._ties
-
-    def counted(self, *a):
-        calls["ties"] += 1
-        return ties(self, *a)
-
-    monkeypatch.setattr(Pairs, "_ties", counted)
+    (a later GOA iteration), exact ties among identical obstacles, copies of columns
+    with several pairs (the compiled kernel: nearest by the sqrt form, then exactly)."""
     rng = np.random.default_rng(7)
     obs = _random_set(rng, 20, 20, 1.0)
     fixed = obs.subset(np.arange(20) < 10, np.arange(20) < 10)
@@ -132,7 +122,7 @@ def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch, exact_max
     cols = np.array([0, 1, 1, 2, 3])
     same = np.array([0.0, 1.0, 1.0, 2.0, 3.0])
     pairs = prep.pairs(np.full((5, 2), 50.0), np.full(5, 30.0), cols, same=same)
-    assert list(pairs.copies[0]) == [2] and pairs.L > 0             # a multi column copied
+    assert list(pairs.copies[0]) == [2] and (np.bincount(pairs.rq) > 1).any()   # a multi column copied
     for spread in (20.0, 2.0, 0.05):                                  # the swarm contracts
         pts = np.array([50.0, 50.0]) + rng.uniform(-spread, spread, (64, 5, 2))
         pts[:, 2] = pts[:, 1]                                         # same points, same column
@@ -146,7 +136,6 @@ def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch, exact_max
     pairs = tp.pairs(np.full((2, 2), 50.0), np.full(2, 15.0), np.zeros(2, int))
     np.testing.assert_array_equal(tp.sdf_at(pts, np.zeros(2, int), pairs),
                                   _reference(tp, pts, [0, 0]))
-    assert (calls["ties"] > 0) == (exact_max == 0)                  # ties: on the sqrt path
 
 
 @pytest.mark.parametrize("seed", range(4))

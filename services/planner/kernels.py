@@ -1,0 +1,484 @@
+"""Compiled kernels (numba) of the planner's hot paths, bit for bit the numpy expressions.
+
+Imported lazily (:func:`load`), so that a command that does not plan pays nothing; the
+first call of a kernel in a fresh cache compiles it (``cache=True``: once, kept beside the
+module in ``__pycache__``), later processes load the machine code.
+
+- :func:`sdf_rows`: signed distance from points of query columns to the nearest of their
+  columns' obstacles, every obstacle written as a box row (``prepared.Pairs``): the
+  expression of ``shared.geometry.box_sdf`` element by element, the minimum over rows.
+- :func:`evaluate`: one swarm evaluation of the GOA planner (``core.GOAPlanner.objective``):
+  the query points of the look-ahead, :func:`sdf_rows`, the geofence, the assessment of
+  holding and continuing, and the tiers of eq. (12).
+- :func:`goa_update`: one GOA position update (``goa.goa_update``, eqs. 3, 7).
+
+Exactness: the elementwise expressions are numpy's in the same order (IEEE +, -, *, /,
+sqrt are exact; ``math.exp`` and ``math.hypot`` call the same libm as numpy: checked by
+tests/planner/test_kernels.py), no fastmath, minima do not depend on order, and sums
+follow numpy's order: a reduction along a contiguous axis is numpy's pairwise sum
+(:func:`pairwise_sum`), einsum's contractions its SSE2 loop (:func:`_dot_sse2`, two lanes)
+or a sequential sum.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+TIE = 1e-12                                   # prepared.TIE: sqrt form against hypot
+TINY = float(np.sqrt(np.finfo(float).tiny))
+EPS = float(np.finfo(float).eps)
+PENALTY = 1e6                                 # core.PENALTY
+BUFSIZE = 8192                                # numpy's ufunc buffer size (np.getbufsize())
+
+
+# --------------------------------------------------------------------------- sums
+@njit(cache=True)
+def _pairwise_block(a, lo, n):
+    """A block of at most 128 elements of numpy's pairwise summation."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    end = n - n % 8
+    while i < end:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def pairwise_sum(a, lo, n):
+    """numpy's pairwise summation of a[lo:lo+n] (``DOUBLE_pairwise_sum``, numpy 1.26):
+    below 8 elements in order; up to 128 eight accumulators; beyond, halves (the first a
+    multiple of 8) summed apart and added. ``np.sum`` of a contiguous row is 0.0 + this.
+    Without recursion: an explicit stack of halves and of partial sums."""
+    if n <= 128:
+        return _pairwise_block(a, lo, n)
+    seg_lo = np.empty(64, np.int64)       # pending segments (depth-first, left first)
+    seg_n = np.empty(64, np.int64)
+    seg_up = np.empty(64, np.int64)       # where each segment's sum goes: a node index
+    m = n // 64 + 2                         # split nodes: fewer than the leaves (>= 64 each)
+    node_val = np.zeros(m)                  # partial sums of the split nodes
+    node_cnt = np.zeros(m, np.int64)        # how many of its two halves are in
+    node_up = np.empty(m, np.int64)
+    top = 0
+    nodes = 0
+    seg_lo[0], seg_n[0], seg_up[0] = lo, n, -1
+    top = 1
+    result = 0.0
+    while top:
+        top -= 1
+        s_lo, s_n, up = seg_lo[top], seg_n[top], seg_up[top]
+        if s_n > 128:
+            n2 = s_n // 2
+            n2 -= n2 % 8
+            node = nodes
+            nodes += 1
+            node_up[node] = up
+            node_cnt[node] = 0
+            seg_lo[top], seg_n[top], seg_up[top] = s_lo + n2, s_n - n2, node   # right, later
+            seg_lo[top + 1], seg_n[top + 1], seg_up[top + 1] = s_lo, n2, node  # left, first
+            top += 2
+            continue
+        v = _pairwise_block(a, s_lo, s_n)
+        while True:                         # hand the value up through finished nodes
+            if up < 0:
+                result = v
+                break
+            if node_cnt[up] == 0:           # the left half: wait for the right one
+                node_val[up] = v
+                node_cnt[up] = 1
+                break
+            v = node_val[up] + v            # left + right
+            up = node_up[up]
+    return result
+
+
+@njit(cache=True)
+def _dot_sse2(u, v, n):
+    """sum_k u[k] v[k] as einsum's contiguous loop does it (numpy 1.26, SSE2 baseline:
+    two lanes, blocks of 8 taken last pair first, the lanes added at the end)."""
+    a0 = 0.0
+    a1 = 0.0
+    k = 0
+    while n - k >= 8:
+        for q in (6, 4, 2, 0):
+            a0 = u[k + q] * v[k + q] + a0
+            a1 = u[k + q + 1] * v[k + q + 1] + a1
+        k += 8
+    while n - k >= 2:
+        a0 = u[k] * v[k] + a0
+        a1 = u[k + 1] * v[k + 1] + a1
+        k += 2
+    if k < n:
+        a0 = u[k] * v[k] + a0
+    return 0.0 + (a0 + a1)
+
+
+@njit(cache=True)
+def np_sum(a, lo, n):
+    """``np.sum`` of the contiguous a[lo:lo+n] (a row): numpy's reduction hands its loop
+    chunks of at most 8192 elements (the buffer size), each summed pairwise onto the
+    running total, which starts at 0.0."""
+    res = 0.0
+    i = 0
+    while i < n:
+        k = min(BUFSIZE, n - i)
+        res += pairwise_sum(a, lo + i, k)
+        i += k
+    return res
+
+
+# --------------------------------------------------------------------------- distances
+@njit(cache=True)
+def _box_exact(x, y, par, r):
+    """box_dist(...) - bi of row r of par (7, R): shared.geometry.box_sdf's expression."""
+    dx = x - par[0, r]
+    dy = y - par[1, r]
+    c, s = par[2, r], par[3, r]
+    lx = abs(c * dx + s * dy) - par[4, r]
+    ly = abs(-s * dx + c * dy) - par[5, r]
+    ox = lx if lx > 0.0 else 0.0
+    oy = ly if ly > 0.0 else 0.0
+    m = lx if lx > ly else ly
+    inside = m if m < 0.0 else 0.0
+    return (math.hypot(ox, oy) + inside) - par[6, r]
+
+
+@njit(cache=True)
+def _box_approx(x, y, par, r):
+    """:func:`_box_exact` with sqrt(x^2 + y^2) for hypot (within TIE of it)."""
+    dx = x - par[0, r]
+    dy = y - par[1, r]
+    c, s = par[2, r], par[3, r]
+    lx = abs(c * dx + s * dy) - par[4, r]
+    ly = abs(-s * dx + c * dy) - par[5, r]
+    ox = lx if lx > 0.0 else 0.0
+    oy = ly if ly > 0.0 else 0.0
+    m = lx if lx > ly else ly
+    inside = m if m < 0.0 else 0.0
+    return (math.sqrt(ox * ox + oy * oy) + inside) - par[6, r]
+
+
+@njit(cache=True)
+def sdf_rows(X, Y, start, count, copy, par, r2, out):
+    """out[q, i] = min over rows start[q] .. start[q] + count[q] - 1 of par (7, R) of the
+    signed distance of point (X[q, i], Y[q, i]) (+inf: no row); copy[q] >= 0: the same
+    points and rows as query column copy[q] < q (copied). Finite inputs. r2: twice the
+    largest obstacle size (the tolerance of the sqrt form, prepared.Pairs)."""
+    Q, P = X.shape
+    A = np.empty(max(count.max() if Q else 0, 1))
+    for q in range(Q):
+        if copy[q] >= 0:
+            out[q, :] = out[copy[q], :]
+            continue
+        n, r0 = count[q], start[q]
+        for i in range(P):
+            x, y = X[q, i], Y[q, i]
+            if n == 0:
+                out[q, i] = np.inf
+            elif n == 1:
+                out[q, i] = _box_exact(x, y, par, r0)
+            else:
+                m = np.inf
+                for k in range(n):
+                    a = _box_approx(x, y, par, r0 + k)
+                    A[k] = a
+                    if a < m:
+                        m = a
+                lim = m + (TIE * (abs(m) + r2) + TINY)
+                best = np.inf
+                for k in range(n):
+                    if A[k] <= lim:
+                        e = _box_exact(x, y, par, r0 + k)
+                        if e < best:
+                            best = e
+                out[q, i] = best
+    return out
+
+
+# --------------------------------------------------------------------------- eq. (12)
+@njit(cache=True)
+def evaluate(C, p, goal, Kh, K, cont, start, count, copy, par, r2, fence, fence_cont,
+             fence_check, fence_here, R, sm, eps_step, lam1, lg, lambda1, lambda2, arrive,
+             has_arrive, flee, m_obj, box_region, step):
+    """GOAPlanner.objective of next positions C (N, 2), compiled; returns (f, clr_step,
+    clr_all, survive, clr_obj) (N,) each. Query columns: 0 the mid-step point, 1 .. Kh C
+    held, then (``cont``) p + k (C - p), k = 1 .. K; rows of each as in :func:`sdf_rows`.
+    fence (xmin, xmax, ymin, ymax); arrive (x, y, tolerance)."""
+    N = C.shape[0]
+    Q = 1 + Kh + (K if cont else 0)
+    X = np.empty((Q, N))
+    Y = np.empty((Q, N))
+    for i in range(N):
+        cx, cy = C[i, 0], C[i, 1]
+        X[0, i] = 0.5 * (p[0] + cx)
+        Y[0, i] = 0.5 * (p[1] + cy)
+        for k in range(Kh):
+            X[1 + k, i] = cx
+            Y[1 + k, i] = cy
+        if cont:
+            sx, sy = cx - p[0], cy - p[1]
+            for k in range(K):
+                X[1 + Kh + k, i] = (k + 1.0) * sx + p[0]
+                Y[1 + Kh + k, i] = (k + 1.0) * sy + p[1]
+    d = np.empty((Q, N))
+    sdf_rows(X, Y, start, count, copy, par, r2, d)
+    xmin, xmax, ymin, ymax = fence[0], fence[1], fence[2], fence[3]
+    if fence_cont:
+        for k in range(1 + Kh, Q):
+            for i in range(N):
+                x, y = X[k, i], Y[k, i]
+                a = min(x - xmin, xmax - x)
+                b = min(y - ymin, ymax - y)
+                g = min(a, b)
+                if g < d[k, i]:
+                    d[k, i] = g
+    f = np.empty(N)
+    clr_step = np.empty(N)
+    clr_all = np.empty(N)
+    survive = np.empty(N, np.int64)
+    clr_obj = np.empty(N)
+    lo_all = np.inf
+    for i in range(N):
+        mid = d[0, i] - R
+        s_h = K
+        h_min = np.inf
+        for k in range(Kh):                                   # held: C at dt .. Kh dt
+            v = d[1 + k, i] - R
+            if v < 0.0 and s_h == K:
+                s_h = 0 if Kh == 1 else k
+            if v < h_min:
+                h_min = v
+        use_c = False
+        if cont:
+            s_c = K
+            c_min = np.inf
+            for k in range(K):
+                v = d[1 + Kh + k, i] - R
+                if v < 0.0 and s_c == K:
+                    s_c = k
+                if v < c_min:
+                    c_min = v
+            use_c = s_c > s_h or (s_c == s_h and c_min > h_min)
+        if use_c:
+            row, n_seq, s, smin = 1 + Kh, K, s_c, c_min
+        else:
+            row, n_seq, s, smin = 1, Kh, s_h, h_min
+        first = d[row, i] - R
+        mo = min(m_obj, K if cont else Kh, n_seq)
+        o = np.inf
+        for k in range(mo):
+            v = d[row + k, i] - R
+            if v < o:
+                o = v
+        clr_obj[i] = min(mid, o)
+        clr_step[i] = min(mid, first)
+        clr_all[i] = min(mid, smin)
+        survive[i] = s
+        if clr_all[i] < lo_all:
+            lo_all = clr_all[i]
+    margin = max(sm, eps_step)
+    Rd = max(R, 1e-9)
+    for i in range(N):
+        co = clr_obj[i] if clr_obj[i] > 0.0 else clr_step[i]
+        dg = math.hypot(C[i, 0] - goal[0], C[i, 1] - goal[1])
+        g = lam1 / (co if co > eps_step else eps_step) + lg * dg
+        if has_arrive:
+            if math.hypot(C[i, 0] - arrive[0], C[i, 1] - arrive[1]) <= 0.95 * arrive[2]:
+                g = lambda2 * dg
+        fi = g
+        if not lo_all >= sm:
+            ca, cs = clr_all[i], clr_step[i]
+            intr = _clip01((sm - cs) / margin)
+            if flee:
+                g_bad = lambda1 / (cs if cs > eps_step else eps_step) - lambda2 * ca
+            else:
+                g_bad = g
+            if not ca >= sm:
+                fi = PENALTY * (1.0 + _clip01((sm - ca) / margin)) + g_bad
+            if survive[i] < K:
+                depth = _clip01(-ca / Rd)
+                fi = PENALTY * (((3.0 + 2.0 * (K - survive[i])) + depth) + intr) + g_bad
+        bad = clr_step[i] < 0.0
+        if fence_check:
+            x, y = C[i, 0], C[i, 1]
+            b = min(min(x - xmin, xmax - x), min(y - ymin, ymax - y)) - R
+            if b < min(0.0, fence_here):
+                bad = True
+        if box_region:
+            if math.hypot(C[i, 0] - p[0], C[i, 1] - p[1]) > step * (1.0 + 1e-9):
+                bad = True
+        f[i] = np.inf if bad else fi
+    return f, clr_step, clr_all, survive, clr_obj
+
+
+@njit(cache=True)
+def _clip01(x):
+    """np.clip(x, 0.0, 1.0) of a finite x."""
+    v = x if x > 0.0 else 0.0
+    return v if v < 1.0 else 1.0
+
+
+@njit(cache=True)
+def max_step(C, p):
+    """max_i |C_i - p| (0 for none): whether a swarm lies in the step disc."""
+    m = 0.0
+    for i in range(C.shape[0]):
+        v = math.sqrt((C[i, 0] - p[0]) ** 2 + (C[i, 1] - p[1]) ** 2)
+        m = v if v > m or v != v else m
+    return m
+
+
+@njit(cache=True)
+def square_to_disc(U, p, step):
+    """p + step * core.square_to_disc(U): GOA coordinates (N, 2) -> next positions."""
+    N = U.shape[0]
+    out = np.empty((N, 2))
+    for i in range(N):
+        u, v = U[i, 0], U[i, 1]
+        n2 = math.hypot(u, v)
+        au, av = abs(u), abs(v)
+        ninf = au if au > av or au != au else av
+        scale = ninf / n2 if n2 > 0.0 else 0.0
+        out[i, 0] = p[0] + step * (u * scale)
+        out[i, 1] = p[1] + step * (v * scale)
+    return out
+
+
+# --------------------------------------------------------------------------- GOA
+@njit(cache=True)
+def _force(r, f, l):
+    """s(r) of eq. (3), as goa.social_force: f e^(-r/l) - e^(-r)."""
+    nr = -r
+    return f * math.exp(nr / l) - math.exp(nr)
+
+
+@njit(cache=True)
+def _nanmax(a, b):
+    """np.max's rule: NaN wins."""
+    if a != a or b != b:
+        return np.nan
+    return a if a > b else b
+
+
+@njit(cache=True)
+def _nanmin(a, b):
+    """np.min's rule: NaN wins."""
+    if a != a or b != b:
+        return np.nan
+    return a if a < b else b
+
+
+@njit(cache=True)
+def _weights(d, norm, f, l, w):
+    """w = s(d^) / (d + eps) (N, N) of symmetric distances d (N, N), as goa.py
+    normalises them: norm 0 ``mod2``, 1 ``max``, 2 ``minmax``."""
+    n = d.shape[0]
+    dmax = -np.inf
+    dmin = np.inf
+    for i in range(n):
+        for j in range(i, n):
+            dmax = _nanmax(dmax, d[i, j])
+            if j > i:
+                dmin = _nanmin(dmin, d[i, j])
+    if n < 2:
+        dmin = 0.0
+    if norm == 1:
+        scale = 3.0 / dmax if dmax > 0.0 else 0.0
+    elif norm == 2:
+        span = dmax - dmin
+        scale = 3.0 / span if span > 0.0 else 0.0
+    else:
+        scale = 0.0
+    for i in range(n):
+        for j in range(i, n):
+            x = d[i, j]
+            if norm == 0:
+                r = 2.0 + (x - 2.0 * np.floor(x * 0.5))
+            elif norm == 1:
+                r = 1.0 + x * scale
+            else:
+                t = x - dmin
+                r = 1.0 + (t if t > 0.0 or t != t else 0.0) * scale
+            v = _force(r, f, l) / (x + EPS)
+            w[i, j] = v
+            w[j, i] = v
+    return w
+
+
+@njit(cache=True)
+def goa_update(X, T, c, lb, ub, pairs, norm, f, l):
+    """goa.goa_update: one synchronous position update (eq. 7) then clamping; pairs:
+    per pair of dimensions (D even), else one D-dimensional distance."""
+    n, D = X.shape
+    S = np.zeros((n, D))
+    d = np.empty((n, n))
+    w = np.empty((n, n))
+    if pairs or D == 2:                                # goa.py: D = 2 is one pair
+        row = np.empty(n)
+        for k in range(0, D, 2):
+            for i in range(n):
+                for j in range(i, n):
+                    dx = X[j, k] - X[i, k]
+                    dy = X[j, k + 1] - X[i, k + 1]
+                    v = math.sqrt(dx * dx + dy * dy)
+                    d[i, j] = v
+                    d[j, i] = v
+            _weights(d, norm, f, l, w)
+            for i in range(n):
+                for kk in (k, k + 1):
+                    for j in range(n):
+                        row[j] = w[i, j] * (X[j, kk] - X[i, kk])
+                    S[i, kk] = np_sum(row, 0, n)
+    else:
+        u = np.empty(D)
+        for i in range(n):
+            for j in range(i, n):
+                for k in range(D):
+                    u[k] = X[j, k] - X[i, k]
+                v = math.sqrt(_dot_sse2(u, u, D))
+                d[i, j] = v
+                d[j, i] = v
+        _weights(d, norm, f, l, w)
+        if D == 1:                                     # einsum: one contiguous loop over j
+            a = np.empty(n)
+            b = np.empty(n)
+            for i in range(n):
+                for j in range(n):
+                    a[j] = w[i, j]
+                    b[j] = X[j, 0] - X[i, 0]
+                S[i, 0] = _dot_sse2(a, b, n)
+        else:                                          # einsum: in order over j
+            for i in range(n):
+                for j in range(n):
+                    wij = w[i, j]
+                    for k in range(D):
+                        S[i, k] += wij * (X[j, k] - X[i, k])
+    out = np.empty((n, D))
+    for k in range(D):
+        ch = c * ((ub[k] - lb[k]) / 2.0)
+        for i in range(n):
+            x = c * (ch * S[i, k]) + T[k]
+            if x == x:                                 # np.clip: NaN stays
+                x = x if x > lb[k] else lb[k]
+                x = x if x < ub[k] else ub[k]
+            out[i, k] = x
+    return out

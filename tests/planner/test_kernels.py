@@ -1,0 +1,121 @@
+"""The compiled kernels (services/planner/kernels.py) against the numpy formulations they
+replace, bit for bit (np.array_equal): numpy's sums, GOA's update, the candidates' map
+and one swarm evaluation of eq. (12) (distances, look-ahead assessment, tiers)."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from services.planner import goa, kernels
+from services.planner.base import PlannerParams
+from services.planner.core import GOAPlanner, square_to_disc
+from shared import messages as m
+from tests.planner import goa_reference, sim
+
+B = m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)
+
+
+def test_sums_are_numpys_pairwise_sums_in_its_chunks():
+    rng = np.random.default_rng(0)
+    for n in list(range(0, 300)) + [1000, 8191, 8192, 8193, 20000]:
+        a = rng.standard_normal(n) * 10.0 ** rng.uniform(-6, 6, n)
+        assert kernels.np_sum(a, 0, n) == a.sum()
+        if n > 5:
+            assert kernels.np_sum(a, 3, n - 5) == a[3:n - 2].sum()
+    for n in range(1, 40):                                            # einsum's dot (SSE2 lanes)
+        u, v = rng.standard_normal((2, n)) * 10.0 ** rng.uniform(-6, 6, (2, n))
+        assert kernels._dot_sse2(u, v, n) == np.einsum("i,i->", u, v)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_goa_update_equals_the_numpy_formulation(seed):
+    """Random swarms, N 2-120, D 1-30, every distance and normalisation, coincident
+    agents (ties, zero distances) and a collapsed swarm."""
+    rng = np.random.default_rng(seed)
+    for trial in range(40):
+        n, D = int(rng.integers(2, 121)), int(rng.integers(1, 31))
+        pairs = D % 2 == 0 and bool(rng.integers(2))
+        norm = ("mod2", "max", "minmax")[trial % 3]
+        lb, ub = -rng.uniform(0.5, 50, D), rng.uniform(0.5, 50, D)
+        X = rng.uniform(lb, ub, (n, D))
+        X[n // 2:n // 2 + 2] = X[0]                                   # coincident agents
+        if trial == 7:
+            X[:] = X[0]                                               # all in one point
+        T, c = rng.uniform(lb, ub), float(rng.choice([1.0, rng.uniform(1e-5, 1.0), 1e-5]))
+        kw = dict(distance="pairs" if pairs else "full", normalise=norm)
+        np.testing.assert_array_equal(goa.goa_update(X, T, c, lb, ub, **kw),
+                                      goa_reference.goa_update(X, T, c, lb, ub, **kw))
+
+
+def test_candidates_map_equals_square_to_disc():
+    rng = np.random.default_rng(1)
+    U = np.concatenate([rng.uniform(-1, 1, (500, 2)), [[0, 0], [1, 1], [-1, 0], [0, 1e-300]]])
+    pl = GOAPlanner(PlannerParams())
+    cy = pl._make_cycle(sim.odom((50, 50), 0, 0.0, B), np.array([80.0, 50.0]),
+                        sim.obstacle_list([], 0, 0.0))
+    np.testing.assert_array_equal(pl.candidates(U, cy), cy.p[None] + cy.step * square_to_disc(U))
+
+
+def _scene(rng: np.random.Generator, n_obs: int, moving: bool) -> list:
+    obs = []
+    for i in range(n_obs):
+        x, y = rng.uniform(38, 62, 2)
+        v = rng.uniform(-4, 4, 2) if moving and i % 2 else np.zeros(2)
+        if i % 3 == 2:                                                # a twin: exact ties
+            o = dataclasses.replace(obs[-1])
+        elif rng.uniform() < 0.5:
+            o = sim.Obs("circle", x, y, radius=float(rng.uniform(0.5, 3)), vx=v[0], vy=v[1])
+        else:
+            o = sim.Obs("box", x, y, length=float(rng.uniform(1, 7)), width=float(rng.uniform(1, 4)),
+                        theta=float(rng.uniform(0, np.pi)), vx=v[0], vy=v[1])
+        obs.append(o)
+    return obs
+
+
+CASES = [dict(), dict(contingency="hold"), dict(search_region="box"), dict(recovery_flee=False),
+         dict(objective_lookahead=1), dict(lookahead_steps=1), dict(safety_margin=3.0),
+         dict(contingency="hold", objective_lookahead=20)]
+
+
+@pytest.mark.parametrize("case", range(len(CASES)))
+def test_one_swarm_evaluation_equals_the_numpy_objective(case):
+    """objective (kernel) against objective_reference (numpy, plain distances): f, the
+    assessment and eq. (12)'s clearance, for swarms spread and contracted, single
+    points, beyond the step disc, with and without a geofence, a goal disc, escape
+    weights, moving or still obstacles, no obstacle at all."""
+    rng = np.random.default_rng(case)
+    pl = GOAPlanner(PlannerParams(straight_guard=0.0, **CASES[case]))
+    for trial in range(12):
+        moving, fence = trial % 2 == 0, B if trial % 3 else None
+        obs = _scene(rng, [0, 1, 6, 30][trial % 4], moving)
+        p = rng.uniform(47, 53, 2)
+        od = sim.odom(p, trial, 0.1 * trial, fence)
+        cy = pl._make_cycle(od, p + rng.uniform(-30, 30, 2), sim.obstacle_list(obs, trial, 0.1 * trial),
+                            p + rng.uniform(-3, 3, 2), float(rng.uniform(0.5, 3)))
+        if trial % 5 == 4:
+            cy.goal_weight, cy.arrive = 0.3, np.array([p[0] + 1.0, p[1], 2.0])
+        if trial % 4 == 3:
+            cy.fence_here = 0.5 * cy.step                             # the fence check on
+        for spread in (1.0, 0.2, 1e-3, 2.5):                          # 2.5: beyond the step disc
+            U = np.clip(rng.uniform(-spread, spread, (int(rng.integers(4, 120)), 2)), -3, 3)
+            C = cy.p[None] + cy.step * U
+            for pts in (C, C[:1], C[:3]):
+                f = pl.objective(pts, cy)
+                got = (f, *pl._assessed, pl._clr_obj)
+                ref = pl.objective_reference(pts, cy)
+                want = (ref, *pl._assessed, pl._clr_obj)
+                for a, b in zip(got, want):
+                    np.testing.assert_array_equal(a, b)
+
+
+def test_non_finite_obstacles_take_the_numpy_objective():
+    pl = GOAPlanner(PlannerParams())
+    ol = sim.obstacle_list([sim.Obs("circle", 55, 50, radius=1)], 0, 0.0)
+    cy = pl._make_cycle(sim.odom((50, 50), 0, 0.0, B), np.array([80.0, 50.0]), ol)
+    C = cy.p[None] + cy.step * np.random.default_rng(0).uniform(-0.7, 0.7, (20, 2))
+    C[3, 0] = np.nan
+    f = pl.objective(C, cy)
+    assert np.isinf(f[3]) or np.isnan(f[3])
+    np.testing.assert_array_equal(f, pl.objective_reference(C, cy))
