@@ -68,7 +68,7 @@ from shared.seeding import stream_rng
 
 from . import goa
 from .obstacle_set import ObstacleSet
-from .prepared import CULL_MIN_POINTS, PreparedSet, kernels as _kernels
+from .prepared import CULL_MIN_POINTS, SLACK, PreparedSet, kernels as _kernels
 from .base import (PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner,
                    params_from, register)
 
@@ -277,21 +277,9 @@ class GOAPlanner(Planner):
         rows = self._kernel_rows(C, cy)
         if rows is None:
             return self.objective_reference(C, cy)
-        prm = self.params
         K = len(cy.t_hold)
-        cont = prm.contingency == "hold_or_continue" and K > 1
-        fb = cy.fence
-        fence = (np.array([fb.xmin, fb.xmax, fb.ymin, fb.ymax], float) if fb is not None
-                 else np.zeros(4))
-        lam1 = prm.lambda1 if cy.lambda1 is None else cy.lambda1
-        arrive = cy.arrive if cy.arrive is not None else np.zeros(3)
         f, clr_step, clr_all, survive, self._clr_obj = _kernels().evaluate(
-            C, cy.p, np.asarray(cy.goal, float), K if cy.moving else 1, K, cont, *rows,
-            fence, cont and fb is not None, fb is not None and cy.fence_here < 2.0 * cy.step,
-            float(cy.fence_here), float(cy.R), float(cy.margin), 1e-9 * cy.step, float(lam1),
-            prm.lambda2 * cy.goal_weight, float(prm.lambda1), float(prm.lambda2), arrive,
-            cy.arrive is not None, prm.recovery_flee, int(prm.objective_lookahead),
-            prm.search_region != "disc", float(cy.step))
+            C, cy.p, np.asarray(cy.goal, float), K if cy.moving else 1, K, *rows)
         self._assessed = (clr_step, clr_all, survive)
         return f
 
@@ -311,10 +299,34 @@ class GOAPlanner(Planner):
             Kh = K if cy.moving else 1
             kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
             same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
-            pairs = cy.prep.pairs(np.tile(cy.p, (Q, 1)), kk * cy.reach, cols, cull=culled,
-                                  same=same)
-            got = cy.layout[key] = pairs.kernel_rows()
-        return got
+            prep = cy.prep
+            par, r_out, r_in = prep._rows()
+            rows = _kernels().cycle_rows(par, r_out, r_in, cols.astype(np.int64),
+                                         np.tile(cy.p, (Q, 1)), kk * cy.reach,
+                                         same.astype(float), prep.still[0], prep.still[1],
+                                         prep.nc, culled, prep.r_max, SLACK)
+            got = cy.layout[key] = rows
+        ckey = ("consts", cont, cy.goal_weight, cy.lambda1, cy.margin, cy.fence_here,
+                cy.arrive is None)
+        consts = cy.layout.get(ckey)
+        if consts is None:
+            consts = cy.layout[ckey] = self._kernel_consts(cy, cont)
+        return (cont, *got, *consts)
+
+    def _kernel_consts(self, cy: _Cycle, cont: bool) -> tuple:
+        """The cycle's settings as :func:`kernels.evaluate` takes them (after the rows)."""
+        prm = self.params
+        fb = cy.fence
+        fence = (np.array([fb.xmin, fb.xmax, fb.ymin, fb.ymax], float) if fb is not None
+                 else np.zeros(4))
+        lam1 = prm.lambda1 if cy.lambda1 is None else cy.lambda1
+        arrive = cy.arrive if cy.arrive is not None else np.zeros(3)
+        return (fence, cont and fb is not None,
+                fb is not None and cy.fence_here < 2.0 * cy.step, float(cy.fence_here),
+                float(cy.R), float(cy.margin), 1e-9 * cy.step, float(lam1),
+                prm.lambda2 * cy.goal_weight, float(prm.lambda1), float(prm.lambda2),
+                np.asarray(arrive, float), cy.arrive is not None, bool(prm.recovery_flee),
+                int(prm.objective_lookahead), prm.search_region != "disc", float(cy.step))
 
     def objective_reference(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
         """Eq. (12) over next positions C (N, 2), in tiers (lower is better):

@@ -214,6 +214,73 @@ def sdf_rows(X, Y, start, count, copy, par, r2, out):
     return out
 
 
+@njit(cache=True)
+def cycle_rows(par, r_out, r_in, cols, ctr, rho, same, still_c, still_b, nc, cull, r_max,
+               slack):
+    """A cycle's rows for :func:`sdf_rows` (prepared.PreparedSet.pairs, compiled): per
+    query column q (column cols[q] of par (7, T, n), r_out / r_in (T, n)) the obstacles
+    that may be nearest to some point of the disc (ctr[q], rho[q]) (all when not
+    ``cull``); a column with the same points (equal ``same``) and the same obstacles
+    (still ones: obstacles 0 .. still_c - 1 and nc .. nc + still_b - 1) as an earlier
+    one copies it. Returns (start, count, copy, rows (7, R), 2 r_max)."""
+    Q, n = cols.shape[0], par.shape[2]
+    keep = np.ones((Q, n), np.bool_)
+    count = np.zeros(Q, np.int64)
+    for q in range(Q):
+        t = cols[q]
+        if cull and n >= 2:
+            thr = np.inf
+            for j in range(n):
+                D = math.hypot(ctr[q, 0] - par[0, t, j], ctr[q, 1] - par[1, t, j])
+                hi = (D + rho[q]) - r_in[t, j]
+                thr = min(thr, hi)
+            size = max(abs(ctr[q, 0]), abs(ctr[q, 1])) + rho[q] + r_max + abs(thr)
+            thr = thr + slack * size
+            if math.isfinite(thr):
+                for j in range(n):
+                    D = math.hypot(ctr[q, 0] - par[0, t, j], ctr[q, 1] - par[1, t, j])
+                    keep[q, j] = not ((D - rho[q]) - r_out[t, j] > thr)
+        for j in range(n):
+            count[q] += keep[q, j]
+    copy = np.full(Q, -1, np.int64)
+    for q in range(Q):
+        for e in range(q):
+            if copy[e] >= 0 or same[e] != same[q] or count[e] != count[q]:
+                continue
+            ok = True
+            for j in range(n):
+                if keep[q, j] != keep[e, j]:
+                    ok = False
+                    break
+                if keep[q, j] and cols[q] != cols[e]:
+                    is_still = j < still_c if j < nc else j - nc < still_b
+                    if not is_still:
+                        ok = False
+                        break
+            if ok:
+                copy[q] = e
+                break
+    start = np.zeros(Q, np.int64)
+    R = 0
+    for q in range(Q):
+        start[q] = R
+        if copy[q] < 0:
+            R += count[q]
+    rows = np.empty((7, R))
+    for q in range(Q):
+        if copy[q] >= 0:
+            start[q] = start[copy[q]]
+            continue
+        r = start[q]
+        t = cols[q]
+        for j in range(n):
+            if keep[q, j]:
+                for k in range(7):
+                    rows[k, r] = par[k, t, j]
+                r += 1
+    return start, count, copy, rows, 2.0 * r_max
+
+
 # --------------------------------------------------------------------------- eq. (12)
 @njit(cache=True)
 def evaluate(C, p, goal, Kh, K, cont, start, count, copy, par, r2, fence, fence_cont,
