@@ -26,10 +26,11 @@ import math
 import numpy as np
 from numba import njit
 
-TIE = 1e-12                                   # prepared.TIE: sqrt form against hypot
+TIE = 1e-12                                   # relative tolerance of the sqrt form against hypot
 TINY = float(np.sqrt(np.finfo(float).tiny))
 EPS = float(np.finfo(float).eps)
 PENALTY = 1e6                                 # core.PENALTY
+SLACK = 1e-8                                  # prepared.SLACK: the culling bounds' rounding
 BUFSIZE = 8192                                # numpy's ufunc buffer size (np.getbufsize())
 
 
@@ -178,40 +179,89 @@ def _box_approx(x, y, par, r):
 
 
 @njit(cache=True)
+def _nearest(x, y, par, r0, n, r2, A):
+    """Signed distance of (x, y) to the nearest of rows r0 .. r0 + n - 1 (+inf: none):
+    every row by the sqrt form, then exactly those within its tolerance of the least
+    (A: scratch, >= n). The exact minimum: a row left out is farther than TIE allows."""
+    if n == 0:
+        return np.inf
+    if n == 1:
+        return _box_exact(x, y, par, r0)
+    m = np.inf
+    for k in range(n):
+        a = _box_approx(x, y, par, r0 + k)
+        A[k] = a
+        if a < m:
+            m = a
+    lim = m + (TIE * (abs(m) + r2) + TINY)
+    best = np.inf
+    for k in range(n):
+        if A[k] <= lim:
+            e = _box_exact(x, y, par, r0 + k)
+            if e < best:
+                best = e
+    return best
+
+
+@njit(cache=True)
 def sdf_rows(X, Y, start, count, copy, par, r2, out):
-    """out[q, i] = min over rows start[q] .. start[q] + count[q] - 1 of par (7, R) of the
+    """out[q, i] = min over rows start[q] .. start[q] + count[q] - 1 of par (9, R) of the
     signed distance of point (X[q, i], Y[q, i]) (+inf: no row); copy[q] >= 0: the same
-    points and rows as query column copy[q] < q (copied). Finite inputs. r2: twice the
-    largest obstacle size (the tolerance of the sqrt form, prepared.Pairs)."""
+    points and rows as query column copy[q] < q (copied). Finite inputs. par: a box row
+    (cx, cy, cos, sin, hx, hy, inflation) and its circumradius and inradius; r2: twice
+    the largest obstacle size (the tolerance of the sqrt form, and the culling's scale).
+
+    A column of several rows is culled again for the disc of its points (a swarm
+    contracts): a row whose distance lower bound exceeds the column's least upper bound
+    (prepared.PreparedSet.pairs) cannot be the nearest of any of them."""
     Q, P = X.shape
-    A = np.empty(max(count.max() if Q else 0, 1))
+    cmax = max(count.max() if Q else 0, 1)
+    A = np.empty(cmax)
+    sub = np.empty((7, cmax))
+    Dk = np.empty(cmax)
     for q in range(Q):
         if copy[q] >= 0:
             out[q, :] = out[copy[q], :]
             continue
         n, r0 = count[q], start[q]
+        rows, s0, m = par, r0, n
+        if n > 1 and P >= 4:
+            x0, x1, y0, y1 = X[q, 0], X[q, 0], Y[q, 0], Y[q, 0]
+            for i in range(1, P):
+                x0, x1 = min(x0, X[q, i]), max(x1, X[q, i])
+                y0, y1 = min(y0, Y[q, i]), max(y1, Y[q, i])
+            cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+            rho = 0.5 * math.hypot(x1 - x0, y1 - y0)
+            thr = np.inf
+            for k in range(n):
+                Dk[k] = math.hypot(cx - par[0, r0 + k], cy - par[1, r0 + k])
+                thr = min(thr, (Dk[k] + rho) - par[8, r0 + k])
+            thr = thr + SLACK * (max(abs(cx), abs(cy)) + rho + 0.5 * r2 + abs(thr))
+            if math.isfinite(thr):
+                m = 0
+                for k in range(n):
+                    if not ((Dk[k] - rho) - par[7, r0 + k] > thr):
+                        for j in range(7):
+                            sub[j, m] = par[j, r0 + k]
+                        m += 1
+                rows, s0 = sub, 0
         for i in range(P):
-            x, y = X[q, i], Y[q, i]
-            if n == 0:
-                out[q, i] = np.inf
-            elif n == 1:
-                out[q, i] = _box_exact(x, y, par, r0)
-            else:
-                m = np.inf
-                for k in range(n):
-                    a = _box_approx(x, y, par, r0 + k)
-                    A[k] = a
-                    if a < m:
-                        m = a
-                lim = m + (TIE * (abs(m) + r2) + TINY)
-                best = np.inf
-                for k in range(n):
-                    if A[k] <= lim:
-                        e = _box_exact(x, y, par, r0 + k)
-                        if e < best:
-                            best = e
-                out[q, i] = best
+            out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A)
     return out
+
+
+@njit(cache=True)
+def any_below(X, Y, cols, par, n, r2, level):
+    """Whether some point (X[q, i], Y[q, i]) (Q, P) is nearer than ``level`` to an
+    obstacle of column cols[q] (rows cols[q] n .. of par (7, T n)): (sdf < level).any()
+    on the exact distances. Finite inputs."""
+    Q, P = X.shape
+    A = np.empty(max(n, 1))
+    for q in range(Q):
+        for i in range(P):
+            if _nearest(X[q, i], Y[q, i], par, cols[q] * n, n, r2, A) < level:
+                return True
+    return False
 
 
 @njit(cache=True)
@@ -222,7 +272,7 @@ def cycle_rows(par, r_out, r_in, cols, ctr, rho, same, still_c, still_b, nc, cul
     that may be nearest to some point of the disc (ctr[q], rho[q]) (all when not
     ``cull``); a column with the same points (equal ``same``) and the same obstacles
     (still ones: obstacles 0 .. still_c - 1 and nc .. nc + still_b - 1) as an earlier
-    one copies it. Returns (start, count, copy, rows (7, R), 2 r_max)."""
+    one copies it. Returns (start, count, copy, rows (9, R): params, r_out, r_in; 2 r_max)."""
     Q, n = cols.shape[0], par.shape[2]
     keep = np.ones((Q, n), np.bool_)
     count = np.zeros(Q, np.int64)
@@ -266,7 +316,7 @@ def cycle_rows(par, r_out, r_in, cols, ctr, rho, same, still_c, still_b, nc, cul
         start[q] = R
         if copy[q] < 0:
             R += count[q]
-    rows = np.empty((7, R))
+    rows = np.empty((9, R))
     for q in range(Q):
         if copy[q] >= 0:
             start[q] = start[copy[q]]
@@ -277,6 +327,7 @@ def cycle_rows(par, r_out, r_in, cols, ctr, rho, same, still_c, still_b, nc, cul
             if keep[q, j]:
                 for k in range(7):
                     rows[k, r] = par[k, t, j]
+                rows[7, r], rows[8, r] = r_out[t, j], r_in[t, j]
                 r += 1
     return start, count, copy, rows, 2.0 * r_max
 

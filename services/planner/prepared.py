@@ -34,8 +34,6 @@ CULL_MIN_POINTS = 4     # culling pays when a column has at least this many poin
 CULL_MIN_OBSTACLES = 2  # ... and this many obstacles
 SLACK = 1e-8            # relative slack of the culling bounds (rounding), of the scene's size
 PLAIN_MAX = 4096        # point-obstacle pairs up to which one call does them all plainly
-TIE = 1e-12             # relative tolerance of sqrt(x^2 + y^2) against np.hypot (any_below)
-TINY = float(np.sqrt(np.finfo(float).tiny))   # absolute floor of that tolerance (underflow)
 
 
 def circle_dist(px: np.ndarray, py: np.ndarray, cx: np.ndarray, cy: np.ndarray,
@@ -164,33 +162,18 @@ class PreparedSet:
                   level: float) -> bool | None:
         """Whether some point (px, py (Q, P), query column q in column cols[q]) is nearer
         than ``level`` to an obstacle of its column, as ``(sdf_xy(...) < level).any()``
-        would say, decided on sqrt(x^2 + y^2) distances to every obstacle (no culling,
-        no exact pass) unless one lies within the rounding tolerance of ``level``; None
+        would say (compiled: kernels.any_below, stopping at the first such point); None
         for non-finite inputs (then ask :meth:`exact_sdf_at`)."""
         if not len(self) or px.size == 0:
             return False                                              # +inf everywhere
         if not (self.finite and np.isfinite(px).all() and np.isfinite(py).all()):
             return None
-        cols = np.asarray(cols, dtype=np.intp)
-        X, Y = px[:, None, :], py[:, None, :]                         # (Q, 1, P)
-        a = np.full(px.shape, np.inf)
-        if self.nc:
-            cc, cr = self._c[0][cols], self._c[1][cols]
-            dx, dy = X - cc[:, :, 0, None], Y - cc[:, :, 1, None]
-            a = (np.sqrt(dx * dx + dy * dy) - cr[:, :, None]).min(axis=1)
-        if self.nb:
-            bc, cos, sin, bh, bi = (v[cols] for v in self._b)        # (Q, B, ...)
-            d = _box_approx(X, Y, bc[:, :, 0, None], bc[:, :, 1, None], cos[:, :, None],
-                            sin[:, :, None], bh[:, :, 0, None], bh[:, :, 1, None],
-                            bi[:, :, None]).min(axis=1)
-            a = np.minimum(a, d)
-        tol = TIE * (np.abs(a) + 2.0 * self.r_max) + TINY             # |sqrt form - hypot form|
-        if (a < level - tol).any():                                   # surely below
-            return True
-        if (a >= level + tol).all():                                  # surely not
-            return False
-        d = self.exact_sdf_at(np.stack([px.T, py.T], axis=-1), cols)  # too close to call
-        return bool((d < level).any())
+        par = self._rows()[0]
+        T, n = par.shape[1], par.shape[2]
+        return bool(kernels().any_below(np.ascontiguousarray(px, dtype=float),
+                                        np.ascontiguousarray(py, dtype=float),
+                                        np.asarray(cols, dtype=np.int64), par.reshape(7, T * n),
+                                        n, 2.0 * self.r_max, float(level)))
 
     def pairs(self, ctr: np.ndarray, rho: np.ndarray, cols: np.ndarray,
               cull: bool = True, same: np.ndarray | None = None) -> "Pairs":
@@ -287,7 +270,7 @@ class Pairs:
     def kernel_rows(self) -> tuple:
         """The rows as the kernels take them (kernels.sdf_rows): per query column its
         first row and row count (0: +inf) and the earlier column it copies (-1: none),
-        the rows' params (7, R) and twice the largest obstacle size."""
+        the rows' params and radii (9, R) and twice the largest obstacle size."""
         if self._rows is None:
             start = np.zeros(self.Q, np.int64)
             count = np.zeros(self.Q, np.int64)
@@ -295,8 +278,8 @@ class Pairs:
             start[self.calc] = self.start
             count[self.calc] = np.bincount(self.rq, minlength=len(self.calc))
             copy[self.copies[0]] = self.copies[1]
-            self._rows = (start, count, copy, np.ascontiguousarray(self.par, dtype=float),
-                          2.0 * float(self.r_max))
+            rows = np.concatenate([self.par, self.r_out[None], self.r_in[None]]).astype(float)
+            self._rows = (start, count, copy, rows, 2.0 * float(self.r_max))
         return self._rows
 
     @classmethod
@@ -347,13 +330,3 @@ def kernels():
     """services.planner.kernels, imported when first needed (numba is not light)."""
     from . import kernels as k
     return k
-
-
-def _box_approx(px, py, cx, cy, cos, sin, hx, hy, bi):
-    """box_dist - bi with sqrt(x^2 + y^2) in place of np.hypot (Pairs.sdf_xy)."""
-    dx = px - cx
-    dy = py - cy
-    lx = np.abs(cos * dx + sin * dy) - hx
-    ly = np.abs(-sin * dx + cos * dy) - hy
-    ox, oy = np.maximum(lx, 0.0), np.maximum(ly, 0.0)
-    return np.sqrt(ox * ox + oy * oy) + np.minimum(np.maximum(lx, ly), 0.0) - bi

@@ -158,3 +158,25 @@ def test_prepare_cycle_equals_the_stacked_fixed_and_moving_sets(seed):
     one, moves = still.prepare_cycle(t)
     assert not moves and one.T == 1
     np.testing.assert_array_equal(one.cc, still.prepare(np.zeros(1)).cc)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_any_below_is_the_exact_distances_below_a_level(seed):
+    """Levels spread around the distances and exactly at them (a distance equal to the
+    level is not below it), several time columns, ties among identical obstacles."""
+    rng = np.random.default_rng(seed)
+    obs = _random_set(rng, 10, 10, [1.0, 0.01, 100.0][seed])
+    obs.cc[1], obs.cr[1] = obs.cc[0], obs.cr[0]                       # a twin
+    prep = obs.prepare(np.array([0.0, 0.3, 0.7]))
+    s = [1.0, 0.01, 100.0][seed]
+    for trial in range(30):
+        pts = rng.uniform(20, 80, (int(rng.integers(1, 9)), 3, 2)) * s
+        cols = rng.integers(0, 3, 3)
+        d = prep.exact_sdf_at(pts, cols)
+        px, py = np.ascontiguousarray(pts[:, :, 0].T), np.ascontiguousarray(pts[:, :, 1].T)
+        for level in (float(d.min()), float(np.nextafter(d.min(), np.inf)), float(d.mean()),
+                      float(d.min()) - 1e-3 * s, float(d.max()) + s):
+            assert prep.any_below(px, py, cols, level) == bool((d < level).any())
+    assert prep.any_below(px, py, cols, np.inf) is True
+    px[0, 0] = np.nan
+    assert prep.any_below(px, py, cols, 1.0) is None
