@@ -287,11 +287,12 @@ class GOAPlanner(Planner):
         """The obstacle rows of the query columns for :meth:`objective`'s kernel: the
         cycle's culled pairs when C (a swarm) lies in the step disc, else every near
         obstacle of each column; None for non-finite inputs. Made once per cycle."""
-        if not (cy.prep.finite and np.isfinite(C).all()):
+        reach = _kernels().max_step(C, cy.p)                          # NaN, inf: not finite
+        if not (cy.prep.finite and math.isfinite(reach)):
             return None
         K = len(cy.t_hold)
         cont = self.params.contingency == "hold_or_continue" and K > 1
-        culled = len(C) >= CULL_MIN_POINTS and _kernels().max_step(C, cy.p) <= cy.reach
+        culled = len(C) >= CULL_MIN_POINTS and reach <= cy.reach
         key = ("rows", cont, culled)
         got = cy.layout.get(key)
         if got is None:

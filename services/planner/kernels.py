@@ -332,6 +332,73 @@ def cycle_rows(par, r_out, r_in, cols, ctr, rho, same, still_c, still_b, nc, cul
     return start, count, copy, rows, 2.0 * r_max
 
 
+# --------------------------------------------------------------------------- obstacles
+@njit(cache=True)
+def _mod(a, b):
+    """np.mod (numpy's npy_divmod remainder): fmod, moved to the sign of b."""
+    m = np.fmod(a, b)
+    if not b:
+        return m
+    if m:
+        if (b < 0.0) != (m < 0.0):
+            m += b
+    else:
+        m = math.copysign(0.0, b)
+    return m
+
+
+@njit(cache=True)
+def obstacle_state(x, v, bh, bt, nc, base, var, spd, t, ex, fence, has_fence, sigma,
+                   manoeuvre, cap, inflates):
+    """obstacle_set.ObstacleSet._state compiled: the M = C + B obstacles (circles first;
+    centres x (M, 2), velocities v, the boxes' half extents bh (B, 2) and rotations bt
+    (B,), base radii (M,), variances var (M, 2), speeds spd (M,)) at times t (T,): centres
+    (T, M, 2) x + v t reflected off the fence (xmin, ymin, xmax, ymax) when known, and
+    radii (T, M): base + the inflation sigma sqrt(var_pos + t^2 var_vel) + manoeuvre |v| t
+    (capped) + ex (T,) |v|."""
+    M, T = x.shape[0], t.shape[0]
+    half = np.empty((M, 2))
+    for j in range(M):
+        if j < nc:
+            half[j, 0] = half[j, 1] = base[j]
+        else:
+            c, s = abs(math.cos(bt[j - nc])), abs(math.sin(bt[j - nc]))
+            hx, hy = bh[j - nc, 0], bh[j - nc, 1]
+            half[j, 0] = c * hx + s * hy                  # axis-aligned half extents
+            half[j, 1] = s * hx + c * hy
+    pos = np.empty((T, M, 2))
+    for j in range(M):
+        for a in range(2):
+            xa, va = x[j, a], v[j, a]
+            if not has_fence:
+                for k in range(T):
+                    pos[k, j, a] = xa + t[k] * va
+                continue
+            lo = fence[a] + half[j, a]
+            L = (fence[2 + a] - half[j, a]) - lo
+            ok = L > 0.0 and va != 0.0                    # room to move, moving
+            Ls = L if ok else 1.0
+            hi = lo + (L if L > 0.0 or L != L else 0.0)   # np.maximum: NaN stays
+            x0 = xa if xa > lo or xa != xa else lo        # np.clip(x, lo, hi)
+            x0 = x0 if x0 < hi or x0 != x0 else hi
+            for k in range(T):
+                u = x0 + t[k] * va
+                if ok:
+                    m = _mod(u - lo, 2.0 * Ls)             # a triangle wave on the lane
+                    u = lo + (2.0 * Ls - m if m > Ls else m)
+                pos[k, j, a] = u
+    r = np.empty((T, M))
+    for k in range(T):
+        for j in range(M):
+            infl = 0.0
+            if inflates:
+                sd = math.sqrt(var[j, 0] + (t[k] * t[k]) * var[j, 1])
+                g = sigma * sd + (manoeuvre * t[k]) * spd[j]
+                infl = g if g < cap or g != g else cap
+            r[k, j] = (base[j] + infl) + ex[k] * spd[j]
+    return pos, r
+
+
 # --------------------------------------------------------------------------- eq. (12)
 @njit(cache=True)
 def evaluate(C, p, goal, Kh, K, cont, start, count, copy, par, r2, fence, fence_cont,
@@ -457,7 +524,8 @@ def _clip01(x):
 
 @njit(cache=True)
 def max_step(C, p):
-    """max_i |C_i - p| (0 for none): whether a swarm lies in the step disc."""
+    """max_i |C_i - p| (0 for none; NaN or inf when some C_i is not finite): whether a
+    swarm lies in the step disc."""
     m = 0.0
     for i in range(C.shape[0]):
         v = math.sqrt((C[i, 0] - p[0]) ** 2 + (C[i, 1] - p[1]) ** 2)

@@ -15,7 +15,7 @@ import numpy as np
 from shared.geometry import box_sdf, circle_sdf, segment_point_distance
 from shared.messages import ObstacleList
 
-from .prepared import PreparedSet
+from .prepared import PreparedSet, kernels as _kernels
 
 __all__ = ["ObstacleSet"]
 
@@ -149,7 +149,23 @@ class ObstacleSet:
 
     def _state(self, t: np.ndarray, extra: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """Circles then boxes at times t (T,), one pass over both: centres (T, C, 2),
-        radii (T, C), box centres (T, B, 2), box inflations (T, B) (see :meth:`prepare`)."""
+        radii (T, C), box centres (T, B, 2), box inflations (T, B) (see :meth:`prepare`).
+        Compiled (kernels.obstacle_state); :meth:`_state_reference` is the numpy form."""
+        C, T = len(self.cr), len(t)
+        f = self.fence
+        pos, r = _kernels().obstacle_state(
+            np.concatenate([self.cc, self.bc]), np.concatenate([self.cv, self.bv]),
+            np.ascontiguousarray(self.bh, dtype=float), np.ascontiguousarray(self.bt, dtype=float),
+            C, np.concatenate([self.cr, np.zeros(len(self.bt))]),
+            np.concatenate([self.cvar, self.bvar]), np.concatenate(self.speeds()),
+            np.ascontiguousarray(t, dtype=float),
+            np.zeros(T) if extra is None else np.ascontiguousarray(extra, dtype=float),
+            np.zeros(4) if f is None else np.asarray(f, float), f is not None,
+            float(self.sigma), float(self.manoeuvre), float(self.cap), self.inflates)
+        return pos[:, :C], r[:, :C], pos[:, C:], r[:, C:]
+
+    def _state_reference(self, t: np.ndarray, extra: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """:meth:`_state` in numpy (the reference of its kernel)."""
         C = len(self.cr)
         c, s_ = np.abs(np.cos(self.bt)), np.abs(np.sin(self.bt))
         bhalf = np.stack([c * self.bh[:, 0] + s_ * self.bh[:, 1],     # axis-aligned half extents

@@ -180,3 +180,24 @@ def test_any_below_is_the_exact_distances_below_a_level(seed):
     assert prep.any_below(px, py, cols, np.inf) is True
     px[0, 0] = np.nan
     assert prep.any_below(px, py, cols, 1.0) is None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_obstacle_state_equals_the_numpy_one(seed):
+    """Positions x + v t reflected off the fence (tracks beyond their lane, lanes too
+    narrow, still ones), inflation by uncertainty and manoeuvre (capped), time bins."""
+    rng = np.random.default_rng(seed)
+    scale = [1.0, 0.01, 100.0][seed % 3]
+    obs = _random_set(rng, int(rng.integers(0, 12)), int(rng.integers(0, 12)), scale)
+    obs.cv[::3], obs.bv[::2] = 0.0, 0.0
+    obs.sigma, obs.manoeuvre = [(0.0, 0.0), (1.0, 0.5), (2.0, 0.0)][seed % 3]
+    if seed % 2 == 0:
+        obs.fence = np.array([10.0, 10.0, 90.0, 60.0]) * scale        # some beyond it
+    if len(obs.cr):
+        obs.cr[0] = 50.0 * scale                                      # wider than the lane
+    if seed == 4 and len(obs.cr) > 1:
+        obs.cc[1, 0], obs.cvar[1, 1] = np.nan, np.inf                 # non-finite tracks
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0, 40, 7))])
+    for extra in (None, rng.uniform(0, 0.5, len(t))):
+        for a, b in zip(obs._state(t, extra), obs._state_reference(t, extra)):
+            np.testing.assert_array_equal(a, b)
