@@ -125,10 +125,16 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
         raise ValueError("pairs distance needs an even dimension count (pad it)")
     if normalise not in _NORMALISE:
         raise ValueError(f"unknown distance normalisation {normalise!r}")
-    lb, ub, T = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, float), (dim,)))
-                 for v in (lb, ub, T))
+    lb, ub, T = _vector(lb, dim), _vector(ub, dim), _vector(T, dim)
     return _kernels().goa_update(X, T, float(c), lb, ub, distance == "pairs",
                                  _NORMALISE[normalise], float(f_attr), float(l_attr))
+
+
+def _vector(v, dim: int) -> np.ndarray:
+    """v as a contiguous float (dim,) array (a scalar broadcast)."""
+    if isinstance(v, np.ndarray) and v.dtype == np.float64 and v.shape == (dim,):
+        return np.ascontiguousarray(v)
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(v, float), (dim,)))
 
 
 @functools.lru_cache(maxsize=1)

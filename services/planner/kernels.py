@@ -160,6 +160,8 @@ def _box_exact(x, y, par, r):
     oy = ly if ly > 0.0 else 0.0
     m = lx if lx > ly else ly
     inside = m if m < 0.0 else 0.0
+    if ox == 0.0 or oy == 0.0:                        # hypot(x, 0) is |x| (C99 F.9.4.3)
+        return ((ox + oy) + inside) - par[6, r]
     return (math.hypot(ox, oy) + inside) - par[6, r]
 
 
@@ -580,11 +582,12 @@ def _weights(d, norm, f, l, w):
     n = d.shape[0]
     dmax = -np.inf
     dmin = np.inf
-    for i in range(n):
-        for j in range(i, n):
-            dmax = _nanmax(dmax, d[i, j])
-            if j > i:
-                dmin = _nanmin(dmin, d[i, j])
+    if norm != 0:
+        for i in range(n):
+            for j in range(i, n):
+                dmax = _nanmax(dmax, d[i, j])
+                if norm == 2 and j > i:
+                    dmin = _nanmin(dmin, d[i, j])
     if n < 2:
         dmin = 0.0
     if norm == 1:

@@ -199,5 +199,7 @@ def test_compiled_obstacle_state_equals_the_numpy_one(seed):
         obs.cc[1, 0], obs.cvar[1, 1] = np.nan, np.inf                 # non-finite tracks
     t = np.concatenate([[0.0], np.sort(rng.uniform(0, 40, 7))])
     for extra in (None, rng.uniform(0, 0.5, len(t))):
-        for a, b in zip(obs._state(t, extra), obs._state_reference(t, extra)):
+        with np.errstate(invalid="ignore"):                           # inf x 0 in the reference
+            ref = obs._state_reference(t, extra)
+        for a, b in zip(obs._state(t, extra), ref):
             np.testing.assert_array_equal(a, b)
