@@ -62,8 +62,8 @@ from typing import Any
 import numpy as np
 
 from shared.geometry import bounds_sdf
-from shared.messages import (Event, ObstacleList, Odometry, PlanDebug, Target,
-                             VelocityCommand)
+from shared.messages import (Bounds, Event, ObstacleList, Odometry, PlanDebug, Target,
+                             TrackedObstacle, VelocityCommand)
 from shared.seeding import stream_rng
 
 from . import goa
@@ -96,6 +96,30 @@ def goal_margin(goal: np.ndarray, tolerance: float, R: float, margin: float,
         d = np.minimum(d, bounds_sdf(pts, fence.xmin, fence.xmax, fence.ymin, fence.ymax))
     best = float(np.max(d - R))
     return margin if best >= margin else max(0.0, 0.5 * best)
+
+
+_WARM: list[bool] = []   # the kernels are loaded (once per process)
+
+
+def warm_kernels() -> None:
+    """Load the planner's compiled kernels (services/planner/kernels.py; compile them if
+    the cache is empty) with the argument types a cycle uses, by planning one cycle of a
+    small synthetic scene: once per process, when the first GOA planner is made, so that
+    no real cycle pays for it (docs/benchmarks.md has the times)."""
+    if _WARM:
+        return
+    _WARM.append(True)
+    fence = Bounds(xmin=0.0, xmax=100.0, ymin=0.0, ymax=100.0)
+    od = Odometry(stamp=0.0, seq=0, x=50.0, y=50.0, radius=1.0, max_speed=5.0, dt=0.1,
+                  geofence=fence)
+    ol = ObstacleList(stamp=0.0, seq=0, obstacles=[
+        TrackedObstacle(id=0, x=53.0, y=50.0, radius=1.5),
+        TrackedObstacle(id=1, x=50.0, y=54.0, vx=-2.0, shape="box", length=2.0, width=1.0,
+                        radius=1.2, motion="moving")])
+    GOAPlanner(PlannerParams(swarm_size=8, iterations=1)).plan(
+        0.0, od, Target(stamp=0.0, x=60.0, y=50.0, tolerance=1.0), ol)
+    pts = np.random.default_rng(0).uniform(40.0, 60.0, (1000, 2))
+    ObstacleSet.from_message(ol, 0.0).sdf(pts, np.arange(3) * 0.1)   # Pairs.sdf_xy
 
 
 # --------------------------------------------------------------------------- search space
@@ -181,6 +205,7 @@ class GOAPlanner(Planner):
         self._escape: _Escape | None = None
         self._events = EventGate(self.params.event_period_s)
         self._cycle_no = 0
+        warm_kernels()
 
     # ----------------------------------------------------------------- objective
     def candidates(self, U: np.ndarray, cy: _Cycle) -> np.ndarray:
