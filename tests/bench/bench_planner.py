@@ -6,6 +6,7 @@ choices documented in docs/planner.md. Figures only, no assertions.
     python -m tests.bench --only planner [--quick]
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only planner --quick   # old vs new cycle
     python -m tests.bench.bench_planner --profile [--cycles 100]          # where a cycle goes
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --instructions --cycles 20
     python -m tests.bench.bench_planner --sweep variant|lambda|iterations|lookahead|escape [--seeds 20]
 """
 from __future__ import annotations
@@ -151,6 +152,49 @@ def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
             res[f"{name}_cycle_{q}_ms"] = float(np.median([g[q] for g in got[name]]))
         res[f"ratio_old_over_new_{q}"] = res[f"old_cycle_{q}_ms"] / res[f"new_cycle_{q}_ms"]
     return res
+
+
+_CALLGRIND = """
+import os, subprocess, sys
+import numpy as np
+from tests.bench import bench_planner as bp
+from tests.planner import sim
+from shared import messages as m
+from services.planner.core import GOAPlanner
+n = int(sys.argv[1])
+pl = GOAPlanner()
+tgt = m.Target(stamp=0.0, x=90.0, y=50.0, tolerance=2.0)
+scenes = [bp._cycle_scene(s) for s in range(8)]
+def cycle(i):
+    obs, p = scenes[i % len(scenes)]
+    p = p + np.random.default_rng(i).uniform(-0.5, 0.5, 2)
+    pl.reset()
+    pl.plan(0.1 * i, sim.odom(p, i, 0.1 * i, bp.B), tgt, sim.obstacle_list(obs, i, 0.1 * i))
+for i in range(10):
+    cycle(i)
+subprocess.run(["callgrind_control", "-i", "on", str(os.getpid())], capture_output=True)
+for i in range(10, 10 + n):
+    cycle(i)
+subprocess.run(["callgrind_control", "-i", "off", str(os.getpid())], capture_output=True)
+"""
+
+
+def instructions_per_cycle(root: Path, cycles: int = 20) -> float:
+    """Millions of instructions per GOA-mode cycle (the scenes of :func:`time_cycles`,
+    messages built inside the span) of the checkout ``root``, under valgrind's callgrind:
+    a figure the load of a shared machine does not move."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "callgrind.out"
+        env = {**os.environ, "PYTHONPATH": str(root)}
+        subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
+                        f"--callgrind-out-file={out}", sys.executable, "-c", _CALLGRIND,
+                        str(cycles)], cwd=root, env=env, check=True, capture_output=True)
+        totals = [int(line.split()[1]) for line in out.read_text().splitlines()
+                  if line.startswith("totals:")]
+    if not totals:
+        raise RuntimeError("callgrind wrote no totals")
+    return totals[-1] / cycles / 1e6
 
 
 def episodes(params: dict, seeds, n_moving: int = 0, kind: str = "field",
@@ -343,7 +387,18 @@ if __name__ == "__main__":
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--profile", action="store_true", help="cProfile of GOA-mode cycles")
     ap.add_argument("--cycles", type=int, default=100, help="cycles to profile")
+    ap.add_argument("--instructions", action="store_true", help="instructions per GOA cycle "
+                    "under callgrind (valgrind); with $GOANAV_BENCH_BASELINE also the old code's")
     a = ap.parse_args()
+    if a.instructions:
+        here = Path(__file__).resolve().parents[2]
+        got = {"new_M_instructions": instructions_per_cycle(here, a.cycles)}
+        if os.environ.get("GOANAV_BENCH_BASELINE"):
+            got["old_M_instructions"] = instructions_per_cycle(
+                Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve(), a.cycles)
+            got["ratio_old_over_new"] = got["old_M_instructions"] / got["new_M_instructions"]
+        print(json.dumps(got))
+        raise SystemExit(0)
     if a.profile:
         print(profile_cycles(a.cycles))
         raise SystemExit(0)

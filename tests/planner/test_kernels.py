@@ -119,3 +119,20 @@ def test_non_finite_obstacles_take_the_numpy_objective():
     f = pl.objective(C, cy)
     assert np.isinf(f[3]) or np.isnan(f[3])
     np.testing.assert_array_equal(f, pl.objective_reference(C, cy))
+
+
+def test_numba_is_imported_only_when_a_planner_needs_it():
+    """`goanav --help` and importing the planner's modules load no numba; the first GOA
+    planner made loads the kernels (so that no cycle pays for it)."""
+    import subprocess
+    import sys
+    probe = ("import sys\n{}\nprint('numba' in sys.modules, "
+             "'services.planner.kernels' in sys.modules)")
+    cases = {"from services.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass":
+             "False False",
+             "import services.planner.core, services.planner.goa, services.planner.shell": "False False",
+             "from services.planner.core import GOAPlanner\nGOAPlanner()": "True True"}
+    for code, want in cases.items():
+        out = subprocess.run([sys.executable, "-c", probe.format(code)], capture_output=True,
+                             text=True, check=True).stdout.split("\n")[-2]
+        assert out == want, code
