@@ -114,7 +114,7 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
 
     X (N, D) positions, T (D,) target, lb/ub (D,). With ``distance="pairs"`` D must be
     even (pad first: :func:`pad_problem`); D = 2 is one pair either way. Returns the new
-    (N, D) positions. Compiled (services/planner/kernels.py: the distances, the
+    (N, D) positions. Compiled (services/planner/goa_kernels.py: the distances, the
     normalisation, the social force of eq. (3) and its weights on the upper triangle of
     the symmetric N x N matrix, the sums over j), no loop in Python; the numpy
     formulation it reproduces bit for bit is tests/planner/goa_reference.py.
@@ -139,9 +139,9 @@ def _vector(v, dim: int) -> np.ndarray:
 
 @functools.lru_cache(maxsize=1)
 def _kernels():
-    """services.planner.kernels, imported when first needed (numba is not light)."""
-    from . import kernels
-    return kernels
+    """services.planner.goa_kernels, imported when first needed (numba is not light)."""
+    from . import goa_kernels
+    return goa_kernels
 
 
 def pad_problem(lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:

@@ -1,4 +1,4 @@
-"""The compiled kernels (services/planner/kernels.py) against the numpy formulations they
+"""The compiled kernels (services/planner/kernels.py, goa_kernels.py) against the numpy formulations they
 replace, bit for bit (np.array_equal): numpy's sums, GOA's update, the candidates' map
 and one swarm evaluation of eq. (12) (distances, look-ahead assessment, tiers)."""
 from __future__ import annotations
@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from services.planner import goa, kernels
+from services.planner import goa, goa_kernels, kernels
 from services.planner.base import PlannerParams
 from services.planner.core import GOAPlanner, square_to_disc
 from shared import messages as m
@@ -21,12 +21,12 @@ def test_sums_are_numpys_pairwise_sums_in_its_chunks():
     rng = np.random.default_rng(0)
     for n in list(range(0, 300)) + [1000, 8191, 8192, 8193, 20000]:
         a = rng.standard_normal(n) * 10.0 ** rng.uniform(-6, 6, n)
-        assert kernels.np_sum(a, 0, n) == a.sum()
+        assert goa_kernels.np_sum(a, 0, n) == a.sum()
         if n > 5:
-            assert kernels.np_sum(a, 3, n - 5) == a[3:n - 2].sum()
+            assert goa_kernels.np_sum(a, 3, n - 5) == a[3:n - 2].sum()
     for n in range(1, 40):                                            # einsum's dot (SSE2 lanes)
         u, v = rng.standard_normal((2, n)) * 10.0 ** rng.uniform(-6, 6, (2, n))
-        assert kernels._dot_sse2(u, v, n) == np.einsum("i,i->", u, v)
+        assert goa_kernels._dot_sse2(u, v, n) == np.einsum("i,i->", u, v)
 
 
 @pytest.mark.parametrize("seed", range(6))
