@@ -18,10 +18,11 @@ half diagonal, plus inflation) and at most |c - o| + rho - r_in (r_in: its inrad
 radius or smaller half extent, plus inflation); an obstacle whose lower bound exceeds the
 smallest upper bound of the column (with a relative slack of 1e-8 for rounding) is never
 the minimum, so leaving it out changes no result, not even its last bit. Each evaluation
-culls the cycle's pairs again for the disc of its own points (:class:`Pairs`); the pairs
-left are computed exactly in one pass (very many: first with sqrt(x^2 + y^2) in place of
-the slow np.hypot, then exactly where it matters). tests/planner/test_prepared.py checks
-all of it against the per-obstacle loop, bit for bit.
+culls the cycle's pairs again for the disc of its own points (:class:`Pairs`, compiled:
+services/planner/kernels.py), first with sqrt(x^2 + y^2) in place of hypot, then exactly
+where it matters. tests/planner/test_prepared.py checks all of it against the
+per-obstacle loop, bit for bit; :meth:`PreparedSet.exact_sdf_at` is the plain numpy
+computation (the reference, and the path of non-finite inputs).
 """
 from __future__ import annotations
 
@@ -246,11 +247,11 @@ class Pairs:
     query column. Query columns that always get the same points as an earlier one and
     keep the same obstacles (a point held over times, still obstacles) are copies of it.
 
-    Per call (:meth:`sdf_xy`) each computed column is culled again for the disc of its
-    actual points (a swarm contracts: after its first iterations most columns keep one
-    obstacle); a column left with several pairs is first computed with sqrt(x^2 + y^2)
-    for np.hypot, and every point is then computed exactly against its nearest (or, on a
-    near tie within the rounding tolerance, every candidate)."""
+    Per call (:meth:`sdf_xy`, compiled: kernels.sdf_rows) each computed column is culled
+    again for the disc of its actual points (a swarm contracts: after its first
+    iterations most columns keep one obstacle); a column left with several pairs is first
+    computed with sqrt(x^2 + y^2) for hypot, and every point is then computed exactly
+    against each pair within the rounding tolerance of its nearest."""
 
     Q: int
     calc: np.ndarray      # (Qc,) query columns computed (others: copies, or no pair: +inf)
