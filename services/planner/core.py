@@ -417,12 +417,34 @@ class GOAPlanner(Planner):
         if not len(obs):
             return True
         if obs.max_speed() == 0.0:                                    # all static: one column
+            nb, edges = 0, np.zeros(1)
             prep = obs.prepare(np.zeros(1))
-            qx, qy, cols, starts = pts[None, :, 0], pts[None, :, 1], np.zeros(1, np.intp), None
         else:
             width = max(cy.dt * 5.0, 0.25)                            # time bins, s
             nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
             edges = np.minimum(np.arange(nb + 1) * width, H)
+            t_mid = np.append(0.5 * (edges[:-1] + edges[1:]), H)
+            half = np.append(0.5 * (edges[1:] - edges[:-1]), 0.0)
+            prep = obs.prepare(t_mid, half)                           # swept within each bin
+        if prep.finite and np.isfinite(pts).all():                    # compiled: stops at the first
+            par = prep._rows()[0]
+            T, n = par.shape[1], par.shape[2]
+            return not _kernels().straight_below(pts, tau, edges, float(H), nb,
+                                                 par.reshape(7, T * n), n, 2.0 * prep.r_max,
+                                                 float(need))
+        return self._straight_reference(pts, tau, H, nb, edges, prep, need)
+
+    @staticmethod
+    def _straight_reference(pts: np.ndarray, tau: np.ndarray, H: float, nb: int,
+                            edges: np.ndarray, prep: PreparedSet, need: float) -> bool:
+        """:meth:`straight_clear`'s distances the numpy way (the reference of
+        kernels.straight_below; non-finite inputs): samples pts (m, 2) at times tau (m,),
+        time bin k (edges[k] .. edges[k + 1], bin 0 from 0, bin nb beyond H) in column k
+        of prep (nb 0: all static, one column)."""
+        m = len(tau)
+        if nb == 0:
+            qx, qy, cols, starts = pts[None, :, 0], pts[None, :, 1], np.zeros(1, np.intp), None
+        else:
             member = np.empty((nb + 1, m), bool)                      # bin k holds sample i
             member[:nb] = (tau[None] >= edges[:-1, None]) & (tau[None] <= edges[1:, None])
             member[0] = tau <= edges[1]                               # a sample on an edge: in both
@@ -430,14 +452,8 @@ class GOAPlanner(Planner):
             b, i = np.nonzero(member)                                 # one query per (bin, sample)
             if not len(b):
                 return True
-            t_mid = np.append(0.5 * (edges[:-1] + edges[1:]), H)
-            half = np.append(0.5 * (edges[1:] - edges[:-1]), 0.0)
-            prep = obs.prepare(t_mid, half)                           # swept within each bin
             qx, qy, cols = pts[i, 0, None], pts[i, 1, None], b
             starts = np.flatnonzero(np.diff(b, prepend=-1))           # the bins' first queries
-        below = prep.any_below(qx, qy, cols, need)                    # None: a non-finite input
-        if below is not None:
-            return not below
         d = prep.exact_sdf_at(np.stack([qx.T, qy.T], axis=-1), cols).T
         if starts is None:                                            # static: the overall minimum
             return bool(d.min() >= need)

@@ -220,6 +220,32 @@ def cycle_rows(par, r_out, r_in, cols, ctr, rho, same, still_c, still_b, nc, cul
     return start, count, copy, rows, 2.0 * r_max
 
 
+@njit(cache=True)
+def straight_below(pts, tau, edges, H, nb, par, n, r2, level):
+    """The straight check's question (core.GOAPlanner.straight_clear): does some sample
+    pts[i] (m, 2), where the robot is at tau[i] s, come nearer than ``level`` to an
+    obstacle of each time bin it falls in (bin k: edges[k] <= tau <= edges[k + 1], bin 0
+    from 0, bin nb: tau > H; column k of rows par (7, (nb + 1) n)); nb 0: one column,
+    every sample. Exact distances (:func:`_nearest`), stops at the first."""
+    A = np.empty(max(n, 1))
+    for i in range(pts.shape[0]):
+        x, y, t = pts[i, 0], pts[i, 1], tau[i]
+        if nb == 0:
+            if _nearest(x, y, par, 0, n, r2, A) < level:
+                return True
+            continue
+        for k in range(nb + 1):
+            if k == nb:
+                inside = t > H
+            elif k == 0:
+                inside = t <= edges[1]
+            else:
+                inside = t >= edges[k] and t <= edges[k + 1]
+            if inside and _nearest(x, y, par, k * n, n, r2, A) < level:
+                return True
+    return False
+
+
 # --------------------------------------------------------------------------- obstacles
 @njit(cache=True)
 def _mod(a, b):

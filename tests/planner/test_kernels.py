@@ -136,3 +136,30 @@ def test_numba_is_imported_only_when_a_planner_needs_it():
         out = subprocess.run([sys.executable, "-c", probe.format(code)], capture_output=True,
                              text=True, check=True).stdout.split("\n")[-2]
         assert out == want, code
+
+
+def test_straight_check_equals_the_numpy_one(monkeypatch):
+    """straight_clear (kernels.straight_below) against its numpy form (taken when the
+    prepared set says it is not finite) on random scenes: static and moving, clear and
+    blocked, targets near and beyond the horizon."""
+    from services.planner.obstacle_set import ObstacleSet
+    rng = np.random.default_rng(3)
+    pl = GOAPlanner(PlannerParams())
+    cases = []
+    for trial in range(60):
+        obs = _scene(rng, int(rng.integers(1, 12)), trial % 2 == 0)
+        p = rng.uniform(45, 55, 2)
+        cy = pl._make_cycle(sim.odom(p, trial, 0.0, B), p, sim.obstacle_list(obs, trial, 0.0))
+        target = p + rng.uniform(-40, 40, 2) * rng.choice([0.1, 1.0])
+        cases.append((p, target, float(rng.uniform(0.5, 8.0)), cy))
+    got = [pl.straight_clear(*c) for c in cases]
+    prepare = ObstacleSet.prepare
+
+    def not_finite(self, *a, **k):
+        out = prepare(self, *a, **k)
+        out.finite = False
+        return out
+
+    monkeypatch.setattr(ObstacleSet, "prepare", not_finite)
+    want = [pl.straight_clear(*c) for c in cases]
+    assert got == want and 10 < sum(got) < 50                         # both outcomes seen
