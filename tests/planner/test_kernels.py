@@ -1,6 +1,7 @@
-"""The compiled kernels (services/planner/kernels.py, goa_kernels.py) against the numpy formulations they
-replace, bit for bit (np.array_equal): numpy's sums, GOA's update, the candidates' map
-and one swarm evaluation of eq. (12) (distances, look-ahead assessment, tiers)."""
+"""The compiled kernels (services/planner/kernels.py, goa_kernels.py) against the numpy
+formulations they replace, bit for bit (np.array_equal): numpy's sums, GOA's update, the
+candidates' map, one swarm evaluation of eq. (12) (distances, look-ahead assessment,
+tiers) and the straight check; numba is imported only when a planner needs it."""
 from __future__ import annotations
 
 import dataclasses
@@ -8,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from services.planner import goa, goa_kernels, kernels
+from services.planner import goa, goa_kernels
 from services.planner.base import PlannerParams
 from services.planner.core import GOAPlanner, square_to_disc
 from shared import messages as m

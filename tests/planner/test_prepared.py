@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from services.planner.core import ObstacleSet
-from services.planner import prepared
-from services.planner.prepared import Pairs, PreparedSet, discs
+from services.planner.prepared import PreparedSet, discs
 from shared.geometry import box_sdf, circle_sdf
 
 
