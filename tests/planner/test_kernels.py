@@ -129,9 +129,9 @@ def test_numba_is_imported_only_when_a_planner_needs_it():
     import sys
     probe = ("import sys\n{}\nprint('numba' in sys.modules, "
              "'services.planner.kernels' in sys.modules)")
-    cases = {"from services.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass":
+    cases = {"from services.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+             "import services.planner.core, services.planner.goa, services.planner.shell":
              "False False",
-             "import services.planner.core, services.planner.goa, services.planner.shell": "False False",
              "from services.planner.core import GOAPlanner\nGOAPlanner()": "True True"}
     for code, want in cases.items():
         out = subprocess.run([sys.executable, "-c", probe.format(code)], capture_output=True,
