@@ -8,7 +8,8 @@ first GOA planner of a process is made (core.warm_kernels).
 - :func:`sdf_rows`: signed distance from points of query columns to the nearest of their
   columns' obstacles, every obstacle written as a box row (``prepared.Pairs``): the
   expression of ``shared.geometry.box_sdf`` element by element, the minimum over rows;
-  :func:`any_below` whether some point comes nearer than a level.
+  :func:`straight_below` whether some sample of the straight check comes nearer than a
+  level.
 - :func:`evaluate`: one swarm evaluation of the GOA planner (``core.GOAPlanner.objective``):
   the query points of the look-ahead, their distances, the geofence, the assessment of
   holding and continuing, and the tiers of eq. (12); :func:`cycle_rows` the cycle's culled
@@ -136,20 +137,6 @@ def sdf_rows(X, Y, start, count, copy, par, r2, out):
         for i in range(P):
             out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A)
     return out
-
-
-@njit(cache=True)
-def any_below(X, Y, cols, par, n, r2, level):
-    """Whether some point (X[q, i], Y[q, i]) (Q, P) is nearer than ``level`` to an
-    obstacle of column cols[q] (rows cols[q] n .. of par (7, T n)): (sdf < level).any()
-    on the exact distances. Finite inputs."""
-    Q, P = X.shape
-    A = np.empty(max(n, 1))
-    for q in range(Q):
-        for i in range(P):
-            if _nearest(X[q, i], Y[q, i], par, cols[q] * n, n, r2, A) < level:
-                return True
-    return False
 
 
 @njit(cache=True)

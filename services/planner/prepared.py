@@ -159,23 +159,6 @@ class PreparedSet:
             out = np.minimum(out, d.min(axis=1)) if self.nc else d.min(axis=1)
         return out.T
 
-    def any_below(self, px: np.ndarray, py: np.ndarray, cols: np.ndarray,
-                  level: float) -> bool | None:
-        """Whether some point (px, py (Q, P), query column q in column cols[q]) is nearer
-        than ``level`` to an obstacle of its column, as ``(sdf_xy(...) < level).any()``
-        would say (compiled: kernels.any_below, stopping at the first such point); None
-        for non-finite inputs (then ask :meth:`exact_sdf_at`)."""
-        if not len(self) or px.size == 0:
-            return False                                              # +inf everywhere
-        if not (self.finite and np.isfinite(px).all() and np.isfinite(py).all()):
-            return None
-        par = self._rows()[0]
-        T, n = par.shape[1], par.shape[2]
-        return bool(kernels().any_below(np.ascontiguousarray(px, dtype=float),
-                                        np.ascontiguousarray(py, dtype=float),
-                                        np.asarray(cols, dtype=np.int64), par.reshape(7, T * n),
-                                        n, 2.0 * self.r_max, float(level)))
-
     def pairs(self, ctr: np.ndarray, rho: np.ndarray, cols: np.ndarray,
               cull: bool = True, same: np.ndarray | None = None) -> "Pairs":
         """The (query column, obstacle) pairs to evaluate for points within the discs

@@ -160,25 +160,30 @@ def test_prepare_cycle_equals_the_stacked_fixed_and_moving_sets(seed):
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_any_below_is_the_exact_distances_below_a_level(seed):
-    """Levels spread around the distances and exactly at them (a distance equal to the
-    level is not below it), several time columns, ties among identical obstacles."""
+def test_straight_below_is_the_exact_distances_below_a_level(seed):
+    """kernels.straight_below against the exact distances of the samples in their time
+    bins (GOAPlanner._straight_reference): levels spread around the distances and exactly
+    at them (a distance equal to the level is not below it), ties among twins."""
+    from services.planner import kernels
+    from services.planner.core import GOAPlanner
     rng = np.random.default_rng(seed)
-    obs = _random_set(rng, 10, 10, [1.0, 0.01, 100.0][seed])
-    obs.cc[1], obs.cr[1] = obs.cc[0], obs.cr[0]                       # a twin
-    prep = obs.prepare(np.array([0.0, 0.3, 0.7]))
     s = [1.0, 0.01, 100.0][seed]
+    obs = _random_set(rng, 10, 10, s)
+    obs.cc[1], obs.cr[1] = obs.cc[0], obs.cr[0]                       # a twin
+    edges = np.array([0.0, 0.3, 0.7])
+    H = 0.7
+    prep = obs.prepare(np.array([0.15, 0.5, 0.7]), np.array([0.15, 0.2, 0.0]))
+    par = prep._rows()[0]
+    n = par.shape[2]
     for trial in range(30):
-        pts = rng.uniform(20, 80, (int(rng.integers(1, 9)), 3, 2)) * s
-        cols = rng.integers(0, 3, 3)
-        d = prep.exact_sdf_at(pts, cols)
-        px, py = np.ascontiguousarray(pts[:, :, 0].T), np.ascontiguousarray(pts[:, :, 1].T)
+        pts = rng.uniform(20, 80, (int(rng.integers(1, 9)), 2)) * s
+        tau = rng.choice([0.0, 0.3, 0.5, 0.7, 0.9], len(pts))         # on the edges too
+        d = prep.exact_sdf_at(np.repeat(pts[:, None], 3, axis=1), np.arange(3))
         for level in (float(d.min()), float(np.nextafter(d.min(), np.inf)), float(d.mean()),
-                      float(d.min()) - 1e-3 * s, float(d.max()) + s):
-            assert prep.any_below(px, py, cols, level) == bool((d < level).any())
-    assert prep.any_below(px, py, cols, np.inf) is True
-    px[0, 0] = np.nan
-    assert prep.any_below(px, py, cols, 1.0) is None
+                      float(d.max()) + s):
+            got = kernels.straight_below(pts, tau, edges, H, 2, par.reshape(7, 3 * n), n,
+                                         2.0 * prep.r_max, level)
+            assert got == (not GOAPlanner._straight_reference(pts, tau, H, 2, edges, prep, level))
 
 
 @pytest.mark.parametrize("seed", range(6))
