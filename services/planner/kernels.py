@@ -110,7 +110,9 @@ def sdf_rows(X, Y, start, count, copy, par, r2, out):
     Dk = np.empty(cmax)
     for q in range(Q):
         if copy[q] >= 0:
-            out[q, :] = out[copy[q], :]
+            e = copy[q]
+            for i in range(P):
+                out[q, i] = out[e, i]
             continue
         n, r0 = count[q], start[q]
         rows, s0, m = par, r0, n
@@ -134,8 +136,12 @@ def sdf_rows(X, Y, start, count, copy, par, r2, out):
                             sub[j, m] = par[j, r0 + k]
                         m += 1
                 rows, s0 = sub, 0
-        for i in range(P):
-            out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A)
+        if m == 0:
+            for i in range(P):
+                out[q, i] = np.inf
+        else:
+            for i in range(P):
+                out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A)
     return out
 
 
