@@ -62,13 +62,13 @@ from typing import Any
 import numpy as np
 
 from shared.geometry import bounds_sdf
-from shared.messages import (Event, ObstacleList, Odometry, PlanDebug, Target,
-                             VelocityCommand)
+from shared.messages import (Bounds, Event, ObstacleList, Odometry, PlanDebug, Target,
+                             TrackedObstacle, VelocityCommand)
 from shared.seeding import stream_rng
 
 from . import goa
 from .obstacle_set import ObstacleSet
-from .prepared import CULL_MIN_POINTS, PreparedSet
+from .prepared import CULL_MIN_POINTS, SLACK, PreparedSet, kernels as _kernels
 from .base import (PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner,
                    params_from, register)
 
@@ -96,6 +96,30 @@ def goal_margin(goal: np.ndarray, tolerance: float, R: float, margin: float,
         d = np.minimum(d, bounds_sdf(pts, fence.xmin, fence.xmax, fence.ymin, fence.ymax))
     best = float(np.max(d - R))
     return margin if best >= margin else max(0.0, 0.5 * best)
+
+
+_WARM: list[bool] = []   # the kernels are loaded (once per process)
+
+
+def warm_kernels() -> None:
+    """Load the planner's compiled kernels (services/planner/kernels.py; compile them if
+    the cache is empty) with the argument types a cycle uses, by planning one cycle of a
+    small synthetic scene: once per process, when the first GOA planner is made, so that
+    no real cycle pays for it (docs/benchmarks.md has the times)."""
+    if _WARM:
+        return
+    _WARM.append(True)
+    fence = Bounds(xmin=0.0, xmax=100.0, ymin=0.0, ymax=100.0)
+    od = Odometry(stamp=0.0, seq=0, x=50.0, y=50.0, radius=1.0, max_speed=5.0, dt=0.1,
+                  geofence=fence)
+    ol = ObstacleList(stamp=0.0, seq=0, obstacles=[
+        TrackedObstacle(id=0, x=53.0, y=50.0, radius=1.5),
+        TrackedObstacle(id=1, x=50.0, y=54.0, vx=-2.0, shape="box", length=2.0, width=1.0,
+                        radius=1.2, motion="moving")])
+    GOAPlanner(PlannerParams(swarm_size=8, iterations=1)).plan(
+        0.0, od, Target(stamp=0.0, x=60.0, y=50.0, tolerance=1.0), ol)
+    pts = np.random.default_rng(0).uniform(40.0, 60.0, (1000, 2))
+    ObstacleSet.from_message(ol, 0.0).sdf(pts, np.arange(3) * 0.1)   # Pairs.sdf_xy
 
 
 # --------------------------------------------------------------------------- search space
@@ -181,12 +205,13 @@ class GOAPlanner(Planner):
         self._escape: _Escape | None = None
         self._events = EventGate(self.params.event_period_s)
         self._cycle_no = 0
+        warm_kernels()
 
     # ----------------------------------------------------------------- objective
     def candidates(self, U: np.ndarray, cy: _Cycle) -> np.ndarray:
         """GOA coordinates U (N, 2) in [-1, 1]^2 -> next positions (N, 2), length unit."""
-        if self.params.search_region == "disc":
-            return cy.p[None] + cy.step * square_to_disc(U)
+        if self.params.search_region == "disc":                       # p + step square_to_disc(U)
+            return _kernels().square_to_disc(np.ascontiguousarray(U, dtype=float), cy.p, cy.step)
         return cy.p[None] + cy.step * U
 
     def assess(self, C: np.ndarray, cy: _Cycle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -217,7 +242,8 @@ class GOAPlanner(Planner):
 
     def _clearances_kn(self, C: np.ndarray, cy: _Cycle, cont: bool) -> tuple[np.ndarray, ...]:
         """Clearances (signed distance minus the robot radius) of next positions C (N, 2),
-        all in one array operation over the points x times x near obstacles, time-major:
+        the plain numpy way (the reference of :meth:`objective`'s kernel; non-finite
+        inputs), time-major:
         mid-step (N,) (the point at dt/2), held (K', N) (C at dt .. K dt; K' = 1 when
         nothing moves), and with ``cont`` keeping the velocity (K, N) (at k dt at
         p + k (C - p), the geofence too), else None."""
@@ -233,20 +259,7 @@ class GOAPlanner(Planner):
         if cont:
             np.add(np.multiply(k, step), p2, out=XY[1 + Kh:])        # p + k (C - p)
         X, Y = XY[:, 0], XY[:, 1]                                     # (Q, N) each
-        pairs = None                                                  # a few points: plainly
-        if n >= CULL_MIN_POINTS:                                      # a swarm: this cycle's culling
-            r2 = step * step
-            if float(np.sqrt(r2[0] + r2[1]).max(initial=0.0)) <= cy.reach:   # in the step disc
-                pairs = cy.layout.get(cont)
-                if pairs is None:                                     # any N: the same columns
-                    kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
-                    same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
-                    pairs = cy.layout[cont] = cy.prep.pairs(np.tile(cy.p, (Q, 1)), kk * cy.reach,
-                                                            cols, same=same)
-        if pairs is not None and cy.prep.finite and np.isfinite(XY).all():
-            d = pairs.sdf_xy(X, Y)                                    # (Q, N)
-        else:
-            d = cy.prep.sdf_xy(X, Y, cols, pairs)
+        d = cy.prep.exact_sdf_at(np.stack([X.T, Y.T], axis=-1), cols).T   # (Q, N), plainly
         if cont and cy.fence is not None:                             # bounds_sdf of p + k (C - p)
             lo, hi = self._fence_arrays(cy)                           # (2, 1) each
             q, dq = XY[1 + Kh:], d[1 + Kh:]                           # (K, 2, N), (K, N)
@@ -279,6 +292,69 @@ class GOAPlanner(Planner):
         return got
 
     def objective(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
+        """Eq. (12) over next positions C (N, 2), in tiers: :meth:`objective_reference`,
+        compiled (services/planner/kernels.py ``evaluate``: the query points, their
+        distances to the cycle's culled obstacle rows, the geofence, the assessment of
+        :meth:`assess` and the tiers; the same bits). Sets ``self._assessed`` (clearance
+        during the step, over the look-ahead, steps survived) and ``self._clr_obj``.
+        Non-finite inputs take the reference."""
+        C = np.ascontiguousarray(C, dtype=float)
+        rows = self._kernel_rows(C, cy)
+        if rows is None:
+            return self.objective_reference(C, cy)
+        K = len(cy.t_hold)
+        f, clr_step, clr_all, survive, self._clr_obj = _kernels().evaluate(
+            C, cy.p, np.asarray(cy.goal, float), K if cy.moving else 1, K, *rows)
+        self._assessed = (clr_step, clr_all, survive)
+        return f
+
+    def _kernel_rows(self, C: np.ndarray, cy: _Cycle) -> tuple | None:
+        """The obstacle rows of the query columns for :meth:`objective`'s kernel: the
+        cycle's culled pairs when C (a swarm) lies in the step disc, else every near
+        obstacle of each column; None for non-finite inputs. Made once per cycle."""
+        reach = _kernels().max_step(C, cy.p)                          # NaN, inf: not finite
+        if not (cy.prep.finite and math.isfinite(reach)):
+            return None
+        K = len(cy.t_hold)
+        cont = self.params.contingency == "hold_or_continue" and K > 1
+        culled = len(C) >= CULL_MIN_POINTS and reach <= cy.reach
+        key = ("rows", cont, culled)
+        got = cy.layout.get(key)
+        if got is None:
+            cols, _, Q = self._columns(cy, cont)
+            Kh = K if cy.moving else 1
+            kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
+            same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
+            prep = cy.prep
+            par, r_out, r_in = prep._rows()
+            rows = _kernels().cycle_rows(par, r_out, r_in, cols.astype(np.int64),
+                                         np.tile(cy.p, (Q, 1)), kk * cy.reach,
+                                         same.astype(float), prep.still[0], prep.still[1],
+                                         prep.nc, culled, prep.r_max, SLACK)
+            got = cy.layout[key] = rows
+        ckey = ("consts", cont, cy.goal_weight, cy.lambda1, cy.margin, cy.fence_here,
+                cy.arrive is None)
+        consts = cy.layout.get(ckey)
+        if consts is None:
+            consts = cy.layout[ckey] = self._kernel_consts(cy, cont)
+        return (cont, *got, *consts)
+
+    def _kernel_consts(self, cy: _Cycle, cont: bool) -> tuple:
+        """The cycle's settings as :func:`kernels.evaluate` takes them (after the rows)."""
+        prm = self.params
+        fb = cy.fence
+        fence = (np.array([fb.xmin, fb.xmax, fb.ymin, fb.ymax], float) if fb is not None
+                 else np.zeros(4))
+        lam1 = prm.lambda1 if cy.lambda1 is None else cy.lambda1
+        arrive = cy.arrive if cy.arrive is not None else np.zeros(3)
+        return (fence, cont and fb is not None,
+                fb is not None and cy.fence_here < 2.0 * cy.step, float(cy.fence_here),
+                float(cy.R), float(cy.margin), 1e-9 * cy.step, float(lam1),
+                prm.lambda2 * cy.goal_weight, float(prm.lambda1), float(prm.lambda2),
+                np.asarray(arrive, float), cy.arrive is not None, bool(prm.recovery_flee),
+                int(prm.objective_lookahead), prm.search_region != "disc", float(cy.step))
+
+    def objective_reference(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
         """Eq. (12) over next positions C (N, 2), in tiers (lower is better):
 
         - safe: clear by the margin during the step and the look-ahead: G of eq. (12);
@@ -341,12 +417,34 @@ class GOAPlanner(Planner):
         if not len(obs):
             return True
         if obs.max_speed() == 0.0:                                    # all static: one column
+            nb, edges = 0, np.zeros(1)
             prep = obs.prepare(np.zeros(1))
-            qx, qy, cols, starts = pts[None, :, 0], pts[None, :, 1], np.zeros(1, np.intp), None
         else:
             width = max(cy.dt * 5.0, 0.25)                            # time bins, s
             nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
             edges = np.minimum(np.arange(nb + 1) * width, H)
+            t_mid = np.append(0.5 * (edges[:-1] + edges[1:]), H)
+            half = np.append(0.5 * (edges[1:] - edges[:-1]), 0.0)
+            prep = obs.prepare(t_mid, half)                           # swept within each bin
+        if prep.finite and np.isfinite(pts).all():                    # compiled: stops at the first
+            par = prep._rows()[0]
+            T, n = par.shape[1], par.shape[2]
+            return not _kernels().straight_below(pts, tau, edges, float(H), nb,
+                                                 par.reshape(7, T * n), n, 2.0 * prep.r_max,
+                                                 float(need))
+        return self._straight_reference(pts, tau, H, nb, edges, prep, need)
+
+    @staticmethod
+    def _straight_reference(pts: np.ndarray, tau: np.ndarray, H: float, nb: int,
+                            edges: np.ndarray, prep: PreparedSet, need: float) -> bool:
+        """:meth:`straight_clear`'s distances the numpy way (the reference of
+        kernels.straight_below; non-finite inputs): samples pts (m, 2) at times tau (m,),
+        time bin k (edges[k] .. edges[k + 1], bin 0 from 0, bin nb beyond H) in column k
+        of prep (nb 0: all static, one column)."""
+        m = len(tau)
+        if nb == 0:
+            qx, qy, cols, starts = pts[None, :, 0], pts[None, :, 1], np.zeros(1, np.intp), None
+        else:
             member = np.empty((nb + 1, m), bool)                      # bin k holds sample i
             member[:nb] = (tau[None] >= edges[:-1, None]) & (tau[None] <= edges[1:, None])
             member[0] = tau <= edges[1]                               # a sample on an edge: in both
@@ -354,14 +452,8 @@ class GOAPlanner(Planner):
             b, i = np.nonzero(member)                                 # one query per (bin, sample)
             if not len(b):
                 return True
-            t_mid = np.append(0.5 * (edges[:-1] + edges[1:]), H)
-            half = np.append(0.5 * (edges[1:] - edges[:-1]), 0.0)
-            prep = obs.prepare(t_mid, half)                           # swept within each bin
             qx, qy, cols = pts[i, 0, None], pts[i, 1, None], b
             starts = np.flatnonzero(np.diff(b, prepend=-1))           # the bins' first queries
-        below = prep.any_below(qx, qy, cols, need)                    # None: a non-finite input
-        if below is not None:
-            return not below
         d = prep.exact_sdf_at(np.stack([qx.T, qy.T], axis=-1), cols).T
         if starts is None:                                            # static: the overall minimum
             return bool(d.min() >= need)

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from services.planner.core import ObstacleSet
-from services.planner import prepared
-from services.planner.prepared import Pairs, PreparedSet, discs
+from services.planner.prepared import PreparedSet, discs
 from shared.geometry import box_sdf, circle_sdf
 
 
@@ -70,12 +69,12 @@ def test_culling_leaves_out_far_obstacles_and_keeps_ties():
     prep = obs.prepare(np.zeros(1))
     points = np.array([50.0, 50.0]) + rng.uniform(-0.5, 0.5, (100, 1, 2))
     pairs = prep.pairs(*discs(points), np.zeros(1, int))
-    assert pairs.L < 80                                         # far ones left out
+    assert len(pairs.rq) < 80                                   # far ones left out
     np.testing.assert_array_equal(prep.sdf_at(points), _reference(prep, points, [0]))
     # the same points in four columns of the same time: the one nearest obstacle once
     held = np.repeat(points, 4, axis=1)
     pairs = prep.pairs(*discs(held), np.zeros(4, int), same=np.zeros(4))
-    assert pairs.L == 0 and len(pairs.copies[0]) == 3                # one obstacle: 3 copies
+    assert len(pairs.rq) == 1 and len(pairs.copies[0]) == 3          # one obstacle: 3 copies
     np.testing.assert_array_equal(prep.sdf_at(held, np.zeros(4, int), pairs),
                                   _reference(prep, held, [0] * 4))
     # identical obstacles (exact ties), many points: every tie resolved to the same value
@@ -110,20 +109,10 @@ def test_non_finite_points_take_the_plain_path():
     assert np.isnan(got[3, 1])
 
 
-@pytest.mark.parametrize("exact_max", [0, prepared.EXACT_MAX, 10 ** 9])
-def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch, exact_max):
+def test_swarm_pairs_for_contracted_points_ties_and_copies():
     """The cycle's pairs (culled for a large disc) against points that have contracted
-    (a later GOA iteration), exact ties among identical obstacles, copies of multi columns;
-    the columns with several pairs nearest first (sqrt pass) or all exactly."""
-    monkeypatch.setattr(prepared, "EXACT_MAX", exact_max)
-    calls = {"ties": 0}
-    ties = Pairs._ties
-
-    def counted(self, *a):
-        calls["ties"] += 1
-        return ties(self, *a)
-
-    monkeypatch.setattr(Pairs, "_ties", counted)
+    (a later GOA iteration), exact ties among identical obstacles, copies of columns
+    with several pairs (the compiled kernel: nearest by the sqrt form, then exactly)."""
     rng = np.random.default_rng(7)
     obs = _random_set(rng, 20, 20, 1.0)
     fixed = obs.subset(np.arange(20) < 10, np.arange(20) < 10)
@@ -132,7 +121,7 @@ def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch, exact_max
     cols = np.array([0, 1, 1, 2, 3])
     same = np.array([0.0, 1.0, 1.0, 2.0, 3.0])
     pairs = prep.pairs(np.full((5, 2), 50.0), np.full(5, 30.0), cols, same=same)
-    assert list(pairs.copies[0]) == [2] and pairs.L > 0             # a multi column copied
+    assert list(pairs.copies[0]) == [2] and (np.bincount(pairs.rq) > 1).any()   # a multi column copied
     for spread in (20.0, 2.0, 0.05):                                  # the swarm contracts
         pts = np.array([50.0, 50.0]) + rng.uniform(-spread, spread, (64, 5, 2))
         pts[:, 2] = pts[:, 1]                                         # same points, same column
@@ -146,7 +135,6 @@ def test_swarm_pairs_cull_again_per_call_and_resolve_ties(monkeypatch, exact_max
     pairs = tp.pairs(np.full((2, 2), 50.0), np.full(2, 15.0), np.zeros(2, int))
     np.testing.assert_array_equal(tp.sdf_at(pts, np.zeros(2, int), pairs),
                                   _reference(tp, pts, [0, 0]))
-    assert (calls["ties"] > 0) == (exact_max == 0)                  # ties: on the sqrt path
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -169,3 +157,53 @@ def test_prepare_cycle_equals_the_stacked_fixed_and_moving_sets(seed):
     one, moves = still.prepare_cycle(t)
     assert not moves and one.T == 1
     np.testing.assert_array_equal(one.cc, still.prepare(np.zeros(1)).cc)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_straight_below_is_the_exact_distances_below_a_level(seed):
+    """kernels.straight_below against the exact distances of the samples in their time
+    bins (GOAPlanner._straight_reference): levels spread around the distances and exactly
+    at them (a distance equal to the level is not below it), ties among twins."""
+    from services.planner import kernels
+    from services.planner.core import GOAPlanner
+    rng = np.random.default_rng(seed)
+    s = [1.0, 0.01, 100.0][seed]
+    obs = _random_set(rng, 10, 10, s)
+    obs.cc[1], obs.cr[1] = obs.cc[0], obs.cr[0]                       # a twin
+    edges = np.array([0.0, 0.3, 0.7])
+    H = 0.7
+    prep = obs.prepare(np.array([0.15, 0.5, 0.7]), np.array([0.15, 0.2, 0.0]))
+    par = prep._rows()[0]
+    n = par.shape[2]
+    for trial in range(30):
+        pts = rng.uniform(20, 80, (int(rng.integers(1, 9)), 2)) * s
+        tau = rng.choice([0.0, 0.3, 0.5, 0.7, 0.9], len(pts))         # on the edges too
+        d = prep.exact_sdf_at(np.repeat(pts[:, None], 3, axis=1), np.arange(3))
+        for level in (float(d.min()), float(np.nextafter(d.min(), np.inf)), float(d.mean()),
+                      float(d.max()) + s):
+            got = kernels.straight_below(pts, tau, edges, H, 2, par.reshape(7, 3 * n), n,
+                                         2.0 * prep.r_max, level)
+            assert got == (not GOAPlanner._straight_reference(pts, tau, H, 2, edges, prep, level))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_obstacle_state_equals_the_numpy_one(seed):
+    """Positions x + v t reflected off the fence (tracks beyond their lane, lanes too
+    narrow, still ones), inflation by uncertainty and manoeuvre (capped), time bins."""
+    rng = np.random.default_rng(seed)
+    scale = [1.0, 0.01, 100.0][seed % 3]
+    obs = _random_set(rng, int(rng.integers(0, 12)), int(rng.integers(0, 12)), scale)
+    obs.cv[::3], obs.bv[::2] = 0.0, 0.0
+    obs.sigma, obs.manoeuvre = [(0.0, 0.0), (1.0, 0.5), (2.0, 0.0)][seed % 3]
+    if seed % 2 == 0:
+        obs.fence = np.array([10.0, 10.0, 90.0, 60.0]) * scale        # some beyond it
+    if len(obs.cr):
+        obs.cr[0] = 50.0 * scale                                      # wider than the lane
+    if seed == 4 and len(obs.cr) > 1:
+        obs.cc[1, 0], obs.cvar[1, 1] = np.nan, np.inf                 # non-finite tracks
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0, 40, 7))])
+    for extra in (None, rng.uniform(0, 0.5, len(t))):
+        with np.errstate(invalid="ignore"):                           # inf x 0 in the reference
+            ref = obs._state_reference(t, extra)
+        for a, b in zip(obs._state(t, extra), ref):
+            np.testing.assert_array_equal(a, b)
