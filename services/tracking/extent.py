@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arrays import clip, flatnonzero, sigma2_eye, stack
+from .ownership import clip_to_own, crowded
 from .params import TrackParams
 from .segmentation import Detections
 
@@ -120,7 +121,7 @@ class Measurement:
 
 
 def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
-            xp: np.ndarray, p: TrackParams) -> Measurement:
+            xp: np.ndarray, p: TrackParams, view=None) -> Measurement:
     """Measured centre and R of each (track row, detection) pair, and the extent update
     (written into ``tab``): the shape vote, then per shape:
 
@@ -133,9 +134,28 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
       extent follows what is seen (EMA), the centre is the visible one;
     * rigid boxes: ``measure_boxes``.
     A detection of the other shape places the centre differently: R += (partial_k r)^2 I.
+    With ``own_extent`` (``ownership.py``): a remembered extent that holds another
+    cluster's returns, or lies in the free space of ``view`` (the scan), is first cut back
+    to the track's own (the track re-anchored), and a cluster that holds another track's
+    outline grows no remembered side.
     """
     S = rows.size
     origin = dets.origin
+    cut = crowd = None
+    if p.own_extent:
+        # the noise of the returns (the prediction is placed on them: ownership.py)
+        margin = p.own_k * dets.sigma[js]
+        cut = clip_to_own(tab, rows, js, dets, xp, margin, p.large_extent, view,
+                          p.rigid_min_extent, p.own_min_cut, p.thin_frac)
+        crowd = crowded(tab, rows, js, dets, tab["x"][:, :2], margin)
+        # (what is not rigid, people, has no memory of hidden parts to keep)
+        crowd &= np.where(tab["score"][rows] > 0, 2.0 * tab["radius"][rows],
+                          tab["size"][rows, 0]) >= p.rigid_min_extent
+        if crowd.any():
+            r_old = np.where(tab["score"][rows] > 0, tab["radius"][rows],
+                             0.5 * tab["size"][rows, 0])
+            s_old = np.where((tab["score"][rows] > 0)[:, None], 2.0 * tab["radius"][rows, None],
+                             tab["size"][rows])
     dc = dets.is_circle[js]
     has_pts = dets.xy.shape[0] > 0
     npts = dets.clusters.counts[js] if has_pts else np.zeros(S, np.intp)
@@ -216,6 +236,16 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
             a2 = np.where(pin[q, 1], -sn * xs[:, 0] + c * xs[:, 1], -sn * zq[:, 0] + c * zq[:, 1])
             pin_rows, pin_zs = k[q], stack([c * a1 - sn * a2, sn * a1 + c * a2], 1)
         radius[k] = 0.5 * np.hypot(sz[:, 0], sz[:, 1])
+    if crowd is not None and crowd.any():
+        # a cluster that holds another track grows no remembered side (the longer side
+        # first in both)
+        c = crowd
+        radius = np.where(c & is_c, np.minimum(radius, r_old), radius)
+        bc = c & ~is_c
+        if bc.any():
+            size[bc] = np.minimum(size[bc], s_old[bc])
+            radius[bc] = 0.5 * np.hypot(size[bc, 0], size[bc, 1])
+        size = np.where((c & is_c)[:, None], 2.0 * radius[:, None], size)
     zs = z.copy()             # the measurement of the static filter (lr test)
     if pin_rows is not None:
         zs[pin_rows] = pin_zs
@@ -229,7 +259,7 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
         # centre the box measurement handles)
         rad = np.minimum(radius[infl], p.large_extent)
         R[infl] += sigma2_eye((p.partial_k * rad) ** 2)
-    return Measurement(z, R, shift, changed, zs)
+    return Measurement(z, R, shift, changed if cut is None else changed | cut, zs)
 
 
 def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,

@@ -58,6 +58,12 @@ class TrackParams:
     #                                scans (freespace.py; 0: off)
     fs_moving: bool = True         # ... and evidence this scan is moving evidence
     fs_llr: float = 0.0            #     where the lr is above this
+    own_extent: bool = False       # a remembered extent holding another cluster's returns is
+    #                                cut back to the track's own; a cluster holding another
+    #                                track's outline grows no side (ownership.py)
+    own_min_cut: float = 0.25      # ... only a cut by more than this fraction of a side (or
+    #                                radius): what held another obstacle, not a trim
+    own_k: float = 3.0             # ... deeper inside than this many noise sigmas of the cluster
     max_pos_std: float = math.inf  # a track whose position std (sqrt of the largest
     #                                diagonal entry of P[:2, :2] or of a model's P_m) exceeds
     #                                this is deleted as diverged, length unit; so is one with

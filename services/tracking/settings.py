@@ -124,6 +124,10 @@ class TrackingParams(BaseModel):
     partial_k: float = Field(0.3, ge=0.0, description="R std per unit of unseen extent")
     extent_decay: float = Field(0.05, ge=0.0, le=1.0,
                                 description="per scan, how fast a remembered box side shrinks to what is seen")
+    own_extent: bool = Field(False, description="a track's remembered extent holding returns of "
+                             "another cluster or free space is cut back to its own; a cluster "
+                             "with returns inside another track grows no side of its track's "
+                             "extent (off: measured to cost the GOA planner collisions)")
     radius_alpha: float = Field(0.2, gt=0.0, le=1.0, description="EMA weight of a new circle radius")
     shape_votes: int = Field(5, ge=1, description="cap of the circle/box vote")
     absorb_margin: float | None = _len("a spare detection within this of a large track is part of it, length unit")
@@ -253,7 +257,8 @@ class TrackingParams(BaseModel):
             static_pos_std=self.static_pos_std, p_switch=(self.p_maneuver, self.p_maneuver_end),
             motion_test=self.motion_test, lr_moving=self.lr_moving, lr_static=self.lr_static,
             lr_max=self.lr_max, merge_ratio=self.merge_ratio, max_pos_std=self.max_pos_std,
-            fs_window=self.fs_window, fs_moving=self.fs_moving, fs_llr=self.fs_llr)
+            fs_window=self.fs_window, fs_moving=self.fs_moving, fs_llr=self.fs_llr,
+            own_extent=self.own_extent)
 
     def tracking_params(self) -> "TrackingParams":
         """Only the tracker's fields (a Settings subclass carries more)."""

@@ -139,7 +139,7 @@ class MultiTracker:
                     rows, js = rows[~mg], js[~mg]
             tab["last_detection"][rows] = js
             if rows.size:
-                self._measure_and_update(rows, js, dets, x_pred[rows])
+                self._measure_and_update(rows, js, dets, x_pred[rows], view)
         if free is not None and T:
             # returns in an earlier scan's free space, to the track they are nearest to;
             # earlier returns of a track now in free space: it left that place
@@ -232,12 +232,12 @@ class MultiTracker:
         return new
 
     def _measure_and_update(self, rows: np.ndarray, js: np.ndarray, dets: Detections,
-                            xp: np.ndarray) -> None:
+                            xp: np.ndarray, view: "ScanView | None" = None) -> None:
         """The measured centre and R of each associated pair (``measure``), then the
         filter update (or the re-anchoring of a track that changed shape)."""
         p = self.p
         tab = self.tab
-        m = measure(tab, rows, js, dets, xp, p)
+        m = measure(tab, rows, js, dets, xp, p, view)
         if np.any(m.shift):
             # move the state with the grown extent (not a measurement of motion)
             tab["xm"][rows, :, :2] += m.shift[:, None, :]
