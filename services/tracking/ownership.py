@@ -32,7 +32,8 @@ def point_labels(dets: Detections) -> np.ndarray:
     lab = np.full(dets.xy.shape[0], -1, np.intp)
     st, cnt = dets.clusters.starts, dets.clusters.counts
     if st.size:
-        idx = np.repeat(st, cnt) + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))
+        first = np.repeat(np.cumsum(cnt) - cnt, cnt)
+        idx = np.repeat(st, cnt) + (np.arange(int(cnt.sum())) - first)
         lab[idx] = np.repeat(np.arange(st.size), cnt)
     return lab
 
@@ -115,8 +116,8 @@ def free_in_view(view, xy: np.ndarray, margin: np.ndarray) -> np.ndarray:
 # sample points of a remembered outline for the free-space test: a 5 x 5 grid over a box
 # (in units of its half sides), a ring of 8 and the centre over a circle
 _GRID = np.stack(np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 5)), -1).reshape(-1, 2)
-_RING = np.concatenate([np.stack([np.cos(a), np.sin(a)], 1)
-                        for a in [np.arange(8) * np.pi / 4]] + [np.zeros((1, 2))])
+_A8 = np.arange(8) * np.pi / 4
+_RING = np.concatenate([np.stack([np.cos(_A8), np.sin(_A8)], 1), np.zeros((1, 2))])
 
 
 def clip_to_own(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
@@ -222,7 +223,8 @@ def clip_to_own(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detecti
         # the longer side first
         swap = sz[:, 1] > sz[:, 0]
         th = th_k[box_cut]
-        tab["theta"][rows_k[box_cut]] = np.where(swap, np.mod(th + 0.5 * np.pi + np.pi, 2 * np.pi) - np.pi, th)
+        turned = np.mod(th + 1.5 * np.pi, 2.0 * np.pi) - np.pi      # th + pi/2, wrapped
+        tab["theta"][rows_k[box_cut]] = np.where(swap, turned, th)
         sz = np.where(swap[:, None], sz[:, ::-1], sz)
         tab["size"][rows_k[box_cut]] = sz
         tab["radius"][rows_k[box_cut]] = 0.5 * np.hypot(sz[:, 0], sz[:, 1])
