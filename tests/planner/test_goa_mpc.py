@@ -307,12 +307,12 @@ def test_a_vanished_mover_is_coasted_then_dropped():
     from shared.units import RobotScale
     pl, sc = GoaMpcPlanner({}), RobotScale(radius=1.5, max_speed=5.0, dt=0.1)
     mv = track(7, 10.0, 0.0, r=1.0, vx=2.0, pos_var=0.1)
-    pl._remembered(m.ObstacleList(stamp=1.0, obstacles=[mv]), sc)
-    out = pl._remembered(m.ObstacleList(stamp=1.5, obstacles=[]), sc)   # the tracker lost it
+    pl.known.remembered(m.ObstacleList(stamp=1.0, obstacles=[mv]), sc, pl.cycle)
+    out = pl.known.remembered(m.ObstacleList(stamp=1.5, obstacles=[]), sc, pl.cycle)   # the tracker lost it
     (ghost,) = out.obstacles
     assert (ghost.id, ghost.x) == (7, pytest.approx(11.0))
     assert ghost.pos_cov[0] == pytest.approx(0.1 + (2.0 * 0.5) ** 2)
-    assert not pl._remembered(m.ObstacleList(stamp=2.5, obstacles=[]), sc).obstacles  # > 1 s
+    assert not pl.known.remembered(m.ObstacleList(stamp=2.5, obstacles=[]), sc, pl.cycle).obstacles  # > 1 s
 
 
 def test_a_phantom_wall_the_scan_sees_through_is_forgotten():
