@@ -37,7 +37,7 @@ from shared.messages import Event, ObstacleList, Odometry, VelocityCommand
 from services.world.drive import arc_poses
 
 from .drive import to_base
-from .obstacles import Movers, fence_sdf, static_returns
+from .obstacles import Movers, SeenMap, fence_sdf, static_returns
 
 SCALES = (1.0, 0.75, 0.5, 0.25, 0.1, 0.0)   # speed factors tried, in order
 
@@ -52,31 +52,6 @@ class GuardOptions(BaseModel):
                                 "command may leave, robot radii (0.05: 5 % of the radius)")
     samples_per_step: int = Field(4, ge=1, le=64, description="points checked per control "
                                   "period along the path the base would drive")
-
-
-class SeenMap:
-    """Static returns remembered in the world frame where the laser does not look now:
-    each obstacle list keeps, of what was remembered, only the points within its range
-    and outside its field of view (what the laser can see now, it says; what is out of
-    range cannot be near), and adds its own returns; at most ``max_points`` (the newest
-    kept). With a field of view all round this is the list's returns alone."""
-
-    def __init__(self, max_points: int = 20_000):
-        self.max_points = int(max_points)
-        self.points = np.zeros((0, 2))
-
-    def update(self, msg: ObstacleList, now: np.ndarray) -> np.ndarray:
-        """Fold in the list's static returns ``now`` (P, 2); the points known (Q, 2)."""
-        kept = self.points[:0]
-        sp = msg.sensor_pose
-        if len(self.points) and sp is not None and msg.range_max > 0.0 and len(msg.fov) == 2 \
-                and msg.fov[1] - msg.fov[0] < 2.0 * math.pi:
-            d = self.points - np.array([sp.x, sp.y])[None]
-            a = np.arctan2(d[:, 1], d[:, 0]) - sp.theta - msg.fov[0]
-            blind = np.mod(a, 2.0 * math.pi) > msg.fov[1] - msg.fov[0]
-            kept = self.points[blind & (np.hypot(d[:, 0], d[:, 1]) <= msg.range_max)]
-        self.points = np.concatenate([now.reshape(-1, 2), kept])[:self.max_points]
-        return self.points
 
 
 @dataclass

@@ -205,3 +205,78 @@ def test_a_unicycle_is_offered_arcs_aside_that_end_stopped():
     arcs = [k for k in range(len(X)) if forward[k, 0] and stopped[k, -1] and abs(X[k, 0, 1]) > 0.4]
     turns = {float(np.sign(X[k, 0, 1])) for k in arcs}
     assert len(arcs) >= 4 and turns == {-1.0, 1.0}
+
+
+# --------------------------------------------------------------------------- slowing movers
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_a_mover_that_may_slow_keeps_the_place_it_walks_from(scale):
+    """With ``slow`` a, a round mover at c walking at v is predicted at t anywhere between
+    c + (1 - a) v t and c + v t (a capsule): a place it has just left stays taken (the
+    standing leg of a walker); a = 0 is the plain constant-velocity disc, and a box track
+    keeps its shape. Lengths scale with the scene."""
+    from services.planner.obstacles import Movers
+    r, v = 0.05 * scale, 1.0 * scale
+    msg = m.ObstacleList(stamp=0.0, obstacles=[leg(1, 0.0, 0.0, v, r=r)])
+    mv = Movers.from_message(msg, 0.0)
+    t = np.array([0.5, 1.0])
+    infl = np.zeros((2, 1))
+    behind = np.array([[[0.3 * scale, 0.0], [0.3 * scale, 0.0]]])    # 0.3 behind where it is at t = 0.5, 1
+    plain = mv.predict(t, infl).sdf(behind)[0]
+    assert plain == pytest.approx([0.2 * scale - r, 0.7 * scale - r])
+    for a, want in ((0.5, [-r, 0.2 * scale - r]), (1.0, [-r, -r])):
+        d = mv.predict(t, infl, slow=a).sdf(behind)[0]        # the segment [(1 - a) v t, v t]
+        assert d == pytest.approx(want)
+    ahead = np.array([[[0.5 * scale + r, 0.0], [1.0 * scale + 2 * r, 0.0]]])
+    assert mv.predict(t, infl, slow=1.0).sdf(ahead)[0] == pytest.approx([0.0, r])   # not beyond v t
+    pred = mv.predict(t, infl, slow=1.0)
+    assert pred.tip[:, 0, 0] == pytest.approx(v * t)            # the time to contact uses the tip
+    box = m.TrackedObstacle(id=2, x=0.0, y=0.0, vx=v, shape="box", length=0.4 * scale,
+                            width=0.2 * scale, motion="moving", pos_cov=[0] * 4, vel_cov=[0] * 4)
+    mb = Movers.from_message(m.ObstacleList(stamp=0.0, obstacles=[box]), 0.0)
+    assert mb.predict(t, infl, slow=1.0).sdf(behind)[0] == pytest.approx(
+        mb.predict(t, infl).sdf(behind)[0])
+
+
+def test_a_prediction_splits_into_two_sets_of_movers():
+    from services.planner.obstacles import Movers
+    msg = m.ObstacleList(stamp=0.0, obstacles=[leg(1, 1.0, 0.0, 1.0, r=0.1), leg(2, -1.0, 0.0, 0.0, r=0.1)])
+    mv = Movers.from_message(msg, 0.0)
+    t = np.array([0.0])
+    pred = mv.predict(t, np.zeros((1, 2))).prune(np.zeros(2), np.array([10.0]), 10.0)
+    a, b = pred.split(mv.speed > 0.0)
+    Q = np.zeros((1, 1, 2))
+    assert (a.sdf(Q)[0, 0], b.sdf(Q)[0, 0], pred.sdf(Q)[0, 0]) == pytest.approx((0.9, 0.9, 0.9))
+    Q = np.array([[[1.0, 0.0]]])
+    assert (a.sdf(Q)[0, 0], b.sdf(Q)[0, 0]) == pytest.approx((-0.1, 1.9))
+
+
+# --------------------------------------------------------------------------- exact returns
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_the_returns_are_kept_as_they_are_beside_the_cell_memory(scale):
+    """Two returns in one memory cell (R / 4): the cell keeps the better-seen one, so a
+    wall's corner can go missing by up to a cell; with ``exact_returns`` the planner also
+    keeps the returns as they are (what the command guard checks), and the nearer one
+    counts. Once the laser no longer looks there (behind), it is still known."""
+    from shared.units import RobotScale
+    from services.planner.goa_mpc.knowledge import Knowledge
+    from services.planner.goa_mpc.options import GoaMpcOptions
+    from services.planner.obstacles import Movers
+    R = 0.3 * scale
+    sc = RobotScale(radius=R, max_speed=1.0 * scale, dt=0.25)
+    near, far = [1.0 * R, 0.05 * R], [1.0 * R + 0.2 * R, 0.2 * R]          # one cell of R / 4
+    pose = m.Pose2D(x=0.0, y=0.0, theta=0.0)
+    msg = m.ObstacleList(stamp=0.0, unit="m", sensor_pose=pose, range_max=30.0 * R,
+                         fov=[-0.75 * math.pi, 0.75 * math.pi], static_points=[far, near],
+                         static_sigma=0.0)
+    for exact in (False, True):
+        kn = Knowledge(GoaMpcOptions(exact_returns=exact))
+        kn.static(msg, Movers.empty(), sc, np.zeros(2), cycle=1)
+        assert len(kn.points) == 1
+        if exact:
+            kn.exact.local(np.zeros(2), 10.0 * R)
+            d = kn.exact.sdf(np.array([[0.0, 0.05 * R]]), 10.0 * R)[0]
+            assert d == pytest.approx(1.0 * R)                  # the nearer return, exactly
+            later = msg.model_copy(update={"stamp": 0.25, "static_points": [],
+                                           "sensor_pose": m.Pose2D(x=3.0 * R, y=0.0, theta=0.0)})
+            kn.static(later, Movers.empty(), sc, np.array([3.0 * R, 0.0]), cycle=2)
+            assert len(kn.exact.points) == 2                    # behind the robot now: kept

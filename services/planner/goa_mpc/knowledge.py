@@ -13,7 +13,8 @@ from shared.messages import ObstacleList
 from shared.units import RobotScale
 
 from ..memory import MoverMemory
-from ..obstacles import Movers, ScanView, StaticPoints, beam_spacing, point_sigmas, static_returns
+from ..obstacles import (ExactPoints, Movers, ScanView, SeenMap, StaticPoints, beam_spacing,
+                         point_sigmas, static_returns)
 from .options import GoaMpcOptions
 
 
@@ -30,6 +31,8 @@ class Knowledge:
         self.view_cycle = -1                          # the cycle that built it
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
+        self.seen = SeenMap()                         # the returns as the command guard knows them
+        self.exact = ExactPoints(np.zeros((0, 2)))
 
     def static(self, obstacles: ObstacleList, movers: Movers, sc: RobotScale, p: np.ndarray,
                cycle: int) -> tuple[np.ndarray, tuple | None, np.ndarray, tuple | None]:
@@ -39,6 +42,8 @@ class Knowledge:
         if self.points is None:
             self.points = StaticPoints(o.point_resolution_radii * sc.radius)
         now_pts, view, fresh = self.view(obstacles, sc, cycle)
+        if fresh and o.exact_returns:
+            self.exact = ExactPoints(self.seen.update(obstacles, static_returns(obstacles, 0.1 * sc.radius)))
         if fresh and view is not None and len(self.points):          # a new scan's evidence
             res = o.point_resolution_radii * sc.radius
             self.points.forget_seen_free(np.array([view.s[0], view.s[1]]),

@@ -188,12 +188,15 @@ class GoaMpcPlanner(Planner):
         movers = movers.near(p, reach, T)
         t = dt * np.arange(1, J + 1)
         infl = movers.inflation(t, o.k_sigma, o.manoeuvre_frac, o.inflation_cap_radii * R)
-        pred = movers.predict(t, infl, fence).prune(p, sc.max_speed * t, R + max(soft, margin))
+        pred = movers.predict(t, infl, fence, o.slow_frac).prune(p, sc.max_speed * t, R + max(soft, margin))
         self.points.local(p, reach + soft)
         lim = Limits.of(odom, sc, K, J, o.omega_per_radius, o.reverse_frac)
         cone = blind_cone(obstacles) if o.blind_tolerance_radii is not None else None
+        exact = self.known.exact if o.exact_returns else None
+        if exact is not None:
+            exact.local(p, reach + soft)
         return Problem(opt=o, lim=lim, R=R, T=T, goal=goal, fence=fence, movers=movers,
-                       pred=pred, points=self.points, route=route, cone=cone)
+                       pred=pred, points=self.points, route=route, cone=cone, exact=exact)
 
     # ----------------------------------------------------------------- outputs
     def _event(self, now, odom, kind, detail, status, data=None) -> list[Event]:
