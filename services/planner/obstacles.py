@@ -148,29 +148,10 @@ class Movers:
         return np.where(moving, fold(C, lo[None], hi[None]), C)
 
     def predict(self, t: np.ndarray, inflate: np.ndarray,
-                fence: Bounds | None = None, slow: float = 0.0) -> "Prediction":
-        """The movers at times t (J,), inflated by ``inflate`` (J, M). ``slow`` (0..1): a
-        round mover may lose up to this fraction of its speed: at t it is anywhere on the
-        segment from c(t (1 - slow)) to c(t), a capsule (a rounded box along the segment):
-        the place a person walks from stays taken a while (the standing leg)."""
-        t = np.asarray(t, float)
-        J, M = len(t), len(self)
+                fence: Bounds | None = None) -> "Prediction":
+        """The movers at times t (J,), inflated by ``inflate`` (J, M)."""
         C, r = self.centres(t, fence), self.r[None] + inflate
-        tip = C
-        h = np.broadcast_to(self.h[None], (J, M, 2))
-        cos = np.broadcast_to(np.cos(self.theta)[None], (J, M))
-        sin = np.broadcast_to(np.sin(self.theta)[None], (J, M))
-        trail = (self.speed > 0.0) & (self.h == 0.0).all(axis=1)             # round movers
-        if slow > 0.0 and trail.any():
-            C0 = self.centres(t * (1.0 - min(slow, 1.0)), fence)
-            d = C - C0
-            half = 0.5 * np.hypot(d[..., 0], d[..., 1])                      # (J, M)
-            ang = np.arctan2(d[..., 1], d[..., 0])
-            w = trail[None]
-            C = np.where(w[..., None], 0.5 * (C + C0), C)
-            h = np.where(w[..., None], np.stack([half, np.zeros_like(half)], -1), h)
-            cos, sin = np.where(w, np.cos(ang), cos), np.where(w, np.sin(ang), sin)
-        return Prediction(C=C, r=r, h=h, cos=cos, sin=sin, tip=tip)
+        return Prediction(C=C, r=r, h=self.h, cos=np.cos(self.theta), sin=np.sin(self.theta))
 
     def sdf(self, Q: np.ndarray, t: np.ndarray, inflate: np.ndarray,
             fence: Bounds | None = None) -> np.ndarray:
@@ -190,26 +171,18 @@ class Prediction:
 
     C: np.ndarray
     r: np.ndarray
-    h: np.ndarray                       # (J, M, 2) half extents
-    cos: np.ndarray                     # (J, M) rotation
+    h: np.ndarray
+    cos: np.ndarray
     sin: np.ndarray
     pairs: tuple | None = None          # (j, m) of the kept pairs, sorted by j; see prune
-    tip: np.ndarray | None = None       # (J, M, 2) the centres at full speed (C without a trail)
 
     def prune(self, p: np.ndarray, reach: np.ndarray, beyond: float) -> "Prediction":
         """Keep the pairs (j, m) whose surface can come within ``beyond`` of a sample
         within ``reach[j]`` of p at time j (distances past ``beyond`` then read +inf)."""
-        ext = np.hypot(self.h[..., 0], self.h[..., 1]) + self.r              # (J, M)
+        ext = np.hypot(self.h[:, 0], self.h[:, 1])[None] + self.r            # (J, M)
         gap = np.hypot(self.C[..., 0] - p[0], self.C[..., 1] - p[1]) - ext - np.asarray(reach)[:, None]
         jj, mm = np.nonzero(gap <= beyond)                                  # row major: j sorted
-        return Prediction(self.C, self.r, self.h, self.cos, self.sin, pairs=(jj, mm), tip=self.tip)
-
-    def split(self, keep: np.ndarray) -> tuple["Prediction", "Prediction"]:
-        """(the movers with ``keep`` (M,) true, the others), each with its own pairs."""
-        jj, mm = self.pairs if self.pairs is not None else np.nonzero(np.ones(self.r.shape, bool))
-        k = np.asarray(keep, bool)[mm]
-        return tuple(Prediction(self.C, self.r, self.h, self.cos, self.sin, pairs=(jj[w], mm[w]),
-                                tip=self.tip) for w in (k, ~k))
+        return Prediction(self.C, self.r, self.h, self.cos, self.sin, pairs=(jj, mm))
 
     def sdf(self, Q: np.ndarray) -> np.ndarray:
         """Signed distance (N, J) from samples Q (N, J, 2) (sample j at time j) to the
@@ -220,9 +193,9 @@ class Prediction:
         if not len(jj):
             return out
         d = Q[:, jj] - self.C[jj, mm][None]                                  # (N, P, 2)
-        c, s = self.cos[jj, mm], self.sin[jj, mm]
-        lx = np.abs(c * d[..., 0] + s * d[..., 1]) - self.h[jj, mm, 0]
-        ly = np.abs(c * d[..., 1] - s * d[..., 0]) - self.h[jj, mm, 1]
+        c, s = self.cos[mm], self.sin[mm]
+        lx = np.abs(c * d[..., 0] + s * d[..., 1]) - self.h[mm, 0]
+        ly = np.abs(c * d[..., 1] - s * d[..., 0]) - self.h[mm, 1]
         v = (np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
              + np.minimum(np.maximum(lx, ly), 0.0) - self.r[jj, mm])
         starts = np.flatnonzero(np.r_[True, jj[1:] != jj[:-1]])

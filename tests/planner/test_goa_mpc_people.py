@@ -207,49 +207,6 @@ def test_a_unicycle_is_offered_arcs_aside_that_end_stopped():
     assert len(arcs) >= 4 and turns == {-1.0, 1.0}
 
 
-# --------------------------------------------------------------------------- slowing movers
-@pytest.mark.parametrize("scale", [1.0, 100.0])
-def test_a_mover_that_may_slow_keeps_the_place_it_walks_from(scale):
-    """With ``slow`` a, a round mover at c walking at v is predicted at t anywhere between
-    c + (1 - a) v t and c + v t (a capsule): a place it has just left stays taken (the
-    standing leg of a walker); a = 0 is the plain constant-velocity disc, and a box track
-    keeps its shape. Lengths scale with the scene."""
-    from services.planner.obstacles import Movers
-    r, v = 0.05 * scale, 1.0 * scale
-    msg = m.ObstacleList(stamp=0.0, obstacles=[leg(1, 0.0, 0.0, v, r=r)])
-    mv = Movers.from_message(msg, 0.0)
-    t = np.array([0.5, 1.0])
-    infl = np.zeros((2, 1))
-    behind = np.array([[[0.3 * scale, 0.0], [0.3 * scale, 0.0]]])    # 0.3 behind where it is at t = 0.5, 1
-    plain = mv.predict(t, infl).sdf(behind)[0]
-    assert plain == pytest.approx([0.2 * scale - r, 0.7 * scale - r])
-    for a, want in ((0.5, [-r, 0.2 * scale - r]), (1.0, [-r, -r])):
-        d = mv.predict(t, infl, slow=a).sdf(behind)[0]        # the segment [(1 - a) v t, v t]
-        assert d == pytest.approx(want)
-    ahead = np.array([[[0.5 * scale + r, 0.0], [1.0 * scale + 2 * r, 0.0]]])
-    assert mv.predict(t, infl, slow=1.0).sdf(ahead)[0] == pytest.approx([0.0, r])   # not beyond v t
-    pred = mv.predict(t, infl, slow=1.0)
-    assert pred.tip[:, 0, 0] == pytest.approx(v * t)            # the time to contact uses the tip
-    box = m.TrackedObstacle(id=2, x=0.0, y=0.0, vx=v, shape="box", length=0.4 * scale,
-                            width=0.2 * scale, motion="moving", pos_cov=[0] * 4, vel_cov=[0] * 4)
-    mb = Movers.from_message(m.ObstacleList(stamp=0.0, obstacles=[box]), 0.0)
-    assert mb.predict(t, infl, slow=1.0).sdf(behind)[0] == pytest.approx(
-        mb.predict(t, infl).sdf(behind)[0])
-
-
-def test_a_prediction_splits_into_two_sets_of_movers():
-    from services.planner.obstacles import Movers
-    msg = m.ObstacleList(stamp=0.0, obstacles=[leg(1, 1.0, 0.0, 1.0, r=0.1), leg(2, -1.0, 0.0, 0.0, r=0.1)])
-    mv = Movers.from_message(msg, 0.0)
-    t = np.array([0.0])
-    pred = mv.predict(t, np.zeros((1, 2))).prune(np.zeros(2), np.array([10.0]), 10.0)
-    a, b = pred.split(mv.speed > 0.0)
-    Q = np.zeros((1, 1, 2))
-    assert (a.sdf(Q)[0, 0], b.sdf(Q)[0, 0], pred.sdf(Q)[0, 0]) == pytest.approx((0.9, 0.9, 0.9))
-    Q = np.array([[[1.0, 0.0]]])
-    assert (a.sdf(Q)[0, 0], b.sdf(Q)[0, 0]) == pytest.approx((-0.1, 1.9))
-
-
 # --------------------------------------------------------------------------- exact returns
 @pytest.mark.parametrize("scale", [1.0, 100.0])
 def test_the_returns_are_kept_as_they_are_beside_the_cell_memory(scale):

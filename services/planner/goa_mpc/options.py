@@ -38,10 +38,6 @@ class GoaMpcOptions(PlannerOptions):
     k_sigma: float = Field(2.0, ge=0.0, description="movers inflated by this many sigma")
     manoeuvre_frac: float = Field(0.1, ge=0.0, description="movers inflated by this "
                                   "fraction of speed x t (turns, bounces)")
-    slow_frac: float = Field(0.0, ge=0.0, le=1.0, description="a round mover may lose up to "
-                             "this fraction of its speed over the horizon: at t it is "
-                             "anywhere between c + (1 - slow_frac) v t and c + v t (a capsule; "
-                             "the place a person walks from stays taken a while)")
     inflation_cap_radii: float = Field(1.0, ge=0.0, description="cap of a mover's inflation, radii")
     exact_returns: bool = Field(False, description="also keep clear of the static returns "
                                 "as they are (the newest scan's, and those remembered where "
@@ -53,10 +49,6 @@ class GoaMpcOptions(PlannerOptions):
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")
     goal_fade_radii: float = Field(2.0, ge=0.0, description="margin and clearance cost fade "
                                    "to 0 within this distance of the target, radii")
-    fade_walkers: bool = Field(True, description="the margin to movers faster than "
-                               "static_speed_frac x max_speed fades near the target too "
-                               "(false: only standing movers' margin fades; a walker's "
-                               "prediction errs near the goal as anywhere)")
     w_progress: float = Field(1.0, ge=0.0, description="weight of the distance to go")
     w_ttc: float = Field(0.5, ge=0.0, description="weight of the time-to-contact term")
     w_clear: float = Field(0.5, ge=0.0, description="weight of the clearance soft term")

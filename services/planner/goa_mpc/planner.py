@@ -188,7 +188,7 @@ class GoaMpcPlanner(Planner):
         movers = movers.near(p, reach, T)
         t = dt * np.arange(1, J + 1)
         infl = movers.inflation(t, o.k_sigma, o.manoeuvre_frac, o.inflation_cap_radii * R)
-        pred = movers.predict(t, infl, fence, o.slow_frac).prune(p, sc.max_speed * t, R + max(soft, margin))
+        pred = movers.predict(t, infl, fence).prune(p, sc.max_speed * t, R + max(soft, margin))
         self.points.local(p, reach + soft)
         lim = Limits.of(odom, sc, K, J, o.omega_per_radius, o.reverse_frac)
         cone = blind_cone(obstacles) if o.blind_tolerance_radii is not None else None

@@ -145,10 +145,7 @@ class Problem:
         self.gam = o.violation_discount ** np.arange(lim.J)[None]
         self.blind_tol = (o.blind_tolerance_radii or 0.0) * R
         self.far = R + max(self.soft, self.smargin) + o.static_k_sigma * self.points.sigma  # farther: no cost
-        self.CT, self.r_ttc = self.pred.tip[-1], R + self.margin + self.movers.extent
-        self.standing, self.walking = self.pred, None    # walkers keep the margin near the target
-        if not o.fade_walkers and len(self.movers):
-            self.walking, self.standing = self.pred.split(self.movers.speed > o.static_speed_frac * lim.speed)
+        self.CT, self.r_ttc = self.pred.C[-1], R + self.margin + self.movers.extent
 
     def wall_clearance(self, Q: np.ndarray) -> np.ndarray:
         """Clearance (N, J) of samples Q (N, J, 2) to static points and the geofence."""
@@ -166,16 +163,12 @@ class Problem:
         o, lim, R = self.opt, self.lim, self.R
         X = lim.decode(U)
         Q, Vw = lim.rollout(X)
-        dm = self.standing.sdf(Q) - R                              # (N, J)
+        dm = self.pred.sdf(Q) - R                                  # (N, J)
         dw = self.wall_clearance(Q)
-        g = self.fade(Q)
-        dmov = np.maximum(self.margin * g - dm, 0.0)               # hard constraint: movers
-        if self.walking is not None:                               # no fade for walkers
-            dk = self.walking.sdf(Q) - R
-            dmov = np.maximum(dmov, self.margin - dk)
-            dm = np.minimum(dm, dk)
         clr = np.minimum(dm, dw)
-        deficit = dmov + o.static_violation_weight * np.maximum(self.smargin * g - dw, 0.0)  # walls
+        g = self.fade(Q)
+        deficit = (np.maximum(self.margin * g - dm, 0.0)           # hard constraint: movers
+                   + o.static_violation_weight * np.maximum(self.smargin * g - dw, 0.0))  # walls
         if self.cone is not None:                                  # not where it cannot see
             deficit = deficit + np.maximum(blind_depth(Q - lim.p, self.cone) - self.blind_tol, 0.0)
         viol = (deficit * self.gam).sum(axis=1) / R
