@@ -237,3 +237,42 @@ def test_the_returns_are_kept_as_they_are_beside_the_cell_memory(scale):
                                            "sensor_pose": m.Pose2D(x=3.0 * R, y=0.0, theta=0.0)})
             kn.static(later, Movers.empty(), sc, np.array([3.0 * R, 0.0]), cycle=2)
             assert len(kn.exact.points) == 2                    # behind the robot now: kept
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_no_plan_the_command_guard_would_refuse(scale):
+    """A return B just beyond the robot's surface (0.02 R) shares a memory cell with a
+    return A farther away, and the cell keeps A: a slow creep towards B keeps the
+    memory's clearance, yet the guard (margin 0.05 R, or no closer than now) would stop
+    it, for good. With ``exact_returns`` that creep breaks the constraint; moving away
+    does not."""
+    from services.planner.goa_mpc.options import GoaMpcOptions
+    from services.planner.goa_mpc.problem import Limits, Problem
+    from services.planner.obstacles import ExactPoints, Movers, StaticPoints
+    from services.planner.route import Route, RouteConfig
+    R, vmax, dt, J, K = 0.3 * scale, 1.0 * scale, 0.25, 4, 2
+    A, B = np.array([1.24 * R, 0.2 * R]), np.array([1.02 * R, 0.0])
+    p, goal = np.zeros(2), np.array([0.0, 20.0 * R])
+    fence = m.Bounds(xmin=-10 * R, xmax=10 * R, ymin=-10 * R, ymax=30 * R)
+    mem = StaticPoints(0.25 * R)
+    mem.add(np.array([A, B]), 0.0)
+    assert len(mem) == 1 and mem.array()[0] == pytest.approx(A)   # the cell kept A
+    mem.local(p, 20 * R)
+    exact = ExactPoints(np.array([A, B]))
+    exact.local(p, 20 * R)
+    route = Route(RouteConfig(radius=R, cell=0.5 * R, spread=2 * R, world_margin=40 * R))
+    route.update(0.0, p, goal, fence, mem.array(), None)
+    t = dt * np.arange(1, J + 1)
+    mv = Movers.empty()
+    pred = mv.predict(t, np.zeros((J, 0)), fence).prune(p, vmax * t, R)
+    lim = Limits(K=K, J=J, dt=dt, uni=False, speed=vmax, vmax=vmax, wmax=1.0, vmin=0.0, p=p,
+                 v0=np.zeros(2), theta=0.0, omega=0.0, max_accel=0.0)
+    creep, away = np.tile([0.02 * vmax, 0.0], (K, 1)), np.tile([-0.02 * vmax, 0.0], (K, 1))
+    U = lim.encode(np.array([creep, away]))
+    for on in (False, True):
+        opt = GoaMpcOptions(exact_returns=on)
+        pb = Problem(opt=opt, lim=lim, R=R, T=J * dt, goal=goal, fence=fence, movers=mv, pred=pred,
+                     points=mem, route=route, cone=None, exact=exact if on else None)
+        viol = pb.cost(U, full=True)[3]
+        assert viol[1] == 0.0                                      # away: fine either way
+        assert (viol[0] > 0.0) == on                               # the creep: only with the guard's points

@@ -39,11 +39,15 @@ class GoaMpcOptions(PlannerOptions):
     manoeuvre_frac: float = Field(0.1, ge=0.0, description="movers inflated by this "
                                   "fraction of speed x t (turns, bounces)")
     inflation_cap_radii: float = Field(1.0, ge=0.0, description="cap of a mover's inflation, radii")
-    exact_returns: bool = Field(False, description="also keep clear of the static returns "
-                                "as they are (the newest scan's, and those remembered where "
-                                "the sensor does not look now: what the command guard checks), "
-                                "not only of the one-point-per-cell memory, which can miss a "
-                                "corner by up to a cell")
+    exact_returns: bool = Field(False, description="never plan what the command guard "
+                                "would refuse: no sample closer to the static returns as they "
+                                "are (the newest scan's and those remembered where the sensor "
+                                "does not look now: the guard's points) than guard_margin_radii "
+                                "or than the robot is now; the one-point-per-cell memory can "
+                                "miss a corner by up to a cell, and the guard then stops the "
+                                "robot for good")
+    guard_margin_radii: float = Field(0.05, ge=0.0, description="the command guard's margin "
+                                      "(guard.margin_radii), radii")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")

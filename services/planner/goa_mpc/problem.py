@@ -146,13 +146,14 @@ class Problem:
         self.blind_tol = (o.blind_tolerance_radii or 0.0) * R
         self.far = R + max(self.soft, self.smargin) + o.static_k_sigma * self.points.sigma  # farther: no cost
         self.CT, self.r_ttc = self.pred.C[-1], R + self.margin + self.movers.extent
+        if self.exact is not None:       # the guard's rule: the margin, or no closer than now
+            self.exact_floor = o.guard_margin_radii * R
+            self.exact_now = float(self.exact.sdf(lim.p[None], self.far)[0]) - R
 
     def wall_clearance(self, Q: np.ndarray) -> np.ndarray:
         """Clearance (N, J) of samples Q (N, J, 2) to static points and the geofence."""
-        d = np.minimum(self.points.sdf(Q, self.opt.static_k_sigma, self.far), fence_sdf(Q, self.fence))
-        if self.exact is not None:
-            d = np.minimum(d, self.exact.sdf(Q, self.far))
-        return d - self.R
+        return np.minimum(self.points.sdf(Q, self.opt.static_k_sigma, self.far),
+                          fence_sdf(Q, self.fence)) - self.R
 
     def fade(self, Q: np.ndarray) -> np.ndarray:
         """g (N, J): 0 at the target, 1 from goal_fade_radii R on."""
@@ -169,6 +170,10 @@ class Problem:
         g = self.fade(Q)
         deficit = (np.maximum(self.margin * g - dm, 0.0)           # hard constraint: movers
                    + o.static_violation_weight * np.maximum(self.smargin * g - dw, 0.0))  # walls
+        if self.exact is not None:                                 # what the guard would refuse
+            floor = min(self.exact_floor, self.exact_now)
+            deficit = deficit + o.static_violation_weight * np.maximum(
+                floor - (self.exact.sdf(Q, self.far) - R), 0.0)
         if self.cone is not None:                                  # not where it cannot see
             deficit = deficit + np.maximum(blind_depth(Q - lim.p, self.cone) - self.blind_tol, 0.0)
         viol = (deficit * self.gam).sum(axis=1) / R
