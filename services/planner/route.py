@@ -51,6 +51,7 @@ class RouteConfig:
     max_cells: int = 25_000   # cells are enlarged to stay under this
     world_margin: float = 0.0 # without a geofence: margin around start and target
     refresh_s: float = 1.0    # replan at most this often when the grid changed off the route
+    unknown: float = 0.0      # extra cost (x the cell's) of a cell no scan has seen yet
 
 
 def grid_over(fence: Bounds | None, a: np.ndarray, b: np.ndarray, cfg: RouteConfig) -> Grid:
@@ -108,6 +109,7 @@ class Route:
         self._tracks_occ: np.ndarray | None = None
         self.banned: np.ndarray | None = None     # (nx*ny,) cells the robot found impassable
         self.force = False                        # replan at the next update
+        self.seen: np.ndarray | None = None       # (nx*ny,) cells a scan saw free (None: no scan yet)
 
     # ----------------------------------------------------------------- the map
     def _start(self, fence: Bounds | None, p: np.ndarray, goal: np.ndarray) -> None:
@@ -154,7 +156,10 @@ class Route:
         D = np.minimum(D, self.fence_d)
         lethal = D < cfg.radius - 0.5 * g.cell
         x = np.clip(1.0 - (D - cfg.radius) / max(cfg.spread, 1e-12), 0.0, 1.0)
-        return lethal, 1.0 + cfg.weight * x * x
+        w = 1.0 + cfg.weight * x * x
+        if self.seen is not None and cfg.unknown > 0.0:             # unseen: dearer, not barred
+            w = w * np.where(self.seen, 1.0, 1.0 + cfg.unknown)
+        return lethal, w
 
     # ----------------------------------------------------------------- planning
     def _plan(self, now: float, p: np.ndarray, obst: np.ndarray) -> None:
@@ -295,6 +300,22 @@ class Route:
             return True
         self._follow(p)
         return False
+
+    def observe(self, view) -> None:
+        """Mark the cells a scan saw free (``obstacles.ScanView``: the first return at
+        their bearing lies beyond them, or none came inside the field of view)."""
+        if self.grid is None or view is None or self.cfg.unknown <= 0.0:
+            return
+        if self.seen is None:
+            self.seen = np.zeros(self.grid.size, bool)
+        d = np.hypot(self.centres[:, 0] - view.s[0], self.centres[:, 1] - view.s[1])
+        k = np.flatnonzero(~self.seen & (d <= view.range_max))
+        if not len(k):
+            return
+        free = view.seen_through(self.centres[k], d[k])
+        if free.any():
+            self.seen[k[free]] = True
+            self.dirty = True
 
     def replan_with(self, now: float, p: np.ndarray, points: np.ndarray,
                     tracks: tuple | None) -> None:

@@ -339,3 +339,26 @@ def test_a_phantom_wall_the_scan_sees_through_is_forgotten():
     assert len(pl.points) <= 0.1 * len(wall)                    # at most the wall's ends
     length = float(np.hypot(*np.diff(np.array(path), axis=0).T).sum())
     assert length <= 1.05 * 80.0                                # straight, not round
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_the_route_prefers_the_way_it_has_seen(scale):
+    """A wall with two gaps: the left one a little nearer the straight line. Before any
+    scan the route takes the left gap; once a scan has seen the right half free (a
+    sensor looking +x, 180 deg) and ``unknown`` makes an unseen cell dearer, it takes the
+    right one. Without ``unknown`` a scan changes nothing."""
+    R = 1.0 * scale
+    fence = m.Bounds(xmin=0, xmax=20 * R, ymin=0, ymax=20 * R)
+    xs = np.arange(0.0, 20.0 * R, 0.25 * R)
+    wall = np.array([(x, 10.0 * R) for x in xs if not (3 * R <= x <= 6 * R or 13 * R <= x <= 16 * R)])
+    p, goal = np.array([9.0 * R, 2.0 * R]), np.array([9.0 * R, 18.0 * R])
+    view = ScanView(p, 0.0, np.zeros((0, 2)), np.zeros((0, 3)), 0.02, 0.5 * math.pi, 40.0 * R)
+    for unknown, side in ((0.0, "left"), (1.0, "right")):
+        rt = Route(RouteConfig(radius=R, cell=0.5 * R, spread=2 * R, world_margin=40 * R,
+                               unknown=unknown))
+        rt.update(0.0, p, goal, fence, wall, None)
+        assert rt.path[np.argmin(np.abs(rt.path[:, 1] - 10 * R)), 0] < 9 * R   # left first
+        rt.observe(view)
+        rt.update(100.0, p, goal, fence, wall, None)                # refresh: replanned
+        at_wall = rt.path[np.argmin(np.abs(rt.path[:, 1] - 10 * R)), 0]
+        assert (at_wall > 9 * R) == (side == "right")

@@ -39,7 +39,7 @@ class GoaMpcOptions(PlannerOptions):
     manoeuvre_frac: float = Field(0.1, ge=0.0, description="movers inflated by this "
                                   "fraction of speed x t (turns, bounces)")
     inflation_cap_radii: float = Field(1.0, ge=0.0, description="cap of a mover's inflation, radii")
-    exact_returns: bool = Field(False, description="never plan what the command guard "
+    exact_returns: bool = Field(True, description="never plan what the command guard "
                                 "would refuse: no sample closer to the static returns as they "
                                 "are (the newest scan's and those remembered where the sensor "
                                 "does not look now: the guard's points) than guard_margin_radii "
@@ -75,6 +75,11 @@ class GoaMpcOptions(PlannerOptions):
     route_cell_radii: float = Field(0.5, gt=0.0, description="route grid cell, radii")
     route_spread_radii: float = Field(2.0, ge=0.0, description="costly band beside walls, radii")
     route_weight: float = Field(4.0, ge=0.0, description="extra route cost next to walls")
+    route_unknown_weight: float = Field(1.0, ge=0.0, description="a route cell no scan has "
+                                        "seen free yet costs this much more (x its cost): "
+                                        "the route prefers the way it has seen to one through "
+                                        "what its sensor has not looked at (a 270 deg laser "
+                                        "never sees behind)")
     route_refresh_steps: int = Field(10, ge=1, description="replan at most this often (dt) "
                                      "when the map changed off the route")
     route_max_cells: int = Field(25_000, ge=100, description="route grid size cap, cells")

@@ -168,9 +168,13 @@ class GoaMpcPlanner(Planner):
             self.route = Route(RouteConfig(
                 radius=R, cell=o.route_cell_radii * R, spread=o.route_spread_radii * R,
                 weight=o.route_weight, max_cells=o.route_max_cells,
-                world_margin=o.world_margin_radii * R, refresh_s=o.route_refresh_steps * sc.dt))
+                world_margin=o.world_margin_radii * R, refresh_s=o.route_refresh_steps * sc.dt,
+                unknown=o.route_unknown_weight))
         route = self.route
         route.update(now, p, goal, odom.geofence, pts, tracks)
+        _, view, fresh = self.known.view(obstacles, sc, self.cycle)
+        if fresh:
+            route.observe(view)                                    # what the scan saw free
         if not route.reachable(p):                                 # try what is seen now only
             route.replan_with(now, p, pts_now, tracks_now)
             if not route.reachable(p):
