@@ -31,6 +31,7 @@ class Knowledge:
         self.view_cycle = -1                          # the cycle that built it
         self.spacing = math.inf                       # beam spacing estimate, rad
         self.half_fov = 0.0                           # field of view estimate (half), rad
+        self.static_view: ScanView | None = None      # the newest scan's view, movers left out
         self.seen = SeenMap()                         # the returns as the command guard knows them
         self.exact = ExactPoints(np.zeros((0, 2)))
 
@@ -89,6 +90,8 @@ class Knowledge:
             if math.isfinite(self.spacing):
                 view = ScanView(s, sp.theta, now_pts, np.array(ext, float).reshape(-1, 3),
                                 2.0 * self.spacing, self.half_fov, obstacles.range_max)
+                self.static_view = ScanView(s, sp.theta, now_pts, np.zeros((0, 3)),
+                                            2.0 * self.spacing, self.half_fov, obstacles.range_max)
         self.view_cache = (now_pts, view)
         return now_pts, view, True
 

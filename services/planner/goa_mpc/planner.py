@@ -173,8 +173,8 @@ class GoaMpcPlanner(Planner):
         route = self.route
         route.update(now, p, goal, odom.geofence, pts, tracks)
         _, view, fresh = self.known.view(obstacles, sc, self.cycle)
-        if fresh:
-            route.observe(view)                                    # what the scan saw free
+        if fresh and view is not None:                             # what the scan saw free of
+            route.observe(self.known.static_view)                  # static things (movers pass)
         if not route.reachable(p):                                 # try what is seen now only
             route.replan_with(now, p, pts_now, tracks_now)
             if not route.reachable(p):

@@ -171,9 +171,9 @@ class Problem:
         deficit = (np.maximum(self.margin * g - dm, 0.0)           # hard constraint: movers
                    + o.static_violation_weight * np.maximum(self.smargin * g - dw, 0.0))  # walls
         if self.exact is not None:                                 # what the guard would refuse
-            floor = min(self.exact_floor, self.exact_now)
-            deficit = deficit + o.static_violation_weight * np.maximum(
-                floor - (self.exact.sdf(Q, self.far) - R), 0.0)
+            floor = min(self.exact_floor, self.exact_now)          # (it checks the next period)
+            deficit[:, 0] += o.static_violation_weight * np.maximum(
+                floor - (self.exact.sdf(Q[:, :1], self.far)[:, 0] - R), 0.0)
         if self.cone is not None:                                  # not where it cannot see
             deficit = deficit + np.maximum(blind_depth(Q - lim.p, self.cone) - self.blind_tol, 0.0)
         viol = (deficit * self.gam).sum(axis=1) / R
