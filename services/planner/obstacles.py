@@ -328,6 +328,54 @@ class StaticPoints:
         return (d - k_sigma * self.tree_sigma[i]).reshape(shape)
 
 
+class SeenMap:
+    """Static returns remembered in the world frame where the laser does not look now:
+    each obstacle list keeps, of what was remembered, only the points within its range
+    and outside its field of view (what the laser can see now, it says; what is out of
+    range cannot be near), and adds its own returns; at most ``max_points`` (the newest
+    kept). With a field of view all round this is the list's returns alone."""
+
+    def __init__(self, max_points: int = 20_000):
+        self.max_points = int(max_points)
+        self.points = np.zeros((0, 2))
+
+    def update(self, msg: ObstacleList, now: np.ndarray) -> np.ndarray:
+        """Fold in the list's static returns ``now`` (P, 2); the points known (Q, 2)."""
+        kept = self.points[:0]
+        sp = msg.sensor_pose
+        if len(self.points) and sp is not None and msg.range_max > 0.0 and len(msg.fov) == 2 \
+                and msg.fov[1] - msg.fov[0] < 2.0 * math.pi:
+            d = self.points - np.array([sp.x, sp.y])[None]
+            a = np.arctan2(d[:, 1], d[:, 0]) - sp.theta - msg.fov[0]
+            blind = np.mod(a, 2.0 * math.pi) > msg.fov[1] - msg.fov[0]
+            kept = self.points[blind & (np.hypot(d[:, 0], d[:, 1]) <= msg.range_max)]
+        self.points = np.concatenate([now.reshape(-1, 2), kept])[:self.max_points]
+        return self.points
+
+
+class ExactPoints:
+    """Static returns as they are (no cells, no sigma): the newest scan's and those
+    remembered where the sensor does not look now (:class:`SeenMap`), the same points the
+    command guard checks against; the cell memory (:class:`StaticPoints`) keeps one point
+    per cell and so can miss a corner by up to a cell. Same queries as StaticPoints."""
+
+    def __init__(self, points: np.ndarray):
+        self.points = np.asarray(points, float).reshape(-1, 2)
+        self.tree = None
+
+    def local(self, p: np.ndarray, reach: float) -> None:
+        P = self.points
+        P = P[np.hypot(P[:, 0] - p[0], P[:, 1] - p[1]) <= reach] if len(P) else P
+        self.tree = cKDTree(P) if len(P) else None
+
+    def sdf(self, Q: np.ndarray, upper: float) -> np.ndarray:
+        """Distance (...) from Q (..., 2) to the nearest local point; +inf past ``upper``."""
+        if self.tree is None:
+            return np.full(Q.shape[:-1], np.inf)
+        d, _ = self.tree.query(Q.reshape(-1, 2), k=1, distance_upper_bound=upper)
+        return d.reshape(Q.shape[:-1])
+
+
 class ScanView:
     """What one scan saw, per bearing bin from the sensor: the first return's range.
 
