@@ -3,7 +3,7 @@
 :func:`goa_update` is one synchronous position update of eq. (7) with the social force of
 eq. (3): the distances, their normalisation, the weights s(d^) / (d + eps) on the upper
 triangle of the symmetric N x N matrix, mirrored, and the sums over j, in numpy's order:
-a contiguous row sum is numpy's pairwise sum (:func:`np_sum`), einsum's contraction over D
+a contiguous row sum is numpy's pairwise sum (``shared.npsum.np_sum``), einsum's contraction over D
 its two-lane SSE2 loop (:func:`_dot_sse2`), its contraction over agents a sequential sum.
 The numpy formulation is tests/planner/goa_reference.py; tests/planner/test_kernels.py
 compares them with np.array_equal. Imported lazily (goa._kernels), compiled once
@@ -16,88 +16,12 @@ import math
 import numpy as np
 from numba import njit
 
+from shared.npsum import np_sum
+
 EPS = float(np.finfo(float).eps)              # goa.EPS: MATLAB's eps in the unit vector
-BUFSIZE = 8192                                # numpy's ufunc buffer size (np.getbufsize())
 
 
 # --------------------------------------------------------------------------- sums
-@njit(cache=True)
-def _pairwise_block(a, lo, n):
-    """A block of at most 128 elements of numpy's pairwise summation."""
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += a[lo + i]
-        return res
-    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-    i = 8
-    end = n - n % 8
-    while i < end:
-        r0 += a[lo + i]
-        r1 += a[lo + i + 1]
-        r2 += a[lo + i + 2]
-        r3 += a[lo + i + 3]
-        r4 += a[lo + i + 4]
-        r5 += a[lo + i + 5]
-        r6 += a[lo + i + 6]
-        r7 += a[lo + i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += a[lo + i]
-        i += 1
-    return res
-
-
-@njit(cache=True)
-def pairwise_sum(a, lo, n):
-    """numpy's pairwise summation of a[lo:lo+n] (``DOUBLE_pairwise_sum``, numpy 1.26):
-    below 8 elements in order; up to 128 eight accumulators; beyond, halves (the first a
-    multiple of 8) summed apart and added. ``np.sum`` of a contiguous row is 0.0 + this.
-    Without recursion: an explicit stack of halves and of partial sums."""
-    if n <= 128:
-        return _pairwise_block(a, lo, n)
-    seg_lo = np.empty(64, np.int64)       # pending segments (depth-first, left first)
-    seg_n = np.empty(64, np.int64)
-    seg_up = np.empty(64, np.int64)       # where each segment's sum goes: a node index
-    m = n // 64 + 2                         # split nodes: fewer than the leaves (>= 64 each)
-    node_val = np.zeros(m)                  # partial sums of the split nodes
-    node_cnt = np.zeros(m, np.int64)        # how many of its two halves are in
-    node_up = np.empty(m, np.int64)
-    top = 0
-    nodes = 0
-    seg_lo[0], seg_n[0], seg_up[0] = lo, n, -1
-    top = 1
-    result = 0.0
-    while top:
-        top -= 1
-        s_lo, s_n, up = seg_lo[top], seg_n[top], seg_up[top]
-        if s_n > 128:
-            n2 = s_n // 2
-            n2 -= n2 % 8
-            node = nodes
-            nodes += 1
-            node_up[node] = up
-            node_cnt[node] = 0
-            seg_lo[top], seg_n[top], seg_up[top] = s_lo + n2, s_n - n2, node   # right, later
-            seg_lo[top + 1], seg_n[top + 1], seg_up[top + 1] = s_lo, n2, node  # left, first
-            top += 2
-            continue
-        v = _pairwise_block(a, s_lo, s_n)
-        while True:                         # hand the value up through finished nodes
-            if up < 0:
-                result = v
-                break
-            if node_cnt[up] == 0:           # the left half: wait for the right one
-                node_val[up] = v
-                node_cnt[up] = 1
-                break
-            v = node_val[up] + v            # left + right
-            up = node_up[up]
-    return result
-
-
 @njit(cache=True)
 def _dot_sse2(u, v, n):
     """sum_k u[k] v[k] as einsum's contiguous loop does it (numpy 1.26, SSE2 baseline:
@@ -117,20 +41,6 @@ def _dot_sse2(u, v, n):
     if k < n:
         a0 = u[k] * v[k] + a0
     return 0.0 + (a0 + a1)
-
-
-@njit(cache=True)
-def np_sum(a, lo, n):
-    """``np.sum`` of the contiguous a[lo:lo+n] (a row): numpy's reduction hands its loop
-    chunks of at most 8192 elements (the buffer size), each summed pairwise onto the
-    running total, which starts at 0.0."""
-    res = 0.0
-    i = 0
-    while i < n:
-        k = min(BUFSIZE, n - i)
-        res += pairwise_sum(a, lo + i, k)
-        i += k
-    return res
 
 
 # --------------------------------------------------------------------------- GOA

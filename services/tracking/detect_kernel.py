@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .pairwise import segment_sum
+from shared.npsum import segment_sum
 
 HALF_PI = 0.5 * math.pi
 

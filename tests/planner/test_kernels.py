@@ -13,6 +13,7 @@ from services.planner import goa, goa_kernels
 from services.planner.base import PlannerParams
 from services.planner.core import GOAPlanner, square_to_disc
 from shared import messages as m
+from shared.npsum import np_sum
 from tests.planner import goa_reference, sim
 
 B = m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)
@@ -22,9 +23,9 @@ def test_sums_are_numpys_pairwise_sums_in_its_chunks():
     rng = np.random.default_rng(0)
     for n in list(range(0, 300)) + [1000, 8191, 8192, 8193, 20000]:
         a = rng.standard_normal(n) * 10.0 ** rng.uniform(-6, 6, n)
-        assert goa_kernels.np_sum(a, 0, n) == a.sum()
+        assert np_sum(a, 0, n) == a.sum()
         if n > 5:
-            assert goa_kernels.np_sum(a, 3, n - 5) == a[3:n - 2].sum()
+            assert np_sum(a, 3, n - 5) == a[3:n - 2].sum()
     for n in range(1, 40):                                            # einsum's dot (SSE2 lanes)
         u, v = rng.standard_normal((2, n)) * 10.0 ** rng.uniform(-6, 6, (2, n))
         assert goa_kernels._dot_sse2(u, v, n) == np.einsum("i,i->", u, v)

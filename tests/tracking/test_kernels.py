@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from services.tracking.pairwise import array_sum, pairwise_sum, segment_sum
+from shared.npsum import array_sum, pairwise_sum, segment_sum
 from services.tracking.segmentation import (Clusters, ScanPoints, ScanView, cluster_points, detect,
                                             scan_points, split_concave)
 from shared.seeding import stream_rng

@@ -1,5 +1,5 @@
 """numpy's summation order, compiled (numba): so that a compiled kernel's sums are the bits
-numpy gives.
+numpy gives. One port, used by the tracker's and the planners' kernels.
 
 numpy adds a contiguous run (``np.add.reduce``, ``np.sum``) and each segment of
 ``np.add.reduceat`` with its pairwise summation (``pairwise_sum`` in numpy's
@@ -9,8 +9,10 @@ then the rest in order; longer runs split in two halves (the first a multiple of
 summed recursively. ``np.add.reduceat`` starts each segment from its first element and
 adds the pairwise sum of the others; ``np.sum`` adds the pairwise sum of all to 0.0. The
 stride does not change the order (a segment along axis 0 of an (M, A) array is summed the
-same way as a contiguous one). ``tests/tracking/test_pairwise.py`` checks both against
-numpy, bit for bit.
+same way as a contiguous one). ``np.sum`` of a longer row hands its loop chunks of at
+most 8192 terms (the ufunc buffer size), each summed pairwise onto the running total
+(:func:`np_sum`). ``tests/tracking/test_kernels.py`` and ``tests/planner/test_kernels.py``
+check them against numpy, bit for bit.
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ import numpy as np
 from numba import njit
 
 BLOCK = 128   # numpy's PW_BLOCKSIZE
+BUFSIZE = 8192   # numpy's ufunc buffer size (np.getbufsize())
 
 
 @njit(cache=True, error_model="numpy")
@@ -112,3 +115,17 @@ def segment_sum(a, s, n):
 def array_sum(a, n):
     """``np.sum`` of the first ``n`` elements of a contiguous 1-D array."""
     return 0.0 + pairwise_sum(a, 0, n, 1)
+
+
+@njit(cache=True, error_model="numpy")
+def np_sum(a, lo, n):
+    """``np.sum`` of the contiguous a[lo:lo+n] (a row): numpy's reduction hands its loop
+    chunks of at most ``BUFSIZE`` elements, each summed pairwise onto the running total,
+    which starts at 0.0."""
+    res = 0.0
+    i = 0
+    while i < n:
+        k = min(BUFSIZE, n - i)
+        res += pairwise_sum(a, lo + i, k, 1)
+        i += k
+    return res
