@@ -36,8 +36,9 @@ SLACK = 1e-8                                  # prepared.SLACK: the culling boun
 
 # --------------------------------------------------------------------------- distances
 @njit(cache=True)
-def _box_exact(x, y, par, r):
-    """box_dist(...) - bi of row r of par (7, R): shared.geometry.box_sdf's expression."""
+def _box_parts(x, y, par, r):
+    """shared.geometry.box_sdf's terms of row r of par (7, R): the outside offsets along
+    the box's axes (ox, oy >= 0) and the inside depth (<= 0)."""
     dx = x - par[0, r]
     dy = y - par[1, r]
     c, s = par[2, r], par[3, r]
@@ -47,6 +48,13 @@ def _box_exact(x, y, par, r):
     oy = ly if ly > 0.0 else 0.0
     m = lx if lx > ly else ly
     inside = m if m < 0.0 else 0.0
+    return ox, oy, inside
+
+
+@njit(cache=True)
+def _box_exact(x, y, par, r):
+    """box_dist(...) - bi of row r of par: shared.geometry.box_sdf's expression."""
+    ox, oy, inside = _box_parts(x, y, par, r)
     if ox == 0.0 or oy == 0.0:                        # hypot(x, 0) is |x| (C99 F.9.4.3)
         return ((ox + oy) + inside) - par[6, r]
     return (math.hypot(ox, oy) + inside) - par[6, r]
@@ -55,15 +63,7 @@ def _box_exact(x, y, par, r):
 @njit(cache=True)
 def _box_approx(x, y, par, r):
     """:func:`_box_exact` with sqrt(x^2 + y^2) for hypot (within TIE of it)."""
-    dx = x - par[0, r]
-    dy = y - par[1, r]
-    c, s = par[2, r], par[3, r]
-    lx = abs(c * dx + s * dy) - par[4, r]
-    ly = abs(-s * dx + c * dy) - par[5, r]
-    ox = lx if lx > 0.0 else 0.0
-    oy = ly if ly > 0.0 else 0.0
-    m = lx if lx > ly else ly
-    inside = m if m < 0.0 else 0.0
+    ox, oy, inside = _box_parts(x, y, par, r)
     return (math.sqrt(ox * ox + oy * oy) + inside) - par[6, r]
 
 
