@@ -29,8 +29,32 @@ class DecodeError(ValueError):
 
 
 def encode(msg: BaseModel) -> bytes:
-    """Message -> msgpack bytes (a map of field name to value)."""
-    return msgpack.packb(msg.model_dump(mode="python"), use_bin_type=True)
+    """Message -> msgpack bytes (a map of field name to value, in field order: the bytes
+    of ``msg.model_dump(mode="python")``). msgpack walks the message itself: lists,
+    numbers and strings are packed as they are held (no copy), each nested model becomes
+    the map of its fields (:func:`_plain`)."""
+    return msgpack.packb(msg, use_bin_type=True, default=_plain)
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}   # per model class: its field names, in order
+
+
+def _plain(obj: object) -> object:
+    """msgpack's hook for what it cannot pack itself: a model -> the dict of its fields
+    (field order, as ``model_dump``), a numpy scalar or array -> its Python value."""
+    if isinstance(obj, BaseModel):
+        cls = type(obj)
+        names = _FIELDS.get(cls)
+        if names is None:
+            names = _FIELDS[cls] = tuple(cls.model_fields)
+        d = obj.__dict__
+        if tuple(d) == names:
+            return d
+        return {k: d[k] for k in names if k in d}
+    tolist = getattr(obj, "tolist", None)          # numpy scalars and arrays
+    if tolist is not None and type(obj).__module__ == "numpy":
+        return tolist()
+    raise TypeError(f"cannot encode {type(obj).__name__}")
 
 
 def decode(topic: Topic, payload: bytes | bytearray | memoryview) -> BaseModel:

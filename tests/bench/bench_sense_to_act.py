@@ -4,27 +4,45 @@ received, through the tracking and planning services running as separate process
 
 The bench plays the world in lockstep: for step k it publishes clock(k), target, odom(k),
 then scan(k) (360 beams, a few obstacles ahead of the robot so that the planner runs GOA),
-and waits for cmd(k). Latency = cmd(k) received - scan(k) published (time.perf_counter,
-one process). Steps are strictly sequential (no queueing).
+and waits for cmd(k). Latency = cmd(k) handled by the bench's Bus - scan(k) about to be
+encoded (time.perf_counter, one process). Steps are strictly sequential (no queueing).
+
+Stages: the services run under :mod:`tests.bench.probe_stages`, which timestamps each
+stage of the path (receive, queue, msgpack, validation, core, encode, put) on the clock
+every process shares (CLOCK_MONOTONIC); ``stages_ms`` gives each stage's p50 / p99 over
+the steps, in path order (they add up to the latency).
+
+Old against new: with ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit)
+the services of DIR and of this checkout run alternately, ``rounds`` rounds each, in one
+session; the bench's own side (the world) is this checkout's in both.
+
+    python -m tests.bench --only sense_to_act --quick
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only sense_to_act --quick
 """
 from __future__ import annotations
 
-import math
+import contextlib
+import json
+import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from shared import messages as m
 from shared.bus import ZenohBus
-from shared.topics import CLOCK, CMD, ODOM, SCAN, TARGET
+from shared.topics import CLOCK, CMD, OBSTACLES, ODOM, SCAN, TARGET
 from shared.zconfig import build_config, client_settings, router_settings
 
+from . import probe_stages
 from .stats import summary
 
 ROOT = Path(__file__).resolve().parents[2]
+PROBE = Path(probe_stages.__file__).resolve()
 
 
 def _free_port() -> int:
@@ -47,52 +65,85 @@ def _scan(k: int, x: float, y: float, obstacles: list[tuple[float, float, float]
                        ranges=[float(v) for v in ranges], pose=m.Pose2D(x=x, y=y))
 
 
-def run(quick: bool = False) -> dict:
-    import zenoh
+def _start(root: Path, ep: str, out: dict[str, str]) -> list[subprocess.Popen]:
+    """The tracking and planner services of checkout ``root``, under the stage probe."""
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    return [subprocess.Popen(
+        [sys.executable, str(PROBE), out[svc], "run", svc, "--router", ep,
+         "--set", "log_level=WARNING"],
+        cwd=root, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL) for svc in ("tracking", "planner")]
 
-    n = 100 if quick else 400
-    ep = f"tcp/127.0.0.1:{_free_port()}"
-    procs = []
-    with zenoh.open(build_config(router_settings(ep))):
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        p.terminate()
+    for p in procs:
         try:
-            for svc in ("tracking", "planner"):
-                procs.append(subprocess.Popen(
-                    [sys.executable, "-m", "services.cli", "run", svc, "--router", ep,
-                     "--set", "log_level=WARNING"],
-                    cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                    stderr=subprocess.DEVNULL))
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def _router(ep: str, own_process: bool) -> Any:
+    """The router: its own process (``goanav router``, as ``goanav up`` runs it), or a
+    session in the bench process. A context manager."""
+    if not own_process:
+        import zenoh
+
+        return zenoh.open(build_config(router_settings(ep)))
+    proc = subprocess.Popen([sys.executable, "-m", "services.cli", "router", "--listen", ep],
+                            cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+    @contextlib.contextmanager
+    def running():
+        try:
+            yield proc
+        finally:
+            _stop([proc])
+
+    return running()
+
+
+def episode(root: Path, n: int, router_process: bool = False) -> dict:
+    """``n`` lockstep steps through the services of ``root``: latencies (s) and events."""
+    ep = f"tcp/127.0.0.1:{_free_port()}"
+    tmp = tempfile.mkdtemp(prefix="goanav-s2a-")
+    out = {svc: os.path.join(tmp, f"{svc}.json") for svc in ("tracking", "planner")}
+    probe_stages.install()
+    probe_stages.EVENTS.clear()
+    sent: dict[int, float] = {}
+    got: dict[int, float] = {}
+    with _router(ep, router_process):
+        procs = _start(root, ep, out)
+        try:
             with ZenohBus(build_config(client_settings(ep)), name="bench-world") as bus:
-                got: dict[int, float] = {}
                 bus.subscribe(CMD, lambda c: got.setdefault(c.seq, time.perf_counter()), depth=1000)
                 obstacles = [(30.0, 31.0, 3.0), (36.0, 28.0, 2.0), (24.0, 38.0, 2.5)]
                 target = m.Target(stamp=0.0, seq=0, x=90.0, y=90.0, tolerance=2.0)
-                lat = []
                 x, y = 10.0, 10.0
-                # warm-up: until the services answer step 0
-                deadline = time.monotonic() + 30
-                k = 0
+                deadline = time.monotonic() + 90      # start-up: until step 0 is answered
                 while 0 not in got and time.monotonic() < deadline:
                     _step(bus, 0, x, y, target, obstacles)
                     bus.spin(duration=0.3, until=lambda: 0 in got)
                 if 0 not in got:
-                    return {"error": "no command from the services within 30 s"}
+                    return {"error": "no command from the services within 90 s"}
                 for k in range(1, n + 1):
-                    sent = _step(bus, k, x, y, target, obstacles)
+                    sent[k] = _step(bus, k, x, y, target, obstacles)
                     end = time.monotonic() + 5
                     bus.spin(until=lambda: k in got or time.monotonic() > end, poll=0.0005)
-                    if k in got:
-                        lat.append(got[k] - sent)
                     x, y = x + 0.05, y + 0.05
         finally:
-            for p in procs:
-                p.terminate()
-            for p in procs:
-                try:
-                    p.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-    return {"scan_to_cmd_ms": summary(np.array(lat), "ms"), "steps_answered": len(lat),
-            "steps_sent": n}
+            _stop(procs)
+    events = {"bench": list(probe_stages.EVENTS)}
+    for svc, path in out.items():
+        try:
+            with open(path) as f:
+                events[svc] = json.load(f)
+        except (OSError, ValueError):
+            events[svc] = []
+    return {"sent": sent, "got": got, "events": events}
 
 
 def _step(bus, k, x, y, target, obstacles) -> float:
@@ -106,5 +157,157 @@ def _step(bus, k, x, y, target, obstacles) -> float:
     return t
 
 
+# ------------------------------------------------------------------ stage breakdown
+class _Line:
+    """One process's events, searched forward in time."""
+
+    def __init__(self, events: list) -> None:
+        self.ev = sorted((float(t), s, k) for t, s, k in events)
+        self.t = np.array([e[0] for e in self.ev])
+
+    def first(self, stage: str, after: float, key: str | None = None) -> float | None:
+        i = int(np.searchsorted(self.t, after, side="left"))
+        for t, s, k in self.ev[i:]:
+            if s == stage and (key is None or k == key):
+                return t
+        return None
+
+
+# (stage name, process, event, key) in path order; each stage ends at its event, found
+# as the first such event after the previous stage's end. A hop runs from the end of the
+# msgpack encoding to the receiver's Zenoh callback: it includes the publisher's put call
+# up to the send (a put call may return after the receiver has the sample: put_calls).
+PATH = [("scan encode (bench)", "bench", "encoded", None),
+        ("hop scan -> tracking", "tracking", "rx", SCAN.key()),
+        ("tracking queue wait", "tracking", "dispatch", SCAN.key()),
+        ("tracking msgpack", "tracking", "unpacked", None),
+        ("tracking validate", "tracking", "decoded", None),
+        ("tracking shell before step", "tracking", "step", None),
+        ("tracker step (core)", "tracking", "stepped", None),
+        ("tracking before encode", "tracking", "encode", None),
+        ("obstacles encode", "tracking", "encoded", None),
+        ("hop obstacles -> planner", "planner", "rx", OBSTACLES.key()),
+        ("planner queue wait", "planner", "dispatch", OBSTACLES.key()),
+        ("planner msgpack", "planner", "unpacked", None),
+        ("planner validate", "planner", "decoded", None),
+        ("planner shell before plan", "planner", "plan", None),
+        ("plan (core)", "planner", "planned", None),
+        ("planner shell after plan", "planner", "encode", None),
+        ("cmd encode", "planner", "encoded", None),
+        ("hop cmd -> bench", "bench", "rx", CMD.key()),
+        ("bench queue + decode", "bench", "cmd", None)]
+
+
+CORES = ("tracker step (core)", "plan (core)")
+PATH_ONLY = "message path (total - the two cores)"
+
+
+def stages(run: dict) -> dict[str, list[float]]:
+    """Per stage, its duration in each step whose every stage was found (s)."""
+    ev = dict(run["events"])
+    ev["bench"] = ev["bench"] + [[t, "cmd", ""] for t in run["got"].values()]
+    lines = {p: _Line(e) for p, e in ev.items()}
+    out: dict[str, list[float]] = {name: [] for name, *_ in PATH}
+    out[PATH_ONLY] = []
+    for k, t0 in run["sent"].items():
+        if k not in run["got"]:
+            continue
+        t, row = t0, []
+        for name, proc, stage, key in PATH:
+            nxt = lines[proc].first(stage, t, key)
+            if nxt is None or nxt > run["got"][k]:
+                break
+            row.append(nxt - t)
+            t = nxt
+        if len(row) == len(PATH):
+            for (name, *_), d in zip(PATH, row):
+                out[name].append(d)
+            out[PATH_ONLY].append(sum(row) - sum(d for (name, *_), d in zip(PATH, row)
+                                                  if name in CORES))
+    return out
+
+
+def side_work(run: dict) -> dict[str, list[float]]:
+    """Off the path, per step: each put call (encoded -> put returned) and each other
+    handler run (dispatch -> handled, topics other than scan / obstacles) in the step, s."""
+    path_keys = {SCAN.key(), OBSTACLES.key()}
+    out: dict[str, list[float]] = {}
+    for proc, events in run["events"].items():
+        ev = sorted((float(t), s, k) for t, s, k in events)
+        enc = disp = None
+        for t, s, k in ev:
+            if s == "encoded":
+                enc = t
+            elif s == "put" and enc is not None:
+                out.setdefault(f"{proc}: put call {k.rsplit('/', 1)[-1]}", []).append(t - enc)
+                enc = None
+            elif s == "dispatch":
+                disp = (t, k)
+            elif s == "handled" and disp is not None and disp[1] == k and k not in path_keys:
+                out.setdefault(f"{proc}: handler {k.rsplit('/', 1)[-1]}", []).append(t - disp[0])
+                disp = None
+    return out
+
+
+def figures(runs: list[dict]) -> dict:
+    lat = [r["got"][k] - r["sent"][k] for r in runs for k in r["sent"] if k in r["got"]]
+    st: dict[str, list[float]] = {}
+    for r in runs:
+        for name, ds in stages(r).items():
+            st.setdefault(name, []).extend(ds)
+    side: dict[str, list[float]] = {}
+    for r in runs:
+        for name, ds in side_work(r).items():
+            side.setdefault(name, []).extend(ds)
+    sent = sum(len(r["sent"]) for r in runs)
+    return {"scan_to_cmd_ms": summary(np.array(lat), "ms"), "steps_answered": len(lat),
+            "steps_sent": sent,
+            "stages_ms": {name: summary(np.array(ds), "ms") for name, ds in st.items()},
+            "side_ms": {name: summary(np.array(ds), "ms") for name, ds in sorted(side.items())}}
+
+
+def run(quick: bool = False, rounds: int | None = None) -> dict:
+    n = 100 if quick else 400
+    base = os.environ.get("GOANAV_BENCH_BASELINE")
+    if not base:
+        r = episode(ROOT, n)
+        return r if "error" in r else figures([r])
+    rounds = rounds or (2 if quick else 3)
+    trees = {"new": ROOT, "old": Path(base).resolve()}
+    runs: dict[str, list[dict]] = {"new": [], "old": []}
+    for i in range(rounds):                       # alternate: old, new, new, old, ...
+        order = ("old", "new") if i % 2 == 0 else ("new", "old")
+        for name in order:
+            r = episode(trees[name], n)
+            if "error" in r:
+                return {"error": f"{name}: {r['error']}"}
+            runs[name].append(r)
+    out = {name: figures(rs) for name, rs in runs.items()}
+    o, w = out["old"]["scan_to_cmd_ms"], out["new"]["scan_to_cmd_ms"]
+    out["ratio_old_over_new"] = {"p50": o["p50"] / w["p50"], "p99": o["p99"] / w["p99"]}
+    return out
+
+
+def print_stages(fig: dict) -> None:
+    rows = fig.get("stages_ms", {})
+    print(f"{'stage':34s} {'p50 ms':>8s} {'p99 ms':>8s}")
+    for name, s in rows.items():
+        print(f"{name:34s} {s['p50']:8.3f} {s['p99']:8.3f}")
+    lat = fig["scan_to_cmd_ms"]
+    print(f"{'scan -> cmd (total)':34s} {lat['p50']:8.3f} {lat['p99']:8.3f}")
+    print("off the path:")
+    for name, s in fig.get("side_ms", {}).items():
+        print(f"  {name:32s} {s['p50']:8.3f} {s['p99']:8.3f}  (n={s['n']})")
+
+
 if __name__ == "__main__":
-    print(run(quick="--quick" in sys.argv))
+    res = run(quick="--quick" in sys.argv)
+    if "error" in res:
+        print(res)
+    for name in ("old", "new") if "old" in res else ("",):
+        fig = res[name] if name else res
+        if "scan_to_cmd_ms" in fig:
+            print(f"== {name or 'this checkout'}")
+            print_stages(fig)
+    if "ratio_old_over_new" in res:
+        print("ratio old/new:", res["ratio_old_over_new"])
