@@ -1,6 +1,8 @@
 """Sense-to-act latency over Zenoh: a scan published -> the command for that step
 received, through the tracking and planning services running as separate processes
-(`goanav run tracking`, `goanav run planner`) behind a router in the bench process.
+(`goanav run tracking`, `goanav run planner`) behind a router in a process of its own
+(`goanav router`, as `goanav up` runs it; ``GOANAV_BENCH_ROUTER=inline``: a session in
+the bench process, as before 2026-12-17).
 
 The bench plays the world in lockstep: for step k it publishes clock(k), target, odom(k),
 then scan(k) (360 beams, a few obstacles ahead of the robot so that the planner runs GOA),
@@ -106,7 +108,7 @@ def _router(ep: str, own_process: bool) -> Any:
     return running()
 
 
-def episode(root: Path, n: int, router_process: bool = False) -> dict:
+def episode(root: Path, n: int, router_process: bool = True) -> dict:
     """``n`` lockstep steps through the services of ``root``: latencies (s) and events."""
     ep = f"tcp/127.0.0.1:{_free_port()}"
     tmp = tempfile.mkdtemp(prefix="goanav-s2a-")
@@ -269,8 +271,9 @@ def figures(runs: list[dict]) -> dict:
 def run(quick: bool = False, rounds: int | None = None) -> dict:
     n = 100 if quick else 400
     base = os.environ.get("GOANAV_BENCH_BASELINE")
+    own = os.environ.get("GOANAV_BENCH_ROUTER", "process") != "inline"
     if not base:
-        r = episode(ROOT, n)
+        r = episode(ROOT, n, own)
         return r if "error" in r else figures([r])
     rounds = rounds or (2 if quick else 3)
     trees = {"new": ROOT, "old": Path(base).resolve()}
@@ -278,7 +281,7 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     for i in range(rounds):                       # alternate: old, new, new, old, ...
         order = ("old", "new") if i % 2 == 0 else ("new", "old")
         for name in order:
-            r = episode(trees[name], n)
+            r = episode(trees[name], n, own)
             if "error" in r:
                 return {"error": f"{name}: {r['error']}"}
             runs[name].append(r)
