@@ -168,6 +168,50 @@ def measure(endpoint: str, mode: str, n: int, warmup: int) -> dict:
             "rtt_half_us": summary(half[np.isfinite(half)] * 1e-9, "us")}
 
 
+# --------------------------------------------------------------------------- codec alone
+def sample_obstacles(tracks: int = 30, points: int = 300) -> m.ObstacleList:
+    """An obstacle list of a busy scene: ``tracks`` tracks, ``points`` static returns."""
+    rng = np.random.default_rng(1)
+    obs = [m.TrackedObstacle(id=i, x=float(x), y=float(y), vx=0.3, vy=-0.1,
+                             pos_cov=[0.01, 0.0, 0.0, 0.01], vel_cov=[0.1, 0.0, 0.0, 0.1],
+                             radius=0.3, motion="moving", age=5, hits=5)
+           for i, (x, y) in enumerate(rng.uniform(0, 20, (tracks, 2)))]
+    pts = rng.uniform(0, 20, (points, 2))
+    return m.ObstacleList(stamp=1.0, seq=10, sensor_pose=m.Pose2D(x=1.0, y=2.0),
+                          range_max=25.0, fov=[-math.pi, math.pi], obstacles=obs,
+                          static_points=pts.tolist(), static_sigma=0.02,
+                          static_segments=np.hstack([pts[:-1], pts[1:]]).tolist())
+
+
+def codec_costs(n: int) -> dict:
+    """In one process: ``codec.encode``, the earlier encoding (msgpack of ``model_dump``:
+    the same bytes) and ``codec.decode`` (msgpack + validation) per message, us."""
+    import msgpack
+
+    from shared.topics import CMD, OBSTACLES
+
+    from .stats import summary, time_calls
+
+    wide = np.random.default_rng(2).uniform(1.0, 25.0, 720).tolist()
+    inc = 2 * math.pi / 720
+    scan720 = m.LaserScan(stamp=1.0, seq=1, angle_min=-math.pi, angle_max=-math.pi + 719 * inc,
+                          angle_increment=inc, range_min=0.5, range_max=25.0, ranges=wide,
+                          pose=m.Pose2D(x=1.0, y=2.0))
+    samples = {"scan_360": (SCAN, make_scan(1, 1.0, sample_ranges())), "scan_720": (SCAN, scan720),
+               "obstacles_30_tracks_300_points": (OBSTACLES, sample_obstacles()),
+               "cmd": (CMD, m.VelocityCommand(stamp=1.0, seq=1, vx=1.0, vy=0.5, planner="goa"))}
+    out = {}
+    for name, (topic, msg) in samples.items():
+        payload = codec.encode(msg)
+        out[name] = {
+            "bytes": len(payload),
+            "encode_us": summary(time_calls(lambda: codec.encode(msg), n), "us"),
+            "encode_via_model_dump_us": summary(time_calls(lambda: msgpack.packb(
+                msg.model_dump(mode="python"), use_bin_type=True), n), "us"),
+            "decode_validate_us": summary(time_calls(lambda: codec.decode(topic, payload), n), "us")}
+    return out
+
+
 def run(quick: bool) -> dict:
     n, warmup = (300, 50) if quick else (3000, 200)
     import zenoh
@@ -179,7 +223,7 @@ def run(quick: bool) -> dict:
         coded = measure(endpoint, "msgpack", n, warmup)
     finally:
         router.close()
-    return {"raw": raw, "msgpack": coded,
+    return {"raw": raw, "msgpack": coded, "codec": codec_costs(n),
             "codec_cost_us": {"value": coded["one_way_us"]["p50"] - raw["one_way_us"]["p50"],
                               "unit": "us"}}
 
