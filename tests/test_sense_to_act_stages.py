@@ -8,14 +8,14 @@ from shared.topics import CMD, OBSTACLES, SCAN
 from tests.bench import bench_sense_to_act as b
 
 
-def one_step(t0: float) -> tuple[dict, float]:
-    """Events of one step starting at t0 (s), 1 ms per stage, in path order."""
+def one_step(t0: float, robot: str = "r1") -> tuple[dict, float]:
+    """Events of one step of ``robot`` starting at t0 (s), 1 ms per stage, in path order."""
     ev = {"bench": [], "tracking": [], "planner": []}
     t = t0
-    for _, proc, stage, key in b.PATH:
+    for _, proc, stage, topic in b.PATH:
         t += 0.001
         if stage != "cmd":                          # the bench's handler time is run["got"]
-            ev[proc].append([t, stage, key or ""])
+            ev[proc].append([t, stage, topic.key(robot) if topic else ""])
     return ev, t
 
 
@@ -42,6 +42,18 @@ def test_events_after_the_command_belong_to_the_next_step():
     ev = {p: ev1[p] + ev2[p] for p in ev1}
     st = b.stages({"sent": {1: 10.0, 2: 20.0}, "got": {1: end1, 2: end2}, "events": ev})
     assert st["plan (core)"] == [pytest.approx(0.001)] * 2
+
+
+def test_two_robots_steps_in_turn_are_told_apart():
+    ev_a, end_a = one_step(10.0, "old")
+    ev_b, end_b = one_step(end_a + 0.001, "new")
+    ev_b["bench"] = ev_a["bench"] + ev_b["bench"]         # one bench process for both
+    run = {"robot": "new", "sent": {1: end_a + 0.001}, "got": {1: end_b}, "events": ev_b}
+    st = b.stages(run)
+    assert st["hop cmd -> bench"] == [pytest.approx(0.001)]
+    side = b.side_work({"robot": "new", "events": {"bench": ev_b["bench"] + [
+        [1.0, "encoded", ""], [1.5, "put", SCAN.key("old")]]}})
+    assert "bench: put call scan" not in side                          # old's, not new's
 
 
 def test_side_work_counts_put_calls_and_other_handlers():

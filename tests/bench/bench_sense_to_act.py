@@ -15,8 +15,10 @@ every process shares (CLOCK_MONOTONIC); ``stages_ms`` gives each stage's p50 / p
 the steps, in path order (they add up to the latency).
 
 Old against new: with ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit)
-the services of DIR and of this checkout run alternately, ``rounds`` rounds each, in one
-session; the bench's own side (the world) is this checkout's in both.
+the services of DIR and of this checkout run at the same time, as two robots (``old``,
+``new``) behind the one router, and every step goes through both in turn (the order
+alternating from step to step): a load that comes and goes on the machine falls on both
+alike. The bench's own side (the world) is this checkout's for both.
 
     python -m tests.bench --only sense_to_act --quick
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only sense_to_act --quick
@@ -37,7 +39,7 @@ import numpy as np
 
 from shared import messages as m
 from shared.bus import ZenohBus
-from shared.topics import CLOCK, CMD, OBSTACLES, ODOM, SCAN, TARGET
+from shared.topics import CLOCK, CMD, DEFAULT_ROBOT, OBSTACLES, ODOM, SCAN, TARGET
 from shared.zconfig import build_config, client_settings, router_settings
 
 from . import probe_stages
@@ -67,12 +69,13 @@ def _scan(k: int, x: float, y: float, obstacles: list[tuple[float, float, float]
                        ranges=[float(v) for v in ranges], pose=m.Pose2D(x=x, y=y))
 
 
-def _start(root: Path, ep: str, out: dict[str, str]) -> list[subprocess.Popen]:
-    """The tracking and planner services of checkout ``root``, under the stage probe."""
+def _start(root: Path, ep: str, out: dict[str, str], robot: str) -> list[subprocess.Popen]:
+    """The tracking and planner services of checkout ``root`` for ``robot``, under the
+    stage probe."""
     env = {**os.environ, "PYTHONPATH": str(root)}
     return [subprocess.Popen(
         [sys.executable, str(PROBE), out[svc], "run", svc, "--router", ep,
-         "--set", "log_level=WARNING"],
+         "--set", "log_level=WARNING", "--set", f"robot={robot}"],
         cwd=root, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL) for svc in ("tracking", "planner")]
 
@@ -108,54 +111,74 @@ def _router(ep: str, own_process: bool) -> Any:
     return running()
 
 
-def episode(root: Path, n: int, router_process: bool = True) -> dict:
-    """``n`` lockstep steps through the services of ``root``: latencies (s) and events."""
+def episode(roots: dict[str, Path], n: int, router_process: bool = True) -> dict:
+    """``n`` lockstep steps through the services of each checkout in ``roots`` (name ->
+    checkout), all running at once behind one router, each set as its own robot (the
+    name: keys differ, the clock is shared). Each step goes through every set in turn,
+    the order alternating from step to step, so that the load of the machine falls alike
+    on each. Per name: scan sent and command received times (s) and the events."""
     ep = f"tcp/127.0.0.1:{_free_port()}"
     tmp = tempfile.mkdtemp(prefix="goanav-s2a-")
-    out = {svc: os.path.join(tmp, f"{svc}.json") for svc in ("tracking", "planner")}
+    out = {name: {svc: os.path.join(tmp, f"{name}-{svc}.json") for svc in ("tracking", "planner")}
+           for name in roots}
     probe_stages.install()
     probe_stages.EVENTS.clear()
-    sent: dict[int, float] = {}
-    got: dict[int, float] = {}
+    sent: dict[str, dict[int, float]] = {name: {} for name in roots}
+    got: dict[str, dict[int, float]] = {name: {} for name in roots}
     with _router(ep, router_process):
-        procs = _start(root, ep, out)
+        procs = [p for name, root in roots.items() for p in _start(root, ep, out[name], name)]
         try:
             with ZenohBus(build_config(client_settings(ep)), name="bench-world") as bus:
-                bus.subscribe(CMD, lambda c: got.setdefault(c.seq, time.perf_counter()), depth=1000)
+                for name in roots:
+                    bus.subscribe(CMD, lambda c, g=got[name]: g.setdefault(c.seq, time.perf_counter()),
+                                  robot=name, depth=1000)
                 obstacles = [(30.0, 31.0, 3.0), (36.0, 28.0, 2.0), (24.0, 38.0, 2.5)]
                 target = m.Target(stamp=0.0, seq=0, x=90.0, y=90.0, tolerance=2.0)
                 x, y = 10.0, 10.0
-                deadline = time.monotonic() + 90      # start-up: until step 0 is answered
-                while 0 not in got and time.monotonic() < deadline:
-                    _step(bus, 0, x, y, target, obstacles)
-                    bus.spin(duration=0.3, until=lambda: 0 in got)
-                if 0 not in got:
-                    return {"error": "no command from the services within 90 s"}
+                deadline = time.monotonic() + 120     # start-up: until step 0 is answered
+                while not all(0 in g for g in got.values()) and time.monotonic() < deadline:
+                    _clock(bus, 0)
+                    for name in roots:
+                        _step(bus, name, 0, x, y, target, obstacles)
+                    bus.spin(duration=0.3, until=lambda: all(0 in g for g in got.values()))
+                if not all(0 in g for g in got.values()):
+                    return {"error": "no command from the services within 120 s"}
+                names = list(roots)
                 for k in range(1, n + 1):
-                    sent[k] = _step(bus, k, x, y, target, obstacles)
-                    end = time.monotonic() + 5
-                    bus.spin(until=lambda: k in got or time.monotonic() > end, poll=0.0005)
+                    _clock(bus, k)
+                    for name in (names if k % 2 else names[::-1]):
+                        sent[name][k] = _step(bus, name, k, x, y, target, obstacles)
+                        end = time.monotonic() + 5
+                        g = got[name]
+                        bus.spin(until=lambda: k in g or time.monotonic() > end, poll=0.0005)
                     x, y = x + 0.05, y + 0.05
         finally:
             _stop(procs)
-    events = {"bench": list(probe_stages.EVENTS)}
-    for svc, path in out.items():
-        try:
-            with open(path) as f:
-                events[svc] = json.load(f)
-        except (OSError, ValueError):
-            events[svc] = []
-    return {"sent": sent, "got": got, "events": events}
+    runs = {}
+    for name in roots:
+        events = {"bench": list(probe_stages.EVENTS)}
+        for svc, path in out[name].items():
+            try:
+                with open(path) as f:
+                    events[svc] = json.load(f)
+            except (OSError, ValueError):
+                events[svc] = []
+        runs[name] = {"robot": name, "sent": sent[name], "got": got[name], "events": events}
+    return runs
 
 
-def _step(bus, k, x, y, target, obstacles) -> float:
+def _clock(bus, k: int) -> None:
     bus.publish(CLOCK, m.Clock(stamp=k * 0.1, seq=k, dt=0.1, mode="lockstep"))
-    bus.publish(TARGET, target.model_copy(update={"stamp": k * 0.1, "seq": k}))
+
+
+def _step(bus, robot, k, x, y, target, obstacles) -> float:
+    bus.publish(TARGET, target.model_copy(update={"stamp": k * 0.1, "seq": k}), robot=robot)
     bus.publish(ODOM, m.Odometry(stamp=k * 0.1, seq=k, x=x, y=y, radius=1.5, max_speed=5.0,
-                                 dt=0.1, geofence=m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)))
+                                 dt=0.1, geofence=m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)),
+                robot=robot)
     scan = _scan(k, x, y, obstacles)
     t = time.perf_counter()
-    bus.publish(SCAN, scan)
+    bus.publish(SCAN, scan, robot=robot)
     return t
 
 
@@ -175,28 +198,28 @@ class _Line:
         return None
 
 
-# (stage name, process, event, key) in path order; each stage ends at its event, found
+# (stage name, process, event, topic of its key or None) in path order; each stage ends at its event, found
 # as the first such event after the previous stage's end. A hop runs from the end of the
 # msgpack encoding to the receiver's Zenoh callback: it includes the publisher's put call
 # up to the send (a put call may return after the receiver has the sample: put_calls).
 PATH = [("scan encode (bench)", "bench", "encoded", None),
-        ("hop scan -> tracking", "tracking", "rx", SCAN.key()),
-        ("tracking queue wait", "tracking", "dispatch", SCAN.key()),
+        ("hop scan -> tracking", "tracking", "rx", SCAN),
+        ("tracking queue wait", "tracking", "dispatch", SCAN),
         ("tracking msgpack", "tracking", "unpacked", None),
         ("tracking validate", "tracking", "decoded", None),
         ("tracking shell before step", "tracking", "step", None),
         ("tracker step (core)", "tracking", "stepped", None),
         ("tracking before encode", "tracking", "encode", None),
         ("obstacles encode", "tracking", "encoded", None),
-        ("hop obstacles -> planner", "planner", "rx", OBSTACLES.key()),
-        ("planner queue wait", "planner", "dispatch", OBSTACLES.key()),
+        ("hop obstacles -> planner", "planner", "rx", OBSTACLES),
+        ("planner queue wait", "planner", "dispatch", OBSTACLES),
         ("planner msgpack", "planner", "unpacked", None),
         ("planner validate", "planner", "decoded", None),
         ("planner shell before plan", "planner", "plan", None),
         ("plan (core)", "planner", "planned", None),
         ("planner shell after plan", "planner", "encode", None),
         ("cmd encode", "planner", "encoded", None),
-        ("hop cmd -> bench", "bench", "rx", CMD.key()),
+        ("hop cmd -> bench", "bench", "rx", CMD),
         ("bench queue + decode", "bench", "cmd", None)]
 
 
@@ -206,6 +229,7 @@ PATH_ONLY = "message path (total - the two cores)"
 
 def stages(run: dict) -> dict[str, list[float]]:
     """Per stage, its duration in each step whose every stage was found (s)."""
+    robot = run.get("robot", DEFAULT_ROBOT)
     ev = dict(run["events"])
     ev["bench"] = ev["bench"] + [[t, "cmd", ""] for t in run["got"].values()]
     lines = {p: _Line(e) for p, e in ev.items()}
@@ -215,8 +239,8 @@ def stages(run: dict) -> dict[str, list[float]]:
         if k not in run["got"]:
             continue
         t, row = t0, []
-        for name, proc, stage, key in PATH:
-            nxt = lines[proc].first(stage, t, key)
+        for name, proc, stage, topic in PATH:
+            nxt = lines[proc].first(stage, t, None if topic is None else topic.key(robot))
             if nxt is None or nxt > run["got"][k]:
                 break
             row.append(nxt - t)
@@ -232,10 +256,13 @@ def stages(run: dict) -> dict[str, list[float]]:
 def side_work(run: dict) -> dict[str, list[float]]:
     """Off the path, per step: each put call (encoded -> put returned) and each other
     handler run (dispatch -> handled, topics other than scan / obstacles) in the step, s."""
-    path_keys = {SCAN.key(), OBSTACLES.key()}
+    robot = run.get("robot", DEFAULT_ROBOT)
+    path_keys = {SCAN.key(robot), OBSTACLES.key(robot)}
     out: dict[str, list[float]] = {}
     for proc, events in run["events"].items():
-        ev = sorted((float(t), s, k) for t, s, k in events)
+        # the bench's events of the other robots' steps are theirs
+        ev = sorted((float(t), s, k) for t, s, k in events
+                    if k.count("/") < 2 or k.split("/")[1] == robot)
         enc = disp = None
         for t, s, k in ev:
             if s == "encoded":
@@ -273,18 +300,16 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     base = os.environ.get("GOANAV_BENCH_BASELINE")
     own = os.environ.get("GOANAV_BENCH_ROUTER", "process") != "inline"
     if not base:
-        r = episode(ROOT, n, own)
-        return r if "error" in r else figures([r])
-    rounds = rounds or (2 if quick else 3)
-    trees = {"new": ROOT, "old": Path(base).resolve()}
-    runs: dict[str, list[dict]] = {"new": [], "old": []}
-    for i in range(rounds):                       # alternate: old, new, new, old, ...
-        order = ("old", "new") if i % 2 == 0 else ("new", "old")
-        for name in order:
-            r = episode(trees[name], n, own)
-            if "error" in r:
-                return {"error": f"{name}: {r['error']}"}
-            runs[name].append(r)
+        r = episode({DEFAULT_ROBOT: ROOT}, n, own)
+        return r if "error" in r else figures([r[DEFAULT_ROBOT]])
+    trees = {"old": Path(base).resolve(), "new": ROOT}
+    runs: dict[str, list[dict]] = {"old": [], "new": []}
+    for _ in range(rounds or (1 if quick else 2)):
+        r = episode(trees, n, own)
+        if "error" in r:
+            return r
+        for name in trees:
+            runs[name].append(r[name])
     out = {name: figures(rs) for name, rs in runs.items()}
     o, w = out["old"]["scan_to_cmd_ms"], out["new"]["scan_to_cmd_ms"]
     out["ratio_old_over_new"] = {"p50": o["p50"] / w["p50"], "p99": o["p99"] / w["p99"]}
