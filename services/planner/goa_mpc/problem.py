@@ -16,8 +16,9 @@ L = max_speed T)::
       + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
 
 An infeasible candidate scores PENALTY (1 + sum_j gamma^j deficit_j / R) + J, a wall
-deficit weighted ``static_violation_weight`` over one to a mover. Pure numpy; lengths in
-the scene's unit, times in s.
+deficit weighted ``static_violation_weight`` over one to a mover. Lengths in
+the scene's unit, times in s. The cost is compiled (kernels.py); its numpy expressions,
+kept bit for bit, are tests/planner/goa_mpc_reference.py.
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ import numpy as np
 from shared.messages import Bounds
 from shared.units import RobotScale
 
-from ..obstacles import ExactPoints, Movers, Prediction, StaticPoints, blind_depth, fence_sdf, ttc
+from ..obstacles import ExactPoints, Movers, Prediction, StaticPoints, fence_sdf
 from ..route import Route
 from ..trajectory import accel_clamp, interp_matrix
 from .options import GoaMpcOptions
@@ -149,6 +150,7 @@ class Problem:
         if self.exact is not None:       # the guard's rule: the margin, or no closer than now
             self.exact_floor = o.guard_margin_radii * R
             self.exact_now = float(self.exact.sdf(lim.p[None], self.far)[0]) - R
+        self._tables()
 
     def wall_clearance(self, Q: np.ndarray) -> np.ndarray:
         """Clearance (N, J) of samples Q (N, J, 2) to static points and the geofence."""
@@ -159,41 +161,62 @@ class Problem:
         """g (N, J): 0 at the target, 1 from goal_fade_radii R on."""
         return np.clip(np.hypot(Q[..., 0] - self.goal[0], Q[..., 1] - self.goal[1]) / self.gfade, 0, 1)
 
-    def cost(self, U: np.ndarray, full: bool = False):
-        """Scores (N,) of encoded knots U (N, 2K); ``full``: (scores, Q, Vw, violation)."""
-        o, lim, R = self.opt, self.lim, self.R
-        X = lim.decode(U)
-        Q, Vw = lim.rollout(X)
-        dm = self.pred.sdf(Q) - R                                  # (N, J)
-        dw = self.wall_clearance(Q)
-        clr = np.minimum(dm, dw)
-        g = self.fade(Q)
-        deficit = (np.maximum(self.margin * g - dm, 0.0)           # hard constraint: movers
-                   + o.static_violation_weight * np.maximum(self.smargin * g - dw, 0.0))  # walls
-        if self.exact is not None:                                 # what the guard would refuse
-            floor = min(self.exact_floor, self.exact_now)          # (it checks the next period)
-            deficit[:, 0] += o.static_violation_weight * np.maximum(
-                floor - (self.exact.sdf(Q[:, :1], self.far)[:, 0] - R), 0.0)
-        if self.cone is not None:                                  # not where it cannot see
-            deficit = deficit + np.maximum(blind_depth(Q - lim.p, self.cone) - self.blind_tol, 0.0)
-        viol = (deficit * self.gam).sum(axis=1) / R
-        K, L, soft = lim.K, self.L, self.soft
-        Vq = np.minimum(self.route.value(Q[:, self.kn].reshape(-1, 2)).reshape(len(U), K), self.V0 + 2 * L)
-        prog = 0.5 * (Vq[:, -1] + Vq.mean(axis=1)) / L
-        clear = (g * (phi(dm, soft) + phi(dw, soft))).mean(axis=1)
-        if len(self.movers):
-            tau = ttc(Q[:, -1, None] - self.CT[None], Vw[:, -1, None] - self.movers.v[None], self.r_ttc[None])
-            risk = np.exp(-tau / self.T).max(axis=1)
+    def _tables(self) -> None:
+        """The arrays the compiled cost reads (goa_mpc/kernels.py), once per cycle."""
+        o, lim, pred = self.opt, self.lim, self.pred
+        J = lim.J
+        jj, mm = pred.pairs if pred.pairs is not None else np.nonzero(np.ones(pred.r.shape, bool))
+        self.pj = np.searchsorted(jj, np.arange(J + 1)).astype(np.int64)
+        self.pc = np.ascontiguousarray(np.stack([pred.C[jj, mm, 0], pred.C[jj, mm, 1],
+                                                 pred.cos[mm], pred.sin[mm]], -1), float).reshape(-1, 4)
+        self.ph = np.ascontiguousarray(pred.h[mm], float).reshape(-1, 2)
+        self.pr = np.ascontiguousarray(pred.r[jj, mm], float).reshape(-1)
+        f = self.fence
+        self.fence_arr = np.array([f.xmin, f.xmax, f.ymin, f.ymax] if f is not None else [0.0] * 4, float)
+        self.cone_arr = np.array(self.cone if self.cone is not None else (0.0, 0.0), float)
+        floor = min(self.exact_floor, self.exact_now) if self.exact is not None else 0.0
+        self.sc = np.array([self.R, self.soft, self.margin, self.smargin, self.gfade, self.goal[0],
+                            self.goal[1], o.static_violation_weight, floor, self.blind_tol, self.L,
+                            self.V0 + 2 * self.L, self.T, max(lim.vmax, 1e-12), lim.p[0], lim.p[1]],
+                           float)
+        self.w = np.array([o.w_progress, o.w_ttc, o.w_clear, o.w_smooth, o.w_terminal], float)
+        self.gam_row = np.ascontiguousarray(self.gam[0], float)
+        rt = self.route
+        if rt.ctg is not None:
+            g = rt.grid
+            self.route_kind, self.ctg = 0, np.ascontiguousarray(rt.ctg, float)
+            self.grid_arr = np.array([g.x0, g.y0, g.cell, g.nx, g.ny], float)
         else:
-            risk = np.zeros(len(U))
-        vmax = lim.vmax
-        scale = np.array([max(vmax, 1e-12), lim.wmax if lim.uni else max(vmax, 1e-12)])
-        first = (np.array([float(np.hypot(*lim.v0)), lim.omega]) if lim.uni else lim.v0)
-        dX = np.diff(np.concatenate([np.broadcast_to(first, (len(U), 1, 2)), X], 1), axis=1) / scale
-        smooth = (dX ** 2).sum(axis=(1, 2)) / K
-        speed_end = np.hypot(*Vw[:, -1].T) / max(vmax, 1e-12)
-        term = speed_end * phi(clr[:, -1], soft)
-        Jc = (o.w_progress * prog + o.w_ttc * risk + o.w_clear * clear
-              + o.w_smooth * smooth + o.w_terminal * term)
-        f = np.where(viol > 0.0, PENALTY * (1.0 + viol) + Jc, Jc)
+            self.route_kind, self.ctg, self.grid_arr = (1 if rt.goal is not None else 2), np.zeros(1), np.zeros(5)
+        self.rgoal = np.array(rt.goal if rt.goal is not None else (0.0, 0.0), float)
+        self.CT_arr = np.ascontiguousarray(self.CT, float).reshape(-1, 2)
+        self.mv = np.ascontiguousarray(self.movers.v, float).reshape(-1, 2)
+        self.r_ttc_arr = np.ascontiguousarray(self.r_ttc, float).reshape(-1)
+        vs = max(lim.vmax, 1e-12)
+        self.scale = np.array([vs, lim.wmax if lim.uni else vs], float)
+        self.first = np.array([float(np.hypot(*lim.v0)), lim.omega] if lim.uni else lim.v0, float)
+        self.v0_arr = np.ascontiguousarray(lim.v0, float)
+        self.p_arr = np.ascontiguousarray(lim.p, float)
+        self.Mi = np.ascontiguousarray(lim.Mi, float)
+        self.no_exact = np.zeros(0)
+
+    def cost(self, U: np.ndarray, full: bool = False):
+        """Scores (N,) of encoded knots U (N, 2K); ``full``: (scores, Q, Vw, violation).
+        Compiled (goa_mpc/kernels.py); the numpy expressions it keeps, bit for bit, are
+        tests/planner/goa_mpc_reference.py."""
+        from . import kernels as kr
+        lim = self.lim
+        U = np.ascontiguousarray(U, float).reshape(-1, 2 * lim.K)
+        X, Q, Vw = kr.rollout(U, lim.K, lim.J, lim.uni, float(lim.vmax), float(lim.wmax),
+                              float(lim.vmin), self.Mi, float(lim.dt), float(lim.theta),
+                              self.v0_arr, lim.max_accel > 0.0, float(lim.max_accel * lim.dt),
+                              self.p_arr)
+        dpts = np.ascontiguousarray(self.points.sdf(Q, self.opt.static_k_sigma, self.far), float)
+        dex = (np.ascontiguousarray(self.exact.sdf(Q[:, :1], self.far)[:, 0], float)
+               if self.exact is not None else self.no_exact)
+        f, viol = kr.score(X, Q, Vw, dpts, dex, self.sc, self.w, self.gam_row, self.fence_arr,
+                           self.fence is not None, self.pj, self.pc, self.ph, self.pr,
+                           self.cone_arr, self.cone is not None, self.kn, self.route_kind,
+                           self.ctg, self.grid_arr, self.rgoal, self.CT_arr, self.mv,
+                           self.r_ttc_arr, self.first, self.scale)
         return (f, Q, Vw, viol) if full else f
