@@ -1,5 +1,6 @@
 """The route a local planner follows: an online occupancy grid of the static geometry the
-robot has seen, and the cost-to-go to the target over it (Dijkstra, scipy.sparse.csgraph).
+robot has seen, and the cost-to-go to the target over it (Dijkstra: compiled in
+route_kernels.py, the distances and predecessors of scipy.sparse.csgraph's).
 
 Grid: square cells of ``cell`` (length unit) over the geofence (or over start and target
 plus a margin without one), indexed as services/planner/baselines/_grid.py (flat k = i ny + j).
@@ -29,15 +30,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import distance_transform_edt
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from shared.messages import Bounds
 
+from . import route_kernels as rk
 from .baselines._grid import Grid, rasterise
 
 INF = math.inf
-NEIGHBOURS = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]   # by index
 
 
 @dataclass
@@ -66,19 +66,6 @@ def grid_over(fence: Bounds | None, a: np.ndarray, b: np.ndarray, cfg: RouteConf
     cell = max(cfg.cell, math.sqrt((x1 - x0) * (y1 - y0) / cfg.max_cells))
     return Grid(float(x0), float(y0), float(cell), max(1, int(math.ceil((x1 - x0) / cell))),
                 max(1, int(math.ceil((y1 - y0) / cell))))
-
-
-def _edges(grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All directed 8-neighbour edges (a, b, length) of the grid."""
-    i, j = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny), indexing="ij")
-    i, j = i.ravel(), j.ravel()
-    A, B, W = [], [], []
-    for di, dj in NEIGHBOURS:                                      # 8 directions, vectorised
-        ok = (i + di >= 0) & (i + di < grid.nx) & (j + dj >= 0) & (j + dj < grid.ny)
-        A.append((i * grid.ny + j)[ok])
-        B.append(((i + di) * grid.ny + j + dj)[ok])
-        W.append(np.full(int(ok.sum()), grid.cell * math.hypot(di, dj)))
-    return np.concatenate(A), np.concatenate(B), np.concatenate(W)
 
 
 class Route:
@@ -114,7 +101,7 @@ class Route:
     # ----------------------------------------------------------------- the map
     def _start(self, fence: Bounds | None, p: np.ndarray, goal: np.ndarray) -> None:
         g = self.grid = grid_over(fence, p, goal, self.cfg)
-        self.A, self.B, self.W = _edges(g)
+        self.steps = np.array([g.cell * math.hypot(di, dj) for di, dj in NEIGHBOURS], float)
         self.centres = g.centres()
         self.banned = np.zeros(g.size, bool)
         self.fence_d = (np.minimum.reduce([self.centres[:, 0] - fence.xmin,
@@ -172,10 +159,7 @@ class Route:
         if self.banned.any():
             lethal = lethal | self.banned
             lethal[s] = False
-        ok = ~lethal[self.A] & ~lethal[self.B]
         n = g.size
-        A, B = self.A[ok], self.B[ok]
-        W = self.W[ok] * 0.5 * (w[A] + w[B])
         # virtual source n: joined to the free cells near the target at their distance
         dg = np.hypot(*(self.centres - self.goal[None]).T)
         rho = 1.5 * g.cell
@@ -184,11 +168,8 @@ class Route:
             rho *= 1.5
             src = np.flatnonzero((dg <= rho) & ~lethal)
         # the graph is symmetric: distances from the target = costs to go to it
-        rows = np.concatenate([np.full(len(src), n), B])
-        cols = np.concatenate([src, A])
-        vals = np.concatenate([np.maximum(dg[src], 1e-12), W])
-        G = csr_matrix((vals, (rows, cols)), shape=(n + 1, n + 1))
-        dist, pred = dijkstra(G, directed=True, indices=n, return_predecessors=True)
+        dist, pred = rk.grid_dijkstra(g.nx, g.ny, lethal, np.ascontiguousarray(w, float), self.steps,
+                                      src.astype(np.int64), np.maximum(dg[src], 1e-12))
         self.ctg, self.pred = dist[:n], pred[:n]
         self.lethal = lethal
         self.obst = obst

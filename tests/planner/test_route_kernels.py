@@ -1,0 +1,86 @@
+"""The route's compiled Dijkstra (services/planner/route_kernels.py) against scipy's over the
+graph that the numpy code builds (the reference: the 8-neighbour edge lists of the free
+cells, their costs, a virtual source joined to cells near the target, csr_matrix):
+distances and predecessors bit for bit, on grids with many equal costs (ties) and with
+random ones, cells of cm and m sizes, a line of cells, and the Route's own grids."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from services.planner import route_kernels as rk
+from services.planner.baselines._grid import Grid
+from services.planner.route import NEIGHBOURS, Route, RouteConfig
+
+
+def _edges(grid: Grid):
+    """All directed 8-neighbour edges (a, b, length) of the grid (the numpy reference)."""
+    i, j = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    A, B, W = [], [], []
+    for di, dj in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]:
+        ok = (i + di >= 0) & (i + di < grid.nx) & (j + dj >= 0) & (j + dj < grid.ny)
+        A.append((i * grid.ny + j)[ok])
+        B.append(((i + di) * grid.ny + j + dj)[ok])
+        W.append(np.full(int(ok.sum()), grid.cell * math.hypot(di, dj)))
+    return np.concatenate(A), np.concatenate(B), np.concatenate(W)
+
+
+def scipy_route(grid: Grid, lethal, w, src, wsrc):
+    """(dist, pred) of scipy's dijkstra from the virtual source over the numpy-built graph."""
+    A0, B0, W0 = _edges(grid)
+    n = grid.size
+    ok = ~lethal[A0] & ~lethal[B0]
+    A, B = A0[ok], B0[ok]
+    W = W0[ok] * 0.5 * (w[A] + w[B])
+    rows = np.concatenate([np.full(len(src), n), B])
+    cols = np.concatenate([src, A])
+    vals = np.concatenate([wsrc, W])
+    G = csr_matrix((vals, (rows, cols)), shape=(n + 1, n + 1))
+    return dijkstra(G, directed=True, indices=n, return_predecessors=True)
+
+
+def compiled_route(grid: Grid, lethal, w, src, wsrc):
+    steps = np.array([grid.cell * math.hypot(di, dj) for di, dj in NEIGHBOURS])
+    return rk.grid_dijkstra(grid.nx, grid.ny, lethal, w, steps, src.astype(np.int64), wsrc)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_grid_dijkstra_has_scipys_distances_and_predecessors(seed):
+    rng = np.random.default_rng(seed)
+    nx, ny = (int(v) for v in rng.integers(1, 45, 2))
+    if seed == 0:
+        nx = 1                                                       # a line of cells
+    cell = float(rng.choice([0.5, 0.075, 1.0 / 3, 2.0]))            # cm and m cells
+    g = Grid(0.0, 0.0, cell, nx, ny)
+    lethal = rng.uniform(size=g.size) < [0.0, 0.15, 0.4][seed % 3]
+    w = np.ones(g.size) if seed % 2 else 1.0 + 4.0 * rng.uniform(size=g.size) ** 2
+    src = np.flatnonzero(~lethal & (rng.uniform(size=g.size) < 0.05))
+    wsrc = np.full(len(src), cell) if seed % 4 == 1 else np.maximum(rng.uniform(size=len(src)) * cell, 1e-12)
+    d0, p0 = scipy_route(g, lethal, w, src, wsrc)
+    d1, p1 = compiled_route(g, lethal, w, src, wsrc)
+    assert np.array_equal(d0, d1)
+    assert np.array_equal(p0, p1)
+    if len(src) and seed % 2:
+        assert (p1[np.isfinite(d1)] != rk.NULL).sum() > 1            # ties were resolved
+
+
+def test_route_plans_as_scipy_on_its_own_grid():
+    """A route round a wall: its ctg and predecessors are scipy's on the same field."""
+    rt = Route(RouteConfig(radius=1.0, cell=0.5, spread=2.0, world_margin=10.0))
+    ys = np.arange(-6.0, 6.0, 0.25)
+    wall = np.stack([np.full_like(ys, 5.0), ys], 1)
+    p, goal = np.array([0.0, 0.0]), np.array([10.0, 0.0])
+    rt.update(0.0, p, goal, None, wall, None)
+    g = rt.grid
+    lethal, w = rt._field(rt.obst)
+    lethal = rt.lethal                                               # as planned (near p freed)
+    dg = np.hypot(*(rt.centres - rt.goal[None]).T)
+    src = np.flatnonzero((dg <= 1.5 * g.cell) & ~lethal)
+    d0, p0 = scipy_route(g, lethal, w, src, np.maximum(dg[src], 1e-12))
+    assert np.array_equal(rt.ctg, d0[:g.size]) and np.array_equal(rt.pred, p0[:g.size])
+    assert math.isfinite(rt.value(p[None])[0]) and rt.value(p[None])[0] > 10.0   # round the wall
