@@ -97,6 +97,9 @@ class Route:
         self.banned: np.ndarray | None = None     # (nx*ny,) cells the robot found impassable
         self.force = False                        # replan at the next update
         self.seen: np.ndarray | None = None       # (nx*ny,) cells a scan saw free (None: no scan yet)
+        self._graph: tuple | None = None          # the last plan's graph (route_kernels.grid_settle)
+        self._search: tuple | None = None         # its search: dist, pred, done, heap
+        self._heap = 0                            # pairs on the heap (0: every ctg final)
 
     # ----------------------------------------------------------------- the map
     def _start(self, fence: Bounds | None, p: np.ndarray, goal: np.ndarray) -> None:
@@ -149,10 +152,11 @@ class Route:
         return lethal, w
 
     # ----------------------------------------------------------------- planning
-    def _plan(self, now: float, p: np.ndarray, obst: np.ndarray) -> None:
-        """Dijkstra from the target over the free cells of ``obst``."""
+    def _plan(self, now: float, p: np.ndarray, obst: np.ndarray, field: tuple | None = None) -> None:
+        """Dijkstra from the target over the free cells of ``obst`` (``field``: its
+        :meth:`_field`, when known)."""
         g = self.grid
-        lethal, w = self._field(obst)
+        lethal, w = field if field is not None else self._field(obst)
         s = g.cell_of(p)
         near_p = np.hypot(*(self.centres - p[None]).T) <= self.cfg.radius
         lethal = lethal & ~near_p                                   # it may leave where it is
@@ -168,9 +172,12 @@ class Route:
             rho *= 1.5
             src = np.flatnonzero((dg <= rho) & ~lethal)
         # the graph is symmetric: distances from the target = costs to go to it
-        dist, pred = rk.grid_dijkstra(g.nx, g.ny, lethal, np.ascontiguousarray(w, float), self.steps,
-                                      src.astype(np.int64), np.maximum(dg[src], 1e-12))
-        self.ctg, self.pred = dist[:n], pred[:n]
+        self._graph = (g.nx, g.ny, lethal, np.ascontiguousarray(w, float), self.steps,
+                       src.astype(np.int64), np.maximum(dg[src], 1e-12))
+        self._search = rk.grid_start(n, len(src))                  # settled as needed
+        self._heap = 1
+        dist, pred = self._search[:2]
+        self.ctg, self.pred = dist[:n], pred[:n]                   # views: final within top
         self.lethal = lethal
         self.obst = obst
         self.last_plan_t = now
@@ -194,25 +201,9 @@ class Route:
             self.taut = self.path = np.zeros((0, 2))
             return
         P = np.vstack([p[None], g.centres_of(self.path_cells), self.goal[None]])
-        out, i = [P[0]], 0
-        while i < len(P) - 1:                                      # greedy line of sight
-            vis = self._visible(P[i], P[i + 1:])
-            bad = np.flatnonzero(~vis)
-            i = i + 1 + max(int(bad[0]) - 1 if len(bad) else len(vis) - 1, 0)
-            out.append(P[i])
-        self.taut = self.path = np.array(out)
-
-    def _visible(self, a: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """(len(B),) True where the segment a-b crosses no lethal cell (samples every half
-        cell, the end cells excluded)."""
-        g = self.grid
-        L = float(np.hypot(*(B - a[None]).T).max()) if len(B) else 0.0
-        M = int(min(max(2, math.ceil(L / (0.5 * g.cell))), 400))
-        f = np.linspace(0.0, 1.0, M)[1:-1]
-        S = a[None, None] + f[None, :, None] * (B - a[None])[:, None]          # (B, M-2, 2)
-        i = np.clip(np.floor((S[..., 0] - g.x0) / g.cell).astype(int), 0, g.nx - 1)
-        j = np.clip(np.floor((S[..., 1] - g.y0) / g.cell).astype(int), 0, g.ny - 1)
-        return ~self.lethal[i * g.ny + j].any(axis=1)
+        keep = rk.taut(np.ascontiguousarray(P, float), self.lethal, float(g.x0), float(g.y0),
+                       float(g.cell), g.nx, g.ny)                  # greedy line of sight
+        self.taut = self.path = P[keep]
 
     def _follow(self, p: np.ndarray) -> None:
         """The route from p: p, then the taut polyline from the vertex after p's projection."""
@@ -230,6 +221,7 @@ class Route:
         g = self.grid
         w = int(math.ceil(self.cfg.radius / g.cell - 1e-9)) + 1
         ks, d = self._around(p[None], w)
+        self._least(ks, d)                                         # its cells' ctg final
         v = self.ctg[ks[0]] + d[0]
         i = int(np.argmin(v))
         return int(ks[0, i]) if np.isfinite(v[i]) else -1
@@ -268,16 +260,17 @@ class Route:
         changed = obst != self.obst
         if changed.any():
             self.dirty = True
-        blocked_route = False
+        blocked_route, field = False, None
         if changed.any() and len(self.path_cells):
-            lethal, _ = self._field(obst)
+            field = self._field(obst)
+            lethal = field[0]
             turned = lethal & ~self.lethal
             if turned.any():
                 ks, _ = self._around(g.centres_of(self.path_cells), 1)
                 blocked_route = bool(turned[ks.ravel()].any())
         if (blocked_route or self.force or not math.isfinite(self.value(p[None])[0])
                 or (self.dirty and now - self.last_plan_t >= self.cfg.refresh_s)):
-            self._plan(now, p, obst)
+            self._plan(now, p, obst, field)
             return True
         self._follow(p)
         return False
@@ -316,6 +309,26 @@ class Route:
         self.force = True
 
     # ----------------------------------------------------------------- queries
+    @property
+    def top(self) -> float:
+        """Every cell with a cost-to-go below this is final (inf: all are)."""
+        return float(self._search[3][0]) if self._heap else INF
+
+    def settle(self, bound: float) -> None:
+        """Go on with the plan's search until every cell of cost-to-go <= ``bound`` is
+        final (the others' ``ctg`` then read more than bound). The plan searches only as
+        far as the queries need; the values are those of the whole search."""
+        if self._heap and self._search[3][0] <= bound:
+            self._heap = int(rk.grid_settle(*self._graph, *self._search, self._heap, float(bound)))
+
+    def _least(self, ks: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """min over each row of ctg[ks] + d, final (settled as far as needed)."""
+        if self._heap:
+            self._heap = int(rk.settle_rows(*self._graph, *self._search, self._heap,
+                                            np.ascontiguousarray(ks, np.int64),
+                                            np.ascontiguousarray(d, float)))
+        return (self.ctg[ks] + d).min(axis=1)
+
     def value(self, Q: np.ndarray) -> np.ndarray:
         """V(q) (N,): distance to go along the route from points Q (N, 2), length unit;
         +inf where no route. Near the target (within a cell) the straight distance."""
@@ -323,7 +336,7 @@ class Route:
         if self.ctg is None:
             return np.hypot(*(Q - (self.goal if self.goal is not None else Q)).T)
         ks, d = self._around(Q, 1)
-        v = (self.ctg[ks] + d).min(axis=1)
+        v = self._least(ks, d)
         dg = np.hypot(*(Q - self.goal[None]).T)
         return np.where(dg <= self.grid.cell, np.minimum(v, dg), v)
 

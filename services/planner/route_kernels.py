@@ -1,14 +1,18 @@
 """Compiled kernels (numba) of the route's replanning (services/planner/route.py), with the
 results of the numpy / scipy code they replace, bit for bit (tests/planner/test_route_kernels.py):
 
-- :func:`grid_dijkstra`: the distances and predecessors that ``scipy.sparse.csgraph.dijkstra``
-  gives from the virtual source over the graph ``Route._plan`` built (the 8-neighbour
-  edges of the free cells with their costs, the source joined to the cells near the
-  target), the edges made as they are relaxed, in the CSR matrix's column order. A heap
+- :func:`grid_settle` (from :func:`grid_start`; :func:`grid_dijkstra` all at once): the
+  distances and predecessors that ``scipy.sparse.csgraph.dijkstra`` gives from the
+  virtual source over the graph ``Route._plan`` built (the 8-neighbour edges of the free
+  cells with their costs, the source joined to the cells near the target), the edges
+  made as they are relaxed, in the CSR matrix's column order; the search can stop at a
+  distance and go on later (the nodes within it are final: the route settles only what
+  its queries need, see Route.settle). A heap
   of (distance, node) pairs: the least distance first, ties the higher node (as scipy's
   queue of (-distance, node) pops them), stale pairs skipped, an edge relaxed when it is
   strictly shorter; the same pairs pop in the same order as in scipy, so the same
   predecessors win.
+- :func:`taut`: the greedy line of sight that pulls the route's cells taut.
 
 Exactness: the edge cost is the numpy expression (step length x 0.5 x (w_a + w_b)) and a
 distance is the sum along the path in the same order (dist[u] + w); no fastmath.
@@ -65,23 +69,33 @@ def _pop(hd, hn, size):
     return size
 
 
-@njit(cache=True)
-def grid_dijkstra(nx, ny, lethal, w, steps, src, wsrc):
-    """(dist (n + 1,), pred (n + 1,) int32), n = nx ny, of scipy's dijkstra from the virtual
-    source n over the graph of ``Route._plan``: source -> src[k] at wsrc[k]; a free cell b
-    -> its free 8-neighbours a (columns ascending) at steps[d] 0.5 (w[a] + w[b]), ``steps``
-    (8,) the step lengths of (di, dj) = (-1,-1), (-1,0), (-1,1), (0,-1), (0,1), (1,-1),
-    (1,0), (1,1). The edges are made as they are relaxed (no graph is stored)."""
-    n = nx * ny
+def grid_start(n: int, n_src: int):
+    """A search from the virtual source n: (dist, pred, done, heap keys, heap nodes), the
+    source's pair on the heap (size 1)."""
     dist = np.full(n + 1, math.inf)
     pred = np.full(n + 1, NULL, np.int32)
     done = np.zeros(n + 1, np.bool_)
-    cap = 8 * n + len(src) + 1
-    hd = np.empty(cap)
-    hn = np.empty(cap, np.int64)
-    dist[n] = 0.0
-    size = _push(hd, hn, 0, 0.0, n)
-    while size:
+    hd = np.empty(8 * n + n_src + 1)
+    hn = np.empty(8 * n + n_src + 1, np.int64)
+    dist[n], hd[0], hn[0] = 0.0, 0.0, n
+    return dist, pred, done, hd, hn
+
+
+@njit(cache=True)
+def grid_settle(nx, ny, lethal, w, steps, src, wsrc, dist, pred, done, hd, hn, size, bound,
+                most=-1):
+    """Go on with the search of :func:`grid_start` while the least pair is within
+    ``bound``: then every node of distance <= bound is final (its dist and pred), every
+    other's dist above bound (``most`` >= 0: stop after that many pairs too). Returns the
+    heap's new size (0: all final).
+
+    The graph of ``Route._plan``: source -> src[k] at wsrc[k]; a free cell b -> its free
+    8-neighbours a (columns ascending) at steps[d] 0.5 (w[a] + w[b]), ``steps`` (8,) the
+    step lengths of (di, dj) = (-1,-1), (-1,0), (-1,1), (0,-1), (0,1), (1,-1), (1,0), (1,1);
+    the edges are made as they are relaxed (no graph is stored)."""
+    n = nx * ny
+    while size and hd[0] <= bound and most != 0:
+        most -= 1
         d, v = hd[0], hn[0]
         size = _pop(hd, hn, size)
         if done[v]:
@@ -111,4 +125,74 @@ def grid_dijkstra(nx, ny, lethal, w, steps, src, wsrc):
                             dist[u], pred[u] = nd, v
                             size = _push(hd, hn, size, nd, u)
                 s += 1
+    return size
+
+
+@njit(cache=True)
+def settle_rows(nx, ny, lethal, w, steps, src, wsrc, dist, pred, done, hd, hn, size, ks, d):
+    """Go on with the search until each row r of min_c dist[ks[r, c]] + d[r, c] is below
+    the least pair on the heap (then that minimum is final: a cell not final reads at least
+    that pair), checked every 64 pairs. Returns the heap's new size."""
+    while size:
+        top = hd[0]
+        ok = True
+        for r in range(ks.shape[0]):
+            m = math.inf
+            for c in range(ks.shape[1]):
+                x = dist[ks[r, c]] + d[r, c]
+                if x < m:
+                    m = x
+            if not m < top:
+                ok = False
+                break
+        if ok:
+            break
+        size = grid_settle(nx, ny, lethal, w, steps, src, wsrc, dist, pred, done, hd, hn, size,
+                           math.inf, 64)
+    return size
+
+
+def grid_dijkstra(nx, ny, lethal, w, steps, src, wsrc):
+    """(dist (n + 1,), pred (n + 1,) int32), n = nx ny, of the whole search (scipy's)."""
+    dist, pred, done, hd, hn = grid_start(nx * ny, len(src))
+    grid_settle(nx, ny, lethal, w, steps, src, wsrc, dist, pred, done, hd, hn, 1, math.inf)
     return dist, pred
+
+
+@njit(cache=True)
+def taut(P, lethal, x0, y0, cell, nx, ny):
+    """Indices of the vertices of polyline P (n, 2) kept by ``Route._trace``'s greedy line
+    of sight: from vertex i, the last one before the first that a segment from i cannot
+    see (it crosses a lethal cell: samples linspace(0, 1, M)[1:-1] of every segment, M
+    from the farthest of the rest, every half cell, at most 400), or the last vertex."""
+    n = P.shape[0]
+    out = np.empty(n, np.int64)
+    out[0] = 0
+    m = 1
+    i = 0
+    half = 0.5 * cell
+    while i < n - 1:
+        ax, ay = P[i, 0], P[i, 1]
+        L = 0.0
+        for b in range(i + 1, n):
+            h = math.hypot(P[b, 0] - ax, P[b, 1] - ay)
+            if h > L:
+                L = h
+        M = int(min(max(2, math.ceil(L / half)), 400))
+        step = 1.0 / (M - 1)
+        bad = -1
+        for b in range(i + 1, n):
+            bx, by = P[b, 0] - ax, P[b, 1] - ay
+            for s in range(1, M - 1):
+                f = s * step + 0.0
+                ii = min(max(int(math.floor((ax + f * bx - x0) / cell)), 0), nx - 1)
+                jj = min(max(int(math.floor((ay + f * by - y0) / cell)), 0), ny - 1)
+                if lethal[ii * ny + jj]:
+                    bad = b - (i + 1)
+                    break
+            if bad >= 0:
+                break
+        i = i + 1 + (max(bad - 1, 0) if bad >= 0 else max(n - i - 2, 0))
+        out[m] = i
+        m += 1
+    return out[:m]

@@ -15,6 +15,7 @@ from scipy.sparse.csgraph import dijkstra
 from services.planner import route_kernels as rk
 from services.planner.baselines._grid import Grid
 from services.planner.route import NEIGHBOURS, Route, RouteConfig
+from shared import messages as m
 
 
 def _edges(grid: Grid):
@@ -76,6 +77,7 @@ def test_route_plans_as_scipy_on_its_own_grid():
     wall = np.stack([np.full_like(ys, 5.0), ys], 1)
     p, goal = np.array([0.0, 0.0]), np.array([10.0, 0.0])
     rt.update(0.0, p, goal, None, wall, None)
+    rt.settle(math.inf)
     g = rt.grid
     lethal, w = rt._field(rt.obst)
     lethal = rt.lethal                                               # as planned (near p freed)
@@ -84,3 +86,65 @@ def test_route_plans_as_scipy_on_its_own_grid():
     d0, p0 = scipy_route(g, lethal, w, src, np.maximum(dg[src], 1e-12))
     assert np.array_equal(rt.ctg, d0[:g.size]) and np.array_equal(rt.pred, p0[:g.size])
     assert math.isfinite(rt.value(p[None])[0]) and rt.value(p[None])[0] > 10.0   # round the wall
+
+
+def numpy_taut(P, lethal, g: Grid) -> np.ndarray:
+    """The numpy greedy line of sight of ``Route._trace`` (the reference): the vertices kept."""
+    def visible(a, B):
+        L = float(np.hypot(*(B - a[None]).T).max()) if len(B) else 0.0
+        M = int(min(max(2, math.ceil(L / (0.5 * g.cell))), 400))
+        f = np.linspace(0.0, 1.0, M)[1:-1]
+        S = a[None, None] + f[None, :, None] * (B - a[None])[:, None]
+        i = np.clip(np.floor((S[..., 0] - g.x0) / g.cell).astype(int), 0, g.nx - 1)
+        j = np.clip(np.floor((S[..., 1] - g.y0) / g.cell).astype(int), 0, g.ny - 1)
+        return ~lethal[i * g.ny + j].any(axis=1)
+    out, i = [0], 0
+    while i < len(P) - 1:
+        vis = visible(P[i], P[i + 1:])
+        bad = np.flatnonzero(~vis)
+        i = i + 1 + max(int(bad[0]) - 1 if len(bad) else len(vis) - 1, 0)
+        out.append(i)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_taut_keeps_the_vertices_of_numpy(seed):
+    """Random walks over random grids (cells of cm and m), some crossing lethal cells."""
+    rng = np.random.default_rng(seed)
+    nx, ny = (int(v) for v in rng.integers(2, 60, 2))
+    cell = float(rng.choice([0.5, 0.075, 1.0 / 3, 2.0]))
+    g = Grid(float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)), cell, nx, ny)
+    lethal = rng.uniform(size=g.size) < [0.0, 0.05, 0.2][seed % 3]
+    steps = rng.choice([-1, 0, 1], (int(rng.integers(1, 120)), 2))
+    ij = np.clip(np.cumsum(steps, 0) + [nx // 2, ny // 2], 0, [nx - 1, ny - 1])
+    P = np.vstack([[g.x0 + rng.uniform(0, nx * cell), g.y0 + rng.uniform(0, ny * cell)],
+                   g.centres_of(ij[:, 0] * ny + ij[:, 1]), [g.x0 + 0.3 * cell, g.y0 + 0.6 * cell]])
+    keep = rk.taut(P, lethal, g.x0, g.y0, g.cell, g.nx, g.ny)
+    ref = numpy_taut(P, lethal, g)
+    assert np.array_equal(keep, ref)
+    assert keep[0] == 0 and keep[-1] == len(P) - 1
+
+
+def test_lazy_route_gives_the_values_of_the_whole_search():
+    """Values, best cells and routes asked of a route settled only as far as needed are
+    those of the same route searched to the end."""
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(0.0, 30.0, (300, 2))
+    B = m.Bounds(xmin=0.0, xmax=30.0, ymin=0.0, ymax=30.0)
+    goal = np.array([28.0, 15.0])
+    lazy, full = (Route(RouteConfig(radius=0.5, cell=0.25, spread=1.0, unknown=1.0)) for _ in range(2))
+    for k, p in enumerate(([2.0, 15.0], [20.0, 10.0], [27.0, 15.5])):
+        p = np.asarray(p)
+        for rt in (lazy, full):
+            rt.reset()
+            rt.update(0.0, p, goal, B, pts, None)
+        full.settle(math.inf)
+        assert lazy.top < math.inf
+        Q = rng.uniform(0.0, 30.0, (200, 2))
+        near = p + rng.normal(0.0, 1.0, (50, 2))
+        for q in (near, Q):                                          # near first, then all over
+            assert np.array_equal(lazy.value(q), full.value(q))
+        assert lazy.reachable(p) == full.reachable(p)
+        assert np.array_equal(lazy.path, full.path) and len(lazy.path) >= 2
+        lazy.settle(math.inf)
+        assert np.array_equal(lazy.ctg, full.ctg) and np.array_equal(lazy.pred, full.pred)

@@ -141,6 +141,7 @@ class Problem:
         self.soft, self.margin, self.smargin = o.soft_radii * R, o.margin_radii * R, o.static_margin_radii * R
         self.L = max(lim.speed * self.T, 1e-12)
         self.V0 = float(self.route.value(lim.p[None])[0])
+        self.route.settle(self.V0 + 2 * self.L)   # values above the cost's cap need not be final
         self.gfade = R * max(o.goal_fade_radii, 1e-9)
         self.kn = np.round(np.linspace(0, lim.J - 1, lim.K)).astype(int)
         self.gam = o.violation_discount ** np.arange(lim.J)[None]
