@@ -100,6 +100,7 @@ class Route:
         self._graph: tuple | None = None          # the last plan's graph (route_kernels.grid_settle)
         self._search: tuple | None = None         # its search: dist, pred, done, heap
         self._heap = 0                            # pairs on the heap (0: every ctg final)
+        self._arc: tuple | None = None            # (path, segment lengths, arc lengths)
 
     # ----------------------------------------------------------------- the map
     def _start(self, fence: Bounds | None, p: np.ndarray, goal: np.ndarray) -> None:
@@ -352,8 +353,10 @@ class Route:
         if len(P) < 2:
             end = self.goal if self.goal is not None else p
             return np.tile(end, (len(s), 1))
-        seg = np.hypot(*(P[1:] - P[:-1]).T)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        if self._arc is None or self._arc[0] is not P:               # once per route polyline
+            seg = np.hypot(*(P[1:] - P[:-1]).T)
+            self._arc = (P, seg, np.concatenate([[0.0], np.cumsum(seg)]))
+        _, seg, cum = self._arc
         sc = np.clip(s, 0.0, cum[-1])
         j = np.clip(np.searchsorted(cum, sc, side="right") - 1, 0, len(seg) - 1)
         f = np.clip((sc - cum[j]) / np.maximum(seg[j], 1e-18), 0.0, 1.0)[:, None]

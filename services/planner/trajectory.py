@@ -4,6 +4,7 @@ world velocities. Pure numpy; lengths in the scene's unit, times in s."""
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -50,31 +51,40 @@ def to_unicycle(Vk, theta, tk, wmax, vmin, vmax) -> np.ndarray:
     return np.array(out)
 
 
+@lru_cache(maxsize=16)
+def _fan(E: int) -> np.ndarray:
+    """Offsets (E,) of the fan's directions from the route's, rad (denser ahead)."""
+    u = np.linspace(-1.0, 1.0, E + 2)[1:-1] if E else np.zeros(0)
+    out = math.pi * np.sign(u) * np.abs(u) ** 1.5
+    out.flags.writeable = False
+    return out
+
+
+ASIDE = tuple(np.array([-0.5, 0.5, -0.25, 0.25]) * math.pi)   # step-aside directions, rad
+
+
 def evasive_knots(a0: float, K: int, E: int, vmax: float, vmin: float, wmax: float,
-                  uni: bool) -> list[np.ndarray]:
-    """Evasive candidates, each (K, 2) knots about the route's direction a0 (rad): a fan
-    of E directions, denser ahead, at full speed; and (E > 0) straight back plus
+                  uni: bool) -> np.ndarray:
+    """Evasive candidates (M, K, 2), each K knots about the route's direction a0 (rad): a
+    fan of E directions, denser ahead, at full speed; and (E > 0) straight back plus
     step-aside-then-stop (one or two knots sideways, then 0) for a holonomic robot, or
     arcs aside that end stopped for a unicycle (knots (v, omega))."""
-    rows = []
-    u = np.linspace(-1.0, 1.0, E + 2)[1:-1] if E else np.zeros(0)
-    for a in a0 + math.pi * np.sign(u) * np.abs(u) ** 1.5:    # a fan, denser ahead
-        if uni:
-            rows.append(np.tile([vmax if abs(a - a0) < math.pi / 2 else vmin,
-                                 wmax * math.sin(a - a0)], (K, 1)))
-        else:
-            rows.append(np.tile(vmax * np.array([math.cos(a), math.sin(a)]), (K, 1)))
-    if E and not uni:
-        rows.append(np.tile(-vmax * np.array([math.cos(a0), math.sin(a0)]), (K, 1)))
-        for a in a0 + np.array([-0.5, 0.5, -0.25, 0.25]) * math.pi:   # step aside, then stop
-            for run in (1, 2):
-                row = np.zeros((K, 2))
-                row[:run] = vmax * np.array([math.cos(a), math.sin(a)])
-                rows.append(row)
-    elif E:                                                   # unicycle: arc aside, then stop
-        for w in (-wmax, -0.5 * wmax, 0.5 * wmax, wmax):
-            for run in (1, 2):
-                row = np.zeros((K, 2))
-                row[:run] = (vmax, w)
-                rows.append(row)
-    return rows
+    fan = [float(a) for a in a0 + _fan(E)]
+    if uni:
+        first = [(vmax if abs(a - a0) < math.pi / 2 else vmin, wmax * math.sin(a - a0)) for a in fan]
+    else:
+        first = [(vmax * math.cos(a), vmax * math.sin(a)) for a in fan]
+    rows = np.repeat(np.array(first, float).reshape(-1, 1, 2), K, axis=1)
+    if not E:
+        return rows
+    if uni:                                                   # arc aside, then stop
+        steps = [(vmax, w) for w in (-wmax, -0.5 * wmax, 0.5 * wmax, wmax)]
+        back = np.zeros((0, K, 2))
+    else:                                                     # straight back, step aside
+        back = np.tile([-vmax * math.cos(a0), -vmax * math.sin(a0)], (1, K, 1))
+        steps = [(vmax * math.cos(a), vmax * math.sin(a)) for a in (a0 + b for b in ASIDE)]
+    aside = np.zeros((2 * len(steps), K, 2))
+    for k, st in enumerate(steps):
+        aside[2 * k, :1] = st
+        aside[2 * k + 1, :2] = st
+    return np.concatenate([rows, back, aside])

@@ -1,7 +1,10 @@
-"""The numpy version of goa-mpc's cost (``Problem.cost`` before it was compiled): the
-reference that tests/planner/test_goa_mpc_kernels.py holds the compiled kernels
-(services/planner/goa_mpc/kernels.py) to, bit for bit."""
+"""The numpy version of goa-mpc's cost (``Problem.cost`` before it was compiled) and of
+the evasive candidates (``trajectory.evasive_knots`` before they were built at once): the
+references that tests/planner/test_goa_mpc_kernels.py holds the compiled kernels
+(services/planner/goa_mpc/kernels.py) and the new builder to, bit for bit."""
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -47,3 +50,33 @@ def cost(pb: Problem, U: np.ndarray, full: bool = False):
           + o.w_smooth * smooth + o.w_terminal * term)
     f = np.where(viol > 0.0, PENALTY * (1.0 + viol) + Jc, Jc)
     return (f, Q, Vw, viol) if full else f
+
+
+def evasive_knots(a0: float, K: int, E: int, vmax: float, vmin: float, wmax: float,
+                  uni: bool) -> list[np.ndarray]:
+    """Evasive candidates, each (K, 2) knots about the route's direction a0 (rad): a fan
+    of E directions, denser ahead, at full speed; and (E > 0) straight back plus
+    step-aside-then-stop (one or two knots sideways, then 0) for a holonomic robot, or
+    arcs aside that end stopped for a unicycle (knots (v, omega))."""
+    rows = []
+    u = np.linspace(-1.0, 1.0, E + 2)[1:-1] if E else np.zeros(0)
+    for a in a0 + math.pi * np.sign(u) * np.abs(u) ** 1.5:    # a fan, denser ahead
+        if uni:
+            rows.append(np.tile([vmax if abs(a - a0) < math.pi / 2 else vmin,
+                                 wmax * math.sin(a - a0)], (K, 1)))
+        else:
+            rows.append(np.tile(vmax * np.array([math.cos(a), math.sin(a)]), (K, 1)))
+    if E and not uni:
+        rows.append(np.tile(-vmax * np.array([math.cos(a0), math.sin(a0)]), (K, 1)))
+        for a in a0 + np.array([-0.5, 0.5, -0.25, 0.25]) * math.pi:   # step aside, then stop
+            for run in (1, 2):
+                row = np.zeros((K, 2))
+                row[:run] = vmax * np.array([math.cos(a), math.sin(a)])
+                rows.append(row)
+    elif E:                                                   # unicycle: arc aside, then stop
+        for w in (-wmax, -0.5 * wmax, 0.5 * wmax, wmax):
+            for run in (1, 2):
+                row = np.zeros((K, 2))
+                row[:run] = (vmax, w)
+                rows.append(row)
+    return rows

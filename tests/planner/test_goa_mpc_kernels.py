@@ -122,3 +122,17 @@ def test_compiled_cost_without_movers_or_route():
     pb._tables()
     U = _knots(np.random.default_rng(5), pb.lim.K)
     assert np.array_equal(pb.cost(U), ref.cost(pb, U))
+
+
+@pytest.mark.parametrize("uni", [False, True])
+def test_evasive_knots_are_the_reference_rows(uni):
+    from services.planner.trajectory import evasive_knots
+    rng = np.random.default_rng(9)
+    for E in (0, 1, 2, 8, 13):
+        for _ in range(5):
+            a0, K = float(rng.uniform(-4, 4)), int(rng.integers(2, 9))
+            vmax, wmax = float(rng.uniform(0.1, 5)), float(rng.uniform(0.5, 3))
+            vmin = -0.3 * vmax if uni else 0.0
+            new = evasive_knots(a0, K, E, vmax, vmin, wmax, uni)
+            old = np.array(ref.evasive_knots(a0, K, E, vmax, vmin, wmax, uni)).reshape(-1, K, 2)
+            assert new.shape == old.shape and np.array_equal(new, old)

@@ -99,11 +99,16 @@ def _phi(c, soft):
 @njit(cache=True)
 def _mover_sdf(qx, qy, j, pj, pc, ph, pr):
     """Prediction.sdf at sample j: the least rounded-box distance over the kept pairs of
-    time j (rows pj[j]..pj[j+1] of the pair tables); +inf if none."""
+    time j (rows pj[j]..pj[j+1] of the pair tables); +inf if none. A pair whose centre is
+    farther than pc[q, 4] (squared; its circumradius plus R plus the farthest clearance
+    the cost looks at, with room for rounding) is skipped: its distance, minus R, is past
+    both the margin and the soft range, where every term of the cost reads the same."""
     best = INF
     for q in range(pj[j], pj[j + 1]):
         dx = qx - pc[q, 0]
         dy = qy - pc[q, 1]
+        if dx * dx + dy * dy > pc[q, 4]:
+            continue
         c, s = pc[q, 2], pc[q, 3]
         lx = abs(c * dx + s * dy) - ph[q, 0]
         ly = abs(c * dy - s * dx) - ph[q, 1]
@@ -146,7 +151,7 @@ def score(X, Q, Vw, dpts, dex, sc, w, gam, fence, has_fence, pj, pc, ph, pr, con
     the exact returns' distance of the first sample (or empty). sc: R, soft, margin,
     smargin, gfade, goal x, goal y, svw, floor, blind_tol, L, vcap, T, vmax, p x, p y.
     w: the weights (progress, ttc, clear, smooth, terminal). fence: xmin, xmax, ymin, ymax.
-    pj (J+1,): the pair rows of each time; pc (P, 4): centre x, y, cos, sin; ph (P, 2);
+    pj (J+1,): the pair rows of each time; pc (P, 5): centre x, y, cos, sin, cut; ph (P, 2);
     pr (P,). cone: axis, half-angle. route_kind: 0 grid (ctg, grid), 1 straight to rgoal,
     2 none (0). CT, mv (M, 2), r_ttc (M,): the movers at the horizon's end."""
     N, J = Q.shape[0], Q.shape[1]

@@ -139,10 +139,11 @@ class GoaMpcPlanner(Planner):
         seeds = initial_knots(route, self.prev, goal, lim, o.evasive_directions)
         row = route_row(self.prev)                                 # the route at full speed
         rng = stream_rng(self.seed, f"planner.{NAME}", odom.seq if odom.seq >= 0 else self.cycle)
+        init = lim.encode(seeds)
         sw = GOASwarm(pb.cost, -np.ones(2 * K), np.ones(2 * K), max(o.swarm_size, len(seeds)),
-                      rng=rng, variant=o.goa_variant, init=lim.encode(seeds))
+                      rng=rng, variant=o.goa_variant, init=init)
         res = sw.run(o.iterations)
-        self.last = (pb.cost, lim.encode(seeds), res)  # (cost, initial agents, GOA result): inspection
+        self.last = (pb.cost, init, res)  # (cost, initial agents, GOA result): inspection
         f, Q, Vw, viol = pb.cost(res.best_x[None], full=True)
         X = lim.decode(res.best_x[None])[0]
         self.prev = X

@@ -63,8 +63,10 @@ class Limits:
     omega: float
     max_accel: float
     Mi: np.ndarray = field(init=False, repr=False)   # (J, K) knots -> per-step controls
+    tk: np.ndarray = field(init=False, repr=False)   # (K,) knot times, s
 
     def __post_init__(self):
+        self.tk = np.linspace(0.0, (self.J - 1) * self.dt, self.K)
         self.Mi = interp_matrix(self.dt * np.arange(self.J), self.tk)
 
     @classmethod
@@ -77,11 +79,6 @@ class Limits:
         return cls(K=K, J=J, dt=sc.dt, uni=uni, speed=sc.max_speed, vmax=vmax, wmax=wmax, vmin=vmin,
                    p=np.array([odom.x, odom.y], float), v0=np.array([odom.vx, odom.vy], float),
                    theta=odom.theta, omega=odom.omega, max_accel=odom.max_accel)
-
-    @property
-    def tk(self) -> np.ndarray:
-        """Knot times (K,), s."""
-        return np.linspace(0.0, (self.J - 1) * self.dt, self.K)
 
     def decode(self, U: np.ndarray) -> np.ndarray:
         """(N, 2K) in [-1, 1] -> (N, K, 2) physical knots."""
@@ -168,10 +165,12 @@ class Problem:
         J = lim.J
         jj, mm = pred.pairs if pred.pairs is not None else np.nonzero(np.ones(pred.r.shape, bool))
         self.pj = np.searchsorted(jj, np.arange(J + 1)).astype(np.int64)
-        self.pc = np.ascontiguousarray(np.stack([pred.C[jj, mm, 0], pred.C[jj, mm, 1],
-                                                 pred.cos[mm], pred.sin[mm]], -1), float).reshape(-1, 4)
         self.ph = np.ascontiguousarray(pred.h[mm], float).reshape(-1, 2)
         self.pr = np.ascontiguousarray(pred.r[jj, mm], float).reshape(-1)
+        reach = (np.hypot(self.ph[:, 0], self.ph[:, 1]) + self.pr + self.R
+                 + max(self.soft, self.margin)) * (1.0 + 1e-9) + 1e-300   # no cost beyond
+        self.pc = np.ascontiguousarray(np.stack([pred.C[jj, mm, 0], pred.C[jj, mm, 1], pred.cos[mm],
+                                                 pred.sin[mm], reach * reach], -1), float).reshape(-1, 5)
         f = self.fence
         self.fence_arr = np.array([f.xmin, f.xmax, f.ymin, f.ymax] if f is not None else [0.0] * 4, float)
         self.cone_arr = np.array(self.cone if self.cone is not None else (0.0, 0.0), float)
