@@ -1,14 +1,24 @@
 """goa-mpc benchmark: wall time of one planning cycle (plan(), as the shell measures it) at
 dt = 0.1 s with 30 tracked obstacles (10 moving), with and without static points (a wall
 seen as 200 returns), holonomic and unicycle, next to the paper's planner (goa) on the
-same scenes. Each scene is a running episode (warm start and route kept between cycles).
-Figures only, no assertions.
+same scenes. Each scene is a running episode (warm start and route kept between cycles;
+every 50 cycles the robot moves to the next scene, so the route is replanned). Figures
+only, no assertions. With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit)
+also the holonomic CPU p50 / p99 of both, each in its own process, alternately in the same
+run, and the ratios old / new (``goa_mpc_cycle_old_vs_new``). Instructions per cycle
+(callgrind, not moved by the load): tests/bench/instructions_goa_mpc.py.
 
     python -m tests.bench --only goa_mpc [--quick]
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only goa_mpc --quick
 """
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,10 +59,41 @@ def time_cycles(planner: str, n: int, points: bool = False, drive: str = "holono
     return summary(out, "ms")
 
 
+_CPU_CYCLES = """
+import json, sys, time
+from tests.bench.bench_goa_mpc import time_cycles
+print(json.dumps(time_cycles("goa-mpc", int(sys.argv[1]), clock=time.thread_time)))
+"""
+
+
+def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
+    """Holonomic cycle p50 / p99 (CPU ms of the planning thread) of this checkout and of
+    the one at $GOANAV_BENCH_BASELINE, each in its own process, alternately ``rounds``
+    times; the medians over rounds and the ratios old / new."""
+    roots = {"new": Path(__file__).resolve().parents[2],
+             "old": Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve()}
+    got: dict[str, list[dict]] = {"new": [], "old": []}
+    for _ in range(rounds):
+        for name, root in roots.items():
+            env = {**os.environ, "PYTHONPATH": str(root)}
+            out = subprocess.run([sys.executable, "-c", _CPU_CYCLES, str(n)], cwd=root, env=env,
+                                 capture_output=True, text=True, check=True).stdout
+            got[name].append(json.loads(out.splitlines()[-1]))
+    res: dict[str, Any] = {}
+    for q in ("p50", "p99"):
+        for name in roots:
+            res[f"{name}_cycle_{q}_ms"] = float(np.median([g[q] for g in got[name]]))
+        res[f"ratio_old_over_new_{q}"] = res[f"old_cycle_{q}_ms"] / res[f"new_cycle_{q}_ms"]
+    return res
+
+
 def run(quick: bool) -> dict:
     n = 60 if quick else 400
     cpu = time.thread_time
+    extra = ({"goa_mpc_cycle_old_vs_new": cycles_old_new(n)}
+             if os.environ.get("GOANAV_BENCH_BASELINE") else {})
     return {
+        **extra,
         "goa_mpc_cycle_ms": time_cycles("goa-mpc", n),
         "goa_mpc_cycle_cpu_ms": time_cycles("goa-mpc", n, clock=cpu),
         "goa_mpc_cycle_points_cpu_ms": time_cycles("goa-mpc", n, points=True, clock=cpu),
