@@ -104,5 +104,4 @@ def run(quick: bool) -> dict:
 
 
 if __name__ == "__main__":
-    import json
     print(json.dumps(run(False), indent=1))
