@@ -60,6 +60,32 @@ from .problem import SHRINK, Limits, Problem
 from .stall import StallWatch
 
 
+_WARM: list[bool] = []
+
+
+def warm_kernels() -> None:
+    """Load the compiled kernels of the cost and the route (goa_mpc/kernels.py,
+    route_kernels.py, GOA's update; compiled if the cache is empty) with the argument types
+    a cycle uses, by planning one cycle of a small synthetic scene (a mover, static returns,
+    a sensor that does not look all round) with a planner of its own: once per process, when
+    the first goa-mpc planner is made, so that no real cycle pays for it."""
+    if _WARM:
+        return
+    _WARM.append(True)
+    from shared.messages import Bounds, Pose2D, TrackedObstacle
+    fence = Bounds(xmin=0.0, xmax=20.0, ymin=0.0, ymax=20.0)
+    od = Odometry(stamp=0.0, seq=0, x=5.0, y=10.0, radius=0.5, max_speed=1.0, dt=0.1,
+                  geofence=fence)
+    ol = ObstacleList(stamp=0.0, seq=0, obstacles=[
+        TrackedObstacle(id=0, x=7.0, y=10.5, vx=-0.5, radius=0.3, motion="moving", hits=5)],
+        static_points=[[9.0, 8.0 + 0.1 * k] for k in range(20)],
+        sensor_pose=Pose2D(x=5.0, y=10.0, theta=0.0), fov=[-2.0, 2.0], range_max=10.0)
+    pl = GoaMpcPlanner({"swarm_size": 8, "iterations": 1})
+    pl.plan(0.0, od, Target(stamp=0.0, x=15.0, y=10.0, tolerance=0.5), ol)
+    if pl.route is not None and pl.route.ctg is not None:
+        pl.route.settle(math.inf)
+
+
 def _setting(settings: Any, name: str, default: Any) -> Any:
     if isinstance(settings, dict):
         return settings.get(name, default)
@@ -77,6 +103,7 @@ class GoaMpcPlanner(Planner):
         self.seed = int(_setting(settings, "seed", 0))
         self.event_period_s = float(_setting(settings, "event_period_s", 2.0))
         self.reset()
+        warm_kernels()
 
     def reset(self) -> None:
         self.gate = EventGate(self.event_period_s)
