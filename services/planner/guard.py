@@ -37,7 +37,7 @@ from shared.messages import Event, ObstacleList, Odometry, VelocityCommand
 from services.world.drive import arc_poses
 
 from .drive import to_base
-from .obstacles import Movers, SeenMap, fence_sdf, static_returns
+from .obstacles import Movers, SeenMap, static_returns
 
 SCALES = (1.0, 0.75, 0.5, 0.25, 0.1, 0.0)   # speed factors tried, in order
 
@@ -78,16 +78,27 @@ class Scene:
         return cls(points=points, movers=movers, fence=odom.geofence)
 
     def clearance(self, Q: np.ndarray, t: np.ndarray, radius: float) -> np.ndarray:
-        """Least clearance (N,) of the robot disc at Q (N, S, 2) at times t (S,)."""
-        c = np.full(Q.shape[:2], np.inf)
-        if len(self.points):
-            d = Q[:, :, None, :] - self.points[None, None]               # (N, S, P, 2)
-            c = np.minimum(c, np.sqrt((d * d).sum(-1)).min(-1))
-        if len(self.movers):
-            c = np.minimum(c, self.movers.sdf(Q, t, np.zeros((len(t), len(self.movers)))))
-        if self.fence is not None:
-            c = np.minimum(c, fence_sdf(Q, self.fence))
-        return (c - radius).min(axis=1)
+        """Least clearance (N,) of the robot disc at Q (N, S, 2) at times t (S,): to the
+        static points, the movers at c + v t and the geofence (one compiled pass,
+        ``guard_kernel.clearance``; the numpy form: tests/planner/guard_reference.py)."""
+        from . import guard_kernel
+
+        mv = self.movers
+        C = mv.c[None] + np.asarray(t, float)[:, None, None] * mv.v[None]   # c + v t (S, M, 2)
+        r = mv.r[None] + np.zeros((len(t), len(mv)))                       # no inflation
+        f = self.fence
+        fence = _NO_FENCE if f is None else np.array([f.xmin, f.xmax, f.ymin, f.ymax], float)
+        return guard_kernel.clearance(_f64(Q), _f64(self.points), _f64(C), _f64(mv.h),
+                                      _f64(np.cos(mv.theta)), _f64(np.sin(mv.theta)),
+                                      _f64(r), fence, float(radius))
+
+
+_NO_FENCE = np.zeros(0)
+
+
+def _f64(a: np.ndarray) -> np.ndarray:
+    """C-contiguous float64 (the compiled kernel's one signature)."""
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _paths(cmd: VelocityCommand, odom: Odometry, scales: np.ndarray,

@@ -7,9 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from services.world.core import WorldCore, segment_box_signed
+from services.world import swept_kernel
+from services.world.core import WorldCore
 from shared.scenario import _Shape, _ShapeSet, shape_gap
 
+from .swept_reference import segment_box_signed
 from .util import make_scenario
 
 
@@ -110,6 +112,7 @@ def test_segment_box_distance_cases():
     for a, b, want in cases:
         got = segment_box_signed(np.array([a]), np.array([b]), half)[0]
         assert got == pytest.approx(want, abs=1e-12), (a, b)
+        assert swept_kernel._box_signed(*a, *b, *half[0]) == got, (a, b)   # compiled: same
 
 
 def test_shape_gaps_are_exact_and_the_vectorised_set_agrees():
