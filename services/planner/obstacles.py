@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import chain
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -92,21 +93,22 @@ class Movers:
         it may move any way at that speed (hits 0: not said, followed)."""
         if msg is None:
             return cls.empty()
-        obs = [o for o in msg.obstacles if use_unconfirmed or o.confirmed]
-        if not obs:
+        A = np.array([(o.vx, o.vy, o.x, o.y, o.length, o.width, o.radius, o.theta,
+                       o.shape == "box", o.motion == "static",
+                       o.motion == "moving" and 0 < o.hits < velocity_hits, *o.vel_cov, *o.pos_cov)
+                      for o in msg.obstacles if use_unconfirmed or o.confirmed], float)
+        if not len(A):                                                # one pass over the list
             return cls.empty()
         lag = t0 - msg.stamp
-        v = np.array([(o.vx, o.vy) for o in obs], float)
-        young = np.array([o.motion == "moving" and 0 < o.hits < velocity_hits for o in obs])
-        var_v = lam_max(np.array([o.vel_cov for o in obs])) + np.where(young, (v * v).sum(axis=1), 0.0)
+        v = A[:, 0:2].copy()
+        box, static, young = A[:, 8] != 0.0, A[:, 9] != 0.0, A[:, 10] != 0.0
+        var_v = lam_max(A[:, 11:15]) + np.where(young, (v * v).sum(axis=1), 0.0)
         v[young] = 0.0
-        c = np.array([(o.x, o.y) for o in obs], float) + v * lag
-        box = np.array([o.shape == "box" for o in obs])
-        h = np.where(box[:, None], 0.5 * np.array([(o.length, o.width) for o in obs], float), 0.0)
-        r = np.where(box, 0.0, np.array([o.radius for o in obs], float))
-        return cls(c=c, v=v, h=h, theta=np.array([o.theta for o in obs], float), r=r,
-                   var_p=lam_max(np.array([o.pos_cov for o in obs])),
-                   var_v=var_v, static=np.array([o.motion == "static" for o in obs]))
+        c = A[:, 2:4] + v * lag
+        h = np.where(box[:, None], 0.5 * A[:, 4:6], 0.0)
+        r = np.where(box, 0.0, A[:, 6])
+        return cls(c=c, v=v, h=h, theta=A[:, 7].copy(), r=r, var_p=lam_max(A[:, 15:19]),
+                   var_v=var_v, static=static)
 
     def __len__(self) -> int:
         return len(self.r)
@@ -443,7 +445,20 @@ def beam_spacing(returns: np.ndarray, sensor: np.ndarray) -> float:
 
 def segment_points(segments: np.ndarray, spacing: float) -> np.ndarray:
     """Points (P, 2) every ``spacing`` along segments (S, 4) [x1, y1, x2, y2], ends included
-    (at most 1000 intervals a segment); vectorised over all segments."""
+    (at most 1000 intervals a segment): compiled (``obstacles_kernel.segment_points``), the
+    bits of :func:`segment_points_numpy` (which non-finite segments take)."""
+    S = np.ascontiguousarray(segments, dtype=float).reshape(-1, 4)
+    if not len(S):
+        return np.zeros((0, 2))
+    if not (np.isfinite(S).all() and math.isfinite(spacing)):
+        return segment_points_numpy(S, spacing)
+    from . import obstacles_kernel
+
+    return obstacles_kernel.segment_points(S, float(spacing))
+
+
+def segment_points_numpy(segments: np.ndarray, spacing: float) -> np.ndarray:
+    """:func:`segment_points` vectorised in numpy over all segments."""
     S = np.asarray(segments, float).reshape(-1, 4)
     if not len(S):
         return np.zeros((0, 2))
@@ -458,10 +473,18 @@ def segment_points(segments: np.ndarray, spacing: float) -> np.ndarray:
 def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
     """The static geometry of an obstacle list as points (P, 2): its static points and
     points along its static segments."""
-    pts = np.asarray(msg.static_points, float).reshape(-1, 2)
+    pts = _pairs(msg.static_points, 2)
     if msg.static_segments:
-        pts = np.concatenate([pts, segment_points(np.asarray(msg.static_segments), spacing)])
+        pts = np.concatenate([pts, segment_points(_pairs(msg.static_segments, 4), spacing)])
     return pts
+
+
+def _pairs(rows: list, k: int) -> np.ndarray:
+    """A message's list of k-lists of floats as an (n, k) array (``np.asarray(rows,
+    float).reshape(-1, k)``, read flat when every row has k values: 2-3x faster)."""
+    if all(len(q) == k for q in rows):
+        return np.fromiter(chain.from_iterable(rows), float, k * len(rows)).reshape(-1, k)
+    return np.asarray(rows, float).reshape(-1, k)
 
 
 def robot_reach(vmax: float, horizon: float, radius: float) -> float:
