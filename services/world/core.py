@@ -42,6 +42,32 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def _trusted(cls: type, fields: dict) -> Any:
+    """A message part built from values this core computed and checked (all its fields,
+    in declaration order, of the schema's Python types), without pydantic's re-validation:
+    equal, field for field and in its encoding, to ``cls(**fields)``. Validation stays
+    where messages cross a process boundary (the Bus decode)."""
+    m = cls.__new__(cls)
+    object.__setattr__(m, "__dict__", fields)
+    object.__setattr__(m, "__pydantic_fields_set__", set(fields))
+    object.__setattr__(m, "__pydantic_extra__", None)
+    object.__setattr__(m, "__pydantic_private__", None)
+    return m
+
+
+def _valid_parts(static: list[dict]) -> bool:
+    """True when every obstacle's fixed fields pass the schema (with finite positions and
+    velocities the whole ObstacleTruth then does) and have its exact Python types."""
+    try:
+        for st in static:
+            ObstacleTruth(x=0.0, y=0.0, vx=0.0, vy=0.0, **st)
+    except ValueError:
+        return False
+    kinds = {"id": int, "shape": str, "theta": float, "radius": float, "width": float,
+             "height": float, "moving": bool}
+    return all(type(st[k]) is t for st in static for k, t in kinds.items())
+
+
 class WorldCore:
     """One episode of a scenario for one seed.
 
@@ -91,6 +117,7 @@ class WorldCore:
         self._obs_static = [dict(id=o.id, shape=o.shape, theta=float(o.theta),
                                  radius=float(o.radius), width=float(o.width),
                                  height=float(o.height), moving=o.moving) for o in obs]
+        self._static_valid = _valid_parts(self._obs_static)   # then truth() builds them trusted
         self.straight_distance = self.world.straight_distance
         self.base = make_base(sc.robot)   # None: holonomic disc; else a unicycle (drive.py)
         self.reset()
@@ -295,8 +322,16 @@ class WorldCore:
     def truth(self) -> WorldTruth:
         """goanav/world/truth now. The contract's status has no "blocked": it shows as
         "timeout" there (the outcome event says "blocked")."""
-        obs = [ObstacleTruth(x=p[0], y=p[1], vx=v[0], vy=v[1], **st)   # tolist: Python floats
-               for st, p, v in zip(self._obs_static, self.obs_p.tolist(), self.obs_v.tolist())]
+        P, V = self.obs_p.tolist(), self.obs_v.tolist()              # Python floats
+        if self._static_valid and np.isfinite(self.obs_p).all() and np.isfinite(self.obs_v).all():
+            obs = [_trusted(ObstacleTruth, {"id": st["id"], "shape": st["shape"], "x": p[0],
+                                            "y": p[1], "theta": st["theta"], "radius": st["radius"],
+                                            "width": st["width"], "height": st["height"],
+                                            "vx": v[0], "vy": v[1], "moving": st["moving"]})
+                   for st, p, v in zip(self._obs_static, P, V)]
+        else:
+            obs = [ObstacleTruth(x=p[0], y=p[1], vx=v[0], vy=v[1], **st)
+                   for st, p, v in zip(self._obs_static, P, V)]
         status = "timeout" if self.status == "blocked" else self.status
         return WorldTruth(
             stamp=self.t, seq=self.k, unit=self.unit, bounds=self._bounds_msg,

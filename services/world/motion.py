@@ -72,6 +72,7 @@ class MotionSet:
         half = np.asarray(half, float).reshape(-1, 2)
         self.n = len(motions)
         self.p0 = starts
+        self._args: tuple | None = None          # the kernel's arrays, made on first use
         kinds = [getattr(m, "kind") for m in motions]
         idx = {k: np.array([i for i, kk in enumerate(kinds) if kk == k], int)
                for k in ("static", "constant_velocity", "orbit", "patrol", "trajectory")}
@@ -106,6 +107,9 @@ class MotionSet:
         if polys:
             self.pat_verts, self.pat_cum, self.pat_nseg = _polyline_tables(polys)
             self.pat_len = self.pat_cum[np.arange(len(polys)), self.pat_nseg]
+        else:                                                # none: empty tables
+            self.pat_verts, self.pat_cum = np.zeros((0, 1, 2)), np.zeros((0, 1))
+            self.pat_nseg, self.pat_len = np.zeros(0, int), np.zeros(0)
         self.pat_speed = np.array([m.speed for m in pm], float)
         self.pat_back = np.array([m.mode == "back_and_forth" for m in pm], bool)
         # trajectory
@@ -123,9 +127,34 @@ class MotionSet:
                 self.tr_xy[k, len(p):] = p[-1, 1:]
             self.tr_first = self.tr_t[:, 0]
             self.tr_last = self.tr_t[np.arange(len(pts)), self.tr_n - 1]
+        else:                                                # none: empty tables
+            self.tr_t, self.tr_xy = np.zeros((0, 1)), np.zeros((0, 1, 2))
+            self.tr_n, self.tr_first, self.tr_last = np.zeros(0, int), np.zeros(0), np.zeros(0)
 
     def positions(self, times: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-        """Positions and velocities (T, N, 2) at ``times`` (T,), s."""
+        """Positions and velocities (T, N, 2) at ``times`` (T,), s: compiled
+        (``motion_kernel.positions``), the bits of :meth:`positions_numpy`."""
+        from . import motion_kernel
+
+        if self._args is None:
+            self._args = self._kernel_args()
+        t = np.ascontiguousarray(times, dtype=float).reshape(-1)
+        return motion_kernel.positions(t, *self._args)
+
+    def _kernel_args(self) -> tuple:
+        """The arrays of every motion kind for the kernel (empty ones for absent kinds)."""
+        f = lambda a: np.ascontiguousarray(a, dtype=float)            # noqa: E731
+        i = lambda k: np.ascontiguousarray(self.idx[k], dtype=np.int64)   # noqa: E731
+        return (f(self.p0), i("constant_velocity"), f(self.cv_u0), f(self.cv_v), f(self.cv_lo),
+                f(self.cv_len), i("orbit"), f(self.orb_c), f(self.orb_r), f(self.orb_w),
+                f(self.orb_phi), i("patrol"), f(self.pat_speed), f(self.pat_len),
+                np.ascontiguousarray(self.pat_back, dtype=np.bool_), f(self.pat_verts),
+                f(self.pat_cum), np.ascontiguousarray(self.pat_nseg, dtype=np.int64),
+                i("trajectory"), f(self.tr_first), f(self.tr_last), f(self.tr_xy), f(self.tr_t),
+                np.ascontiguousarray(self.tr_n - 1, dtype=np.int64))
+
+    def positions_numpy(self, times: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`positions` vectorised in numpy (the reference of its kernel)."""
         t = np.asarray(times, float).reshape(-1)
         T = len(t)
         pos = np.broadcast_to(self.p0, (T, self.n, 2)).copy()
