@@ -482,7 +482,7 @@ def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
 def _pairs(rows: list, k: int) -> np.ndarray:
     """A message's list of k-lists of floats as an (n, k) array (``np.asarray(rows,
     float).reshape(-1, k)``, read flat when every row has k values: 2-3x faster)."""
-    if all(len(q) == k for q in rows):
+    if rows and set(map(len, rows)) == {k}:
         return np.fromiter(chain.from_iterable(rows), float, k * len(rows)).reshape(-1, k)
     return np.asarray(rows, float).reshape(-1, k)
 

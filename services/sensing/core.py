@@ -101,6 +101,17 @@ def ray_box_distances(origin: np.ndarray, dirs: np.ndarray, centres: np.ndarray,
     return np.where(inside[:, None], 0.0, t)
 
 
+def nearest_box_hits(origin: np.ndarray, dirs: np.ndarray, centres: np.ndarray,
+                     half: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``ray_box_distances(...).min(axis=0)``: the nearest box hit of each beam (B,) over
+    K >= 1 boxes, compiled (``raycast_kernel.nearest_box_hits``, the same bits)."""
+    from . import raycast_kernel
+
+    f = lambda a: np.ascontiguousarray(a, dtype=float)            # noqa: E731
+    return raycast_kernel.nearest_box_hits(f(origin), f(dirs), f(centres), f(half),
+                                           f(np.cos(theta)), f(np.sin(theta)))
+
+
 def cast_rays(origin: np.ndarray, angles: np.ndarray, circles: Circles | None,
               boxes: Boxes | None, range_max: float) -> np.ndarray:
     """Exact range (B,) of the nearest hit of each beam, +inf where nothing is hit within
@@ -132,7 +143,7 @@ def cast_unit_rays(origin: np.ndarray, dirs: np.ndarray, circles: Circles | None
         th = np.asarray(boxes[2], float).reshape(-1)
         near = np.hypot(*(c - o).T) - np.hypot(*h.T) <= range_max   # circumcircle beyond range
         if near.any():
-            best = np.minimum(best, ray_box_distances(o, dirs, c[near], h[near], th[near]).min(axis=0))
+            best = np.minimum(best, nearest_box_hits(o, dirs, c[near], h[near], th[near]))
     return np.where(best <= range_max, best, np.inf)
 
 
