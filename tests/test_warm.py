@@ -4,6 +4,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from services import warm
 from services.planner.base import PLANNERS, load_plugins
 
@@ -28,3 +30,22 @@ def test_warm_is_a_goanav_command():
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert "numba" in out.stdout
+
+
+@pytest.mark.slow
+def test_warm_reaches_the_world_sensing_and_guard_kernels():
+    """The warm episodes compile (or load) the world's, the laser's and the command
+    guard's kernels with the argument types an episode uses; importing those modules
+    loads no numba."""
+    probe = ("import sys\nimport services.world.core, services.sensing.core, "
+             "services.planner.guard, services.planner.obstacles\nprint('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.split() == ["False"], out.stderr
+    warm.warm(quiet=True)
+    from services.planner import guard_kernel, obstacles_kernel
+    from services.sensing import raycast_kernel
+    from services.world import motion_kernel, swept_kernel
+
+    for kernel in (guard_kernel.clearance, obstacles_kernel.segment_points,
+                   raycast_kernel.nearest_box_hits, motion_kernel.positions, swept_kernel.swept):
+        assert kernel.signatures, kernel
