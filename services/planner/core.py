@@ -57,7 +57,7 @@ from __future__ import annotations
 import collections
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
@@ -65,6 +65,7 @@ from shared.geometry import bounds_sdf
 from shared.messages import (Bounds, Event, ObstacleList, Odometry, PlanDebug, Target,
                              TrackedObstacle, VelocityCommand)
 from shared.seeding import stream_rng
+from shared.trusted import trusted
 
 from . import goa
 from .obstacle_set import ObstacleSet
@@ -78,6 +79,7 @@ PENALTY = 1e6        # objective offset of "recovery" candidates (inside the mar
 STEP_SHRINK = 1.0 - 1e-9   # keeps |c - p| / dt strictly under max_speed (no re-capping)
 MOVING_FRAC = 0.1    # the straight guard counts obstacles faster than this x max_speed as moving
 SAME_SEED = 1e-6     # warm-start seeds closer than this (in steps) are one seed (snap_seeds)
+_STATUSES = frozenset(get_args(VelocityCommand.model_fields["status"].annotation))
 
 
 def goal_margin(goal: np.ndarray, tolerance: float, R: float, margin: float,
@@ -512,14 +514,21 @@ class GOAPlanner(Planner):
                 swarm: np.ndarray | None = None, fitness: np.ndarray | None = None,
                 chosen: np.ndarray | None = None, best: float | None = None) -> PlanResult:
         self._events.status = status
-        cmd = VelocityCommand(stamp=max(now, 0.0), seq=odom.seq, vx=float(v[0]), vy=float(v[1]),
-                              planner=self.name, status=status)
-        dbg = PlanDebug(stamp=max(now, 0.0), seq=odom.seq, planner=self.name, mode=mode or status,
-                        swarm=[] if swarm is None else swarm.tolist(),
-                        fitness=[] if fitness is None else np.asarray(fitness, float).tolist(),
-                        chosen=[] if chosen is None else [float(x) for x in chosen],
-                        best_fitness=None if best is None else float(best))
-        return PlanResult(cmd=cmd, debug=dbg, events=events or [])
+        stamp, vx, vy = max(now, 0.0), float(v[0]), float(v[1])
+        cmd = dict(stamp=stamp, seq=odom.seq, vx=vx, vy=vy, planner=self.name, status=status)
+        dbg = dict(stamp=stamp, seq=odom.seq, planner=self.name, mode=mode or status,
+                   swarm=[] if swarm is None else swarm.tolist(),
+                   fitness=[] if fitness is None else np.asarray(fitness, float).tolist(),
+                   chosen=[] if chosen is None else [float(x) for x in chosen],
+                   best_fitness=None if best is None else float(best))
+        ok = (type(stamp) is float and math.isfinite(stamp) and math.isfinite(vx)
+              and math.isfinite(vy) and type(odom.seq) is int and odom.seq >= -1
+              and status in _STATUSES and (swarm is None or np.ndim(swarm) == 2)
+              and (fitness is None or np.ndim(fitness) == 1) and (chosen is None or np.ndim(chosen) == 1))
+        if ok:                                   # this cycle's own values: built trusted
+            return PlanResult(cmd=trusted(VelocityCommand, cmd), debug=trusted(PlanDebug, dbg),
+                              events=events or [])
+        return PlanResult(cmd=VelocityCommand(**cmd), debug=PlanDebug(**dbg), events=events or [])
 
     def _stop(self, now: float, odom: Odometry, status: str,
               events: list[Event] | None = None, **kw: Any) -> PlanResult:

@@ -27,6 +27,7 @@ import numpy as np
 from shared.messages import (Clock, Event, ObstacleTruth, Odometry, RobotTruth, Target,
                              TargetTruth, WorldTruth)
 from shared.scenario import ResolvedWorld, Scenario
+from shared.trusted import trusted
 
 from .drive import make_base
 from .motion import MotionSet
@@ -42,22 +43,10 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _trusted(cls: type, fields: dict) -> Any:
-    """A message part built from values this core computed and checked (all its fields,
-    in declaration order, of the schema's Python types), without pydantic's re-validation:
-    equal, field for field and in its encoding, to ``cls(**fields)``. Validation stays
-    where messages cross a process boundary (the Bus decode)."""
-    m = cls.__new__(cls)
-    object.__setattr__(m, "__dict__", fields)
-    object.__setattr__(m, "__pydantic_fields_set__", set(fields))
-    object.__setattr__(m, "__pydantic_extra__", None)
-    object.__setattr__(m, "__pydantic_private__", None)
-    return m
-
-
 def _valid_parts(static: list[dict]) -> bool:
     """True when every obstacle's fixed fields pass the schema (with finite positions and
-    velocities the whole ObstacleTruth then does) and have its exact Python types."""
+    velocities the whole ObstacleTruth then does) and have its exact Python types: truth()
+    then builds them trusted (shared.trusted)."""
     try:
         for st in static:
             ObstacleTruth(x=0.0, y=0.0, vx=0.0, vy=0.0, **st)
@@ -324,10 +313,7 @@ class WorldCore:
         "timeout" there (the outcome event says "blocked")."""
         P, V = self.obs_p.tolist(), self.obs_v.tolist()              # Python floats
         if self._static_valid and np.isfinite(self.obs_p).all() and np.isfinite(self.obs_v).all():
-            obs = [_trusted(ObstacleTruth, {"id": st["id"], "shape": st["shape"], "x": p[0],
-                                            "y": p[1], "theta": st["theta"], "radius": st["radius"],
-                                            "width": st["width"], "height": st["height"],
-                                            "vx": v[0], "vy": v[1], "moving": st["moving"]})
+            obs = [trusted(ObstacleTruth, {**st, "x": p[0], "y": p[1], "vx": v[0], "vy": v[1]})
                    for st, p, v in zip(self._obs_static, P, V)]
         else:
             obs = [ObstacleTruth(x=p[0], y=p[1], vx=v[0], vy=v[1], **st)

@@ -1,4 +1,4 @@
-"""WorldCore.truth builds its obstacles without re-validation (``core._trusted``): the
+"""WorldCore.truth builds its obstacles without re-validation (``shared.trusted``): the
 message equals, field for field and in its encoded bytes, the one pydantic validates; a
 world whose fields the schema would refuse still raises the schema's error."""
 from __future__ import annotations
