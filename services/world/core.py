@@ -107,6 +107,8 @@ class WorldCore:
                                  radius=float(o.radius), width=float(o.width),
                                  height=float(o.height), moving=o.moving) for o in obs]
         self._static_valid = _valid_parts(self._obs_static)   # then truth() builds them trusted
+        self._obs_fields = [{k: st.get(k, 0.0) for k in ObstacleTruth.model_fields}
+                            for st in self._obs_static]          # x, y, vx, vy: set per truth
         self.straight_distance = self.world.straight_distance
         self.base = make_base(sc.robot)   # None: holonomic disc; else a unicycle (drive.py)
         self.reset()
@@ -313,8 +315,11 @@ class WorldCore:
         "timeout" there (the outcome event says "blocked")."""
         P, V = self.obs_p.tolist(), self.obs_v.tolist()              # Python floats
         if self._static_valid and np.isfinite(self.obs_p).all() and np.isfinite(self.obs_v).all():
-            obs = [trusted(ObstacleTruth, {**st, "x": p[0], "y": p[1], "vx": v[0], "vy": v[1]})
-                   for st, p, v in zip(self._obs_static, P, V)]
+            obs = []
+            for tpl, p, v in zip(self._obs_fields, P, V):             # every field, in order
+                d = dict(tpl)
+                d["x"], d["y"], d["vx"], d["vy"] = p[0], p[1], v[0], v[1]
+                obs.append(trusted(ObstacleTruth, d))
         else:
             obs = [ObstacleTruth(x=p[0], y=p[1], vx=v[0], vy=v[1], **st)
                    for st, p, v in zip(self._obs_static, P, V)]

@@ -7,8 +7,9 @@
 - The Table 2 sample (the paper's five scenarios x GOA, one seed each; not quick: the full
   set, 50 runs): CPU s per episode in one process.
 - With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit), the same Table 2
-  sample is run by that code in a subprocess in the same run: CPU s per episode of both,
-  the ratio old / new, and whether every line is the same (timing keys aside).
+  sample is run by that code in subprocesses in the same run, old and new alternately
+  (two rounds each): CPU s per episode of both (medians, and each round), the ratio
+  old / new, and whether every line is the same (timing keys aside).
 
     python -m tests.bench --only evaluation [--quick]
     GOANAV_BENCH_BASELINE=/path/to/old/checkout python -m tests.bench --only evaluation --quick
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -64,18 +66,30 @@ def _same(old: dict, new: dict) -> bool:
         {k: v for k, v in new.items() if k not in skip}
 
 
-def table2_sample(runs: int) -> dict:
+def table2_sample(runs: int, rounds: int = 2) -> dict:
+    """CPU s per episode of the Table 2 sample; with GOANAV_BENCH_BASELINE, the old code's
+    too, old and new in alternate subprocesses (``rounds`` each: the machine's load moves
+    both alike), medians compared."""
     files = [str(ROOT / "deploy" / "scenarios" / f"{s}.yaml") for s in TABLE2]
-    new = sample(ROOT, files, runs)
-    n = len(new["rows"])
-    out: dict = {"episodes": n, "new_cpu_s_per_episode": new["cpu_s"] / n,
-                 "new_eps_per_cpu_s_hz": n / new["cpu_s"]}
     base = os.environ.get("GOANAV_BENCH_BASELINE")
+    new_runs, old_runs = [], []
+    for _ in range(rounds if base else 1):
+        if base:
+            old_runs.append(sample(Path(base), files, runs))
+        new_runs.append(sample(ROOT, files, runs))
+    new = new_runs[0]
+    n = len(new["rows"])
+    new_cpu = statistics.median(r["cpu_s"] for r in new_runs)
+    out: dict = {"episodes": n, "new_cpu_s_per_episode": new_cpu / n,
+                 "new_eps_per_cpu_s_hz": n / new_cpu,
+                 "new_cpu_s_per_episode_rounds": [r["cpu_s"] / n for r in new_runs]}
     if base:
-        old = sample(Path(base), files, runs)
-        out["old_cpu_s_per_episode"] = old["cpu_s"] / n
-        out["old_eps_per_cpu_s_hz"] = n / old["cpu_s"]
-        out["speedup_old_over_new"] = old["cpu_s"] / new["cpu_s"]
+        old = old_runs[0]
+        old_cpu = statistics.median(r["cpu_s"] for r in old_runs)
+        out["old_cpu_s_per_episode"] = old_cpu / n
+        out["old_eps_per_cpu_s_hz"] = n / old_cpu
+        out["old_cpu_s_per_episode_rounds"] = [r["cpu_s"] / n for r in old_runs]
+        out["speedup_old_over_new"] = old_cpu / new_cpu
         out["lines_identical_except_timing"] = sum(_same(a, b) for a, b in zip(old["rows"], new["rows"]))
     return out
 
