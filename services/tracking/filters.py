@@ -1,4 +1,4 @@
-"""The filter bank, batched over all tracks (numpy): an interacting multiple model of
+"""The filter bank, batched over all tracks (compiled stages: ``filter_kernel.py``): an interacting multiple model of
 motion models and, beside it, the static filter of the likelihood-ratio test. Pure.
 
 State x = (x, y, vx, vy) in the world frame (length unit, length unit/s); measurement
@@ -28,7 +28,10 @@ import math
 
 import numpy as np
 
+from .arrays import LazyModule
 from .params import TrackParams
+
+_fk = LazyModule(f"{__package__}.filter_kernel")   # compiled stages (numba), on first use
 
 H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
 LOG_2PI = math.log(2.0 * math.pi)
@@ -142,103 +145,33 @@ class FilterBank:
         if dt <= 0.0 or tab.size == 0:
             return
         F, Q = self.matrices(dt)
-        M = self.M
-        xm, Pm = tab["xm"], tab["Pm"]
-        if M > 1:
-            mu = tab["mu"]
-            c = mu @ self.Pi                                     # c_j = sum_i Pi_ij mu_i
-            w = mu[:, :, None] * self.Pi[None] / c[:, None, :]   # w_ij = Pi_ij mu_i / c_j
-            wt = w.transpose(0, 2, 1)
-            x, P = xm[:, :M], Pm[:, :M]
-            x0 = wt @ x                                          # x0_j = sum_i w_ij x_i
-            # P0_j = sum_i w_ij (P_i + (x_i - x0_j)(x_i - x0_j)^T)
-            #      = sum_i w_ij (P_i + x_i x_i^T) - x0_j x0_j^T
-            E = (P + x[..., :, None] * x[..., None, :]).reshape(-1, M, 16)
-            P0 = (wt @ E).reshape(-1, M, 4, 4) - x0[..., :, None] * x0[..., None, :]
-            xm = np.concatenate([x0, xm[:, M:]], axis=1)
-            Pm = np.concatenate([P0, Pm[:, M:]], axis=1)
-            tab["mu"] = c
-        tab["xm"] = (F @ xm[..., None])[..., 0]                 # x = F x
-        tab["Pm"] = F @ Pm @ F.transpose(0, 2, 1) + Q            # P = F P F^T + Q
-        self.mix(tab)
+        _fk.predict_all(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"], F, Q, self.Pi,
+                        self.M)
 
     def mix(self, tab: np.ndarray, rows: np.ndarray | None = None) -> None:
         """The published state: x = sum_m mu_m x_m,
         P = sum_m mu_m (P_m + (x_m - x)(x_m - x)^T) = sum_m mu_m (P_m + x_m x_m^T) - x x^T."""
-        if rows is None:
-            rows = slice(None)
-        M = self.M
-        xm, Pm = tab["xm"][rows, :M], tab["Pm"][rows, :M]
-        if M == 1:
-            tab["x"][rows] = xm[:, 0]
-            tab["P"][rows] = Pm[:, 0]
-            return
-        mu = tab["mu"][rows][:, None, :]                      # (T, 1, M)
-        x = (mu @ xm)[:, 0]
-        E = (Pm + xm[..., :, None] * xm[..., None, :]).reshape(-1, M, 16)
-        tab["x"][rows] = x
-        tab["P"][rows] = (mu @ E).reshape(-1, 4, 4) - x[:, :, None] * x[:, None, :]
+        rows = np.arange(tab.size) if rows is None else np.asarray(rows, np.intp)
+        _fk.mix_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"], rows, self.M)
 
     def update(self, tab: np.ndarray, rows: np.ndarray, z: np.ndarray, R: np.ndarray,
-                zs: np.ndarray | None = None) -> None:
+               zs: np.ndarray | None = None) -> None:
         """Kalman update of every model of tracks ``rows`` (S,) with z (S, 2), R (S, 2, 2)
-        (the static filter of the lr test with ``zs``); the model probabilities follow the
-        innovation likelihoods; the lr test sums ln p(z | moving) - ln p(z | static)."""
-        M = self.M
-        xm, Pm = tab["xm"][rows], tab["Pm"][rows]            # (S, M + 1, 4), (S, M + 1, 4, 4)
-        zz = np.repeat(z[:, None, :], M + 1, axis=1)
-        if zs is not None:
-            zz[:, M] = zs
-        y = zz - xm[..., :2]                                  # y = z - H x
-        S = Pm[..., :2, :2] + R[:, None]                      # S = H P H^T + R
-        Si, det = inv2(S)
-        PHt = Pm[..., :, :2]                                  # P H^T  (S, M + 1, 4, 2)
-        K = PHt @ Si                                          # K = P H^T S^-1
-        xm = xm + (K @ y[..., None])[..., 0]                  # x = x + K y
-        Pm = Pm - K @ PHt.transpose(0, 1, 3, 2)               # P = (I - K H) P
-        Pm = 0.5 * (Pm + Pm.transpose(0, 1, 3, 2))
-        # velocity cap: nothing moves faster than max_obstacle_speed
-        v = xm[..., 2:]
-        sp = np.hypot(v[..., 0], v[..., 1])
-        over = sp > self.p.max_obstacle_speed
-        if over.any():
-            xm[..., 2:] = np.where(over[..., None], v * (self.p.max_obstacle_speed
-                                                          / np.maximum(sp, 1e-300))[..., None], v)
-        tab["xm"][rows] = xm
-        tab["Pm"][rows] = Pm
-        y0, y1 = y[..., 0], y[..., 1]
-        nis = Si[..., 0, 0] * y0 * y0 + 2.0 * Si[..., 0, 1] * y0 * y1 + Si[..., 1, 1] * y1 * y1
-        ll = -0.5 * nis - 0.5 * np.log(det) - LOG_2PI        # ln N(y; 0, S)  (S, M + 1)
-        if M > 1:
-            c = tab["mu"][rows]                               # predicted model probabilities
-            lb = ll[:, :M]
-            mu = c * np.exp(lb - lb.max(axis=1, keepdims=True))
-            mu /= mu.sum(axis=1, keepdims=True)               # mu_m ∝ c_m N(y; 0, S_m)
-            tab["mu"][rows] = np.maximum(mu, 1e-9)
-            # ln p(z | moving) = ln sum_m c_m N(y_m; 0, S_m)
-            top = lb.max(axis=1)
-            ll_mov = top + np.log((c * np.exp(lb - top[:, None])).sum(axis=1))
-        else:
-            ll_mov = ll[:, 0]
-        lim = self.p.lr_max
-        # the second detection of a track only initialises its velocity: no evidence yet
-        inc = np.where(tab["hits"][rows] >= self.p.lr_skip, ll_mov - ll[:, M], 0.0)
-        tab["llr"][rows] = np.clip(tab["llr"][rows] + inc, -lim, lim)
-        self.mix(tab, rows)
+        (the static filter of the lr test with ``zs``, z if None); the model probabilities
+        follow the innovation likelihoods; the lr test sums
+        ln p(z | moving) - ln p(z | static)."""
+        p = self.p
+        _fk.update_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"], tab["llr"],
+                        tab["hits"], np.asarray(rows, np.intp), _f2(z), _f22(R),
+                        _f2(z if zs is None else zs), self.M, float(p.max_obstacle_speed),
+                        int(p.lr_skip), float(p.lr_max))
 
     def reanchor(self, tab: np.ndarray, rows: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:
         """A new shape moves the reference point "centre": put the position there with
         covariance R, not correlated with the velocity (it is not a motion). The velocity
         is kept (the first design reset a static track's to 0: measured worse)."""
-        xm, Pm = tab["xm"][rows], tab["Pm"][rows]
-        xm[..., :2] = z[:, None, :]
-        Pm[..., :2, :2] = R[:, None]
-        Pm[..., :2, 2:] = 0.0
-        Pm[..., 2:, :2] = 0.0
-        tab["xm"][rows] = xm
-        tab["Pm"][rows] = Pm
-        self.mix(tab, rows)
-
+        _fk.reanchor_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"],
+                          np.asarray(rows, np.intp), _f2(z), _f22(R), self.M)
 
     def two_point(self, tab: np.ndarray, rows: np.ndarray, z: np.ndarray, R: np.ndarray,
                   dt: np.ndarray) -> None:
@@ -246,21 +179,17 @@ class FilterBank:
         (S, 2), R (S, 2, 2), dt (S,) s after the first (``x_seen``, ``R_seen``): the
         two-point difference x = z, v = (z - z_1) / dt, P = [[R, R / dt],
         [R / dt, (R + R_1) / dt^2]] (the static filter keeps its own update)."""
-        M = self.M
-        dt = np.maximum(dt, 1e-6)[:, None]
-        v = (z - tab["x_seen"][rows]) / dt
-        sp = np.hypot(v[:, 0], v[:, 1])
-        vmax = self.p.max_obstacle_speed
-        v = np.where((sp > vmax)[:, None], v * (vmax / np.maximum(sp, 1e-300))[:, None], v)
-        d = dt[:, :, None]
-        P = np.zeros((rows.size, 4, 4))
-        P[:, :2, :2] = R
-        P[:, :2, 2:] = P[:, 2:, :2] = R / d
-        P[:, 2:, 2:] = (R + tab["R_seen"][rows]) / (d * d)
-        xm, Pm = tab["xm"][rows], tab["Pm"][rows]
-        xm[:, :M, :2] = z[:, None]
-        xm[:, :M, 2:] = v[:, None]
-        Pm[:, :M] = P[:, None]
-        tab["xm"][rows] = xm
-        tab["Pm"][rows] = Pm
-        self.mix(tab, rows)
+        _fk.two_point_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"],
+                           tab["x_seen"], tab["R_seen"], np.asarray(rows, np.intp), _f2(z),
+                           _f22(R), np.asarray(dt, float).reshape(-1),
+                           self.M, float(self.p.max_obstacle_speed))
+
+
+def _f2(a) -> np.ndarray:
+    """(S, 2) float array (one type for the kernels)."""
+    return np.asarray(a, float).reshape(-1, 2)
+
+
+def _f22(a) -> np.ndarray:
+    """(S, 2, 2) float array."""
+    return np.asarray(a, float).reshape(-1, 2, 2)

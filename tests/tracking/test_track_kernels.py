@@ -1,0 +1,113 @@
+"""The compiled track-side stages give the numpy versions' bits (``reference_filters.py``,
+``reference_extent.py``): random track tables of 0, 1, 2, 5 and 30 tracks for every
+motion model, in cm and m, with ties, NaN and infinite entries."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from services.tracking.filters import FilterBank
+from services.tracking.tracks import track_dtype
+from tests.tracking.reference_filters import NumpyFilterBank
+from tests.tracking.synth import cm_params
+
+MODELS = ("cv", "imm", "imm-ct")
+SIZES = (0, 1, 2, 5, 30)
+
+
+def same(a, b) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return (a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
+            and np.signbit(a.astype(float)).tolist() == np.signbit(b.astype(float)).tolist())
+
+
+def same_tab(a, b) -> bool:
+    bad = [f for f in a.dtype.names if not same(a[f], b[f])]
+    assert not bad, bad
+    return True
+
+
+def params(model: str, scale: float):
+    p = cm_params(motion_model=model).track_params()
+    return dataclasses.replace(p, max_obstacle_speed=4.0 * scale)
+
+
+def random_tab(rng, T: int, M: int, scale: float, special: bool = False) -> np.ndarray:
+    """A track table of T rows: positions and velocities of ``scale``, SPD covariances
+    of many magnitudes, model probabilities summing to 1."""
+    tab = np.zeros(T, track_dtype(M))
+    if T == 0:
+        return tab
+    tab["xm"] = scale * rng.normal(size=(T, M + 1, 4)) * 10.0 ** rng.integers(-2, 2, (T, M + 1, 1))
+    A = rng.normal(size=(T, M + 1, 4, 4)) * scale * 10.0 ** rng.integers(-3, 1, (T, M + 1, 1, 1))
+    tab["Pm"] = A @ A.transpose(0, 1, 3, 2) + 1e-6 * scale ** 2 * np.eye(4)
+    mu = rng.random((T, M)) + 1e-3
+    tab["mu"] = mu / mu.sum(axis=1, keepdims=True)
+    tab["x_seen"] = scale * rng.normal(size=(T, 2))
+    B = rng.normal(size=(T, 2, 2)) * 0.1 * scale
+    tab["R_seen"] = B @ B.transpose(0, 2, 1)
+    tab["hits"] = rng.integers(0, 4, T)
+    tab["llr"] = rng.normal(size=T) * 5.0
+    if special and T > 1:
+        tab["xm"][1] = tab["xm"][0]               # twin tracks (ties)
+        tab["Pm"][1] = tab["Pm"][0]
+        tab["xm"][-1, 0, 2] = np.nan             # a diverged row
+        tab["Pm"][-1, -1, 0, 0] = np.inf
+        tab["xm"][0, :, 2:] = 50.0 * scale       # over the speed cap
+    return tab
+
+
+def measurements(rng, S: int, scale: float):
+    z = scale * rng.normal(size=(S, 2))
+    B = rng.normal(size=(S, 2, 2)) * 0.05 * scale
+    R = B @ B.transpose(0, 2, 1) + 1e-4 * scale ** 2 * np.eye(2)
+    if S > 2:
+        R[2] = np.array([[1.0, 1.0], [1.0, 1.0]]) * scale ** 2   # a singular S possible
+    return z, R
+
+
+CASES = [(m, T, scale, special) for m in MODELS for T in SIZES for scale in (1.0, 100.0)
+         for special in (False, True)]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_filter_stages_are_numpys(model):
+    rng = np.random.default_rng(7)
+    for T in SIZES:
+        for scale in (1.0, 100.0):
+            for special in (False, True):
+                p = params(model, scale)
+                new, old = FilterBank(p), NumpyFilterBank(p)
+                for dt in (0.1, 0.25, 0.0):
+                    tab = random_tab(rng, T, new.M, scale, special)
+                    a, b = tab.copy(), tab.copy()
+                    new.predict(a, dt)
+                    old.predict(b, dt)
+                    assert same_tab(a, b), (model, T, scale, special, dt)
+                    new.mix(a)
+                    old.mix(b)
+                    assert same_tab(a, b)
+                    # updates of a subset of rows, in a shuffled order
+                    rows = rng.permutation(T)[: max(T - 1, 1 if T else 0)]
+                    z, R = measurements(rng, rows.size, scale)
+                    zs = z + 0.01 * scale * rng.normal(size=z.shape)
+                    new.update(a, rows, z, R, zs)
+                    old.update(b, rows, z, R, zs)
+                    assert same_tab(a, b), (model, T, scale, special, dt)
+                    new.update(a, rows, z, R)
+                    old.update(b, rows, z, R)
+                    assert same_tab(a, b)
+                    dts = rng.random(rows.size) * 0.3
+                    if rows.size:
+                        dts[0] = 0.0                     # the 1e-6 floor
+                    new.two_point(a, rows, z, R, dts)
+                    old.two_point(b, rows, z, R, dts)
+                    assert same_tab(a, b)
+                    new.reanchor(a, rows, z, R)
+                    old.reanchor(b, rows, z, R)
+                    assert same_tab(a, b)
+                    new.mix(a, rows[:1])
+                    old.mix(b, rows[:1])
+                    assert same_tab(a, b)
