@@ -111,3 +111,80 @@ def test_filter_stages_are_numpys(model):
                     new.mix(a, rows[:1])
                     old.mix(b, rows[:1])
                     assert same_tab(a, b)
+
+
+# ----------------------------------------------------------------------- extent
+def random_pairs(rng, B: int, scale: float, p, special: bool = False):
+    """B (track, detection) pairs of rigid-box tracks and their detections' returns (0 to
+    9 per cluster), as ``measure_boxes`` takes them; a table of the B tracks (rows 0..B-1)."""
+    from types import SimpleNamespace
+    counts = rng.integers(0, 10, B)
+    starts = np.cumsum(counts) - counts
+    N = int(counts.sum())
+    big = rng.random(B) < 0.3
+    size = np.abs(rng.normal(size=(B, 2))) * scale
+    size[big, 0] = p.large_extent * (1.0 + 5.0 * rng.random(big.sum()))
+    theta = rng.uniform(-np.pi, np.pi, B)
+    xp = scale * rng.normal(size=(B, 2))
+    thd = theta + rng.normal(size=B) * rng.choice([0.01, 0.5, 2.0], B)
+    centre = xp + 0.1 * scale * rng.normal(size=(B, 2))
+    # returns along the detected box's long side, a few sigma of noise
+    lab = np.repeat(np.arange(B), counts)
+    u = rng.uniform(-0.5, 0.5, N)
+    xy = centre[lab] + (u * size[lab, 0])[:, None] * np.stack(
+        [np.cos(thd[lab]), np.sin(thd[lab])], 1) + 0.01 * scale * rng.normal(size=(N, 2))
+    if special and N > 3:
+        xy[1] = xy[0]                               # repeated returns (ties)
+        xy[-1, 0] = np.nan                          # a NaN reading
+        thd[0] = theta[0] + 0.25 * np.pi            # exactly between two box axes
+    C = rng.normal(size=(B, 2, 2)) * 0.01 * scale
+    dets = SimpleNamespace(
+        theta=thd, length=np.abs(rng.normal(size=B)) * scale * 2,
+        width=np.abs(rng.normal(size=B)) * scale * 0.3, centre=centre,
+        origin=scale * rng.normal(size=2), xy=xy,
+        clusters=SimpleNamespace(starts=starts, counts=counts),
+        sigma=0.01 * scale * rng.random(B), occluded=rng.random(B) < 0.3,
+        R_occ=C @ C.transpose(0, 2, 1))
+    tab = np.zeros(B, track_dtype(p.models))
+    tab["x_last"] = xp + 0.05 * scale * rng.normal(size=(B, 2))
+    tab["moving"] = rng.random(B) < 0.3
+    rows = np.arange(B)
+    return tab, rows, rows.copy(), dets, xp, theta, size, rng.random(B) < 0.2
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_measure_boxes_is_numpys(scale):
+    from services.tracking.extent import measure_boxes
+    from tests.tracking import reference_extent as ref
+    rng = np.random.default_rng(3)
+    p = cm_params().track_params()
+    p = dataclasses.replace(p, large_extent=p.large_extent * scale / 100.0)
+    for B in (0, 1, 2, 5, 30, 30):
+        for special in (False, True):
+            args = random_pairs(rng, B, scale, p, special)
+            new = measure_boxes(*args, p)
+            old = ref.measure_boxes(*args, p)
+            for a, b in zip(new, old):
+                assert same(a, b), (B, special)
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_centres_known_radius_is_numpys(scale):
+    from services.tracking.extent import centres_known_radius
+    from tests.tracking import reference_extent as ref
+    rng = np.random.default_rng(4)
+    for K in (1, 2, 5, 30):
+        counts = rng.integers(3, 200, K)
+        starts = np.cumsum(counts) - counts
+        lab = np.repeat(np.arange(K), counts)
+        c = scale * rng.normal(size=(K, 2)) * 5
+        r = scale * rng.random(K)
+        ang = rng.uniform(0, np.pi, lab.size)
+        pts = c[lab] + r[lab, None] * np.stack([np.cos(ang), np.sin(ang)], 1) \
+            + 0.01 * scale * rng.normal(size=(lab.size, 2))
+        pts[1] = pts[0]                           # repeated returns
+        c0 = c + 0.1 * scale * rng.normal(size=(K, 2))
+        origin = scale * rng.normal(size=2)
+        for it in (0, 1, 4):
+            assert same(centres_known_radius(pts, lab, starts, counts, r, c0, origin, it),
+                        ref.centres_known_radius(pts, lab, starts, counts, r, c0, origin, it))
