@@ -9,9 +9,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .arrays import LazyModule
 from .extent import gather_points
-from .filters import inv2
 from .segmentation import Detections
+
+_tk = LazyModule(f"{__package__}.track_kernel")   # compiled stages (numba), on first use
 
 BIG = 1e9
 
@@ -53,7 +55,7 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     ``R`` (D, 2, 2): detection centres and covariances; ``ext_track`` (T,), ``ext_det``
     (D,): largest dimension of each, length unit.
 
-    Cost = d2 + ln det S with d2 = y^T S^-1 y, y = z - H x, S = H P H^T + R (+ extent).
+    Cost = d2 + ln det S (gates and costs: ``track_kernel.gate_costs``) with d2 = y^T S^-1 y, y = z - H x, S = H P H^T + R (+ extent).
     A pair is allowed when d2 <= gate_chi2, |y| <= gate_distance + (ext_t + ext_d) / 2,
     ext_d <= size_ratio * ext_t + size_abs and (given ``x_last`` (T, 2), where each
     track was last seen, and ``reach`` (T,)) |z - x_last| <= reach + (ext_t + ext_d) / 2,
@@ -63,27 +65,16 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     T, D = x_pred.shape[0], z.shape[0]
     if T == 0 or D == 0:
         return AssignResult([], list(range(T)), list(range(D)), np.zeros((T, D), bool))
-    y = z[None, :, :] - x_pred[:, None, :]                      # y = z - H x     (T, D, 2)
-    S = P_pred[:, None] + R[None, :] + C_track[:, None]           # S = H P H^T + R (T, D, 2, 2)
-    Si, det = inv2(S)
-    y0, y1 = y[..., 0], y[..., 1]
-    d2 = Si[..., 0, 0] * y0 * y0 + 2.0 * Si[..., 0, 1] * y0 * y1 + Si[..., 1, 1] * y1 * y1
-    slack = 0.5 * (ext_track[:, None] + ext_det[None, :])
-    ok = (d2 <= gate_chi2) & (y0 * y0 + y1 * y1 <= (gate_distance + slack) ** 2)
-    # a detection much larger than the track is another object merged into its cluster
-    ok &= ext_det[None, :] <= size_ratio * ext_track[:, None] + size_abs
-    if reach is not None and x_last is not None:
-        # nothing moves faster than max_obstacle_speed: the centre cannot have gone
-        # farther from where it was last seen than reach (+ the extents' slack)
-        j = z[None, :, :] - x_last[:, None, :]
-        ok &= j[..., 0] ** 2 + j[..., 1] ** 2 <= (reach[:, None] + slack) ** 2
-    if allowed is not None:
-        ok &= allowed
-    if not ok.any():
+    use_reach = reach is not None and x_last is not None
+    ok, cost, any_ok = _tk.gate_costs(
+        _f(x_pred, (T, 2)), _f(P_pred, (T, 2, 2)), _f(ext_track, (T,)), _f(C_track, (T, 2, 2)),
+        _f(z, (D, 2)), _f(R, (D, 2, 2)), _f(ext_det, (D,)), float(gate_chi2),
+        float(gate_distance), float(size_ratio), _f(x_last if use_reach else x_pred, (T, 2)),
+        _f(reach if use_reach else ext_track, (T,)), float(size_abs),
+        np.zeros((1, 1), bool) if allowed is None else np.asarray(allowed, bool),
+        use_reach, allowed is not None)
+    if not any_ok:
         return AssignResult([], list(range(T)), list(range(D)), ok)
-    cost = d2 + np.log(det)
-    # shift so that every allowed cost is positive (ln det may be negative)
-    cost = np.where(ok, cost - cost[ok].min() + 1.0, BIG)
     rows, cols = linear_sum_assignment(cost)
     keep = ok[rows, cols]
     rows, cols = rows[keep], cols[keep]
@@ -93,6 +84,11 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     ad[cols] = False
     return AssignResult(list(zip(rows.tolist(), cols.tolist())), np.flatnonzero(at).tolist(),
                         np.flatnonzero(ad).tolist(), ok)
+
+
+def _f(a, shape: tuple) -> np.ndarray:
+    """A float array of ``shape`` (one type for the kernels)."""
+    return np.asarray(a, float).reshape(shape)
 
 
 def on_walls(tab: np.ndarray, z: np.ndarray, R: np.ndarray, large_extent: float,

@@ -10,9 +10,12 @@ from __future__ import annotations
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
+from .arrays import LazyModule
 from .filters import H, inv_2x2, make_F
 from .params import TrackParams
 from .segmentation import Detections
+
+_tk = LazyModule(f"{__package__}.track_kernel")   # compiled stages (numba), on first use
 
 # ring verdicts as small integers in the track table
 RING_CODES = {"unknown": 0, "static": 1, "approaching": 2, "receding": 3}
@@ -23,18 +26,14 @@ FS_NEVER = 1 << 40   # fs_age of a track whose returns never showed free-space e
 def diverged(tab: np.ndarray, max_pos_std: float) -> np.ndarray:
     """(T,) True for the rows of a track table whose filter diverged: a non-finite entry
     in x, P, x_m, P_m, mu, radius, size or theta, or a position variance (a diagonal entry
-    of P[:2, :2] or of any model's P_m[:2, :2]) above ``max_pos_std``^2 (length unit^2)."""
-    T = tab.size
-    if T == 0:
+    of P[:2, :2] or of any model's P_m[:2, :2]) above ``max_pos_std``^2 (length unit^2)
+    (``track_kernel.diverged_rows``)."""
+    if tab.size == 0:
         return np.zeros(0, bool)
-    finite = np.ones(T, bool)
-    for name in ("x", "P", "xm", "Pm", "mu", "radius", "size", "theta"):
-        finite &= np.isfinite(tab[name].reshape(T, -1)).all(axis=1)
-    var = np.concatenate([tab["P"][:, None, :2, :2], tab["Pm"][:, :, :2, :2]], axis=1)
-    var = np.diagonal(var, axis1=2, axis2=3).reshape(T, -1)     # (T, 2 (M + 2))
-    with np.errstate(invalid="ignore"):
-        big = (var > max_pos_std * max_pos_std).any(axis=1)
-    return ~finite | big
+    return _tk.diverged_rows(tab["x"], tab["P"], tab["xm"], tab["Pm"], tab["mu"],
+                             tab["radius"], tab["size"], tab["theta"],
+                             float(max_pos_std * max_pos_std))
+
 
 
 def track_dtype(models: int) -> np.dtype:
@@ -202,55 +201,20 @@ def classify(tab: np.ndarray, p: TrackParams) -> None:
     ``moving_scans`` / ``static_scans`` consecutive scans of evidence switch."""
     if tab.size == 0:
         return
-    v = tab["x"][:, 2:]
-    Pv = tab["P"][:, 2:, 2:]
-    det = Pv[:, 0, 0] * Pv[:, 1, 1] - Pv[:, 0, 1] * Pv[:, 1, 0]
-    # d2 = v^T P_v^-1 v
-    num = Pv[:, 1, 1] * v[:, 0] ** 2 - 2.0 * Pv[:, 0, 1] * v[:, 0] * v[:, 1] \
-        + Pv[:, 0, 0] * v[:, 1] ** 2
-    d2 = np.where(det > 0.0, num / np.where(det > 0.0, det, 1.0), 0.0)
-    tab["d2"] = d2
-    speed = np.hypot(v[:, 0], v[:, 1])
-    if p.motion_test == "lr":
-        llr = tab["llr"]
-        moving_ev = (llr > p.lr_moving) & (speed > p.min_moving_speed)
-        static_ev = (llr < p.lr_static) | (speed < 0.5 * p.min_moving_speed)
-    else:
-        # the velocity of the first two detections is their difference: evidence from
-        # the third one on (as the lr test)
-        moving_ev = (d2 > p.moving_chi2) & (speed > p.min_moving_speed) \
-            & (tab["hits"] > p.lr_skip)
-        static_ev = (d2 < p.static_chi2) | (speed < 0.5 * p.min_moving_speed)
-    if p.fs_window > 0:
-        # a static surface is never hit where an earlier beam went through: moving needs
-        # that evidence lately (freespace.py)
-        moving_ev &= tab["fs_age"] < p.fs_window
-        if p.fs_moving:
-            # and this scan's evidence is moving evidence where the likelihood ratio
-            # leans to motion (above fs_llr, short of lr_moving)
-            moving_ev |= (tab["fs_age"] == 0) & (speed > p.min_moving_speed) \
-                & (tab["hits"] >= p.lr_skip) & (tab["llr"] >= p.fs_llr)
-    mv = tab["moving"]
-    mvc = np.where(moving_ev, tab["mv_count"] + 1, 0)
-    stc = np.where(static_ev, tab["st_count"] + 1, 0)
-    to_moving = ~mv & (mvc >= p.moving_scans)
-    to_static = mv & (stc >= p.static_scans)
-    # counters run in the state they can leave; reset on a switch
-    tab["mv_count"] = np.where(mv | to_moving, 0, mvc)
-    tab["st_count"] = np.where(~mv | to_static, 0, stc)
-    tab["moving"] = (mv | to_moving) & ~to_static
+    _tk.classify_rows(tab["x"], tab["P"], tab["llr"], tab["hits"], tab["fs_age"], tab["moving"],
+                      tab["mv_count"], tab["st_count"], tab["d2"], p.motion_test == "lr",
+                      float(p.lr_moving), float(p.lr_static), float(p.moving_chi2),
+                      float(p.static_chi2), float(p.min_moving_speed), int(p.lr_skip),
+                      int(p.fs_window), bool(p.fs_moving), float(p.fs_llr),
+                      int(p.moving_scans), int(p.static_scans))
+
+
 
 def approach(tab: np.ndarray, robot_pos: np.ndarray, robot_vel: np.ndarray,
              deadband: float) -> None:
     """Sign of the relative radial velocity: rate = (p - p_r) . (v - v_r) / |p - p_r|."""
     if tab.size == 0:
         return
-    x = tab["x"]
-    d = x[:, :2] - robot_pos
-    n = np.hypot(d[:, 0], d[:, 1])
-    ok = n > 1e-12
-    rate = ((d * (x[:, 2:] - robot_vel)).sum(axis=1)) / np.where(ok, n, 1.0)
-    tab["radial_rate"] = np.where(ok, rate, tab["radial_rate"])
-    db = deadband
-    ap = tab["approaching"]
-    tab["approaching"] = np.where(ok & (rate < -db), True, np.where(ok & (rate > db), False, ap))
+    rp, rv = np.asarray(robot_pos, float), np.asarray(robot_vel, float)
+    _tk.approach_rows(tab["x"], tab["radial_rate"], tab["approaching"], float(rp[0]),
+                      float(rp[1]), float(rv[0]), float(rv[1]), float(deadband))

@@ -188,3 +188,74 @@ def test_centres_known_radius_is_numpys(scale):
         for it in (0, 1, 4):
             assert same(centres_known_radius(pts, lab, starts, counts, r, c0, origin, it),
                         ref.centres_known_radius(pts, lab, starts, counts, r, c0, origin, it))
+
+
+# ----------------------------------------------------------------------- association, life
+def same_assignment(a, b) -> bool:
+    assert a.pairs == b.pairs and a.unassigned_tracks == b.unassigned_tracks
+    assert a.unassigned_dets == b.unassigned_dets and same(a.gated, b.gated)
+    return True
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_associate_is_numpys(scale):
+    from services.tracking.association import associate
+    from tests.tracking import reference_tracks as ref
+    rng = np.random.default_rng(5)
+    for T in SIZES:
+        for D in SIZES:
+            x = scale * rng.normal(size=(T, 2)) * 3
+            A = rng.normal(size=(T, 2, 2)) * 0.1 * scale
+            P = A @ A.transpose(0, 2, 1)
+            C = np.zeros((T, 2, 2)) + 0.01 * scale ** 2 * np.eye(2) * rng.random((T, 1, 1))
+            z = np.concatenate([x[: D // 2] + 0.05 * scale * rng.normal(size=(min(D // 2, T), 2)),
+                                scale * rng.normal(size=(D - min(D // 2, T), 2)) * 3])
+            if D > 1:
+                z[-1] = z[0]                                   # twin detections (ties)
+            B = rng.normal(size=(D, 2, 2)) * 0.05 * scale
+            R = B @ B.transpose(0, 2, 1)
+            if D > 2:
+                R[2] = 0.0                                     # a singular S possible
+            et, ed = scale * rng.random(T), scale * rng.random(D)
+            reach = scale * rng.random(T)
+            x_last = x + 0.1 * scale * rng.normal(size=(T, 2))
+            allowed = rng.random((T, D)) < 0.8
+            for kw in ({}, dict(x_last=x_last, reach=reach, size_abs=0.1 * scale,
+                                size_ratio=3.0, allowed=allowed)):
+                args = (x, P, et, C, z, R, ed, 9.21, 0.5 * scale)
+                assert same_assignment(associate(*args, **kw), ref.associate(*args, **kw))
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_classify_approach_diverged_are_numpys(model):
+    from services.tracking import tracks
+    from tests.tracking import reference_tracks as ref
+    rng = np.random.default_rng(6)
+    for T in SIZES:
+        for test, fs_window, fs_moving in (("lr", 0, True), ("chi2", 0, True), ("lr", 3, True),
+                                           ("lr", 3, False), ("chi2", 3, True)):
+            p = dataclasses.replace(params(model, 1.0), motion_test=test, fs_window=fs_window,
+                                    fs_moving=fs_moving, min_moving_speed=0.3,
+                                    max_pos_std=1.5)
+            tab = random_tab(rng, T, p.models, 1.0, special=True)
+            tab["x"] = tab["xm"][:, 0]
+            tab["P"] = tab["Pm"][:, 0]
+            tab["x"][:, 2:] *= rng.choice([0.1, 1.0, 3.0], (T, 1))
+            if T > 2:
+                tab["P"][2, 2:, 2:] = 0.0                       # det 0
+                tab["x"][3 % T, :2] = 0.0                       # at the robot
+            tab["fs_age"] = rng.integers(0, 5, T)
+            tab["moving"] = rng.random(T) < 0.5
+            tab["approaching"] = rng.random(T) < 0.5
+            tab["mv_count"] = rng.integers(0, 4, T)
+            tab["st_count"] = rng.integers(0, 4, T)
+            a, b = tab.copy(), tab.copy()
+            for _ in range(3):
+                tracks.classify(a, p)
+                ref.classify(b, p)
+                assert same_tab(a, b)
+            tracks.approach(a, np.zeros(2), np.array([0.2, -0.1]), 0.05)
+            ref.approach(b, np.zeros(2), np.array([0.2, -0.1]), 0.05)
+            assert same_tab(a, b)
+            assert same(tracks.diverged(a, p.max_pos_std), ref.diverged(b, p.max_pos_std))
+            assert same(tracks.diverged(a, np.inf), ref.diverged(b, np.inf))

@@ -1,0 +1,141 @@
+"""Track-side stages compiled (numba), one pass over the tracks (and detections) each: the
+association's gates and costs, the static / moving classification, the approach test
+and the divergence guard.
+
+The same elementwise expressions as the numpy versions (kept in
+``tests/tracking/reference_tracks.py``), in the same order, without fast-math; a sum of
+two columns in order; ``np.minimum`` / ``np.maximum`` semantics (NaN propagated).
+``tests/tracking/test_track_kernels.py`` compares them bit for bit.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .filter_kernel import fmin
+
+BIG = 1e9
+
+
+@njit(cache=True, error_model="numpy")
+def gate_costs(x_pred, P_pred, ext_t, C_t, z, R, ext_d, gate_chi2, gate_distance,
+               size_ratio, x_last, reach, size_abs, allowed, use_reach, use_allowed):
+    """(ok (T, D), cost (T, D), any ok) of ``association.associate``: d2 = y^T S^-1 y,
+    y = z - H x, S = H P H^T + R + C; the gates; cost = d2 + ln det S shifted so that the
+    smallest allowed cost is 1, BIG where not allowed."""
+    T, D = x_pred.shape[0], z.shape[0]
+    ok = np.zeros((T, D), np.bool_)
+    cost = np.empty((T, D))
+    lo = 0.0
+    first = True
+    for t in range(T):
+        for d in range(D):
+            y0 = z[d, 0] - x_pred[t, 0]
+            y1 = z[d, 1] - x_pred[t, 1]
+            a = P_pred[t, 0, 0] + R[d, 0, 0] + C_t[t, 0, 0]
+            b = P_pred[t, 0, 1] + R[d, 0, 1] + C_t[t, 0, 1]
+            c = P_pred[t, 1, 0] + R[d, 1, 0] + C_t[t, 1, 0]
+            e = P_pred[t, 1, 1] + R[d, 1, 1] + C_t[t, 1, 1]
+            det = a * e - b * c
+            det = det if det > 1e-300 else 1e-300
+            i00, i01, i11 = e / det, -b / det, a / det
+            d2 = i00 * y0 * y0 + 2.0 * i01 * y0 * y1 + i11 * y1 * y1
+            slack = 0.5 * (ext_t[t] + ext_d[d])
+            g = gate_distance + slack
+            k = (d2 <= gate_chi2) and (y0 * y0 + y1 * y1 <= g * g)
+            # a detection much larger than the track is another object merged into it
+            k = k and ext_d[d] <= size_ratio * ext_t[t] + size_abs
+            if use_reach:
+                j0 = z[d, 0] - x_last[t, 0]
+                j1 = z[d, 1] - x_last[t, 1]
+                h = reach[t] + slack
+                k = k and j0 * j0 + j1 * j1 <= h * h
+            if use_allowed:
+                k = k and allowed[t, d]
+            ok[t, d] = k
+            cost[t, d] = d2 + math.log(det)
+            if k:
+                lo = cost[t, d] if first else fmin(lo, cost[t, d])
+                first = False
+    for t in range(T):
+        for d in range(D):
+            cost[t, d] = cost[t, d] - lo + 1.0 if ok[t, d] else BIG
+    return ok, cost, not first
+
+
+@njit(cache=True, error_model="numpy")
+def classify_rows(x, P, llr, hits, fs_age, moving, mv_count, st_count, d2_out, lr_test,
+                  lr_moving, lr_static, moving_chi2, static_chi2, min_speed, lr_skip,
+                  fs_window, fs_moving, fs_llr, moving_scans, static_scans):
+    """``tracks.classify``: static / moving with hysteresis, in place."""
+    for t in range(x.shape[0]):
+        v0, v1 = x[t, 2], x[t, 3]
+        p00, p01, p10, p11 = P[t, 2, 2], P[t, 2, 3], P[t, 3, 2], P[t, 3, 3]
+        det = p00 * p11 - p01 * p10
+        # d2 = v^T P_v^-1 v
+        num = p11 * (v0 * v0) - 2.0 * p01 * v0 * v1 + p00 * (v1 * v1)
+        d2 = num / det if det > 0.0 else 0.0
+        d2_out[t] = d2
+        speed = math.hypot(v0, v1)
+        if lr_test:
+            mv_ev = (llr[t] > lr_moving) and (speed > min_speed)
+            st_ev = (llr[t] < lr_static) or (speed < 0.5 * min_speed)
+        else:
+            mv_ev = (d2 > moving_chi2) and (speed > min_speed) and (hits[t] > lr_skip)
+            st_ev = (d2 < static_chi2) or (speed < 0.5 * min_speed)
+        if fs_window > 0:
+            mv_ev = mv_ev and fs_age[t] < fs_window
+            if fs_moving:
+                mv_ev = mv_ev or ((fs_age[t] == 0) and (speed > min_speed)
+                                  and (hits[t] >= lr_skip) and (llr[t] >= fs_llr))
+        mv = moving[t]
+        mvc = mv_count[t] + 1 if mv_ev else 0
+        stc = st_count[t] + 1 if st_ev else 0
+        to_moving = (not mv) and mvc >= moving_scans
+        to_static = mv and stc >= static_scans
+        # counters run in the state they can leave; reset on a switch
+        mv_count[t] = 0 if (mv or to_moving) else mvc
+        st_count[t] = 0 if ((not mv) or to_static) else stc
+        moving[t] = (mv or to_moving) and not to_static
+
+
+@njit(cache=True, error_model="numpy")
+def approach_rows(x, rate_out, approaching, rx, ry, rvx, rvy, deadband):
+    """``tracks.approach``: rate = (p - p_r) . (v - v_r) / |p - p_r|, in place."""
+    for t in range(x.shape[0]):
+        d0, d1 = x[t, 0] - rx, x[t, 1] - ry
+        n = math.hypot(d0, d1)
+        ok = n > 1e-12
+        rate = (d0 * (x[t, 2] - rvx) + d1 * (x[t, 3] - rvy)) / (n if ok else 1.0)
+        if ok:
+            rate_out[t] = rate
+            if rate < -deadband:
+                approaching[t] = True
+            elif rate > deadband:
+                approaching[t] = False
+
+
+@njit(cache=True, error_model="numpy")
+def _finite(a):
+    for v in a.flat:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def diverged_rows(x, P, xm, Pm, mu, radius, size, theta, max_var):
+    """``tracks.diverged``: a non-finite entry, or a position variance above max_var."""
+    T = x.shape[0]
+    out = np.zeros(T, np.bool_)
+    for t in range(T):
+        bad = not (_finite(x[t]) and _finite(P[t]) and _finite(xm[t]) and _finite(Pm[t])
+                   and _finite(mu[t]) and math.isfinite(radius[t]) and _finite(size[t])
+                   and math.isfinite(theta[t]))
+        bad = bad or P[t, 0, 0] > max_var or P[t, 1, 1] > max_var
+        for m in range(Pm.shape[1]):
+            bad = bad or Pm[t, m, 0, 0] > max_var or Pm[t, m, 1, 1] > max_var
+        out[t] = bad
+    return out

@@ -1,0 +1,150 @@
+"""The numpy versions of the track-side stages that compiled kernels replaced
+(``services/tracking/track_kernel.py``): the kernels must give their bits
+(``test_track_kernels.py``)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from services.tracking.association import BIG, AssignResult
+from services.tracking.filters import inv2
+from services.tracking.params import TrackParams
+
+
+def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
+              C_track: np.ndarray, z: np.ndarray, R: np.ndarray, ext_det: np.ndarray,
+              gate_chi2: float, gate_distance: float, size_ratio: float = math.inf,
+              x_last: np.ndarray | None = None, reach: np.ndarray | None = None,
+              size_abs: float = 0.0, allowed: np.ndarray | None = None
+              ) -> AssignResult:
+    """Gated optimal assignment of T predicted tracks to D detections.
+
+    ``x_pred`` (T, 2) and ``P_pred`` (T, 2, 2): predicted positions and their covariance;
+    ``C_track`` (T, 2, 2): extra covariance of the tracks' unseen extent; ``z`` (D, 2),
+    ``R`` (D, 2, 2): detection centres and covariances; ``ext_track`` (T,), ``ext_det``
+    (D,): largest dimension of each, length unit.
+
+    Cost = d2 + ln det S with d2 = y^T S^-1 y, y = z - H x, S = H P H^T + R (+ extent).
+    A pair is allowed when d2 <= gate_chi2, |y| <= gate_distance + (ext_t + ext_d) / 2,
+    ext_d <= size_ratio * ext_t + size_abs and (given ``x_last`` (T, 2), where each
+    track was last seen, and ``reach`` (T,)) |z - x_last| <= reach + (ext_t + ext_d) / 2,
+    and ``allowed`` (T, D) where given (``on_walls``). Solved by
+    scipy.optimize.linear_sum_assignment.
+    """
+    T, D = x_pred.shape[0], z.shape[0]
+    if T == 0 or D == 0:
+        return AssignResult([], list(range(T)), list(range(D)), np.zeros((T, D), bool))
+    y = z[None, :, :] - x_pred[:, None, :]                      # y = z - H x     (T, D, 2)
+    S = P_pred[:, None] + R[None, :] + C_track[:, None]           # S = H P H^T + R (T, D, 2, 2)
+    Si, det = inv2(S)
+    y0, y1 = y[..., 0], y[..., 1]
+    d2 = Si[..., 0, 0] * y0 * y0 + 2.0 * Si[..., 0, 1] * y0 * y1 + Si[..., 1, 1] * y1 * y1
+    slack = 0.5 * (ext_track[:, None] + ext_det[None, :])
+    ok = (d2 <= gate_chi2) & (y0 * y0 + y1 * y1 <= (gate_distance + slack) ** 2)
+    # a detection much larger than the track is another object merged into its cluster
+    ok &= ext_det[None, :] <= size_ratio * ext_track[:, None] + size_abs
+    if reach is not None and x_last is not None:
+        # nothing moves faster than max_obstacle_speed: the centre cannot have gone
+        # farther from where it was last seen than reach (+ the extents' slack)
+        j = z[None, :, :] - x_last[:, None, :]
+        ok &= j[..., 0] ** 2 + j[..., 1] ** 2 <= (reach[:, None] + slack) ** 2
+    if allowed is not None:
+        ok &= allowed
+    if not ok.any():
+        return AssignResult([], list(range(T)), list(range(D)), ok)
+    cost = d2 + np.log(det)
+    # shift so that every allowed cost is positive (ln det may be negative)
+    cost = np.where(ok, cost - cost[ok].min() + 1.0, BIG)
+    rows, cols = linear_sum_assignment(cost)
+    keep = ok[rows, cols]
+    rows, cols = rows[keep], cols[keep]
+    at = np.ones(T, bool)
+    at[rows] = False
+    ad = np.ones(D, bool)
+    ad[cols] = False
+    return AssignResult(list(zip(rows.tolist(), cols.tolist())), np.flatnonzero(at).tolist(),
+                        np.flatnonzero(ad).tolist(), ok)
+
+
+def diverged(tab: np.ndarray, max_pos_std: float) -> np.ndarray:
+    """(T,) True for the rows of a track table whose filter diverged: a non-finite entry
+    in x, P, x_m, P_m, mu, radius, size or theta, or a position variance (a diagonal entry
+    of P[:2, :2] or of any model's P_m[:2, :2]) above ``max_pos_std``^2 (length unit^2)."""
+    T = tab.size
+    if T == 0:
+        return np.zeros(0, bool)
+    finite = np.ones(T, bool)
+    for name in ("x", "P", "xm", "Pm", "mu", "radius", "size", "theta"):
+        finite &= np.isfinite(tab[name].reshape(T, -1)).all(axis=1)
+    var = np.concatenate([tab["P"][:, None, :2, :2], tab["Pm"][:, :, :2, :2]], axis=1)
+    var = np.diagonal(var, axis1=2, axis2=3).reshape(T, -1)     # (T, 2 (M + 2))
+    with np.errstate(invalid="ignore"):
+        big = (var > max_pos_std * max_pos_std).any(axis=1)
+    return ~finite | big
+
+
+def classify(tab: np.ndarray, p: TrackParams) -> None:
+    """Static / moving with hysteresis. ``lr``: the log-likelihood ratio of the motion
+    models against the static filter, summed over the track's detections and capped
+    (``lr_max``), above ``lr_moving`` (and the speed above min_moving_speed) is moving
+    evidence, below ``lr_static`` (or a speed below half of it) static evidence.
+    ``chi2``: chi-square test of v = 0, d2 = v^T P_v^-1 v (2 dof), moving evidence
+    above moving_chi2 (and the speed), static evidence below static_chi2. Either way
+    ``moving_scans`` / ``static_scans`` consecutive scans of evidence switch."""
+    if tab.size == 0:
+        return
+    v = tab["x"][:, 2:]
+    Pv = tab["P"][:, 2:, 2:]
+    det = Pv[:, 0, 0] * Pv[:, 1, 1] - Pv[:, 0, 1] * Pv[:, 1, 0]
+    # d2 = v^T P_v^-1 v
+    num = Pv[:, 1, 1] * v[:, 0] ** 2 - 2.0 * Pv[:, 0, 1] * v[:, 0] * v[:, 1] \
+        + Pv[:, 0, 0] * v[:, 1] ** 2
+    d2 = np.where(det > 0.0, num / np.where(det > 0.0, det, 1.0), 0.0)
+    tab["d2"] = d2
+    speed = np.hypot(v[:, 0], v[:, 1])
+    if p.motion_test == "lr":
+        llr = tab["llr"]
+        moving_ev = (llr > p.lr_moving) & (speed > p.min_moving_speed)
+        static_ev = (llr < p.lr_static) | (speed < 0.5 * p.min_moving_speed)
+    else:
+        # the velocity of the first two detections is their difference: evidence from
+        # the third one on (as the lr test)
+        moving_ev = (d2 > p.moving_chi2) & (speed > p.min_moving_speed) \
+            & (tab["hits"] > p.lr_skip)
+        static_ev = (d2 < p.static_chi2) | (speed < 0.5 * p.min_moving_speed)
+    if p.fs_window > 0:
+        # a static surface is never hit where an earlier beam went through: moving needs
+        # that evidence lately (freespace.py)
+        moving_ev &= tab["fs_age"] < p.fs_window
+        if p.fs_moving:
+            # and this scan's evidence is moving evidence where the likelihood ratio
+            # leans to motion (above fs_llr, short of lr_moving)
+            moving_ev |= (tab["fs_age"] == 0) & (speed > p.min_moving_speed) \
+                & (tab["hits"] >= p.lr_skip) & (tab["llr"] >= p.fs_llr)
+    mv = tab["moving"]
+    mvc = np.where(moving_ev, tab["mv_count"] + 1, 0)
+    stc = np.where(static_ev, tab["st_count"] + 1, 0)
+    to_moving = ~mv & (mvc >= p.moving_scans)
+    to_static = mv & (stc >= p.static_scans)
+    # counters run in the state they can leave; reset on a switch
+    tab["mv_count"] = np.where(mv | to_moving, 0, mvc)
+    tab["st_count"] = np.where(~mv | to_static, 0, stc)
+    tab["moving"] = (mv | to_moving) & ~to_static
+
+
+def approach(tab: np.ndarray, robot_pos: np.ndarray, robot_vel: np.ndarray,
+             deadband: float) -> None:
+    """Sign of the relative radial velocity: rate = (p - p_r) . (v - v_r) / |p - p_r|."""
+    if tab.size == 0:
+        return
+    x = tab["x"]
+    d = x[:, :2] - robot_pos
+    n = np.hypot(d[:, 0], d[:, 1])
+    ok = n > 1e-12
+    rate = ((d * (x[:, 2:] - robot_vel)).sum(axis=1)) / np.where(ok, n, 1.0)
+    tab["radial_rate"] = np.where(ok, rate, tab["radial_rate"])
+    db = deadband
+    ap = tab["approaching"]
+    tab["approaching"] = np.where(ok & (rate < -db), True, np.where(ok & (rate > db), False, ap))
