@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arrays import LazyModule, clip, flatnonzero, sigma2_eye, stack
+from .arrays import LazyModule
 from .ownership import clip_to_own, crowded
 from .params import TrackParams
 from .segmentation import Detections
@@ -113,6 +113,7 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     * small boxes (below ``rigid_min_extent``, people): no memory of hidden parts, the
       extent follows what is seen (EMA), the centre is the visible one;
     * rigid boxes: ``measure_boxes``.
+    After the ownership cut, compiled: ``extent_kernel.measure_pairs``.
     A detection of the other shape places the centre differently: R += (partial_k r)^2 I.
     With ``own_extent`` (``ownership.py``): a remembered extent that holds another
     cluster's returns, or lies in the free space of ``view`` (the scan), is first cut back
@@ -136,110 +137,23 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
                              0.5 * tab["size"][rows, 0])
             s_old = np.where((tab["score"][rows] > 0)[:, None], 2.0 * tab["radius"][rows, None],
                              tab["size"][rows])
-    dc = dets.is_circle[js]
     has_pts = dets.xy.shape[0] > 0
-    npts = dets.clusters.counts[js] if has_pts else np.zeros(S, np.intp)
-    # shape vote: + circle, - box, weighted by the returns seen (n / 10 in [0.2, 2]),
-    # capped at +-shape_votes: a near, well-seen view outweighs far, noisy ones
-    w = clip(dets.n[js].astype(float) / 10.0, 0.2, 2.0)
-    score0 = tab["score"][rows]
-    was_c = score0 > 0
-    score = clip(score0 + np.where(dc, w, -w), -p.shape_votes, p.shape_votes)
-    score = np.where(score == 0.0, np.where(dc, 1e-3, -1e-3), score)
-    is_c = score > 0
-    tab["score"][rows] = score
-    changed = is_c != was_c
-    disagree = dc != is_c
-    radius = tab["radius"][rows].copy()
-    size = tab["size"][rows].copy()
-    theta = tab["theta"][rows].copy()
-    rd, ld0, wd0, thd = dets.radius[js], dets.length[js], dets.width[js], dets.theta[js]
-    # the track changed shape: its remembered extent was of the other shape
-    radius = np.where(changed & is_c, rd, radius)
-    theta = np.where(changed & ~is_c, thd, theta)
-    size = np.where((changed & ~is_c)[:, None], stack([ld0, wd0], 1), size)
-    zc = dets.centre[js]
-    z = zc.copy()
-    R = dets.R[js].copy()
-    sigma = dets.sigma[js]
-    shift = np.zeros((S, 2))
-    pin_rows, pin_zs = None, None  # the static filter's measurement where it differs
-    # -- circles
-    known = is_c & (dets.occluded[js] | ~dc) & (npts >= 3)
-    if known.any():
-        # partly hidden or badly fitted: the centre at the track's radius from the returns
-        k = flatnonzero(known)
-        c0 = np.where(dc[k][:, None], zc[k], xp[k])
-        z[k] = _ek.known_radius_centres(dets.xy, dets.clusters.starts[js[k]],
-                                        dets.clusters.counts[js[k]], radius[k], c0,
-                                        np.asarray(origin, float), 4)
-        R[k] = sigma2_eye(sigma[k] ** 2)
-    fit = is_c & ~known & dc
-    radius = np.where(fit, radius + p.radius_alpha * (rd - radius), radius)
-    behind = is_c & ~known & ~dc
-    if behind.any():
-        # a circle track seen as a box (few points, noise): centre behind the nearest
-        # return, one radius away along the bearing of the visible part
-        k = flatnonzero(behind)
-        b = zc[k] - origin
-        nb = np.hypot(b[:, 0], b[:, 1])
-        ok = nb > 0
-        zz = origin + b / np.where(ok, nb, 1.0)[:, None] * (dets.nearest[js[k]] + radius[k])[:, None]
-        z[k] = np.where(ok[:, None], zz, zc[k])
-    size = np.where(is_c[:, None], 2.0 * radius[:, None], size)
-    # -- small boxes, not rigid
-    small = ~is_c & (size.max(axis=1) < p.rigid_min_extent)
-    if small.any():
-        k = flatnonzero(small)
-        delta, ld, wd = align_box(theta[k], thd[k], ld0[k], wd0[k])
-        th = np.where(dc[k], theta[k], wrap_pi(theta[k] + p.theta_alpha * delta))
-        sz = size[k] + p.extent_alpha * (stack([ld, wd], 1) - size[k])
-        swap = sz[:, 1] > sz[:, 0]
-        theta[k] = np.where(swap, wrap_pi(th + HALF_PI), th)
-        size[k] = np.where(swap[:, None], sz[:, ::-1], sz)
-        radius[k] = 0.5 * np.hypot(size[k, 0], size[k, 1])
-    # -- rigid boxes
-    rigid = ~is_c & ~small
-    if rigid.any():
-        k = flatnonzero(rigid)
-        zb, Rb, sh, th, sz, pin, th_m = measure_boxes(tab, rows[k], js[k], dets, xp[k],
-                                                      theta[k], size[k], dc[k], p)
-        z[k], R[k], shift[k], theta[k], size[k] = zb, Rb, sh, th, sz
-        if pin.any():
-            # the static filter's own position on the axes measured from the track's
-            # state (a wall along itself, a revealed part): no evidence there either way
-            q = flatnonzero(pin.any(axis=1))
-            c, sn = np.cos(th_m[q]), np.sin(th_m[q])
-            xs = tab["xm"][rows[k[q]], -1, :2] + sh[q]
-            zq = zb[q]
-            # in the box axes: zn = R^T z, then back: z = R zn
-            a1 = np.where(pin[q, 0], c * xs[:, 0] + sn * xs[:, 1], c * zq[:, 0] + sn * zq[:, 1])
-            a2 = np.where(pin[q, 1], -sn * xs[:, 0] + c * xs[:, 1], -sn * zq[:, 0] + c * zq[:, 1])
-            pin_rows, pin_zs = k[q], stack([c * a1 - sn * a2, sn * a1 + c * a2], 1)
-        radius[k] = 0.5 * np.hypot(sz[:, 0], sz[:, 1])
-    if crowd is not None and crowd.any():
-        # a cluster that holds another track grows no remembered side (the longer side
-        # first in both)
-        c = crowd
-        radius = np.where(c & is_c, np.minimum(radius, r_old), radius)
-        bc = c & ~is_c
-        if bc.any():
-            size[bc] = np.minimum(size[bc], s_old[bc])
-            radius[bc] = 0.5 * np.hypot(size[bc, 0], size[bc, 1])
-        size = np.where((c & is_c)[:, None], 2.0 * radius[:, None], size)
-    zs = z.copy()             # the measurement of the static filter (lr test)
-    if pin_rows is not None:
-        zs[pin_rows] = pin_zs
-    tab["radius"][rows] = radius
-    tab["size"][rows] = size
-    tab["theta"][rows] = theta
-    # a detection of the other shape places the centre differently: trust it less
-    infl = disagree & ~changed
-    if infl.any():
-        # bounded by the size of a large object (an extent beyond it is a wall's, whose
-        # centre the box measurement handles)
-        rad = np.minimum(radius[infl], p.large_extent)
-        R[infl] += sigma2_eye((p.partial_k * rad) ** 2)
+    if crowd is None or not crowd.any():
+        crowd, r_old, s_old = np.zeros(S, bool), np.zeros(S), np.zeros((S, 2))
+    k = dets.k
+    z, R, shift, changed, zs = _ek.measure_pairs(
+        tab["score"], tab["radius"], tab["size"], tab["theta"], tab["xm"], tab["x_last"],
+        tab["moving"], np.asarray(rows, np.intp), np.asarray(js, np.intp),
+        np.asarray(xp, float), dets.is_circle, dets.n, dets.radius, dets.length, dets.width,
+        dets.theta, dets.centre, dets.R, dets.sigma, dets.occluded, dets.nearest, dets.R_occ,
+        dets.xy if has_pts else np.zeros((1, 2)),
+        dets.clusters.starts if has_pts else np.zeros(k, np.intp),
+        dets.clusters.counts if has_pts else np.zeros(k, np.intp), has_pts,
+        np.asarray(origin, float), crowd, r_old, s_old, float(p.shape_votes),
+        float(p.radius_alpha), float(p.theta_alpha), float(p.extent_alpha),
+        float(p.rigid_min_extent), float(p.large_extent), float(p.large_angle_rad),
+        float(p.thin_frac), float(p.face_frac), float(p.partial_k), float(p.depth_k),
+        float(p.extent_decay))
     return Measurement(z, R, shift, changed if cut is None else changed | cut, zs)
 
 

@@ -241,3 +241,171 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
             new_out[b, 0], new_out[b, 1] = new[0], new[1]
         th_used[b] = theta
     return z_out, R, sh_out, th_out, new_out, pin, th_used
+
+
+@njit(cache=True, error_model="numpy")
+def _clip(a, lo, hi):
+    """``np.clip`` of a float (NaN propagated)."""
+    return fmin(fmax(a, lo), hi)
+
+
+@njit(cache=True, error_model="numpy")
+def measure_pairs(score_t, radius_t, size_t, theta_t, xm, x_last, moving, rows, js, xp,
+                  d_circle, d_n, d_radius, d_length, d_width, d_theta, d_centre, d_R,
+                  d_sigma, d_occluded, d_nearest, d_R_occ, xy, starts, counts, has_pts,
+                  origin, crowd, r_old, s_old, shape_votes, radius_alpha, theta_alpha,
+                  extent_alpha, rigid_min_extent, large_extent, large_angle, thin_frac,
+                  face_frac, partial_k, depth_k, extent_decay):
+    """``extent.measure`` after the ownership cut (see there) for S pairs (track row,
+    detection): the shape vote and the extent update written into the track table's
+    fields ``score_t``, ``radius_t``, ``size_t``, ``theta_t``; returns (z (S, 2),
+    R (S, 2, 2), shift (S, 2), changed (S,), zs (S, 2))."""
+    S = rows.size
+    z = np.empty((S, 2))
+    R = np.empty((S, 2, 2))
+    shift = np.zeros((S, 2))
+    changed = np.zeros(S, np.bool_)
+    is_c = np.zeros(S, np.bool_)
+    disagree = np.zeros(S, np.bool_)
+    known = np.zeros(S, np.bool_)
+    rigid = np.zeros(S, np.bool_)
+    radius = np.empty(S)
+    size = np.empty((S, 2))
+    theta = np.empty(S)
+    npts = np.zeros(S, np.int64)
+    for s in range(S):
+        t, j = rows[s], js[s]
+        dc = d_circle[j]
+        if has_pts:
+            npts[s] = counts[j]
+        # shape vote: + circle, - box, weighted by the returns seen (n / 10 in [0.2, 2])
+        w = _clip(float(d_n[j]) / 10.0, 0.2, 2.0)
+        score0 = score_t[t]
+        was_c = score0 > 0
+        sc = _clip(score0 + (w if dc else -w), -shape_votes, shape_votes)
+        if sc == 0.0:
+            sc = 1e-3 if dc else -1e-3
+        ic = sc > 0
+        score_t[t] = sc
+        is_c[s] = ic
+        changed[s] = ic != was_c
+        disagree[s] = dc != ic
+        rad, th = radius_t[t], theta_t[t]
+        s0, s1 = size_t[t, 0], size_t[t, 1]
+        # the track changed shape: its remembered extent was of the other shape
+        if changed[s] and ic:
+            rad = d_radius[j]
+        if changed[s] and not ic:
+            th = d_theta[j]
+            s0, s1 = d_length[j], d_width[j]
+        z[s, 0], z[s, 1] = d_centre[j, 0], d_centre[j, 1]
+        for a in range(2):
+            for b in range(2):
+                R[s, a, b] = d_R[j, a, b]
+        known[s] = ic and (d_occluded[j] or not dc) and npts[s] >= 3
+        if ic and not known[s] and dc:
+            rad = rad + radius_alpha * (d_radius[j] - rad)
+        if ic and not known[s] and not dc:
+            # a circle track seen as a box: centre behind the nearest return, one radius
+            # away along the bearing of the visible part
+            b0, b1 = d_centre[j, 0] - origin[0], d_centre[j, 1] - origin[1]
+            nb = math.hypot(b0, b1)
+            if nb > 0:
+                f = d_nearest[j] + rad
+                z[s, 0] = origin[0] + b0 / nb * f
+                z[s, 1] = origin[1] + b1 / nb * f
+        if ic:
+            s0, s1 = 2.0 * rad, 2.0 * rad
+        elif fmax(s0, s1) < rigid_min_extent:
+            # small boxes, not rigid: the extent follows what is seen
+            delta, ld, wd = align(th, d_theta[j], d_length[j], d_width[j])
+            th2 = th if dc else wrap_pi(th + theta_alpha * delta)
+            z0 = s0 + extent_alpha * (ld - s0)
+            z1 = s1 + extent_alpha * (wd - s1)
+            if z1 > z0:
+                th, s0, s1 = wrap_pi(th2 + HALF_PI), z1, z0
+            else:
+                th, s0, s1 = th2, z0, z1
+            rad = 0.5 * math.hypot(s0, s1)
+        else:
+            rigid[s] = True
+        radius[s], theta[s] = rad, th
+        size[s, 0], size[s, 1] = s0, s1
+    pinned = np.zeros(S, np.bool_)
+    pz = np.empty((S, 2))
+    k = np.nonzero(known)[0]
+    if k.size:
+        # partly hidden or badly fitted: the centre at the track's radius from the returns
+        c0 = np.empty((k.size, 2))
+        jk = js[k]
+        for i in range(k.size):
+            s = k[i]
+            src = d_centre[js[s]] if d_circle[js[s]] else xp[s]
+            c0[i, 0], c0[i, 1] = src[0], src[1]
+        zk = known_radius_centres(xy, starts[jk], counts[jk], radius[k], c0, origin, 4)
+        for i in range(k.size):
+            s = k[i]
+            v = d_sigma[js[s]] * d_sigma[js[s]]
+            z[s, 0], z[s, 1] = zk[i, 0], zk[i, 1]
+            R[s, 0, 0], R[s, 1, 1] = v, v
+            R[s, 0, 1], R[s, 1, 0] = 0.0 * v, 0.0 * v
+    k = np.nonzero(rigid)[0]
+    if k.size:
+        jk = js[k]
+        rk = rows[k]
+        zb, Rb, sh, th, sz, pin, th_m = boxes(
+            theta[k], size[k], d_circle[jk], d_theta[jk], d_length[jk], d_width[jk],
+            d_centre[jk], xp[k], x_last[rk], origin, xy, starts[jk],
+            counts[jk] if has_pts else np.zeros(k.size, np.int64), d_sigma[jk],
+            d_occluded[jk], moving[rk], d_R_occ[jk], large_extent, large_angle,
+            theta_alpha, extent_alpha, thin_frac, face_frac, partial_k, depth_k,
+            extent_decay)
+        M = xm.shape[1] - 1
+        for i in range(k.size):
+            s = k[i]
+            z[s, 0], z[s, 1] = zb[i, 0], zb[i, 1]
+            for a in range(2):
+                for b in range(2):
+                    R[s, a, b] = Rb[i, a, b]
+            shift[s, 0], shift[s, 1] = sh[i, 0], sh[i, 1]
+            theta[s] = th[i]
+            size[s, 0], size[s, 1] = sz[i, 0], sz[i, 1]
+            if pin[i, 0] or pin[i, 1]:
+                # the static filter's own position on the axes measured from the track's
+                # state (a wall along itself, a revealed part): in the box axes and back
+                c, sn = math.cos(th_m[i]), math.sin(th_m[i])
+                xs0 = xm[rows[s], M, 0] + sh[i, 0]
+                xs1 = xm[rows[s], M, 1] + sh[i, 1]
+                zq0, zq1 = zb[i, 0], zb[i, 1]
+                a1 = c * xs0 + sn * xs1 if pin[i, 0] else c * zq0 + sn * zq1
+                a2 = -sn * xs0 + c * xs1 if pin[i, 1] else -sn * zq0 + c * zq1
+                pz[s, 0], pz[s, 1] = c * a1 - sn * a2, sn * a1 + c * a2
+                pinned[s] = True
+            radius[s] = 0.5 * math.hypot(sz[i, 0], sz[i, 1])
+    zs = z.copy()             # the measurement of the static filter (lr test)
+    for s in range(S):
+        if pinned[s]:
+            zs[s, 0], zs[s, 1] = pz[s, 0], pz[s, 1]
+        if crowd[s]:
+            # a cluster that holds another track grows no remembered side
+            if is_c[s]:
+                radius[s] = fmin(radius[s], r_old[s])
+                size[s, 0], size[s, 1] = 2.0 * radius[s], 2.0 * radius[s]
+            else:
+                size[s, 0] = fmin(size[s, 0], s_old[s, 0])
+                size[s, 1] = fmin(size[s, 1], s_old[s, 1])
+                radius[s] = 0.5 * math.hypot(size[s, 0], size[s, 1])
+        t = rows[s]
+        radius_t[t] = radius[s]
+        size_t[t, 0], size_t[t, 1] = size[s, 0], size[s, 1]
+        theta_t[t] = theta[s]
+        if disagree[s] and not changed[s]:
+            # a detection of the other shape places the centre differently: trust it
+            # less, bounded by the size of a large object
+            rad = fmin(radius[s], large_extent)
+            v = (partial_k * rad) * (partial_k * rad)
+            R[s, 0, 0] += v
+            R[s, 0, 1] += 0.0 * v
+            R[s, 1, 0] += 0.0 * v
+            R[s, 1, 1] += v
+    return z, R, shift, changed, zs

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.tracking.arrays import flatnonzero, stack
-from services.tracking.extent import HALF_PI, align_box, gather_points, revealed, wrap_pi
+from services.tracking.arrays import clip, flatnonzero, sigma2_eye, stack
+from services.tracking.extent import (HALF_PI, Measurement, align_box, gather_points, revealed,
+                                      wrap_pi)
+from services.tracking.ownership import clip_to_own, crowded
 from services.tracking.params import TrackParams
 from services.tracking.segmentation import Detections
 
@@ -161,3 +163,145 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     theta_out = np.where(swap, wrap_pi(theta + HALF_PI), theta)
     new = np.where(swap[:, None], new[:, ::-1], new)
     return Ww[:, 0], R, Ww[:, 1], theta_out, new, wall | rev, theta
+
+
+def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
+            xp: np.ndarray, p: TrackParams, view=None) -> Measurement:
+    """Measured centre and R of each (track row, detection) pair, and the extent update
+    (written into ``tab``): the shape vote, then per shape:
+
+    * circle tracks: a partly hidden or badly fitted circle is measured by fitting a
+      circle of the track's radius to its returns (its centre does not slide with the
+      visible arc), R = sigma^2 I; a well-seen circle updates the radius (EMA) and gives
+      its centre; a circle seen as a box with too few returns: one radius behind the
+      nearest return on the bearing of the detection;
+    * small boxes (below ``rigid_min_extent``, people): no memory of hidden parts, the
+      extent follows what is seen (EMA), the centre is the visible one;
+    * rigid boxes: ``measure_boxes``.
+    A detection of the other shape places the centre differently: R += (partial_k r)^2 I.
+    With ``own_extent`` (``ownership.py``): a remembered extent that holds another
+    cluster's returns, or lies in the free space of ``view`` (the scan), is first cut back
+    to the track's own (the track re-anchored), and a cluster that holds another track's
+    outline grows no remembered side.
+    """
+    S = rows.size
+    origin = dets.origin
+    cut = crowd = None
+    if p.own_extent:
+        # the noise of the returns (the prediction is placed on them: ownership.py)
+        margin = p.own_k * dets.sigma[js]
+        cut = clip_to_own(tab, rows, js, dets, xp, margin, p.large_extent, view,
+                          p.rigid_min_extent, p.own_min_cut, p.thin_frac)
+        crowd = crowded(tab, rows, js, dets, tab["x"][:, :2], margin)
+        # (what is not rigid, people, has no memory of hidden parts to keep)
+        crowd &= np.where(tab["score"][rows] > 0, 2.0 * tab["radius"][rows],
+                          tab["size"][rows, 0]) >= p.rigid_min_extent
+        if crowd.any():
+            r_old = np.where(tab["score"][rows] > 0, tab["radius"][rows],
+                             0.5 * tab["size"][rows, 0])
+            s_old = np.where((tab["score"][rows] > 0)[:, None], 2.0 * tab["radius"][rows, None],
+                             tab["size"][rows])
+    dc = dets.is_circle[js]
+    has_pts = dets.xy.shape[0] > 0
+    npts = dets.clusters.counts[js] if has_pts else np.zeros(S, np.intp)
+    # shape vote: + circle, - box, weighted by the returns seen (n / 10 in [0.2, 2]),
+    # capped at +-shape_votes: a near, well-seen view outweighs far, noisy ones
+    w = clip(dets.n[js].astype(float) / 10.0, 0.2, 2.0)
+    score0 = tab["score"][rows]
+    was_c = score0 > 0
+    score = clip(score0 + np.where(dc, w, -w), -p.shape_votes, p.shape_votes)
+    score = np.where(score == 0.0, np.where(dc, 1e-3, -1e-3), score)
+    is_c = score > 0
+    tab["score"][rows] = score
+    changed = is_c != was_c
+    disagree = dc != is_c
+    radius = tab["radius"][rows].copy()
+    size = tab["size"][rows].copy()
+    theta = tab["theta"][rows].copy()
+    rd, ld0, wd0, thd = dets.radius[js], dets.length[js], dets.width[js], dets.theta[js]
+    # the track changed shape: its remembered extent was of the other shape
+    radius = np.where(changed & is_c, rd, radius)
+    theta = np.where(changed & ~is_c, thd, theta)
+    size = np.where((changed & ~is_c)[:, None], stack([ld0, wd0], 1), size)
+    zc = dets.centre[js]
+    z = zc.copy()
+    R = dets.R[js].copy()
+    sigma = dets.sigma[js]
+    shift = np.zeros((S, 2))
+    pin_rows, pin_zs = None, None  # the static filter's measurement where it differs
+    # -- circles
+    known = is_c & (dets.occluded[js] | ~dc) & (npts >= 3)
+    if known.any():
+        # partly hidden or badly fitted: the centre at the track's radius from the returns
+        k = flatnonzero(known)
+        pts, lab, st, cnt = gather_points(dets, js[k])
+        c0 = np.where(dc[k][:, None], zc[k], xp[k])
+        z[k] = centres_known_radius(pts, lab, st, cnt, radius[k], c0, origin)
+        R[k] = sigma2_eye(sigma[k] ** 2)
+    fit = is_c & ~known & dc
+    radius = np.where(fit, radius + p.radius_alpha * (rd - radius), radius)
+    behind = is_c & ~known & ~dc
+    if behind.any():
+        # a circle track seen as a box (few points, noise): centre behind the nearest
+        # return, one radius away along the bearing of the visible part
+        k = flatnonzero(behind)
+        b = zc[k] - origin
+        nb = np.hypot(b[:, 0], b[:, 1])
+        ok = nb > 0
+        zz = origin + b / np.where(ok, nb, 1.0)[:, None] * (dets.nearest[js[k]] + radius[k])[:, None]
+        z[k] = np.where(ok[:, None], zz, zc[k])
+    size = np.where(is_c[:, None], 2.0 * radius[:, None], size)
+    # -- small boxes, not rigid
+    small = ~is_c & (size.max(axis=1) < p.rigid_min_extent)
+    if small.any():
+        k = flatnonzero(small)
+        delta, ld, wd = align_box(theta[k], thd[k], ld0[k], wd0[k])
+        th = np.where(dc[k], theta[k], wrap_pi(theta[k] + p.theta_alpha * delta))
+        sz = size[k] + p.extent_alpha * (stack([ld, wd], 1) - size[k])
+        swap = sz[:, 1] > sz[:, 0]
+        theta[k] = np.where(swap, wrap_pi(th + HALF_PI), th)
+        size[k] = np.where(swap[:, None], sz[:, ::-1], sz)
+        radius[k] = 0.5 * np.hypot(size[k, 0], size[k, 1])
+    # -- rigid boxes
+    rigid = ~is_c & ~small
+    if rigid.any():
+        k = flatnonzero(rigid)
+        zb, Rb, sh, th, sz, pin, th_m = measure_boxes(tab, rows[k], js[k], dets, xp[k],
+                                                      theta[k], size[k], dc[k], p)
+        z[k], R[k], shift[k], theta[k], size[k] = zb, Rb, sh, th, sz
+        if pin.any():
+            # the static filter's own position on the axes measured from the track's
+            # state (a wall along itself, a revealed part): no evidence there either way
+            q = flatnonzero(pin.any(axis=1))
+            c, sn = np.cos(th_m[q]), np.sin(th_m[q])
+            xs = tab["xm"][rows[k[q]], -1, :2] + sh[q]
+            zq = zb[q]
+            # in the box axes: zn = R^T z, then back: z = R zn
+            a1 = np.where(pin[q, 0], c * xs[:, 0] + sn * xs[:, 1], c * zq[:, 0] + sn * zq[:, 1])
+            a2 = np.where(pin[q, 1], -sn * xs[:, 0] + c * xs[:, 1], -sn * zq[:, 0] + c * zq[:, 1])
+            pin_rows, pin_zs = k[q], stack([c * a1 - sn * a2, sn * a1 + c * a2], 1)
+        radius[k] = 0.5 * np.hypot(sz[:, 0], sz[:, 1])
+    if crowd is not None and crowd.any():
+        # a cluster that holds another track grows no remembered side (the longer side
+        # first in both)
+        c = crowd
+        radius = np.where(c & is_c, np.minimum(radius, r_old), radius)
+        bc = c & ~is_c
+        if bc.any():
+            size[bc] = np.minimum(size[bc], s_old[bc])
+            radius[bc] = 0.5 * np.hypot(size[bc, 0], size[bc, 1])
+        size = np.where((c & is_c)[:, None], 2.0 * radius[:, None], size)
+    zs = z.copy()             # the measurement of the static filter (lr test)
+    if pin_rows is not None:
+        zs[pin_rows] = pin_zs
+    tab["radius"][rows] = radius
+    tab["size"][rows] = size
+    tab["theta"][rows] = theta
+    # a detection of the other shape places the centre differently: trust it less
+    infl = disagree & ~changed
+    if infl.any():
+        # bounded by the size of a large object (an extent beyond it is a wall's, whose
+        # centre the box measurement handles)
+        rad = np.minimum(radius[infl], p.large_extent)
+        R[infl] += sigma2_eye((p.partial_k * rad) ** 2)
+    return Measurement(z, R, shift, changed if cut is None else changed | cut, zs)

@@ -259,3 +259,33 @@ def test_classify_approach_diverged_are_numpys(model):
             assert same_tab(a, b)
             assert same(tracks.diverged(a, p.max_pos_std), ref.diverged(b, p.max_pos_std))
             assert same(tracks.diverged(a, np.inf), ref.diverged(b, np.inf))
+
+
+@pytest.mark.parametrize("robot, own", [(1.5, False), (1.5, True), (0.15, True)])
+def test_measure_is_numpys_in_a_tracking_run(monkeypatch, robot, own):
+    """``measure`` (kernel) against the numpy version on every (track, detection) pair of
+    a run: a moving robot among circles, boxes and a wall, each call on copies of the
+    track table, outputs and table compared bit for bit."""
+    from services.tracking import tracker as tracker_mod
+    from services.tracking.core import TrackingCore, TrackingParams
+    from tests.tracking import reference_extent as ref
+    from tests.tracking.test_fast_paths import scans
+    calls = []
+    live = tracker_mod.measure
+
+    def both(tab, rows, js, dets, xp, p, view=None):
+        t_ref = tab.copy()
+        old = ref.measure(t_ref, rows, js, dets, xp, p, view)
+        new = live(tab, rows, js, dets, xp, p, view)
+        for f in ("z", "R", "shift", "reanchor", "zs"):
+            assert same(getattr(new, f), getattr(old, f)), f
+        assert same_tab(tab, t_ref)
+        calls.append(rows.size)
+        return new
+
+    monkeypatch.setattr(tracker_mod, "measure", both)
+    core = TrackingCore(TrackingParams(robot_radius=robot, robot_max_speed=5.0 * robot / 1.5,
+                                       own_extent=own))
+    for scan in scans(3, 30, 270.0):
+        core.step(scan)
+    assert sum(calls) > 200
