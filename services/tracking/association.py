@@ -18,22 +18,6 @@ _tk = LazyModule(f"{__package__}.track_kernel")   # compiled stages (numba), on 
 BIG = 1e9
 
 
-def extent_cov(is_circle: np.ndarray, size: np.ndarray, theta: np.ndarray,
-               k: float) -> np.ndarray:
-    """(T, 2, 2) covariance of the unseen part of each track: (k size)^2 along a box's
-    axes, (k radius)^2 for circles. Widens the association gate: the centre of a partly
-    seen object is uncertain by a fraction of its extent."""
-    var = (k * size) ** 2  # (T, 2); circles: (k radius)^2 = (k size / 2)^2
-    var = np.where(is_circle[:, None], 0.25 * var, var)
-    c, s = np.cos(theta), np.sin(theta)
-    C = np.empty((size.shape[0], 2, 2))
-    C[:, 0, 0] = var[:, 0] * c * c + var[:, 1] * s * s
-    C[:, 0, 1] = C[:, 1, 0] = (var[:, 0] - var[:, 1]) * c * s
-    C[:, 1, 1] = var[:, 0] * s * s + var[:, 1] * c * c
-    return C
-
-
-
 @dataclass
 class AssignResult:
     pairs: list[tuple[int, int]]       # (track index, detection index)

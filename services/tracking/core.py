@@ -33,7 +33,7 @@ from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
 from shared.units import RobotScale, metres_per
 
-from .arrays import stack
+from .arrays import LazyModule
 from .freespace import FreeSpace
 from .people import People, person_messages
 from .rings import RingResult, RingSensor
@@ -331,6 +331,7 @@ def static_fields(geo: StaticGeometry | None) -> dict:
 
 
 _set = object.__setattr__
+_mk = LazyModule(f"{__package__}.message_kernel")   # compiled (numba), on first use
 _DEFAULTS: dict[type, list] = {}   # per model: (field, default factory, default)
 
 
@@ -360,38 +361,41 @@ def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObst
     """TrackedObstacle messages of track-table rows (motion from the ring rule when
     ``rings``). Built trusted (``trusted``) when every number is finite and every
     extent, id, age and hit count non-negative, as the schema asks; else validated
-    (``validated_obstacle_messages``: the schema's error is raised, as before)."""
+    (``validated_obstacle_messages``: the schema's error is raised, as before). The
+    numbers of all rows in one compiled pass (``message_kernel.obstacle_numbers``)."""
     if rows.size == 0:
         return []
     moving = rows["ring_moving"] if rings else rows["moving"]
-    circle = rows["score"] > 0
-    x, P, size = rows["x"], rows["P"], rows["size"]
-    # one row of numbers per track: x y vx vy pos_cov(4) vel_cov(4) radius length width theta
-    num = np.empty((rows.size, 16))
-    num[:, 0:2] = x[:, :2]
-    # a static track has no velocity (its filter's small residual is not published)
-    num[:, 2:4] = np.where(moving[:, None], x[:, 2:4], 0.0)
-    num[:, 4:8] = P[:, :2, :2].reshape(-1, 4)
-    num[:, 8:12] = P[:, 2:, 2:].reshape(-1, 4)
-    num[:, 12] = rows["radius"]
-    num[:, 13] = np.where(circle, 0.0, size[:, 0])
-    num[:, 14] = np.where(circle, 0.0, size[:, 1])
-    num[:, 15] = np.where(circle, 0.0, rows["theta"])
-    ints = stack([rows["id"], rows["age"], rows["hits"]], 1)
-    ok = bool(np.isfinite(num).all() and (num[:, 12:15] >= 0.0).all() and (ints >= 0).all())
+    # one row of numbers per track: x y vx vy pos_cov(4) vel_cov(4) radius length width
+    # theta; a static track has no velocity (its filter's small residual is not published)
+    num, ints, ok = _mk.obstacle_numbers(rows["x"], rows["P"], rows["radius"], rows["size"],
+                                         rows["theta"], rows["score"], moving, rows["id"],
+                                         rows["age"], rows["hits"])
     if not ok:
         return validated_obstacle_messages(rows, rings)
     appr = (rows["ring_approaching"] if rings else rows["approaching"]).tolist()
     conf = rows["confirmed"].tolist()
     mot = ["moving" if m else "static" for m in moving.tolist()]
-    shp = ["circle" if c else "box" for c in circle.tolist()]
-    return [trusted(TrackedObstacle, {
-        "id": tid, "x": v[0], "y": v[1], "vx": v[2], "vy": v[3], "pos_cov": v[4:8],
-        "vel_cov": v[8:12], "shape": sh, "radius": v[12], "length": v[13], "width": v[14],
-        "theta": v[15], "motion": mo, "approaching": ap, "age": age, "hits": hits,
-        "confirmed": co})
-        for v, (tid, age, hits), sh, mo, ap, co in zip(num.tolist(), ints.tolist(), shp, mot,
-                                                        appr, conf)]
+    shp = ["circle" if c > 0 else "box" for c in rows["score"].tolist()]
+    new, fields = TrackedObstacle.__new__, _TRACK_FIELDS
+    out = []
+    for v, (tid, age, hits), sh, mo, ap, co in zip(num.tolist(), ints.tolist(), shp, mot,
+                                                    appr, conf):
+        # ``trusted`` with every field given, inlined (30 messages a scan)
+        m = new(TrackedObstacle)
+        _set(m, "__dict__", {
+            "id": tid, "x": v[0], "y": v[1], "vx": v[2], "vy": v[3], "pos_cov": v[4:8],
+            "vel_cov": v[8:12], "shape": sh, "radius": v[12], "length": v[13],
+            "width": v[14], "theta": v[15], "motion": mo, "approaching": ap, "age": age,
+            "hits": hits, "confirmed": co})
+        _set(m, "__pydantic_fields_set__", fields.copy())
+        _set(m, "__pydantic_extra__", None)
+        _set(m, "__pydantic_private__", None)
+        out.append(m)
+    return out
+
+
+_TRACK_FIELDS = set(TrackedObstacle.model_fields)
 
 
 def validated_obstacle_messages(rows: np.ndarray, rings: bool = False

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .filter_kernel import fmin
+from .filter_kernel import fmax, fmin
 
 BIG = 1e9
 
@@ -138,4 +138,82 @@ def diverged_rows(x, P, xm, Pm, mu, radius, size, theta, max_var):
         for m in range(Pm.shape[1]):
             bad = bad or Pm[t, m, 0, 0] > max_var or Pm[t, m, 1, 1] > max_var
         out[t] = bad
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def gate_inputs(score, radius, size, theta, x, t_seen, partial_k, vmax, gate_distance, stamp):
+    """The tracks' side of the association: extent ext_t (T,) (circle: diameter, box: the
+    longer side), predicted positions (T, 2), the covariance of the unseen extent
+    ((k size)^2 along a box's axes, (k radius)^2 for
+    circles) and the reach vmax (stamp - t_seen) + gate_distance (T,)."""
+    T = score.size
+    ext = np.empty(T)
+    xp = np.empty((T, 2))
+    C = np.empty((T, 2, 2))
+    reach = np.empty(T)
+    for t in range(T):
+        ic = score[t] > 0
+        ext[t] = 2.0 * radius[t] if ic else size[t, 0]
+        xp[t, 0], xp[t, 1] = x[t, 0], x[t, 1]
+        v0 = (partial_k * size[t, 0]) * (partial_k * size[t, 0])
+        v1 = (partial_k * size[t, 1]) * (partial_k * size[t, 1])
+        if ic:
+            v0, v1 = 0.25 * v0, 0.25 * v1
+        c, s = math.cos(theta[t]), math.sin(theta[t])
+        C[t, 0, 0] = v0 * c * c + v1 * s * s
+        C[t, 0, 1] = C[t, 1, 0] = (v0 - v1) * c * s
+        C[t, 1, 1] = v0 * s * s + v1 * c * c
+        reach[t] = vmax * (stamp - t_seen[t]) + gate_distance
+    return ext, xp, C, reach
+
+
+@njit(cache=True, error_model="numpy")
+def second_rows(up, hits, t_seen, R_seen, rows, R, stamp, var_max):
+    """(S,) the updated pairs at their track's second detection whose two-point velocity
+    variance (tr R + tr R_1) / dt^2 (dt >= 1e-6 s) is below ``var_max``."""
+    S = rows.size
+    out = np.zeros(S, np.bool_)
+    for s in range(S):
+        t = rows[s]
+        dtv = fmax(stamp - t_seen[t], 1e-6)
+        var_v = ((R[s, 0, 0] + R[s, 1, 1]) + (R_seen[t, 0, 0] + R_seen[t, 1, 1])) / (dtv * dtv)
+        out[s] = up[s] and hits[t] == 1 and var_v < var_max
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def commit_rows(R_seen, x, x_last, x_seen, t_seen, hits, hit_streak, misses, occluded,
+                confirmed, rows, R, stamp, confirm_hits):
+    """The track life of the updated tracks ``rows``: last measurement R, position seen,
+    time seen, hit counters, misses and occlusions cleared, confirmation after
+    ``confirm_hits`` consecutive hits. Returns how many were newly confirmed."""
+    newly = 0
+    for s in range(rows.size):
+        t = rows[s]
+        for a in range(2):
+            for b in range(2):
+                R_seen[t, a, b] = R[s, a, b]
+        x_last[t, 0], x_last[t, 1] = x[t, 0], x[t, 1]
+        x_seen[t, 0], x_seen[t, 1] = x[t, 0], x[t, 1]
+        t_seen[t] = stamp
+        hits[t] += 1
+        hit_streak[t] += 1
+        misses[t] = 0
+        occluded[t] = 0
+        if not confirmed[t] and hit_streak[t] >= confirm_hits:
+            confirmed[t] = True
+            newly += 1
+    return newly
+
+
+@njit(cache=True, error_model="numpy")
+def in_ids(ids, given):
+    """(T,) whether each of ``ids`` is among ``given`` (``np.isin``)."""
+    out = np.zeros(ids.size, np.bool_)
+    for t in range(ids.size):
+        for g in range(given.size):
+            if ids[t] == given[g]:
+                out[t] = True
+                break
     return out

@@ -20,17 +20,20 @@ from typing import Iterable
 
 import numpy as np
 
-from .association import (AssignResult, absorbed, associate, covers, extent_cov,  # noqa: F401
+from .association import (AssignResult, absorbed, associate, covers,  # noqa: F401
                           find_merges, on_walls)
 from .extent import (Measurement, align_box, centre_known_radius,  # noqa: F401
                      centres_known_radius, gather_points, measure, measure_boxes, revealed,
                      wrap_pi)
 from .freespace import MIN_POINTS, attribute
+from .arrays import LazyModule
 from .filters import FilterBank, H, inv_2x2, make_F, make_Q, model_matrices  # noqa: F401
 from .params import TrackParams
 from .segmentation import Detections, ScanView
 from .tracks import (FS_NEVER, RING_CODES, RING_NAMES, Track, approach,  # noqa: F401
                      births, classify, diverged, track_dtype)
+
+_tk = LazyModule(f"{__package__}.track_kernel")   # compiled stages (numba), on first use
 
 
 class MultiTracker:
@@ -96,14 +99,13 @@ class MultiTracker:
         self.predict(dt)
         tab = self.tab
         T = tab.size
-        is_c = tab["score"] > 0
-        size = tab["size"]
-        ext_t = np.where(is_c, 2.0 * tab["radius"], size[:, 0])
-        x_pred = tab["x"][:, :2].copy()
-        C_t = extent_cov(is_c, size, tab["theta"], p.partial_k)
+        # the tracks' extent, predicted position, covariance of the unseen extent and how
+        # far each can have gone since it was last seen: v_max * time + noise
+        ext_t, x_pred, C_t, reach = _tk.gate_inputs(
+            tab["score"], tab["radius"], tab["size"], tab["theta"], tab["x"], tab["t_seen"],
+            float(p.partial_k), float(p.max_obstacle_speed), float(p.gate_distance),
+            float(stamp))
         ext_d = np.maximum(dets.length, dets.width) if dets.k else np.zeros(0)
-        # how far a track can have gone since it was last seen: v_max * time + noise
-        reach = p.max_obstacle_speed * (stamp - tab["t_seen"]) + p.gate_distance
         # a wall takes only detections on it (not a person walking along it)
         walls = on_walls(tab, dets.centre, dets.R, p.large_extent) if T and dets.k else None
         res = associate(x_pred, tab["P"][:, :2, :2], ext_t, C_t, dets.centre, dets.R, ext_d,
@@ -144,7 +146,7 @@ class MultiTracker:
             # returns in an earlier scan's free space, to the track they are nearest to;
             # earlier returns of a track now in free space: it left that place
             hit = attribute(free[0], free[1], tab, x_pred, p.gate_distance, MIN_POINTS)
-            hit |= np.isin(tab["id"], free[2])
+            hit |= _tk.in_ids(tab["id"], np.asarray(free[2], np.int64))
             tab["fs_age"][hit] = 0
         ut = np.array(res.unassigned_tracks, np.intp)
         if merged.size:
@@ -249,26 +251,18 @@ class MultiTracker:
             self.bank.update(tab, rows[up], m.z[up], m.R[up], m.zs[up])
             # the second detection: velocity from the two-point difference, where it is
             # better known than the prior (init_speed_std; a partial view's large R keeps
-            # the Kalman update's shrinkage toward 0)
-            dtv = np.maximum(self._stamp - tab["t_seen"][rows], 1e-6)
-            var_v = (np.trace(m.R, axis1=1, axis2=2) + np.trace(tab["R_seen"][rows], axis1=1,
-                                                                  axis2=2)) / dtv ** 2
-            second = up & (tab["hits"][rows] == 1) & (var_v < 2.0 * p.init_speed_std ** 2)
+            # the Kalman update's shrinkage toward 0): (tr R + tr R_1) / dt^2 below
+            # 2 init_speed_std^2
+            second = _tk.second_rows(up, tab["hits"], tab["t_seen"], tab["R_seen"], rows, m.R,
+                                     float(self._stamp), 2.0 * p.init_speed_std ** 2)
             if second.any():
                 r2 = rows[second]
                 self.bank.two_point(tab, r2, m.z[second], m.R[second],
                                     self._stamp - tab["t_seen"][r2])
-        tab["R_seen"][rows] = m.R
-        pos = tab["x"][rows, :2]
-        tab["x_last"][rows] = pos
-        tab["x_seen"][rows] = pos
-        tab["t_seen"][rows] = self._stamp
-        tab["hits"][rows] += 1
-        tab["hit_streak"][rows] += 1
-        tab["misses"][rows] = 0
-        tab["occluded_scans"][rows] = 0
-        newly = ~tab["confirmed"][rows] & (tab["hit_streak"][rows] >= p.confirm_hits)
-        if newly.any():
-            tab["confirmed"][rows[newly]] = True
-            self.stats["confirmed"] += int(newly.sum())
+        # the track life of the updated: seen now, hits counted, confirmed after
+        # confirm_hits consecutive ones
+        self.stats["confirmed"] += _tk.commit_rows(
+            tab["R_seen"], tab["x"], tab["x_last"], tab["x_seen"], tab["t_seen"], tab["hits"],
+            tab["hit_streak"], tab["misses"], tab["occluded_scans"], tab["confirmed"], rows,
+            m.R, float(self._stamp), int(p.confirm_hits))
 

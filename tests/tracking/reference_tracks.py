@@ -8,9 +8,12 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from services.tracking.arrays import stack
 from services.tracking.association import BIG, AssignResult
+from services.tracking.core import trusted, validated_obstacle_messages
 from services.tracking.filters import inv2
 from services.tracking.params import TrackParams
+from shared.messages import TrackedObstacle
 
 
 def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
@@ -148,3 +151,56 @@ def approach(tab: np.ndarray, robot_pos: np.ndarray, robot_vel: np.ndarray,
     db = deadband
     ap = tab["approaching"]
     tab["approaching"] = np.where(ok & (rate < -db), True, np.where(ok & (rate > db), False, ap))
+
+
+def extent_cov(is_circle: np.ndarray, size: np.ndarray, theta: np.ndarray,
+               k: float) -> np.ndarray:
+    """(T, 2, 2) covariance of the unseen part of each track: (k size)^2 along a box's
+    axes, (k radius)^2 for circles. Widens the association gate: the centre of a partly
+    seen object is uncertain by a fraction of its extent."""
+    var = (k * size) ** 2  # (T, 2); circles: (k radius)^2 = (k size / 2)^2
+    var = np.where(is_circle[:, None], 0.25 * var, var)
+    c, s = np.cos(theta), np.sin(theta)
+    C = np.empty((size.shape[0], 2, 2))
+    C[:, 0, 0] = var[:, 0] * c * c + var[:, 1] * s * s
+    C[:, 0, 1] = C[:, 1, 0] = (var[:, 0] - var[:, 1]) * c * s
+    C[:, 1, 1] = var[:, 0] * s * s + var[:, 1] * c * c
+    return C
+
+
+def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObstacle]:
+    """TrackedObstacle messages of track-table rows (motion from the ring rule when
+    ``rings``). Built trusted (``trusted``) when every number is finite and every
+    extent, id, age and hit count non-negative, as the schema asks; else validated
+    (``validated_obstacle_messages``: the schema's error is raised, as before)."""
+    if rows.size == 0:
+        return []
+    moving = rows["ring_moving"] if rings else rows["moving"]
+    circle = rows["score"] > 0
+    x, P, size = rows["x"], rows["P"], rows["size"]
+    # one row of numbers per track: x y vx vy pos_cov(4) vel_cov(4) radius length width theta
+    num = np.empty((rows.size, 16))
+    num[:, 0:2] = x[:, :2]
+    # a static track has no velocity (its filter's small residual is not published)
+    num[:, 2:4] = np.where(moving[:, None], x[:, 2:4], 0.0)
+    num[:, 4:8] = P[:, :2, :2].reshape(-1, 4)
+    num[:, 8:12] = P[:, 2:, 2:].reshape(-1, 4)
+    num[:, 12] = rows["radius"]
+    num[:, 13] = np.where(circle, 0.0, size[:, 0])
+    num[:, 14] = np.where(circle, 0.0, size[:, 1])
+    num[:, 15] = np.where(circle, 0.0, rows["theta"])
+    ints = stack([rows["id"], rows["age"], rows["hits"]], 1)
+    ok = bool(np.isfinite(num).all() and (num[:, 12:15] >= 0.0).all() and (ints >= 0).all())
+    if not ok:
+        return validated_obstacle_messages(rows, rings)
+    appr = (rows["ring_approaching"] if rings else rows["approaching"]).tolist()
+    conf = rows["confirmed"].tolist()
+    mot = ["moving" if m else "static" for m in moving.tolist()]
+    shp = ["circle" if c else "box" for c in circle.tolist()]
+    return [trusted(TrackedObstacle, {
+        "id": tid, "x": v[0], "y": v[1], "vx": v[2], "vy": v[3], "pos_cov": v[4:8],
+        "vel_cov": v[8:12], "shape": sh, "radius": v[12], "length": v[13], "width": v[14],
+        "theta": v[15], "motion": mo, "approaching": ap, "age": age, "hits": hits,
+        "confirmed": co})
+        for v, (tid, age, hits), sh, mo, ap, co in zip(num.tolist(), ints.tolist(), shp, mot,
+                                                        appr, conf)]

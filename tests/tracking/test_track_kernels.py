@@ -289,3 +289,100 @@ def test_measure_is_numpys_in_a_tracking_run(monkeypatch, robot, own):
     for scan in scans(3, 30, 270.0):
         core.step(scan)
     assert sum(calls) > 200
+
+
+def test_gate_inputs_and_commit_are_numpys():
+    """The tracks' side of the gates (extent, extent covariance, reach) and the track life
+    of the updated rows against the numpy expressions they replace."""
+    from services.tracking.arrays import LazyModule
+    from tests.tracking import reference_tracks as ref
+    tk = LazyModule("services.tracking.track_kernel")
+    rng = np.random.default_rng(8)
+    for T in SIZES:
+        for scale in (1.0, 100.0):
+            tab = random_tab(rng, T, 3, scale, special=True)
+            tab["x"] = tab["xm"][:, 0]
+            tab["score"] = rng.choice([-1.0, 0.5], T)
+            tab["radius"] = scale * rng.random(T)
+            tab["size"] = scale * rng.random((T, 2))
+            tab["theta"] = rng.uniform(-4, 4, T)
+            tab["t_seen"] = rng.choice([1.0, 1.1, 1.25], T)
+            tab["hit_streak"] = rng.integers(0, 4, T)
+            tab["confirmed"] = rng.random(T) < 0.5
+            for vmax in (2.0 * scale, np.inf):
+                ext, xp, C, reach = tk.gate_inputs(tab["score"], tab["radius"], tab["size"],
+                                                   tab["theta"], tab["x"], tab["t_seen"], 0.3,
+                                                   vmax, 0.5 * scale, 1.25)
+                is_c = tab["score"] > 0
+                assert same(ext, np.where(is_c, 2.0 * tab["radius"], tab["size"][:, 0]))
+                assert same(xp, tab["x"][:, :2].copy())
+                assert same(C, ref.extent_cov(is_c, tab["size"], tab["theta"], 0.3))
+                assert same(reach, vmax * (1.25 - tab["t_seen"]) + 0.5 * scale)
+            rows = rng.permutation(T)[: T // 2 + 1] if T else np.zeros(0, np.intp)
+            _, R = measurements(rng, rows.size, scale)
+            up = rng.random(rows.size) < 0.7
+            # numpy: the two-point selection
+            dtv = np.maximum(1.25 - tab["t_seen"][rows], 1e-6)
+            var_v = (np.trace(R, axis1=1, axis2=2) + np.trace(tab["R_seen"][rows], axis1=1,
+                                                              axis2=2)) / dtv ** 2
+            lim = 2.0 * (0.3 * scale) ** 2
+            want = up & (tab["hits"][rows] == 1) & (var_v < lim)
+            assert same(tk.second_rows(up, tab["hits"], tab["t_seen"], tab["R_seen"], rows, R,
+                                       1.25, lim), want)
+            a, b = tab.copy(), tab.copy()
+            n = tk.commit_rows(a["R_seen"], a["x"], a["x_last"], a["x_seen"], a["t_seen"],
+                               a["hits"], a["hit_streak"], a["misses"], a["occluded_scans"],
+                               a["confirmed"], rows, R, 1.25, 3)
+            b["R_seen"][rows] = R
+            pos = b["x"][rows, :2]
+            b["x_last"][rows] = pos
+            b["x_seen"][rows] = pos
+            b["t_seen"][rows] = 1.25
+            b["hits"][rows] += 1
+            b["hit_streak"][rows] += 1
+            b["misses"][rows] = 0
+            b["occluded_scans"][rows] = 0
+            newly = ~b["confirmed"][rows] & (b["hit_streak"][rows] >= 3)
+            b["confirmed"][rows[newly]] = True
+            assert n == int(newly.sum()) and same_tab(a, b)
+            ids = tab["id"] + rng.integers(0, 3, T)
+            given = rng.integers(0, 5, rng.integers(0, 6))
+            assert same(tk.in_ids(ids, given), np.isin(ids, given))
+
+
+@pytest.mark.parametrize("rings", [False, True])
+def test_obstacle_messages_are_numpys(rings):
+    """The track messages (kernel numbers) equal the numpy version's, field for field and
+    as msgpack bytes; a row with a NaN or a negative extent goes through validation (the
+    schema's error) in both."""
+    from pydantic import ValidationError
+    from services.tracking.core import obstacle_messages
+    from shared.codec import encode
+    from tests.tracking import reference_tracks as ref
+    rng = np.random.default_rng(9)
+    for T in SIZES:
+        tab = random_tab(rng, T, 3, 100.0)
+        tab["x"] = tab["xm"][:, 0]
+        tab["P"] = tab["Pm"][:, 0]
+        tab["id"] = np.arange(T) + 5
+        tab["age"] = rng.integers(0, 50, T)
+        tab["score"] = rng.choice([-1.0, 0.5], T)
+        tab["radius"] = rng.random(T)
+        tab["size"] = rng.random((T, 2))
+        tab["theta"] = rng.uniform(-3, 3, T)
+        for f in ("moving", "ring_moving", "approaching", "ring_approaching", "confirmed"):
+            tab[f] = rng.random(T) < 0.5
+        new, old = obstacle_messages(tab, rings), ref.obstacle_messages(tab, rings)
+        assert new == old
+        assert [encode(m) for m in new] == [encode(m) for m in old]
+        if T:
+            for bad in ("nan", "neg"):
+                t2 = tab.copy()
+                if bad == "nan":
+                    t2["x"][-1, 0] = np.nan
+                else:
+                    t2["size"][-1, 0], t2["score"][-1] = -1.0, -1.0
+                with pytest.raises(ValidationError):
+                    obstacle_messages(t2, rings)
+                with pytest.raises(ValidationError):
+                    ref.obstacle_messages(t2, rings)
