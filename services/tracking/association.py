@@ -97,27 +97,6 @@ def on_walls(tab: np.ndarray, z: np.ndarray, R: np.ndarray, large_extent: float,
     return out
 
 
-def covers(dets: Detections, js: np.ndarray, centres: np.ndarray, reach: np.ndarray
-           ) -> np.ndarray:
-    """(J, C) whether detection js[j] covers the track at ``centres`` (C, 2): one of its
-    returns lies within ``reach`` (C,) of the centre (length unit), i.e. within the track's
-    outline (its circumradius plus a margin); a detection without returns: its own
-    circumscribed disc overlaps that, |z - c| <= radius_d + reach."""
-    out = np.zeros((js.size, centres.shape[0]), bool)
-    if js.size == 0 or centres.shape[0] == 0:
-        return out
-    has = (dets.clusters.counts[js] > 0) if dets.xy.shape[0] else np.zeros(js.size, bool)
-    if has.any():
-        pts, _, st, _ = gather_points(dets, js[has])
-        d = np.hypot(pts[:, None, 0] - centres[None, :, 0], pts[:, None, 1] - centres[None, :, 1])
-        out[has] = np.minimum.reduceat(d, st, axis=0) <= reach[None, :]   # min_i |p_i - c|
-    if (~has).any():
-        z = dets.centre[js[~has]]
-        d = np.hypot(z[:, None, 0] - centres[None, :, 0], z[:, None, 1] - centres[None, :, 1])
-        out[~has] = d <= dets.radius[js[~has]][:, None] + reach[None, :]
-    return out
-
-
 def absorbed(tab: np.ndarray, dets: Detections, js: np.ndarray, large_extent: float,
              margin: float) -> np.ndarray:
     """(J,) True where every point of detection js lies within absorb_margin of a large
@@ -153,26 +132,15 @@ def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.nda
     larger than its track (``merge_ratio``) that another confirmed track, left without a
     detection, also gates or whose outline its returns cover. Returns (mg (S,) the pairs
     whose detection is such a merge, members (T,) every track in one of them, owner (T,)
-    the detection of each member's cluster, -1 for the others)."""
-    T = tab.size
-    free = np.ones(T, bool)
-    free[rows] = False
-    cand = free & tab["confirmed"]
-    other = gated[:, js] & cand[:, None]
-    big = (ext_d[js] > merge_ratio * ext_t[rows]) & tab["confirmed"][rows]
-    if big.any() and cand.any():
-        # a free track whose outline the detection's returns cover is in the cluster too,
-        # even when the merged centre is outside its gate (three obstacles in one cluster,
-        # or one much larger than the other)
-        ci, bi = np.flatnonzero(cand), np.flatnonzero(big)
-        sd = np.sqrt(np.maximum(tab["P"][ci, 0, 0] + tab["P"][ci, 1, 1], 0.0))
-        cov = covers(dets, js[bi], x_pred[ci], tab["radius"][ci] + 3.0 * sd)
-        other[np.ix_(ci, bi)] |= cov.T
-    # a cluster holds each of its members: a track larger than the detection is not one
-    # of them (a stale giant track would freeze a well-seen one)
-    other &= ext_t[:, None] < ext_d[js][None, :]
-    mg = big & other.any(axis=0)
-    held = other[:, mg]
-    # the cluster each member is in (the first, when several claim it), -1: none
-    owner = np.where(held.any(axis=1), js[mg][np.argmax(held, axis=1)] if held.size else -1, -1)
-    return mg, held.any(axis=1), owner
+    the detection of each member's cluster, -1 for the others). Compiled
+    (``track_kernel.merges``): a free track's outline is covered when one of the
+    detection's returns lies within its circumradius plus 3 position std of its centre
+    (without returns: the discs overlap)."""
+    has_pts = dets.xy.shape[0] > 0
+    k = dets.k
+    return _tk.merges(tab["confirmed"], tab["P"], tab["radius"], np.asarray(gated, bool),
+                      np.asarray(rows, np.intp), np.asarray(js, np.intp), ext_t, ext_d,
+                      x_pred, float(merge_ratio), dets.xy if has_pts else np.zeros((1, 2)),
+                      dets.clusters.starts if has_pts else np.zeros(k, np.intp),
+                      dets.clusters.counts if has_pts else np.zeros(k, np.intp), has_pts,
+                      dets.centre, dets.radius)

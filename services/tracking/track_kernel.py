@@ -217,3 +217,77 @@ def in_ids(ids, given):
                 out[t] = True
                 break
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _covers(xy, s0, n, cz0, cz1, d_radius, c0, c1, reach):
+    """Whether a detection (returns xy[s0: s0 + n], or without returns its disc: centre
+    (cz0, cz1), radius ``d_radius``) covers the track outline at (c0, c1): a return within
+    ``reach`` of the centre (min_i |p_i - c| <= reach, NaN propagated), or the discs
+    overlap."""
+    if n > 0:
+        best = math.hypot(xy[s0, 0] - c0, xy[s0, 1] - c1)
+        for i in range(s0 + 1, s0 + n):
+            best = fmin(best, math.hypot(xy[i, 0] - c0, xy[i, 1] - c1))
+        return best <= reach
+    return math.hypot(cz0 - c0, cz1 - c1) <= d_radius + reach
+
+
+@njit(cache=True, error_model="numpy")
+def merges(confirmed, P, radius, gated, rows, js, ext_t, ext_d, x_pred, merge_ratio, xy,
+           starts, counts, has_pts, d_centre, d_radius):
+    """``association.find_merges``: (mg (S,) the pairs whose detection is a merged cluster,
+    members (T,), owner (T,) the detection of each member's cluster or -1)."""
+    T, S = confirmed.size, rows.size
+    free = np.ones(T, np.bool_)
+    for s in range(S):
+        free[rows[s]] = False
+    cand = np.zeros(T, np.bool_)
+    any_cand = False
+    for t in range(T):
+        cand[t] = free[t] and confirmed[t]
+        any_cand = any_cand or cand[t]
+    big = np.zeros(S, np.bool_)
+    any_big = False
+    for s in range(S):
+        big[s] = (ext_d[js[s]] > merge_ratio * ext_t[rows[s]]) and confirmed[rows[s]]
+        any_big = any_big or big[s]
+    other = np.zeros((T, S), np.bool_)
+    for t in range(T):
+        if cand[t]:
+            for s in range(S):
+                other[t, s] = gated[t, js[s]]
+    if any_big and any_cand:
+        # a free track whose outline the detection's returns cover is in the cluster too
+        for t in range(T):
+            if not cand[t]:
+                continue
+            sd = math.sqrt(fmax(P[t, 0, 0] + P[t, 1, 1], 0.0))
+            reach = radius[t] + 3.0 * sd
+            for s in range(S):
+                if big[s] and not other[t, s]:
+                    j = js[s]
+                    n = counts[j] if has_pts else 0
+                    other[t, s] = _covers(xy, starts[j] if has_pts else 0, n,
+                                          d_centre[j, 0], d_centre[j, 1], d_radius[j],
+                                          x_pred[t, 0], x_pred[t, 1], reach)
+    # a cluster holds each of its members: a track larger than the detection is not one
+    mg = np.zeros(S, np.bool_)
+    for t in range(T):
+        for s in range(S):
+            other[t, s] = other[t, s] and ext_t[t] < ext_d[js[s]]
+    for s in range(S):
+        if big[s]:
+            for t in range(T):
+                if other[t, s]:
+                    mg[s] = True
+                    break
+    members = np.zeros(T, np.bool_)
+    owner = np.full(T, -1, np.int64)
+    for t in range(T):
+        for s in range(S):
+            if mg[s] and other[t, s]:
+                members[t] = True
+                owner[t] = js[s]       # the first cluster that claims it
+                break
+    return mg, members, owner

@@ -20,7 +20,7 @@ from typing import Iterable
 
 import numpy as np
 
-from .association import (AssignResult, absorbed, associate, covers,  # noqa: F401
+from .association import (AssignResult, absorbed, associate,  # noqa: F401
                           find_merges, on_walls)
 from .extent import (Measurement, align_box, centre_known_radius,  # noqa: F401
                      centres_known_radius, gather_points, measure, measure_boxes, revealed,

@@ -386,3 +386,39 @@ def test_obstacle_messages_are_numpys(rings):
                     obstacle_messages(t2, rings)
                 with pytest.raises(ValidationError):
                     ref.obstacle_messages(t2, rings)
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_find_merges_is_numpys(scale):
+    from types import SimpleNamespace
+    from services.tracking.association import find_merges
+    from tests.tracking import reference_tracks as ref
+    rng = np.random.default_rng(10)
+    for T in SIZES:
+        for D in (0, 1, 3, 12):
+            for with_pts in (True, False):
+                tab = random_tab(rng, T, 3, scale, special=True)
+                tab["x"] = tab["xm"][:, 0]
+                tab["P"] = tab["Pm"][:, 0]
+                tab["confirmed"] = rng.random(T) < 0.7
+                tab["radius"] = scale * rng.random(T)
+                counts = rng.integers(0, 6, D) if with_pts else np.zeros(D, np.intp)
+                starts = np.cumsum(counts) - counts
+                centre = scale * rng.normal(size=(D, 2))
+                lab = np.repeat(np.arange(D), counts)
+                xy = (centre[lab] + 0.5 * scale * rng.normal(size=(lab.size, 2))
+                      if with_pts else np.zeros((0, 2)))
+                if xy.shape[0] > 2:
+                    xy[1] = np.nan                          # a NaN return
+                dets = SimpleNamespace(xy=xy, centre=centre, radius=scale * rng.random(D),
+                                       k=D, clusters=SimpleNamespace(starts=starts,
+                                                                     counts=counts))
+                n = min(T, D)
+                rows, js = rng.permutation(T)[:n], rng.permutation(D)[:n]
+                gated = rng.random((T, D)) < 0.3
+                ext_t, ext_d = scale * rng.random(T), scale * rng.random(D) * 4
+                x_pred = tab["x"][:, :2] + 0.3 * scale * rng.normal(size=(T, 2))
+                new = find_merges(tab, gated, rows, js, dets, ext_t, ext_d, x_pred, 2.0)
+                old = ref.find_merges(tab, gated, rows, js, dets, ext_t, ext_d, x_pred, 2.0)
+                for a, b in zip(new, old):
+                    assert np.array_equal(a, b), (T, D, with_pts)
