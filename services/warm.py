@@ -42,6 +42,8 @@ def warm(quiet: bool = False) -> float:
         if not quiet:
             print(f"warm: {name} with {planner}: {time.process_time() - t:.1f} s CPU",
                   flush=True)
+    from services.tracking.filters import warm as warm_filters
+    warm_filters()     # what the episodes may not reach (a merged cluster's members)
     return time.process_time() - t0
 
 

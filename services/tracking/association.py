@@ -138,9 +138,10 @@ def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.nda
     (without returns: the discs overlap)."""
     has_pts = dets.xy.shape[0] > 0
     k = dets.k
+    c = np.ascontiguousarray
     return _tk.merges(tab["confirmed"], tab["P"], tab["radius"], np.asarray(gated, bool),
-                      np.asarray(rows, np.intp), np.asarray(js, np.intp), ext_t, ext_d,
-                      x_pred, float(merge_ratio), dets.xy if has_pts else np.zeros((1, 2)),
+                      c(rows, np.intp), c(js, np.intp), ext_t, ext_d, x_pred,
+                      float(merge_ratio), dets.xy if has_pts else np.zeros((1, 2)),
                       dets.clusters.starts if has_pts else np.zeros(k, np.intp),
                       dets.clusters.counts if has_pts else np.zeros(k, np.intp), has_pts,
                       dets.centre, dets.radius)

@@ -143,7 +143,7 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     k = dets.k
     z, R, shift, changed, zs = _ek.measure_pairs(
         tab["score"], tab["radius"], tab["size"], tab["theta"], tab["xm"], tab["x_last"],
-        tab["moving"], np.asarray(rows, np.intp), np.asarray(js, np.intp),
+        tab["moving"], np.ascontiguousarray(rows, np.intp), np.ascontiguousarray(js, np.intp),
         np.asarray(xp, float), dets.is_circle, dets.n, dets.radius, dets.length, dets.width,
         dets.theta, dets.centre, dets.R, dets.sigma, dets.occluded, dets.nearest, dets.R_occ,
         dets.xy if has_pts else np.zeros((1, 2)),

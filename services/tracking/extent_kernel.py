@@ -78,7 +78,8 @@ def known_radius_centres(xy, starts, counts, radius, c0, origin, iterations):
                 dist = fmax(math.hypot(d0, d1), 1e-12)
                 e = dist - r
                 jx, jy = -d0 / dist, -d1 / dist
-                J[0, i], J[1, i], J[2, i], J[3, i], J[4, i] = jx * jx, jx * jy, jy * jy, jx * e, jy * e
+                J[0, i], J[1, i], J[2, i] = jx * jx, jx * jy, jy * jy
+                J[3, i], J[4, i] = jx * e, jy * e
             a = segment_sum(J[0], 0, n) + 1e-9
             b = segment_sum(J[1], 0, n)
             dd = segment_sum(J[2], 0, n) + 1e-9

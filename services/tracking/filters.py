@@ -151,7 +151,7 @@ class FilterBank:
     def mix(self, tab: np.ndarray, rows: np.ndarray | None = None) -> None:
         """The published state: x = sum_m mu_m x_m,
         P = sum_m mu_m (P_m + (x_m - x)(x_m - x)^T) = sum_m mu_m (P_m + x_m x_m^T) - x x^T."""
-        rows = np.arange(tab.size) if rows is None else np.asarray(rows, np.intp)
+        rows = np.arange(tab.size) if rows is None else np.ascontiguousarray(rows, np.intp)
         _fk.mix_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"], rows, self.M)
 
     def update(self, tab: np.ndarray, rows: np.ndarray, z: np.ndarray, R: np.ndarray,
@@ -162,7 +162,7 @@ class FilterBank:
         ln p(z | moving) - ln p(z | static)."""
         p = self.p
         _fk.update_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"], tab["llr"],
-                        tab["hits"], np.asarray(rows, np.intp), _f2(z), _f22(R),
+                        tab["hits"], np.ascontiguousarray(rows, np.intp), _f2(z), _f22(R),
                         _f2(z if zs is None else zs), self.M, float(p.max_obstacle_speed),
                         int(p.lr_skip), float(p.lr_max))
 
@@ -171,7 +171,7 @@ class FilterBank:
         covariance R, not correlated with the velocity (it is not a motion). The velocity
         is kept (the first design reset a static track's to 0: measured worse)."""
         _fk.reanchor_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"],
-                          np.asarray(rows, np.intp), _f2(z), _f22(R), self.M)
+                          np.ascontiguousarray(rows, np.intp), _f2(z), _f22(R), self.M)
 
     def two_point(self, tab: np.ndarray, rows: np.ndarray, z: np.ndarray, R: np.ndarray,
                   dt: np.ndarray) -> None:
@@ -180,8 +180,8 @@ class FilterBank:
         two-point difference x = z, v = (z - z_1) / dt, P = [[R, R / dt],
         [R / dt, (R + R_1) / dt^2]] (the static filter keeps its own update)."""
         _fk.two_point_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"],
-                           tab["x_seen"], tab["R_seen"], np.asarray(rows, np.intp), _f2(z),
-                           _f22(R), np.asarray(dt, float).reshape(-1),
+                           tab["x_seen"], tab["R_seen"], np.ascontiguousarray(rows, np.intp),
+                           _f2(z), _f22(R), np.asarray(dt, float).reshape(-1),
                            self.M, float(self.p.max_obstacle_speed))
 
 
@@ -193,3 +193,12 @@ def _f2(a) -> np.ndarray:
 def _f22(a) -> np.ndarray:
     """(S, 2, 2) float array."""
     return np.asarray(a, float).reshape(-1, 2, 2)
+
+
+def warm() -> None:
+    """Compile (or load from the cache) the filter stages with the tracker's argument
+    types where ``goanav warm``'s episodes may not reach them (the mixture of a few
+    rows alone: the members of a merged cluster)."""
+    from .tracks import track_dtype
+    tab = np.zeros(2, track_dtype(3))
+    _fk.mix_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"], np.zeros(1, np.intp), 3)

@@ -120,7 +120,8 @@ class MultiTracker:
         self.moving_merged = np.zeros(0, np.intp)   # detections: merged clusters of movers
         if res.pairs:
             pr = np.array(res.pairs, np.intp)
-            rows, js = pr[:, 0], pr[:, 1]
+            # contiguous (one argument type for the compiled stages)
+            rows, js = pr[:, 0].copy(), pr[:, 1].copy()
             if p.merge_ratio > 0 and T > 1:
                 # obstacles merged into one cluster: its centre is none's, all coast
                 mg, members, owner = find_merges(tab, res.gated, rows, js, dets, ext_t, ext_d,

@@ -422,3 +422,12 @@ def test_find_merges_is_numpys(scale):
                 old = ref.find_merges(tab, gated, rows, js, dets, ext_t, ext_d, x_pred, 2.0)
                 for a, b in zip(new, old):
                     assert np.array_equal(a, b), (T, D, with_pts)
+
+
+def test_filters_warm_compiles_the_mixture_of_a_few_rows():
+    """``goanav warm`` compiles the mixture of some rows with the tracker's types (row
+    indices contiguous, the table's fields as views): what its episodes may not reach."""
+    from services.tracking import filter_kernel, filters
+    filters.warm()
+    sigs = [str(s) for s in filter_kernel.mix_rows.signatures]
+    assert any("Array(int64, 1, 'C'" in s and "Array(float64, 4, 'A'" in s for s in sigs)
