@@ -9,27 +9,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .arrays import LazyModule
 from .extent import gather_points
-from .filters import inv2
 from .segmentation import Detections
 
+_tk = LazyModule(f"{__package__}.track_kernel")   # compiled stages (numba), on first use
+
 BIG = 1e9
-
-
-def extent_cov(is_circle: np.ndarray, size: np.ndarray, theta: np.ndarray,
-               k: float) -> np.ndarray:
-    """(T, 2, 2) covariance of the unseen part of each track: (k size)^2 along a box's
-    axes, (k radius)^2 for circles. Widens the association gate: the centre of a partly
-    seen object is uncertain by a fraction of its extent."""
-    var = (k * size) ** 2  # (T, 2); circles: (k radius)^2 = (k size / 2)^2
-    var = np.where(is_circle[:, None], 0.25 * var, var)
-    c, s = np.cos(theta), np.sin(theta)
-    C = np.empty((size.shape[0], 2, 2))
-    C[:, 0, 0] = var[:, 0] * c * c + var[:, 1] * s * s
-    C[:, 0, 1] = C[:, 1, 0] = (var[:, 0] - var[:, 1]) * c * s
-    C[:, 1, 1] = var[:, 0] * s * s + var[:, 1] * c * c
-    return C
-
 
 
 @dataclass
@@ -53,7 +39,7 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     ``R`` (D, 2, 2): detection centres and covariances; ``ext_track`` (T,), ``ext_det``
     (D,): largest dimension of each, length unit.
 
-    Cost = d2 + ln det S with d2 = y^T S^-1 y, y = z - H x, S = H P H^T + R (+ extent).
+    Cost = d2 + ln det S (gates and costs: ``track_kernel.gate_costs``) with d2 = y^T S^-1 y, y = z - H x, S = H P H^T + R (+ extent).
     A pair is allowed when d2 <= gate_chi2, |y| <= gate_distance + (ext_t + ext_d) / 2,
     ext_d <= size_ratio * ext_t + size_abs and (given ``x_last`` (T, 2), where each
     track was last seen, and ``reach`` (T,)) |z - x_last| <= reach + (ext_t + ext_d) / 2,
@@ -63,27 +49,16 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     T, D = x_pred.shape[0], z.shape[0]
     if T == 0 or D == 0:
         return AssignResult([], list(range(T)), list(range(D)), np.zeros((T, D), bool))
-    y = z[None, :, :] - x_pred[:, None, :]                      # y = z - H x     (T, D, 2)
-    S = P_pred[:, None] + R[None, :] + C_track[:, None]           # S = H P H^T + R (T, D, 2, 2)
-    Si, det = inv2(S)
-    y0, y1 = y[..., 0], y[..., 1]
-    d2 = Si[..., 0, 0] * y0 * y0 + 2.0 * Si[..., 0, 1] * y0 * y1 + Si[..., 1, 1] * y1 * y1
-    slack = 0.5 * (ext_track[:, None] + ext_det[None, :])
-    ok = (d2 <= gate_chi2) & (y0 * y0 + y1 * y1 <= (gate_distance + slack) ** 2)
-    # a detection much larger than the track is another object merged into its cluster
-    ok &= ext_det[None, :] <= size_ratio * ext_track[:, None] + size_abs
-    if reach is not None and x_last is not None:
-        # nothing moves faster than max_obstacle_speed: the centre cannot have gone
-        # farther from where it was last seen than reach (+ the extents' slack)
-        j = z[None, :, :] - x_last[:, None, :]
-        ok &= j[..., 0] ** 2 + j[..., 1] ** 2 <= (reach[:, None] + slack) ** 2
-    if allowed is not None:
-        ok &= allowed
-    if not ok.any():
+    use_reach = reach is not None and x_last is not None
+    ok, cost, any_ok = _tk.gate_costs(
+        _f(x_pred, (T, 2)), _f(P_pred, (T, 2, 2)), _f(ext_track, (T,)), _f(C_track, (T, 2, 2)),
+        _f(z, (D, 2)), _f(R, (D, 2, 2)), _f(ext_det, (D,)), float(gate_chi2),
+        float(gate_distance), float(size_ratio), _f(x_last if use_reach else x_pred, (T, 2)),
+        _f(reach if use_reach else ext_track, (T,)), float(size_abs),
+        np.zeros((1, 1), bool) if allowed is None else np.asarray(allowed, bool),
+        use_reach, allowed is not None)
+    if not any_ok:
         return AssignResult([], list(range(T)), list(range(D)), ok)
-    cost = d2 + np.log(det)
-    # shift so that every allowed cost is positive (ln det may be negative)
-    cost = np.where(ok, cost - cost[ok].min() + 1.0, BIG)
     rows, cols = linear_sum_assignment(cost)
     keep = ok[rows, cols]
     rows, cols = rows[keep], cols[keep]
@@ -93,6 +68,11 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     ad[cols] = False
     return AssignResult(list(zip(rows.tolist(), cols.tolist())), np.flatnonzero(at).tolist(),
                         np.flatnonzero(ad).tolist(), ok)
+
+
+def _f(a, shape: tuple) -> np.ndarray:
+    """A float array of ``shape`` (one type for the kernels)."""
+    return np.asarray(a, float).reshape(shape)
 
 
 def on_walls(tab: np.ndarray, z: np.ndarray, R: np.ndarray, large_extent: float,
@@ -114,27 +94,6 @@ def on_walls(tab: np.ndarray, z: np.ndarray, R: np.ndarray, large_extent: float,
     off = np.abs(np.einsum("wdk,wk->wd", z[None, :, :] - tab["x"][w, None, :2], n))
     var = np.einsum("wk,dkl,wl->wd", n, R, n)                 # n^T R n
     out[w] = off <= 0.5 * size[w, 1][:, None] + k * np.sqrt(np.maximum(var, 0.0))
-    return out
-
-
-def covers(dets: Detections, js: np.ndarray, centres: np.ndarray, reach: np.ndarray
-           ) -> np.ndarray:
-    """(J, C) whether detection js[j] covers the track at ``centres`` (C, 2): one of its
-    returns lies within ``reach`` (C,) of the centre (length unit), i.e. within the track's
-    outline (its circumradius plus a margin); a detection without returns: its own
-    circumscribed disc overlaps that, |z - c| <= radius_d + reach."""
-    out = np.zeros((js.size, centres.shape[0]), bool)
-    if js.size == 0 or centres.shape[0] == 0:
-        return out
-    has = (dets.clusters.counts[js] > 0) if dets.xy.shape[0] else np.zeros(js.size, bool)
-    if has.any():
-        pts, _, st, _ = gather_points(dets, js[has])
-        d = np.hypot(pts[:, None, 0] - centres[None, :, 0], pts[:, None, 1] - centres[None, :, 1])
-        out[has] = np.minimum.reduceat(d, st, axis=0) <= reach[None, :]   # min_i |p_i - c|
-    if (~has).any():
-        z = dets.centre[js[~has]]
-        d = np.hypot(z[:, None, 0] - centres[None, :, 0], z[:, None, 1] - centres[None, :, 1])
-        out[~has] = d <= dets.radius[js[~has]][:, None] + reach[None, :]
     return out
 
 
@@ -173,26 +132,16 @@ def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.nda
     larger than its track (``merge_ratio``) that another confirmed track, left without a
     detection, also gates or whose outline its returns cover. Returns (mg (S,) the pairs
     whose detection is such a merge, members (T,) every track in one of them, owner (T,)
-    the detection of each member's cluster, -1 for the others)."""
-    T = tab.size
-    free = np.ones(T, bool)
-    free[rows] = False
-    cand = free & tab["confirmed"]
-    other = gated[:, js] & cand[:, None]
-    big = (ext_d[js] > merge_ratio * ext_t[rows]) & tab["confirmed"][rows]
-    if big.any() and cand.any():
-        # a free track whose outline the detection's returns cover is in the cluster too,
-        # even when the merged centre is outside its gate (three obstacles in one cluster,
-        # or one much larger than the other)
-        ci, bi = np.flatnonzero(cand), np.flatnonzero(big)
-        sd = np.sqrt(np.maximum(tab["P"][ci, 0, 0] + tab["P"][ci, 1, 1], 0.0))
-        cov = covers(dets, js[bi], x_pred[ci], tab["radius"][ci] + 3.0 * sd)
-        other[np.ix_(ci, bi)] |= cov.T
-    # a cluster holds each of its members: a track larger than the detection is not one
-    # of them (a stale giant track would freeze a well-seen one)
-    other &= ext_t[:, None] < ext_d[js][None, :]
-    mg = big & other.any(axis=0)
-    held = other[:, mg]
-    # the cluster each member is in (the first, when several claim it), -1: none
-    owner = np.where(held.any(axis=1), js[mg][np.argmax(held, axis=1)] if held.size else -1, -1)
-    return mg, held.any(axis=1), owner
+    the detection of each member's cluster, -1 for the others). Compiled
+    (``track_kernel.merges``): a free track's outline is covered when one of the
+    detection's returns lies within its circumradius plus 3 position std of its centre
+    (without returns: the discs overlap)."""
+    has_pts = dets.xy.shape[0] > 0
+    k = dets.k
+    c = np.ascontiguousarray
+    return _tk.merges(tab["confirmed"], tab["P"], tab["radius"], np.asarray(gated, bool),
+                      c(rows, np.intp), c(js, np.intp), ext_t, ext_d, x_pred,
+                      float(merge_ratio), dets.xy if has_pts else np.zeros((1, 2)),
+                      dets.clusters.starts if has_pts else np.zeros(k, np.intp),
+                      dets.clusters.counts if has_pts else np.zeros(k, np.intp), has_pts,
+                      dets.centre, dets.radius)
