@@ -9,7 +9,7 @@ import pytest
 
 from shared import codec, messages as m
 from shared.topics import OBSTACLES, TOPICS
-from services.tracking.core import trusted
+from shared.trusted import trusted
 from tests.test_contract import sample_messages
 
 
@@ -30,7 +30,8 @@ def test_a_trusted_message_with_fields_out_of_order_keeps_the_field_order():
               "theta": 0.0, "width": 0.0, "length": 0.0, "radius": 1.0, "shape": "circle",
               "vel_cov": [1.0, 0.0, 0.0, 1.0], "pos_cov": [1.0, 0.0, 0.0, 1.0], "vy": 0.5,
               "vx": 0.0, "y": 2.0, "x": 1.0, "id": 7}
-    ob = trusted(m.TrackedObstacle, fields)
+    ob = trusted(m.TrackedObstacle, fields)     # shared.trusted keeps the model's order;
+    object.__setattr__(ob, "__dict__", dict(fields))   # a builder that kept the caller's
     assert list(ob.__dict__) != list(m.TrackedObstacle.model_fields)   # really out of order
     ol = trusted(m.ObstacleList, {"stamp": 1.0, "seq": 4, "obstacles": [ob],
                                   "static_points": [[1.0, 2.0], [3.0, 4.0]]})

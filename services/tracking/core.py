@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TypeVar
 
 import numpy as np
 
 from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
                              TrackedObstacle)
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
+from shared.trusted import trusted
 from shared.units import RobotScale, metres_per
 
 from .arrays import LazyModule
@@ -44,7 +44,6 @@ from .segmentation import (Detections, ScanView, cluster_points, detect, neighbo
 from .settings import TrackingParams  # noqa: F401 (the settings live in settings.py)
 from .tracker import RING_CODES, MultiTracker, Track
 
-M = TypeVar("M")
 
 
 @dataclass
@@ -332,29 +331,6 @@ def static_fields(geo: StaticGeometry | None) -> dict:
 
 _set = object.__setattr__
 _mk = LazyModule(f"{__package__}.message_kernel")   # compiled (numba), on first use
-_DEFAULTS: dict[type, list] = {}   # per model: (field, default factory, default)
-
-
-def trusted(cls: type[M], given: dict) -> M:
-    """A message built from values this process has just computed and checked (the
-    right Python types: float, int, bool, str, lists of them, trusted parts), without
-    re-validation: validation stays where messages cross a process boundary (the Bus
-    decode). Fields not in ``given`` take their defaults; the instance equals, field for
-    field, the one ``cls(**given)`` validates."""
-    defaults = _DEFAULTS.get(cls)
-    if defaults is None:
-        defaults = _DEFAULTS[cls] = [(name, f.default_factory, f.default)
-                                     for name, f in cls.model_fields.items()]
-    fields = given
-    if len(given) < len(defaults):
-        fields = {name: given[name] if name in given else (make() if make else value)
-                  for name, make, value in defaults}
-    m = cls.__new__(cls)
-    _set(m, "__dict__", fields)
-    _set(m, "__pydantic_fields_set__", set(given))
-    _set(m, "__pydantic_extra__", None)
-    _set(m, "__pydantic_private__", None)
-    return m
 
 
 def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObstacle]:

@@ -12,7 +12,8 @@ from services.tracking.arrays import stack
 from services.tracking.association import BIG, AssignResult
 from services.tracking.extent import gather_points
 from services.tracking.segmentation import Detections
-from services.tracking.core import trusted, validated_obstacle_messages
+from services.tracking.core import validated_obstacle_messages
+from shared.trusted import trusted
 from services.tracking.filters import inv2
 from services.tracking.params import TrackParams
 from shared.messages import TrackedObstacle
