@@ -1,5 +1,6 @@
-"""numpy's summation order, compiled (numba): so that a compiled kernel's sums are the bits
-numpy gives. One port, used by the tracker's and the planners' kernels.
+"""numpy's summation order, and its minimum / maximum of two floats, compiled (numba): so
+that a compiled kernel's sums and extremes are the bits numpy gives. One port, used by
+the kernels of the tracker, the planners, the world and the laser.
 
 numpy adds a contiguous run (``np.add.reduce``, ``np.sum``) and each segment of
 ``np.add.reduceat`` with its pairwise summation (``pairwise_sum`` in numpy's
@@ -21,6 +22,18 @@ from numba import njit
 
 BLOCK = 128   # numpy's PW_BLOCKSIZE
 BUFSIZE = 8192   # numpy's ufunc buffer size (np.getbufsize())
+
+
+@njit(cache=True, error_model="numpy")
+def fmax(a, b):
+    """``np.maximum`` of two floats: the first when equal, NaN propagated."""
+    return a if (a >= b or a != a) else b
+
+
+@njit(cache=True, error_model="numpy")
+def fmin(a, b):
+    """``np.minimum`` of two floats: the first when equal, NaN propagated."""
+    return a if (a <= b or a != a) else b
 
 
 @njit(cache=True, error_model="numpy")

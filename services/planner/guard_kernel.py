@@ -15,17 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True)
-def _min(a, b):
-    """np.minimum(a, b): a when a <= b or a is NaN, else b."""
-    return a if (a <= b or a != a) else b
-
-
-@njit(cache=True)
-def _max(a, b):
-    """np.maximum(a, b): a when a >= b or a is NaN, else b."""
-    return a if (a >= b or a != a) else b
+from shared.npsum import fmax as _max, fmin as _min
 
 
 @njit(cache=True)

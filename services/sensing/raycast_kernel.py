@@ -16,17 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True, error_model="numpy")
-def _min(a, b):
-    """np.minimum(a, b)."""
-    return a if (a <= b or a != a) else b
-
-
-@njit(cache=True, error_model="numpy")
-def _max(a, b):
-    """np.maximum(a, b)."""
-    return a if (a >= b or a != a) else b
+from shared.npsum import fmax as _max, fmin as _min
 
 
 @njit(cache=True, error_model="numpy")

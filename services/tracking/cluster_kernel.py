@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .detect_kernel import fmax, fmin
+from shared.npsum import fmax, fmin
 
 
 @njit(cache=True, error_model="numpy")

@@ -17,21 +17,10 @@ import math
 import numpy as np
 from numba import njit
 
-from shared.npsum import segment_sum
+from shared.npsum import fmax, fmin, segment_sum
+
 
 HALF_PI = 0.5 * math.pi
-
-
-@njit(cache=True, error_model="numpy")
-def fmax(a, b):
-    """``np.maximum`` of two floats: the first when equal, NaN propagated."""
-    return a if (a >= b or a != a) else b
-
-
-@njit(cache=True, error_model="numpy")
-def fmin(a, b):
-    """``np.minimum`` of two floats: the first when equal, NaN propagated."""
-    return a if (a <= b or a != a) else b
 
 
 @njit(cache=True, error_model="numpy")

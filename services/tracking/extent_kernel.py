@@ -19,7 +19,7 @@ from numba import njit
 
 from shared.npsum import segment_sum
 
-from .filter_kernel import fmax, fmin
+from shared.npsum import fmax, fmin
 
 HALF_PI = 0.5 * math.pi
 TWO_PI = 2.0 * math.pi

@@ -28,6 +28,8 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from shared.npsum import fmax, fmin
+
 LOG_2PI = math.log(2.0 * math.pi)
 
 
@@ -41,18 +43,6 @@ def fma(typingctx, a, b, c):
         f = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
         return builder.call(f, args)
     return sig, codegen
-
-
-@njit(cache=True, error_model="numpy")
-def fmax(a, b):
-    """``np.maximum`` of two floats: the first when equal, NaN propagated."""
-    return a if (a >= b or a != a) else b
-
-
-@njit(cache=True, error_model="numpy")
-def fmin(a, b):
-    """``np.minimum`` of two floats: the first when equal, NaN propagated."""
-    return a if (a <= b or a != a) else b
 
 
 @njit(cache=True, error_model="numpy")

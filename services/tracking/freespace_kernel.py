@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .detect_kernel import fmax, fmin
+from shared.npsum import fmax, fmin
 
 TWO_PI = 2.0 * math.pi
 

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .detect_kernel import fmax, fmin
+from shared.npsum import fmax, fmin
 
 HALF_PI = 0.5 * math.pi
 _SX = (1.0, -1.0, -1.0, 1.0)   # a box's corners, counter-clockwise: signs along / across

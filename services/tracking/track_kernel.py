@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .filter_kernel import fmax, fmin
+from shared.npsum import fmax, fmin
 
 BIG = 1e9
 
