@@ -43,7 +43,7 @@ from .segmentation import (Detections, ScanView, cluster_points, detect, neighbo
                            scan_points, split_concave, split_corners)
 from .settings import TrackingParams  # noqa: F401 (the settings live in settings.py)
 from .tracker import RING_CODES, MultiTracker, Track
-from .warmup import warm_kernels
+from .preload import warm_kernels
 
 
 
@@ -83,7 +83,7 @@ class TrackingCore:
         self.tracker: MultiTracker | None = None
         self._rescale = False   # set_robot() got another robot: rescale at the next scan
         self._configure("m")
-        warm_kernels()   # once per process: no real scan loads a kernel (warmup.py)
+        warm_kernels()   # once per process: no real scan loads a kernel (preload.py)
 
     def _configure(self, unit: str) -> None:
         """Fill the unset settings for a stream in ``unit`` (``scale.py``) and build the

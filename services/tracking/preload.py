@@ -4,9 +4,8 @@ its loading there (tens of ms at a first confirmation or a first merge, 0.66 s a
 scan). :func:`warm_kernels` steps a private tracker through a short synthetic scene, in
 metres and in cm, that reaches every stage: circles that stand, move, and touch one
 another, a row of touching circles (a wall), and a pair of legs walking; then one mover
-alone. Called when the
-first ``TrackingCore`` of a process is made, as the planners load theirs; compiled once per
-install by ``goanav warm`` (numba's cache).
+alone. Called when the first ``TrackingCore`` of a process is made, as the planners load
+theirs; compiled once per install by ``goanav warm`` (numba's cache).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The tracker loads its compiled kernels when its first core is made (warmup.py), with
+"""The tracker loads its compiled kernels when its first core is made (preload.py), with
 every argument type its scans use: stepping other scenes afterwards (cm and m, boxes and
 circles, one track, none, a moving laser, a 270-degree laser) adds no signature to any
 kernel, so no real scan pays for loading or compiling one."""
@@ -13,7 +13,7 @@ import pytest
 
 import services.tracking as tracking
 from services.tracking.core import TrackingCore
-from services.tracking.warmup import ray_circle_ranges, synthetic_scans
+from services.tracking.preload import ray_circle_ranges, synthetic_scans
 from shared.seeding import stream_rng
 
 from .synth import Box, Circle, make_scan
@@ -35,7 +35,7 @@ def signatures() -> dict[str, int]:
 def scenes(unit_scale: float, fov_deg: float, beams: int):
     """(name, scans): a laser driving past boxes and circles, one mover alone, nothing."""
     s = unit_scale
-    rng = stream_rng(3, "test.warmup")
+    rng = stream_rng(3, "test.preload")
     shapes = [Box(4 * s, 1 * s, 1.2 * s, 0.6 * s, 0.4), Circle(3 * s, -1.5 * s, 0.3 * s, vy=0.8 * s),
               Box(-3 * s, 2 * s, 0.5 * s, 0.5 * s, vx=0.5 * s), Circle(-2 * s, -2 * s, 0.2 * s),
               Circle(-2 * s, -1.6 * s, 0.2 * s, vx=0.1 * s)]
