@@ -53,27 +53,6 @@ def centres_known_radius(pts: np.ndarray, lab: np.ndarray, starts: np.ndarray,
                                     np.asarray(origin, float), int(iterations))
 
 
-def revealed(p, s_t, z, s_d, tol):
-    """Along one axis, does the detected interval z +- s_d/2 extend the predicted one
-    p +- s_t/2 on one side (by more than ``tol``) while the other end stays (within
-    ``tol``)? A shift of the whole interval is a motion, not a growth. Arrays or scalars."""
-    grow_hi = (z + 0.5 * s_d) - (p + 0.5 * s_t)
-    grow_lo = (p - 0.5 * s_t) - (z - 0.5 * s_d)
-    return (np.maximum(grow_hi, grow_lo) > tol) & (np.abs(np.minimum(grow_hi, grow_lo)) <= tol)
-
-
-def align_box(theta_t, theta_d, length_d, width_d):
-    """Express a detected box in the track's axes: returns (delta, size along theta_t,
-    size across), delta the rotation from the track's axis to the detection's, in
-    (-pi/4, pi/4]. Arrays or scalars."""
-    delta = wrap_pi(np.asarray(theta_d, float) - theta_t)
-    # a box axis is defined modulo pi/2 (with the sides swapped)
-    k = np.rint(delta / HALF_PI)   # = np.round
-    delta = delta - k * HALF_PI
-    odd = (k.astype(np.int64) % 2) != 0
-    return delta, np.where(odd, width_d, length_d), np.where(odd, length_d, width_d)
-
-
 def gather_points(dets: Detections, js: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The returns of detections ``js`` (S,), concatenated: points (N, 2), the index

@@ -33,7 +33,8 @@ def wrap_pi(a):
 
 @njit(cache=True, error_model="numpy")
 def align(theta_t, theta_d, length_d, width_d):
-    """``extent.align_box`` of one pair: (delta, size along theta_t, size across)."""
+    """``align_box`` of one pair (its numpy version: tests/tracking/reference_extent.py):
+    (delta, size along theta_t, size across)."""
     delta = wrap_pi(theta_d - theta_t)
     k = np.rint(delta / HALF_PI)
     delta = delta - k * HALF_PI

@@ -22,9 +22,8 @@ import numpy as np
 
 from .association import (AssignResult, absorbed, associate,  # noqa: F401
                           find_merges, on_walls)
-from .extent import (Measurement, align_box, centre_known_radius,  # noqa: F401
-                     centres_known_radius, gather_points, measure, measure_boxes, revealed,
-                     wrap_pi)
+from .extent import (Measurement, centre_known_radius,  # noqa: F401
+                     centres_known_radius, gather_points, measure, measure_boxes, wrap_pi)
 from .freespace import MIN_POINTS, attribute
 from .arrays import LazyModule
 from .filters import FilterBank, H, inv_2x2, make_F, make_Q, model_matrices  # noqa: F401
