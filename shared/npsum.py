@@ -1,5 +1,5 @@
-"""numpy's summation order, and its minimum / maximum of two floats, compiled (numba): so
-that a compiled kernel's sums and extremes are the bits numpy gives. One port, used by
+"""numpy's summation order, and its minimum / maximum / mod of two floats, compiled
+(numba): so that a compiled kernel's sums and extremes are the bits numpy gives. One port, used by
 the kernels of the tracker, the planners, the world and the laser.
 
 numpy adds a contiguous run (``np.add.reduce``, ``np.sum``) and each segment of
@@ -17,6 +17,8 @@ check them against numpy, bit for bit.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -26,14 +28,31 @@ BUFSIZE = 8192   # numpy's ufunc buffer size (np.getbufsize())
 
 @njit(cache=True, error_model="numpy")
 def fmax(a, b):
-    """``np.maximum`` of two floats: the first when equal, NaN propagated."""
+    """``np.maximum`` of two floats, NaN propagated; of two equal ones the first (numpy's
+    array loop gives the second: it differs for 0.0 and -0.0 only)."""
     return a if (a >= b or a != a) else b
 
 
 @njit(cache=True, error_model="numpy")
 def fmin(a, b):
-    """``np.minimum`` of two floats: the first when equal, NaN propagated."""
+    """``np.minimum`` of two floats, NaN propagated; of two equal ones the first (numpy's
+    array loop gives the second: it differs for 0.0 and -0.0 only)."""
     return a if (a <= b or a != a) else b
+
+
+@njit(cache=True, error_model="numpy")
+def fmod_np(a, b):
+    """``np.mod`` of two floats (numpy's npy_remainder): fmod moved to the sign of b; NaN
+    for b = 0."""
+    if b == 0.0:
+        return np.nan
+    m = np.fmod(a, b)
+    if m != 0.0:                                    # NaN too
+        if (b < 0.0) != (m < 0.0):
+            m += b
+    else:
+        m = math.copysign(0.0, b)
+    return m
 
 
 @njit(cache=True, error_model="numpy")

@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+from shared.npsum import fmod_np
+
 TIE = 1e-12                                   # relative tolerance of the sqrt form against hypot
 TINY = float(np.sqrt(np.finfo(float).tiny))
 PENALTY = 1e6                                 # core.PENALTY
@@ -241,20 +243,6 @@ def straight_below(pts, tau, edges, H, nb, par, n, r2, level):
 
 # --------------------------------------------------------------------------- obstacles
 @njit(cache=True)
-def _mod(a, b):
-    """np.mod (numpy's npy_divmod remainder): fmod, moved to the sign of b."""
-    m = np.fmod(a, b)
-    if not b:
-        return m
-    if m:
-        if (b < 0.0) != (m < 0.0):
-            m += b
-    else:
-        m = math.copysign(0.0, b)
-    return m
-
-
-@njit(cache=True)
 def obstacle_state(x, v, bh, bt, nc, base, var, spd, t, ex, fence, has_fence, sigma,
                    manoeuvre, cap, inflates):
     """obstacle_set.ObstacleSet._state compiled: the M = C + B obstacles (circles first;
@@ -291,7 +279,7 @@ def obstacle_state(x, v, bh, bt, nc, base, var, spd, t, ex, fence, has_fence, si
             for k in range(T):
                 u = x0 + t[k] * va
                 if ok:
-                    m = _mod(u - lo, 2.0 * Ls)             # a triangle wave on the lane
+                    m = fmod_np(u - lo, 2.0 * Ls)             # a triangle wave on the lane
                     u = lo + (2.0 * Ls - m if m > Ls else m)
                 pos[k, j, a] = u
     r = np.empty((T, M))

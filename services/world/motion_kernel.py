@@ -16,19 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True)
-def _mod(a, b):
-    """np.mod(a, b) of floats (numpy's npy_remainder)."""
-    m = np.fmod(a, b) if b != 0.0 else np.nan
-    if b == 0.0:
-        return m
-    if m != 0.0:                                    # NaN too
-        if (b < 0.0) != (m < 0.0):
-            m += b
-    else:
-        m = math.copysign(0.0, b)
-    return m
+from shared.npsum import fmod_np
 
 
 @njit(cache=True)
@@ -79,7 +67,7 @@ def positions(t, p0, cv_i, cv_u0, cv_v, cv_lo, cv_len, orb_i, orb_c, orb_r, orb_
                 safe = L if L > 0 else 1.0
                 u = cv_u0[k, d] + cv_v[k, d] * tj
                 period = 2.0 * safe
-                m = _mod(u, period)
+                m = fmod_np(u, period)
                 back = m > safe
                 q = period - m if back else m
                 pos[j, i, d] = cv_lo[k, d] + (q if L > 0 else 0.0)
@@ -100,13 +88,13 @@ def positions(t, p0, cv_i, cv_u0, cv_v, cv_lo, cv_len, orb_i, orb_c, orb_r, orb_
             sign = 1.0
             if pat_back[k]:
                 period = 2.0 * L
-                m = _mod(s_raw, period)
+                m = fmod_np(s_raw, period)
                 if m > L:
                     s, sign = period - m, -1.0
                 else:
                     s = m
             else:
-                s = _mod(s_raw, L)
+                s = fmod_np(s_raw, L)
             x, y, ux, uy = _along(pat_verts, pat_cum, pat_nseg, k, s)
             pos[j, i, 0], pos[j, i, 1] = x, y
             sp = sign * pat_speed[k]
