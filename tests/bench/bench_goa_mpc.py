@@ -15,10 +15,7 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,6 +25,7 @@ from shared import messages as m
 from tests.planner import sim
 
 from .bench_planner import B, _cycle_scene
+from . import stats
 from .stats import summary
 
 
@@ -67,24 +65,9 @@ print(json.dumps(time_cycles("goa-mpc", int(sys.argv[1]), clock=time.thread_time
 
 
 def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
-    """Holonomic cycle p50 / p99 (CPU ms of the planning thread) of this checkout and of
-    the one at $GOANAV_BENCH_BASELINE, each in its own process, alternately ``rounds``
-    times; the medians over rounds and the ratios old / new."""
-    roots = {"new": Path(__file__).resolve().parents[2],
-             "old": Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve()}
-    got: dict[str, list[dict]] = {"new": [], "old": []}
-    for _ in range(rounds):
-        for name, root in roots.items():
-            env = {**os.environ, "PYTHONPATH": str(root)}
-            out = subprocess.run([sys.executable, "-c", _CPU_CYCLES, str(n)], cwd=root, env=env,
-                                 capture_output=True, text=True, check=True).stdout
-            got[name].append(json.loads(out.splitlines()[-1]))
-    res: dict[str, Any] = {}
-    for q in ("p50", "p99"):
-        for name in roots:
-            res[f"{name}_cycle_{q}_ms"] = float(np.median([g[q] for g in got[name]]))
-        res[f"ratio_old_over_new_{q}"] = res[f"old_cycle_{q}_ms"] / res[f"new_cycle_{q}_ms"]
-    return res
+    """Holonomic cycle p50 / p99 (CPU ms of the planning thread) of this checkout and
+    of the one at $GOANAV_BENCH_BASELINE, alternately (``stats.cycles_old_new``)."""
+    return stats.cycles_old_new(_CPU_CYCLES, n, rounds)
 
 
 def run(quick: bool) -> dict:

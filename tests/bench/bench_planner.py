@@ -27,6 +27,7 @@ from services.planner.core import GOAPlanner
 from shared import messages as m
 from tests.planner import sim
 
+from . import stats
 from .stats import summary
 
 B = m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)
@@ -135,23 +136,8 @@ def profile_cycles(n: int, top: int = 15) -> str:
 
 def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
     """GOA-mode cycle p50 / p99 (CPU time of the planning thread, ms) of this checkout and
-    of the one at $GOANAV_BENCH_BASELINE, each in its own process, alternately ``rounds``
-    times in the same run; the medians over rounds and the ratios old / new."""
-    roots = {"new": Path(__file__).resolve().parents[2],
-             "old": Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve()}
-    got: dict[str, list[dict]] = {"new": [], "old": []}
-    for _ in range(rounds):
-        for name, root in roots.items():
-            env = {**os.environ, "PYTHONPATH": str(root)}
-            out = subprocess.run([sys.executable, "-c", _CPU_CYCLES, str(n)], cwd=root, env=env,
-                                 capture_output=True, text=True, check=True).stdout
-            got[name].append(json.loads(out.splitlines()[-1]))
-    res: dict[str, Any] = {}
-    for q in ("p50", "p99"):
-        for name in roots:
-            res[f"{name}_cycle_{q}_ms"] = float(np.median([g[q] for g in got[name]]))
-        res[f"ratio_old_over_new_{q}"] = res[f"old_cycle_{q}_ms"] / res[f"new_cycle_{q}_ms"]
-    return res
+    of the one at $GOANAV_BENCH_BASELINE, alternately (``stats.cycles_old_new``)."""
+    return stats.cycles_old_new(_CPU_CYCLES, n, rounds)
 
 
 _CALLGRIND = """

@@ -95,22 +95,32 @@ for name, f in pieces.items():
 """
 
 
-def instructions_of_pieces(root: Path, reps: int = 10) -> dict[str, float]:
-    """Thousands of instructions per call of each piece of a step (``_PIECES``) of the
-    checkout ``root``, less those of an empty call."""
+def callgrind_dumps(root: Path, script: str, *args: str) -> dict[str, int]:
+    """Run ``python -c script args`` of the checkout ``root`` under callgrind, instrumented
+    only where the script turns it on: the total instructions of each dump, keyed by its
+    trigger (``dump NAME`` for the script's own, ``Program termination`` for the last)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
         env = {**os.environ, "PYTHONPATH": str(root)}
         subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
-                        f"--callgrind-out-file={out}", sys.executable, "-c", _PIECES, str(reps)],
+                        f"--callgrind-out-file={out}", sys.executable, "-c", script, *args],
                        cwd=root, env=env, check=True, capture_output=True)
         found = {}
         for f in Path(tmp).glob("callgrind.out*"):
             text = f.read_text().splitlines()
             trig = [ln for ln in text if ln.startswith("desc: Trigger:")]
             tot = [int(ln.split()[1]) for ln in text if ln.startswith("totals:")]
-            if trig and tot and trig[0].startswith("desc: Trigger: dump "):
-                found[trig[0].rsplit(" ", 1)[-1]] = tot[-1] / reps / 1e3
+            if trig and tot:
+                found[trig[0][len("desc: Trigger: "):]] = tot[-1]
+    return found
+
+
+def instructions_of_pieces(root: Path, reps: int = 10) -> dict[str, float]:
+    """Thousands of instructions per call of each piece of a step (``_PIECES``) of the
+    checkout ``root``, less those of an empty call."""
+    found = {trig.rsplit(" ", 1)[-1]: tot / reps / 1e3
+             for trig, tot in callgrind_dumps(root, _PIECES, str(reps)).items()
+             if trig.startswith("dump ")}
     names = list(_PIECE_NAMES)
     base = found.get("nothing", 0.0)
     return {n: found[n.split()[0]] - base for n in names if n.split()[0] in found}
@@ -123,17 +133,10 @@ _PIECE_NAMES = ("scan_points", "cluster_points (with the gaps)", "split_concave"
 
 def instructions_per_step(root: Path, scans: int) -> float:
     """Millions of instructions per ``TrackingCore.step`` of the checkout ``root``."""
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "callgrind.out"
-        env = {**os.environ, "PYTHONPATH": str(root)}
-        subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
-                        f"--callgrind-out-file={out}", sys.executable, "-c", _CHILD, str(scans)],
-                       cwd=root, env=env, check=True, capture_output=True)
-        totals = [int(line.split()[1]) for line in out.read_text().splitlines()
-                  if line.startswith("totals:")]
-    if not totals:
+    total = callgrind_dumps(root, _CHILD, str(scans)).get("Program termination")
+    if total is None:
         raise RuntimeError("callgrind wrote no totals")
-    return totals[-1] / scans / 1e6
+    return total / scans / 1e6
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,14 +14,13 @@ same for the checkout DIR and the ratio old / new.
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from .instructions import callgrind_dumps
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -60,21 +59,12 @@ for i in range(n + 10):
 def instructions_per_cycle(root: Path, cycles: int, drive: str = "holonomic",
                            points: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(millions of instructions of each timed cycle, whether it replanned) of ``root``."""
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "callgrind.out"
-        env = {**os.environ, "PYTHONPATH": str(root)}
-        subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
-                        f"--callgrind-out-file={out}", sys.executable, "-c", _CHILD,
-                        str(cycles), drive, "1" if points else "0"],
-                       cwd=root, env=env, check=True, capture_output=True)
-        found = {}
-        for f in Path(tmp).glob("callgrind.out*"):
-            text = f.read_text().splitlines()
-            trig = [ln for ln in text if ln.startswith("desc: Trigger:")]
-            tot = [int(ln.split()[1]) for ln in text if ln.startswith("totals:")]
-            if trig and tot and "cycle" in trig[0]:
-                i, rep = trig[0].rsplit("cycle", 1)[-1].split("_")
-                found[int(i)] = (tot[-1] / 1e6, int(rep) > 0)
+    found = {}
+    for trig, tot in callgrind_dumps(root, _CHILD, str(cycles), drive,
+                                     "1" if points else "0").items():
+        if "cycle" in trig:
+            i, rep = trig.rsplit("cycle", 1)[-1].split("_")
+            found[int(i)] = (tot / 1e6, int(rep) > 0)
     if not found:
         raise RuntimeError("callgrind wrote no cycle dumps")
     rows = [found[i] for i in sorted(found)]
