@@ -247,29 +247,19 @@ class TrackingCore:
 
     def _apply_rings(self, rres: RingResult) -> None:
         """Ring verdicts to tracks: each track takes the verdict of the detection it was
-        associated with this scan (association is by position), with hysteresis."""
+        associated with this scan (association is by position), with hysteresis
+        (``track_kernel.ring_rows``; the numpy version: ``tests/tracking/
+        reference_tracks.apply_rings``)."""
         p = self.params
         tab = self.tracker.tab
-        j = tab["last_detection"]
         if tab.size == 0 or not len(rres.verdicts):
             return
-        codes = np.array([RING_CODES[v] for v in rres.verdicts], np.int8)
-        seen = j >= 0
-        v = np.where(seen, codes[np.where(seen, j, 0)], 0)
-        known = v != RING_CODES["unknown"]
-        if not known.any():
-            return
-        tab["ring_verdict"] = np.where(known, v, tab["ring_verdict"])
-        appr = np.asarray(rres.approaching, bool)[np.where(seen, j, 0)]
-        tab["ring_approaching"] = np.where(known, appr, tab["ring_approaching"])
-        static = known & (v == RING_CODES["static"])
-        other = known & ~static
-        st = np.where(static, tab["ring_st"] + 1, np.where(other, 0, tab["ring_st"]))
-        mv = np.where(other, tab["ring_mv"] + 1, np.where(static, 0, tab["ring_mv"]))
-        moving = tab["ring_moving"]
-        moving = np.where(static & moving & (st >= p.ring_static_scans), False, moving)
-        moving = np.where(other & ~moving & (mv >= p.ring_moving_scans), True, moving)
-        tab["ring_st"], tab["ring_mv"], tab["ring_moving"] = st, mv, moving
+        codes = rres.codes if rres.codes is not None else np.array(
+            [RING_CODES[v] for v in rres.verdicts], np.int64)
+        _tk.ring_rows(tab["last_detection"], codes, np.asarray(rres.approaching, bool),
+                      tab["ring_verdict"], tab["ring_approaching"], tab["ring_st"],
+                      tab["ring_mv"], tab["ring_moving"], int(p.ring_static_scans),
+                      int(p.ring_moving_scans))
 
     # ------------------------------------------------------------------ output
     def _publish_tentative(self) -> bool:
@@ -333,6 +323,7 @@ def static_fields(geo: StaticGeometry | None) -> dict:
 
 _set = object.__setattr__
 _mk = LazyModule(f"{__package__}.message_kernel")   # compiled (numba), on first use
+_tk = LazyModule(f"{__package__}.track_kernel")
 
 
 def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObstacle]:

@@ -62,6 +62,43 @@ class _Scan:
     ids: np.ndarray       # (U,) the track ids among them
     inv: np.ndarray       # (N,) the index into ids of each return
     need: np.ndarray      # (U,) returns of each track that make evidence
+    frame: tuple | None = None   # (key, dist, beams) of xy in view (``Frames``)
+
+
+def frame_key(view: ScanView) -> bytes:
+    """What a point's distance and beam index in a view depend on: its origin, angle0 and
+    inc (their bytes: -0.0 is not 0.0 here)."""
+    return view.origin.tobytes() + np.array([view.angle0, view.inc], float).tobytes()
+
+
+class Frames:
+    """The distance and beam index (``freespace_kernel.polar``, ``beams_of``) of one set
+    of points in the views of a scan's comparisons, each taken once per view frame
+    (``frame_key``): a laser that stands still sees every earlier return and every
+    earlier view from where it is now, so its points are measured once, not per lag."""
+
+    def __init__(self, xy: np.ndarray):
+        self.xy = xy
+        self.polar: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self.beams: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def polar_in(self, view: ScanView) -> tuple[np.ndarray, np.ndarray]:
+        """(dist (N,), bearing (N,)) of the points from ``view``'s origin."""
+        okey = view.origin.tobytes()
+        pol = self.polar.get(okey)
+        if pol is None:
+            pol = self.polar[okey] = _fk.polar(self.xy, view.origin)
+        return pol
+
+    def of(self, view: ScanView) -> tuple[np.ndarray, np.ndarray]:
+        """(dist (N,), beams (N,)) of the points in ``view``."""
+        key = frame_key(view)
+        got = self.beams.get(key)
+        if got is None:
+            dist, bear = self.polar_in(view)
+            got = self.beams[key] = (dist, _fk.beams_of(bear, float(view.angle0),
+                                                          float(view.inc)))
+        return got
 
 
 class FreeSpace:
@@ -88,20 +125,35 @@ class FreeSpace:
         """The returns of this scan's detections that lie in an earlier scan's free space
         (V, 2), at any lag, and their tolerance (V,: k range sigmas); and the ids of the
         tracks whose earlier returns are now in this scan's free space (at least
-        ``min_points`` and ``min_frac`` of that track's earlier returns, at one lag)."""
+        ``min_points`` and ``min_frac`` of that track's earlier returns, at one lag).
+        Compiled (``freespace_kernel``): each point's distance and beam in a view taken
+        once per view frame (``Frames``), then each lag's test (``free_or``,
+        ``left_ids``); the numpy version: ``tests/tracking/reference_glue.evidence``."""
         xy = dets.xy
+        k, nf, na = float(self.k), float(self.noise_frac), float(self.noise_abs)
+        cur = Frames(xy)
+        key = frame_key(view)
         fwd = np.zeros(xy.shape[0], bool)
         ids = []
         for old in self._earlier():
-            if xy.shape[0]:
-                fwd |= in_free_space(old.view, xy, self.k, self.noise_frac, self.noise_abs)
-            if old.ids.size:
-                v = in_free_space(view, old.xy, self.k, self.noise_frac, self.noise_abs)
-                hit = np.bincount(old.inv[v], minlength=old.ids.size)
-                ids.append(old.ids[hit >= old.need])
-        sig = self.noise_frac * np.hypot(*(xy[fwd] - view.origin).T) + self.noise_abs
+            v = old.view
+            if xy.shape[0] and v.ranges.size and v.inc != 0:
+                d, i0 = cur.of(v)
+                _fk.free_or(fwd, d, i0, v.ranges, float(v.range_max), bool(v.full_circle),
+                            k, nf, na)
+            if old.ids.size and view.ranges.size and view.inc != 0:
+                if old.frame is not None and old.frame[0] == key:
+                    d, i0 = old.frame[1], old.frame[2]
+                else:
+                    d, i0 = Frames(old.xy).of(view)
+                ids.append(_fk.left_ids(d, i0, old.inv, old.ids, old.need, view.ranges,
+                                        float(view.range_max), bool(view.full_circle),
+                                        k, nf, na))
+            elif old.ids.size:
+                ids.append(old.ids[old.need <= 0])     # nothing is in an empty view's free space
+        pts, tol = _fk.free_points(xy, fwd, cur.polar_in(view)[0], k, nf, na)
         left = np.unique(np.concatenate(ids)) if ids else np.zeros(0, np.int64)
-        return xy[fwd], self.k * sig, left
+        return pts, tol, left
 
     def remember(self, dets: Detections, view: ScanView, tab: np.ndarray) -> None:
         """Keep this scan: its view, and the returns of the detections associated with a
@@ -117,7 +169,8 @@ class FreeSpace:
                                       float(self.k), float(self.noise_frac), float(self.noise_abs))
         u, inv = np.unique(ids, return_inverse=True)
         need = np.maximum(self.min_points, self.min_frac * np.bincount(inv, minlength=u.size))
-        self.past.append(_Scan(view, xy, u, inv, need))
+        frame = (frame_key(view), *Frames(xy).of(view)) if u.size else None
+        self.past.append(_Scan(view, xy, u, inv, need, frame))
 
 
 def outline_distance(points: np.ndarray, tab: np.ndarray, centres: np.ndarray) -> np.ndarray:

@@ -32,43 +32,150 @@ def free_mask(ranges, origin, angle0, inc, range_max, full_circle, xy, k, noise_
     """``freespace.in_free_space`` of the points ``xy`` (N, 2) against one scan's view
     (``ranges`` (n,), +inf for no return; ``angle0``, ``inc``, ``range_max``,
     ``full_circle``): (N,) booleans."""
-    N, n = xy.shape[0], ranges.size
+    dist, bear = polar(xy, origin)
+    return free_mask_polar(dist, bear, ranges, angle0, inc, range_max, full_circle, k,
+                           noise_frac, noise_abs, no_return_free)
+
+
+@njit(cache=True, error_model="numpy")
+def polar(xy, origin):
+    """Distance and bearing (N,) each of the points ``xy`` (N, 2) from ``origin``:
+    hypot and atan2 of p - o (length unit, rad)."""
+    N = xy.shape[0]
+    dist, bear = np.empty(N), np.empty(N)
+    for p in range(N):
+        dx, dy = xy[p, 0] - origin[0], xy[p, 1] - origin[1]
+        dist[p] = math.hypot(dx, dy)
+        bear[p] = math.atan2(dy, dx)
+    return dist, bear
+
+
+@njit(cache=True, error_model="numpy")
+def _beam(b, angle0, inc):
+    """The beam index just below the bearing ``b`` (rad) in a view whose beam 0 looks
+    along ``angle0`` with ``inc`` between beams (may lie outside the scan)."""
+    if inc > 0:
+        fi = np.mod(b - angle0, TWO_PI) / inc
+    else:
+        fi = -np.mod(angle0 - b, TWO_PI) / inc
+    return np.int64(math.floor(fi))
+
+
+@njit(cache=True, error_model="numpy")
+def beams_of(bear, angle0, inc):
+    """``_beam`` of every bearing (N,): the index the free-space test starts from, which
+    depends on the view only through its origin (the bearings), angle0 and inc."""
+    out = np.empty(bear.size, np.int64)
+    for p in range(bear.size):
+        out[p] = _beam(bear[p], angle0, inc)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _free_at(dist, i0, ranges, range_max, full_circle, k, km, noise_frac, noise_abs, fill):
+    """Is a point at ``dist`` whose bearing falls after beam ``i0`` in the free space?"""
+    n = ranges.size
+    inside = True
+    if not full_circle:
+        inside = i0 - 1 >= 0 and i0 + 2 < n
+    # the nearest of the four beams bracketing the bearing (no return: fill)
+    if i0 >= 1 and i0 + 2 < n:
+        rmin = _fill(ranges[i0 - 1], fill)
+        rmin = fmin(rmin, _fill(ranges[i0], fill))
+        rmin = fmin(rmin, _fill(ranges[i0 + 1], fill))
+        rmin = fmin(rmin, _fill(ranges[i0 + 2], fill))
+    else:
+        rmin = 0.0
+        for o in range(4):
+            i = i0 - 1 + o
+            if full_circle:
+                i = i % n
+            else:
+                i = min(max(i, 0), n - 1)
+            r = _fill(ranges[i], fill)
+            rmin = r if o == 0 else fmin(rmin, r)
+    sig = noise_frac * dist + noise_abs
+    return inside and dist + km * sig < rmin and dist + k * sig < range_max
+
+
+@njit(cache=True, error_model="numpy")
+def free_mask_polar(dist, bear, ranges, angle0, inc, range_max, full_circle, k, noise_frac,
+                    noise_abs, no_return_free):
+    """``free_mask`` of points given by their distance and bearing from the view's origin
+    (``polar``): (N,) booleans."""
+    N, n = dist.size, ranges.size
     out = np.zeros(N, np.bool_)
     if N == 0 or n == 0 or inc == 0:
         return out
     fill = range_max if no_return_free else 0.0
     km = k * math.sqrt(2.0)
     for p in range(N):
-        dx, dy = xy[p, 0] - origin[0], xy[p, 1] - origin[1]
-        dist = math.hypot(dx, dy)
-        b = math.atan2(dy, dx)
-        if inc > 0:
-            fi = np.mod(b - angle0, TWO_PI) / inc
-        else:
-            fi = -np.mod(angle0 - b, TWO_PI) / inc
-        i0 = np.int64(math.floor(fi))
-        inside = True
-        if not full_circle:
-            inside = i0 - 1 >= 0 and i0 + 2 < n
-        # the nearest of the four beams bracketing the bearing (no return: fill)
-        if i0 >= 1 and i0 + 2 < n:
-            rmin = _fill(ranges[i0 - 1], fill)
-            rmin = fmin(rmin, _fill(ranges[i0], fill))
-            rmin = fmin(rmin, _fill(ranges[i0 + 1], fill))
-            rmin = fmin(rmin, _fill(ranges[i0 + 2], fill))
-        else:
-            rmin = 0.0
-            for o in range(4):
-                i = i0 - 1 + o
-                if full_circle:
-                    i = i % n
-                else:
-                    i = min(max(i, 0), n - 1)
-                r = _fill(ranges[i], fill)
-                rmin = r if o == 0 else fmin(rmin, r)
-        sig = noise_frac * dist + noise_abs
-        out[p] = inside and dist + km * sig < rmin and dist + k * sig < range_max
+        out[p] = _free_at(dist[p], _beam(bear[p], angle0, inc), ranges, range_max,
+                          full_circle, k, km, noise_frac, noise_abs, fill)
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _free_beams(dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_abs):
+    """(N,) the free-space test of points at ``dist`` after beams ``i0`` (``beams_of``)
+    of a view with a non-empty scan and inc != 0 (a beam without a return is free)."""
+    out = np.zeros(dist.size, np.bool_)
+    km = k * math.sqrt(2.0)
+    for p in range(dist.size):
+        out[p] = _free_at(dist[p], i0[p], ranges, range_max, full_circle, k, km, noise_frac,
+                          noise_abs, range_max)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def free_or(fwd, dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_abs):
+    """``fwd |= in_free_space(view, points)`` in place, the points given by their distance
+    from the view's origin and their beams ``i0`` in it (``beams_of``)."""
+    free = _free_beams(dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_abs)
+    for p in range(fwd.size):
+        fwd[p] = fwd[p] or free[p]
+
+
+@njit(cache=True, error_model="numpy")
+def left_ids(dist, i0, inv, ids, need, ranges, range_max, full_circle, k, noise_frac,
+             noise_abs):
+    """The ids of the tracks whose earlier returns (distance from this view's origin and
+    beams in it; ``inv`` (N,) the index into ``ids`` (U,) of each) are in this view's free
+    space, at least ``need`` (U,) of them: ``ids[bincount(inv[free]) >= need]``."""
+    free = _free_beams(dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_abs)
+    hit = np.zeros(ids.size, np.int64)
+    for p in range(free.size):
+        if free[p]:
+            hit[inv[p]] += 1
+    n = 0
+    for u in range(ids.size):
+        if hit[u] >= need[u]:
+            n += 1
+    out = np.empty(n, ids.dtype)
+    n = 0
+    for u in range(ids.size):
+        if hit[u] >= need[u]:
+            out[n] = ids[u]
+            n += 1
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def free_points(xy, fwd, dist, k, noise_frac, noise_abs):
+    """The points ``xy[fwd]`` (V, 2) and their tolerance k (noise_frac |p - o| +
+    noise_abs) (V,) (``dist``: |p - o| of every point)."""
+    V = 0
+    for p in range(fwd.size):
+        if fwd[p]:
+            V += 1
+    out, tol = np.empty((V, 2)), np.empty(V)
+    V = 0
+    for p in range(fwd.size):
+        if fwd[p]:
+            out[V, 0], out[V, 1] = xy[p, 0], xy[p, 1]
+            tol[V] = k * (noise_frac * dist[p] + noise_abs)
+            V += 1
+    return out, tol
 
 
 @njit(cache=True, error_model="numpy")

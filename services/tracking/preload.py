@@ -6,9 +6,16 @@ metres and in cm, that reaches every stage: circles that stand, move, and touch 
 another, a row of touching circles (a wall), and a pair of legs walking; then one mover
 alone. Called when the first ``TrackingCore`` of a process is made, as the planners load
 theirs; compiled once per install by ``goanav warm`` (numba's cache).
+
+Then the objects alive at that point (the imported modules, numba's and pydantic's
+structures: some 170 000 of them) are moved out of the cyclic garbage collector's reach
+(``gc.freeze``, once per process, after one ``gc.collect``): a full collection had to
+traverse them all, 35-70 ms, and one came every 100-150 scans of a tracker (it was the
+tracking step's p99). Objects made later are collected as before.
 """
 from __future__ import annotations
 
+import gc
 import math
 
 import numpy as np
@@ -90,3 +97,11 @@ def warm_kernels() -> None:
         for scan in synthetic_scans(unit, alone=alone):
             core.step(scan)
     warm()
+    freeze_heap()
+
+
+def freeze_heap() -> None:
+    """Collect once, then leave every object alive now to the permanent generation
+    (``gc.freeze``): later full collections traverse only what was made afterwards."""
+    gc.collect()
+    gc.freeze()

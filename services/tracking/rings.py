@@ -313,6 +313,7 @@ class RingResult:
     crossings: Crossings
     verdicts: list[str]        # per detection of this scan
     approaching: np.ndarray    # (K,) per detection
+    codes: np.ndarray | None = None   # (K,) int64 the verdicts as tracks.RING_CODES
 
 
 class RingSensor:
@@ -369,6 +370,7 @@ class RingSensor:
         near_cur = nearest_distance(ol, origin)
         verdicts = [UNKNOWN] * ol.k
         approaching = np.zeros(ol.k, bool)
+        code = np.zeros(ol.k, np.int64)
         if ready:
             prev = self.history[0]  # the scan period_scans before this one
             jprev = _rk.match_arrays(ol.centre, prev.outlines.centre, self.match_gate)
@@ -385,4 +387,4 @@ class RingSensor:
                 verdicts = [_VERDICTS[c] for c in code.tolist()]
         self.history.append(RingFrame(dets, ol, origin.copy(), n_cur.sum(axis=1), near_cur,
                                       radii, n_cur, m_cur))
-        return RingResult(radii, matrix, counts, cr, verdicts, approaching)
+        return RingResult(radii, matrix, counts, cr, verdicts, approaching, code)

@@ -291,3 +291,30 @@ def merges(confirmed, P, radius, gated, rows, js, ext_t, ext_d, x_pred, merge_ra
                 owner[t] = js[s]       # the first cluster that claims it
                 break
     return mg, members, owner
+
+
+@njit(cache=True, error_model="numpy")
+def ring_rows(last_detection, codes, approaching, ring_verdict, ring_approaching, ring_st,
+              ring_mv, ring_moving, static_scans, moving_scans):
+    """The ring verdicts to the track rows, in place (``core._apply_rings``): each track
+    that was associated this scan with a detection of a known verdict (``codes`` (K,):
+    0 unknown, 1 static, 2 approaching, 3 receding) takes it and its approach flag;
+    consecutive static / other verdicts are counted, and switch ``ring_moving`` after
+    ``static_scans`` / ``moving_scans`` of them. Integers and flags only."""
+    for t in range(last_detection.shape[0]):
+        j = last_detection[t]
+        if j < 0 or codes[j] == 0:
+            continue
+        v = codes[j]
+        ring_verdict[t] = v
+        ring_approaching[t] = approaching[j]
+        if v == 1:
+            ring_st[t] += 1
+            ring_mv[t] = 0
+            if ring_moving[t] and ring_st[t] >= static_scans:
+                ring_moving[t] = False
+        else:
+            ring_st[t] = 0
+            ring_mv[t] += 1
+            if not ring_moving[t] and ring_mv[t] >= moving_scans:
+                ring_moving[t] = True

@@ -72,22 +72,33 @@ class Track:
     """A view of one row of the track table, with the track's filterpy KalmanFilter
     (``kf.x`` (4, 1) and ``kf.P`` (4, 4) are views of the row's mixed state)."""
 
-    __slots__ = ("_mt", "row", "id", "kf")
+    __slots__ = ("_mt", "row", "id", "_kf")
 
     def __init__(self, mt: "MultiTracker", row: int):
         self._mt = mt
         self.row = row
         self.id = int(mt.tab["id"][row])
-        self.kf = KalmanFilter(dim_x=4, dim_z=2)
-        self.kf.H = H.copy()
-        self.kf.inv = inv_2x2  # S^-1 of the 2x2 innovation covariance in closed form
-        self.bind()
+        self._kf = None   # made on first use (the tracker itself never needs it)
+
+    @property
+    def kf(self) -> KalmanFilter:
+        """The track's filterpy KalmanFilter, its x and P views of the row (made on the
+        first access: a birth or a relayout of the table costs no filter object)."""
+        if self._kf is None:
+            kf = KalmanFilter(dim_x=4, dim_z=2)
+            kf.H = H.copy()
+            kf.inv = inv_2x2  # S^-1 of the 2x2 innovation covariance in closed form
+            self._kf = kf
+            self.bind()
+        return self._kf
 
     def bind(self) -> None:
         """Point kf.x and kf.P at the row (after the table was rebuilt)."""
+        if self._kf is None:
+            return
         tab = self._mt.tab
-        self.kf.x = tab["x"][self.row][:, None]
-        self.kf.P = tab["P"][self.row]
+        self._kf.x = tab["x"][self.row][:, None]
+        self._kf.P = tab["P"][self.row]
 
     def _get(self, name: str):
         return self._mt.tab[name][self.row]
@@ -149,7 +160,7 @@ class Track:
     def predict_covariance(self, horizon_s: float) -> np.ndarray:
         """Position covariance after ``horizon_s`` s without process noise, length unit^2."""
         F = make_F(float(horizon_s))
-        return (F @ self.kf.P @ F.T)[:2, :2]  # P_h = F P F^T (position block)
+        return (F @ self._get("P") @ F.T)[:2, :2]  # P_h = F P F^T (position block)
 
     def __repr__(self) -> str:
         x = self.pos

@@ -260,3 +260,29 @@ def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.nda
     # the cluster each member is in (the first, when several claim it), -1: none
     owner = np.where(held.any(axis=1), js[mg][np.argmax(held, axis=1)] if held.size else -1, -1)
     return mg, held.any(axis=1), owner
+
+
+def apply_rings(tab: np.ndarray, verdicts: list[str], approaching: np.ndarray,
+                static_scans: int, moving_scans: int) -> None:
+    """The numpy ``TrackingCore._apply_rings`` (before ``track_kernel.ring_rows``)."""
+    from services.tracking.tracks import RING_CODES
+    j = tab["last_detection"]
+    if tab.size == 0 or not len(verdicts):
+        return
+    codes = np.array([RING_CODES[v] for v in verdicts], np.int8)
+    seen = j >= 0
+    v = np.where(seen, codes[np.where(seen, j, 0)], 0)
+    known = v != RING_CODES["unknown"]
+    if not known.any():
+        return
+    tab["ring_verdict"] = np.where(known, v, tab["ring_verdict"])
+    appr = np.asarray(approaching, bool)[np.where(seen, j, 0)]
+    tab["ring_approaching"] = np.where(known, appr, tab["ring_approaching"])
+    static = known & (v == RING_CODES["static"])
+    other = known & ~static
+    st = np.where(static, tab["ring_st"] + 1, np.where(other, 0, tab["ring_st"]))
+    mv = np.where(other, tab["ring_mv"] + 1, np.where(static, 0, tab["ring_mv"]))
+    moving = tab["ring_moving"]
+    moving = np.where(static & moving & (st >= static_scans), False, moving)
+    moving = np.where(other & ~moving & (mv >= moving_scans), True, moving)
+    tab["ring_st"], tab["ring_mv"], tab["ring_moving"] = st, mv, moving

@@ -1,0 +1,117 @@
+"""The glue of a tracking step compiled: each new kernel against the numpy code it
+replaced (``reference_tracks.py``, ``reference_numpy.py``), bit for bit, on random tables
+and scans (0, 1, 2, 5 and 30 tracks; empty, unknown and repeated verdicts)."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from services.tracking.core import TrackingCore, TrackingParams
+from services.tracking.rings import _VERDICTS
+from services.tracking.tracks import track_dtype
+from tests.tracking.reference_tracks import apply_rings
+from tests.bench.bench_tracking import ROBOT, scans
+from tests.tracking.test_track_kernels import same_tab
+
+from services.tracking import track_kernel as tk
+
+
+def ring_table(rng, T: int, K: int) -> np.ndarray:
+    tab = np.zeros(T, track_dtype(2))
+    if T:
+        tab["last_detection"] = rng.integers(-1, max(K, 1), T) if K else -1
+        tab["ring_verdict"] = rng.integers(0, 4, T)
+        tab["ring_approaching"] = rng.random(T) < 0.5
+        tab["ring_st"] = rng.integers(0, 6, T)
+        tab["ring_mv"] = rng.integers(0, 6, T)
+        tab["ring_moving"] = rng.random(T) < 0.5
+    return tab
+
+
+@pytest.mark.parametrize("T", [0, 1, 2, 5, 30])
+def test_ring_rows_is_apply_rings(T):
+    rng = np.random.default_rng(T)
+    for K in (0, 1, 3, 30):
+        for trial in range(20):
+            tab = ring_table(rng, T, K)
+            # all unknown in some trials (nothing changes), mixed in the others
+            codes = (np.zeros(K, np.int64) if trial % 5 == 0
+                     else rng.integers(0, 4, K).astype(np.int64))
+            verdicts = [_VERDICTS[c] for c in codes.tolist()]
+            appr = rng.random(K) < 0.5
+            ref = tab.copy()
+            apply_rings(ref, verdicts, appr, 3, 2)
+            if T and K:
+                tk.ring_rows(tab["last_detection"], codes, appr, tab["ring_verdict"],
+                             tab["ring_approaching"], tab["ring_st"], tab["ring_mv"],
+                             tab["ring_moving"], 3, 2)
+            assert same_tab(tab, ref)
+
+
+def test_apply_rings_of_a_core_takes_the_codes_or_the_verdicts():
+    """The core's ring step gives numpy's table, from the codes as from the verdicts'
+    names (a RingResult made elsewhere may carry only the names)."""
+    core = TrackingCore(TrackingParams(classifier="rings", **ROBOT))
+    for s in scans(30):
+        res = core.step(s)
+    rres = res.ring_result
+    assert rres is not None and rres.codes is not None and (rres.codes > 0).any()
+    a = core.tracker.tab.copy()
+    core._apply_rings(rres)
+    by_codes = core.tracker.tab.copy()
+    core.tracker.tab = a.copy()
+    core._apply_rings(dataclasses.replace(rres, codes=None))
+    assert same_tab(core.tracker.tab, by_codes)
+    ref = a.copy()
+    p = core.params
+    apply_rings(ref, rres.verdicts, rres.approaching, p.ring_static_scans, p.ring_moving_scans)
+    assert same_tab(by_codes, ref)
+
+
+def same(a, b) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return (a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
+            and np.signbit(a).tolist() == np.signbit(b).tolist())
+
+
+def driving_scans(scale: float, still: bool):
+    """A laser driving (or standing) among boxes and circles, some moving."""
+    from shared.seeding import stream_rng
+    from tests.tracking.synth import Box, Circle, make_scan
+    s = scale
+    rng = stream_rng(5, "test.glue")
+    shapes = [Box(4 * s, 1 * s, 1.2 * s, 0.6 * s, 0.4), Circle(3 * s, -1.5 * s, 0.3 * s, vy=0.8 * s),
+              Box(-3 * s, 2 * s, 0.5 * s, 0.5 * s, vx=0.5 * s), Circle(-2 * s, -2 * s, 0.2 * s),
+              Circle(-2 * s, -1.6 * s, 0.2 * s, vx=0.1 * s), Circle(0.0, 3 * s, 0.25 * s, vx=-0.6 * s)]
+    return [make_scan([sh.at(k * 0.1) for sh in shapes],
+                      pose=(0.0, 0.0, 0.0) if still else (0.05 * s * k, -0.0 if k % 2 else 0.0,
+                                                          0.02 * k),
+                      stamp=k * 0.1, seq=k, beams=360, range_min=0.01 * s, range_max=10 * s,
+                      noise=0.01, rng=rng) for k in range(25)]
+
+
+@pytest.mark.parametrize("scale,still", [(1.0, True), (1.0, False), (100.0, True),
+                                         (100.0, False)])
+def test_evidence_is_the_per_lag_loop(monkeypatch, scale, still):
+    """Every scan of a tracking run: the compiled evidence (the points' polar coordinates
+    taken once per origin) gives the per-lag loop's points, tolerances and ids."""
+    from services.tracking.freespace import FreeSpace
+    from tests.tracking.reference_glue import evidence
+    calls = []
+    fn = FreeSpace.evidence
+
+    def both(self, dets, view):
+        got = fn(self, dets, view)
+        want = evidence(self, dets, view)
+        calls.append(len(got[0]) + len(got[2]))
+        for g, w in zip(got, want):
+            assert same(g, w)
+        return got
+
+    monkeypatch.setattr(FreeSpace, "evidence", both)
+    core = TrackingCore(TrackingParams(robot_radius=0.3 * scale, robot_max_speed=1.0 * scale))
+    for s in driving_scans(scale, still):
+        core.step(s)
+    assert len(calls) == 25 and sum(calls) > 0     # evidence was found, not only none
