@@ -223,3 +223,79 @@ def points_arrays(ranges, range_min, range_max, angle_min, angle_increment, thet
             xy[j, 1] = oy + v * math.sin(ai)
             j += 1
     return xy, r, a, beam
+
+
+@njit(cache=True, error_model="numpy")
+def corner_cuts(xy, order, starts, counts, min_span, min_dev):
+    """One round of ``segmentation.split_corners``: the positions (within ``order``) after
+    the farthest return from its chord of each long cluster that bends (end points more
+    than ``min_span`` apart, at least 6 returns, the farthest return more than
+    ``min_dev`` off the chord, at least 3 returns on each side). (C,) int64, ascending."""
+    K = starts.size
+    cuts = np.empty(K, np.int64)
+    C = 0
+    for j in range(K):
+        s, c = starts[j], counts[j]
+        if c < 6:
+            continue
+        a0, a1 = xy[order[s], 0], xy[order[s], 1]
+        e = order[s + c - 1]
+        ab0, ab1 = xy[e, 0] - a0, xy[e, 1] - a1
+        span = math.hypot(ab0, ab1)
+        if not span > min_span:
+            continue
+        den = fmax(span, 1e-12)
+        # the largest deviation |ab x (p - a)| / |ab| (NaN propagated) and where it is first
+        mx = 0.0
+        for i in range(s, s + c):
+            q = order[i]
+            dev = abs(ab0 * (xy[q, 1] - a1) - ab1 * (xy[q, 0] - a0)) / den
+            mx = dev if i == s else fmax(mx, dev)
+        if not mx > min_dev:
+            continue
+        for i in range(s, s + c):
+            q = order[i]
+            dev = abs(ab0 * (xy[q, 1] - a1) - ab1 * (xy[q, 0] - a0)) / den
+            if dev == mx:
+                cut = i + 1            # a new cluster starts after the corner return
+                if cut - s >= 3 and s + c - cut >= 3:
+                    cuts[C] = cut
+                    C += 1
+                break
+    return cuts[:C].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def corner_clusters(xy, order, starts, counts, min_span, min_dev, rounds):
+    """``segmentation.split_corners``: ``rounds`` rounds of ``corner_cuts``. Returns
+    (starts, counts, label, changed); unchanged: the given starts and counts."""
+    m = order.size
+    label = np.zeros(0, np.int64)
+    changed = False
+    for _ in range(rounds):
+        if starts.size == 0:
+            break
+        cuts = corner_cuts(xy, order, starts, counts, min_span, min_dev)
+        if cuts.size == 0:
+            break
+        K = starts.size + cuts.size
+        new = np.empty(K, np.intp)
+        a, b, k = 0, 0, 0
+        while k < K:                       # the merge of two ascending lists
+            if b >= cuts.size or (a < starts.size and starts[a] < cuts[b]):
+                new[k] = starts[a]
+                a += 1
+            else:
+                new[k] = cuts[b]
+                b += 1
+            k += 1
+        starts = new
+        counts = np.empty(K, np.intp)
+        label = np.empty(m, np.int64)
+        for j in range(K):
+            end = starts[j + 1] if j + 1 < K else m
+            counts[j] = end - starts[j]
+            for i in range(starts[j], end):
+                label[i] = j
+        changed = True
+    return starts, counts, label, changed

@@ -272,42 +272,15 @@ def split_corners(pts: ScanPoints, cl: Clusters, min_span: float, min_dev: float
     fit): a cluster whose end points are more than ``min_span`` apart and whose farthest
     return lies more than ``min_dev`` from the chord between them is cut after that
     return. ``rounds`` levels of splitting. Small objects (span below min_span) are never
-    split: a box corner stays one obstacle."""
-    for _ in range(rounds):
-        if cl.k == 0:
-            return cl
-        xy = pts.xy[cl.order]
-        a = xy[cl.starts]
-        b = xy[cl.starts + cl.counts - 1]
-        ab = b - a
-        span = np.hypot(ab[:, 0], ab[:, 1])
-        cand = (span > min_span) & (cl.counts >= 6)
-        if not cand.any():
-            return cl
-        lab = cl.label
-        # distance of each return to its cluster's chord: |ab x (p - a)| / |ab|
-        rel = xy - a[lab]
-        dev = np.abs(ab[lab, 0] * rel[:, 1] - ab[lab, 1] * rel[:, 0]) / np.maximum(span[lab], 1e-12)
-        dev = np.where(cand[lab], dev, -1.0)
-        mx = np.maximum.reduceat(dev, cl.starts)
-        split = cand & (mx > min_dev)
-        if not split.any():
-            return cl
-        # the index (within order) of each split cluster's farthest return
-        is_max = (dev == mx[lab]) & split[lab]
-        idx = is_max.nonzero()[0]
-        first = np.unique(lab[idx], return_index=True)[1]
-        cut = idx[first] + 1  # a new cluster starts after the corner return
-        ends = cl.starts + cl.counts
-        ok = (cut - cl.starts[lab[idx[first]]] >= 3) & (ends[lab[idx[first]]] - cut >= 3)
-        cut = cut[ok]
-        if cut.size == 0:
-            return cl
-        starts = np.sort(np.concatenate([cl.starts, cut]))
-        counts = np.concatenate([starts[1:], [cl.order.size]]) - starts
-        cl = Clusters(order=cl.order, starts=starts.astype(np.intp), counts=counts.astype(np.intp),
-                      label=np.repeat(np.arange(counts.size), counts))
-    return cl
+    split: a box corner stays one obstacle. Compiled (``cluster_kernel.corner_clusters``;
+    the numpy version: ``tests/tracking/reference_glue.split_corners``)."""
+    if cl.k == 0:
+        return cl
+    starts, counts, label, changed = _ck.corner_clusters(
+        pts.xy, cl.order, cl.starts, cl.counts, float(min_span), float(min_dev), int(rounds))
+    if not changed:
+        return cl
+    return Clusters(order=cl.order, starts=starts, counts=counts, label=label)
 
 
 def occluded_ends(pts: ScanPoints, cl: Clusters, max_beam_gap: int = 3,

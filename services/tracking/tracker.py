@@ -63,7 +63,12 @@ class MultiTracker:
             self.tab = self.tab[keep]
             tracks = [t for t, k in zip(tracks, keep) if k]
         if new is not None and new.size:
-            self.tab = np.concatenate([self.tab, new])
+            # one copy into a new table (np.concatenate of structured arrays resolves
+            # their dtypes in Python first: about as long as the copy of 30 rows)
+            tab = np.empty(self.tab.size + new.size, self.dtype)
+            tab[:self.tab.size] = self.tab
+            tab[self.tab.size:] = new
+            self.tab = tab
         n_old = len(tracks)
         for i, t in enumerate(tracks):
             t.row = i

@@ -115,3 +115,38 @@ def test_evidence_is_the_per_lag_loop(monkeypatch, scale, still):
     for s in driving_scans(scale, still):
         core.step(s)
     assert len(calls) == 25 and sum(calls) > 0     # evidence was found, not only none
+
+
+def same_clusters(a, b) -> bool:
+    return all(same(getattr(a, f), getattr(b, f)) for f in ("order", "starts", "counts", "label"))
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_split_corners_is_numpys(scale):
+    """Rooms and large boxes seen from inside and outside (corners to cut, one and two
+    rounds), small objects (nothing to cut), repeated points and an empty scan."""
+    import math
+    from services.tracking.segmentation import cluster_points, scan_points, split_corners
+    from tests.tracking.reference_glue import split_corners as ref_split
+    from tests.tracking.synth import Box, Circle, make_scan
+    rng = np.random.default_rng(11)
+    s = scale
+    cut = 0
+    for trial in range(30):
+        shapes = [Box(float(rng.uniform(-6, 6)) * s, float(rng.uniform(-6, 6)) * s,
+                      float(rng.uniform(0.3, 6)) * s, float(rng.uniform(0.3, 4)) * s,
+                      float(rng.uniform(0, math.pi))) for _ in range(int(rng.integers(0, 6)))]
+        shapes += [Circle(float(rng.uniform(-5, 5)) * s, float(rng.uniform(-5, 5)) * s, 0.3 * s)]
+        scan = make_scan(shapes if trial else [], beams=int(rng.choice([360, 720])),
+                         fov_deg=float(rng.choice([360.0, 270.0])), range_min=0.01 * s,
+                         range_max=12 * s, noise=0.01 * (trial % 3), rng=rng)
+        pts = scan_points(scan)
+        cl = cluster_points(pts, 0.1 * s, math.radians(10.0), 0.01, 0.0)
+        for span, dev, rounds in ((1.0 * s, 0.1 * s, 2), (0.5 * s, 0.02 * s, 1),
+                                  (2.0 * s, 0.3 * s, 3), (1e9, 0.1, 2)):
+            got = split_corners(pts, cl, span, dev, rounds)
+            want = ref_split(pts, cl, span, dev, rounds)
+            assert same_clusters(got, want)
+            assert (got is cl) == (want is cl)
+            cut += got is not cl
+    assert cut > 10                     # corners were cut, not only left alone
