@@ -299,3 +299,43 @@ def corner_clusters(xy, order, starts, counts, min_span, min_dev, rounds):
                 label[i] = j
         changed = True
     return starts, counts, label, changed
+
+
+@njit(cache=True, error_model="numpy")
+def beam_angles(n, angle_min, angle_increment, theta):
+    """World-frame angle of every beam, a_i = angle_min + i * angle_increment + theta, and
+    its cos and sin (n,) each (``points_of_beams``: one laser's beams, while its heading
+    stays, are the same every scan)."""
+    a, c, s = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        a[i] = angle_min + i * angle_increment + theta
+        c[i] = math.cos(a[i])
+        s[i] = math.sin(a[i])
+    return a, c, s
+
+
+@njit(cache=True, error_model="numpy")
+def points_of_beams(ranges, range_min, range_max, a_all, cos_all, sin_all, ox, oy):
+    """``points_arrays`` from the beams' angles, cos and sin (``beam_angles``), and the
+    scan's view: every beam's reading, +inf where it is no return (``ScanView``).
+    Returns (xy (N, 2), r (N,), a (N,), beam (N,) int64, view (n,))."""
+    n = ranges.size
+    N = 0
+    for i in range(n):
+        v = ranges[i]
+        if math.isfinite(v) and v > 0.0 and v >= range_min and v < range_max:
+            N += 1
+    xy, r, a, beam = np.empty((N, 2)), np.empty(N), np.empty(N), np.empty(N, np.int64)
+    view = np.empty(n)
+    j = 0
+    for i in range(n):
+        v = ranges[i]
+        if math.isfinite(v) and v > 0.0 and v >= range_min and v < range_max:
+            beam[j], r[j], a[j] = i, v, a_all[i]
+            xy[j, 0] = ox + v * cos_all[i]
+            xy[j, 1] = oy + v * sin_all[i]
+            view[i] = v
+            j += 1
+        else:
+            view[i] = math.inf
+    return xy, r, a, beam, view

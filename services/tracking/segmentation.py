@@ -48,6 +48,7 @@ class ScanPoints:
     full_circle: bool
     n_beams: int
     range_max: float = math.inf
+    view: np.ndarray | None = None   # (n_beams,) every reading, +inf for no return
 
 
 def valid_mask(ranges: np.ndarray, range_min: float, range_max: float) -> np.ndarray:
@@ -64,18 +65,39 @@ def valid_mask(ranges: np.ndarray, range_min: float, range_max: float) -> np.nda
 def scan_points(scan: LaserScan) -> ScanPoints:
     """World-frame points of the valid returns of ``scan`` (sensor pose from the scan):
     a_i = angle_min + i angle_increment + theta, p_i = o + r_i (cos a_i, sin a_i) for the
-    returns of ``valid_mask``. Compiled (``cluster_kernel.points_arrays``)."""
+    returns of ``valid_mask``. Compiled (``cluster_kernel.points_of_beams``, the beams'
+    angles and their cos and sin kept while the laser's geometry and heading stay:
+    ``beams``)."""
     ranges = np.asarray(scan.ranges, dtype=float)
     n = ranges.size
     pose = scan.pose
-    xy, r, a, beam = _ck.points_arrays(ranges, float(scan.range_min), float(scan.range_max),
-                                       float(scan.angle_min), float(scan.angle_increment),
-                                       float(pose.theta), float(pose.x), float(pose.y))
+    a, c, s = beams(n, float(scan.angle_min), float(scan.angle_increment), float(pose.theta))
+    xy, r, a, beam, view = _ck.points_of_beams(ranges, float(scan.range_min),
+                                               float(scan.range_max), a, c, s,
+                                               float(pose.x), float(pose.y))
     origin = np.array([pose.x, pose.y], dtype=float)
     inc = abs(scan.angle_increment)
     full = n * inc >= TWO_PI - 1.5 * inc
     return ScanPoints(xy=xy, r=r, a=a, beam=beam, origin=origin, increment=inc,
-                      full_circle=bool(full), n_beams=n, range_max=float(scan.range_max))
+                      full_circle=bool(full), n_beams=n, range_max=float(scan.range_max),
+                      view=view)
+
+
+_BEAMS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def beams(n: int, angle_min: float, angle_increment: float, theta: float
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The world-frame angle of each of ``n`` beams and its cos and sin
+    (``cluster_kernel.beam_angles``), kept for the last few geometries (keyed on the
+    values' bytes: -0.0 is not 0.0): a laser that does not turn has the same every scan."""
+    key = (n, np.array([angle_min, angle_increment, theta]).tobytes())
+    got = _BEAMS.get(key)
+    if got is None:
+        if len(_BEAMS) >= 8:
+            _BEAMS.clear()
+        got = _BEAMS[key] = _ck.beam_angles(n, angle_min, angle_increment, theta)
+    return got
 
 
 @dataclass(frozen=True)
@@ -98,8 +120,11 @@ class ScanView:
     def of_points(pts: ScanPoints, scan: LaserScan) -> "ScanView":
         """The view of ``scan`` from its points (``scan_points(scan)``): the same as
         ``of(scan)`` without reading the ranges again."""
-        r = np.full(pts.n_beams, np.inf)
-        r[pts.beam] = pts.r
+        if pts.view is not None:
+            r = pts.view
+        else:
+            r = np.full(pts.n_beams, np.inf)
+            r[pts.beam] = pts.r
         return ScanView(pts.origin, scan.angle_min + scan.pose.theta, scan.angle_increment, r,
                         scan.range_max, pts.full_circle)
 

@@ -150,3 +150,36 @@ def test_split_corners_is_numpys(scale):
             assert (got is cl) == (want is cl)
             cut += got is not cl
     assert cut > 10                     # corners were cut, not only left alone
+
+
+def test_scan_points_of_kept_beams_are_the_kernels():
+    """The points from the kept beam angles (``segmentation.beams``) and the view made in
+    the same pass: ``cluster_kernel.points_arrays``' bits and ``ScanView``'s ranges, for a
+    turning and a still laser, both signs of the increment, NaN, inf, 0 and range_max."""
+    from services.tracking import cluster_kernel as ck
+    from services.tracking.segmentation import ScanView, beams, scan_points
+    from shared.messages import LaserScan, Pose2D
+    rng = np.random.default_rng(4)
+    for k in range(40):
+        n = int(rng.choice([1, 7, 360, 720]))
+        inc = float(rng.choice([1.0, -1.0]) * 2 * np.pi / n)
+        r = rng.uniform(0.0, 12.0, n)
+        r[rng.random(n) < 0.1] = np.nan
+        r[rng.random(n) < 0.1] = np.inf
+        r[rng.random(n) < 0.05] = 10.0
+        theta = 0.0 if k % 3 else float(rng.uniform(-3, 3))    # still, then turning
+        if k % 7 == 0:
+            theta = -0.0
+        scan = LaserScan(stamp=float(k), seq=k, angle_min=-np.pi, angle_max=-np.pi + inc * (n - 1),
+                         angle_increment=inc, range_min=0.05, range_max=10.0,
+                         ranges=r.tolist(), pose=Pose2D(x=float(rng.normal()), y=1.5, theta=theta))
+        for _ in range(2):                     # computed, then kept
+            pts = scan_points(scan)
+            want = ck.points_arrays(r, 0.05, 10.0, -np.pi, inc, theta, scan.pose.x, 1.5)
+            for g, w in zip((pts.xy, pts.r, pts.a, pts.beam), want):
+                assert same(g, w)
+            ref_view = np.full(n, np.inf)
+            ref_view[pts.beam] = pts.r
+            assert same(ScanView.of_points(pts, scan).ranges, ref_view)
+            assert same(ScanView.of_points(pts, scan).ranges, ScanView.of(scan).ranges)
+        assert beams(n, -np.pi, inc, theta) is beams(n, -np.pi, inc, theta)
