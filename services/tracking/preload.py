@@ -97,7 +97,32 @@ def warm_kernels() -> None:
         for scan in synthetic_scans(unit, alone=alone):
             core.step(scan)
     warm()
+    warm_rows()
     freeze_heap()
+
+
+def warm_rows() -> None:
+    """The per-row kernels of the glue on a table of one row and of two (numpy calls the
+    field views of a one-row table contiguous: another kernel type), where the scenes may
+    not reach them: a lone track missed, a lone track given a ring verdict."""
+    from .segmentation import ScanView
+    from .tracker import MultiTracker
+    from .settings import TrackingParams
+    from .tracks import track_dtype
+    from .arrays import LazyModule
+
+    tk = LazyModule(f"{__package__}.track_kernel")
+    p = TrackingParams().resolved("m", None)[0].track_params()
+    for T in (1, 2):
+        mt = MultiTracker(p)
+        mt.tab = np.zeros(T, track_dtype(mt.M))
+        x_pred, ext = np.zeros((T, 2)), np.ones(T)
+        view = ScanView(np.zeros(2), 0.0, 0.1, np.full(63, np.inf), 8.0, True)
+        mt._missed(np.zeros(1, np.intp), x_pred, ext, view)
+        tab = mt.tab
+        tk.ring_rows(tab["last_detection"], np.zeros(1, np.int64), np.zeros(1, bool),
+                     tab["ring_verdict"], tab["ring_approaching"], tab["ring_st"],
+                     tab["ring_mv"], tab["ring_moving"], 1, 1)
 
 
 def freeze_heap() -> None:

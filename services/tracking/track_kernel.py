@@ -318,3 +318,57 @@ def ring_rows(last_detection, codes, approaching, ring_verdict, ring_approaching
             ring_mv[t] += 1
             if not ring_moving[t] and ring_mv[t] >= moving_scans:
                 ring_moving[t] = True
+
+
+@njit(cache=True, error_model="numpy")
+def _hidden_one(px, py, radius, margin, ranges, ox, oy, angle0, inc, range_max, full):
+    """``segmentation.ScanView.hidden`` of one object at (px, py) of ``radius``: occluded
+    (in view, and the nearest of the beams at its bearing and their neighbours returns
+    nearer than its near side - margin). A bearing that is not finite is not occluded
+    (its distance is not finite either: never in view)."""
+    n = ranges.size
+    dx, dy = px - ox, py - oy
+    dist = math.hypot(dx, dy)
+    b = math.atan2(dy, dx)
+    if inc > 0:
+        fi = np.mod(b - angle0, 2.0 * math.pi) / inc
+    else:
+        fi = -np.mod(angle0 - b, 2.0 * math.pi) / inc
+    if not math.isfinite(fi):
+        return False
+    i = np.int64(np.rint(fi))
+    if full:
+        inside = True
+        i = i % n
+        i0, i2 = (i - 1) % n, (i + 1) % n
+    else:
+        inside = i >= 0 and i < n
+        i = min(max(i, 0), n - 1)
+        i0, i2 = max(i - 1, 0), min(i + 1, n - 1)
+    near = fmin(fmin(ranges[i0], ranges[i]), ranges[i2])
+    in_view = inside and dist - radius < range_max
+    return in_view and near < dist - radius - margin
+
+
+@njit(cache=True, error_model="numpy")
+def missed_rows(ut, x_pred, ext_t, merged, x, x_last, hit_streak, confirmed, occluded_scans,
+                misses, max_occluded, has_view, ranges, ox, oy, angle0, inc, range_max, full,
+                margin):
+    """``MultiTracker._missed`` in place: the tracks ``ut`` without a detection keep their
+    prediction as the last position and lose their hit streak; a confirmed one hidden
+    behind something nearer (``_hidden_one``, its near side 0.5 ext_t from the predicted
+    centre, ``margin`` = gate_distance) or merged coasts (up to ``max_occluded`` scans),
+    the others count a miss."""
+    for q in range(ut.size):
+        t = ut[q]
+        occ = False
+        if has_view:
+            occ = _hidden_one(x_pred[t, 0], x_pred[t, 1], 0.5 * ext_t[t], margin, ranges, ox,
+                              oy, angle0, inc, range_max, full)
+        occ = occ or merged[t]
+        x_last[t, 0], x_last[t, 1] = x[t, 0], x[t, 1]
+        hit_streak[t] = 0
+        if occ and confirmed[t] and occluded_scans[t] < max_occluded:
+            occluded_scans[t] += 1
+        else:
+            misses[t] += 1

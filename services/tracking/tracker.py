@@ -33,6 +33,8 @@ from .tracks import (FS_NEVER, RING_CODES, RING_NAMES, Track, approach,  # noqa:
                      births, classify, diverged, track_dtype)
 
 _tk = LazyModule(f"{__package__}.track_kernel")   # compiled stages (numba), on first use
+# the missed tracks' occlusion test without a view (or of an empty one): nothing hidden
+_NO_VIEW = ScanView(np.zeros(2), 0.0, 1.0, np.full(1, np.inf), 0.0, False)
 
 
 class MultiTracker:
@@ -207,18 +209,18 @@ class MultiTracker:
     def _missed(self, ut: np.ndarray, x_pred: np.ndarray, ext_t: np.ndarray,
                 view: "ScanView | None") -> None:
         """Tracks ``ut`` without a detection: x, P stay the prediction; a confirmed one
-        hidden behind something nearer (or merged) coasts, the others count a miss."""
+        hidden behind something nearer (or merged) coasts, the others count a miss
+        (``track_kernel.missed_rows``; the numpy version: ``tests/tracking/reference_glue.
+        missed``)."""
         p, tab = self.p, self.tab
-        if view is not None:
-            occ, _ = view.hidden(x_pred[ut], 0.5 * ext_t[ut], p.gate_distance)
-        else:
-            occ = np.zeros(ut.size, bool)
-        occ |= tab["merged"][ut]
-        tab["x_last"][ut] = tab["x"][ut, :2]
-        tab["hit_streak"][ut] = 0
-        coast = occ & tab["confirmed"][ut] & (tab["occluded_scans"][ut] < p.occluded_max_scans)
-        tab["occluded_scans"][ut[coast]] += 1
-        tab["misses"][ut[~coast]] += 1
+        has_view = view is not None and view.ranges.size > 0 and view.inc != 0
+        v = view if has_view else _NO_VIEW
+        _tk.missed_rows(np.ascontiguousarray(ut, np.intp), x_pred, ext_t, tab["merged"],
+                        tab["x"], tab["x_last"], tab["hit_streak"], tab["confirmed"],
+                        tab["occluded_scans"], tab["misses"], int(p.occluded_max_scans),
+                        has_view, v.ranges, float(v.origin[0]), float(v.origin[1]),
+                        float(v.angle0), float(v.inc), float(v.range_max),
+                        bool(v.full_circle), float(p.gate_distance))
 
     def _births(self, dets: Detections, js: np.ndarray, stamp: float) -> np.ndarray | None:
         """New rows for the spare detections ``js``; a detection whose centre or R is not

@@ -65,3 +65,19 @@ def split_corners(pts, cl, min_span: float, min_dev: float, rounds: int = 2):
         cl = Clusters(order=cl.order, starts=starts.astype(np.intp), counts=counts.astype(np.intp),
                       label=np.repeat(np.arange(counts.size), counts))
     return cl
+
+
+def missed(mt, ut: np.ndarray, x_pred: np.ndarray, ext_t: np.ndarray, view) -> None:
+    """``MultiTracker._missed`` before ``track_kernel.missed_rows`` (numpy, with
+    ``ScanView.hidden``)."""
+    p, tab = mt.p, mt.tab
+    if view is not None:
+        occ, _ = view.hidden(x_pred[ut], 0.5 * ext_t[ut], p.gate_distance)
+    else:
+        occ = np.zeros(ut.size, bool)
+    occ |= tab["merged"][ut]
+    tab["x_last"][ut] = tab["x"][ut, :2]
+    tab["hit_streak"][ut] = 0
+    coast = occ & tab["confirmed"][ut] & (tab["occluded_scans"][ut] < p.occluded_max_scans)
+    tab["occluded_scans"][ut[coast]] += 1
+    tab["misses"][ut[~coast]] += 1

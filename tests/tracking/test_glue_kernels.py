@@ -183,3 +183,31 @@ def test_scan_points_of_kept_beams_are_the_kernels():
             assert same(ScanView.of_points(pts, scan).ranges, ref_view)
             assert same(ScanView.of_points(pts, scan).ranges, ScanView.of(scan).ranges)
         assert beams(n, -np.pi, inc, theta) is beams(n, -np.pi, inc, theta)
+
+
+@pytest.mark.parametrize("scale,still", [(1.0, True), (1.0, False), (100.0, False)])
+def test_missed_is_numpys_in_a_tracking_run(monkeypatch, scale, still):
+    """Every miss of a tracking run (still and driving laser, m and cm), the compiled
+    ``_missed`` against the numpy one on a copy of the table, then again without a view
+    and for every track at once (occluded or not, confirmed or not)."""
+    from services.tracking.tracker import MultiTracker
+    from tests.tracking.reference_glue import missed
+    fn = MultiTracker._missed
+    seen = []
+
+    def both(self, ut, x_pred, ext_t, view):
+        for u, v in ((ut, view), (ut, None), (np.arange(self.tab.size), view)):
+            tab = self.tab.copy()
+            fn(self, u, x_pred, ext_t, v)
+            got, self.tab = self.tab, tab.copy()
+            missed(self, u, x_pred, ext_t, v)
+            assert same_tab(got, self.tab)
+            self.tab = tab
+        fn(self, ut, x_pred, ext_t, view)
+        seen.append((self.tab["occluded_scans"] > 0).sum())
+
+    monkeypatch.setattr(MultiTracker, "_missed", both)
+    core = TrackingCore(TrackingParams(robot_radius=0.3 * scale, robot_max_speed=1.0 * scale))
+    for s in driving_scans(scale, still):
+        core.step(s)
+    assert seen                     # tracks were missed
