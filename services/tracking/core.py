@@ -276,7 +276,9 @@ class TrackingCore:
     def _obstacle_list(self, scan: LaserScan, geo: StaticGeometry | None = None) -> ObstacleList:
         rings = self.params.classifier == "rings"
         tab = self.tracker.tab
-        sel = tab if self._publish_tentative() else tab[tab["confirmed"]]
+        conf = tab["confirmed"]
+        # the published rows (read only below: the table itself when all are published)
+        sel = tab if self._publish_tentative() or conf.all() else tab[conf]
         obstacles = []
         if self.people is not None:
             # two legs moving alike: one person track in place of both
@@ -335,28 +337,25 @@ def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObst
     if rows.size == 0:
         return []
     moving = rows["ring_moving"] if rings else rows["moving"]
+    appr = rows["ring_approaching"] if rings else rows["approaching"]
     # one row of numbers per track: x y vx vy pos_cov(4) vel_cov(4) radius length width
-    # theta; a static track has no velocity (its filter's small residual is not published)
+    # theta; a static track has no velocity (its filter's small residual is not published);
+    # one row of integers: id age hits and the flags moving, circle, approaching, confirmed
     num, ints, ok = _mk.obstacle_numbers(rows["x"], rows["P"], rows["radius"], rows["size"],
                                          rows["theta"], rows["score"], moving, rows["id"],
-                                         rows["age"], rows["hits"])
+                                         rows["age"], rows["hits"], appr, rows["confirmed"])
     if not ok:
         return validated_obstacle_messages(rows, rings)
-    appr = (rows["ring_approaching"] if rings else rows["approaching"]).tolist()
-    conf = rows["confirmed"].tolist()
-    mot = ["moving" if m else "static" for m in moving.tolist()]
-    shp = ["circle" if c > 0 else "box" for c in rows["score"].tolist()]
     new, fields = TrackedObstacle.__new__, _TRACK_FIELDS
     out = []
-    for v, (tid, age, hits), sh, mo, ap, co in zip(num.tolist(), ints.tolist(), shp, mot,
-                                                    appr, conf):
+    for v, (tid, age, hits, mo, ci, ap, co) in zip(num.tolist(), ints.tolist()):
         # ``trusted`` with every field given, inlined (30 messages a scan)
         m = new(TrackedObstacle)
         _set(m, "__dict__", {
             "id": tid, "x": v[0], "y": v[1], "vx": v[2], "vy": v[3], "pos_cov": v[4:8],
-            "vel_cov": v[8:12], "shape": sh, "radius": v[12], "length": v[13],
-            "width": v[14], "theta": v[15], "motion": mo, "approaching": ap, "age": age,
-            "hits": hits, "confirmed": co})
+            "vel_cov": v[8:12], "shape": _SHAPES[ci], "radius": v[12], "length": v[13],
+            "width": v[14], "theta": v[15], "motion": _MOTIONS[mo], "approaching": _BOOL[ap],
+            "age": age, "hits": hits, "confirmed": _BOOL[co]})
         _set(m, "__pydantic_fields_set__", fields.copy())
         _set(m, "__pydantic_extra__", None)
         _set(m, "__pydantic_private__", None)
@@ -364,6 +363,7 @@ def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObst
     return out
 
 
+_SHAPES, _MOTIONS, _BOOL = ("box", "circle"), ("static", "moving"), (False, True)
 _TRACK_FIELDS = set(TrackedObstacle.model_fields)
 
 
