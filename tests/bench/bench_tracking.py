@@ -13,7 +13,8 @@ shared machine), ``step_no_rings_ms`` (publish_rings off), ``step_rings_classifi
 (classifier rings), ``step_cv_ms`` (motion_model cv, the first design's single filter);
 ``stages_ms``: median per scan of the pieces of ``TrackingCore.step`` called one by one
 (segmentation and fits, the free-space test, the tracker, the ring sensor, the static
-geometry and messages); ``tracks`` and
+geometry and messages); ``slow_scans``: what the slow scans are (births, merged
+clusters, full garbage collections inside a step); ``tracks`` and
 ``detections`` seen in the timed part.
 
 With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit), the same scans go
@@ -26,6 +27,7 @@ bytes) are identical.
 """
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -101,6 +103,45 @@ def time_core(params: TrackingParams, data, warmup: int, cpu: bool = False
     return np.asarray(out) * 1e-9, float(np.mean(ntr)), float(np.mean(ndet))
 
 
+def slow_scans(data, warmup: int) -> dict:
+    """Which scans are slow (default settings, CPU time of the thread): the median ms per
+    step of the scans in which a track was born (a birth relayouts the table), of those
+    with a merged cluster, and of the others; how many of the slowest 1 % had a birth; and
+    the full (generation 2) garbage collections that ran inside a timed step (before the
+    heap was frozen at start-up, ``preload.freeze_heap``, each took 35-70 ms)."""
+    core = TrackingCore(TrackingParams(**ROBOT))
+    for s in data[:warmup]:
+        core.step(s)
+    full: list[int] = []
+
+    def seen(phase: str, info: dict) -> None:
+        if phase == "start" and info["generation"] == 2:
+            full.append(1)
+
+    gc.callbacks.append(seen)
+    rows = []
+    try:
+        for s in data[warmup:]:
+            st = core.tracker.stats
+            born, merged, g = st["born"], st["merged"], len(full)
+            t0 = time.thread_time_ns()
+            core.step(s)
+            t = (time.thread_time_ns() - t0) * 1e-6
+            rows.append((t, st["born"] > born, st["merged"] > merged, len(full) > g))
+    finally:
+        gc.callbacks.remove(seen)
+    t = np.array([r[0] for r in rows])
+    birth = np.array([r[1] for r in rows])
+    merge = np.array([r[2] for r in rows]) & ~birth
+    slow = np.argsort(t)[::-1][:max(1, len(t) // 100)]
+    med = lambda m: round(float(np.median(t[m])), 3) if m.any() else math.nan  # noqa: E731
+    return {"birth_scans": int(birth.sum()), "birth_ms_p50": med(birth),
+            "merge_scans": int(merge.sum()), "merge_ms_p50": med(merge),
+            "other_ms_p50": med(~birth & ~merge),
+            "slowest_1pct_with_birth": f"{int(birth[slow].sum())} of {slow.size}",
+            "full_gc_in_steps": int(sum(r[3] for r in rows))}
+
+
 def time_stages(data, warmup: int) -> dict:
     """Median ms per scan of the pieces of TrackingCore.step (default settings), called as
     the step calls them: the segmentation (points, gaps, clusters, splits, fits), the
@@ -153,25 +194,30 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # run by a checkout's own interpreter path: its TrackingCore over the scans in argv[1]
 _SAMPLE = """
-import hashlib, json, sys, time
+import gc, hashlib, json, sys, time
 import msgpack
 from shared.messages import LaserScan
 from services.tracking.core import TrackingCore, TrackingParams
 scans = [LaserScan.model_validate(d) for d in json.load(open(sys.argv[1]))]
 warmup, robot = int(sys.argv[2]), json.loads(sys.argv[3])
+gcs = 0
 core = TrackingCore(TrackingParams(**robot))
-cpu, digests, rings = [], [], []
+cpu, digests, rings, full = [], [], [], []
+gc.callbacks.append(lambda phase, info: full.append(1)
+                    if phase == "start" and info["generation"] == 2 else None)
 digest = lambda m: hashlib.sha1(msgpack.packb(m.model_dump(mode="python"),
                                               use_bin_type=True)).hexdigest()
 for k, s in enumerate(scans):
+    g = len(full)
     t0 = time.thread_time_ns()
     res = core.step(s)
     t1 = time.thread_time_ns()
     if k >= warmup:
         cpu.append(t1 - t0)
+        gcs += len(full) > g
     digests.append(digest(res.obstacles))
     rings.append(digest(res.rings) if res.rings is not None else "")
-print(json.dumps({"cpu_ns": cpu, "digests": digests, "rings": rings}))
+print(json.dumps({"cpu_ns": cpu, "digests": digests, "rings": rings, "full_gc": gcs}))
 """
 
 
@@ -199,6 +245,8 @@ def baseline(base: Path, data, warmup: int, rounds: int = 2) -> dict:
     same_rings = sum(a == b for a, b in zip(old[0]["rings"], new[0]["rings"]))
     return {"old_step_cpu_ms": summary(t_old, "ms"), "new_step_cpu_ms": summary(t_new, "ms"),
             "p50_old_over_new": float(np.median(t_old) / np.median(t_new)),
+            "old_full_gc_in_steps": sum(r.get("full_gc", 0) for r in old),
+            "new_full_gc_in_steps": sum(r.get("full_gc", 0) for r in new),
             "obstacle_lists_identical": f"{same} of {len(data)}",
             "ring_states_identical": f"{same_rings} of {len(data)}"}
 
@@ -220,6 +268,7 @@ def run(quick: bool) -> dict:
         "step_rings_classifier_ms": summary(t_rings, "ms"),
         "step_cv_ms": summary(t_cv, "ms"),
         "stages_ms": time_stages(data, warmup),
+        "slow_scans": slow_scans(data, warmup),
         **({"baseline": baseline(Path(os.environ["GOANAV_BENCH_BASELINE"]), data, warmup)}
            if os.environ.get("GOANAV_BENCH_BASELINE") else {}),
     }

@@ -65,6 +65,7 @@ dets = detect(pts, cl, core.fit)
 view = ScanView.of_points(pts, scan)
 tab = core.tracker.tab
 mc = moving_clusters(dets.k, tab["last_detection"], tab["moving"])
+geo = static_geometry(pts, cl, mc, *seg)
 fs = core.freespace
 def remember():
     fs.remember(dets, view, tab)
@@ -81,6 +82,10 @@ pieces = {
     "FreeSpace.remember": remember,
     "RingSensor.step": lambda: core.rings.step(dets, scan.range_max),
     "static_geometry": lambda: static_geometry(pts, cl, mc, *seg),
+    "split_corners": lambda: split_corners(pts, cl1, p.large_extent,
+                                           p.corner_dev_frac * p.large_extent),
+    "ScanView.of_points": lambda: ScanView.of_points(pts, scan),
+    "obstacle_list": lambda: core._obstacle_list(scan, geo),
 }
 pid = str(os.getpid())
 ctl = lambda *a: subprocess.run(["callgrind_control", *a, pid], capture_output=True)
@@ -128,7 +133,8 @@ def instructions_of_pieces(root: Path, reps: int = 10) -> dict[str, float]:
 
 _PIECE_NAMES = ("scan_points", "cluster_points (with the gaps)", "split_concave",
                 "detect (fits, ends, R)", "FreeSpace.evidence", "FreeSpace.remember",
-                "RingSensor.step", "static_geometry")
+                "RingSensor.step", "static_geometry", "split_corners", "ScanView.of_points",
+                "obstacle_list (the messages, with the static lists)")
 
 
 def instructions_per_step(root: Path, scans: int) -> float:
