@@ -75,3 +75,24 @@ def test_the_synthetic_scene_is_seen_as_drawn():
     a, b = np.array(m[1].ranges), np.array(cm[1].ranges)
     assert np.isfinite(a).sum() > 30
     np.testing.assert_allclose(b[np.isfinite(b)], 100.0 * a[np.isfinite(a)], rtol=1e-12)
+
+
+def test_the_heap_is_frozen_after_the_kernels_are_loaded():
+    """After the first core, the objects of the loaded modules are out of the cyclic
+    collector's reach (a full collection traversed them all: 35-70 ms inside a step), and
+    objects made later are still collected."""
+    import gc
+    import weakref
+
+    TrackingCore()
+    assert gc.get_freeze_count() > 10_000
+
+    class Cycle:
+        pass
+
+    a = Cycle()
+    a.self = a
+    ref = weakref.ref(a)
+    del a
+    gc.collect()
+    assert ref() is None
