@@ -10,8 +10,8 @@ theirs; compiled once per install by ``goanav warm`` (numba's cache).
 Then the objects alive at that point (the imported modules, numba's and pydantic's
 structures: some 170 000 of them) are moved out of the cyclic garbage collector's reach
 (``gc.freeze``, once per process, after one ``gc.collect``): a full collection had to
-traverse them all, 35-70 ms, and one came every 100-150 scans of a tracker (it was the
-tracking step's p99). Objects made later are collected as before.
+traverse them all, 35-70 ms, and one came every 100-300 scans of a tracker, inside a step
+(the tracking step's longest). Objects made later are collected as before.
 """
 from __future__ import annotations
 

@@ -107,16 +107,21 @@ def slow_scans(data, warmup: int) -> dict:
     """Which scans are slow (default settings, CPU time of the thread): the median ms per
     step of the scans in which a track was born (a birth relayouts the table), of those
     with a merged cluster, and of the others; how many of the slowest 1 % had a birth; and
-    the full (generation 2) garbage collections that ran inside a timed step (before the
-    heap was frozen at start-up, ``preload.freeze_heap``, each took 35-70 ms)."""
+    the full (generation 2) garbage collections that ran inside a timed step, and the
+    longest, ms (before the heap was frozen at start-up, ``preload.freeze_heap``, each
+    took 35-70 ms)."""
     core = TrackingCore(TrackingParams(**ROBOT))
     for s in data[:warmup]:
         core.step(s)
-    full: list[int] = []
+    full: list[float] = []       # ms of each full collection
+    start = [0.0]
 
     def seen(phase: str, info: dict) -> None:
-        if phase == "start" and info["generation"] == 2:
-            full.append(1)
+        if info["generation"] == 2:
+            if phase == "start":
+                start[0] = time.perf_counter()
+            else:
+                full.append(1e3 * (time.perf_counter() - start[0]))
 
     gc.callbacks.append(seen)
     rows = []
@@ -127,7 +132,7 @@ def slow_scans(data, warmup: int) -> dict:
             t0 = time.thread_time_ns()
             core.step(s)
             t = (time.thread_time_ns() - t0) * 1e-6
-            rows.append((t, st["born"] > born, st["merged"] > merged, len(full) > g))
+            rows.append((t, st["born"] > born, st["merged"] > merged, full[g:]))
     finally:
         gc.callbacks.remove(seen)
     t = np.array([r[0] for r in rows])
@@ -139,7 +144,7 @@ def slow_scans(data, warmup: int) -> dict:
             "merge_scans": int(merge.sum()), "merge_ms_p50": med(merge),
             "other_ms_p50": med(~birth & ~merge),
             "slowest_1pct_with_birth": f"{int(birth[slow].sum())} of {slow.size}",
-            "full_gc_in_steps": int(sum(r[3] for r in rows))}
+            **_gc_figures("", [{"full_gc": [x for r in rows for x in r[3]]}])}
 
 
 def time_stages(data, warmup: int) -> dict:
@@ -200,11 +205,16 @@ from shared.messages import LaserScan
 from services.tracking.core import TrackingCore, TrackingParams
 scans = [LaserScan.model_validate(d) for d in json.load(open(sys.argv[1]))]
 warmup, robot = int(sys.argv[2]), json.loads(sys.argv[3])
-gcs = 0
+gcs = []
 core = TrackingCore(TrackingParams(**robot))
-cpu, digests, rings, full = [], [], [], []
-gc.callbacks.append(lambda phase, info: full.append(1)
-                    if phase == "start" and info["generation"] == 2 else None)
+cpu, digests, rings, full, gc_t = [], [], [], [], [0.0]
+def on_gc(phase, info):
+    if info["generation"] == 2:
+        if phase == "start":
+            gc_t[0] = time.perf_counter()
+        else:
+            full.append(1e3 * (time.perf_counter() - gc_t[0]))
+gc.callbacks.append(on_gc)
 digest = lambda m: hashlib.sha1(msgpack.packb(m.model_dump(mode="python"),
                                               use_bin_type=True)).hexdigest()
 for k, s in enumerate(scans):
@@ -214,7 +224,7 @@ for k, s in enumerate(scans):
     t1 = time.thread_time_ns()
     if k >= warmup:
         cpu.append(t1 - t0)
-        gcs += len(full) > g
+        gcs.extend(full[g:])
     digests.append(digest(res.obstacles))
     rings.append(digest(res.rings) if res.rings is not None else "")
 print(json.dumps({"cpu_ns": cpu, "digests": digests, "rings": rings, "full_gc": gcs}))
@@ -226,6 +236,15 @@ def _sample(root: Path, path: str, warmup: int) -> dict:
     out = subprocess.run([sys.executable, "-c", _SAMPLE, path, str(warmup), json.dumps(ROBOT)],
                          cwd=root, env=env, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _gc_figures(name: str, runs: list[dict]) -> dict:
+    """How many full garbage collections ran inside the timed steps of ``runs``, and the
+    longest, ms."""
+    ms = [t for r in runs for t in r.get("full_gc", [])]
+    pre = f"{name}_" if name else ""
+    return {f"{pre}full_gc_in_steps": len(ms),
+            f"{pre}full_gc_max_ms": round(max(ms), 3) if ms else 0.0}
 
 
 def baseline(base: Path, data, warmup: int, rounds: int = 2) -> dict:
@@ -245,8 +264,11 @@ def baseline(base: Path, data, warmup: int, rounds: int = 2) -> dict:
     same_rings = sum(a == b for a, b in zip(old[0]["rings"], new[0]["rings"]))
     return {"old_step_cpu_ms": summary(t_old, "ms"), "new_step_cpu_ms": summary(t_new, "ms"),
             "p50_old_over_new": float(np.median(t_old) / np.median(t_new)),
-            "old_full_gc_in_steps": sum(r.get("full_gc", 0) for r in old),
-            "new_full_gc_in_steps": sum(r.get("full_gc", 0) for r in new),
+            "old_step_cpu_ms_p999_max": [round(float(np.percentile(t_old, 99.9)) * 1e3, 3),
+                                         round(float(t_old.max()) * 1e3, 3)],
+            "new_step_cpu_ms_p999_max": [round(float(np.percentile(t_new, 99.9)) * 1e3, 3),
+                                         round(float(t_new.max()) * 1e3, 3)],
+            **_gc_figures("old", old), **_gc_figures("new", new),
             "obstacle_lists_identical": f"{same} of {len(data)}",
             "ring_states_identical": f"{same_rings} of {len(data)}"}
 
