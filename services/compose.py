@@ -63,10 +63,11 @@ def _rt(topic, msg):
 
 
 def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
-                overrides: dict[str, dict[str, Any]] | None = None):
+                overrides: dict[str, dict[str, Any]] | None = None, tracker: bool = True):
     """(world, sensing, tracking, planner) cores configured as the services would be.
 
-    ``overrides``: per service name, settings fields (as ``--set`` would give them)."""
+    ``overrides``: per service name, settings fields (as ``--set`` would give them).
+    ``tracker``: False gives no tracking core (None): true perception has no tracker."""
     from services.sensing.core import SensingCore
     from services.tracking.core import TrackingCore
     from services.world.core import WorldCore
@@ -81,7 +82,7 @@ def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
         spec = SensorSpec.model_validate({**spec.model_dump(), **sens_ov.pop("sensor")})
     sensing = SensingCore(spec, seed=seed, heading=math.radians(sens_ov.get("heading_deg", 0.0)))
     track_settings = registry.load("tracking").Settings(**ov.get("tracking", {}))
-    tracking = TrackingCore(track_settings)
+    tracking = TrackingCore(track_settings) if tracker else None
     plan_settings = planner_settings(seed, planner, ov)
     plan = make_planner(plan_settings.planner, plan_settings)
     return world, sensing, tracking, plan
@@ -110,7 +111,8 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
         raise ValueError(f"perception {perception!r}: expected 'tracked' or 'truth'")
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     seed = sc.seed if seed is None else int(seed)
-    world, sensing, tracking, plan = build_cores(sc, seed, planner, overrides)
+    world, sensing, tracking, plan = build_cores(sc, seed, planner, overrides,
+                                                 tracker=perception == "tracked")
     guard = CommandGuard(planner_settings(seed, planner, overrides).guard)
     name = getattr(sc, "name", None) or (Path(scenario).stem if not isinstance(scenario, Scenario) else "scenario")
     ep = Episode(scenario=str(name), seed=seed, planner=planner)
