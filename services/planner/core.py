@@ -467,16 +467,9 @@ class GOAPlanner(Planner):
         (x_o - p) . (v_o - v_robot) < 0. Straight is then not trusted (its prediction
         cannot foresee a reversal)."""
         guard = self.params.straight_guard
-        if guard <= 0.0 or not len(cy.all_obs):
+        if guard <= 0.0:
             return False
-        o = cy.all_obs.near(cy.p, guard + cy.R)
-        if not len(o):
-            return False
-        x = np.concatenate([o.cc, o.bc])
-        v = np.concatenate([o.cv, o.bv])
-        moving = np.hypot(*v.T) > MOVING_FRAC * max_speed
-        closing = np.einsum("ij,ij->i", x - cy.p[None], v - v_robot[None]) < 0.0
-        return bool(np.any(moving & closing))
+        return cy.all_obs.closing(cy.p, guard + cy.R, v_robot, MOVING_FRAC * max_speed)
 
     def _pressed(self, cy: _Cycle, odom: Odometry) -> bool:
         """True when a moving obstacle (speed above MOVING_FRAC x max_speed) is within
@@ -484,17 +477,10 @@ class GOAPlanner(Planner):
         (x_o - p) . (v_o - v_robot) < 0 with v_robot the last commanded step / dt: the
         robot is then avoiding it, and a lack of progress is not a trap."""
         guard = self.params.stall_moving_guard
-        if guard <= 0.0 or not len(cy.all_obs):
-            return False
-        o = cy.all_obs.near(cy.p, guard + cy.R)
-        if not len(o):
+        if guard <= 0.0:
             return False
         v_robot = np.zeros(2) if self._prev_step is None else self._prev_step / cy.dt
-        x = np.concatenate([o.cc, o.bc])
-        v = np.concatenate([o.cv, o.bv])
-        moving = np.hypot(*v.T) > MOVING_FRAC * odom.max_speed
-        closing = np.einsum("ij,ij->i", x - cy.p[None], v - v_robot[None]) < 0.0
-        return bool(np.any(moving & closing))
+        return cy.all_obs.closing(cy.p, guard + cy.R, v_robot, MOVING_FRAC * odom.max_speed)
 
     def _has_walls(self, cy: _Cycle) -> bool:
         """A trap needs something to follow: an obstacle within the escape rays' reach

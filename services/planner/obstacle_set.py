@@ -15,7 +15,8 @@ import numpy as np
 from shared.geometry import box_sdf, circle_sdf, segment_point_distance
 from shared.messages import ObstacleList
 
-from .prepared import PreparedSet, kernels as _kernels
+from .obstacle_table import table
+from .prepared import PreparedSet, kernels as _kernels, setup_kernels
 
 __all__ = ["ObstacleSet"]
 
@@ -63,19 +64,13 @@ class ObstacleSet:
         off it (see :meth:`prepare`)."""
         if msg is None:
             return cls.empty()
-        lag = t0 - msg.stamp
-        kind = {"circle": 1.0, "box": 2.0}
-        A = np.array([(kind.get(o.shape, 0.0), o.x, o.y, o.vx, o.vy, o.radius, o.length, o.width,
-                       o.theta, *o.pos_cov, *o.vel_cov)
-                      for o in msg.obstacles if use_unconfirmed or o.confirmed], float).reshape(-1, 17)
-        var = np.stack([_lam_max(A[:, 9:13]), _lam_max(A[:, 13:17])], axis=1)
-        c, b = A[:, 0] == 1.0, A[:, 0] == 2.0                         # circles, boxes
-        cv, bv = A[c, 3:5], A[b, 3:5]
-        return cls(cc=A[c, 1:3] + cv * lag, cr=A[c, 5], cv=cv, cvar=var[c],
-                   bc=A[b, 1:3] + bv * lag, bh=0.5 * A[b, 6:8], bt=A[b, 8], bv=bv, bvar=var[b],
-                   sigma=sigma, cap=cap, manoeuvre=manoeuvre,
-                   fence=None if fence is None else
-                   np.array([fence.xmin, fence.ymin, fence.xmax, fence.ymax], float))
+        arrays = setup_kernels().from_table(table(msg), float(t0 - msg.stamp),
+                                            bool(use_unconfirmed))      # compiled, one pass
+        out = cls(*arrays[:9], sigma=sigma, cap=cap, manoeuvre=manoeuvre,
+                  fence=None if fence is None else
+                  np.array([fence.xmin, fence.ymin, fence.xmax, fence.ymax], float))
+        out._spd = arrays[9:]                                         # |v| of circles, boxes
+        return out
 
     def __len__(self) -> int:
         return len(self.cr) + len(self.bt)
@@ -152,17 +147,24 @@ class ObstacleSet:
         radii (T, C), box centres (T, B, 2), box inflations (T, B) (see :meth:`prepare`).
         Compiled (kernels.obstacle_state); :meth:`_state_reference` is the numpy form."""
         C, T = len(self.cr), len(t)
-        f = self.fence
-        pos, r = _kernels().obstacle_state(
-            np.concatenate([self.cc, self.bc]), np.concatenate([self.cv, self.bv]),
-            np.ascontiguousarray(self.bh, dtype=float), np.ascontiguousarray(self.bt, dtype=float),
-            C, np.concatenate([self.cr, np.zeros(len(self.bt))]),
-            np.concatenate([self.cvar, self.bvar]), np.concatenate(self.speeds()),
-            np.ascontiguousarray(t, dtype=float),
-            np.zeros(T) if extra is None else np.ascontiguousarray(extra, dtype=float),
-            np.zeros(4) if f is None else np.asarray(f, float), f is not None,
-            float(self.sigma), float(self.manoeuvre), float(self.cap), self.inflates)
+        pos, r = _kernels().obstacle_state(*self._state_args(t, extra))
         return pos[:, :C], r[:, :C], pos[:, C:], r[:, C:]
+
+    def _state_args(self, t: np.ndarray, extra: np.ndarray | None) -> tuple:
+        """kernels.obstacle_state's arguments (the obstacles' arrays made once per set)."""
+        got = self.__dict__.get("_flat")
+        if got is None:
+            f = self.fence
+            got = self._flat = (
+                np.concatenate([self.cc, self.bc]), np.concatenate([self.cv, self.bv]),
+                np.ascontiguousarray(self.bh, dtype=float), np.ascontiguousarray(self.bt, dtype=float),
+                len(self.cr), np.concatenate([self.cr, np.zeros(len(self.bt))]),
+                np.concatenate([self.cvar, self.bvar]), np.concatenate(self.speeds()),
+                np.zeros(4) if f is None else np.asarray(f, float), f is not None,
+                float(self.sigma), float(self.manoeuvre), float(self.cap), self.inflates)
+        t = np.ascontiguousarray(t, dtype=float)
+        ex = np.zeros(len(t)) if extra is None else np.ascontiguousarray(extra, dtype=float)
+        return (*got[:8], t, ex, *got[8:])
 
     def _state_reference(self, t: np.ndarray, extra: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """:meth:`_state` in numpy (the reference of its kernel)."""
@@ -184,14 +186,11 @@ class ObstacleSet:
     def prepare(self, t: np.ndarray, extra: np.ndarray | None = None) -> "PreparedSet":
         """The obstacles at times t (T,) (s after t0): x + v t (reflected off the fence
         if known), inflated by their uncertainty and by ``extra`` (T,) s of their own
-        motion (a time bin's half width)."""
+        motion (a time bin's half width). Compiled (setup_kernels.prepared); the numpy
+        form is tests/planner/setup_reference.py."""
         t = np.atleast_1d(np.asarray(t, float))
-        cc, cr, bc, bi = self._state(t, extra)
-        T = len(t)
-        bh = np.repeat(self.bh[None], T, axis=0).reshape(-1, 2)       # the same at every time
-        bt = np.repeat(self.bt[None], T, axis=0).reshape(-1)
-        return PreparedSet(T, cc.reshape(-1, 2), cr.reshape(-1), bc.reshape(-1, 2), bh, bt,
-                           bi.reshape(-1))
+        M = len(self)
+        return self._prepared(t, extra, np.arange(M), np.zeros(M, bool), 0)
 
     def prepare_cycle(self, t: np.ndarray) -> tuple["PreparedSet", bool]:
         """A planning cycle's set: the obstacles that do not change with time (see
@@ -203,21 +202,21 @@ class ObstacleSet:
         if fc.all() and fb.all():
             return self.prepare(np.zeros(1)), False
         t = np.atleast_1d(np.asarray(t, float))
-        T = len(t)
-        cc, cr, bc, bi = self._state(np.concatenate([[0.0], t]))     # row 0: now, rows 1..: t
-
-        def cols(a: np.ndarray, keep: np.ndarray) -> np.ndarray:      # (T, fixed + moving, ...)
-            return np.concatenate([np.repeat(a[:1, keep], T, axis=0), a[1:, ~keep]], axis=1)
-
-        bh = np.concatenate([self.bh[fb], self.bh[~fb]])
-        bt = np.concatenate([self.bt[fb], self.bt[~fb]])
-        out = PreparedSet(T, cols(cc, fc).reshape(-1, 2), cols(cr, fc).reshape(-1),
-                          cols(bc, fb).reshape(-1, 2),
-                          np.repeat(bh[None], T, axis=0).reshape(-1, 2),
-                          np.repeat(bt[None], T, axis=0).reshape(-1),
-                          cols(bi, fb).reshape(-1))
+        C = len(self.cr)
+        ic, ib = np.arange(C), np.arange(C, len(self))
+        order = np.concatenate([ic[fc], ic[~fc], ib[fb], ib[~fb]])
+        keep = np.concatenate([fc[fc], fc[~fc], fb[fb], fb[~fb]])
+        out = self._prepared(np.concatenate([[0.0], t]), None, order, keep, 1)
         out.still = (int(fc.sum()), int(fb.sum()))                    # the same in every column
         return out, True
+
+    def _prepared(self, t: np.ndarray, extra: np.ndarray | None, order: np.ndarray,
+                  still: np.ndarray, lead: int) -> "PreparedSet":
+        """setup_kernels.prepared: slot s of each column holds obstacle order[s], at t[0]
+        when still[s], else column k at t[k + lead]."""
+        got = setup_kernels().prepared(*self._state_args(t, extra), order.astype(np.int64),
+                                       still, lead)
+        return PreparedSet.from_parts(len(t) - lead, len(self.cr), *got)
 
     def sdf(self, points: np.ndarray, t: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """Signed distance (P, T) from each point to the nearest obstacle, each at its
@@ -236,14 +235,32 @@ class ObstacleSet:
                   if len(self.bt) else np.zeros(0, bool))
         return self.subset(keep_c, keep_b)
 
+    def surface(self, p: np.ndarray) -> tuple:
+        """(key, circles' (C,), boxes' (B,)) signed distances from point p now (circle_sdf,
+        box_sdf; compiled: setup_kernels.surface), kept for the last p."""
+        p = np.ascontiguousarray(p, dtype=float)
+        key = p.tobytes()
+        got = self.__dict__.get("_surface")
+        if got is None or got[0] != key:                              # distances from p, once
+            got = self._surface = (key, *setup_kernels().surface(
+                p, self.cc, self.cr, self.bc, self.bh, np.ascontiguousarray(self.bt, dtype=float)))
+        return got
+
+    def closing(self, p: np.ndarray, reach: float, v_robot: np.ndarray, speed: float) -> bool:
+        """Some obstacle faster than ``speed`` (length unit/s) whose surface is within
+        ``reach`` of p closes in on a robot at p moving at v_robot: (x - p) . (v - v_robot)
+        < 0 (compiled: setup_kernels.closing)."""
+        if not len(self):
+            return False
+        _, dc, db = self.surface(p)
+        return bool(setup_kernels().closing(dc, db, float(reach), self.cc, self.bc, self.cv,
+                                            self.bv, np.ascontiguousarray(p, dtype=float),
+                                            np.ascontiguousarray(v_robot, dtype=float),
+                                            float(speed)))
+
     def near(self, p: np.ndarray, reach: float) -> "ObstacleSet":
         """Only the obstacles whose surface is within ``reach`` of point p now."""
         if not len(self):
             return self
-        key = np.asarray(p, float).tobytes()
-        got = self.__dict__.get("_surface")
-        if got is None or got[0] != key:                              # distances from p, once
-            dc = circle_sdf(p, self.cc, self.cr)[0] if len(self.cr) else np.zeros(0)
-            db = box_sdf(p, self.bc, self.bh, self.bt)[0] if len(self.bt) else np.zeros(0)
-            got = self._surface = (key, dc, db)
+        got = self.surface(p)
         return self.subset(got[1] <= reach, got[2] <= reach)

@@ -28,6 +28,8 @@ from scipy.spatial import cKDTree
 
 from shared.messages import Bounds, ObstacleList
 
+from .obstacle_table import CONFIRMED, HITS, KIND, MOVING, STATIC, table
+
 
 def lam_max(cov: np.ndarray) -> np.ndarray:
     """Largest eigenvalue (M,) of 2x2 symmetric matrices given row major (M, 4)."""
@@ -93,21 +95,21 @@ class Movers:
         it may move any way at that speed (hits 0: not said, followed)."""
         if msg is None:
             return cls.empty()
-        A = np.array([(o.vx, o.vy, o.x, o.y, o.length, o.width, o.radius, o.theta,
-                       o.shape == "box", o.motion == "static",
-                       o.motion == "moving" and 0 < o.hits < velocity_hits, *o.vel_cov, *o.pos_cov)
-                      for o in msg.obstacles if use_unconfirmed or o.confirmed], float)
-        if not len(A):                                                # one pass over the list
+        A = table(msg)                                                # one pass, shared
+        if not use_unconfirmed:
+            A = A[A[:, CONFIRMED] != 0.0]
+        if not len(A):
             return cls.empty()
         lag = t0 - msg.stamp
-        v = A[:, 0:2].copy()
-        box, static, young = A[:, 8] != 0.0, A[:, 9] != 0.0, A[:, 10] != 0.0
-        var_v = lam_max(A[:, 11:15]) + np.where(young, (v * v).sum(axis=1), 0.0)
+        v = A[:, 3:5].copy()
+        box, static = A[:, 0] == KIND["box"], A[:, STATIC] != 0.0
+        young = (A[:, MOVING] != 0.0) & (0 < A[:, HITS]) & (A[:, HITS] < velocity_hits)
+        var_v = lam_max(A[:, 13:17]) + np.where(young, (v * v).sum(axis=1), 0.0)
         v[young] = 0.0
-        c = A[:, 2:4] + v * lag
-        h = np.where(box[:, None], 0.5 * A[:, 4:6], 0.0)
-        r = np.where(box, 0.0, A[:, 6])
-        return cls(c=c, v=v, h=h, theta=A[:, 7].copy(), r=r, var_p=lam_max(A[:, 15:19]),
+        c = A[:, 1:3] + v * lag
+        h = np.where(box[:, None], 0.5 * A[:, 6:8], 0.0)
+        r = np.where(box, 0.0, A[:, 5])
+        return cls(c=c, v=v, h=h, theta=A[:, 8].copy(), r=r, var_p=lam_max(A[:, 9:13]),
                    var_v=var_v, static=static)
 
     def __len__(self) -> int:

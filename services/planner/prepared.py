@@ -87,6 +87,26 @@ class PreparedSet:
         self.still = (0, 0)   # obstacles 0 .. still-1 of each shape: the same in every column
 
     @classmethod
+    def from_parts(cls, T: int, nc: int, cc: np.ndarray, cr: np.ndarray, bc: np.ndarray,
+                   bh: np.ndarray, bt: np.ndarray, bi: np.ndarray, cos: np.ndarray,
+                   sin: np.ndarray, par: np.ndarray, r_out: np.ndarray, r_in: np.ndarray,
+                   finite: bool, r_max: float) -> "PreparedSet":
+        """A set whose derived arrays are given (setup_kernels.prepared: the cosines and
+        sines of the rotations, the rows, finiteness, the largest size), the same as
+        ``PreparedSet(T, cc, cr, bc, bh, bt, bi)`` computes them."""
+        out = cls.__new__(cls)
+        out.T, out.cc, out.cr, out.bc, out.bh, out.bt, out.bi = T, cc, cr, bc, bh, bt, bi
+        nb = len(bt) // T
+        out.nc, out.nb = nc, nb
+        out._c = (cc.reshape(T, nc, 2), cr.reshape(T, nc))
+        out._b = (bc.reshape(T, nb, 2), cos.reshape(T, nb), sin.reshape(T, nb),
+                  bh.reshape(T, nb, 2), bi.reshape(T, nb))
+        out._b_r = (r_out[:, nc:], r_in[:, nc:])
+        out.finite, out.r_max, out.still = bool(finite), float(r_max), (0, 0)
+        out._rows_cache = (par, r_out, r_in)
+        return out
+
+    @classmethod
     def stack(cls, fixed: "PreparedSet", moving: "PreparedSet") -> "PreparedSet":
         """One set with the obstacles of ``fixed`` (prepared at one time: they do not
         move) in every column of ``moving`` (T times), before the moving ones."""
@@ -313,4 +333,11 @@ class Pairs:
 def kernels():
     """services.planner.kernels, imported when first needed (numba is not light)."""
     from . import kernels as k
+    return k
+
+
+@functools.lru_cache(maxsize=1)
+def setup_kernels():
+    """services.planner.setup_kernels, imported when first needed."""
+    from . import setup_kernels as k
     return k

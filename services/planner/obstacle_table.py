@@ -1,0 +1,55 @@
+"""An ObstacleList's tracks read once into one flat table, shared by the planner and the
+command guard of a process.
+
+Reading a list's tracks is one pydantic attribute read per field and track (some 600 for
+30 tracks); the GOA planner, the baselines and the guard each need them every cycle. :func:`table`
+reads them in one pass into a (n, len(COLUMNS)) float array and keeps it for the message
+object it came from (a small cache of the last :data:`KEEP` lists, held by identity: a
+message is not changed after it is made, so one read serves every reader of it in the
+process). The table is read-only.
+"""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from shared.messages import ObstacleList
+
+__all__ = ["COLUMNS", "KIND", "CONFIRMED", "STATIC", "MOVING", "HITS", "table"]
+
+COLUMNS = ("kind", "x", "y", "vx", "vy", "radius", "length", "width", "theta",
+           "pos_cov_xx", "pos_cov_xy", "pos_cov_yx", "pos_cov_yy",
+           "vel_cov_xx", "vel_cov_xy", "vel_cov_yx", "vel_cov_yy",
+           "confirmed", "static", "moving", "hits")
+KIND = {"circle": 1.0, "box": 2.0}   # column 0; any other shape 0.0
+CONFIRMED, STATIC, MOVING, HITS = 17, 18, 19, 20
+KEEP = 4                             # lists kept (the planner's, the guard's, a memory's)
+
+_cache: list[tuple[ObstacleList, object, int, np.ndarray]] = []
+_lock = threading.Lock()
+
+
+def read(msg: ObstacleList) -> np.ndarray:
+    """The table of ``msg``'s tracks (one pass; not cached)."""
+    kind = KIND.get
+    A = np.array([(kind(o.shape, 0.0), o.x, o.y, o.vx, o.vy, o.radius, o.length, o.width,
+                   o.theta, *o.pos_cov, *o.vel_cov, o.confirmed, o.motion == "static",
+                   o.motion == "moving", o.hits) for o in msg.obstacles],
+                 float).reshape(-1, len(COLUMNS))
+    A.flags.writeable = False
+    return A
+
+
+def table(msg: ObstacleList) -> np.ndarray:
+    """The table of ``msg``'s tracks, read once per message object (module doc)."""
+    obs = msg.obstacles
+    with _lock:
+        for m, o, n, A in _cache:
+            if m is msg and o is obs and n == len(obs):
+                return A
+    A = read(msg)
+    with _lock:
+        _cache.append((msg, obs, len(obs), A))
+        del _cache[:-KEEP]
+    return A
