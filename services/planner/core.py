@@ -415,19 +415,20 @@ class GOAPlanner(Planner):
         pts = p[None] + (s / dist)[:, None] * (target - p)[None]
         tau = s / max(speed, 1e-9)                                    # when the robot is there
         H = self.params.straight_horizon_s
-        obs = cy.all_obs.along(p, target, need + cy.all_obs.max_speed() * H)   # the whole way
-        if not len(obs):
+        obs = cy.all_obs                                              # those that may come near
+        order, nco, vmax = obs.along_indices(p, target, need + obs.max_speed() * H)   # the way
+        if not len(order):
             return True
-        if obs.max_speed() == 0.0:                                    # all static: one column
+        if vmax == 0.0:                                               # all static: one column
             nb, edges = 0, np.zeros(1)
-            prep = obs.prepare(np.zeros(1))
+            prep = obs.prepare_only(order, nco, np.zeros(1), np.zeros(1))
         else:
             width = max(cy.dt * 5.0, 0.25)                            # time bins, s
             nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
             edges = np.minimum(np.arange(nb + 1) * width, H)
             t_mid = np.append(0.5 * (edges[:-1] + edges[1:]), H)
             half = np.append(0.5 * (edges[1:] - edges[:-1]), 0.0)
-            prep = obs.prepare(t_mid, half)                           # swept within each bin
+            prep = obs.prepare_only(order, nco, t_mid, half)          # swept within each bin
         if prep.finite and np.isfinite(pts).all():                    # compiled: stops at the first
             par = prep._rows()[0]
             T, n = par.shape[1], par.shape[2]

@@ -188,35 +188,42 @@ class ObstacleSet:
         if known), inflated by their uncertainty and by ``extra`` (T,) s of their own
         motion (a time bin's half width). Compiled (setup_kernels.prepared); the numpy
         form is tests/planner/setup_reference.py."""
-        t = np.atleast_1d(np.asarray(t, float))
+        t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, float)))
+        ex = np.zeros(len(t)) if extra is None else np.ascontiguousarray(extra, dtype=float)
         M = len(self)
-        return self._prepared(t, extra, np.arange(M), np.zeros(M, bool), 0)
+        return self.prepare_only(np.arange(M), len(self.cr), t, ex)
+
+    def prepare_only(self, order: np.ndarray, nco: int, t: np.ndarray,
+                     ex: np.ndarray) -> "PreparedSet":
+        """:meth:`prepare` of the subset ``order`` (indices, circles first, nco of them:
+        circles 0 .. C-1, then boxes) at times t (T,) with extra ex (T,) (finite or not:
+        float arrays), without making the subset."""
+        F, S = self.packed()
+        got = setup_kernels().prepared(F, S, t, ex, order, np.zeros(len(order), bool), 0, nco)
+        return PreparedSet.from_parts(len(t), nco, *got)
 
     def prepare_cycle(self, t: np.ndarray) -> tuple["PreparedSet", bool]:
         """A planning cycle's set: the obstacles that do not change with time (see
         :meth:`split_static`) as they are now, in every column, before the others at times
         t (T,); one column (now) when none moves. Returns (set, whether some move): the
-        same numbers as ``PreparedSet.stack(fixed.prepare([0]), moving.prepare(t))``."""
-        still = lambda v, var: ~np.any(v != 0.0, axis=1) & ((var[:, 1] == 0.0) if self.sigma > 0 else True)
-        fc, fb = still(self.cv, self.cvar), still(self.bv, self.bvar)
-        if fc.all() and fb.all():
-            return self.prepare(np.zeros(1)), False
-        t = np.atleast_1d(np.asarray(t, float))
-        C = len(self.cr)
-        ic, ib = np.arange(C), np.arange(C, len(self))
-        order = np.concatenate([ic[fc], ic[~fc], ib[fb], ib[~fb]])
-        keep = np.concatenate([fc[fc], fc[~fc], fb[fb], fb[~fb]])
-        out = self._prepared(np.concatenate([[0.0], t]), None, order, keep, 1)
-        out.still = (int(fc.sum()), int(fb.sum()))                    # the same in every column
-        return out, True
+        same numbers as ``PreparedSet.stack(fixed.prepare([0]), moving.prepare(t))``.
+        Compiled (setup_kernels.prepared_cycle)."""
+        t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, float)))
+        *got, n_c, n_b, moving = setup_kernels().prepared_cycle(*self.packed(), t)
+        out = PreparedSet.from_parts(len(t) if moving else 1, len(self.cr), *got)
+        if moving:
+            out.still = (int(n_c), int(n_b))                          # the same in every column
+        return out, bool(moving)
 
-    def _prepared(self, t: np.ndarray, extra: np.ndarray | None, order: np.ndarray,
-                  still: np.ndarray, lead: int) -> "PreparedSet":
-        """setup_kernels.prepared: slot s of each column holds obstacle order[s], at t[0]
-        when still[s], else column k at t[k + lead]."""
-        got = setup_kernels().prepared(*self._state_args(t, extra), order.astype(np.int64),
-                                       still, lead)
-        return PreparedSet.from_parts(len(t) - lead, len(self.cr), *got)
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arrays as the set-up kernels take them (setup_kernels.pack), once per set."""
+        got = self.__dict__.get("_packed")
+        if got is None:
+            got = self._packed = setup_kernels().pack(
+                self.cc, self.cr, self.cv, self.cvar, self.bc, self.bh, self.bt, self.bv,
+                self.bvar, np.concatenate(self.speeds()), self.fence, self.sigma,
+                self.manoeuvre, self.cap, self.inflates)
+        return got
 
     def sdf(self, points: np.ndarray, t: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """Signed distance (P, T) from each point to the nearest obstacle, each at its
@@ -228,12 +235,27 @@ class ObstacleSet:
         circles: circle radius, box half diagonal, plus their uncertainty cap)."""
         if not len(self):
             return self
+        return self.subset(*self._along(a, b, reach))
+
+    def _along(self, a: np.ndarray, b: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`along`'s masks of the circles and boxes kept (numpy: the projection on the
+        segment is a BLAS product, whose rounding a kernel would not reproduce)."""
         extra = self.cap if self.inflates else 0.0
         keep_c = (segment_point_distance(a, b, self.cc) - self.cr - extra <= reach
                   if len(self.cr) else np.zeros(0, bool))
         keep_b = (segment_point_distance(a, b, self.bc) - np.hypot(*self.bh.T) - extra <= reach
                   if len(self.bt) else np.zeros(0, bool))
-        return self.subset(keep_c, keep_b)
+        return keep_c, keep_b
+
+    def along_indices(self, a: np.ndarray, b: np.ndarray, reach: float) -> tuple[np.ndarray, int, float]:
+        """:meth:`along` as indices for :meth:`prepare_only`: (the obstacles kept, circles
+        first; how many circles; the largest speed among them, as ``along(...).max_speed()``)."""
+        if not len(self):
+            return np.zeros(0, np.int64), 0, 0.0
+        keep_c, keep_b = self._along(a, b, reach)
+        order = np.flatnonzero(np.concatenate([keep_c, keep_b]))
+        spd = np.concatenate(self.speeds())[order] if len(order) else np.zeros(1)
+        return order, int(keep_c.sum()), float(spd.max(initial=0.0))
 
     def surface(self, p: np.ndarray) -> tuple:
         """(key, circles' (C,), boxes' (B,)) signed distances from point p now (circle_sdf,

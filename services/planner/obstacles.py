@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from shared.messages import Bounds, ObstacleList
 
-from .obstacle_table import CONFIRMED, HITS, KIND, MOVING, STATIC, table
+from .obstacle_table import table
 
 
 def lam_max(cov: np.ndarray) -> np.ndarray:
@@ -95,22 +95,11 @@ class Movers:
         it may move any way at that speed (hits 0: not said, followed)."""
         if msg is None:
             return cls.empty()
-        A = table(msg)                                                # one pass, shared
-        if not use_unconfirmed:
-            A = A[A[:, CONFIRMED] != 0.0]
-        if not len(A):
-            return cls.empty()
-        lag = t0 - msg.stamp
-        v = A[:, 3:5].copy()
-        box, static = A[:, 0] == KIND["box"], A[:, STATIC] != 0.0
-        young = (A[:, MOVING] != 0.0) & (0 < A[:, HITS]) & (A[:, HITS] < velocity_hits)
-        var_v = lam_max(A[:, 13:17]) + np.where(young, (v * v).sum(axis=1), 0.0)
-        v[young] = 0.0
-        c = A[:, 1:3] + v * lag
-        h = np.where(box[:, None], 0.5 * A[:, 6:8], 0.0)
-        r = np.where(box, 0.0, A[:, 5])
-        return cls(c=c, v=v, h=h, theta=A[:, 8].copy(), r=r, var_p=lam_max(A[:, 9:13]),
-                   var_v=var_v, static=static)
+        from . import obstacles_kernel
+
+        got = obstacles_kernel.movers_from_table(table(msg), float(t0 - msg.stamp),
+                                                 bool(use_unconfirmed), int(velocity_hits))
+        return cls(*got) if len(got[4]) else cls.empty()
 
     def __len__(self) -> int:
         return len(self.r)

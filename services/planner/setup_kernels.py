@@ -130,19 +130,27 @@ def closing(dc, db, reach, cc, bc, cv, bv, p, vr, vmin):
 
 
 @njit(cache=True)
-def prepared(x, v, bh, bt, nc, base, var, spd, t, ex, fence, has_fence, sigma, manoeuvre,
-             cap, inflates, order, still, lead):
-    """A PreparedSet's arrays: the M = C + B obstacles (circles first; obstacle_state's
-    arguments) at times t, laid out as T = len(t) - lead columns; slot s of a column holds
-    obstacle order[s] (circles' slots first), at time t[0] when still[s], else at
-    t[k + lead] in column k. Returns cc (T C, 2), cr (T C,), bc (T B, 2), bh, bt, bi
-    (T B,), cos, sin (T B,), the rows (7, T, M) with their circumradii and inradii (T, M)
-    (PreparedSet._rows), whether all are finite, and the largest obstacle size r_max."""
-    pos, r = obstacle_state(x, v, bh, bt, nc, base, var, spd, t, ex, fence, has_fence,
-                            sigma, manoeuvre, cap, inflates)
-    M, T = x.shape[0], t.shape[0] - lead
-    B = M - nc
-    cc, cr = np.empty((T * nc, 2)), np.empty(T * nc)
+def _state(F, S, t, ex):
+    """kernels.obstacle_state of the packed arrays (:func:`pack`)."""
+    nc = int(S[8])
+    return obstacle_state(F[:, 0:2], F[:, 2:4], F[nc:, 8:10], F[nc:, 10], nc, F[:, 4],
+                          F[:, 5:7], F[:, 7], t, ex, S[4:8], S[3] != 0.0, S[0], S[1], S[2],
+                          S[9] != 0.0)
+
+
+@njit(cache=True)
+def prepared(F, S, t, ex, order, still, lead, nco):
+    """A PreparedSet's arrays: the M obstacles packed in F (M, 11) and S (:func:`pack`) at
+    times t (T,), laid out as len(t) - lead columns; slot s of a column holds obstacle
+    order[s] (the first nco slots circles), at t[0] when still[s], else at t[k + lead] in
+    column k. Returns cc (T C, 2), cr (T C,), bc (T B, 2), bh, bt, bi (T B,), cos, sin (T
+    B,), the rows (7, T, n) with their circumradii and inradii (T, n) (PreparedSet._rows),
+    whether all are finite, and the largest obstacle size r_max."""
+    pos, r = _state(F, S, t, ex)
+    nc = int(S[8])
+    M, T = order.shape[0], t.shape[0] - lead
+    B = M - nco
+    cc, cr = np.empty((T * nco, 2)), np.empty(T * nco)
     bco, bho, bto, bi = np.empty((T * B, 2)), np.empty((T * B, 2)), np.empty(T * B), np.empty(T * B)
     cos, sin = np.empty(T * B), np.empty(T * B)
     par, r_out, r_in = np.empty((7, T, M)), np.empty((T, M)), np.empty((T, M))
@@ -156,16 +164,16 @@ def prepared(x, v, bh, bt, nc, base, var, spd, t, ex, fence, has_fence, sigma, m
             px, py, rr = pos[row, j, 0], pos[row, j, 1], r[row, j]
             par[0, k, s], par[1, k, s] = px, py
             finite = finite and math.isfinite(px) and math.isfinite(py) and math.isfinite(rr)
-            if s < nc:
-                i = k * nc + s
+            if s < nco:
+                i = k * nco + s
                 cc[i, 0], cc[i, 1], cr[i] = px, py, rr
                 par[2, k, s], par[3, k, s], par[4, k, s], par[5, k, s] = 1.0, 0.0, 0.0, 0.0
                 par[6, k, s] = rr
                 r_out[k, s] = r_in[k, s] = rr
                 a_c = fmax(abs(rr), a_c)
             else:
-                i, b = k * B + s - nc, j - nc
-                hx, hy, th = bh[b, 0], bh[b, 1], bt[b]
+                i = k * B + s - nco
+                hx, hy, th = F[j, 8], F[j, 9], F[j, 10]
                 co, si = math.cos(th), math.sin(th)
                 bco[i, 0], bco[i, 1], bho[i, 0], bho[i, 1] = px, py, hx, hy
                 bto[i], bi[i], cos[i], sin[i] = th, rr, co, si
@@ -178,3 +186,58 @@ def prepared(x, v, bh, bt, nc, base, var, spd, t, ex, fence, has_fence, sigma, m
                 finite = finite and math.isfinite(hx) and math.isfinite(hy) and math.isfinite(th)
     r_max = a_b if a_b > a_c else a_c                 # Python's max(a_c, a_b)
     return cc, cr, bco, bho, bto, bi, cos, sin, par, r_out, r_in, finite, r_max
+
+
+@njit(cache=True)
+def prepared_cycle(F, S, t):
+    """ObstacleSet.prepare_cycle's set: the obstacles that do not change with time (zero
+    velocity and, with sigma > 0, no velocity variance) at time 0 before the others at
+    times t (T,) in every column; one column at time 0 when none moves. Returns
+    :func:`prepared`'s arrays, the numbers of still circles and boxes, whether some move."""
+    M, nc = F.shape[0], int(S[8])
+    fixed = np.empty(M, np.bool_)
+    for j in range(M):
+        fixed[j] = not (F[j, 2] != 0.0 or F[j, 3] != 0.0) and (F[j, 6] == 0.0 if S[0] > 0 else True)
+    n_c = n_b = 0
+    for j in range(M):
+        if fixed[j]:
+            if j < nc:
+                n_c += 1
+            else:
+                n_b += 1
+    if n_c + n_b == M:
+        return prepared(F, S, np.zeros(1), np.zeros(1), np.arange(M), np.zeros(M, np.bool_),
+                        0, nc) + (0, 0, False)
+    order, still = np.empty(M, np.int64), np.empty(M, np.bool_)
+    s = 0
+    for lo, hi in ((0, nc), (nc, M)):
+        for want in (True, False):
+            for j in range(lo, hi):
+                if fixed[j] == want:
+                    order[s], still[s] = j, want
+                    s += 1
+    tt = np.empty(t.shape[0] + 1)
+    tt[0] = 0.0
+    tt[1:] = t
+    return prepared(F, S, tt, np.zeros(tt.shape[0]), order, still, 1, nc) + (n_c, n_b, True)
+
+
+def pack(cc, cr, cv, cvar, bc, bh, bt, bv, bvar, spd, fence, sigma, manoeuvre, cap, inflates):
+    """An ObstacleSet's arrays as :func:`prepared` takes them: F (M, 11) per obstacle
+    (circles first) x, y, vx, vy, base radius (a box: 0), position and velocity variance,
+    speed, half extents and rotation (a circle: 0); S (10,) sigma, manoeuvre, cap, has a
+    fence, the fence (xmin, ymin, xmax, ymax), the number of circles, inflates."""
+    C, M = len(cr), len(cr) + len(bt)
+    F = np.zeros((M, 11))
+    F[:C, 0:2], F[C:, 0:2] = cc, bc
+    F[:C, 2:4], F[C:, 2:4] = cv, bv
+    F[:C, 4] = cr
+    F[:C, 5:7], F[C:, 5:7] = cvar, bvar
+    F[:, 7] = spd
+    F[C:, 8:10], F[C:, 10] = bh, bt
+    S = np.zeros(10)
+    S[0:3] = sigma, manoeuvre, cap
+    if fence is not None:
+        S[3], S[4:8] = 1.0, fence
+    S[8], S[9] = C, float(inflates)
+    return F, S
