@@ -62,6 +62,7 @@ class Scene:
     points: np.ndarray
     movers: Movers
     fence: object | None
+    _args: tuple | None = None    # the kernel's arrays of the scene (made on first use)
 
     @classmethod
     def of(cls, odom: Odometry, obstacles: ObstacleList | None, points: np.ndarray,
@@ -80,17 +81,17 @@ class Scene:
     def clearance(self, Q: np.ndarray, t: np.ndarray, radius: float) -> np.ndarray:
         """Least clearance (N,) of the robot disc at Q (N, S, 2) at times t (S,): to the
         static points, the movers at c + v t and the geofence (one compiled pass,
-        ``guard_kernel.clearance``; the numpy form: tests/planner/guard_reference.py)."""
+        ``guard_kernel.clearance_at``; the numpy form: tests/planner/guard_reference.py)."""
         from . import guard_kernel
 
-        mv = self.movers
-        C = mv.c[None] + np.asarray(t, float)[:, None, None] * mv.v[None]   # c + v t (S, M, 2)
-        r = mv.r[None] + np.zeros((len(t), len(mv)))                       # no inflation
-        f = self.fence
-        fence = _NO_FENCE if f is None else np.array([f.xmin, f.xmax, f.ymin, f.ymax], float)
-        return guard_kernel.clearance(_f64(Q), _f64(self.points), _f64(C), _f64(mv.h),
-                                      _f64(np.cos(mv.theta)), _f64(np.sin(mv.theta)),
-                                      _f64(r), fence, float(radius))
+        if self._args is None:                                        # once per scene
+            mv, f = self.movers, self.fence
+            self._args = (_f64(self.points), _f64(mv.c), _f64(mv.v), _f64(mv.h),
+                          _f64(np.cos(mv.theta)), _f64(np.sin(mv.theta)), _f64(mv.r),
+                          _NO_FENCE if f is None else np.array([f.xmin, f.xmax, f.ymin, f.ymax], float))
+        pts, c, v, h, cos, sin, r, fence = self._args
+        return guard_kernel.clearance_at(_f64(Q), pts, c, v, _f64(t), h, cos, sin, r, fence,
+                                         float(radius))
 
 
 _NO_FENCE = np.zeros(0)

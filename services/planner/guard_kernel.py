@@ -57,3 +57,19 @@ def clearance(Q, points, C, h, cos, sin, r, fence, radius):
             least = _min(least, c - radius)
         out[n] = least
     return out
+
+
+@njit(cache=True)
+def clearance_at(Q, points, c, v, t, h, cos, sin, r, fence, radius):
+    """:func:`clearance` with the movers given at the odometry time: centres c (M, 2),
+    velocities v (M, 2), rounding r (M,); at the samples' times t (S,) they are at
+    c + t v (numpy's ``c[None] + t[:, None, None] * v[None]``), rounded by r + 0."""
+    S, M = t.shape[0], c.shape[0]
+    C = np.empty((S, M, 2))
+    R = np.empty((S, M))
+    for s in range(S):
+        for k in range(M):
+            C[s, k, 0] = c[k, 0] + t[s] * v[k, 0]
+            C[s, k, 1] = c[k, 1] + t[s] * v[k, 1]
+            R[s, k] = r[k] + 0.0
+    return clearance(Q, points, C, h, cos, sin, R, fence, radius)

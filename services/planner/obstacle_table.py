@@ -6,17 +6,19 @@ Reading a list's tracks is one pydantic attribute read per field and track (some
 reads them in one pass into a (n, len(COLUMNS)) float array and keeps it for the message
 object it came from (a small cache of the last :data:`KEEP` lists, held by identity: a
 message is not changed after it is made, so one read serves every reader of it in the
-process). The table is read-only.
+process). The table is read-only. :func:`once` keeps other arrays made from a list the same
+way (its static returns as points: the guard's and goa-mpc's memory's).
 """
 from __future__ import annotations
 
 import threading
+from typing import Callable
 
 import numpy as np
 
 from shared.messages import ObstacleList
 
-__all__ = ["COLUMNS", "KIND", "CONFIRMED", "STATIC", "MOVING", "HITS", "table"]
+__all__ = ["COLUMNS", "KIND", "CONFIRMED", "STATIC", "MOVING", "HITS", "once", "read", "table"]
 
 COLUMNS = ("kind", "x", "y", "vx", "vy", "radius", "length", "width", "theta",
            "pos_cov_xx", "pos_cov_xy", "pos_cov_yx", "pos_cov_yy",
@@ -26,7 +28,7 @@ KIND = {"circle": 1.0, "box": 2.0}   # column 0; any other shape 0.0
 CONFIRMED, STATIC, MOVING, HITS = 17, 18, 19, 20
 KEEP = 4                             # lists kept (the planner's, the guard's, a memory's)
 
-_cache: list[tuple[ObstacleList, object, int, np.ndarray]] = []
+_cache: list[tuple[ObstacleList, object, int, dict]] = []   # (message, its list, length, what was made)
 _lock = threading.Lock()
 
 
@@ -41,15 +43,27 @@ def read(msg: ObstacleList) -> np.ndarray:
     return A
 
 
-def table(msg: ObstacleList) -> np.ndarray:
-    """The table of ``msg``'s tracks, read once per message object (module doc)."""
+def once(msg: ObstacleList, key: object, make: Callable[[ObstacleList], np.ndarray]) -> np.ndarray:
+    """``make(msg)`` (an array, made read-only), made once per message object and key
+    (module doc)."""
     obs = msg.obstacles
     with _lock:
-        for m, o, n, A in _cache:
+        for m, o, n, made in _cache:
             if m is msg and o is obs and n == len(obs):
-                return A
-    A = read(msg)
+                if key in made:
+                    return made[key]
+                break
+        else:
+            made = {}
+            _cache.append((msg, obs, len(obs), made))
+            del _cache[:-KEEP]
+    out = make(msg)
+    out.flags.writeable = False
     with _lock:
-        _cache.append((msg, obs, len(obs), A))
-        del _cache[:-KEEP]
-    return A
+        made[key] = out
+    return out
+
+
+def table(msg: ObstacleList) -> np.ndarray:
+    """The table of ``msg``'s tracks, read once per message object (module doc)."""
+    return once(msg, "tracks", read)

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from shared.messages import Bounds, ObstacleList
 
-from .obstacle_table import table
+from .obstacle_table import once, table
 
 
 def lam_max(cov: np.ndarray) -> np.ndarray:
@@ -463,7 +463,13 @@ def segment_points_numpy(segments: np.ndarray, spacing: float) -> np.ndarray:
 
 def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
     """The static geometry of an obstacle list as points (P, 2): its static points and
-    points along its static segments."""
+    points along its static segments. Made once per message and spacing (read-only;
+    obstacle_table.once): the guard and goa-mpc's memory read the same list."""
+    return once(msg, ("static", float(spacing)), lambda m: _static_returns(m, spacing))
+
+
+def _static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
+    """:func:`static_returns`, made."""
     pts = _pairs(msg.static_points, 2)
     if msg.static_segments:
         pts = np.concatenate([pts, segment_points(_pairs(msg.static_segments, 4), spacing)])

@@ -7,6 +7,7 @@ choices documented in docs/planner.md. Figures only, no assertions.
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only planner --quick   # old vs new cycle
     python -m tests.bench.bench_planner --profile [--cycles 100]          # where a cycle goes
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --instructions --cycles 20
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --old-new [--cycles 300]
     python -m tests.bench.bench_planner --sweep variant|lambda|iterations|lookahead|escape [--seeds 20]
 """
 from __future__ import annotations
@@ -132,6 +133,46 @@ def profile_cycles(n: int, top: int = 15) -> str:
     for key in ("tottime", "ncalls"):
         pstats.Stats(prof, stream=out).sort_stats(key).print_stats(top)
     return out.getvalue()
+
+
+_CPU_STEP = """
+import json, sys, time
+import numpy as np
+from services.planner.core import GOAPlanner
+from services.planner.guard import CommandGuard
+from shared import messages as m
+from tests.bench import bench_planner as bp
+from tests.planner import sim
+n, part = int(sys.argv[1]), sys.argv[2] if len(sys.argv) > 2 else "guard"
+pl, guard = GOAPlanner(), CommandGuard()
+tgt = m.Target(stamp=0.0, x=90.0, y=50.0, tolerance=2.0)
+scenes = [bp._cycle_scene(s) for s in range(8)]
+out = []
+for i in range(n + 20):
+    obs, p = scenes[i % len(scenes)]
+    p = p + np.random.default_rng(i).uniform(-0.5, 0.5, 2)
+    ol, od = sim.obstacle_list(obs, i, 0.1 * i), sim.odom(p, i, 0.1 * i, bp.B)
+    cmd = m.VelocityCommand(stamp=0.1 * i, seq=i, vx=3.0, vy=1.0, planner="goa", status="optimised")
+    pl.reset()
+    t0 = time.thread_time()
+    if part == "step":                       # the planner's cycle, then the guard on its list
+        cmd = pl.plan(0.1 * i, od, tgt, ol).cmd
+    guard.check(cmd, od, ol)
+    if i >= 20:
+        out.append(time.thread_time() - t0)
+x = 1e3 * np.array(out)
+print(json.dumps({"p50": float(np.percentile(x, 50)), "p99": float(np.percentile(x, 99))}))
+"""
+
+
+def guard_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
+    """The command guard's check alone (a fresh list each time: it reads the list) and a
+    whole step (the GOA cycle, then the guard on the same list), thread CPU ms p50 / p99,
+    of this checkout and of $GOANAV_BENCH_BASELINE alternately (``stats.cycles_old_new``)."""
+    guard = _CPU_STEP.replace('sys.argv[2] if len(sys.argv) > 2 else "guard"', '"guard"')
+    step = _CPU_STEP.replace('sys.argv[2] if len(sys.argv) > 2 else "guard"', '"step"')
+    return {"guard_check": stats.cycles_old_new(guard, n, rounds),
+            "plan_and_guard": stats.cycles_old_new(step, n, rounds)}
 
 
 def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
@@ -346,6 +387,7 @@ def run(quick: bool) -> dict:
     figures: dict[str, Any] = time_cycles(100 if quick else 1000)
     if os.environ.get("GOANAV_BENCH_BASELINE"):
         figures["cycle_old_vs_new"] = cycles_old_new(100 if quick else 300)
+        figures["guard_old_vs_new"] = guard_old_new(100 if quick else 300)
     seeds = range(2 if quick else 10)
     figures["episodes_default"] = {"static30": episodes({}, seeds, 0),
                                    "mixed15_15": episodes({}, seeds, 15)}
@@ -375,7 +417,12 @@ if __name__ == "__main__":
     ap.add_argument("--cycles", type=int, default=100, help="cycles to profile")
     ap.add_argument("--instructions", action="store_true", help="instructions per GOA cycle "
                     "under callgrind (valgrind); with $GOANAV_BENCH_BASELINE also the old code's")
+    ap.add_argument("--old-new", action="store_true", help="with $GOANAV_BENCH_BASELINE: the "
+                    "GOA cycle, the guard's check and both in a step, old against new")
     a = ap.parse_args()
+    if a.old_new:
+        print(json.dumps({"cycle": cycles_old_new(a.cycles), **guard_old_new(a.cycles)}, indent=1))
+        raise SystemExit(0)
     if a.instructions:
         here = Path(__file__).resolve().parents[2]
         got = {"new_M_instructions": instructions_per_cycle(here, a.cycles)}
