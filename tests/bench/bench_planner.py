@@ -8,6 +8,7 @@ choices documented in docs/planner.md. Figures only, no assertions.
     python -m tests.bench.bench_planner --profile [--cycles 100]          # where a cycle goes
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --instructions --cycles 20
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --old-new [--cycles 300]
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --pieces   # Table 2 sample
     python -m tests.bench.bench_planner --sweep variant|lambda|iterations|lookahead|escape [--seeds 20]
 """
 from __future__ import annotations
@@ -163,6 +164,59 @@ for i in range(n + 20):
 x = 1e3 * np.array(out)
 print(json.dumps({"p50": float(np.percentile(x, 50)), "p99": float(np.percentile(x, 99))}))
 """
+
+
+_PIECES = """
+import collections, functools, json, sys, time
+from pathlib import Path
+from services.evaluation.runner import Job, run_job
+from services.planner import core, goa, guard
+T = collections.Counter()
+def wrap(owner, name, label):
+    f = getattr(owner, name)
+    @functools.wraps(f)
+    def timed(*a, **k):
+        t0 = time.process_time()
+        try:
+            return f(*a, **k)
+        finally:
+            T[label] += time.process_time() - t0
+    setattr(owner, name, timed)
+for owner, name, label in [(core.GOAPlanner, "plan", "planner plan"), (goa, "goa_minimise", "  goa_minimise"),
+                           (core.GOAPlanner, "_make_cycle", "  _make_cycle"),
+                           (core.GOAPlanner, "straight_clear", "  straight_clear"),
+                           (core.GOAPlanner, "_result", "  _result"),
+                           (guard.CommandGuard, "check", "guard check"), (guard.Scene, "of", "  Scene.of"),
+                           (guard.CommandGuard, "_static", "  _static"), (guard.Scene, "clearance", "  Scene.clearance")]:
+    wrap(owner, name, label)
+files = [str(Path("deploy/scenarios") / f"{s}.yaml") for s in sys.argv[2].split(",")]
+run_job(Job(files[0], "goa", 1, sets=("scenario:time_limit=2.0",)))      # warm-up
+T.clear()
+c0 = time.process_time()
+for f in files:
+    run_job(Job(f, "goa", 1))
+T["whole sample"] = time.process_time() - c0
+print(json.dumps(T))
+"""
+
+
+def episode_pieces(rounds: int = 2) -> dict[str, Any]:
+    """CPU s of the planner's and the guard's pieces over the Table 2 sample (the paper's
+    five scenarios x GOA, seed 1, in process, wrapper-timed), this checkout and
+    $GOANAV_BENCH_BASELINE alternately, ``rounds`` each: medians."""
+    from .bench_evaluation import TABLE2
+
+    roots = {"new": Path(__file__).resolve().parents[2],
+             "old": Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve()}
+    got: dict[str, list[dict]] = {"new": [], "old": []}
+    for _ in range(rounds):
+        for name, root in roots.items():
+            env = {**os.environ, "PYTHONPATH": str(root)}
+            out = subprocess.run([sys.executable, "-c", _PIECES, "", ",".join(TABLE2)], cwd=root,
+                                 env=env, capture_output=True, text=True, check=True).stdout
+            got[name].append(json.loads(out.splitlines()[-1]))
+    return {k: {name: float(np.median([g[k] for g in got[name]])) for name in roots}
+            for k in got["new"][0]}
 
 
 def guard_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
@@ -419,9 +473,14 @@ if __name__ == "__main__":
                     "under callgrind (valgrind); with $GOANAV_BENCH_BASELINE also the old code's")
     ap.add_argument("--old-new", action="store_true", help="with $GOANAV_BENCH_BASELINE: the "
                     "GOA cycle, the guard's check and both in a step, old against new")
+    ap.add_argument("--pieces", action="store_true", help="with $GOANAV_BENCH_BASELINE: CPU s of "
+                    "the planner's and the guard's pieces over the Table 2 sample, old and new")
     a = ap.parse_args()
     if a.old_new:
         print(json.dumps({"cycle": cycles_old_new(a.cycles), **guard_old_new(a.cycles)}, indent=1))
+        raise SystemExit(0)
+    if a.pieces:
+        print(json.dumps(episode_pieces(), indent=1))
         raise SystemExit(0)
     if a.instructions:
         here = Path(__file__).resolve().parents[2]
