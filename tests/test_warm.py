@@ -46,9 +46,9 @@ def test_warm_reaches_the_world_sensing_and_guard_kernels():
     from services.sensing import raycast_kernel
     from services.world import motion_kernel, swept_kernel
 
-    for kernel in (guard_kernel.clearance, guard_kernel.clearance_at,
-                   obstacles_kernel.segment_points, obstacles_kernel.movers_from_table, setup_kernels.from_table,
-                   setup_kernels.surface, setup_kernels.closing, setup_kernels.prepared,
-                   setup_kernels.prepared_cycle,
+    for kernel in (guard_kernel.clearance_at,            # (clearance: compiled inside it)
+                   obstacles_kernel.segment_points, obstacles_kernel.movers_from_table,
+                   setup_kernels.from_table, setup_kernels.surface, setup_kernels.closing,
+                   setup_kernels.prepared, setup_kernels.prepared_cycle,
                    raycast_kernel.nearest_box_hits, motion_kernel.positions, swept_kernel.swept):
         assert kernel.signatures, kernel
