@@ -68,14 +68,13 @@ class Scene:
     def of(cls, odom: Odometry, obstacles: ObstacleList | None, points: np.ndarray,
            reach: float) -> "Scene":
         """``points``: the static points known (P, 2); those within ``reach`` count."""
-        movers = Movers.empty()
         if len(points):
             p = np.array([odom.x, odom.y])
             points = points[np.hypot(*(points - p[None]).T) <= reach]
-        if obstacles is not None:
-            movers = Movers.from_message(obstacles, odom.stamp)
-            if (len(points) or obstacles.static_points or obstacles.static_segments) and len(movers):
-                movers = movers.select(~movers.static)
+        if obstacles is None:
+            return cls(points=points, movers=Movers.empty(), fence=odom.geofence)
+        returns = bool(len(points) or obstacles.static_points or obstacles.static_segments)
+        movers = Movers.from_message(obstacles, odom.stamp, moving_only=returns)
         return cls(points=points, movers=movers, fence=odom.geofence)
 
     def clearance(self, Q: np.ndarray, t: np.ndarray, radius: float) -> np.ndarray:

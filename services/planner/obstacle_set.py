@@ -33,7 +33,9 @@ class ObstacleSet:
 
     circles: centres cc (C, 2), radii cr (C,), velocities cv (C, 2); boxes: centres bc
     (B, 2), half extents bh (B, 2), rotations bt (B,), velocities bv (B, 2); per obstacle
-    the largest position / velocity variance (length unit^2, (length unit/s)^2).
+    the largest position / velocity variance (length unit^2, (length unit/s)^2). The arrays
+    are not changed once a set is made (its speeds and packed rows are kept; a changed
+    set is a new one: ``dataclasses.replace``).
     """
 
     cc: np.ndarray
@@ -69,7 +71,9 @@ class ObstacleSet:
         out = cls(*arrays[:9], sigma=sigma, cap=cap, manoeuvre=manoeuvre,
                   fence=None if fence is None else
                   np.array([fence.xmin, fence.ymin, fence.xmax, fence.ymax], float))
-        out._spd = arrays[9:]                                         # |v| of circles, boxes
+        out._spd = arrays[9:11]                                       # |v| of circles, boxes
+        out._packed = (arrays[11], setup_kernels().scalars(
+            len(out.cr), out.fence, out.sigma, out.manoeuvre, out.cap, out.inflates))
         return out
 
     def __len__(self) -> int:
@@ -81,6 +85,13 @@ class ObstacleSet:
                           self.bvar[keep_b], self.sigma, self.cap, self.manoeuvre, self.fence)
         if "_spd" in self.__dict__:                                   # the speeds come along
             out._spd = (self._spd[0][keep_c], self._spd[1][keep_b])
+        if "_packed" in self.__dict__:                                # and the packed rows
+            F, S = self._packed
+            C = len(self.cr)
+            idx = np.concatenate([np.arange(C)[keep_c], C + np.arange(len(self.bt))[keep_b]])
+            S = S.copy()
+            S[8] = len(out.cr)
+            out._packed = (F[idx], S)
         return out
 
     def speeds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -107,8 +118,12 @@ class ObstacleSet:
                            sb <= speed if len(self.bt) else np.zeros(0, bool))
 
     def max_speed(self) -> float:
-        v = np.concatenate(self.speeds()) if len(self) else np.zeros(1)
-        return float(v.max(initial=0.0))
+        """The largest tracked speed, length unit/s (0 without obstacles; made once)."""
+        got = self.__dict__.get("_vmax")
+        if got is None:
+            v = np.concatenate(self.speeds()) if len(self) else np.zeros(1)
+            got = self._vmax = float(v.max(initial=0.0))
+        return got
 
     @property
     def inflates(self) -> bool:

@@ -87,18 +87,21 @@ class Movers:
 
     @classmethod
     def from_message(cls, msg: ObstacleList | None, t0: float,
-                     use_unconfirmed: bool = True, velocity_hits: int = 0) -> "Movers":
+                     use_unconfirmed: bool = True, velocity_hits: int = 0,
+                     moving_only: bool = False) -> "Movers":
         """The tracks of ``msg`` extrapolated from its stamp to t0 (s): x + v (t0 - stamp).
         A moving track detected in fewer than ``velocity_hits`` scans has a heading that
         is not known yet (a velocity from two centroids of a leg that swings and stands):
         it stays where it is seen, its speed (squared) added to its velocity variance, so
-        it may move any way at that speed (hits 0: not said, followed)."""
+        it may move any way at that speed (hits 0: not said, followed). ``moving_only``:
+        without the tracks the tracker calls static (``select(~static)``)."""
         if msg is None:
             return cls.empty()
         from . import obstacles_kernel
 
         got = obstacles_kernel.movers_from_table(table(msg), float(t0 - msg.stamp),
-                                                 bool(use_unconfirmed), int(velocity_hits))
+                                                 bool(use_unconfirmed), int(velocity_hits),
+                                                 bool(moving_only))
         return cls(*got) if len(got[4]) else cls.empty()
 
     def __len__(self) -> int:

@@ -49,22 +49,22 @@ def segment_points(S, spacing):
 
 
 @njit(cache=True)
-def movers_from_table(A, lag, use_unconfirmed, velocity_hits):
+def movers_from_table(A, lag, use_unconfirmed, velocity_hits, moving_only):
     """``Movers.from_message``'s arrays from a track table A (n, 21) (obstacle_table):
     c, v, h (M, 2), theta, r, var_p, var_v (M,), static (M,) bool; a moving row seen in
     fewer than ``velocity_hits`` scans keeps its place, its speed squared added to its
-    velocity variance."""
+    velocity variance. ``moving_only``: the rows not called static only."""
     n = A.shape[0]
     M = 0
     for i in range(n):
-        if use_unconfirmed or A[i, 17] != 0.0:
+        if (use_unconfirmed or A[i, 17] != 0.0) and not (moving_only and A[i, 18] != 0.0):
             M += 1
     c, v, h = np.empty((M, 2)), np.empty((M, 2)), np.empty((M, 2))
     theta, r, var_p, var_v = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
     static = np.empty(M, np.bool_)
     j = 0
     for i in range(n):
-        if not (use_unconfirmed or A[i, 17] != 0.0):
+        if not (use_unconfirmed or A[i, 17] != 0.0) or (moving_only and A[i, 18] != 0.0):
             continue
         vx, vy = A[i, 3], A[i, 4]
         young = A[i, 19] != 0.0 and 0.0 < A[i, 20] and A[i, 20] < velocity_hits

@@ -42,9 +42,9 @@ def _lam_max(a, b1, b2, d):
 @njit(cache=True)
 def from_table(A, lag, use_unconfirmed):
     """ObstacleSet.from_message's arrays from a track table A (n, 21) (obstacle_table):
-    cc (C, 2), cr, cv, cvar (C, 2), bc (B, 2), bh, bt, bv, bvar, and the speeds |v| of the
-    circles (C,) and boxes (B,). Rows of kind 1 are circles, 2 boxes, others left out;
-    unconfirmed rows only with ``use_unconfirmed``."""
+    cc (C, 2), cr, cv, cvar (C, 2), bc (B, 2), bh, bt, bv, bvar, the speeds |v| of the
+    circles (C,) and boxes (B,), and all of them packed (F of :func:`pack`). Rows of kind 1
+    are circles, 2 boxes, others left out; unconfirmed rows only with ``use_unconfirmed``."""
     n = A.shape[0]
     C = B = 0
     for i in range(n):
@@ -57,6 +57,7 @@ def from_table(A, lag, use_unconfirmed):
                             np.empty((C, 2)), np.empty(C))
     bc, bh, bt, bv, bvar, sb = (np.empty((B, 2)), np.empty((B, 2)), np.empty(B),
                                 np.empty((B, 2)), np.empty((B, 2)), np.empty(B))
+    F = np.zeros((C + B, 11))
     ic = ib = 0
     for i in range(n):
         if not (use_unconfirmed or A[i, 17] != 0.0):
@@ -71,6 +72,8 @@ def from_table(A, lag, use_unconfirmed):
             cv[ic, 0], cv[ic, 1] = vx, vy
             cvar[ic, 0], cvar[ic, 1] = vp, vv
             sc[ic] = math.hypot(vx, vy)
+            F[ic, 0], F[ic, 1], F[ic, 2], F[ic, 3] = cc[ic, 0], cc[ic, 1], vx, vy
+            F[ic, 4], F[ic, 5], F[ic, 6], F[ic, 7] = cr[ic], vp, vv, sc[ic]
             ic += 1
         elif A[i, 0] == 2.0:
             bc[ib, 0] = A[i, 1] + vx * lag
@@ -81,8 +84,12 @@ def from_table(A, lag, use_unconfirmed):
             bv[ib, 0], bv[ib, 1] = vx, vy
             bvar[ib, 0], bvar[ib, 1] = vp, vv
             sb[ib] = math.hypot(vx, vy)
+            j = C + ib
+            F[j, 0], F[j, 1], F[j, 2], F[j, 3] = bc[ib, 0], bc[ib, 1], vx, vy
+            F[j, 5], F[j, 6], F[j, 7] = vp, vv, sb[ib]
+            F[j, 8], F[j, 9], F[j, 10] = bh[ib, 0], bh[ib, 1], bt[ib]
             ib += 1
-    return cc, cr, cv, cvar, bc, bh, bt, bv, bvar, sc, sb
+    return cc, cr, cv, cvar, bc, bh, bt, bv, bvar, sc, sb, F
 
 
 @njit(cache=True)
@@ -235,9 +242,14 @@ def pack(cc, cr, cv, cvar, bc, bh, bt, bv, bvar, spd, fence, sigma, manoeuvre, c
     F[:C, 5:7], F[C:, 5:7] = cvar, bvar
     F[:, 7] = spd
     F[C:, 8:10], F[C:, 10] = bh, bt
+    return F, scalars(C, fence, sigma, manoeuvre, cap, inflates)
+
+
+def scalars(C, fence, sigma, manoeuvre, cap, inflates):
+    """S of :func:`pack`."""
     S = np.zeros(10)
     S[0:3] = sigma, manoeuvre, cap
     if fence is not None:
         S[3], S[4:8] = 1.0, fence
     S[8], S[9] = C, float(inflates)
-    return F, S
+    return S

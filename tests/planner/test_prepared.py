@@ -3,6 +3,8 @@
 scenes: the same values to the last bit, with and without the culling of far obstacles."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -152,8 +154,10 @@ def test_prepare_cycle_equals_the_stacked_fixed_and_moving_sets(seed):
     for a, b in zip((got.cc, got.cr, got.bc, got.bh, got.bt, got.bi),
                     (expect.cc, expect.cr, expect.bc, expect.bh, expect.bt, expect.bi)):
         np.testing.assert_array_equal(a, b)
-    still = obs.subset(np.ones(len(obs.cr), bool), np.ones(len(obs.bt), bool))   # a copy
-    still.cv[:], still.bv[:], still.cvar[:, 1], still.bvar[:, 1] = 0.0, 0.0, 0.0, 0.0
+    z = np.zeros_like                                                 # a new set: a set's arrays
+    still = replace(obs, cv=z(obs.cv), bv=z(obs.bv),                  # are not changed once made
+                    cvar=np.stack([obs.cvar[:, 0], z(obs.cvar[:, 1])], axis=1),
+                    bvar=np.stack([obs.bvar[:, 0], z(obs.bvar[:, 1])], axis=1))
     one, moves = still.prepare_cycle(t)
     assert not moves and one.T == 1
     np.testing.assert_array_equal(one.cc, still.prepare(np.zeros(1)).cc)

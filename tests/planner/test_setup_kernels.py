@@ -4,6 +4,8 @@ track table of obstacle_table.py) against the numpy code it replaced
 many obstacles, still and moving ones, fence, inflation, NaN and inf rows."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -136,7 +138,7 @@ def test_prepared_sets_are_the_numpy_ones(scale, M, bad, fence):
             assert moving == moving_ref
             same_prepared(got, want)
     obs = _set(rng, scale, M, bad, fence, sigma=0.0)
-    obs.cv[:], obs.bv[:] = 0.0, 0.0                                  # nothing moves: one column
+    obs = replace(obs, cv=np.zeros_like(obs.cv), bv=np.zeros_like(obs.bv))   # nothing moves
     got, moving = obs.prepare_cycle(np.array([0.05, 0.1, 0.2]))
     assert not moving and got.T == 1
     with np.errstate(invalid="ignore"):
@@ -160,3 +162,20 @@ def test_the_straight_checks_set_along_the_way_is_the_subsets(scale, M, bad):
         half = np.array([0.125, 0.125, 0.0])
         with np.errstate(invalid="ignore"):
             same_prepared(obs.prepare_only(order, nco, t, half), ref.prepare(sub, t, half))
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_the_guards_moving_tracks_are_the_selected_ones(scale):
+    from .guard_reference import movers_from_message
+
+    rng = np.random.default_rng(400 + int(scale))
+    for trial in range(40):
+        msg = _message(rng, scale, int(rng.integers(0, 12)), bad=trial % 5 == 0)
+        for unconf, hits in ((True, 0), (False, 3)):
+            got = Movers.from_message(msg, 1.25, use_unconfirmed=unconf, velocity_hits=hits,
+                                      moving_only=True)
+            want = movers_from_message(msg, 1.25, use_unconfirmed=unconf, velocity_hits=hits)
+            want = want.select(~want.static) if len(want) else want
+            assert not got.static.any()
+            for name in ("c", "v", "h", "theta", "r", "var_p", "var_v", "static"):
+                assert same(np.asarray(getattr(got, name)), np.asarray(getattr(want, name))), (trial, name)
