@@ -6,8 +6,8 @@ Reading a list's tracks is one pydantic attribute read per field and track (some
 reads them in one pass into a (n, len(COLUMNS)) float array and keeps it for the message
 object it came from (a small cache of the last :data:`KEEP` lists, held by identity: a
 message is not changed after it is made, so one read serves every reader of it in the
-process). The table is read-only. :func:`once` keeps other arrays made from a list the same
-way (its static returns as points: the guard's and goa-mpc's memory's).
+process). The table is read-only. :func:`once` keeps other small arrays made from a list
+the same way.
 """
 from __future__ import annotations
 

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from shared.messages import Bounds, ObstacleList
 
-from .obstacle_table import once, table
+from .obstacle_table import table
 
 
 def lam_max(cov: np.ndarray) -> np.ndarray:
@@ -466,13 +466,9 @@ def segment_points_numpy(segments: np.ndarray, spacing: float) -> np.ndarray:
 
 def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
     """The static geometry of an obstacle list as points (P, 2): its static points and
-    points along its static segments. Made once per message and spacing (read-only;
-    obstacle_table.once): the guard and goa-mpc's memory read the same list."""
-    return once(msg, ("static", float(spacing)), lambda m: _static_returns(m, spacing))
-
-
-def _static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
-    """:func:`static_returns`, made."""
+    points along its static segments (made per call: kept for the message, as the tracks'
+    table is, the thousands of points of a cluttered scene cost more in memory traffic
+    than a second read saves)."""
     pts = _pairs(msg.static_points, 2)
     if msg.static_segments:
         pts = np.concatenate([pts, segment_points(_pairs(msg.static_segments, 4), spacing)])
