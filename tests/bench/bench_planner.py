@@ -187,7 +187,8 @@ for owner, name, label in [(core.GOAPlanner, "plan", "planner plan"), (goa, "goa
                            (core.GOAPlanner, "straight_clear", "  straight_clear"),
                            (core.GOAPlanner, "_result", "  _result"),
                            (guard.CommandGuard, "check", "guard check"), (guard.Scene, "of", "  Scene.of"),
-                           (guard.CommandGuard, "_static", "  _static"), (guard.Scene, "clearance", "  Scene.clearance")]:
+                           (guard.CommandGuard, "_static", "  _static"),
+                           (guard.Scene, "clearance", "  Scene.clearance")]:
     wrap(owner, name, label)
 files = [str(Path("deploy/scenarios") / f"{s}.yaml") for s in sys.argv[2].split(",")]
 run_job(Job(files[0], "goa", 1, sets=("scenario:time_limit=2.0",)))      # warm-up

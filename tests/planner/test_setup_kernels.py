@@ -34,7 +34,8 @@ def _obstacle(rng, i: int, scale: float, bad: bool = False) -> TrackedObstacle:
              theta=float(rng.uniform(-3, 3)), motion=str(rng.choice(["static", "moving"])),
              hits=int(rng.integers(0, 6)), confirmed=bool(rng.random() < 0.7))
     if bad:                                                          # not validated: NaN, inf
-        f[str(rng.choice(["x", "vy", "radius", "length", "theta"]))] = float(rng.choice([np.nan, np.inf, -np.inf]))
+        field = str(rng.choice(["x", "vy", "radius", "length", "theta"]))
+        f[field] = float(rng.choice([np.nan, np.inf, -np.inf]))
         return TrackedObstacle.model_construct(**f)
     return TrackedObstacle(**f)
 
