@@ -415,19 +415,20 @@ class GOAPlanner(Planner):
         pts = p[None] + (s / dist)[:, None] * (target - p)[None]
         tau = s / max(speed, 1e-9)                                    # when the robot is there
         H = self.params.straight_horizon_s
-        obs = cy.all_obs.along(p, target, need + cy.all_obs.max_speed() * H)   # the whole way
-        if not len(obs):
+        obs = cy.all_obs                                              # those that may come near
+        order, nco, vmax = obs.along_indices(p, target, need + obs.max_speed() * H)   # the way
+        if not len(order):
             return True
-        if obs.max_speed() == 0.0:                                    # all static: one column
+        if vmax == 0.0:                                               # all static: one column
             nb, edges = 0, np.zeros(1)
-            prep = obs.prepare(np.zeros(1))
+            prep = obs.prepare_only(order, nco, np.zeros(1), np.zeros(1))
         else:
             width = max(cy.dt * 5.0, 0.25)                            # time bins, s
             nb = max(1, int(math.ceil(min(tau.max(), H) / width)))
             edges = np.minimum(np.arange(nb + 1) * width, H)
             t_mid = np.append(0.5 * (edges[:-1] + edges[1:]), H)
             half = np.append(0.5 * (edges[1:] - edges[:-1]), 0.0)
-            prep = obs.prepare(t_mid, half)                           # swept within each bin
+            prep = obs.prepare_only(order, nco, t_mid, half)          # swept within each bin
         if prep.finite and np.isfinite(pts).all():                    # compiled: stops at the first
             par = prep._rows()[0]
             T, n = par.shape[1], par.shape[2]
@@ -467,16 +468,9 @@ class GOAPlanner(Planner):
         (x_o - p) . (v_o - v_robot) < 0. Straight is then not trusted (its prediction
         cannot foresee a reversal)."""
         guard = self.params.straight_guard
-        if guard <= 0.0 or not len(cy.all_obs):
+        if guard <= 0.0:
             return False
-        o = cy.all_obs.near(cy.p, guard + cy.R)
-        if not len(o):
-            return False
-        x = np.concatenate([o.cc, o.bc])
-        v = np.concatenate([o.cv, o.bv])
-        moving = np.hypot(*v.T) > MOVING_FRAC * max_speed
-        closing = np.einsum("ij,ij->i", x - cy.p[None], v - v_robot[None]) < 0.0
-        return bool(np.any(moving & closing))
+        return cy.all_obs.closing(cy.p, guard + cy.R, v_robot, MOVING_FRAC * max_speed)
 
     def _pressed(self, cy: _Cycle, odom: Odometry) -> bool:
         """True when a moving obstacle (speed above MOVING_FRAC x max_speed) is within
@@ -484,17 +478,10 @@ class GOAPlanner(Planner):
         (x_o - p) . (v_o - v_robot) < 0 with v_robot the last commanded step / dt: the
         robot is then avoiding it, and a lack of progress is not a trap."""
         guard = self.params.stall_moving_guard
-        if guard <= 0.0 or not len(cy.all_obs):
-            return False
-        o = cy.all_obs.near(cy.p, guard + cy.R)
-        if not len(o):
+        if guard <= 0.0:
             return False
         v_robot = np.zeros(2) if self._prev_step is None else self._prev_step / cy.dt
-        x = np.concatenate([o.cc, o.bc])
-        v = np.concatenate([o.cv, o.bv])
-        moving = np.hypot(*v.T) > MOVING_FRAC * odom.max_speed
-        closing = np.einsum("ij,ij->i", x - cy.p[None], v - v_robot[None]) < 0.0
-        return bool(np.any(moving & closing))
+        return cy.all_obs.closing(cy.p, guard + cy.R, v_robot, MOVING_FRAC * odom.max_speed)
 
     def _has_walls(self, cy: _Cycle) -> bool:
         """A trap needs something to follow: an obstacle within the escape rays' reach

@@ -28,6 +28,8 @@ from scipy.spatial import cKDTree
 
 from shared.messages import Bounds, ObstacleList
 
+from .obstacle_table import table
+
 
 def lam_max(cov: np.ndarray) -> np.ndarray:
     """Largest eigenvalue (M,) of 2x2 symmetric matrices given row major (M, 4)."""
@@ -85,30 +87,22 @@ class Movers:
 
     @classmethod
     def from_message(cls, msg: ObstacleList | None, t0: float,
-                     use_unconfirmed: bool = True, velocity_hits: int = 0) -> "Movers":
+                     use_unconfirmed: bool = True, velocity_hits: int = 0,
+                     moving_only: bool = False) -> "Movers":
         """The tracks of ``msg`` extrapolated from its stamp to t0 (s): x + v (t0 - stamp).
         A moving track detected in fewer than ``velocity_hits`` scans has a heading that
         is not known yet (a velocity from two centroids of a leg that swings and stands):
         it stays where it is seen, its speed (squared) added to its velocity variance, so
-        it may move any way at that speed (hits 0: not said, followed)."""
+        it may move any way at that speed (hits 0: not said, followed). ``moving_only``:
+        without the tracks the tracker calls static (``select(~static)``)."""
         if msg is None:
             return cls.empty()
-        A = np.array([(o.vx, o.vy, o.x, o.y, o.length, o.width, o.radius, o.theta,
-                       o.shape == "box", o.motion == "static",
-                       o.motion == "moving" and 0 < o.hits < velocity_hits, *o.vel_cov, *o.pos_cov)
-                      for o in msg.obstacles if use_unconfirmed or o.confirmed], float)
-        if not len(A):                                                # one pass over the list
-            return cls.empty()
-        lag = t0 - msg.stamp
-        v = A[:, 0:2].copy()
-        box, static, young = A[:, 8] != 0.0, A[:, 9] != 0.0, A[:, 10] != 0.0
-        var_v = lam_max(A[:, 11:15]) + np.where(young, (v * v).sum(axis=1), 0.0)
-        v[young] = 0.0
-        c = A[:, 2:4] + v * lag
-        h = np.where(box[:, None], 0.5 * A[:, 4:6], 0.0)
-        r = np.where(box, 0.0, A[:, 6])
-        return cls(c=c, v=v, h=h, theta=A[:, 7].copy(), r=r, var_p=lam_max(A[:, 15:19]),
-                   var_v=var_v, static=static)
+        from . import obstacles_kernel
+
+        got = obstacles_kernel.movers_from_table(table(msg), float(t0 - msg.stamp),
+                                                 bool(use_unconfirmed), int(velocity_hits),
+                                                 bool(moving_only))
+        return cls(*got) if len(got[4]) else cls.empty()
 
     def __len__(self) -> int:
         return len(self.r)
@@ -472,7 +466,9 @@ def segment_points_numpy(segments: np.ndarray, spacing: float) -> np.ndarray:
 
 def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
     """The static geometry of an obstacle list as points (P, 2): its static points and
-    points along its static segments."""
+    points along its static segments (made per call: kept for the message, as the tracks'
+    table is, the thousands of points of a cluttered scene cost more in memory traffic
+    than a second read saves)."""
     pts = _pairs(msg.static_points, 2)
     if msg.static_segments:
         pts = np.concatenate([pts, segment_points(_pairs(msg.static_segments, 4), spacing)])

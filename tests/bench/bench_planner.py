@@ -7,6 +7,8 @@ choices documented in docs/planner.md. Figures only, no assertions.
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only planner --quick   # old vs new cycle
     python -m tests.bench.bench_planner --profile [--cycles 100]          # where a cycle goes
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --instructions --cycles 20
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --old-new [--cycles 300]
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_planner --pieces   # Table 2 sample
     python -m tests.bench.bench_planner --sweep variant|lambda|iterations|lookahead|escape [--seeds 20]
 """
 from __future__ import annotations
@@ -132,6 +134,100 @@ def profile_cycles(n: int, top: int = 15) -> str:
     for key in ("tottime", "ncalls"):
         pstats.Stats(prof, stream=out).sort_stats(key).print_stats(top)
     return out.getvalue()
+
+
+_CPU_STEP = """
+import json, sys, time
+import numpy as np
+from services.planner.core import GOAPlanner
+from services.planner.guard import CommandGuard
+from shared import messages as m
+from tests.bench import bench_planner as bp
+from tests.planner import sim
+n, part = int(sys.argv[1]), sys.argv[2] if len(sys.argv) > 2 else "guard"
+pl, guard = GOAPlanner(), CommandGuard()
+tgt = m.Target(stamp=0.0, x=90.0, y=50.0, tolerance=2.0)
+scenes = [bp._cycle_scene(s) for s in range(8)]
+out = []
+for i in range(n + 20):
+    obs, p = scenes[i % len(scenes)]
+    p = p + np.random.default_rng(i).uniform(-0.5, 0.5, 2)
+    ol, od = sim.obstacle_list(obs, i, 0.1 * i), sim.odom(p, i, 0.1 * i, bp.B)
+    cmd = m.VelocityCommand(stamp=0.1 * i, seq=i, vx=3.0, vy=1.0, planner="goa", status="optimised")
+    pl.reset()
+    t0 = time.thread_time()
+    if part == "step":                       # the planner's cycle, then the guard on its list
+        cmd = pl.plan(0.1 * i, od, tgt, ol).cmd
+    guard.check(cmd, od, ol)
+    if i >= 20:
+        out.append(time.thread_time() - t0)
+x = 1e3 * np.array(out)
+print(json.dumps({"p50": float(np.percentile(x, 50)), "p99": float(np.percentile(x, 99))}))
+"""
+
+
+_PIECES = """
+import collections, functools, json, sys, time
+from pathlib import Path
+from services.evaluation.runner import Job, run_job
+from services.planner import core, goa, guard
+T = collections.Counter()
+def wrap(owner, name, label):
+    f = getattr(owner, name)
+    @functools.wraps(f)
+    def timed(*a, **k):
+        t0 = time.process_time()
+        try:
+            return f(*a, **k)
+        finally:
+            T[label] += time.process_time() - t0
+    setattr(owner, name, timed)
+for owner, name, label in [(core.GOAPlanner, "plan", "planner plan"), (goa, "goa_minimise", "  goa_minimise"),
+                           (core.GOAPlanner, "_make_cycle", "  _make_cycle"),
+                           (core.GOAPlanner, "straight_clear", "  straight_clear"),
+                           (core.GOAPlanner, "_result", "  _result"),
+                           (guard.CommandGuard, "check", "guard check"), (guard.Scene, "of", "  Scene.of"),
+                           (guard.CommandGuard, "_static", "  _static"),
+                           (guard.Scene, "clearance", "  Scene.clearance")]:
+    wrap(owner, name, label)
+files = [str(Path("deploy/scenarios") / f"{s}.yaml") for s in sys.argv[2].split(",")]
+run_job(Job(files[0], "goa", 1, sets=("scenario:time_limit=2.0",)))      # warm-up
+T.clear()
+c0 = time.process_time()
+for f in files:
+    run_job(Job(f, "goa", 1))
+T["whole sample"] = time.process_time() - c0
+print(json.dumps(T))
+"""
+
+
+def episode_pieces(rounds: int = 2) -> dict[str, Any]:
+    """CPU s of the planner's and the guard's pieces over the Table 2 sample (the paper's
+    five scenarios x GOA, seed 1, in process, wrapper-timed), this checkout and
+    $GOANAV_BENCH_BASELINE alternately, ``rounds`` each: medians."""
+    from .bench_evaluation import TABLE2
+
+    roots = {"new": Path(__file__).resolve().parents[2],
+             "old": Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve()}
+    got: dict[str, list[dict]] = {"new": [], "old": []}
+    for _ in range(rounds):
+        for name, root in roots.items():
+            env = {**os.environ, "PYTHONPATH": str(root)}
+            out = subprocess.run([sys.executable, "-c", _PIECES, "", ",".join(TABLE2)], cwd=root,
+                                 env=env, capture_output=True, text=True, check=True).stdout
+            got[name].append(json.loads(out.splitlines()[-1]))
+    return {k: {name: float(np.median([g[k] for g in got[name]])) for name in roots}
+            for k in got["new"][0]}
+
+
+def guard_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
+    """The command guard's check alone (a fresh list each time: it reads the list) and a
+    whole step (the GOA cycle, then the guard on the same list), thread CPU ms p50 / p99,
+    of this checkout and of $GOANAV_BENCH_BASELINE alternately (``stats.cycles_old_new``)."""
+    guard = _CPU_STEP.replace('sys.argv[2] if len(sys.argv) > 2 else "guard"', '"guard"')
+    step = _CPU_STEP.replace('sys.argv[2] if len(sys.argv) > 2 else "guard"', '"step"')
+    return {"guard_check": stats.cycles_old_new(guard, n, rounds),
+            "plan_and_guard": stats.cycles_old_new(step, n, rounds)}
 
 
 def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
@@ -346,6 +442,7 @@ def run(quick: bool) -> dict:
     figures: dict[str, Any] = time_cycles(100 if quick else 1000)
     if os.environ.get("GOANAV_BENCH_BASELINE"):
         figures["cycle_old_vs_new"] = cycles_old_new(100 if quick else 300)
+        figures["guard_old_vs_new"] = guard_old_new(100 if quick else 300)
     seeds = range(2 if quick else 10)
     figures["episodes_default"] = {"static30": episodes({}, seeds, 0),
                                    "mixed15_15": episodes({}, seeds, 15)}
@@ -375,7 +472,17 @@ if __name__ == "__main__":
     ap.add_argument("--cycles", type=int, default=100, help="cycles to profile")
     ap.add_argument("--instructions", action="store_true", help="instructions per GOA cycle "
                     "under callgrind (valgrind); with $GOANAV_BENCH_BASELINE also the old code's")
+    ap.add_argument("--old-new", action="store_true", help="with $GOANAV_BENCH_BASELINE: the "
+                    "GOA cycle, the guard's check and both in a step, old against new")
+    ap.add_argument("--pieces", action="store_true", help="with $GOANAV_BENCH_BASELINE: CPU s of "
+                    "the planner's and the guard's pieces over the Table 2 sample, old and new")
     a = ap.parse_args()
+    if a.old_new:
+        print(json.dumps({"cycle": cycles_old_new(a.cycles), **guard_old_new(a.cycles)}, indent=1))
+        raise SystemExit(0)
+    if a.pieces:
+        print(json.dumps(episode_pieces(), indent=1))
+        raise SystemExit(0)
     if a.instructions:
         here = Path(__file__).resolve().parents[2]
         got = {"new_M_instructions": instructions_per_cycle(here, a.cycles)}
