@@ -13,8 +13,8 @@ from shared.messages import ObstacleList
 from shared.units import RobotScale
 
 from ..memory import MoverMemory
-from ..obstacles import (ExactPoints, Movers, ScanView, SeenMap, StaticPoints, beam_spacing,
-                         point_sigmas, static_returns)
+from ..nearest import GridExactPoints, GridStaticPoints
+from ..obstacles import Movers, ScanView, SeenMap, beam_spacing, point_sigmas, static_returns
 from .options import GoaMpcOptions
 
 
@@ -23,7 +23,7 @@ class Knowledge:
 
     def __init__(self, opt: GoaMpcOptions):
         self.opt = opt
-        self.points: StaticPoints | None = None
+        self.points: GridStaticPoints | None = None
         self.tracks: dict[int, tuple] = {}            # remembered static tracks by id
         self.memory: MoverMemory | None = None        # coasted tracks
         self.view_stamp = math.nan                    # stamp of the last scan's evidence
@@ -33,7 +33,7 @@ class Knowledge:
         self.half_fov = 0.0                           # field of view estimate (half), rad
         self.static_view: ScanView | None = None      # the newest scan's view, movers left out
         self.seen = SeenMap()                         # the returns as the command guard knows them
-        self.exact = ExactPoints(np.zeros((0, 2)))
+        self.exact = GridExactPoints(np.zeros((0, 2)))
 
     def static(self, obstacles: ObstacleList, movers: Movers, sc: RobotScale, p: np.ndarray,
                cycle: int) -> tuple[np.ndarray, tuple | None, np.ndarray, tuple | None]:
@@ -41,10 +41,10 @@ class Knowledge:
         static tracks only while no static point ever came."""
         o = self.opt
         if self.points is None:
-            self.points = StaticPoints(o.point_resolution_radii * sc.radius)
+            self.points = GridStaticPoints(o.point_resolution_radii * sc.radius)
         now_pts, view, fresh = self.view(obstacles, sc, cycle)
         if fresh and o.exact_returns:
-            self.exact = ExactPoints(self.seen.update(obstacles, static_returns(obstacles, 0.1 * sc.radius)))
+            self.exact = GridExactPoints(self.seen.update(obstacles, static_returns(obstacles, 0.1 * sc.radius)))
         if fresh and view is not None and len(self.points):          # a new scan's evidence
             res = o.point_resolution_radii * sc.radius
             self.points.forget_seen_free(np.array([view.s[0], view.s[1]]),
