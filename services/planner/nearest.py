@@ -189,3 +189,17 @@ class GridExactPoints(ExactPoints):
         if self.tree is None:
             return np.full(Q.shape[:-1], np.inf)
         return self.tree.sdf(Q, upper)
+
+
+_WARM: list[bool] = []
+
+
+def warm() -> None:
+    """Load the kernels (compiled if the cache is empty) with the types a cycle uses: once
+    per process, so that no cycle pays for it."""
+    if _WARM:
+        return
+    _WARM.append(True)
+    g = PointGrid(np.array([[0.0, 0.0], [1.0, 1.0]]), np.zeros(2))
+    g.sdf(np.zeros((2, 3, 2)), 1.0, 2.0)
+    g.sdf(np.zeros((2, 1, 2)), 1.0)

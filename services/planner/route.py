@@ -34,6 +34,7 @@ from scipy.ndimage import distance_transform_edt
 from shared.messages import Bounds
 
 from . import route_kernels as rk
+from . import view_kernels as vk
 from .baselines._grid import Grid, rasterise
 
 INF = math.inf
@@ -283,14 +284,21 @@ class Route:
             return
         if self.seen is None:
             self.seen = np.zeros(self.grid.size, bool)
+        if (vk.cells_seen(self.seen, self.centres, float(view.s[0]), float(view.s[1]),
+                          view.first, view.theta, view.n, view.bin_w, view.half_fov,
+                          view.range_max)
+                if vk.compiles(view) else self._seen_numpy(view)):      # the same cells
+            self.dirty = True
+
+    def _seen_numpy(self, view) -> bool:
+        """:meth:`observe` in numpy (the compiled one's reference): True when a cell was marked."""
         d = np.hypot(self.centres[:, 0] - view.s[0], self.centres[:, 1] - view.s[1])
         k = np.flatnonzero(~self.seen & (d <= view.range_max))
         if not len(k):
-            return
+            return False
         free = view.seen_through(self.centres[k], d[k])
-        if free.any():
-            self.seen[k[free]] = True
-            self.dirty = True
+        self.seen[k[free]] = True
+        return bool(free.any())
 
     def replan_with(self, now: float, p: np.ndarray, points: np.ndarray,
                     tracks: tuple | None) -> None:

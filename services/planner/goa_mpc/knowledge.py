@@ -13,8 +13,11 @@ from shared.messages import ObstacleList
 from shared.units import RobotScale
 
 from ..memory import MoverMemory
+from .. import nearest, view_kernels
 from ..nearest import GridExactPoints, GridStaticPoints
-from ..obstacles import Movers, ScanView, SeenMap, beam_spacing, point_sigmas, static_returns
+from ..obstacles import (Movers, ScanView, SeenMap, beam_spacing, point_sigmas, segment_points,
+                         static_returns)
+from ..view_kernels import CompiledScanView
 from .options import GoaMpcOptions
 
 
@@ -34,6 +37,7 @@ class Knowledge:
         self.static_view: ScanView | None = None      # the newest scan's view, movers left out
         self.seen = SeenMap()                         # the returns as the command guard knows them
         self.exact = GridExactPoints(np.zeros((0, 2)))
+        _warm()
 
     def static(self, obstacles: ObstacleList, movers: Movers, sc: RobotScale, p: np.ndarray,
                cycle: int) -> tuple[np.ndarray, tuple | None, np.ndarray, tuple | None]:
@@ -87,11 +91,10 @@ class Knowledge:
                 a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
                 self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
             self.spacing = min(self.spacing, beam_spacing(now_pts, s))
-            if math.isfinite(self.spacing):
-                view = ScanView(s, sp.theta, now_pts, np.array(ext, float).reshape(-1, 3),
-                                2.0 * self.spacing, self.half_fov, obstacles.range_max)
-                self.static_view = ScanView(s, sp.theta, now_pts, np.zeros((0, 3)),
-                                            2.0 * self.spacing, self.half_fov, obstacles.range_max)
+            if math.isfinite(self.spacing):                          # compiled (view_kernels)
+                self.static_view = CompiledScanView(s, sp.theta, now_pts, np.zeros((0, 3)),
+                                                    2.0 * self.spacing, self.half_fov, obstacles.range_max)
+                view = self.static_view.hiding(np.array(ext, float).reshape(-1, 3))
         self.view_cache = (now_pts, view)
         return now_pts, view, True
 
@@ -108,6 +111,16 @@ class Knowledge:
         self.points.clear()
         self.points.add(pts_now, point_sigmas(pts_now, obstacles))
         self.tracks = {}
+
+
+def _warm() -> None:
+    """Load the compiled kernels this module reaches (nearest points, the scan's view,
+    points along segments) once per process, so that no cycle pays for it."""
+    nearest.warm()
+    view_kernels.warm()
+    if not view_kernels._WARM[1:]:
+        view_kernels._WARM.append(True)
+        segment_points(np.array([[0.0, 0.0, 1.0, 1.0]]), 0.1)
 
 
 def shapes(tracks) -> tuple:
