@@ -8,6 +8,8 @@ Obstacle cells are those holding a static point, or covered by a static track (r
 with the shared numpy code); unknown cells are free (optimistic). From the Euclidean
 distance transform D (length unit) of the obstacle cells and of the geofence:
 
+(``route_kernels.edt``: scipy's ``distance_transform_edt``, compiled)
+
 - *lethal* cells: D < radius - cell / 2 (no robot centre fits there, up to the cells);
 - traversal cost of a cell: 1 + w (1 - (D - radius) / spread)^2 within ``spread`` of the
   lethal band (the route keeps off the walls where it can);
@@ -29,7 +31,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 
 from shared.messages import Bounds
 
@@ -142,7 +143,7 @@ class Route:
         """(lethal (nx*ny,) bool, cell cost (nx*ny,)) from the obstacle cells."""
         g, cfg = self.grid, self.cfg
         if obst.any():
-            D = distance_transform_edt(~obst.reshape(g.nx, g.ny)).ravel() * g.cell
+            D = rk.edt(~obst.reshape(g.nx, g.ny)).ravel() * g.cell      # scipy's EDT, compiled
         else:
             D = np.full(g.size, INF)
         D = np.minimum(D, self.fence_d)

@@ -196,3 +196,58 @@ def taut(P, lethal, x0, y0, cell, nx, ny):
         out[m] = i
         m += 1
     return out[:m]
+
+
+@njit(cache=True)
+def edt(free):
+    """``scipy.ndimage.distance_transform_edt(free)`` of a 2-D bool grid (nx, ny) with at
+    least one cell not free, in cells: the distance of every cell to the nearest cell not
+    free (0 there). Rows first (the distance along j), then the lower envelope of
+    parabolas along i (Felzenszwalb and Huttenlocher) on those squared distances; all
+    squared distances are integers, exact in floats, so the result is sqrt of the least
+    one, as scipy's (whose nearest cell may differ among equals; its distance cannot)."""
+    nx, ny = free.shape
+    g = np.empty((nx, ny))
+    for i in range(nx):
+        last = -1
+        for j in range(ny):
+            if not free[i, j]:
+                last = j
+            g[i, j] = float(j - last) if last >= 0 else math.inf
+        last = -1
+        for j in range(ny - 1, -1, -1):
+            if not free[i, j]:
+                last = j
+            if last >= 0 and last - j < g[i, j]:
+                g[i, j] = float(last - j)
+    out = np.empty((nx, ny))
+    v = np.empty(nx, np.int64)
+    z = np.empty(nx + 1)
+    f = np.empty(nx)
+    for j in range(ny):
+        k = -1
+        for q in range(nx):
+            f[q] = g[q, j] * g[q, j]
+            if f[q] == math.inf:
+                continue
+            if k < 0:
+                k = 0
+                v[0], z[0], z[1] = q, -math.inf, math.inf
+                continue
+            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * (q - v[k]))
+            while s <= z[k]:
+                k -= 1
+                s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * (q - v[k]))
+            k += 1
+            v[k], z[k], z[k + 1] = q, s, math.inf
+        if k < 0:
+            for q in range(nx):
+                out[q, j] = math.inf
+            continue
+        k = 0
+        for q in range(nx):
+            while z[k + 1] < q:
+                k += 1
+            d = q - v[k]
+            out[q, j] = math.sqrt(float(d * d) + f[v[k]])
+    return out

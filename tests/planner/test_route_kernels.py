@@ -148,3 +148,21 @@ def test_lazy_route_gives_the_values_of_the_whole_search():
         assert np.array_equal(lazy.path, full.path) and len(lazy.path) >= 2
         lazy.settle(math.inf)
         assert np.array_equal(lazy.ctg, full.ctg) and np.array_equal(lazy.pred, full.pred)
+
+
+def test_edt_is_scipys():
+    """The compiled distance transform against scipy's on random grids: sparse and dense
+    obstacles, one obstacle cell, a line of cells, a single row or column."""
+    from scipy.ndimage import distance_transform_edt
+
+    rng = np.random.default_rng(5)
+    for _ in range(150):
+        nx, ny = (int(x) for x in rng.integers(1, 120, 2))
+        obst = rng.random((nx, ny)) < rng.choice([0.002, 0.02, 0.2, 0.7])
+        if not obst.any():
+            obst[rng.integers(nx), rng.integers(ny)] = True
+        assert np.array_equal(rk.edt(~obst), distance_transform_edt(~obst))
+    for shape in ((1, 50), (50, 1), (1, 1)):
+        obst = np.zeros(shape, bool)
+        obst.flat[0] = True
+        assert np.array_equal(rk.edt(~obst), distance_transform_edt(~obst))

@@ -15,8 +15,8 @@ from shared.units import RobotScale
 from ..memory import MoverMemory
 from .. import nearest, view_kernels
 from ..nearest import GridExactPoints, GridStaticPoints
-from ..obstacles import (Movers, ScanView, SeenMap, beam_spacing, point_sigmas, segment_points,
-                         static_returns)
+from ..obstacles import (Movers, ScanView, SeenMap, _pairs, beam_spacing, point_sigmas,
+                         segment_points)
 from ..view_kernels import CompiledScanView
 from .options import GoaMpcOptions
 
@@ -37,6 +37,8 @@ class Knowledge:
         self.static_view: ScanView | None = None      # the newest scan's view, movers left out
         self.seen = SeenMap()                         # the returns as the command guard knows them
         self.exact = GridExactPoints(np.zeros((0, 2)))
+        self._returns_key: tuple | None = None        # the list whose returns are read
+        self._returns: tuple = ()
         _warm()
 
     def static(self, obstacles: ObstacleList, movers: Movers, sc: RobotScale, p: np.ndarray,
@@ -48,7 +50,7 @@ class Knowledge:
             self.points = GridStaticPoints(o.point_resolution_radii * sc.radius)
         now_pts, view, fresh = self.view(obstacles, sc, cycle)
         if fresh and o.exact_returns:
-            self.exact = GridExactPoints(self.seen.update(obstacles, static_returns(obstacles, 0.1 * sc.radius)))
+            self.exact = GridExactPoints(self.seen.update(obstacles, self.returns(obstacles, 0.1 * sc.radius)))
         if fresh and view is not None and len(self.points):          # a new scan's evidence
             res = o.point_resolution_radii * sc.radius
             self.points.forget_seen_free(np.array([view.s[0], view.s[1]]),
@@ -79,7 +81,7 @@ class Knowledge:
         if obstacles.stamp == self.view_stamp:       # new in this cycle: still fresh
             return self.view_cache[0], self.view_cache[1], self.view_cycle == cycle
         self.view_stamp, self.view_cycle = obstacles.stamp, cycle
-        now_pts = static_returns(obstacles, self.opt.point_resolution_radii * sc.radius)
+        now_pts = self.returns(obstacles, self.opt.point_resolution_radii * sc.radius)
         view = None
         sp = obstacles.sensor_pose
         if sp is not None and obstacles.range_max > 0.0:
@@ -97,6 +99,20 @@ class Knowledge:
                 view = self.static_view.hiding(np.array(ext, float).reshape(-1, 3))
         self.view_cache = (now_pts, view)
         return now_pts, view, True
+
+    def returns(self, obstacles: ObstacleList, spacing: float) -> np.ndarray:
+        """``obstacles.static_returns(obstacles, spacing)``, the list's points and segments
+        read once per list (the view and the exact returns take them at two spacings)."""
+        key = (id(obstacles), obstacles.stamp, obstacles.seq)
+        if self._returns_key != key:
+            segs = _pairs(obstacles.static_segments, 4) if obstacles.static_segments else None
+            self._returns_key, self._returns = key, (_pairs(obstacles.static_points, 2), segs, {})
+        pts, segs, by = self._returns
+        if segs is None:
+            return pts
+        if spacing not in by:
+            by[spacing] = np.concatenate([pts, segment_points(segs, spacing)])
+        return by[spacing]
 
     def remembered(self, obstacles: ObstacleList, sc: RobotScale, cycle: int) -> ObstacleList:
         """The list with the coasted tracks (memory.py)."""
