@@ -99,30 +99,29 @@ def query(P, x0, y0, cell, nx, ny, start, order, Q, ub):
             continue
         fi = math.floor((qx - x0) / cell)
         fj = math.floor((qy - y0) / cell)
-        # rings beyond this reach no bucket of the grid
+        # rings (Chebyshev distance in buckets from the query's own) that meet the grid
+        near = max(fi - (nx - 1), -fi, fj - (ny - 1), -fj, 0.0)
         far = max(abs(fi), abs(fi - (nx - 1)), abs(fj), abs(fj - (ny - 1)))
-        if far > 1 << 30:
+        if far > 1 << 30 or (near - 1.0) * cell - slack > ub:
             continue
         qi, qj = int(fi), int(fj)
         best, bi = ub2, -1
-        for ring in range(int(far) + 1):
+        for ring in range(int(near), int(far) + 1):
             if ring >= 2:
                 g = (ring - 1) * cell - slack            # a bucket of this ring is no nearer
                 if g > 0.0 and g * g > best:
                     break
-            for i in range(qi - ring, qi + ring + 1):
-                if i < 0 or i >= nx:
-                    continue
+            for i in range(max(qi - ring, 0), min(qi + ring, nx - 1) + 1):
                 gx = _gap(x0 + i * cell, qx, cell, slack)
-                edge = i == qi - ring or i == qi + ring
-                step = 1 if edge else 2 * ring
-                j = qj - ring
-                while j <= qj + ring:
+                if i == qi - ring or i == qi + ring:      # a whole row of the ring
+                    j0, j1, step = max(qj - ring, 0), min(qj + ring, ny - 1), 1
+                else:                                     # its two ends
+                    j0, j1, step = qj - ring, qj + ring, max(2 * ring, 1)
+                for j in range(j0, j1 + 1, step):
                     if 0 <= j < ny:
                         gy = _gap(y0 + j * cell, qy, cell, slack)
                         if not gx * gx + gy * gy > best:
                             best, bi = _scan(P, start, order, i * ny + j, qx, qy, best, bi)
-                    j += step
         if bi >= 0:
             d[r], idx[r] = math.sqrt(best), bi
     return d, idx
