@@ -26,7 +26,7 @@ from numba import njit
 
 from .obstacles import ExactPoints, StaticPoints
 
-PER_BUCKET = 2.0      # points a bucket, on average over the points' box
+PER_BUCKET = 8.0      # points a bucket on average (the fastest of 1-16 on episodes' queries)
 
 
 @njit(cache=True)
