@@ -30,16 +30,21 @@ PER_BUCKET = 8.0      # points a bucket on average (the fastest of 1-16 on episo
 
 
 @njit(cache=True)
-def build(P, cell):
-    """Bucket grid of points P (n >= 1, 2) with square cells of ``cell`` (enlarged to at
-    most 1024 a side): (x0, y0, cell, nx, ny, start (nx ny + 1,), order (n,)): bucket b
-    holds the points order[start[b]:start[b+1]], in index order."""
+def build(P, per_bucket):
+    """Bucket grid of points P (n >= 1, 2) with square cells holding ``per_bucket`` points
+    on average over their box (at most 1000 a side): (x0, y0, cell, nx, ny, start
+    (nx ny + 1,), order (n,)): bucket b holds the points order[start[b]:start[b+1]], in
+    index order."""
     n = P.shape[0]
     x0, y0, x1, y1 = P[0, 0], P[0, 1], P[0, 0], P[0, 1]
     for k in range(1, n):
         x0, x1 = min(x0, P[k, 0]), max(x1, P[k, 0])
         y0, y1 = min(y0, P[k, 1]), max(y1, P[k, 1])
-    cell = max(cell, (x1 - x0) / 1000.0, (y1 - y0) / 1000.0)
+    w, h = x1 - x0, y1 - y0
+    cell = math.sqrt(max(w * h, max(w, h) ** 2 / 64.0) * per_bucket / n)
+    if not cell > 0.0:
+        cell = 1.0
+    cell = max(cell, w / 1000.0, h / 1000.0)
     nx = int((x1 - x0) / cell) + 1
     ny = int((y1 - y0) / cell) + 1
     b = np.empty(n, np.int64)
@@ -139,21 +144,39 @@ def sdf_sigma(P, sig, x0, y0, cell, nx, ny, start, order, Q, ub, k_sigma):
     return out
 
 
+@njit(cache=True)
+def within(P, px, py, reach):
+    """(n,) bool: np.hypot(P[:, 0] - px, P[:, 1] - py) <= reach (C's hypot, as numpy's)."""
+    out = np.empty(P.shape[0], np.bool_)
+    for k in range(P.shape[0]):
+        out[k] = math.hypot(P[k, 0] - px, P[k, 1] - py) <= reach
+    return out
+
+
+def _near(P: np.ndarray, p: np.ndarray, reach: float) -> np.ndarray:
+    """The rows of P (n, k >= 2) within ``reach`` of p (compiled when all is finite)."""
+    if not len(P):
+        return P
+    xy = np.ascontiguousarray(P[:, :2], float)
+    if np.isfinite(p).all() and math.isfinite(reach):
+        return P[within(xy, float(p[0]), float(p[1]), float(reach))]
+    return P[np.hypot(P[:, 0] - p[0], P[:, 1] - p[1]) <= reach]
+
+
 class PointGrid:
     """The points (n, 2) (and their sigmas) as a bucket grid, built for a query bound."""
 
     def __init__(self, P: np.ndarray, sigma: np.ndarray | None = None):
         self.P = np.ascontiguousarray(P, float).reshape(-1, 2)
         self.sig = np.ascontiguousarray(sigma if sigma is not None else np.zeros(len(self.P)), float)
-        w, h = np.ptp(self.P, axis=0) if len(self.P) else (0.0, 0.0)
-        cell = math.sqrt(max(float(w) * float(h), float(max(w, h)) ** 2 / 64.0) * PER_BUCKET
-                         / max(len(self.P), 1))                # about PER_BUCKET points a bucket
-        self.grid = build(self.P, cell if cell > 0.0 else 1.0)
+        self.grid = build(self.P, PER_BUCKET) if len(self.P) else None
 
     def sdf(self, Q: np.ndarray, upper: float, k_sigma: float = 0.0) -> np.ndarray:
         """Distance (...) from Q (..., 2) to the nearest point minus k_sigma x its sigma
         (+inf past ``upper``)."""
         shape = Q.shape[:-1]
+        if self.grid is None:
+            return np.full(shape, np.inf)
         q = np.ascontiguousarray(Q, float).reshape(-1, 2)
         return sdf_sigma(self.P, self.sig, *self.grid, q, float(upper),
                          float(k_sigma)).reshape(shape)
@@ -164,9 +187,7 @@ class GridStaticPoints(StaticPoints):
     answers, compiled)."""
 
     def local(self, p: np.ndarray, reach: float) -> None:
-        tab = self._table()
-        if len(tab):
-            tab = tab[np.hypot(tab[:, 0] - p[0], tab[:, 1] - p[1]) <= reach]
+        tab = _near(self._table(), p, reach)
         self.tree = PointGrid(tab[:, :2], tab[:, 2]) if len(tab) else None
         self.tree_sigma = np.append(tab[:, 2], 0.0)
 
@@ -180,8 +201,7 @@ class GridExactPoints(ExactPoints):
     """``ExactPoints`` queried on a :class:`PointGrid`."""
 
     def local(self, p: np.ndarray, reach: float) -> None:
-        P = self.points
-        P = P[np.hypot(P[:, 0] - p[0], P[:, 1] - p[1]) <= reach] if len(P) else P
+        P = _near(self.points, p, reach)
         self.tree = PointGrid(P) if len(P) else None
 
     def sdf(self, Q: np.ndarray, upper: float) -> np.ndarray:
@@ -202,3 +222,4 @@ def warm() -> None:
     g = PointGrid(np.array([[0.0, 0.0], [1.0, 1.0]]), np.zeros(2))
     g.sdf(np.zeros((2, 3, 2)), 1.0, 2.0)
     g.sdf(np.zeros((2, 1, 2)), 1.0)
+    _near(np.zeros((2, 3)), np.zeros(2), 1.0)

@@ -117,6 +117,52 @@ def cells_seen(seen, centres, s0, s1, first, theta, n, bin_w, half_fov, range_ma
     return marked
 
 
+@njit(cache=True)
+def _quantile_sorted(g, q):
+    """np.quantile(g, q) (method linear) of sorted g (n >= 1,): numpy's virtual index
+    (n - 1) q and its lerp (from the upper value when the fraction is >= 0.5)."""
+    n = g.shape[0]
+    v = (n - 1) * q
+    lo = math.floor(v)
+    i = int(lo)
+    j = min(i + 1, n - 1)
+    t = v - lo
+    a, b = g[i], g[j]
+    d = b - a
+    return b - d * (1.0 - t) if t >= 0.5 else a + d * t
+
+
+@njit(cache=True)
+def bearings(E, s0, s1, theta):
+    """(the largest |bearing - theta| wrapped to [-pi, pi), beam spacing) of returns E
+    (P >= 1, 2) seen from (s0, s1): the knowledge's field-of-view estimate and
+    ``obstacles.beam_spacing`` (the lower quartile of the positive bearing gaps over 1e-9;
+    inf with fewer than 8 returns or 4 gaps)."""
+    n = E.shape[0]
+    a = np.empty(n)
+    wide = -math.inf
+    for k in range(n):
+        a[k] = math.atan2(E[k, 1] - s1, E[k, 0] - s0)
+        w = abs(fmod_np(a[k] - theta + math.pi, TWO_PI) - math.pi)
+        if w != w:
+            wide = math.nan
+        elif wide == wide and w > wide:
+            wide = w
+    if n < 8:
+        return wide, math.inf
+    a = np.sort(a)
+    g = np.empty(n - 1)
+    m = 0
+    for k in range(n - 1):
+        x = a[k + 1] - a[k]
+        if x > 1e-9:
+            g[m] = x
+            m += 1
+    if m < 4:
+        return wide, math.inf
+    return wide, _quantile_sorted(np.sort(g[:m]), 0.25)
+
+
 def _finite(*xs) -> bool:
     return all(bool(np.isfinite(x).all()) for x in xs)
 
@@ -187,5 +233,6 @@ def warm() -> None:
     v = CompiledScanView(np.zeros(2), 0.0, E, np.zeros((0, 3)), 0.1, 2.0, 5.0)
     v = v.hiding(np.array([[2.0, 2.0, 0.5]]))
     v.seen_through(E, np.ones(3))
+    bearings(np.ones((9, 2)) * np.arange(9.0)[:, None], 0.0, 0.0, 0.0)
     cells_seen(np.zeros(3, np.bool_), E, 0.0, 0.0, v.first, v.theta, v.n, v.bin_w, v.half_fov,
                v.range_max)

@@ -81,3 +81,15 @@ def test_memories_answer_as_the_trees(scale):
     empty = GridExactPoints(np.zeros((0, 2)))
     empty.local(np.zeros(2), 1.0)
     assert np.isinf(empty.sdf(Q, 1.0)).all() and empty.sdf(Q, 1.0).shape == Q.shape[:-1]
+
+
+def test_points_within_reach_as_numpy():
+    from services.planner.nearest import _near
+
+    rng = np.random.default_rng(4)
+    P = rng.uniform(-3, 3, (2000, 3))
+    P[:5, :2] = [[1.0, 0.0], [0.0, -1.0], [0.6, 0.8], [1.0 + 1e-16, 0.0], [3.0, 4.0]]
+    for reach in (1.0, 0.5, 5.0):
+        ref = P[np.hypot(P[:, 0], P[:, 1]) <= reach]
+        assert np.array_equal(_near(P, np.zeros(2), reach), ref)
+    assert len(_near(np.zeros((0, 3)), np.zeros(2), 1.0)) == 0

@@ -82,3 +82,25 @@ def test_route_seen_cells_as_numpy(scale):
         assert np.array_equal(a.seen, b.seen)
         assert a.dirty == marked == (not np.array_equal(seen, a.seen))
     assert a.seen.any() and not a.seen.all()
+
+
+def test_bearings_are_the_numpy_estimates():
+    """Field of view and beam spacing of the knowledge (numpy: the wrapped bearings' largest
+    magnitude, obstacles.beam_spacing) on random returns: few and many, on a lattice
+    (repeated bearings), a sensor heading past +-pi."""
+    from services.planner.obstacles import beam_spacing
+
+    rng = np.random.default_rng(2)
+    for t in range(400):
+        n = int(rng.integers(1, 30)) if t % 2 else int(rng.integers(30, 1500))
+        E = rng.normal(0, 5, (n, 2))
+        if t % 3 == 0:
+            E = np.round(E, 1)
+        s, th = rng.normal(0, 1, 2), float(rng.uniform(-7, 7))
+        wide, gap = vk.bearings(E, float(s[0]), float(s[1]), th)
+        a = np.arctan2(E[:, 1] - s[1], E[:, 0] - s[0]) - th
+        assert wide == float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max())
+        assert gap == beam_spacing(E, s)
+    for n in range(1, 50):
+        x = np.sort(rng.random(n))
+        assert vk._quantile_sorted(x, 0.25) == np.quantile(x, 0.25)

@@ -89,10 +89,16 @@ class Knowledge:
             ext = [(t.x, t.y, math.hypot(0.5 * t.length, 0.5 * t.width) if t.shape == "box"
                     else t.radius) for t in obstacles.obstacles]
             seen = now_pts.reshape(-1, 2)             # returns only (tracks outlive the view)
-            if len(seen):
-                a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
-                self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
-            self.spacing = min(self.spacing, beam_spacing(now_pts, s))
+            if len(seen) and np.isfinite(seen).all() and math.isfinite(sp.theta):
+                wide, gap = view_kernels.bearings(np.ascontiguousarray(seen, float), float(s[0]),
+                                                  float(s[1]), float(sp.theta))   # compiled
+                self.half_fov = max(self.half_fov, wide)
+                self.spacing = min(self.spacing, gap)
+            else:
+                if len(seen):
+                    a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
+                    self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
+                self.spacing = min(self.spacing, beam_spacing(now_pts, s))
             if math.isfinite(self.spacing):                          # compiled (view_kernels)
                 self.static_view = CompiledScanView(s, sp.theta, now_pts, np.zeros((0, 3)),
                                                     2.0 * self.spacing, self.half_fov, obstacles.range_max)
