@@ -347,10 +347,11 @@ class SeenMap:
         sp = msg.sensor_pose
         if len(self.points) and sp is not None and msg.range_max > 0.0 and len(msg.fov) == 2 \
                 and msg.fov[1] - msg.fov[0] < 2.0 * math.pi:
-            d = self.points - np.array([sp.x, sp.y])[None]
-            a = np.arctan2(d[:, 1], d[:, 0]) - sp.theta - msg.fov[0]
-            blind = np.mod(a, 2.0 * math.pi) > msg.fov[1] - msg.fov[0]
-            kept = self.points[blind & (np.hypot(d[:, 0], d[:, 1]) <= msg.range_max)]
+            from .view_kernels import blind_near                      # compiled: the same test
+            P = np.ascontiguousarray(self.points, float)
+            kept = self.points[blind_near(P, float(sp.x), float(sp.y), float(sp.theta),
+                                          float(msg.fov[0]), float(msg.fov[1] - msg.fov[0]),
+                                          float(msg.range_max))]
         self.points = np.concatenate([now.reshape(-1, 2), kept])[:self.max_points]
         return self.points
 

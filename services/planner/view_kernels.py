@@ -65,12 +65,15 @@ def with_discs(first_in, s0, s1, D, dists, n, bin_w):
 
 @njit(cache=True)
 def seen_through(first, s0, s1, theta, n, bin_w, half_fov, range_max, Q, rng):
-    """(len(Q),) ScanView.seen_through: no first return closer than rng in the point's bin
-    and both neighbours, and (an empty bin) inside the field of view and the range."""
+    """((len(Q),), True): ScanView.seen_through: no first return closer than rng in the
+    point's bin and both neighbours, and (an empty bin) inside the field of view and the
+    range; (_, False) when a query is not finite."""
     m = Q.shape[0]
     out = np.empty(m, np.bool_)
     lim = half_fov - bin_w
     for r in range(m):
+        if not (math.isfinite(Q[r, 0]) and math.isfinite(Q[r, 1]) and math.isfinite(rng[r])):
+            return out, False                     # not finite: the numpy class answers
         dx, dy = Q[r, 0] - s0, Q[r, 1] - s1
         at = math.atan2(dy, dx)
         k = int(math.floor(at / bin_w)) % n
@@ -84,7 +87,7 @@ def seen_through(first, s0, s1, theta, n, bin_w, half_fov, range_max, Q, rng):
             f = first[b]
             ok = ok and ((f > rng[r]) if math.isfinite(f) else in_view)
         out[r] = ok
-    return out
+    return out, True
 
 
 @njit(cache=True)
@@ -163,15 +166,32 @@ def bearings(E, s0, s1, theta):
     return wide, _quantile_sorted(np.sort(g[:m]), 0.25)
 
 
+@njit(cache=True)
+def blind_near(P, sx, sy, theta, f0, width, range_max):
+    """(n,) bool: points P (n, 2) outside the field of view [f0, f0 + width] about heading
+    theta of a sensor at (sx, sy) and within its range (SeenMap.update's numpy test)."""
+    out = np.empty(P.shape[0], np.bool_)
+    for k in range(P.shape[0]):
+        dx, dy = P[k, 0] - sx, P[k, 1] - sy
+        a = math.atan2(dy, dx) - theta - f0
+        out[k] = fmod_np(a, TWO_PI) > width and math.hypot(dx, dy) <= range_max
+    return out
+
+
 def _finite(*xs) -> bool:
-    return all(bool(np.isfinite(x).all()) for x in xs)
+    """Every number of the arrays and floats xs finite."""
+    return all(math.isfinite(x) if isinstance(x, float) else bool(np.isfinite(x).all()) for x in xs)
 
 
 def compiles(view: ScanView) -> bool:
     """True when the kernels give ``view``'s answers for any finite query (its sensor,
     heading, field of view and range finite, its bins float64)."""
-    return (_finite(view.s, view.theta, view.half_fov, view.range_max)
-            and view.first.dtype == np.float64 and view.first.flags.c_contiguous)
+    ok = getattr(view, "_compiles", None)
+    if ok is None:
+        ok = (len(view.s) == 2 and _finite(float(view.s[0]), float(view.s[1]), float(view.theta),
+                                         float(view.half_fov), float(view.range_max))
+              and view.first.dtype == np.float64 and view.first.flags.c_contiguous)
+    return ok
 
 
 class CompiledScanView(ScanView):
@@ -183,8 +203,9 @@ class CompiledScanView(ScanView):
         D = np.ascontiguousarray(discs, float).reshape(-1, 3)
         s = np.asarray(sensor, float)
         self._args = (sensor, theta, E, bin_w, half_fov, range_max)
-        if not _finite(E, D, s, theta, bin_w):
+        if not _finite(E, D, s, float(theta), float(bin_w)):
             super().__init__(sensor, theta, returns, discs, bin_w, half_fov, range_max)
+            self._compiles = None
             return
         self.s, self.theta = s, float(theta)
         self.n = max(int(math.ceil(2.0 * math.pi / max(bin_w, 1e-6))), 8)
@@ -192,6 +213,8 @@ class CompiledScanView(ScanView):
         self.half_fov, self.range_max = float(half_fov), float(range_max)
         first = first_returns(float(s[0]), float(s[1]), E, self.n, self.bin_w)
         self.first = self._hide(first, D) if len(D) else first
+        self._compiles = None
+        self._compiles = compiles(self)
 
     def _hide(self, first: np.ndarray, D: np.ndarray) -> np.ndarray:
         s0, s1 = self.s[0], self.s[1]
@@ -204,7 +227,7 @@ class CompiledScanView(ScanView):
         if they had been given with the returns)."""
         D = np.ascontiguousarray(discs, float).reshape(-1, 3)
         sensor, theta, E, bin_w, half_fov, range_max = self._args
-        if not (_finite(D, E, self.s, self.theta, bin_w)):             # the numpy class's way
+        if not (_finite(D, E, self.s, self.theta, float(bin_w))):      # the numpy class's way
             return CompiledScanView(sensor, theta, E, D, bin_w, half_fov, range_max)
         out = object.__new__(CompiledScanView)
         out.__dict__.update(self.__dict__)
@@ -214,10 +237,12 @@ class CompiledScanView(ScanView):
     def seen_through(self, Q: np.ndarray, rng: np.ndarray) -> np.ndarray:
         Q = np.ascontiguousarray(Q, float).reshape(-1, 2)
         rng = np.ascontiguousarray(np.broadcast_to(np.asarray(rng, float), (len(Q),)))
-        if not (_finite(Q, rng, self.s, self.theta, self.half_fov) and math.isfinite(self.range_max)):
-            return super().seen_through(Q, rng)
-        return seen_through(self.first, float(self.s[0]), float(self.s[1]), self.theta, self.n,
-                            self.bin_w, self.half_fov, self.range_max, Q, rng)
+        if self._compiles:
+            out, ok = seen_through(self.first, float(self.s[0]), float(self.s[1]), self.theta,
+                                   self.n, self.bin_w, self.half_fov, self.range_max, Q, rng)
+            if ok:
+                return out
+        return super().seen_through(Q, rng)
 
 
 _WARM: list[bool] = []
@@ -234,5 +259,6 @@ def warm() -> None:
     v = v.hiding(np.array([[2.0, 2.0, 0.5]]))
     v.seen_through(E, np.ones(3))
     bearings(np.ones((9, 2)) * np.arange(9.0)[:, None], 0.0, 0.0, 0.0)
+    blind_near(E, 0.0, 0.0, 0.0, -1.0, 2.0, 5.0)
     cells_seen(np.zeros(3, np.bool_), E, 0.0, 0.0, v.first, v.theta, v.n, v.bin_w, v.half_fov,
                v.range_max)

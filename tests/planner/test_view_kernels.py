@@ -104,3 +104,26 @@ def test_bearings_are_the_numpy_estimates():
     for n in range(1, 50):
         x = np.sort(rng.random(n))
         assert vk._quantile_sorted(x, 0.25) == np.quantile(x, 0.25)
+
+
+def test_seen_map_keeps_what_numpy_kept():
+    """SeenMap.update (its blind-sector test compiled) against the numpy test it replaced,
+    over a drive: a 270 deg sensor turning and moving among random returns."""
+    from services.planner.obstacles import SeenMap
+    from shared.messages import ObstacleList, Pose2D
+
+    rng = np.random.default_rng(9)
+    sm, ref = SeenMap(max_points=3000), np.zeros((0, 2))
+    for k in range(25):
+        sp = Pose2D(x=0.2 * k, y=0.1 * k, theta=0.4 * k)
+        fov = [-0.75 * math.pi, 0.75 * math.pi]
+        msg = ObstacleList(stamp=0.1 * k, seq=k, obstacles=[], sensor_pose=sp, fov=fov, range_max=6.0)
+        now = np.array([sp.x, sp.y]) + rng.uniform(-7, 7, (150, 2))
+        if len(ref):
+            d = ref - np.array([sp.x, sp.y])[None]
+            a = np.arctan2(d[:, 1], d[:, 0]) - sp.theta - fov[0]
+            keep = (np.mod(a, 2.0 * math.pi) > fov[1] - fov[0]) & (np.hypot(d[:, 0], d[:, 1]) <= 6.0)
+            ref = ref[keep]
+        ref = np.concatenate([now, ref])[:3000]
+        assert np.array_equal(sm.update(msg, now), ref)
+    assert 150 < len(ref) < 3000
