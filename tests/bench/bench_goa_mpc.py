@@ -2,11 +2,17 @@
 dt = 0.1 s with 30 tracked obstacles (10 moving), with and without static points (a wall
 seen as 200 returns), holonomic and unicycle, next to the paper's planner (goa) on the
 same scenes. Each scene is a running episode (warm start and route kept between cycles;
-every 50 cycles the robot moves to the next scene, so the route is replanned). Figures
-only, no assertions. With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit)
-also the holonomic CPU p50 / p99 of both, each in its own process, alternately in the same
-run, and the ratios old / new (``goa_mpc_cycle_old_vs_new``). Instructions per cycle
-(callgrind, not moved by the load): tests/bench/instructions_goa_mpc.py.
+every 50 cycles the robot moves to the next scene, so the route is replanned). And the
+cycles of a closed-loop clutter episode (deploy/scenarios/clutter.yaml, seed 1: the static
+memory grows every scan, the route's grid changes every cycle): its planner inputs recorded
+once (tests/bench/episode_replay.py) and replayed into a new planner, the CPU time of each
+cycle the least of three replays (``goa_mpc_clutter_episode_cpu_ms``, with whether the
+replay gave the episode's commands). Figures only, no assertions. With
+``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit) also the holonomic CPU p50 /
+p99 of both, and the clutter episode's, each in its own process, alternately in the same
+run, and the ratios old / new (``goa_mpc_cycle_old_vs_new``,
+``goa_mpc_clutter_old_vs_new``). Instructions per cycle (callgrind, not moved by the
+load): tests/bench/instructions_goa_mpc.py.
 
     python -m tests.bench --only goa_mpc [--quick]
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only goa_mpc --quick
@@ -70,6 +76,61 @@ def cycles_old_new(n: int, rounds: int = 2) -> dict[str, Any]:
     return stats.cycles_old_new(_CPU_CYCLES, n, rounds)
 
 
+CLUTTER = "deploy/scenarios/clutter.yaml"
+
+_REPLAY = """
+import json, pickle, sys, time
+import numpy as np
+from shared import codec
+from shared.topics import OBSTACLES, ODOM, TARGET
+from services.compose import planner_settings
+from services.planner.base import make_planner
+inputs = pickle.load(open({path!r}, "rb"))[:int(sys.argv[1])]
+msgs = [(now, codec.decode(ODOM, od), None if tg is None else codec.decode(TARGET, tg),
+         None if ol is None else codec.decode(OBSTACLES, ol)) for now, od, tg, ol in inputs]
+T = []
+for _ in range({rounds}):
+    pl = make_planner("goa-mpc", planner_settings({seed}, "goa-mpc", None))
+    t = []
+    for now, od, tg, ol in msgs:
+        t0 = time.thread_time()
+        pl.plan(now, od, tg, ol)
+        t.append(time.thread_time() - t0)
+    T.append(t)
+x = np.min(np.array(T), axis=0) * 1e3
+print(json.dumps({{"p50": float(np.percentile(x, 50)), "p99": float(np.percentile(x, 99))}}))
+"""
+
+
+def clutter_episode(steps: int | None, rounds: int = 3, seed: int = 1) -> dict[str, Any]:
+    """CPU ms per cycle of goa-mpc over a clutter episode's recorded planner inputs (at
+    most ``steps`` cycles): the least of ``rounds`` replays per cycle, p50 / p99; with
+    $GOANAV_BENCH_BASELINE also that checkout's on the same inputs, alternately."""
+    from .episode_replay import decoded, record, replay
+
+    inputs, cmds, settings = record(CLUTTER, seed, steps=steps)
+    msgs = decoded(inputs)
+    T, same = [], True
+    for _ in range(rounds):
+        t, c = replay(msgs, settings)
+        T.append(t)
+        same &= c == cmds
+    out: dict[str, Any] = {"goa_mpc_clutter_episode_cpu_ms": {
+        **summary(np.min(np.array(T), axis=0), "ms"), "same_commands": same}}
+    if os.environ.get("GOANAV_BENCH_BASELINE"):
+        import pickle
+        import tempfile
+
+        with tempfile.NamedTemporaryFile(suffix=".pkl", delete=False) as f:
+            pickle.dump(inputs, f)
+        try:
+            script = _REPLAY.format(path=f.name, rounds=rounds, seed=seed)
+            out["goa_mpc_clutter_old_vs_new"] = stats.cycles_old_new(script, len(inputs), 1)
+        finally:
+            os.unlink(f.name)
+    return out
+
+
 def run(quick: bool) -> dict:
     n = 60 if quick else 400
     cpu = time.thread_time
@@ -77,6 +138,7 @@ def run(quick: bool) -> dict:
              if os.environ.get("GOANAV_BENCH_BASELINE") else {})
     return {
         **extra,
+        **clutter_episode(100 if quick else None),
         "goa_mpc_cycle_ms": time_cycles("goa-mpc", n),
         "goa_mpc_cycle_cpu_ms": time_cycles("goa-mpc", n, clock=cpu),
         "goa_mpc_cycle_points_cpu_ms": time_cycles("goa-mpc", n, points=True, clock=cpu),
