@@ -338,8 +338,11 @@ class SeenMap:
     kept). With a field of view all round this is the list's returns alone."""
 
     def __init__(self, max_points: int = 20_000):
+        from .view_kernels import warm_blind
+
         self.max_points = int(max_points)
         self.points = np.zeros((0, 2))
+        warm_blind()                        # its compiled test loaded once per process
 
     def update(self, msg: ObstacleList, now: np.ndarray) -> np.ndarray:
         """Fold in the list's static returns ``now`` (P, 2); the points known (Q, 2)."""
@@ -347,7 +350,7 @@ class SeenMap:
         sp = msg.sensor_pose
         if len(self.points) and sp is not None and msg.range_max > 0.0 and len(msg.fov) == 2 \
                 and msg.fov[1] - msg.fov[0] < 2.0 * math.pi:
-            from .view_kernels import blind_near                      # compiled: the same test
+            from .view_kernels import blind_near                      # compiled: the same bits
             P = np.ascontiguousarray(self.points, float)
             kept = self.points[blind_near(P, float(sp.x), float(sp.y), float(sp.theta),
                                           float(msg.fov[0]), float(msg.fov[1] - msg.fov[0]),

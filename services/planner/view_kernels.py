@@ -258,7 +258,17 @@ def warm() -> None:
     v = CompiledScanView(np.zeros(2), 0.0, E, np.zeros((0, 3)), 0.1, 2.0, 5.0)
     v = v.hiding(np.array([[2.0, 2.0, 0.5]]))
     v.seen_through(E, np.ones(3))
-    bearings(np.ones((9, 2)) * np.arange(9.0)[:, None], 0.0, 0.0, 0.0)
-    blind_near(E, 0.0, 0.0, 0.0, -1.0, 2.0, 5.0)
     cells_seen(np.zeros(3, np.bool_), E, 0.0, 0.0, v.first, v.theta, v.n, v.bin_w, v.half_fov,
                v.range_max)
+    bearings(np.ones((9, 2)) * np.arange(9.0)[:, None], 0.0, 0.0, 0.0)
+    warm_blind()
+
+
+_WARM_BLIND: list[bool] = []
+
+
+def warm_blind() -> None:
+    """Load :func:`blind_near` (SeenMap's, also the command guard's) once per process."""
+    if not _WARM_BLIND:
+        _WARM_BLIND.append(True)
+        blind_near(np.zeros((1, 2)), 0.0, 0.0, 0.0, -1.0, 2.0, 5.0)

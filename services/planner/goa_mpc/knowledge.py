@@ -135,13 +135,16 @@ class Knowledge:
         self.tracks = {}
 
 
+_WARM: list[bool] = []
+
+
 def _warm() -> None:
     """Load the compiled kernels this module reaches (nearest points, the scan's view,
     points along segments) once per process, so that no cycle pays for it."""
     nearest.warm()
     view_kernels.warm()
-    if not view_kernels._WARM[1:]:
-        view_kernels._WARM.append(True)
+    if not _WARM:
+        _WARM.append(True)
         segment_points(np.array([[0.0, 0.0, 1.0, 1.0]]), 0.1)
 
 
