@@ -161,22 +161,24 @@ class Route:
         g = self.grid
         lethal, w = field if field is not None else self._field(obst)
         s = g.cell_of(p)
-        near_p = np.hypot(*(self.centres - p[None]).T) <= self.cfg.radius
-        lethal = lethal & ~near_p                                   # it may leave where it is
+        lethal = lethal.copy()
+        lethal[self._near(p, self.cfg.radius)[0]] = False          # it may leave where it is
         if self.banned.any():
             lethal = lethal | self.banned
             lethal[s] = False
         n = g.size
         # virtual source n: joined to the free cells near the target at their distance
-        dg = np.hypot(*(self.centres - self.goal[None]).T)
         rho = 1.5 * g.cell
-        src = np.flatnonzero((dg <= rho) & ~lethal)
-        while not len(src) and rho < 4.0 * self.cfg.radius + 2.0 * g.cell:
+        while True:
+            near, dg = self._near(self.goal, rho)
+            free = ~lethal[near]
+            src, dsrc = near[free], dg[free]
+            if len(src) or not rho < 4.0 * self.cfg.radius + 2.0 * g.cell:
+                break
             rho *= 1.5
-            src = np.flatnonzero((dg <= rho) & ~lethal)
         # the graph is symmetric: distances from the target = costs to go to it
         self._graph = (g.nx, g.ny, lethal, np.ascontiguousarray(w, float), self.steps,
-                       src.astype(np.int64), np.maximum(dg[src], 1e-12))
+                       src.astype(np.int64), np.maximum(dsrc, 1e-12))
         self._search = rk.grid_start(n, len(src))                  # settled as needed
         self._heap = 1
         dist, pred = self._search[:2]
@@ -187,6 +189,18 @@ class Route:
         self.dirty = self.force = False
         self.replans += 1
         self._trace(s, p)
+
+    def _near(self, q: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """(flat indices ascending, distances) of the cells whose centre lies within r of
+        q: ``np.flatnonzero(np.hypot(*(centres - q).T) <= r)``, compiled over the window
+        of cells around q (the hypot of every cell of a large grid cost about 0.5 ms)."""
+        g = self.grid
+        if math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(r):
+            return rk.cells_near(self.centres, g.nx, g.ny, float(g.x0), float(g.y0),
+                                 float(g.cell), float(q[0]), float(q[1]), float(r))
+        d = np.hypot(*(self.centres - np.asarray(q, float)[None]).T)
+        k = np.flatnonzero(d <= r)
+        return k, d[k]
 
     def _trace(self, s: int, p: np.ndarray) -> None:
         """The route polyline from p: the cells following the predecessors to the target,
@@ -285,9 +299,10 @@ class Route:
             return
         if self.seen is None:
             self.seen = np.zeros(self.grid.size, bool)
-        if (vk.cells_seen(self.seen, self.centres, float(view.s[0]), float(view.s[1]),
-                          view.first, view.theta, view.n, view.bin_w, view.half_fov,
-                          view.range_max)
+        g = self.grid
+        if (vk.cells_seen(self.seen, self.centres, g.nx, g.ny, float(g.x0), float(g.y0),
+                          float(g.cell), float(view.s[0]), float(view.s[1]), view.first,
+                          view.theta, view.n, view.bin_w, view.half_fov, view.range_max)
                 if vk.compiles(view) else self._seen_numpy(view)):      # the same cells
             self.dirty = True
 

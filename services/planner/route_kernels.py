@@ -251,3 +251,27 @@ def edt(free):
             d = q - v[k]
             out[q, j] = math.sqrt(float(d * d) + f[v[k]])
     return out
+
+
+@njit(cache=True)
+def cells_near(centres, nx, ny, x0, y0, cell, px, py, r):
+    """(flat indices ascending, distances) of the cells whose centre (centres (nx ny, 2))
+    lies within r of (px, py): ``np.flatnonzero(np.hypot(*(centres - p).T) <= r)`` and
+    those hypots (C's, as numpy's), read only in the window of cells around p (finite
+    p and r)."""
+    i0 = max(int(math.floor((px - r - x0) / cell)) - 1, 0)
+    i1 = min(int(math.floor((px + r - x0) / cell)) + 1, nx - 1)
+    j0 = max(int(math.floor((py - r - y0) / cell)) - 1, 0)
+    j1 = min(int(math.floor((py + r - y0) / cell)) + 1, ny - 1)
+    m = max(i1 - i0 + 1, 0) * max(j1 - j0 + 1, 0)
+    idx = np.empty(m, np.int64)
+    d = np.empty(m)
+    c = 0
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            k = i * ny + j
+            h = math.hypot(centres[k, 0] - px, centres[k, 1] - py)
+            if h <= r:
+                idx[c], d[c] = k, h
+                c += 1
+    return idx[:c], d[:c]

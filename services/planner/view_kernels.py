@@ -91,32 +91,43 @@ def seen_through(first, s0, s1, theta, n, bin_w, half_fov, range_max, Q, rng):
 
 
 @njit(cache=True)
-def cells_seen(seen, centres, s0, s1, first, theta, n, bin_w, half_fov, range_max):
-    """Route.observe: mark the cells (centres (C, 2)) not yet ``seen`` within the range whose
-    centre the scan saw through (at its own distance); True when one was marked."""
+def cells_seen(seen, centres, nx, ny, x0, y0, cell, s0, s1, first, theta, n, bin_w, half_fov,
+               range_max):
+    """Route.observe: mark the cells of the grid (nx x ny cells of ``cell`` from (x0, y0),
+    centres (nx ny, 2)) not yet ``seen`` within the range whose centre the scan saw through
+    (at its own distance, C's hypot); True when one was marked. Only the window of cells
+    around the sensor is read (a finite range)."""
     lim = half_fov - bin_w
     marked = False
-    for c in range(centres.shape[0]):
-        if seen[c]:
-            continue
-        dx, dy = centres[c, 0] - s0, centres[c, 1] - s1
-        d = math.hypot(dx, dy)
-        if not d <= range_max:
-            continue
-        at = math.atan2(dy, dx)
-        k = int(math.floor(at / bin_w)) % n
-        k = k + n if k < 0 else k
-        rel = abs(fmod_np(at - theta + math.pi, TWO_PI) - math.pi)
-        in_view = rel <= lim                      # d <= range_max here
-        ok = True
-        for dk in range(-1, 2):
-            b = (k + dk) % n
-            b = b + n if b < 0 else b
-            f = first[b]
-            ok = ok and ((f > d) if math.isfinite(f) else in_view)
-        if ok:
-            seen[c] = True
-            marked = True
+    i0, i1, j0, j1 = 0, nx - 1, 0, ny - 1
+    if math.isfinite(range_max):
+        i0 = max(int(math.floor((s0 - range_max - x0) / cell)) - 1, 0)
+        i1 = min(int(math.floor((s0 + range_max - x0) / cell)) + 1, nx - 1)
+        j0 = max(int(math.floor((s1 - range_max - y0) / cell)) - 1, 0)
+        j1 = min(int(math.floor((s1 + range_max - y0) / cell)) + 1, ny - 1)
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            c = i * ny + j
+            if seen[c]:
+                continue
+            dx, dy = centres[c, 0] - s0, centres[c, 1] - s1
+            d = math.hypot(dx, dy)
+            if not d <= range_max:
+                continue
+            at = math.atan2(dy, dx)
+            k = int(math.floor(at / bin_w)) % n
+            k = k + n if k < 0 else k
+            rel = abs(fmod_np(at - theta + math.pi, TWO_PI) - math.pi)
+            in_view = rel <= lim                      # d <= range_max here
+            ok = True
+            for dk in range(-1, 2):
+                b = (k + dk) % n
+                b = b + n if b < 0 else b
+                f = first[b]
+                ok = ok and ((f > d) if math.isfinite(f) else in_view)
+            if ok:
+                seen[c] = True
+                marked = True
     return marked
 
 
@@ -258,8 +269,8 @@ def warm() -> None:
     v = CompiledScanView(np.zeros(2), 0.0, E, np.zeros((0, 3)), 0.1, 2.0, 5.0)
     v = v.hiding(np.array([[2.0, 2.0, 0.5]]))
     v.seen_through(E, np.ones(3))
-    cells_seen(np.zeros(3, np.bool_), E, 0.0, 0.0, v.first, v.theta, v.n, v.bin_w, v.half_fov,
-               v.range_max)
+    cells_seen(np.zeros(3, np.bool_), E, 3, 1, -1.5, 0.0, 1.0, 0.0, 0.0, v.first, v.theta, v.n,
+               v.bin_w, v.half_fov, v.range_max)
     bearings(np.ones((9, 2)) * np.arange(9.0)[:, None], 0.0, 0.0, 0.0)
     warm_blind()
 

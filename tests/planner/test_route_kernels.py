@@ -166,3 +166,19 @@ def test_edt_is_scipys():
         obst = np.zeros(shape, bool)
         obst.flat[0] = True
         assert np.array_equal(rk.edt(~obst), distance_transform_edt(~obst))
+
+
+def test_cells_near_are_numpys():
+    """The cells within a distance of a point, read in a window (Route._near): the same
+    indices and hypots as numpy over every cell, in m and cm grids, near and past the edges."""
+    rng = np.random.default_rng(8)
+    for scale in (1.0, 100.0):
+        g = Grid(-3.0 * scale, -2.0 * scale, 0.15 * scale, 60, 41)
+        C = g.centres()
+        for _ in range(60):
+            q = rng.uniform(-5, 8, 2) * scale
+            r = float(rng.choice([0.1, 0.3, 1.0, 20.0])) * scale
+            k, d = rk.cells_near(C, g.nx, g.ny, g.x0, g.y0, g.cell, float(q[0]), float(q[1]), r)
+            h = np.hypot(*(C - q[None]).T)
+            ref = np.flatnonzero(h <= r)
+            assert np.array_equal(k, ref) and np.array_equal(d, h[ref])
