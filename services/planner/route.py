@@ -244,7 +244,16 @@ class Route:
         return int(ks[0, i]) if np.isfinite(v[i]) else -1
 
     def _around(self, Q: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
-        """Cells (N, (2w+1)^2) around points Q (N, 2) and the distances to their centres."""
+        """Cells (N, (2w+1)^2) around points Q (N, 2) and the distances to their centres
+        (compiled, ``route_kernels.around``, for finite points)."""
+        g = self.grid
+        Q = np.ascontiguousarray(Q, float).reshape(-1, 2)
+        if np.isfinite(Q).all() and (not len(Q) or np.abs(Q).max() < 1e15):
+            return rk.around(Q, int(w), float(g.x0), float(g.y0), float(g.cell), g.nx, g.ny)
+        return self._around_numpy(Q, w)
+
+    def _around_numpy(self, Q: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_around` in numpy (the kernel's reference)."""
         g = self.grid
         if w not in self._offsets:
             off = np.arange(-w, w + 1)

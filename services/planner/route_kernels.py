@@ -275,3 +275,27 @@ def cells_near(centres, nx, ny, x0, y0, cell, px, py, r):
                 idx[c], d[c] = k, h
                 c += 1
     return idx[:c], d[:c]
+
+
+@njit(cache=True)
+def around(Q, w, x0, y0, cell, nx, ny):
+    """Route._around: the cells (N, (2w+1)^2) of the (2w+1)^2 block around each point of Q
+    (N, 2) (indices clipped into the grid, rows of the block in i then j order) and the
+    distances sqrt(dx dx + dy dy) from the point to their centres."""
+    N, m = Q.shape[0], 2 * w + 1
+    ks = np.empty((N, m * m), np.int64)
+    d = np.empty((N, m * m))
+    for r in range(N):
+        i = int(math.floor((Q[r, 0] - x0) / cell))
+        j = int(math.floor((Q[r, 1] - y0) / cell))
+        c = 0
+        for a in range(-w, w + 1):
+            I = min(max(i + a, 0), nx - 1)
+            dx = Q[r, 0] - (x0 + (I + 0.5) * cell)
+            for b in range(-w, w + 1):
+                J = min(max(j + b, 0), ny - 1)
+                dy = Q[r, 1] - (y0 + (J + 0.5) * cell)
+                ks[r, c] = I * ny + J
+                d[r, c] = math.sqrt(dx * dx + dy * dy)
+                c += 1
+    return ks, d

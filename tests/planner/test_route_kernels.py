@@ -182,3 +182,19 @@ def test_cells_near_are_numpys():
             h = np.hypot(*(C - q[None]).T)
             ref = np.flatnonzero(h <= r)
             assert np.array_equal(k, ref) and np.array_equal(d, h[ref])
+
+
+def test_cells_around_are_numpys():
+    """Route._around compiled against its numpy version: blocks of 3 x 3 and 5 x 5 cells
+    around points inside and outside the grid (clipped), in m and cm."""
+    rng = np.random.default_rng(12)
+    for scale in (1.0, 100.0):
+        rt = Route(RouteConfig(radius=0.25 * scale, cell=0.125 * scale, spread=0.5 * scale))
+        rt.update(0.0, np.zeros(2), np.array([4.0, 1.0]) * scale,
+                  m.Bounds(xmin=-5 * scale, xmax=5 * scale, ymin=-3 * scale, ymax=3 * scale),
+                  np.zeros((0, 2)), None)
+        Q = rng.uniform(-7, 7, (200, 2)) * scale
+        for w in (1, 2, 3):
+            ks, d = rt._around(Q, w)
+            ks0, d0 = rt._around_numpy(Q, w)
+            assert np.array_equal(ks, ks0) and np.array_equal(d, d0)
