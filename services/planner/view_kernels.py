@@ -5,8 +5,9 @@ without the tracks) and the route's seen cells (every cell in range, every scan)
 
 Exactness: the bins are floor(atan2(dy, dx) / bin_w) mod n, the returns' ranges math.hypot
 in the kernel (C's, as np.hypot), a track's distance Python's math.hypot (its own
-rounding, as the class takes it: computed outside the kernel), minima NaN-free (the inputs are checked finite: otherwise the numpy class does
-the work), the wrap of an angle numpy's float mod (shared.npsum.fmod_np); no fastmath.
+rounding, as the class takes it: computed outside the kernel), minima NaN-free (the
+inputs are checked finite: otherwise the numpy class does the work), the wrap of an angle
+numpy's float mod (shared.npsum.fmod_np); no fastmath.
 """
 from __future__ import annotations
 

@@ -44,7 +44,8 @@ def test_view_is_scan_view(seed):
         assert np.array_equal(got.first, ref.first)
         assert np.array_equal(alone.hiding(D).first, ref.first)
         assert np.array_equal(alone.first, ScanView(s, th, E, np.zeros((0, 3)), *args).first)
-        assert (got.n, got.bin_w, got.half_fov, got.range_max) == (ref.n, ref.bin_w, ref.half_fov, ref.range_max)
+        assert ((got.n, got.bin_w, got.half_fov, got.range_max)
+                == (ref.n, ref.bin_w, ref.half_fov, ref.range_max))
         Q = s[None] + rng.uniform(-9, 9, (300, 2)) * scale
         rr = np.hypot(*(Q - s[None]).T) + rng.uniform(-0.5, 0.5, 300) * scale
         assert np.array_equal(got.seen_through(Q, rr), ref.seen_through(Q, rr))

@@ -1,7 +1,9 @@
 """What goa-mpc knows between cycles: the static points it has seen (forgotten where a scan
 saw through them), the static tracks while no point ever came, what the newest scan saw
 (``obstacles.ScanView``, built once per scan) and the moving tracks it coasts when the
-tracker drops them (``memory.MoverMemory``). Pure: no I/O, no clock.
+tracker drops them (``memory.MoverMemory``). Pure: no I/O, no clock. The points' distances
+(``nearest.py``) and the scan's view (``view_kernels.py``) are compiled, with the bits of
+the KD-tree and of the numpy class.
 """
 from __future__ import annotations
 
@@ -50,7 +52,8 @@ class Knowledge:
             self.points = GridStaticPoints(o.point_resolution_radii * sc.radius)
         now_pts, view, fresh = self.view(obstacles, sc, cycle)
         if fresh and o.exact_returns:
-            self.exact = GridExactPoints(self.seen.update(obstacles, self.returns(obstacles, 0.1 * sc.radius)))
+            now_exact = self.returns(obstacles, 0.1 * sc.radius)
+            self.exact = GridExactPoints(self.seen.update(obstacles, now_exact))
         if fresh and view is not None and len(self.points):          # a new scan's evidence
             res = o.point_resolution_radii * sc.radius
             self.points.forget_seen_free(np.array([view.s[0], view.s[1]]),
@@ -97,11 +100,13 @@ class Knowledge:
             else:
                 if len(seen):
                     a = np.arctan2(seen[:, 1] - s[1], seen[:, 0] - s[0]) - sp.theta
-                    self.half_fov = max(self.half_fov, float(np.abs((a + math.pi) % (2 * math.pi) - math.pi).max()))
+                    wrapped = np.abs((a + math.pi) % (2 * math.pi) - math.pi)
+                    self.half_fov = max(self.half_fov, float(wrapped.max()))
                 self.spacing = min(self.spacing, beam_spacing(now_pts, s))
             if math.isfinite(self.spacing):                          # compiled (view_kernels)
                 self.static_view = CompiledScanView(s, sp.theta, now_pts, np.zeros((0, 3)),
-                                                    2.0 * self.spacing, self.half_fov, obstacles.range_max)
+                                                    2.0 * self.spacing, self.half_fov,
+                                                    obstacles.range_max)
                 view = self.static_view.hiding(np.array(ext, float).reshape(-1, 3))
         self.view_cache = (now_pts, view)
         return now_pts, view, True
