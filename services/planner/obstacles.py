@@ -332,8 +332,11 @@ class SeenMap:
     kept). With a field of view all round this is the list's returns alone."""
 
     def __init__(self, max_points: int = 20_000):
+        from .view_kernels import warm_blind
+
         self.max_points = int(max_points)
         self.points = np.zeros((0, 2))
+        warm_blind()                        # its compiled test loaded once per process
 
     def update(self, msg: ObstacleList, now: np.ndarray) -> np.ndarray:
         """Fold in the list's static returns ``now`` (P, 2); the points known (Q, 2)."""
@@ -341,10 +344,11 @@ class SeenMap:
         sp = msg.sensor_pose
         if len(self.points) and sp is not None and msg.range_max > 0.0 and len(msg.fov) == 2 \
                 and msg.fov[1] - msg.fov[0] < 2.0 * math.pi:
-            d = self.points - np.array([sp.x, sp.y])[None]
-            a = np.arctan2(d[:, 1], d[:, 0]) - sp.theta - msg.fov[0]
-            blind = np.mod(a, 2.0 * math.pi) > msg.fov[1] - msg.fov[0]
-            kept = self.points[blind & (np.hypot(d[:, 0], d[:, 1]) <= msg.range_max)]
+            from .view_kernels import blind_near                      # compiled: the same bits
+            P = np.ascontiguousarray(self.points, float)
+            kept = self.points[blind_near(P, float(sp.x), float(sp.y), float(sp.theta),
+                                          float(msg.fov[0]), float(msg.fov[1] - msg.fov[0]),
+                                          float(msg.range_max))]
         self.points = np.concatenate([now.reshape(-1, 2), kept])[:self.max_points]
         return self.points
 

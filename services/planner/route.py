@@ -8,6 +8,8 @@ Obstacle cells are those holding a static point, or covered by a static track (r
 with the shared numpy code); unknown cells are free (optimistic). From the Euclidean
 distance transform D (length unit) of the obstacle cells and of the geofence:
 
+(``route_kernels.edt``: scipy's ``distance_transform_edt``, compiled)
+
 - *lethal* cells: D < radius - cell / 2 (no robot centre fits there, up to the cells);
 - traversal cost of a cell: 1 + w (1 - (D - radius) / spread)^2 within ``spread`` of the
   lethal band (the route keeps off the walls where it can);
@@ -29,11 +31,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 
 from shared.messages import Bounds
 
 from . import route_kernels as rk
+from . import view_kernels as vk
 from .baselines._grid import Grid, rasterise
 
 INF = math.inf
@@ -141,7 +143,7 @@ class Route:
         """(lethal (nx*ny,) bool, cell cost (nx*ny,)) from the obstacle cells."""
         g, cfg = self.grid, self.cfg
         if obst.any():
-            D = distance_transform_edt(~obst.reshape(g.nx, g.ny)).ravel() * g.cell
+            D = rk.edt(~obst.reshape(g.nx, g.ny)).ravel() * g.cell      # scipy's EDT, compiled
         else:
             D = np.full(g.size, INF)
         D = np.minimum(D, self.fence_d)
@@ -159,22 +161,24 @@ class Route:
         g = self.grid
         lethal, w = field if field is not None else self._field(obst)
         s = g.cell_of(p)
-        near_p = np.hypot(*(self.centres - p[None]).T) <= self.cfg.radius
-        lethal = lethal & ~near_p                                   # it may leave where it is
+        lethal = lethal.copy()
+        lethal[self._near(p, self.cfg.radius)[0]] = False          # it may leave where it is
         if self.banned.any():
             lethal = lethal | self.banned
             lethal[s] = False
         n = g.size
         # virtual source n: joined to the free cells near the target at their distance
-        dg = np.hypot(*(self.centres - self.goal[None]).T)
         rho = 1.5 * g.cell
-        src = np.flatnonzero((dg <= rho) & ~lethal)
-        while not len(src) and rho < 4.0 * self.cfg.radius + 2.0 * g.cell:
+        while True:
+            near, dg = self._near(self.goal, rho)
+            free = ~lethal[near]
+            src, dsrc = near[free], dg[free]
+            if len(src) or not rho < 4.0 * self.cfg.radius + 2.0 * g.cell:
+                break
             rho *= 1.5
-            src = np.flatnonzero((dg <= rho) & ~lethal)
         # the graph is symmetric: distances from the target = costs to go to it
         self._graph = (g.nx, g.ny, lethal, np.ascontiguousarray(w, float), self.steps,
-                       src.astype(np.int64), np.maximum(dg[src], 1e-12))
+                       src.astype(np.int64), np.maximum(dsrc, 1e-12))
         self._search = rk.grid_start(n, len(src))                  # settled as needed
         self._heap = 1
         dist, pred = self._search[:2]
@@ -185,6 +189,18 @@ class Route:
         self.dirty = self.force = False
         self.replans += 1
         self._trace(s, p)
+
+    def _near(self, q: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """(flat indices ascending, distances) of the cells whose centre lies within r of
+        q: ``np.flatnonzero(np.hypot(*(centres - q).T) <= r)``, compiled over the window
+        of cells around q (the hypot of every cell of a large grid cost about 0.5 ms)."""
+        g = self.grid
+        if math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(r):
+            return rk.cells_near(self.centres, g.nx, g.ny, float(g.x0), float(g.y0),
+                                 float(g.cell), float(q[0]), float(q[1]), float(r))
+        d = np.hypot(*(self.centres - np.asarray(q, float)[None]).T)
+        k = np.flatnonzero(d <= r)
+        return k, d[k]
 
     def _trace(self, s: int, p: np.ndarray) -> None:
         """The route polyline from p: the cells following the predecessors to the target,
@@ -228,7 +244,16 @@ class Route:
         return int(ks[0, i]) if np.isfinite(v[i]) else -1
 
     def _around(self, Q: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
-        """Cells (N, (2w+1)^2) around points Q (N, 2) and the distances to their centres."""
+        """Cells (N, (2w+1)^2) around points Q (N, 2) and the distances to their centres
+        (compiled, ``route_kernels.around``, for finite points)."""
+        g = self.grid
+        Q = np.ascontiguousarray(Q, float).reshape(-1, 2)
+        if np.isfinite(Q).all() and (not len(Q) or np.abs(Q).max() < 1e15):
+            return rk.around(Q, int(w), float(g.x0), float(g.y0), float(g.cell), g.nx, g.ny)
+        return self._around_numpy(Q, w)
+
+    def _around_numpy(self, Q: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_around` in numpy (the kernel's reference)."""
         g = self.grid
         if w not in self._offsets:
             off = np.arange(-w, w + 1)
@@ -283,14 +308,22 @@ class Route:
             return
         if self.seen is None:
             self.seen = np.zeros(self.grid.size, bool)
+        g = self.grid
+        if (vk.cells_seen(self.seen, self.centres, g.nx, g.ny, float(g.x0), float(g.y0),
+                          float(g.cell), float(view.s[0]), float(view.s[1]), view.first,
+                          view.theta, view.n, view.bin_w, view.half_fov, view.range_max)
+                if vk.compiles(view) else self._seen_numpy(view)):      # the same cells
+            self.dirty = True
+
+    def _seen_numpy(self, view) -> bool:
+        """:meth:`observe` in numpy (the compiled one's reference): True when a cell was marked."""
         d = np.hypot(self.centres[:, 0] - view.s[0], self.centres[:, 1] - view.s[1])
         k = np.flatnonzero(~self.seen & (d <= view.range_max))
         if not len(k):
-            return
+            return False
         free = view.seen_through(self.centres[k], d[k])
-        if free.any():
-            self.seen[k[free]] = True
-            self.dirty = True
+        self.seen[k[free]] = True
+        return bool(free.any())
 
     def replan_with(self, now: float, p: np.ndarray, points: np.ndarray,
                     tracks: tuple | None) -> None:

@@ -196,3 +196,106 @@ def taut(P, lethal, x0, y0, cell, nx, ny):
         out[m] = i
         m += 1
     return out[:m]
+
+
+@njit(cache=True)
+def edt(free):
+    """``scipy.ndimage.distance_transform_edt(free)`` of a 2-D bool grid (nx, ny) with at
+    least one cell not free, in cells: the distance of every cell to the nearest cell not
+    free (0 there). Rows first (the distance along j), then the lower envelope of
+    parabolas along i (Felzenszwalb and Huttenlocher) on those squared distances; all
+    squared distances are integers, exact in floats, so the result is sqrt of the least
+    one, as scipy's (whose nearest cell may differ among equals; its distance cannot)."""
+    nx, ny = free.shape
+    g = np.empty((nx, ny))
+    for i in range(nx):
+        last = -1
+        for j in range(ny):
+            if not free[i, j]:
+                last = j
+            g[i, j] = float(j - last) if last >= 0 else math.inf
+        last = -1
+        for j in range(ny - 1, -1, -1):
+            if not free[i, j]:
+                last = j
+            if last >= 0 and last - j < g[i, j]:
+                g[i, j] = float(last - j)
+    out = np.empty((nx, ny))
+    v = np.empty(nx, np.int64)
+    z = np.empty(nx + 1)
+    f = np.empty(nx)
+    for j in range(ny):
+        k = -1
+        for q in range(nx):
+            f[q] = g[q, j] * g[q, j]
+            if f[q] == math.inf:
+                continue
+            if k < 0:
+                k = 0
+                v[0], z[0], z[1] = q, -math.inf, math.inf
+                continue
+            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * (q - v[k]))
+            while s <= z[k]:
+                k -= 1
+                s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * (q - v[k]))
+            k += 1
+            v[k], z[k], z[k + 1] = q, s, math.inf
+        if k < 0:
+            for q in range(nx):
+                out[q, j] = math.inf
+            continue
+        k = 0
+        for q in range(nx):
+            while z[k + 1] < q:
+                k += 1
+            d = q - v[k]
+            out[q, j] = math.sqrt(float(d * d) + f[v[k]])
+    return out
+
+
+@njit(cache=True)
+def cells_near(centres, nx, ny, x0, y0, cell, px, py, r):
+    """(flat indices ascending, distances) of the cells whose centre (centres (nx ny, 2))
+    lies within r of (px, py): ``np.flatnonzero(np.hypot(*(centres - p).T) <= r)`` and
+    those hypots (C's, as numpy's), read only in the window of cells around p (finite
+    p and r)."""
+    i0 = max(int(math.floor((px - r - x0) / cell)) - 1, 0)
+    i1 = min(int(math.floor((px + r - x0) / cell)) + 1, nx - 1)
+    j0 = max(int(math.floor((py - r - y0) / cell)) - 1, 0)
+    j1 = min(int(math.floor((py + r - y0) / cell)) + 1, ny - 1)
+    m = max(i1 - i0 + 1, 0) * max(j1 - j0 + 1, 0)
+    idx = np.empty(m, np.int64)
+    d = np.empty(m)
+    c = 0
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            k = i * ny + j
+            h = math.hypot(centres[k, 0] - px, centres[k, 1] - py)
+            if h <= r:
+                idx[c], d[c] = k, h
+                c += 1
+    return idx[:c], d[:c]
+
+
+@njit(cache=True)
+def around(Q, w, x0, y0, cell, nx, ny):
+    """Route._around: the cells (N, (2w+1)^2) of the (2w+1)^2 block around each point of Q
+    (N, 2) (indices clipped into the grid, rows of the block in i then j order) and the
+    distances sqrt(dx dx + dy dy) from the point to their centres."""
+    N, m = Q.shape[0], 2 * w + 1
+    ks = np.empty((N, m * m), np.int64)
+    d = np.empty((N, m * m))
+    for r in range(N):
+        i = int(math.floor((Q[r, 0] - x0) / cell))
+        j = int(math.floor((Q[r, 1] - y0) / cell))
+        c = 0
+        for a in range(-w, w + 1):
+            I = min(max(i + a, 0), nx - 1)
+            dx = Q[r, 0] - (x0 + (I + 0.5) * cell)
+            for b in range(-w, w + 1):
+                J = min(max(j + b, 0), ny - 1)
+                dy = Q[r, 1] - (y0 + (J + 0.5) * cell)
+                ks[r, c] = I * ny + J
+                d[r, c] = math.sqrt(dx * dx + dy * dy)
+                c += 1
+    return ks, d

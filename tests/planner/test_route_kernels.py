@@ -148,3 +148,53 @@ def test_lazy_route_gives_the_values_of_the_whole_search():
         assert np.array_equal(lazy.path, full.path) and len(lazy.path) >= 2
         lazy.settle(math.inf)
         assert np.array_equal(lazy.ctg, full.ctg) and np.array_equal(lazy.pred, full.pred)
+
+
+def test_edt_is_scipys():
+    """The compiled distance transform against scipy's on random grids: sparse and dense
+    obstacles, one obstacle cell, a line of cells, a single row or column."""
+    from scipy.ndimage import distance_transform_edt
+
+    rng = np.random.default_rng(5)
+    for _ in range(150):
+        nx, ny = (int(x) for x in rng.integers(1, 120, 2))
+        obst = rng.random((nx, ny)) < rng.choice([0.002, 0.02, 0.2, 0.7])
+        if not obst.any():
+            obst[rng.integers(nx), rng.integers(ny)] = True
+        assert np.array_equal(rk.edt(~obst), distance_transform_edt(~obst))
+    for shape in ((1, 50), (50, 1), (1, 1)):
+        obst = np.zeros(shape, bool)
+        obst.flat[0] = True
+        assert np.array_equal(rk.edt(~obst), distance_transform_edt(~obst))
+
+
+def test_cells_near_are_numpys():
+    """The cells within a distance of a point, read in a window (Route._near): the same
+    indices and hypots as numpy over every cell, in m and cm grids, near and past the edges."""
+    rng = np.random.default_rng(8)
+    for scale in (1.0, 100.0):
+        g = Grid(-3.0 * scale, -2.0 * scale, 0.15 * scale, 60, 41)
+        C = g.centres()
+        for _ in range(60):
+            q = rng.uniform(-5, 8, 2) * scale
+            r = float(rng.choice([0.1, 0.3, 1.0, 20.0])) * scale
+            k, d = rk.cells_near(C, g.nx, g.ny, g.x0, g.y0, g.cell, float(q[0]), float(q[1]), r)
+            h = np.hypot(*(C - q[None]).T)
+            ref = np.flatnonzero(h <= r)
+            assert np.array_equal(k, ref) and np.array_equal(d, h[ref])
+
+
+def test_cells_around_are_numpys():
+    """Route._around compiled against its numpy version: blocks of 3 x 3 and 5 x 5 cells
+    around points inside and outside the grid (clipped), in m and cm."""
+    rng = np.random.default_rng(12)
+    for scale in (1.0, 100.0):
+        rt = Route(RouteConfig(radius=0.25 * scale, cell=0.125 * scale, spread=0.5 * scale))
+        rt.update(0.0, np.zeros(2), np.array([4.0, 1.0]) * scale,
+                  m.Bounds(xmin=-5 * scale, xmax=5 * scale, ymin=-3 * scale, ymax=3 * scale),
+                  np.zeros((0, 2)), None)
+        Q = rng.uniform(-7, 7, (200, 2)) * scale
+        for w in (1, 2, 3):
+            ks, d = rt._around(Q, w)
+            ks0, d0 = rt._around_numpy(Q, w)
+            assert np.array_equal(ks, ks0) and np.array_equal(d, d0)
