@@ -58,8 +58,18 @@ class GoaMpcOptions(PlannerOptions):
     w_clear: float = Field(0.5, ge=0.0, description="weight of the clearance soft term")
     w_smooth: float = Field(0.2, ge=0.0, description="weight of knot changes")
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
-    violation_discount: float = Field(0.9, gt=0.0, le=1.0, description="gamma per sample of "
-                                      "the constraint violation of infeasible candidates")
+    violation_time_radii: float = Field(3.0, gt=0.0, description="an infeasible "
+                                        "candidate's clearance deficit at time t counts "
+                                        "exp(-t / tau) dt / tau, tau = this x R / max_speed "
+                                        "(the time to cover this many radii): the soonest "
+                                        "violation weighs most (later predictions err more), "
+                                        "the same in seconds at any dt")
+    side_commitment: float = Field(0.0, ge=0.0, description="in recovery, a candidate "
+                                   "ending on the other side of the route's direction (by more "
+                                   "than the mover margin) from the side the previous recovery "
+                                   "cycle chose has its violation counted (1 + this) times: "
+                                   "the other side must be clearly better (no dither between "
+                                   "sides on consecutive cycles); 0: off")
     static_violation_weight: float = Field(10.0, ge=1.0, description="an infeasible "
                                            "candidate's clearance deficit to static geometry "
                                            "and the geofence counts this many times one to a "

@@ -15,8 +15,11 @@ L = max_speed T)::
       + w_s sum_k |u_k - u_k-1|^2 / K                smoothness (knots / limits; k=0: now)
       + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
 
-An infeasible candidate scores PENALTY (1 + sum_j gamma^j deficit_j / R) + J, a wall
-deficit weighted ``static_violation_weight`` over one to a mover. Lengths in
+An infeasible candidate scores PENALTY (1 + sum_j w(t_j) deficit_j / R) + J, a wall
+deficit weighted ``static_violation_weight`` over one to a mover, w(t) = exp(-t / tau)
+dt / tau with tau = ``violation_time_radii`` R / max_speed: among candidates that all
+break the constraint, the one whose violation comes latest and is shallowest soonest
+wins (the predictions of the near future are the ones to trust). Lengths in
 the scene's unit, times in s. The cost is compiled (kernels.py); its numpy expressions,
 kept bit for bit, are tests/planner/goa_mpc_reference.py.
 """
@@ -42,6 +45,14 @@ SHRINK = 1.0 - 1e-9    # keeps commands strictly under the limits (the world nev
 def phi(c: np.ndarray, soft: float) -> np.ndarray:
     """Soft clearance cost: (1 - c / soft)^2 for c < soft, else 0."""
     return np.clip(1.0 - c / soft, 0.0, 1.0) ** 2
+
+
+def violation_weights(J: int, dt: float, tau: float) -> np.ndarray:
+    """(1, J) weights of an infeasible candidate's deficit at the samples t_j = j dt,
+    j = 1..J: exp(-t / tau) dt / tau (their sum over an endless horizon is 1, so the
+    violation reads as a mean depth), floored so that any deficit still counts."""
+    t = dt * np.arange(1, J + 1)
+    return np.maximum(np.exp(-t / tau) * (dt / tau), 1e-12)[None]
 
 
 @dataclass
@@ -132,6 +143,8 @@ class Problem:
     route: Route
     cone: tuple | None       # the sensor's blind sector, or None
     exact: ExactPoints | None = None   # the returns as they are, near the robot
+    axis: np.ndarray | None = None     # the route's direction at the robot (unit), or None
+    side: float = 0.0                  # the side of it the last recovery chose: +1 left, -1 right
 
     def __post_init__(self):
         o, R, lim = self.opt, self.R, self.lim
@@ -141,7 +154,7 @@ class Problem:
         self.route.settle(self.V0 + 2 * self.L)   # values above the cost's cap need not be final
         self.gfade = R * max(o.goal_fade_radii, 1e-9)
         self.kn = np.round(np.linspace(0, lim.J - 1, lim.K)).astype(int)
-        self.gam = o.violation_discount ** np.arange(lim.J)[None]
+        self.gam = violation_weights(lim.J, lim.dt, o.violation_time_radii * R / max(lim.speed, 1e-12))
         self.blind_tol = (o.blind_tolerance_radii or 0.0) * R
         self.far = R + max(self.soft, self.smargin) + o.static_k_sigma * self.points.sigma  # farther: no cost
         self.CT, self.r_ttc = self.pred.C[-1], R + self.margin + self.movers.extent
@@ -219,4 +232,22 @@ class Problem:
                            self.cone_arr, self.cone is not None, self.kn, self.route_kind,
                            self.ctg, self.grid_arr, self.rgoal, self.CT_arr, self.mv,
                            self.r_ttc_arr, self.first, self.scale)
+        f = self.commit(f, Q, viol)
         return (f, Q, Vw, viol) if full else f
+
+    def lateral(self, Q: np.ndarray) -> np.ndarray:
+        """Signed offsets (N,) of the rollouts' end points from the route's direction at
+        the robot (left positive), scene unit; zeros without a direction."""
+        if self.axis is None:
+            return np.zeros(len(Q))
+        d = Q[:, -1] - self.lim.p
+        return self.axis[0] * d[:, 1] - self.axis[1] * d[:, 0]
+
+    def commit(self, f: np.ndarray, Q: np.ndarray, viol: np.ndarray) -> np.ndarray:
+        """Scores with the side commitment: an infeasible candidate ending on the other side
+        (by more than the margin) from ``side`` has its violation counted (1 + c) times."""
+        c = self.opt.side_commitment
+        if c <= 0.0 or self.side == 0.0 or self.axis is None:
+            return f
+        other = (self.lateral(Q) * self.side < -self.margin) & (viol > 0.0)
+        return np.where(other, f + PENALTY * c * viol, f)

@@ -1,0 +1,107 @@
+"""goa-mpc in recovery (no candidate keeps the margin): infeasible candidates ranked by
+their time-weighted violation, the soonest weighing most (problem.violation_weights).
+In cm and in m."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from shared import messages as m
+from services.planner.goa_mpc import GoaMpcPlanner
+from services.planner.goa_mpc.problem import violation_weights
+
+
+def _problem(scale: float, unit: str):
+    """One cycle's problem (R = 0.3 scale, 1 scale/s, dt 0.25 s) in a corridor 10 R wide:
+    a standing leg 0.9 R ahead and 1.5 R to the right of the robot, and a person (two
+    legs) walking head-on from 10 R ahead at 0.9 x the robot's speed."""
+    R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
+    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=10.0 * R)
+
+    def leg(i, x, y, vx):
+        return m.TrackedObstacle(id=i, x=x * R, y=y * R, vx=vx, radius=0.15 * R, motion="moving",
+                                 hits=10, pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0])
+
+    tracks = [leg(0, 4.9, 3.5, 0.0), leg(1, 14.0, 4.7, -0.9 * v), leg(2, 14.0, 5.3, -0.9 * v)]
+    od = m.Odometry(stamp=0.0, seq=0, x=4.0 * R, y=5.0 * R, radius=R, max_speed=v, dt=dt,
+                    geofence=fence, unit=unit)
+    msg = m.ObstacleList(stamp=0.0, obstacles=tracks, unit=unit, range_max=30.0 * R,
+                         fov=[-math.pi, math.pi], sensor_pose=m.Pose2D(x=4.0 * R, y=5.0 * R))
+    pl = GoaMpcPlanner({"seed": 1})
+    pl.plan(0.0, od, m.Target(stamp=0.0, x=36.0 * R, y=5.0 * R, tolerance=R), msg)
+    return pl.last[0].__self__, R, v
+
+
+def test_violation_weights_are_a_time_constant_not_a_per_sample_discount():
+    """The same horizon in seconds weighs the same at any control period (the old
+    gamma^j did not), the first sample most, a geometric series in time, never 0."""
+    w1, w2 = violation_weights(10, 0.25, 0.3)[0], violation_weights(25, 0.1, 0.3)[0]
+    assert np.all(np.diff(w1) < 0) and w1.min() > 0.0
+    assert w2[4::5] / 0.1 == pytest.approx(w1[1::2] / 0.25, rel=1e-9)   # t = 0.5, 1, ... 2.5 s
+    q = math.exp(-0.1 / 0.3)                                    # a geometric series in t
+    assert w2.sum() == pytest.approx(q * (1 - q ** 25) / (1 - q) * 0.1 / 0.3, rel=1e-9)
+    assert violation_weights(10, 0.25, 1e-3).min() > 0.0      # any deficit still counts
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_recovery_prefers_the_clear_near_future_to_a_leg_it_would_cross_now(scale, unit):
+    """Both candidates break the margin. Going straight on keeps clear for a second and
+    meets the person only after 1.25 s (the prediction that errs most, and a second to
+    replan); stepping aside brushes through the standing leg within 0.5 s. The old rule
+    (a sum of 0.9^j deficits: the long late overlap outweighs the short near one) chose
+    the step aside through the leg; the time-weighted violation goes straight on."""
+    pb, R, v = _problem(scale, unit)
+    K = pb.lim.K
+    straight = np.tile([0.999 * v, 0.0], (K, 1))
+    aside = np.zeros((K, 2))
+    aside[:2] = [0.0, -0.999 * v]                          # step right for two knots, stop
+    U = pb.lim.encode(np.array([straight, aside]))
+    f, Q, _, viol = pb.cost(U, full=True)
+    dm = (pb.pred.sdf(Q) - R) / R                           # clearance to the legs, radii
+    assert np.all(viol > 0.0)                               # both infeasible
+    assert dm[1, :2].min() < 0.0 < dm[0, :4].min()          # the step aside crosses the leg now
+    assert f[0] < f[1]                                      # straight on is chosen
+    pb.gam_row = 0.9 ** np.arange(pb.lim.J)                 # the old rule ranks them the other way
+    f_old = pb.cost(U)
+    assert f_old[1] < f_old[0]
+
+
+def _head_on(scale: float, unit: str, y: float, commitment: float):
+    """One cycle's problem: a person (two legs) 4 R ahead walking head-on at 0.9 x the
+    robot's speed, centred y R to the left of the robot's line (5 R), in the same corridor."""
+    R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
+    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=10.0 * R)
+    tracks = [m.TrackedObstacle(id=i, x=8.0 * R, y=(y + dy) * R, vx=-0.9 * v, radius=0.15 * R,
+                                motion="moving", hits=10, pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0])
+              for i, dy in ((1, -0.3), (2, 0.3))]
+    od = m.Odometry(stamp=0.0, seq=0, x=4.0 * R, y=5.0 * R, radius=R, max_speed=v, dt=dt,
+                    geofence=fence, unit=unit)
+    msg = m.ObstacleList(stamp=0.0, obstacles=tracks, unit=unit, range_max=30.0 * R,
+                         fov=[-math.pi, math.pi], sensor_pose=m.Pose2D(x=4.0 * R, y=5.0 * R))
+    pl = GoaMpcPlanner({"seed": 1, "options": {"goa-mpc": {"side_commitment": commitment}}})
+    pl.plan(0.0, od, m.Target(stamp=0.0, x=36.0 * R, y=5.0 * R, tolerance=R), msg)
+    pb = pl.last[0].__self__
+    K = pb.lim.K
+    left, right = np.zeros((K, 2)), np.zeros((K, 2))
+    left[:1], right[:1] = [0.0, 0.999 * v], [0.0, -0.999 * v]   # one knot aside, then stop
+    return pb, pb.lim.encode(np.array([left, right]))
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_recovery_keeps_the_side_it_chose_unless_the_other_is_clearly_better(scale, unit):
+    """The last recovery cycle stepped left (side +1). A person comes head-on just left of
+    the line: stepping right now breaks the margin a little less than stepping left, and
+    without the commitment the robot would turn to the other side (the dither between
+    sides on consecutive cycles); with it, it keeps left. A person well to the left makes
+    the right clearly better, and it switches."""
+    for y, keeps in ((0.05, True), (0.6, False)):
+        for c in (0.0, 0.5):
+            pb, U = _head_on(scale, unit, 5.0 + y, c)
+            pb.side = 1.0
+            f, Q, _, viol = pb.cost(U, full=True)
+            assert np.all(viol > 0.0) and viol[1] < viol[0]          # right breaks it less
+            assert pb.lateral(Q)[0] > 0.0 > pb.lateral(Q)[1]
+            chose_left = bool(f[0] < f[1])
+            assert chose_left == (c > 0.0 and keeps)
