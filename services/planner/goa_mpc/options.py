@@ -64,12 +64,6 @@ class GoaMpcOptions(PlannerOptions):
                                         "(the time to cover this many radii): the soonest "
                                         "violation weighs most (later predictions err more), "
                                         "the same in seconds at any dt")
-    side_commitment: float = Field(0.0, ge=0.0, description="in recovery, a candidate "
-                                   "ending on the other side of the route's direction (by more "
-                                   "than the mover margin) from the side the previous recovery "
-                                   "cycle chose has its violation counted (1 + this) times: "
-                                   "the other side must be clearly better (no dither between "
-                                   "sides on consecutive cycles); 0: off")
     static_violation_weight: float = Field(10.0, ge=1.0, description="an infeasible "
                                            "candidate's clearance deficit to static geometry "
                                            "and the geofence counts this many times one to a "

@@ -112,7 +112,6 @@ class GoaMpcPlanner(Planner):
         self.known = Knowledge(self.opt)              # static points, scan view, coasting
         self.stall = StallWatch()
         self.cycle = 0
-        self.side = 0.0                               # the side the last recovery chose
 
     @property
     def points(self):
@@ -182,21 +181,11 @@ class GoaMpcPlanner(Planner):
                              "breaks the clearance", "blocked", {"x": odom.x, "y": odom.y})
             return self._stop(now, odom, "blocked", ev)
         mode = "recovery" if infeasible else "optimised"
-        self.side = self._side(pb, Q, infeasible)
         self.stall.check(now, pb, route, seeds[row])               # a way only the grid sees open
         Qe, fe = (Q[0, :, :], res.fitness) if o.debug_swarm else (np.zeros((0, 2)), [])
         ends = np.vstack([route.path[:: max(1, len(route.path) // 40)], Qe]) if o.debug_swarm else Qe
         return self._result(now, odom, "optimised", cmd_v, X[0] if lim.uni else None, mode,
                             chosen=Q[0, 0], swarm=ends, fitness=fe, best=float(f[0]))
-
-    def _side(self, pb: Problem, Q: np.ndarray, infeasible: bool) -> float:
-        """The side of the route's direction the chosen rollout ends on, kept while in
-        recovery (+1 left, -1 right; unchanged within the margin of the line), 0 once a
-        feasible trajectory is found."""
-        if not infeasible:
-            return 0.0
-        lat = float(pb.lateral(Q[:1])[0])
-        return math.copysign(1.0, lat) if abs(lat) > pb.margin else self.side
 
     def _route(self, now, odom, sc, p, goal, obstacles, pts, tracks, pts_now, tracks_now
                ) -> Route | None:
@@ -238,11 +227,8 @@ class GoaMpcPlanner(Planner):
         exact = self.known.exact if o.exact_returns else None
         if exact is not None:
             exact.local(p, reach + soft)
-        r0 = route.lookahead(p, sc.max_speed * dt * 4.0)[0] - p   # the route's direction
-        n0 = float(np.hypot(*r0))
         return Problem(opt=o, lim=lim, R=R, T=T, goal=goal, fence=fence, movers=movers,
-                       pred=pred, points=self.points, route=route, cone=cone, exact=exact,
-                       axis=r0 / n0 if n0 > 0 else None, side=self.side)
+                       pred=pred, points=self.points, route=route, cone=cone, exact=exact)
 
     # ----------------------------------------------------------------- outputs
     def _event(self, now, odom, kind, detail, status, data=None) -> list[Event]:

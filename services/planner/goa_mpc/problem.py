@@ -143,8 +143,6 @@ class Problem:
     route: Route
     cone: tuple | None       # the sensor's blind sector, or None
     exact: ExactPoints | None = None   # the returns as they are, near the robot
-    axis: np.ndarray | None = None     # the route's direction at the robot (unit), or None
-    side: float = 0.0                  # the side of it the last recovery chose: +1 left, -1 right
 
     def __post_init__(self):
         o, R, lim = self.opt, self.R, self.lim
@@ -232,22 +230,4 @@ class Problem:
                            self.cone_arr, self.cone is not None, self.kn, self.route_kind,
                            self.ctg, self.grid_arr, self.rgoal, self.CT_arr, self.mv,
                            self.r_ttc_arr, self.first, self.scale)
-        f = self.commit(f, Q, viol)
         return (f, Q, Vw, viol) if full else f
-
-    def lateral(self, Q: np.ndarray) -> np.ndarray:
-        """Signed offsets (N,) of the rollouts' end points from the route's direction at
-        the robot (left positive), scene unit; zeros without a direction."""
-        if self.axis is None:
-            return np.zeros(len(Q))
-        d = Q[:, -1] - self.lim.p
-        return self.axis[0] * d[:, 1] - self.axis[1] * d[:, 0]
-
-    def commit(self, f: np.ndarray, Q: np.ndarray, viol: np.ndarray) -> np.ndarray:
-        """Scores with the side commitment: an infeasible candidate ending on the other side
-        (by more than the margin) from ``side`` has its violation counted (1 + c) times."""
-        c = self.opt.side_commitment
-        if c <= 0.0 or self.side == 0.0 or self.axis is None:
-            return f
-        other = (self.lateral(Q) * self.side < -self.margin) & (viol > 0.0)
-        return np.where(other, f + PENALTY * c * viol, f)
