@@ -35,13 +35,17 @@ def _problem(scale: float, unit: str):
 
 
 def test_violation_weights_are_a_time_constant_not_a_per_sample_discount():
-    """The same horizon in seconds weighs the same at any control period (the old
-    gamma^j did not), the first sample most, a geometric series in time, never 0."""
+    """The weights fall with time in seconds, not per sample: at dt 0.25 and 0.1 s the
+    ratio of the weights of two times is the same (the old gamma^j fell 2.5 times faster
+    per second at dt 0.1 s); the first sample weighs 1; never 0."""
     w1, w2 = violation_weights(10, 0.25, 0.3)[0], violation_weights(25, 0.1, 0.3)[0]
-    assert np.all(np.diff(w1) < 0) and w1.min() > 0.0
-    assert w2[4::5] / 0.1 == pytest.approx(w1[1::2] / 0.25, rel=1e-9)   # t = 0.5, 1, ... 2.5 s
+    assert np.all(np.diff(w1) < 0) and w1[0] == 1.0 == w2[0] and w1.min() > 0.0
+    r1 = w1[1::2] / w1[1]                                       # t = 0.5, 1, ... 2.5 s
+    r2 = w2[4::5] / w2[4]
+    assert r2 == pytest.approx(r1, rel=1e-9)
+    assert r1[1] == pytest.approx(math.exp(-0.5 / 0.3), rel=1e-9)
     q = math.exp(-0.1 / 0.3)                                    # a geometric series in t
-    assert w2.sum() == pytest.approx(q * (1 - q ** 25) / (1 - q) * 0.1 / 0.3, rel=1e-9)
+    assert w2.sum() == pytest.approx((1 - q ** 25) / (1 - q), rel=1e-9)
     assert violation_weights(10, 0.25, 1e-3).min() > 0.0      # any deficit still counts
 
 

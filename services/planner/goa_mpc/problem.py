@@ -49,10 +49,10 @@ def phi(c: np.ndarray, soft: float) -> np.ndarray:
 
 def violation_weights(J: int, dt: float, tau: float) -> np.ndarray:
     """(1, J) weights of an infeasible candidate's deficit at the samples t_j = j dt,
-    j = 1..J: exp(-t / tau) dt / tau (their sum over an endless horizon is 1, so the
-    violation reads as a mean depth), floored so that any deficit still counts."""
-    t = dt * np.arange(1, J + 1)
-    return np.maximum(np.exp(-t / tau) * (dt / tau), 1e-12)[None]
+    j = 1..J: exp(-(t_j - dt) / tau), the first sample weighing 1 (as the per-sample
+    discount gamma^j did), floored so that any deficit still counts."""
+    t = dt * np.arange(J)
+    return np.maximum(np.exp(-t / tau), 1e-12)[None]
 
 
 @dataclass
