@@ -60,10 +60,11 @@ class GoaMpcOptions(PlannerOptions):
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
     violation_time_radii: float = Field(3.0, gt=0.0, description="an infeasible "
                                         "candidate's clearance deficit at time t counts "
-                                        "exp(-t / tau) dt / tau, tau = this x R / max_speed "
-                                        "(the time to cover this many radii): the soonest "
-                                        "violation weighs most (later predictions err more), "
-                                        "the same in seconds at any dt")
+                                        "exp(-(t - dt) / tau), tau = this x R / max_speed "
+                                        "(the time to cover this many radii; the first "
+                                        "sample weighs 1): the soonest violation weighs most "
+                                        "(later predictions err more), falling the same per "
+                                        "second at any dt")
     static_violation_weight: float = Field(10.0, ge=1.0, description="an infeasible "
                                            "candidate's clearance deficit to static geometry "
                                            "and the geofence counts this many times one to a "

@@ -16,8 +16,8 @@ L = max_speed T)::
       + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
 
 An infeasible candidate scores PENALTY (1 + sum_j w(t_j) deficit_j / R) + J, a wall
-deficit weighted ``static_violation_weight`` over one to a mover, w(t) = exp(-t / tau)
-dt / tau with tau = ``violation_time_radii`` R / max_speed: among candidates that all
+deficit weighted ``static_violation_weight`` over one to a mover, w(t) = exp(-(t - dt) /
+tau) with tau = ``violation_time_radii`` R / max_speed: among candidates that all
 break the constraint, the one whose violation comes latest and is shallowest soonest
 wins (the predictions of the near future are the ones to trust). Lengths in
 the scene's unit, times in s. The cost is compiled (kernels.py); its numpy expressions,
