@@ -58,8 +58,13 @@ class GoaMpcOptions(PlannerOptions):
     w_clear: float = Field(0.5, ge=0.0, description="weight of the clearance soft term")
     w_smooth: float = Field(0.2, ge=0.0, description="weight of knot changes")
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
-    violation_discount: float = Field(0.9, gt=0.0, le=1.0, description="gamma per sample of "
-                                      "the constraint violation of infeasible candidates")
+    violation_time_radii: float = Field(3.0, gt=0.0, description="an infeasible "
+                                        "candidate's clearance deficit at time t counts "
+                                        "exp(-(t - dt) / tau), tau = this x R / max_speed "
+                                        "(the time to cover this many radii; the first "
+                                        "sample weighs 1): the soonest violation weighs most "
+                                        "(later predictions err more), falling the same per "
+                                        "second at any dt")
     static_violation_weight: float = Field(10.0, ge=1.0, description="an infeasible "
                                            "candidate's clearance deficit to static geometry "
                                            "and the geofence counts this many times one to a "

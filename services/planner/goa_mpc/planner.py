@@ -28,7 +28,7 @@ One cost (dimensionless; L = max_speed T, the horizon's reach):
       + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
 
 phi(c) = clip(1 - c / soft, 0, 1)^2, c = clearance minus R, g the same goal fade. A
-candidate breaking the constraint scores PENALTY (1 + sum_j gamma^j deficit_j / R) + J,
+candidate breaking the constraint scores PENALTY (1 + sum_j w(t_j) deficit_j / R) + J,
 a deficit to walls (static geometry, geofence) weighted ``static_violation_weight`` over
 one to predicted movers: when none is feasible the least (and latest) violation wins, so
 the robot moves away rather than freeze, and keeps off walls while it does. The swarm starts from: the previous solution shifted by dt, a brake, the

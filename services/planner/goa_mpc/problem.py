@@ -15,8 +15,11 @@ L = max_speed T)::
       + w_s sum_k |u_k - u_k-1|^2 / K                smoothness (knots / limits; k=0: now)
       + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
 
-An infeasible candidate scores PENALTY (1 + sum_j gamma^j deficit_j / R) + J, a wall
-deficit weighted ``static_violation_weight`` over one to a mover. Lengths in
+An infeasible candidate scores PENALTY (1 + sum_j w(t_j) deficit_j / R) + J, a wall
+deficit weighted ``static_violation_weight`` over one to a mover, w(t) = exp(-(t - dt) /
+tau) with tau = ``violation_time_radii`` R / max_speed: among candidates that all
+break the constraint, the one whose violation comes latest and is shallowest soonest
+wins (the predictions of the near future are the ones to trust). Lengths in
 the scene's unit, times in s. The cost is compiled (kernels.py); its numpy expressions,
 kept bit for bit, are tests/planner/goa_mpc_reference.py.
 """
@@ -42,6 +45,14 @@ SHRINK = 1.0 - 1e-9    # keeps commands strictly under the limits (the world nev
 def phi(c: np.ndarray, soft: float) -> np.ndarray:
     """Soft clearance cost: (1 - c / soft)^2 for c < soft, else 0."""
     return np.clip(1.0 - c / soft, 0.0, 1.0) ** 2
+
+
+def violation_weights(J: int, dt: float, tau: float) -> np.ndarray:
+    """(1, J) weights of an infeasible candidate's deficit at the samples t_j = j dt,
+    j = 1..J: exp(-(t_j - dt) / tau), the first sample weighing 1 (as the per-sample
+    discount gamma^j did), floored so that any deficit still counts."""
+    t = dt * np.arange(J)
+    return np.maximum(np.exp(-t / tau), 1e-12)[None]
 
 
 @dataclass
@@ -141,7 +152,7 @@ class Problem:
         self.route.settle(self.V0 + 2 * self.L)   # values above the cost's cap need not be final
         self.gfade = R * max(o.goal_fade_radii, 1e-9)
         self.kn = np.round(np.linspace(0, lim.J - 1, lim.K)).astype(int)
-        self.gam = o.violation_discount ** np.arange(lim.J)[None]
+        self.gam = violation_weights(lim.J, lim.dt, o.violation_time_radii * R / max(lim.speed, 1e-12))
         self.blind_tol = (o.blind_tolerance_radii or 0.0) * R
         self.far = R + max(self.soft, self.smargin) + o.static_k_sigma * self.points.sigma  # farther: no cost
         self.CT, self.r_ttc = self.pred.C[-1], R + self.margin + self.movers.extent
