@@ -57,9 +57,10 @@ from __future__ import annotations
 import collections
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, get_args
+from typing import Any, Literal, get_args
 
 import numpy as np
+from pydantic import Field
 
 from shared.geometry import bounds_sdf
 from shared.messages import (Bounds, Event, ObstacleList, Odometry, PlanDebug, Target,
@@ -69,11 +70,13 @@ from shared.trusted import trusted
 
 from . import goa
 from .obstacle_set import ObstacleSet
+from .obstacle_table import once
+from .obstacles import point_sigmas, static_returns
 from .prepared import CULL_MIN_POINTS, SLACK, PreparedSet, kernels as _kernels
-from .base import (PLANNERS, EventGate, Planner, PlannerParams, PlanResult, make_planner,
-                   params_from, register)
+from .base import (PLANNERS, EventGate, Planner, PlannerOptions, PlannerParams, PlanResult,
+                   make_planner, params_from, register, scaled)
 
-__all__ = ["GOAPlanner", "PLANNERS", "make_planner", "ObstacleSet", "params_from"]
+__all__ = ["GOAPlanner", "GOAOptions", "PLANNERS", "make_planner", "ObstacleSet", "params_from"]
 
 PENALTY = 1e6        # objective offset of "recovery" candidates (inside the margin)
 STEP_SHRINK = 1.0 - 1e-9   # keeps |c - p| / dt strictly under max_speed (no re-capping)
@@ -195,11 +198,33 @@ class _Cycle:
     vmax: float = 0.0                     # the robot's max speed, length unit/s
 
 
+class GOAOptions(PlannerOptions):
+    """``options.goa``: what the planner takes for static structure (docs/planner.md)."""
+
+    static_geometry: Literal["tracks", "returns"] = Field(
+        "tracks", description="static structure as the list's static tracks (fitted circles "
+        "and boxes: the paper's method) or as its static returns (points, and points along its "
+        "segments, as still circles of radius their 1-sigma, in place of the static tracks; "
+        "the tracks are kept when the list has no returns)")
+    returns_spacing: float = scaled(0.1, "radii", "spacing of the points taken along the "
+                                    "list's static segments (static_geometry: returns)", gt=0.0)
+
+
+def returns_table(msg: ObstacleList, spacing: float) -> np.ndarray:
+    """The list's static returns (P, 3): x, y and their 1-sigma (length unit; points and
+    points along segments at ``spacing``), made once per message (obstacle_table.once)."""
+    def make(m: ObstacleList) -> np.ndarray:
+        pts = static_returns(m, spacing)
+        return np.column_stack([pts, point_sigmas(pts, m)]).reshape(-1, 3)
+    return once(msg, ("returns", float(spacing)), make)
+
+
 @register("goa")
 class GOAPlanner(Planner):
     """The paper's planner: reachability check, then GOA over the next position (eq. 12)."""
 
     name = "goa"
+    Options = GOAOptions
 
     def reset(self) -> None:
         self._prev_step: np.ndarray | None = None
@@ -531,7 +556,8 @@ class GOAPlanner(Planner):
                                            cap=prm.max_cov_inflation,
                                            use_unconfirmed=prm.use_unconfirmed,
                                            manoeuvre=prm.manoeuvre_frac,
-                                           fence=odom.geofence if prm.predict_bounce else None)
+                                           fence=odom.geofence if prm.predict_bounce else None,
+                                           returns=self._returns(obstacles))
         K = prm.lookahead_steps
         t_hold = odom.dt * np.arange(1, K + 1, dtype=float)
         # obstacles that could matter: reach the step disc over the look-ahead (feasibility),
@@ -559,6 +585,14 @@ class GOAPlanner(Planner):
             cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R
         cy.vmax = odom.max_speed
         return cy
+
+    def _returns(self, obstacles: ObstacleList) -> np.ndarray | None:
+        """The static returns that replace the static tracks (``static_geometry: returns``
+        and the list has some), else None (the tracks as they are)."""
+        if getattr(self.opt, "static_geometry", "tracks") != "returns" or not (
+                obstacles.static_points or obstacles.static_segments):
+            return None
+        return returns_table(obstacles, self.opt.returns_spacing)
 
     def _walls(self, cy: _Cycle) -> ObstacleSet:
         """What boundary following follows: the obstacles slower than MOVING_FRAC x max

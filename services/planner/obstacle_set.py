@@ -15,7 +15,7 @@ import numpy as np
 from shared.geometry import box_sdf, circle_sdf, segment_point_distance
 from shared.messages import ObstacleList
 
-from .obstacle_table import table
+from .obstacle_table import COLUMNS, CONFIRMED, KIND, STATIC, table
 from .prepared import PreparedSet, kernels as _kernels, setup_kernels
 
 __all__ = ["ObstacleSet"]
@@ -25,6 +25,18 @@ def _lam_max(cov: np.ndarray) -> np.ndarray:
     """Largest eigenvalue of 2x2 symmetric matrices given row major (M, 4)."""
     a, b, d = cov[:, 0], 0.5 * (cov[:, 1] + cov[:, 2]), cov[:, 3]
     return np.maximum(0.5 * (a + d) + np.sqrt((0.5 * (a - d)) ** 2 + b * b), 0.0)
+
+
+def with_returns(A: np.ndarray, returns: np.ndarray) -> np.ndarray:
+    """A track table A (n, len(COLUMNS)) without its rows called static, followed by one
+    confirmed, still circle row per static return (returns (P, 3): x, y, radius; no
+    velocity, no covariance: it does not change with time)."""
+    R = np.asarray(returns, float).reshape(-1, 3)
+    rows = np.zeros((len(R), len(COLUMNS)))
+    rows[:, 0] = KIND["circle"]
+    rows[:, 1:3], rows[:, 5] = R[:, :2], R[:, 2]
+    rows[:, CONFIRMED] = rows[:, STATIC] = 1.0
+    return np.ascontiguousarray(np.concatenate([A[A[:, STATIC] == 0.0], rows]))
 
 
 @dataclass
@@ -60,13 +72,17 @@ class ObstacleSet:
     @classmethod
     def from_message(cls, msg: ObstacleList | None, t0: float, *, sigma: float = 0.0,
                      cap: float = 0.0, use_unconfirmed: bool = True,
-                     manoeuvre: float = 0.0, fence: Any = None) -> "ObstacleSet":
+                     manoeuvre: float = 0.0, fence: Any = None,
+                     returns: np.ndarray | None = None) -> "ObstacleSet":
         """From an ObstacleList, extrapolated from its stamp to t0 (sim s): x + v (t0 - stamp).
         ``fence``: a Bounds (or None): predictions of moving obstacles are then reflected
-        off it (see :meth:`prepare`)."""
+        off it (see :meth:`prepare`). ``returns`` (P, 3) [x, y, radius] (or None): the
+        static geometry as small still circles in place of the tracks called static
+        (:func:`with_returns`)."""
         if msg is None:
             return cls.empty()
-        arrays = setup_kernels().from_table(table(msg), float(t0 - msg.stamp),
+        A = table(msg) if returns is None else with_returns(table(msg), returns)
+        arrays = setup_kernels().from_table(A, float(t0 - msg.stamp),
                                             bool(use_unconfirmed))      # compiled, one pass
         out = cls(*arrays[:9], sigma=sigma, cap=cap, manoeuvre=manoeuvre,
                   fence=None if fence is None else
