@@ -71,7 +71,7 @@ from shared.trusted import trusted
 from . import goa
 from .obstacle_set import ObstacleSet
 from .obstacle_table import once
-from .obstacles import point_sigmas, static_returns
+from .obstacles import SeenMap, point_sigmas, static_returns
 from .prepared import CULL_MIN_POINTS, SLACK, PreparedSet, kernels as _kernels
 from .base import (PLANNERS, EventGate, Planner, PlannerOptions, PlannerParams, PlanResult,
                    make_planner, params_from, register, scaled)
@@ -232,6 +232,7 @@ class GOAPlanner(Planner):
         self._escape: _Escape | None = None
         self._events = EventGate(self.params.event_period_s)
         self._cycle_no = 0
+        self._seen: tuple[SeenMap, tuple | None, np.ndarray | None] = (None, None, None)
         warm_kernels()
 
     # ----------------------------------------------------------------- objective
@@ -592,7 +593,17 @@ class GOAPlanner(Planner):
         if getattr(self.opt, "static_geometry", "tracks") != "returns" or not (
                 obstacles.static_points or obstacles.static_segments):
             return None
-        return returns_table(obstacles, self.opt.returns_spacing)
+        now = returns_table(obstacles, self.opt.returns_spacing)
+        seen, key, known = self._seen
+        if seen is None:
+            seen = SeenMap()
+        new = (obstacles.run, obstacles.seq, obstacles.stamp)
+        if new != key:                                # remembered where the laser does not look
+            pts = seen.update(obstacles, now[:, :2])
+            old = np.full(len(pts) - len(now), obstacles.static_sigma)
+            known = np.column_stack([pts, np.concatenate([now[:, 2], old])])
+            self._seen = (seen, new, known)
+        return known
 
     def _walls(self, cy: _Cycle) -> ObstacleSet:
         """What boundary following follows: the obstacles slower than MOVING_FRAC x max

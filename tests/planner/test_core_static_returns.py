@@ -99,3 +99,19 @@ def test_with_returns_replaces_static_rows_by_still_circles():
     assert not np.any(got.cv[1:]) and not np.any(got.cvar[1:])
     fixed, moving = got.split_static()
     assert len(fixed) == 2 and len(moving) == 1
+
+
+def test_returns_behind_the_laser_are_remembered():
+    pl = planner("returns")
+    pl.rescale(m.Odometry(stamp=0.0, x=0.0, y=0.0, radius=1.5, max_speed=5.0, dt=0.1))
+    pose = m.Pose2D(x=0.0, y=0.0, theta=0.0)
+    fov = [-0.75 * np.pi, 0.75 * np.pi]                       # blind behind (x < 0)
+    first = m.ObstacleList(stamp=0.0, seq=0, static_points=[[5.0, 0.0], [-5.0, 0.0]],
+                           static_sigma=0.1, sensor_pose=pose, fov=fov, range_max=50.0)
+    turned = m.ObstacleList(stamp=0.1, seq=1, static_points=[[0.0, 5.0]], static_sigma=0.1,
+                            sensor_pose=pose.model_copy(update={"theta": np.pi}), fov=fov,
+                            range_max=50.0)
+    pl._returns(first)
+    got = pl._returns(turned)                                 # (5, 0) is now behind it
+    assert sorted(map(tuple, got[:, :2].tolist())) == [(0.0, 5.0), (5.0, 0.0)]
+    assert got[1, 2] == 0.1                                   # remembered: the list's sigma
