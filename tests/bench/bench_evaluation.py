@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import statistics
 import subprocess
@@ -102,7 +103,8 @@ def _dask_rates(n: int) -> dict:
     out = {}
     for workers in (1, 2):
         with LocalCluster(host="127.0.0.1", n_workers=workers, threads_per_worker=1,
-                          processes=True, dashboard_address=None) as cluster:
+                          processes=True, dashboard_address=None,
+                          silence_logs=logging.CRITICAL) as cluster:   # no heartbeat noise at close
             _rate([str(TINY)], workers, workers, cluster=cluster.scheduler_address)   # warm-up
             rate, wall = _rate([str(TINY)], n, workers, cluster=cluster.scheduler_address)
         out[f"dask_{workers}_workers_eps_hz"], out[f"dask_{workers}_workers_wall_s"] = rate, wall
