@@ -80,7 +80,7 @@ def warm_kernels() -> None:
         TrackedObstacle(id=0, x=7.0, y=10.5, vx=-0.5, radius=0.3, motion="moving", hits=5)],
         static_points=[[9.0, 8.0 + 0.1 * k] for k in range(20)],
         sensor_pose=Pose2D(x=5.0, y=10.0, theta=0.0), fov=[-2.0, 2.0], range_max=10.0)
-    pl = GoaMpcPlanner({"swarm_size": 8, "iterations": 1})
+    pl = GoaMpcPlanner({"options": {NAME: {"swarm_size": 8, "iterations": 1}}})
     pl.plan(0.0, od, Target(stamp=0.0, x=15.0, y=10.0, tolerance=0.5), ol)
     if pl.route is not None and pl.route.ctg is not None:
         pl.route.settle(math.inf)
