@@ -32,6 +32,7 @@ obstacles' predicted motion if it beats standing still (mode ``recovery``), else
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -46,14 +47,20 @@ from ._grid import SNAP, cell_count, cell_index
 from ._plan_common import (BaselinePlanner, Cycle, escape, follow_polyline,
                            towards)
 
-try:                                            # OMPL's own Python bindings (nanobind)
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
+@functools.cache
+def _ompl():
+    """OMPL's own Python bindings (nanobind) as (base, geometric, util), or None without
+    ompl. Imported at the first replan, not with the module: every run that registers the
+    planners would load them otherwise, and nanobind reports OMPL's types as leaked at the
+    interpreter's exit."""
+    try:
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+    except ImportError:                         # pragma: no cover - ompl is a dependency
+        return None
     ou.setLogLevel(ou.LOG_NONE)                 # OMPL logs to stdout otherwise
-    HAVE_OMPL = True
-except ImportError:                             # pragma: no cover - ompl is a dependency
-    HAVE_OMPL = False
+    return ob, og, ou
 
 
 class RRTStarOptions(PlannerOptions):
@@ -190,6 +197,7 @@ class RRTStarPlanner(BaselinePlanner):
             j = int(state[1] + SNAP)
             return 0 <= i < nx and 0 <= j < ny and vb[i * ny + j] == 1
 
+        ob, og, ou = _ompl()
         rng = stream_rng(self.params.seed, "planner.rrt-star", self.seq_of(cy.odom))
         ou.RNG.setSeed(int(rng.integers(1, 2**31 - 1)))   # OMPL's seed (> 0), before any OMPL object
         space = ob.RealVectorStateSpace(2)
@@ -259,7 +267,7 @@ class RRTStarPlanner(BaselinePlanner):
             end_near = float(np.hypot(*(self.path[-1] - cy.p))) <= o.lookahead
             need = (not self._path_ok(cy, self.path, idx)) or (end_near and not self.path_to_target)
         if need:
-            if not HAVE_OMPL:                                         # pragma: no cover
+            if _ompl() is None:                                       # pragma: no cover
                 return self.blocked(cy, "ompl is not installed")
             self.path = self._replan(cy)
             self.since = 0
