@@ -67,6 +67,7 @@ from shared.messages import (Bounds, Event, ObstacleList, Odometry, PlanDebug, T
                              TrackedObstacle, VelocityCommand)
 from shared.seeding import stream_rng
 from shared.trusted import trusted
+from shared.once import run_once
 
 from . import goa
 from .obstacle_set import ObstacleSet
@@ -103,17 +104,12 @@ def goal_margin(goal: np.ndarray, tolerance: float, R: float, margin: float,
     return margin if best >= margin else max(0.0, 0.5 * best)
 
 
-_WARM: list[bool] = []   # the kernels are loaded (once per process)
-
-
+@run_once
 def warm_kernels() -> None:
     """Load the planner's compiled kernels (services/planner/kernels.py; compile them if
     the cache is empty) with the argument types a cycle uses, by planning one cycle of a
     small synthetic scene: once per process, when the first GOA planner is made, so that
     no real cycle pays for it (docs/benchmarks.md has the times)."""
-    if _WARM:
-        return
-    _WARM.append(True)
     fence = Bounds(xmin=0.0, xmax=100.0, ymin=0.0, ymax=100.0)
     od = Odometry(stamp=0.0, seq=0, x=50.0, y=50.0, radius=1.0, max_speed=5.0, dt=0.1,
                   geofence=fence)

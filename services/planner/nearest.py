@@ -24,6 +24,8 @@ import math
 import numpy as np
 from numba import njit
 
+from shared.once import run_once
+
 from .obstacles import ExactPoints, StaticPoints
 
 PER_BUCKET = 8.0      # points a bucket on average (the fastest of 1-16 on episodes' queries)
@@ -210,15 +212,10 @@ class GridExactPoints(ExactPoints):
         return self.tree.sdf(Q, upper)
 
 
-_WARM: list[bool] = []
-
-
+@run_once
 def warm() -> None:
     """Load the kernels (compiled if the cache is empty) with the types a cycle uses: once
     per process, so that no cycle pays for it."""
-    if _WARM:
-        return
-    _WARM.append(True)
     g = PointGrid(np.array([[0.0, 0.0], [1.0, 1.0]]), np.zeros(2))
     g.sdf(np.zeros((2, 3, 2)), 1.0, 2.0)
     g.sdf(np.zeros((2, 1, 2)), 1.0)

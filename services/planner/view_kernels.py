@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from shared.npsum import fmin, fmod_np
+from shared.once import run_once
 
 from .obstacles import ScanView
 
@@ -257,15 +258,10 @@ class CompiledScanView(ScanView):
         return super().seen_through(Q, rng)
 
 
-_WARM: list[bool] = []
-
-
+@run_once
 def warm() -> None:
     """Load the kernels (compiled if the cache is empty) with the types a cycle uses: once
     per process, so that no cycle pays for it."""
-    if _WARM:
-        return
-    _WARM.append(True)
     E = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.5]])
     v = CompiledScanView(np.zeros(2), 0.0, E, np.zeros((0, 3)), 0.1, 2.0, 5.0)
     v = v.hiding(np.array([[2.0, 2.0, 0.5]]))
@@ -276,11 +272,7 @@ def warm() -> None:
     warm_blind()
 
 
-_WARM_BLIND: list[bool] = []
-
-
+@run_once
 def warm_blind() -> None:
     """Load :func:`blind_near` (SeenMap's, also the command guard's) once per process."""
-    if not _WARM_BLIND:
-        _WARM_BLIND.append(True)
-        blind_near(np.zeros((1, 2)), 0.0, 0.0, 0.0, -1.0, 2.0, 5.0)
+    blind_near(np.zeros((1, 2)), 0.0, 0.0, 0.0, -1.0, 2.0, 5.0)

@@ -20,7 +20,8 @@ import math
 
 import numpy as np
 
-_WARM: list[bool] = []   # the kernels are loaded (once per process)
+from shared.once import run_once
+
 BEAMS = 360
 RANGE_MAX = 8.0   # m
 DT = 0.1          # s
@@ -84,11 +85,9 @@ def synthetic_scans(unit: str, scans: int = SCANS, alone: bool = False) -> list:
     return out
 
 
+@run_once
 def warm_kernels() -> None:
     """Step a private tracker through the synthetic scene in m and in cm (once per process)."""
-    if _WARM:
-        return
-    _WARM.append(True)
     from .core import TrackingCore
     from .filters import warm
 

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from shared.messages import ObstacleList
+from shared.once import run_once
 from shared.units import RobotScale
 
 from ..memory import MoverMemory
@@ -140,17 +141,13 @@ class Knowledge:
         self.tracks = {}
 
 
-_WARM: list[bool] = []
-
-
+@run_once
 def _warm() -> None:
     """Load the compiled kernels this module reaches (nearest points, the scan's view,
     points along segments) once per process, so that no cycle pays for it."""
     nearest.warm()
     view_kernels.warm()
-    if not _WARM:
-        _WARM.append(True)
-        segment_points(np.array([[0.0, 0.0, 1.0, 1.0]]), 0.1)
+    segment_points(np.array([[0.0, 0.0, 1.0, 1.0]]), 0.1)
 
 
 def shapes(tracks) -> tuple:

@@ -47,6 +47,7 @@ import numpy as np
 from shared.messages import Event, ObstacleList, Odometry, PlanDebug, Target, VelocityCommand
 from shared.seeding import stream_rng
 from shared.units import RobotScale
+from shared.once import run_once
 
 from ..base import EventGate, Planner, PlanResult, register
 from ..goa import GOASwarm
@@ -60,18 +61,15 @@ from .problem import SHRINK, Limits, Problem
 from .stall import StallWatch
 
 
-_WARM: list[bool] = []
 
 
+@run_once
 def warm_kernels() -> None:
     """Load the compiled kernels of the cost and the route (goa_mpc/kernels.py,
     route_kernels.py, GOA's update; compiled if the cache is empty) with the argument types
     a cycle uses, by planning one cycle of a small synthetic scene (a mover, static returns,
     a sensor that does not look all round) with a planner of its own: once per process, when
     the first goa-mpc planner is made, so that no real cycle pays for it."""
-    if _WARM:
-        return
-    _WARM.append(True)
     from shared.messages import Bounds, Pose2D, TrackedObstacle
     fence = Bounds(xmin=0.0, xmax=20.0, ymin=0.0, ymax=20.0)
     od = Odometry(stamp=0.0, seq=0, x=5.0, y=10.0, radius=0.5, max_speed=1.0, dt=0.1,
