@@ -202,30 +202,6 @@ def static_arrays(xy, r, beam, n_beams, increment, full_circle, order, label, mo
 
 
 @njit(cache=True, error_model="numpy")
-def points_arrays(ranges, range_min, range_max, angle_min, angle_increment, theta, ox, oy):
-    """``segmentation.scan_points``'s arrays: the valid returns (finite, > 0, >= range_min,
-    < range_max) in beam order: (xy (N, 2), r (N,), a (N,), beam (N,) int64)."""
-    n = ranges.size
-    N = 0
-    for i in range(n):
-        v = ranges[i]
-        if math.isfinite(v) and v > 0.0 and v >= range_min and v < range_max:
-            N += 1
-    xy, r, a, beam = np.empty((N, 2)), np.empty(N), np.empty(N), np.empty(N, np.int64)
-    j = 0
-    for i in range(n):
-        v = ranges[i]
-        if math.isfinite(v) and v > 0.0 and v >= range_min and v < range_max:
-            # a_i = angle_min + i * angle_increment + theta; p_i = o + r_i (cos a_i, sin a_i)
-            ai = angle_min + i * angle_increment + theta
-            beam[j], r[j], a[j] = i, v, ai
-            xy[j, 0] = ox + v * math.cos(ai)
-            xy[j, 1] = oy + v * math.sin(ai)
-            j += 1
-    return xy, r, a, beam
-
-
-@njit(cache=True, error_model="numpy")
 def corner_cuts(xy, order, starts, counts, min_span, min_dev):
     """One round of ``segmentation.split_corners``: the positions (within ``order``) after
     the farthest return from its chord of each long cluster that bends (end points more
@@ -316,7 +292,7 @@ def beam_angles(n, angle_min, angle_increment, theta):
 
 @njit(cache=True, error_model="numpy")
 def points_of_beams(ranges, range_min, range_max, a_all, cos_all, sin_all, ox, oy):
-    """``points_arrays`` from the beams' angles, cos and sin (``beam_angles``), and the
+    """The valid returns (finite, > 0, >= range_min, < range_max) in beam order from the beams' angles, cos and sin (``beam_angles``), and the
     scan's view: every beam's reading, +inf where it is no return (``ScanView``).
     Returns (xy (N, 2), r (N,), a (N,), beam (N,) int64, view (n,))."""
     n = ranges.size

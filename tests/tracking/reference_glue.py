@@ -2,7 +2,10 @@
 reference of the kernels that replaced it (``tests/tracking/test_glue_kernels.py``)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from services.tracking.freespace import FreeSpace, in_free_space
 from services.tracking.segmentation import Detections, ScanView
@@ -81,3 +84,27 @@ def missed(mt, ut: np.ndarray, x_pred: np.ndarray, ext_t: np.ndarray, view) -> N
     coast = occ & tab["confirmed"][ut] & (tab["occluded_scans"][ut] < p.occluded_max_scans)
     tab["occluded_scans"][ut[coast]] += 1
     tab["misses"][ut[~coast]] += 1
+
+
+@njit(cache=True, error_model="numpy")
+def points_arrays(ranges, range_min, range_max, angle_min, angle_increment, theta, ox, oy):
+    """``segmentation.scan_points``'s arrays as they were made before the beams' angles were kept: the valid returns (finite, > 0, >= range_min,
+    < range_max) in beam order: (xy (N, 2), r (N,), a (N,), beam (N,) int64)."""
+    n = ranges.size
+    N = 0
+    for i in range(n):
+        v = ranges[i]
+        if math.isfinite(v) and v > 0.0 and v >= range_min and v < range_max:
+            N += 1
+    xy, r, a, beam = np.empty((N, 2)), np.empty(N), np.empty(N), np.empty(N, np.int64)
+    j = 0
+    for i in range(n):
+        v = ranges[i]
+        if math.isfinite(v) and v > 0.0 and v >= range_min and v < range_max:
+            # a_i = angle_min + i * angle_increment + theta; p_i = o + r_i (cos a_i, sin a_i)
+            ai = angle_min + i * angle_increment + theta
+            beam[j], r[j], a[j] = i, v, ai
+            xy[j, 0] = ox + v * math.cos(ai)
+            xy[j, 1] = oy + v * math.sin(ai)
+            j += 1
+    return xy, r, a, beam

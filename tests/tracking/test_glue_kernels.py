@@ -154,10 +154,10 @@ def test_split_corners_is_numpys(scale):
 
 def test_scan_points_of_kept_beams_are_the_kernels():
     """The points from the kept beam angles (``segmentation.beams``) and the view made in
-    the same pass: ``cluster_kernel.points_arrays``' bits and ``ScanView``'s ranges, for a
+    the same pass: ``reference_glue.points_arrays``' bits and ``ScanView``'s ranges, for a
     turning and a still laser, both signs of the increment, NaN, inf, 0 and range_max."""
-    from services.tracking import cluster_kernel as ck
     from services.tracking.segmentation import ScanView, beams, scan_points
+    from tests.tracking.reference_glue import points_arrays
     from shared.messages import LaserScan, Pose2D
     rng = np.random.default_rng(4)
     for k in range(40):
@@ -175,7 +175,7 @@ def test_scan_points_of_kept_beams_are_the_kernels():
                          ranges=r.tolist(), pose=Pose2D(x=float(rng.normal()), y=1.5, theta=theta))
         for _ in range(2):                     # computed, then kept
             pts = scan_points(scan)
-            want = ck.points_arrays(r, 0.05, 10.0, -np.pi, inc, theta, scan.pose.x, 1.5)
+            want = points_arrays(r, 0.05, 10.0, -np.pi, inc, theta, scan.pose.x, 1.5)
             for g, w in zip((pts.xy, pts.r, pts.a, pts.beam), want):
                 assert same(g, w)
             ref_view = np.full(n, np.inf)
