@@ -207,16 +207,8 @@ def episode_pieces(rounds: int = 2) -> dict[str, Any]:
     $GOANAV_BENCH_BASELINE alternately, ``rounds`` each: medians."""
     from .bench_evaluation import TABLE2
 
-    roots = {"new": Path(__file__).resolve().parents[2],
-             "old": Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve()}
-    got: dict[str, list[dict]] = {"new": [], "old": []}
-    for _ in range(rounds):
-        for name, root in roots.items():
-            env = {**os.environ, "PYTHONPATH": str(root)}
-            out = subprocess.run([sys.executable, "-c", _PIECES, "", ",".join(TABLE2)], cwd=root,
-                                 env=env, capture_output=True, text=True, check=True).stdout
-            got[name].append(json.loads(out.splitlines()[-1]))
-    return {k: {name: float(np.median([g[k] for g in got[name]])) for name in roots}
+    got = stats.old_new_runs(_PIECES, ["", ",".join(TABLE2)], rounds)
+    return {k: {name: float(np.median([g[k] for g in got[name]])) for name in got}
             for k in got["new"][0]}
 
 

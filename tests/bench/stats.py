@@ -39,23 +39,31 @@ def summary(samples_s: np.ndarray | list[float], unit: str = "us") -> dict[str, 
             "unit": unit}
 
 
-def cycles_old_new(script: str, n: int, rounds: int = 2) -> dict[str, Any]:
-    """Cycle p50 / p99 (ms, as ``script`` prints them: a JSON line with "p50" and "p99",
-    given ``n``) of this checkout and of the one at $GOANAV_BENCH_BASELINE, each in its own
-    process (``python -c script n``), alternately ``rounds`` times in the same run; the
-    medians over rounds and the ratios old / new."""
+def old_new_runs(script: str, args: list[str], rounds: int = 2) -> dict[str, list[dict]]:
+    """The last JSON line that ``python -c script *args`` prints, run in this checkout
+    ("new") and in the one at $GOANAV_BENCH_BASELINE ("old"), each in its own process,
+    alternately ``rounds`` times in the same run."""
     roots = {"new": Path(__file__).resolve().parents[2],
              "old": Path(os.environ["GOANAV_BENCH_BASELINE"]).resolve()}
     got: dict[str, list[dict]] = {"new": [], "old": []}
     for _ in range(rounds):
         for name, root in roots.items():
             env = {**os.environ, "PYTHONPATH": str(root)}
-            out = subprocess.run([sys.executable, "-c", script, str(n)], cwd=root, env=env,
+            out = subprocess.run([sys.executable, "-c", script, *args], cwd=root, env=env,
                                  capture_output=True, text=True, check=True).stdout
             got[name].append(json.loads(out.splitlines()[-1]))
+    return got
+
+
+def cycles_old_new(script: str, n: int, rounds: int = 2) -> dict[str, Any]:
+    """Cycle p50 / p99 (ms, as ``script`` prints them: a JSON line with "p50" and "p99",
+    given ``n``) of this checkout and of the one at $GOANAV_BENCH_BASELINE, each in its own
+    process (``python -c script n``), alternately ``rounds`` times in the same run; the
+    medians over rounds and the ratios old / new."""
+    got = old_new_runs(script, [str(n)], rounds)
     res: dict[str, Any] = {}
     for q in ("p50", "p99"):
-        for name in roots:
+        for name in got:
             res[f"{name}_cycle_{q}_ms"] = float(np.median([g[q] for g in got[name]]))
         res[f"ratio_old_over_new_{q}"] = res[f"old_cycle_{q}_ms"] / res[f"new_cycle_{q}_ms"]
     return res
