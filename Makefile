@@ -39,11 +39,15 @@ up: $(STAMP)
 	$(VENV)/bin/goanav up --scenario $(SCENARIO) --pace $(PACE) --exit-on-done $(ARGS)
 
 # the suite in TEST_JOBS worker processes (pytest-xdist; a file's tests stay together);
-# TEST_JOBS=0 runs it in this one process
+# TEST_JOBS=0 runs it in this one process. A test whose worker died of a native crash
+# (no Python traceback) is rerun once alone, its dump printed: tests/crashes.py
 TEST_JOBS ?= 2
+TEST_REPORT = .pytest-crash/junit.xml
 test: $(STAMP)
 	$(VENV)/bin/goanav warm --quiet
-	$(PY) -m pytest -n $(TEST_JOBS) --dist loadfile $(ARGS)
+	@rm -f $(TEST_REPORT)
+	$(PY) -m pytest -n $(TEST_JOBS) --dist loadfile --junitxml=$(TEST_REPORT) $(ARGS) \
+		|| $(PY) -m tests.crashes $(TEST_REPORT)
 
 check: $(STAMP)
 	$(VENV)/bin/goanav warm --quiet

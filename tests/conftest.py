@@ -10,6 +10,7 @@ import pytest
 
 from shared.bus import MemoryHub, ZenohBus
 from shared.zconfig import build_config, client_settings, router_settings
+from tests.crashes import pytest_configure, pytest_terminal_summary  # noqa: F401 (hooks)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "deploy" / "scenarios"
