@@ -157,6 +157,12 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     * s_d well below s_t while the other side is seen nearly whole (only the near face
       seen): the rest lies behind it, the centre is completed half the missing depth
       away from the sensor;
+    * the same for a mover seen by its whole near face (at least 3 returns on its plane,
+      spread over ``face_frac`` of the other side, the sensor beyond that plane) and part
+      of a side: the far end is what is hidden, the centre is the face plus half the
+      remembered side, without the detection's hidden-end R along that axis (before:
+      the point nearest the prediction within the slack, so a box driving along its
+      length lost its motion along it: a reversal toward the robot went unseen);
     * s_d below s_t otherwise (occluded, cut): the centre nearest the prediction
       within the slack, R grows with the slack (partial_k * slack)^2, the remembered
       side shrinks slowly (extent_decay).

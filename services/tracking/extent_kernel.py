@@ -25,6 +25,10 @@ HALF_PI = 0.5 * math.pi
 TWO_PI = 2.0 * math.pi
 
 
+# returns a near face needs (on its plane, within 3 noise sigmas) to place a box's centre
+FACE_POINTS = 3
+
+
 @njit(cache=True, error_model="numpy")
 def wrap_pi(a):
     """Angle into [-pi, pi), rad (numpy's ``%``)."""
@@ -112,12 +116,16 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
     pl = np.empty(2)
     al = np.empty(2)
     to = np.empty(2)
+    os = np.empty(2)
+    nf = np.zeros(2, np.int64)
+    spread = np.zeros(2)
     sd = np.empty(2)
     st = np.empty(2)
     wall = np.zeros(2, np.bool_)
     rev = np.zeros(2, np.bool_)
     larger = np.zeros(2, np.bool_)
     face = np.zeros(2, np.bool_)
+    anch = np.zeros(2, np.bool_)
     inpart = np.zeros(2, np.bool_)
     slack = np.empty(2)
     new = np.empty(2)
@@ -145,6 +153,8 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
         al[0], al[1] = c * v0 + sn * v1, c * v1 - sn * v0
         v0, v1 = zc[b, 0] - origin[0], zc[b, 1] - origin[1]
         to[0], to[1] = c * v0 + sn * v1, c * v1 - sn * v0
+        # the sensor in the box axes
+        os[0], os[1] = zl[0] - to[0], zl[1] - to[1]
         # without returns: the detection's box in the track's axes
         _d, ldn, wdn = align(theta, thd[b], ld0[b], wd0[b])
         sd[0], sd[1] = fmax(ldn, 0.0), fmax(wdn, 0.0)
@@ -161,6 +171,26 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
             sd[0], sd[1] = hi0 - lo0, hi1 - lo1                  # and its extent
         sig = sigma[b]
         tol = 3.0 * sig
+        # per axis, the returns on the near end's plane (within tol of it): how many, and
+        # how far across they spread (a face seen, not the cut end of a side)
+        nf[0] = nf[1] = 0
+        spread[0] = spread[1] = 0.0
+        if counts[b] >= 2:
+            s0 = starts[b]
+            for a in range(2):
+                near = lo0 if a == 0 else lo1
+                if to[a] < 0.0:
+                    near = hi0 if a == 0 else hi1
+                f_lo, f_hi = np.inf, -np.inf
+                for i in range(s0, s0 + counts[b]):
+                    q0 = xy[i, 0] * c + xy[i, 1] * sn
+                    q1 = xy[i, 1] * c - xy[i, 0] * sn
+                    qa, qo = (q0, q1) if a == 0 else (q1, q0)
+                    if abs(qa - near) <= tol:
+                        nf[a] += 1
+                        f_lo, f_hi = fmin(f_lo, qo), fmax(f_hi, qo)
+                if nf[a] >= 2:
+                    spread[a] = f_hi - f_lo
         # an end hidden (occluder, range, grazing): smaller growth counts as revealed
         grow_tol = (0.5 if occluded[b] else 1.0) * tol
         still = not moving[b]
@@ -197,7 +227,18 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
         for a in range(2):
             part = (not wall[a]) and (not rev[a]) and (not larger[a])
             o = 1 - a
-            face[a] = part and sd[a] < thin_frac * st[a] and sd[o] >= face_frac * st[o]
+            # the near face across the axis seen whole: only a face (thin along the
+            # axis), or, for a mover, with the sensor beyond that face's plane and returns
+            # spread across it (the far end is what is hidden: a box driving along its
+            # length toward the sensor; nearest the prediction, its motion along the axis
+            # would be lost within the slack)
+            away = 1.0 if to[a] >= 0.0 else -1.0
+            beyond = (moving[b] and away * (zl[a] - away * 0.5 * sd[a] - os[a]) > tol
+                      and nf[a] >= FACE_POINTS and st[o] > 2.0 * tol
+                      and spread[a] >= face_frac * st[o])
+            thin = sd[a] < thin_frac * st[a]
+            face[a] = part and sd[o] >= face_frac * st[o] and (thin or beyond)
+            anch[a] = face[a] and not thin
             inpart[a] = part and not face[a]
         for a in range(2):
             # seen in part: the centre nearest the prediction within the slack
@@ -226,14 +267,29 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
         # back to the world frame: z = R zn, shift likewise
         z_out[b, 0], z_out[b, 1] = c * zn[0] - sn * zn[1], sn * zn[0] + c * zn[1]
         sh_out[b, 0], sh_out[b, 1] = c * shift[0] - sn * shift[1], sn * shift[0] + c * shift[1]
-        # R = sigma^2 I + R_occ + R_t diag(var) R_t^T: the box axes carry their inflation
+        # R = sigma^2 I + R_occ + R_t diag(var) R_t^T: the box axes carry their inflation;
+        # along an axis placed by a mover's near face beyond which the sensor is, no
+        # hidden-end inflation (R_occ in the box axes without that row and column)
         s2 = sig * sig
         w0, w1 = var[0], var[1]
         cross = (w0 - w1) * c * sn
-        R[b, 0, 0] = R_occ[b, 0, 0] + (s2 + w0 * c * c + w1 * sn * sn)
-        R[b, 1, 1] = R_occ[b, 1, 1] + (s2 + w0 * sn * sn + w1 * c * c)
-        R[b, 0, 1] = R_occ[b, 0, 1] + cross
-        R[b, 1, 0] = R_occ[b, 1, 0] + cross
+        o00 = c * c * R_occ[b, 0, 0] + 2.0 * c * sn * R_occ[b, 0, 1] + sn * sn * R_occ[b, 1, 1]
+        o11 = sn * sn * R_occ[b, 0, 0] - 2.0 * c * sn * R_occ[b, 0, 1] + c * c * R_occ[b, 1, 1]
+        o01 = c * sn * (R_occ[b, 1, 1] - R_occ[b, 0, 0]) + (c * c - sn * sn) * R_occ[b, 0, 1]
+        if anch[0] or anch[1]:
+            if anch[0]:
+                o00, o01 = 0.0, 0.0
+            if anch[1]:
+                o11, o01 = 0.0, 0.0
+            q00 = c * c * o00 - 2.0 * c * sn * o01 + sn * sn * o11
+            q11 = sn * sn * o00 + 2.0 * c * sn * o01 + c * c * o11
+            q01 = c * sn * (o00 - o11) + (c * c - sn * sn) * o01
+        else:
+            q00, q11, q01 = R_occ[b, 0, 0], R_occ[b, 1, 1], R_occ[b, 0, 1]
+        R[b, 0, 0] = q00 + (s2 + w0 * c * c + w1 * sn * sn)
+        R[b, 1, 1] = q11 + (s2 + w0 * sn * sn + w1 * c * c)
+        R[b, 0, 1] = q01 + cross
+        R[b, 1, 0] = q01 + cross
         # keep size[0] the longer side: swap axes if needed
         if new[1] > new[0]:
             th_out[b] = wrap_pi(theta + HALF_PI)

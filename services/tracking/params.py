@@ -58,7 +58,7 @@ class TrackParams:
     #                                scans (freespace.py; 0: off)
     fs_moving: bool = True         # ... and evidence this scan is moving evidence
     fs_llr: float = 0.0            #     where the lr is above this
-    own_extent: bool = False       # a remembered extent holding another cluster's returns is
+    own_extent: bool = True        # a remembered extent holding another cluster's returns is
     #                                cut back to the track's own; a cluster holding another
     #                                track's outline grows no side (ownership.py)
     own_min_cut: float = 0.25      # ... only a cut by more than this fraction of a side (or

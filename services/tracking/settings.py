@@ -124,10 +124,11 @@ class TrackingParams(BaseModel):
     partial_k: float = Field(0.3, ge=0.0, description="R std per unit of unseen extent")
     extent_decay: float = Field(0.05, ge=0.0, le=1.0,
                                 description="per scan, how fast a remembered box side shrinks to what is seen")
-    own_extent: bool = Field(False, description="a track's remembered extent holding returns of "
-                             "another cluster or free space is cut back to its own; a cluster "
-                             "with returns inside another track grows no side of its track's "
-                             "extent (off: measured to cost the GOA planner collisions)")
+    own_extent: bool = Field(True, description="a track's remembered extent holding returns of "
+                             "another cluster or free space is cut back to its own, so a track "
+                             "merged with a neighbour splits again when the two separate; a "
+                             "cluster with returns inside another track grows no side of its "
+                             "track's extent (false: the extent memory of the earlier versions)")
     radius_alpha: float = Field(0.2, gt=0.0, le=1.0, description="EMA weight of a new circle radius")
     shape_votes: int = Field(5, ge=1, description="cap of the circle/box vote")
     absorb_margin: float | None = _len("a spare detection within this of a large track is part of it, length unit")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.tracking.arrays import clip, flatnonzero, sigma2_eye, stack
+from services.tracking.extent_kernel import FACE_POINTS
 from services.tracking.extent import HALF_PI, Measurement, gather_points, wrap_pi
 from services.tracking.ownership import clip_to_own, crowded
 from services.tracking.params import TrackParams
@@ -110,6 +111,7 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     Vb[..., 0] = cc * V[..., 0] + ss * V[..., 1]
     Vb[..., 1] = cc * V[..., 1] - ss * V[..., 0]
     zl, pl, al, to = Vb[:, 0], Vb[:, 1], Vb[:, 2], Vb[:, 3]   # visible / predicted / last centre
+    os = zl - to                                               # the sensor
     npts = dets.clusters.counts[js] if dets.xy.shape[0] else np.zeros(B, np.intp)
     has = npts >= 2
     # without returns: the detection's box in the track's axes
@@ -130,6 +132,18 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     s_t = size                                          # remembered sides (B, 2)
     sig = dets.sigma[js]
     tol = (3.0 * sig)[:, None]
+    # per axis, the returns on the near end's plane (within tol of it): how many, and how
+    # far across they spread (a face seen, not the cut end of a side)
+    nf = np.zeros((B, 2), np.int64)
+    spread = np.zeros((B, 2))
+    if has.any():
+        near = np.where(to[k] >= 0.0, lo, hi)                  # (K, 2)
+        on = np.abs(q - near[lab]) <= tol[k][lab]               # (N, 2)
+        nf[k] = np.add.reduceat(on.astype(np.int64), st, axis=0)
+        across = q[:, ::-1]
+        f_lo = np.minimum.reduceat(np.where(on, across, np.inf), st, axis=0)
+        f_hi = np.maximum.reduceat(np.where(on, across, -np.inf), st, axis=0)
+        spread[k] = np.where(nf[k] >= 2, f_hi - f_lo, 0.0)
     # an end hidden (occluder, range, grazing): smaller growth counts as revealed
     grow_tol = np.where(dets.occluded[js], 0.5, 1.0)[:, None] * tol
     still = ~tab["moving"][rows][:, None]
@@ -153,7 +167,13 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     l_size = s_t + np.where(sd <= s_t + tol, 1.0, p.extent_alpha) * (sd - s_t)
     part = ~wall & ~rev & ~larger
     slack = s_t - sd
-    face = part & (sd < p.thin_frac * s_t) & (sd[:, ::-1] >= p.face_frac * s_t[:, ::-1])
+    # the near face across the axis seen whole: only a face (thin along the axis), or, for
+    # a mover, with the sensor beyond that face's plane and returns spread across it
+    beyond = (~still & (away * (zl - away * hs_d - os) > tol) & (nf >= FACE_POINTS)
+              & (s_t[:, ::-1] > 2.0 * tol) & (spread >= p.face_frac * s_t[:, ::-1]))
+    thin = sd < p.thin_frac * s_t
+    face = part & (sd[:, ::-1] >= p.face_frac * s_t[:, ::-1]) & (thin | beyond)
+    anch = face & ~thin
     inpart = part & ~face
     # seen in part: the centre nearest the prediction within the slack
     z_part = np.minimum(np.maximum(pl, zl - 0.5 * slack), zl + 0.5 * slack)
@@ -170,7 +190,23 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     Ww[..., 0] = cc * W[..., 0] - ss * W[..., 1]
     Ww[..., 1] = ss * W[..., 0] + cc * W[..., 1]
     # R = sigma^2 I + R_occ + R_t diag(var) R_t^T: the box axes carry their inflation
-    R = dets.R_occ[js].copy()
+    # along an axis placed by a mover's near face beyond which the sensor is, no hidden-end
+    # inflation: R_occ in the box axes without that row and column
+    Ro = dets.R_occ[js]
+    r00, r01, r11 = Ro[:, 0, 0], Ro[:, 0, 1], Ro[:, 1, 1]
+    o00 = c * c * r00 + 2.0 * c * sn * r01 + sn * sn * r11
+    o11 = sn * sn * r00 - 2.0 * c * sn * r01 + c * c * r11
+    o01 = c * sn * (r11 - r00) + (c * c - sn * sn) * r01
+    o00 = np.where(anch[:, 0], 0.0, o00)
+    o11 = np.where(anch[:, 1], 0.0, o11)
+    o01 = np.where(anch.any(axis=1), 0.0, o01)
+    anyf = anch.any(axis=1)
+    R = Ro.copy()
+    R[:, 0, 0] = np.where(anyf, c * c * o00 - 2.0 * c * sn * o01 + sn * sn * o11, r00)
+    R[:, 1, 1] = np.where(anyf, sn * sn * o00 + 2.0 * c * sn * o01 + c * c * o11, r11)
+    q01 = np.where(anyf, c * sn * (o00 - o11) + (c * c - sn * sn) * o01, r01)
+    R[:, 0, 1] = q01
+    R[:, 1, 0] = q01
     s2 = sig * sig
     v0, v1 = var[:, 0], var[:, 1]
     R[:, 0, 0] += s2 + v0 * c * c + v1 * sn * sn

@@ -67,6 +67,47 @@ def test_after_the_split_each_track_has_its_own_size(unit):
     assert max(t[2] for t in off) > 1.5 * 4
 
 
+def _convoy(scale: float, own: bool, steps: int = 36):
+    """Box A (3 x 2.7) and box B (4 x 2.8) side by side, 0.3 apart, drive toward the
+    sensor at 1.5 per s (their front faces one cluster); after 2 s B veers away at 2 per s
+    across. Returns (A's x, B's x, the confirmed tracks (x, length, vx)) of the last scan,
+    lengths in the scene's unit / scale; the tracker's defaults but ``own_extent``."""
+    s = scale
+    rng = stream_rng(5, "test.ownership.convoy")
+    core = TrackingCore(cm_params(own_extent=own, robot_radius=1.5 * s, robot_max_speed=5.0 * s))
+    for k in range(steps):
+        t = 0.1 * k
+        y = -6.0 + 1.5 * t
+        bx = 3.8 + 2.0 * max(0.0, t - 2.0)
+        shapes = [Box(0.0, y * s, 3 * s, 2.7 * s), Box(bx * s, y * s, 4 * s, 2.8 * s)]
+        scan = make_scan(shapes, pose=(1.9 * s, 12 * s, -np.pi / 2), stamp=t, seq=k,
+                         beams=540, fov_deg=270, noise=0.01, rng=rng)
+        res = core.step(scan)
+    return 0.0, bx, [(o.x / s, o.length / s, o.vx / s) for o in res.obstacles.obstacles
+                     if o.confirmed]
+
+
+def _each_its_own(ax: float, bx: float, tracks) -> bool:
+    """Exactly one confirmed track across at each box (within 0.5), of its own length
+    (within 30 %), B's moving away (vx > 1)."""
+    for x, length, vx_min in ((ax, 3.0, -np.inf), (bx, 4.0, 1.0)):
+        near = [t for t in tracks if abs(t[0] - x) < 0.5]
+        if len(near) != 1 or near[0][1] >= 1.3 * length or near[0][2] <= vx_min:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("unit", SCALES)
+def test_two_movers_close_then_apart_give_two_tracks_again(unit):
+    """Two boxes driving side by side are one cluster for 2 s; 1.5 s after they part, each
+    has its own confirmed track: at its own place across, of its own length, B's moving
+    away. Before (``own_extent`` off, the earlier default) the track of both went on with
+    one of them, 5.8 long, or A had no track (the traced dynamic45 seed 20 collision: a
+    box inside its neighbour's track)."""
+    assert _each_its_own(*_convoy(SCALES[unit], True))
+    assert not _each_its_own(*_convoy(SCALES[unit], False))
+
+
 def test_inside_and_free_space():
     q = np.array([[[0.0, 0.0], [0.0, 0.0]], [[1.9, 0.0], [1.9, 0.0]], [[2.2, 0.0], [2.2, 0.0]]])
     is_c = np.array([True, False])
@@ -119,3 +160,40 @@ def test_a_cluster_with_returns_inside_another_track_is_crowded():
     assert crowded(tab, np.array([0]), np.array([2]), dets, xp, m).tolist() == [False]
     # its own outline does not count
     assert crowded(tab, np.array([1]), np.array([0]), dets, xp, m).tolist() == [False]
+
+
+def _near_face_pair(scale: float, moving: bool):
+    """A box track (5.6 x 2.8 along x, centre (12, 2)) seen from the origin: its near face
+    (x = 9.2) whole across and half of a long side, the far end hidden (the detection's
+    hidden-end R along x). The prediction lags 0.5 behind along x (the box reversed).
+    Returns the measured centre and R (``extent_kernel.boxes``), in the scene's unit /
+    scale."""
+    from services.tracking import extent_kernel as ek
+    s = scale
+    p = cm_params(robot_radius=1.5 * s, robot_max_speed=5.0 * s).track_params()
+    face = np.stack([np.full(8, 9.2), np.linspace(0.6, 3.4, 8)], 1)
+    side = np.stack([np.linspace(9.6, 12.0, 5), np.full(5, 0.6)], 1)
+    xy = np.concatenate([face, side]) * s
+    zc = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+    R_occ = np.diag([2.8 ** 2, 0.0])[None] * s * s
+    z, R, *_ = ek.boxes(
+        np.zeros(1), np.array([[5.6, 2.8]]) * s, np.zeros(1, bool), np.zeros(1),
+        np.array([2.8 * s]), np.array([2.8 * s]), zc[None], np.array([[11.5, 2.0]]) * s,
+        np.array([[11.5, 2.0]]) * s, np.zeros(2), xy, np.zeros(1, np.intp),
+        np.array([xy.shape[0]]), np.array([0.05 * s]), np.ones(1, bool),
+        np.array([moving]), R_occ, p.large_extent, p.large_angle_rad, p.theta_alpha,
+        p.extent_alpha, p.thin_frac, p.face_frac, p.partial_k, p.depth_k, p.extent_decay)
+    return z[0] / s, R[0] / (s * s)
+
+
+@pytest.mark.parametrize("unit", SCALES)
+def test_a_mover_seen_by_its_near_face_is_placed_by_it(unit):
+    """A moving box seen by its whole near face, its far end hidden: the centre along its
+    length is the face plus half the remembered length, with no hidden-end R along it
+    (before: the point nearest the prediction within the slack, R std 2.8 along it, so a
+    box reversing toward the robot kept its old velocity: mixed20-15 seed 49). A static
+    one keeps the prediction (its motion cannot be lost)."""
+    z, R = _near_face_pair(SCALES[unit], True)
+    assert abs(z[0] - 12.0) < 0.1 and np.sqrt(R[0, 0]) < 0.5
+    z, R = _near_face_pair(SCALES[unit], False)
+    assert abs(z[0] - 11.5) < 0.1 and np.sqrt(R[0, 0]) > 2.0

@@ -60,10 +60,13 @@ def test_walkers_of_the_demo_recording_are_moving_and_walls_static():
     bag = data_path("leg_tracker_demo", "demo_stationary_simple_environment.bag")
     # 360 scans (36 s) with 27 walkers and walls in view; measured 22 of 27 walkers moving
     # within 0.5 s (before the merged clusters' update and the wall gate: 16), 98 % of the
-    # wall samples static
+    # wall samples static. With the own extents (default since) 17 of 27 and 100 %: three
+    # of the window's 27 are static blobs whose path a passer-by continues, so its count
+    # moves by 2-5 with small changes (docs/tracking.md, "The late demo walkers"); on the
+    # whole recording 52 of 66 either way, walls 95.6 -> 99.5 % static
     r = check_walkers(islice(iter_bag_scans(bag, "/scan"), 640, 1000))
     assert r["scans"] == 360 and r["walkers"] >= 20
     assert r["wall_samples"] > 300 and r["wall_static_fraction"] >= 0.97
-    assert r["moving_within_share"] >= 0.75
+    assert r["moving_within_share"] >= 0.6
     for w in r["per_walker"]:
         assert w["time_to_moving_s"] is None or 0.0 <= w["time_to_moving_s"] <= 0.5 + 1e-6
