@@ -120,6 +120,76 @@ _A8 = np.arange(8) * np.pi / 4
 _RING = np.concatenate([np.stack([np.cos(_A8), np.sin(_A8)], 1), np.zeros((1, 2))])
 
 
+def near_pairs(dets: Detections, centre: np.ndarray, reach: np.ndarray,
+               of: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The (return, disc) pairs with the return within ``reach`` (K,) of ``centre`` (K, 2):
+    return indices into ``dets.xy`` and disc indices (P,), in no particular order (the
+    returns of detections only; ``of``: of these detections only). A detection is tested
+    first by the disc around its centre through its farthest return."""
+    st, cnt = dets.clusters.starts, dets.clusters.counts
+    e = np.zeros(0, np.intp)
+    dj = flatnonzero(cnt > 0) if of is None else of[cnt[of] > 0]
+    if not dj.size or not centre.shape[0]:
+        return e, e
+    first = np.repeat(np.cumsum(cnt[dj]) - cnt[dj], cnt[dj])
+    idx = np.repeat(st[dj], cnt[dj]) + (np.arange(int(cnt[dj].sum())) - first)
+    own_c = np.repeat(dets.centre[dj], cnt[dj], axis=0)
+    r_pts = np.hypot(*(dets.xy[idx] - own_c).T)
+    r_det = np.maximum.reduceat(r_pts, np.cumsum(cnt[dj]) - cnt[dj])
+    dd = np.hypot(*(dets.centre[dj][None, :, :] - centre[:, None, :]).transpose(2, 0, 1))
+    kk, jj = np.nonzero(dd <= (reach[:, None] + r_det[None, :]) * (1.0 + 1e-9))
+    n = cnt[dj][jj]
+    pk = np.repeat(kk, n)
+    f = np.repeat(np.cumsum(n) - n, n)
+    pn = np.repeat(st[dj][jj], n) + (np.arange(int(n.sum())) - f)
+    d = dets.xy[pn] - centre[pk]
+    ok = d[:, 0] ** 2 + d[:, 1] ** 2 <= reach[pk] ** 2
+    return pn[ok], pk[ok]
+
+
+def _pairs(dets: Detections, lab: np.ndarray, js: np.ndarray, xp: np.ndarray,
+           theta: np.ndarray, is_c: np.ndarray, radius: np.ndarray, size: np.ndarray,
+           margin: np.ndarray):
+    """The (return, outline) pairs ``clip_to_own`` needs: each of the K outlines
+    (detections ``js``, prediction ``xp`` (K, 2)) with its own returns and with those
+    within its circumradius plus twice the margin of its centre placed on them; no other
+    return can be inside an outline or on it. Returns the pairs' return and outline
+    indices (P,), the own returns' interval in each box's axes about the prediction (K, 2)
+    twice, and the least shift that puts them inside (K, 2)."""
+    cnt = dets.clusters.counts[js]
+    st = dets.clusters.starts[js]
+    first = np.repeat(np.cumsum(cnt) - cnt, cnt)
+    idx = np.repeat(st, cnt) + (np.arange(int(cnt.sum())) - first)
+    q = box_coords_pairs(dets.xy[idx], xp, theta, np.repeat(np.arange(js.size), cnt))
+    starts = np.cumsum(cnt) - cnt
+    lo, hi = np.minimum.reduceat(q, starts, axis=0), np.maximum.reduceat(q, starts, axis=0)
+    # the least shift (box axes) that puts the own returns inside the outline
+    h = np.where(is_c[:, None], radius[:, None], 0.5 * size)
+    a, b = hi - h, lo + h
+    o = np.where(a <= b, np.clip(0.0, a, b), 0.5 * (lo + hi))
+    o = np.where(is_c[:, None], 0.0, o)                         # (circles: the fit's centre)
+    c, sn = np.cos(theta), np.sin(theta)
+    centre = xp + np.stack([c * o[:, 0] - sn * o[:, 1], sn * o[:, 0] + c * o[:, 1]], 1)
+    reach = np.where(is_c, radius, 0.5 * np.hypot(size[:, 0], size[:, 1])) + 2.0 * margin
+    pn, pk = near_pairs(dets, centre, reach)
+    # and the own returns (a pair twice changes no maximum, minimum or "any")
+    pn = np.concatenate([pn, idx])
+    pk = np.concatenate([pk, np.repeat(np.arange(js.size), cnt)])
+    return pn, pk, lo, hi, o
+
+
+def box_coords_pairs(pts: np.ndarray, centre: np.ndarray, theta: np.ndarray,
+                     k: np.ndarray) -> np.ndarray:
+    """(P, 2) points ``pts`` (P, 2) in the axes of box ``k`` (P,) of boxes (centre (K, 2),
+    theta (K,)): the pairs' form of ``box_coords``."""
+    rel = pts - centre[k]
+    c, s = np.cos(theta)[k], np.sin(theta)[k]
+    out = np.empty(rel.shape)
+    out[:, 0] = rel[:, 0] * c + rel[:, 1] * s
+    out[:, 1] = rel[:, 1] * c - rel[:, 0] * s
+    return out
+
+
 def clip_to_own(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
                 xp: np.ndarray, margin: np.ndarray, large_extent: float, view=None,
                 rigid_min_extent: float = 0.0, min_cut: float = 0.0, thin_frac: float = 0.5
@@ -155,21 +225,15 @@ def clip_to_own(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detecti
     rows_k, js_k, m, kc = rows[k], js[k], margin[k], is_c[k]
     rad_k, size_k, th_k = radius[k], size[k], np.where(is_c[k], 0.0, theta[k])
     lab = point_labels(dets)
-    q = box_coords(dets.xy, xp[k], th_k)                         # (N, K, 2)
-    own = lab[:, None] == js_k[None, :]                          # (N, K)
-    big = 1e300
-    lo = np.where(own[..., None], q, big).min(axis=0)            # (K, 2) own interval
-    hi = np.where(own[..., None], q, -big).max(axis=0)
-    # the least shift (box axes) that puts the own returns inside the outline
-    h = np.where(kc[:, None], rad_k[:, None], 0.5 * size_k)
-    a, b = hi - h, lo + h
-    o = np.where(a <= b, np.clip(0.0, a, b), 0.5 * (lo + hi))
-    o = np.where(kc[:, None], 0.0, o)                           # (circles: the fit's centre)
-    q = q - o[None]
+    # per (return, outline) pair, not every return against every outline
+    pn, pk, lo, hi, o = _pairs(dets, lab, js_k, xp[k], th_k, kc, rad_k, size_k, m)
+    q = box_coords_pairs(dets.xy[pn], xp[k], th_k, pk) - o[pk]   # (P, 2)
     lo, hi = lo - o, hi - o
-    foreign = (lab[:, None] >= 0) & ~own
+    own = lab[pn] == js_k[pk]
+    foreign = (lab[pn] >= 0) & ~own
     oq = box_coords(dets.origin[None], xp[k], th_k)[0] - o     # the sensor, same axes
-    hold = foreign & held(q, kc, rad_k, size_k, m, oq)
+    hold = foreign & held(q[None], kc[pk], rad_k[pk], size_k[pk], m[pk], oq[pk])[0]
+    h = np.where(kc[:, None], rad_k[:, None], 0.5 * size_k)
     if view is not None:
         # sample points of the outline (deeper inside than the margin) in free space
         hs = np.maximum(h - m[:, None], 0.0)
@@ -184,15 +248,18 @@ def clip_to_own(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detecti
         fr = free_in_view(view, np.stack([wx, wy], -1), m[None, :])
         if kc.any():
             fr[g_c.shape[0]:, kc] = False                        # the circles' padding
-        q = np.concatenate([q, g])
-        hold = np.concatenate([hold, fr])
-    has = hold.any(axis=0)
+        q = np.concatenate([q, g.reshape(-1, 2)])
+        pk = np.concatenate([pk, np.tile(np.arange(k.size), g.shape[0])])
+        hold = np.concatenate([hold, fr.reshape(-1)])
+    K = k.size
+    has = np.bincount(pk[hold], minlength=K) > 0
     if not has.any():
         return cut
-    ex = np.concatenate([lo[None] - q, q - hi[None]], axis=2)
-    best = ex.argmax(axis=2)
-    ok = hold & (ex.max(axis=2) > m[None, :])
-    side = np.stack([(ok & (best == i)).any(axis=0) for i in range(4)], axis=1)  # (K, 4)
+    ex = np.concatenate([lo[pk] - q, q - hi[pk]], axis=1)        # (P, 4)
+    best = ex.argmax(axis=1)
+    ok = hold & (ex.max(axis=1) > m[pk])
+    side = np.stack([np.bincount(pk[ok & (best == i)], minlength=K) > 0 for i in range(4)],
+                    axis=1)                                      # (K, 4)
     # never the depth of a box seen as a face (the axis nearer the line of sight, its own
     # returns thinner than thin_frac of it): what lies behind a visible face is not seen
     depth = np.abs(oq[:, 0]) >= np.abs(oq[:, 1])
@@ -202,14 +269,21 @@ def clip_to_own(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detecti
     r_own = np.where(dets.is_circle[js_k], dets.radius[js_k],
                      0.5 * np.maximum(dets.length[js_k], dets.width[js_k]))
     new_r = np.minimum(rad_k, np.maximum(r_own, 0.5 * (hi - lo).max(axis=1)))
-    circ_cut = kc & ok.any(axis=0) & (new_r < np.minimum(rad_k - m, (1.0 - min_cut) * rad_k))
+    circ_cut = kc & (np.bincount(pk[ok], minlength=K) > 0) & (
+        new_r < np.minimum(rad_k - m, (1.0 - min_cut) * rad_k))
     # boxes: a side that holds foreign returns ends the margin short of the nearest of
     # them, but not inside the own returns; never lengthened
     hb = 0.5 * size_k
-    near_lo = np.stack([np.where(ok & (best == i), q[..., i], -big).max(axis=0)
-                        for i in range(2)], axis=1) + m[:, None]
-    near_hi = np.stack([np.where(ok & (best == i + 2), q[..., i], big).min(axis=0)
-                        for i in range(2)], axis=1) - m[:, None]
+    big = 1e300
+    near_lo = np.full((K, 2), -big)
+    near_hi = np.full((K, 2), big)
+    for i in range(2):
+        sel = ok & (best == i)
+        np.maximum.at(near_lo[:, i], pk[sel], q[sel, i])
+        sel = ok & (best == i + 2)
+        np.minimum.at(near_hi[:, i], pk[sel], q[sel, i])
+    near_lo += m[:, None]
+    near_hi -= m[:, None]
     lo_n = np.where(side[:, :2], np.minimum(lo, near_lo), np.minimum(-hb, lo))
     hi_n = np.where(side[:, 2:], np.maximum(hi, near_hi), np.maximum(hb, hi))
     new_s = np.minimum(hi_n - lo_n, size_k)
@@ -250,10 +324,19 @@ def crowded(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
         return out
     s = pp[sel]
     is_c = tab["score"] > 0
-    q = box_coords(dets.xy[sel], xp_all, np.where(is_c, 0.0, tab["theta"]))   # (N, T, 2)
+    # the (return, track) pairs within the track's circumradius of its centre (nothing
+    # farther is inside it), not its own
+    radius, size = tab["radius"], tab["size"]
+    reach = np.where(is_c, radius, 0.5 * np.hypot(size[:, 0], size[:, 1]))
+    pn, pt = near_pairs(dets, xp_all, reach, of=np.asarray(js, np.intp))
+    ps = pp[pn]                                  # the pair of each return
+    keep = pt != rows[ps]                        # not its own track
+    pn, pt, ps = pn[keep], pt[keep], ps[keep]
+    if not pn.size:
+        return out
+    q = box_coords_pairs(dets.xy[pn], xp_all, np.where(is_c, 0.0, tab["theta"]), pt)
     # inside, deeper than the margin (a cluster along another track's visible face grew
     # no side either, but its centre stayed the whole cluster's: measured worse)
-    hold = inside(q, is_c, tab["radius"], tab["size"], margin[s][:, None])
-    hold[np.arange(sel.size), rows[s]] = False                              # its own track
-    out[s[hold.any(axis=1)]] = True
+    hold = inside(q[None], is_c[pt], radius[pt], size[pt], margin[ps])[0]
+    out[ps[hold]] = True
     return out

@@ -197,3 +197,29 @@ def test_a_mover_seen_by_its_near_face_is_placed_by_it(unit):
     assert abs(z[0] - 12.0) < 0.1 and np.sqrt(R[0, 0]) < 0.5
     z, R = _near_face_pair(SCALES[unit], False)
     assert abs(z[0] - 11.5) < 0.1 and np.sqrt(R[0, 0]) > 2.0
+
+
+def test_near_pairs_are_every_return_within_reach():
+    """``near_pairs`` (the ownership tests' pairs of returns and outlines, tested per
+    detection first) finds exactly the (return, disc) pairs a test of every return
+    against every disc finds."""
+    from services.tracking.ownership import near_pairs
+    rng = stream_rng(11, "test.ownership.pairs")
+    k, n = 12, 40
+    starts = np.arange(k) * n
+    counts = np.full(k, n)
+    centres = rng.uniform(-20, 20, (k, 2))
+    xy = (centres[:, None, :] + rng.normal(0, 1.5, (k, n, 2))).reshape(-1, 2)
+    e = np.zeros(0, np.intp)
+    dets = Detections(centre=centres, is_circle=np.ones(k, bool), radius=np.ones(k),
+                      length=np.ones(k), width=np.ones(k), theta=np.zeros(k),
+                      rms=np.zeros(k), n=counts, range=np.ones(k), nearest=np.ones(k),
+                      R=np.tile(np.eye(2), (k, 1, 1)), clusters=Clusters(e, starts, counts, e),
+                      xy=xy, origin=np.zeros(2))
+    disc = rng.uniform(-20, 20, (7, 2))
+    reach = rng.uniform(1.0, 6.0, 7)
+    pn, pk = near_pairs(dets, disc, reach)
+    d2 = ((xy[:, None, :] - disc[None]) ** 2).sum(-1)
+    brute = set(zip(*np.nonzero(d2 <= reach[None] ** 2)))
+    assert set(zip(pn.tolist(), pk.tolist())) == {(int(a), int(b)) for a, b in brute}
+    assert len(brute) > 20
