@@ -147,6 +147,19 @@ def near_pairs(dets: Detections, centre: np.ndarray, reach: np.ndarray,
     return pn[ok], pk[ok]
 
 
+def own_span(dets: Detections, js: np.ndarray, xp: np.ndarray, theta: np.ndarray
+             ) -> np.ndarray:
+    """(K, 2) the extent of the returns of each detection ``js`` (K,) along the axes of
+    the box at ``xp`` (K, 2) turned by ``theta`` (K,); every js has returns."""
+    cnt = dets.clusters.counts[js]
+    st = dets.clusters.starts[js]
+    first = np.repeat(np.cumsum(cnt) - cnt, cnt)
+    idx = np.repeat(st, cnt) + (np.arange(int(cnt.sum())) - first)
+    q = box_coords_pairs(dets.xy[idx], xp, theta, np.repeat(np.arange(js.size), cnt))
+    starts = np.cumsum(cnt) - cnt
+    return np.maximum.reduceat(q, starts, axis=0) - np.minimum.reduceat(q, starts, axis=0)
+
+
 def _pairs(dets: Detections, lab: np.ndarray, js: np.ndarray, xp: np.ndarray,
            theta: np.ndarray, is_c: np.ndarray, radius: np.ndarray, size: np.ndarray,
            margin: np.ndarray):
@@ -222,6 +235,19 @@ def clip_to_own(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detecti
     if not ok_t.any():
         return cut
     k = flatnonzero(ok_t)
+    # only an outline larger than its own returns (by the margin) can be cut: the cut never
+    # goes inside them, and a box side is cut only below its length less the margin, a
+    # circle only below its radius less the margin and above its own cluster's radius
+    th0 = np.where(is_c[k], 0.0, theta[k])
+    span = own_span(dets, js[k], xp[k], th0)
+    r_own0 = np.where(dets.is_circle[js[k]], dets.radius[js[k]],
+                      0.5 * np.maximum(dets.length[js[k]], dets.width[js[k]]))
+    can = np.where(is_c[k], (np.maximum(r_own0, 0.5 * span.max(axis=1))
+                             < radius[k] - margin[k]),
+                   (span < size[k] - margin[k][:, None]).any(axis=1))
+    k = k[can]
+    if not k.size:
+        return cut
     rows_k, js_k, m, kc = rows[k], js[k], margin[k], is_c[k]
     rad_k, size_k, th_k = radius[k], size[k], np.where(is_c[k], 0.0, theta[k])
     lab = point_labels(dets)
