@@ -74,6 +74,7 @@ from .obstacle_set import ObstacleSet
 from .obstacle_table import once
 from .obstacles import SeenMap, point_sigmas, static_returns
 from .prepared import CULL_MIN_POINTS, SLACK, PreparedSet, kernels as _kernels
+from .cycle_swarm import CycleObjective, minimise
 from .base import (PLANNERS, EventGate, Planner, PlannerOptions, PlannerParams, PlanResult,
                    make_planner, params_from, register, scaled)
 
@@ -339,9 +340,13 @@ class GOAPlanner(Planner):
         reach = _kernels().max_step(C, cy.p)                          # NaN, inf: not finite
         if not (cy.prep.finite and math.isfinite(reach)):
             return None
+        return self._cycle_rows(cy, len(C) >= CULL_MIN_POINTS and reach <= cy.reach)
+
+    def _cycle_rows(self, cy: _Cycle, culled: bool) -> tuple:
+        """:meth:`_kernel_rows` of the cycle's culled pairs (``culled``) or of every near
+        obstacle; made once per cycle (services/planner/cycle_swarm.py takes them too)."""
         K = len(cy.t_hold)
         cont = self.params.contingency == "hold_or_continue" and K > 1
-        culled = len(C) >= CULL_MIN_POINTS and reach <= cy.reach
         key = ("rows", cont, culled)
         got = cy.layout.get(key)
         if got is None:
@@ -702,6 +707,9 @@ class GOAPlanner(Planner):
         GOA here; the swarm baselines (services.planner.baselines.swarm) override only
         this method, so they search the same candidates with the same objective."""
         prm = self.params
+        if isinstance(f, CycleObjective):                             # the whole swarm compiled
+            return minimise(f, lb, ub, prm.swarm_size, prm.iterations, rng, prm.goa_variant,
+                            init, prm.c_max, prm.c_min)
         return goa.goa_minimise(f, lb, ub, n_agents=prm.swarm_size,
                                 iterations=prm.iterations, rng=rng, variant=prm.goa_variant,
                                 init=init, c_max=prm.c_max, c_min=prm.c_min)
@@ -798,8 +806,7 @@ class GOAPlanner(Planner):
             n = np.maximum(np.hypot(D[:, 0], D[:, 1]), 1.0)
             D = snap_seeds(D / n[:, None])
             init = disc_to_square(D) if prm.search_region == "disc" else D
-        res = self.optimise(lambda U: self.objective(self.candidates(U, cy), cy),
-                            -np.ones(2), np.ones(2), init, rng)
+        res = self.optimise(CycleObjective(self, cy), -np.ones(2), np.ones(2), init, rng)
         chosen = self.candidates(res.best_x[None], cy)[0]
         swarm = self.candidates(res.positions, cy) if prm.debug_swarm else None
         fit = res.fitness if prm.debug_swarm else None

@@ -104,7 +104,7 @@ def normalise_distances(d: np.ndarray, how: Normalise) -> np.ndarray:
     raise ValueError(f"unknown distance normalisation {how!r}")
 
 
-_NORMALISE = {"mod2": 0, "max": 1, "minmax": 2}
+NORMALISE = {"mod2": 0, "max": 1, "minmax": 2}   # the kernel's codes
 
 
 def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.ndarray, *,
@@ -123,11 +123,11 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
     n, dim = X.shape
     if distance == "pairs" and dim % 2:
         raise ValueError("pairs distance needs an even dimension count (pad it)")
-    if normalise not in _NORMALISE:
+    if normalise not in NORMALISE:
         raise ValueError(f"unknown distance normalisation {normalise!r}")
     lb, ub, T = _vector(lb, dim), _vector(ub, dim), _vector(T, dim)
     return _kernels().goa_update(X, T, float(c), lb, ub, distance == "pairs",
-                                 _NORMALISE[normalise], float(f_attr), float(l_attr))
+                                 NORMALISE[normalise], float(f_attr), float(l_attr), fast_exp())
 
 
 def _vector(v, dim: int) -> np.ndarray:
@@ -135,6 +135,14 @@ def _vector(v, dim: int) -> np.ndarray:
     if isinstance(v, np.ndarray) and v.dtype == np.float64 and v.shape == (dim,):
         return np.ascontiguousarray(v)
     return np.ascontiguousarray(np.broadcast_to(np.asarray(v, float), (dim,)))
+
+
+@functools.lru_cache(maxsize=1)
+def fast_exp() -> bool:
+    """Whether the kernels' vectorised exp gives this process's libm bits (checked once:
+    services/planner/exp_kernel.py); else they call libm's exp."""
+    from .exp_kernel import matches_libm
+    return matches_libm()
 
 
 @functools.lru_cache(maxsize=1)
@@ -153,6 +161,63 @@ def pad_problem(lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray,
 
 
 # --------------------------------------------------------------------------- swarm
+@dataclass
+class SwarmSetup:
+    """A swarm's options resolved from its variant, its box (padded for pairs of an odd
+    dimension count) and its initial population X (N, D'), before any evaluation."""
+
+    variant: str
+    distance: Distance
+    normalise: Normalise
+    schedule: str
+    c_max: float
+    c_min: float
+    f_attr: float
+    l_attr: float
+    dim: int                         # the problem's dimension count (D' = dim + padded)
+    n: int
+    padded: bool
+    lb: np.ndarray
+    ub: np.ndarray
+    X: np.ndarray
+
+
+def swarm_setup(lb, ub, n_agents: int, *, rng: np.random.Generator,
+                variant: Variant = DEFAULT_VARIANT, init: np.ndarray | None = None,
+                c_max: float = 1.0, c_min: float | None = None, f_attr: float = F_ATTR,
+                l_attr: float = L_ATTR, distance: Distance | None = None,
+                normalise: Normalise | None = None) -> SwarmSetup:
+    """What :class:`GOASwarm` starts from (its arguments, the same meaning): the options,
+    the box and the initial population, uniform in the box (``rng``: N x D' draws) with
+    ``init``'s rows first, clamped."""
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown GOA variant {variant!r}; known: {', '.join(VARIANTS)}")
+    v = VARIANTS[variant]
+    lb = np.atleast_1d(np.asarray(lb, float))
+    ub = np.atleast_1d(np.asarray(ub, float))
+    if lb.shape != ub.shape or lb.ndim != 1 or np.any(ub <= lb):
+        raise ValueError("lb and ub must be 1-D of equal length with lb < ub")
+    if n_agents < 2:
+        raise ValueError("GOA needs at least 2 agents")
+    dim, n = lb.size, int(n_agents)
+    dist: Distance = distance or v["distance"]
+    padded = False
+    if dist == "pairs":
+        lb, ub, padded = pad_problem(lb, ub)
+    X = rng.uniform(lb, ub, size=(n, lb.size))   # initialization.m: rand .* (ub-lb) + lb
+    if init is not None:
+        init = np.atleast_2d(np.asarray(init, float))
+        m = min(len(init), n)
+        if init.shape[1] != dim:
+            raise ValueError(f"init has {init.shape[1]} columns, the problem {dim}")
+        X[:m, :dim] = init[:m]
+    return SwarmSetup(variant=variant, distance=dist, normalise=normalise or v["normalise"],
+                      schedule=v["schedule"], c_max=float(c_max),
+                      c_min=float(v["c_min"] if c_min is None else c_min),
+                      f_attr=float(f_attr), l_attr=float(l_attr), dim=dim, n=n,
+                      padded=padded, lb=lb, ub=ub, X=np.clip(X, lb, ub))
+
+
 @dataclass
 class GOAResult:
     """Outcome of a run. ``history[k]``: best value after k updates (k = 0: initial)."""
@@ -189,44 +254,22 @@ class GOASwarm:
                  c_max: float = 1.0, c_min: float | None = None,
                  f_attr: float = F_ATTR, l_attr: float = L_ATTR,
                  distance: Distance | None = None, normalise: Normalise | None = None):
-        if variant not in VARIANTS:
-            raise ValueError(f"unknown GOA variant {variant!r}; known: {', '.join(VARIANTS)}")
-        v = VARIANTS[variant]
-        self.variant = variant
-        self.distance: Distance = distance or v["distance"]
-        self.normalise: Normalise = normalise or v["normalise"]
-        self.schedule = v["schedule"]
-        self.c_max = float(c_max)
-        self.c_min = float(v["c_min"] if c_min is None else c_min)
-        self.f_attr, self.l_attr = float(f_attr), float(l_attr)
-        lb = np.atleast_1d(np.asarray(lb, float))
-        ub = np.atleast_1d(np.asarray(ub, float))
-        if lb.shape != ub.shape or lb.ndim != 1 or np.any(ub <= lb):
-            raise ValueError("lb and ub must be 1-D of equal length with lb < ub")
-        if n_agents < 2:
-            raise ValueError("GOA needs at least 2 agents")
-        self.dim = lb.size
-        self.n = int(n_agents)
-        if self.distance == "pairs":
-            lb, ub, self.padded = pad_problem(lb, ub)
-        else:
-            self.padded = False
-        self.lb, self.ub = lb, ub
+        s = swarm_setup(lb, ub, n_agents, rng=rng, variant=variant, init=init, c_max=c_max,
+                        c_min=c_min, f_attr=f_attr, l_attr=l_attr, distance=distance,
+                        normalise=normalise)
+        self.variant, self.distance, self.normalise = s.variant, s.distance, s.normalise
+        self.schedule, self.c_max, self.c_min = s.schedule, s.c_max, s.c_min
+        self.f_attr, self.l_attr = s.f_attr, s.l_attr
+        self.dim, self.n, self.padded = s.dim, s.n, s.padded
+        self.lb, self.ub = s.lb, s.ub
         self.f = f
-        X = rng.uniform(lb, ub, size=(self.n, lb.size))   # initialization.m: rand .* (ub-lb) + lb
-        if init is not None:
-            init = np.atleast_2d(np.asarray(init, float))
-            m = min(len(init), self.n)
-            if init.shape[1] != self.dim:
-                raise ValueError(f"init has {init.shape[1]} columns, the problem {self.dim}")
-            X[:m, : self.dim] = init[:m]
-        self.X = np.clip(X, lb, ub)
+        self.X = s.X
         self.n_evals = 0
         self.fit = self._eval(self.X)
         i = int(np.argmin(self.fit))                       # first of the best (MATLAB's sort)
         self.best_x, self.best_f = self.X[i].copy(), float(self.fit[i])
         if target is not None:
-            t = np.clip(np.asarray(target, float).reshape(-1), lb[: self.dim], ub[: self.dim])
+            t = np.clip(np.asarray(target, float).reshape(-1), self.lb[: self.dim], self.ub[: self.dim])
             tx = self.best_x.copy()
             tx[: self.dim] = t
             tf = float(self._eval(tx[None, :])[0])

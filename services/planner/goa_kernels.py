@@ -2,7 +2,8 @@
 
 :func:`goa_update` is one synchronous position update of eq. (7) with the social force of
 eq. (3): the distances, their normalisation, the weights s(d^) / (d + eps) on the upper
-triangle of the symmetric N x N matrix, mirrored, and the sums over j, in numpy's order:
+triangle of the symmetric N x N matrix (its exponentials vectorised in libm's bits:
+services/planner/exp_kernel.py), mirrored, and the sums over j, in numpy's order:
 a contiguous row sum is numpy's pairwise sum (``shared.npsum.np_sum``), einsum's contraction over D
 its two-lane SSE2 loop (:func:`_dot_sse2`), its contraction over agents a sequential sum.
 The numpy formulation is tests/planner/goa_reference.py; tests/planner/test_kernels.py
@@ -17,6 +18,8 @@ import numpy as np
 from numba import njit
 
 from shared.npsum import np_sum
+
+from .exp_kernel import exp_into
 
 EPS = float(np.finfo(float).eps)              # goa.EPS: MATLAB's eps in the unit vector
 
@@ -44,113 +47,147 @@ def _dot_sse2(u, v, n):
 
 
 # --------------------------------------------------------------------------- GOA
-@njit(cache=True)
-def _force(r, f, l):
-    """s(r) of eq. (3), as goa.social_force: f e^(-r/l) - e^(-r)."""
-    nr = -r
-    return f * math.exp(nr / l) - math.exp(nr)
-
-
-@njit(cache=True)
-def _nanmax(a, b):
-    """np.max's rule: NaN wins."""
-    if a != a or b != b:
-        return np.nan
-    return a if a > b else b
-
-
-@njit(cache=True)
-def _nanmin(a, b):
-    """np.min's rule: NaN wins."""
-    if a != a or b != b:
-        return np.nan
-    return a if a < b else b
-
-
-@njit(cache=True)
-def _weights(d, norm, f, l, w):
-    """w = s(d^) / (d + eps) (N, N) of symmetric distances d (N, N), as goa.py
-    normalises them: norm 0 ``mod2``, 1 ``max``, 2 ``minmax``."""
-    n = d.shape[0]
+@njit(cache=True, error_model="numpy")
+def _scale(d, n, norm):
+    """(scale, dmin) of goa.normalise_distances for the distances d of the upper triangle
+    (row by row, the diagonal included): np.max over all of them and np.min over those
+    off the diagonal, NaN winning (``minmax``: 1 + 3 (d - dmin) / (dmax - dmin))."""
     dmax = -np.inf
     dmin = np.inf
-    if norm != 0:
+    if norm == 0:
+        return 0.0, dmin
+    nan = False
+    for k in range(n * (n + 1) // 2):                   # no branch: LLVM vectorises it
+        v = d[k]
+        nan |= v != v
+        dmax = v if v > dmax else dmax
+    if nan:
+        dmax = np.nan
+    if norm == 2:
+        nan = False
+        q = 0
         for i in range(n):
-            for j in range(i, n):
-                dmax = _nanmax(dmax, d[i, j])
-                if norm == 2 and j > i:
-                    dmin = _nanmin(dmin, d[i, j])
+            for k in range(q + 1, q + n - i):
+                v = d[k]
+                nan |= v != v
+                dmin = v if v < dmin else dmin
+            q += n - i
+        if nan:
+            dmin = np.nan
     if n < 2:
         dmin = 0.0
     if norm == 1:
-        scale = 3.0 / dmax if dmax > 0.0 else 0.0
-    elif norm == 2:
-        span = dmax - dmin
-        scale = 3.0 / span if span > 0.0 else 0.0
-    else:
-        scale = 0.0
-    for i in range(n):
-        for j in range(i, n):
-            x = d[i, j]
-            if norm == 0:
-                r = 2.0 + (x - 2.0 * np.floor(x * 0.5))
-            elif norm == 1:
-                r = 1.0 + x * scale
-            else:
-                t = x - dmin
-                r = 1.0 + (t if t > 0.0 or t != t else 0.0) * scale
-            v = _force(r, f, l) / (x + EPS)
-            w[i, j] = v
-            w[j, i] = v
+        return (3.0 / dmax if dmax > 0.0 else 0.0), dmin
+    span = dmax - dmin
+    return (3.0 / span if span > 0.0 else 0.0), dmin
+
+
+@njit(cache=True, error_model="numpy")
+def _weights(d, n, norm, f, l, fast, a, e, w):
+    """w = s(d^) / (d + eps) of the upper triangle's distances d (m = N (N + 1) / 2, row
+    by row; w the same layout), as goa.py normalises them: norm 0 ``mod2``, 1 ``max``, 2
+    ``minmax``; s of eq. (3) as goa.social_force, f e^(-r/l) - e^(-r), both exponentials
+    of one array (a, e: 2 m scratch) by exp_kernel.exp_into (libm's bits; ``fast``:
+    exp_kernel.matches_libm)."""
+    m = n * (n + 1) // 2
+    scale, dmin = _scale(d, n, norm)
+    for k in range(m):
+        x = d[k]
+        if norm == 0:
+            r = 2.0 + (x - 2.0 * np.floor(x * 0.5))
+        elif norm == 1:
+            r = 1.0 + x * scale
+        else:
+            t = x - dmin
+            r = 1.0 + (t if t > 0.0 or t != t else 0.0) * scale
+        nr = -r
+        a[k] = nr / l
+        a[m + k] = nr
+    exp_into(a, e, 2 * m, fast)
+    for k in range(m):
+        w[k] = (f * e[k] - e[m + k]) / (d[k] + EPS)
     return w
 
 
-@njit(cache=True)
-def goa_update(X, T, c, lb, ub, pairs, norm, f, l):
+@njit(cache=True, error_model="numpy")
+def _row_sums(w, n, x0, x1, S, k0, row0, row1):
+    """S[i, k0 + a] = np.sum over j of w_ij (x_a[j] - x_a[i]), a = 0, 1 (numpy's pairwise
+    order), w_ij of the upper triangle w (row by row; w_ji = w_ij)."""
+    for i in range(n):
+        y0, y1 = x0[i], x1[i]
+        q = 0                                          # start of row j of the triangle
+        for j in range(i):
+            v = w[q + i - j]
+            row0[j] = v * (x0[j] - y0)
+            row1[j] = v * (x1[j] - y1)
+            q += n - j
+        for j in range(i, n):
+            v = w[q + j - i]
+            row0[j] = v * (x0[j] - y0)
+            row1[j] = v * (x1[j] - y1)
+        S[i, k0] = np_sum(row0, 0, n)
+        S[i, k0 + 1] = np_sum(row1, 0, n)
+
+
+@njit(cache=True, error_model="numpy")
+def goa_update(X, T, c, lb, ub, pairs, norm, f, l, fast):
     """goa.goa_update: one synchronous position update (eq. 7) then clamping; pairs:
-    per pair of dimensions (D even), else one D-dimensional distance."""
+    per pair of dimensions (D even), else one D-dimensional distance; ``fast``:
+    exp_kernel.matches_libm()."""
     n, D = X.shape
+    m = n * (n + 1) // 2
     S = np.zeros((n, D))
-    d = np.empty((n, n))
-    w = np.empty((n, n))
+    d = np.empty(m)                                    # the upper triangle, row by row
+    a = np.empty(2 * m)
+    e = np.empty(2 * m)
+    w = np.empty(m)
+    cols = np.empty((D, n))                            # X's columns, contiguous
+    for i in range(n):
+        for k in range(D):
+            cols[k, i] = X[i, k]
     if pairs or D == 2:                                # goa.py: D = 2 is one pair
-        row = np.empty(n)
+        row0 = np.empty(n)
+        row1 = np.empty(n)
         for k in range(0, D, 2):
+            x0, x1 = cols[k], cols[k + 1]
+            q = 0
             for i in range(n):
+                a0, a1 = x0[i], x1[i]
                 for j in range(i, n):
-                    dx = X[j, k] - X[i, k]
-                    dy = X[j, k + 1] - X[i, k + 1]
-                    v = math.sqrt(dx * dx + dy * dy)
-                    d[i, j] = v
-                    d[j, i] = v
-            _weights(d, norm, f, l, w)
-            for i in range(n):
-                for kk in (k, k + 1):
-                    for j in range(n):
-                        row[j] = w[i, j] * (X[j, kk] - X[i, kk])
-                    S[i, kk] = np_sum(row, 0, n)
+                    dx = x0[j] - a0
+                    dy = x1[j] - a1
+                    d[q + j - i] = math.sqrt(dx * dx + dy * dy)
+                q += n - i
+            _weights(d, n, norm, f, l, fast, a, e, w)
+            _row_sums(w, n, x0, x1, S, k, row0, row1)
     else:
         u = np.empty(D)
+        q = 0
         for i in range(n):
             for j in range(i, n):
                 for k in range(D):
                     u[k] = X[j, k] - X[i, k]
-                v = math.sqrt(_dot_sse2(u, u, D))
-                d[i, j] = v
-                d[j, i] = v
-        _weights(d, norm, f, l, w)
+                d[q + j - i] = math.sqrt(_dot_sse2(u, u, D))
+            q += n - i
+        _weights(d, n, norm, f, l, fast, a, e, w)
+        W = np.empty((n, n))                           # the full symmetric matrix
+        q = 0
+        for i in range(n):
+            for j in range(i, n):
+                W[i, j] = W[j, i] = w[q + j - i]
+            q += n - i
         if D == 1:                                     # einsum: one contiguous loop over j
-            a = np.empty(n)
-            b = np.empty(n)
+            wa = np.empty(n)
+            wb = np.empty(n)
             for i in range(n):
                 for j in range(n):
-                    a[j] = w[i, j]
-                    b[j] = X[j, 0] - X[i, 0]
-                S[i, 0] = _dot_sse2(a, b, n)
+                    wa[j] = W[i, j]
+                    wb[j] = X[j, 0] - X[i, 0]
+                S[i, 0] = _dot_sse2(wa, wb, n)
         else:                                          # einsum: in order over j
             for i in range(n):
                 for j in range(n):
-                    wij = w[i, j]
+                    wij = W[i, j]
                     for k in range(D):
                         S[i, k] += wij * (X[j, k] - X[i, k])
     out = np.empty((n, D))
