@@ -142,7 +142,9 @@ def episode_line(sc: Scenario, result: dict[str, Any], planner: str, seed: int,
     target); ``ratio_shortest`` / ``ratio_straight``: path_length over it / over the
     straight distance (None when undefined); ``score``: :func:`metrics.score` (None without
     a shortest path)."""
-    L_ref = shortest_length(sc.resolve(seed))
+    from services.world.core import resolved_world
+
+    L_ref = shortest_length(resolved_world(sc, seed))   # the episode's own world (resolved once)
     L = result.get("path_length")
     straight = result.get("straight_distance")
     line: dict[str, Any] = {k: result.get(k) for k in RESULT_KEYS}

@@ -23,6 +23,7 @@ import numpy as np
 
 QUAD_SEGS = 8
 _EPS = 1e-7   # length unit: obstacles shrunk by this for the "enters the interior" test
+TANGENT_TOL = -1e-9   # the supporting-line test's tolerance on its product of cross products
 
 
 def inflated_polygon(shape: str, centre: Sequence[float], radius: float = 0.0,
@@ -85,15 +86,13 @@ def visibility_shortest(start: Sequence[float], goal: Sequence[float], polygons:
     idx = np.flatnonzero(keep)
     P, A, B = P[idx], A[idx], B[idx]
     n = len(P)
-    i, j = np.triu_indices(n, k=1)
     # a shortest path only bends at a polygon vertex along a supporting line: both
-    # neighbours of the vertex on one side of the segment's line (cross products agree)
-    d = P[j] - P[i]
-    cross = lambda u, w: u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]  # noqa: E731
-    tol = -1e-9
-    tan_i = cross(d, A[i] - P[i]) * cross(d, B[i] - P[i]) >= tol
-    tan_j = cross(d, A[j] - P[j]) * cross(d, B[j] - P[j]) >= tol
-    i, j = i[tan_i & tan_j], j[tan_i & tan_j]     # (start, goal: own neighbours, always)
+    # neighbours of the vertex on one side of the segment's line (cross products agree;
+    # start, goal: their own neighbours, always), compiled (shortest_kernel.py)
+    from .shortest_kernel import tangent_pairs
+
+    i, j = tangent_pairs(np.ascontiguousarray(P), np.ascontiguousarray(A),
+                         np.ascontiguousarray(B), TANGENT_TOL)
     lines = shapely.linestrings(np.stack([P[i], P[j]], axis=1))
     blocked = np.zeros(len(i), bool)
     if shrunk:

@@ -24,15 +24,18 @@ Conventions
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
+from typing import get_args
 
 import numpy as np
 
-from shared.messages import LaserScan, Pose2D, WorldTruth
+from shared.messages import LaserScan, LengthUnit, Pose2D, WorldTruth
 from shared.scenario import SensorSpec
 from shared.seeding import stream_rng
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
+from shared.trusted import trusted
 
 NOISE_STREAM = "sensing.noise"
 STAMP_EPS_S = 1e-9  # tolerance on sim-time comparisons (stamps are sums of float steps)
@@ -112,6 +115,27 @@ def nearest_box_hits(origin: np.ndarray, dirs: np.ndarray, centres: np.ndarray,
                                            f(np.cos(theta)), f(np.sin(theta)))
 
 
+def nearest_circle_hits(origin: np.ndarray, dirs: np.ndarray, centres: np.ndarray,
+                        radii: np.ndarray) -> np.ndarray:
+    """``ray_circle_distances(...).min(axis=0)``: the nearest circle hit of each beam (B,)
+    over C >= 1 circles, compiled where that is numpy's bits (``raycast_kernel``: two or
+    more circles and beams, and this process's BLAS checked once), else numpy."""
+    if len(radii) >= 2 and dirs.shape[0] >= 2 and _circles_compiled():
+        from . import raycast_kernel
+
+        f = lambda a: np.ascontiguousarray(a, dtype=float)        # noqa: E731
+        return raycast_kernel.nearest_circle_hits(f(origin), f(dirs), f(centres), f(radii))
+    return ray_circle_distances(origin, dirs, centres, radii).min(axis=0)
+
+
+@functools.lru_cache(maxsize=1)
+def _circles_compiled() -> bool:
+    """Whether the compiled circle casting gives numpy's bits here (checked once, on
+    random scenes: ``raycast_kernel.circles_match_numpy``)."""
+    from . import raycast_kernel
+    return raycast_kernel.circles_match_numpy(ray_circle_distances)
+
+
 def cast_rays(origin: np.ndarray, angles: np.ndarray, circles: Circles | None,
               boxes: Boxes | None, range_max: float) -> np.ndarray:
     """Exact range (B,) of the nearest hit of each beam, +inf where nothing is hit within
@@ -136,7 +160,7 @@ def cast_unit_rays(origin: np.ndarray, dirs: np.ndarray, circles: Circles | None
         c, r = np.asarray(circles[0], float).reshape(-1, 2), np.asarray(circles[1], float).reshape(-1)
         near = np.hypot(*(c - o).T) - r <= range_max          # cull: |c - o| - r > range_max
         if near.any():
-            best = np.minimum(best, ray_circle_distances(o, dirs, c[near], r[near]).min(axis=0))
+            best = np.minimum(best, nearest_circle_hits(o, dirs, c[near], r[near]))
     if boxes is not None and len(boxes[2]):
         c = np.asarray(boxes[0], float).reshape(-1, 2)
         h = np.asarray(boxes[1], float).reshape(-1, 2)
@@ -290,12 +314,29 @@ class SensingCore:
         self.last_scan_stamp = truth.stamp
         self.counts.scans += 1
         lay = self.layout
-        return LaserScan(
-            stamp=truth.stamp, seq=truth.seq, frame_id="laser",
-            angle_min=lay.angle_min, angle_max=lay.angle_max, angle_increment=lay.angle_increment,
-            time_increment=0.0, scan_time=scan_time,
-            range_min=range_min, range_max=self.spec.range_max,
-            ranges=ranges.tolist(),
-            pose=Pose2D(x=truth.robot.x, y=truth.robot.y, theta=self.heading),
-            unit=truth.unit,
-        )
+        pose = dict(x=truth.robot.x, y=truth.robot.y, theta=self.heading)
+        given = dict(stamp=truth.stamp, seq=truth.seq, frame_id="laser",
+                     angle_min=lay.angle_min, angle_max=lay.angle_max,
+                     angle_increment=lay.angle_increment, time_increment=0.0,
+                     scan_time=scan_time, range_min=range_min, range_max=self.spec.range_max,
+                     ranges=ranges.tolist(), pose=pose, unit=truth.unit)
+        if not _trusted_scan(given, ranges):                # what could break the schema:
+            given["pose"] = Pose2D(**pose)                  # validated, its error raised
+            return LaserScan(**given)
+        given["pose"] = trusted(Pose2D, pose)
+        return trusted(LaserScan, given)
+
+
+def _trusted_scan(given: dict, ranges: np.ndarray) -> bool:
+    """Whether the scan's values are what LaserScan validates (shared.trusted): plain
+    finite floats, a plain int seq, ranges not negative (NaN and inf are allowed), 0 <=
+    range_min < range_max, and the beam layout's angles (checked when the core was made)."""
+    p = given["pose"]
+    floats = (given["stamp"], given["scan_time"], given["range_min"], given["range_max"],
+              given["angle_min"], given["angle_max"], given["angle_increment"],
+              p["x"], p["y"], p["theta"])
+    return (all(type(v) is float and math.isfinite(v) for v in floats)
+            and type(given["seq"]) is int and given["unit"] in get_args(LengthUnit)
+            and given["scan_time"] >= 0.0 and 0.0 <= given["range_min"] < given["range_max"]
+            and len(given["ranges"]) > 0 and given["angle_increment"] != 0.0
+            and not bool((ranges < 0.0).any()))

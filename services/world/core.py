@@ -43,6 +43,24 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 
+_RESOLVED: list[tuple[Scenario, int | None, ResolvedWorld]] = []
+_RESOLVED_KEEP = 4
+
+
+def resolved_world(scenario: Scenario, seed: int | None) -> ResolvedWorld:
+    """``scenario.resolve(seed)``, kept for the last few (scenario object, seed): resolving
+    is seeded (the same world every time) and costs tens of ms (placing the population),
+    so an episode's world core and its evaluation (the reference path) share one. The
+    world is read, never changed."""
+    for sc, sd, world in _RESOLVED:
+        if sc is scenario and sd == seed:
+            return world
+    world = scenario.resolve(seed)
+    _RESOLVED.insert(0, (scenario, seed, world))   # holding the scenario keeps its id unique
+    del _RESOLVED[_RESOLVED_KEEP:]
+    return world
+
+
 def _valid_parts(static: list[dict]) -> bool:
     """True when every obstacle's fixed fields pass the schema (with finite positions and
     velocities the whole ObstacleTruth then does) and have its exact Python types: truth()
@@ -70,7 +88,7 @@ class WorldCore:
                  blocked_timeout: float = 10.0, safety_distance: float | None = None,
                  world: ResolvedWorld | None = None):
         self.scenario = scenario
-        self.world = world if world is not None else scenario.resolve(seed)
+        self.world = world if world is not None else resolved_world(scenario, seed)
         self.seed = self.world.seed
         sc = scenario
         self.dt = float(sc.dt)

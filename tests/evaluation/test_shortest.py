@@ -75,3 +75,46 @@ def test_moving_target_has_no_reference(tiny):
     data["target"] = {"motion": {"kind": "orbit", "centre": [24, 10], "radius": 2.0, "speed": 1.0}}
     sc = scenario_from_dict(data)
     assert shortest_path(sc.resolve(1)) == (None, [])
+
+
+def _tangent_pairs_numpy(P, A, B, tol):
+    """The numpy formulation the compiled candidate edges replace (shortest_kernel)."""
+    import numpy as np
+
+    i, j = np.triu_indices(len(P), k=1)
+    d = P[j] - P[i]
+    cross = lambda u, w: u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]  # noqa: E731
+    tan_i = cross(d, A[i] - P[i]) * cross(d, B[i] - P[i]) >= tol
+    tan_j = cross(d, A[j] - P[j]) * cross(d, B[j] - P[j]) >= tol
+    return i[tan_i & tan_j], j[tan_i & tan_j]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_candidate_edges_equal_the_numpy_formulation(seed):
+    """Polygon vertices of random layouts (circles and boxes, m and cm sizes), with the
+    start and goal as their own neighbours, repeated and collinear points."""
+    import numpy as np
+
+    from services.evaluation.shortest import TANGENT_TOL
+    from services.evaluation.shortest_kernel import tangent_pairs
+
+    rng = np.random.default_rng(seed)
+    scale = (1.0, 100.0)[seed % 2]
+    pts, prev, nxt = [], [], []
+    for k in range(int(rng.integers(1, 9))):
+        c = rng.uniform(0, 50, 2) * scale
+        poly = inflated_polygon("circle", c, radius=float(rng.uniform(0.5, 3)) * scale) if k % 2 else \
+            inflated_polygon("rect", c, width=float(rng.uniform(1, 5)) * scale,
+                             height=float(rng.uniform(1, 5)) * scale, theta=float(rng.uniform(0, 3)),
+                             inflate=0.5 * scale)
+        v = np.asarray(poly.exterior.coords)[:-1]
+        pts.extend(v), prev.extend(np.roll(v, 1, axis=0)), nxt.extend(np.roll(v, -1, axis=0))
+    s, g = rng.uniform(0, 50, (2, 2)) * scale
+    P = np.asarray([s, g, *pts, pts[0], 0.5 * (pts[0] + pts[1])], float)
+    A = np.asarray([s, g, *prev, prev[0], pts[0]], float)
+    B = np.asarray([s, g, *nxt, nxt[0], pts[1]], float)
+    got = tangent_pairs(P, A, B, TANGENT_TOL)
+    want = _tangent_pairs_numpy(P, A, B, TANGENT_TOL)
+    for a, b in zip(got, want):
+        np.testing.assert_array_equal(a, b)
+    assert 0 < len(got[0]) < len(P) * (len(P) - 1) // 2

@@ -1,14 +1,18 @@
-"""The compiled box casting (services/sensing/raycast_kernel.py) against its numpy form,
-``ray_box_distances(...).min(axis=0)``, bit for bit: random boxes in cm and m, axis-aligned
-and rotated, beams parallel to faces and along them, the origin inside, on a face and at
-a corner, and whole scans of the paper's scenarios."""
+"""The compiled box and circle casting (services/sensing/raycast_kernel.py) against their
+numpy forms, ``ray_box_distances(...).min(axis=0)`` and ``ray_circle_distances(...)
+.min(axis=0)``, bit for bit: random boxes in cm and m, axis-aligned and rotated, beams
+parallel to faces and along them, the origin inside, on a face and at a corner; random
+circles around the origin, containing it, touched by a beam; whole scans of the paper's
+scenarios."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from services.sensing.core import (SensingCore, cast_unit_rays, nearest_box_hits,
-                                   ray_box_distances, truth_shapes)
+from services.sensing import raycast_kernel
+from services.sensing.core import (SensingCore, _circles_compiled, cast_unit_rays,
+                                   nearest_box_hits, nearest_circle_hits, ray_box_distances,
+                                   ray_circle_distances, truth_shapes)
 from services.world.core import WorldCore
 from shared.scenario import load_scenario
 
@@ -46,6 +50,21 @@ def test_compiled_box_hits_are_the_numpy_ones(scale):
             th[0], o = 0.0, c[0] + h[0]                              # at a corner
         ref = ray_box_distances(o, D, c, h, th).min(axis=0)
         assert same(nearest_box_hits(o, D, c, h, th), ref), trial
+
+
+def test_compiled_circle_hits_are_the_numpy_ones():
+    assert _circles_compiled()                     # this machine's BLAS: the kernel's bits
+    rng = np.random.default_rng(21)
+    for trial in range(150):
+        o, D, c, r = raycast_kernel.scene(rng, int(rng.integers(1, 50)),
+                                          int(rng.choice([1, 2, 5, 360, 720])),
+                                          (1.0, 100.0, 0.01)[trial % 3])
+        if trial % 4 == 0:
+            r[0] = float(np.hypot(*(c[0] - o)))        # the origin on circle 0
+        if trial % 6 == 0:                             # a beam tangent to circle 1 (if any)
+            c[-1] = o + 5.0 * D[0] + r[-1] * np.array([-D[0, 1], D[0, 0]])
+        ref = ray_circle_distances(o, D, c, r).min(axis=0)
+        assert same(nearest_circle_hits(o, D, c, r), ref), trial
 
 
 @pytest.mark.parametrize("name", ["static30", "mixed20-15", "comparison"])
