@@ -61,6 +61,20 @@ def resolved_world(scenario: Scenario, seed: int | None) -> ResolvedWorld:
     return world
 
 
+def _finite(*xs: float) -> bool:
+    """Every value a finite number (what the schema's floats require)."""
+    return all(math.isfinite(x) for x in xs)
+
+
+def _plain_constants(core: "WorldCore") -> bool:
+    """Whether the world's constant message fields are what the schema validates (plain
+    floats, radius, max speed, dt and tolerance > 0, a unit it knows): then truth, odometry,
+    target and clock are built trusted (``shared.trusted``) whenever their state is finite."""
+    consts = (core.radius, core.max_speed, core.dt, core.tolerance)
+    return (all(type(x) is float and math.isfinite(x) and x > 0.0 for x in consts)
+            and core.unit in ("m", "cm", "mm"))
+
+
 def _valid_parts(static: list[dict]) -> bool:
     """True when every obstacle's fixed fields pass the schema (with finite positions and
     velocities the whole ObstacleTruth then does) and have its exact Python types: truth()
@@ -129,6 +143,7 @@ class WorldCore:
                             for st in self._obs_static]          # x, y, vx, vy: set per truth
         self.straight_distance = self.world.straight_distance
         self.base = make_base(sc.robot)   # None: holonomic disc; else a unicycle (drive.py)
+        self._plain = _plain_constants(self)   # then the messages are built trusted
         self.reset()
 
     # -- episode --------------------------------------------------------------------
@@ -342,30 +357,42 @@ class WorldCore:
             obs = [ObstacleTruth(x=p[0], y=p[1], vx=v[0], vy=v[1], **st)
                    for st, p, v in zip(self._obs_static, P, V)]
         status = "timeout" if self.status == "blocked" else self.status
-        return WorldTruth(
-            stamp=self.t, seq=self.k, unit=self.unit, bounds=self._bounds_msg,
-            robot=RobotTruth(x=float(self.p[0]), y=float(self.p[1]), vx=float(self.v[0]),
-                             vy=float(self.v[1]), radius=self.radius),
-            target=TargetTruth(x=float(self.tgt_p[0]), y=float(self.tgt_p[1]),
-                               vx=float(self.tgt_v[0]), vy=float(self.tgt_v[1]),
-                               tolerance=self.tolerance),
-            obstacles=obs, status=status)
+        robot = dict(x=float(self.p[0]), y=float(self.p[1]), vx=float(self.v[0]),
+                     vy=float(self.v[1]), radius=self.radius)
+        target = dict(x=float(self.tgt_p[0]), y=float(self.tgt_p[1]), vx=float(self.tgt_v[0]),
+                      vy=float(self.tgt_v[1]), tolerance=self.tolerance)
+        given = dict(stamp=self.t, seq=self.k, unit=self.unit, bounds=self._bounds_msg)
+        if self._plain and _finite(self.t, *robot.values(), *target.values()):
+            return trusted(WorldTruth, {**given, "robot": trusted(RobotTruth, robot),
+                                        "target": trusted(TargetTruth, target),
+                                        "obstacles": obs, "status": status})
+        return WorldTruth(**given, robot=RobotTruth(**robot), target=TargetTruth(**target),
+                          obstacles=obs, status=status)
 
     def odom(self) -> Odometry:
         b = self.base
+        given = dict(stamp=self.t, seq=self.k, x=float(self.p[0]), y=float(self.p[1]),
+                     vx=float(self.v[0]), vy=float(self.v[1]), radius=self.radius,
+                     max_speed=self.max_speed, dt=self.dt, geofence=self._bounds_msg,
+                     unit=self.unit)
+        if b is None and self._plain and _finite(self.t, given["x"], given["y"], given["vx"],
+                                                 given["vy"]):
+            return trusted(Odometry, given)
         extra = {} if b is None else dict(
             theta=b.theta, omega=b.omega, forward=b.v, drive="unicycle",
             max_omega=b.max_omega, max_accel=b.max_accel)
-        return Odometry(stamp=self.t, seq=self.k, x=float(self.p[0]), y=float(self.p[1]),
-                        vx=float(self.v[0]), vy=float(self.v[1]), radius=self.radius,
-                        max_speed=self.max_speed, dt=self.dt, geofence=self._bounds_msg,
-                        unit=self.unit, **extra)
+        return Odometry(**given, **extra)
 
     def target(self) -> Target:
-        return Target(stamp=self.t, seq=self.k, x=float(self.tgt_p[0]), y=float(self.tgt_p[1]),
-                      vx=float(self.tgt_v[0]), vy=float(self.tgt_v[1]), tolerance=self.tolerance)
+        given = dict(stamp=self.t, seq=self.k, x=float(self.tgt_p[0]), y=float(self.tgt_p[1]),
+                     vx=float(self.tgt_v[0]), vy=float(self.tgt_v[1]), tolerance=self.tolerance)
+        if self._plain and _finite(*given.values()):
+            return trusted(Target, given)
+        return Target(**given)
 
     def clock(self, mode: str) -> Clock:
+        if self._plain and mode in ("realtime", "lockstep") and _finite(self.t):
+            return trusted(Clock, dict(stamp=self.t, seq=self.k, dt=self.dt, mode=mode))
         return Clock(stamp=self.t, seq=self.k, dt=self.dt, mode=mode)
 
     # -- metrics --------------------------------------------------------------------
