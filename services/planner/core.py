@@ -381,7 +381,8 @@ class GOAPlanner(Planner):
                 float(cy.R), float(cy.margin), 1e-9 * cy.step, float(lam1),
                 prm.lambda2 * cy.goal_weight, float(prm.lambda1), float(prm.lambda2),
                 np.asarray(arrive, float), cy.arrive is not None, bool(prm.recovery_flee),
-                int(prm.objective_lookahead), prm.search_region != "disc", float(cy.step))
+                int(prm.objective_lookahead), prm.search_region != "disc", float(cy.step),
+                goa.fast_libm())
 
     def objective_reference(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
         """Eq. (12) over next positions C (N, 2), in tiers (lower is better):
@@ -461,7 +462,7 @@ class GOAPlanner(Planner):
             T, n = par.shape[1], par.shape[2]
             return not _kernels().straight_below(pts, tau, edges, float(H), nb,
                                                  par.reshape(7, T * n), n, 2.0 * prep.r_max,
-                                                 float(need))
+                                                 float(need), goa.fast_libm())
         return self._straight_reference(pts, tau, H, nb, edges, prep, need)
 
     @staticmethod

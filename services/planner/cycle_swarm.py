@@ -52,12 +52,12 @@ def minimise(f: CycleObjective, lb, ub, n_agents: int, iterations: int,
     got = None
     if s.dim == 2 and not s.padded and cy.prep.finite:
         culled = s.n >= CULL_MIN_POINTS
-        cont, *rows, _step = pl._cycle_rows(cy, culled)          # step: given as cy.step
+        cont, *rows, _step, _fast = pl._cycle_rows(cy, culled)   # given below as cy.step, fast
         K = len(cy.t_hold)
         cs = goa.c_schedule(iterations, s.c_max, s.c_min, s.schedule)
         got = _kernel().cycle_swarm(
             np.ascontiguousarray(s.X), cs, np.ascontiguousarray(s.lb), np.ascontiguousarray(s.ub),
-            s.distance == "pairs", goa.NORMALISE[s.normalise], s.f_attr, s.l_attr, goa.fast_exp(),
+            s.distance == "pairs", goa.NORMALISE[s.normalise], s.f_attr, s.l_attr, goa.fast_libm(),
             pl.params.search_region == "disc", cy.p, float(cy.step), culled, float(cy.reach),
             np.asarray(cy.goal, float), K if cy.moving else 1, K, cont, *rows)
     if got is None or not got[-1]:

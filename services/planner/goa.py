@@ -127,7 +127,7 @@ def goa_update(X: np.ndarray, T: np.ndarray, c: float, lb: np.ndarray, ub: np.nd
         raise ValueError(f"unknown distance normalisation {normalise!r}")
     lb, ub, T = _vector(lb, dim), _vector(ub, dim), _vector(T, dim)
     return _kernels().goa_update(X, T, float(c), lb, ub, distance == "pairs",
-                                 NORMALISE[normalise], float(f_attr), float(l_attr), fast_exp())
+                                 NORMALISE[normalise], float(f_attr), float(l_attr), fast_libm())
 
 
 def _vector(v, dim: int) -> np.ndarray:
@@ -138,10 +138,10 @@ def _vector(v, dim: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=1)
-def fast_exp() -> bool:
-    """Whether the kernels' vectorised exp gives this process's libm bits (checked once:
-    services/planner/exp_kernel.py); else they call libm's exp."""
-    from .exp_kernel import matches_libm
+def fast_libm() -> bool:
+    """Whether the kernels' inlined exp and hypot give this process's libm bits (checked
+    once: shared/libm.py); else they call libm."""
+    from shared.libm import matches_libm
     return matches_libm()
 
 

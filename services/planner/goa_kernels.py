@@ -3,7 +3,7 @@
 :func:`goa_update` is one synchronous position update of eq. (7) with the social force of
 eq. (3): the distances, their normalisation, the weights s(d^) / (d + eps) on the upper
 triangle of the symmetric N x N matrix (its exponentials vectorised in libm's bits:
-services/planner/exp_kernel.py), mirrored, and the sums over j, in numpy's order:
+shared/libm.py), mirrored, and the sums over j, in numpy's order:
 a contiguous row sum is numpy's pairwise sum (``shared.npsum.np_sum``), einsum's contraction over D
 its two-lane SSE2 loop (:func:`_dot_sse2`), its contraction over agents a sequential sum.
 The numpy formulation is tests/planner/goa_reference.py; tests/planner/test_kernels.py
@@ -19,7 +19,7 @@ from numba import njit
 
 from shared.npsum import np_sum
 
-from .exp_kernel import exp_into
+from shared.libm import exp_into
 
 EPS = float(np.finfo(float).eps)              # goa.EPS: MATLAB's eps in the unit vector
 
@@ -87,8 +87,8 @@ def _weights(d, n, norm, f, l, fast, a, e, w):
     """w = s(d^) / (d + eps) of the upper triangle's distances d (m = N (N + 1) / 2, row
     by row; w the same layout), as goa.py normalises them: norm 0 ``mod2``, 1 ``max``, 2
     ``minmax``; s of eq. (3) as goa.social_force, f e^(-r/l) - e^(-r), both exponentials
-    of one array (a, e: 2 m scratch) by exp_kernel.exp_into (libm's bits; ``fast``:
-    exp_kernel.matches_libm)."""
+    of one array (a, e: 2 m scratch) by libm.exp_into (libm's bits; ``fast``:
+    libm.matches_libm)."""
     m = n * (n + 1) // 2
     scale, dmin = _scale(d, n, norm)
     for k in range(m):
@@ -133,7 +133,7 @@ def _row_sums(w, n, x0, x1, S, k0, row0, row1):
 def goa_update(X, T, c, lb, ub, pairs, norm, f, l, fast):
     """goa.goa_update: one synchronous position update (eq. 7) then clamping; pairs:
     per pair of dimensions (D even), else one D-dimensional distance; ``fast``:
-    exp_kernel.matches_libm()."""
+    libm.matches_libm()."""
     n, D = X.shape
     m = n * (n + 1) // 2
     S = np.zeros((n, D))

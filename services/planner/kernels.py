@@ -17,7 +17,8 @@ first GOA planner of a process is made (core.warm_kernels).
 - :func:`obstacle_state`: the obstacles at given times (``ObstacleSet._state``).
 
 Exactness: the elementwise expressions are numpy's in the same order (IEEE +, -, *, /,
-sqrt are exact; ``math.hypot``, ``math.cos``, ``math.sin`` call the same libm as numpy:
+sqrt are exact; ``math.hypot``, ``math.cos``, ``math.sin`` call the same libm as numpy, and
+with ``fast`` (``shared.libm.matches_libm()``) hypot is libm's inlined (shared/libm.py):
 checked by tests/planner/test_kernels.py and test_prepared.py), no fastmath, and minima
 do not depend on order (no sums here).
 """
@@ -28,6 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
+from shared.libm import hypot
 from shared.npsum import fmod_np
 
 TIE = 1e-12                                   # relative tolerance of the sqrt form against hypot
@@ -54,12 +56,12 @@ def _box_parts(x, y, par, r):
 
 
 @njit(cache=True)
-def _box_exact(x, y, par, r):
+def _box_exact(x, y, par, r, fast):
     """box_dist(...) - bi of row r of par: shared.geometry.box_sdf's expression."""
     ox, oy, inside = _box_parts(x, y, par, r)
     if ox == 0.0 or oy == 0.0:                        # hypot(x, 0) is |x| (C99 F.9.4.3)
         return ((ox + oy) + inside) - par[6, r]
-    return (math.hypot(ox, oy) + inside) - par[6, r]
+    return (hypot(ox, oy, fast) + inside) - par[6, r]
 
 
 @njit(cache=True)
@@ -70,14 +72,14 @@ def _box_approx(x, y, par, r):
 
 
 @njit(cache=True)
-def _nearest(x, y, par, r0, n, r2, A):
+def _nearest(x, y, par, r0, n, r2, A, fast):
     """Signed distance of (x, y) to the nearest of rows r0 .. r0 + n - 1 (+inf: none):
     every row by the sqrt form, then exactly those within its tolerance of the least
     (A: scratch, >= n). The exact minimum: a row left out is farther than TIE allows."""
     if n == 0:
         return np.inf
     if n == 1:
-        return _box_exact(x, y, par, r0)
+        return _box_exact(x, y, par, r0, fast)
     m = np.inf
     for k in range(n):
         a = _box_approx(x, y, par, r0 + k)
@@ -88,14 +90,14 @@ def _nearest(x, y, par, r0, n, r2, A):
     best = np.inf
     for k in range(n):
         if A[k] <= lim:
-            e = _box_exact(x, y, par, r0 + k)
+            e = _box_exact(x, y, par, r0 + k, fast)
             if e < best:
                 best = e
     return best
 
 
 @njit(cache=True)
-def sdf_rows(X, Y, start, count, copy, par, r2, out):
+def sdf_rows(X, Y, start, count, copy, par, r2, out, fast=False):
     """out[q, i] = min over rows start[q] .. start[q] + count[q] - 1 of par (9, R) of the
     signed distance of point (X[q, i], Y[q, i]) (+inf: no row); copy[q] >= 0: the same
     points and rows as query column copy[q] < q (copied). Finite inputs. par: a box row
@@ -124,10 +126,10 @@ def sdf_rows(X, Y, start, count, copy, par, r2, out):
                 x0, x1 = min(x0, X[q, i]), max(x1, X[q, i])
                 y0, y1 = min(y0, Y[q, i]), max(y1, Y[q, i])
             cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
-            rho = 0.5 * math.hypot(x1 - x0, y1 - y0)
+            rho = 0.5 * hypot(x1 - x0, y1 - y0, fast)
             thr = np.inf
             for k in range(n):
-                Dk[k] = math.hypot(cx - par[0, r0 + k], cy - par[1, r0 + k])
+                Dk[k] = hypot(cx - par[0, r0 + k], cy - par[1, r0 + k], fast)
                 thr = min(thr, (Dk[k] + rho) - par[8, r0 + k])
             thr = thr + SLACK * (max(abs(cx), abs(cy)) + rho + 0.5 * r2 + abs(thr))
             if math.isfinite(thr):
@@ -143,7 +145,7 @@ def sdf_rows(X, Y, start, count, copy, par, r2, out):
                 out[q, i] = np.inf
         else:
             for i in range(P):
-                out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A)
+                out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A, fast)
     return out
 
 
@@ -216,7 +218,7 @@ def cycle_rows(par, r_out, r_in, cols, ctr, rho, same, still_c, still_b, nc, cul
 
 
 @njit(cache=True)
-def straight_below(pts, tau, edges, H, nb, par, n, r2, level):
+def straight_below(pts, tau, edges, H, nb, par, n, r2, level, fast=False):
     """The straight check's question (core.GOAPlanner.straight_clear): does some sample
     pts[i] (m, 2), where the robot is at tau[i] s, come nearer than ``level`` to an
     obstacle of each time bin it falls in (bin k: edges[k] <= tau <= edges[k + 1], bin 0
@@ -226,7 +228,7 @@ def straight_below(pts, tau, edges, H, nb, par, n, r2, level):
     for i in range(pts.shape[0]):
         x, y, t = pts[i, 0], pts[i, 1], tau[i]
         if nb == 0:
-            if _nearest(x, y, par, 0, n, r2, A) < level:
+            if _nearest(x, y, par, 0, n, r2, A, fast) < level:
                 return True
             continue
         for k in range(nb + 1):
@@ -236,7 +238,7 @@ def straight_below(pts, tau, edges, H, nb, par, n, r2, level):
                 inside = t <= edges[1]
             else:
                 inside = t >= edges[k] and t <= edges[k + 1]
-            if inside and _nearest(x, y, par, k * n, n, r2, A) < level:
+            if inside and _nearest(x, y, par, k * n, n, r2, A, fast) < level:
                 return True
     return False
 
@@ -298,7 +300,7 @@ def obstacle_state(x, v, bh, bt, nc, base, var, spd, t, ex, fence, has_fence, si
 @njit(cache=True)
 def evaluate(C, p, goal, Kh, K, cont, start, count, copy, par, r2, fence, fence_cont,
              fence_check, fence_here, R, sm, eps_step, lam1, lg, lambda1, lambda2, arrive,
-             has_arrive, flee, m_obj, box_region, step):
+             has_arrive, flee, m_obj, box_region, step, fast=False):
     """GOAPlanner.objective of next positions C (N, 2), compiled; returns (f, clr_step,
     clr_all, survive, clr_obj) (N,) each. Query columns: 0 the mid-step point, 1 .. Kh C
     held, then (``cont``) p + k (C - p), k = 1 .. K; rows of each as in :func:`sdf_rows`.
@@ -320,7 +322,7 @@ def evaluate(C, p, goal, Kh, K, cont, start, count, copy, par, r2, fence, fence_
                 X[1 + Kh + k, i] = (k + 1.0) * sx + p[0]
                 Y[1 + Kh + k, i] = (k + 1.0) * sy + p[1]
     d = np.empty((Q, N))
-    sdf_rows(X, Y, start, count, copy, par, r2, d)
+    sdf_rows(X, Y, start, count, copy, par, r2, d, fast)
     xmin, xmax, ymin, ymax = fence[0], fence[1], fence[2], fence[3]
     if fence_cont:
         for k in range(1 + Kh, Q):
@@ -379,10 +381,10 @@ def evaluate(C, p, goal, Kh, K, cont, start, count, copy, par, r2, fence, fence_
     Rd = max(R, 1e-9)
     for i in range(N):
         co = clr_obj[i] if clr_obj[i] > 0.0 else clr_step[i]
-        dg = math.hypot(C[i, 0] - goal[0], C[i, 1] - goal[1])
+        dg = hypot(C[i, 0] - goal[0], C[i, 1] - goal[1], fast)
         g = lam1 / (co if co > eps_step else eps_step) + lg * dg
         if has_arrive:
-            if math.hypot(C[i, 0] - arrive[0], C[i, 1] - arrive[1]) <= 0.95 * arrive[2]:
+            if hypot(C[i, 0] - arrive[0], C[i, 1] - arrive[1], fast) <= 0.95 * arrive[2]:
                 g = lambda2 * dg
         fi = g
         if not lo_all >= sm:
@@ -404,7 +406,7 @@ def evaluate(C, p, goal, Kh, K, cont, start, count, copy, par, r2, fence, fence_
             if b < min(0.0, fence_here):
                 bad = True
         if box_region:
-            if math.hypot(C[i, 0] - p[0], C[i, 1] - p[1]) > step * (1.0 + 1e-9):
+            if hypot(C[i, 0] - p[0], C[i, 1] - p[1], fast) > step * (1.0 + 1e-9):
                 bad = True
         f[i] = np.inf if bad else fi
     return f, clr_step, clr_all, survive, clr_obj

@@ -326,7 +326,9 @@ class Pairs:
         X = np.ascontiguousarray(px, dtype=float)
         Y = np.ascontiguousarray(py, dtype=float)
         out = np.empty((self.Q, X.shape[1]))
-        return kernels().sdf_rows(X, Y, *self.kernel_rows(), out)
+        from .goa import fast_libm
+
+        return kernels().sdf_rows(X, Y, *self.kernel_rows(), out, fast_libm())
 
 
 @functools.lru_cache(maxsize=1)

@@ -35,7 +35,7 @@ def _first_min(f):
 @njit(cache=True)
 def _fitness(U, disc, p, step, culled, reach_max, goal, Kh, K, cont, start, count, copy,
              par, r2, fence, fence_cont, fence_check, fence_here, R, sm, eps_step, lam1, lg,
-             lambda1, lambda2, arrive, has_arrive, flee, m_obj, box_region):
+             lambda1, lambda2, arrive, has_arrive, flee, m_obj, box_region, fast):
     """Eq. (12) of GOA coordinates U (N, 2) (NaN as +inf) and whether the cycle's rows
     hold for them (False: the Python objective would take other rows)."""
     if disc:
@@ -50,7 +50,7 @@ def _fitness(U, disc, p, step, culled, reach_max, goal, Kh, K, cont, start, coun
         return np.empty(0), False
     f = evaluate(C, p, goal, Kh, K, cont, start, count, copy, par, r2, fence, fence_cont,
                  fence_check, fence_here, R, sm, eps_step, lam1, lg, lambda1, lambda2,
-                 arrive, has_arrive, flee, m_obj, box_region, step)[0]
+                 arrive, has_arrive, flee, m_obj, box_region, step, fast)[0]
     for i in range(f.shape[0]):
         if f[i] != f[i]:
             f[i] = np.inf
@@ -63,13 +63,13 @@ def cycle_swarm(X, cs, lb, ub, pairs, norm, f_attr, l_attr, fast, disc, p, step,
                 fence_cont, fence_check, fence_here, R, sm, eps_step, lam1, lg, lambda1,
                 lambda2, arrive, has_arrive, flee, m_obj, box_region):
     """GOA from the initial population X (N, 2) with coefficients cs (L,): (positions,
-    fitness, best_x, best_f, history (L + 1,), ok); ``fast``: goa.fast_exp(). The
+    fitness, best_x, best_f, history (L + 1,), ok); ``fast``: shared.libm.matches_libm(). The
     arguments after ``reach_max`` are
     :func:`kernels.evaluate`'s (after C and p)."""
     hist = np.empty(cs.shape[0] + 1)
     args = (disc, p, step, culled, reach_max, goal, Kh, K, cont, start, count, copy, par,
             r2, fence, fence_cont, fence_check, fence_here, R, sm, eps_step, lam1, lg,
-            lambda1, lambda2, arrive, has_arrive, flee, m_obj, box_region)
+            lambda1, lambda2, arrive, has_arrive, flee, m_obj, box_region, fast)
     fit, ok = _fitness(X, *args)
     if not ok:
         return X, fit, X[0].copy(), np.inf, hist, False

@@ -19,15 +19,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from shared.libm import fma as _fma
 from shared.npsum import fmax as _max, fmin as _min
-
-
-def _fma_intrinsic():
-    from services.planner.exp_kernel import _fma
-    return _fma
-
-
-_fma = _fma_intrinsic()
 
 
 @njit(cache=True, error_model="numpy")

@@ -1,7 +1,10 @@
-"""exp(x) in the bits of glibc's ``exp`` (x86_64 with FMA), vectorisable by LLVM: GOA's
-social force (eq. 3) takes two exponentials per pair of agents, 9 900 a position update
-of 100 agents, which as libm calls were half of the update.
+"""libm's ``exp`` and ``hypot`` compiled inline (numba), in glibc's bits: GOA's social
+force (eq. 3) takes two exponentials per pair of agents, 9 900 a position update of 100
+agents, which as libm calls were half of the update; the planner's distances take a
+hypot per point and obstacle. :func:`exp_into` (vectorisable by LLVM) and :func:`hypot`;
+:func:`fma` (LLVM's ``llvm.fma.f64``) for the kernels that round as a BLAS does.
 
+exp:
 The algorithm is glibc's (sysdeps/ieee754/dbl-64/e_exp.c, from Arm's optimized-routines,
 MIT licence), as its FMA build computes it: x = k ln2/128 + r, |r| <= ln2/256;
 exp(x) = 2^(k/128) (1 + tail_k + r + r^2 (C2 + r C3) + r^4 (C4 + r C5)), with the same
@@ -13,7 +16,7 @@ any other x (tiny, huge, inf, NaN) is libm's own call.
 Whether this is the bits of this process's libm is checked once, on 200 000 arguments
 (:func:`matches_libm`); where it is not (another libm, a CPU without FMA: glibc's other
 builds round differently), :func:`exp_into` is told so and calls libm for every element.
-tests/planner/test_exp_kernel.py compares it with ``math.exp`` on tens of millions of
+tests/planner/test_libm.py compares it with ``math.exp`` on tens of millions of
 arguments.
 """
 from __future__ import annotations
@@ -103,7 +106,7 @@ TAB = np.array([
 
 
 @intrinsic
-def _fma(typingctx, a, b, c):
+def fma(typingctx, a, b, c):
     """a b + c rounded once (llvm.fma.f64)."""
     sig = types.float64(types.float64, types.float64, types.float64)
 
@@ -137,19 +140,54 @@ def _double(typingctx, u):
 @njit(cache=True)
 def _main(x):
     """glibc's exp of x in the main range (abstop 0x3c9 .. 0x407 of its exponent)."""
-    z = _fma(x, INVLN2N, SHIFT)
+    z = fma(x, INVLN2N, SHIFT)
     ki = _bits(z)
     kd = z - SHIFT
-    r = _fma(kd, NEGLN2HIN, x)
-    r = _fma(kd, NEGLN2LON, r)
+    r = fma(kd, NEGLN2HIN, x)
+    r = fma(kd, NEGLN2LON, r)
     idx = 2 * (ki & np.uint64(127))
     top = ki << np.uint64(45)
     tail = _double(TAB[idx])
     sbits = TAB[idx + np.uint64(1)] + top
     r2 = r * r
-    tmp = _fma(r2 * r2, _fma(r, C5, C4), _fma(_fma(r, C3, C2), r2, r + tail))
+    tmp = fma(r2 * r2, fma(r, C5, C4), fma(fma(r, C3, C2), r2, r + tail))
     scale = _double(sbits)
-    return _fma(scale, tmp, scale)
+    return fma(scale, tmp, scale)
+
+LARGE = float.fromhex("0x1p511")      # glibc hypot's scaling thresholds and epsilon
+TINY = float.fromhex("0x1p-459")
+EPS54 = float.fromhex("0x1p-54")
+DBL_MAX = float(np.finfo(float).max)
+
+
+@njit(cache=True)
+def hypot_fast(x, y):
+    """glibc's hypot(x, y) (module doc); the ranges it scales, inf and NaN by libm."""
+    ax, ay = abs(x), abs(y)
+    if not (ax <= DBL_MAX and ay <= DBL_MAX):
+        return math.hypot(x, y)
+    if ay > ax:
+        ax, ay = ay, ax
+    if ax > LARGE or ay < TINY:
+        return math.hypot(x, y)
+    if ax * EPS54 >= ay:
+        return ax + ay
+    h = math.sqrt(ax * ax + ay * ay)
+    if not (ay + ay < h):
+        delta = h - ay
+        t1 = ((delta + delta) - ax) * ax
+        t2 = (delta - ((ax - ay) + (ax - ay))) * delta
+    else:
+        delta = h - ax
+        t1 = (delta + delta) * (ax - (ay + ay))
+        t2 = (4.0 * delta - ay) * ay + delta * delta
+    return h - (t1 + t2) / (h + h)
+
+
+@njit(cache=True)
+def hypot(x, y, fast):
+    """libm's hypot(x, y); ``fast``: :func:`matches_libm` (inline), else the call."""
+    return hypot_fast(x, y) if fast else math.hypot(x, y)
 
 
 @njit(cache=True)
@@ -184,6 +222,29 @@ def _libm_into(a, out):
     return out
 
 
+@njit(cache=True)
+def _hypots(x, y, fast):
+    out = np.empty(x.shape[0])
+    for k in range(x.shape[0]):
+        out[k] = hypot_fast(x[k], y[k]) if fast else math.hypot(x[k], y[k])
+    return out
+
+
+def hypot_sample(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs to check: magnitudes over the whole range and its thresholds, pairs of like
+    size (the planner's offsets), zeros, ties, inf and NaN."""
+    rng = np.random.default_rng(seed)
+    x = np.exp2(rng.uniform(-1074, 1023, n)) * rng.choice([-1.0, 1.0], n)
+    y = np.exp2(rng.uniform(-1074, 1023, n)) * rng.choice([-1.0, 1.0], n)
+    u = rng.uniform(-50.0, 50.0, (2, n)) * np.exp2(rng.uniform(-20, 20, n))
+    v = rng.uniform(0.0, 1.0, n)
+    sp = np.array([0.0, -0.0, 1.0, np.inf, -np.inf, np.nan, LARGE, TINY, 2.0 * LARGE, 0.5 * TINY,
+                   DBL_MAX, 5e-324, 1.0 + EPS54])
+    gx, gy = np.meshgrid(sp, sp)
+    return (np.concatenate([x, u[0], v, v, gx.ravel()]),
+            np.concatenate([y, u[1], v * EPS54, v * (1.0 + 1e-12), gy.ravel()]))
+
+
 def sample(n: int, seed: int = 0) -> np.ndarray:
     """Arguments to check: uniform over the main range's magnitudes (both signs), dense
     where GOA's force takes them (-4 .. -0.5), the range's ends and the table's points."""
@@ -198,9 +259,13 @@ def sample(n: int, seed: int = 0) -> np.ndarray:
 
 @functools.lru_cache(maxsize=1)
 def matches_libm(n: int = 100_000) -> bool:
-    """Whether :func:`exp_into` gives this process's libm bits on :func:`sample` (n)."""
+    """Whether :func:`exp_into` and :func:`hypot` give this process's libm bits on
+    :func:`sample` (n) and :func:`hypot_sample` (n)."""
     a = sample(n)
+    x, y = hypot_sample(n)
     with np.errstate(all="ignore"):
         got = exp_into(a, np.empty_like(a), a.size, True)
         want = _libm_into(a, np.empty_like(a))
-    return bool(np.array_equal(got.view(np.uint64), want.view(np.uint64)))
+        hg, hw = _hypots(x, y, True), np.hypot(x, y)
+    return bool(np.array_equal(got.view(np.uint64), want.view(np.uint64))
+                and np.array_equal(hg.view(np.uint64), hw.view(np.uint64)))

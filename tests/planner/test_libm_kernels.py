@@ -1,4 +1,4 @@
-"""The vectorised exp (services/planner/exp_kernel.py) against libm's, bit for bit: the
+"""The inlined exp and hypot (shared/libm.py) against libm's, bit for bit: the
 main range at random magnitudes, GOA's arguments densely, the range's ends, the special
 values (libm's own call there) and libm's answer when told not to be fast."""
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from services.planner import exp_kernel as ek
+from shared import libm as ek
 
 
 def _libm(a: np.ndarray) -> np.ndarray:
@@ -38,3 +38,14 @@ def test_specials_and_partial_lengths():
     out = np.full(5, 7.0)
     ek.exp_into(np.ones(5), out, 3, True)                 # only the first n are written
     assert out[3] == 7.0 and out[0] == math.exp(1.0)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_hypot_is_libms_bits(seed):
+    """Over the whole range, its thresholds, like sizes, tiny ratios, zeros, inf and NaN:
+    np.hypot (libm's) and the inlined one, bit for bit."""
+    x, y = ek.hypot_sample(1_000_000, seed=200 + seed)
+    with np.errstate(all="ignore"):
+        got, want = ek._hypots(x, y, True), np.hypot(x, y)
+        assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+        assert np.array_equal(ek._hypots(x, y, False).view(np.uint64), want.view(np.uint64))
