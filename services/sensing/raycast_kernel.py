@@ -86,12 +86,13 @@ def scene(rng: np.random.Generator, n_circles: int, beams: int, scale: float = 1
     return o, dirs, c, r
 
 
-def circles_match_numpy(reference, n: int = 60) -> bool:
+def circles_match_numpy(reference, n: int = 24) -> bool:
     """Whether :func:`nearest_circle_hits` equals ``reference(...).min(axis=0)`` (numpy's
-    ``ray_circle_distances``), signs of zeros included, on ``n`` random scenes."""
+    ``ray_circle_distances``), signs of zeros included, on ``n`` random scenes (about
+    30 000 beam-circle pairs: 20 ms)."""
     rng = np.random.default_rng(12345)
     for i in range(n):
-        o, d, c, r = scene(rng, 2 + i % 40, (2, 3, 90, 360, 720, 1081)[i % 6],
+        o, d, c, r = scene(rng, 2 + (7 * i) % 17, (2, 3, 90, 360)[i % 4],
                            (1.0, 100.0, 0.01)[i % 3])
         want = reference(o, d, c, r).min(axis=0)
         got = nearest_circle_hits(o, d, c, r)

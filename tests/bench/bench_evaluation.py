@@ -9,10 +9,14 @@
 - With ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit), the same Table 2
   sample is run by that code in subprocesses in the same run, old and new alternately
   (two rounds each): CPU s per episode of both (medians, and each round), the ratio
-  old / new, and whether every line is the same (timing keys aside).
+  old / new, and whether every line is the same (timing keys aside); and the Table 2 set
+  at a small count (``--quick``: 2 runs, else 10: 50 episodes) on every core, a fresh
+  process of each code alternately (its pool's start-up included, as ``make results``
+  pays it): wall s of both, the ratio, lines identical.
 
     python -m tests.bench --only evaluation [--quick]
     GOANAV_BENCH_BASELINE=/path/to/old/checkout python -m tests.bench --only evaluation --quick
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_evaluation --set 10   # the set alone
 """
 from __future__ import annotations
 
@@ -42,6 +46,37 @@ rows = run_jobs(make_jobs(files, ["goa"], runs, 1), 1, progress=False)
 print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
                   "rows": rows}))
 """
+
+
+_SET = """
+import json, sys, time
+from services.evaluation.runner import make_jobs, run_jobs, strip_timings
+files, runs, n_jobs = json.loads(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+t0, c0 = time.perf_counter(), time.process_time()
+rows = run_jobs(make_jobs(files, ["goa"], runs, 1), n_jobs, progress=False)
+print(json.dumps({"wall_s": time.perf_counter() - t0, "rows": [strip_timings(r) for r in rows]}))
+"""
+
+
+def table2_set_old_new(runs: int, rounds: int = 1) -> dict:
+    """The Table 2 set (the five scenarios x GOA, ``runs`` seeds each) on every core, run
+    by a fresh process of this checkout and of $GOANAV_BENCH_BASELINE alternately
+    (``stats.old_new_runs``, ``rounds`` each): wall s (medians), old / new, lines identical."""
+    from . import stats
+
+    files = [str(ROOT / "deploy" / "scenarios" / f"{s}.yaml") for s in TABLE2]
+    got = stats.old_new_runs(_SET, [json.dumps(files), str(runs), str(os.cpu_count() or 1)],
+                             rounds)
+    wall = {k: statistics.median(g["wall_s"] for g in got[k]) for k in got}
+    skip = set(NEW_KEYS)
+    same = sum({k: v for k, v in a.items() if k not in skip} ==
+               {k: v for k, v in b.items() if k not in skip}
+               for a, b in zip(got["old"][0]["rows"], got["new"][0]["rows"]))
+    return {"episodes": len(got["new"][0]["rows"]), "old_wall_s": wall["old"],
+            "new_wall_s": wall["new"], "speedup_old_over_new": wall["old"] / wall["new"],
+            "old_wall_s_rounds": [g["wall_s"] for g in got["old"]],
+            "new_wall_s_rounds": [g["wall_s"] for g in got["new"]],
+            "lines_identical_except_timing": same}
 
 
 def _rate(files: list[str], runs: int, n_jobs: int, via_zenoh: bool = False,
@@ -123,9 +158,27 @@ def run(quick: bool) -> dict:
     out["via_zenoh_jobs1_eps_hz"], out["via_zenoh_jobs1_wall_s"] = _rate([str(TINY)], nz, 1, via_zenoh=True)
     out["speedup_in_process_vs_zenoh"] = out["in_process_jobs1_eps_hz"] / out["via_zenoh_jobs1_eps_hz"]
     out["table2_sample"] = table2_sample(1 if quick else 2)
+    if os.environ.get("GOANAV_BENCH_BASELINE"):
+        out["table2_set_old_new"] = table2_set_old_new(2 if quick else 10)
     if not quick:
         files = [str(ROOT / "deploy" / "scenarios" / f"{s}.yaml") for s in TABLE2]
         rate, wall = _rate(files, 50, cores)
         out["table2_goa_50_runs_wall_s"] = wall
         out["table2_goa_eps_hz"] = rate
     return out
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description="the Table 2 sample or set, old against new")
+    ap.add_argument("--set", type=int, default=0, metavar="RUNS",
+                    help="the Table 2 set at RUNS seeds per scenario (needs $GOANAV_BENCH_BASELINE)")
+    ap.add_argument("--sample", type=int, default=0, metavar="RUNS",
+                    help="the Table 2 sample, CPU s per episode, at RUNS seeds per scenario")
+    ap.add_argument("--rounds", type=int, default=2)
+    a = ap.parse_args()
+    if a.sample:
+        print(json.dumps(table2_sample(a.sample, a.rounds), indent=1))
+    if a.set:
+        print(json.dumps(table2_set_old_new(a.set, max(1, a.rounds // 2)), indent=1))
