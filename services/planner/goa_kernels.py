@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from shared.npsum import np_sum
+from shared.npsum import BLOCK, np_sum
 
 from shared.libm import exp_into
 
@@ -110,23 +110,64 @@ def _weights(d, n, norm, f, l, fast, a, e, w):
 
 
 @njit(cache=True, error_model="numpy")
-def _row_sums(w, n, x0, x1, S, k0, row0, row1):
+def _row_sums(w, n, x0, x1, S, k0, W, row0, row1):
     """S[i, k0 + a] = np.sum over j of w_ij (x_a[j] - x_a[i]), a = 0, 1 (numpy's pairwise
-    order), w_ij of the upper triangle w (row by row; w_ji = w_ij)."""
+    order), w_ij of the upper triangle w (row by row; w_ji = w_ij), through the full
+    matrix W (N, N): rows of up to 128 terms summed in numpy's eight lanes as the
+    products are made (:func:`_lanes`), longer ones by ``np_sum``."""
+    q = 0
     for i in range(n):
-        y0, y1 = x0[i], x1[i]
-        q = 0                                          # start of row j of the triangle
-        for j in range(i):
-            v = w[q + i - j]
-            row0[j] = v * (x0[j] - y0)
-            row1[j] = v * (x1[j] - y1)
-            q += n - j
         for j in range(i, n):
             v = w[q + j - i]
+            W[i, j] = v
+            W[j, i] = v
+        q += n - i
+    for i in range(n):
+        y0, y1 = x0[i], x1[i]
+        if n <= BLOCK:
+            S[i, k0], S[i, k0 + 1] = _lanes(W, i, x0, x1, y0, y1, n)
+            continue
+        for j in range(n):
+            v = W[i, j]
             row0[j] = v * (x0[j] - y0)
             row1[j] = v * (x1[j] - y1)
         S[i, k0] = np_sum(row0, 0, n)
         S[i, k0 + 1] = np_sum(row1, 0, n)
+
+
+@njit(cache=True, error_model="numpy")
+def _lanes(W, i, x0, x1, y0, y1, n):
+    """np.sum of the rows W[i, j] (x0[j] - y0) and W[i, j] (x1[j] - y1), n <= 128 terms:
+    numpy's pairwise sum (shared.npsum: fewer than 8 in order from -0.0, else 8 lanes
+    combined ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest in order),
+    added to 0.0 as np.sum does."""
+    if n < 8:
+        s0 = -0.0
+        s1 = -0.0
+        for j in range(n):
+            v = W[i, j]
+            s0 += v * (x0[j] - y0)
+            s1 += v * (x1[j] - y1)
+        return 0.0 + s0, 0.0 + s1
+    a = np.empty(8)
+    b = np.empty(8)
+    for k in range(8):
+        v = W[i, k]
+        a[k] = v * (x0[k] - y0)
+        b[k] = v * (x1[k] - y1)
+    m = n - n % 8
+    for j0 in range(8, m, 8):
+        for k in range(8):                             # eight lanes: LLVM's vectors
+            v = W[i, j0 + k]
+            a[k] += v * (x0[j0 + k] - y0)
+            b[k] += v * (x1[j0 + k] - y1)
+    s0 = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
+    s1 = ((b[0] + b[1]) + (b[2] + b[3])) + ((b[4] + b[5]) + (b[6] + b[7]))
+    for j in range(m, n):
+        v = W[i, j]
+        s0 += v * (x0[j] - y0)
+        s1 += v * (x1[j] - y1)
+    return 0.0 + s0, 0.0 + s1
 
 
 @njit(cache=True, error_model="numpy")
@@ -148,6 +189,7 @@ def goa_update(X, T, c, lb, ub, pairs, norm, f, l, fast):
     if pairs or D == 2:                                # goa.py: D = 2 is one pair
         row0 = np.empty(n)
         row1 = np.empty(n)
+        W = np.empty((n, n))
         for k in range(0, D, 2):
             x0, x1 = cols[k], cols[k + 1]
             q = 0
@@ -159,7 +201,7 @@ def goa_update(X, T, c, lb, ub, pairs, norm, f, l, fast):
                     d[q + j - i] = math.sqrt(dx * dx + dy * dy)
                 q += n - i
             _weights(d, n, norm, f, l, fast, a, e, w)
-            _row_sums(w, n, x0, x1, S, k, row0, row1)
+            _row_sums(w, n, x0, x1, S, k, W, row0, row1)
     else:
         u = np.empty(D)
         q = 0

@@ -33,11 +33,12 @@ def test_sums_are_numpys_pairwise_sums_in_its_chunks():
 
 @pytest.mark.parametrize("seed", range(6))
 def test_goa_update_equals_the_numpy_formulation(seed):
-    """Random swarms, N 2-120, D 1-30, every distance and normalisation, coincident
-    agents (ties, zero distances) and a collapsed swarm."""
+    """Random swarms, N 2-169 (rows of more than 128 terms summed in numpy's halves), D
+    1-30, every distance and normalisation, coincident agents (ties, zero distances) and
+    a collapsed swarm."""
     rng = np.random.default_rng(seed)
     for trial in range(40):
-        n, D = int(rng.integers(2, 121)), int(rng.integers(1, 31))
+        n, D = int(rng.integers(2, 121) if trial % 10 else rng.integers(121, 170)), int(rng.integers(1, 31))
         pairs = D % 2 == 0 and bool(rng.integers(2))
         norm = ("mod2", "max", "minmax")[trial % 3]
         lb, ub = -rng.uniform(0.5, 50, D), rng.uniform(0.5, 50, D)
