@@ -29,13 +29,14 @@ import math
 import numpy as np
 from numba import njit
 
-from shared.libm import hypot
+from shared.libm import DBL_MAX, EPS54, LARGE, TINY as TINY_H, hypot
 from shared.npsum import fmod_np
 
 TIE = 1e-12                                   # relative tolerance of the sqrt form against hypot
 TINY = float(np.sqrt(np.finfo(float).tiny))
 PENALTY = 1e6                                 # core.PENALTY
 SLACK = 1e-8                                  # prepared.SLACK: the culling bounds' rounding
+EXACT_ALL = 6                                 # columns of up to this many rows: every exact distance
 
 
 # --------------------------------------------------------------------------- distances
@@ -143,10 +144,54 @@ def sdf_rows(X, Y, start, count, copy, par, r2, out, fast=False):
         if m == 0:
             for i in range(P):
                 out[q, i] = np.inf
+        elif fast and m <= EXACT_ALL:
+            _exact_all(X, Y, q, P, rows, s0, m, r2, A, out)
         else:
             for i in range(P):
                 out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A, fast)
     return out
+
+
+@njit(cache=True)
+def _exact_all(X, Y, q, P, rows, s0, m, r2, A, out):
+    """out[q, i] = _nearest(...) of every point of column q, by the exact distance to each
+    of the m rows (the least, the first of equal ones, in row order: what _nearest's
+    candidates give, a row it leaves out being farther), with libm's hypot inline and
+    without branches (:func:`_exact_bf`: LLVM's vectors); a point where some distance
+    leaves hypot's main range takes _nearest itself."""
+    odd = False
+    for k in range(m):
+        for i in range(P):
+            e, o = _exact_bf(X[q, i], Y[q, i], rows, s0 + k)
+            odd |= o
+            if k == 0 or e < out[q, i]:
+                out[q, i] = e
+    if odd:
+        for i in range(P):
+            bad = False
+            for k in range(m):
+                bad |= _exact_bf(X[q, i], Y[q, i], rows, s0 + k)[1]
+            if bad:
+                out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A, True)
+
+
+@njit(cache=True)
+def _exact_bf(x, y, par, r):
+    """(_box_exact of row r with libm's hypot, whether hypot's argument is outside its
+    main range: then the value is not to be used), in selects only: glibc's hypot of the
+    offsets (shared.libm.hypot_fast; one of them 0 gives the other, as _box_exact)."""
+    ox, oy, inside = _box_parts(x, y, par, r)
+    ax = ox if ox > oy else oy
+    ay = oy if ox > oy else ox
+    small = ax * EPS54 >= ay
+    h = math.sqrt(ax * ax + ay * ay)
+    c = not (ay + ay < h)
+    d = h - ay if c else h - ax
+    t1 = ((d + d) - ax) * ax if c else (d + d) * (ax - (ay + ay))
+    t2 = (d - ((ax - ay) + (ax - ay))) * d if c else (4.0 * d - ay) * ay + d * d
+    hv = ax + ay if small else h - (t1 + t2) / (h + h)
+    odd = ax > LARGE or (ay < TINY_H and ay > 0.0) or not (ax <= DBL_MAX)
+    return (hv + inside) - par[6, r], odd
 
 
 @njit(cache=True)

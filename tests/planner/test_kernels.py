@@ -166,3 +166,37 @@ def test_straight_check_equals_the_numpy_one(monkeypatch):
     monkeypatch.setattr(ObstacleSet, "prepare", not_finite)
     want = [pl.straight_clear(*c) for c in cases]
     assert got == want and 10 < sum(got) < 50                         # both outcomes seen
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_inlined_distances_are_libms(seed):
+    """kernels.sdf_rows with libm's hypot inlined (every exact distance of a column in
+    selects, the rest of the range by libm's call) against the plain calls: columns of 1
+    to 9 rows (twins: ties), points on faces and corners (a zero offset), and offsets
+    tiny (1e-300) and huge (1e200), where the inlined form hands over to libm."""
+    from services.planner import kernels
+
+    rng = np.random.default_rng(seed)
+    for trial in range(30):
+        R = int(rng.integers(1, 10))
+        par = np.zeros((9, R))
+        par[0:2] = rng.uniform(-5, 5, (2, R))
+        th = rng.uniform(0, np.pi, R)
+        par[2], par[3] = np.cos(th), np.sin(th)
+        par[4:6] = rng.uniform(0, 2, (2, R)) * (rng.uniform(size=R) < 0.7)   # circles: 0 extents
+        par[6] = rng.uniform(0, 1, R)
+        par[7] = np.hypot(par[4], par[5]) + par[6]
+        par[8] = np.minimum(par[4], par[5]) + par[6]
+        if R > 2:
+            par[:, 1] = par[:, 0]                                    # a twin row: exact ties
+        P = int(rng.integers(1, 60))
+        X, Y = rng.uniform(-8, 8, (2, 1, P))
+        X[0, 0], Y[0, 0] = par[0, 0] + par[4, 0], par[1, 0]          # on a face or the centre
+        if P > 3:
+            X[0, 1], Y[0, 1] = par[0, 0] + 1e-300, par[1, 0] + 1e-300  # tiny offsets
+            X[0, 2], Y[0, 2] = 1e200, -1e200                         # huge offsets
+        args = (np.zeros(1, np.int64), np.array([R]), np.full(1, -1), par, 2.0 * 7.0)
+        got = kernels.sdf_rows(X, Y, *args, np.empty((1, P)), True)
+        want = kernels.sdf_rows(X, Y, *args, np.empty((1, P)), False)
+        np.testing.assert_array_equal(got, want)
+        assert np.array_equal(np.signbit(got), np.signbit(want))
