@@ -6,6 +6,8 @@ by that checkout's code, in a subprocess, and how many digests agree.
 
     python -m tests.bench.episode_digest --runs 2            # Table 2 scenarios, seeds 1, 2
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench.episode_digest --runs 2
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.episode_digest --runs 1 --planner goa-mpc \
+        --scenarios crowd-crossing,clutter
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ import hashlib, json, sys
 from services import compose
 from services.evaluation.runner import Job, job_scenario, parse_sets
 from shared import codec
-files, runs = json.loads(sys.argv[1]), int(sys.argv[2])
+files, runs, planner = json.loads(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
 out = []
 for f in files:
     for seed in range(1, runs + 1):
@@ -32,8 +34,8 @@ for f in files:
             h.update(codec.encode(kept))
             return msg
         compose._rt = rt
-        job = Job(f, "goa", seed)
-        ep = compose.run_episode(job_scenario(job), seed=seed, planner="goa",
+        job = Job(f, planner, seed)
+        ep = compose.run_episode(job_scenario(job), seed=seed, planner=planner,
                                  overrides=parse_sets(job.sets), roundtrip=True)
         h.update(json.dumps([ep.trajectory, ep.commands, ep.result.get("outcome")]).encode())
         out.append({"episode": f"{ep.scenario}:{seed}", "digest": h.hexdigest(),
@@ -42,7 +44,8 @@ print(json.dumps(out))
 """
 
 
-def digests(runs: int, scenarios: list[str] | None = None, rounds: int = 1) -> dict:
+def digests(runs: int, scenarios: list[str] | None = None, rounds: int = 1,
+            planner: str = "goa") -> dict:
     """Per-episode digests of this checkout and, with $GOANAV_BENCH_BASELINE, of that one
     (``stats.old_new_runs``); the count of episodes whose digests agree."""
     import os
@@ -53,7 +56,7 @@ def digests(runs: int, scenarios: list[str] | None = None, rounds: int = 1) -> d
     from .bench_evaluation import ROOT, TABLE2
 
     files = [str(ROOT / "deploy" / "scenarios" / f"{s}.yaml") for s in (scenarios or TABLE2)]
-    args = [json.dumps(files), str(runs)]
+    args = [json.dumps(files), str(runs), planner]
     if not os.environ.get("GOANAV_BENCH_BASELINE"):
         env = {**os.environ, "PYTHONPATH": str(ROOT)}
         got = subprocess.run([sys.executable, "-c", _DIGESTS, *args], cwd=Path(ROOT), env=env,
@@ -69,8 +72,9 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=2, help="seeds 1 .. RUNS of each scenario")
     ap.add_argument("--scenarios", default="", help="comma-separated names (default: Table 2's)")
+    ap.add_argument("--planner", default="goa")
     a = ap.parse_args()
-    res = digests(a.runs, [s for s in a.scenarios.split(",") if s] or None)
+    res = digests(a.runs, [s for s in a.scenarios.split(",") if s] or None, planner=a.planner)
     if "identical" in res:
         print(f"episodes identical (every message, trajectory, outcome): "
               f"{res['identical']} of {res['episodes']}")
