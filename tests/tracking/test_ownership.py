@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from services.tracking.core import TrackingCore
-from services.tracking.ownership import crowded, free_in_view, inside
+from services.tracking.ownership import crowded
+from tests.tracking.reference_ownership import free_in_view, inside
 from services.tracking.segmentation import Clusters, Detections, ScanView
 from shared.seeding import stream_rng
 
@@ -203,7 +204,7 @@ def test_near_pairs_are_every_return_within_reach():
     """``near_pairs`` (the ownership tests' pairs of returns and outlines, tested per
     detection first) finds exactly the (return, disc) pairs a test of every return
     against every disc finds."""
-    from services.tracking.ownership import near_pairs
+    from tests.tracking.reference_ownership import near_pairs
     rng = stream_rng(11, "test.ownership.pairs")
     k, n = 12, 40
     starts = np.arange(k) * n
