@@ -26,7 +26,7 @@ def cost(pb: Problem, U: np.ndarray, full: bool = False):
     if pb.exact is not None:                                 # what the guard would refuse
         floor = min(pb.exact_floor, pb.exact_now)          # (it checks the next period)
         deficit[:, 0] += o.static_violation_weight * np.maximum(
-            floor - (pb.exact.sdf(Q[:, :1], pb.far)[:, 0] - R), 0.0)
+            floor - (pb.exact_first(Q) - R), 0.0)
     if pb.cone is not None:                                  # not where it cannot see
         deficit = deficit + np.maximum(blind_depth(Q - lim.p, pb.cone) - pb.blind_tol, 0.0)
     viol = (deficit * pb.gam).sum(axis=1) / R

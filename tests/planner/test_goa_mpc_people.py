@@ -276,3 +276,50 @@ def test_no_plan_the_command_guard_would_refuse(scale):
         viol = pb.cost(U, full=True)[3]
         assert viol[1] == 0.0                                      # away: fine either way
         assert (viol[0] > 0.0) == on                               # the creep: only with the guard's points
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_no_plan_the_guard_refuses_between_its_samples(scale, unit):
+    """A door's corner C beside the way, just beyond the guard's margin now: a command
+    that passes it keeps the clearance at the end of the period (the first sample) but
+    not a quarter of the way along, where the guard (4 points per period) checks too and
+    stops the robot (doors seed 41: 50 s standing in a door, timeout). The planner checks
+    the exact returns at the guard's points of the first period: the command breaks the
+    constraint; checked at the first sample alone (1 point per period) it did not."""
+    from services.planner.guard import CommandGuard
+    from services.planner.goa_mpc.options import GoaMpcOptions
+    from services.planner.goa_mpc.problem import Limits, Problem
+    from services.planner.obstacles import ExactPoints, Movers, StaticPoints
+    from services.planner.route import Route, RouteConfig
+    R, vmax, dt, J, K = 0.25 * scale, 0.5 * scale, 0.1, 4, 2
+    C = np.array([1.04 * R, 0.1 * R])
+    p, goal = np.zeros(2), np.array([0.0, 20.0 * R])
+    v = np.array([0.0, 2.2 * R])                                 # 0.22 R in the period
+    fence = m.Bounds(xmin=-10 * R, xmax=10 * R, ymin=-10 * R, ymax=30 * R)
+    od = m.Odometry(stamp=0.0, seq=0, x=0.0, y=0.0, radius=R, max_speed=vmax, dt=dt,
+                    geofence=fence, unit=unit)
+    msg = m.ObstacleList(stamp=0.0, unit=unit, static_points=[C.tolist()])
+    cmd = m.VelocityCommand(stamp=0.0, vx=float(v[0]), vy=float(v[1]))
+    guarded, _ = CommandGuard().check(cmd, od, msg)
+    assert guarded.vy < cmd.vy                                   # the guard refuses it
+    mem = StaticPoints(0.25 * R)
+    mem.add(np.array([C]), 0.0)
+    mem.local(p, 20 * R)
+    exact = ExactPoints(np.array([C]))
+    exact.local(p, 20 * R)
+    route = Route(RouteConfig(radius=R, cell=0.5 * R, spread=2 * R, world_margin=40 * R))
+    route.update(0.0, p, goal, fence, mem.array(), None)
+    t = dt * np.arange(1, J + 1)
+    mv = Movers.empty()
+    pred = mv.predict(t, np.zeros((J, 0)), fence).prune(p, vmax * t, R)
+    lim = Limits(K=K, J=J, dt=dt, uni=False, speed=vmax, vmax=vmax, wmax=1.0, vmin=0.0, p=p,
+                 v0=np.zeros(2), theta=0.0, omega=0.0, max_accel=0.0)
+    U = lim.encode(np.array([np.tile(v, (K, 1))]))
+    first_exact = {}
+    for S in (1, 4):
+        pb = Problem(opt=GoaMpcOptions(guard_samples_per_step=S, static_margin_radii=0.0,
+                                       static_k_sigma=0.0), lim=lim, R=R, T=J * dt, goal=goal,
+                     fence=fence, movers=mv, pred=pred, points=mem, route=route, cone=None,
+                     exact=exact)
+        first_exact[S] = pb.cost(U, full=True)[3][0]
+    assert first_exact[1] == 0.0 < first_exact[4]

@@ -48,6 +48,10 @@ class GoaMpcOptions(PlannerOptions):
                                 "robot for good")
     guard_margin_radii: float = Field(0.05, ge=0.0, description="the command guard's margin "
                                       "(guard.margin_radii), radii")
+    guard_samples_per_step: int = Field(4, ge=1, le=64, description="the command guard's "
+                                        "points checked per control period "
+                                        "(guard.samples_per_step): the exact returns are "
+                                        "checked at as many points of the first period")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")

@@ -166,6 +166,16 @@ class Problem:
         return np.minimum(self.points.sdf(Q, self.opt.static_k_sigma, self.far),
                           fence_sdf(Q, self.fence)) - self.R
 
+    def exact_first(self, Q: np.ndarray) -> np.ndarray:
+        """Least distance (N,) to the returns as they are (the command guard's points) over
+        the first control period of rollouts Q (N, J, 2), at the guard's samples: the
+        fractions 1/S .. 1 of the way to the first sample (S = ``guard_samples_per_step``;
+        the way within a period is straight). The guard checks the whole period, so a
+        corner beside the way is nearest between the samples."""
+        f = np.arange(1, self.opt.guard_samples_per_step + 1) / self.opt.guard_samples_per_step
+        P = self.lim.p[None, None] + f[None, :, None] * (Q[:, :1] - self.lim.p[None, None])
+        return self.exact.sdf(P, self.far).min(axis=1)
+
     def fade(self, Q: np.ndarray) -> np.ndarray:
         """g (N, J): 0 at the target, 1 from goal_fade_radii R on."""
         return np.clip(np.hypot(Q[..., 0] - self.goal[0], Q[..., 1] - self.goal[1]) / self.gfade, 0, 1)
@@ -223,7 +233,7 @@ class Problem:
                               self.v0_arr, lim.max_accel > 0.0, float(lim.max_accel * lim.dt),
                               self.p_arr)
         dpts = np.ascontiguousarray(self.points.sdf(Q, self.opt.static_k_sigma, self.far), float)
-        dex = (np.ascontiguousarray(self.exact.sdf(Q[:, :1], self.far)[:, 0], float)
+        dex = (np.ascontiguousarray(self.exact_first(Q), float)
                if self.exact is not None else self.no_exact)
         f, viol = kr.score(X, Q, Vw, dpts, dex, self.sc, self.w, self.gam_row, self.fence_arr,
                            self.fence is not None, self.pj, self.pc, self.ph, self.pr,
