@@ -57,6 +57,7 @@ def test_recovery_prefers_the_clear_near_future_to_a_leg_it_would_cross_now(scal
     (a sum of 0.9^j deficits: the long late overlap outweighs the short near one) chose
     the step aside through the leg; the time-weighted violation goes straight on."""
     pb, R, v = _problem(scale, unit)
+    pb.guard = None                                         # the violations alone
     K = pb.lim.K
     straight = np.tile([0.999 * v, 0.0], (K, 1))
     aside = np.zeros((K, 2))
@@ -71,3 +72,58 @@ def test_recovery_prefers_the_clear_near_future_to_a_leg_it_would_cross_now(scal
     f_old = pb.cost(U)
     assert f_old[1] < f_old[0]
 
+
+
+def _guarded_scene(scale: float, unit: str, rank: bool):
+    """One cycle (R = 0.3 scale, 1 scale/s, dt 0.25 s): a young leg track (2 detections:
+    its heading not trusted by the planner, followed by the guard at c + v t) 1.5 R ahead
+    and 1.2 R to the left, swinging across the way at twice the robot's speed, and a
+    person's other leg standing 1.5 R to the right. Returns the planner, its problem, the
+    odometry and the list."""
+    R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
+    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=10.0 * R)
+    tracks = [m.TrackedObstacle(id=0, x=5.5 * R, y=6.2 * R, vx=0.0, vy=-2.0 * v, radius=0.15 * R,
+                                motion="moving", hits=2, pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0]),
+              m.TrackedObstacle(id=1, x=5.0 * R, y=3.5 * R, radius=0.15 * R, motion="moving",
+                                hits=10, pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0])]
+    od = m.Odometry(stamp=0.0, seq=0, x=4.0 * R, y=5.0 * R, radius=R, max_speed=v, dt=dt,
+                    geofence=fence, unit=unit)
+    msg = m.ObstacleList(stamp=0.0, obstacles=tracks, unit=unit, range_max=30.0 * R,
+                         fov=[-math.pi, math.pi], sensor_pose=m.Pose2D(x=4.0 * R, y=5.0 * R))
+    pl = GoaMpcPlanner({"seed": 1, "options": {"goa-mpc": {"guard_rank": rank}}})
+    pl.plan(0.0, od, m.Target(stamp=0.0, x=36.0 * R, y=5.0 * R, tolerance=R), msg)
+    return pl.last[0].__self__, od, msg
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_what_the_guard_would_refuse_ranks_below_what_it_admits(scale, unit):
+    """Sixteen constant motions at full speed and a stop: the planner's verdict of which
+    of them the command guard would slow or stop (Problem.refused) is the real guard's
+    (CommandGuard.check on the same command), some are refused (those crossing the swing
+    leg's way within the period) and some admitted; with ``guard_rank`` every refused one
+    scores above every admitted one (the stop included, which the guard always admits),
+    where without it (the version before) a refused one scored best: the planner chose a
+    motion the guard then cut, and the robot stood in a walker's way."""
+    from services.planner.guard import CommandGuard
+    v = 1.0 * scale
+    a = np.linspace(-math.pi, math.pi, 16, endpoint=False)
+    first = np.concatenate([np.c_[np.cos(a), np.sin(a)] * 0.999 * v, [[0.0, 0.0]]])
+    scores = {}
+    for rank in (False, True):
+        pb, od, msg = _guarded_scene(scale, unit, rank)
+        K = pb.lim.K
+        U = pb.lim.encode(np.repeat(first[:, None, :], K, axis=1))
+        f, Q = pb.cost(U, full=True)[:2]
+        scores[rank] = f
+    pb, od, msg = _guarded_scene(scale, unit, True)
+    refused = pb.refused(Q)
+    guard = CommandGuard()
+    cut = []
+    for vx, vy in first:
+        out, _ = guard.check(m.VelocityCommand(stamp=0.0, vx=float(vx), vy=float(vy)), od, msg)
+        cut.append(math.hypot(out.vx, out.vy) < math.hypot(vx, vy) - 1e-12)
+    assert refused.tolist() == cut
+    assert refused.any() and not refused.all() and not refused[-1]
+    f_new, f_old = scores[True], scores[False]
+    assert f_new[refused].min() > f_new[~refused].max()
+    assert f_old[refused].min() < f_old[~refused].min()          # before: a refused one was best

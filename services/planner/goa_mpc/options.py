@@ -52,6 +52,11 @@ class GoaMpcOptions(PlannerOptions):
                                         "points checked per control period "
                                         "(guard.samples_per_step): the exact returns are "
                                         "checked at as many points of the first period")
+    guard_rank: bool = Field(True, description="a candidate whose next period the command "
+                             "guard would slow or stop (its own scene: the returns it keeps, "
+                             "the tracks at c + v t, the geofence) ranks below every candidate "
+                             "it admits (stopping always is): the planner chooses among what "
+                             "will be driven, not the guard after it")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")

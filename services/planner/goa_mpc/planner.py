@@ -51,6 +51,7 @@ from shared.once import run_once
 
 from ..base import EventGate, Planner, PlanResult, register
 from ..goa import GOASwarm
+from ..guard import Scene
 from ..obstacles import Movers, blind_cone
 from ..route import Route, RouteConfig
 from ..trajectory import horizon_samples
@@ -225,8 +226,13 @@ class GoaMpcPlanner(Planner):
         exact = self.known.exact if o.exact_returns else None
         if exact is not None:
             exact.local(p, reach + soft)
+        guard = None
+        if o.guard_rank:                       # the guard's own scene: its points, tracks, fence
+            gp = self.known.seen.points if o.exact_returns else np.zeros((0, 2))
+            guard = Scene.of(odom, obstacles, gp, (2.0 + o.guard_margin_radii) * R + sc.max_speed * dt)
         return Problem(opt=o, lim=lim, R=R, T=T, goal=goal, fence=fence, movers=movers,
-                       pred=pred, points=self.points, route=route, cone=cone, exact=exact)
+                       pred=pred, points=self.points, route=route, cone=cone, exact=exact,
+                       guard=guard)
 
     # ----------------------------------------------------------------- outputs
     def _event(self, now, odom, kind, detail, status, data=None) -> list[Event]:

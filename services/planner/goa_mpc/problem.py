@@ -38,6 +38,7 @@ from ..route import Route
 from ..trajectory import accel_clamp, interp_matrix
 from .options import GoaMpcOptions
 
+REFUSED = 1e9          # added to the score of a candidate the command guard would refuse
 PENALTY = 1e3          # offset of an infeasible candidate's score (feasible ones are O(1))
 SHRINK = 1.0 - 1e-9    # keeps commands strictly under the limits (the world never re-caps)
 
@@ -143,6 +144,7 @@ class Problem:
     route: Route
     cone: tuple | None       # the sensor's blind sector, or None
     exact: ExactPoints | None = None   # the returns as they are, near the robot
+    guard: Any = None        # the command guard's scene (guard.Scene) or None: ranks what it refuses last
 
     def __post_init__(self):
         o, R, lim = self.opt, self.R, self.lim
@@ -159,6 +161,7 @@ class Problem:
         if self.exact is not None:       # the guard's rule: the margin, or no closer than now
             self.exact_floor = o.guard_margin_radii * R
             self.exact_now = float(self.exact.sdf(lim.p[None], self.far)[0]) - R
+        self.guard_now: float | None = None
         self._tables()
 
     def wall_clearance(self, Q: np.ndarray) -> np.ndarray:
@@ -240,4 +243,21 @@ class Problem:
                            self.cone_arr, self.cone is not None, self.kn, self.route_kind,
                            self.ctg, self.grid_arr, self.rgoal, self.CT_arr, self.mv,
                            self.r_ttc_arr, self.first, self.scale)
+        if self.guard is not None:          # what the guard would refuse ranks last
+            f = f + REFUSED * self.refused(Q)
         return (f, Q, Vw, viol) if full else f
+
+    def refused(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) True where the command guard (services/planner/guard.py, its scene
+        ``self.guard``) would slow or stop the first period of rollouts Q (N, J, 2): a
+        motion whose least clearance at the guard's points of the period falls below its
+        margin and below the clearance now (the way within a period is straight)."""
+        S = self.opt.guard_samples_per_step
+        f = np.arange(1, S + 1) / S
+        p = self.lim.p
+        P = p[None, None] + f[None, :, None] * (Q[:, :1] - p[None, None])
+        if self.guard_now is None:
+            self.guard_now = float(self.guard.clearance(p[None, None], np.zeros(1), self.R)[0])
+        clear = self.guard.clearance(P, self.lim.dt * f, self.R)
+        moving = np.hypot(Q[:, 0, 0] - p[0], Q[:, 0, 1] - p[1]) > 0.0
+        return moving & (clear < min(self.opt.guard_margin_radii * self.R, self.guard_now))
