@@ -19,7 +19,9 @@ An infeasible candidate scores PENALTY (1 + sum_j w(t_j) deficit_j / R) + J, a w
 deficit weighted ``static_violation_weight`` over one to a mover, w(t) = exp(-(t - dt) /
 tau) with tau = ``violation_time_radii`` R / max_speed: among candidates that all
 break the constraint, the one whose violation comes latest and is shallowest soonest
-wins (the predictions of the near future are the ones to trust). Lengths in
+wins (the predictions of the near future are the ones to trust). A candidate whose
+first period the command guard would slow or stop (``guard``: its own scene and rule)
+scores REFUSED more: the robot chooses among what it will drive. Lengths in
 the scene's unit, times in s. The cost is compiled (kernels.py); its numpy expressions,
 kept bit for bit, are tests/planner/goa_mpc_reference.py.
 """
