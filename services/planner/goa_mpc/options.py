@@ -48,6 +48,15 @@ class GoaMpcOptions(PlannerOptions):
                                 "robot for good")
     guard_margin_radii: float = Field(0.05, ge=0.0, description="the command guard's margin "
                                       "(guard.margin_radii), radii")
+    guard_samples_per_step: int = Field(4, ge=1, le=64, description="the command guard's "
+                                        "points checked per control period "
+                                        "(guard.samples_per_step): the exact returns are "
+                                        "checked at as many points of the first period")
+    guard_rank: bool = Field(True, description="a candidate whose next period the command "
+                             "guard would slow or stop (its own scene: the returns it keeps, "
+                             "the tracks at c + v t, the geofence) ranks below every candidate "
+                             "it admits (stopping always is): the planner chooses among what "
+                             "will be driven, not the guard after it")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")

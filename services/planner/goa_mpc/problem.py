@@ -19,7 +19,9 @@ An infeasible candidate scores PENALTY (1 + sum_j w(t_j) deficit_j / R) + J, a w
 deficit weighted ``static_violation_weight`` over one to a mover, w(t) = exp(-(t - dt) /
 tau) with tau = ``violation_time_radii`` R / max_speed: among candidates that all
 break the constraint, the one whose violation comes latest and is shallowest soonest
-wins (the predictions of the near future are the ones to trust). Lengths in
+wins (the predictions of the near future are the ones to trust). A candidate whose
+first period the command guard would slow or stop (``guard``: its own scene and rule)
+scores REFUSED more: the robot chooses among what it will drive. Lengths in
 the scene's unit, times in s. The cost is compiled (kernels.py); its numpy expressions,
 kept bit for bit, are tests/planner/goa_mpc_reference.py.
 """
@@ -38,6 +40,7 @@ from ..route import Route
 from ..trajectory import accel_clamp, interp_matrix
 from .options import GoaMpcOptions
 
+REFUSED = 1e9          # added to the score of a candidate the command guard would refuse
 PENALTY = 1e3          # offset of an infeasible candidate's score (feasible ones are O(1))
 SHRINK = 1.0 - 1e-9    # keeps commands strictly under the limits (the world never re-caps)
 
@@ -143,6 +146,7 @@ class Problem:
     route: Route
     cone: tuple | None       # the sensor's blind sector, or None
     exact: ExactPoints | None = None   # the returns as they are, near the robot
+    guard: Any = None        # the command guard's scene (guard.Scene) or None: ranks what it refuses last
 
     def __post_init__(self):
         o, R, lim = self.opt, self.R, self.lim
@@ -159,12 +163,23 @@ class Problem:
         if self.exact is not None:       # the guard's rule: the margin, or no closer than now
             self.exact_floor = o.guard_margin_radii * R
             self.exact_now = float(self.exact.sdf(lim.p[None], self.far)[0]) - R
+        self.guard_now: float | None = None
         self._tables()
 
     def wall_clearance(self, Q: np.ndarray) -> np.ndarray:
         """Clearance (N, J) of samples Q (N, J, 2) to static points and the geofence."""
         return np.minimum(self.points.sdf(Q, self.opt.static_k_sigma, self.far),
                           fence_sdf(Q, self.fence)) - self.R
+
+    def exact_first(self, Q: np.ndarray) -> np.ndarray:
+        """Least distance (N,) to the returns as they are (the command guard's points) over
+        the first control period of rollouts Q (N, J, 2), at the guard's samples: the
+        fractions 1/S .. 1 of the way to the first sample (S = ``guard_samples_per_step``;
+        the way within a period is straight). The guard checks the whole period, so a
+        corner beside the way is nearest between the samples."""
+        f = np.arange(1, self.opt.guard_samples_per_step + 1) / self.opt.guard_samples_per_step
+        P = self.lim.p[None, None] + f[None, :, None] * (Q[:, :1] - self.lim.p[None, None])
+        return self.exact.sdf(P, self.far).min(axis=1)
 
     def fade(self, Q: np.ndarray) -> np.ndarray:
         """g (N, J): 0 at the target, 1 from goal_fade_radii R on."""
@@ -223,11 +238,28 @@ class Problem:
                               self.v0_arr, lim.max_accel > 0.0, float(lim.max_accel * lim.dt),
                               self.p_arr)
         dpts = np.ascontiguousarray(self.points.sdf(Q, self.opt.static_k_sigma, self.far), float)
-        dex = (np.ascontiguousarray(self.exact.sdf(Q[:, :1], self.far)[:, 0], float)
+        dex = (np.ascontiguousarray(self.exact_first(Q), float)
                if self.exact is not None else self.no_exact)
         f, viol = kr.score(X, Q, Vw, dpts, dex, self.sc, self.w, self.gam_row, self.fence_arr,
                            self.fence is not None, self.pj, self.pc, self.ph, self.pr,
                            self.cone_arr, self.cone is not None, self.kn, self.route_kind,
                            self.ctg, self.grid_arr, self.rgoal, self.CT_arr, self.mv,
                            self.r_ttc_arr, self.first, self.scale)
+        if self.guard is not None:          # what the guard would refuse ranks last
+            f = f + REFUSED * self.refused(Q)
         return (f, Q, Vw, viol) if full else f
+
+    def refused(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) True where the command guard (services/planner/guard.py, its scene
+        ``self.guard``) would slow or stop the first period of rollouts Q (N, J, 2): a
+        motion whose least clearance at the guard's points of the period falls below its
+        margin and below the clearance now (the way within a period is straight)."""
+        S = self.opt.guard_samples_per_step
+        f = np.arange(1, S + 1) / S
+        p = self.lim.p
+        P = p[None, None] + f[None, :, None] * (Q[:, :1] - p[None, None])
+        if self.guard_now is None:
+            self.guard_now = float(self.guard.clearance(p[None, None], np.zeros(1), self.R)[0])
+        clear = self.guard.clearance(P, self.lim.dt * f, self.R)
+        moving = np.hypot(Q[:, 0, 0] - p[0], Q[:, 0, 1] - p[1]) > 0.0
+        return moving & (clear < min(self.opt.guard_margin_radii * self.R, self.guard_now))
