@@ -16,7 +16,7 @@ from services.planner.cycle_swarm import CycleObjective, minimise
 from shared import messages as m
 from shared.seeding import stream_rng
 from tests.planner import sim
-from tests.planner.test_kernels import _scene
+from tests.planner.test_kernels import _scene, random_cycles
 
 B = m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)
 CASES = [dict(), dict(contingency="hold"), dict(search_region="box"), dict(recovery_flee=False),
@@ -46,17 +46,7 @@ def _both(pl: GOAPlanner, cy, init, seed: int):
 def test_compiled_swarm_equals_the_python_swarm(case):
     rng = np.random.default_rng(case)
     pl = GOAPlanner(PlannerParams(straight_guard=0.0, **CASES[case]))
-    for trial in range(10):
-        moving, fence = trial % 2 == 0, B if trial % 3 else None
-        obs = _scene(rng, [0, 1, 6, 30][trial % 4], moving)
-        p = rng.uniform(47, 53, 2)
-        od = sim.odom(p, trial, 0.1 * trial, fence)
-        cy = pl._make_cycle(od, p + rng.uniform(-30, 30, 2), sim.obstacle_list(obs, trial, 0.1 * trial),
-                            p + rng.uniform(-3, 3, 2), float(rng.uniform(0.5, 3)))
-        if trial % 5 == 4:
-            cy.goal_weight, cy.arrive = 0.3, np.array([p[0] + 1.0, p[1], 2.0])
-        if trial % 4 == 3:
-            cy.fence_here = 0.5 * cy.step
+    for trial, cy in random_cycles(pl, rng, 10):
         init = None if trial % 3 == 0 else np.array([[0.0, 0.0], [0.6, -0.2], [0.6, -0.2]])
         _both(pl, cy, init, trial)
 

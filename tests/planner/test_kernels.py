@@ -77,6 +77,23 @@ def _scene(rng: np.random.Generator, n_obs: int, moving: bool) -> list:
     return obs
 
 
+def random_cycles(pl: GOAPlanner, rng: np.random.Generator, trials: int):
+    """(trial, cycle) of ``pl`` in random scenes: 0, 1, 6 or 30 obstacles (still or
+    moving, twins among them), with and without a geofence, a goal disc, the fence check."""
+    for trial in range(trials):
+        moving, fence = trial % 2 == 0, B if trial % 3 else None
+        obs = _scene(rng, [0, 1, 6, 30][trial % 4], moving)
+        p = rng.uniform(47, 53, 2)
+        od = sim.odom(p, trial, 0.1 * trial, fence)
+        cy = pl._make_cycle(od, p + rng.uniform(-30, 30, 2), sim.obstacle_list(obs, trial, 0.1 * trial),
+                            p + rng.uniform(-3, 3, 2), float(rng.uniform(0.5, 3)))
+        if trial % 5 == 4:
+            cy.goal_weight, cy.arrive = 0.3, np.array([p[0] + 1.0, p[1], 2.0])
+        if trial % 4 == 3:
+            cy.fence_here = 0.5 * cy.step                             # the fence check on
+        yield trial, cy
+
+
 CASES = [dict(), dict(contingency="hold"), dict(search_region="box"), dict(recovery_flee=False),
          dict(objective_lookahead=1), dict(lookahead_steps=1), dict(safety_margin=3.0),
          dict(contingency="hold", objective_lookahead=20)]
@@ -90,17 +107,7 @@ def test_one_swarm_evaluation_equals_the_numpy_objective(case):
     weights, moving or still obstacles, no obstacle at all."""
     rng = np.random.default_rng(case)
     pl = GOAPlanner(PlannerParams(straight_guard=0.0, **CASES[case]))
-    for trial in range(12):
-        moving, fence = trial % 2 == 0, B if trial % 3 else None
-        obs = _scene(rng, [0, 1, 6, 30][trial % 4], moving)
-        p = rng.uniform(47, 53, 2)
-        od = sim.odom(p, trial, 0.1 * trial, fence)
-        cy = pl._make_cycle(od, p + rng.uniform(-30, 30, 2), sim.obstacle_list(obs, trial, 0.1 * trial),
-                            p + rng.uniform(-3, 3, 2), float(rng.uniform(0.5, 3)))
-        if trial % 5 == 4:
-            cy.goal_weight, cy.arrive = 0.3, np.array([p[0] + 1.0, p[1], 2.0])
-        if trial % 4 == 3:
-            cy.fence_here = 0.5 * cy.step                             # the fence check on
+    for trial, cy in random_cycles(pl, rng, 12):
         for spread in (1.0, 0.2, 1e-3, 2.5):                          # 2.5: beyond the step disc
             U = np.clip(rng.uniform(-spread, spread, (int(rng.integers(4, 120)), 2)), -3, 3)
             C = cy.p[None] + cy.step * U
