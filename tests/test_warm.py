@@ -52,3 +52,13 @@ def test_warm_reaches_the_world_sensing_and_guard_kernels():
                    setup_kernels.prepared, setup_kernels.prepared_cycle,
                    raycast_kernel.nearest_box_hits, motion_kernel.positions, swept_kernel.swept):
         assert kernel.signatures, kernel
+
+
+def test_an_empty_cache_is_told_from_a_filled_one(tmp_path, monkeypatch):
+    """``goanav warm`` fills an empty cache with two processes at once, and reruns only
+    the episodes on one that holds kernels' indexes already."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not warm._cache_warm()
+    (tmp_path / "services" / "tracking").mkdir(parents=True)
+    (tmp_path / "services" / "tracking" / "track_kernel.step-1.py311.nbi").write_bytes(b"")
+    assert warm._cache_warm()
