@@ -11,6 +11,7 @@ import pytest
 
 from shared import messages as m
 from services.planner.goa_mpc import GoaMpcPlanner
+from services.planner.guard import GuardOptions
 from services.planner.memory import MoverMemory
 from services.planner.obstacles import blind_cone, blind_depth
 
@@ -317,9 +318,25 @@ def test_no_plan_the_guard_refuses_between_its_samples(scale, unit):
     U = lim.encode(np.array([np.tile(v, (K, 1))]))
     first_exact = {}
     for S in (1, 4):
-        pb = Problem(opt=GoaMpcOptions(guard_samples_per_step=S, static_margin_radii=0.0,
-                                       static_k_sigma=0.0), lim=lim, R=R, T=J * dt, goal=goal,
-                     fence=fence, movers=mv, pred=pred, points=mem, route=route, cone=None,
-                     exact=exact)
+        pb = Problem(opt=GoaMpcOptions(static_margin_radii=0.0, static_k_sigma=0.0), lim=lim,
+                     R=R, T=J * dt, goal=goal, fence=fence, movers=mv, pred=pred, points=mem,
+                     route=route, cone=None, exact=exact,
+                     guard_opt=GuardOptions(samples_per_step=S))
         first_exact[S] = pb.cost(U, full=True)[3][0]
     assert first_exact[1] == 0.0 < first_exact[4]
+
+
+def test_the_planner_checks_with_the_guard_s_own_margin_and_points():
+    """goa-mpc reads the command guard's margin and points per period from the planner
+    service's ``guard.*`` settings (one place), and its options no longer copy them."""
+    from services.compose import planner_settings
+    from services.planner.base import OptionsError, make_planner
+
+    st = planner_settings(1, "goa-mpc", {"planner": {"guard": {"margin_radii": 0.2,
+                                                               "samples_per_step": 6}}})
+    pl = make_planner("goa-mpc", st)
+    assert (pl.guard_opt.margin_radii, pl.guard_opt.samples_per_step) == (0.2, 6)
+    assert make_planner("goa-mpc", planner_settings(1, "goa-mpc", {})).guard_opt == GuardOptions()
+    bad = planner_settings(1, "goa-mpc", {"planner": {"options": {"goa-mpc": {"guard_margin_radii": 0.2}}}})
+    with pytest.raises(OptionsError, match="guard_margin_radii"):
+        make_planner("goa-mpc", bad)

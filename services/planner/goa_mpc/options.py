@@ -42,16 +42,11 @@ class GoaMpcOptions(PlannerOptions):
     exact_returns: bool = Field(True, description="never plan what the command guard "
                                 "would refuse: no sample closer to the static returns as they "
                                 "are (the newest scan's and those remembered where the sensor "
-                                "does not look now: the guard's points) than guard_margin_radii "
-                                "or than the robot is now; the one-point-per-cell memory can "
+                                "does not look now: the guard's points) than the guard's "
+                                "margin (guard.margin_radii, at its guard.samples_per_step "
+                                "points of the first period) or than the robot is now; the one-point-per-cell memory can "
                                 "miss a corner by up to a cell, and the guard then stops the "
                                 "robot for good")
-    guard_margin_radii: float = Field(0.05, ge=0.0, description="the command guard's margin "
-                                      "(guard.margin_radii), radii")
-    guard_samples_per_step: int = Field(4, ge=1, le=64, description="the command guard's "
-                                        "points checked per control period "
-                                        "(guard.samples_per_step): the exact returns are "
-                                        "checked at as many points of the first period")
     guard_rank: bool = Field(True, description="a candidate whose next period the command "
                              "guard would slow or stop (its own scene: the returns it keeps, "
                              "the tracks at c + v t, the geofence) ranks below every candidate "

@@ -51,7 +51,7 @@ from shared.once import run_once
 
 from ..base import EventGate, Planner, PlanResult, register
 from ..goa import GOASwarm
-from ..guard import Scene
+from ..guard import GuardOptions, Scene
 from ..obstacles import Movers, blind_cone
 from ..route import Route, RouteConfig
 from ..trajectory import horizon_samples
@@ -99,6 +99,8 @@ class GoaMpcPlanner(Planner):
 
     def __init__(self, settings: Any = None):
         self.opt: GoaMpcOptions = options_of(settings or {})
+        g = _setting(settings, "guard", None)          # the planner service's command guard
+        self.guard_opt = g if isinstance(g, GuardOptions) else GuardOptions.model_validate(g or {})
         self.seed = int(_setting(settings, "seed", 0))
         self.event_period_s = float(_setting(settings, "event_period_s", 2.0))
         self.reset()
@@ -229,10 +231,10 @@ class GoaMpcPlanner(Planner):
         guard = None
         if o.guard_rank:                       # the guard's own scene: its points, tracks, fence
             gp = self.known.seen.points if o.exact_returns else np.zeros((0, 2))
-            guard = Scene.of(odom, obstacles, gp, (2.0 + o.guard_margin_radii) * R + sc.max_speed * dt)
+            guard = Scene.of(odom, obstacles, gp, (2.0 + self.guard_opt.margin_radii) * R + sc.max_speed * dt)
         return Problem(opt=o, lim=lim, R=R, T=T, goal=goal, fence=fence, movers=movers,
                        pred=pred, points=self.points, route=route, cone=cone, exact=exact,
-                       guard=guard)
+                       guard=guard, guard_opt=self.guard_opt)
 
     # ----------------------------------------------------------------- outputs
     def _event(self, now, odom, kind, detail, status, data=None) -> list[Event]:

@@ -35,6 +35,7 @@ import numpy as np
 from shared.messages import Bounds
 from shared.units import RobotScale
 
+from ..guard import GuardOptions
 from ..obstacles import ExactPoints, Movers, Prediction, StaticPoints, fence_sdf
 from ..route import Route
 from ..trajectory import accel_clamp, interp_matrix
@@ -147,6 +148,7 @@ class Problem:
     cone: tuple | None       # the sensor's blind sector, or None
     exact: ExactPoints | None = None   # the returns as they are, near the robot
     guard: Any = None        # the command guard's scene (guard.Scene) or None: ranks what it refuses last
+    guard_opt: GuardOptions = field(default_factory=GuardOptions)  # its margin, its points per period
 
     def __post_init__(self):
         o, R, lim = self.opt, self.R, self.lim
@@ -161,7 +163,7 @@ class Problem:
         self.far = R + max(self.soft, self.smargin) + o.static_k_sigma * self.points.sigma  # farther: no cost
         self.CT, self.r_ttc = self.pred.C[-1], R + self.margin + self.movers.extent
         if self.exact is not None:       # the guard's rule: the margin, or no closer than now
-            self.exact_floor = o.guard_margin_radii * R
+            self.exact_floor = self.guard_opt.margin_radii * R
             self.exact_now = float(self.exact.sdf(lim.p[None], self.far)[0]) - R
         self.guard_now: float | None = None
         self._tables()
@@ -174,10 +176,11 @@ class Problem:
     def exact_first(self, Q: np.ndarray) -> np.ndarray:
         """Least distance (N,) to the returns as they are (the command guard's points) over
         the first control period of rollouts Q (N, J, 2), at the guard's samples: the
-        fractions 1/S .. 1 of the way to the first sample (S = ``guard_samples_per_step``;
+        fractions 1/S .. 1 of the way to the first sample (S = the guard's ``samples_per_step``;
         the way within a period is straight). The guard checks the whole period, so a
         corner beside the way is nearest between the samples."""
-        f = np.arange(1, self.opt.guard_samples_per_step + 1) / self.opt.guard_samples_per_step
+        S = self.guard_opt.samples_per_step
+        f = np.arange(1, S + 1) / S
         P = self.lim.p[None, None] + f[None, :, None] * (Q[:, :1] - self.lim.p[None, None])
         return self.exact.sdf(P, self.far).min(axis=1)
 
@@ -254,7 +257,7 @@ class Problem:
         ``self.guard``) would slow or stop the first period of rollouts Q (N, J, 2): a
         motion whose least clearance at the guard's points of the period falls below its
         margin and below the clearance now (the way within a period is straight)."""
-        S = self.opt.guard_samples_per_step
+        S = self.guard_opt.samples_per_step
         f = np.arange(1, S + 1) / S
         p = self.lim.p
         P = p[None, None] + f[None, :, None] * (Q[:, :1] - p[None, None])
@@ -262,4 +265,4 @@ class Problem:
             self.guard_now = float(self.guard.clearance(p[None, None], np.zeros(1), self.R)[0])
         clear = self.guard.clearance(P, self.lim.dt * f, self.R)
         moving = np.hypot(Q[:, 0, 0] - p[0], Q[:, 0, 1] - p[1]) > 0.0
-        return moving & (clear < min(self.opt.guard_margin_radii * self.R, self.guard_now))
+        return moving & (clear < min(self.guard_opt.margin_radii * self.R, self.guard_now))
