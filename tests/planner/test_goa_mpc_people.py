@@ -240,26 +240,18 @@ def test_the_returns_are_kept_as_they_are_beside_the_cell_memory(scale):
             assert len(kn.exact.points) == 2                    # behind the robot now: kept
 
 
-@pytest.mark.parametrize("scale", [1.0, 100.0])
-def test_no_plan_the_command_guard_would_refuse(scale):
-    """A return B just beyond the robot's surface (0.02 R) shares a memory cell with a
-    return A farther away, and the cell keeps A: a slow creep towards B keeps the
-    memory's clearance, yet the guard (margin 0.05 R, or no closer than now) would stop
-    it, for good. With ``exact_returns`` that creep breaks the constraint; moving away
-    does not."""
-    from services.planner.goa_mpc.options import GoaMpcOptions
-    from services.planner.goa_mpc.problem import Limits, Problem
+def _points_problem_scene(pts, R, vmax, dt, J, K, goal, fence):
+    """What a goa-mpc Problem needs around a robot at rest at the origin with static
+    returns ``pts`` and no mover: (memory, exact returns, route, movers, prediction, limits)."""
+    from services.planner.goa_mpc.problem import Limits
     from services.planner.obstacles import ExactPoints, Movers, StaticPoints
     from services.planner.route import Route, RouteConfig
-    R, vmax, dt, J, K = 0.3 * scale, 1.0 * scale, 0.25, 4, 2
-    A, B = np.array([1.24 * R, 0.2 * R]), np.array([1.02 * R, 0.0])
-    p, goal = np.zeros(2), np.array([0.0, 20.0 * R])
-    fence = m.Bounds(xmin=-10 * R, xmax=10 * R, ymin=-10 * R, ymax=30 * R)
+
+    p = np.zeros(2)
     mem = StaticPoints(0.25 * R)
-    mem.add(np.array([A, B]), 0.0)
-    assert len(mem) == 1 and mem.array()[0] == pytest.approx(A)   # the cell kept A
+    mem.add(np.asarray(pts, float), 0.0)
     mem.local(p, 20 * R)
-    exact = ExactPoints(np.array([A, B]))
+    exact = ExactPoints(np.asarray(pts, float))
     exact.local(p, 20 * R)
     route = Route(RouteConfig(radius=R, cell=0.5 * R, spread=2 * R, world_margin=40 * R))
     route.update(0.0, p, goal, fence, mem.array(), None)
@@ -268,6 +260,24 @@ def test_no_plan_the_command_guard_would_refuse(scale):
     pred = mv.predict(t, np.zeros((J, 0)), fence).prune(p, vmax * t, R)
     lim = Limits(K=K, J=J, dt=dt, uni=False, speed=vmax, vmax=vmax, wmax=1.0, vmin=0.0, p=p,
                  v0=np.zeros(2), theta=0.0, omega=0.0, max_accel=0.0)
+    return mem, exact, route, mv, pred, lim
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_no_plan_the_command_guard_would_refuse(scale):
+    """A return B just beyond the robot's surface (0.02 R) shares a memory cell with a
+    return A farther away, and the cell keeps A: a slow creep towards B keeps the
+    memory's clearance, yet the guard (margin 0.05 R, or no closer than now) would stop
+    it, for good. With ``exact_returns`` that creep breaks the constraint; moving away
+    does not."""
+    from services.planner.goa_mpc.options import GoaMpcOptions
+    from services.planner.goa_mpc.problem import Problem
+    R, vmax, dt, J, K = 0.3 * scale, 1.0 * scale, 0.25, 4, 2
+    A, B = np.array([1.24 * R, 0.2 * R]), np.array([1.02 * R, 0.0])
+    goal = np.array([0.0, 20.0 * R])
+    fence = m.Bounds(xmin=-10 * R, xmax=10 * R, ymin=-10 * R, ymax=30 * R)
+    mem, exact, route, mv, pred, lim = _points_problem_scene([A, B], R, vmax, dt, J, K, goal, fence)
+    assert len(mem) == 1 and mem.array()[0] == pytest.approx(A)   # the cell kept A
     creep, away = np.tile([0.02 * vmax, 0.0], (K, 1)), np.tile([-0.02 * vmax, 0.0], (K, 1))
     U = lim.encode(np.array([creep, away]))
     for on in (False, True):
@@ -289,12 +299,10 @@ def test_no_plan_the_guard_refuses_between_its_samples(scale, unit):
     constraint; checked at the first sample alone (1 point per period) it did not."""
     from services.planner.guard import CommandGuard
     from services.planner.goa_mpc.options import GoaMpcOptions
-    from services.planner.goa_mpc.problem import Limits, Problem
-    from services.planner.obstacles import ExactPoints, Movers, StaticPoints
-    from services.planner.route import Route, RouteConfig
+    from services.planner.goa_mpc.problem import Problem
     R, vmax, dt, J, K = 0.25 * scale, 0.5 * scale, 0.1, 4, 2
     C = np.array([1.04 * R, 0.1 * R])
-    p, goal = np.zeros(2), np.array([0.0, 20.0 * R])
+    goal = np.array([0.0, 20.0 * R])
     v = np.array([0.0, 2.2 * R])                                 # 0.22 R in the period
     fence = m.Bounds(xmin=-10 * R, xmax=10 * R, ymin=-10 * R, ymax=30 * R)
     od = m.Odometry(stamp=0.0, seq=0, x=0.0, y=0.0, radius=R, max_speed=vmax, dt=dt,
@@ -303,18 +311,7 @@ def test_no_plan_the_guard_refuses_between_its_samples(scale, unit):
     cmd = m.VelocityCommand(stamp=0.0, vx=float(v[0]), vy=float(v[1]))
     guarded, _ = CommandGuard().check(cmd, od, msg)
     assert guarded.vy < cmd.vy                                   # the guard refuses it
-    mem = StaticPoints(0.25 * R)
-    mem.add(np.array([C]), 0.0)
-    mem.local(p, 20 * R)
-    exact = ExactPoints(np.array([C]))
-    exact.local(p, 20 * R)
-    route = Route(RouteConfig(radius=R, cell=0.5 * R, spread=2 * R, world_margin=40 * R))
-    route.update(0.0, p, goal, fence, mem.array(), None)
-    t = dt * np.arange(1, J + 1)
-    mv = Movers.empty()
-    pred = mv.predict(t, np.zeros((J, 0)), fence).prune(p, vmax * t, R)
-    lim = Limits(K=K, J=J, dt=dt, uni=False, speed=vmax, vmax=vmax, wmax=1.0, vmin=0.0, p=p,
-                 v0=np.zeros(2), theta=0.0, omega=0.0, max_accel=0.0)
+    mem, exact, route, mv, pred, lim = _points_problem_scene([C], R, vmax, dt, J, K, goal, fence)
     U = lim.encode(np.array([np.tile(v, (K, 1))]))
     first_exact = {}
     for S in (1, 4):
