@@ -111,11 +111,13 @@ SUMMARY_COLUMNS = (
     "blocked", "errors", "path_length_mean", "path_length_std", "path_length_median",
     "shortest_path", "straight_distance", "ratio_shortest_mean", "ratio_straight_mean",
     "arrival_time_mean", "arrival_time_std", "unsafe_time_mean", "smoothness_mean",
-    "min_clearance_min", "plan_ms_p50", "plan_ms_p99",
+    "min_clearance_min", "plan_ms_p50", "plan_ms_p99", "passive_collisions",
 )
 """summary.csv columns. Path, ratio, arrival and smoothness figures are over the
 successful runs only (None when there is none); unsafe time over every run; plan_ms_p50 /
-_p99 are the medians over runs of each run's own percentile, ms."""
+_p99 are the medians over runs of each run's own percentile, ms. passive_collisions: the
+collisions in which the robot did not close in (it stood or moved away while an obstacle
+walked into it; the episode's ``collision_kind``, docs/world.md)."""
 
 
 def _vals(rows: list[dict], key: str) -> np.ndarray:
@@ -158,6 +160,7 @@ def summarise(rows: Iterable[dict]) -> list[dict]:
             "min_clearance_min": _stat(_vals(rs, "min_clearance"), np.min),
             "plan_ms_p50": _stat(_vals(rs, "plan_ms_p50"), np.median),
             "plan_ms_p99": _stat(_vals(rs, "plan_ms_p99"), np.median),
+            "passive_collisions": sum(r.get("collision_kind") == "passive" for r in rs),
         })
     return out
 

@@ -168,6 +168,7 @@ class WorldCore:
         self.deadlines_missed = 0
         self.blocked_since: float | None = None
         self.collided_with: int | str | None = None
+        self.contact: dict[str, Any] | None = None   # who closed in at the collision
         self.substeps_max = 1
         c0 = self._swept(self.p[None].repeat(2, 0), np.stack([self.obs_p, self.obs_p]))
         self.min_clearance = float(c0.min()) if c0.size else math.inf
@@ -250,13 +251,16 @@ class WorldCore:
         self.tgt_p, self.tgt_v = PV[-1, -1], VV[-1, -1]
         if len(bad):
             j = int(bad[0])
+            sub_dt = self.dt / n
             if per_sub[j] < 0.0 and (wall[j] >= 0.0 or per_sub[j] <= wall[j]):
                 idx = int(np.argmin(clear[j]))
                 self.collided_with = self.obstacles[idx].id
+                self.contact = self._closing(R[j], R[j + 1], P[j], P[j + 1], idx, sub_dt)
                 self._finish("collision", f"collision with obstacle {idx} "
                              f"({self.obstacles[idx].source}) at t={t1:.2f} s")
             else:
                 self.collided_with = "bounds"
+                self.contact = self._closing(R[j], R[j + 1], None, None, None, sub_dt)
                 self._finish("collision", f"collision with the bounds at t={t1:.2f} s")
             return self.status
         if float(np.hypot(*(self.p - self.tgt_p))) <= self.tolerance:
@@ -330,6 +334,26 @@ class WorldCore:
         return swept_kernel.swept(np.ascontiguousarray(R, float), np.ascontiguousarray(P, float),
                                   self.ci, self.c_rad, self.bi, self.b_cos, self.b_sin,
                                   self.b_half, self.radius)
+
+    def _closing(self, a: np.ndarray, b: np.ndarray, pa: np.ndarray | None,
+                 pb: np.ndarray | None, idx: int | None, sub_dt: float) -> dict[str, Any]:
+        """Who closed the gap in the sub-step of a collision: the rate at which the
+        robot's own motion (a -> b, obstacles held at pa) and the obstacle's (pa -> pb,
+        robot held at a) shrank the clearance, length unit/s (positive: closing in).
+        ``kind`` is "passive" when the robot did not close in (standing, or moving away:
+        a person walking into it from behind), else "active". The bounds never move."""
+        if idx is None:
+            w = self._wall_clearance(np.stack([a, b]))
+            robot, obstacle = (float(w[0]) - float(w[1])) / sub_dt, 0.0
+        else:
+            def gap(r: np.ndarray, P: np.ndarray) -> float:
+                return float(self._swept(np.stack([r, r]), np.stack([P, P]))[0, idx])
+
+            c0 = gap(a, pa)
+            robot = (c0 - gap(b, pa)) / sub_dt                         # -dc/dt, robot's part
+            obstacle = (c0 - gap(a, pb)) / sub_dt                      # -dc/dt, obstacle's part
+        return {"kind": "active" if robot > 0.0 else "passive",
+                "robot_speed": robot, "obstacle_speed": obstacle}
 
     def _wall_clearance(self, pts: np.ndarray) -> np.ndarray:
         """Gap (P,) between the robot disc at pts (P, 2) and the nearest wall, length unit."""
@@ -428,6 +452,10 @@ class WorldCore:
             "bad_commands": self.bad_commands,
             "deadlines_missed": self.deadlines_missed,
             "collided_with": self.collided_with,
+            "collision_kind": self.contact["kind"] if self.contact else None,
+            "collision_robot_speed": self.contact["robot_speed"] if self.contact else None,
+            "collision_obstacle_speed": (self.contact["obstacle_speed"] if self.contact
+                                         else None),
             "obstacles": len(self.obstacles),
             "moving_obstacles": int(self.moving.sum()),
         }

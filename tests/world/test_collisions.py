@@ -143,3 +143,49 @@ def test_shape_gaps_are_exact_and_the_vectorised_set_agrees():
             assert got <= 0
         for gap in (0.0, 1.0, 3.0):
             assert group.keeps_gap(shapes[i], gap) == (want >= gap)
+
+
+def _mover(vx, x0=20.0):
+    return [{"shape": "circle", "radius": 1.0, "at": [x0, 50],
+             "motion": {"kind": "constant_velocity", "vx": vx, "vy": 0.0}}]
+
+
+def test_a_collision_says_who_closed_in():
+    """A mover walking into a still robot, or into one moving away more slowly, is a
+    passive collision; the robot driving into a still obstacle or the bounds is active.
+    The closing speeds are each side's share of -d(clearance)/dt."""
+    core = core_with(_mover(4.0), start=(50.0, 50.0))            # still robot, mover at 4/s
+    drive(core, 0.0, 0.0, 100)
+    m = core.metrics()
+    assert m["outcome"] == "collision" and m["collision_kind"] == "passive"
+    assert m["collision_robot_speed"] == pytest.approx(0.0)
+    assert m["collision_obstacle_speed"] == pytest.approx(4.0, rel=1e-6)
+
+    core = core_with(_mover(4.0), start=(50.0, 50.0))            # moving away at 1/s
+    drive(core, 1.0, 0.0, 100)
+    m = core.metrics()
+    assert m["collision_kind"] == "passive"
+    assert m["collision_robot_speed"] == pytest.approx(-1.0, rel=1e-6)
+
+    core = core_with(_mover(0.0), start=(30.0, 50.0))            # robot at a still disc
+    drive(core, -1.0, 0.0, 100)
+    m = core.metrics()
+    assert m["collision_kind"] == "active"
+    assert m["collision_robot_speed"] == pytest.approx(1.0, rel=1e-6)
+    assert m["collision_obstacle_speed"] == pytest.approx(0.0)
+
+    core = core_with([], start=(1.5, 50.0))                      # into the bounds
+    drive(core, -1.0, 0.0, 10)
+    m = core.metrics()
+    assert m["collided_with"] == "bounds" and m["collision_kind"] == "active"
+    assert core_with([], start=(50.0, 50.0)).metrics()["collision_kind"] is None
+
+
+def test_the_summary_counts_passive_collisions():
+    from services.evaluation.metrics import summarise
+
+    rows = [{"scenario": "s", "planner": "p", "outcome": o, "collision_kind": k}
+            for o, k in [("collision", "passive"), ("collision", "active"),
+                         ("success", None), ("collision", "passive")]]
+    (s,) = summarise(rows)
+    assert s["collisions"] == 3 and s["passive_collisions"] == 2
