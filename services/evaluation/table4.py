@@ -65,7 +65,9 @@ def _cells(s: dict | None, rows: list[dict]) -> list[str]:
     if s is None:
         return ["not run"] + ["–"] * (len(COLUMNS) - 1)
     n = s["runs"] or 1
-    return [_pct(s["success_rate"]), _pct(s["collisions"] / n), _pct(s["timeouts"] / n),
+    passive = s.get("passive_collisions") or 0
+    hit = _pct(s["collisions"] / n) + (f" ({passive} passive)" if passive else "")
+    return [_pct(s["success_rate"]), hit, _pct(s["timeouts"] / n),
             _f(s["ratio_shortest_mean"], 3), _f(s["arrival_time_mean"]), _f(_score(rows), 3)]
 
 
@@ -86,6 +88,8 @@ def table4_markdown(tracked: list[dict], truth: list[dict], command: str | None 
            "with exact velocities (evaluation only, never a service default). Collision and "
            "timeout as shares of the runs; path / shortest and arrival (simulation s) over "
            "the successful runs" + ("; score: mean of the lines' `score`." if has_score else ".")
+           + " A collision is *passive* when the robot did not close in (it stood or moved "
+           "away while an obstacle walked into it: `collision_kind`, docs/world.md)."
            + " Failures: tracker-caused = failed tracked, succeeded with truth; "
            "planner-caused = failed with both; truth-only = succeeded tracked, failed with "
            "truth (runs paired by seed).", ""]
