@@ -116,8 +116,12 @@ SUMMARY_COLUMNS = (
 """summary.csv columns. Path, ratio, arrival and smoothness figures are over the
 successful runs only (None when there is none); unsafe time over every run; plan_ms_p50 /
 _p99 are the medians over runs of each run's own percentile, ms. passive_collisions: the
-collisions in which the robot did not close in (it stood or moved away while an obstacle
-walked into it; the episode's ``collision_kind``, docs/world.md)."""
+collisions in which the robot did not close in (it stood, or moved away more slowly than
+an obstacle walking into it: the episode's ``collision_kind`` "at_rest" or "overtaken",
+docs/world.md)."""
+
+PASSIVE = ("at_rest", "overtaken")
+"""The episode's ``collision_kind`` values of a collision the robot did not close in."""
 
 
 def _vals(rows: list[dict], key: str) -> np.ndarray:
@@ -160,7 +164,7 @@ def summarise(rows: Iterable[dict]) -> list[dict]:
             "min_clearance_min": _stat(_vals(rs, "min_clearance"), np.min),
             "plan_ms_p50": _stat(_vals(rs, "plan_ms_p50"), np.median),
             "plan_ms_p99": _stat(_vals(rs, "plan_ms_p99"), np.median),
-            "passive_collisions": sum(r.get("collision_kind") == "passive" for r in rs),
+            "passive_collisions": sum(r.get("collision_kind") in PASSIVE for r in rs),
         })
     return out
 

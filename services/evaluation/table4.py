@@ -89,7 +89,8 @@ def table4_markdown(tracked: list[dict], truth: list[dict], command: str | None 
            "timeout as shares of the runs; path / shortest and arrival (simulation s) over "
            "the successful runs" + ("; score: mean of the lines' `score`." if has_score else ".")
            + " A collision is *passive* when the robot did not close in (it stood or moved "
-           "away while an obstacle walked into it: `collision_kind`, docs/world.md)."
+           "away more slowly than an obstacle walking into it: `collision_kind` at_rest or "
+           "overtaken, docs/world.md)."
            + " Failures: tracker-caused = failed tracked, succeeded with truth; "
            "planner-caused = failed with both; truth-only = succeeded tracked, failed with "
            "truth (runs paired by seed).", ""]

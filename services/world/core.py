@@ -340,8 +340,10 @@ class WorldCore:
         """Who closed the gap in the sub-step of a collision: the rate at which the
         robot's own motion (a -> b, obstacles held at pa) and the obstacle's (pa -> pb,
         robot held at a) shrank the clearance, length unit/s (positive: closing in).
-        ``kind`` is "passive" when the robot did not close in (standing, or moving away:
-        a person walking into it from behind), else "active". The bounds never move."""
+        ``kind``: "active" when the robot closed in; else "at_rest" when it did not move
+        in that sub-step (passive safety in Fraichard's sense: at rest when hit) or
+        "overtaken" when it moved away more slowly than the obstacle came (a person
+        catching it up from behind). The bounds never move."""
         if idx is None:
             w = self._wall_clearance(np.stack([a, b]))
             robot, obstacle = (float(w[0]) - float(w[1])) / sub_dt, 0.0
@@ -352,7 +354,9 @@ class WorldCore:
             c0 = gap(a, pa)
             robot = (c0 - gap(b, pa)) / sub_dt                         # -dc/dt, robot's part
             obstacle = (c0 - gap(a, pb)) / sub_dt                      # -dc/dt, obstacle's part
-        return {"kind": "active" if robot > 0.0 else "passive",
+        still = float(np.hypot(*(b - a))) <= 1e-12 * self.radius
+        kind = "active" if robot > 0.0 else ("at_rest" if still else "overtaken")
+        return {"kind": kind,
                 "robot_speed": robot, "obstacle_speed": obstacle}
 
     def _wall_clearance(self, pts: np.ndarray) -> np.ndarray:

@@ -36,7 +36,7 @@ def test_table_has_both_perceptions_and_score_only_when_lines_have_it():
     assert "score" not in md.split("## crowd")[1]
     pso = next(ln for ln in md.splitlines() if ln.startswith("| pso |"))
     assert "not run" in pso
-    passive = [dict(r, collision_kind="passive") if r["outcome"] == "collision" else r
+    passive = [dict(r, collision_kind="at_rest") if r["outcome"] == "collision" else r
                for r in TRACKED]
     goa = next(ln for ln in table4_markdown(passive, TRUTH).splitlines() if ln.startswith("| goa |"))
     assert goa.startswith("| goa | 50 % | 50 % | 25 % (1 passive) | 25 % | 25 % |")

@@ -151,20 +151,20 @@ def _mover(vx, x0=20.0):
 
 
 def test_a_collision_says_who_closed_in():
-    """A mover walking into a still robot, or into one moving away more slowly, is a
-    passive collision; the robot driving into a still obstacle or the bounds is active.
+    """A mover walking into a still robot is an at-rest collision, into one moving away
+    more slowly an overtaking; the robot driving into a still obstacle or the bounds is active.
     The closing speeds are each side's share of -d(clearance)/dt."""
     core = core_with(_mover(4.0), start=(50.0, 50.0))            # still robot, mover at 4/s
     drive(core, 0.0, 0.0, 100)
     m = core.metrics()
-    assert m["outcome"] == "collision" and m["collision_kind"] == "passive"
+    assert m["outcome"] == "collision" and m["collision_kind"] == "at_rest"
     assert m["collision_robot_speed"] == pytest.approx(0.0)
     assert m["collision_obstacle_speed"] == pytest.approx(4.0, rel=1e-6)
 
     core = core_with(_mover(4.0), start=(50.0, 50.0))            # moving away at 1/s
     drive(core, 1.0, 0.0, 100)
     m = core.metrics()
-    assert m["collision_kind"] == "passive"
+    assert m["collision_kind"] == "overtaken"
     assert m["collision_robot_speed"] == pytest.approx(-1.0, rel=1e-6)
 
     core = core_with(_mover(0.0), start=(30.0, 50.0))            # robot at a still disc
@@ -185,7 +185,7 @@ def test_the_summary_counts_passive_collisions():
     from services.evaluation.metrics import summarise
 
     rows = [{"scenario": "s", "planner": "p", "outcome": o, "collision_kind": k}
-            for o, k in [("collision", "passive"), ("collision", "active"),
-                         ("success", None), ("collision", "passive")]]
+            for o, k in [("collision", "at_rest"), ("collision", "active"),
+                         ("success", None), ("collision", "overtaken")]]
     (s,) = summarise(rows)
     assert s["collisions"] == 3 and s["passive_collisions"] == 2
