@@ -12,7 +12,7 @@ class TrackParams:
     init_speed_std: float          # initial velocity std of a new track, length unit/s
     gate_chi2: float               # Mahalanobis gate on the innovation (2 dof)
     gate_distance: float           # and Euclidean gate beyond the extents, length unit
-    confirm_hits: int              # consecutive hits to confirm
+    confirm_hits: int              # hits within the last confirm_window scans to confirm
     delete_misses: int             # consecutive misses to delete a confirmed track
     tentative_delete_misses: int   # ... a tentative one
     partial_k: float               # R inflation per unit of unseen extent (std/slack)
@@ -38,6 +38,9 @@ class TrackParams:
     rigid_min_extent: float = 0.0  # boxes smaller than this are not rigid: no extent memory
     max_obstacle_speed: float = math.inf  # no obstacle moves faster, length unit/s
     occluded_max_scans: int = 30   # a hidden confirmed track coasts this long before misses count
+    confirm_window: int = 4        # M-of-N confirmation: confirm_hits hits in this many scans
+    continue_tracks: bool = True   # a newborn where a confirmed track lost its detection
+    #                                continues it (its id, confirmed)
     motion_model: str = "imm-ct"   # "imm-ct" (CV / coordinated turns left and right),
     #                                "imm" (CV / manoeuvre bank) or "cv" (one CV filter)
     turn_rate: float = 0.5         # imm-ct: turn rate of the coordinated-turn models, rad/s

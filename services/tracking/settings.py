@@ -116,7 +116,17 @@ class TrackingParams(BaseModel):
     size_ratio_gate: float = Field(2.0, gt=0.0, description="a detection larger than this times the "
                                    "track's extent (plus size_gate_abs) is not that track")
     size_gate_abs: float | None = _len("absolute slack of that size gate, length unit")
-    confirm_hits: int = Field(3, ge=1, description="consecutive hits to confirm a track")
+    # track life: M-of-N confirmation
+    confirm_hits: int = Field(3, ge=1, description="hits to confirm a track (M of M-of-N): "
+                              "within the last confirm_window scans")
+    confirm_window: int = Field(4, ge=1, le=62, description="scans in which confirm_hits hits "
+                                "confirm a track (N of M-of-N; N = confirm_hits: consecutive "
+                                "hits): a leg hidden behind the other for single scans is "
+                                "still confirmed by its 4th scan")
+    continue_tracks: bool = Field(True, description="a track born within the gate of a "
+                                  "confirmed track that just lost its detection (outside "
+                                  "the Mahalanobis gate: a leg that started or turned) "
+                                  "continues it: its id, confirmed at once")
     delete_misses: int = Field(6, ge=1, description="consecutive misses to delete a confirmed track")
     tentative_delete_misses: int = Field(2, ge=1, description="misses to delete a tentative track")
     occluded_max_scans: int = Field(30, ge=0, description="a confirmed track hidden behind something "
@@ -243,7 +253,9 @@ class TrackingParams(BaseModel):
         return TrackParams(
             accel_std=self.accel_std, init_speed_std=self.init_speed_std,
             gate_chi2=self.gate_chi2, gate_distance=self.gate_distance,
-            confirm_hits=self.confirm_hits, delete_misses=self.delete_misses,
+            confirm_hits=self.confirm_hits, confirm_window=self.confirm_window,
+            continue_tracks=self.continue_tracks,
+            delete_misses=self.delete_misses,
             tentative_delete_misses=self.tentative_delete_misses, partial_k=self.partial_k,
             large_extent=self.large_extent, extent_decay=self.extent_decay,
             radius_alpha=self.radius_alpha, shape_votes=self.shape_votes,

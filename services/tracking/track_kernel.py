@@ -183,11 +183,31 @@ def second_rows(up, hits, t_seen, R_seen, rows, R, stamp, var_max):
 
 
 @njit(cache=True, error_model="numpy")
-def commit_rows(R_seen, x, x_last, x_seen, t_seen, hits, hit_streak, misses, occluded,
-                confirmed, rows, R, stamp, confirm_hits):
+def window_mask(window, confirm_hits):
+    """The bits of the last max(window, confirm_hits) scans of a hit history (<= 62)."""
+    n = min(max(window, confirm_hits), 62)
+    return (np.int64(1) << np.int64(n)) - np.int64(1)
+
+
+@njit(cache=True, error_model="numpy")
+def popcount(v):
+    """Set bits of a non-negative int64."""
+    c = 0
+    while v:
+        v &= v - np.int64(1)
+        c += 1
+    return c
+
+
+@njit(cache=True, error_model="numpy")
+def commit_rows(R_seen, x, x_last, x_seen, t_seen, hits, hit_streak, hit_hist, misses,
+                occluded, confirmed, rows, R, stamp, confirm_hits, window):
     """The track life of the updated tracks ``rows``: last measurement R, position seen,
-    time seen, hit counters, misses and occlusions cleared, confirmation after
-    ``confirm_hits`` consecutive hits. Returns how many were newly confirmed."""
+    time seen, hit counters, the hit history (bit 0: this scan) within the last ``window``
+    scans, misses and occlusions cleared; confirmation (M of N) once ``confirm_hits`` of
+    the last ``window`` scans were hits (``window`` = ``confirm_hits``: consecutive hits).
+    Returns how many were newly confirmed."""
+    mask = window_mask(window, confirm_hits)
     newly = 0
     for s in range(rows.size):
         t = rows[s]
@@ -199,9 +219,10 @@ def commit_rows(R_seen, x, x_last, x_seen, t_seen, hits, hit_streak, misses, occ
         t_seen[t] = stamp
         hits[t] += 1
         hit_streak[t] += 1
+        hit_hist[t] = ((hit_hist[t] << np.int64(1)) | np.int64(1)) & mask
         misses[t] = 0
         occluded[t] = 0
-        if not confirmed[t] and hit_streak[t] >= confirm_hits:
+        if not confirmed[t] and popcount(hit_hist[t]) >= confirm_hits:
             confirmed[t] = True
             newly += 1
     return newly
@@ -351,11 +372,12 @@ def _hidden_one(px, py, radius, margin, ranges, ox, oy, angle0, inc, range_max, 
 
 
 @njit(cache=True, error_model="numpy")
-def missed_rows(ut, x_pred, ext_t, merged, x, x_last, hit_streak, confirmed, occluded_scans,
-                misses, max_occluded, has_view, ranges, ox, oy, angle0, inc, range_max, full,
-                margin):
+def missed_rows(ut, x_pred, ext_t, merged, x, x_last, hit_streak, hit_hist, confirmed,
+                occluded_scans, misses, max_occluded, has_view, ranges, ox, oy, angle0, inc,
+                range_max, full, margin, mask):
     """``MultiTracker._missed`` in place: the tracks ``ut`` without a detection keep their
-    prediction as the last position and lose their hit streak; a confirmed one hidden
+    prediction as the last position, lose their hit streak and shift a miss into their
+    hit history (``mask``: its bits, ``window_mask``); a confirmed one hidden
     behind something nearer (``_hidden_one``, its near side 0.5 ext_t from the predicted
     centre, ``margin`` = gate_distance) or merged coasts (up to ``max_occluded`` scans),
     the others count a miss."""
@@ -368,6 +390,7 @@ def missed_rows(ut, x_pred, ext_t, merged, x, x_last, hit_streak, confirmed, occ
         occ = occ or merged[t]
         x_last[t, 0], x_last[t, 1] = x[t, 0], x[t, 1]
         hit_streak[t] = 0
+        hit_hist[t] = (hit_hist[t] << np.int64(1)) & mask
         if occ and confirmed[t] and occluded_scans[t] < max_occluded:
             occluded_scans[t] += 1
         else:

@@ -3,14 +3,17 @@ bank, ``filters.py``), associate (``association.py``), measure each pair (the ex
 ``extent.py``), update, then track life (births, confirmation, deletion, the divergence
 guard) and classification (``tracks.py``). Pure: time comes in as arguments.
 
-A missed detection is a predict without update. Tracks are born tentative, confirmed after
-``confirm_hits`` consecutive hits and deleted after ``delete_misses`` consecutive misses
+A missed detection is a predict without update. Tracks are born tentative, confirmed once
+``confirm_hits`` of the last ``confirm_window`` scans were hits (M of N: a leg hidden behind
+the other for a scan does not restart the count) and deleted after ``delete_misses`` consecutive misses
 (``tentative_delete_misses`` for tentative ones). A confirmed track hidden behind something
 nearer coasts up to ``occluded_max_scans``. A detection much larger than its track that
 another confirmed track (left without a detection) also gates, or whose returns cover such
 a track's outline, is obstacles merged into one cluster (``merge_ratio``): none is updated
 with its centre, all coast. A track whose numbers are not finite or whose position std
-exceeds ``max_pos_std`` is deleted before it is published (``stats["diverged"]``).
+exceeds ``max_pos_std`` is deleted before it is published (``stats["diverged"]``). A track
+born where a confirmed one just lost its detection continues it (``continue_tracks``,
+``tracks.continuations``: same id, confirmed; ``stats["continued"]``).
 Free-space evidence (``freespace.py``, given per scan by the core) goes to the track whose
 outline its returns are nearest to (``fs_age``: scans since the last).
 """
@@ -30,7 +33,7 @@ from .filters import FilterBank, H, inv_2x2, make_F, make_Q, model_matrices  # n
 from .params import TrackParams
 from .segmentation import Detections, ScanView
 from .tracks import (FS_NEVER, RING_CODES, RING_NAMES, Track, approach,  # noqa: F401
-                     births, classify, diverged, track_dtype)
+                     births, classify, continuations, diverged, track_dtype)
 
 _tk = LazyModule(f"{__package__}.track_kernel")   # compiled stages (numba), on first use
 # the missed tracks' occlusion test without a view (or of an empty one): nothing hidden
@@ -49,7 +52,7 @@ class MultiTracker:
         self.tracks: list[Track] = []
         self.next_id = 0
         self.stats = {"born": 0, "deleted": 0, "confirmed": 0, "absorbed": 0, "merged": 0,
-                      "diverged": 0}
+                      "diverged": 0, "continued": 0}
         self._stamp = 0.0
         self.moving_merged = np.zeros(0, np.intp)
 
@@ -182,6 +185,16 @@ class MultiTracker:
         if div.any():
             self.stats["diverged"] += int(div.sum())
             keep &= ~div
+        if new is not None and p.continue_tracks:
+            # a newborn where a confirmed track just lost its detection continues it
+            old, nb = continuations(tab, new, x_pred, ext_t, reach, p)
+            old, nb = old[keep[old]], nb[keep[old]]
+            if old.size:
+                self.stats["continued"] += int(old.size)
+                new["id"][nb] = tab["id"][old]
+                self.stats["confirmed"] += int((~new["confirmed"][nb]).sum())
+                new["confirmed"][nb] = True
+                keep[old] = False
         if new is not None or not keep.all():
             self._relayout(None if keep.all() else keep, new)
         self.classify()
@@ -216,11 +229,12 @@ class MultiTracker:
         has_view = view is not None and view.ranges.size > 0 and view.inc != 0
         v = view if has_view else _NO_VIEW
         _tk.missed_rows(np.ascontiguousarray(ut, np.intp), x_pred, ext_t, tab["merged"],
-                        tab["x"], tab["x_last"], tab["hit_streak"], tab["confirmed"],
-                        tab["occluded_scans"], tab["misses"], int(p.occluded_max_scans),
-                        has_view, v.ranges, float(v.origin[0]), float(v.origin[1]),
-                        float(v.angle0), float(v.inc), float(v.range_max),
-                        bool(v.full_circle), float(p.gate_distance))
+                        tab["x"], tab["x_last"], tab["hit_streak"], tab["hit_hist"],
+                        tab["confirmed"], tab["occluded_scans"], tab["misses"],
+                        int(p.occluded_max_scans), has_view, v.ranges, float(v.origin[0]),
+                        float(v.origin[1]), float(v.angle0), float(v.inc), float(v.range_max),
+                        bool(v.full_circle), float(p.gate_distance),
+                        _tk.window_mask(int(p.confirm_window), int(p.confirm_hits)))
 
     def _births(self, dets: Detections, js: np.ndarray, stamp: float) -> np.ndarray | None:
         """New rows for the spare detections ``js``; a detection whose centre or R is not
@@ -266,10 +280,11 @@ class MultiTracker:
                 r2 = rows[second]
                 self.bank.two_point(tab, r2, m.z[second], m.R[second],
                                     self._stamp - tab["t_seen"][r2])
-        # the track life of the updated: seen now, hits counted, confirmed after
-        # confirm_hits consecutive ones
+        # the track life of the updated: seen now, hits counted, confirmed once
+        # confirm_hits of the last confirm_window scans were hits (M of N)
         self.stats["confirmed"] += _tk.commit_rows(
             tab["R_seen"], tab["x"], tab["x_last"], tab["x_seen"], tab["t_seen"], tab["hits"],
-            tab["hit_streak"], tab["misses"], tab["occluded_scans"], tab["confirmed"], rows,
-            m.R, float(self._stamp), int(p.confirm_hits))
+            tab["hit_streak"], tab["hit_hist"], tab["misses"], tab["occluded_scans"],
+            tab["confirmed"], rows, m.R, float(self._stamp), int(p.confirm_hits),
+            int(p.confirm_window))
 

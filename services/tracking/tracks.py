@@ -53,6 +53,7 @@ def track_dtype(models: int) -> np.dtype:
         ("t_seen", float),       # stamp of the last update, s
         ("born", float),         # stamp of the birth, s
         ("age", np.int64), ("hits", np.int64), ("hit_streak", np.int64),
+        ("hit_hist", np.int64),  # bit i: a hit i scans ago (bit 0 this scan; M-of-N)
         ("misses", np.int64), ("occluded_scans", np.int64),
         ("confirmed", bool), ("moving", bool), ("mv_count", np.int64), ("st_count", np.int64),
         ("d2", float),           # chi-square statistic of v = 0
@@ -195,6 +196,7 @@ def births(dets: Detections, js: np.ndarray, stamp: float, first_id: int, dtype:
     new["born"] = stamp
     new["hits"] = 1
     new["hit_streak"] = 1
+    new["hit_hist"] = 1
     new["confirmed"] = p.confirm_hits <= 1
     new["last_detection"] = js
     new["R_seen"] = R
@@ -229,3 +231,39 @@ def approach(tab: np.ndarray, robot_pos: np.ndarray, robot_vel: np.ndarray,
     rp, rv = np.asarray(robot_pos, float), np.asarray(robot_vel, float)
     _tk.approach_rows(tab["x"], tab["radial_rate"], tab["approaching"], float(rp[0]),
                       float(rp[1]), float(rv[0]), float(rv[1]), float(deadband))
+
+
+def continuations(tab: np.ndarray, new: np.ndarray, x_pred: np.ndarray, ext_t: np.ndarray,
+                  reach: np.ndarray, p: TrackParams) -> tuple[np.ndarray, np.ndarray]:
+    """Newborn rows that continue a lost track: (rows of ``tab``, rows of ``new``), pairs.
+
+    A confirmed track that counted a miss this scan (not hidden, not merged: its detection
+    fell outside the Mahalanobis gate, a leg that started or turned sharply) and a track
+    born this scan within the Euclidean gate of its prediction (``gate_distance`` plus
+    half their extents), within its reach (``max_obstacle_speed`` x the time since it was
+    seen, ``reach``) and of its size (the association's size gate) are one object: the
+    newborn takes the old id and is confirmed, the old row goes. Nearest pairs first, each
+    row at most once."""
+    if tab.size == 0 or new.size == 0:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    lost = tab["confirmed"] & (tab["last_detection"] < 0) & (tab["misses"] > 0) \
+        & ~tab["merged"]
+    if not lost.any():
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    z = new["x"][:, :2]
+    ext_n = np.where(new["score"] > 0, 2.0 * new["radius"], new["size"][:, 0])
+    slack = 0.5 * (ext_t[:, None] + ext_n[None, :])
+    d = np.hypot(z[None, :, 0] - x_pred[:, None, 0], z[None, :, 1] - x_pred[:, None, 1])
+    j = np.hypot(z[None, :, 0] - tab["x_last"][:, None, 0],
+                 z[None, :, 1] - tab["x_last"][:, None, 1])
+    ok = lost[:, None] & (d <= p.gate_distance + slack) & (j <= reach[:, None] + slack) \
+        & (ext_n[None, :] <= p.size_ratio_gate * ext_t[:, None] + p.size_gate_abs)
+    rows, cols = [], []
+    for f in np.argsort(np.where(ok, d, np.inf), axis=None, kind="stable"):
+        t, n = divmod(int(f), new.size)
+        if not ok[t, n]:
+            break
+        if t not in rows and n not in cols:
+            rows.append(t)
+            cols.append(n)
+    return np.array(rows, np.intp), np.array(cols, np.intp)

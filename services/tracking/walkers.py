@@ -8,15 +8,18 @@ A check of a recording without labels (``goanav eval-tracking --bag FILE`` witho
    each other are one blob, at their mean;
 2. blobs are linked from scan to scan by optimal assignment (scipy's
    linear_sum_assignment) within ``step_m`` (0.5 m) per scan since the path was last
-   seen, a path surviving ``gap_scans`` scans unseen: with hindsight, the paths of the
-   recording;
-3. a *walker* is a path that gets farther than ``travel_m`` (1 m) from where it was first
-   seen within ``travel_s`` (2 s) of it (walking from the start: not a static object whose
-   path a passer-by continued); its first sight is its first blob (a path broken by a long occlusion starts
-   again: its first sight is then the end of the occlusion);
-4. per walker: the first scan, within ``within_s`` (0.5 s) of first sight, where a
+   seen and no farther than a person walks in that time (``slack_m`` + ``max_speed_m_s``
+   x the time: a path does not jump 1-3 m after a gap to another blob), a path
+   surviving ``gap_scans`` scans unseen: with hindsight, the paths of the recording;
+3. a path *walks* from the first blob from which it gets farther than ``walking_m_s`` x
+   ``within_s`` (0.25 m) within ``within_s`` (its *onset*: a person who stood still is
+   first seen walking when they start); a *walker* is a path that gets farther than
+   ``travel_m`` (1 m) from its onset within ``travel_s`` (2 s) of it (a path broken by a
+   long occlusion starts again);
+4. per walker: the first scan, within ``within_s`` (0.5 s) of its onset, where a
    published confirmed *moving* track lies within ``match_m`` (0.5 m) of the walker's
-   blob; ``time_to_moving_s`` is that time (or none).
+   blob; ``time_to_moving_s`` is that time (or none). ``WalkerCheck(max_speed_m_s=inf,
+   walking_m_s=0)`` is the check before (no speed limit on links, onset = first blob).
 
 Also ``wall_static_fraction``: of the (scan, confirmed track) samples that are walls (a
 box longer than ``wall_m``, 1 m, at most ``wall_thin`` (0.3) times as thick: not two
@@ -50,6 +53,32 @@ class WalkerCheck:
     match_m: float = 0.5
     wall_m: float = 1.0
     wall_thin: float = 0.3
+    max_speed_m_s: float = 2.5   # a link is no faster than this (+ slack_m), m/s
+    slack_m: float = 0.25        # a blob's centre jumps by half a stride (a leg hidden), m
+    walking_m_s: float = 0.5     # onset: farther than this x within_s within within_s
+
+
+def link_gate(last: np.ndarray, gap: np.ndarray, since: np.ndarray, b: np.ndarray,
+              step: float, slack: float, vmax: float) -> tuple[np.ndarray, np.ndarray]:
+    """(d (P, B), ok (P, B)): distances from the paths' last blobs ``last`` (P, 2), seen
+    ``gap`` (P,) scans and ``since`` (P,) s ago, to this scan's blobs ``b`` (B, 2), and
+    whether a link is allowed: d <= min(step x gap, slack + vmax x since)."""
+    d = np.hypot(last[:, None, 0] - b[None, :, 0], last[:, None, 1] - b[None, :, 1])
+    reach = np.minimum(step * gap, slack + vmax * since)
+    return d, d <= reach[:, None]
+
+
+def onset(t: np.ndarray, xy: np.ndarray, within_s: float, dist: float) -> int | None:
+    """Index of the first blob from which the path gets farther than ``dist`` within
+    ``within_s`` s (``t`` (n,) s, ``xy`` (n, 2)), None if it never does; 0 for
+    ``dist`` <= 0 (the first blob)."""
+    if dist <= 0.0:
+        return 0 if t.size else None
+    for i in range(t.size):
+        w = (t > t[i]) & (t - t[i] <= within_s + 1e-6)
+        if w.any() and np.hypot(*(xy[w] - xy[i]).T).max() > dist:
+            return i
+    return None
 
 
 @dataclass
@@ -102,8 +131,9 @@ def check_walkers(scans: Iterable, params: dict[str, Any] | None = None,
         if live and b.shape[0]:
             last = np.array([p.xy[-1] for p in live])
             gap = np.array([k - p.last_k for p in live], float)
-            d = np.hypot(last[:, None, 0] - b[None, :, 0], last[:, None, 1] - b[None, :, 1])
-            ok = d <= m(chk.step_m) * gap[:, None]
+            since = scan.stamp - np.array([p.t[-1] for p in live])
+            d, ok = link_gate(last, gap, since, b, m(chk.step_m), m(chk.slack_m),
+                              m(chk.max_speed_m_s))
             if ok.any():
                 r, c = linear_sum_assignment(np.where(ok, d, 1e9))
                 for i, j in zip(r, c):
@@ -132,20 +162,24 @@ def check_walkers(scans: Iterable, params: dict[str, Any] | None = None,
     walkers: list[float | None] = []
     per: list[dict[str, Any]] = []
     for p in done:
-        xy = np.array(p.xy)
-        early = np.asarray(p.t) - p.t[0] <= chk.travel_s
+        xy, ts = np.array(p.xy), np.asarray(p.t)
+        i = onset(ts, xy, chk.within_s, from_metres(chk.walking_m_s * chk.within_s, unit))
+        if i is None:
+            continue
+        xy, ts, ks = xy[i:], ts[i:], p.k[i:]
+        early = ts - ts[0] <= chk.travel_s
         if np.hypot(*(xy[early] - xy[0]).T).max() <= from_metres(chk.travel_m, unit):
             continue
         ttm = None
-        for t, kk, c in zip(p.t, p.k, xy):
-            if t - p.t[0] > chk.within_s + 1e-6:
+        for t, kk, c in zip(ts, ks, xy):
+            if t - ts[0] > chk.within_s + 1e-6:
                 break
             mv = published[kk][1]
             if mv.size and np.hypot(*(mv - c).T).min() <= from_metres(chk.match_m, unit):
-                ttm = t - p.t[0]
+                ttm = t - ts[0]
                 break
         walkers.append(ttm)
-        per.append({"t": p.t[0], "x": float(xy[0, 0]), "y": float(xy[0, 1]), "k": p.k[0],
+        per.append({"t": ts[0], "x": float(xy[0, 0]), "y": float(xy[0, 1]), "k": ks[0],
                     "time_to_moving_s": ttm})
     n = len(walkers)
     found = [t for t in walkers if t is not None]

@@ -81,6 +81,8 @@ def missed(mt, ut: np.ndarray, x_pred: np.ndarray, ext_t: np.ndarray, view) -> N
     occ |= tab["merged"][ut]
     tab["x_last"][ut] = tab["x"][ut, :2]
     tab["hit_streak"][ut] = 0
+    n = min(max(p.confirm_window, p.confirm_hits), 62)
+    tab["hit_hist"][ut] = (tab["hit_hist"][ut] << 1) & ((1 << n) - 1)
     coast = occ & tab["confirmed"][ut] & (tab["occluded_scans"][ut] < p.occluded_max_scans)
     tab["occluded_scans"][ut[coast]] += 1
     tab["misses"][ut[~coast]] += 1

@@ -329,10 +329,11 @@ def test_gate_inputs_and_commit_are_numpys():
             want = up & (tab["hits"][rows] == 1) & (var_v < lim)
             assert same(tk.second_rows(up, tab["hits"], tab["t_seen"], tab["R_seen"], rows, R,
                                        1.25, lim), want)
+            tab["hit_hist"] = rng.integers(0, 16, T)
             a, b = tab.copy(), tab.copy()
             n = tk.commit_rows(a["R_seen"], a["x"], a["x_last"], a["x_seen"], a["t_seen"],
-                               a["hits"], a["hit_streak"], a["misses"], a["occluded_scans"],
-                               a["confirmed"], rows, R, 1.25, 3)
+                               a["hits"], a["hit_streak"], a["hit_hist"], a["misses"],
+                               a["occluded_scans"], a["confirmed"], rows, R, 1.25, 3, 4)
             b["R_seen"][rows] = R
             pos = b["x"][rows, :2]
             b["x_last"][rows] = pos
@@ -340,9 +341,11 @@ def test_gate_inputs_and_commit_are_numpys():
             b["t_seen"][rows] = 1.25
             b["hits"][rows] += 1
             b["hit_streak"][rows] += 1
+            b["hit_hist"][rows] = ((b["hit_hist"][rows] << 1) | 1) & 15
             b["misses"][rows] = 0
             b["occluded_scans"][rows] = 0
-            newly = ~b["confirmed"][rows] & (b["hit_streak"][rows] >= 3)
+            bits = np.array([bin(int(v)).count("1") for v in b["hit_hist"][rows]], int)
+            newly = ~b["confirmed"][rows] & (bits >= 3)
             b["confirmed"][rows[newly]] = True
             assert n == int(newly.sum()) and same_tab(a, b)
             ids = tab["id"] + rng.integers(0, 3, T)

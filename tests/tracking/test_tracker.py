@@ -425,3 +425,76 @@ def test_tracks_inside_a_merged_cluster_stay_with_it():
     for t in mt.tracks:
         assert np.hypot(*(t.pos - centre)) <= 2.0          # inside the cluster
         assert np.hypot(*t.vel) < 1.0                      # no longer walking on
+
+
+def leg_params(unit: str, **kw):
+    """The tracker's defaults for data in ``unit`` (physical: no robot), ``kw`` set."""
+    return TrackingParams(**kw).resolved(unit)[0].track_params()
+
+
+def walk_leg(mt: MultiTracker, seen, unit: str) -> list[bool]:
+    """A leg (radius 0.05 m) walking at 1.2 m/s, 10 Hz, seen in the scans where ``seen`` is
+    True (hidden behind the other leg otherwise); its track's confirmed flag per scan."""
+    from shared.units import from_metres
+    m = lambda v: from_metres(v, unit)  # noqa: E731
+    out = []
+    for k, s in enumerate(seen):
+        z = np.array([[m(2.0) + m(1.2) * 0.1 * k, m(1.0)]])
+        d = dets_at(z if s else np.zeros((0, 2)), radius=m(0.05), std=m(0.01))
+        mt.step(d, 0.1 * k, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+        out.append(len(mt.tracks) == 1 and mt.tracks[0].confirmed)
+    assert len(mt.tracks) == 1 and mt.tracks[0].id == 0     # one track all along
+    return out
+
+
+@pytest.mark.parametrize("unit", ["m", "cm"])
+def test_a_leg_hidden_for_single_scans_is_confirmed_by_its_4th_scan(unit):
+    # M of N: 3 hits within the last 4 scans confirm; a single miss does not restart it
+    for seen in ([True, False, True, True], [True, True, False, True]):
+        assert walk_leg(MultiTracker(leg_params(unit)), seen, unit) == [False] * 3 + [True]
+    # two single misses (the traced demo walker): the 3rd hit of the last 4 at scan 6
+    seen = [True, False, True, False, True, True]
+    assert walk_leg(MultiTracker(leg_params(unit)), seen, unit) == [False] * 5 + [True]
+    # the consecutive rule (window = hits) restarts after each miss: 7th scan
+    seen += [True]
+    got = walk_leg(MultiTracker(leg_params(unit, confirm_window=3)), seen, unit)
+    assert got == [False] * 6 + [True]
+    # seen every other scan: never 3 of any 4, never confirmed
+    seen = [True, False] * 5
+    assert not any(walk_leg(MultiTracker(leg_params(unit)), seen, unit))
+
+
+@pytest.mark.parametrize("unit", ["m", "cm"])
+def test_a_leg_that_starts_walking_keeps_its_confirmed_track(unit):
+    """A leg standing still (a confirmed static track) that steps off at 2.5 m/s: its first
+    step lands outside the static track's Mahalanobis gate, so a track is born there; it
+    continues the lost one (same id, confirmed at once) instead of waiting 3 scans as a
+    new tentative one. Off (``continue_tracks=False``): a new id, tentative."""
+    from shared.units import from_metres
+    m = lambda v: from_metres(v, unit)  # noqa: E731
+
+    def run_leg(**kw):
+        mt = MultiTracker(leg_params(unit, **kw))
+        xs = [m(2.0)] * 10 + [m(2.0) + m(0.25) * i for i in range(1, 4)]
+        for k, x in enumerate(xs):
+            d = dets_at([[x, m(1.0)]], radius=m(0.05), std=m(0.01))
+            mt.step(d, 0.1 * k, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+            if k == 10:
+                after_step = [(t.id, t.confirmed) for t in mt.tracks]
+        return after_step, mt
+    got, mt = run_leg()
+    assert got == [(0, True)] and mt.stats["continued"] == 1
+    assert [t.id for t in mt.tracks] == [0] and mt.tracks[0].confirmed
+    got, mt = run_leg(continue_tracks=False)
+    assert (0, True) in got and (1, False) in got and mt.stats["continued"] == 0
+
+
+def test_a_track_born_far_from_a_lost_one_does_not_continue_it():
+    """Beyond the gate distance (plus half the extents) of the lost track: a new track."""
+    mt = MultiTracker(leg_params("m"))
+    for k in range(10):
+        mt.step(dets_at([[2.0, 1.0]], radius=0.05, std=0.01), 0.1 * k, 0.1 if k else 0.0,
+                np.zeros(2), np.zeros(2))
+    mt.step(dets_at([[2.0 + 0.5 + 0.05 + 0.1, 1.0]], radius=0.05, std=0.01), 1.0, 0.1,
+            np.zeros(2), np.zeros(2))
+    assert sorted((t.id, t.confirmed) for t in mt.tracks) == [(0, True), (1, False)]

@@ -10,7 +10,7 @@ import pytest
 from services.tracking.association import associate, on_walls
 from services.tracking.replay import iter_bag_scans
 from services.tracking.tracks import track_dtype
-from services.tracking.walkers import blobs, check_walkers
+from services.tracking.walkers import blobs, check_walkers, link_gate, onset
 from tests.conftest import data_path
 
 
@@ -58,15 +58,40 @@ def test_blobs_join_the_two_legs_of_a_person():
 
 def test_walkers_of_the_demo_recording_are_moving_and_walls_static():
     bag = data_path("leg_tracker_demo", "demo_stationary_simple_environment.bag")
-    # 360 scans (36 s) with 27 walkers and walls in view; measured 22 of 27 walkers moving
-    # within 0.5 s (before the merged clusters' update and the wall gate: 16), 98 % of the
-    # wall samples static. With the own extents (default since) 17 of 27 and 100 %: three
-    # of the window's 27 are static blobs whose path a passer-by continues, so its count
-    # moves by 2-5 with small changes (docs/tracking.md, "The late demo walkers"); on the
-    # whole recording 52 of 66 either way, walls 95.6 -> 99.5 % static
+    # 360 scans (36 s), walls in view. The check's walkers (links no faster than a person
+    # walks, first sight = the start of walking): 19; measured 19 of 19 a confirmed moving
+    # track within 0.5 s (M-of-N confirmation and continued tracks; consecutive hits and
+    # no continuation: 15 of 19), 100 % of the wall samples static. docs/tracking.md,
+    # "The late demo walkers"
     r = check_walkers(islice(iter_bag_scans(bag, "/scan"), 640, 1000))
-    assert r["scans"] == 360 and r["walkers"] >= 20
+    assert r["scans"] == 360 and r["walkers"] >= 15
     assert r["wall_samples"] > 300 and r["wall_static_fraction"] >= 0.97
-    assert r["moving_within_share"] >= 0.6
+    assert r["moving_within_share"] >= 0.85
     for w in r["per_walker"]:
         assert w["time_to_moving_s"] is None or 0.0 <= w["time_to_moving_s"] <= 0.5 + 1e-6
+
+
+def test_a_walker_starts_when_it_starts_walking():
+    # stands 1 s at the origin (centre jitter 2 cm), then walks at 1.2 m/s along x
+    t = np.round(np.arange(0.0, 2.5, 0.1), 3)
+    x = np.where(t < 1.0, 0.02 * (-1.0) ** np.arange(t.size), 1.2 * (t - 1.0))
+    xy = np.stack([x, np.zeros_like(x)], axis=1)
+    i = onset(t, xy, within_s=0.5, dist=0.25)
+    # the first blob from which it gets farther than 0.25 m within 0.5 s: t = 0.7 (at
+    # -0.02 m; at 1.2 s it is 0.24 m on), within 0.5 s before it starts
+    assert t[i] == pytest.approx(0.7)
+    assert onset(t[:10], xy[:10], within_s=0.5, dist=0.25) is None   # never walks
+    # the same in centimetres
+    assert onset(t, 100.0 * xy, within_s=0.5, dist=25.0) == i
+
+
+def test_a_path_does_not_jump_to_a_passer_by_after_a_gap():
+    last = np.array([[0.0, 0.0], [0.0, 0.0]])
+    gap, since = np.array([1.0, 6.0]), np.array([0.1, 0.6])
+    b = np.array([[0.45, 0.0], [2.0, 0.0]])
+    for s in (1.0, 100.0):   # m and cm
+        d, ok = link_gate(s * last, gap, since, s * b, 0.5 * s, 0.25 * s, 2.5 * s)
+        # one scan on: 0.45 m is a step (limit 0.5); 0.6 s on: 2 m is no walk (limit 1.75)
+        assert ok.tolist() == [[True, False], [True, False]]
+        # the gate before (0.5 m per scan unseen) let the path jump the 2 m
+        assert (d <= 0.5 * s * gap[:, None]).tolist() == [[True, False], [True, True]]
