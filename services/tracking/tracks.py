@@ -241,9 +241,9 @@ def continuations(tab: np.ndarray, new: np.ndarray, x_pred: np.ndarray, ext_t: n
     fell outside the Mahalanobis gate, a leg that started or turned sharply) and a track
     born this scan within the Euclidean gate of its prediction (``gate_distance`` plus
     half their extents), within its reach (``max_obstacle_speed`` x the time since it was
-    seen, ``reach``) and of its size (the association's size gate) are one object: the
-    newborn takes the old id and is confirmed, the old row goes. Nearest pairs first, each
-    row at most once."""
+    seen, ``reach``) and of its size (the association's size gate, both ways) are one
+    object: the newborn takes the old id and is confirmed, the old row goes. Nearest pairs
+    first, each row at most once."""
     if tab.size == 0 or new.size == 0:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)
     lost = tab["confirmed"] & (tab["last_detection"] < 0) & (tab["misses"] > 0) \
@@ -256,8 +256,10 @@ def continuations(tab: np.ndarray, new: np.ndarray, x_pred: np.ndarray, ext_t: n
     d = np.hypot(z[None, :, 0] - x_pred[:, None, 0], z[None, :, 1] - x_pred[:, None, 1])
     j = np.hypot(z[None, :, 0] - tab["x_last"][:, None, 0],
                  z[None, :, 1] - tab["x_last"][:, None, 1])
-    ok = lost[:, None] & (d <= p.gate_distance + slack) & (j <= reach[:, None] + slack) \
-        & (ext_n[None, :] <= p.size_ratio_gate * ext_t[:, None] + p.size_gate_abs)
+    # of one size (the association's size gate, both ways: a leg does not continue a wall)
+    alike = (ext_n[None, :] <= p.size_ratio_gate * ext_t[:, None] + p.size_gate_abs) \
+        & (ext_t[:, None] <= p.size_ratio_gate * ext_n[None, :] + p.size_gate_abs)
+    ok = lost[:, None] & (d <= p.gate_distance + slack) & (j <= reach[:, None] + slack) & alike
     rows, cols = [], []
     for f in np.argsort(np.where(ok, d, np.inf), axis=None, kind="stable"):
         t, n = divmod(int(f), new.size)

@@ -498,3 +498,22 @@ def test_a_track_born_far_from_a_lost_one_does_not_continue_it():
     mt.step(dets_at([[2.0 + 0.5 + 0.05 + 0.1, 1.0]], radius=0.05, std=0.01), 1.0, 0.1,
             np.zeros(2), np.zeros(2))
     assert sorted((t.id, t.confirmed) for t in mt.tracks) == [(0, True), (1, False)]
+
+
+@pytest.mark.parametrize("unit", ["m", "cm"])
+def test_a_leg_born_beside_a_lost_wall_does_not_continue_it(unit):
+    """A wall piece (a 2 m box) that loses its detection and a leg (6 cm) born within the
+    gate of its outline are two objects: the leg is a new tentative track."""
+    from shared.units import from_metres
+    m = lambda v: from_metres(v, unit)  # noqa: E731
+    mt = MultiTracker(leg_params(unit))
+    wall = dets_at([[m(0.5), m(-1.0)]], radius=m(1.0), std=m(0.01))
+    wall = dataclasses.replace(wall, is_circle=np.zeros(1, bool), length=np.array([m(2.0)]),
+                               width=np.array([m(0.1)]))
+    for k in range(10):
+        mt.step(wall, 0.1 * k, 0.1 if k else 0.0, np.zeros(2), np.zeros(2))
+    assert [(t.id, t.confirmed, t.is_circle) for t in mt.tracks] == [(0, True, False)]
+    mt.step(dets_at([[m(-0.3), m(-0.6)]], radius=m(0.03), std=m(0.01)), 1.0, 0.1,
+            np.zeros(2), np.zeros(2))
+    assert sorted((t.id, t.confirmed) for t in mt.tracks) == [(0, True), (1, False)]
+    assert mt.stats["continued"] == 0
