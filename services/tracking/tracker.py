@@ -5,8 +5,8 @@ guard) and classification (``tracks.py``). Pure: time comes in as arguments.
 
 A missed detection is a predict without update. Tracks are born tentative, confirmed once
 ``confirm_hits`` of the last ``confirm_window`` scans were hits (M of N: a leg hidden behind
-the other for a scan does not restart the count) and deleted after ``delete_misses`` consecutive misses
-(``tentative_delete_misses`` for tentative ones). A confirmed track hidden behind something
+the other for a scan does not restart the count) and deleted after ``delete_misses``
+consecutive misses (``tentative_delete_misses`` for tentative ones). A confirmed track hidden behind something
 nearer coasts up to ``occluded_max_scans``. A detection much larger than its track that
 another confirmed track (left without a detection) also gates, or whose returns cover such
 a track's outline, is obstacles merged into one cluster (``merge_ratio``): none is updated
