@@ -39,7 +39,7 @@ class TrackParams:
     max_obstacle_speed: float = math.inf  # no obstacle moves faster, length unit/s
     occluded_max_scans: int = 30   # a hidden confirmed track coasts this long before misses count
     confirm_window: int = 4        # M-of-N confirmation: confirm_hits hits in this many scans
-    continue_tracks: bool = True   # a newborn where a confirmed track lost its detection
+    continue_tracks: bool = False  # a newborn where a confirmed track lost its detection
     #                                continues it (its id, confirmed)
     motion_model: str = "imm-ct"   # "imm-ct" (CV / coordinated turns left and right),
     #                                "imm" (CV / manoeuvre bank) or "cv" (one CV filter)

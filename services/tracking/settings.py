@@ -123,10 +123,12 @@ class TrackingParams(BaseModel):
                                 "confirm a track (N of M-of-N; N = confirm_hits: consecutive "
                                 "hits): a leg hidden behind the other for single scans is "
                                 "still confirmed by its 4th scan")
-    continue_tracks: bool = Field(True, description="a track born within the gate of a "
+    continue_tracks: bool = Field(False, description="a track born within the gate of a "
                                   "confirmed track that just lost its detection (outside "
                                   "the Mahalanobis gate: a leg that started or turned) "
-                                  "continues it: its id, confirmed at once")
+                                  "continues it: its id, confirmed at once (off by default: measured, it "
+                                  "helps some walkers and hands ids across objects, "
+                                  "docs/tracking.md)")
     delete_misses: int = Field(6, ge=1, description="consecutive misses to delete a confirmed track")
     tentative_delete_misses: int = Field(2, ge=1, description="misses to delete a tentative track")
     occluded_max_scans: int = Field(30, ge=0, description="a confirmed track hidden behind something "

@@ -12,8 +12,8 @@ another confirmed track (left without a detection) also gates, or whose returns 
 a track's outline, is obstacles merged into one cluster (``merge_ratio``): none is updated
 with its centre, all coast. A track whose numbers are not finite or whose position std
 exceeds ``max_pos_std`` is deleted before it is published (``stats["diverged"]``). A track
-born where a confirmed one just lost its detection continues it (``continue_tracks``,
-``tracks.continuations``: same id, confirmed; ``stats["continued"]``).
+born where a confirmed one just lost its detection continues it with ``continue_tracks``
+(off by default; ``tracks.continuations``: same id, confirmed; ``stats["continued"]``).
 Free-space evidence (``freespace.py``, given per scan by the core) goes to the track whose
 outline its returns are nearest to (``fs_age``: scans since the last).
 """

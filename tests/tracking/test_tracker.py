@@ -482,7 +482,7 @@ def test_a_leg_that_starts_walking_keeps_its_confirmed_track(unit):
             if k == 10:
                 after_step = [(t.id, t.confirmed) for t in mt.tracks]
         return after_step, mt
-    got, mt = run_leg()
+    got, mt = run_leg(continue_tracks=True)
     assert got == [(0, True)] and mt.stats["continued"] == 1
     assert [t.id for t in mt.tracks] == [0] and mt.tracks[0].confirmed
     got, mt = run_leg(continue_tracks=False)
@@ -491,7 +491,7 @@ def test_a_leg_that_starts_walking_keeps_its_confirmed_track(unit):
 
 def test_a_track_born_far_from_a_lost_one_does_not_continue_it():
     """Beyond the gate distance (plus half the extents) of the lost track: a new track."""
-    mt = MultiTracker(leg_params("m"))
+    mt = MultiTracker(leg_params("m", continue_tracks=True))
     for k in range(10):
         mt.step(dets_at([[2.0, 1.0]], radius=0.05, std=0.01), 0.1 * k, 0.1 if k else 0.0,
                 np.zeros(2), np.zeros(2))
@@ -506,7 +506,7 @@ def test_a_leg_born_beside_a_lost_wall_does_not_continue_it(unit):
     gate of its outline are two objects: the leg is a new tentative track."""
     from shared.units import from_metres
     m = lambda v: from_metres(v, unit)  # noqa: E731
-    mt = MultiTracker(leg_params(unit))
+    mt = MultiTracker(leg_params(unit, continue_tracks=True))
     wall = dets_at([[m(0.5), m(-1.0)]], radius=m(1.0), std=m(0.01))
     wall = dataclasses.replace(wall, is_circle=np.zeros(1, bool), length=np.array([m(2.0)]),
                                width=np.array([m(0.1)]))
