@@ -35,6 +35,7 @@ from shared.units import RobotScale, metres_per
 
 from .arrays import LazyModule
 from .freespace import FreeSpace
+from .legs import Legs
 from .people import People, person_messages
 from .rings import RingResult, RingSensor
 from .static import StaticGeometry, moving_clusters, static_geometry
@@ -104,6 +105,7 @@ class TrackingCore:
                                 r1=p.ring_r1, r2=p.ring_r2, r3=p.ring_r3, r1_frac=p.ring_r1_frac)
         self.use_rings = p.publish_rings or p.classifier == "rings"
         self.people = People(p.people_params(unit)) if p.people else None
+        self.legs = Legs(p.legs_params(unit)) if p.legs else None   # legs.py
         self.freespace = (FreeSpace(p.fs_lags, p.fs_k, p.range_noise, p.range_noise_abs)
                           if p.fs_window > 0 else None)
 
@@ -140,6 +142,8 @@ class TrackingCore:
             self.freespace.reset()
         if self.people is not None:
             self.people.reset()
+        if self.legs is not None:
+            self.legs.reset()
         self.last_stamp = None
         self.last_seq = None
         self.seq_gate.reset()
@@ -216,6 +220,10 @@ class TrackingCore:
             self.robot_vel = (origin - self.last_origin) / dt
         view = ScanView.of_points(pts, scan)
         free = self.freespace.evidence(dets, view) if self.freespace is not None else None
+        # legs.py: a walking person's two legs one detection (src: old -> new index)
+        src = None
+        if self.legs is not None:
+            dets, src = self.legs.step(dets, free, self.tracker.tab, dt)
         self.tracker.step(dets, scan.stamp, dt, origin, self.robot_vel, view, free)
         if self.freespace is not None:
             self.freespace.remember(dets, view, self.tracker.tab)
@@ -232,6 +240,8 @@ class TrackingCore:
         tab = self.tracker.tab
         mc = moving_clusters(dets.k, tab["last_detection"], tab["moving"],
                              self.tracker.moving_merged)
+        if src is not None:
+            mc = mc[src]   # legs.py: per segmentation cluster
         geo = static_geometry(pts, cl, mc, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
                               p.seg_noise_k, gaps=gaps)
         obstacles = self._obstacle_list(scan, geo)

@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from shared.units import RobotScale, from_metres
 
+from .legs import LegParams
 from .people import PeopleParams
 from .scale import PRESETS, Basis, defaults, people_default
 from .segmentation import FitParams
@@ -53,6 +54,16 @@ class TrackingParams(BaseModel):
                                       "differ by less than this, m/s")
     people_scans: int = Field(3, ge=1, description="people: consecutive scans moving alike "
                               "before two legs are one person")
+    # -- legs (legs.py): a walking person's two legs one detection before association --
+    legs: bool | None = Field(None, description="merge two leg-size detections (extent <= "
+                              "people_leg_max_m) within people_pair_dist_m of each other, one "
+                              "of which arrived (returns in an earlier scan's free space) or "
+                              "both in a person track's gate, into one detection (default: as "
+                              "people)")
+    legs_min_points: int = Field(2, ge=1, description="legs: returns in an earlier scan's free "
+                                 "space that make a detection arrived")
+    legs_static_hits: int = Field(8, ge=1, description="legs: a detection on a confirmed static "
+                                  "track with this many hits is no leg")
     # -- segmentation ------------------------------------------------------------
     seg_gap: float | None = _len("breakpoint distance added to the adaptive one, length unit")
     seg_lambda_deg: float = Field(10.0, gt=0.0, lt=90.0,
@@ -219,6 +230,8 @@ class TrackingParams(BaseModel):
                 d[name] = value
         if d.get("people") is None:
             d["people"] = people_default(unit, robot)
+        if d.get("legs") is None:
+            d["legs"] = d["people"]
         return TrackingParams(**d), basis
 
     def people_params(self, unit: str) -> PeopleParams:
@@ -227,6 +240,12 @@ class TrackingParams(BaseModel):
                             pair_dist=from_metres(self.people_pair_dist_m, unit),
                             speed_tol=from_metres(self.people_speed_tol_m, unit),
                             scans=self.people_scans)
+
+    def legs_params(self, unit: str) -> LegParams:
+        """The leg merge settings (physical sizes, m) in ``unit``."""
+        return LegParams(leg_max=from_metres(self.people_leg_max_m, unit),
+                         pair_dist=from_metres(self.people_pair_dist_m, unit),
+                         min_points=self.legs_min_points, static_hits=self.legs_static_hits)
 
     def fit_params(self) -> FitParams:
         return FitParams(min_radius=self.min_radius, max_radius=self.max_radius,
