@@ -9,7 +9,10 @@ detection of a person when
 
 - at least one of them *arrived* this scan: ``min_points`` or more of its returns lie in
   an earlier scan's free space (``freespace.py``: the object came there; a static thing,
-  a cylinder of clutter, is never hit where an earlier beam went through), or
+  a cylinder of clutter, is never hit where an earlier beam went through), and no
+  confirmed leg track follows it (it is outside their association gates, ``follow_chi2``:
+  at 7.5-15 Hz a leg moves 0.1-0.2 m a scan and its own track holds; people.py pairs
+  such tracks), or
 - both fall within the predicted gate of a person track (a track fed such a merged
   detection before): within ``pair_dist`` of its predicted centre, x + v dt,
 
@@ -37,6 +40,8 @@ class LegParams:
     pair_dist: float      # legs of one person within this of each other, length unit
     min_points: int = 2   # returns in earlier free space that make a detection arrived
     static_hits: int = 8  # a confirmed static track with this many hits is not a leg
+    follow_chi2: float = 13.82  # an arrived leg within this gate (the association's,
+    #                             gate_chi2) of a confirmed leg track is followed: no merge
 
 
 def arrived(dets: Detections, free_xy: np.ndarray, min_points: int) -> np.ndarray:
@@ -64,6 +69,29 @@ def on_static(centre: np.ndarray, tab: np.ndarray, dist: float, hits: int) -> np
     x = tab["x"][st, :2]
     d = np.hypot(centre[:, None, 0] - x[None, :, 0], centre[:, None, 1] - x[None, :, 1])
     return (d <= dist).any(axis=1)
+
+
+def followed(dets: Detections, tab: np.ndarray, persons: set[int], dt: float, leg_max: float,
+             chi2: float) -> np.ndarray:
+    """(K,) True for the detections within the gate of a confirmed leg-size track that is
+    no person track: (z - x - v dt)^T (P + R)^-1 (z - x - v dt) <= ``chi2`` (a leg that
+    its own track follows, at a high scan rate: people.py pairs such tracks)."""
+    k = dets.k
+    if k == 0 or tab.size == 0:
+        return np.zeros(k, bool)
+    ext = np.where(tab["score"] > 0, 2.0 * tab["radius"], tab["size"][:, 0])
+    ok = tab["confirmed"] & (ext <= leg_max)
+    if persons:
+        ok &= ~np.isin(tab["id"], np.fromiter(persons, np.int64))
+    if not ok.any():
+        return np.zeros(k, bool)
+    x = tab["x"][ok]
+    e = dets.centre[:, None, :] - (x[None, :, :2] + dt * x[None, :, 2:4])     # (K, T, 2)
+    S = tab["P"][ok][None, :, :2, :2] + dets.R[:, None]                      # (K, T, 2, 2)
+    det = S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0]
+    d2 = (S[..., 1, 1] * e[..., 0] ** 2 - 2.0 * S[..., 0, 1] * e[..., 0] * e[..., 1]
+          + S[..., 0, 0] * e[..., 1] ** 2) / np.where(det > 0, det, np.inf)
+    return (d2 <= chi2).any(axis=1)
 
 
 def person_gates(centre: np.ndarray, tab: np.ndarray, persons: set[int], dt: float,
@@ -182,6 +210,8 @@ class Legs:
         self._note_persons(tab)
         come = (arrived(dets, free[0], p.min_points) if free is not None
                 else np.zeros(dets.k, bool))
+        if p.follow_chi2 > 0 and come.any():
+            come &= ~followed(dets, tab, self.persons, dt, p.leg_max, p.follow_chi2)
         gate = person_gates(dets.centre, tab, self.persons, dt, p.pair_dist)
         excluded = on_static(dets.centre, tab[~np.isin(tab["id"], list(self.persons))]
                              if self.persons else tab, p.leg_max, p.static_hits)

@@ -245,7 +245,8 @@ class TrackingParams(BaseModel):
         """The leg merge settings (physical sizes, m) in ``unit``."""
         return LegParams(leg_max=from_metres(self.people_leg_max_m, unit),
                          pair_dist=from_metres(self.people_pair_dist_m, unit),
-                         min_points=self.legs_min_points, static_hits=self.legs_static_hits)
+                         min_points=self.legs_min_points, static_hits=self.legs_static_hits,
+                         follow_chi2=self.gate_chi2)
 
     def fit_params(self) -> FitParams:
         return FitParams(min_radius=self.min_radius, max_radius=self.max_radius,
