@@ -27,7 +27,7 @@ default where the people option is on. Pure, with the set of person-track ids as
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -137,6 +137,25 @@ def leg_pairs(dets: Detections, come: np.ndarray, gate: np.ndarray, excluded: np
     return out
 
 
+def lone_legs(dets: Detections, gate: np.ndarray, pairs: list[tuple[int, int]],
+              tab: np.ndarray, leg_max: float) -> Detections:
+    """The detections with the R of each lone leg (leg-size, in a person track's gate,
+    in no pair: the other leg hidden or not seen apart) grown by where the person's
+    centre can be, on a circle of radius rho = r_person - r_leg about the leg:
+    R += (rho^2 / 2) I (a leg is not the person's centre)."""
+    lone = (gate >= 0) & (np.maximum(dets.length, dets.width) <= leg_max)
+    for a, b in pairs:
+        lone[a] = lone[b] = False
+    if not lone.any():
+        return dets
+    rho = np.maximum(tab["radius"][gate[lone]] - dets.radius[lone], 0.0)
+    R = dets.R.copy()
+    R[lone] += (0.5 * rho ** 2)[:, None, None] * np.eye(2)
+    sigma = dets.sigma.copy()
+    sigma[lone] = np.sqrt(sigma[lone] ** 2 + 0.5 * rho ** 2)
+    return replace(dets, R=R, sigma=sigma)
+
+
 def merge(dets: Detections, pairs: list[tuple[int, int]]) -> tuple[Detections, np.ndarray]:
     """The detections with each pair (a, b) replaced by one (appended after the others,
     in the order of ``pairs``), and ``src`` (K,): the new index of each old detection."""
@@ -216,6 +235,7 @@ class Legs:
         excluded = on_static(dets.centre, tab[~np.isin(tab["id"], list(self.persons))]
                              if self.persons else tab, p.leg_max, p.static_hits)
         pairs = leg_pairs(dets, come, gate, excluded, p)
+        dets = lone_legs(dets, gate, pairs, tab, p.leg_max)
         out, src = merge(dets, pairs)
         self._merged = np.arange(out.k - len(pairs), out.k)
         return out, src
