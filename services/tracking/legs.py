@@ -44,6 +44,12 @@ class LegParams:
     #                             gate_chi2) of a confirmed leg track is followed: no merge
 
 
+def member(ids: np.ndarray, persons: set[int]) -> np.ndarray:
+    """(T,) True for the ids in ``persons`` (a few: faster than np.isin)."""
+    return np.array([i in persons for i in ids.tolist()], bool) if persons \
+        else np.zeros(ids.size, bool)
+
+
 def arrived(dets: Detections, free_xy: np.ndarray, min_points: int) -> np.ndarray:
     """(K,) True for the detections with at least ``min_points`` of their returns among
     ``free_xy`` (V, 2), the returns of this scan in an earlier scan's free space (rows of
@@ -51,8 +57,16 @@ def arrived(dets: Detections, free_xy: np.ndarray, min_points: int) -> np.ndarra
     k = dets.k
     if k == 0 or free_xy.shape[0] == 0:
         return np.zeros(k, bool)
-    cx = dets.xy[:, 0] + 1j * dets.xy[:, 1]
-    hit = np.isin(cx, free_xy[:, 0] + 1j * free_xy[:, 1])
+    # exact matches of the rows: sorted x, then y at the found places
+    order = np.argsort(free_xy[:, 0], kind="stable")
+    fx, fy = free_xy[order, 0], free_xy[order, 1]
+    x, y = dets.xy[:, 0], dets.xy[:, 1]
+    lo, hi = np.searchsorted(fx, x, "left"), np.searchsorted(fx, x, "right")
+    hit = hi > lo
+    for i in np.flatnonzero(hit & (hi - lo > 1)):   # equal x: any y among them
+        hit[i] = bool((fy[lo[i]:hi[i]] == y[i]).any())
+    one = np.flatnonzero(hit & (hi - lo == 1))
+    hit[one] = fy[lo[one]] == y[one]
     cs = np.concatenate([[0], np.cumsum(hit)])
     s, c = dets.clusters.starts, dets.clusters.counts
     return (cs[s + c] - cs[s]) >= min_points
@@ -82,7 +96,7 @@ def followed(dets: Detections, tab: np.ndarray, persons: set[int], dt: float, le
     ext = np.where(tab["score"] > 0, 2.0 * tab["radius"], tab["size"][:, 0])
     ok = tab["confirmed"] & (ext <= leg_max)
     if persons:
-        ok &= ~np.isin(tab["id"], np.fromiter(persons, np.int64))
+        ok &= ~member(tab["id"], persons)
     if not ok.any():
         return np.zeros(k, bool)
     x = tab["x"][ok]
@@ -101,7 +115,7 @@ def person_gates(centre: np.ndarray, tab: np.ndarray, persons: set[int], dt: flo
     out = np.full(centre.shape[0], -1, np.intp)
     if centre.shape[0] == 0 or tab.size == 0 or not persons:
         return out
-    rows = np.flatnonzero(np.isin(tab["id"], np.fromiter(persons, np.int64)))
+    rows = np.flatnonzero(member(tab["id"], persons))
     if rows.size == 0:
         return out
     xp = tab["x"][rows, :2] + dt * tab["x"][rows, 2:4]
@@ -183,11 +197,9 @@ def merge(dets: Detections, pairs: list[tuple[int, int]]) -> tuple[Detections, n
 
     # the points: kept clusters, then each pair's two clusters, cluster by cluster
     s, c = dets.clusters.starts, dets.clusters.counts
-    parts = [np.arange(s[j], s[j] + c[j]) for j in kept]
-    parts += [np.concatenate([np.arange(s[i], s[i] + c[i]), np.arange(s[j], s[j] + c[j])])
-              for i, j in pairs]
-    rows = np.concatenate(parts) if parts else np.zeros(0, np.intp)
-    counts = np.array([p.size for p in parts], np.intp)
+    seq = np.concatenate([kept, pr.reshape(-1)])          # source clusters in the new order
+    rows = _ranges(s[seq], c[seq])
+    counts = np.concatenate([c[kept], c[a] + c[b]]).astype(np.intp)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
     label = np.repeat(np.arange(n_new), counts)
     order = dets.clusters.order[rows] if dets.clusters.order.size == dets.xy.shape[0] else rows
@@ -205,6 +217,15 @@ def merge(dets: Detections, pairs: list[tuple[int, int]]) -> tuple[Detections, n
         occluded=cat(dets.occluded, dets.occluded[a] | dets.occluded[b]),
         R_occ=cat(dets.R_occ, 0.25 * (dets.R_occ[a] + dets.R_occ[b])))
     return out, src
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """The indices start .. start + count - 1 of each (start, count), concatenated."""
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, np.intp)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    return (np.repeat(starts - first, counts) + np.arange(total)).astype(np.intp)
 
 
 @dataclass
@@ -227,12 +248,15 @@ class Legs:
         before this scan's step (its ``last_detection`` the previous scan's)."""
         p = self.p
         self._note_persons(tab)
+        self._merged = np.zeros(0, np.intp)
+        if not (np.maximum(dets.length, dets.width) <= p.leg_max).any():
+            return dets, np.arange(dets.k)                  # no leg-size detection
         come = (arrived(dets, free[0], p.min_points) if free is not None
                 else np.zeros(dets.k, bool))
         if p.follow_chi2 > 0 and come.any():
             come &= ~followed(dets, tab, self.persons, dt, p.leg_max, p.follow_chi2)
         gate = person_gates(dets.centre, tab, self.persons, dt, p.pair_dist)
-        excluded = on_static(dets.centre, tab[~np.isin(tab["id"], list(self.persons))]
+        excluded = on_static(dets.centre, tab[~member(tab["id"], self.persons)]
                              if self.persons else tab, p.leg_max, p.static_hits)
         pairs = leg_pairs(dets, come, gate, excluded, p)
         dets = lone_legs(dets, gate, pairs, tab, p.leg_max)
@@ -245,6 +269,6 @@ class Legs:
         tracks are forgotten."""
         alive = set(tab["id"].tolist())
         if self._merged.size and tab.size:
-            fed = np.isin(tab["last_detection"], self._merged)
+            fed = tab["last_detection"] >= int(self._merged[0])   # merged ones come last
             self.persons.update(tab["id"][fed].tolist())
         self.persons &= alive
