@@ -22,8 +22,10 @@ The merged detection: centre the mean of the two centres, a circle reaching both
 covariance the mean's (R_a + R_b) / 4 plus the spread of a point between the legs,
 d d^T / 12 (d = c_a - c_b). Pairs are taken nearest first, each detection once.
 
-Lengths in the data's unit (the settings are metres, converted: ``settings.py``); on by
-default where the people option is on. Pure, with the set of person-track ids as state.
+Only where leg tracks cannot hold: in a scan longer than ``pair_dist / swing`` (a swinging
+leg moves farther between two scans than a person's legs are apart: 4 Hz, not 7.5-15 Hz;
+``needed``). Lengths in the data's unit (the settings are metres, converted:
+``settings.py``); on by default where the people option is on. Pure, with the set of person-track ids as state.
 """
 from __future__ import annotations
 
@@ -42,6 +44,16 @@ class LegParams:
     static_hits: int = 8  # a confirmed static track with this many hits is not a leg
     follow_chi2: float = 13.82  # an arrived leg within this gate (the association's,
     #                             gate_chi2) of a confirmed leg track is followed: no merge
+    swing: float = 0.0    # a leg's speed in its swing, length unit/s: merge only in scans
+    #                       longer than pair_dist / swing (0: at any scan period)
+
+
+def needed(p: LegParams, dt: float) -> bool:
+    """Merge legs in a scan ``dt`` s after the last one: when a swinging leg moves farther
+    between two scans than two legs of one person are apart (swing * dt > pair_dist),
+    a leg's own track can no longer tell its step from the other leg; at a faster scan
+    rate leg tracks hold and people.py pairs them. Always with ``swing`` 0."""
+    return p.swing <= 0.0 or p.swing * dt > p.pair_dist
 
 
 def member(ids: np.ndarray, persons: set[int]) -> np.ndarray:
@@ -249,8 +261,8 @@ class Legs:
         p = self.p
         self._note_persons(tab)
         self._merged = np.zeros(0, np.intp)
-        if not (np.maximum(dets.length, dets.width) <= p.leg_max).any():
-            return dets, np.arange(dets.k)                  # no leg-size detection
+        if not needed(p, dt) or not (np.maximum(dets.length, dets.width) <= p.leg_max).any():
+            return dets, np.arange(dets.k)          # leg tracks hold, or no leg-size detection
         come = (arrived(dets, free[0], p.min_points) if free is not None
                 else np.zeros(dets.k, bool))
         if p.follow_chi2 > 0 and come.any():

@@ -64,6 +64,11 @@ class TrackingParams(BaseModel):
                                  "space that make a detection arrived")
     legs_static_hits: int = Field(8, ge=1, description="legs: a detection on a confirmed static "
                                   "track with this many hits is no leg")
+    legs_swing_m_s: float = Field(3.0, ge=0.0, description="legs: a leg's speed in its swing "
+                                  "(about twice a brisk walk), m/s: legs are merged only in "
+                                  "scans longer than people_pair_dist_m / legs_swing_m_s "
+                                  "(0.17 s: at 4 Hz, not at 7.5-15 Hz, where leg tracks "
+                                  "hold); 0: at any scan rate")
     # -- segmentation ------------------------------------------------------------
     seg_gap: float | None = _len("breakpoint distance added to the adaptive one, length unit")
     seg_lambda_deg: float = Field(10.0, gt=0.0, lt=90.0,
@@ -258,7 +263,8 @@ class TrackingParams(BaseModel):
         return LegParams(leg_max=from_metres(self.people_leg_max_m, unit),
                          pair_dist=from_metres(self.people_pair_dist_m, unit),
                          min_points=self.legs_min_points, static_hits=self.legs_static_hits,
-                         follow_chi2=self.gate_chi2)
+                         follow_chi2=self.gate_chi2,
+                         swing=from_metres(self.legs_swing_m_s, unit))
 
     def fit_params(self) -> FitParams:
         return FitParams(min_radius=self.min_radius, max_radius=self.max_radius,

@@ -145,3 +145,18 @@ def test_only_a_leg_that_arrived_or_a_person_gate_pairs_legs():
     # a detection on an established static track is no leg
     assert leg_pairs(d, come, none, np.array([True, False, False, False, False]), p) == []
     assert leg_pairs(d, np.zeros(d.k, bool), none, np.zeros(d.k, bool), p) == []
+
+
+def test_legs_merge_only_where_a_swinging_leg_outruns_the_pair_distance():
+    """A leg swinging at 3 m/s moves 0.75 m between 4 Hz scans (more than the 0.5 m
+    between a person's legs: merge) and 0.4 m between 7.5 Hz scans (its track holds: no
+    merge); in cm the same; swing 0 merges at any rate."""
+    from services.tracking.legs import needed
+    from services.tracking.settings import TrackingParams
+
+    for unit in ("m", "cm"):
+        p = TrackingParams().legs_params(unit)
+        assert needed(p, 0.25) and not needed(p, 1 / 7.5) and not needed(p, 0.1)
+        assert not needed(p, 0.0)
+    p = TrackingParams(legs_swing_m_s=0.0).legs_params("m")
+    assert needed(p, 0.1) and needed(p, 0.0)
