@@ -12,7 +12,9 @@ product, which numpy hands to OpenBLAS:
   in order from 0.0 (``fma(a_k, b_k, acc)``);
 * a matrix times a column (``gemv``, 4 terms): the products in lanes, summed
   (p0 + p2) + (p1 + p3); 2 terms: ``fma(a0, b0, a1 b1)``; then 0.0 + that;
-* a row times a matrix (``mu @ xm``): the products summed in order from 0.0, unfused;
+* the sums over the M models (the IMM's mixing ``mu Pi``, ``sum_i w_ij x_i``, ... and the
+  mixture ``mu @ xm``): the products summed in order from 0.0, unfused (the reference
+  writes them as loops over the models: numpy's matmul sums in lanes at M = 4);
 * a sum over the M models (``mu.sum(axis=1)`` of an (S, M) array): in order from the
   first term (numpy reduces a short inner axis sequentially, not pairwise).
 
@@ -106,14 +108,11 @@ def predict_all(xm, Pm, mu, x, P, F, Q, Pi, M):
     xn = np.empty(4)
     for t in range(T):
         if M > 1:
+            # the sums over the models i in order from 0.0, unfused (the reference's loops)
             for j in range(M):
                 acc = 0.0
-                if T > 1:         # (T, M) @ (M, M): gemm
-                    for i in range(M):
-                        acc = fma(mu[t, i], Pi[i, j], acc)
-                else:             # (1, M) @ (M, M): a row times a matrix
-                    for i in range(M):
-                        acc = acc + mu[t, i] * Pi[i, j]
+                for i in range(M):
+                    acc = acc + mu[t, i] * Pi[i, j]
                 c[j] = acc
             for i in range(M):
                 for j in range(M):
@@ -122,13 +121,13 @@ def predict_all(xm, Pm, mu, x, P, F, Q, Pi, M):
                 for k in range(4):
                     acc = 0.0
                     for i in range(M):
-                        acc = fma(w[i, j], xm[t, i, k], acc)
+                        acc = acc + w[i, j] * xm[t, i, k]
                     x0[j, k] = acc
                 for a in range(4):
                     for b in range(4):
                         acc = 0.0
                         for i in range(M):
-                            acc = fma(w[i, j], Pm[t, i, a, b] + xm[t, i, a] * xm[t, i, b], acc)
+                            acc = acc + w[i, j] * (Pm[t, i, a, b] + xm[t, i, a] * xm[t, i, b])
                         P0[j, a, b] = acc - x0[j, a] * x0[j, b]
             for j in range(M):
                 mu[t, j] = c[j]
@@ -151,10 +150,11 @@ def predict_all(xm, Pm, mu, x, P, F, Q, Pi, M):
 
 
 @njit(cache=True, error_model="numpy")
-def update_rows(xm, Pm, mu, x, P, llr, hits, rows, z, R, zs, M, vmax, lr_skip, lr_max):
+def update_rows(xm, Pm, mu, x, P, llr, hits, rows, z, R, zs, M, Mlr, vmax, lr_skip, lr_max):
     """Kalman update of every model of tracks ``rows`` (S,) with z (S, 2), R (S, 2, 2)
     (the static filter, model M, with zs (S, 2)); mu_m ∝ c_m N(y_m; 0, S_m); the lr test
-    adds ln p(z | moving) - ln p(z | static), capped at +-lr_max; the mixture after."""
+    adds ln p(z | moving) - ln p(z | static), capped at +-lr_max, p(z | moving) over the
+    first Mlr models (the motion models: not the stop mode); the mixture after."""
     S = rows.size
     K = np.empty((4, 2))
     Pn = np.empty((4, 4))
@@ -203,9 +203,20 @@ def update_rows(xm, Pm, mu, x, P, llr, hits, rows, z, R, zs, M, vmax, lr_skip, l
             tot = e[0]
             for m in range(1, M):
                 tot = tot + e[m]
+            if Mlr == M:
+                ll_mov = top + math.log(tot)
+            else:       # ln sum_{m < Mlr} c_m N_m - ln sum_{m < Mlr} c_m
+                tl = ll[0]
+                for m in range(1, Mlr):
+                    tl = fmax(tl, ll[m])
+                el = mu[t, 0] * math.exp(ll[0] - tl)
+                cl = mu[t, 0]
+                for m in range(1, Mlr):
+                    el = el + mu[t, m] * math.exp(ll[m] - tl)
+                    cl = cl + mu[t, m]
+                ll_mov = tl + math.log(el) - math.log(cl)
             for m in range(M):
                 mu[t, m] = fmax(e[m] / tot, 1e-9)
-            ll_mov = top + math.log(tot)
         else:
             ll_mov = ll[0]
         inc = ll_mov - ll[M] if hits[t] >= lr_skip else 0.0

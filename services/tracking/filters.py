@@ -14,13 +14,24 @@ each model m of the bank:
     P_m = (I - K H) P_m
 
 ``motion_model``: ``cv``, one constant-velocity model (``accel_std``, the first design);
-``imm`` (default), an interacting multiple model bank (Blom & Bar-Shalom 1988) of a
+``imm``, an interacting multiple model bank (Blom & Bar-Shalom 1988) of a
 constant-velocity model (``accel_std``) and a manoeuvre model (the same with
 ``maneuver_accel_std``), mixed each scan with the Markov transition probabilities
 ``p_switch``; the model probabilities follow the likelihood of each model's innovation,
 mu_m ∝ c_m N(y_m; 0, S_m), and the published state is the mixture x = sum mu_m x_m,
-P = sum mu_m (P_m + (x_m - x)(x_m - x)^T). The last model of every row is the static
-filter of the lr test (velocity 0, position drifting by ``static_pos_std``), never mixed.
+P = sum mu_m (P_m + (x_m - x)(x_m - x)^T). ``imm-ct`` (default): a constant-velocity model
+and two coordinated turns at +-``turn_rate``.
+
+``stop_model`` (on by default, ``imm`` and ``imm-ct``): a stationary mode after the
+motion models, F = [[I, 0], [0, 0]], Q = diag(sigma_a^2 dt^4/4 I, init_speed_std^2 I)
+(``stop_Q``), entered from every motion with ``p_stop`` per scan and left for constant
+velocity with ``p_start``: when a mover stops, the motion models' predictions run on while the stop mode's stays, its
+likelihood takes the probability within a scan or two and the mixture's velocity goes to
+0 (the published covariance keeps the spread of the modes). The lr test's motion
+likelihood sums the motion models alone, so a static obstacle is still told from a mover.
+
+The last model of every row is the static filter of the lr test (velocity 0, position
+drifting by ``static_pos_std``), never mixed.
 """
 from __future__ import annotations
 
@@ -63,21 +74,40 @@ def make_Q(dt: float, accel_std: float) -> np.ndarray:
 
 
 def model_matrices(dt: float, p: TrackParams) -> tuple[np.ndarray, np.ndarray]:
-    """F (M + 1, 4, 4) and Q (M + 1, 4, 4) of the motion models for a step of dt s; the
-    last one is the static filter of the lr test (not mixed into the others)."""
+    """F (M + 1, 4, 4) and Q (M + 1, 4, 4) of the modes for a step of dt s: the motion
+    models, the stop mode (``stop_model``), then the static filter of the lr test (not
+    mixed into the others)."""
     Fs = np.diag([1.0, 1.0, 0.0, 0.0])
     Qs = np.zeros((4, 4))
     # static: p' = p + w, w ~ N(0, s^2 dt I) (the centre of a partly seen object drifts)
     Qs[0, 0] = Qs[1, 1] = p.static_pos_std ** 2 * dt
     Qs[2, 2] = Qs[3, 3] = 1e-12
     F = make_F(dt)
-    if p.models == 1:
-        return np.stack([F, Fs]), np.stack([make_Q(dt, p.accel_std), Qs])
-    Qm = make_Q(dt, p.maneuver_accel_std)
-    if p.motion_model == "imm-ct":
-        return (np.stack([F, make_F_ct(dt, p.turn_rate), make_F_ct(dt, -p.turn_rate), Fs]),
-                np.stack([make_Q(dt, p.accel_std), Qm, Qm, Qs]))
-    return np.stack([F, F, Fs]), np.stack([make_Q(dt, p.accel_std), Qm, Qs])
+    Fl, Ql = [F], [make_Q(dt, p.accel_std)]
+    if p.moving_models > 1:
+        Qm = make_Q(dt, p.maneuver_accel_std)
+        if p.motion_model == "imm-ct":
+            Fl += [make_F_ct(dt, p.turn_rate), make_F_ct(dt, -p.turn_rate)]
+            Ql += [Qm, Qm]
+        else:
+            Fl.append(F)
+            Ql.append(Qm)
+    if p.stops:
+        Fl.append(Fs)
+        Ql.append(stop_Q(dt, p.accel_std, p.init_speed_std))
+    return np.stack(Fl + [Fs]), np.stack(Ql + [Qs])
+
+
+def stop_Q(dt: float, accel_std: float, start_speed_std: float) -> np.ndarray:
+    """The stop mode's process noise: the position drifts as one scan of white acceleration
+    (sigma_a^2 dt^4 / 4), the velocity is 0 with the variance of a start
+    (``start_speed_std``^2: a new track's, ``init_speed_std``), uncorrelated. Its velocity
+    never moves its own prediction (F zeroes it): it is what the motion models take when
+    a stopped mover starts again (a patrol's reversal passes through a stop), and the
+    spread the published covariance keeps while it stands."""
+    q = 0.25 * dt ** 4 * accel_std * accel_std
+    v = start_speed_std * start_speed_std
+    return np.diag([q, q, v, v])
 
 
 def make_F_ct(dt: float, omega: float) -> np.ndarray:
@@ -93,16 +123,43 @@ def make_F_ct(dt: float, omega: float) -> np.ndarray:
 
 
 def transition_matrix(p: TrackParams) -> np.ndarray:
-    """Markov model transitions Pi[i, j] = P(model j now | model i before), per scan."""
-    if p.models == 1:
-        return np.ones((1, 1))
+    """Markov model transitions Pi[i, j] = P(model j now | model i before), per scan: among
+    the motion models by ``p_switch``; with the stop mode, every motion stops with
+    ``p_stop`` and a stopped mover starts again (constant velocity) with ``p_start``."""
+    n = p.moving_models
     c_m, m_c = p.p_switch
-    if p.models == 3:
+    if n == 3:
         # CV -> either turn c_m / 2; a turn -> CV m_c, -> the other turn m_c / 4
         o = 0.25 * m_c
-        return np.array([[1.0 - c_m, 0.5 * c_m, 0.5 * c_m],
-                         [m_c, 1.0 - m_c - o, o], [m_c, o, 1.0 - m_c - o]])
-    return np.array([[1.0 - c_m, c_m], [m_c, 1.0 - m_c]])
+        Pi = np.array([[1.0 - c_m, 0.5 * c_m, 0.5 * c_m],
+                       [m_c, 1.0 - m_c - o, o], [m_c, o, 1.0 - m_c - o]])
+    elif n == 2:
+        Pi = np.array([[1.0 - c_m, c_m], [m_c, 1.0 - m_c]])
+    else:
+        Pi = np.ones((1, 1))
+    if not p.stops:
+        return Pi
+    out = np.zeros((n + 1, n + 1))
+    out[:n, :n] = Pi
+    out[np.arange(n), np.arange(n)] -= p.p_stop
+    out[:n, n] = p.p_stop
+    out[n, 0], out[n, n] = p.p_start, 1.0 - p.p_start
+    return out
+
+
+def initial_mu(p: TrackParams) -> np.ndarray:
+    """Mode probabilities of a new track: ``mu0`` over the motion models (imm-ct: the
+    turns share the second), then ``p_stop`` for the stop mode."""
+    n = p.moving_models
+    if n == 1:
+        mu = np.ones(1)
+    else:
+        mu0 = np.asarray(p.mu0, float)
+        mu = np.array([mu0[0], 0.5 * mu0[1], 0.5 * mu0[1]]) if n == 3 else mu0[:2]
+        mu = mu / mu.sum()
+    if p.stops:
+        mu = np.append((1.0 - p.p_stop) * mu, p.p_stop)
+    return mu
 
 
 def inv2(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -126,11 +183,9 @@ class FilterBank:
     def __init__(self, params: TrackParams):
         self.p = params
         self.M = params.models
+        self.Mlr = params.moving_models   # the modes of the lr test's motion likelihood
         self.Pi = transition_matrix(params)
-        mu0 = np.asarray(params.mu0, float)
-        if self.M == 3:
-            mu0 = np.array([mu0[0], 0.5 * mu0[1], 0.5 * mu0[1]])
-        self.mu0 = mu0 / mu0.sum() if self.M > 1 else np.ones(1)
+        self.mu0 = initial_mu(params)
         self._dt_cache: tuple[float, np.ndarray, np.ndarray] | None = None
 
     def matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -159,11 +214,13 @@ class FilterBank:
         """Kalman update of every model of tracks ``rows`` (S,) with z (S, 2), R (S, 2, 2)
         (the static filter of the lr test with ``zs``, z if None); the model probabilities
         follow the innovation likelihoods; the lr test sums
-        ln p(z | moving) - ln p(z | static)."""
+        ln p(z | moving) - ln p(z | static), p(z | moving) over the motion models alone
+        (the stop mode is static too)."""
         p = self.p
         _fk.update_rows(tab["xm"], tab["Pm"], tab["mu"], tab["x"], tab["P"], tab["llr"],
                         tab["hits"], np.ascontiguousarray(rows, np.intp), _f2(z), _f22(R),
-                        _f2(z if zs is None else zs), self.M, float(p.max_obstacle_speed),
+                        _f2(z if zs is None else zs), self.M, self.Mlr,
+                        float(p.max_obstacle_speed),
                         int(p.lr_skip), float(p.lr_max))
 
     def reanchor(self, tab: np.ndarray, rows: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:

@@ -69,7 +69,24 @@ class TrackParams:
     #                                this is deleted as diverged, length unit; so is one with
     #                                a non-finite state, covariance or extent, whatever this is
 
+    # -- stop mode: a stationary model in the bank (filters.py) -----------------------
+    stop_model: bool = True        # a zero-velocity mode mixed with the motion models: a
+    #                                mover that stops is followed within a scan or two
+    p_stop: float = 0.01           # per scan, probability that a motion stops
+    p_start: float = 0.1           # per scan, probability that a stopped mover starts again
+
+    @property
+    def moving_models(self) -> int:
+        """The motion models whose likelihood the lr test weighs against the static filter."""
+        return {"imm": 2, "imm-ct": 3}.get(self.motion_model, 1)
+
     @property
     def models(self) -> int:
-        return {"imm": 2, "imm-ct": 3}.get(self.motion_model, 1)
+        """Modes of the bank: the motion models, then the stop mode (if on)."""
+        return self.moving_models + (1 if self.stops else 0)
+
+    @property
+    def stops(self) -> bool:
+        """The stop mode is in the bank (the IMM banks only: ``cv`` is one filter)."""
+        return self.stop_model and self.moving_models > 1
 

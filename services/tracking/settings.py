@@ -104,6 +104,15 @@ class TrackingParams(BaseModel):
                               "that a constant-velocity motion starts a manoeuvre")
     p_maneuver_end: float = Field(0.2, gt=0.0, lt=0.5, description="imm: per scan, "
                                   "probability that a manoeuvre ends")
+    # -- stop mode (filters.py): movers that stop and start ----------------------------
+    stop_model: bool = Field(True, description="a stationary mode in the motion bank (velocity "
+                             "0, position noise of one scan of accel_std): a mover that stops "
+                             "is followed within a scan or two; not part of the lr test's "
+                             "motion likelihood; imm and imm-ct (cv stays one filter)")
+    p_stop: float = Field(0.01, gt=0.0, lt=0.5, description="stop mode: per scan, probability "
+                          "that a motion stops")
+    p_start: float = Field(0.1, gt=0.0, lt=0.5, description="stop mode: per scan, probability "
+                           "that a stopped mover starts again")
     merge_ratio: float = Field(1.2, ge=0.0, description="a detection more than this times "
                                "larger than its track, that another confirmed track left "
                                "without a detection also gates, is two obstacles merged (passing "
@@ -254,7 +263,8 @@ class TrackingParams(BaseModel):
             size_ratio_gate=self.size_ratio_gate, rigid_min_extent=self.rigid_min_extent,
             max_obstacle_speed=self.max_obstacle_speed, size_gate_abs=self.size_gate_abs,
             motion_model=self.motion_model, maneuver_accel_std=self.maneuver_accel_std,
-            turn_rate=self.turn_rate,
+            turn_rate=self.turn_rate, stop_model=self.stop_model, p_stop=self.p_stop,
+            p_start=self.p_start,
             static_pos_std=self.static_pos_std, p_switch=(self.p_maneuver, self.p_maneuver_end),
             motion_test=self.motion_test, lr_moving=self.lr_moving, lr_static=self.lr_static,
             lr_max=self.lr_max, merge_ratio=self.merge_ratio, max_pos_std=self.max_pos_std,

@@ -19,16 +19,21 @@ class NumpyFilterBank(FilterBank):
         M = self.M
         xm, Pm = tab["xm"], tab["Pm"]
         if M > 1:
-            mu = tab["mu"]
-            c = mu @ self.Pi                                     # c_j = sum_i Pi_ij mu_i
-            w = mu[:, :, None] * self.Pi[None] / c[:, None, :]   # w_ij = Pi_ij mu_i / c_j
-            wt = w.transpose(0, 2, 1)
+            # every sum over the models i in order from 0.0, unfused
+            mu, Pi = tab["mu"], self.Pi
+            c = 0.0
+            for i in range(M):
+                c = c + mu[:, i, None] * Pi[i]                   # c_j = sum_i Pi_ij mu_i
+            w = mu[:, :, None] * Pi[None] / c[:, None, :]       # w_ij = Pi_ij mu_i / c_j
             x, P = xm[:, :M], Pm[:, :M]
-            x0 = wt @ x                                          # x0_j = sum_i w_ij x_i
             # P0_j = sum_i w_ij (P_i + (x_i - x0_j)(x_i - x0_j)^T)
             #      = sum_i w_ij (P_i + x_i x_i^T) - x0_j x0_j^T
-            E = (P + x[..., :, None] * x[..., None, :]).reshape(-1, M, 16)
-            P0 = (wt @ E).reshape(-1, M, 4, 4) - x0[..., :, None] * x0[..., None, :]
+            E = P + x[..., :, None] * x[..., None, :]
+            x0, EP = 0.0, 0.0
+            for i in range(M):
+                x0 = x0 + w[:, i, :, None] * x[:, i, None]      # x0_j = sum_i w_ij x_i
+                EP = EP + w[:, i, :, None, None] * E[:, i, None]
+            P0 = EP - x0[..., :, None] * x0[..., None, :]
             xm = np.concatenate([x0, xm[:, M:]], axis=1)
             Pm = np.concatenate([P0, Pm[:, M:]], axis=1)
             tab["mu"] = c
@@ -47,17 +52,23 @@ class NumpyFilterBank(FilterBank):
             tab["x"][rows] = xm[:, 0]
             tab["P"][rows] = Pm[:, 0]
             return
-        mu = tab["mu"][rows][:, None, :]                      # (T, 1, M)
-        x = (mu @ xm)[:, 0]
-        E = (Pm + xm[..., :, None] * xm[..., None, :]).reshape(-1, M, 16)
+        mu = tab["mu"][rows]                                  # (T, M)
+        E = Pm + xm[..., :, None] * xm[..., None, :]
+        # mu @ xm, mu @ E: the products summed over the models in order from 0.0, unfused
+        # (numpy's matmul of (T, 1, M) stacks for M <= 3; at M = 4 OpenBLAS sums in lanes)
+        x, EP = 0.0, 0.0
+        for m in range(M):
+            x = x + mu[:, m, None] * xm[:, m]
+            EP = EP + mu[:, m, None, None] * E[:, m]
         tab["x"][rows] = x
-        tab["P"][rows] = (mu @ E).reshape(-1, 4, 4) - x[:, :, None] * x[:, None, :]
+        tab["P"][rows] = EP - x[:, :, None] * x[:, None, :]
 
     def update(self, tab: np.ndarray, rows: np.ndarray, z: np.ndarray, R: np.ndarray,
                 zs: np.ndarray | None = None) -> None:
         """Kalman update of every model of tracks ``rows`` (S,) with z (S, 2), R (S, 2, 2)
         (the static filter of the lr test with ``zs``); the model probabilities follow the
-        innovation likelihoods; the lr test sums ln p(z | moving) - ln p(z | static)."""
+        innovation likelihoods; the lr test sums ln p(z | moving) - ln p(z | static),
+        p(z | moving) over the motion models alone."""
         M = self.M
         xm, Pm = tab["xm"][rows], tab["Pm"][rows]            # (S, M + 1, 4), (S, M + 1, 4, 4)
         zz = np.repeat(z[:, None, :], M + 1, axis=1)
@@ -91,7 +102,13 @@ class NumpyFilterBank(FilterBank):
             tab["mu"][rows] = np.maximum(mu, 1e-9)
             # ln p(z | moving) = ln sum_m c_m N(y_m; 0, S_m)
             top = lb.max(axis=1)
-            ll_mov = top + np.log((c * np.exp(lb - top[:, None])).sum(axis=1))
+            if self.Mlr == M:
+                ll_mov = top + np.log((c * np.exp(lb - top[:, None])).sum(axis=1))
+            else:   # over the motion models alone (not the stop mode)
+                ln, cl = ll[:, :self.Mlr], c[:, :self.Mlr]
+                tl = ln.max(axis=1)
+                ll_mov = (tl + np.log((cl * np.exp(ln - tl[:, None])).sum(axis=1))
+                          - np.log(cl.sum(axis=1)))
         else:
             ll_mov = ll[:, 0]
         lim = self.p.lr_max

@@ -23,14 +23,20 @@ def same(a, b) -> bool:
             and np.signbit(a.astype(float)).tolist() == np.signbit(b.astype(float)).tolist())
 
 
-def same_tab(a, b) -> bool:
-    bad = [f for f in a.dtype.names if not same(a[f], b[f])]
+def same_tab(a, b, nan_sign: bool = True) -> bool:
+    """Every field equal bit for bit (``nan_sign`` False: a NaN's sign bit, which carries
+    no value, may differ: the diverged rows of the filter stages)."""
+    def strip(v):
+        v = np.asarray(v)
+        return np.where(np.isnan(v), np.nan, v) if v.dtype.kind == "f" else v
+    bad = [f for f in a.dtype.names if not (same(a[f], b[f]) if nan_sign
+                                            else same(strip(a[f]), strip(b[f])))]
     assert not bad, bad
     return True
 
 
-def params(model: str, scale: float):
-    p = cm_params(motion_model=model).track_params()
+def params(model: str, scale: float, stop: bool = True):
+    p = cm_params(motion_model=model, stop_model=stop).track_params()
     return dataclasses.replace(p, max_obstacle_speed=4.0 * scale)
 
 
@@ -72,45 +78,46 @@ CASES = [(m, T, scale, special) for m in MODELS for T in SIZES for scale in (1.0
          for special in (False, True)]
 
 
+@pytest.mark.parametrize("stop", (True, False))
 @pytest.mark.parametrize("model", MODELS)
-def test_filter_stages_are_numpys(model):
+def test_filter_stages_are_numpys(model, stop):
     rng = np.random.default_rng(7)
     for T in SIZES:
         for scale in (1.0, 100.0):
             for special in (False, True):
-                p = params(model, scale)
+                p = params(model, scale, stop)
                 new, old = FilterBank(p), NumpyFilterBank(p)
                 for dt in (0.1, 0.25, 0.0):
                     tab = random_tab(rng, T, new.M, scale, special)
                     a, b = tab.copy(), tab.copy()
                     new.predict(a, dt)
                     old.predict(b, dt)
-                    assert same_tab(a, b), (model, T, scale, special, dt)
+                    assert same_tab(a, b, nan_sign=False), (model, T, scale, special, dt)
                     new.mix(a)
                     old.mix(b)
-                    assert same_tab(a, b)
+                    assert same_tab(a, b, nan_sign=False)
                     # updates of a subset of rows, in a shuffled order
                     rows = rng.permutation(T)[: max(T - 1, 1 if T else 0)]
                     z, R = measurements(rng, rows.size, scale)
                     zs = z + 0.01 * scale * rng.normal(size=z.shape)
                     new.update(a, rows, z, R, zs)
                     old.update(b, rows, z, R, zs)
-                    assert same_tab(a, b), (model, T, scale, special, dt)
+                    assert same_tab(a, b, nan_sign=False), (model, T, scale, special, dt)
                     new.update(a, rows, z, R)
                     old.update(b, rows, z, R)
-                    assert same_tab(a, b)
+                    assert same_tab(a, b, nan_sign=False)
                     dts = rng.random(rows.size) * 0.3
                     if rows.size:
                         dts[0] = 0.0                     # the 1e-6 floor
                     new.two_point(a, rows, z, R, dts)
                     old.two_point(b, rows, z, R, dts)
-                    assert same_tab(a, b)
+                    assert same_tab(a, b, nan_sign=False)
                     new.reanchor(a, rows, z, R)
                     old.reanchor(b, rows, z, R)
-                    assert same_tab(a, b)
+                    assert same_tab(a, b, nan_sign=False)
                     new.mix(a, rows[:1])
                     old.mix(b, rows[:1])
-                    assert same_tab(a, b)
+                    assert same_tab(a, b, nan_sign=False)
 
 
 # ----------------------------------------------------------------------- extent
