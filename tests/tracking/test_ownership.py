@@ -72,10 +72,15 @@ def _convoy(scale: float, own: bool, steps: int = 36):
     """Box A (3 x 2.7) and box B (4 x 2.8) side by side, 0.3 apart, drive toward the
     sensor at 1.5 per s (their front faces one cluster); after 2 s B veers away at 2 per s
     across. Returns (A's x, B's x, the confirmed tracks (x, length, vx)) of the last scan,
-    lengths in the scene's unit / scale; the tracker's defaults but ``own_extent``."""
+    lengths in the scene's unit / scale; the tracker's defaults but ``own_extent`` and
+    the stop mode (off: A's flat front face is fitted as a large circle in some scans, box
+    in others, and the circles feed a second track inside A; with the stop mode that track
+    holds still at A's centre instead of drifting off it, and A has two tracks: the
+    circle fits, not the extents, docs/tracking.md "Movers that stop")."""
     s = scale
     rng = stream_rng(5, "test.ownership.convoy")
-    core = TrackingCore(cm_params(own_extent=own, robot_radius=1.5 * s, robot_max_speed=5.0 * s))
+    core = TrackingCore(cm_params(own_extent=own, robot_radius=1.5 * s, robot_max_speed=5.0 * s,
+                                  stop_model=False))
     for k in range(steps):
         t = 0.1 * k
         y = -6.0 + 1.5 * t
