@@ -25,9 +25,10 @@ and two coordinated turns at +-``turn_rate``.
 ``stop_model`` (on by default, ``imm`` and ``imm-ct``): a stationary mode after the
 motion models, F = [[I, 0], [0, 0]], Q = diag(sigma_a^2 dt^4/4 I, init_speed_std^2 I)
 (``stop_Q``), entered from every motion with ``p_stop`` per scan and left for constant
-velocity with ``p_start``: when a mover stops, the motion models' predictions run on while the stop mode's stays, its
-likelihood takes the probability within a scan or two and the mixture's velocity goes to
-0 (the published covariance keeps the spread of the modes). The lr test's motion
+velocity with ``p_start``: when a mover stops, the motion models' predictions run on
+while the stop mode's stays, its likelihood takes the probability within a scan or two
+and the mixture's velocity goes to 0 (the published covariance keeps the spread of the
+modes). The lr test's motion
 likelihood sums the motion models alone, so a static obstacle is still told from a mover.
 
 The last model of every row is the static filter of the lr test (velocity 0, position
