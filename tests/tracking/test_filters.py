@@ -115,22 +115,32 @@ def test_a_reversal_is_followed_as_fast_as_without_the_stop_mode(scene):
     assert error(True) < 1.2 * error(False) + 0.05 * v
 
 
-@pytest.mark.parametrize("scene", SCENES)
-def test_a_straight_walk_stays_moving_and_a_standing_disc_static(scene):
-    """The lr test weighs the motion models alone against the static filter: the stop
-    mode does not make a standing obstacle look like a mover, nor a walker like a stop."""
+def _walker_and_standing(scene: str, scans: int, **kw):
+    """A walker and a standing disc, ``scans`` scans: their tracks (walker first)."""
     r, vmax, dt, _ = SCENES[scene]
-    mt = MultiTracker(track_params(scene))
+    mt = MultiTracker(track_params(scene, **kw))
     rng = stream_rng(5, "test.filters.lr")
-    path, v = walk(scene, stop_at=10 ** 6, scans=40)
+    path, v = walk(scene, stop_at=10 ** 6, scans=scans)
     for k, c in enumerate(path):
         n = 0.1 * r * rng.standard_normal((2, 2))
         z = [np.asarray(c) + n[0], np.array([40.0 * r, 40.0 * r]) + n[1]]
         mt.step(circle_detections(z, r, 0.1 * r), k * dt, dt if k else 0.0,
                 np.zeros(2), np.zeros(2))
-    walker, still = sorted(mt.tracks, key=lambda t: t.pos[0])
+    return sorted(mt.tracks, key=lambda t: t.pos[0]), v
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_a_straight_walk_stays_moving_and_a_standing_disc_static(scene):
+    """The lr test weighs the motion models alone against the static filter: the stop
+    mode does not make a standing obstacle look like a mover (its static evidence grows at
+    least as fast as without the mode; counted in the motion likelihood, it would grow at
+    about half the rate), nor a walker like a stop."""
+    (walker, still), v = _walker_and_standing(scene, 40)
     assert walker.moving and walker.llr > 0 and np.hypot(*(walker.vel - [v, 0])) < 0.2 * v
     assert not still.moving and still.llr < 0
+    on = _walker_and_standing(scene, 12)[0][1].llr
+    off = _walker_and_standing(scene, 12, stop_model=False)[0][1].llr
+    assert on < -5.0 and on <= off + 0.5, (on, off)
 
 
 @pytest.mark.parametrize("model", ("imm", "imm-ct"))
