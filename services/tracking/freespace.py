@@ -22,6 +22,7 @@ lags of 1, 2, 4, ... scans (``fs_lags``) so that slow movers show too. Pure, bat
 from __future__ import annotations
 
 import math
+import struct
 from collections import deque
 from dataclasses import dataclass
 
@@ -63,12 +64,16 @@ class _Scan:
     inv: np.ndarray       # (N,) the index into ids of each return
     need: np.ndarray      # (U,) returns of each track that make evidence
     frame: tuple | None = None   # (key, dist, beams) of xy in view (``Frames``)
+    key: bytes = b""             # frame_key(view)
+
+
+_TWO_DOUBLES = struct.Struct("=dd")
 
 
 def frame_key(view: ScanView) -> bytes:
     """What a point's distance and beam index in a view depend on: its origin, angle0 and
     inc (their bytes: -0.0 is not 0.0 here)."""
-    return view.origin.tobytes() + np.array([view.angle0, view.inc], float).tobytes()
+    return view.origin.tobytes() + _TWO_DOUBLES.pack(view.angle0, view.inc)
 
 
 class Frames:
@@ -90,9 +95,10 @@ class Frames:
             pol = self.polar[okey] = _fk.polar(self.xy, view.origin)
         return pol
 
-    def of(self, view: ScanView) -> tuple[np.ndarray, np.ndarray]:
-        """(dist (N,), beams (N,)) of the points in ``view``."""
-        key = frame_key(view)
+    def of(self, view: ScanView, key: bytes | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(dist (N,), beams (N,)) of the points in ``view`` (``key``: its ``frame_key``,
+        when the caller has it)."""
+        key = frame_key(view) if key is None else key
         got = self.beams.get(key)
         if got is None:
             dist, bear = self.polar_in(view)
@@ -112,9 +118,18 @@ class FreeSpace:
         self.k, self.noise_frac, self.noise_abs = k, noise_frac, noise_abs
         self.min_points, self.min_frac = min_points, min_frac
         self.past: deque[_Scan] = deque(maxlen=max(self.lags, default=1))
+        self._last: tuple[ScanView, bytes] | None = None   # the last view's frame_key
 
     def reset(self) -> None:
         self.past.clear()
+        self._last = None
+
+    def _key(self, view: ScanView) -> bytes:
+        """``frame_key(view)``, taken once for the view of ``evidence`` and ``remember``."""
+        last = self._last
+        if last is None or last[0] is not view:
+            last = self._last = (view, frame_key(view))
+        return last[1]
 
     def _earlier(self):
         n = len(self.past)
@@ -132,20 +147,20 @@ class FreeSpace:
         xy = dets.xy
         k, nf, na = float(self.k), float(self.noise_frac), float(self.noise_abs)
         cur = Frames(xy)
-        key = frame_key(view)
+        key = self._key(view)
         fwd = np.zeros(xy.shape[0], bool)
         ids = []
         for old in self._earlier():
             v = old.view
             if xy.shape[0] and v.ranges.size and v.inc != 0:
-                d, i0 = cur.of(v)
+                d, i0 = cur.of(v, old.key or None)
                 _fk.free_or(fwd, d, i0, v.ranges, float(v.range_max), bool(v.full_circle),
                             k, nf, na)
             if old.ids.size and view.ranges.size and view.inc != 0:
                 if old.frame is not None and old.frame[0] == key:
                     d, i0 = old.frame[1], old.frame[2]
                 else:
-                    d, i0 = Frames(old.xy).of(view)
+                    d, i0 = Frames(old.xy).of(view, key)
                 ids.append(_fk.left_ids(d, i0, old.inv, old.ids, old.need, view.ranges,
                                         float(view.range_max), bool(view.full_circle),
                                         k, nf, na))
@@ -169,8 +184,9 @@ class FreeSpace:
                                       float(self.k), float(self.noise_frac), float(self.noise_abs))
         u, inv = np.unique(ids, return_inverse=True)
         need = np.maximum(self.min_points, self.min_frac * np.bincount(inv, minlength=u.size))
-        frame = (frame_key(view), *Frames(xy).of(view)) if u.size else None
-        self.past.append(_Scan(view, xy, u, inv, need, frame))
+        key = self._key(view)
+        frame = (key, *Frames(xy).of(view, key)) if u.size else None
+        self.past.append(_Scan(view, xy, u, inv, need, frame, key))
 
 
 def outline_distance(points: np.ndarray, tab: np.ndarray, centres: np.ndarray) -> np.ndarray:

@@ -73,29 +73,27 @@ def beams_of(bear, angle0, inc):
 
 @njit(cache=True, error_model="numpy")
 def _free_at(dist, i0, ranges, range_max, full_circle, k, km, noise_frac, noise_abs, fill):
-    """Is a point at ``dist`` whose bearing falls after beam ``i0`` in the free space?"""
+    """Is a point at ``dist`` whose bearing falls after beam ``i0`` in the free space?
+
+    Inside the view (a part-circle scan: beams i0 - 1 .. i0 + 2 in it), nearer than
+    range_max by k sigmas, and nearer by km sigmas than each of the four beams bracketing
+    the bearing (no return: ``fill``). The readings are never NaN once filled, so "nearer
+    than their minimum" is "nearer than each": the tests stop at the first that fails
+    (the same booleans as testing the minimum, ``tests/tracking/reference_numpy.py``)."""
     n = ranges.size
-    inside = True
-    if not full_circle:
-        inside = i0 - 1 >= 0 and i0 + 2 < n
-    # the nearest of the four beams bracketing the bearing (no return: fill)
-    if i0 >= 1 and i0 + 2 < n:
-        rmin = _fill(ranges[i0 - 1], fill)
-        rmin = fmin(rmin, _fill(ranges[i0], fill))
-        rmin = fmin(rmin, _fill(ranges[i0 + 1], fill))
-        rmin = fmin(rmin, _fill(ranges[i0 + 2], fill))
-    else:
-        rmin = 0.0
-        for o in range(4):
-            i = i0 - 1 + o
-            if full_circle:
-                i = i % n
-            else:
-                i = min(max(i, 0), n - 1)
-            r = _fill(ranges[i], fill)
-            rmin = r if o == 0 else fmin(rmin, r)
+    if not full_circle and not (i0 - 1 >= 0 and i0 + 2 < n):
+        return False
     sig = noise_frac * dist + noise_abs
-    return inside and dist + km * sig < rmin and dist + k * sig < range_max
+    if not dist + k * sig < range_max:
+        return False
+    t = dist + km * sig
+    for o in range(4):
+        i = i0 - 1 + o
+        if i < 0 or i >= n:          # a full circle's seam (a part circle stays inside)
+            i = i % n
+        if not t < _fill(ranges[i], fill):
+            return False
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -131,9 +129,11 @@ def _free_beams(dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_a
 def free_or(fwd, dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_abs):
     """``fwd |= in_free_space(view, points)`` in place, the points given by their distance
     from the view's origin and their beams ``i0`` in it (``beams_of``)."""
-    free = _free_beams(dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_abs)
+    km = k * math.sqrt(2.0)
     for p in range(fwd.size):
-        fwd[p] = fwd[p] or free[p]
+        if not fwd[p]:               # a point already in free space stays so
+            fwd[p] = _free_at(dist[p], i0[p], ranges, range_max, full_circle, k, km,
+                              noise_frac, noise_abs, range_max)
 
 
 @njit(cache=True, error_model="numpy")
