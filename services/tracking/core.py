@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydantic import BaseModel
 
 from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
                              TrackedObstacle)
@@ -306,7 +307,8 @@ def obstacle_list(scan: LaserScan, classifier: str, obstacles: list[TrackedObsta
               "range_max": scan.range_max, "fov": [scan.angle_min, scan.angle_max],
               "obstacles": obstacles}
     if geo is not None:
-        ok = (np.isfinite(geo.points).all() and np.isfinite(geo.segments).all()
+        # a sum is finite only when every term is (an overflow: validated, as NaN would be)
+        ok = (math.isfinite(geo.points.sum() + geo.segments.sum())
               and math.isfinite(geo.sigma) and geo.sigma >= 0.0)
         fields.update(static_fields(geo))
         if not ok:
@@ -346,25 +348,36 @@ def obstacle_messages(rows: np.ndarray, rings: bool = False) -> list[TrackedObst
                                          rows["age"], rows["hits"], appr, rows["confirmed"])
     if not ok:
         return validated_obstacle_messages(rows, rings)
-    new, fields = TrackedObstacle.__new__, _TRACK_FIELDS
+    new, fields, blank = TrackedObstacle.__new__, _TRACK_FIELDS, _TRACK_BLANK
+    shapes, motions, flag = _SHAPES, _MOTIONS, _BOOL
     out = []
     for v, (tid, age, hits, mo, ci, ap, co) in zip(num.tolist(), ints.tolist()):
-        # ``trusted`` with every field given, inlined (30 messages a scan)
+        # ``trusted`` with every field given, inlined (30 messages a scan): the fields in
+        # declaration order (a copy of the blank's keys), the instance's slots set directly
+        d = blank.copy()
+        d["id"] = tid
+        d["x"], d["y"], d["vx"], d["vy"] = v[0], v[1], v[2], v[3]
+        d["pos_cov"], d["vel_cov"], d["shape"] = v[4:8], v[8:12], shapes[ci]
+        d["radius"], d["length"], d["width"], d["theta"] = v[12], v[13], v[14], v[15]
+        d["motion"], d["approaching"] = motions[mo], flag[ap]
+        d["age"], d["hits"], d["confirmed"] = age, hits, flag[co]
         m = new(TrackedObstacle)
-        _set(m, "__dict__", {
-            "id": tid, "x": v[0], "y": v[1], "vx": v[2], "vy": v[3], "pos_cov": v[4:8],
-            "vel_cov": v[8:12], "shape": _SHAPES[ci], "radius": v[12], "length": v[13],
-            "width": v[14], "theta": v[15], "motion": _MOTIONS[mo], "approaching": _BOOL[ap],
-            "age": age, "hits": hits, "confirmed": _BOOL[co]})
-        _set(m, "__pydantic_fields_set__", fields.copy())
-        _set(m, "__pydantic_extra__", None)
-        _set(m, "__pydantic_private__", None)
+        _set_dict(m, d)
+        _set_fields(m, fields.copy())
+        _set_extra(m, None)
+        _set_private(m, None)
         out.append(m)
     return out
 
 
 _SHAPES, _MOTIONS, _BOOL = ("box", "circle"), ("static", "moving"), (False, True)
 _TRACK_FIELDS = set(TrackedObstacle.model_fields)
+_TRACK_BLANK = dict.fromkeys(TrackedObstacle.model_fields)   # every field, in order
+# a pydantic model's own slots, set as ``object.__setattr__`` sets them
+_set_dict = object.__getattribute__(BaseModel, "__dict__")["__dict__"].__set__
+_set_fields = BaseModel.__pydantic_fields_set__.__set__
+_set_extra = BaseModel.__pydantic_extra__.__set__
+_set_private = BaseModel.__pydantic_private__.__set__
 
 
 def validated_obstacle_messages(rows: np.ndarray, rings: bool = False

@@ -167,7 +167,7 @@ class FreeSpace:
             elif old.ids.size:
                 ids.append(old.ids[old.need <= 0])     # nothing is in an empty view's free space
         pts, tol = _fk.free_points(xy, fwd, cur.polar_in(view)[0], k, nf, na)
-        left = np.unique(np.concatenate(ids)) if ids else np.zeros(0, np.int64)
+        left = _unique(ids)
         return pts, tol, left
 
     def remember(self, dets: Detections, view: ScanView, tab: np.ndarray) -> None:
@@ -187,6 +187,17 @@ class FreeSpace:
         key = self._key(view)
         frame = (key, *Frames(xy).of(view, key)) if u.size else None
         self.past.append(_Scan(view, xy, u, inv, need, frame, key))
+
+
+def _unique(ids: list[np.ndarray]) -> np.ndarray:
+    """``np.unique(np.concatenate(ids))`` of a few short id arrays (through a set: no
+    sort of a concatenation; int64 when there are none)."""
+    if not ids:
+        return np.zeros(0, np.int64)
+    seen: set[int] = set()
+    for a in ids:
+        seen.update(a.tolist())
+    return np.array(sorted(seen), ids[0].dtype)
 
 
 def outline_distance(points: np.ndarray, tab: np.ndarray, centres: np.ndarray) -> np.ndarray:
