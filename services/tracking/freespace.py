@@ -119,10 +119,22 @@ class FreeSpace:
         self.min_points, self.min_frac = min_points, min_frac
         self.past: deque[_Scan] = deque(maxlen=max(self.lags, default=1))
         self._last: tuple[ScanView, bytes] | None = None   # the last view's frame_key
+        self._cur: tuple[ScanView, Frames] | None = None   # the last evidence's points
 
     def reset(self) -> None:
         self.past.clear()
-        self._last = None
+        self._last = self._cur = None
+
+    def _frame_of(self, xy: np.ndarray, idx: np.ndarray, view: ScanView
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """``Frames(xy[idx]).of(view)``: the distances and bearings from the last
+        ``evidence`` when it measured these points from this view (each point on its own:
+        the same bits), else measured here."""
+        cur = self._cur
+        if cur is not None and cur[0] is view and cur[1].xy is xy:
+            dist, bear = cur[1].polar_in(view)
+            return dist[idx], _fk.beams_of(bear[idx], float(view.angle0), float(view.inc))
+        return Frames(xy[idx]).of(view)
 
     def _key(self, view: ScanView) -> bytes:
         """``frame_key(view)``, taken once for the view of ``evidence`` and ``remember``."""
@@ -167,6 +179,7 @@ class FreeSpace:
             elif old.ids.size:
                 ids.append(old.ids[old.need <= 0])     # nothing is in an empty view's free space
         pts, tol = _fk.free_points(xy, fwd, cur.polar_in(view)[0], k, nf, na)
+        self._cur = (view, cur)
         left = _unique(ids)
         return pts, tol, left
 
@@ -175,17 +188,19 @@ class FreeSpace:
         track (``tab``: the track table after the update; ``last_detection``), each return
         only if that track's outline is the nearest to it and it is not deep inside it (a
         cluster that held another object too gives each only its own)."""
-        xy, ids = np.zeros((0, 2)), np.zeros(0, np.int64)
+        key = self._key(view)
+        xy, u, inv, frame = np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0, np.int64), None
+        cnt = np.zeros(0, np.int64)
         if (tab["last_detection"] >= 0).any() and dets.xy.shape[0]:
             c = np.ascontiguousarray
-            xy, ids = _fk.own_returns(dets.xy, dets.clusters.starts, dets.clusters.counts,
-                                      c(tab["last_detection"]), c(tab["id"]),
-                                      *_outline_args(tab, tab["x"][:, :2]), view.origin,
-                                      float(self.k), float(self.noise_frac), float(self.noise_abs))
-        u, inv = np.unique(ids, return_inverse=True)
-        need = np.maximum(self.min_points, self.min_frac * np.bincount(inv, minlength=u.size))
-        key = self._key(view)
-        frame = (key, *Frames(xy).of(view, key)) if u.size else None
+            idx, u, inv, cnt = _fk.own_returns(
+                dets.xy, dets.clusters.starts, dets.clusters.counts, c(tab["last_detection"]),
+                c(tab["id"]), *_outline_args(tab, tab["x"][:, :2]), view.origin,
+                float(self.k), float(self.noise_frac), float(self.noise_abs))
+            xy = dets.xy[idx]
+            if u.size:
+                frame = (key, *self._frame_of(dets.xy, idx, view))
+        need = np.maximum(self.min_points, self.min_frac * cnt)
         self.past.append(_Scan(view, xy, u, inv, need, frame, key))
 
 

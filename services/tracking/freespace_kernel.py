@@ -210,10 +210,18 @@ def _nearest_one(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle):
         q = dx * dx + dy * dy
         if q < qs:
             ts, qs = t, q
-    bound = abs(_signed(px, py, cx[ts], cy[ts], radius[ts], hx[ts], hy[ts], cs[ts], sn[ts],
-                        circle[ts]))
+    return _nearest_within(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, ts)
+
+
+@njit(cache=True, error_model="numpy")
+def _nearest_within(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t0):
+    """``_nearest_one`` with the distance to track ``t0``'s outline as the bound: any
+    outline's distance bounds the nearest one's, so the result does not depend on which
+    (a looser bound only skips fewer tracks)."""
+    bound = abs(_signed(px, py, cx[t0], cy[t0], radius[t0], hx[t0], hy[t0], cs[t0], sn[t0],
+                        circle[t0]))
     bi, bd, ba = -1, 0.0, 0.0
-    for t in range(T):
+    for t in range(cx.size):
         dx, dy = px - cx[t], py - cy[t]
         lim = (bound + rc[t]) * (1.0 + 1e-9)
         if dx * dx + dy * dy > lim * lim:
@@ -253,14 +261,19 @@ def own_returns(xy, starts, counts, det_of_track, track_ids, cx, cy, radius, hx,
                 circle, origin, k, noise_frac, noise_abs):
     """``FreeSpace.remember``'s returns: those of the detections held by a track
     (``det_of_track`` >= 0), track by track, whose nearest outline is that track's and
-    that are not deeper inside it than k range sigmas. Returns (xy (N, 2), ids (N,))."""
+    that are not deeper inside it than k range sigmas (the track's own outline bounds the
+    search for the nearest, ``_nearest_within``). Returns (index into ``xy`` (N,), the
+    sorted track ids among them (U,), the index into those of each return (N,), the
+    returns of each (U,)): what ``np.unique(ids, return_inverse=True)`` and
+    ``np.bincount`` give of the returns' ids (N,)."""
     T = det_of_track.size
     cs, sn, rc = _prepare(radius, hx, hy, theta, circle)
     n = 0
     for t in range(T):
         if det_of_track[t] >= 0:
             n += counts[det_of_track[t]]
-    out, ids = np.empty((n, 2)), np.empty(n, track_ids.dtype)
+    idx, row = np.empty(n, np.int64), np.empty(n, np.int64)
+    per = np.zeros(T, np.int64)
     N = 0
     for t in range(T):
         j = det_of_track[t]
@@ -268,9 +281,22 @@ def own_returns(xy, starts, counts, det_of_track, track_ids, cx, cy, radius, hx,
             continue
         for i in range(starts[j], starts[j] + counts[j]):
             px, py = xy[i, 0], xy[i, 1]
-            bi, bd = _nearest_one(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle)
+            bi, bd = _nearest_within(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t)
             tol = k * (noise_frac * math.hypot(px - origin[0], py - origin[1]) + noise_abs)
             if bi == t and bd >= -tol:
-                out[N, 0], out[N, 1], ids[N] = px, py, track_ids[t]
+                idx[N], row[N] = i, t
+                per[t] += 1
                 N += 1
-    return out[:N].copy(), ids[:N].copy()
+    # the tracks with returns in the order of their ids (distinct: no ties)
+    held = np.flatnonzero(per > 0)
+    order = held[np.argsort(track_ids[held])]
+    U = order.size
+    rank = np.empty(T, np.int64)
+    ids, cnt = np.empty(U, track_ids.dtype), np.empty(U, np.int64)
+    for u in range(U):
+        rank[order[u]] = u
+        ids[u], cnt[u] = track_ids[order[u]], per[order[u]]
+    inv = np.empty(N, np.int64)
+    for p in range(N):
+        inv[p] = rank[row[p]]
+    return idx[:N].copy(), ids, inv, cnt

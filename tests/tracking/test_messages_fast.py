@@ -128,3 +128,33 @@ def test_unique_ids_are_numpys():
         got, want = _unique(ids), np.unique(np.concatenate(ids))
         assert got.dtype == want.dtype and np.array_equal(got, want)
     assert _unique([]).dtype == np.int64 and _unique([]).size == 0
+
+
+@pytest.mark.parametrize("still", [False, True])
+def test_remembered_scans_are_numpys(still):
+    """Each remembered scan (the kernel's sorted ids, inverse and counts; the distances
+    and beams taken from the evidence's) is what np.unique, np.bincount and measuring the
+    returns again give, scan by scan (a driving and a still laser)."""
+    core = TrackingCore(cm_params())
+    data = scans(6, 16)
+    if still:
+        data = [s.model_copy(update={"pose": data[0].pose}) for s in data]
+    seen = 0
+    for scan in data:
+        core.step(scan)
+        got = core.freespace.past[-1]
+        ids = got.ids[got.inv]
+        u, inv = np.unique(ids, return_inverse=True)
+        need = np.maximum(core.freespace.min_points,
+                          core.freespace.min_frac * np.bincount(inv, minlength=u.size))
+        assert np.array_equal(got.ids, u) and got.ids.dtype == u.dtype
+        assert np.array_equal(got.inv, inv) and got.inv.dtype == inv.dtype
+        assert got.need.tobytes() == need.tobytes() and got.need.dtype == need.dtype
+        if u.size:
+            d, b = Frames(np.ascontiguousarray(got.xy)).of(got.view)
+            assert got.frame[1].tobytes() == d.tobytes()
+            assert np.array_equal(got.frame[2], b) and got.frame[2].dtype == b.dtype
+            seen += u.size
+        else:
+            assert got.frame is None
+    assert seen > 20
