@@ -12,6 +12,7 @@ import msgpack
 from pydantic import BaseModel, ValidationError
 
 from .topics import Topic
+from .trusted_rows import Rows, packed
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -32,8 +33,24 @@ def encode(msg: BaseModel) -> bytes:
     """Message -> msgpack bytes (a map of field name to value, in field order: the bytes
     of ``msg.model_dump(mode="python")``). msgpack walks the message itself: lists,
     numbers and strings are packed as they are held (no copy), each nested model becomes
-    the map of its fields (:func:`_plain`)."""
+    the map of its fields (:func:`_plain`); rows of floats a core made from an array
+    (``shared.trusted_rows.Rows``) are written from the array, the same bytes."""
+    if any(type(v) is Rows for v in msg.__dict__.values()):
+        return _encode_with_rows(msg)
     return msgpack.packb(msg, use_bin_type=True, default=_plain)
+
+
+def _encode_with_rows(msg: BaseModel) -> bytes:
+    """``encode`` of a message with ``Rows`` fields: the map of its fields written field
+    by field, each Rows from its array (``trusted_rows.packed``)."""
+    fields = _plain(msg)
+    n = len(fields)
+    out = [bytes((0x80 | n,)) if n < 16 else b"\xde" + n.to_bytes(2, "big")]
+    for k, v in fields.items():
+        out.append(msgpack.packb(k, use_bin_type=True))
+        b = packed(v)
+        out.append(b if b is not None else msgpack.packb(v, use_bin_type=True, default=_plain))
+    return b"".join(out)
 
 
 _FIELDS: dict[type, tuple[str, ...]] = {}   # per model class: its field names, in order

@@ -32,6 +32,7 @@ from shared.messages import (LaserScan, ObstacleList, Pose2D, RingSensorState,
                              TrackedObstacle)
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
 from shared.trusted import trusted
+from shared.trusted_rows import rows
 from shared.units import RobotScale, metres_per
 
 from .arrays import LazyModule
@@ -318,11 +319,12 @@ def obstacle_list(scan: LaserScan, classifier: str, obstacles: list[TrackedObsta
 
 
 def static_fields(geo: StaticGeometry | None) -> dict:
-    """The ObstacleList fields of the static geometry."""
+    """The ObstacleList fields of the static geometry (the rows keep their arrays: the
+    codec packs them from those, ``shared.trusted_rows``)."""
     if geo is None:
         return {}
-    return {"static_points": geo.points.tolist(), "static_sigma": geo.sigma,
-            "static_segments": geo.segments.tolist()}
+    return {"static_points": rows(geo.points), "static_sigma": geo.sigma,
+            "static_segments": rows(geo.segments)}
 
 
 _set = object.__setattr__

@@ -1,0 +1,74 @@
+"""Rows of floats that keep the array they were made from, so that the codec packs them
+straight from it: a message's ``[[x, y], ...]`` field built by a core from a float64
+array is a :class:`Rows` (a real ``list`` of lists of floats, equal to any list of the
+same values), and :func:`shared.codec.encode` writes its msgpack bytes from the array
+in a few numpy operations instead of walking the lists (the same bytes: a msgpack array
+of arrays of float 64, big endian, as msgpack packs Python floats).
+
+    from shared.trusted_rows import rows
+    fields["static_points"] = rows(points)          # points: (N, 2) float64
+
+A Rows is read, never changed in place (messages are not edited: ``model_copy(update=
+...)`` gives another list, packed as any list); a Rows whose length no longer matches its
+array is packed as a list. The array must not change after ``rows`` either.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+_MAX_COLUMNS = 15   # a row is a msgpack fixarray (at most 15 items)
+
+
+class Rows(list):
+    """A list of float rows and the (N, C) float64 array they were made from."""
+
+    __slots__ = ("array",)
+
+
+def rows(a: np.ndarray) -> Rows:
+    """``a.tolist()`` as a :class:`Rows` keeping ``a`` ((N, C) float 64, C <= 15; other
+    arrays are packed as their lists)."""
+    out = Rows(a.tolist())
+    out.array = a
+    return out
+
+
+def array_header(n: int) -> bytes:
+    """msgpack's header of an array of ``n`` items."""
+    if n < 16:
+        return bytes((0x90 | n,))
+    if n < 1 << 16:
+        return b"\xdc" + n.to_bytes(2, "big")
+    return b"\xdd" + n.to_bytes(4, "big")
+
+
+def packed(value: object) -> bytes | None:
+    """The msgpack bytes of ``value`` when it is a :class:`Rows` of its array's length
+    (``msgpack.packb(value)``, written from the array), else None."""
+    if type(value) is not Rows:
+        return None
+    a = value.array
+    if a.ndim != 2 or a.dtype.kind != "f" or a.itemsize != 8 or a.shape[1] > _MAX_COLUMNS:
+        return None                                        # (float 64 of either byte order)
+    n, c = a.shape
+    if len(value) != n:
+        return None
+    out = np.empty((n, 1 + 9 * c), np.uint8)
+    out[:] = _tags(c)                                      # a fixarray of c floats 64
+    data = np.ascontiguousarray(a, dtype=">f8").view(np.uint8).reshape(n, 8 * c)
+    for j in range(c):
+        out[:, 2 + 9 * j:10 + 9 * j] = data[:, 8 * j:8 * j + 8]
+    return array_header(n) + out.tobytes()
+
+
+_TAGS: dict[int, np.ndarray] = {}
+
+
+def _tags(c: int) -> np.ndarray:
+    """The bytes of a row of ``c`` floats but the values: 0x90 | c, then 0xcb before each."""
+    got = _TAGS.get(c)
+    if got is None:
+        got = np.zeros(1 + 9 * c, np.uint8)
+        got[0], got[1::9] = 0x90 | c, 0xcb
+        _TAGS[c] = got
+    return got

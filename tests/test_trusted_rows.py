@@ -1,0 +1,80 @@
+"""Rows packed straight from their arrays (shared/trusted_rows.py): the codec's bytes are
+msgpack's bytes of the same lists, whatever the number of rows, their values or what was
+done to the message since."""
+from __future__ import annotations
+
+import copy
+import pickle
+
+import msgpack
+import numpy as np
+import pytest
+
+from shared import codec
+from shared.messages import ObstacleList, Pose2D, TrackedObstacle
+from shared.topics import OBSTACLES
+from shared.trusted import trusted
+from shared.trusted_rows import Rows, packed, rows
+
+
+def plain_bytes(msg) -> bytes:
+    """The codec's bytes before rows were packed from arrays: msgpack walking the lists."""
+    return msgpack.packb(msg, use_bin_type=True, default=codec._plain)
+
+
+def message(points: np.ndarray, segments: np.ndarray, tracks: int = 2) -> ObstacleList:
+    obs = [TrackedObstacle(id=i, x=1.0 * i, y=-2.0, radius=0.5) for i in range(tracks)]
+    return trusted(ObstacleList, {
+        "stamp": 1.5, "seq": 7, "run": "r1", "unit": "cm", "classifier": "kalman",
+        "sensor_pose": Pose2D(x=1.0, y=2.0, theta=0.1), "range_max": 25.0,
+        "fov": [-3.1, 3.1], "obstacles": obs, "static_points": rows(points),
+        "static_sigma": 0.01, "static_segments": rows(segments)})
+
+
+@pytest.mark.parametrize("n", [0, 1, 15, 16, 17, 300, 65535, 65536])
+def test_rows_are_packed_as_msgpack_packs_their_lists(n):
+    rng = np.random.default_rng(n)
+    pts = rng.normal(size=(n, 2)) * 10.0 ** rng.integers(-300, 300, (n, 2))
+    seg = rng.normal(size=(max(n - 1, 0), 4))
+    if n > 3:
+        pts[:4, 0] = [-0.0, 0.0, 5e-324, -1.7976931348623157e308]   # signs, subnormal, max
+    for a in (pts, seg):
+        r = rows(a)
+        assert isinstance(r, list) and r == a.tolist()
+        assert packed(r) == msgpack.packb(a.tolist())
+    msg = message(pts, seg)
+    assert codec.encode(msg) == plain_bytes(msg)
+    back = codec.decode(OBSTACLES, codec.encode(msg))
+    assert back == msg and back.model_dump() == msg.model_dump()
+    assert type(back.static_points) is list
+
+
+def test_rows_of_strided_or_other_arrays():
+    """A column slice, Fortran order, a big-endian array: the same bytes; arrays that are
+    not (N, C <= 15) float64 are packed as their lists."""
+    a = np.arange(40, dtype=float).reshape(10, 4)
+    for arr in (a[:, 1:3], np.asfortranarray(a), a.astype(">f8"), a[::2]):
+        assert packed(rows(arr)) == msgpack.packb(arr.tolist())
+    assert packed(rows(np.arange(6, dtype=np.float32).reshape(3, 2))) is None
+    assert packed(rows(np.zeros((2, 16)))) is None
+    assert packed([[1.0, 2.0]]) is None
+
+
+def test_a_changed_message_is_packed_from_what_it_holds():
+    pts, seg = np.arange(20.0).reshape(10, 2), np.arange(16.0).reshape(4, 4)
+    msg = message(pts, seg)
+    moved = msg.model_copy(update={"static_points": [[9.0, 9.0]], "seq": 8})
+    assert codec.encode(moved) == plain_bytes(moved)
+    assert codec.decode(OBSTACLES, codec.encode(moved)).static_points == [[9.0, 9.0]]
+    msg.static_segments.append([1.0, 2.0, 3.0, 4.0])     # not to be done, still right
+    assert codec.encode(msg) == plain_bytes(msg)
+    for other in (copy.deepcopy(msg), pickle.loads(pickle.dumps(msg)), msg.model_copy()):
+        assert other == msg and codec.encode(other) == plain_bytes(msg)
+
+
+def test_rows_in_a_validated_message_are_lists():
+    pts = np.arange(6.0).reshape(3, 2)
+    msg = ObstacleList(stamp=0.0, static_points=rows(pts))
+    assert msg.static_points == pts.tolist()
+    assert codec.encode(msg) == plain_bytes(msg)
+    assert Rows is not list and not isinstance([], Rows)
