@@ -1,12 +1,16 @@
-"""Rows of floats that keep the array they were made from, so that the codec packs them
-straight from it: a message's ``[[x, y], ...]`` field built by a core from a float64
-array is a :class:`Rows` (a real ``list`` of lists of floats, equal to any list of the
-same values), and :func:`shared.codec.encode` writes its msgpack bytes from the array
-in a few numpy operations instead of walking the lists (the same bytes: a msgpack array
-of arrays of float 64, big endian, as msgpack packs Python floats).
+"""Lists of floats that keep the array they were made from, so that the codec packs them
+straight from it and a core in the same process reads the array back without a copy: a
+message's ``[[x, y], ...]`` or ``[r, ...]`` field built by a core from a float64 array
+is a :class:`Rows` (a real ``list`` of the same floats, equal to any list of the same
+values); :func:`shared.codec.encode` writes its msgpack bytes from the array in a few
+numpy operations instead of walking the lists (the same bytes: msgpack arrays of float
+64, big endian, as msgpack packs Python floats), and :func:`array_of` gives the array
+(for a list that is not a Rows, ``np.asarray(value, float)``: the same values).
 
-    from shared.trusted_rows import rows
+    from shared.trusted_rows import rows, floats, array_of
     fields["static_points"] = rows(points)          # points: (N, 2) float64
+    fields["ranges"] = floats(ranges)               # ranges: (N,) float64
+    r = array_of(scan.ranges)                       # (N,) float64, read only by contract
 
 A Rows is read, never changed in place (messages are not edited: ``model_copy(update=
 ...)`` gives another list, packed as any list); a Rows whose length no longer matches its
@@ -20,7 +24,8 @@ _MAX_COLUMNS = 15   # a row is a msgpack fixarray (at most 15 items)
 
 
 class Rows(list):
-    """A list of float rows and the (N, C) float64 array they were made from."""
+    """A list of floats (N,) or of float rows (N, C) and the float64 array it was made
+    from."""
 
     __slots__ = ("array",)
 
@@ -31,6 +36,25 @@ def rows(a: np.ndarray) -> Rows:
     out = Rows(a.tolist())
     out.array = a
     return out
+
+
+def floats(a: np.ndarray) -> Rows:
+    """``a.tolist()`` as a :class:`Rows` keeping ``a`` ((N,) float 64)."""
+    out = Rows(a.tolist())
+    out.array = a
+    return out
+
+
+def array_of(value: object) -> np.ndarray:
+    """The (N,) float64 array of a list of floats: a :class:`Rows`' own (C-contiguous,
+    native float64, its length), else ``np.asarray(value, dtype=float)``. Not to be
+    written to (it may be the message's)."""
+    if type(value) is Rows:
+        a = value.array
+        if (a.ndim == 1 and a.dtype == np.float64 and a.flags.c_contiguous
+                and a.shape[0] == len(value)):
+            return a
+    return np.asarray(value, dtype=float)
 
 
 def array_header(n: int) -> bytes:
@@ -48,11 +72,17 @@ def packed(value: object) -> bytes | None:
     if type(value) is not Rows:
         return None
     a = value.array
-    if a.ndim != 2 or a.dtype.kind != "f" or a.itemsize != 8 or a.shape[1] > _MAX_COLUMNS:
+    if a.dtype.kind != "f" or a.itemsize != 8 or len(value) != a.shape[0]:
         return None                                        # (float 64 of either byte order)
-    n, c = a.shape
-    if len(value) != n:
+    n = a.shape[0]
+    if a.ndim == 1:
+        out = np.empty((n, 9), np.uint8)
+        out[:, 0] = 0xcb
+        out[:, 1:] = np.ascontiguousarray(a, dtype=">f8").view(np.uint8).reshape(n, 8)
+        return array_header(n) + out.tobytes()
+    if a.ndim != 2 or a.shape[1] > _MAX_COLUMNS:
         return None
+    c = a.shape[1]
     out = np.empty((n, 1 + 9 * c), np.uint8)
     out[:] = _tags(c)                                      # a fixarray of c floats 64
     data = np.ascontiguousarray(a, dtype=">f8").view(np.uint8).reshape(n, 8 * c)

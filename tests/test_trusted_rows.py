@@ -14,7 +14,7 @@ from shared import codec
 from shared.messages import ObstacleList, Pose2D, TrackedObstacle
 from shared.topics import OBSTACLES
 from shared.trusted import trusted
-from shared.trusted_rows import Rows, packed, rows
+from shared.trusted_rows import Rows, array_of, floats, packed, rows
 
 
 def plain_bytes(msg) -> bytes:
@@ -78,3 +78,49 @@ def test_rows_in_a_validated_message_are_lists():
     assert msg.static_points == pts.tolist()
     assert codec.encode(msg) == plain_bytes(msg)
     assert Rows is not list and not isinstance([], Rows)
+
+
+@pytest.mark.parametrize("n", [0, 1, 15, 16, 720, 65536])
+def test_floats_are_packed_as_msgpack_packs_their_list(n):
+    rng = np.random.default_rng(n)
+    a = rng.uniform(0.0, 30.0, n)
+    if n >= 6:
+        a[:6] = [np.nan, np.inf, -np.inf, -0.0, 5e-324, 1.7976931348623157e308]
+    r = floats(a)
+    assert isinstance(r, list) and len(r) == n
+    assert packed(r) == msgpack.packb(a.tolist())
+    assert array_of(r) is a
+
+
+def test_array_of_a_list_or_a_changed_rows_is_a_fresh_array():
+    a = np.arange(10.0)
+    for value in ([0.0, 1.5, 2.0], floats(a[::2]), floats(a.astype(">f8")), floats(a)[:3]):
+        got = array_of(value)
+        assert got.dtype == np.float64 and got.tolist() == list(value)
+    changed = floats(a.copy())
+    changed.append(11.0)                                  # not to be done, still right
+    assert array_of(changed).tolist() == changed and packed(changed) is None
+    assert array_of(floats(a[::2])) is not a
+
+
+def test_a_sensed_scan_keeps_its_ranges_and_the_tracker_reads_them():
+    """The sensing core's trusted scan holds its readings as Rows: packed from them (the
+    bytes of the list), and the tracker's points of it are those of the decoded scan."""
+    from services.sensing.core import SensingCore
+    from services.tracking.segmentation import scan_points
+    from services.world.core import WorldCore
+    from shared.scenario import load_scenario
+    from shared.topics import SCAN
+    from tests.bench.bench_evaluation import ROOT
+    sc = load_scenario(ROOT / "deploy" / "scenarios" / "dynamic45.yaml")
+    world = WorldCore(sc, 1)
+    sensing = SensingCore(sc.sensor, seed=1)
+    scan = sensing.scan(world.truth())
+    assert type(scan.ranges) is Rows and len(scan.ranges) > 100
+    payload = codec.encode(scan)
+    assert payload == plain_bytes(scan)
+    back = codec.decode(SCAN, payload)
+    assert type(back.ranges) is list and back == scan
+    a, b = scan_points(scan), scan_points(back)
+    for f in ("xy", "r", "a", "beam", "view"):
+        assert getattr(a, f).tobytes() == getattr(b, f).tobytes()

@@ -36,6 +36,7 @@ from shared.scenario import SensorSpec
 from shared.seeding import stream_rng
 from shared.sequence import NOT_NEWER, RESTART, SeqGate
 from shared.trusted import trusted
+from shared.trusted_rows import floats
 
 NOISE_STREAM = "sensing.noise"
 STAMP_EPS_S = 1e-9  # tolerance on sim-time comparisons (stamps are sums of float steps)
@@ -319,7 +320,7 @@ class SensingCore:
                      angle_min=lay.angle_min, angle_max=lay.angle_max,
                      angle_increment=lay.angle_increment, time_increment=0.0,
                      scan_time=scan_time, range_min=range_min, range_max=self.spec.range_max,
-                     ranges=ranges.tolist(), pose=pose, unit=truth.unit)
+                     ranges=floats(ranges), pose=pose, unit=truth.unit)
         if not _trusted_scan(given, ranges):                # what could break the schema:
             given["pose"] = Pose2D(**pose)                  # validated, its error raised
             return LaserScan(**given)

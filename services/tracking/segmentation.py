@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared.messages import LaserScan
+from shared.trusted_rows import array_of
 
 from .arrays import LazyModule, clip, stack
 from .fits import centred, fit_boxes, fit_circles  # noqa: F401 (fit_*: re-exported)
@@ -68,7 +69,7 @@ def scan_points(scan: LaserScan) -> ScanPoints:
     returns of ``valid_mask``. Compiled (``cluster_kernel.points_of_beams``, the beams'
     angles and their cos and sin kept while the laser's geometry and heading stay:
     ``beams``)."""
-    ranges = np.asarray(scan.ranges, dtype=float)
+    ranges = array_of(scan.ranges)       # a scan built in this process: its own array
     n = ranges.size
     pose = scan.pose
     a, c, s = beams(n, float(scan.angle_min), float(scan.angle_increment), float(pose.theta))
