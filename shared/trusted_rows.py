@@ -46,13 +46,13 @@ def floats(a: np.ndarray) -> Rows:
 
 
 def array_of(value: object) -> np.ndarray:
-    """The (N,) float64 array of a list of floats: a :class:`Rows`' own (C-contiguous,
-    native float64, its length), else ``np.asarray(value, dtype=float)``. Not to be
-    written to (it may be the message's)."""
+    """The float64 array of a list of floats or of float rows: a :class:`Rows`' own
+    ((N,) or (N, C), C-contiguous, native float64, its length), else ``np.asarray(value,
+    dtype=float)`` (an empty list: shape (0,)). Not to be written to (it may be the
+    message's)."""
     if type(value) is Rows:
         a = value.array
-        if (a.ndim == 1 and a.dtype == np.float64 and a.flags.c_contiguous
-                and a.shape[0] == len(value)):
+        if a.dtype == np.float64 and a.flags.c_contiguous and a.shape[0] == len(value):
             return a
     return np.asarray(value, dtype=float)
 

@@ -10,7 +10,7 @@ warm-up uninstrumented) in a child process under ``valgrind --tool=callgrind
 timed scans only, and prints millions of instructions per step; with ``--baseline`` also
 those of the checkout DIR and the ratio old / new. ``--pieces`` adds the pieces of a step,
 each called on its own on one scan (thousands of instructions per call, the cost of an
-empty call taken off).
+empty call taken off), and the codec's bytes of the obstacle list and of a scan.
 """
 from __future__ import annotations
 
@@ -70,9 +70,20 @@ fs = core.freespace
 def remember():
     fs.remember(dets, view, tab)
     fs.past.pop()
+try:   # a scan built in this process keeps its ranges' array (shared/trusted_rows.py)
+    import numpy as np
+    from shared.trusted_rows import floats
+    kept = scan.model_copy(update={"ranges": floats(np.asarray(scan.ranges, float))})
+except ImportError:    # (a checkout without it: its scans are lists)
+    kept = scan
+from shared.codec import encode
+msg = core._obstacle_list(scan, geo)
 pieces = {
     "nothing": lambda: None,
     "scan_points": lambda: scan_points(scan),
+    "scan_points_kept": lambda: scan_points(kept),
+    "encode_obstacles": lambda: encode(msg),
+    "encode_scan": lambda: encode(kept),
     "cluster_points (with the gaps)": lambda: cluster_points(pts, *seg, p.min_points,
                                                              p.seg_max_beam_gap),
     "split_concave": lambda: split_concave(pts, cl0, p.range_noise, p.range_noise_abs,
@@ -131,7 +142,10 @@ def instructions_of_pieces(root: Path, reps: int = 10) -> dict[str, float]:
     return {n: found[n.split()[0]] - base for n in names if n.split()[0] in found}
 
 
-_PIECE_NAMES = ("scan_points", "cluster_points (with the gaps)", "split_concave",
+_PIECE_NAMES = ("scan_points", "scan_points_kept (a scan built in this process)",
+                "encode_obstacles (the ObstacleList's bytes)",
+                "encode_scan (a LaserScan's bytes, built in this process)",
+                "cluster_points (with the gaps)", "split_concave",
                 "detect (fits, ends, R)", "FreeSpace.evidence", "FreeSpace.remember",
                 "RingSensor.step", "static_geometry", "split_corners", "ScanView.of_points",
                 "obstacle_list (the messages, with the static lists)")
