@@ -6,6 +6,7 @@ allowed, wrong schema version) raises one typed error, :class:`DecodeError`, who
 """
 from __future__ import annotations
 
+import threading
 from typing import TypeVar
 
 import msgpack
@@ -41,16 +42,45 @@ def encode(msg: BaseModel) -> bytes:
 
 
 def _encode_with_rows(msg: BaseModel) -> bytes:
-    """``encode`` of a message with ``Rows`` fields: the map of its fields written field
-    by field, each Rows from its array (``trusted_rows.packed``)."""
+    """``encode`` of a message with ``Rows`` fields: the map of its fields written in
+    runs, the fields between Rows packed together (a map's pairs without its header), each
+    Rows from its array (``trusted_rows.packed``)."""
     fields = _plain(msg)
+    pack = _packer().pack
     n = len(fields)
-    out = [bytes((0x80 | n,)) if n < 16 else b"\xde" + n.to_bytes(2, "big")]
+    out: list = [bytes((0x80 | n,)) if n < 16 else b"\xde" + n.to_bytes(2, "big")]
+    run: dict = {}
     for k, v in fields.items():
-        out.append(msgpack.packb(k, use_bin_type=True))
         b = packed(v)
-        out.append(b if b is not None else msgpack.packb(v, use_bin_type=True, default=_plain))
+        if b is None:
+            run[k] = v
+            continue
+        if run:
+            out.append(_pairs(pack(run)))
+            run = {}
+        out.append(pack(k))
+        out.append(b)
+    if run:
+        out.append(_pairs(pack(run)))
     return b"".join(out)
+
+
+def _pairs(packed_map: bytes) -> memoryview:
+    """The key-value pairs of a packed map (its header dropped)."""
+    head = packed_map[0]
+    skip = 1 if head & 0xf0 == 0x80 else 3 if head == 0xde else 5
+    return memoryview(packed_map)[skip:]
+
+
+_local = threading.local()
+
+
+def _packer() -> msgpack.Packer:
+    """This thread's packer (the options of ``encode``)."""
+    p = getattr(_local, "packer", None)
+    if p is None:
+        p = _local.packer = msgpack.Packer(use_bin_type=True, default=_plain, autoreset=True)
+    return p
 
 
 _FIELDS: dict[type, tuple[str, ...]] = {}   # per model class: its field names, in order

@@ -76,29 +76,28 @@ def packed(value: object) -> bytes | None:
         return None                                        # (float 64 of either byte order)
     n = a.shape[0]
     if a.ndim == 1:
-        out = np.empty((n, 9), np.uint8)
-        out[:, 0] = 0xcb
-        out[:, 1:] = np.ascontiguousarray(a, dtype=">f8").view(np.uint8).reshape(n, 8)
+        out = np.empty(n, _layout(0))
+        out["t"] = 0xcb                                    # each value: a float 64
+        out["v"] = a
         return array_header(n) + out.tobytes()
     if a.ndim != 2 or a.shape[1] > _MAX_COLUMNS:
         return None
     c = a.shape[1]
-    out = np.empty((n, 1 + 9 * c), np.uint8)
-    out[:] = _tags(c)                                      # a fixarray of c floats 64
-    data = np.ascontiguousarray(a, dtype=">f8").view(np.uint8).reshape(n, 8 * c)
-    for j in range(c):
-        out[:, 2 + 9 * j:10 + 9 * j] = data[:, 8 * j:8 * j + 8]
+    out = np.empty(n, _layout(c))
+    out["h"] = 0x90 | c                                    # each row: a fixarray of c
+    out["c"]["t"] = 0xcb
+    out["c"]["v"] = a
     return array_header(n) + out.tobytes()
 
 
-_TAGS: dict[int, np.ndarray] = {}
+_LAYOUTS: dict[int, np.dtype] = {}
 
 
-def _tags(c: int) -> np.ndarray:
-    """The bytes of a row of ``c`` floats but the values: 0x90 | c, then 0xcb before each."""
-    got = _TAGS.get(c)
+def _layout(c: int) -> np.dtype:
+    """The packed bytes of one item as a numpy record: a float 64 (tag 0xcb, big-endian
+    value) for ``c`` = 0, else a row of ``c`` of them after its fixarray header."""
+    got = _LAYOUTS.get(c)
     if got is None:
-        got = np.zeros(1 + 9 * c, np.uint8)
-        got[0], got[1::9] = 0x90 | c, 0xcb
-        _TAGS[c] = got
+        cell = np.dtype([("t", "u1"), ("v", ">f8")])           # 9 bytes, no padding
+        got = _LAYOUTS[c] = cell if c == 0 else np.dtype([("h", "u1"), ("c", cell, (c,))])
     return got

@@ -124,3 +124,19 @@ def test_a_sensed_scan_keeps_its_ranges_and_the_tracker_reads_them():
     a, b = scan_points(scan), scan_points(back)
     for f in ("xy", "r", "a", "beam", "view"):
         assert getattr(a, f).tobytes() == getattr(b, f).tobytes()
+
+
+def test_many_fields_around_rows():
+    """A model of 40 fields (a map 16 header, runs of 16 and more plain fields between
+    rows): the bytes msgpack gives of its plain lists."""
+    from pydantic import BaseModel, create_model
+    spec = {f"f{i}": (float, 0.5 * i) for i in range(36)}
+    spec.update({"a": (list, []), "b": (list, []), "c": (list, []), "nested": (Pose2D, None)})
+    M = create_model("Wide", __base__=BaseModel, **spec)
+    m = trusted(M, {"a": rows(np.ones((3, 2))), "b": floats(np.arange(20.0)),
+                    "nested": Pose2D(x=1.0, y=2.0), "c": rows(np.zeros((0, 4)))})
+    assert type(m.a) is Rows and type(m.b) is Rows
+    assert codec.encode(m) == plain_bytes(m)
+    ordered = trusted(M, {"nested": Pose2D(x=1.0, y=2.0), "c": rows(np.zeros((17, 4))),
+                          "a": floats(np.ones(1))})
+    assert codec.encode(ordered) == plain_bytes(ordered)
