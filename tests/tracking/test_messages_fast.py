@@ -58,6 +58,7 @@ def test_published_lists_decode_to_themselves():
         assert codec.encode(again) == payload
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered")
 def test_static_geometry_of_huge_or_non_finite_values():
     """The finiteness test by a sum: values whose sum overflows are still published (the
     validated build), NaN or inf in any place fails the schema as before."""
