@@ -45,16 +45,23 @@ def floats(a: np.ndarray) -> Rows:
     return out
 
 
+def kept_array(value: object) -> np.ndarray | None:
+    """A :class:`Rows`' own array when it still holds its values (native float64,
+    C-contiguous, its length), else None. Not to be written to."""
+    if type(value) is Rows:
+        a = value.array
+        if a.dtype == np.float64 and a.flags.c_contiguous and a.shape[0] == len(value):
+            return a
+    return None
+
+
 def array_of(value: object) -> np.ndarray:
     """The float64 array of a list of floats or of float rows: a :class:`Rows`' own
     ((N,) or (N, C), C-contiguous, native float64, its length), else ``np.asarray(value,
     dtype=float)`` (an empty list: shape (0,)). Not to be written to (it may be the
     message's)."""
-    if type(value) is Rows:
-        a = value.array
-        if a.dtype == np.float64 and a.flags.c_contiguous and a.shape[0] == len(value):
-            return a
-    return np.asarray(value, dtype=float)
+    a = kept_array(value)
+    return a if a is not None else np.asarray(value, dtype=float)
 
 
 def array_header(n: int) -> bytes:

@@ -14,7 +14,7 @@ from shared import codec
 from shared.messages import ObstacleList, Pose2D, TrackedObstacle
 from shared.topics import OBSTACLES
 from shared.trusted import trusted
-from shared.trusted_rows import Rows, array_of, floats, packed, rows
+from shared.trusted_rows import Rows, array_of, floats, kept_array, packed, rows
 
 
 def plain_bytes(msg) -> bytes:
@@ -140,3 +140,20 @@ def test_many_fields_around_rows():
     ordered = trusted(M, {"nested": Pose2D(x=1.0, y=2.0), "c": rows(np.zeros((17, 4))),
                           "a": floats(np.ones(1))})
     assert codec.encode(ordered) == plain_bytes(ordered)
+
+
+def test_a_planner_reads_kept_rows_as_their_array():
+    """The planner's reading of static rows (``obstacles._pairs``): a copy of a Rows'
+    array, the same values and shape as reading the list; a plain or changed list read
+    as before."""
+    from services.planner.obstacles import _pairs
+    a = np.random.default_rng(1).normal(size=(40, 4))
+    for k, arr in ((4, a), (2, np.ascontiguousarray(a[:, :2])), (2, np.zeros((0, 2)))):
+        r = rows(arr)
+        got, want = _pairs(r, k), _pairs(list(r), k)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
+        assert got is not arr and not np.shares_memory(got, arr)
+    changed = rows(a)
+    changed.pop()
+    assert _pairs(changed, 4).tolist() == changed
+    assert kept_array([[1.0, 2.0]]) is None and kept_array(changed) is None

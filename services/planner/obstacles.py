@@ -27,6 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from shared.messages import Bounds, ObstacleList
+from shared.trusted_rows import kept_array
 
 from .obstacle_table import table
 
@@ -481,7 +482,11 @@ def static_returns(msg: ObstacleList, spacing: float) -> np.ndarray:
 
 def _pairs(rows: list, k: int) -> np.ndarray:
     """A message's list of k-lists of floats as an (n, k) array (``np.asarray(rows,
-    float).reshape(-1, k)``, read flat when every row has k values: 2-3x faster)."""
+    float).reshape(-1, k)``, read flat when every row has k values: 2-3x faster; rows a
+    core of this process made from an array, ``shared.trusted_rows``: a copy of it)."""
+    kept = kept_array(rows)
+    if kept is not None and kept.ndim == 2 and kept.shape[1] == k:
+        return kept.copy()
     if rows and set(map(len, rows)) == {k}:
         return np.fromiter(chain.from_iterable(rows), float, k * len(rows)).reshape(-1, k)
     return np.asarray(rows, float).reshape(-1, k)
