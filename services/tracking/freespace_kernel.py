@@ -73,29 +73,27 @@ def beams_of(bear, angle0, inc):
 
 @njit(cache=True, error_model="numpy")
 def _free_at(dist, i0, ranges, range_max, full_circle, k, km, noise_frac, noise_abs, fill):
-    """Is a point at ``dist`` whose bearing falls after beam ``i0`` in the free space?"""
+    """Is a point at ``dist`` whose bearing falls after beam ``i0`` in the free space?
+
+    Inside the view (a part-circle scan: beams i0 - 1 .. i0 + 2 in it), nearer than
+    range_max by k sigmas, and nearer by km sigmas than each of the four beams bracketing
+    the bearing (no return: ``fill``). The readings are never NaN once filled, so "nearer
+    than their minimum" is "nearer than each": the tests stop at the first that fails
+    (the same booleans as testing the minimum, ``tests/tracking/reference_numpy.py``)."""
     n = ranges.size
-    inside = True
-    if not full_circle:
-        inside = i0 - 1 >= 0 and i0 + 2 < n
-    # the nearest of the four beams bracketing the bearing (no return: fill)
-    if i0 >= 1 and i0 + 2 < n:
-        rmin = _fill(ranges[i0 - 1], fill)
-        rmin = fmin(rmin, _fill(ranges[i0], fill))
-        rmin = fmin(rmin, _fill(ranges[i0 + 1], fill))
-        rmin = fmin(rmin, _fill(ranges[i0 + 2], fill))
-    else:
-        rmin = 0.0
-        for o in range(4):
-            i = i0 - 1 + o
-            if full_circle:
-                i = i % n
-            else:
-                i = min(max(i, 0), n - 1)
-            r = _fill(ranges[i], fill)
-            rmin = r if o == 0 else fmin(rmin, r)
+    if not full_circle and not (i0 - 1 >= 0 and i0 + 2 < n):
+        return False
     sig = noise_frac * dist + noise_abs
-    return inside and dist + km * sig < rmin and dist + k * sig < range_max
+    if not dist + k * sig < range_max:
+        return False
+    t = dist + km * sig
+    for o in range(4):
+        i = i0 - 1 + o
+        if i < 0 or i >= n:          # a full circle's seam (a part circle stays inside)
+            i = i % n
+        if not t < _fill(ranges[i], fill):
+            return False
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -131,9 +129,11 @@ def _free_beams(dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_a
 def free_or(fwd, dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_abs):
     """``fwd |= in_free_space(view, points)`` in place, the points given by their distance
     from the view's origin and their beams ``i0`` in it (``beams_of``)."""
-    free = _free_beams(dist, i0, ranges, range_max, full_circle, k, noise_frac, noise_abs)
+    km = k * math.sqrt(2.0)
     for p in range(fwd.size):
-        fwd[p] = fwd[p] or free[p]
+        if not fwd[p]:               # a point already in free space stays so
+            fwd[p] = _free_at(dist[p], i0[p], ranges, range_max, full_circle, k, km,
+                              noise_frac, noise_abs, range_max)
 
 
 @njit(cache=True, error_model="numpy")
@@ -210,10 +210,18 @@ def _nearest_one(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle):
         q = dx * dx + dy * dy
         if q < qs:
             ts, qs = t, q
-    bound = abs(_signed(px, py, cx[ts], cy[ts], radius[ts], hx[ts], hy[ts], cs[ts], sn[ts],
-                        circle[ts]))
+    return _nearest_within(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, ts)
+
+
+@njit(cache=True, error_model="numpy")
+def _nearest_within(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t0):
+    """``_nearest_one`` with the distance to track ``t0``'s outline as the bound: any
+    outline's distance bounds the nearest one's, so the result does not depend on which
+    (a looser bound only skips fewer tracks)."""
+    bound = abs(_signed(px, py, cx[t0], cy[t0], radius[t0], hx[t0], hy[t0], cs[t0], sn[t0],
+                        circle[t0]))
     bi, bd, ba = -1, 0.0, 0.0
-    for t in range(T):
+    for t in range(cx.size):
         dx, dy = px - cx[t], py - cy[t]
         lim = (bound + rc[t]) * (1.0 + 1e-9)
         if dx * dx + dy * dy > lim * lim:
@@ -253,14 +261,19 @@ def own_returns(xy, starts, counts, det_of_track, track_ids, cx, cy, radius, hx,
                 circle, origin, k, noise_frac, noise_abs):
     """``FreeSpace.remember``'s returns: those of the detections held by a track
     (``det_of_track`` >= 0), track by track, whose nearest outline is that track's and
-    that are not deeper inside it than k range sigmas. Returns (xy (N, 2), ids (N,))."""
+    that are not deeper inside it than k range sigmas (the track's own outline bounds the
+    search for the nearest, ``_nearest_within``). Returns (index into ``xy`` (N,), the
+    sorted track ids among them (U,), the index into those of each return (N,), the
+    returns of each (U,)): what ``np.unique(ids, return_inverse=True)`` and
+    ``np.bincount`` give of the returns' ids (N,)."""
     T = det_of_track.size
     cs, sn, rc = _prepare(radius, hx, hy, theta, circle)
     n = 0
     for t in range(T):
         if det_of_track[t] >= 0:
             n += counts[det_of_track[t]]
-    out, ids = np.empty((n, 2)), np.empty(n, track_ids.dtype)
+    idx, row = np.empty(n, np.int64), np.empty(n, np.int64)
+    per = np.zeros(T, np.int64)
     N = 0
     for t in range(T):
         j = det_of_track[t]
@@ -268,9 +281,22 @@ def own_returns(xy, starts, counts, det_of_track, track_ids, cx, cy, radius, hx,
             continue
         for i in range(starts[j], starts[j] + counts[j]):
             px, py = xy[i, 0], xy[i, 1]
-            bi, bd = _nearest_one(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle)
+            bi, bd = _nearest_within(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t)
             tol = k * (noise_frac * math.hypot(px - origin[0], py - origin[1]) + noise_abs)
             if bi == t and bd >= -tol:
-                out[N, 0], out[N, 1], ids[N] = px, py, track_ids[t]
+                idx[N], row[N] = i, t
+                per[t] += 1
                 N += 1
-    return out[:N].copy(), ids[:N].copy()
+    # the tracks with returns in the order of their ids (distinct: no ties)
+    held = np.flatnonzero(per > 0)
+    order = held[np.argsort(track_ids[held])]
+    U = order.size
+    rank = np.empty(T, np.int64)
+    ids, cnt = np.empty(U, track_ids.dtype), np.empty(U, np.int64)
+    for u in range(U):
+        rank[order[u]] = u
+        ids[u], cnt[u] = track_ids[order[u]], per[order[u]]
+    inv = np.empty(N, np.int64)
+    for p in range(N):
+        inv[p] = rank[row[p]]
+    return idx[:N].copy(), ids, inv, cnt
