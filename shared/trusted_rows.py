@@ -12,9 +12,10 @@ numpy operations instead of walking the lists (the same bytes: msgpack arrays of
     fields["ranges"] = floats(ranges)               # ranges: (N,) float64
     r = array_of(scan.ranges)                       # (N,) float64, read only by contract
 
-A Rows is read, never changed in place (messages are not edited: ``model_copy(update=
-...)`` gives another list, packed as any list); a Rows whose length no longer matches its
-array is packed as a list. The array must not change after ``rows`` either.
+A Rows is meant to be read (messages are not edited: ``model_copy(update=...)`` gives
+another list, packed as any list); one changed in place (an item set or deleted, append,
+sort, ...) lets its array go and is packed and read as the list it is then. The array
+must not change after ``rows``, nor a row's own items (plain lists).
 """
 from __future__ import annotations
 
@@ -25,9 +26,28 @@ _MAX_COLUMNS = 15   # a row is a msgpack fixarray (at most 15 items)
 
 class Rows(list):
     """A list of floats (N,) or of float rows (N, C) and the float64 array it was made
-    from."""
+    from. Changing the list itself (an item set or deleted, append, sort, ...) lets the
+    array go, so the codec packs the list as it is then (a row's own items are plain
+    lists: not to be edited)."""
 
     __slots__ = ("array",)
+
+
+def _letting_go(name: str):
+    method = getattr(list, name)
+
+    def changed(self, *args, **kwargs):
+        self.array = _GONE                                  # the list is the truth now
+        return method(self, *args, **kwargs)
+
+    changed.__name__ = name
+    return changed
+
+
+_GONE = np.zeros((0, 0), np.int8)   # no float64 of any length: never packed, never read back
+for _name in ("__setitem__", "__delitem__", "__iadd__", "__imul__", "append", "extend",
+              "insert", "pop", "remove", "reverse", "sort", "clear"):
+    setattr(Rows, _name, _letting_go(_name))
 
 
 def rows(a: np.ndarray) -> Rows:

@@ -157,3 +157,24 @@ def test_a_planner_reads_kept_rows_as_their_array():
     changed.pop()
     assert _pairs(changed, 4).tolist() == changed
     assert kept_array([[1.0, 2.0]]) is None and kept_array(changed) is None
+
+
+def test_a_rows_changed_in_place_is_packed_as_it_is_now():
+    """Editing the list itself lets its array go: the codec packs the edited values, and
+    array_of reads them, not the array it was made from."""
+    import msgpack
+
+    from shared.trusted_rows import array_of, floats, packed, rows
+
+    a = np.array([1.0, 2.0, 3.0])
+    for edit in (lambda r: r.__setitem__(0, 9.0), lambda r: r.append(4.0),
+                 lambda r: r.sort(reverse=True), lambda r: r.pop(),
+                 lambda r: r.__delitem__(slice(0, 1)), lambda r: r.extend([5.0])):
+        r = floats(a.copy())
+        assert packed(r) == msgpack.packb(r.copy())
+        edit(r)
+        assert packed(r) is None
+        assert np.array_equal(array_of(r), np.asarray(list(r), float))
+    p = rows(np.array([[1.0, 2.0], [3.0, 4.0]]))
+    p[1] = [7.0, 8.0]
+    assert packed(p) is None and array_of(p).tolist() == [[1.0, 2.0], [7.0, 8.0]]
