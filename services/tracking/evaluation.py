@@ -22,6 +22,8 @@ Figures per classifier, against WorldTruth at the same step:
   scattered ones too);
 * ``classification_accuracy``: matched pairs with track age > 3 scans whose
   static/moving equals the truth's ``moving``; also split by true class;
+  ``accuracy_now``: the same against whether the obstacle moves at that scan (true speed
+  above 0: a person standing at its goal is static now, though of a moving kind);
 * ``position_rmse``, ``velocity_rmse`` (length unit, length unit/s) over the same pairs,
   and the velocity RMSE of the moving obstacles as a fraction of their mean speed;
 * breakdowns of that velocity error (diagnostics): over the observed obstacles only (not
@@ -200,6 +202,7 @@ class Score:
     correct_static: int = 0
     pairs_moving: int = 0
     correct_moving: int = 0
+    correct_now: int = 0
     pos_se: float = 0.0
     vel_se: float = 0.0
     vel_se_moving: float = 0.0
@@ -249,6 +252,7 @@ class Score:
             "classification_accuracy": ratio(self.correct, self.pairs),
             "accuracy_static": ratio(self.correct_static, self.pairs_static),
             "accuracy_moving": ratio(self.correct_moving, self.pairs_moving),
+            "accuracy_now": ratio(self.correct_now, self.pairs),
             "approach_accuracy": ratio(self.approach_correct, self.approach_pairs),
             "pairs": self.pairs,
             "position_rmse": rmse(self.pos_se, self.pairs),
@@ -362,6 +366,7 @@ def score_scan(sc: Score, episode: int, ol: ObstacleList, truth: WorldTruth,
         seen = bool(observable[c])
         sc.pairs += 1
         sc.correct += ok
+        sc.correct_now += (o.motion == "moving") == bool(tv[c, 0] != 0.0 or tv[c, 1] != 0.0)
         sc.observed_pairs += seen
         sc.observed_correct += ok and seen
         sc.pos_se += float((o.x - tp[c, 0]) ** 2 + (o.y - tp[c, 1]) ** 2)
@@ -515,6 +520,7 @@ def format_report(r: dict[str, Any]) -> str:
         ("classification accuracy (age > 3)", "classification_accuracy", "{:.2%}"),
         ("  of static obstacles", "accuracy_static", "{:.2%}"),
         ("  of moving obstacles", "accuracy_moving", "{:.2%}"),
+        ("  against moving at that scan", "accuracy_now", "{:.2%}"),
         ("  of observed obstacles", "accuracy_observed", "{:.2%}"),
         ("approach/recede accuracy", "approach_accuracy", "{:.2%}"),
         ("position RMSE", "position_rmse", "{:.3f}"),

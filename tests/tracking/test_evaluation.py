@@ -144,3 +144,17 @@ def test_cli_refuses_bad_input(capsys):
     assert goanav(["eval-tracking", "--scenario", str(SCENARIOS / "mixed20-15.yaml"),
                    "--set", "no_such_setting=1", "--no-progress"]) == 2
     assert "no_such_setting" in capsys.readouterr().err
+
+
+def test_accuracy_now_scores_a_standing_mover_as_static():
+    """A mover of a moving kind standing still (a person at its goal, velocity 0) tracked
+    static is wrong by class and right now; one walking tracked static is wrong both ways."""
+    tr = truth([ObstacleTruth(id=0, shape="circle", x=10, y=0, radius=1, moving=True),
+                ObstacleTruth(id=1, shape="circle", x=0, y=10, radius=1, vx=2.0, moving=True)])
+    ol = ObstacleList(stamp=0.0, seq=0, obstacles=[
+        TrackedObstacle(id=5, x=10.0, y=0, age=10, motion="static"),
+        TrackedObstacle(id=6, x=0, y=10.0, age=10, motion="static")])
+    sc = Score()
+    score_scan(sc, 0, ol, tr, np.array([10, 10]), gate=3.0, min_points=3, matching="frame")
+    r = sc.result()
+    assert r["classification_accuracy"] == 0.0 and r["accuracy_now"] == 0.5
