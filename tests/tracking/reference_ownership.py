@@ -2,26 +2,7 @@
 ``ownership_kernel.py``), kept to check the kernels bit for bit
 (``test_ownership_kernel.py``).
 
-Whose returns a track's remembered extent holds. Pure, batched over the pairs.
-
-A solid obstacle holds no other surface and no free space. The extent memory adopts a side
-seen larger at once (a hidden part revealed) and shrinks a side seen smaller slowly (a part
-hidden, 5 % of the difference a scan; a near face only: not at all), so the size of a
-cluster that held two obstacles (side by side, or passing through each other) stayed with
-the track long after the split, and the centre of its own, partly seen obstacle was
-completed to the wrong size. Here:
-
-* ``clip_to_own``: after the split the track is its own again. Its remembered outline
-  (placed on its own returns) is tested against the scan: returns of other clusters on it
-  (inside, or on a part of it facing the sensor) and sample points of it in free space (the
-  beams went past them). A box side that holds such points is cut back to end short of
-  them (never inside the own returns), a circle takes its own cluster's radius; the track
-  is re-anchored there (the reference point moved, not the obstacle);
-* ``crowded``: a cluster with returns inside another track's outline holds more than its
-  track: ``measure`` grows no remembered side of that track from it.
-
-Margins are noise sigmas of the cluster (``own_k``); walls keep their union of views, and
-what is not rigid (below ``rigid_min_extent``: people) has no memory of hidden parts.
+What they compute: the module docstring of ``services/tracking/ownership.py``.
 """
 from __future__ import annotations
 
@@ -155,13 +136,21 @@ def own_span(dets: Detections, js: np.ndarray, xp: np.ndarray, theta: np.ndarray
              ) -> np.ndarray:
     """(K, 2) the extent of the returns of each detection ``js`` (K,) along the axes of
     the box at ``xp`` (K, 2) turned by ``theta`` (K,); every js has returns."""
+    q, starts, _ = _own_coords(dets, js, xp, theta)
+    return np.maximum.reduceat(q, starts, axis=0) - np.minimum.reduceat(q, starts, axis=0)
+
+
+def _own_coords(dets: Detections, js: np.ndarray, xp: np.ndarray, theta: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The returns of each detection ``js`` (K,) in the axes of the box at ``xp`` (K, 2)
+    turned by ``theta`` (K,), detection after detection; where each detection's start;
+    the returns' indices in ``dets.xy``."""
     cnt = dets.clusters.counts[js]
     st = dets.clusters.starts[js]
     first = np.repeat(np.cumsum(cnt) - cnt, cnt)
     idx = np.repeat(st, cnt) + (np.arange(int(cnt.sum())) - first)
     q = box_coords_pairs(dets.xy[idx], xp, theta, np.repeat(np.arange(js.size), cnt))
-    starts = np.cumsum(cnt) - cnt
-    return np.maximum.reduceat(q, starts, axis=0) - np.minimum.reduceat(q, starts, axis=0)
+    return q, np.cumsum(cnt) - cnt, idx
 
 
 def _pairs(dets: Detections, lab: np.ndarray, js: np.ndarray, xp: np.ndarray,
@@ -174,11 +163,7 @@ def _pairs(dets: Detections, lab: np.ndarray, js: np.ndarray, xp: np.ndarray,
     indices (P,), the own returns' interval in each box's axes about the prediction (K, 2)
     twice, and the least shift that puts them inside (K, 2)."""
     cnt = dets.clusters.counts[js]
-    st = dets.clusters.starts[js]
-    first = np.repeat(np.cumsum(cnt) - cnt, cnt)
-    idx = np.repeat(st, cnt) + (np.arange(int(cnt.sum())) - first)
-    q = box_coords_pairs(dets.xy[idx], xp, theta, np.repeat(np.arange(js.size), cnt))
-    starts = np.cumsum(cnt) - cnt
+    q, starts, idx = _own_coords(dets, js, xp, theta)
     lo, hi = np.minimum.reduceat(q, starts, axis=0), np.maximum.reduceat(q, starts, axis=0)
     # the least shift (box axes) that puts the own returns inside the outline
     h = np.where(is_c[:, None], radius[:, None], 0.5 * size)
