@@ -53,17 +53,24 @@ def centres_known_radius(pts: np.ndarray, lab: np.ndarray, starts: np.ndarray,
                                     np.asarray(origin, float), int(iterations))
 
 
+def cluster_rows(dets: Detections, js: np.ndarray) -> np.ndarray:
+    """The rows of ``dets.xy`` of the returns of detections ``js`` (S,), detection after
+    detection (N,)."""
+    cnt = dets.clusters.counts[js]
+    sub = np.cumsum(cnt) - cnt
+    return (np.arange(int(cnt.sum())) - np.repeat(sub, cnt)
+            + np.repeat(dets.clusters.starts[js], cnt)).astype(np.intp, copy=False)
+
+
 def gather_points(dets: Detections, js: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The returns of detections ``js`` (S,), concatenated: points (N, 2), the index
     into ``js`` of each (N,), and each one's start and count (S,). Every js must have
     at least one return."""
     cnt = dets.clusters.counts[js]
-    st = dets.clusters.starts[js]
     sub = np.cumsum(cnt) - cnt
     lab = np.repeat(np.arange(js.size), cnt)
-    idx = np.arange(int(cnt.sum())) - np.repeat(sub, cnt) + np.repeat(st, cnt)
-    return dets.xy[idx], lab, sub, cnt
+    return dets.xy[cluster_rows(dets, js)], lab, sub, cnt
 
 
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .extent import cluster_rows
 from .segmentation import Clusters, Detections
 
 
@@ -208,9 +209,9 @@ def merge(dets: Detections, pairs: list[tuple[int, int]]) -> tuple[Detections, n
         return np.concatenate([arr[kept], new])
 
     # the points: kept clusters, then each pair's two clusters, cluster by cluster
-    s, c = dets.clusters.starts, dets.clusters.counts
+    c = dets.clusters.counts
     seq = np.concatenate([kept, pr.reshape(-1)])          # source clusters in the new order
-    rows = _ranges(s[seq], c[seq])
+    rows = cluster_rows(dets, seq)
     counts = np.concatenate([c[kept], c[a] + c[b]]).astype(np.intp)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
     label = np.repeat(np.arange(n_new), counts)
@@ -229,15 +230,6 @@ def merge(dets: Detections, pairs: list[tuple[int, int]]) -> tuple[Detections, n
         occluded=cat(dets.occluded, dets.occluded[a] | dets.occluded[b]),
         R_occ=cat(dets.R_occ, 0.25 * (dets.R_occ[a] + dets.R_occ[b])))
     return out, src
-
-
-def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """The indices start .. start + count - 1 of each (start, count), concatenated."""
-    total = int(counts.sum())
-    if total == 0:
-        return np.zeros(0, np.intp)
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    return (np.repeat(starts - first, counts) + np.arange(total)).astype(np.intp)
 
 
 @dataclass

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.tracking.arrays import flatnonzero
+from services.tracking.extent import cluster_rows
 from services.tracking.segmentation import Detections
 
 
@@ -146,9 +147,7 @@ def _own_coords(dets: Detections, js: np.ndarray, xp: np.ndarray, theta: np.ndar
     turned by ``theta`` (K,), detection after detection; where each detection's start;
     the returns' indices in ``dets.xy``."""
     cnt = dets.clusters.counts[js]
-    st = dets.clusters.starts[js]
-    first = np.repeat(np.cumsum(cnt) - cnt, cnt)
-    idx = np.repeat(st, cnt) + (np.arange(int(cnt.sum())) - first)
+    idx = cluster_rows(dets, js)
     q = box_coords_pairs(dets.xy[idx], xp, theta, np.repeat(np.arange(js.size), cnt))
     return q, np.cumsum(cnt) - cnt, idx
 
