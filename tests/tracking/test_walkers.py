@@ -1,8 +1,7 @@
 """Walkers and walls: the wall gate of the association, the blobs of the walker check,
-and the check on the real demo recording (people walking past a stationary laser)."""
+its static structure (a wall cut by a passer-by's shadow), and the check on the real demo
+recording (people walking past a stationary laser)."""
 from __future__ import annotations
-
-from itertools import islice
 
 import numpy as np
 import pytest
@@ -10,8 +9,11 @@ import pytest
 from services.tracking.association import associate, on_walls
 from services.tracking.replay import iter_bag_scans
 from services.tracking.tracks import track_dtype
-from services.tracking.walkers import blobs, check_walkers, link_gate, onset
+from services.tracking.segmentation import ScanView, scan_points
+from services.tracking.walkers import (Background, WalkerCheck, blobs, cell_keys, check_walkers,
+                                       key_centres, link_gate, onset, structure)
 from tests.conftest import data_path
+from tests.tracking.synth import Box, Circle, make_scan
 
 
 def wall_table(length=3.0, thick=0.1, theta=0.0) -> np.ndarray:
@@ -58,17 +60,73 @@ def test_blobs_join_the_two_legs_of_a_person():
 
 def test_walkers_of_the_demo_recording_are_moving_and_walls_static():
     bag = data_path("leg_tracker_demo", "demo_stationary_simple_environment.bag")
-    # 360 scans (36 s), walls in view. The check's walkers (links no faster than a person
-    # walks, first sight = the start of walking): 19; measured 16 of 19 a confirmed moving
-    # track within 0.5 s (M-of-N confirmation, the default; with continued tracks 19 of
-    # 19, consecutive hits 15 of 19), 99-100 % of the wall samples static.
-    # docs/tracking.md, "Figures of this version: M-of-N confirmation"
-    r = check_walkers(islice(iter_bag_scans(bag, "/scan"), 640, 1000))
-    assert r["scans"] == 360 and r["walkers"] >= 15
-    assert r["wall_samples"] > 300 and r["wall_static_fraction"] >= 0.97
-    assert r["moving_within_share"] >= 0.8
+    # the whole recording (1265 scans, 126 s). The check's walkers (no static structure,
+    # links no faster than a person walks, first sight = the start of walking): 42;
+    # measured 41 of 42 a confirmed moving track within 0.5 s (the late one is a walker
+    # coming straight at the laser whose visible leg stands 0.5 s: docs/tracking.md, "The
+    # demo's late walkers"), every wall sample static, 92 % of the samples of tracks on
+    # static structure (pieces of the furniture) static. The check before (every
+    # detection a possible person): 47 of 51, 3 of the 4 late ones pieces of furniture.
+    r = check_walkers(iter_bag_scans(bag, "/scan"))
+    assert r["scans"] == 1265 and r["walkers"] >= 38
+    assert r["wall_samples"] > 2000 and r["wall_static_fraction"] >= 0.99
+    assert r["structure_samples"] > 5000 and r["structure_static_fraction"] >= 0.88
+    assert r["moving_within"] >= r["walkers"] - 2
     for w in r["per_walker"]:
         assert w["time_to_moving_s"] is None or 0.0 <= w["time_to_moving_s"] <= 0.5 + 1e-6
+        assert w["first_moving_s"] is None or w["first_moving_s"] >= 0.0
+
+
+def passer_by_scans(scale: float = 1.0, unit: str = "m", scans: int = 60):
+    """A stationary laser (180 degrees, 512 beams, 10 Hz, range 5.6 m) and a wall 2 m long
+    at x = 4.5 m; a person (a disc of radius 0.12 m) walks across at x = 2 m at 1 m/s, its
+    shadow sliding along the wall at 2.25 m/s and cutting it in two."""
+    wall = Box(4.5 * scale, 0.0, 0.05 * scale, 2.0 * scale)
+    out = []
+    for k in range(scans):
+        t = 0.1 * k
+        person = Circle(2.0 * scale, (-3.0 + 1.0 * t) * scale, 0.12 * scale)
+        sc = make_scan([wall, person], stamp=t, seq=k, beams=512, fov_deg=180.0,
+                       range_max=5.6 * scale)
+        out.append(sc.model_copy(update={"unit": unit}))
+    return out
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_a_wall_behind_a_passer_by_is_structure_and_the_passer_by_is_not(scale, unit):
+    scans = passer_by_scans(scale, unit)
+    bg = Background(0.1 * scale)
+    for sc in scans:
+        pts = scan_points(sc)
+        bg.add(pts.xy, ScanView.of_points(pts, sc))
+    cells, share = bg.shares()
+    c = key_centres(cells, 0.1 * scale)
+    on_wall = np.abs(c[:, 0] - 4.5 * scale) < 0.2 * scale
+    # every wall cell was hit whenever the laser saw it (its shadow is not seen, not free)
+    assert on_wall.sum() >= 15 and share[on_wall].min() >= 0.9
+    # the person's cells: hit in a few of the scans that saw them
+    assert (~on_wall).sum() >= 20 and share[~on_wall].max() <= 0.2
+    # a scan with the shadow on the wall: the wall's two pieces are structure, the person not
+    sc = scans[30]
+    pts = scan_points(sc)
+    wall_side = pts.xy[:, 0] > 3.0 * scale
+    lab = wall_side.astype(np.intp)
+    st = structure(cell_keys(pts.xy, 0.1 * scale), lab, 2, cells, share, 0.25)
+    assert st.tolist() == [False, True]
+    gap = np.diff(np.sort(pts.xy[wall_side, 1]))
+    assert gap.max() > 0.3 * scale          # the shadow cut the wall
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_the_walker_check_finds_the_passer_by_and_no_piece_of_the_wall(scale, unit):
+    r = check_walkers(passer_by_scans(scale, unit))
+    assert r["walkers"] == 1
+    w = r["per_walker"][0]
+    assert abs(w["x"] - 2.0 * scale) < 0.2 * scale
+    assert r["structure_samples"] > 0 and r["structure_static_fraction"] == 1.0
+    # nothing is structure with background_share above 1 (the check before)
+    r0 = check_walkers(passer_by_scans(scale, unit), chk=WalkerCheck(background_share=np.inf))
+    assert r0["structure_samples"] == 0 and r0["walkers"] >= 1
 
 
 def test_a_walker_starts_when_it_starts_walking():
