@@ -108,7 +108,8 @@ class TrackingCore:
         self.use_rings = p.publish_rings or p.classifier == "rings"
         self.people = People(p.people_params(unit)) if p.people else None
         self.legs = Legs(p.legs_params(unit)) if p.legs else None   # legs.py
-        self.freespace = (FreeSpace(p.fs_lags, p.fs_k, p.range_noise, p.range_noise_abs)
+        self.freespace = (FreeSpace(p.fs_lags, p.fs_k, p.range_noise, p.range_noise_abs,
+                                    dropout_beams=p.fs_dropout_beams)
                           if p.fs_window > 0 else None)
 
     def _robot_in(self, unit: str) -> RobotScale | None:
@@ -221,14 +222,16 @@ class TrackingCore:
             # robot velocity from consecutive sensor positions: v_r = (o_k - o_k-1) / dt
             self.robot_vel = (origin - self.last_origin) / dt
         view = ScanView.of_points(pts, scan)
-        free = self.freespace.evidence(dets, view) if self.freespace is not None else None
+        # the free-space tests' view: dropouts filled (freespace.fill_dropouts)
+        fview = self.freespace.seen(view) if self.freespace is not None else None
+        free = self.freespace.evidence(dets, fview) if self.freespace is not None else None
         # legs.py: a walking person's two legs one detection (src: old -> new index)
         src = None
         if self.legs is not None:
             dets, src = self.legs.step(dets, free, self.tracker.tab, dt)
         self.tracker.step(dets, scan.stamp, dt, origin, self.robot_vel, view, free)
         if self.freespace is not None:
-            self.freespace.remember(dets, view, self.tracker.tab)
+            self.freespace.remember(dets, fview, self.tracker.tab)
         rres = self.rings.step(dets, scan.range_max) if self.use_rings else None
         if rres is not None:
             self._apply_rings(rres)

@@ -56,6 +56,44 @@ def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
                          float(noise_frac), float(noise_abs), bool(no_return_free))
 
 
+def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise_abs: float
+                  ) -> ScanView:
+    """``view`` with each *dropout* filled: a run of at most ``beams`` beams without a
+    return between two returns that one surface can join (their ranges a and b differ by
+    at most k sigmas of the difference of two readings plus the run's width at that range,
+    max(a, b) x |inc| x (run + 1): a surface inclined by 45 degrees), set to max(a, b). A
+    dark or glancing surface near the end of the laser's range returns nothing on a few
+    beams now and then; read as free up to range_max, its own returns in the next scans
+    were "in free space" (the demo recording's furniture at 5-5.4 m of 5.6, published
+    moving). The space in front of the surface stays free; a run at the field of view's
+    ends (or longer) stays no return. The same view object when nothing is filled."""
+    r = view.ranges
+    n = r.size
+    if beams <= 0 or n < 3:
+        return view
+    bad = ~np.isfinite(r)
+    if not bad.any() or bad.all():
+        return view
+    d = np.diff(np.concatenate([[0], bad.view(np.int8), [0]]))
+    s, e = np.flatnonzero(d == 1), np.flatnonzero(d == -1)   # runs [s, e)
+    length = e - s
+    ok = (s > 0) & (e < n) & (length <= beams)
+    s, e, length = s[ok], e[ok], length[ok]
+    if not s.size:
+        return view
+    a, b = r[s - 1], r[e]
+    top = np.maximum(a, b)
+    sig = noise_frac * top + noise_abs
+    join = np.abs(a - b) <= k * math.sqrt(2.0) * sig + top * abs(view.inc) * (length + 1)
+    s, length, top = s[join], length[join], top[join]
+    if not s.size:
+        return view
+    at = np.repeat(s - np.cumsum(length) + length, length) + np.arange(int(length.sum()))
+    out = r.copy()
+    out[at] = np.repeat(top, length)
+    return ScanView(view.origin, view.angle0, view.inc, out, view.range_max, view.full_circle)
+
+
 @dataclass
 class _Scan:
     view: ScanView
@@ -113,7 +151,8 @@ class FreeSpace:
 
     def __init__(self, lags: tuple[int, ...] = (1, 2, 4, 8), k: float = 3.0,
                  noise_frac: float = 0.01, noise_abs: float = 0.0, min_points: int = MIN_POINTS,
-                 min_frac: float = 0.1):
+                 min_frac: float = 0.1, dropout_beams: int = 0):
+        self.dropout_beams = int(dropout_beams)
         self.lags = tuple(sorted(int(x) for x in lags if x >= 1))
         self.k, self.noise_frac, self.noise_abs = k, noise_frac, noise_abs
         self.min_points, self.min_frac = min_points, min_frac
@@ -124,6 +163,11 @@ class FreeSpace:
     def reset(self) -> None:
         self.past.clear()
         self._last = self._cur = None
+
+    def seen(self, view: ScanView) -> ScanView:
+        """What the free-space tests take of a scan's ``view``: its dropouts filled
+        (``fill_dropouts``, runs of up to ``dropout_beams`` beams)."""
+        return fill_dropouts(view, self.dropout_beams, self.k, self.noise_frac, self.noise_abs)
 
     def _frame_of(self, xy: np.ndarray, idx: np.ndarray, view: ScanView
                   ) -> tuple[np.ndarray, np.ndarray]:

@@ -206,6 +206,9 @@ class TrackingParams(BaseModel):
                                      "scans compared, scans back")
     fs_k: float = Field(3.0, gt=0.0, description="free-space test: range noise sigmas a beam "
                         "must go beyond a return")
+    fs_dropout_beams: int = Field(8, ge=0, description="free-space test: a run of up to this "
+                                  "many beams without a return between two returns one surface "
+                                  "joins is that surface (a dropout), not free space; 0: off")
     approach_deadband: float | None = _len("|radial rate| below this keeps the approach flag, length unit/s")
     # -- rings ------------------------------------------------------------------------
     ring_r1: float | None = Field(None, gt=0.0, description="R1 (minimum safe distance), length unit; "

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from services.tracking.core import TrackingCore, TrackingParams
-from services.tracking.freespace import in_free_space
+from services.tracking.freespace import fill_dropouts, in_free_space
 from services.tracking.segmentation import ScanView
 from shared.seeding import stream_rng
 
-from .synth import Circle, make_scan
+from .synth import Box, Circle, make_scan
 
 
 def wall_view(scale: float) -> ScanView:
@@ -44,6 +44,56 @@ def test_no_return_is_free_up_to_range_max_or_unknown_and_outside_the_view_unkno
     assert in_free_space(v, pts, 3.0, 0.01, 0.0).tolist() == [True, False, False, True]
     unknown = in_free_space(v, pts, 3.0, 0.01, 0.0, no_return_free=False)
     assert unknown.tolist() == [False, False, False, True]
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_a_dropout_is_the_surface_around_it_and_a_gap_stays_free(scale):
+    inf = np.inf
+    r = scale * np.array([inf, 5.0, 5.01] + [inf] * 5 + [5.02, 5.0, inf, 2.0, 5.0]
+                         + [inf] * 9 + [5.0, inf])
+    v = ScanView(np.zeros(2), 0.0, 0.006, r, 5.6 * scale, False)
+    f = fill_dropouts(v, 8, 3.0, 0.01, 0.01 * scale).ranges
+    # five beams without a return on one surface: that surface; one between a wall and a
+    # nearer object, nine (more than 8), and the first and last: still no return
+    assert np.allclose(f[3:8], 5.02 * scale)
+    assert np.isinf(f[[0, 10, 23]]).all() and np.isinf(f[13:22]).all()
+    assert np.array_equal(np.delete(f, range(3, 8)), np.delete(r, range(3, 8)))
+    # a point on the surface at the dropout: free in the raw view, not once filled; a
+    # point in front of it: free either way
+    pts = scale * np.array([[5.0 * math.cos(0.030), 5.0 * math.sin(0.030)],
+                            [3.0 * math.cos(0.030), 3.0 * math.sin(0.030)]])
+    assert in_free_space(v, pts, 3.0, 0.01, 0.01 * scale).tolist() == [True, True]
+    filled = ScanView(v.origin, v.angle0, v.inc, f, v.range_max, False)
+    assert in_free_space(filled, pts, 3.0, 0.01, 0.01 * scale).tolist() == [False, True]
+    assert fill_dropouts(v, 0, 3.0, 0.01, 0.01 * scale) is v        # 0: off
+
+
+@pytest.mark.parametrize("scale,unit", [(1.0, "m"), (100.0, "cm")])
+def test_a_box_near_the_end_of_the_range_with_dropouts_gets_no_free_space_evidence(scale, unit):
+    # a 0.6 m box 5 m away (range_max 5.6 m), 5 beams of its middle without a return in
+    # every third scan (a dark surface): read as free space, its returns of the next scan
+    # were evidence of motion
+    box = Box(5.0 * scale, 0.0, 0.1 * scale, 0.6 * scale)
+
+    def fs_ages(**settings):
+        core = TrackingCore(TrackingParams(**settings))
+        ages = []
+        for k in range(40):
+            sc = make_scan([box], stamp=0.1 * k, seq=k, beams=512, fov_deg=180.0,
+                           range_max=5.6 * scale)
+            r = np.asarray(sc.ranges)
+            if k % 3 == 1:
+                r[253:258] = np.inf
+            sc = sc.model_copy(update={"unit": unit, "ranges": r.tolist()})
+            core.step(sc)
+            tab = core.tracker.tab
+            ages += tab["fs_age"][tab["confirmed"]].tolist()
+        return np.array(ages)
+
+    filled = fs_ages()
+    assert filled.size > 30 and (filled > 0).all()
+    raw = fs_ages(fs_dropout_beams=0)
+    assert (raw == 0).any()
 
 
 def run_scenes(shapes_at, poses, scale: float, unit: str, noise: float = 0.01, **settings):
