@@ -56,41 +56,47 @@ def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
                          float(noise_frac), float(noise_abs), bool(no_return_free))
 
 
-def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise_abs: float
-                  ) -> ScanView:
+def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise_abs: float,
+                  side: int = 3) -> ScanView:
     """``view`` with each *dropout* filled: a run of at most ``beams`` beams without a
-    return between two returns that one surface can join (their ranges a and b differ by
-    at most k sigmas of the difference of two readings plus the run's width at that range,
-    max(a, b) x |inc| x (run + 1): a surface inclined by 45 degrees), set to max(a, b). A
-    dark or glancing surface near the end of the laser's range returns nothing on a few
-    beams now and then; read as free up to range_max, its own returns in the next scans
-    were "in free space" (the demo recording's furniture at 5-5.4 m of 5.6, published
-    moving). The space in front of the surface stays free; a run at the field of view's
-    ends (or longer) stays no return. The same view object when nothing is filled."""
+    return inside one straight surface, set to the farther of the two returns around it.
+    One surface: the ``side`` returns before the run and the ``side`` after it lie on one
+    line (their rms distance from the total-least-squares line at most one range noise
+    sigma at that range, sigma = noise_frac x range + noise_abs) and the two returns
+    around the run differ by at most ``k`` sigmas of the difference of two readings. A dark or glancing
+    surface near the end of the laser's range returns nothing on a few beams now and then;
+    read as free up to range_max, its own returns in the next scans were "in free space"
+    (the demo recording's furniture at 5-5.4 m of 5.6, published moving). A gap between
+    two objects (their edges curve away, or lie at other ranges) stays no return, so does
+    a run at the field of view's ends or longer than ``beams``; the space in front of the
+    surface stays free. The same view object when nothing is filled."""
     r = view.ranges
     n = r.size
-    if beams <= 0 or n < 3:
+    if beams <= 0 or n < 2 * side + 1:
         return view
     bad = ~np.isfinite(r)
     if not bad.any() or bad.all():
         return view
     d = np.diff(np.concatenate([[0], bad.view(np.int8), [0]]))
     s, e = np.flatnonzero(d == 1), np.flatnonzero(d == -1)   # runs [s, e)
-    length = e - s
-    ok = (s > 0) & (e < n) & (length <= beams)
-    s, e, length = s[ok], e[ok], length[ok]
-    if not s.size:
+    ok = (s >= side) & (e + side <= n) & (e - s <= beams)
+    out = None
+    for a, b in zip(s[ok].tolist(), e[ok].tolist()):
+        i = np.r_[a - side:a, b:b + side]
+        ri = r[i]
+        if not np.isfinite(ri).all():
+            continue
+        phi = i * view.inc
+        xy = np.stack([ri * np.cos(phi), ri * np.sin(phi)], axis=1)
+        q = xy - xy.mean(axis=0)
+        lam = np.linalg.eigvalsh(q.T @ q / i.size)[0]    # mean squared distance to the line
+        top = max(r[a - 1], r[b])
+        sig = noise_frac * top + noise_abs
+        if math.sqrt(max(lam, 0.0)) <= sig and abs(r[a - 1] - r[b]) <= k * math.sqrt(2.0) * sig:
+            out = r.copy() if out is None else out
+            out[a:b] = top
+    if out is None:
         return view
-    a, b = r[s - 1], r[e]
-    top = np.maximum(a, b)
-    sig = noise_frac * top + noise_abs
-    join = np.abs(a - b) <= k * math.sqrt(2.0) * sig + top * abs(view.inc) * (length + 1)
-    s, length, top = s[join], length[join], top[join]
-    if not s.size:
-        return view
-    at = np.repeat(s - np.cumsum(length) + length, length) + np.arange(int(length.sum()))
-    out = r.copy()
-    out[at] = np.repeat(top, length)
     return ScanView(view.origin, view.angle0, view.inc, out, view.range_max, view.full_circle)
 
 

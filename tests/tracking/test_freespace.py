@@ -13,7 +13,7 @@ from services.tracking.freespace import fill_dropouts, in_free_space
 from services.tracking.segmentation import ScanView
 from shared.seeding import stream_rng
 
-from .synth import Box, Circle, make_scan
+from .synth import Box, Circle, make_scan, ray_cast
 
 
 def wall_view(scale: float) -> ScanView:
@@ -48,24 +48,35 @@ def test_no_return_is_free_up_to_range_max_or_unknown_and_outside_the_view_unkno
 
 @pytest.mark.parametrize("scale", [1.0, 0.01])
 def test_a_dropout_is_the_surface_around_it_and_a_gap_stays_free(scale):
-    inf = np.inf
-    r = scale * np.array([inf, 5.0, 5.01] + [inf] * 5 + [5.02, 5.0, inf, 2.0, 5.0]
-                         + [inf] * 9 + [5.0, inf])
-    v = ScanView(np.zeros(2), 0.0, 0.006, r, 5.6 * scale, False)
+    inc = 0.006
+    ang = (np.arange(60) - 30) * inc
+    wall = ray_cast(0.0, 0.0, ang, [Box(5.0 * scale, 0.0, 0.05 * scale, 2.0 * scale)])
+    r = wall.copy()
+    r[20:25] = np.inf                     # five beams of the wall without a return
+    r[0:3] = np.inf                       # the first three (the view's end)
+    r[40:50] = np.inf                     # ten (more than 8)
+    v = ScanView(np.zeros(2), float(ang[0]), inc, r, 5.6 * scale, False)
     f = fill_dropouts(v, 8, 3.0, 0.01, 0.01 * scale).ranges
-    # five beams without a return on one surface: that surface; one between a wall and a
-    # nearer object, nine (more than 8), and the first and last: still no return
-    assert np.allclose(f[3:8], 5.02 * scale)
-    assert np.isinf(f[[0, 10, 23]]).all() and np.isinf(f[13:22]).all()
-    assert np.array_equal(np.delete(f, range(3, 8)), np.delete(r, range(3, 8)))
-    # a point on the surface at the dropout: free in the raw view, not once filled; a
-    # point in front of it: free either way
-    pts = scale * np.array([[5.0 * math.cos(0.030), 5.0 * math.sin(0.030)],
-                            [3.0 * math.cos(0.030), 3.0 * math.sin(0.030)]])
+    assert np.allclose(f[20:25], max(r[19], r[25]))
+    assert np.isinf(f[0:3]).all() and np.isinf(f[40:50]).all()
+    keep = np.r_[0:20, 25:60]
+    assert np.array_equal(f[keep], r[keep])
+    # a point on the wall at the dropout: free in the raw view, not once filled; a point
+    # in front of it: free either way
+    pts = scale * 5.0 * np.array([[1.0, math.tan(ang[22])], [0.6, 0.6 * math.tan(ang[22])]])
     assert in_free_space(v, pts, 3.0, 0.01, 0.01 * scale).tolist() == [True, True]
     filled = ScanView(v.origin, v.angle0, v.inc, f, v.range_max, False)
     assert in_free_space(filled, pts, 3.0, 0.01, 0.01 * scale).tolist() == [False, True]
     assert fill_dropouts(v, 0, 3.0, 0.01, 0.01 * scale) is v        # 0: off
+    # the gap between two objects at different ranges (a post 3 m away beside a box 4 m
+    # away, nothing behind): no return
+    posts = ray_cast(0.0, 0.0, ang, [Circle(3.0 * scale, -0.06 * scale, 0.08 * scale),
+                                     Box(4.0 * scale, 0.3 * scale, 0.05 * scale, 0.4 * scale)])
+    seen = np.flatnonzero(np.isfinite(posts))
+    between = ~np.isfinite(posts[seen[0]:seen[-1]])
+    assert 1 <= between.sum() <= 8 and seen.size >= 8
+    pv = ScanView(np.zeros(2), float(ang[0]), inc, posts, 5.6 * scale, False)
+    assert fill_dropouts(pv, 8, 3.0, 0.01, 0.01 * scale) is pv
 
 
 @pytest.mark.parametrize("scale,unit", [(1.0, "m"), (100.0, "cm")])
