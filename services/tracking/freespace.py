@@ -80,23 +80,32 @@ def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise
     d = np.diff(np.concatenate([[0], bad.view(np.int8), [0]]))
     s, e = np.flatnonzero(d == 1), np.flatnonzero(d == -1)   # runs [s, e)
     ok = (s >= side) & (e + side <= n) & (e - s <= beams)
-    out = None
-    for a, b in zip(s[ok].tolist(), e[ok].tolist()):
-        i = np.r_[a - side:a, b:b + side]
-        ri = r[i]
-        if not np.isfinite(ri).all():
-            continue
-        phi = i * view.inc
-        xy = np.stack([ri * np.cos(phi), ri * np.sin(phi)], axis=1)
-        q = xy - xy.mean(axis=0)
-        lam = np.linalg.eigvalsh(q.T @ q / i.size)[0]    # mean squared distance to the line
-        top = max(r[a - 1], r[b])
-        sig = noise_frac * top + noise_abs
-        if math.sqrt(max(lam, 0.0)) <= sig and abs(r[a - 1] - r[b]) <= k * math.sqrt(2.0) * sig:
-            out = r.copy() if out is None else out
-            out[a:b] = top
-    if out is None:
+    s, e = s[ok], e[ok]
+    if not s.size:
         return view
+    # the side returns of every run (C, 2 side), in the sensor frame
+    off = np.arange(side)
+    i = np.concatenate([s[:, None] - side + off, e[:, None] + off], axis=1)
+    ri = r[i]
+    fin = np.isfinite(ri).all(axis=1)
+    ri = np.where(np.isfinite(ri), ri, 0.0)
+    phi = i * view.inc
+    x, y = ri * np.cos(phi), ri * np.sin(phi)
+    x, y = x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True)
+    # the smaller eigenvalue of the points' covariance: mean squared distance to the line
+    sxx, syy, sxy = (x * x).mean(axis=1), (y * y).mean(axis=1), (x * y).mean(axis=1)
+    lam = 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
+    a, b = r[s - 1], r[e]
+    top = np.maximum(a, b)
+    sig = noise_frac * top + noise_abs
+    join = fin & (np.sqrt(np.maximum(lam, 0.0)) <= sig) \
+        & (np.abs(a - b) <= k * math.sqrt(2.0) * sig)
+    if not join.any():
+        return view
+    s, length, top = s[join], (e - s)[join], top[join]
+    at = np.repeat(s - np.cumsum(length) + length, length) + np.arange(int(length.sum()))
+    out = r.copy()
+    out[at] = np.repeat(top, length)
     return ScanView(view.origin, view.angle0, view.inc, out, view.range_max, view.full_circle)
 
 

@@ -106,18 +106,29 @@ def reached(view: ScanView, c: np.ndarray, cell: float) -> np.ndarray:
 class Background:
     """Static structure with hindsight: per grid cell (``cell``, length unit), the scans
     that hit it and the scans that saw it; ``add`` one scan's returns and view, then
-    ``share(keys)``: hits / seen of each cell."""
+    ``shares()``: hits / seen of each cell. Counted over every ``stride``-th scan: past
+    ``max_views`` kept scans every other one is dropped and the stride doubles (a long
+    recording's memory stays bounded; the shares are estimates from a regular sample)."""
 
     cell: float
+    max_views: int = 4096
+    stride: int = 1
+    _n: int = 0
     _hits: list[np.ndarray] = field(default_factory=list)
     _views: list[ScanView] = field(default_factory=list)
 
-    def add(self, xy: np.ndarray, view: ScanView) -> np.ndarray:
-        """Note one scan's returns ``xy`` (N, 2) and what it saw; the returns' cell keys."""
-        keys = cell_keys(xy, self.cell)
-        self._hits.append(np.unique(keys))
-        self._views.append(view)
-        return keys
+    def add(self, xy: np.ndarray, view: ScanView) -> None:
+        """Note one scan's returns ``xy`` (N, 2) and what it saw."""
+        self._n += 1
+        if (self._n - 1) % self.stride:
+            return
+        self._hits.append(np.unique(cell_keys(xy, self.cell)))
+        self._views.append(ScanView(view.origin, view.angle0, view.inc,
+                                    view.ranges.astype(np.float32), view.range_max,
+                                    view.full_circle))
+        if len(self._views) > self.max_views:
+            self._hits, self._views = self._hits[::2], self._views[::2]
+            self.stride *= 2
 
     def shares(self) -> tuple[np.ndarray, np.ndarray]:
         """(keys (C,), share (C,)): the cells ever hit, sorted, and the share of the scans

@@ -64,13 +64,14 @@ def test_walkers_of_the_demo_recording_are_moving_and_walls_static():
     # links no faster than a person walks, first sight = the start of walking): 42;
     # measured 41 of 42 a confirmed moving track within 0.5 s (the late one is a walker
     # coming straight at the laser whose visible leg stands 0.5 s: docs/tracking.md, "The
-    # demo's late walkers"), every wall sample static, 92 % of the samples of tracks on
-    # static structure (pieces of the furniture) static. The check before (every
-    # detection a possible person): 47 of 51, 3 of the 4 late ones pieces of furniture.
+    # demo's late walkers"), every wall sample static, 93 % of the samples of tracks on
+    # static structure (pieces of the furniture) static (92 % with fs_dropout_beams=0).
+    # The check before (every detection a possible person): 47 of 51, 3 of the 4 late
+    # ones pieces of furniture.
     r = check_walkers(iter_bag_scans(bag, "/scan"))
     assert r["scans"] == 1265 and r["walkers"] >= 38
     assert r["wall_samples"] > 2000 and r["wall_static_fraction"] >= 0.99
-    assert r["structure_samples"] > 5000 and r["structure_static_fraction"] >= 0.88
+    assert r["structure_samples"] > 5000 and r["structure_static_fraction"] >= 0.9
     assert r["moving_within"] >= r["walkers"] - 2
     for w in r["per_walker"]:
         assert w["time_to_moving_s"] is None or 0.0 <= w["time_to_moving_s"] <= 0.5 + 1e-6
@@ -115,6 +116,15 @@ def test_a_wall_behind_a_passer_by_is_structure_and_the_passer_by_is_not(scale, 
     assert st.tolist() == [False, True]
     gap = np.diff(np.sort(pts.xy[wall_side, 1]))
     assert gap.max() > 0.3 * scale          # the shadow cut the wall
+    # a long recording: every 4th scan of the 60 kept (16 at most), the same verdicts
+    few = Background(0.1 * scale, max_views=16)
+    for sc in scans:
+        pts = scan_points(sc)
+        few.add(pts.xy, ScanView.of_points(pts, sc))
+    assert few.stride == 4 and len(few._views) <= 16
+    cells4, share4 = few.shares()
+    wall4 = np.abs(key_centres(cells4, 0.1 * scale)[:, 0] - 4.5 * scale) < 0.2 * scale
+    assert share4[wall4].min() >= 0.9 and share4[~wall4].max() <= 0.25
 
 
 @pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
