@@ -81,89 +81,6 @@ def _check_scenario_sets(files: list[str], sets: tuple[str, ...], via_zenoh: boo
         with_overrides(_scenario(f), ov)
 
 
-def _figures_module():
-    try:
-        from . import figures
-    except ImportError as exc:
-        return None, f"services.evaluation.figures is not available ({exc}); no figures written"
-    return figures, None
-
-
-def _paper_for(scen: str) -> dict[str, dict[str, float]] | None:
-    """The paper's numbers for a scenario as {planner: {path_length, arrival_time}}."""
-    from . import paper
-
-    if scen in paper.TABLE2:
-        p = paper.TABLE2[scen]
-        return {"goa": {"path_length": p["path_length"], "arrival_time": p["arrival_time"]}}
-    if scen == paper.TABLE3_SCENARIO:
-        return {k: {"path_length": v["path_length"], "arrival_time": v["time"]}
-                for k, v in paper.TABLE3.items()}
-    return None
-
-
-def _trajectory_task(job, scen: str, path: str) -> str:
-    """Re-run ``job`` keeping every truth and draw its trajectory figure at ``path``."""
-    from . import figures
-    from .runner import run_job_keep
-
-    sc, ep = run_job_keep(job)
-    tag = " (true perception)" if job.perception == "truth" else ""
-    tag += f" ({sc.robot.drive} robot)" if sc.robot.drive != "holonomic" else ""
-    return str(figures.trajectory_figure(
-        sc, ep, path, title=f"{scen} / {job.planner} / seed {job.seed}{tag}: {ep.outcome.kind}"))
-
-
-def write_figures(rows: list[dict], files: dict[str, str], sets: tuple[str, ...],
-                  out: Path, perception: str = "tracked", n_jobs: int | None = None
-                  ) -> tuple[dict[str, list[str]], str | None]:
-    """One trajectory figure per scenario x planner (its representative seed re-run with
-    keep_truth=True: the only episodes run twice, drawn in parallel worker processes) and
-    one comparison figure per scenario. Returns ({scenario: [relative paths]}, message
-    when skipped)."""
-    from concurrent.futures import ProcessPoolExecutor
-
-    from .metrics import representative
-    from .runner import Job
-    from .sweep import warm
-
-    figs, msg = _figures_module()
-    if figs is None:
-        return {}, msg
-    made: dict[str, list[str]] = {}
-    fig_dir = out / "figures"
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    tasks = []
-    for scen, f in files.items():
-        srows = [r for r in rows if r["scenario"] == scen and r.get("outcome") != "error"]
-        if not srows:
-            continue
-        try:
-            p = figs.comparison_figure(srows, fig_dir / f"comparison-{scen}.png", paper=_paper_for(scen))
-            made.setdefault(scen, []).append(str(Path(p).relative_to(out)))
-        except Exception as exc:  # noqa: BLE001 - a figure must not lose the results
-            print(f"{PROG}: comparison figure of {scen} failed: {exc}", file=sys.stderr)
-        for planner in dict.fromkeys(r["planner"] for r in srows):
-            rep = representative([r for r in srows if r["planner"] == planner])
-            job = Job(f, planner, int(rep["seed"]), sets, perception)
-            tasks.append((scen, (job, scen, str(fig_dir / f"trajectory-{scen}-{planner}.png"))))
-    n = min(len(tasks), max(1, n_jobs or os.cpu_count() or 1))
-    pool = ProcessPoolExecutor(max_workers=n, initializer=warm) if n > 1 else None
-    try:
-        futs = [(scen, a, pool.submit(_trajectory_task, *a) if pool else None) for scen, a in tasks]
-        for scen, a, fut in futs:
-            try:
-                p = fut.result() if fut is not None else _trajectory_task(*a)
-                made.setdefault(scen, []).append(str(Path(p).relative_to(out)))
-            except Exception as exc:  # noqa: BLE001 - a figure must not lose the results
-                print(f"{PROG}: trajectory figure of {scen}/{a[0].planner} failed: {exc}",
-                      file=sys.stderr)
-    finally:
-        if pool is not None:
-            pool.shutdown()
-    return made, None
-
-
 def _only(args: argparse.Namespace, sets: tuple[str, ...]) -> int:
     from .runner import Job, episode_line, find_scenario, run_job, run_job_keep, run_job_zenoh
 
@@ -177,7 +94,9 @@ def _only(args: argparse.Namespace, sets: tuple[str, ...]) -> int:
     _check_scenario_sets([f], sets, args.via_zenoh)
     job = Job(f, planner, seed, sets, args.perception)
     if args.gif is not None:
-        figs, msg = _figures_module()
+        from .bench_figures import figures_module
+
+        figs, msg = figures_module()
         if figs is None:
             raise UsageError(f"--gif: {msg}")
         sc, ep = run_job_keep(job, keep_perception=args.gif_knowledge)
@@ -240,9 +159,19 @@ def bench(args: argparse.Namespace) -> int:
           f"= {len(jobs)} episodes, {where}, perception {args.perception}"
           + (" (evaluation only: the planner gets the true obstacles)"
              if args.perception == "truth" else ""), file=sys.stderr)
-    try:
+    from .bench_figures import SweepFigures, figure_group, figures_missing
+    from .runner import _scenario
+    from .sweep import SideTasks
+
+    msg = "figures not written (--no-figures)" if args.no_figures else figures_missing()
+    side = SideTasks()
+    figs = None if msg else SweepFigures({_scenario(f).name: f for f in files}, planners, sets,
+                                         out, args.perception, side)
+    try:   # each scenario's figures drawn as soon as its episodes are in (bench_figures.py)
         rows = run_sweep(jobs, out / "episodes.jsonl", n_jobs, via_zenoh=args.via_zenoh,
-                         cluster=args.cluster, resume=args.resume, progress=not args.no_progress)
+                         cluster=args.cluster, resume=args.resume, progress=not args.no_progress,
+                         group=figure_group, on_group=figs.on_group if figs else None,
+                         side=side)
     except (OSError, RuntimeError, TimeoutError) as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2
@@ -253,11 +182,7 @@ def bench(args: argparse.Namespace) -> int:
               f"kept in {out / 'episodes.jsonl'} (--resume runs the rest)", file=sys.stderr)
         return 130
     write_summary_csv(summarise(rows), out / "summary.csv")
-    from .runner import _scenario
-
-    by_name = {_scenario(f).name: f for f in files}
-    figures, msg = ({}, "figures not written (--no-figures)") if args.no_figures else \
-        write_figures(rows, by_name, sets, out, args.perception, n_jobs)
+    figures = figs.made() if figs else {}
     if msg:
         print(f"{PROG}: {msg}", file=sys.stderr)
     command = _command(files, planners, args, sets)
