@@ -10,14 +10,19 @@ benchmarks and batch evaluations run (fast, parallel over processes).
 """
 from __future__ import annotations
 
+import copy
+import json
 import math
+import os
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
 
 from shared import codec, messages as m
 from shared.scenario import Scenario, SensorSpec, load_scenario
+from shared.settings import merge_settings
 from shared.topics import CLOCK, CMD, OBSTACLES, ODOM, SCAN, TARGET, TRUTH
 
 from . import registry
@@ -62,12 +67,39 @@ def _rt(topic, msg):
     return codec.decode(topic, codec.encode(msg))
 
 
+IN_PROCESS_DEFAULTS: dict[str, dict[str, Any]] = {"tracking": {"publish_rings": False},
+                                                   "planner": {"debug_swarm": False}}
+"""Settings :func:`run_episode` starts from (``overrides`` win): what an episode in this
+process never reads is not made. The ring sensor's state (``publish_rings``; the default
+tracker, ``classifier: kalman``, does not read its verdicts) and the swarm in plan_debug
+(``debug_swarm``). The obstacle lists and commands are the same bits."""
+
+
+@lru_cache(maxsize=32)
+def _settings_built(service: str, fields: str, env: tuple) -> Any:
+    return registry.load(service).Settings(**json.loads(fields))
+
+
+def service_settings(service: str, fields: dict[str, Any]) -> Any:
+    """``Settings(**fields)`` of ``service``, built once per process for the same fields
+    and ``GOANAV_*`` environment (a pydantic-settings build looks up every field's
+    variables: some 6 ms for the tracker's), each call given its own deep copy."""
+    env = tuple(sorted((k, v) for k, v in os.environ.items() if k.upper().startswith("GOANAV_")))
+    try:
+        key = json.dumps(fields, sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError):   # not JSON: built each time
+        return registry.load(service).Settings(**fields)
+    return _settings_built(service, key, env).model_copy(deep=True)
+
+
 def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
-                overrides: dict[str, dict[str, Any]] | None = None, tracker: bool = True):
+                overrides: dict[str, dict[str, Any]] | None = None, tracker: bool = True,
+                plan_settings: Any = None):
     """(world, sensing, tracking, planner) cores configured as the services would be.
 
     ``overrides``: per service name, settings fields (as ``--set`` would give them).
-    ``tracker``: False gives no tracking core (None): true perception has no tracker."""
+    ``tracker``: False gives no tracking core (None): true perception has no tracker.
+    ``plan_settings``: :func:`planner_settings` of these, when the caller has them."""
     from services.sensing.core import SensingCore
     from services.tracking.core import TrackingCore
     from services.world.core import WorldCore
@@ -81,9 +113,8 @@ def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
     if "sensor" in sens_ov:
         spec = SensorSpec.model_validate({**spec.model_dump(), **sens_ov.pop("sensor")})
     sensing = SensingCore(spec, seed=seed, heading=math.radians(sens_ov.get("heading_deg", 0.0)))
-    track_settings = registry.load("tracking").Settings(**ov.get("tracking", {}))
-    tracking = TrackingCore(track_settings) if tracker else None
-    plan_settings = planner_settings(seed, planner, ov)
+    tracking = TrackingCore(service_settings("tracking", ov.get("tracking", {}))) if tracker else None
+    plan_settings = plan_settings or planner_settings(seed, planner, ov)
     plan = make_planner(plan_settings.planner, plan_settings)
     return world, sensing, tracking, plan
 
@@ -111,9 +142,11 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
         raise ValueError(f"perception {perception!r}: expected 'tracked' or 'truth'")
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     seed = sc.seed if seed is None else int(seed)
-    world, sensing, tracking, plan = build_cores(sc, seed, planner, overrides,
+    ov = merge_settings(copy.deepcopy(IN_PROCESS_DEFAULTS), overrides or {})
+    plan_settings = planner_settings(seed, planner, ov)
+    world, sensing, tracking, plan = build_cores(sc, seed, planner, ov, plan_settings=plan_settings,
                                                  tracker=perception == "tracked")
-    guard = CommandGuard(planner_settings(seed, planner, overrides).guard)
+    guard = CommandGuard(plan_settings.guard)
     name = getattr(sc, "name", None) or (Path(scenario).stem if not isinstance(scenario, Scenario) else "scenario")
     ep = Episode(scenario=str(name), seed=seed, planner=planner)
     rt = _rt if roundtrip else (lambda topic, msg: msg)
@@ -121,7 +154,8 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
     last_scan: m.LaserScan | None = None
     while not world.done:
         k = world.k
-        rt(CLOCK, world.clock("lockstep"))  # the planner learns the mode from it
+        if roundtrip:   # through the codec as the services would send it; no core reads it here
+            rt(CLOCK, world.clock("lockstep"))
         truth = rt(TRUTH, world.truth())
         odom = rt(ODOM, world.odom())
         target = rt(TARGET, world.target())
