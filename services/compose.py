@@ -156,13 +156,16 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
         k = world.k
         if roundtrip:   # through the codec as the services would send it; no core reads it here
             rt(CLOCK, world.clock("lockstep"))
-        truth = rt(TRUTH, world.truth())
+        # the obstacles' messages only where something reads them (the codec, kept truths,
+        # true perception); else sensing reads their geometry from the world's arrays
+        shapes = None if roundtrip or keep_truth or perception == "truth" else world.shapes()
+        truth = rt(TRUTH, world.truth(obstacles=shapes is None))
         odom = rt(ODOM, world.odom())
         target = rt(TARGET, world.target())
         if keep_truth:
             ep.truths.append(truth)
         ep.trajectory.append((k, odom.x, odom.y))
-        scan = sensing.scan(truth)
+        scan = sensing.scan(truth, shapes)
         last_scan = scan if scan is not None else last_scan
         if scan is not None and perception == "truth":
             from services.evaluation.truth import obstacles_from_truth

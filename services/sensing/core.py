@@ -289,9 +289,12 @@ class SensingCore:
         out = np.where(u < s.dropout, np.inf, out)                # dropout: no return
         return np.where(out < range_min, np.inf, out)             # too close: no return
 
-    def scan(self, truth: WorldTruth) -> LaserScan | None:
+    def scan(self, truth: WorldTruth, shapes: tuple[Circles, Boxes] | None = None
+             ) -> LaserScan | None:
         """The scan for ``truth`` (same stamp and seq), or None for a duplicate or a truth
-        skipped by rate decimation."""
+        skipped by rate decimation. ``shapes``: the obstacles' geometry when the caller has
+        it as :func:`truth_shapes` would read it (in process: ``WorldCore.shapes``; the
+        truth's own obstacle list is then not read)."""
         self.counts.truths += 1
         verdict = self.gate.admit(truth.seq, truth.stamp)   # resets the gate on a restart
         if verdict == RESTART:                              # a new episode (or a bogus seq)
@@ -305,7 +308,7 @@ class SensingCore:
         if not self._due(truth.stamp):
             self.counts.decimated += 1
             return None
-        circles, boxes = truth_shapes(truth)
+        circles, boxes = truth_shapes(truth) if shapes is None else shapes
         exact = cast_unit_rays((truth.robot.x, truth.robot.y), self._dirs, circles, boxes,
                                self.spec.range_max)
         range_min = min(self.spec.min_range(truth.robot.radius),  # default: R / 3

@@ -134,6 +134,11 @@ class WorldCore:
                                float).reshape(-1, 2)
         th = np.array([obs[i].theta for i in self.bi], float)
         self.b_cos, self.b_sin = np.cos(th), np.sin(th)
+        # the truth's values as sensing reads them (truth_shapes: width / 2.0 of float(width))
+        self.b_half_truth = np.array([[float(obs[i].width) / 2.0, float(obs[i].height) / 2.0]
+                                      for i in self.bi], float).reshape(-1, 2)
+        self._b_theta = np.array([float(obs[i].theta) for i in self.bi], float)
+        self.c_rad_truth = np.array([float(obs[i].radius) for i in self.ci], float)
         self._bounds_msg = sc.bounds.as_message()
         self._obs_static = [dict(id=o.id, shape=o.shape, theta=float(o.theta),
                                  radius=float(o.radius), width=float(o.width),
@@ -371,10 +376,26 @@ class WorldCore:
         return float(c.min()) if c.size else math.inf
 
     # -- messages -------------------------------------------------------------------
-    def truth(self) -> WorldTruth:
+    def shapes(self) -> tuple[tuple[np.ndarray, np.ndarray],
+                              tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
+        """The obstacles' geometry now as ``sensing.core.truth_shapes(self.truth())`` gives
+        it (the same values in arrays of the same layout: circles (x, y), radius; boxes
+        (x, y), half sizes, theta), without the truth's obstacle messages; None when truth()
+        would validate them (a non-finite value): then read them from the truth."""
+        if not (self._static_valid and np.isfinite(self.obs_p).all()
+                and np.isfinite(self.obs_v).all()):
+            return None
+        ca = np.empty((len(self.ci), 3))
+        ca[:, :2], ca[:, 2] = self.obs_p[self.ci], self.c_rad_truth
+        ra = np.empty((len(self.bi), 5))
+        ra[:, :2], ra[:, 2:4], ra[:, 4] = self.obs_p[self.bi], self.b_half_truth, self._b_theta
+        return (ca[:, :2], ca[:, 2]), (ra[:, :2], ra[:, 2:4], ra[:, 4])
+
+    def truth(self, obstacles: bool = True) -> WorldTruth:
         """goanav/world/truth now. The contract's status has no "blocked": it shows as
-        "timeout" there (the outcome event says "blocked")."""
-        P, V = self.obs_p.tolist(), self.obs_v.tolist()              # Python floats
+        "timeout" there (the outcome event says "blocked"). ``obstacles``: False leaves
+        the obstacle list empty (for a reader of :meth:`shapes`, in process)."""
+        P, V = (self.obs_p.tolist(), self.obs_v.tolist()) if obstacles else ([], [])  # floats
         if self._static_valid and np.isfinite(self.obs_p).all() and np.isfinite(self.obs_v).all():
             obs = []
             for tpl, p, v in zip(self._obs_fields, P, V):             # every field, in order

@@ -8,6 +8,11 @@ by that checkout's code, in a subprocess, and how many digests agree.
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench.episode_digest --runs 2
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench.episode_digest --runs 1 --planner goa-mpc \
         --scenarios crowd-crossing,clutter
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.episode_digest --runs 2 --in-process
+
+``--in-process`` runs the episodes as the evaluation does (``roundtrip=False``: no message
+passes the codec) and hashes the trajectory, the commands and the whole result but its
+timings.
 """
 from __future__ import annotations
 
@@ -22,6 +27,7 @@ from services import compose
 from services.evaluation.runner import Job, job_scenario, parse_sets
 from shared import codec
 files, runs, planner = json.loads(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+roundtrip = sys.argv[4] != "in-process"
 out = []
 for f in files:
     for seed in range(1, runs + 1):
@@ -36,8 +42,11 @@ for f in files:
         compose._rt = rt
         job = Job(f, planner, seed)
         ep = compose.run_episode(job_scenario(job), seed=seed, planner=planner,
-                                 overrides=parse_sets(job.sets), roundtrip=True)
+                                 overrides=parse_sets(job.sets), roundtrip=roundtrip)
         h.update(json.dumps([ep.trajectory, ep.commands, ep.result.get("outcome")]).encode())
+        if not roundtrip:   # no message passes the codec: the whole result but the timings
+            h.update(json.dumps({k: v for k, v in ep.result.items()
+                                 if not k.startswith("plan_ms")}, sort_keys=True).encode())
         out.append({"episode": f"{ep.scenario}:{seed}", "digest": h.hexdigest(),
                     "steps": len(ep.trajectory), "outcome": ep.result.get("outcome")})
 print(json.dumps(out))
@@ -45,7 +54,7 @@ print(json.dumps(out))
 
 
 def digests(runs: int, scenarios: list[str] | None = None, rounds: int = 1,
-            planner: str = "goa") -> dict:
+            planner: str = "goa", in_process: bool = False) -> dict:
     """Per-episode digests of this checkout and, with $GOANAV_BENCH_BASELINE, of that one
     (``stats.old_new_runs``); the count of episodes whose digests agree."""
     import os
@@ -56,7 +65,7 @@ def digests(runs: int, scenarios: list[str] | None = None, rounds: int = 1,
     from .bench_evaluation import ROOT, TABLE2
 
     files = [str(ROOT / "deploy" / "scenarios" / f"{s}.yaml") for s in (scenarios or TABLE2)]
-    args = [json.dumps(files), str(runs), planner]
+    args = [json.dumps(files), str(runs), planner, "in-process" if in_process else "codec"]
     if not os.environ.get("GOANAV_BENCH_BASELINE"):
         env = {**os.environ, "PYTHONPATH": str(ROOT)}
         got = subprocess.run([sys.executable, "-c", _DIGESTS, *args], cwd=Path(ROOT), env=env,
@@ -73,8 +82,12 @@ if __name__ == "__main__":
     ap.add_argument("--runs", type=int, default=2, help="seeds 1 .. RUNS of each scenario")
     ap.add_argument("--scenarios", default="", help="comma-separated names (default: Table 2's)")
     ap.add_argument("--planner", default="goa")
+    ap.add_argument("--in-process", action="store_true",
+                    help="as the evaluation runs episodes (roundtrip=False): the trajectory, "
+                         "commands and the whole result (timings aside) instead of the messages")
     a = ap.parse_args()
-    res = digests(a.runs, [s for s in a.scenarios.split(",") if s] or None, planner=a.planner)
+    res = digests(a.runs, [s for s in a.scenarios.split(",") if s] or None, planner=a.planner,
+                  in_process=a.in_process)
     if "identical" in res:
         print(f"episodes identical (every message, trajectory, outcome): "
               f"{res['identical']} of {res['episodes']}")
