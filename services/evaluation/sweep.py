@@ -129,10 +129,11 @@ def _pool_stream(jobs: list[Job], n: int, via_zenoh: bool,
     fn = _safe_zenoh if via_zenoh else _safe_local
     if not jobs and not side:
         return
-    if n == 1 or (len(jobs) <= 1 and side is None):
+    if n > 1 and not via_zenoh and (len(jobs) > 1 or side is not None):
+        # side tasks may come: every worker; else no more workers than jobs
+        yield from _process_stream(jobs, n if side is not None else min(n, len(jobs)), side)
+    elif n == 1 or len(jobs) <= 1:
         yield from _serial_stream(jobs, fn, side)
-    elif not via_zenoh:   # side tasks may come: every worker
-        yield from _process_stream(jobs, n if side is not None else len(jobs), side)
     else:   # each worker thread waits on one ``goanav up`` at a time
         pool = ThreadPoolExecutor(max_workers=min(n, len(jobs)))
         try:

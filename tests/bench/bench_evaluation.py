@@ -17,6 +17,8 @@
     python -m tests.bench --only evaluation [--quick]
     GOANAV_BENCH_BASELINE=/path/to/old/checkout python -m tests.bench --only evaluation --quick
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_evaluation --set 10   # the set alone
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_evaluation --bench 50 --rounds 2
+        # goanav bench itself (figures included), wall and CPU of main + workers, old / new
 """
 from __future__ import annotations
 
@@ -56,6 +58,57 @@ t0, c0 = time.perf_counter(), time.process_time()
 rows = run_jobs(make_jobs(files, ["goa"], runs, 1), n_jobs, progress=False)
 print(json.dumps({"wall_s": time.perf_counter() - t0, "rows": [strip_timings(r) for r in rows]}))
 """
+
+
+_BENCH = """
+import json, os, resource, sys, tempfile, time
+from pathlib import Path
+from services.cli import main
+from services.evaluation.runner import strip_timings
+files, runs = json.loads(sys.argv[1]), sys.argv[2]
+load0 = os.getloadavg()[0]
+with tempfile.TemporaryDirectory() as out:
+    t0 = time.perf_counter()
+    rc = main(["bench", "--scenario", *files, "--planner", "goa", "--runs", runs,
+               "--no-progress", "--out", out])
+    wall = time.perf_counter() - t0
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    rows = [strip_timings(json.loads(x)) for x in Path(out, "episodes.jsonl").read_text().splitlines()]
+    figs = sorted(os.listdir(Path(out, "figures")))
+print(json.dumps({"rc": rc, "wall_s": wall, "main_cpu_s": me.ru_utime + me.ru_stime,
+                  "workers_cpu_s": kids.ru_utime + kids.ru_stime, "rows": rows,
+                  "figures": figs, "load": [load0, os.getloadavg()[0]]}))
+"""
+
+
+def table2_bench_old_new(runs: int, rounds: int = 1) -> dict:
+    """``goanav bench`` of the Table 2 set (the five scenarios x GOA, ``runs`` seeds each,
+    figures included: what ``make results`` runs for Table 2) by a fresh process of this
+    checkout and of $GOANAV_BENCH_BASELINE alternately (``rounds`` each): wall s, CPU s of
+    the main process and of its workers (pool start-up, episodes, figures), the load
+    average before and after, the lines (timings aside) and figure files identical."""
+    from . import stats
+
+    files = [str(ROOT / "deploy" / "scenarios" / f"{s}.yaml") for s in TABLE2]
+    got = stats.old_new_runs(_BENCH, [json.dumps(files), str(runs)], rounds)
+    out: dict = {}
+    for k in ("old", "new"):
+        out[f"{k}_wall_s_rounds"] = [g["wall_s"] for g in got[k]]
+        out[f"{k}_cpu_s_rounds"] = [g["main_cpu_s"] + g["workers_cpu_s"] for g in got[k]]
+        out[f"{k}_main_cpu_s_rounds"] = [g["main_cpu_s"] for g in got[k]]
+        out[f"{k}_load_rounds"] = [g["load"] for g in got[k]]
+        out[f"{k}_wall_s"] = statistics.median(out[f"{k}_wall_s_rounds"])
+        out[f"{k}_cpu_s"] = statistics.median(out[f"{k}_cpu_s_rounds"])
+    out["wall_old_over_new"] = out["old_wall_s"] / out["new_wall_s"]
+    out["cpu_old_over_new"] = out["old_cpu_s"] / out["new_cpu_s"]
+    skip = set(NEW_KEYS)
+    a, b = got["old"][0], got["new"][0]
+    out["episodes"] = len(b["rows"])
+    out["lines_identical_except_timing"] = sum(
+        {k: v for k, v in x.items() if k not in skip} == {k: v for k, v in y.items() if k not in skip}
+        for x, y in zip(a["rows"], b["rows"]))
+    out["figures_same_files"] = a["figures"] == b["figures"]
+    return out
 
 
 def table2_set_old_new(runs: int, rounds: int = 1) -> dict:
@@ -176,8 +229,13 @@ if __name__ == "__main__":
                     help="the Table 2 set at RUNS seeds per scenario (needs $GOANAV_BENCH_BASELINE)")
     ap.add_argument("--sample", type=int, default=0, metavar="RUNS",
                     help="the Table 2 sample, CPU s per episode, at RUNS seeds per scenario")
+    ap.add_argument("--bench", type=int, default=0, metavar="RUNS",
+                    help="goanav bench of the Table 2 set with figures at RUNS seeds, old and "
+                         "new alternately (needs $GOANAV_BENCH_BASELINE)")
     ap.add_argument("--rounds", type=int, default=2)
     a = ap.parse_args()
+    if a.bench:
+        print(json.dumps(table2_bench_old_new(a.bench, max(1, a.rounds // 2)), indent=1))
     if a.sample:
         print(json.dumps(table2_sample(a.sample, a.rounds), indent=1))
     if a.set:

@@ -77,3 +77,20 @@ def test_a_side_task_that_raises_is_handed_over_not_raised(tiny, tmp_path):
     here.add(_fails, "here", done=got.append)
     here.run_here()
     assert "no figure for here" in str(got[1].exception())
+
+
+def test_no_more_workers_than_asked_nor_than_jobs(tiny, tmp_path, monkeypatch):
+    from services.evaluation import sweep
+
+    seen, real = [], sweep.ProcessPoolExecutor
+
+    def spy(max_workers, **kw):
+        seen.append(max_workers)
+        return real(max_workers=max_workers, **kw)
+
+    monkeypatch.setattr(sweep, "ProcessPoolExecutor", spy)
+    jobs = make_jobs([tiny], ["goa"], 3, 5, FAST, perception="truth")
+    run_sweep(jobs, tmp_path / "a.jsonl", 2)
+    run_sweep(jobs[:2], tmp_path / "b.jsonl", 8)
+    run_sweep(jobs[:2], tmp_path / "c.jsonl", 2, side=SideTasks())   # tasks may come
+    assert seen == [2, 2, 2]
