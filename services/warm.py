@@ -74,8 +74,9 @@ def warm(quiet: bool = False, jobs: int = 2) -> float:
     t0 = time.process_time()
     for name, planner in WARM_JOBS:
         t = time.process_time()
+        # the ring sensor as the tracking service runs it (in process it is off by default)
         run_job(Job(str(SCENARIOS / name), planner, 1,
-                    sets=(f"scenario:time_limit={WARM_SECONDS}",)))
+                    sets=(f"scenario:time_limit={WARM_SECONDS}", "tracking:publish_rings=true")))
         if not quiet:
             print(f"warm: {name} with {planner}: {time.process_time() - t:.1f} s CPU",
                   flush=True)
