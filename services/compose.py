@@ -113,7 +113,8 @@ def build_cores(scenario: Scenario, seed: int, planner: str = "goa",
     if "sensor" in sens_ov:
         spec = SensorSpec.model_validate({**spec.model_dump(), **sens_ov.pop("sensor")})
     sensing = SensingCore(spec, seed=seed, heading=math.radians(sens_ov.get("heading_deg", 0.0)))
-    tracking = TrackingCore(service_settings("tracking", ov.get("tracking", {}))) if tracker else None
+    tracking = (TrackingCore(service_settings("tracking", ov.get("tracking", {})))
+                if tracker else None)
     plan_settings = plan_settings or planner_settings(seed, planner, ov)
     plan = make_planner(plan_settings.planner, plan_settings)
     return world, sensing, tracking, plan

@@ -9,10 +9,10 @@ a Dask distributed cluster.
 The process pool's workers are started once per sweep and import the cores once
 (:func:`warm`), then run episode after episode; work added while the sweep runs
 (:class:`SideTasks`: ``goanav bench`` draws a scenario's figures as soon as its episodes
-are in) goes to the same workers, before the episodes still waiting. On a cluster every episode is one Dask
-task; a worker that dies loses only the episodes it was running, which the scheduler runs
-again elsewhere (the same line: episodes are seeded). Either way an episode that raises
-gives an ``outcome: "error"`` line instead of stopping the sweep.
+are in) goes to the same workers, before the episodes still waiting. On a cluster every
+episode is one Dask task; a worker that dies loses only the episodes it was running, which
+the scheduler runs again elsewhere (the same line: episodes are seeded). Either way an
+episode that raises gives an ``outcome: "error"`` line instead of stopping the sweep.
 """
 from __future__ import annotations
 

@@ -33,7 +33,8 @@ def test_shapes_and_scans_equal_those_of_the_truth(name):
         shapes = world.shapes()
         (c, r), (bc, bh, bt) = truth_shapes(truth)
         (c2, r2), (bc2, bh2, bt2) = shapes
-        assert all(_same_arrays(x, y) for x, y in ((c, c2), (r, r2), (bc, bc2), (bh, bh2), (bt, bt2)))
+        pairs = ((c, c2), (r, r2), (bc, bc2), (bh, bh2), (bt, bt2))
+        assert all(_same_arrays(x, y) for x, y in pairs)
         kinds |= {"circle"} if len(r) else set()
         kinds |= {"rect"} if len(bt) else set()
         empty = world.truth(obstacles=False)
