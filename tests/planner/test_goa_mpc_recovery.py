@@ -127,3 +127,62 @@ def test_what_the_guard_would_refuse_ranks_below_what_it_admits(scale, unit):
     f_new, f_old = scores[True], scores[False]
     assert f_new[refused].min() > f_new[~refused].max()
     assert f_old[refused].min() < f_old[~refused].min()          # before: a refused one was best
+
+
+def _walker_scene(scale: float, unit: str, scales: bool):
+    """One cycle (R = 0.3 scale, 1 scale/s, dt 0.25 s): a person's leg track 2.05 R ahead
+    walking straight at the robot at 1.2 x its speed (clearance now 0.9 R, gone within
+    the period): standing still, the clearance falls below the guard's margin. Returns the problem, the odometry and the list."""
+    R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
+    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=10.0 * R)
+    tracks = [m.TrackedObstacle(id=0, x=6.05 * R, y=5.0 * R, vx=-1.2 * v, radius=0.15 * R,
+                                motion="moving", hits=10, pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0])]
+    od = m.Odometry(stamp=0.0, seq=0, x=4.0 * R, y=5.0 * R, radius=R, max_speed=v, dt=dt,
+                    geofence=fence, unit=unit)
+    msg = m.ObstacleList(stamp=0.0, obstacles=tracks, unit=unit, range_max=30.0 * R,
+                         fov=[-math.pi, math.pi], sensor_pose=m.Pose2D(x=4.0 * R, y=5.0 * R))
+    pl = GoaMpcPlanner({"seed": 1, "options": {"goa-mpc": {"guard_scales": scales}}})
+    pl.plan(0.0, od, m.Target(stamp=0.0, x=36.0 * R, y=5.0 * R, tolerance=R), msg)
+    return pl.last[0].__self__, od, msg
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_with_a_walker_heading_at_the_robot_standing_is_not_what_the_guard_keeps(scale, unit):
+    """A walker comes straight at the robot: standing still is not admitted by the
+    command guard either, so it sends a motion's own speed when that keeps more clearance
+    than its slower versions (its rule: the first admitted speed factor, or none admitted
+    the one with the largest clearance). The planner's verdict (Problem.refused) is the
+    real guard's for sixteen full-speed steps (two knots, then stopped); those aside or
+    away from the walker go through, those into it do not. The rule before (a motion
+    refused whenever its full speed was not admitted) also refused some the guard lets
+    through, and ranked them below standing in the walker's way (the robot stood and was
+    hit: at_rest collisions in corridor-people); now a step out of the way ranks first."""
+    from services.planner.guard import CommandGuard
+    v = 1.0 * scale
+    a = np.linspace(-math.pi, math.pi, 16, endpoint=False)
+    first = np.concatenate([np.c_[np.cos(a), np.sin(a)] * 0.999 * v, [[0.0, 0.0]]])
+    verdict, scores = {}, {}
+    for scales in (False, True):
+        pb, od, msg = _walker_scene(scale, unit, scales)
+        X = np.repeat(first[:, None, :], pb.lim.K, axis=1)
+        X[:, 2:] = 0.0                                               # two knots, then stopped
+        f, Q = pb.cost(pb.lim.encode(X), full=True)[:2]
+        verdict[scales], scores[scales] = pb.refused(Q), f
+    guard = CommandGuard()
+    f4 = pb.lim.dt * np.arange(1, 5) / 4                              # the guard's points
+    P0 = np.tile(pb.lim.p, (1, 4, 1))
+    stand = pb.guard.clearance(P0, f4, pb.R)[0]
+    assert stand < min(0.05 * pb.R, pb.guard.clearance(P0[:, :1], np.zeros(1), pb.R)[0])
+    cut = []
+    for vx, vy in first:
+        out, _ = guard.check(m.VelocityCommand(stamp=0.0, vx=float(vx), vy=float(vy)), od, msg)
+        cut.append(math.hypot(out.vx, out.vy) < math.hypot(vx, vy) - 1e-12)
+    assert verdict[True].tolist() == cut
+    admitted = ~verdict[True][:-1]
+    ahead = first[:-1, 0] > 0.9 * v                                   # into the walker
+    side = np.abs(first[:-1, 0]) < 1e-6 * v                           # straight aside
+    assert not admitted[ahead].any() and admitted[side].all() and admitted[0]   # 0: straight back
+    newly = verdict[False][:-1] & admitted                            # refused by the rule before
+    assert newly.any() and not (~verdict[False][:-1] & ~admitted).any()
+    assert scores[False][-1] < scores[False][:-1][newly].min()        # before: standing above them
+    assert scores[True][:-1][newly].min() < scores[True][-1]          # now a way out ranks first

@@ -52,6 +52,12 @@ class GoaMpcOptions(PlannerOptions):
                              "the tracks at c + v t, the geofence) ranks below every candidate "
                              "it admits (stopping always is): the planner chooses among what "
                              "will be driven, not the guard after it")
+    guard_scales: bool = Field(True, description="guard_rank follows the guard's whole "
+                               "rule: the motion at each of its speed factors, and, when "
+                               "none is admitted (standing still neither: a mover heads at "
+                               "the robot), the factor with the largest clearance goes "
+                               "through; false: a motion is refused whenever its full speed "
+                               "is not admitted (standing then always ranked above it)")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")
@@ -69,6 +75,12 @@ class GoaMpcOptions(PlannerOptions):
                                         "sample weighs 1): the soonest violation weighs most "
                                         "(later predictions err more), falling the same per "
                                         "second at any dt")
+    violation_end_weight: float = Field(0.0, ge=0.0, description="an infeasible "
+                                        "candidate's deficit at the horizon's last sample "
+                                        "counts at least this much (1: as much as one now): "
+                                        "a motion that only postpones a contact (backing away "
+                                        "more slowly than a walker comes, standing in its "
+                                        "way) ranks below one that ends clear of it")
     static_violation_weight: float = Field(10.0, ge=1.0, description="an infeasible "
                                            "candidate's clearance deficit to static geometry "
                                            "and the geofence counts this many times one to a "
@@ -111,6 +123,10 @@ class GoaMpcOptions(PlannerOptions):
                                      "where the sensor does not look (its prediction in the "
                                      "blind sector) is coasted while it stays there, at most "
                                      "this long, dt")
+    coast_reflect: bool = Field(False, description="a coasted track is predicted bouncing "
+                                "off the geofence, as the horizon's predictions are: a person "
+                                "lost walking into the blind sector towards an end of the area "
+                                "is expected back from it")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")

@@ -35,7 +35,7 @@ import numpy as np
 from shared.messages import Bounds
 from shared.units import RobotScale
 
-from ..guard import GuardOptions
+from ..guard import SCALES as GUARD_SCALES, GuardOptions
 from ..obstacles import ExactPoints, Movers, Prediction, StaticPoints, fence_sdf
 from ..route import Route
 from ..trajectory import accel_clamp, interp_matrix
@@ -51,12 +51,17 @@ def phi(c: np.ndarray, soft: float) -> np.ndarray:
     return np.clip(1.0 - c / soft, 0.0, 1.0) ** 2
 
 
-def violation_weights(J: int, dt: float, tau: float) -> np.ndarray:
+def violation_weights(J: int, dt: float, tau: float, end: float = 0.0) -> np.ndarray:
     """(1, J) weights of an infeasible candidate's deficit at the samples t_j = j dt,
     j = 1..J: exp(-(t_j - dt) / tau), the first sample weighing 1 (as the per-sample
-    discount gamma^j did), floored so that any deficit still counts."""
+    discount gamma^j did), floored so that any deficit still counts; the last sample
+    weighs at least ``end``: a deficit still there at the horizon's end is not made
+    small by coming late (backing away more slowly than a walker comes, or standing in
+    its way, only postpones the contact; a step out of its way ends clear)."""
     t = dt * np.arange(J)
-    return np.maximum(np.exp(-t / tau), 1e-12)[None]
+    w = np.maximum(np.exp(-t / tau), 1e-12)
+    w[-1] = max(w[-1], end)
+    return w[None]
 
 
 @dataclass
@@ -158,7 +163,8 @@ class Problem:
         self.route.settle(self.V0 + 2 * self.L)   # values above the cost's cap need not be final
         self.gfade = R * max(o.goal_fade_radii, 1e-9)
         self.kn = np.round(np.linspace(0, lim.J - 1, lim.K)).astype(int)
-        self.gam = violation_weights(lim.J, lim.dt, o.violation_time_radii * R / max(lim.speed, 1e-12))
+        self.gam = violation_weights(lim.J, lim.dt, o.violation_time_radii * R / max(lim.speed, 1e-12),
+                                     o.violation_end_weight)
         self.blind_tol = (o.blind_tolerance_radii or 0.0) * R
         self.far = R + max(self.soft, self.smargin) + o.static_k_sigma * self.points.sigma  # farther: no cost
         self.CT, self.r_ttc = self.pred.C[-1], R + self.margin + self.movers.extent
@@ -254,15 +260,28 @@ class Problem:
 
     def refused(self, Q: np.ndarray) -> np.ndarray:
         """(N,) True where the command guard (services/planner/guard.py, its scene
-        ``self.guard``) would slow or stop the first period of rollouts Q (N, J, 2): a
-        motion whose least clearance at the guard's points of the period falls below its
-        margin and below the clearance now (the way within a period is straight)."""
+        ``self.guard``) would slow or stop the first period of rollouts Q (N, J, 2), by its
+        own rule: the motion at each of its speed factors (``guard.SCALES``, 1 first), a
+        factor admitted when its least clearance at the guard's points of the period stays
+        at its margin or at the clearance now (the way within a period is straight); the
+        guard sends the first admitted factor, or, none admitted (a mover comes whatever
+        the robot does, standing still too), the factor with the largest least clearance.
+        Refused: the factor sent is not 1. Standing still is not safe from a mover heading
+        at the robot, and the guard does not make it so: when standing is not admitted
+        either, a motion that keeps more clearance than its slower versions goes through."""
         S = self.guard_opt.samples_per_step
         f = np.arange(1, S + 1) / S
         p = self.lim.p
-        P = p[None, None] + f[None, :, None] * (Q[:, :1] - p[None, None])
         if self.guard_now is None:
             self.guard_now = float(self.guard.clearance(p[None, None], np.zeros(1), self.R)[0])
-        clear = self.guard.clearance(P, self.lim.dt * f, self.R)
-        moving = np.hypot(Q[:, 0, 0] - p[0], Q[:, 0, 1] - p[1]) > 0.0
-        return moving & (clear < min(self.guard_opt.margin_radii * self.R, self.guard_now))
+        d = Q[:, 0] - p[None]                                          # (N, 2) the first period
+        sc = np.asarray(GUARD_SCALES, float) if self.opt.guard_scales else np.ones(1)
+        P = p + sc[None, :, None, None] * f[None, None, :, None] * d[:, None, None, :]
+        N, F = len(Q), len(sc)
+        clear = self.guard.clearance(P.reshape(N * F, S, 2), self.lim.dt * f, self.R).reshape(N, F)
+        ok = clear >= min(self.guard_opt.margin_radii * self.R, self.guard_now)
+        sent = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(clear, axis=1))
+        if not self.opt.guard_scales:                                  # the rule before: factor 1 alone
+            sent = np.where(ok[:, 0], 0, 1)
+        moving = np.hypot(d[:, 0], d[:, 1]) > 0.0
+        return moving & (sent != 0)
