@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from shared.messages import Bounds, ObstacleList
+from shared.messages import ObstacleList
 
-from .obstacles import ScanView, blind_cone, blind_depth, fold
+from .obstacles import ScanView, blind_cone, blind_depth
 
 
 @dataclass
@@ -38,13 +38,10 @@ class MoverMemory:
     seen: dict[int, tuple] = field(default_factory=dict)          # id -> (stamp, track)
 
     def update(self, obstacles: ObstacleList, view: ScanView | None = None,
-               near: float = 0.0, fence: Bounds | None = None) -> ObstacleList:
+               near: float = 0.0) -> ObstacleList:
         """The list with the coasted tracks added. ``view``: what this list's scan saw
         (None: no new scan); a coasted track farther than ``near`` from the sensor whose
-        predicted outline (centre plus extent) it saw through is dropped. ``fence``: the
-        operating area; a coasted track is predicted bouncing off it (as the horizon's
-        predictions are, ``obstacles.Movers.centres``): a person who walked into the
-        blind sector towards an end of the area comes back from it."""
+        predicted outline (centre plus extent) it saw through is dropped."""
         now = obstacles.stamp
         ids = {t.id for t in obstacles.obstacles}
         for t in obstacles.obstacles:
@@ -57,7 +54,7 @@ class MoverMemory:
             if k in ids or lag <= 0.0:
                 keep[k] = (t0, t)
                 continue
-            x, y, vx, vy = coasted(t, lag, fence)
+            x, y = t.x + t.vx * lag, t.y + t.vy * lag
             unseen = cone is not None and lag <= self.blind_keep and float(
                 blind_depth(np.array([x - sp.x, y - sp.y]), cone)) > 0.0
             if lag > self.coast and not unseen:
@@ -67,29 +64,12 @@ class MoverMemory:
             keep[k] = (t0, t)
             grow = (math.hypot(t.vx, t.vy) * lag) ** 2
             lost.append(t.model_copy(update={
-                "x": x, "y": y, "vx": vx, "vy": vy,
+                "x": x, "y": y,
                 "pos_cov": [t.pos_cov[0] + grow, t.pos_cov[1], t.pos_cov[2], t.pos_cov[3] + grow]}))
         self.seen = keep
         if not lost:
             return obstacles
         return obstacles.model_copy(update={"obstacles": obstacles.obstacles + lost})
-
-
-def coasted(t, lag: float, fence: Bounds | None) -> tuple[float, float, float, float]:
-    """(x, y, vx, vy) of track ``t`` predicted ``lag`` s on at its velocity, reflected
-    off ``fence`` (its axis-aligned reach inside, as ``Movers.centres``; None: straight)."""
-    x, y, vx, vy = t.x + t.vx * lag, t.y + t.vy * lag, t.vx, t.vy
-    if fence is None or (vx == 0.0 and vy == 0.0):
-        return x, y, vx, vy
-    half = (0.5 * math.hypot(t.length, t.width) if t.shape == "box" else t.radius)
-    lo = np.array([fence.xmin + half, fence.ymin + half])
-    hi = np.maximum(np.array([fence.xmax - half, fence.ymax - half]), lo)
-    p = np.array([x, y])
-    q = fold(p, lo, hi)
-    span = np.maximum(hi - lo, 1e-12)
-    flip = np.mod(p - lo, 2.0 * span) > span                    # an odd number of bounces
-    v = np.where(flip, -np.array([vx, vy]), np.array([vx, vy]))
-    return float(q[0]), float(q[1]), float(v[0]), float(v[1])
 
 
 def _seen_through(view: ScanView, x: float, y: float, t, near: float) -> bool:

@@ -126,15 +126,13 @@ class Knowledge:
             by[spacing] = np.concatenate([pts, segment_points(segs, spacing)])
         return by[spacing]
 
-    def remembered(self, obstacles: ObstacleList, sc: RobotScale, cycle: int,
-                   fence=None) -> ObstacleList:
-        """The list with the coasted tracks (memory.py), bouncing off ``fence``."""
+    def remembered(self, obstacles: ObstacleList, sc: RobotScale, cycle: int) -> ObstacleList:
+        """The list with the coasted tracks (memory.py)."""
         o = self.opt
         if self.memory is None:
             self.memory = MoverMemory(coast=o.coast_steps * sc.dt, blind_keep=o.blind_coast_steps * sc.dt)
         _, view, fresh = self.view(obstacles, sc, cycle)
-        return self.memory.update(obstacles, view if fresh else None, near=sc.radius,
-                                  fence=fence if self.opt.coast_reflect else None)
+        return self.memory.update(obstacles, view if fresh else None, near=sc.radius)
 
     def reset_points(self, pts_now: np.ndarray, obstacles: ObstacleList) -> None:
         """The memory was wrong (the target looked unreachable): keep only what is seen now."""

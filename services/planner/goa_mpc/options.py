@@ -75,12 +75,6 @@ class GoaMpcOptions(PlannerOptions):
                                         "sample weighs 1): the soonest violation weighs most "
                                         "(later predictions err more), falling the same per "
                                         "second at any dt")
-    violation_end_weight: float = Field(0.0, ge=0.0, description="an infeasible "
-                                        "candidate's deficit at the horizon's last sample "
-                                        "counts at least this much (1: as much as one now): "
-                                        "a motion that only postpones a contact (backing away "
-                                        "more slowly than a walker comes, standing in its "
-                                        "way) ranks below one that ends clear of it")
     static_violation_weight: float = Field(10.0, ge=1.0, description="an infeasible "
                                            "candidate's clearance deficit to static geometry "
                                            "and the geofence counts this many times one to a "
@@ -123,10 +117,6 @@ class GoaMpcOptions(PlannerOptions):
                                      "where the sensor does not look (its prediction in the "
                                      "blind sector) is coasted while it stays there, at most "
                                      "this long, dt")
-    coast_reflect: bool = Field(False, description="a coasted track is predicted bouncing "
-                                "off the geofence, as the horizon's predictions are: a person "
-                                "lost walking into the blind sector towards an end of the area "
-                                "is expected back from it")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")

@@ -150,8 +150,7 @@ class GoaMpcPlanner(Planner):
         J = o.horizon_steps or horizon_samples(o.horizon_radii * R / max(sc.max_speed, 1e-12), dt,
                                                o.horizon_max_steps)
         T = J * dt
-        movers = Movers.from_message(self.known.remembered(obstacles, sc, self.cycle, odom.geofence),
-                                     odom.stamp,
+        movers = Movers.from_message(self.known.remembered(obstacles, sc, self.cycle), odom.stamp,
                                      o.use_unconfirmed, o.velocity_hits)
         pts, tracks, pts_now, tracks_now = self.known.static(obstacles, movers, sc, p, self.cycle)
         if len(self.points):

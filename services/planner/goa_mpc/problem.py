@@ -51,17 +51,12 @@ def phi(c: np.ndarray, soft: float) -> np.ndarray:
     return np.clip(1.0 - c / soft, 0.0, 1.0) ** 2
 
 
-def violation_weights(J: int, dt: float, tau: float, end: float = 0.0) -> np.ndarray:
+def violation_weights(J: int, dt: float, tau: float) -> np.ndarray:
     """(1, J) weights of an infeasible candidate's deficit at the samples t_j = j dt,
     j = 1..J: exp(-(t_j - dt) / tau), the first sample weighing 1 (as the per-sample
-    discount gamma^j did), floored so that any deficit still counts; the last sample
-    weighs at least ``end``: a deficit still there at the horizon's end is not made
-    small by coming late (backing away more slowly than a walker comes, or standing in
-    its way, only postpones the contact; a step out of its way ends clear)."""
+    discount gamma^j did), floored so that any deficit still counts."""
     t = dt * np.arange(J)
-    w = np.maximum(np.exp(-t / tau), 1e-12)
-    w[-1] = max(w[-1], end)
-    return w[None]
+    return np.maximum(np.exp(-t / tau), 1e-12)[None]
 
 
 @dataclass
@@ -163,8 +158,7 @@ class Problem:
         self.route.settle(self.V0 + 2 * self.L)   # values above the cost's cap need not be final
         self.gfade = R * max(o.goal_fade_radii, 1e-9)
         self.kn = np.round(np.linspace(0, lim.J - 1, lim.K)).astype(int)
-        self.gam = violation_weights(lim.J, lim.dt, o.violation_time_radii * R / max(lim.speed, 1e-12),
-                                     o.violation_end_weight)
+        self.gam = violation_weights(lim.J, lim.dt, o.violation_time_radii * R / max(lim.speed, 1e-12))
         self.blind_tol = (o.blind_tolerance_radii or 0.0) * R
         self.far = R + max(self.soft, self.smargin) + o.static_k_sigma * self.points.sigma  # farther: no cost
         self.CT, self.r_ttc = self.pred.C[-1], R + self.margin + self.movers.extent
