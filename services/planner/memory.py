@@ -36,6 +36,7 @@ class MoverMemory:
     coast: float
     blind_keep: float = 0.0
     seen: dict[int, tuple] = field(default_factory=dict)          # id -> (stamp, track)
+    blind_speed: float = 0.0       # fastest track coasted in the blind sector now, length/s
 
     def update(self, obstacles: ObstacleList, view: ScanView | None = None,
                near: float = 0.0) -> ObstacleList:
@@ -49,6 +50,7 @@ class MoverMemory:
                 self.seen[t.id] = (now, t)
         cone, sp = blind_cone(obstacles), obstacles.sensor_pose
         lost, keep = [], {}
+        self.blind_speed = 0.0
         for k, (t0, t) in self.seen.items():
             lag = now - t0
             if k in ids or lag <= 0.0:
@@ -62,6 +64,8 @@ class MoverMemory:
             if view is not None and _seen_through(view, x, y, t, near):
                 continue                                 # the scan saw past where it is
             keep[k] = (t0, t)
+            if unseen:
+                self.blind_speed = max(self.blind_speed, math.hypot(t.vx, t.vy))
             grow = (math.hypot(t.vx, t.vy) * lag) ** 2
             lost.append(t.model_copy(update={
                 "x": x, "y": y,

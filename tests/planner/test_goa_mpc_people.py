@@ -42,6 +42,51 @@ def test_a_track_lost_behind_the_robot_is_coasted_while_unseen():
     assert not mem.update(_list(12.0, [], x=4.0)).obstacles
 
 
+def test_the_memory_says_how_fast_a_mover_lost_in_the_blind_sector_walks():
+    """``blind_speed``: the speed of the fastest track coasted in the blind sector now (a
+    person who walked into what the laser does not see, and may come back from it at
+    that speed); 0 for one lost in view, or once it is dropped."""
+    mem = MoverMemory(coast=0.5, blind_keep=20.0)
+    mem.update(_list(0.0, [leg(4, -1.0, 0.0, -1.2), leg(5, 3.0, 0.0, 0.3)]))
+    mem.update(_list(0.25, []))
+    assert mem.blind_speed == pytest.approx(1.2)             # 4 behind, 5 in view (coasted)
+    assert not mem.update(_list(30.0, [])).obstacles and mem.blind_speed == 0.0  # dropped
+    ahead = MoverMemory(coast=0.5, blind_keep=20.0)
+    ahead.update(_list(0.0, [leg(6, 3.0, 0.0, 0.3)]))
+    assert ahead.update(_list(0.25, [])).obstacles and ahead.blind_speed == 0.0  # lost in view
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_with_a_mover_lost_behind_slowing_down_costs(scale):
+    """The rear term (``w_rear``): with a mover lost in the blind sector at 1.2 x the
+    robot's speed, a candidate that slows or stops costs more than one driving on at
+    full speed away from the sector (0), by the mean squared shortfall; nothing with no
+    such mover, none near the target (the goal fade)."""
+    from services.planner.goa_mpc.options import GoaMpcOptions
+    from services.planner.goa_mpc.problem import Problem
+    R, vmax, dt, J, K = 0.3 * scale, 1.0 * scale, 0.25, 8, 4
+    goal = np.array([40.0 * R, 0.0])
+    fence = m.Bounds(xmin=-10 * R, xmax=50 * R, ymin=-5 * R, ymax=5 * R)
+    mem, exact, route, mv, pred, lim = _points_problem_scene([[0.0, 4.5 * R]], R, vmax, dt, J, K,
+                                                             goal, fence)
+    on, half, stop = (np.tile([f * vmax, 0.0], (K, 1)) for f in (1.0, 0.5, 0.0))
+    U = lim.encode(np.array([on, half, stop]))
+    cone = blind_cone(_list(0.0, []))
+    f = {}
+    for rear, w in ((0.0, 1.0), (1.2 * vmax, 0.0), (1.2 * vmax, 1.0)):
+        pb = Problem(opt=GoaMpcOptions(w_rear=w), lim=lim, R=R, T=J * dt, goal=goal, fence=fence,
+                     movers=mv, pred=pred, points=mem, route=route, cone=cone, rear_speed=rear)
+        f[rear, w] = pb.cost(U)
+    assert f[0.0, 1.0] == pytest.approx(f[1.2 * vmax, 0.0], abs=0.0)   # no lost mover: off
+    extra = f[1.2 * vmax, 1.0] - f[1.2 * vmax, 0.0]
+    assert extra[0] == pytest.approx(0.0, abs=1e-6)
+    assert 0.0 < extra[1] < extra[2] == pytest.approx(1.0, rel=1e-2)
+    near = Problem(opt=GoaMpcOptions(w_rear=1.0), lim=lim, R=R, T=J * dt, goal=np.zeros(2),
+                   fence=fence, movers=mv, pred=pred, points=mem, route=route, cone=cone,
+                   rear_speed=1.2 * vmax)
+    assert near.rear_shortfall(*near.cost(U, full=True)[1:3])[2] == 0.0   # at the target
+
+
 def test_a_track_lost_in_view_or_with_an_all_round_sensor_is_dropped_after_coasting():
     for fov in ((-0.75 * math.pi, 0.75 * math.pi), (-math.pi, math.pi)):
         mem = MoverMemory(coast=0.5, blind_keep=20.0)

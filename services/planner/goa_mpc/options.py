@@ -67,6 +67,10 @@ class GoaMpcOptions(PlannerOptions):
     w_ttc: float = Field(0.5, ge=0.0, description="weight of the time-to-contact term")
     w_clear: float = Field(0.5, ge=0.0, description="weight of the clearance soft term")
     w_smooth: float = Field(0.2, ge=0.0, description="weight of knot changes")
+    w_rear: float = Field(0.25, ge=0.0, description="weight of the rear term: with a sensor "
+                          "that does not look all round and a mover lost in its blind sector, "
+                          "the mean squared shortfall of the speed away from that sector below "
+                          "the lost mover's speed (at most max_speed), / max_speed")
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
     violation_time_radii: float = Field(3.0, gt=0.0, description="an infeasible "
                                         "candidate's clearance deficit at time t counts "

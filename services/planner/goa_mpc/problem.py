@@ -149,6 +149,7 @@ class Problem:
     exact: ExactPoints | None = None   # the returns as they are, near the robot
     guard: Any = None        # the command guard's scene (guard.Scene) or None: ranks what it refuses last
     guard_opt: GuardOptions = field(default_factory=GuardOptions)  # its margin, its points per period
+    rear_speed: float = 0.0  # fastest mover lost in the blind sector (memory.py), length/s: 0 none
 
     def __post_init__(self):
         o, R, lim = self.opt, self.R, self.lim
@@ -248,9 +249,24 @@ class Problem:
                            self.cone_arr, self.cone is not None, self.kn, self.route_kind,
                            self.ctg, self.grid_arr, self.rgoal, self.CT_arr, self.mv,
                            self.r_ttc_arr, self.first, self.scale)
+        if self.rear_speed > 0.0 and self.cone is not None and self.opt.w_rear > 0.0:
+            f = f + self.opt.w_rear * self.rear_shortfall(Q, Vw)
         if self.guard is not None:          # what the guard would refuse ranks last
             f = f + REFUSED * self.refused(Q)
         return (f, Q, Vw, viol) if full else f
+
+    def rear_shortfall(self, Q: np.ndarray, Vw: np.ndarray) -> np.ndarray:
+        """(N,) mean over the horizon of g ((u - v_fwd)+ / max_speed)^2: how far the speed
+        away from the blind sector (along the sensor's axis) v_fwd falls below u, the
+        speed of the fastest mover lost in it (at most max_speed); g the goal fade (near
+        the target the robot slows to stop). A person who walked into what the laser does
+        not see may come back from it at that speed; slowing below it without need lets
+        such a one catch the robot up unseen."""
+        a = self.cone[0] + np.pi                                       # away from the blind sector
+        v_fwd = Vw[..., 0] * np.cos(a) + Vw[..., 1] * np.sin(a)
+        vmax = max(self.lim.vmax, 1e-12)
+        u = min(self.rear_speed, self.lim.vmax)
+        return (self.fade(Q) * (np.maximum(u - v_fwd, 0.0) / vmax) ** 2).mean(axis=1)
 
     def refused(self, Q: np.ndarray) -> np.ndarray:
         """(N,) True where the command guard (services/planner/guard.py, its scene
