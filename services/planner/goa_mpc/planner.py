@@ -232,7 +232,8 @@ class GoaMpcPlanner(Planner):
         if o.guard_rank:                       # the guard's own scene: its points, tracks, fence
             gp = self.known.seen.points if o.exact_returns else np.zeros((0, 2))
             guard = Scene.of(odom, obstacles, gp, (2.0 + self.guard_opt.margin_radii) * R + sc.max_speed * dt)
-        rear = self.known.memory.blind_speed if (cone is not None and self.known.memory) else 0.0
+        wide = cone is not None and 2.0 * cone[1] > 2.0 * self.known.spacing   # not one beam's gap
+        rear = self.known.memory.blind_speed if (wide and self.known.memory) else 0.0
         return Problem(opt=o, lim=lim, R=R, T=T, goal=goal, fence=fence, movers=movers, rear_speed=rear,
                        pred=pred, points=self.points, route=route, cone=cone, exact=exact,
                        guard=guard, guard_opt=self.guard_opt)
