@@ -58,7 +58,7 @@ from ..trajectory import horizon_samples
 from .candidates import initial_knots, route_row
 from .knowledge import Knowledge
 from .options import NAME, GoaMpcOptions, options_of
-from .problem import SHRINK, Limits, Problem
+from .problem import SHRINK, Limits, Problem, rear_speed
 from .stall import StallWatch
 
 
@@ -232,8 +232,7 @@ class GoaMpcPlanner(Planner):
         if o.guard_rank:                       # the guard's own scene: its points, tracks, fence
             gp = self.known.seen.points if o.exact_returns else np.zeros((0, 2))
             guard = Scene.of(odom, obstacles, gp, (2.0 + self.guard_opt.margin_radii) * R + sc.max_speed * dt)
-        wide = cone is not None and 2.0 * cone[1] > 2.0 * self.known.spacing   # not one beam's gap
-        rear = self.known.memory.blind_speed if (wide and self.known.memory) else 0.0
+        rear = rear_speed(cone, self.known.spacing, self.known.memory)
         return Problem(opt=o, lim=lim, R=R, T=T, goal=goal, fence=fence, movers=movers, rear_speed=rear,
                        pred=pred, points=self.points, route=route, cone=cone, exact=exact,
                        guard=guard, guard_opt=self.guard_opt)
