@@ -386,17 +386,16 @@ def test_the_planner_checks_with_the_guard_s_own_margin_and_points():
 
 def test_the_rear_term_needs_a_blind_sector_wider_than_the_beams():
     """The rear term's speed: the memory's lost mover's with a 270 deg laser; none with a
-    360 deg one whose field stops one beam short of the circle (fov [-pi, pi - 1 deg],
-    one beam a degree: a gap of one spacing, not a sector to walk in unseen), none with
-    an all-round field or no memory yet."""
+    360 deg one whose field stops one beam short of the circle (fov [-pi, pi - 1 deg]: a
+    gap of one beam, narrower than the robot at the horizon's reach, asin(R / (v T)) =
+    asin(1/8) for the 8 R horizon), none with an all-round field or no memory yet."""
     from services.planner.goa_mpc.problem import rear_speed
     mem = MoverMemory(coast=0.5, blind_keep=20.0)
     mem.update(_list(0.0, [leg(4, -1.0, 0.0, -1.2)]))
     mem.update(_list(0.25, []))
-    step = math.radians(1.0)
+    least = math.asin(1.0 / 8.0)
     wide = blind_cone(_list(0.0, []))
-    gap = blind_cone(_list(0.0, [], fov=(-math.pi, math.pi - step)))
-    assert gap is not None and rear_speed(gap, step, mem) == 0.0
-    assert rear_speed(wide, step, mem) == pytest.approx(1.2)
-    assert rear_speed(None, step, mem) == 0.0 and rear_speed(wide, step, None) == 0.0
-    assert rear_speed(wide, math.inf, mem) == 0.0                # no spacing learnt yet
+    gap = blind_cone(_list(0.0, [], fov=(-math.pi, math.pi - math.radians(1.0))))
+    assert gap is not None and rear_speed(gap, least, mem) == 0.0
+    assert rear_speed(wide, least, mem) == pytest.approx(1.2)
+    assert rear_speed(None, least, mem) == 0.0 and rear_speed(wide, least, None) == 0.0

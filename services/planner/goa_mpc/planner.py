@@ -232,7 +232,7 @@ class GoaMpcPlanner(Planner):
         if o.guard_rank:                       # the guard's own scene: its points, tracks, fence
             gp = self.known.seen.points if o.exact_returns else np.zeros((0, 2))
             guard = Scene.of(odom, obstacles, gp, (2.0 + self.guard_opt.margin_radii) * R + sc.max_speed * dt)
-        rear = rear_speed(cone, self.known.spacing, self.known.memory)
+        rear = rear_speed(cone, math.asin(min(1.0, R / max(sc.max_speed * T, 1e-12))), self.known.memory)
         return Problem(opt=o, lim=lim, R=R, T=T, goal=goal, fence=fence, movers=movers, rear_speed=rear,
                        pred=pred, points=self.points, route=route, cone=cone, exact=exact,
                        guard=guard, guard_opt=self.guard_opt)

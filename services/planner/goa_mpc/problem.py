@@ -59,12 +59,14 @@ def violation_weights(J: int, dt: float, tau: float) -> np.ndarray:
     return np.maximum(np.exp(-t / tau), 1e-12)[None]
 
 
-def rear_speed(cone: tuple | None, spacing: float, memory: Any) -> float:
+def rear_speed(cone: tuple | None, least_half_angle: float, memory: Any) -> float:
     """The speed of the fastest mover the memory (memory.MoverMemory) coasts in the
-    sensor's blind sector, length/s, for the rear term; 0 without a blind sector wider
-    than two beam spacings (``spacing``, rad: a 360 deg scan whose field stops one beam
-    short of the circle leaves a gap of one spacing, no sector to walk in unseen)."""
-    if cone is None or memory is None or not 2.0 * cone[1] > 2.0 * spacing:
+    sensor's blind sector, length/s, for the rear term; 0 without a blind sector whose
+    half-angle reaches ``least_half_angle`` (rad; the planner's: asin(R / (max_speed T)),
+    a sector narrower than the robot at the horizon's reach hides no one who could reach
+    it within the horizon: a 360 deg scan whose field stops one beam short of the circle
+    leaves a gap of one beam)."""
+    if cone is None or memory is None or not cone[1] >= least_half_angle:
         return 0.0
     return float(memory.blind_speed)
 
