@@ -52,6 +52,12 @@ class GoaMpcOptions(PlannerOptions):
                              "the tracks at c + v t, the geofence) ranks below every candidate "
                              "it admits (stopping always is): the planner chooses among what "
                              "will be driven, not the guard after it")
+    guard_scales: bool = Field(True, description="guard_rank follows the guard's whole "
+                               "rule: the motion at each of its speed factors, and, when "
+                               "none is admitted (standing still neither: a mover heads at "
+                               "the robot), the factor with the largest clearance goes "
+                               "through; false: a motion is refused whenever its full speed "
+                               "is not admitted (standing then always ranked above it)")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")
@@ -61,6 +67,10 @@ class GoaMpcOptions(PlannerOptions):
     w_ttc: float = Field(0.5, ge=0.0, description="weight of the time-to-contact term")
     w_clear: float = Field(0.5, ge=0.0, description="weight of the clearance soft term")
     w_smooth: float = Field(0.2, ge=0.0, description="weight of knot changes")
+    w_rear: float = Field(0.25, ge=0.0, description="weight of the rear term: with a sensor "
+                          "that does not look all round and a mover lost in its blind sector, "
+                          "the mean squared shortfall of the speed away from that sector below "
+                          "the lost mover's speed (at most max_speed), / max_speed")
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
     violation_time_radii: float = Field(3.0, gt=0.0, description="an infeasible "
                                         "candidate's clearance deficit at time t counts "

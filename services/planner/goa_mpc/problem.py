@@ -35,7 +35,7 @@ import numpy as np
 from shared.messages import Bounds
 from shared.units import RobotScale
 
-from ..guard import GuardOptions
+from ..guard import SCALES as GUARD_SCALES, GuardOptions
 from ..obstacles import ExactPoints, Movers, Prediction, StaticPoints, fence_sdf
 from ..route import Route
 from ..trajectory import accel_clamp, interp_matrix
@@ -57,6 +57,18 @@ def violation_weights(J: int, dt: float, tau: float) -> np.ndarray:
     discount gamma^j did), floored so that any deficit still counts."""
     t = dt * np.arange(J)
     return np.maximum(np.exp(-t / tau), 1e-12)[None]
+
+
+def rear_speed(cone: tuple | None, least_half_angle: float, memory: Any) -> float:
+    """The speed of the fastest mover the memory (memory.MoverMemory) coasts in the
+    sensor's blind sector, length/s, for the rear term; 0 without a blind sector whose
+    half-angle reaches ``least_half_angle`` (rad; the planner's: asin(R / (max_speed T)),
+    a sector narrower than the robot at the horizon's reach hides no one who could reach
+    it within the horizon: a 360 deg scan whose field stops one beam short of the circle
+    leaves a gap of one beam)."""
+    if cone is None or memory is None or not cone[1] >= least_half_angle:
+        return 0.0
+    return float(memory.blind_speed)
 
 
 @dataclass
@@ -149,6 +161,7 @@ class Problem:
     exact: ExactPoints | None = None   # the returns as they are, near the robot
     guard: Any = None        # the command guard's scene (guard.Scene) or None: ranks what it refuses last
     guard_opt: GuardOptions = field(default_factory=GuardOptions)  # its margin, its points per period
+    rear_speed: float = 0.0  # fastest mover lost in the blind sector (memory.py), length/s: 0 none
 
     def __post_init__(self):
         o, R, lim = self.opt, self.R, self.lim
@@ -248,21 +261,49 @@ class Problem:
                            self.cone_arr, self.cone is not None, self.kn, self.route_kind,
                            self.ctg, self.grid_arr, self.rgoal, self.CT_arr, self.mv,
                            self.r_ttc_arr, self.first, self.scale)
+        if self.rear_speed > 0.0 and self.cone is not None and self.opt.w_rear > 0.0:
+            f = f + self.opt.w_rear * self.rear_shortfall(Q, Vw)
         if self.guard is not None:          # what the guard would refuse ranks last
             f = f + REFUSED * self.refused(Q)
         return (f, Q, Vw, viol) if full else f
 
+    def rear_shortfall(self, Q: np.ndarray, Vw: np.ndarray) -> np.ndarray:
+        """(N,) mean over the horizon of g ((u - v_fwd)+ / max_speed)^2: how far the speed
+        away from the blind sector (along the sensor's axis) v_fwd falls below u, the
+        speed of the fastest mover lost in it (at most max_speed); g the goal fade (near
+        the target the robot slows to stop). A person who walked into what the laser does
+        not see may come back from it at that speed; slowing below it without need lets
+        such a one catch the robot up unseen."""
+        a = self.cone[0] + np.pi                                       # away from the blind sector
+        v_fwd = Vw[..., 0] * np.cos(a) + Vw[..., 1] * np.sin(a)
+        vmax = max(self.lim.vmax, 1e-12)
+        u = min(self.rear_speed, self.lim.vmax)
+        return (self.fade(Q) * (np.maximum(u - v_fwd, 0.0) / vmax) ** 2).mean(axis=1)
+
     def refused(self, Q: np.ndarray) -> np.ndarray:
         """(N,) True where the command guard (services/planner/guard.py, its scene
-        ``self.guard``) would slow or stop the first period of rollouts Q (N, J, 2): a
-        motion whose least clearance at the guard's points of the period falls below its
-        margin and below the clearance now (the way within a period is straight)."""
+        ``self.guard``) would slow or stop the first period of rollouts Q (N, J, 2), by its
+        own rule: the motion at each of its speed factors (``guard.SCALES``, 1 first), a
+        factor admitted when its least clearance at the guard's points of the period stays
+        at its margin or at the clearance now (the way within a period is straight); the
+        guard sends the first admitted factor, or, none admitted (a mover comes whatever
+        the robot does, standing still too), the factor with the largest least clearance.
+        Refused: the factor sent is not 1. Standing still is not safe from a mover heading
+        at the robot, and the guard does not make it so: when standing is not admitted
+        either, a motion that keeps more clearance than its slower versions goes through."""
         S = self.guard_opt.samples_per_step
         f = np.arange(1, S + 1) / S
         p = self.lim.p
-        P = p[None, None] + f[None, :, None] * (Q[:, :1] - p[None, None])
         if self.guard_now is None:
             self.guard_now = float(self.guard.clearance(p[None, None], np.zeros(1), self.R)[0])
-        clear = self.guard.clearance(P, self.lim.dt * f, self.R)
-        moving = np.hypot(Q[:, 0, 0] - p[0], Q[:, 0, 1] - p[1]) > 0.0
-        return moving & (clear < min(self.guard_opt.margin_radii * self.R, self.guard_now))
+        d = Q[:, 0] - p[None]                                          # (N, 2) the first period
+        sc = np.asarray(GUARD_SCALES, float) if self.opt.guard_scales else np.ones(1)
+        P = p + sc[None, :, None, None] * f[None, None, :, None] * d[:, None, None, :]
+        N, F = len(Q), len(sc)
+        clear = self.guard.clearance(P.reshape(N * F, S, 2), self.lim.dt * f, self.R).reshape(N, F)
+        ok = clear >= min(self.guard_opt.margin_radii * self.R, self.guard_now)
+        sent = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(clear, axis=1))
+        if not self.opt.guard_scales:                                  # the rule before: factor 1 alone
+            sent = np.where(ok[:, 0], 0, 1)
+        moving = np.hypot(d[:, 0], d[:, 1]) > 0.0
+        return moving & (sent != 0)
