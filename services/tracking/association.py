@@ -127,7 +127,8 @@ def absorbed(tab: np.ndarray, dets: Detections, js: np.ndarray, large_extent: fl
 
 def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarray,
                 dets: Detections, ext_t: np.ndarray, ext_d: np.ndarray, x_pred: np.ndarray,
-                merge_ratio: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                merge_ratio: float, P: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Obstacles merged into one cluster (passing through each other): a detection much
     larger than its track (``merge_ratio``) that another confirmed track, left without a
     detection, also gates or whose outline its returns cover. Returns (mg (S,) the pairs
@@ -135,13 +136,104 @@ def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.nda
     the detection of each member's cluster, -1 for the others). Compiled
     (``track_kernel.merges``): a free track's outline is covered when one of the
     detection's returns lies within its circumradius plus 3 position std of its centre
-    (without returns: the discs overlap)."""
+    (without returns: the discs overlap). ``P`` (T, 2, 2): the position covariance of
+    that test, ``tab["P"]`` when not given."""
     has_pts = dets.xy.shape[0] > 0
     k = dets.k
     c = np.ascontiguousarray
-    return _tk.merges(tab["confirmed"], tab["P"], tab["radius"], np.asarray(gated, bool),
+    return _tk.merges(tab["confirmed"], tab["P"] if P is None else P, tab["radius"], np.asarray(gated, bool),
                       c(rows, np.intp), c(js, np.intp), ext_t, ext_d, x_pred,
                       float(merge_ratio), dets.xy if has_pts else np.zeros((1, 2)),
                       dets.clusters.starts if has_pts else np.zeros(k, np.intp),
                       dets.clusters.counts if has_pts else np.zeros(k, np.intp), has_pts,
                       dets.centre, dets.radius)
+
+
+def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarray,
+              dets: Detections, ext_t: np.ndarray, ext_d: np.ndarray, x_pred: np.ndarray,
+              merge_ratio: float, k: float = 3.0, min_points: int = 3
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The merged clusters of this scan, (mg, members, owner) as ``find_merges``, with
+    two rules about the tracks left without a detection:
+
+    * a *static* track is a member only where it is: its outline is tested at the place
+      it was last seen (``x_seen``, with the covariance of that measurement), and its gate
+      does not make it one. Before, a static track coasting behind an occluder (its
+      position std grown to twice the robot's radius) was taken into a cluster of two
+      movers 16 robot radii away, moved there by the group update and coasted on at the
+      movers' speed; it took the detection of another mover later (comparison seed 44);
+    * ``held_by_free``: a cluster whose returns lie on the outline of a confirmed track
+      left without a detection, and off the outline of the track it was paired with, holds
+      both (one obstacle seen in the cluster of another), whatever the sizes. Before, the
+      cluster's track grew to the union while the other counted misses and was deleted;
+      when the two parted, the grown track took either.
+    """
+    T = tab.size
+    static = tab["confirmed"] & ~tab["moving"]
+    free = np.ones(T, bool)
+    free[rows] = False
+    there = free & static
+    xc, Pc = x_pred, np.array(tab["P"][:, :2, :2])
+    if there.any():
+        xc = np.where(there[:, None], tab["x_seen"], x_pred)
+        Pc[there] = tab["R_seen"][there]
+        gated = gated & ~there[:, None]
+    mg, members, owner = find_merges(tab, gated, rows, js, dets, ext_t, ext_d, xc,
+                                     merge_ratio, Pc)
+    s_new, t_new = held_by_free(tab, rows, js, dets, x_pred, free & ~members, ext_t, ext_d,
+                                k, min_points)
+    if s_new.size:
+        mg, members, owner = mg.copy(), members.copy(), owner.copy()
+        mg[s_new] = True
+        members[t_new] = True
+        owner[t_new] = js[s_new]
+    return mg, members, owner
+
+
+def outline_distance(pts: np.ndarray, tab: np.ndarray, ts: np.ndarray, centres: np.ndarray
+                     ) -> np.ndarray:
+    """Signed distance of points ``pts`` (..., 2) from the remembered outlines of tracks
+    ``ts`` placed at ``centres`` (..., 2), broadcast against each other: negative inside;
+    a circle of ``radius`` (score > 0) or an oriented box of ``size`` at ``theta``.
+    Length unit."""
+    rx, ry = pts[..., 0] - centres[..., 0], pts[..., 1] - centres[..., 1]
+    c, s = np.cos(tab["theta"][ts]), np.sin(tab["theta"][ts])
+    qx = np.abs(rx * c + ry * s) - 0.5 * tab["size"][ts, 0]
+    qy = np.abs(-rx * s + ry * c) - 0.5 * tab["size"][ts, 1]
+    d_box = (np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+             + np.minimum(np.maximum(qx, qy), 0.0))
+    return np.where(tab["score"][ts] > 0, np.hypot(rx, ry) - tab["radius"][ts], d_box)
+
+
+def held_by_free(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
+                 x_pred: np.ndarray, free: np.ndarray, ext_t: np.ndarray, ext_d: np.ndarray,
+                 k: float = 3.0, min_points: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (s, t) where detection ``js[s]`` (paired with the confirmed track ``rows[s]``)
+    holds the surface of the confirmed track t among ``free`` (T,): at least
+    ``min_points`` of its returns lie within ``k`` noise sigmas of t's remembered outline
+    (at its prediction ``x_pred``, inside included) and farther than that outside the
+    outline of the track it was paired with; t is not larger than the detection (as in
+    ``find_merges``). One pair per track t (the pair with the most such returns)."""
+    cand = np.flatnonzero(free & tab["confirmed"])
+    S = rows.size
+    none = (np.zeros(0, np.intp), np.zeros(0, np.intp))
+    if cand.size == 0 or S == 0 or dets.xy.shape[0] == 0:
+        return none
+    ok = tab["confirmed"][rows] & (dets.clusters.counts[js] >= min_points)
+    if not ok.any():
+        return none
+    sv = np.flatnonzero(ok)
+    pts, lab, _, _ = gather_points(dets, js[sv])                      # lab: index into sv
+    margin = k * dets.sigma[js[sv]][lab]                              # (N,)
+    own = rows[sv][lab]                                               # (N,) paired track
+    d_own = outline_distance(pts, tab, own, x_pred[own])[:, None]     # (N, 1)
+    d_t = np.abs(outline_distance(pts[:, None, :], tab, cand[None, :],
+                                  x_pred[cand][None, :, :]))          # (N, C) off the surface
+    # on t's surface, and outside the paired outline by more than that
+    on_t = (d_t <= margin[:, None]) & (d_own > d_t)
+    n = np.zeros((sv.size, cand.size), np.int64)
+    np.add.at(n, lab, on_t)
+    n *= ext_t[cand][None, :] < ext_d[js[sv]][:, None]
+    best = np.argmax(n, axis=0)                                       # (C,) pair per track
+    hit = n[best, np.arange(cand.size)] >= min_points
+    return sv[best[hit]], cand[hit]
