@@ -139,3 +139,56 @@ def test_a_static_track_is_a_cluster_member_only_where_it_stands(unit):
     assert owner.tolist() == [-1, 0, -1]
     _, members_all, _ = find_merges(tab, gated, rows, js, dets, ext_t, ext_d, x_pred, 1.2)
     assert members_all.tolist() == [False, True, True]
+
+
+@pytest.mark.parametrize("unit", SCALES)
+def test_a_cluster_holding_a_free_tracks_surface_is_a_merge_whatever_the_sizes(unit):
+    """A moving box's track (5 x 2.5 at (0, 0)) is paired with a cluster of its left face
+    and the arc of a static circle (r 2 at (4.7, 3.3), its track left without a
+    detection), 5.5 long: not larger than the box's track by ``merge_ratio`` (1.2), so
+    ``find_merges`` alone sees no merge, the box's track grows over both and the circle's
+    counts misses. ``merges_of``: the circle's returns lie on its outline and off the
+    box's, so the cluster is a merge holding both (the traced comparison seed 44: a static
+    circle inside a passing box's track for 12 scans, deleted after 5). A cluster whose
+    returns all lie on its own track's outline is no merge."""
+    from services.tracking.association import find_merges, merges_of
+    from services.tracking.segmentation import Clusters, Detections
+    from services.tracking.tracks import track_dtype
+    s = SCALES[unit]
+    tab = np.zeros(2, track_dtype(3))
+    tab["id"] = [0, 1]
+    tab["confirmed"] = True
+    tab["moving"] = [True, False]
+    tab["score"] = [-5.0, 5.0]
+    tab["radius"] = [math.hypot(2.5, 1.25) * s, 2.0 * s]
+    tab["size"] = [[5.0 * s, 2.5 * s], [4.0 * s, 4.0 * s]]
+    centres = np.array([[0.0, 0.0], [4.7, 3.3]]) * s
+    tab["x"][:, :2] = centres
+    tab["x_seen"] = centres
+    tab["P"] = np.eye(4) * (0.1 * s) ** 2
+    tab["R_seen"] = np.eye(2) * (0.1 * s) ** 2
+    face = np.stack([np.full(12, -2.5), np.linspace(-1.2, 1.2, 12)], 1)
+    a = np.linspace(2.6, 3.9, 8)                          # the circle's left, lower arc
+    arc = np.stack([4.7 + 2.0 * np.cos(a), 3.3 + 2.0 * np.sin(a)], 1)
+
+    def dets_of(xy):
+        n = xy.shape[0]
+        cl = Clusters(np.arange(n), np.array([0]), np.array([n]), np.zeros(n, np.intp))
+        z = np.zeros(1)
+        return Detections(xy.mean(axis=0, keepdims=True), np.array([False]),
+                          np.array([3.0 * s]), np.array([5.5 * s]), np.array([5.0 * s]), z, z,
+                          np.array([n]), np.array([10.0 * s]), np.array([8.0 * s]),
+                          np.eye(2)[None] * (0.1 * s) ** 2, cl, xy, np.array([-10.0 * s, 0.0]))
+
+    dets = dets_of(np.concatenate([face, arc]) * s)
+    ext_t, ext_d = np.array([5.0, 4.0]) * s, np.array([5.5 * s])
+    gated = np.array([[True], [False]])
+    rows, js = np.array([0]), np.array([0])
+    mg, _, _ = find_merges(tab, gated, rows, js, dets, ext_t, ext_d, centres, 1.2)
+    assert mg.tolist() == [False]
+    mg, members, owner = merges_of(tab, gated, rows, js, dets, ext_t, ext_d, centres, 1.2)
+    assert mg.tolist() == [True] and members.tolist() == [False, True]
+    assert owner.tolist() == [-1, 0]
+    mg, members, _ = merges_of(tab, gated, rows, js, dets_of(face * s), ext_t, ext_d,
+                               centres, 1.2)
+    assert mg.tolist() == [False] and not members.any()
