@@ -159,7 +159,7 @@ def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarr
     * a *static* track is a member only where it is: its outline is tested at the place
       it was last seen (``x_seen``, with the covariance of that measurement), and its gate
       does not make it one. Before, a static track coasting behind an occluder (its
-      position std grown to twice the robot's radius) was taken into a cluster of two
+      position std grown past twice the robot's radius) was taken into a cluster of two
       movers 16 robot radii away, moved there by the group update and coasted on at the
       movers' speed; it took the detection of another mover later (comparison seed 44);
     * ``held_by_free``: a cluster whose returns lie on the outline of a confirmed track
@@ -210,10 +210,11 @@ def held_by_free(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detect
                  k: float = 3.0, min_points: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """Pairs (s, t) where detection ``js[s]`` (paired with the confirmed track ``rows[s]``)
     holds the surface of the confirmed track t among ``free`` (T,): at least
-    ``min_points`` of its returns lie within ``k`` noise sigmas of t's remembered outline
-    (at its prediction ``x_pred``, inside included) and farther than that outside the
-    outline of the track it was paired with; t is not larger than the detection (as in
-    ``find_merges``). One pair per track t (the pair with the most such returns)."""
+    ``min_points`` of its returns lie within ``k`` noise sigmas of the detection (its
+    ``sigma``) of t's remembered outline (at its prediction ``x_pred``, either side) and
+    farther outside the outline of the track it was paired with than from t's; t is not
+    larger than the detection (as in ``find_merges``). One pair per track t (the pair with
+    the most such returns)."""
     cand = np.flatnonzero(free & tab["confirmed"])
     S = rows.size
     none = (np.zeros(0, np.intp), np.zeros(0, np.intp))
@@ -223,7 +224,7 @@ def held_by_free(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detect
     if not ok.any():
         return none
     sv = np.flatnonzero(ok)
-    pts, lab, _, _ = gather_points(dets, js[sv])                      # lab: index into sv
+    pts, lab, starts, _ = gather_points(dets, js[sv])                 # lab: index into sv
     margin = k * dets.sigma[js[sv]][lab]                              # (N,)
     own = rows[sv][lab]                                               # (N,) paired track
     d_own = outline_distance(pts, tab, own, x_pred[own])[:, None]     # (N, 1)
@@ -231,8 +232,7 @@ def held_by_free(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detect
                                   x_pred[cand][None, :, :]))          # (N, C) off the surface
     # on t's surface, and outside the paired outline by more than that
     on_t = (d_t <= margin[:, None]) & (d_own > d_t)
-    n = np.zeros((sv.size, cand.size), np.int64)
-    np.add.at(n, lab, on_t)
+    n = np.add.reduceat(on_t.astype(np.int64), starts, axis=0)        # (S', C) per pair
     n *= ext_t[cand][None, :] < ext_d[js[sv]][:, None]
     best = np.argmax(n, axis=0)                                       # (C,) pair per track
     hit = n[best, np.arange(cand.size)] >= min_points
