@@ -162,11 +162,13 @@ def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarr
       position std grown past twice the robot's radius) was taken into a cluster of two
       movers 16 robot radii away, moved there by the group update and coasted on at the
       movers' speed; it took the detection of another mover later (comparison seed 44);
-    * ``held_by_free``: a cluster whose returns lie on the outline of a confirmed track
-      left without a detection, and off the outline of the track it was paired with, holds
-      both (one obstacle seen in the cluster of another), whatever the sizes. Before, the
-      cluster's track grew to the union while the other counted misses and was deleted;
-      when the two parted, the grown track took either.
+    * ``held_by_free``: a cluster whose returns lie on the outline of a static track left
+      without a detection, and off the outline of the track it was paired with, holds both
+      (one obstacle seen in the cluster of another), whatever the sizes. Before, the
+      cluster's track grew to the union while the static one counted misses and was
+      deleted; when the two parted, the grown track took either. (Where it stands is known;
+      the same test for moving free tracks, at their prediction, made more of them coast
+      than it saved: docs/tracking.md, "An obstacle inside its neighbour's track".)
     """
     T = tab.size
     static = tab["confirmed"] & ~tab["moving"]
@@ -180,7 +182,7 @@ def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarr
         gated = gated & ~there[:, None]
     mg, members, owner = find_merges(tab, gated, rows, js, dets, ext_t, ext_d, xc,
                                      merge_ratio, Pc)
-    s_new, t_new = held_by_free(tab, rows, js, dets, x_pred, free & ~members, ext_t, ext_d,
+    s_new, t_new = held_by_free(tab, rows, js, dets, x_pred, there & ~members, ext_t, ext_d,
                                 k, min_points)
     if s_new.size:
         mg, members, owner = mg.copy(), members.copy(), owner.copy()

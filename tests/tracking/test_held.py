@@ -142,7 +142,7 @@ def test_a_static_track_is_a_cluster_member_only_where_it_stands(unit):
 
 
 @pytest.mark.parametrize("unit", SCALES)
-def test_a_cluster_holding_a_free_tracks_surface_is_a_merge_whatever_the_sizes(unit):
+def test_a_cluster_holding_a_static_tracks_surface_is_a_merge_whatever_the_sizes(unit):
     """A moving box's track (5 x 2.5 at (0, 0)) is paired with a cluster of its left face
     and the arc of a static circle (r 2 at (4.7, 3.3), its track left without a
     detection), 5.5 long: not larger than the box's track by ``merge_ratio`` (1.2), so
@@ -150,7 +150,8 @@ def test_a_cluster_holding_a_free_tracks_surface_is_a_merge_whatever_the_sizes(u
     counts misses. ``merges_of``: the circle's returns lie on its outline and off the
     box's, so the cluster is a merge holding both (the traced comparison seed 44: a static
     circle inside a passing box's track for 12 scans, deleted after 5). A cluster whose
-    returns all lie on its own track's outline is no merge."""
+    returns all lie on its own track's outline is no merge, nor one holding a moving free
+    track's surface (where a mover is, is a prediction: the kernel's gate decides)."""
     from services.tracking.association import find_merges, merges_of
     from services.tracking.segmentation import Clusters, Detections
     from services.tracking.tracks import track_dtype
@@ -191,4 +192,7 @@ def test_a_cluster_holding_a_free_tracks_surface_is_a_merge_whatever_the_sizes(u
     assert owner.tolist() == [-1, 0]
     mg, members, _ = merges_of(tab, gated, rows, js, dets_of(face * s), ext_t, ext_d,
                                centres, 1.2)
+    assert mg.tolist() == [False] and not members.any()
+    tab["moving"][1] = True                   # a moving free track: only where it gates
+    mg, members, _ = merges_of(tab, gated, rows, js, dets, ext_t, ext_d, centres, 1.2)
     assert mg.tolist() == [False] and not members.any()
