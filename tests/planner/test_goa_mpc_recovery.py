@@ -80,17 +80,25 @@ def _guarded_scene(scale: float, unit: str, rank: bool):
     and 1.2 R to the left, swinging across the way at twice the robot's speed, and a
     person's other leg standing 1.5 R to the right. Returns the planner, its problem, the
     odometry and the list."""
-    R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
-    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=10.0 * R)
+    R, v = 0.3 * scale, 1.0 * scale
     tracks = [m.TrackedObstacle(id=0, x=5.5 * R, y=6.2 * R, vx=0.0, vy=-2.0 * v, radius=0.15 * R,
                                 motion="moving", hits=2, pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0]),
               m.TrackedObstacle(id=1, x=5.0 * R, y=3.5 * R, radius=0.15 * R, motion="moving",
                                 hits=10, pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0])]
+    return _one_cycle(scale, unit, tracks, {"guard_rank": rank})
+
+
+def _one_cycle(scale: float, unit: str, tracks: list, options: dict):
+    """One planning cycle of goa-mpc with ``options`` (R = 0.3 scale, 1 scale/s, dt
+    0.25 s; the robot at (4 R, 5 R) heading for (36 R, 5 R) in a 40 R x 10 R fence, a
+    360 deg scan) among ``tracks``. Returns the problem, the odometry and the list."""
+    R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
+    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=10.0 * R)
     od = m.Odometry(stamp=0.0, seq=0, x=4.0 * R, y=5.0 * R, radius=R, max_speed=v, dt=dt,
                     geofence=fence, unit=unit)
     msg = m.ObstacleList(stamp=0.0, obstacles=tracks, unit=unit, range_max=30.0 * R,
                          fov=[-math.pi, math.pi], sensor_pose=m.Pose2D(x=4.0 * R, y=5.0 * R))
-    pl = GoaMpcPlanner({"seed": 1, "options": {"goa-mpc": {"guard_rank": rank}}})
+    pl = GoaMpcPlanner({"seed": 1, "options": {"goa-mpc": options}})
     pl.plan(0.0, od, m.Target(stamp=0.0, x=36.0 * R, y=5.0 * R, tolerance=R), msg)
     return pl.last[0].__self__, od, msg
 
@@ -133,17 +141,10 @@ def _walker_scene(scale: float, unit: str, scales: bool):
     """One cycle (R = 0.3 scale, 1 scale/s, dt 0.25 s): a person's leg track 2.05 R ahead
     walking straight at the robot at 1.2 x its speed (clearance now 0.9 R, gone within
     the period): standing still, the clearance falls below the guard's margin. Returns the problem, the odometry and the list."""
-    R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
-    fence = m.Bounds(xmin=0.0, xmax=40.0 * R, ymin=0.0, ymax=10.0 * R)
+    R, v = 0.3 * scale, 1.0 * scale
     tracks = [m.TrackedObstacle(id=0, x=6.05 * R, y=5.0 * R, vx=-1.2 * v, radius=0.15 * R,
                                 motion="moving", hits=10, pos_cov=[0, 0, 0, 0], vel_cov=[0, 0, 0, 0])]
-    od = m.Odometry(stamp=0.0, seq=0, x=4.0 * R, y=5.0 * R, radius=R, max_speed=v, dt=dt,
-                    geofence=fence, unit=unit)
-    msg = m.ObstacleList(stamp=0.0, obstacles=tracks, unit=unit, range_max=30.0 * R,
-                         fov=[-math.pi, math.pi], sensor_pose=m.Pose2D(x=4.0 * R, y=5.0 * R))
-    pl = GoaMpcPlanner({"seed": 1, "options": {"goa-mpc": {"guard_scales": scales}}})
-    pl.plan(0.0, od, m.Target(stamp=0.0, x=36.0 * R, y=5.0 * R, tolerance=R), msg)
-    return pl.last[0].__self__, od, msg
+    return _one_cycle(scale, unit, tracks, {"guard_scales": scales})
 
 
 @pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
