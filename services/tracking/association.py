@@ -151,8 +151,8 @@ def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.nda
 
 def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarray,
               dets: Detections, ext_t: np.ndarray, ext_d: np.ndarray, x_pred: np.ndarray,
-              merge_ratio: float, k: float = 3.0, min_points: int = 3
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              merge_ratio: float, k: float = 3.0, min_points: int = 3,
+              held: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The merged clusters of this scan, (mg, members, owner) as ``find_merges``, with
     two rules about the tracks left without a detection:
 
@@ -162,7 +162,8 @@ def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarr
       position std grown past twice the robot's radius) was taken into a cluster of two
       movers 16 robot radii away, moved there by the group update and coasted on at the
       movers' speed; it took the detection of another mover later (comparison seed 44);
-    * ``held_by_free``: a cluster whose returns lie on the outline of a static track left
+    * ``held_by_free`` (with ``held``; the tracker's ``held_surface`` setting, off by
+      default): a cluster whose returns lie on the outline of a static track left
       without a detection, and off the outline of the track it was paired with, holds both
       (one obstacle seen in the cluster of another), whatever the sizes. Before, the
       cluster's track grew to the union while the static one counted misses and was
@@ -182,6 +183,8 @@ def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarr
         gated = gated & ~there[:, None]
     mg, members, owner = find_merges(tab, gated, rows, js, dets, ext_t, ext_d, xc,
                                      merge_ratio, Pc)
+    if not held:
+        return mg, members, owner
     s_new, t_new = held_by_free(tab, rows, js, dets, x_pred, there & ~members, ext_t, ext_d,
                                 k, min_points)
     if s_new.size:

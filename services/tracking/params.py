@@ -67,6 +67,7 @@ class TrackParams:
     own_min_cut: float = 0.25      # ... only a cut by more than this fraction of a side (or
     #                                radius): what held another obstacle, not a trim
     own_k: float = 3.0             # ... deeper inside than this many noise sigmas of the cluster
+    held_surface: bool = False     # a cluster holding a missed static track's surface is a merge
     max_pos_std: float = math.inf  # a track whose position std (sqrt of the largest
     #                                diagonal entry of P[:2, :2] or of a model's P_m) exceeds
     #                                this is deleted as diverged, length unit; so is one with

@@ -120,6 +120,11 @@ class TrackingParams(BaseModel):
                               "that a constant-velocity motion starts a manoeuvre")
     p_maneuver_end: float = Field(0.2, gt=0.0, lt=0.5, description="imm: per scan, "
                                   "probability that a manoeuvre ends")
+    held_surface: bool = Field(False, description="merges (association.merges_of): a cluster holding "
+                               "the surface of a missed static track, off its own track's outline, "
+                               "is a merge whatever the sizes; off by default: on the demo "
+                               "recording it made 2.6 % of the wall samples moving "
+                               "(docs/tracking.md)")
     # -- stop mode (filters.py): movers that stop and start ----------------------------
     stop_model: bool = Field(True, description="a stationary mode in the motion bank (velocity "
                              "0, position noise of one scan of accel_std): a mover that stops "
@@ -312,7 +317,7 @@ class TrackingParams(BaseModel):
             motion_test=self.motion_test, lr_moving=self.lr_moving, lr_static=self.lr_static,
             lr_max=self.lr_max, merge_ratio=self.merge_ratio, max_pos_std=self.max_pos_std,
             fs_window=self.fs_window, fs_moving=self.fs_moving, fs_llr=self.fs_llr,
-            own_extent=self.own_extent)
+            own_extent=self.own_extent, held_surface=self.held_surface)
 
     def tracking_params(self) -> "TrackingParams":
         """Only the tracker's fields (a Settings subclass carries more)."""

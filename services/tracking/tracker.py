@@ -134,7 +134,8 @@ class MultiTracker:
             if p.merge_ratio > 0 and T > 1:
                 # obstacles merged into one cluster: its centre is none's, all coast
                 mg, members, owner = merges_of(tab, res.gated, rows, js, dets, ext_t, ext_d,
-                                               x_pred, p.merge_ratio, p.own_k)
+                                               x_pred, p.merge_ratio, p.own_k,
+                                               held=p.held_surface)
                 if mg.any():
                     self.stats["merged"] += int(mg.sum())
                     tab["merged"][rows[mg]] = True
