@@ -69,6 +69,7 @@ results: $(STAMP)
 		--runs $(RUNS) --out $(RESULTS_OUT)/table2 $(BENCH_WHERE) $(ARGS)
 	$(VENV)/bin/goanav bench --scenario deploy/scenarios/comparison.yaml --planner all \
 		--runs $(RUNS) --out $(RESULTS_OUT)/table3 $(BENCH_WHERE) $(ARGS)
+	$(foreach d,$(DRIVES),rm -rf $(RESULTS_OUT)/$(d);) # a drive's runs resume: never an earlier run's
 	$(if $(DRIVES),$(MAKE) drive-runs RUNS=$(RUNS) ARGS="$(ARGS)")
 	$(PY) -m services.evaluation.report --table2 $(RESULTS_OUT)/table2 --table3 $(RESULTS_OUT)/table3 \
 		$(foreach d,$(DRIVES),--drive $(d)=$(RESULTS_OUT)/$(d)) \
