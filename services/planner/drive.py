@@ -3,11 +3,17 @@
 Every planner of goanav chooses a world-frame velocity (vx, vy), i.e. a next position
 p + (vx, vy) dt, as for a holonomic disc. When the odometry says the base is a
 differential drive (``odom.drive == "unicycle"``), :func:`to_base` turns that choice into
-a body-frame command (forward speed v, turn rate omega) by pure pursuit of the chosen next
-position (:func:`services.world.drive.pursue`): the circular arc tangent to the heading
-through that point, so that the base ends the step at the planner's point when its limits
-allow it (the arc stays within L/2 tan(e/2) of the straight step, e = bearing off the
-heading, at most 45 degrees; further off, the base turns on the spot first). With an
+a body-frame command (forward speed v, turn rate omega) by pure pursuit
+(:func:`services.world.drive.pursue`) of the point the chosen velocity reaches in
+``LOOKAHEAD`` = 2 control periods, p + (vx, vy) 2 dt: the circular arc tangent to the
+heading through that point has heading change 2e (e = its bearing off the heading), and
+the base drives the first period of it, so its heading turns by e and ends the period
+along the planner's direction. (Pursuing the point one period ahead turns it by 2e: a
+constant command's bearing comes back as -e every period, the heading swings +-e for
+ever, and every period asks twice the turn rate, which the turn-rate limit pays for in
+speed.) The base ends the period within L tan(e/2) of the planner's point (L = |v| dt,
+e at most 45 degrees; further off, the base turns on the spot first). Both speeds are
+scaled down together (the same arc, travelled partly) to respect the limits. With an
 acceleration limit (``odom.max_accel``) the forward speed is capped at what the base can
 reach this step and the turn rate then points the heading at the chosen point. When the
 odometry gives a geofence and the arc would bring the disc over it where the chosen point
@@ -16,6 +22,8 @@ towards the point instead: the controller's deviation never takes the robot out 
 operating area.
 
 A command already in the body frame and any command to a holonomic base pass unchanged.
+What the base does while it turns on the spot and a mover comes is the command guard's
+(:meth:`services.planner.guard.CommandGuard.evade`).
 Pure: no I/O, no clock. Lengths in the odometry's unit, angles in rad, times in s.
 """
 from __future__ import annotations
@@ -28,6 +36,7 @@ from shared.messages import Odometry, VelocityCommand
 from services.world.drive import TURN_IN_PLACE, arc_poses, pursue, wrap
 
 ARC_SAMPLES = 8   # points along one step's arc checked against the geofence
+LOOKAHEAD = 2.0   # control periods: the pursued point is p + (vx, vy) LOOKAHEAD dt
 
 
 def fence_gap(odom: Odometry, pts: np.ndarray) -> float:
@@ -52,9 +61,13 @@ def track(vx: float, vy: float, odom: Odometry,
     """(forward speed, length unit/s; turn rate, rad/s) following the world velocity
     (vx, vy) for one control period ``odom.dt`` on the base ``odom`` describes."""
     dt = odom.dt
-    if not (math.isfinite(vx) and math.isfinite(vy)):
+    if not (math.isfinite(vx) and math.isfinite(vy) and math.hypot(vx, vy) > 0.0 and dt > 0.0):
         return 0.0, 0.0
-    v, w = pursue(vx * dt, vy * dt, odom.theta, dt, odom.max_speed, odom.max_omega, turn_in_place)
+    if abs(wrap(math.atan2(vy, vx) - odom.theta)) > turn_in_place:
+        v, w = _turn_towards(vx, vy, odom)                 # turn on the spot first
+    else:
+        T = LOOKAHEAD * dt                                 # pursue the point 2 periods ahead
+        v, w = pursue(vx * T, vy * T, odom.theta, T, odom.max_speed, odom.max_omega, turn_in_place)
     if odom.max_accel > 0.0:
         v_reach = abs(odom.forward) + odom.max_accel * dt   # fastest forward speed this step
         if v > v_reach:

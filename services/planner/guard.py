@@ -23,6 +23,14 @@ and turn rate kept); when none is admitted (a mover comes whatever the robot doe
 factor with the largest least clearance is sent. The robot's own motion never brings it
 into contact with what it has seen.
 
+Before that check, a unicycle that the tracking controller turns on the spot (the
+planner's direction more than 45 degrees off its heading) is checked over the whole turn
+(:func:`turn_time`): when a tracked mover would come within the margin of it standing
+there, it drives, still turning, the forward speed of :data:`EVADE_SPEEDS` whose path
+keeps the largest least clearance (:meth:`CommandGuard.evade`, ``guard.evade``). A
+holonomic robot steps aside at once; a unicycle turning on the spot cannot, and a mover
+meets it at rest.
+
 Pure: no I/O, no clock. Lengths in the odometry's unit, times in s.
 """
 from __future__ import annotations
@@ -34,12 +42,13 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from shared.messages import Event, ObstacleList, Odometry, VelocityCommand
-from services.world.drive import arc_poses
+from services.world.drive import TURN_IN_PLACE, arc_poses, wrap
 
 from .drive import to_base
 from .obstacles import Movers, SeenMap, static_returns
 
 SCALES = (1.0, 0.75, 0.5, 0.25, 0.1, 0.0)   # speed factors tried, in order
+EVADE_SPEEDS = (0.0, 1.0, 0.5, -0.5, -1.0)  # forward speeds tried while turning, x max speed
 
 
 class GuardOptions(BaseModel):
@@ -52,6 +61,11 @@ class GuardOptions(BaseModel):
                                 "command may leave, robot radii (0.05: 5 % of the radius)")
     samples_per_step: int = Field(4, ge=1, le=64, description="points checked per control "
                                   "period along the path the base would drive")
+    evade: bool = Field(True, description="unicycle: while the tracking controller turns "
+                        "the base towards the planner's direction, check the turn against the "
+                        "tracked movers; when one would come within the margin before the turn "
+                        "ends, drive the forward speed (0, +-0.5 or +-1 x max speed) that keeps "
+                        "the largest clearance over the turn")
 
 
 @dataclass
@@ -139,8 +153,36 @@ def _paths(cmd: VelocityCommand, odom: Odometry, scales: np.ndarray,
 def for_base(cmd: VelocityCommand, odom: Odometry, obstacles: ObstacleList | None,
              guard: "CommandGuard") -> tuple[VelocityCommand, list[Event]]:
     """The planner's command as it leaves for the base: made followable by a unicycle
-    (:func:`services.planner.drive.to_base`), then checked by the guard."""
-    return guard.check(to_base(cmd, odom), odom, obstacles)
+    (:func:`services.planner.drive.to_base`), moved while it turns when a mover comes
+    (:meth:`CommandGuard.evade`), then checked by the guard."""
+    base, events = to_base(cmd, odom), []
+    if base is not cmd:                                 # a world-frame choice, a unicycle
+        moved = guard.evade(cmd, base, odom, obstacles)
+        if moved is not base and not guard.evading:
+            events.append(Event(stamp=odom.stamp, seq=odom.seq, kind="guard", source="planner",
+                                detail=f"turning on the spot with a mover coming: drives "
+                                       f"forward {moved.forward:.3g} while it turns",
+                                data={"forward": moved.forward, "omega": moved.omega}))
+        guard.evading, base = moved is not base, moved
+    out, more = guard.check(base, odom, obstacles)
+    return out, events + more
+
+
+def turn_time(cmd: VelocityCommand, odom: Odometry) -> float:
+    """Time (s) the base needs to turn its heading to the world-frame direction of ``cmd``
+    at its largest turn rate (0: aligned, no limit or no direction)."""
+    if odom.max_omega <= 0.0 or not (cmd.vx or cmd.vy):
+        return 0.0
+    e = wrap(math.atan2(cmd.vy, cmd.vx) - odom.theta)
+    return abs(e) / odom.max_omega
+
+
+def held_paths(odom: Odometry, speeds: np.ndarray, omega: float,
+               t: np.ndarray) -> np.ndarray:
+    """Positions (N, S, 2) of the base holding each forward speed of ``speeds`` (N,) with
+    turn rate ``omega`` at the times ``t`` (S,)."""
+    return np.stack([arc_poses(odom.x, odom.y, odom.theta, float(v), omega, t)[0]
+                     for v in speeds])
 
 
 @dataclass
@@ -151,11 +193,13 @@ class CommandGuard:
     options: GuardOptions = field(default_factory=GuardOptions)
     interventions: int = 0
     active: bool = False
+    evading: bool = False         # the last command drove out of a mover's way (evade)
+    evasions: int = 0
     seen: SeenMap = field(default_factory=SeenMap)
     _last_list: tuple | None = None
 
     def reset(self) -> None:
-        self.seen, self._last_list, self.active = SeenMap(), None, False
+        self.seen, self._last_list, self.active, self.evading = SeenMap(), None, False, False
 
     def _static(self, odom: Odometry, obstacles: ObstacleList | None) -> np.ndarray:
         """The static points known now: the remembered ones, updated once per list."""
@@ -164,6 +208,42 @@ class CommandGuard:
             self._last_list = key
             self.seen.update(obstacles, static_returns(obstacles, 0.1 * odom.radius))
         return self.seen.points
+
+    def evade(self, intent: VelocityCommand, cmd: VelocityCommand, odom: Odometry,
+              obstacles: ObstacleList | None) -> VelocityCommand:
+        """``cmd``, the tracking controller's (forward, omega) for the world-frame
+        ``intent``, or, while it turns (further off the heading than TURN_IN_PLACE), the
+        forward speed of EVADE_SPEEDS x max speed (same turn rate) whose path keeps the
+        largest least clearance to what the robot knows over the turn (:func:`turn_time`)
+        when the turn's own path would come within the margin (speeds within what the base
+        reaches in one period under an acceleration limit, then held). A
+        holonomic robot steps aside; a unicycle that turns on the spot stands, and a mover
+        that comes meanwhile meets it at rest."""
+        o = self.options
+        if not (o.enabled and o.evade) or odom.dt <= 0.0 or obstacles is None:
+            return cmd
+        H = turn_time(intent, odom)
+        if odom.max_omega <= 0.0 or H * odom.max_omega <= TURN_IN_PLACE:
+            return cmd                                  # following, not turning on the spot
+        points = self._static(odom, obstacles)
+        R, vmax = odom.radius, odom.max_speed
+        scene = Scene.of(odom, obstacles, points, R * (2.0 + o.margin_radii) + vmax * H)
+        if not len(scene.movers):
+            return cmd
+        n = max(1, math.ceil(H / odom.dt * o.samples_per_step))
+        t = np.linspace(0.0, H, n + 1)[1:]
+        speeds = np.array([cmd.forward, *(f * vmax for f in EVADE_SPEEDS)])
+        if odom.max_accel > 0.0:
+            dv = odom.max_accel * odom.dt
+            speeds = np.clip(speeds, odom.forward - dv, odom.forward + dv)
+        clear = scene.clearance(held_paths(odom, speeds, cmd.omega, t), t, R)
+        if clear[0] >= o.margin_radii * R:
+            return cmd
+        i = int(np.argmax(clear))
+        if clear[i] <= clear[0]:
+            return cmd
+        self.evasions += 1
+        return cmd.model_copy(update={"forward": float(speeds[i])})
 
     def check(self, cmd: VelocityCommand, odom: Odometry,
               obstacles: ObstacleList | None) -> tuple[VelocityCommand, list[Event]]:

@@ -21,13 +21,44 @@ def odom(**kw) -> Odometry:
     return Odometry(**{**base, **kw})
 
 
-def test_the_base_reaches_the_planners_next_position():
+def test_the_base_heads_along_the_planners_direction_after_one_step():
     o = odom(max_omega=10.0)
     vx, vy = 4.0 * math.cos(0.6), 4.0 * math.sin(0.6)        # 0.3 rad off the heading
     v, w = track(vx, vy, o)
     p, th = arc_poses(0.0, 0.0, o.theta, v, w, np.array([o.dt]))
-    assert p[0] == pytest.approx([vx * o.dt, vy * o.dt], abs=1e-12)
+    assert th[0] == pytest.approx(0.6, abs=1e-12)            # aligned: no swing back
+    L, e = 4.0 * o.dt, 0.3                                    # within L tan(e/2) of the point
+    assert np.hypot(*(p[0] - [vx * o.dt, vy * o.dt])) <= L * math.tan(e / 2) + 1e-12
     assert v <= o.max_speed and abs(w) <= o.max_omega
+
+
+def drive(vx: float, vy: float, o: Odometry, steps: int) -> tuple[list[float], float]:
+    """Headings after each step and the distance made along (vx, vy) by a unicycle base
+    following the constant world velocity (vx, vy) with the tracking controller."""
+    from services.world.drive import UnicycleBase
+
+    base = UnicycleBase(max_speed=o.max_speed, max_omega=o.max_omega, theta0=o.theta)
+    p, out = np.zeros(2), []
+    for _ in range(steps):
+        v, w = track(vx, vy, o.model_copy(update={"x": p[0], "y": p[1], "theta": base.theta}))
+        v, w = base.limit(v, w, o.dt)
+        xy, th = base.path(p, v, w, np.array([1.0]), o.dt)
+        p = xy[0]
+        base.commit(th[0], v, w)
+        out.append(base.theta)
+    u = np.array([vx, vy]) / math.hypot(vx, vy)
+    return out, float(p @ u)
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_a_constant_command_off_the_heading_settles_instead_of_swinging(scale):
+    # a point one period ahead turns the heading by twice the bearing: the bearing comes
+    # back with the other sign every step and the turn-rate limit slows each arc
+    o = odom(max_speed=5.0 * scale, radius=1.0 * scale, theta=0.0, max_omega=3.0)
+    c = 0.5                                                   # rad off the heading
+    heads, along = drive(4.0 * scale * math.cos(c), 4.0 * scale * math.sin(c), o, 20)
+    assert max(abs(h - c) for h in heads[5:]) < 1e-9
+    assert along >= 0.9 * 4.0 * scale * 20 * o.dt              # >= 90 % of the planner's way
 
 
 def test_acceleration_limit_caps_forward_speed_and_points_at_the_goal():

@@ -165,3 +165,45 @@ def test_what_the_laser_cannot_see_now_is_remembered_and_what_it_sees_replaces_i
                               fov=[-math.pi / 2, math.pi / 2])
     c = cmd(-5.0)
     assert g.check(c, odom(stamp=0.2), empty_back)[0] is c
+
+
+def unicycle(scale: float = 1.0, **kw) -> Odometry:
+    return odom(scale, drive="unicycle", max_omega=3.0, **kw)
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_a_unicycle_turning_on_the_spot_drives_out_of_a_movers_way(scale):
+    # heading +x, the planner wants -y (a quarter turn: 0.52 s at 3 rad/s); a disc comes
+    # down the y axis at 3 /s from 2.5 above: at rest, the robot is hit within the turn
+    o = unicycle(scale)
+    mover = TrackedObstacle(id=1, x=0.0, y=2.5 * scale, vy=-3.0 * scale, radius=0.5 * scale,
+                            motion="moving")
+    lst = ObstacleList(stamp=0.0, obstacles=[mover])
+    intent = cmd(0.0, -5.0 * scale)
+    g = CommandGuard()
+    out, events = for_base(intent, o, lst, g)
+    assert out.frame == "body" and out.omega < 0.0           # still turning towards -y
+    assert out.forward != 0.0                                # but no longer standing
+    assert [e.kind for e in events] == ["guard"] and g.evasions == 1 and g.evading
+    # standing would be hit, the chosen speed keeps the robot clear over the turn
+    rest = CommandGuard(GuardOptions(evade=False))
+    stood, _ = for_base(intent, o, lst, rest)
+    assert stood.forward == 0.0
+    from services.planner.guard import Scene, held_paths, turn_time
+    H = turn_time(intent, o)
+    t = np.linspace(0.0, H, 41)[1:]
+    scene = Scene.of(o, lst, np.zeros((0, 2)), math.inf)
+    clear = scene.clearance(held_paths(o, np.array([0.0, out.forward]), out.omega, t), t, o.radius)
+    assert clear[0] < 0.0 < clear[1]
+
+
+def test_a_turn_on_the_spot_nothing_comes_to_is_left_alone_and_holonomic_never_evades():
+    o = unicycle()
+    far = TrackedObstacle(id=1, x=0.0, y=20.0, vy=-1.0, radius=0.5, motion="moving")
+    lst = ObstacleList(stamp=0.0, obstacles=[far])
+    out, _ = for_base(cmd(0.0, -5.0), o, lst, CommandGuard())
+    assert out.forward == 0.0 and out.omega < 0.0
+    # a holonomic robot's command is the planner's (here free: it steps aside)
+    near = far.model_copy(update={"y": 2.5, "vy": -3.0})
+    away = cmd(5.0, 0.0)
+    assert for_base(away, odom(), ObstacleList(stamp=0.0, obstacles=[near]), CommandGuard())[0] is away
