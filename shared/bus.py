@@ -409,6 +409,15 @@ class MemoryBus(Bus):
 
 
 # ------------------------------------------------------------------------- zenoh
+def publisher_qos(zenoh: Any, topic: Topic) -> dict[str, Any]:
+    """The Zenoh publisher options of ``topic`` (congestion control, priority, express)."""
+    z = zenoh
+    cc = z.CongestionControl.BLOCK if topic.congestion == "block" else z.CongestionControl.DROP
+    prio = {"real_time": z.Priority.REAL_TIME, "interactive_high": z.Priority.INTERACTIVE_HIGH,
+            "data": z.Priority.DATA, "background": z.Priority.BACKGROUND}[topic.priority]
+    return {"congestion_control": cc, "priority": prio, "express": topic.express}
+
+
 class ZenohBus(Bus):
     """A Bus over a Zenoh session. Opens the session from a :class:`zenoh.Config` and
     closes it in :meth:`close` (use it as a context manager)."""
@@ -449,13 +458,8 @@ class ZenohBus(Bus):
         sub._undeclare = zsub.undeclare
 
     def _declare_pub(self, pub: Publisher) -> None:
-        z = self._zenoh
-        t = pub.topic
-        cc = z.CongestionControl.BLOCK if t.congestion == "block" else z.CongestionControl.DROP
-        prio = {"real_time": z.Priority.REAL_TIME, "interactive_high": z.Priority.INTERACTIVE_HIGH,
-                "data": z.Priority.DATA, "background": z.Priority.BACKGROUND}[t.priority]
         self._zpubs[pub.key] = self.session.declare_publisher(
-            pub.key, congestion_control=cc, priority=prio, express=t.express)
+            pub.key, **publisher_qos(self._zenoh, pub.topic))
 
     def _put(self, pub: Publisher, payload: bytes, attachment: bytes | None = None) -> None:
         if attachment is None:

@@ -12,6 +12,7 @@ from typing import TypeVar
 import msgpack
 from pydantic import BaseModel, ValidationError
 
+from .packed import packed_fields, wire_value
 from .topics import Topic
 from .trusted_rows import Rows, packed
 
@@ -32,10 +33,19 @@ class DecodeError(ValueError):
 
 def encode(msg: BaseModel) -> bytes:
     """Message -> msgpack bytes (a map of field name to value, in field order: the bytes
-    of ``msg.model_dump(mode="python")``). msgpack walks the message itself: lists,
-    numbers and strings are packed as they are held (no copy), each nested model becomes
-    the map of its fields (:func:`_plain`); rows of floats a core made from an array
-    (``shared.trusted_rows.Rows``) are written from the array, the same bytes."""
+    of ``msg.model_dump(mode="python")``, except that a non-empty float array field
+    declared packed (``shared.packed``) is written as its packed map). msgpack walks the
+    message itself: lists, numbers and strings are packed as they are held (no copy),
+    each nested model becomes the map of its fields (:func:`_plain`); a packed field is
+    written from the array a core made it from (``shared.trusted_rows.Rows``) when it has
+    one; other rows of floats with an array are written from it, the same bytes."""
+    spec = packed_fields(type(msg))
+    if spec:
+        fields = dict(_plain(msg))                  # a copy: the message is not changed
+        for name, sp in spec.items():
+            if name in fields:
+                fields[name] = wire_value(fields[name], sp)
+        return msgpack.packb(fields, use_bin_type=True, default=_plain)
     if any(type(v) is Rows for v in msg.__dict__.values()):
         return _encode_with_rows(msg)
     return msgpack.packb(msg, use_bin_type=True, default=_plain)

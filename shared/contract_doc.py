@@ -7,6 +7,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from .packed import PackedFloats
 from .topics import TOPICS
 
 
@@ -43,7 +44,11 @@ def _rows(model: type[BaseModel], prefix: str = "") -> list[str]:
     for name, f in model.model_fields.items():
         req = "yes" if f.is_required() else f"no ({_default(f)})"
         desc = (f.description or "").replace("|", "\\|")
-        rows.append(f"| `{prefix}{name}` | {_type_name(f.annotation)} | {req} | {desc} |")
+        kind = _type_name(f.annotation)
+        spec = next((a for a in f.metadata if isinstance(a, PackedFloats)), None)
+        if spec is not None:                  # shared/packed.py: written packed
+            kind = f"packed float64 {spec.want()} (or {kind})"
+        rows.append(f"| `{prefix}{name}` | {kind} | {req} | {desc} |")
         for a in _models_in(f.annotation):
             nested.append((f"{prefix}{name}{'[]' if typing.get_origin(f.annotation) is list else ''}.", a))
     for p, sub in nested:

@@ -8,7 +8,10 @@ Every message carries ``v`` (schema version) and ``stamp`` (simulation time of t
 and ``seq`` (the world step it belongs to; -1 when not tied to a step).
 
 The msgpack layout of each message is its ``model_dump()``: a map from field name to
-value, nested models as maps, lists as arrays. See README "Message layouts".
+value, nested models as maps, lists as arrays; except the float array fields declared
+below with :class:`shared.packed.PackedFloats` (``Ranges``, ``Points``, ``Segments``),
+which are written as packed little-endian bytes with their dtype and shape (the list form
+is still accepted). See README "Message layouts".
 """
 from __future__ import annotations
 
@@ -17,9 +20,17 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from .packed import PackedFloats
+from .trusted_rows import kept_array
+
 SCHEMA_VERSION = 1
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+# Float arrays carried as packed bytes on the wire (shared/packed.py); lists in Python.
+Ranges = Annotated[list[Annotated[float, Field(allow_inf_nan=True)]], PackedFloats(0, finite=False)]
+Points = Annotated[list[list[float]], PackedFloats(2)]         # [[x, y], ...]
+Segments = Annotated[list[list[float]], PackedFloats(4)]       # [[x1, y1, x2, y2], ...]
 
 
 class Message(BaseModel):
@@ -163,10 +174,10 @@ class LaserScan(Message):
     scan_time: float = Field(0.0, ge=0.0, description="time between scans, s")
     range_min: float = Field(..., ge=0.0, description="minimum valid range, length unit")
     range_max: float = Field(..., gt=0.0, description="maximum valid range, length unit")
-    ranges: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(
+    ranges: Ranges = Field(
         ..., fail_fast=True, description="measured ranges, length unit; +inf = no return"
     )
-    intensities: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(
+    intensities: Ranges = Field(
         default_factory=list, fail_fast=True, description="beam intensities, sensor units (optional)")
     pose: Pose2D = Field(..., description="sensor pose in the world frame at stamp")
     unit: LengthUnit = Field("m", description="length unit of ranges and pose (default metres, "
@@ -187,7 +198,8 @@ class LaserScan(Message):
             raise ValueError(
                 f"ranges has {n} values but the angles give {expected:.1f} beams"
             )
-        if any(r < 0.0 for r in self.ranges):
+        a = kept_array(self.ranges)                   # decoded packed, or a core's array
+        if bool((a < 0.0).any()) if a is not None else any(r < 0.0 for r in self.ranges):
             raise ValueError("negative range")
         if self.intensities and len(self.intensities) != n:
             raise ValueError("intensities and ranges differ in length")
@@ -259,11 +271,11 @@ class ObstacleList(Message):
     obstacles: list[TrackedObstacle] = Field(default_factory=list, fail_fast=True,
                                              description="tracked obstacles")
     unit: LengthUnit = Field("m", description="length unit of every length in this message")
-    static_points: list[list[float]] = Field(
+    static_points: Points = Field(
         default_factory=list, fail_fast=True,
         description="static returns of the scan, [[x, y], ...], world frame, length unit")
     static_sigma: float = Field(0.0, ge=0.0, description="1-sigma position uncertainty of a static point, length unit")
-    static_segments: list[list[float]] = Field(
+    static_segments: Segments = Field(
         default_factory=list, fail_fast=True,
         description="seen static surface between neighbouring returns, [[x1, y1, x2, y2], ...], length unit")
 

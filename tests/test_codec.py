@@ -1,4 +1,5 @@
-"""shared/codec.py's encoder: the bytes of ``model_dump`` without building the dump."""
+"""shared/codec.py's encoder: the bytes of ``model_dump`` without building the dump (the
+float array fields declared packed as their packed maps, shared/packed.py)."""
 from __future__ import annotations
 
 import math
@@ -8,14 +9,21 @@ import numpy as np
 import pytest
 
 from shared import codec, messages as m
+from shared.packed import packed_fields
 from shared.topics import OBSTACLES, TOPICS
 from shared.trusted import trusted
 from tests.test_contract import sample_messages
 
 
 def dumped(msg) -> bytes:
-    """The layout the README states: msgpack of ``model_dump(mode="python")``."""
-    return msgpack.packb(msg.model_dump(mode="python"), use_bin_type=True)
+    """The layout the README states: msgpack of ``model_dump(mode="python")``, a non-empty
+    packed field as {dtype: "<f8", shape, data: little-endian float64 bytes}."""
+    d = msg.model_dump(mode="python")
+    for name in packed_fields(type(msg)):
+        if d[name]:
+            a = np.array(d[name], "<f8")
+            d[name] = {"dtype": "<f8", "shape": list(a.shape), "data": a.tobytes()}
+    return msgpack.packb(d, use_bin_type=True)
 
 
 def test_every_sample_encodes_to_the_bytes_of_its_dump():
@@ -46,7 +54,9 @@ def test_numpy_values_encode_as_python_values():
                                   "static_points": np.array([[1.0, 2.0]]),
                                   "fov": [np.float32(-1.0), 1.0]})
     back = msgpack.unpackb(codec.encode(ol))
-    assert back["stamp"] == 1.5 and back["seq"] == 3 and back["static_points"] == [[1.0, 2.0]]
+    assert back["stamp"] == 1.5 and back["seq"] == 3
+    assert back["static_points"]["shape"] == [1, 2]
+    assert np.frombuffer(back["static_points"]["data"], "<f8").tolist() == [1.0, 2.0]
     assert back["fov"] == [-1.0, 1.0]
 
 

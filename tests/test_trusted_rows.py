@@ -1,5 +1,6 @@
 """Rows packed straight from their arrays (shared/trusted_rows.py): the codec's bytes are
-msgpack's bytes of the same lists, whatever the number of rows, their values or what was
+msgpack's bytes of the same lists (for a field declared packed, shared/packed.py: the
+packed map of the same values), whatever the number of rows, their values or what was
 done to the message since."""
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from shared.messages import ObstacleList, Pose2D, TrackedObstacle
 from shared.topics import OBSTACLES
 from shared.trusted import trusted
 from shared.trusted_rows import Rows, array_of, floats, kept_array, packed, rows
+from tests.test_codec import dumped
 
 
 def plain_bytes(msg) -> bytes:
@@ -43,10 +45,12 @@ def test_rows_are_packed_as_msgpack_packs_their_lists(n):
         assert isinstance(r, list) and r == a.tolist()
         assert packed(r) == msgpack.packb(a.tolist())
     msg = message(pts, seg)
-    assert codec.encode(msg) == plain_bytes(msg)
+    assert codec.encode(msg) == dumped(msg)
     back = codec.decode(OBSTACLES, codec.encode(msg))
     assert back == msg and back.model_dump() == msg.model_dump()
-    assert type(back.static_points) is list
+    assert type(back.static_points) is (Rows if n else list)       # packed: keeps its array
+    if n:
+        assert array_of(back.static_points).tobytes() == pts.tobytes()
 
 
 def test_rows_of_strided_or_other_arrays():
@@ -64,20 +68,25 @@ def test_a_changed_message_is_packed_from_what_it_holds():
     pts, seg = np.arange(20.0).reshape(10, 2), np.arange(16.0).reshape(4, 4)
     msg = message(pts, seg)
     moved = msg.model_copy(update={"static_points": [[9.0, 9.0]], "seq": 8})
-    assert codec.encode(moved) == plain_bytes(moved)
+    assert codec.encode(moved) == dumped(moved)
     assert codec.decode(OBSTACLES, codec.encode(moved)).static_points == [[9.0, 9.0]]
     msg.static_segments.append([1.0, 2.0, 3.0, 4.0])     # not to be done, still right
-    assert codec.encode(msg) == plain_bytes(msg)
+    assert codec.encode(msg) == dumped(msg)
+    assert codec.decode(OBSTACLES, codec.encode(msg)).static_segments[-1] == [1.0, 2.0, 3.0, 4.0]
     for other in (copy.deepcopy(msg), pickle.loads(pickle.dumps(msg)), msg.model_copy()):
-        assert other == msg and codec.encode(other) == plain_bytes(msg)
+        assert other == msg and codec.encode(other) == dumped(msg)
 
 
-def test_rows_in_a_validated_message_are_lists():
+def test_rows_in_a_validated_message_are_checked_and_kept():
     pts = np.arange(6.0).reshape(3, 2)
     msg = ObstacleList(stamp=0.0, static_points=rows(pts))
-    assert msg.static_points == pts.tolist()
-    assert codec.encode(msg) == plain_bytes(msg)
+    assert msg.static_points == pts.tolist() and array_of(msg.static_points) is pts
+    assert codec.encode(msg) == dumped(msg)
     assert Rows is not list and not isinstance([], Rows)
+    bad = pts.copy()
+    bad[1, 0] = np.nan                                   # the schema's rule: finite
+    with pytest.raises(ValueError, match="finite"):
+        ObstacleList(stamp=0.0, static_points=rows(bad))
 
 
 @pytest.mark.parametrize("n", [0, 1, 15, 16, 720, 65536])
@@ -118,9 +127,9 @@ def test_a_sensed_scan_keeps_its_ranges_and_the_tracker_reads_them():
     scan = sensing.scan(world.truth())
     assert type(scan.ranges) is Rows and len(scan.ranges) > 100
     payload = codec.encode(scan)
-    assert payload == plain_bytes(scan)
+    assert payload == dumped(scan)
     back = codec.decode(SCAN, payload)
-    assert type(back.ranges) is list and back == scan
+    assert type(back.ranges) is Rows and back == scan
     a, b = scan_points(scan), scan_points(back)
     for f in ("xy", "r", "a", "beam", "view"):
         assert getattr(a, f).tobytes() == getattr(b, f).tobytes()

@@ -14,6 +14,12 @@ stage of the path (receive, queue, msgpack, validation, core, encode, put) on th
 every process shares (CLOCK_MONOTONIC); ``stages_ms`` gives each stage's p50 / p99 over
 the steps, in path order (they add up to the latency).
 
+A hop's floor (``floor_ms``, :mod:`tests.bench.hop_floor`): after every step, one bare
+Zenoh put -> callback each way through the same router (plain sessions, no Bus, no codec;
+the scan's size out, the command's back), so that the path's hops can be read against
+what Zenoh itself costs under the same load. The codec alone (``codec_us``,
+:mod:`tests.bench.codec_costs`): encode and decode of the path's messages in one process.
+
 Old against new: with ``GOANAV_BENCH_BASELINE=DIR`` (a checkout of an earlier commit)
 the services of DIR and of this checkout run at the same time, as two robots (``old``,
 ``new``) behind the one router, and every step goes through both in turn (the order
@@ -22,6 +28,7 @@ alike. The bench's own side (the world) is this checkout's for both.
 
     python -m tests.bench --only sense_to_act --quick
     GOANAV_BENCH_BASELINE=DIR python -m tests.bench --only sense_to_act --quick
+    GOANAV_BENCH_BASELINE=DIR python -m tests.bench.bench_sense_to_act --rounds 3
 """
 from __future__ import annotations
 
@@ -35,15 +42,18 @@ import time
 from pathlib import Path
 from typing import Any
 
+import msgpack
 import numpy as np
 
-from shared import messages as m
+from shared import codec, messages as m
 from shared.bus import ZenohBus
 from shared.topics import CLOCK, CMD, DEFAULT_ROBOT, OBSTACLES, ODOM, SCAN, TARGET
+from shared.trusted_rows import floats
 from shared.zconfig import build_config, client_settings, router_settings
 
 from . import probe_stages
-from .stats import summary
+from .hop_floor import Floor
+from .stats import old_new_runs, summary
 
 ROOT = Path(__file__).resolve().parents[2]
 PROBE = Path(probe_stages.__file__).resolve()
@@ -66,7 +76,8 @@ def _scan(k: int, x: float, y: float, obstacles: list[tuple[float, float, float]
     ranges = cast_rays(np.array([x, y]), lay.angles(), (c, r), None, 25.0)
     return m.LaserScan(stamp=k * 0.1, seq=k, angle_min=lay.angle_min, angle_max=lay.angle_max,
                        angle_increment=lay.angle_increment, range_min=0.5, range_max=25.0,
-                       ranges=[float(v) for v in ranges], pose=m.Pose2D(x=x, y=y))
+                       ranges=floats(np.ascontiguousarray(ranges, float)),   # as sensing does
+                       pose=m.Pose2D(x=x, y=y))
 
 
 def _start(root: Path, ep: str, out: dict[str, str], robot: str) -> list[subprocess.Popen]:
@@ -125,34 +136,43 @@ def episode(roots: dict[str, Path], n: int, router_process: bool = True) -> dict
     probe_stages.EVENTS.clear()
     sent: dict[str, dict[int, float]] = {name: {} for name in roots}
     got: dict[str, dict[int, float]] = {name: {} for name in roots}
+    obstacles = [(30.0, 31.0, 3.0), (36.0, 28.0, 2.0), (24.0, 38.0, 2.5)]
+    # a checkout from before packed arrays (shared/packed.py) reads scans as lists only
+    lists = {name: not (root / "shared" / "packed.py").exists() for name, root in roots.items()}
+    cmd_bytes = len(codec.encode(m.VelocityCommand(stamp=0.1, seq=1, planner="goa")))
+    floor = Floor(ep, len(codec.encode(_scan(1, 10.0, 10.0, obstacles))), cmd_bytes)
     with _router(ep, router_process):
         procs = [p for name, root in roots.items() for p in _start(root, ep, out[name], name)]
         try:
+            if not floor.start():
+                return {"error": "the hop floor's echo did not answer within 60 s"}
             with ZenohBus(build_config(client_settings(ep)), name="bench-world") as bus:
                 for name in roots:
                     bus.subscribe(CMD, lambda c, g=got[name]: g.setdefault(c.seq, time.perf_counter()),
                                   robot=name, depth=1000)
-                obstacles = [(30.0, 31.0, 3.0), (36.0, 28.0, 2.0), (24.0, 38.0, 2.5)]
                 target = m.Target(stamp=0.0, seq=0, x=90.0, y=90.0, tolerance=2.0)
                 x, y = 10.0, 10.0
-                deadline = time.monotonic() + 120     # start-up: until step 0 is answered
+                deadline = time.monotonic() + 300     # start-up (a first run compiles): step 0 answered
                 while not all(0 in g for g in got.values()) and time.monotonic() < deadline:
                     _clock(bus, 0)
                     for name in roots:
-                        _step(bus, name, 0, x, y, target, obstacles)
+                        _step(bus, name, 0, x, y, target, obstacles, lists[name])
                     bus.spin(duration=0.3, until=lambda: all(0 in g for g in got.values()))
                 if not all(0 in g for g in got.values()):
-                    return {"error": "no command from the services within 120 s"}
+                    return {"error": "no command from the services within 300 s"}
                 names = list(roots)
                 for k in range(1, n + 1):
                     _clock(bus, k)
                     for name in (names if k % 2 else names[::-1]):
-                        sent[name][k] = _step(bus, name, k, x, y, target, obstacles)
+                        sent[name][k] = _step(bus, name, k, x, y, target, obstacles,
+                                              lists[name])
                         end = time.monotonic() + 5
                         g = got[name]
                         bus.spin(until=lambda: k in g or time.monotonic() > end, poll=0.0005)
+                    floor.ping(k)                     # the floor, under the same load
                     x, y = x + 0.05, y + 0.05
         finally:
+            floor.close()
             _stop(procs)
     runs = {}
     for name in roots:
@@ -163,7 +183,8 @@ def episode(roots: dict[str, Path], n: int, router_process: bool = True) -> dict
                     events[svc] = json.load(f)
             except (OSError, ValueError):
                 events[svc] = []
-        runs[name] = {"robot": name, "sent": sent[name], "got": got[name], "events": events}
+        runs[name] = {"robot": name, "sent": sent[name], "got": got[name], "events": events,
+                      "floor": {"out": floor.out, "back": floor.back}}
     return runs
 
 
@@ -171,14 +192,20 @@ def _clock(bus, k: int) -> None:
     bus.publish(CLOCK, m.Clock(stamp=k * 0.1, seq=k, dt=0.1, mode="lockstep"))
 
 
-def _step(bus, robot, k, x, y, target, obstacles) -> float:
+def _step(bus, robot, k, x, y, target, obstacles, lists: bool = False) -> float:
     bus.publish(TARGET, target.model_copy(update={"stamp": k * 0.1, "seq": k}), robot=robot)
     bus.publish(ODOM, m.Odometry(stamp=k * 0.1, seq=k, x=x, y=y, radius=1.5, max_speed=5.0,
                                  dt=0.1, geofence=m.Bounds(xmin=0, xmax=100, ymin=0, ymax=100)),
                 robot=robot)
     scan = _scan(k, x, y, obstacles)
     t = time.perf_counter()
-    bus.publish(SCAN, scan, robot=robot)
+    if lists:                  # the codec of before: msgpack walking the message's lists
+        probe_stages.mark("encode")
+        payload = msgpack.packb(scan, use_bin_type=True, default=codec._plain)
+        probe_stages.mark("encoded")
+        bus.publisher(SCAN, robot).put_bytes(payload)
+    else:
+        bus.publish(SCAN, scan, robot=robot)
     return t
 
 
@@ -217,7 +244,9 @@ PATH = [("scan encode (bench)", "bench", "encoded", None),
         ("planner validate", "planner", "decoded", None),
         ("planner shell before plan", "planner", "plan", None),
         ("plan (core)", "planner", "planned", None),
-        ("planner shell after plan", "planner", "encode", None),
+        ("planner shell before guard", "planner", "guard", None),
+        ("command guard (for_base)", "planner", "guarded", None),
+        ("planner shell after guard", "planner", "encode", None),
         ("cmd encode", "planner", "encoded", None),
         ("hop cmd -> bench", "bench", "rx", CMD),
         ("bench queue + decode", "bench", "cmd", None)]
@@ -289,8 +318,12 @@ def figures(runs: list[dict]) -> dict:
         for name, ds in side_work(r).items():
             side.setdefault(name, []).extend(ds)
     sent = sum(len(r["sent"]) for r in runs)
+    floor = {f"bare zenoh hop, {n} ({w})": summary(np.array(
+        [d for r in runs for d in r.get("floor", {}).get(side, [])]), "ms")
+        for side, n, w in (("out", "scan size", "bench -> echo"),
+                           ("back", "command size", "echo -> bench"))}
     return {"scan_to_cmd_ms": summary(np.array(lat), "ms"), "steps_answered": len(lat),
-            "steps_sent": sent,
+            "steps_sent": sent, "floor_ms": floor,
             "stages_ms": {name: summary(np.array(ds), "ms") for name, ds in st.items()},
             "side_ms": {name: summary(np.array(ds), "ms") for name, ds in sorted(side.items())}}
 
@@ -299,9 +332,13 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     n = 100 if quick else 400
     base = os.environ.get("GOANAV_BENCH_BASELINE")
     own = os.environ.get("GOANAV_BENCH_ROUTER", "process") != "inline"
+    calls = 300 if quick else 2000
     if not base:
         r = episode({DEFAULT_ROBOT: ROOT}, n, own)
-        return r if "error" in r else figures([r[DEFAULT_ROBOT]])
+        if "error" in r:
+            return r
+        from .codec_costs import costs
+        return {**figures([r[DEFAULT_ROBOT]]), "codec_us": costs(calls)}
     trees = {"old": Path(base).resolve(), "new": ROOT}
     runs: dict[str, list[dict]] = {"old": [], "new": []}
     for _ in range(rounds or (1 if quick else 2)):
@@ -313,6 +350,10 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     out = {name: figures(rs) for name, rs in runs.items()}
     o, w = out["old"]["scan_to_cmd_ms"], out["new"]["scan_to_cmd_ms"]
     out["ratio_old_over_new"] = {"p50": o["p50"] / w["p50"], "p99": o["p99"] / w["p99"]}
+    got = old_new_runs((ROOT / "tests" / "bench" / "codec_costs.py").read_text(), [str(calls)])
+    for name, rs in got.items():                  # medians over the alternating rounds
+        out[name]["codec_us"] = {msg: {f: float(np.median([r[msg][f] for r in rs]))
+                                       for f in rs[0][msg]} for msg in rs[0]}
     return out
 
 
@@ -323,13 +364,20 @@ def print_stages(fig: dict) -> None:
         print(f"{name:34s} {s['p50']:8.3f} {s['p99']:8.3f}")
     lat = fig["scan_to_cmd_ms"]
     print(f"{'scan -> cmd (total)':34s} {lat['p50']:8.3f} {lat['p99']:8.3f}")
+    print("a hop's floor, the same run:")
+    for name, s in fig.get("floor_ms", {}).items():
+        print(f"  {name:44s} {s['p50']:8.3f} {s['p99']:8.3f}  (n={s['n']})")
     print("off the path:")
     for name, s in fig.get("side_ms", {}).items():
         print(f"  {name:32s} {s['p50']:8.3f} {s['p99']:8.3f}  (n={s['n']})")
+    print(f"codec in one process (p50 us): {'bytes':>7s} {'encode':>8s} {'decode':>8s}")
+    for name, c in fig.get("codec_us", {}).items():
+        print(f"  {name:44s} {c['bytes']:7.0f} {c['encode_us']:8.1f} {c['decode_us']:8.1f}")
 
 
 if __name__ == "__main__":
-    res = run(quick="--quick" in sys.argv)
+    rounds = int(sys.argv[sys.argv.index("--rounds") + 1]) if "--rounds" in sys.argv else None
+    res = run(quick="--quick" in sys.argv, rounds=rounds)
     if "error" in res:
         print(res)
     for name in ("old", "new") if "old" in res else ("",):

@@ -15,7 +15,7 @@ Events are ``[t, stage, key]`` with stage one of
 ``unpacked`` (msgpack done), ``decoded`` (model validation done),
 ``handled`` (the handler returned), ``encode`` / ``encoded`` / ``put`` (a publication:
 start, msgpack done, handed to Zenoh), ``step`` / ``stepped`` (the tracker's core),
-``plan`` / ``planned`` (the planner's core).
+``plan`` / ``planned`` (the planner's core), ``guard`` / ``guarded`` (its command guard).
 """
 from __future__ import annotations
 
@@ -30,6 +30,9 @@ _now = time.perf_counter
 
 def _mark(stage: str, key: str = "") -> None:
     EVENTS.append((_now(), stage, key))
+
+
+mark = _mark    # for a bench that encodes by hand (the earlier codec's form)
 
 
 def install(service: str | None = None) -> None:
@@ -113,8 +116,20 @@ def _wrap_tracker() -> None:
 
 
 def _wrap_planner() -> None:
-    """Time the planner's plan (every planner the shell makes)."""
+    """Time the planner's plan (every planner the shell makes) and the command guard
+    (``for_base``, as the shell calls it)."""
     from services.planner import shell as pshell
+
+    for_base = pshell.for_base
+
+    def _for_base(*a, **kw):
+        _mark("guard")
+        try:
+            return for_base(*a, **kw)
+        finally:
+            _mark("guarded")
+
+    pshell.for_base = _for_base
 
     make = pshell.make_planner
 

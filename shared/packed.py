@@ -1,0 +1,158 @@
+"""Float arrays carried as packed bytes: the wire form of a message's array fields.
+
+A field declared in :mod:`shared.messages` with :class:`PackedFloats` (the scan's
+``ranges``, the obstacle list's ``static_points`` ...) is a list of floats (or of float
+rows) in Python, as before, but :func:`shared.codec.encode` writes a non-empty one as a
+msgpack map
+
+    {"dtype": "<f8", "shape": [N] or [N, C], "data": <bin: N*C little-endian float64>}
+
+instead of an array of N msgpack floats: decoding it is one ``np.frombuffer`` and a few
+vectorised checks instead of N msgpack items each validated by pydantic. The values are
+the same float64 bits (lockstep over Zenoh stays bit for bit). Decoding also accepts
+``"<f4"`` (float32, widened exactly to float64) and the old list form (any publisher that
+writes plain msgpack arrays, such as a recording made before, still works).
+
+On receipt the field holds a :class:`shared.trusted_rows.Rows`: a real list of the floats
+that keeps the decoded array, so a core reads it back with ``array_of`` without a copy.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import chain
+from typing import Any
+
+import numpy as np
+from pydantic import GetCoreSchemaHandler
+from pydantic_core import PydanticCustomError, core_schema
+
+from .trusted_rows import Rows, kept_array
+
+WIRE_DTYPES = {"<f8": np.dtype("<f8"), "<f4": np.dtype("<f4")}   # accepted on receipt
+DTYPE = "<f8"                                                      # written
+KEYS = ("dtype", "shape", "data")
+
+
+@dataclass(frozen=True)
+class PackedFloats:
+    """Marker of a float array field (``Annotated[list[float], PackedFloats(...)]``).
+
+    ``columns``: 0 for a list of floats (N,), C for a list of rows of C floats (N, C).
+    ``finite``: every value must be finite (else +-inf and NaN are allowed)."""
+
+    columns: int = 0
+    finite: bool = True
+
+    def shape_ok(self, a: np.ndarray) -> bool:
+        return a.ndim == 1 if self.columns == 0 else (a.ndim == 2 and a.shape[1] == self.columns)
+
+    def check(self, a: np.ndarray) -> None:
+        """Raise pydantic's error when ``a`` (float64) breaks the field's rules."""
+        if not self.shape_ok(a):
+            raise PydanticCustomError("packed_shape", "array of shape {shape}, expected {want}",
+                                      {"shape": list(a.shape), "want": self.want()})
+        if self.finite and a.size and not np.isfinite(a).all():
+            raise PydanticCustomError("finite_number", "Input should be a finite number")
+
+    def want(self) -> str:
+        return "[N]" if self.columns == 0 else f"[N, {self.columns}]"
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler):
+        inner = handler(source)                       # the list form: pydantic's own checks
+
+        def validate(value: Any, nxt: core_schema.ValidatorFunctionWrapHandler) -> Any:
+            if type(value) is dict:                   # the packed form, from the wire
+                return self.rows(from_wire(value, self))
+            a = kept_array(value)                     # a Rows a core made from an array
+            if a is not None and self.shape_ok(a):
+                self.check(a)
+                return value
+            return nxt(value)
+
+        return core_schema.no_info_wrap_validator_function(validate, inner)
+
+    def rows(self, a: np.ndarray) -> Rows:
+        """A float64 array of this field -> the field's value (a Rows keeping ``a``)."""
+        self.check(a)
+        out = Rows(a.tolist())
+        out.array = a
+        return out
+
+
+def from_wire(obj: dict, spec: PackedFloats | None = None) -> np.ndarray:
+    """The packed map -> a float64 array of its own (native byte order, C order,
+    writable: the same kind of array a core of this process makes, so compiled kernels
+    see one type). Raises pydantic's error naming what is wrong."""
+    if set(obj) != set(KEYS):
+        raise PydanticCustomError("packed_keys", "packed array needs keys dtype, shape, data, "
+                                  "got {keys}", {"keys": sorted(map(str, obj))})
+    dtype, shape, data = obj["dtype"], obj["shape"], obj["data"]
+    dt = WIRE_DTYPES.get(dtype) if isinstance(dtype, str) else None
+    if dt is None:
+        raise PydanticCustomError("packed_dtype", "dtype {dtype!r}, expected one of {known}",
+                                  {"dtype": dtype, "known": sorted(WIRE_DTYPES)})
+    if (not isinstance(shape, list) or not 1 <= len(shape) <= 2
+            or not all(type(n) is int and n >= 0 for n in shape)):
+        raise PydanticCustomError("packed_shape", "shape {shape!r}: 1 or 2 sizes >= 0",
+                                  {"shape": shape})
+    if not isinstance(data, bytes):
+        raise PydanticCustomError("packed_data", "data must be bytes (msgpack bin)")
+    count = shape[0] * (shape[1] if len(shape) == 2 else 1)
+    if count * dt.itemsize != len(data):
+        raise PydanticCustomError("packed_size", "{n} bytes of data for shape {shape} of {dtype}",
+                                  {"n": len(data), "shape": shape, "dtype": dtype})
+    return np.frombuffer(data, dt).reshape(shape).astype(np.float64)   # float32: exact
+
+
+def to_wire(a: np.ndarray) -> dict:
+    """A float64 array -> the packed map (little-endian float64 bytes)."""
+    return {"dtype": DTYPE, "shape": list(a.shape),
+            "data": np.ascontiguousarray(a, DTYPE).tobytes()}
+
+
+def wire_value(value: Any, spec: PackedFloats) -> Any:
+    """What the codec writes for a field value: the packed map of a non-empty list of
+    floats (or of rows of ``spec.columns`` floats), else the value as it is (an empty list;
+    ragged rows, which only the list form can carry)."""
+    if isinstance(value, np.ndarray):                 # a trusted builder's own array
+        if value.dtype.kind not in "fiu" or not len(value):
+            return value                              # packed as its list (codec._plain)
+        a = value.astype(np.float64, copy=False)
+    elif not value:
+        return value
+    else:
+        a = kept_array(value)
+    if a is None:
+        a = _array(value, spec.columns)
+        if a is None:
+            return value
+    if not spec.shape_ok(a) or a.shape[0] != len(value):
+        return value
+    return to_wire(a)
+
+
+def _array(value: list, columns: int) -> np.ndarray | None:
+    """A plain list of floats (or of rows of ``columns`` floats) as a float64 array, read
+    flat (2-3x faster than ``np.asarray`` on rows); None when it is not one."""
+    try:
+        if columns == 0:
+            return np.fromiter(value, np.float64, len(value))
+        if set(map(len, value)) != {columns}:
+            return None
+        return np.fromiter(chain.from_iterable(value), np.float64,
+                           columns * len(value)).reshape(-1, columns)
+    except (TypeError, ValueError):
+        return None
+
+
+_FIELDS: dict[type, dict[str, PackedFloats]] = {}
+
+
+def packed_fields(model: type) -> dict[str, PackedFloats]:
+    """The fields of a model class declared as packed arrays (name -> spec), cached."""
+    got = _FIELDS.get(model)
+    if got is None:
+        got = _FIELDS[model] = {
+            name: spec for name, f in getattr(model, "model_fields", {}).items()
+            for spec in f.metadata if isinstance(spec, PackedFloats)}
+    return got
