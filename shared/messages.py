@@ -18,14 +18,14 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .packed import PackedFloats
-from .trusted_rows import kept_array
 
 SCHEMA_VERSION = 1
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+_ABOVE_ZERO = (0.0).__gt__          # 0 > r: a negative value (one C call per value)
 
 # Float arrays carried as packed bytes on the wire (shared/packed.py); lists in Python.
 Ranges = Annotated[list[Annotated[float, Field(allow_inf_nan=True)]], PackedFloats(0, finite=False)]
@@ -198,8 +198,7 @@ class LaserScan(Message):
             raise ValueError(
                 f"ranges has {n} values but the angles give {expected:.1f} beams"
             )
-        a = kept_array(self.ranges)                   # decoded packed, or a core's array
-        if bool((a < 0.0).any()) if a is not None else any(r < 0.0 for r in self.ranges):
+        if any(map(_ABOVE_ZERO, self.ranges)):          # some r < 0 (NaN is not)
             raise ValueError("negative range")
         if self.intensities and len(self.intensities) != n:
             raise ValueError("intensities and ranges differ in length")
@@ -225,11 +224,11 @@ class TrackedObstacle(Part):
     vx: float = Field(0.0, description="estimated velocity x, length unit/s")
     vy: float = Field(0.0, description="estimated velocity y, length unit/s")
     pos_cov: list[float] = Field(
-        default_factory=lambda: [0.0, 0.0, 0.0, 0.0],
+        default_factory=lambda: [0.0, 0.0, 0.0, 0.0], min_length=4, max_length=4,
         description="2x2 position covariance, row major, length unit^2",
     )
     vel_cov: list[float] = Field(
-        default_factory=lambda: [0.0, 0.0, 0.0, 0.0],
+        default_factory=lambda: [0.0, 0.0, 0.0, 0.0], min_length=4, max_length=4,
         description="2x2 velocity covariance, row major, (length unit/s)^2",
     )
     shape: Literal["circle", "box"] = Field("circle", description="fitted extent")
@@ -241,14 +240,7 @@ class TrackedObstacle(Part):
     approaching: bool = Field(False, description="true when closing in on the robot")
     age: int = Field(0, ge=0, description="scans since the track was born")
     hits: int = Field(0, ge=0, description="scans in which it was detected")
-    confirmed: bool = True
-
-    @field_validator("pos_cov", "vel_cov")
-    @classmethod
-    def _four(cls, v: list[float]) -> list[float]:
-        if len(v) != 4:
-            raise ValueError("a 2x2 covariance has 4 values")
-        return v
+    confirmed: bool = True       # (a covariance's 4 values: checked by the schema itself)
 
 
 class ObstacleList(Message):

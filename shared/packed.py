@@ -18,6 +18,9 @@ that keeps the decoded array, so a core reads it back with ``array_of`` without 
 """
 from __future__ import annotations
 
+import array
+import math
+import sys
 from dataclasses import dataclass
 from itertools import chain
 from typing import Any
@@ -26,11 +29,13 @@ import numpy as np
 from pydantic import GetCoreSchemaHandler
 from pydantic_core import PydanticCustomError, core_schema
 
-from .trusted_rows import Rows, kept_array
+from .trusted_rows import Flat, Rows, kept_array
 
-WIRE_DTYPES = {"<f8": np.dtype("<f8"), "<f4": np.dtype("<f4")}   # accepted on receipt
-DTYPE = "<f8"                                                      # written
+_CODES = {"<f8": "d", "<f4": "f"}      # accepted on receipt -> array.array type codes
+DTYPE = "<f8"                          # written
 KEYS = ("dtype", "shape", "data")
+_KEYSET = frozenset(KEYS)
+_SWAP = sys.byteorder != "little"
 
 
 @dataclass(frozen=True)
@@ -71,37 +76,49 @@ class PackedFloats:
 
         return core_schema.no_info_wrap_validator_function(validate, inner)
 
-    def rows(self, a: np.ndarray) -> Rows:
-        """A float64 array of this field -> the field's value (a Rows keeping ``a``)."""
-        self.check(a)
-        out = Rows(a.tolist())
-        out.array = a
+    def rows(self, d: array.array) -> Rows:
+        """Decoded values (float64, row major) -> the field's value: a Rows of Python
+        floats (or of rows of them) keeping ``d`` for a reader's array (no numpy call)."""
+        if self.finite and not _all_finite(d):
+            raise PydanticCustomError("finite_number", "Input should be a finite number")
+        c = self.columns
+        if c == 0:
+            out = Rows(d)
+        else:
+            it = iter(d)
+            out = Rows(map(list, zip(*(it,) * c)))
+        out.array = Flat(d, c)
         return out
 
 
-def from_wire(obj: dict, spec: PackedFloats | None = None) -> np.ndarray:
-    """The packed map -> a float64 array of its own (native byte order, C order,
-    writable: the same kind of array a core of this process makes, so compiled kernels
-    see one type). Raises pydantic's error naming what is wrong."""
-    if set(obj) != set(KEYS):
-        raise PydanticCustomError("packed_keys", "packed array needs keys dtype, shape, data, "
-                                  "got {keys}", {"keys": sorted(map(str, obj))})
-    dtype, shape, data = obj["dtype"], obj["shape"], obj["data"]
-    dt = WIRE_DTYPES.get(dtype) if isinstance(dtype, str) else None
-    if dt is None:
-        raise PydanticCustomError("packed_dtype", "dtype {dtype!r}, expected one of {known}",
-                                  {"dtype": dtype, "known": sorted(WIRE_DTYPES)})
-    if (not isinstance(shape, list) or not 1 <= len(shape) <= 2
-            or not all(type(n) is int and n >= 0 for n in shape)):
-        raise PydanticCustomError("packed_shape", "shape {shape!r}: 1 or 2 sizes >= 0",
-                                  {"shape": shape})
-    if not isinstance(data, bytes):
-        raise PydanticCustomError("packed_data", "data must be bytes (msgpack bin)")
-    count = shape[0] * (shape[1] if len(shape) == 2 else 1)
-    if count * dt.itemsize != len(data):
-        raise PydanticCustomError("packed_size", "{n} bytes of data for shape {shape} of {dtype}",
-                                  {"n": len(data), "shape": shape, "dtype": dtype})
-    return np.frombuffer(data, dt).reshape(shape).astype(np.float64)   # float32: exact
+def _all_finite(d: array.array) -> bool:
+    """Every value finite: their sum is (no inf, no NaN), or, when the sum overflows, each."""
+    return math.isfinite(sum(d)) or all(map(math.isfinite, d))
+
+
+def from_wire(obj: dict, spec: PackedFloats) -> array.array:
+    """The packed map -> its values as an ``array.array('d')`` (native float64, row
+    major), checked against the field's shape; else pydantic's error naming what is
+    wrong. Few steps and no numpy call: this runs once per message, in a process whose
+    caches a core has just filled (see ``trusted_rows.Flat``)."""
+    try:
+        code, shape = _CODES[obj["dtype"]], obj["shape"]
+        if len(obj) != 3 or type(obj["data"]) is not bytes:
+            raise TypeError
+        d = array.array(code, obj["data"])          # a size not of whole values: ValueError
+    except (KeyError, TypeError, ValueError):
+        raise PydanticCustomError(
+            "packed_array", "packed array: keys dtype ({known}), shape, data (bytes of "
+            "whole values), got {keys}", {"known": ", ".join(_CODES),
+                                          "keys": sorted(map(str, obj))}) from None
+    c = spec.columns
+    n = len(d)
+    if shape != ([n] if c == 0 else [n // c, c]) or (c and n % c):
+        raise PydanticCustomError("packed_shape", "shape {shape!r} for {n} values, expected "
+                                  "{want}", {"shape": shape, "n": n, "want": spec.want()})
+    if _SWAP:
+        d.byteswap()                                  # little-endian on the wire
+    return d if code == "d" else array.array("d", d)  # float32 -> float64: exact
 
 
 def to_wire(a: np.ndarray) -> dict:
