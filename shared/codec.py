@@ -33,29 +33,32 @@ class DecodeError(ValueError):
 
 def encode(msg: BaseModel) -> bytes:
     """Message -> msgpack bytes (a map of field name to value, in field order: the bytes
-    of ``msg.model_dump(mode="python")``, except that a non-empty float array field
-    declared packed (``shared.packed``) is written as its packed map). msgpack walks the
+    of ``msg.model_dump(mode="python")``, except that a float array field declared packed
+    (``shared.packed``) of at least ``PACK_MIN_VALUES`` values is written as its packed
+    map). msgpack walks the
     message itself: lists, numbers and strings are packed as they are held (no copy),
-    each nested model becomes the map of its fields (:func:`_plain`); a packed field is
-    written from the array a core made it from (``shared.trusted_rows.Rows``) when it has
-    one; other rows of floats with an array are written from it, the same bytes."""
+    each nested model becomes the map of its fields (:func:`_plain`); rows of floats a core
+    made from an array (``shared.trusted_rows.Rows``) are written from the array, packed or
+    as the bytes of their lists."""
     spec = packed_fields(type(msg))
     if spec:
         fields = dict(_plain(msg))                  # a copy: the message is not changed
         for name, sp in spec.items():
             if name in fields:
                 fields[name] = wire_value(fields[name], sp)
-        return msgpack.packb(fields, use_bin_type=True, default=_plain)
-    if any(type(v) is Rows for v in msg.__dict__.values()):
-        return _encode_with_rows(msg)
-    return msgpack.packb(msg, use_bin_type=True, default=_plain)
+    elif any(type(v) is Rows for v in msg.__dict__.values()):
+        fields = _plain(msg)
+    else:
+        return msgpack.packb(msg, use_bin_type=True, default=_plain)
+    if any(type(v) is Rows for v in fields.values()):
+        return _encode_with_rows(fields)
+    return msgpack.packb(fields, use_bin_type=True, default=_plain)
 
 
-def _encode_with_rows(msg: BaseModel) -> bytes:
-    """``encode`` of a message with ``Rows`` fields: the map of its fields written in
+def _encode_with_rows(fields: dict) -> bytes:
+    """``encode`` of a message's fields with ``Rows`` among them: the map written in
     runs, the fields between Rows packed together (a map's pairs without its header), each
-    Rows from its array (``trusted_rows.packed``)."""
-    fields = _plain(msg)
+    Rows from its array (``trusted_rows.packed``: the bytes of its list)."""
     pack = _packer().pack
     n = len(fields)
     out: list = [bytes((0x80 | n,)) if n < 16 else b"\xde" + n.to_bytes(2, "big")]

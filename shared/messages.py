@@ -10,8 +10,8 @@ and ``seq`` (the world step it belongs to; -1 when not tied to a step).
 The msgpack layout of each message is its ``model_dump()``: a map from field name to
 value, nested models as maps, lists as arrays; except the float array fields declared
 below with :class:`shared.packed.PackedFloats` (``Ranges``, ``Points``, ``Segments``),
-which are written as packed little-endian bytes with their dtype and shape (the list form
-is still accepted). See README "Message layouts".
+which from ``shared.packed.PACK_MIN_VALUES`` values on are written as packed little-endian
+bytes with their dtype and shape (either form is read). See README "Message layouts".
 """
 from __future__ import annotations
 

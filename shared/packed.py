@@ -7,20 +7,21 @@ msgpack map
 
     {"dtype": "<f8", "shape": [N] or [N, C], "data": <bin: N*C little-endian float64>}
 
-instead of an array of N msgpack floats: decoding it is one ``np.frombuffer`` and a few
-vectorised checks instead of N msgpack items each validated by pydantic. The values are
-the same float64 bits (lockstep over Zenoh stays bit for bit). Decoding also accepts
-``"<f4"`` (float32, widened exactly to float64) and the old list form (any publisher that
-writes plain msgpack arrays, such as a recording made before, still works).
+instead of an array of N msgpack floats, when it holds at least ``PACK_MIN_VALUES``
+values (N x C): decoding it is one ``np.frombuffer`` and a few vectorised checks instead
+of N msgpack items each validated by pydantic. Smaller arrays keep the list form: msgpack
+and pydantic-core read a few hundred floats in C faster than the few numpy calls of the
+packed form cost in a service whose caches its core has just filled (docs/benchmarks.md,
+"Packed arrays"). The values are the same float64 bits (lockstep over Zenoh stays bit for
+bit). Decoding accepts either form at any size, and ``"<f4"`` (float32, widened exactly to
+float64): any publisher that writes plain msgpack arrays, such as a recording made
+before, still works.
 
 On receipt the field holds a :class:`shared.trusted_rows.Rows`: a real list of the floats
 that keeps the decoded array, so a core reads it back with ``array_of`` without a copy.
 """
 from __future__ import annotations
 
-import array
-import math
-import sys
 from dataclasses import dataclass
 from itertools import chain
 from typing import Any
@@ -29,13 +30,12 @@ import numpy as np
 from pydantic import GetCoreSchemaHandler
 from pydantic_core import PydanticCustomError, core_schema
 
-from .trusted_rows import Flat, Rows, kept_array
+from .trusted_rows import Rows, kept_array
 
-_CODES = {"<f8": "d", "<f4": "f"}      # accepted on receipt -> array.array type codes
-DTYPE = "<f8"                          # written
+_DTYPES = {"<f8": np.dtype("<f8"), "<f4": np.dtype("<f4")}   # accepted on receipt
+DTYPE = "<f8"                                                  # written
 KEYS = ("dtype", "shape", "data")
-_KEYSET = frozenset(KEYS)
-_SWAP = sys.byteorder != "little"
+PACK_MIN_VALUES = 1024      # N x C from which the codec writes the packed form
 
 
 @dataclass(frozen=True)
@@ -76,49 +76,43 @@ class PackedFloats:
 
         return core_schema.no_info_wrap_validator_function(validate, inner)
 
-    def rows(self, d: array.array) -> Rows:
-        """Decoded values (float64, row major) -> the field's value: a Rows of Python
-        floats (or of rows of them) keeping ``d`` for a reader's array (no numpy call)."""
-        if self.finite and not _all_finite(d):
-            raise PydanticCustomError("finite_number", "Input should be a finite number")
-        c = self.columns
-        if c == 0:
-            out = Rows(d)
-        else:
-            it = iter(d)
-            out = Rows(map(list, zip(*(it,) * c)))
-        out.array = Flat(d, c)
+    def __get_pydantic_json_schema__(self, schema: Any, handler: Any) -> dict:
+        """The list form or the packed map (a recording's channel schema says both)."""
+        return {"anyOf": [handler(schema), {
+            "type": "object", "required": list(KEYS),
+            "description": f"packed: {self.want()} little-endian floats, row major",
+            "properties": {"dtype": {"enum": list(_DTYPES)},
+                           "shape": {"type": "array", "items": {"type": "integer"}},
+                           "data": {"type": "string", "contentEncoding": "binary"}}}]}
+
+    def rows(self, a: np.ndarray) -> Rows:
+        """A decoded float64 array of this field -> the field's value (a Rows keeping
+        ``a``, so that a reader in this process takes the array without a copy)."""
+        self.check(a)
+        out = Rows(a.tolist())
+        out.array = a
         return out
 
 
-def _all_finite(d: array.array) -> bool:
-    """Every value finite: their sum is (no inf, no NaN), or, when the sum overflows, each."""
-    return math.isfinite(sum(d)) or all(map(math.isfinite, d))
-
-
-def from_wire(obj: dict, spec: PackedFloats) -> array.array:
-    """The packed map -> its values as an ``array.array('d')`` (native float64, row
-    major), checked against the field's shape; else pydantic's error naming what is
-    wrong. Few steps and no numpy call: this runs once per message, in a process whose
-    caches a core has just filled (see ``trusted_rows.Flat``)."""
+def from_wire(obj: dict, spec: PackedFloats) -> np.ndarray:
+    """The packed map -> a float64 array of its own (native byte order, C order,
+    writable: the kind of array a core of this process makes, so compiled kernels see one
+    type), of the field's shape; else pydantic's error naming what is wrong."""
     try:
-        code, shape = _CODES[obj["dtype"]], obj["shape"]
-        if len(obj) != 3 or type(obj["data"]) is not bytes:
+        dt, shape, data = _DTYPES[obj["dtype"]], obj["shape"], obj["data"]
+        if len(obj) != 3 or type(data) is not bytes:
             raise TypeError
-        d = array.array(code, obj["data"])          # a size not of whole values: ValueError
+        a = np.frombuffer(data, dt)                 # a size not of whole values: ValueError
     except (KeyError, TypeError, ValueError):
         raise PydanticCustomError(
             "packed_array", "packed array: keys dtype ({known}), shape, data (bytes of "
-            "whole values), got {keys}", {"known": ", ".join(_CODES),
+            "whole values), got {keys}", {"known": ", ".join(_DTYPES),
                                           "keys": sorted(map(str, obj))}) from None
-    c = spec.columns
-    n = len(d)
+    c, n = spec.columns, a.size
     if shape != ([n] if c == 0 else [n // c, c]) or (c and n % c):
         raise PydanticCustomError("packed_shape", "shape {shape!r} for {n} values, expected "
                                   "{want}", {"shape": shape, "n": n, "want": spec.want()})
-    if _SWAP:
-        d.byteswap()                                  # little-endian on the wire
-    return d if code == "d" else array.array("d", d)  # float32 -> float64: exact
+    return a.reshape(shape).astype(np.float64)     # a copy; float32 -> float64: exact
 
 
 def to_wire(a: np.ndarray) -> dict:
@@ -128,15 +122,15 @@ def to_wire(a: np.ndarray) -> dict:
 
 
 def wire_value(value: Any, spec: PackedFloats) -> Any:
-    """What the codec writes for a field value: the packed map of a non-empty list of
-    floats (or of rows of ``spec.columns`` floats), else the value as it is (an empty list;
-    ragged rows, which only the list form can carry)."""
+    """What the codec writes for a field value: the packed map of a list of at least
+    ``PACK_MIN_VALUES`` floats (or of rows of ``spec.columns`` floats), else the value as
+    it is (a shorter list; ragged rows, which only the list form can carry)."""
+    if len(value) * max(1, spec.columns) < PACK_MIN_VALUES:
+        return value                                  # the list form (codec: from a Rows' array)
     if isinstance(value, np.ndarray):                 # a trusted builder's own array
-        if value.dtype.kind not in "fiu" or not len(value):
+        if value.dtype.kind not in "fiu":
             return value                              # packed as its list (codec._plain)
         a = value.astype(np.float64, copy=False)
-    elif not value:
-        return value
     else:
         a = kept_array(value)
     if a is None:

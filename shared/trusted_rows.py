@@ -65,35 +65,11 @@ def floats(a: np.ndarray) -> Rows:
     return out
 
 
-class Flat:
-    """The values of a decoded packed field, before any reader asked for them as an
-    array: an ``array.array('d')`` (native float64) and the row length (0: (N,)). The
-    decoder makes no numpy call (a first numpy call in a process whose caches a core has
-    just filled costs tens of us); :func:`kept_array` makes the array view once."""
-
-    __slots__ = ("data", "columns")
-
-    def __init__(self, data, columns: int):
-        self.data, self.columns = data, columns
-
-    def numpy(self) -> np.ndarray:
-        a = np.frombuffer(self.data, np.float64)      # writable, no copy
-        return a if self.columns == 0 else a.reshape(-1, self.columns)
-
-
-def own_array(value: "Rows") -> np.ndarray:
-    """A Rows' array (a decoded one's view made now, once)."""
-    a = value.array
-    if type(a) is Flat:
-        a = value.array = a.numpy()
-    return a
-
-
 def kept_array(value: object) -> np.ndarray | None:
     """A :class:`Rows`' own array when it still holds its values (native float64,
     C-contiguous, its length), else None. Not to be written to."""
     if type(value) is Rows:
-        a = own_array(value)
+        a = value.array
         if a.dtype == np.float64 and a.flags.c_contiguous and a.shape[0] == len(value):
             return a
     return None
@@ -122,7 +98,7 @@ def packed(value: object) -> bytes | None:
     (``msgpack.packb(value)``, written from the array), else None."""
     if type(value) is not Rows:
         return None
-    a = own_array(value)
+    a = value.array
     if a.dtype.kind != "f" or a.itemsize != 8 or len(value) != a.shape[0]:
         return None                                        # (float 64 of either byte order)
     n = a.shape[0]

@@ -9,19 +9,20 @@ import numpy as np
 import pytest
 
 from shared import codec, messages as m
-from shared.packed import packed_fields
+from shared.packed import PACK_MIN_VALUES, packed_fields
 from shared.topics import OBSTACLES, TOPICS
 from shared.trusted import trusted
 from tests.test_contract import sample_messages
 
 
 def dumped(msg) -> bytes:
-    """The layout the README states: msgpack of ``model_dump(mode="python")``, a non-empty
-    packed field as {dtype: "<f8", shape, data: little-endian float64 bytes}."""
+    """The layout the README states: msgpack of ``model_dump(mode="python")``, a packed
+    field of PACK_MIN_VALUES values or more as {dtype: "<f8", shape, data: little-endian
+    float64 bytes}."""
     d = msg.model_dump(mode="python")
     for name in packed_fields(type(msg)):
-        if d[name]:
-            a = np.array(d[name], "<f8")
+        a = np.array(d[name], "<f8")
+        if a.size >= PACK_MIN_VALUES:
             d[name] = {"dtype": "<f8", "shape": list(a.shape), "data": a.tobytes()}
     return msgpack.packb(d, use_bin_type=True)
 
@@ -50,13 +51,15 @@ def test_a_trusted_message_with_fields_out_of_order_keeps_the_field_order():
 
 
 def test_numpy_values_encode_as_python_values():
+    pts = np.arange(2.0 * PACK_MIN_VALUES).reshape(-1, 2)
     ol = trusted(m.ObstacleList, {"stamp": np.float64(1.5), "seq": np.int64(3),
                                   "static_points": np.array([[1.0, 2.0]]),
+                                  "static_segments": pts.reshape(-1, 4),
                                   "fov": [np.float32(-1.0), 1.0]})
     back = msgpack.unpackb(codec.encode(ol))
-    assert back["stamp"] == 1.5 and back["seq"] == 3
-    assert back["static_points"]["shape"] == [1, 2]
-    assert np.frombuffer(back["static_points"]["data"], "<f8").tolist() == [1.0, 2.0]
+    assert back["stamp"] == 1.5 and back["seq"] == 3 and back["static_points"] == [[1.0, 2.0]]
+    assert back["static_segments"]["shape"] == [PACK_MIN_VALUES // 2, 4]
+    assert np.frombuffer(back["static_segments"]["data"], "<f8").tolist() == pts.ravel().tolist()
     assert back["fov"] == [-1.0, 1.0]
 
 

@@ -1,5 +1,6 @@
-"""Float arrays as packed bytes on the wire (shared/packed.py): the same float64 bits back,
-the old list form still read, and malformed packed arrays dropped and counted."""
+"""Float arrays as packed bytes on the wire (shared/packed.py): from PACK_MIN_VALUES values
+on, the same float64 bits back; shorter ones as lists; either form read at any size; and
+malformed packed arrays dropped and counted."""
 from __future__ import annotations
 
 import math
@@ -10,7 +11,7 @@ import pytest
 
 from shared import codec, messages as m
 from shared.bus import MemoryHub
-from shared.packed import packed_fields
+from shared.packed import PACK_MIN_VALUES, packed_fields
 from shared.topics import OBSTACLES, SCAN
 from shared.trusted_rows import Rows, array_of, floats, rows
 
@@ -34,22 +35,36 @@ def test_the_packed_fields_are_declared_in_the_messages():
     assert packed_fields(m.VelocityCommand) == {}
 
 
-@pytest.mark.parametrize("n", [1, 2, 360, 720, 4000])
+@pytest.mark.parametrize("n", [1, 360, PACK_MIN_VALUES - 1, PACK_MIN_VALUES, 4000])
 def test_ranges_round_trip_bit_for_bit(n):
     a = np.random.default_rng(n).uniform(0.0, 30.0, n)
     a[: min(n, len(EDGE))] = np.abs(EDGE[: min(n, len(EDGE))])      # inf, nan, subnormal, max
     for ranges in (floats(a), a.tolist()):                            # a core's Rows, a list
         msg = scan(ranges)
         w = wire(msg)["ranges"]
-        assert w["dtype"] == "<f8" and w["shape"] == [n]
-        assert w["data"] == a.astype("<f8").tobytes()
+        if n >= PACK_MIN_VALUES:
+            assert w["dtype"] == "<f8" and w["shape"] == [n]
+            assert w["data"] == a.astype("<f8").tobytes()
+        else:
+            assert type(w) is list and len(w) == n                      # short: the list form
         back = codec.decode(SCAN, codec.encode(msg))
-        assert type(back.ranges) is Rows and len(back.ranges) == n
+        assert type(back.ranges) is (Rows if n >= PACK_MIN_VALUES else list)
+        assert len(back.ranges) == n
         assert array_of(back.ranges).tobytes() == a.tobytes()          # nan's bits included
         assert np.array_equal(np.asarray(list(back.ranges)), a, equal_nan=True)
 
 
 @pytest.mark.parametrize("n", [1, 17, 300])
+def test_a_packed_array_of_any_size_is_read(n):
+    a = np.random.default_rng(n).uniform(0.0, 30.0, n)
+    a[: min(n, len(EDGE))] = np.abs(EDGE[: min(n, len(EDGE))])
+    d = scan(a.tolist()).model_dump()
+    d["ranges"] = packed(a)
+    back = codec.decode(SCAN, msgpack.packb(d, use_bin_type=True))
+    assert type(back.ranges) is Rows and array_of(back.ranges).tobytes() == a.tobytes()
+
+
+@pytest.mark.parametrize("n", [1, 300, PACK_MIN_VALUES // 2, 2000])
 def test_static_points_and_segments_round_trip(n):
     rng = np.random.default_rng(n)
     pts = rng.normal(size=(n, 2)) * 10.0 ** rng.integers(-300, 300, (n, 2))
@@ -57,7 +72,11 @@ def test_static_points_and_segments_round_trip(n):
     for p, s in ((rows(pts), rows(seg)), (pts.tolist(), seg.tolist())):
         msg = m.ObstacleList(stamp=1.0, seq=4, static_points=p, static_segments=s)
         w = wire(msg)
-        assert w["static_points"]["shape"] == [n, 2] and w["static_segments"]["shape"] == [n, 4]
+        for name, c in (("static_points", 2), ("static_segments", 4)):
+            if n * c >= PACK_MIN_VALUES:
+                assert w[name]["shape"] == [n, c]
+            else:
+                assert w[name] == (pts if c == 2 else seg).tolist()
         back = codec.decode(OBSTACLES, codec.encode(msg))
         assert back == msg
         assert array_of(back.static_points).tobytes() == pts.tobytes()

@@ -16,6 +16,7 @@ from shared.messages import ObstacleList, Pose2D, TrackedObstacle
 from shared.topics import OBSTACLES
 from shared.trusted import trusted
 from shared.trusted_rows import Rows, array_of, floats, kept_array, packed, rows
+from shared.packed import PACK_MIN_VALUES
 from tests.test_codec import dumped
 
 
@@ -48,8 +49,9 @@ def test_rows_are_packed_as_msgpack_packs_their_lists(n):
     assert codec.encode(msg) == dumped(msg)
     back = codec.decode(OBSTACLES, codec.encode(msg))
     assert back == msg and back.model_dump() == msg.model_dump()
-    assert type(back.static_points) is (Rows if n else list)       # packed: keeps its array
-    if n:
+    packed_form = 2 * n >= PACK_MIN_VALUES
+    assert type(back.static_points) is (Rows if packed_form else list)   # keeps its array
+    if packed_form:
         assert array_of(back.static_points).tobytes() == pts.tobytes()
 
 
@@ -129,7 +131,8 @@ def test_a_sensed_scan_keeps_its_ranges_and_the_tracker_reads_them():
     payload = codec.encode(scan)
     assert payload == dumped(scan)
     back = codec.decode(SCAN, payload)
-    assert type(back.ranges) is Rows and back == scan
+    assert back == scan
+    assert type(back.ranges) is (Rows if len(scan.ranges) >= PACK_MIN_VALUES else list)
     a, b = scan_points(scan), scan_points(back)
     for f in ("xy", "r", "a", "beam", "view"):
         assert getattr(a, f).tobytes() == getattr(b, f).tobytes()
