@@ -12,7 +12,7 @@ from typing import TypeVar
 import msgpack
 from pydantic import BaseModel, ValidationError
 
-from .packed import packed_fields, wire_value
+from .packed import PACK_MIN_VALUES, packed_fields, wire_value
 from .topics import Topic
 from .trusted_rows import Rows, packed
 
@@ -40,18 +40,17 @@ def encode(msg: BaseModel) -> bytes:
     each nested model becomes the map of its fields (:func:`_plain`); rows of floats a core
     made from an array (``shared.trusted_rows.Rows``) are written from the array, packed or
     as the bytes of their lists."""
-    spec = packed_fields(type(msg))
-    if spec:
-        fields = dict(_plain(msg))                  # a copy: the message is not changed
-        for name, sp in spec.items():
-            if name in fields:
-                fields[name] = wire_value(fields[name], sp)
-    elif any(type(v) is Rows for v in msg.__dict__.values()):
-        fields = _plain(msg)
-    else:
-        return msgpack.packb(msg, use_bin_type=True, default=_plain)
+    fields = msg.__dict__
+    for name, sp in packed_fields(type(msg)).items():
+        v = fields.get(name)
+        if v is not None and len(v) * (sp.columns or 1) >= PACK_MIN_VALUES:
+            if fields is msg.__dict__:
+                fields = dict(_plain(msg))          # a copy: the message is not changed
+            fields[name] = wire_value(v, sp)
     if any(type(v) is Rows for v in fields.values()):
-        return _encode_with_rows(fields)
+        return _encode_with_rows(_plain(msg) if fields is msg.__dict__ else fields)
+    if fields is msg.__dict__:
+        return msgpack.packb(msg, use_bin_type=True, default=_plain)
     return msgpack.packb(fields, use_bin_type=True, default=_plain)
 
 
@@ -138,7 +137,9 @@ def decode_as(model: type[M], payload: bytes | bytearray | memoryview, name: str
     try:
         return model.model_validate(obj)
     except ValidationError as exc:
-        first = exc.errors()[0]
+        errors = exc.errors()        # a packed map's own error before the list form's
+        first = next((e for e in errors if "packed" in e["loc"] and e["type"] != "dict_type"),
+                     errors[0])
         loc = ".".join(str(p) for p in first["loc"])
         raise DecodeError(name, "validation", f"{loc}: {first['msg']}") from None
     except (ValueError, TypeError, RecursionError) as exc:

@@ -25,7 +25,6 @@ from .packed import PackedFloats
 SCHEMA_VERSION = 1
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
-_ABOVE_ZERO = (0.0).__gt__          # 0 > r: a negative value (one C call per value)
 
 # Float arrays carried as packed bytes on the wire (shared/packed.py); lists in Python.
 Ranges = Annotated[list[Annotated[float, Field(allow_inf_nan=True)]], PackedFloats(0, finite=False)]
@@ -198,7 +197,7 @@ class LaserScan(Message):
             raise ValueError(
                 f"ranges has {n} values but the angles give {expected:.1f} beams"
             )
-        if any(map(_ABOVE_ZERO, self.ranges)):          # some r < 0 (NaN is not)
+        if any(r < 0.0 for r in self.ranges):
             raise ValueError("negative range")
         if self.intensities and len(self.intensities) != n:
             raise ValueError("intensities and ranges differ in length")

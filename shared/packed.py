@@ -63,22 +63,18 @@ class PackedFloats:
         return "[N]" if self.columns == 0 else f"[N, {self.columns}]"
 
     def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler):
+        """The packed map (a Python function, called only for a map) or else the list
+        form, validated by pydantic-core itself (no Python call for a list)."""
         inner = handler(source)                       # the list form: pydantic's own checks
-
-        def validate(value: Any, nxt: core_schema.ValidatorFunctionWrapHandler) -> Any:
-            if type(value) is dict:                   # the packed form, from the wire
-                return self.rows(from_wire(value, self))
-            a = kept_array(value)                     # a Rows a core made from an array
-            if a is not None and self.shape_ok(a):
-                self.check(a)
-                return value
-            return nxt(value)
-
-        return core_schema.no_info_wrap_validator_function(validate, inner)
+        packed = core_schema.no_info_after_validator_function(
+            lambda obj: self.rows(from_wire(obj, self)), core_schema.dict_schema())
+        return core_schema.union_schema([(inner, "list"), (packed, "packed")],
+                                        mode="left_to_right", metadata={"packed_list": inner})
 
     def __get_pydantic_json_schema__(self, schema: Any, handler: Any) -> dict:
         """The list form or the packed map (a recording's channel schema says both)."""
-        return {"anyOf": [handler(schema), {
+        listed = handler(schema["metadata"]["packed_list"])
+        return {"anyOf": [listed, {
             "type": "object", "required": list(KEYS),
             "description": f"packed: {self.want()} little-endian floats, row major",
             "properties": {"dtype": {"enum": list(_DTYPES)},
@@ -110,7 +106,7 @@ def from_wire(obj: dict, spec: PackedFloats) -> np.ndarray:
                                           "keys": sorted(map(str, obj))}) from None
     c, n = spec.columns, a.size
     if shape != ([n] if c == 0 else [n // c, c]) or (c and n % c):
-        raise PydanticCustomError("packed_shape", "shape {shape!r} for {n} values, expected "
+        raise PydanticCustomError("packed_shape", "shape {shape} for {n} values, expected "
                                   "{want}", {"shape": shape, "n": n, "want": spec.want()})
     return a.reshape(shape).astype(np.float64)     # a copy; float32 -> float64: exact
 

@@ -135,6 +135,7 @@ def test_a_malformed_packed_scan_is_dropped_and_counted(case):
     rx.drain()
     st = rx.stats.topics[SCAN.key()]
     assert st.malformed == {"validation": 1} and st.handled == 1
+    assert "range" in rx.stats.last_error                         # names the field or its rule
     assert len(got) == 1 and got[0].ranges == [1.0, 2.0, 3.0]
 
 

@@ -79,10 +79,10 @@ def test_a_changed_message_is_packed_from_what_it_holds():
         assert other == msg and codec.encode(other) == dumped(msg)
 
 
-def test_rows_in_a_validated_message_are_checked_and_kept():
+def test_rows_in_a_validated_message_are_checked_lists():
     pts = np.arange(6.0).reshape(3, 2)
     msg = ObstacleList(stamp=0.0, static_points=rows(pts))
-    assert msg.static_points == pts.tolist() and array_of(msg.static_points) is pts
+    assert msg.static_points == pts.tolist() and type(msg.static_points) is list
     assert codec.encode(msg) == dumped(msg)
     assert Rows is not list and not isinstance([], Rows)
     bad = pts.copy()
