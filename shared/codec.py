@@ -37,21 +37,26 @@ def encode(msg: BaseModel) -> bytes:
     (``shared.packed``) of at least ``PACK_MIN_VALUES`` values is written as its packed
     map). msgpack walks the
     message itself: lists, numbers and strings are packed as they are held (no copy),
-    each nested model becomes the map of its fields (:func:`_plain`); rows of floats a core
-    made from an array (``shared.trusted_rows.Rows``) are written from the array, packed or
-    as the bytes of their lists."""
-    fields = msg.__dict__
-    for name, sp in packed_fields(type(msg)).items():
-        v = fields.get(name)
-        if v is not None and len(v) * (sp.columns or 1) >= PACK_MIN_VALUES:
-            if fields is msg.__dict__:
-                fields = dict(_plain(msg))          # a copy: the message is not changed
-            fields[name] = wire_value(v, sp)
-    if any(type(v) is Rows for v in fields.values()):
-        return _encode_with_rows(_plain(msg) if fields is msg.__dict__ else fields)
-    if fields is msg.__dict__:
-        return msgpack.packb(msg, use_bin_type=True, default=_plain)
-    return msgpack.packb(fields, use_bin_type=True, default=_plain)
+    each nested model becomes the map of its fields (:func:`_plain`); a packed field from
+    the array a core made it from (``shared.trusted_rows.Rows``) when it has one; in a
+    message without packed fields, Rows are written from their arrays (the bytes of their
+    lists)."""
+    spec = packed_fields(type(msg))
+    if spec:
+        fields = msg.__dict__
+        for name, sp in spec.items():
+            v = fields.get(name)
+            if v is not None and len(v) * (sp.columns or 1) >= PACK_MIN_VALUES:
+                if fields is msg.__dict__:
+                    fields = dict(_plain(msg))      # a copy: the message is not changed
+                fields[name] = wire_value(v, sp)
+        # shorter arrays: msgpack walks their lists (in a service, caches cold, cheaper
+        # than writing them from their arrays: docs/benchmarks.md)
+        return msgpack.packb(msg if fields is msg.__dict__ else fields, use_bin_type=True,
+                             default=_plain)
+    if any(type(v) is Rows for v in msg.__dict__.values()):
+        return _encode_with_rows(_plain(msg))
+    return msgpack.packb(msg, use_bin_type=True, default=_plain)
 
 
 def _encode_with_rows(fields: dict) -> bytes:
