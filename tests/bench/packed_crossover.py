@@ -1,7 +1,9 @@
 """Where the packed form pays (shared/packed.py ``PACK_MIN_VALUES``): decode (msgpack +
 validation) of a scan's ranges and of an obstacle list's static points, as lists and as
 packed arrays, with the caches cold as in a service (a 32 MB array summed before each
-call, as a core's work evicts the codec's code and data), p50 us.
+call, as a core's work evicts the codec's code and data), p50 us; and the encoding of
+the shorter arrays: msgpack walking their lists (``codec.encode``) against writing them
+from their arrays (``trusted_rows.packed``, the same bytes).
 
     python -m tests.bench.packed_crossover
 """
@@ -46,7 +48,13 @@ def points_payload(n: int, packed: bool) -> bytes:
 
 
 def run() -> dict:
+    from shared import codec as c
+    from tests.bench.codec_costs import obstacles, scan
+
     out = {}
+    for name, msg in (("encode: scan 360", scan(360)), ("encode: obstacles 3/60", obstacles(3, 60))):
+        out[name] = {"list_us": cold_us(lambda: c.encode(msg)),
+                     "packed_us": cold_us(lambda: c._encode_with_rows(c._plain(msg)))}
     for what, topic, make, sizes in (("ranges", SCAN, scan_payload, (360, 720, 1440, 2880)),
                                      ("static points", OBSTACLES, points_payload, (60, 300, 600, 1200))):
         for n in sizes:
@@ -58,4 +66,5 @@ def run() -> dict:
 
 if __name__ == "__main__":
     for name, r in run().items():
-        print(f"{name:20s} list {r['list_us']:7.1f} us  packed {r['packed_us']:7.1f} us")
+        print(f"{name:24s} list {r['list_us']:7.1f} us  packed / from the array "
+              f"{r['packed_us']:7.1f} us")
