@@ -12,6 +12,7 @@ from typing import TypeVar
 import msgpack
 from pydantic import BaseModel, ValidationError
 
+from .packed import PACK_MIN_VALUES, packed_fields, wire_value
 from .topics import Topic
 from .trusted_rows import Rows, packed
 
@@ -32,20 +33,36 @@ class DecodeError(ValueError):
 
 def encode(msg: BaseModel) -> bytes:
     """Message -> msgpack bytes (a map of field name to value, in field order: the bytes
-    of ``msg.model_dump(mode="python")``). msgpack walks the message itself: lists,
-    numbers and strings are packed as they are held (no copy), each nested model becomes
-    the map of its fields (:func:`_plain`); rows of floats a core made from an array
-    (``shared.trusted_rows.Rows``) are written from the array, the same bytes."""
+    of ``msg.model_dump(mode="python")``, except that a float array field declared packed
+    (``shared.packed``) of at least ``PACK_MIN_VALUES`` values is written as its packed
+    map). msgpack walks the
+    message itself: lists, numbers and strings are packed as they are held (no copy),
+    each nested model becomes the map of its fields (:func:`_plain`); a packed field from
+    the array a core made it from (``shared.trusted_rows.Rows``) when it has one; in a
+    message without packed fields, Rows are written from their arrays (the bytes of their
+    lists)."""
+    spec = packed_fields(type(msg))
+    if spec:
+        fields = msg.__dict__
+        for name, sp in spec.items():
+            v = fields.get(name)
+            if v is not None and len(v) * (sp.columns or 1) >= PACK_MIN_VALUES:
+                if fields is msg.__dict__:
+                    fields = dict(_plain(msg))      # a copy: the message is not changed
+                fields[name] = wire_value(v, sp)
+        # shorter arrays: msgpack walks their lists (in a service, caches cold, cheaper
+        # than writing them from their arrays: docs/benchmarks.md)
+        return msgpack.packb(msg if fields is msg.__dict__ else fields, use_bin_type=True,
+                             default=_plain)
     if any(type(v) is Rows for v in msg.__dict__.values()):
-        return _encode_with_rows(msg)
+        return _encode_with_rows(_plain(msg))
     return msgpack.packb(msg, use_bin_type=True, default=_plain)
 
 
-def _encode_with_rows(msg: BaseModel) -> bytes:
-    """``encode`` of a message with ``Rows`` fields: the map of its fields written in
+def _encode_with_rows(fields: dict) -> bytes:
+    """``encode`` of a message's fields with ``Rows`` among them: the map written in
     runs, the fields between Rows packed together (a map's pairs without its header), each
-    Rows from its array (``trusted_rows.packed``)."""
-    fields = _plain(msg)
+    Rows from its array (``trusted_rows.packed``: the bytes of its list)."""
     pack = _packer().pack
     n = len(fields)
     out: list = [bytes((0x80 | n,)) if n < 16 else b"\xde" + n.to_bytes(2, "big")]
@@ -125,7 +142,9 @@ def decode_as(model: type[M], payload: bytes | bytearray | memoryview, name: str
     try:
         return model.model_validate(obj)
     except ValidationError as exc:
-        first = exc.errors()[0]
+        errors = exc.errors()        # a packed map's own error before the list form's
+        first = next((e for e in errors if "packed" in e["loc"] and e["type"] != "dict_type"),
+                     errors[0])
         loc = ".".join(str(p) for p in first["loc"])
         raise DecodeError(name, "validation", f"{loc}: {first['msg']}") from None
     except (ValueError, TypeError, RecursionError) as exc:

@@ -8,18 +8,28 @@ Every message carries ``v`` (schema version) and ``stamp`` (simulation time of t
 and ``seq`` (the world step it belongs to; -1 when not tied to a step).
 
 The msgpack layout of each message is its ``model_dump()``: a map from field name to
-value, nested models as maps, lists as arrays. See README "Message layouts".
+value, nested models as maps, lists as arrays; except the float array fields declared
+below with :class:`shared.packed.PackedFloats` (``Ranges``, ``Points``, ``Segments``),
+which from ``shared.packed.PACK_MIN_VALUES`` values on are written as packed little-endian
+bytes with their dtype and shape (either form is read). See README "Message layouts".
 """
 from __future__ import annotations
 
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from .packed import PackedFloats
 
 SCHEMA_VERSION = 1
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+# Float arrays carried as packed bytes on the wire (shared/packed.py); lists in Python.
+Ranges = Annotated[list[Annotated[float, Field(allow_inf_nan=True)]], PackedFloats(0, finite=False)]
+Points = Annotated[list[list[float]], PackedFloats(2)]         # [[x, y], ...]
+Segments = Annotated[list[list[float]], PackedFloats(4)]       # [[x1, y1, x2, y2], ...]
 
 
 class Message(BaseModel):
@@ -163,10 +173,10 @@ class LaserScan(Message):
     scan_time: float = Field(0.0, ge=0.0, description="time between scans, s")
     range_min: float = Field(..., ge=0.0, description="minimum valid range, length unit")
     range_max: float = Field(..., gt=0.0, description="maximum valid range, length unit")
-    ranges: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(
+    ranges: Ranges = Field(
         ..., fail_fast=True, description="measured ranges, length unit; +inf = no return"
     )
-    intensities: list[Annotated[float, Field(allow_inf_nan=True)]] = Field(
+    intensities: Ranges = Field(
         default_factory=list, fail_fast=True, description="beam intensities, sensor units (optional)")
     pose: Pose2D = Field(..., description="sensor pose in the world frame at stamp")
     unit: LengthUnit = Field("m", description="length unit of ranges and pose (default metres, "
@@ -213,11 +223,11 @@ class TrackedObstacle(Part):
     vx: float = Field(0.0, description="estimated velocity x, length unit/s")
     vy: float = Field(0.0, description="estimated velocity y, length unit/s")
     pos_cov: list[float] = Field(
-        default_factory=lambda: [0.0, 0.0, 0.0, 0.0],
+        default_factory=lambda: [0.0, 0.0, 0.0, 0.0], min_length=4, max_length=4,
         description="2x2 position covariance, row major, length unit^2",
     )
     vel_cov: list[float] = Field(
-        default_factory=lambda: [0.0, 0.0, 0.0, 0.0],
+        default_factory=lambda: [0.0, 0.0, 0.0, 0.0], min_length=4, max_length=4,
         description="2x2 velocity covariance, row major, (length unit/s)^2",
     )
     shape: Literal["circle", "box"] = Field("circle", description="fitted extent")
@@ -229,14 +239,7 @@ class TrackedObstacle(Part):
     approaching: bool = Field(False, description="true when closing in on the robot")
     age: int = Field(0, ge=0, description="scans since the track was born")
     hits: int = Field(0, ge=0, description="scans in which it was detected")
-    confirmed: bool = True
-
-    @field_validator("pos_cov", "vel_cov")
-    @classmethod
-    def _four(cls, v: list[float]) -> list[float]:
-        if len(v) != 4:
-            raise ValueError("a 2x2 covariance has 4 values")
-        return v
+    confirmed: bool = True       # (a covariance's 4 values: checked by the schema itself)
 
 
 class ObstacleList(Message):
@@ -259,11 +262,11 @@ class ObstacleList(Message):
     obstacles: list[TrackedObstacle] = Field(default_factory=list, fail_fast=True,
                                              description="tracked obstacles")
     unit: LengthUnit = Field("m", description="length unit of every length in this message")
-    static_points: list[list[float]] = Field(
+    static_points: Points = Field(
         default_factory=list, fail_fast=True,
         description="static returns of the scan, [[x, y], ...], world frame, length unit")
     static_sigma: float = Field(0.0, ge=0.0, description="1-sigma position uncertainty of a static point, length unit")
-    static_segments: list[list[float]] = Field(
+    static_segments: Segments = Field(
         default_factory=list, fail_fast=True,
         description="seen static surface between neighbouring returns, [[x1, y1, x2, y2], ...], length unit")
 
