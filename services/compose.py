@@ -27,7 +27,7 @@ from shared.topics import CLOCK, CMD, OBSTACLES, ODOM, SCAN, TARGET, TRUTH
 
 from . import registry
 from .planner.guard import CommandGuard, for_base
-from .world.drive import body_of
+from .world.drive import body_of, turn_of
 
 RESULT_KEYS = ("outcome", "path_length", "arrival_time", "straight_distance", "min_clearance",
                "steps", "plan_ms_p50", "plan_ms_p99")
@@ -188,7 +188,8 @@ def run_episode(scenario: str | Path | Scenario, seed: int | None = None, planne
         cmd = rt(CMD, cmd)
         ep.events.extend([*out.events, *guarded])
         ep.commands.append((k, cmd.vx, cmd.vy, cmd.status))
-        world.step(cmd.vx, cmd.vy, cmd_status=cmd.status, plan_ms=cmd.plan_ms, body=body_of(cmd))
+        world.step(cmd.vx, cmd.vy, cmd_status=cmd.status, plan_ms=cmd.plan_ms, body=body_of(cmd),
+                   turn=turn_of(cmd))
         if on_step is not None:
             on_step(k)
     ep.trajectory.append((world.k, *map(float, world.p)))

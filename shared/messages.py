@@ -93,6 +93,8 @@ class RobotTruth(Part):
     vx: float = Field(0.0, description="length unit/s")
     vy: float = Field(0.0, description="length unit/s")
     radius: float = Field(..., gt=0.0, description="robot disc radius, length unit")
+    theta: float = Field(0.0, description="heading, world frame, rad (a laser mounted on the "
+                         "robot turns with it)")
 
 
 class TargetTruth(Part):
@@ -140,7 +142,8 @@ class Odometry(Message):
     omega: float = Field(0.0, description="heading rate, rad/s")
     drive: Literal["holonomic", "unicycle"] = Field(
         "holonomic", description="base type: holonomic disc or differential drive (unicycle)")
-    max_omega: float = Field(0.0, ge=0.0, description="maximum heading rate, rad/s (0: no limit / holonomic)")
+    max_omega: float = Field(0.0, ge=0.0, description="maximum heading rate, rad/s (0: no limit, "
+                             "or a holonomic base whose heading does not turn)")
     max_accel: float = Field(0.0, ge=0.0, description="maximum linear acceleration, length unit/s^2 (0: no limit)")
     forward: float = Field(0.0, description="body frame: forward speed (unicycle), length unit/s")
 
@@ -281,15 +284,17 @@ class RingSensorState(Message):
 class VelocityCommand(Message):
     """goanav/<robot>/cmd: velocity command for step ``seq``.
 
-    ``frame="world"``: holonomic world-frame (vx, vy). ``frame="body"``: a differential
-    drive's forward speed ``forward`` and turn rate ``omega`` (vx, vy ignored).
+    ``frame="world"``: holonomic world-frame (vx, vy), and ``omega`` the heading's turn
+    rate (0: the heading is kept). ``frame="body"``: a differential drive's forward speed
+    ``forward`` and turn rate ``omega`` (vx, vy ignored).
     """
 
     vx: float = Field(0.0, description="commanded velocity x, world frame, length unit/s")
     vy: float = Field(0.0, description="commanded velocity y, world frame, length unit/s")
     frame: Literal["world", "body"] = Field("world", description="which fields command the base")
     forward: float = Field(0.0, description="body frame: forward speed, length unit/s")
-    omega: float = Field(0.0, description="body frame: turn rate, rad/s (counter-clockwise)")
+    omega: float = Field(0.0, description="turn rate, rad/s (counter-clockwise); world frame: "
+                         "a holonomic base turns its heading at this rate (its translation is vx, vy)")
     planner: str = Field("", description="logical name of the planner that made it")
     status: Literal["straight", "optimised", "blocked", "stale", "arrived", "idle"] = "straight"
     plan_ms: float = Field(0.0, ge=0.0, description="wall time the planner took for this command, ms")

@@ -43,6 +43,10 @@ class SensorSpec(Strict):
     noise_std_abs: float = Field(0.0, ge=0.0, description="additive range noise std, length unit")
     dropout: float = Field(0.0, ge=0.0, le=1.0, description="probability a beam returns nothing")
     rate_hz: float | None = Field(None, gt=0.0, description="scans per second; None = one per world step")
+    mount: Literal["world", "robot"] = Field(
+        "world", description="world: the laser keeps a fixed heading in the world frame "
+        "(sensing's heading_deg); robot: it turns with the robot's heading (heading_deg is then "
+        "its yaw on the robot)")
 
     def min_range(self, robot_radius: float) -> float:
         """The minimum range in force for a robot of this radius (length unit)."""
@@ -337,11 +341,12 @@ class RobotSpec(_Model):
     max_speed: float = Field(..., gt=0.0, description="length unit/s")
     drive: Literal["holonomic", "unicycle"] = Field(
         "holonomic", description="velocity command model: holonomic disc or differential drive")
-    max_omega: float | None = Field(None, gt=0.0, description="unicycle: maximum turn rate, rad/s "
-                                    "(default max_speed / radius: wheels at the disc's rim)")
+    max_omega: float | None = Field(None, gt=0.0, description="maximum turn rate, rad/s "
+                                    "(default max_speed / radius: wheels at the disc's rim); "
+                                    "holonomic: of its heading, turned by the command's omega")
     max_accel: float | None = Field(None, gt=0.0, description="unicycle: maximum linear "
                                     "acceleration, length unit/s^2 (default: no limit)")
-    start_heading_deg: float = Field(0.0, description="unicycle: heading at t = 0, degrees "
+    start_heading_deg: float = Field(0.0, description="heading at t = 0, degrees "
                                      "counter-clockwise from +x")
 
 

@@ -15,9 +15,10 @@ Conventions
   ``angle_increment = 2 pi / n`` (the first beam is not repeated at +pi); a smaller field
   of view spans ``[-fov/2, +fov/2]`` with both ends included (``fov / (n - 1)`` apart).
   A single beam points straight ahead.
-* The sensor sits at the robot centre. The robot truth has no heading, so the sensor
-  frame is rotated by a fixed ``heading`` (rad, world frame, default 0: sensor frame =
-  world frame).
+* The sensor sits at the robot centre. Its frame is rotated by a fixed ``heading`` (rad,
+  world frame, default 0: sensor frame = world frame); with ``sensor.mount: robot`` it is
+  on the robot, turned by the robot truth's heading ``theta`` too (``heading`` is then
+  its yaw on the robot).
 * The origin inside (or on the boundary of) a shape gives range 0 for every beam in
   :func:`cast_rays`; the scan then reports those beams as no return when ``range_min > 0``
   (a real laser is blind inside an obstacle), or 0 (= invalid in the scan contract).
@@ -245,9 +246,25 @@ class SensingCore:
             raise ValueError(f"range_min {self.spec.range_min} must be below range_max "
                              f"{self.spec.range_max}")
         self.layout = beam_layout(self.spec.beams, self.spec.fov_deg)
-        a = self.heading + self.layout.angles()                   # world-frame beam angles
-        self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)    # unit beam directions (B, 2)
+        self._facing = math.nan
+        self._dirs = self.directions(self.heading)
         self.reset()
+
+    def directions(self, facing: float) -> np.ndarray:
+        """Unit beam directions (B, 2), world frame, of the laser facing ``facing`` rad;
+        kept for the last facing (a laser that does not turn has one)."""
+        if facing != self._facing:
+            a = facing + self.layout.angles()                     # world-frame beam angles
+            self._dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
+            self._facing = facing
+        return self._dirs
+
+    def facing(self, truth: WorldTruth) -> float:
+        """The laser's heading in the world frame, rad: ``heading``, plus the robot's own
+        with ``mount: robot``."""
+        if self.spec.mount == "robot":
+            return float(self.heading + truth.robot.theta)
+        return self.heading
 
     def reset(self) -> None:
         """Forget the last truth and restart the noise stream (a new episode)."""
@@ -309,8 +326,9 @@ class SensingCore:
             self.counts.decimated += 1
             return None
         circles, boxes = truth_shapes(truth) if shapes is None else shapes
-        exact = cast_unit_rays((truth.robot.x, truth.robot.y), self._dirs, circles, boxes,
-                               self.spec.range_max)
+        facing = self.facing(truth)
+        exact = cast_unit_rays((truth.robot.x, truth.robot.y), self.directions(facing), circles,
+                               boxes, self.spec.range_max)
         range_min = min(self.spec.min_range(truth.robot.radius),  # default: R / 3
                         0.999 * self.spec.range_max)              # (below range_max)
         ranges = self.measure(exact, range_min)
@@ -318,7 +336,7 @@ class SensingCore:
         self.last_scan_stamp = truth.stamp
         self.counts.scans += 1
         lay = self.layout
-        pose = dict(x=truth.robot.x, y=truth.robot.y, theta=self.heading)
+        pose = dict(x=truth.robot.x, y=truth.robot.y, theta=facing)
         given = dict(stamp=truth.stamp, seq=truth.seq, frame_id="laser",
                      angle_min=lay.angle_min, angle_max=lay.angle_max,
                      angle_increment=lay.angle_increment, time_increment=0.0,

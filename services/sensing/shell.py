@@ -70,8 +70,8 @@ class Settings(ServiceSettings):
                              "default the seed the world announces on the truth")
     sensor: SensorSpec | None = Field(None, description="sensor fields overriding the "
                                       "scenario's (only the fields given are applied)")
-    heading_deg: float = Field(0.0, description="fixed sensor heading in the world frame, "
-                               "degrees (the robot truth has no heading)")
+    heading_deg: float = Field(0.0, description="sensor heading in the world frame, degrees "
+                               "(with sensor.mount robot: its yaw on the robot)")
     report_period_s: float = Field(5.0, gt=0.0, description="at most one 'info' event per "
                                    "this many wall seconds when bad truth input was dropped")
 

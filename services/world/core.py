@@ -29,7 +29,7 @@ from shared.messages import (Clock, Event, ObstacleTruth, Odometry, RobotTruth, 
 from shared.scenario import ResolvedWorld, Scenario
 from shared.trusted import trusted
 
-from .drive import make_base
+from .drive import make_base, turn_limit, wrap
 from .motion import MotionSet
 
 OUTCOMES = ("success", "collision", "timeout", "blocked")
@@ -148,6 +148,8 @@ class WorldCore:
                             for st in self._obs_static]          # x, y, vx, vy: set per truth
         self.straight_distance = self.world.straight_distance
         self.base = make_base(sc.robot)   # None: holonomic disc; else a unicycle (drive.py)
+        self.max_omega = turn_limit(sc.robot)   # rad/s: the holonomic heading's turn limit
+        self.theta0 = math.radians(sc.robot.start_heading_deg)
         self._plain = _plain_constants(self)   # then the messages are built trusted
         self.reset()
 
@@ -178,8 +180,14 @@ class WorldCore:
         c0 = self._swept(self.p[None].repeat(2, 0), np.stack([self.obs_p, self.obs_p]))
         self.min_clearance = float(c0.min()) if c0.size else math.inf
         self.min_wall_clearance = self._wall_clearance(self.p[None])[0]
+        self.theta, self.omega = self.theta0, 0.0   # holonomic heading (rad), its rate (rad/s)
         if self.base is not None:
             self.base.reset()
+
+    @property
+    def heading(self) -> float:
+        """The robot's heading, world frame, rad: the unicycle's, or the holonomic one."""
+        return float(self.base.theta) if self.base is not None else float(self.theta)
 
     @property
     def t(self) -> float:
@@ -201,14 +209,16 @@ class WorldCore:
 
     def step(self, cmd_vx: float, cmd_vy: float, cmd_status: str | None = None,
              plan_ms: float | None = None, deadline_missed: bool = False,
-             body: tuple[float, float] | None = None) -> str:
+             body: tuple[float, float] | None = None, turn: float = 0.0) -> str:
         """Apply the velocity command (length unit/s) for one dt and advance to k + 1.
 
         ``cmd_status``: status of the planner command applied (None: no command this
         step); ``plan_ms``: its planning time, ms (counted in the percentiles);
         ``deadline_missed``: the lockstep command did not come in time (the robot holds).
         ``body``: a body-frame command (forward speed, length unit/s; turn rate, rad/s)
-        instead of (cmd_vx, cmd_vy) (see :meth:`_robot_path`).
+        instead of (cmd_vx, cmd_vy) (see :meth:`_robot_path`). ``turn``: a holonomic base's
+        heading rate, rad/s (a world-frame command's omega), limited to ``max_omega``; the
+        heading turns by it over the step (a laser on the robot turns with it).
         Returns the status: "running" or the outcome. A finished episode does not move.
         """
         if self.done:
@@ -250,6 +260,11 @@ class WorldCore:
                 self.turning += abs(float(wrap_angle(h - self._heading)))
             self._heading = h
         v = self._commit_base(TH, last + 1, fw)
+        if self.base is None:
+            w = float(turn) if math.isfinite(turn) else 0.0
+            self.omega = max(-self.max_omega, min(self.max_omega, w))
+            if self.omega != 0.0:
+                self.theta = wrap(self.theta + self.omega * self.dt)
         self.p, self.v = p_new, v
         self.k += 1
         self.obs_p, self.obs_v = PV[-1, :-1], VV[-1, :-1]
@@ -289,6 +304,7 @@ class WorldCore:
         self.status = status
         self.detail = detail
         self.v = np.zeros(2)
+        self.omega = 0.0
         if self.base is not None:
             self.base.stop()
 
@@ -407,7 +423,7 @@ class WorldCore:
                    for st, p, v in zip(self._obs_static, P, V)]
         status = "timeout" if self.status == "blocked" else self.status
         robot = dict(x=float(self.p[0]), y=float(self.p[1]), vx=float(self.v[0]),
-                     vy=float(self.v[1]), radius=self.radius)
+                     vy=float(self.v[1]), radius=self.radius, theta=self.heading)
         target = dict(x=float(self.tgt_p[0]), y=float(self.tgt_p[1]), vx=float(self.tgt_v[0]),
                       vy=float(self.tgt_v[1]), tolerance=self.tolerance)
         given = dict(stamp=self.t, seq=self.k, unit=self.unit, bounds=self._bounds_msg)
@@ -424,8 +440,11 @@ class WorldCore:
                      vx=float(self.v[0]), vy=float(self.v[1]), radius=self.radius,
                      max_speed=self.max_speed, dt=self.dt, geofence=self._bounds_msg,
                      unit=self.unit)
+        if b is None:                           # a holonomic heading turned by omega
+            given.update(theta=float(self.theta), omega=float(self.omega),
+                         max_omega=float(self.max_omega))
         if b is None and self._plain and _finite(self.t, given["x"], given["y"], given["vx"],
-                                                 given["vy"]):
+                                                 given["vy"], given["max_omega"]):
             return trusted(Odometry, given)
         extra = {} if b is None else dict(
             theta=b.theta, omega=b.omega, forward=b.v, drive="unicycle",

@@ -142,3 +142,14 @@ def make_base(robot) -> UnicycleBase | None:
 def body_of(cmd) -> tuple[float, float] | None:
     """(forward, omega) of a body-frame VelocityCommand, None for a world-frame one."""
     return (cmd.forward, cmd.omega) if getattr(cmd, "frame", "world") == "body" else None
+
+
+def turn_of(cmd) -> float:
+    """The heading's turn rate (rad/s) a world-frame VelocityCommand asks of a holonomic
+    base (its ``omega``; 0 for a body-frame one, whose omega is the unicycle's)."""
+    return float(getattr(cmd, "omega", 0.0)) if getattr(cmd, "frame", "world") == "world" else 0.0
+
+
+def turn_limit(robot) -> float:
+    """A robot spec's turn-rate limit, rad/s: ``max_omega``, default max_speed / radius."""
+    return float(robot.max_omega) if robot.max_omega is not None else robot.max_speed / robot.radius

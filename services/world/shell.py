@@ -63,7 +63,7 @@ from shared.topics import CLOCK, CMD, EVENTS, ODOM, TARGET, TRUTH
 from shared.zconfig import build_config
 
 from .core import WorldCore
-from .drive import body_of
+from .drive import body_of, turn_of
 
 log = logging.getLogger("goanav.world")
 
@@ -162,9 +162,10 @@ class WorldNode:
         self.published_at = now
 
     def _advance(self, vx: float, vy: float, status: str | None, plan_ms: float | None,
-                 missed: bool, now: float, body: tuple[float, float] | None = None) -> None:
+                 missed: bool, now: float, body: tuple[float, float] | None = None,
+                 turn: float = 0.0) -> None:
         self.core.step(vx, vy, cmd_status=status, plan_ms=plan_ms, deadline_missed=missed,
-                       body=body)
+                       body=body, turn=turn)
         self.publish_state(now)
         self.step_at = now
         if self.core.done:
@@ -203,7 +204,8 @@ class WorldNode:
             if self.pace_period > 0.0 and now < self.step_at + self.pace_period:
                 self.held = msg                        # applied by tick, at the pace
                 return
-            self._advance(msg.vx, msg.vy, msg.status, msg.plan_ms, False, now, body_of(msg))
+            self._advance(msg.vx, msg.vy, msg.status, msg.plan_ms, False, now, body_of(msg),
+                          turn_of(msg))
             return
         if msg.seq >= 0 and msg.seq <= self.last_cmd_seq:
             self._refuse("stale_cmds", "seq_not_newer", msg)
@@ -247,7 +249,7 @@ class WorldNode:
                 if now >= self.step_at + self.pace_period:
                     self.held = None
                     self._advance(held.vx, held.vy, held.status, held.plan_ms, False, now,
-                                  body_of(held))
+                                  body_of(held), turn_of(held))
             elif s.liveness_s is not None and now - self.step_at >= s.liveness_s:
                 self._fail(now)
             elif now - self.published_at >= s.republish_period_s:
@@ -266,7 +268,7 @@ class WorldNode:
                 self._brake_end(now, cmd)
             plan = None if self.latest_used else cmd.plan_ms
             self.latest_used = True
-            self._advance(cmd.vx, cmd.vy, cmd.status, plan, False, now, body_of(cmd))
+            self._advance(cmd.vx, cmd.vy, cmd.status, plan, False, now, body_of(cmd), turn_of(cmd))
         else:                                                          # brake: no fresh command
             self.latest = None                                         # never applied again
             if self.braking_since is None:

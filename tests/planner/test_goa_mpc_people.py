@@ -162,12 +162,15 @@ def _legs(s: float, x0: float, y: float, direction: float, step: float, spacing:
     return [(i, x, y + (k - 0.5) * spacing, v, leg_r) for k, (i, (x, v)) in enumerate(zip(ids, xs))]
 
 
-def _corridor_walk(scale: float, unit: str, people: list[tuple[float, float, float]]):
+def _corridor_walk(scale: float, unit: str, people: list[tuple[float, float, float]],
+                   turns: bool = False):
     """A robot (R = 0.3 scale, 1 scale/s) from x = 4 R to x = 26 R along the middle of a
     corridor 10 R wide; people (x0, y, direction), lengths in R, each two legs (docs/world.md)
     walking at 0.9 x the robot's speed; the laser sees 270 deg about +x, the planner gets
     every leg as a track with its velocity now. Returns the robot's path, the least
-    clearance to a leg over the swept motion, and the longest backward step (scene unit)."""
+    clearance to a leg over the swept motion, and the longest backward step (scene unit).
+    ``turns``: the base turns its heading (max_omega = max_speed / R) by the command's
+    omega and the laser turns with it (goa_mpc/look.py)."""
     R, vmax, dt = 0.3 * scale, 1.0 * scale, 0.25
     fence = m.Bounds(xmin=0.0, xmax=30.0 * R, ymin=0.0, ymax=10.0 * R)
     goal = np.array([26.0 * R, 5.0 * R])
@@ -176,18 +179,22 @@ def _corridor_walk(scale: float, unit: str, people: list[tuple[float, float, flo
     u = 0.9 * vmax
     worst, back, path = math.inf, 0.0, [p.copy()]
     fov = [-0.75 * math.pi, 0.75 * math.pi]
+    theta, headings = 0.0, []
     for k in range(100):
         t = k * dt
         legs = [g for j, (x0, y, d) in enumerate(people)
                 for g in _legs(u * t, x0 * R, y * R, d, 1.0 * R, 0.67 * R, 0.15 * R, (2 * j, 2 * j + 1))]
         tracks = [leg(i, x, y, v * u, r=r) for i, x, y, v, r in legs]
         od = m.Odometry(stamp=t, seq=k, x=float(p[0]), y=float(p[1]), radius=R, max_speed=vmax,
-                        dt=dt, geofence=fence, unit=unit)
+                        dt=dt, geofence=fence, unit=unit, theta=theta,
+                        max_omega=vmax / R if turns else 0.0)
         msg = m.ObstacleList(stamp=t, obstacles=tracks, unit=unit, range_max=30.0 * R, fov=fov,
-                             sensor_pose=m.Pose2D(x=float(p[0]), y=float(p[1]), theta=0.0))
+                             sensor_pose=m.Pose2D(x=float(p[0]), y=float(p[1]), theta=theta))
         out = pl.plan(t, od, m.Target(stamp=t, x=float(goal[0]), y=float(goal[1]), tolerance=R), msg)
         p0 = p.copy()
         p = p + dt * np.array([out.cmd.vx, out.cmd.vy])
+        theta += dt * out.cmd.omega
+        headings.append(theta)
         path.append(p.copy())
         back = max(back, p0[0] - p[0])
         for i, x, y, v, r in legs:                         # swept: start and end of the step
@@ -196,7 +203,7 @@ def _corridor_walk(scale: float, unit: str, people: list[tuple[float, float, flo
                 worst = min(worst, math.hypot(q[0] - x - a * dt * v * u, q[1] - y) - R - r)
         if out.cmd.status == "arrived":
             break
-    return np.array(path), worst, back, goal
+    return np.array(path), worst, back, goal, np.array(headings)
 
 
 @pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
@@ -204,11 +211,24 @@ def test_gives_way_to_two_people_walking_head_on(scale, unit):
     """Two people side by side come head-on: the robot steps aside into the free lane and
     lets them pass, instead of backing away into what it cannot see (before: 0.6 R
     backward steps)."""
-    path, worst, back, goal = _corridor_walk(scale, unit, [(20.0, 3.5, -1.0), (20.0, 6.5, -1.0)])
+    path, worst, back, goal, _ = _corridor_walk(scale, unit, [(20.0, 3.5, -1.0), (20.0, 6.5, -1.0)])
     R = 0.3 * scale
     assert worst > 0.0                                     # never touches a leg
     assert back < 0.25 * R                                 # no backing into the blind sector
     assert float(np.hypot(*(path[-1] - goal))) <= R        # and on to the target
+
+
+@pytest.mark.parametrize("scale, unit", [(1.0, "m"), (100.0, "cm")])
+def test_with_the_laser_turned_to_see_behind_it_still_gives_way_aside(scale, unit):
+    """The same walk with a base that turns its laser (look.py): the heading leaves +x to
+    look behind (the blind sector faces a wall), and the robot still steps aside rather
+    than backing away along its way (look_way), untouched, on to the target."""
+    path, worst, back, goal, th = _corridor_walk(scale, unit, [(20.0, 3.5, -1.0), (20.0, 6.5, -1.0)],
+                                                 turns=True)
+    R = 0.3 * scale
+    assert np.abs(np.cos(th)).min() < math.cos(math.radians(60.0))   # it looked aside
+    assert worst > 0.0 and back < 0.25 * R
+    assert float(np.hypot(*(path[-1] - goal))) <= R
 
 
 

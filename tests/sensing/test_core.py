@@ -225,3 +225,28 @@ def test_unstepped_truth_uses_the_stamp():
 def test_bad_range_limits_are_refused():
     with pytest.raises(ValueError, match="range_min"):
         SensingCore(spec(range_min=30.0, range_max=25.0))
+
+
+def _truth_facing(theta, obstacles):
+    t = truth(obstacles=obstacles)
+    return t.model_copy(update={"robot": t.robot.model_copy(update={"theta": theta})})
+
+
+def test_a_laser_on_the_robot_turns_with_its_heading_and_a_world_one_does_not():
+    behind = [circle(-10, 0, 2)]
+    lay = dict(beams=181, fov_deg=180.0)
+    on_robot = SensingCore(spec(mount="robot", **lay), seed=0)
+    scan = on_robot.scan(_truth_facing(math.pi, behind))
+    assert scan.pose.theta == pytest.approx(math.pi)
+    assert scan.ranges[90] == pytest.approx(8.0)          # the centre beam looks along -x
+    fixed = SensingCore(spec(**lay), seed=0).scan(_truth_facing(math.pi, behind))
+    assert fixed.pose.theta == 0.0 and np.all(np.isinf(fixed.ranges))
+    yawed = SensingCore(spec(mount="robot", **lay), seed=0, heading=math.pi / 2)
+    s2 = yawed.scan(_truth_facing(math.pi / 2, behind))   # mount yaw + heading = pi
+    assert s2.pose.theta == pytest.approx(math.pi) and s2.ranges[90] == pytest.approx(8.0)
+
+
+def test_a_laser_on_a_robot_that_keeps_its_heading_scans_as_a_fixed_one():
+    a = SensingCore(spec(beams=90, fov_deg=270.0), seed=3).scan(truth(obstacles=ROOM))
+    b = SensingCore(spec(beams=90, fov_deg=270.0, mount="robot"), seed=3).scan(truth(obstacles=ROOM))
+    assert a.ranges == b.ranges and a.pose == b.pose

@@ -128,3 +128,32 @@ def test_world_service_applies_body_frame_commands_to_a_unicycle(hub, tmp_path):
     o = odoms[-1]
     assert o.seq == 1 and o.drive == "unicycle" and o.theta == pytest.approx(0.05)
     assert o.forward == 2.0 and o.x == pytest.approx(10.0 + 4.0 * math.sin(0.05))
+
+
+def holonomic_core(**robot) -> WorldCore:
+    return WorldCore(make_scenario(robot={"start": [10.0, 50.0], **robot}), seed=0)
+
+
+def test_a_holonomic_heading_turns_by_the_commands_omega_within_its_limit():
+    core = holonomic_core(start_heading_deg=30.0)            # max_speed 5 / radius 1: 5 rad/s
+    o = core.odom()
+    assert o.drive == "holonomic" and o.theta == pytest.approx(math.radians(30.0))
+    assert o.max_omega == pytest.approx(5.0) and core.truth().robot.theta == o.theta
+    core.step(1.0, 0.0, turn=2.0)
+    o = core.odom()
+    assert o.theta == pytest.approx(math.radians(30.0) + 0.2) and o.omega == 2.0
+    assert (o.x, o.y) == pytest.approx((10.1, 50.0))        # the translation is the command's
+    core.step(0.0, 0.0, turn=-100.0)                         # limited to max_omega
+    assert core.odom().theta == pytest.approx(math.radians(30.0) + 0.2 - 0.5)
+    core.step(0.0, 0.0, turn=math.nan)                       # not finite: kept
+    assert core.odom().omega == 0.0 and core.truth().robot.theta == pytest.approx(
+        math.radians(30.0) - 0.3)
+
+
+def test_a_holonomic_heading_is_kept_without_omega_and_its_limit_is_the_scenarios():
+    core = holonomic_core(max_omega=0.5)
+    for _ in range(5):
+        core.step(2.0, 1.0)
+    assert core.odom().theta == 0.0 and core.truth().robot.theta == 0.0
+    core.step(0.0, 0.0, turn=3.0)
+    assert core.odom().theta == pytest.approx(0.05) and core.odom().max_omega == 0.5

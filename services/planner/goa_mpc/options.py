@@ -121,6 +121,24 @@ class GoaMpcOptions(PlannerOptions):
                                      "where the sensor does not look (its prediction in the "
                                      "blind sector) is coasted while it stays there, at most "
                                      "this long, dt")
+    look: bool = Field(True, description="a holonomic base that turns its heading "
+                       "(odom.max_omega > 0) with a laser that does not look all round and "
+                       "turns with it: the heading is chosen to leave unseen the least space a "
+                       "mover could come from (look.py); false, or a laser all round: the "
+                       "heading is kept")
+    look_way: bool = Field(True, description="while the heading looks elsewhere, the "
+                           "translation keeps out of the blind sector the laser would have "
+                           "facing the route's way (it does not back away along its way; "
+                           "false: out of the one it has)")
+    look_reach_radii: float = Field(16.0, gt=0.0, description="the unseen space counts to "
+                                    "this distance, radii (16: a mover twice as fast as the "
+                                    "robot over the 8 R horizon)")
+    look_margin_deg: float = Field(45.0, ge=0.0, le=180.0, description="the way the robot "
+                                   "goes stays at least this far inside the field of view, deg")
+    look_w_movers: float = Field(0.5, ge=0.0, description="weight of a mover the heading "
+                                 "would lose from view, x (1 - distance / reach)")
+    look_w_turn: float = Field(0.05, ge=0.0, description="weight of the turn, per half turn "
+                               "(keeps a heading among equal ones)")
     stale_after_steps: float = Field(5.0, gt=0.0, description="obstacles older than this "
                                      "(control periods) stop the robot")
     use_unconfirmed: bool = Field(True, description="also avoid tentative tracks")

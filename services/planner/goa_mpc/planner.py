@@ -57,6 +57,7 @@ from ..route import Route, RouteConfig
 from ..trajectory import horizon_samples
 from .candidates import initial_knots, route_row
 from .knowledge import Knowledge
+from .look import Look, way_cone
 from .options import NAME, GoaMpcOptions, options_of
 from .problem import SHRINK, Limits, Problem, rear_speed
 from .stall import StallWatch
@@ -112,6 +113,7 @@ class GoaMpcPlanner(Planner):
         self.route: Route | None = None
         self.known = Knowledge(self.opt)              # static points, scan view, coasting
         self.stall = StallWatch()
+        self.look = Look()                            # the heading of a laser with a blind sector
         self.cycle = 0
 
     @property
@@ -185,8 +187,24 @@ class GoaMpcPlanner(Planner):
         self.stall.check(now, pb, route, seeds[row])               # a way only the grid sees open
         Qe, fe = (Q[0, :, :], res.fitness) if o.debug_swarm else (np.zeros((0, 2)), [])
         ends = np.vstack([route.path[:: max(1, len(route.path) // 40)], Qe]) if o.debug_swarm else Qe
+        turn = self._look(odom, sc, T, p, Q[0], route, movers, obstacles, pb.seen_cone) if o.look else 0.0
         return self._result(now, odom, "optimised", cmd_v, X[0] if lim.uni else None, mode,
-                            chosen=Q[0, 0], swarm=ends, fitness=fe, best=float(f[0]))
+                            chosen=Q[0, 0], swarm=ends, fitness=fe, best=float(f[0]), turn=turn)
+
+    def _look(self, odom, sc, T, p, Q, route, movers, obstacles, cone) -> float:
+        """The heading's turn rate (look.py): the blind sector where the least space is
+        unseen, the way the chosen trajectory goes (or the route's, standing) in view."""
+        o, R = self.opt, sc.radius
+        travel = Q[-1] - p
+        if float(np.hypot(*travel)) <= 0.1 * R:                    # standing: the route's way
+            ahead = route.path[np.hypot(route.path[:, 0] - p[0], route.path[:, 1] - p[1]) > R] \
+                if route.path is not None and len(route.path) else np.zeros((0, 2))
+            travel = ahead[0] - p if len(ahead) else None
+        pts = self.known.seen.points if o.exact_returns else self.points.array()
+        least = math.asin(min(1.0, R / max(sc.max_speed * T, 1e-12)))
+        return self.look.omega(odom, obstacles, cone, least, pts, movers.c[~movers.static],
+                               travel, o.look_reach_radii * R, math.radians(o.look_margin_deg),
+                               o.look_w_movers, o.look_w_turn)
 
     def _route(self, now, odom, sc, p, goal, obstacles, pts, tracks, pts_now, tracks_now
                ) -> Route | None:
@@ -224,7 +242,14 @@ class GoaMpcPlanner(Planner):
         pred = movers.predict(t, infl, fence).prune(p, sc.max_speed * t, R + max(soft, margin))
         self.points.local(p, reach + soft)
         lim = Limits.of(odom, sc, K, J, o.omega_per_radius, o.reverse_frac)
-        cone = blind_cone(obstacles) if o.blind_tolerance_radii is not None else None
+        seen = blind_cone(obstacles)
+        cone = seen if o.blind_tolerance_radii is not None else None
+        least = math.asin(min(1.0, R / max(sc.max_speed * T, 1e-12)))
+        if o.look:
+            self.look.learn(odom, obstacles)          # does the laser turn with the robot?
+        if cone is not None and o.look and o.look_way and self.look.turns is True \
+                and self.look.steers(odom, seen, least):
+            cone = way_cone(cone, route.path, p, R)   # the heading looks; the way is kept
         exact = self.known.exact if o.exact_returns else None
         if exact is not None:
             exact.local(p, reach + soft)
@@ -232,23 +257,23 @@ class GoaMpcPlanner(Planner):
         if o.guard_rank:                       # the guard's own scene: its points, tracks, fence
             gp = self.known.seen.points if o.exact_returns else np.zeros((0, 2))
             guard = Scene.of(odom, obstacles, gp, (2.0 + self.guard_opt.margin_radii) * R + sc.max_speed * dt)
-        rear = rear_speed(cone, math.asin(min(1.0, R / max(sc.max_speed * T, 1e-12))), self.known.memory)
+        rear = rear_speed(cone, least, self.known.memory)
         return Problem(opt=o, lim=lim, R=R, T=T, goal=goal, fence=fence, movers=movers, rear_speed=rear,
                        pred=pred, points=self.points, route=route, cone=cone, exact=exact,
-                       guard=guard, guard_opt=self.guard_opt)
+                       guard=guard, guard_opt=self.guard_opt, seen_cone=seen)
 
     # ----------------------------------------------------------------- outputs
     def _event(self, now, odom, kind, detail, status, data=None) -> list[Event]:
         return self.gate.event(now, odom.seq, kind, detail, data, status)
 
     def _result(self, now, odom, status, v, knot=None, mode=None, events=None, chosen=None,
-                swarm=None, fitness=(), best=None) -> PlanResult:
+                swarm=None, fitness=(), best=None, turn=0.0) -> PlanResult:
         self.gate.status = status
         v = np.where(np.isfinite(v), v, 0.0)
         s = float(np.hypot(*v))
         if s > odom.max_speed * SHRINK:
             v = v * (odom.max_speed * SHRINK / s)
-        body = {}
+        body = {"omega": float(turn)} if turn != 0.0 else {}      # holonomic: the heading's rate
         if knot is not None:                                       # unicycle: body frame
             body = {"frame": "body", "forward": float(knot[0]), "omega": float(knot[1])}
         cmd = VelocityCommand(stamp=max(now, 0.0), seq=odom.seq, vx=float(v[0]), vy=float(v[1]),

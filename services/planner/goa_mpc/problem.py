@@ -162,6 +162,7 @@ class Problem:
     guard: Any = None        # the command guard's scene (guard.Scene) or None: ranks what it refuses last
     guard_opt: GuardOptions = field(default_factory=GuardOptions)  # its margin, its points per period
     rear_speed: float = 0.0  # fastest mover lost in the blind sector (memory.py), length/s: 0 none
+    seen_cone: tuple | None = None   # the blind sector the laser has now (look.py may plan another)
 
     def __post_init__(self):
         o, R, lim = self.opt, self.R, self.lim
