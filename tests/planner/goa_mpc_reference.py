@@ -43,7 +43,8 @@ def cost(pb: Problem, U: np.ndarray, full: bool = False):
     scale = np.array([max(vmax, 1e-12), lim.wmax if lim.uni else max(vmax, 1e-12)])
     first = (np.array([float(np.hypot(*lim.v0)), lim.omega]) if lim.uni else lim.v0)
     dX = np.diff(np.concatenate([np.broadcast_to(first, (len(U), 1, 2)), X], 1), axis=1) / scale
-    smooth = (dX ** 2).sum(axis=(1, 2)) / K
+    gk = pb.fade(Q[:, pb.kn]) if o.smooth_goal_fade else np.ones((len(U), K))
+    smooth = (gk[..., None] * dX ** 2).sum(axis=(1, 2)) / K
     speed_end = np.hypot(*Vw[:, -1].T) / max(vmax, 1e-12)
     term = speed_end * phi(clr[:, -1], soft)
     Jc = (o.w_progress * prog + o.w_ttc * risk + o.w_clear * clear

@@ -135,3 +135,33 @@ def test_with_the_laser_turned_the_translation_keeps_out_of_the_way_s_blind_sect
     assert abs(math.cos(a)) > 0.5                                      # ahead, not aside
     assert way[0] == pytest.approx(a + math.pi) and way[1] == pytest.approx(math.pi / 4)
     assert seen[0] == pytest.approx(0.8 + math.pi) and own == seen2 == seen
+
+
+def _drive_to(scale, fade):
+    """Steps (dt 0.1 s) a 0.3 m robot at 1 m/s (x scale) takes to a target 4 m away in an
+    empty 10 m room."""
+    R, vmax, dt = 0.3 * scale, 1.0 * scale, 0.1
+    fence = m.Bounds(xmin=0.0, xmax=10.0 * scale, ymin=0.0, ymax=10.0 * scale)
+    pl = GoaMpcPlanner({"seed": 2, "options": {"goa-mpc": {"smooth_goal_fade": fade}}})
+    p, goal = np.array([3.0, 5.0]) * scale, np.array([7.0, 5.0]) * scale
+    for k in range(200):
+        od = m.Odometry(stamp=k * dt, seq=k, x=float(p[0]), y=float(p[1]), radius=R,
+                        max_speed=vmax, dt=dt, geofence=fence)
+        ol = m.ObstacleList(stamp=k * dt, seq=k, sensor_pose=m.Pose2D(x=float(p[0]), y=float(p[1])),
+                            range_max=10.0 * scale, fov=[-math.pi, math.pi])
+        out = pl.plan(k * dt, od, m.Target(stamp=k * dt, x=float(goal[0]), y=float(goal[1]),
+                                           tolerance=R), ol)
+        if out.cmd.status == "arrived":
+            return k
+        p = p + dt * np.array([out.cmd.vx, out.cmd.vy])
+    return 200
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_the_robot_drives_into_the_target_rather_than_creeping(scale):
+    """3.7 m to the tolerance at 1 m/s: 37 periods at full speed. With the knot changes at
+    the target faded (``smooth_goal_fade``), stopping there costs nothing and the robot
+    keeps its speed to about 1 m from it (43 periods); without, it crept in at distance /
+    horizon from 2.4 m on (53)."""
+    fast, slow = _drive_to(scale, True), _drive_to(scale, False)
+    assert fast <= 37 + 8 and slow >= fast + 8

@@ -149,7 +149,8 @@ def score(X, Q, Vw, dpts, dex, sc, w, gam, fence, has_fence, pj, pc, ph, pr, con
 
     dpts (N, J): the static points' distances (KD-tree, k-sigma off) or +inf; dex (N,):
     the exact returns' distance of the first sample (or empty). sc: R, soft, margin,
-    smargin, gfade, goal x, goal y, svw, floor, blind_tol, L, vcap, T, vmax, p x, p y.
+    smargin, gfade, goal x, goal y, svw, floor, blind_tol, L, vcap, T, vmax, p x, p y,
+    smooth_goal_fade (> 0: a knot change counts the goal fade g at its knot's sample).
     w: the weights (progress, ttc, clear, smooth, terminal). fence: xmin, xmax, ymin, ymax.
     pj (J+1,): the pair rows of each time; pc (P, 5): centre x, y, cos, sin, cut; ph (P, 2);
     pr (P,). cone: axis, half-angle. route_kind: 0 grid (ctg, grid), 1 straight to rgoal,
@@ -159,6 +160,7 @@ def score(X, Q, Vw, dpts, dex, sc, w, gam, fence, has_fence, pj, pc, ph, pr, con
     R, soft, margin, smargin, gfade = sc[0], sc[1], sc[2], sc[3], sc[4]
     gx, gy, svw, floor, blind_tol = sc[5], sc[6], sc[7], sc[8], sc[9]
     L, vcap, T, vmax, px, py = sc[10], sc[11], sc[12], sc[13], sc[14], sc[15]
+    sfade = sc[16] > 0.0
     M = CT.shape[0]
     f = np.empty(N)
     viol = np.empty(N)
@@ -224,10 +226,13 @@ def score(X, Q, Vw, dpts, dex, sc, w, gam, fence, has_fence, pj, pc, ph, pr, con
                 if e > risk:
                     risk = e
         for k in range(K):
+            gk = 1.0
+            if sfade:                # a change at the target (stopping there) counts g
+                gk = min(max(math.hypot(Q[n, kn[k], 0] - gx, Q[n, kn[k], 1] - gy) / gfade, 0.0), 1.0)
             for c in range(2):
                 prev = first[c] if k == 0 else X[n, k - 1, c]
                 d = (X[n, k, c] - prev) / scale[c]
-                sm[2 * k + c] = d * d
+                sm[2 * k + c] = gk * (d * d)
         smooth = np_sum(sm, 0, 2 * K) / K
         speed_end = math.hypot(Vw[n, J - 1, 0], Vw[n, J - 1, 1]) / vmax
         term = speed_end * _phi(clr_end, soft)

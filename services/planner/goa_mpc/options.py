@@ -71,6 +71,12 @@ class GoaMpcOptions(PlannerOptions):
                           "that does not look all round and a mover lost in its blind sector, "
                           "the mean squared shortfall of the speed away from that sector below "
                           "the lost mover's speed (at most max_speed), / max_speed")
+    smooth_goal_fade: bool = Field(True, description="a knot change counts the goal fade "
+                                   "g (0 at the target, 1 from goal_fade_radii R on) at its "
+                                   "knot's sample: stopping at the target is the task, not a "
+                                   "jerk (without it the knot-change term outweighed arriving "
+                                   "sooner once the target was within the horizon, and the "
+                                   "robot crept in at distance / T)")
     w_terminal: float = Field(0.2, ge=0.0, description="weight of the terminal term")
     violation_time_radii: float = Field(3.0, gt=0.0, description="an infeasible "
                                         "candidate's clearance deficit at time t counts "

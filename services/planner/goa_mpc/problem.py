@@ -12,10 +12,11 @@ L = max_speed T)::
     J = w_p (V(q_J) + mean_k V(q_k)) / 2L            progress along the route (route.py V)
       + w_ttc max_m exp(-tau_m / T)                  time to contact after the horizon
       + w_c mean_j g (phi(c_mov,j) + phi(c_wall,j))   free space to movers AND walls
-      + w_s sum_k |u_k - u_k-1|^2 / K                smoothness (knots / limits; k=0: now)
+      + w_s sum_k g_k |u_k - u_k-1|^2 / K            smoothness (knots / limits; k=0: now)
       + w_T |v_J| / v_max phi(c_J)                   terminal: not fast in a tight spot
 
-An infeasible candidate scores PENALTY (1 + sum_j w(t_j) deficit_j / R) + J, a wall
+(g_k: the goal fade at knot k's sample, ``smooth_goal_fade``: stopping at the target is
+the task, not a jerk.) An infeasible candidate scores PENALTY (1 + sum_j w(t_j) deficit_j / R) + J, a wall
 deficit weighted ``static_violation_weight`` over one to a mover, w(t) = exp(-(t - dt) /
 tau) with tau = ``violation_time_radii`` R / max_speed: among candidates that all
 break the constraint, the one whose violation comes latest and is shallowest soonest
@@ -220,8 +221,8 @@ class Problem:
         floor = min(self.exact_floor, self.exact_now) if self.exact is not None else 0.0
         self.sc = np.array([self.R, self.soft, self.margin, self.smargin, self.gfade, self.goal[0],
                             self.goal[1], o.static_violation_weight, floor, self.blind_tol, self.L,
-                            self.V0 + 2 * self.L, self.T, max(lim.vmax, 1e-12), lim.p[0], lim.p[1]],
-                           float)
+                            self.V0 + 2 * self.L, self.T, max(lim.vmax, 1e-12), lim.p[0], lim.p[1],
+                            1.0 if o.smooth_goal_fade else 0.0], float)
         self.w = np.array([o.w_progress, o.w_ttc, o.w_clear, o.w_smooth, o.w_terminal], float)
         self.gam_row = np.ascontiguousarray(self.gam[0], float)
         rt = self.route
