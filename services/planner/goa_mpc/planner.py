@@ -34,7 +34,10 @@ one to predicted movers: when none is feasible the least (and latest) violation 
 the robot moves away rather than freeze, and keeps off walls while it does. The swarm starts from: the previous solution shifted by dt, a brake, the
 route at full and half speed, straight to the target, a ring of evasive motions, steps
 aside then stopped (a place to wait beside the way), the rest uniform. A stall no mover
-explains bans the route's cells where its own way breaks the static clearance. The command is the rollout's first step. Every setting is relative to the robot
+explains bans the route's cells where its own way breaks the static clearance. The command is the rollout's first step; a
+holonomic base with a turn rate and a laser with a blind sector that turns with it also
+gets the heading's rate (``omega``, look.py: the blind sector where the least space is
+unseen; the translation then keeps out of the blind sector of a laser facing the way). Every setting is relative to the robot
 (radius R, max speed, dt): the same defaults serve cm and m scenes.
 """
 from __future__ import annotations
