@@ -12,7 +12,8 @@
 #   laser sees two leg-size returns 0.2-0.36 m apart moving alternately, and the robot
 #   collides with the legs. The ends (0.3-1 m and 23-23.7 m) lie beyond the robot's start
 #   and target.
-# - Sensor: 720 beams over 270 deg, 0.05-10 m.
+# - Sensor: 720 beams over 270 deg, 0.05-10 m, mounted on the robot (it faces +x until a
+#   planner turns the robot: goa-mpc looks into its blind sector, docs/planner-mpc.md).
 name: corridor-people
 description: 3 m wide corridor, eight people (two legs each) walking both ways
 units: m
@@ -37,4 +38,4 @@ people:
     at_goal: cycle
     heading_noise_deg: 10
     legs: {radius: 0.045, spacing: 0.2, step: 0.3}
-sensor: {beams: 720, fov_deg: 270, range_min: 0.05, range_max: 10.0}
+sensor: {beams: 720, fov_deg: 270, range_min: 0.05, range_max: 10.0, mount: robot}
