@@ -159,6 +159,11 @@ class TrackingParams(BaseModel):
                                   "continues it: its id, confirmed at once (off by default: measured, it "
                                   "helps some walkers and hands ids across objects, "
                                   "docs/tracking.md)")
+    reid_scans: int = Field(30, ge=0, description="re-identification: a track confirmed "
+                            "within the gates (Mahalanobis of both covariances, distance, "
+                            "reach, size) of a confirmed track lost before it was born "
+                            "(unseen now, or deleted in the last this many scans) takes "
+                            "that track's id (0: off; docs/tracking.md)")
     delete_misses: int = Field(6, ge=1, description="consecutive misses to delete a confirmed track")
     tentative_delete_misses: int = Field(2, ge=1, description="misses to delete a tentative track")
     occluded_max_scans: int = Field(30, ge=0, description="a confirmed track hidden behind something "
@@ -299,7 +304,7 @@ class TrackingParams(BaseModel):
             accel_std=self.accel_std, init_speed_std=self.init_speed_std,
             gate_chi2=self.gate_chi2, gate_distance=self.gate_distance,
             confirm_hits=self.confirm_hits, confirm_window=self.confirm_window,
-            continue_tracks=self.continue_tracks,
+            continue_tracks=self.continue_tracks, reid_scans=self.reid_scans,
             delete_misses=self.delete_misses,
             tentative_delete_misses=self.tentative_delete_misses, partial_k=self.partial_k,
             large_extent=self.large_extent, extent_decay=self.extent_decay,

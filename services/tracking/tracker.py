@@ -31,6 +31,7 @@ from .freespace import MIN_POINTS, attribute
 from .arrays import LazyModule
 from .filters import FilterBank, H, inv_2x2, make_F, make_Q, model_matrices  # noqa: F401
 from .params import TrackParams
+from .reid import LostTracks, candidates as reid_candidates, extents, pairs as reid_pairs
 from .segmentation import Detections, ScanView
 from .tracks import (FS_NEVER, RING_CODES, RING_NAMES, Track, approach,  # noqa: F401
                      births, classify, continuations, diverged, track_dtype)
@@ -52,13 +53,15 @@ class MultiTracker:
         self.tracks: list[Track] = []
         self.next_id = 0
         self.stats = {"born": 0, "deleted": 0, "confirmed": 0, "absorbed": 0, "merged": 0,
-                      "diverged": 0, "continued": 0}
+                      "diverged": 0, "continued": 0, "reidentified": 0}
+        self.lost = LostTracks(params.reid_scans)
         self._stamp = 0.0
         self.moving_merged = np.zeros(0, np.intp)
 
     def reset(self) -> None:
         self.tab = np.zeros(0, self.dtype)
         self.tracks = []
+        self.lost.reset()
 
     def _relayout(self, keep: np.ndarray | None = None, new: np.ndarray | None = None) -> None:
         """Drop the rows not in ``keep`` (bool mask), append the rows ``new``; rebind the
@@ -106,8 +109,10 @@ class MultiTracker:
         p = self.p
         self._stamp = stamp
         self.predict(dt)
+        self.lost.age()
         tab = self.tab
         T = tab.size
+        was_confirmed = tab["confirmed"].copy()
         # the tracks' extent, predicted position, covariance of the unseen extent and how
         # far each can have gone since it was last seen: v_max * time + noise
         ext_t, x_pred, C_t, reach = _tk.gate_inputs(
@@ -176,6 +181,7 @@ class MultiTracker:
         # deletion
         limit = np.where(tab["confirmed"], p.delete_misses, p.tentative_delete_misses)
         keep = tab["misses"] < limit
+        lost = ~keep & tab["confirmed"]      # deleted for misses: remembered (reid)
         self.stats["deleted"] += int((~keep).sum())
         new = self._births(dets, newborn, stamp) if newborn.size else None
         if new is not None:
@@ -199,6 +205,11 @@ class MultiTracker:
                 self.stats["confirmed"] += int((~new["confirmed"][nb]).sum())
                 new["confirmed"][nb] = True
                 keep[old] = False
+                lost[old] = False
+        if p.reid_scans > 0 and T:
+            lost &= ~div
+            lost &= ~self._reidentify(tab["confirmed"] & ~was_confirmed, lost, stamp)
+        self.lost.add(tab, np.flatnonzero(lost & ~div), stamp)
         if new is not None or not keep.all():
             self._relayout(None if keep.all() else keep, new)
         self.classify()
@@ -206,6 +217,34 @@ class MultiTracker:
         return res
 
     # ------------------------------------------------------------------ internals
+    def _reidentify(self, newly: np.ndarray, dying: np.ndarray, stamp: float) -> np.ndarray:
+        """Tracks confirmed this scan (``newly``, T) that are a lost object take its id
+        (``reid.py``): the confirmed rows deleted this scan for their misses (``dying``)
+        and the remembered deleted ones (a lost track still coasting is not handed over:
+        it may be the object, hidden). Returns the rows (T,) whose id was taken."""
+        tab = self.tab
+        taken = np.zeros(tab.size, bool)
+        rows = np.flatnonzero(newly)
+        if not rows.size:
+            return taken
+        live = np.flatnonzero(dying)
+        ids, *lost = reid_candidates(tab, live, stamp, self.lost.tab, self.p.accel_std)
+        n, l = reid_pairs(tab["x_born"][rows], tab["R_seen"][rows], tab["born"][rows],
+                          extents(tab[rows]), *lost, self.p)
+        if not n.size:
+            return taken
+        ids = ids[l]
+        tab["id"][rows[n]] = ids
+        for r, i in zip(rows[n], ids):
+            self.tracks[r].id = int(i)
+        from_live = l < live.size
+        taken[live[l[from_live]]] = True
+        forget = np.ones(self.lost.tab.size, bool)
+        forget[l[~from_live] - live.size] = False
+        self.lost.drop(forget)
+        self.stats["reidentified"] += int(n.size)
+        return taken
+
     def _group_update(self, rows: np.ndarray, js: np.ndarray, dets: Detections) -> None:
         """Tracks ``rows`` inside merged clusters ``js``: each somewhere within its
         cluster, so updated with the cluster's centre and R plus the spread of a point

@@ -52,6 +52,7 @@ def track_dtype(models: int) -> np.dtype:
         ("x_seen", float, (2,)),  # position after the last update
         ("t_seen", float),       # stamp of the last update, s
         ("born", float),         # stamp of the birth, s
+        ("x_born", float, (2,)),  # position of its first detection
         ("age", np.int64), ("hits", np.int64), ("hit_streak", np.int64),
         ("hit_hist", np.int64),  # bit i: a hit i scans ago (bit 0 this scan; M-of-N)
         ("misses", np.int64), ("occluded_scans", np.int64),
@@ -194,6 +195,7 @@ def births(dets: Detections, js: np.ndarray, stamp: float, first_id: int, dtype:
     new["x_seen"] = z
     new["t_seen"] = stamp
     new["born"] = stamp
+    new["x_born"] = z
     new["hits"] = 1
     new["hit_streak"] = 1
     new["hit_hist"] = 1
