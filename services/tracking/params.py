@@ -42,8 +42,8 @@ class TrackParams:
     continue_tracks: bool = False  # a newborn where a confirmed track lost its detection
     #                                continues it (its id, confirmed)
     reid_scans: int = 30           # a track confirmed within the gates of a confirmed one
-    #                                lost (unseen) or deleted in the last this many scans
-    #                                takes its id (reid.py; 0: off)
+    #                                deleted in the last this many scans takes its id
+    #                                (reid.py; 0: off)
     motion_model: str = "imm-ct"   # "imm-ct" (CV / coordinated turns left and right),
     #                                "imm" (CV / manoeuvre bank) or "cv" (one CV filter)
     turn_rate: float = 0.5         # imm-ct: turn rate of the coordinated-turn models, rad/s
