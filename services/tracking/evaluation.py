@@ -30,6 +30,11 @@ Figures per classifier, against WorldTruth at the same step:
   coasting behind another) and over the *steady* ones (observed, circumcircle clear of
   the others, true velocity unchanged for ``steady_scans`` scans: no bounce, reversal);
 * ``id_switches``: a true obstacle matched to a different track id than the last time;
+  ``id_switch_causes``, each switch by what the tracks did (``SWITCH_CAUSES``): its
+  track was deleted and the new one born after that (``reborn``) or before, while the
+  old one coasted (``duplicate``); its track is still published but off it, a new one
+  took it (``off``); a neighbour's track took it (``handed``); its track went on with a
+  neighbour and a new one took it (``left``); both (``swap``);
 * ``missed``: observable true obstacles without a match; ``false_tracks``: confirmed
   tracks without a match (per scan, summed; also as rates);
 * ``scan_ms_p50`` / ``scan_ms_p99``: wall time of TrackingCore.step per scan.
@@ -47,7 +52,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from shared.geometry import box_sdf, circle_sdf
-from shared.messages import ObstacleList, WorldTruth
+from shared.messages import ObstacleList, TrackedObstacle, WorldTruth
 
 from .core import TrackingCore, TrackingParams
 
@@ -190,6 +195,7 @@ def reactive_velocity(truth: WorldTruth, max_speed: float, repel: float,
 
 # ---------------------------------------------------------------------------- scoring
 MATCHINGS = ("persistent", "frame")
+SWITCH_CAUSES = ("reborn", "duplicate", "off", "handed", "left", "swap")
 
 
 @dataclass
@@ -234,6 +240,13 @@ class Score:
     scan_ms: list[float] = field(default_factory=list)
     last_id: dict[tuple[int, int], int] = field(default_factory=dict)
     prev_match: dict[tuple[int, int], int] = field(default_factory=dict)
+    # for the switches' causes: scans scored, the last scan each (episode, track id) was
+    # published, the last obstacle each was matched to
+    scans: int = 0
+    published: dict[tuple[int, int], int] = field(default_factory=dict)
+    followed: dict[tuple[int, int], int] = field(default_factory=dict)
+    switch_causes: dict[str, int] = field(
+        default_factory=lambda: dict.fromkeys(SWITCH_CAUSES, 0))
 
     def result(self) -> dict[str, Any]:
         def ratio(a: float, b: float) -> float | None:
@@ -275,6 +288,7 @@ class Score:
                                                    self.steady_speed_sum),
             "steady_fraction_moving": ratio(self.steady_pairs_moving, self.pairs_moving),
             "id_switches": self.id_switches,
+            "id_switch_causes": dict(self.switch_causes),
             "missed": self.missed,
             "observable": self.observable,
             "missed_rate": ratio(self.missed, self.observable),
@@ -323,6 +337,10 @@ def score_scan(sc: Score, episode: int, ol: ObstacleList, truth: WorldTruth,
     if matching not in MATCHINGS:
         raise ValueError(f"matching must be one of {MATCHINGS}")
     tp, tv, tmv, trad = true_arrays(truth)
+    k = sc.scans
+    sc.scans += 1
+    for o in ol.obstacles:
+        sc.published[(episode, o.id)] = k
     tracks = [o for o in ol.obstacles if o.confirmed]
     sc.tracks += len(tracks)
     observable = visible >= min_points
@@ -350,13 +368,17 @@ def score_scan(sc: Score, episode: int, ol: ObstacleList, truth: WorldTruth,
     sc.missed += int(sum(1 for c in np.flatnonzero(observable) if c not in matched_o))
     robot = np.array([truth.robot.x, truth.robot.y])
     rv = np.array([truth.robot.vx, truth.robot.vy])
+    now = {tracks[r].id: truth.obstacles[c].id for r, c in pairs}
     for r, c in pairs:
         o = tracks[r]
         oid = truth.obstacles[c].id
         key = (episode, oid)
         if key in sc.last_id and sc.last_id[key] != o.id:
             sc.id_switches += 1
+            cause = switch_cause(sc, episode, sc.last_id[key], o, oid, now, k)
+            sc.switch_causes[cause] += 1
         sc.last_id[key] = o.id
+        sc.followed[(episode, o.id)] = oid
         sc.all_pairs += 1
         if o.age <= 3:
             continue
@@ -401,6 +423,23 @@ def score_scan(sc: Score, episode: int, ol: ObstacleList, truth: WorldTruth,
             if abs(rate) > 0.2 * max(1e-9, float(np.hypot(*rv)) + float(np.hypot(*tv[c]))):
                 sc.approach_pairs += 1
                 sc.approach_correct += (rate < 0) == o.approaching
+
+
+def switch_cause(sc: Score, episode: int, old: int, o: TrackedObstacle, oid: int,
+                 now: dict[int, int], k: int) -> str:
+    """Why obstacle ``oid`` went from track ``old`` to track ``o`` at scan ``k``
+    (``SWITCH_CAUSES``; ``now``: this scan's track id -> obstacle id)."""
+    gone_to = now.get(old, oid) != oid                     # the old track is on another
+    came_from = sc.followed.get((episode, o.id), oid) != oid  # the new one was on another
+    if gone_to and came_from:
+        return "swap"
+    if came_from:
+        return "handed"
+    if gone_to:
+        return "left"
+    if sc.published.get((episode, old)) == k:
+        return "off"
+    return "duplicate" if k - o.age <= sc.published.get((episode, old), -1) else "reborn"
 
 
 class SteadyTruth:
@@ -548,6 +587,11 @@ def format_report(r: dict[str, Any]) -> str:
     for label, key, fmt in rows:
         out.append(f"{label:38s}" + "".join(f"{f(r['classifiers'][n][key], fmt):>12s}"
                                             for n in names))
+        if key == "id_switches":
+            for cause in SWITCH_CAUSES:
+                out.append(f"{'  ' + cause:38s}" + "".join(
+                    f"{r['classifiers'][n].get('id_switch_causes', {}).get(cause, 0):>12d}"
+                    for n in names))
     return "\n".join(out)
 
 

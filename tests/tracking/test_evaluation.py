@@ -44,6 +44,32 @@ def test_scoring_matches_classifies_and_counts():
     assert sc.result()["id_switches"] == 1
 
 
+def test_identity_switches_are_told_apart_by_cause():
+    """reborn: the old track gone before the new one was born; duplicate: the new one born
+    while the old one was still published; off: the old one published away from it;
+    handed: a neighbour's track takes it."""
+    tr = truth([ObstacleTruth(id=0, shape="circle", x=0, y=0, radius=0.5),
+                ObstacleTruth(id=1, shape="circle", x=2, y=0, radius=0.5)])
+    vis = np.array([10, 10])
+
+    def T(i, x, age=10, confirmed=True):
+        return TrackedObstacle(id=i, x=x, y=0, age=age, confirmed=confirmed)
+
+    def causes(*frames):
+        sc = Score()
+        for k, obs in enumerate(frames):
+            score_scan(sc, 0, ObstacleList(stamp=0.1 * k, seq=k, obstacles=obs), tr, vis,
+                       gate=1.0, min_points=3)
+        return {c: n for c, n in sc.result()["id_switch_causes"].items() if n}
+
+    assert causes([T(5, 0.0)], [], [T(9, 0.0, age=0)]) == {"reborn": 1}
+    assert causes([T(5, 0.0), T(9, 0.1, age=0, confirmed=False)],
+                  [T(9, 0.0, age=1)]) == {"duplicate": 1}
+    assert causes([T(5, 0.0)], [T(5, -5.0), T(9, 0.0, age=0)]) == {"off": 1}
+    assert causes([T(5, 0.0), T(6, 2.0)], [T(6, 0.1)]) == {"handed": 1}
+    assert causes([T(5, 0.0), T(6, 2.0)], [T(5, 2.0), T(6, 0.0)]) == {"swap": 2}
+
+
 def test_persistent_matching_does_not_hand_a_track_to_its_neighbour():
     """Two obstacles 2 apart; the track of A drifts toward B while B's track is lost. Matched
     scan by scan, A's track becomes B's (A missed, an identity switch, B's velocity compared
