@@ -129,7 +129,8 @@ def pairs(x_born: np.ndarray, R_born: np.ndarray, born: np.ndarray, ext_new: np.
     and when the new track was born: N new tracks (first detection (N, 2) and its
     covariance (N, 2, 2), birth stamp (N,) s, extent (N,)) against L lost ones (state
     (L, 4), covariance (L, 4, 4) at stamps t (L,), process noise (L,: acceleration std),
-    extent, stamp and place of their last update), each lost state moved to the birth. Smallest d2 first, each at most once."""
+    extent, stamp and place of their last update), each lost state moved to the birth.
+    Smallest d2 first, each at most once."""
     N, L = x_born.shape[0], x.shape[0]
     if N == 0 or L == 0:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)

@@ -1,8 +1,7 @@
 """Re-identification (``reid.py``): a track confirmed where a lost object would be by now
-takes the lost object's id; an object elsewhere, or seen together with it, does not."""
+takes the lost object's id once confirmed; an object elsewhere, or seen together with it,
+does not, and a track confirmed while the lost one still coasts keeps its own id."""
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 import pytest
