@@ -149,26 +149,14 @@ def find_merges(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.nda
                       dets.centre, dets.radius)
 
 
-def settled_static(tab: np.ndarray, lr_static: float) -> np.ndarray:
-    """(T,) confirmed tracks called static with the classifier's static evidence (their
-    likelihood ratio of motion below ``lr_static``): what stands still, for the merge
-    rules. A young track not called moving yet (its ratio near 0: its motion is not
-    known) is not one; before, a young mover brushing a static box was taken for static,
-    held where it stood and coasted at zero speed while the box's track took its returns
-    (mixed20-15 seed 1, docs/tracking.md)."""
-    return tab["confirmed"] & ~tab["moving"] & (tab["llr"] < lr_static)
-
-
 def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarray,
               dets: Detections, ext_t: np.ndarray, ext_d: np.ndarray, x_pred: np.ndarray,
               merge_ratio: float, k: float = 3.0, min_points: int = 3,
-              held: bool = True, static: np.ndarray | None = None
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              held: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The merged clusters of this scan, (mg, members, owner) as ``find_merges``, with
     two rules about the tracks left without a detection:
 
-    * a *static* track (``static``, T: ``settled_static``; default every confirmed track
-      not moving) is a member only where it is: its outline is tested at the place
+    * a *static* track is a member only where it is: its outline is tested at the place
       it was last seen (``x_seen``, with the covariance of that measurement), and its gate
       does not make it one. Before, a static track coasting behind an occluder (its
       position std grown past twice the robot's radius) was taken into a cluster of two
@@ -184,8 +172,7 @@ def merges_of(tab: np.ndarray, gated: np.ndarray, rows: np.ndarray, js: np.ndarr
       than it saved: docs/tracking.md, "An obstacle inside its neighbour's track".)
     """
     T = tab.size
-    if static is None:
-        static = tab["confirmed"] & ~tab["moving"]
+    static = tab["confirmed"] & ~tab["moving"]
     free = np.ones(T, bool)
     free[rows] = False
     there = free & static

@@ -24,7 +24,7 @@ from typing import Iterable
 import numpy as np
 
 from .association import (AssignResult, absorbed, associate,  # noqa: F401
-                          find_merges, merges_of, on_walls, settled_static)
+                          find_merges, merges_of, on_walls)
 from .extent import (Measurement, centre_known_radius,  # noqa: F401
                      centres_known_radius, gather_points, measure, measure_boxes, wrap_pi)
 from .freespace import MIN_POINTS, attribute
@@ -138,12 +138,9 @@ class MultiTracker:
             rows, js = pr[:, 0].copy(), pr[:, 1].copy()
             if p.merge_ratio > 0 and T > 1:
                 # obstacles merged into one cluster: its centre is none's, all coast
-                # static: with the classifier's static evidence, not a young mover
-                # whose motion is not known yet
-                settled = settled_static(tab, p.lr_static)
                 mg, members, owner = merges_of(tab, res.gated, rows, js, dets, ext_t, ext_d,
                                                x_pred, p.merge_ratio, p.own_k,
-                                               held=p.held_surface, static=settled)
+                                               held=p.held_surface)
                 if mg.any():
                     self.stats["merged"] += int(mg.sum())
                     tab["merged"][rows[mg]] = True
@@ -156,7 +153,7 @@ class MultiTracker:
                     # still: a mover coasts on its velocity) coast
                     g = np.flatnonzero((owner >= 0) & (ext_t <= p.large_extent))
                     g = g[ext_d[owner[g]] <= p.large_extent]
-                    g = g[~np.isin(owner[g], owner[(owner >= 0) & settled])]
+                    g = g[~np.isin(owner[g], owner[(owner >= 0) & ~tab["moving"]])]
                     if g.size:
                         self._group_update(g, owner[g], dets)
                     self.moving_merged = js[mg][tab["moving"][rows[mg]]]

@@ -142,25 +142,6 @@ def test_a_static_track_is_a_cluster_member_only_where_it_stands(unit):
 
 
 @pytest.mark.parametrize("unit", SCALES)
-def test_a_young_track_not_yet_moving_is_not_held_where_it_stands(unit):
-    """The rule is for what stands still with evidence: the box with the classifier's
-    static evidence (its likelihood ratio at the cap, -8) is tested where it was last
-    seen, not a member; the same box young (ratio 0: its motion not known yet, it may be a
-    mover) is tested at its prediction like a mover, so the cluster takes it in."""
-    from services.tracking.association import merges_of, settled_static
-    tab, dets, ext_t, ext_d, x_pred = _merge_scene(SCALES[unit])
-    gated = np.ones((3, 1), bool)
-    rows, js = np.array([0]), np.array([0])
-    for llr, member in ((-8.0, False), (0.0, True)):
-        tab["llr"][2] = llr
-        static = settled_static(tab, lr_static=-2.0)
-        assert static.tolist() == [False, False, not member]
-        _, members, _ = merges_of(tab, gated, rows, js, dets, ext_t, ext_d, x_pred, 1.2,
-                                  static=static)
-        assert members.tolist() == [False, True, member]
-
-
-@pytest.mark.parametrize("unit", SCALES)
 def test_a_cluster_holding_a_static_tracks_surface_is_a_merge_whatever_the_sizes(unit):
     """A moving box's track (5 x 2.5 at (0, 0)) is paired with a cluster of its left face
     and the arc of a static circle (r 2 at (4.7, 3.3), its track left without a
