@@ -41,9 +41,10 @@ class TrackParams:
     confirm_window: int = 4        # M-of-N confirmation: confirm_hits hits in this many scans
     continue_tracks: bool = False  # a newborn where a confirmed track lost its detection
     #                                continues it (its id, confirmed)
-    reid_scans: int = 30           # a track confirmed within the gates of a confirmed one
+    reid_scans: int = 0            # a track confirmed within the gates of a confirmed one
     #                                deleted in the last this many scans takes its id
-    #                                (reid.py; 0: off)
+    #                                (reid.py; 0: off, the default: on the recordings
+    #                                it handed ids across people)
     motion_model: str = "imm-ct"   # "imm-ct" (CV / coordinated turns left and right),
     #                                "imm" (CV / manoeuvre bank) or "cv" (one CV filter)
     turn_rate: float = 0.5         # imm-ct: turn rate of the coordinated-turn models, rad/s

@@ -159,11 +159,11 @@ class TrackingParams(BaseModel):
                                   "continues it: its id, confirmed at once (off by default: measured, it "
                                   "helps some walkers and hands ids across objects, "
                                   "docs/tracking.md)")
-    reid_scans: int = Field(30, ge=0, description="re-identification: a track, at its "
+    reid_scans: int = Field(0, ge=0, description="re-identification: a track, at its "
                             "confirmation, that was born within the gates of the association "
                             "(Mahalanobis, distance, reach, size) of a confirmed track deleted "
                             "in the last this many scans and last seen before that birth takes "
-                            "the deleted track's id (0: off; docs/tracking.md)")
+                            "the deleted track's id (0: off, the default; 30 measured in docs/tracking.md: fewer simulated switches, lower IDF1 on the recordings)")
     delete_misses: int = Field(6, ge=1, description="consecutive misses to delete a confirmed track")
     tentative_delete_misses: int = Field(2, ge=1, description="misses to delete a tentative track")
     occluded_max_scans: int = Field(30, ge=0, description="a confirmed track hidden behind something "

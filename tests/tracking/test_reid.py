@@ -37,6 +37,7 @@ def mover(L: float, V: float, k: int) -> tuple[float, float]:
 
 
 def setup(regime: str, **kw):
+    kw.setdefault("reid_scans", 30)                     # on (off by default)
     make, L, V = REGIMES[regime]
     drive.radius, drive.std = 0.1 * L, 0.01 * L
     return MultiTracker(make(**kw)), L, V
