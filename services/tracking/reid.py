@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from .params import TrackParams
+from .tracks import greedy_pairs, size_alike
 
 
 def lost_dtype() -> np.dtype:
@@ -149,8 +150,7 @@ def pairs(x_born: np.ndarray, R_born: np.ndarray, born: np.ndarray, ext_new: np.
                     x_born[:, None, 1] - x_seen[None, :, 1])
     since = born[:, None] - t_seen[None, :]
     reach = p.max_obstacle_speed * np.maximum(since, 0.0) + p.gate_distance
-    alike = (ext_new[:, None] <= p.size_ratio_gate * ext_lost[None, :] + p.size_gate_abs) \
-        & (ext_lost[None, :] <= p.size_ratio_gate * ext_new[:, None] + p.size_gate_abs)
+    alike = size_alike(ext_new[:, None], ext_lost[None, :], p)
     small = (ext_new[:, None] <= p.large_extent) & (ext_lost[None, :] <= p.large_extent)
     # a lost track is known where it is to within the gate: its predicted position std
     # (largest axis of Pl) no larger than gate_distance
@@ -158,12 +158,4 @@ def pairs(x_born: np.ndarray, R_born: np.ndarray, born: np.ndarray, ext_new: np.
     known = 0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b) <= p.gate_distance ** 2
     ok = ((d2 <= p.gate_chi2) & known & small & (dist <= p.gate_distance + slack)
           & (jump <= reach + slack) & alike & (since > 0))
-    rows, cols = [], []
-    for f in np.argsort(np.where(ok, d2, np.inf), axis=None, kind="stable"):
-        n, l = divmod(int(f), L)
-        if not ok[n, l]:
-            break
-        if n not in rows and l not in cols:
-            rows.append(n)
-            cols.append(l)
-    return np.array(rows, np.intp), np.array(cols, np.intp)
+    return greedy_pairs(ok, d2)

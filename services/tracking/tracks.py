@@ -259,15 +259,28 @@ def continuations(tab: np.ndarray, new: np.ndarray, x_pred: np.ndarray, ext_t: n
     j = np.hypot(z[None, :, 0] - tab["x_last"][:, None, 0],
                  z[None, :, 1] - tab["x_last"][:, None, 1])
     # of one size (the association's size gate, both ways: a leg does not continue a wall)
-    alike = (ext_n[None, :] <= p.size_ratio_gate * ext_t[:, None] + p.size_gate_abs) \
-        & (ext_t[:, None] <= p.size_ratio_gate * ext_n[None, :] + p.size_gate_abs)
+    alike = size_alike(ext_t[:, None], ext_n[None, :], p)
     ok = lost[:, None] & (d <= p.gate_distance + slack) & (j <= reach[:, None] + slack) & alike
-    rows, cols = [], []
-    for f in np.argsort(np.where(ok, d, np.inf), axis=None, kind="stable"):
-        t, n = divmod(int(f), new.size)
-        if not ok[t, n]:
+    return greedy_pairs(ok, d)
+
+
+def size_alike(ext_a: np.ndarray, ext_b: np.ndarray, p: TrackParams) -> np.ndarray:
+    """The association's size gate both ways (broadcast extents, length unit): a leg does
+    not continue a wall, nor a wall a leg."""
+    return (ext_b <= p.size_ratio_gate * ext_a + p.size_gate_abs) \
+        & (ext_a <= p.size_ratio_gate * ext_b + p.size_gate_abs)
+
+
+def greedy_pairs(ok: np.ndarray, cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of the admitted pairs ``ok`` (R, C), least ``cost`` first, each row
+    and column at most once (ties in index order)."""
+    rows: list[int] = []
+    cols: list[int] = []
+    for f in np.argsort(np.where(ok, cost, np.inf), axis=None, kind="stable"):
+        r, c = divmod(int(f), ok.shape[1])
+        if not ok[r, c]:
             break
-        if t not in rows and n not in cols:
-            rows.append(t)
-            cols.append(n)
+        if r not in rows and c not in cols:
+            rows.append(r)
+            cols.append(c)
     return np.array(rows, np.intp), np.array(cols, np.intp)
