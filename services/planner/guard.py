@@ -223,7 +223,7 @@ class CommandGuard:
         if not (o.enabled and o.evade) or odom.dt <= 0.0 or obstacles is None:
             return cmd
         H = turn_time(intent, odom)
-        if odom.max_omega <= 0.0 or H * odom.max_omega <= TURN_IN_PLACE:
+        if H * odom.max_omega <= TURN_IN_PLACE:             # |e|; 0 without a turn rate
             return cmd                                  # following, not turning on the spot
         points = self._static(odom, obstacles)
         R, vmax = odom.radius, odom.max_speed

@@ -27,8 +27,8 @@ TURN_IN_PLACE = math.pi / 4   # rad: a point further off the heading is turned t
 _EPS_OMEGA = 1e-9             # rad/s: below this a step is a straight line
 
 
-def wrap(a: float) -> float:
-    """Angle into [-pi, pi), rad."""
+def wrap(a):
+    """Angle(s) into [-pi, pi), rad (a float, or an array element by element)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 

@@ -35,13 +35,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared.messages import Bounds, ObstacleList, Odometry
+from services.world.drive import wrap
 
 BINS = 72                   # bearing bins of the free range (5 deg)
 
 
-def wrap(a):
-    """Angle(s) into [-pi, pi), rad."""
-    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+def least_half_angle(R: float, max_speed: float, T: float) -> float:
+    """The narrowest blind sector that counts, half-angle rad: asin(R / (max_speed T)), the
+    robot's radius seen from a mover at the horizon's reach (narrower: a laser all round
+    with a gap between beams)."""
+    return math.asin(min(1.0, R / max(max_speed * T, 1e-12)))
+
+
+def route_way(path: np.ndarray | None, p: np.ndarray, near: float) -> np.ndarray | None:
+    """The direction (2,) from p to the route's first point farther than ``near``, or None."""
+    P = np.zeros((0, 2)) if path is None else np.asarray(path, float).reshape(-1, 2)
+    ahead = P[np.hypot(P[:, 0] - p[0], P[:, 1] - p[1]) > near] if len(P) else P
+    return ahead[0] - p if len(ahead) else None
 
 
 def free_range(p: np.ndarray, points: np.ndarray, fence: Bounds | None, reach: float,
@@ -154,9 +164,7 @@ def way_cone(cone: tuple, path: np.ndarray, p: np.ndarray, near: float) -> tuple
     first point farther than ``near`` from p): what the translation keeps out of while the
     heading looks elsewhere (the robot does not back away along its way); ``cone`` when
     the route says no way."""
-    P = np.asarray(path, float).reshape(-1, 2)
-    ahead = P[np.hypot(P[:, 0] - p[0], P[:, 1] - p[1]) > near] if len(P) else P
-    if not len(ahead):
+    d = route_way(path, p, near)
+    if d is None:
         return cone
-    d = ahead[0] - p
     return (math.atan2(d[1], d[0]) + math.pi, cone[1])

@@ -60,7 +60,7 @@ from ..route import Route, RouteConfig
 from ..trajectory import horizon_samples
 from .candidates import initial_knots, route_row
 from .knowledge import Knowledge
-from .look import Look, way_cone
+from .look import Look, least_half_angle, route_way, way_cone
 from .options import NAME, GoaMpcOptions, options_of
 from .problem import SHRINK, Limits, Problem, rear_speed
 from .stall import StallWatch
@@ -200,11 +200,9 @@ class GoaMpcPlanner(Planner):
         o, R = self.opt, sc.radius
         travel = Q[-1] - p
         if float(np.hypot(*travel)) <= 0.1 * R:                    # standing: the route's way
-            ahead = route.path[np.hypot(route.path[:, 0] - p[0], route.path[:, 1] - p[1]) > R] \
-                if route.path is not None and len(route.path) else np.zeros((0, 2))
-            travel = ahead[0] - p if len(ahead) else None
+            travel = route_way(route.path, p, R)
         pts = self.known.seen.points if o.exact_returns else self.points.array()
-        least = math.asin(min(1.0, R / max(sc.max_speed * T, 1e-12)))
+        least = least_half_angle(R, sc.max_speed, T)
         return self.look.omega(odom, obstacles, cone, least, pts, movers.c[~movers.static],
                                travel, o.look_reach_radii * R, math.radians(o.look_margin_deg),
                                o.look_w_movers, o.look_w_turn)
@@ -247,7 +245,7 @@ class GoaMpcPlanner(Planner):
         lim = Limits.of(odom, sc, K, J, o.omega_per_radius, o.reverse_frac)
         seen = blind_cone(obstacles)
         cone = seen if o.blind_tolerance_radii is not None else None
-        least = math.asin(min(1.0, R / max(sc.max_speed * T, 1e-12)))
+        least = least_half_angle(R, sc.max_speed, T)
         if o.look:
             self.look.learn(odom, obstacles)          # does the laser turn with the robot?
         if cone is not None and o.look and o.look_way and self.look.turns is True \
