@@ -65,6 +65,8 @@ class LostTracks:
 
     def age(self) -> None:
         """One scan more; forget those older than ``scans``."""
+        if not self.tab.size:
+            return
         self.tab["scans"] += 1
         self.tab = self.tab[self.tab["scans"] <= self.scans]
 

@@ -112,7 +112,7 @@ class MultiTracker:
         self.lost.age()
         tab = self.tab
         T = tab.size
-        was_confirmed = tab["confirmed"].copy()
+        was_confirmed = tab["confirmed"].copy() if p.reid_scans > 0 else None  # reid only
         # the tracks' extent, predicted position, covariance of the unseen extent and how
         # far each can have gone since it was last seen: v_max * time + noise
         ext_t, x_pred, C_t, reach = _tk.gate_inputs(
@@ -206,10 +206,11 @@ class MultiTracker:
                 new["confirmed"][nb] = True
                 keep[old] = False
                 lost[old] = False
-        if p.reid_scans > 0 and T:
+        if p.reid_scans > 0:                 # re-identification (reid.py)
             lost &= ~div
-            lost &= ~self._reidentify(tab["confirmed"] & ~was_confirmed, lost, stamp)
-        self.lost.add(tab, np.flatnonzero(lost & ~div), stamp)
+            if T:
+                lost &= ~self._reidentify(tab["confirmed"] & ~was_confirmed, lost, stamp)
+            self.lost.add(tab, np.flatnonzero(lost), stamp)
         if new is not None or not keep.all():
             self._relayout(None if keep.all() else keep, new)
         self.classify()
