@@ -323,7 +323,8 @@ class BridgeCore:
     def twist(self, cmd: m.VelocityCommand) -> bytes:
         """CDR geometry_msgs/msg/Twist (base frame) of a goanav command. A holonomic base
         (``drive: holonomic``) gets a world-frame command as (linear.x, linear.y) in its
-        base frame; a unicycle gets (forward, turn rate)."""
+        base frame and the command's heading rate as angular.z (within ``max_omega``; a
+        planner that does not turn the robot sends 0); a unicycle gets (forward, turn rate)."""
         ts = typestore()
         T, V = ts.types[TWIST], ts.types["geometry_msgs/msg/Vector3"]
         lx, ly, w = self.twist_fields(cmd)
@@ -335,8 +336,11 @@ class BridgeCore:
             th = self.odom.theta if self.odom is not None else 0.0
             c, s = math.cos(th), math.sin(th)
             lx, ly = c * cmd.vx + s * cmd.vy, -s * cmd.vx + c * cmd.vy    # R(-theta) v
-            if math.isfinite(lx) and math.isfinite(ly):
-                return lx, ly, 0.0
-            return 0.0, 0.0, 0.0
+            if not (math.isfinite(lx) and math.isfinite(ly)):
+                return 0.0, 0.0, 0.0
+            w = cmd.omega                                                  # rad/s, heading rate
+            if self.p.max_omega > 0.0:
+                w = min(max(w, -self.p.max_omega), self.p.max_omega)
+            return lx, ly, w
         v, w = self.body_command(cmd)
         return v, 0.0, w

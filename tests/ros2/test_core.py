@@ -157,6 +157,20 @@ def test_holonomic_base_gets_its_world_command_in_the_base_frame(hub):
     assert cdr.twist_of(twists[0]) == pytest.approx((0.1, -0.3, 0.0))   # facing +y
 
 
+def test_holonomic_base_turns_at_the_commands_heading_rate_within_its_limit(hub):
+    bus, node = bridge(hub, drive="holonomic", max_omega=1.5)
+    probe, twists = collect(hub, rk.bus_topic(TWIST, rk.TWIST), raw=True, key=TWIST)
+    hub.deliver(KEYS["odom"], cdr.odometry(1.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    bus.drain()
+    planner = hub.bus(name="planner")
+    for k, omega in enumerate((0.8, -4.0, 0.0)):
+        planner.publish(CMD, m.VelocityCommand(stamp=1.1 + 0.1 * k, vx=0.3, vy=0.0, omega=omega))
+        bus.drain(); probe.drain()
+    assert [cdr.twist_of(t) for t in twists] == [
+        pytest.approx((0.3, 0.0, 0.8)), pytest.approx((0.3, 0.0, -1.5)),
+        pytest.approx((0.3, 0.0, 0.0))]
+
+
 def test_ros2dds_layout_uses_plain_topic_keys_and_no_graph(hub):
     bus, node = bridge(hub, key_layout="ros2dds", key_prefix="bot1")
     probe, odoms = collect(hub, ODOM)
