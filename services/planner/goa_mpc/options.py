@@ -58,6 +58,15 @@ class GoaMpcOptions(PlannerOptions):
                                "the robot), the factor with the largest clearance goes "
                                "through; false: a motion is refused whenever its full speed "
                                "is not admitted (standing then always ranked above it)")
+    wall_turns: str = Field("off", pattern="^(off|turned|inflated)$", description="a mover "
+                            "whose straight path meets the geofence within the horizon must "
+                            "turn before it, and where is not known (the prediction reflects "
+                            "it at the wall itself, the latest it can): 'turned': it is also "
+                            "predicted turned off that wall now (its velocity's component "
+                            "along the wall's normal negated; turns.py); 'inflated': its "
+                            "manoeuvre allowance is its whole speed x t (capped as every "
+                            "inflation); 'off': neither (measured: neither helped, "
+                            "docs/planner-mpc.md)")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")

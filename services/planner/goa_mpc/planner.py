@@ -64,6 +64,7 @@ from .look import Look, least_half_angle, route_way, way_cone
 from .options import NAME, GoaMpcOptions, options_of
 from .problem import SHRINK, Limits, Problem, rear_speed
 from .stall import StallWatch
+from .turns import wall_time, with_turns
 
 
 
@@ -238,8 +239,15 @@ class GoaMpcPlanner(Planner):
         soft, margin = o.soft_radii * R, o.margin_radii * R
         reach = sc.max_speed * T + R + soft + margin
         movers = movers.near(p, reach, T)
+        if o.wall_turns == "turned":           # who must turn before a wall may turn now
+            movers = with_turns(movers, fence, T)
         t = dt * np.arange(1, J + 1)
         infl = movers.inflation(t, o.k_sigma, o.manoeuvre_frac, o.inflation_cap_radii * R)
+        if o.wall_turns == "inflated":         # ... or its manoeuvre allowance is its speed
+            turning = (wall_time(movers, fence)[0] <= T) & ~movers.static
+            if turning.any():
+                wide = movers.inflation(t, o.k_sigma, 1.0, o.inflation_cap_radii * R)
+                infl = np.where(turning[None], wide, infl)
         pred = movers.predict(t, infl, fence).prune(p, sc.max_speed * t, R + max(soft, margin))
         self.points.local(p, reach + soft)
         lim = Limits.of(odom, sc, K, J, o.omega_per_radius, o.reverse_frac)
