@@ -187,3 +187,71 @@ def test_with_a_walker_heading_at_the_robot_standing_is_not_what_the_guard_keeps
     assert newly.any() and not (~verdict[False][:-1] & ~admitted).any()
     assert scores[False][-1] < scores[False][:-1][newly].min()        # before: standing above them
     assert scores[True][:-1][newly].min() < scores[True][-1]          # now a way out ranks first
+
+
+def _lane_scene(scale: float, lane: bool, x: float, vx: float):
+    """One cycle (R = 0.3 scale, 1 scale/s, dt 0.25 s; 360 deg scan) in a corridor 60 R x
+    10 R, the robot at (20 R, 5 R) heading for (50 R, 5 R), a person (two legs 0.6 R
+    apart) in its lane x R ahead walking at vx x max_speed along the corridor."""
+    R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
+    unit = "m" if scale == 1.0 else "cm"
+    fence = m.Bounds(xmin=0.0, xmax=60.0 * R, ymin=0.0, ymax=10.0 * R)
+    tracks = [m.TrackedObstacle(id=i, x=(20.0 + x) * R, y=y * R, vx=vx * v, radius=0.15 * R,
+                                motion="moving", hits=10, pos_cov=[0, 0, 0, 0],
+                                vel_cov=[0, 0, 0, 0]) for i, y in enumerate((4.7, 5.3))]
+    od = m.Odometry(stamp=0.0, seq=0, x=20.0 * R, y=5.0 * R, radius=R, max_speed=v, dt=dt,
+                    geofence=fence, unit=unit)
+    msg = m.ObstacleList(stamp=0.0, obstacles=tracks, unit=unit, range_max=30.0 * R,
+                         fov=[-math.pi, math.pi], sensor_pose=m.Pose2D(x=20.0 * R, y=5.0 * R))
+    pl = GoaMpcPlanner({"seed": 1, "options": {"goa-mpc": {"recovery_lane": lane}}})
+    pl.plan(0.0, od, m.Target(stamp=0.0, x=50.0 * R, y=5.0 * R, tolerance=R), msg)
+    pb = pl.last[0].__self__
+    pb.guard = None                                         # the violations alone
+    return pb, R, v
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_recovery_lane_counts_the_meeting_after_the_horizon_of_what_stays_in_the_lane(scale):
+    """A person 3 R ahead walking at the robot at 1.2 x its speed (every candidate breaks
+    the margin): backing along the lane at full speed ends the horizon in the lane,
+    closing at 0.2 x max_speed, so it will be met: its lane deficit is the contact
+    distance less the closest approach, over R ((R + margin + the leg's extent - 0.3 R) / R:
+    each leg walks 0.3 R beside the lane's middle); a
+    step aside that ends out of the lane, 0. With ``recovery_lane`` an infeasible
+    candidate's score grows by exactly PENALTY x (the last sample's weight x that
+    deficit); off, nothing changes."""
+    from services.planner.goa_mpc.problem import PENALTY
+    on, R, v = _lane_scene(scale, True, 3.0, -1.2)
+    off, _, _ = _lane_scene(scale, False, 3.0, -1.2)
+    K = on.lim.K
+    back = np.tile([-0.999 * v, 0.0], (K, 1))
+    aside = np.zeros((K, 2))
+    aside[0], aside[1] = [0.0, 0.999 * v], [0.0, 0.5 * v]
+    U = on.lim.encode(np.array([back, aside]))
+    f1, Q, Vw, viol1 = on.cost(U, full=True)
+    f0, _, _, viol0 = off.cost(U, full=True)
+    late = on.lane_deficit(Q, Vw)
+    assert np.all(viol0 > 0.0)
+    assert late[0] == pytest.approx(1.0 + 1.0 / 3.0 + 0.15 - 0.3, rel=1e-6)   # each leg 0.3 R off
+    assert late[1] == 0.0
+    add = on.gam_row[-1] * late
+    assert viol1 == pytest.approx(viol0 + add, rel=1e-12)
+    assert f1 == pytest.approx(f0 + PENALTY * add, rel=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_recovery_lane_leaves_feasible_candidates_and_walkers_it_does_not_close_on(scale):
+    """The same person 9 R ahead walking away at half the robot's speed: driving on at
+    full speed closes on it in its lane (a deficit), following at a third of the
+    robot's speed draws away (none); the feasible candidates' scores are the same with
+    ``recovery_lane`` on and off."""
+    on, R, v = _lane_scene(scale, True, 9.0, 0.5)
+    off, _, _ = _lane_scene(scale, False, 9.0, 0.5)
+    K = on.lim.K
+    U = on.lim.encode(np.array([np.tile([0.999 * v, 0.0], (K, 1)), np.tile([0.3 * v, 0.0], (K, 1))]))
+    f1, Q, Vw, viol1 = on.cost(U, full=True)
+    f0, _, _, viol0 = off.cost(U, full=True)
+    late = on.lane_deficit(Q, Vw)
+    assert late[0] > 1.0 and late[1] == 0.0
+    keep = viol0 == 0.0
+    assert keep.any() and np.array_equal(f1[keep], f0[keep])

@@ -67,6 +67,15 @@ class GoaMpcOptions(PlannerOptions):
                             "manoeuvre allowance is its whole speed x t (capped as every "
                             "inflation); 'off': neither (measured: neither helped, "
                             "docs/planner-mpc.md)")
+    recovery_lane: bool = Field(False, description="an infeasible candidate that ends its "
+                                "horizon closing on a mover within the time to contact's "
+                                "contact distance (R + margin + the mover's extent: in its "
+                                "lane) counts the depth of that coming meeting (the contact "
+                                "distance less the closest approach of the relative motion at "
+                                "the horizon's end) as a deficit at the horizon's last sample, "
+                                "per R: backing along a walker's lane more slowly than it "
+                                "comes only postpones the contact (feasible candidates: "
+                                "unchanged; measured: no gain, docs/planner-mpc.md)")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")

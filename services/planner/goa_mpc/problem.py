@@ -265,9 +265,30 @@ class Problem:
                            self.r_ttc_arr, self.first, self.scale)
         if self.rear_speed > 0.0 and self.cone is not None and self.opt.w_rear > 0.0:
             f = f + self.opt.w_rear * self.rear_shortfall(Q, Vw)
+        if self.opt.recovery_lane and len(self.mv) and (viol > 0.0).any():
+            late = np.where(viol > 0.0, self.gam_row[-1] * self.lane_deficit(Q, Vw), 0.0)
+            f, viol = f + PENALTY * late, viol + late             # infeasible ones only
         if self.guard is not None:          # what the guard would refuse ranks last
             f = f + REFUSED * self.refused(Q)
         return (f, Q, Vw, viol) if full else f
+
+    def lane_deficit(self, Q: np.ndarray, Vw: np.ndarray) -> np.ndarray:
+        """(N,) the largest over the movers of (r_m - d_m)+ / R for rollouts Q, Vw (N, J, 2):
+        d_m the closest approach of the relative motion at the horizon's end (the robot's
+        last sample and velocity against mover m's predicted centre and velocity),
+        counted only while they close (p . w < 0); r_m the time to contact's distance
+        (R + margin + the mover's extent). A robot still in a walker's lane, moving away
+        more slowly than the walker comes (or standing), is met after the horizon: the
+        depth of that meeting; one that has left the lane, or outruns the walker, 0."""
+        p = Q[:, -1, None, :] - self.CT_arr[None]                       # (N, M, 2)
+        w = Vw[:, -1, None, :] - self.mv[None]
+        a = w[..., 0] * w[..., 0] + w[..., 1] * w[..., 1]
+        b = p[..., 0] * w[..., 0] + p[..., 1] * w[..., 1]
+        closing = (b < 0.0) & (a > 0.0)
+        d2 = p[..., 0] * p[..., 0] + p[..., 1] * p[..., 1] - np.where(closing, b * b / np.where(a > 0.0, a, 1.0), 0.0)
+        d = np.sqrt(np.maximum(d2, 0.0))                                # closest approach
+        depth = np.where(closing, np.maximum(self.r_ttc_arr[None] - d, 0.0), 0.0)
+        return depth.max(axis=1) / self.R
 
     def rear_shortfall(self, Q: np.ndarray, Vw: np.ndarray) -> np.ndarray:
         """(N,) mean over the horizon of g ((u - v_fwd)+ / max_speed)^2: how far the speed
