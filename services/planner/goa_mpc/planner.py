@@ -11,7 +11,9 @@ Hard constraint, at every sample j (t_j = j dt) of a candidate's rollout q_j:
     min( d_mov(q_j, t_j), d_static(q_j), d_fence(q_j) ) - R >= m(q_j)
 
 d_mov: signed distance to each track predicted at t_j, inflated by k-sigma of
-pos_cov + vel_cov t^2 (+ a manoeuvre allowance), services/planner/obstacles.py; d_static:
+pos_cov + vel_cov t^2 (+ a manoeuvre allowance), services/planner/obstacles.py (with
+``wall_turns``, off by default, a mover meeting the geofence within the horizon is also
+predicted turned off that wall now, or inflated by its whole speed: turns.py); d_static:
 to the remembered static points (KD-tree), or the static tracks when no point has come;
 d_fence: to the geofence walls. m = margin, fading to 0 within ``goal_fade_radii`` radii
 of the target (near the goal the tolerance wins over the margin). With a sensor that does

@@ -22,7 +22,10 @@ tau) with tau = ``violation_time_radii`` R / max_speed: among candidates that al
 break the constraint, the one whose violation comes latest and is shallowest soonest
 wins (the predictions of the near future are the ones to trust). A candidate whose
 first period the command guard would slow or stop (``guard``: its own scene and rule)
-scores REFUSED more: the robot chooses among what it will drive. Lengths in
+scores REFUSED more: the robot chooses among what it will drive. With
+``recovery_lane`` (off by default) an infeasible candidate still closing on a mover in its
+lane at the horizon's end also counts the depth of that meeting (:meth:`lane_deficit`) at
+the last sample's weight. Lengths in
 the scene's unit, times in s. The cost is compiled (kernels.py); its numpy expressions,
 kept bit for bit, are tests/planner/goa_mpc_reference.py.
 """
