@@ -95,8 +95,9 @@ def test_by_a_corridor_s_end_the_robot_leaves_the_lane_a_walker_comes_back_in(sc
 def test_inflated_a_walker_meeting_a_wall_gets_its_whole_speed_as_manoeuvre(scale):
     """``wall_turns: inflated``: the person walking at the end wall (meets it within the
     horizon) is inflated by its whole speed x t (capped at ``inflation_cap_radii`` R),
-    not by ``manoeuvre_frac`` of it; the robot, 6 R behind and walking away from no wall
-    within reach, keeps its allowance; 'off' is the version before."""
+    not by ``manoeuvre_frac`` of it; another walker, at (60 R, 2 R) walking -x at half the
+    robot's speed (it meets no wall within the horizon), keeps its allowance; 'off' is
+    the version before."""
     R, v, dt = 0.3 * scale, 1.0 * scale, 0.25
     radii = {}
     for mode in ("off", "inflated"):
