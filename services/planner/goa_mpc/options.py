@@ -58,6 +58,24 @@ class GoaMpcOptions(PlannerOptions):
                                "the robot), the factor with the largest clearance goes "
                                "through; false: a motion is refused whenever its full speed "
                                "is not admitted (standing then always ranked above it)")
+    wall_turns: str = Field("off", pattern="^(off|turned|inflated)$", description="a mover "
+                            "whose straight path meets the geofence within the horizon must "
+                            "turn before it, and where is not known (the prediction reflects "
+                            "it at the wall itself, the latest it can): 'turned': it is also "
+                            "predicted turned off that wall now (its velocity's component "
+                            "along the wall's normal negated; turns.py); 'inflated': its "
+                            "manoeuvre allowance is its whole speed x t (capped as every "
+                            "inflation); 'off': neither (measured: neither helped, "
+                            "docs/planner-mpc.md)")
+    recovery_lane: bool = Field(False, description="an infeasible candidate that ends its "
+                                "horizon closing on a mover within the time to contact's "
+                                "contact distance (R + margin + the mover's extent: in its "
+                                "lane) counts the depth of that coming meeting (the contact "
+                                "distance less the closest approach of the relative motion at "
+                                "the horizon's end) as a deficit at the horizon's last sample, "
+                                "per R: backing along a walker's lane more slowly than it "
+                                "comes only postpones the contact (feasible candidates: "
+                                "unchanged; measured: no gain, docs/planner-mpc.md)")
     static_k_sigma: float = Field(2.0, ge=0.0, description="static points inflated by this "
                                   "many static_sigma")
     soft_radii: float = Field(3.0, gt=0.0, description="clearance soft term range, radii")

@@ -11,7 +11,9 @@ Hard constraint, at every sample j (t_j = j dt) of a candidate's rollout q_j:
     min( d_mov(q_j, t_j), d_static(q_j), d_fence(q_j) ) - R >= m(q_j)
 
 d_mov: signed distance to each track predicted at t_j, inflated by k-sigma of
-pos_cov + vel_cov t^2 (+ a manoeuvre allowance), services/planner/obstacles.py; d_static:
+pos_cov + vel_cov t^2 (+ a manoeuvre allowance), services/planner/obstacles.py (with
+``wall_turns``, off by default, a mover meeting the geofence within the horizon is also
+predicted turned off that wall now, or inflated by its whole speed: turns.py); d_static:
 to the remembered static points (KD-tree), or the static tracks when no point has come;
 d_fence: to the geofence walls. m = margin, fading to 0 within ``goal_fade_radii`` radii
 of the target (near the goal the tolerance wins over the margin). With a sensor that does
@@ -64,6 +66,7 @@ from .look import Look, least_half_angle, route_way, way_cone
 from .options import NAME, GoaMpcOptions, options_of
 from .problem import SHRINK, Limits, Problem, rear_speed
 from .stall import StallWatch
+from .turns import wall_time, with_turns
 
 
 
@@ -238,8 +241,15 @@ class GoaMpcPlanner(Planner):
         soft, margin = o.soft_radii * R, o.margin_radii * R
         reach = sc.max_speed * T + R + soft + margin
         movers = movers.near(p, reach, T)
+        if o.wall_turns == "turned":           # who must turn before a wall may turn now
+            movers = with_turns(movers, fence, T)
         t = dt * np.arange(1, J + 1)
         infl = movers.inflation(t, o.k_sigma, o.manoeuvre_frac, o.inflation_cap_radii * R)
+        if o.wall_turns == "inflated":         # ... or its manoeuvre allowance is its speed
+            turning = (wall_time(movers, fence)[0] <= T) & ~movers.static
+            if turning.any():
+                wide = movers.inflation(t, o.k_sigma, 1.0, o.inflation_cap_radii * R)
+                infl = np.where(turning[None], wide, infl)
         pred = movers.predict(t, infl, fence).prune(p, sc.max_speed * t, R + max(soft, margin))
         self.points.local(p, reach + soft)
         lim = Limits.of(odom, sc, K, J, o.omega_per_radius, o.reverse_frac)

@@ -22,7 +22,10 @@ tau) with tau = ``violation_time_radii`` R / max_speed: among candidates that al
 break the constraint, the one whose violation comes latest and is shallowest soonest
 wins (the predictions of the near future are the ones to trust). A candidate whose
 first period the command guard would slow or stop (``guard``: its own scene and rule)
-scores REFUSED more: the robot chooses among what it will drive. Lengths in
+scores REFUSED more: the robot chooses among what it will drive. With
+``recovery_lane`` (off by default) an infeasible candidate still closing on a mover in its
+lane at the horizon's end also counts the depth of that meeting (:meth:`lane_deficit`) at
+the last sample's weight. Lengths in
 the scene's unit, times in s. The cost is compiled (kernels.py); its numpy expressions,
 kept bit for bit, are tests/planner/goa_mpc_reference.py.
 """
@@ -265,9 +268,30 @@ class Problem:
                            self.r_ttc_arr, self.first, self.scale)
         if self.rear_speed > 0.0 and self.cone is not None and self.opt.w_rear > 0.0:
             f = f + self.opt.w_rear * self.rear_shortfall(Q, Vw)
+        if self.opt.recovery_lane and len(self.mv) and (viol > 0.0).any():
+            late = np.where(viol > 0.0, self.gam_row[-1] * self.lane_deficit(Q, Vw), 0.0)
+            f, viol = f + PENALTY * late, viol + late             # infeasible ones only
         if self.guard is not None:          # what the guard would refuse ranks last
             f = f + REFUSED * self.refused(Q)
         return (f, Q, Vw, viol) if full else f
+
+    def lane_deficit(self, Q: np.ndarray, Vw: np.ndarray) -> np.ndarray:
+        """(N,) the largest over the movers of (r_m - d_m)+ / R for rollouts Q, Vw (N, J, 2):
+        d_m the closest approach of the relative motion at the horizon's end (the robot's
+        last sample and velocity against mover m's predicted centre and velocity),
+        counted only while they close (p . w < 0); r_m the time to contact's distance
+        (R + margin + the mover's extent). A robot still in a walker's lane, moving away
+        more slowly than the walker comes (or standing), is met after the horizon: the
+        depth of that meeting; one that has left the lane, or outruns the walker, 0."""
+        p = Q[:, -1, None, :] - self.CT_arr[None]                       # (N, M, 2)
+        w = Vw[:, -1, None, :] - self.mv[None]
+        a = w[..., 0] * w[..., 0] + w[..., 1] * w[..., 1]
+        b = p[..., 0] * w[..., 0] + p[..., 1] * w[..., 1]
+        closing = (b < 0.0) & (a > 0.0)
+        d2 = p[..., 0] * p[..., 0] + p[..., 1] * p[..., 1] - np.where(closing, b * b / np.where(a > 0.0, a, 1.0), 0.0)
+        d = np.sqrt(np.maximum(d2, 0.0))                                # closest approach
+        depth = np.where(closing, np.maximum(self.r_ttc_arr[None] - d, 0.0), 0.0)
+        return depth.max(axis=1) / self.R
 
     def rear_shortfall(self, Q: np.ndarray, Vw: np.ndarray) -> np.ndarray:
         """(N,) mean over the horizon of g ((u - v_fwd)+ / max_speed)^2: how far the speed
