@@ -16,10 +16,40 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "deploy" / "scenarios"
 # short.yaml: an ordinary ~12 s static episode for the tests that run the whole system
 SHORT = ROOT / "tests" / "data" / "short.yaml"
+# quick.yaml: a ~6 s static episode for the whole-system tests that run in realtime
+QUICK = ROOT / "tests" / "data" / "quick.yaml"
 HANDOUTS = ROOT.parent / "shared"  # ../shared beside the checkout: paper, notes, data
 DATA = Path(os.environ.get("GOANAV_DATA") or HANDOUTS / "data")
 """The real laser recordings (leg_tracker_demo, leg_tracker_training): ../shared/data
 beside the checkout, or where GOANAV_DATA points. Read from there, never copied."""
+
+
+# The files that start the whole system (processes, realtime episodes), longest first, as
+# measured by `pytest --durations` on an idle 2-core machine (s): they run first, so that
+# under `-n 2 --dist loadfile` the short files fill in around them instead of one long
+# file running alone at the end. Every other file keeps its place after these.
+HEAVY_FIRST = (
+    "tests/system/test_faults.py",           # 4 realtime episodes with a kill and restart
+    "tests/system/test_end_to_end.py",
+    "tests/system/test_isolation.py",
+    "tests/deploy/test_netns.py",
+    "tests/evaluation/test_via_zenoh.py",
+    "tests/system/test_load.py",
+)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """HEAVY_FIRST's files first, in that order; the rest as collected (stable)."""
+    rank = {f: i for i, f in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(rank)))
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    """xdist's loadfile would hand out the files with the most tests first
+    (``--loadscope-reorder``, its default): keep the collection order instead."""
+    config.option.loadscopereorder = False
+    return None                                     # xdist's own scheduler, so configured
 
 
 def data_path(*parts: str) -> Path:

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from services.launcher.hosts import load_hosts
-from tests.conftest import ROOT, SCENARIOS, SHORT
+from tests.conftest import QUICK, ROOT, SCENARIOS, SHORT
 
 from . import netns
 
@@ -28,7 +28,8 @@ pytestmark = pytest.mark.zenoh
 
 HOSTS = ROOT / "deploy" / "distributed" / "hosts.yaml"
 STATIC30 = str(SCENARIOS / "static30.yaml")
-EPISODE = str(SHORT)   # what the multi-host runs drive: ~12 s of sim time
+EPISODE = str(SHORT)   # what the lockstep multi-host run drives: ~12 s of sim time
+REALTIME = str(QUICK)  # what the realtime one drives: ~6 s (the wall clock is its pace)
 CUT_S = 2.0          # wall s the planner's host is cut off
 START_CM = 15.0      # cut once the robot has travelled this far from its start, cm
 
@@ -51,10 +52,11 @@ def topo():
         assert not [p for p in problems if "cannot delete" in p], problems
 
 
-def _up(topo, host: str, tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, Path, Path]:
+def _up(topo, host: str, tmp_path: Path, *extra: str,
+        scenario: str = EPISODE) -> tuple[subprocess.Popen, Path, Path]:
     out, err = tmp_path / f"{host}.out", tmp_path / f"{host}.err"
     argv = [sys.executable, "-m", "services.cli", "up", "--hosts", str(HOSTS), "--host", host,
-            "--scenario", EPISODE, "--headless", "--exit-on-done", "--json", "--picture", "none",
+            "--scenario", scenario, "--headless", "--exit-on-done", "--json", "--picture", "none",
             "--wall-timeout", "75", *extra]
     with out.open("w") as fo, err.open("w") as fe:
         p = topo.popen(host, argv, cwd=ROOT, stdout=fo, stderr=fe)
@@ -211,7 +213,8 @@ def test_planner_host_cut_for_two_seconds_in_realtime(topo, tmp_path):
                                        "--router", topo.router, "--out", str(rec_file),
                                        "--timeout", "90"], cwd=ROOT,
                               stdout=subprocess.DEVNULL, stderr=fe)
-    procs = {host: _up(topo, host, tmp_path) for host in ("base", "robot", "planner")}
+    procs = {host: _up(topo, host, tmp_path, scenario=REALTIME)
+             for host in ("base", "robot", "planner")}
 
     def truths() -> list[dict]:
         return [r for r in netns.read_records(rec_file) if "x" in r]

@@ -21,20 +21,20 @@ import time
 import pytest
 
 from shared.scenario import load_scenario
-from tests.conftest import SHORT, free_port
+from tests.conftest import QUICK, free_port
 
 from .faults import (SERVICES, Recorder, System, empty_lists_after, first_moving, still_run,
                      wait_until, write_figures)
 
-pytestmark = [pytest.mark.zenoh, pytest.mark.slow]   # 2-2.7 min for the four
+pytestmark = [pytest.mark.zenoh, pytest.mark.slow]   # 1.5-2 min for the four
 
-SCENARIO = SHORT             # ~12 s of sim time, static obstacles
+SCENARIO = QUICK             # ~6 s of sim time, static obstacles
 SEED = 1
 # sim s per wall s. 2 would halve the run time, but on 2 loaded cores (load 15-20) the
 # planner (p90 50-70 ms per plan) then falls several 50 ms periods behind and the world
 # brakes on its lagging commands for much of the episode (arrival near the 120 s limit).
 REALTIME_FACTOR = 1.0
-FAULT_AT_SIM_S = 5.0         # the fault comes once the robot has driven this long
+FAULT_AT_SIM_S = 2.5         # the fault comes once the robot has driven this long
 STILL_STEPS = 10             # this many still steps at one position count as "stopped"
 HOLD_BLIND_S = 1.0           # wall s kept blind after the stop is seen, before the restart
 ROUTER_DOWN_S = 2.0          # wall s without a router (nothing to observe meanwhile)
