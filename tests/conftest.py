@@ -24,17 +24,20 @@ DATA = Path(os.environ.get("GOANAV_DATA") or HANDOUTS / "data")
 beside the checkout, or where GOANAV_DATA points. Read from there, never copied."""
 
 
-# The files that start the whole system (processes, realtime episodes), longest first, as
-# measured by `pytest --durations` on an idle 2-core machine (s): they run first, so that
-# under `-n 2 --dist loadfile` the short files fill in around them instead of one long
-# file running alone at the end. Every other file keeps its place after these.
+# The files that start the whole system (processes, realtime episodes), ahead of the rest
+# (`pytest --durations` on an idle 2-core machine: about 85, 35, 48, 28, 20 and 46 s): they
+# run first, so that under `-n 2 --dist loadfile` the short files fill in around them
+# instead of one long file running alone at the end. The two realtime files lead (they
+# wait on the wall clock rather than load the cores); test_isolation, whose CPU hogs load
+# the machine on purpose, comes after test_load, whose command flow they would slow.
+# Every other file keeps its place after these.
 HEAVY_FIRST = (
     "tests/system/test_faults.py",           # 4 realtime episodes with a kill and restart
+    "tests/deploy/test_netns.py",            # one of them realtime (the planner host's cut)
     "tests/system/test_end_to_end.py",
-    "tests/system/test_isolation.py",
-    "tests/deploy/test_netns.py",
     "tests/evaluation/test_via_zenoh.py",
     "tests/system/test_load.py",
+    "tests/system/test_isolation.py",
 )
 
 

@@ -26,7 +26,7 @@ from tests.conftest import QUICK, free_port
 from .faults import (SERVICES, Recorder, System, empty_lists_after, first_moving, still_run,
                      wait_until, write_figures)
 
-pytestmark = [pytest.mark.zenoh, pytest.mark.slow]   # 1.5-2 min for the four
+pytestmark = [pytest.mark.zenoh, pytest.mark.slow]   # about 2 min for the four (load 7)
 
 SCENARIO = QUICK             # ~6 s of sim time, static obstacles
 SEED = 1
