@@ -2,6 +2,7 @@
 exactly the episode of the same cores composed in one process (timings aside)."""
 from __future__ import annotations
 
+import functools
 import json
 import os
 import re
@@ -32,6 +33,13 @@ def core_result(res: dict, seed: int) -> dict:
 
 
 def in_process(seed: int) -> dict:
+    """The episode of the cores composed in this process (computed once per seed: it is
+    deterministic, and two tests compare with seed 3's)."""
+    return dict(_in_process(seed))
+
+
+@functools.lru_cache(maxsize=None)
+def _in_process(seed: int) -> dict:
     ep = run_episode(str(TINY), seed=seed, overrides={"planner": {"swarm_size": 20}})
     return core_result({**ep.outcome.data, "outcome": ep.outcome.kind}, seed)
 
