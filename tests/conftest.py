@@ -25,12 +25,12 @@ beside the checkout, or where GOANAV_DATA points. Read from there, never copied.
 
 
 # The files that start the whole system (processes, realtime episodes), ahead of the rest
-# (`pytest --durations` on an idle 2-core machine: about 85, 35, 48, 28, 20 and 46 s): they
-# run first, so that under `-n 2 --dist loadfile` the short files fill in around them
-# instead of one long file running alone at the end. The two realtime files lead (they
-# wait on the wall clock rather than load the cores); test_isolation, whose CPU hogs load
-# the machine on purpose, comes after test_load, whose command flow they would slow.
-# Every other file keeps its place after these.
+# (`pytest -n 2 --durations=0`, the whole suite on 2 cores at load 7-10: 101, 45, 54, 56, 25
+# and 67 s in this order): they run first, so that under `-n 2 --dist loadfile` the short
+# files fill in around them instead of one long file running alone at the end. The two
+# realtime files lead (they wait on the wall clock rather than load the cores);
+# test_isolation, whose CPU hogs load the machine on purpose, comes after test_load, whose
+# command flow they would slow. Every other file keeps its place after these.
 HEAVY_FIRST = (
     "tests/system/test_faults.py",           # 4 realtime episodes with a kill and restart
     "tests/deploy/test_netns.py",            # one of them realtime (the planner host's cut)
