@@ -81,20 +81,13 @@ def on_walls(tab: np.ndarray, z: np.ndarray, R: np.ndarray, large_extent: float,
     0.3 times as thick) and detection d's centre lies off it: farther from the wall's
     axis than half its thickness plus ``k`` std of R across it. A person walking along a
     wall, seen apart from it, is not a piece of the wall (before, the wall took the
-    person's detection and grew over it). Every other pair: True."""
-    T, D = tab.size, z.shape[0]
-    out = np.ones((T, D), bool)
-    size = tab["size"]
-    wall = ((tab["score"] <= 0) & (size[:, 0] > large_extent)
-            & (size[:, 1] <= 0.3 * size[:, 0]))
-    if not wall.any() or D == 0:
-        return out
-    w = np.flatnonzero(wall)
-    n = np.stack([-np.sin(tab["theta"][w]), np.cos(tab["theta"][w])], axis=1)  # (W, 2) normal
-    off = np.abs(np.einsum("wdk,wk->wd", z[None, :, :] - tab["x"][w, None, :2], n))
-    var = np.einsum("wk,dkl,wl->wd", n, R, n)                 # n^T R n
-    out[w] = off <= 0.5 * size[w, 1][:, None] + k * np.sqrt(np.maximum(var, 0.0))
-    return out
+    person's detection and grew over it). Every other pair: True. Compiled
+    (``track_kernel.wall_rows``; the numpy version: ``tests/tracking/reference_tracks.
+    on_walls``)."""
+    if tab.size == 0 or z.shape[0] == 0:
+        return np.ones((tab.size, z.shape[0]), bool)
+    return _tk.wall_rows(tab["score"], tab["size"], tab["theta"], tab["x"], _f(z, z.shape),
+                         _f(R, R.shape), float(large_extent), float(k))
 
 
 def absorbed(tab: np.ndarray, dets: Detections, js: np.ndarray, large_extent: float,

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from shared.npsum import fmax, fmin
+from shared.npsum import fmax, fmin, segment_sum
 
 TWO_PI = 2.0 * math.pi
 
@@ -300,3 +300,59 @@ def own_returns(xy, starts, counts, det_of_track, track_ids, cx, cy, radius, hx,
     for p in range(N):
         inv[p] = rank[row[p]]
     return idx[:N].copy(), ids, inv, cnt
+
+
+@njit(cache=True, error_model="numpy")
+def dropout_ranges(r, inc, beams, k, noise_frac, noise_abs, side):
+    """``freespace.fill_dropouts`` of the readings ``r`` (n,) (+inf or NaN: no return):
+    each run of at most ``beams`` beams without a return, ``side`` returns on each side
+    inside the scan, whose ``2 side`` side returns (all returns) lie on one line (the
+    smaller eigenvalue of their covariance at most sigma^2) and whose two returns around
+    it differ by at most k sqrt(2) sigma (sigma = noise_frac x the farther + noise_abs),
+    set to the farther of those two. A copy of ``r`` and True when a run was filled; else
+    ``r`` itself and False. The numpy version: ``tests/tracking/reference_glue.
+    fill_dropouts``."""
+    n = r.size
+    m = 2 * side
+    x, y, xx, yy, xy = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    kk = k * math.sqrt(2.0)
+    out = r
+    filled = False
+    s = 0
+    while s < n:
+        if math.isfinite(r[s]):
+            s += 1
+            continue
+        e = s
+        while e < n and not math.isfinite(r[e]):
+            e += 1                                       # the run [s, e)
+        if s >= side and e + side <= n and e - s <= beams:
+            fin = True
+            for j in range(m):
+                i = s - side + j if j < side else e + j - side
+                ri = r[i]
+                if not math.isfinite(ri):
+                    fin = False
+                    break
+                phi = i * inc
+                x[j], y[j] = ri * math.cos(phi), ri * math.sin(phi)
+            if fin:
+                # numpy's mean(axis=1): a row's first term plus the pairwise sum of the rest
+                mx, my = segment_sum(x, 0, m) / m, segment_sum(y, 0, m) / m
+                for j in range(m):
+                    x[j], y[j] = x[j] - mx, y[j] - my
+                    xx[j], yy[j], xy[j] = x[j] * x[j], y[j] * y[j], x[j] * y[j]
+                sxx, syy = segment_sum(xx, 0, m) / m, segment_sum(yy, 0, m) / m
+                sxy = segment_sum(xy, 0, m) / m
+                d = sxx - syy
+                lam = 0.5 * (sxx + syy) - math.sqrt(0.25 * (d * d) + sxy * sxy)
+                a, b = r[s - 1], r[e]
+                top = fmax(a, b)
+                sig = noise_frac * top + noise_abs
+                if math.sqrt(fmax(lam, 0.0)) <= sig and abs(a - b) <= kk * sig:
+                    if not filled:
+                        out, filled = r.copy(), True
+                    for i in range(s, e):
+                        out[i] = top
+        s = e
+    return out, filled

@@ -229,6 +229,28 @@ def commit_rows(R_seen, x, x_last, x_seen, t_seen, hits, hit_streak, hit_hist, m
 
 
 @njit(cache=True, error_model="numpy")
+def wall_rows(score, size, theta, x, z, R, large_extent, k):
+    """(T, D) ``association.on_walls``: False where track t is a wall (a box longer than
+    ``large_extent``, at most 0.3 times as thick) and detection d's centre lies farther
+    from its axis than half its thickness plus ``k`` std of R across it (n^T R n, n the
+    wall's normal); True elsewhere. einsum's order: the products summed from 0 in the
+    order of their indices."""
+    T, D = score.size, z.shape[0]
+    out = np.ones((T, D), np.bool_)
+    for t in range(T):
+        if not (score[t] <= 0 and size[t, 0] > large_extent and size[t, 1] <= 0.3 * size[t, 0]):
+            continue
+        n0, n1 = -math.sin(theta[t]), math.cos(theta[t])
+        half = 0.5 * size[t, 1]
+        for d in range(D):
+            off = abs(0.0 + (z[d, 0] - x[t, 0]) * n0 + (z[d, 1] - x[t, 1]) * n1)
+            var = (0.0 + n0 * R[d, 0, 0] * n0 + n0 * R[d, 0, 1] * n1 + n1 * R[d, 1, 0] * n0
+                   + n1 * R[d, 1, 1] * n1)
+            out[t, d] = off <= half + k * math.sqrt(fmax(var, 0.0))
+    return out
+
+
+@njit(cache=True, error_model="numpy")
 def in_ids(ids, given):
     """(T,) whether each of ``ids`` is among ``given`` (``np.isin``)."""
     out = np.zeros(ids.size, np.bool_)

@@ -153,7 +153,9 @@ class MultiTracker:
                     # still: a mover coasts on its velocity) coast
                     g = np.flatnonzero((owner >= 0) & (ext_t <= p.large_extent))
                     g = g[ext_d[owner[g]] <= p.large_extent]
-                    g = g[~np.isin(owner[g], owner[(owner >= 0) & ~tab["moving"]])]
+                    holds_static = np.zeros(dets.k, bool)   # clusters owning a static track
+                    holds_static[owner[(owner >= 0) & ~tab["moving"]]] = True
+                    g = g[~holds_static[owner[g]]]
                     if g.size:
                         self._group_update(g, owner[g], dets)
                     self.moving_merged = js[mg][tab["moving"][rows[mg]]]

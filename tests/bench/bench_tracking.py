@@ -150,8 +150,9 @@ def slow_scans(data, warmup: int) -> dict:
 def time_stages(data, warmup: int) -> dict:
     """Median ms per scan of the pieces of TrackingCore.step (default settings), called as
     the step calls them: the segmentation (points, gaps, clusters, splits, fits), the
-    free-space test (its evidence before the tracker, the returns kept after), the
-    tracker, the ring sensor, the static geometry and the messages."""
+    free-space test (the view's dropouts filled, its evidence and the walking legs before
+    the tracker, the returns kept after), the tracker, the ring sensor, the static
+    geometry and the messages."""
     core = TrackingCore(TrackingParams(**ROBOT))
     p = core.params
     for s in data[:warmup]:
@@ -172,11 +173,15 @@ def time_stages(data, warmup: int) -> dict:
         dets = detect(pts, cl, core.fit)
         t1 = time.perf_counter()
         view = ScanView.of_points(pts, scan)
-        free = core.freespace.evidence(dets, view)
+        fview = core.freespace.seen(view)
+        free = core.freespace.evidence(dets, fview)
+        src = None
+        if core.legs is not None:
+            dets, src = core.legs.step(dets, free, core.tracker.tab, dt)
         t2 = time.perf_counter()
         core.tracker.step(dets, scan.stamp, dt, pts.origin, core.robot_vel, view, free)
         t3 = time.perf_counter()
-        core.freespace.remember(dets, view, core.tracker.tab)
+        core.freespace.remember(dets, fview, core.tracker.tab)
         t4 = time.perf_counter()
         rres = core.rings.step(dets, scan.range_max)
         core._apply_rings(rres)
@@ -185,6 +190,8 @@ def time_stages(data, warmup: int) -> dict:
         tab = core.tracker.tab
         mc = moving_clusters(dets.k, tab["last_detection"], tab["moving"],
                              core.tracker.moving_merged)
+        if src is not None:
+            mc = mc[src]
         geo = static_geometry(pts, cl, mc, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
                               p.seg_noise_k, gaps=gaps)
         core._obstacle_list(scan, geo)

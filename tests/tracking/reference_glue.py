@@ -110,3 +110,45 @@ def points_arrays(ranges, range_min, range_max, angle_min, angle_increment, thet
             xy[j, 1] = oy + v * math.sin(ai)
             j += 1
     return xy, r, a, beam
+
+
+def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise_abs: float,
+                  side: int = 3) -> ScanView:
+    """``freespace.fill_dropouts`` before ``freespace_kernel.dropout_ranges`` (numpy)."""
+    r = view.ranges
+    n = r.size
+    if beams <= 0 or n < 2 * side + 1:
+        return view
+    bad = ~np.isfinite(r)
+    if not bad.any() or bad.all():
+        return view
+    d = np.diff(np.concatenate([[0], bad.view(np.int8), [0]]))
+    s, e = np.flatnonzero(d == 1), np.flatnonzero(d == -1)   # runs [s, e)
+    ok = (s >= side) & (e + side <= n) & (e - s <= beams)
+    s, e = s[ok], e[ok]
+    if not s.size:
+        return view
+    # the side returns of every run (C, 2 side), in the sensor frame
+    off = np.arange(side)
+    i = np.concatenate([s[:, None] - side + off, e[:, None] + off], axis=1)
+    ri = r[i]
+    fin = np.isfinite(ri).all(axis=1)
+    ri = np.where(np.isfinite(ri), ri, 0.0)
+    phi = i * view.inc
+    x, y = ri * np.cos(phi), ri * np.sin(phi)
+    x, y = x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True)
+    # the smaller eigenvalue of the points' covariance: mean squared distance to the line
+    sxx, syy, sxy = (x * x).mean(axis=1), (y * y).mean(axis=1), (x * y).mean(axis=1)
+    lam = 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
+    a, b = r[s - 1], r[e]
+    top = np.maximum(a, b)
+    sig = noise_frac * top + noise_abs
+    join = fin & (np.sqrt(np.maximum(lam, 0.0)) <= sig) \
+        & (np.abs(a - b) <= k * math.sqrt(2.0) * sig)
+    if not join.any():
+        return view
+    s, length, top = s[join], (e - s)[join], top[join]
+    at = np.repeat(s - np.cumsum(length) + length, length) + np.arange(int(length.sum()))
+    out = r.copy()
+    out[at] = np.repeat(top, length)
+    return ScanView(view.origin, view.angle0, view.inc, out, view.range_max, view.full_circle)

@@ -286,3 +286,21 @@ def apply_rings(tab: np.ndarray, verdicts: list[str], approaching: np.ndarray,
     moving = np.where(static & moving & (st >= static_scans), False, moving)
     moving = np.where(other & ~moving & (mv >= moving_scans), True, moving)
     tab["ring_st"], tab["ring_mv"], tab["ring_moving"] = st, mv, moving
+
+
+def on_walls(tab: np.ndarray, z: np.ndarray, R: np.ndarray, large_extent: float,
+             k: float = 3.0) -> np.ndarray:
+    """``association.on_walls`` before ``track_kernel.wall_rows`` (numpy)."""
+    T, D = tab.size, z.shape[0]
+    out = np.ones((T, D), bool)
+    size = tab["size"]
+    wall = ((tab["score"] <= 0) & (size[:, 0] > large_extent)
+            & (size[:, 1] <= 0.3 * size[:, 0]))
+    if not wall.any() or D == 0:
+        return out
+    w = np.flatnonzero(wall)
+    n = np.stack([-np.sin(tab["theta"][w]), np.cos(tab["theta"][w])], axis=1)  # (W, 2) normal
+    off = np.abs(np.einsum("wdk,wk->wd", z[None, :, :] - tab["x"][w, None, :2], n))
+    var = np.einsum("wk,dkl,wl->wd", n, R, n)                 # n^T R n
+    out[w] = off <= 0.5 * size[w, 1][:, None] + k * np.sqrt(np.maximum(var, 0.0))
+    return out

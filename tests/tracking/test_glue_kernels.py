@@ -10,6 +10,7 @@ import pytest
 
 from services.tracking.core import TrackingCore, TrackingParams
 from services.tracking.rings import _VERDICTS
+from services.tracking.segmentation import ScanView
 from services.tracking.tracks import track_dtype
 from tests.tracking.reference_tracks import apply_rings
 from tests.bench.bench_tracking import ROBOT, scans
@@ -211,3 +212,48 @@ def test_missed_is_numpys_in_a_tracking_run(monkeypatch, scale, still):
     for s in driving_scans(scale, still):
         core.step(s)
     assert seen                     # tracks were missed
+
+
+def dropout_views(rng, scale: float, n: int = 40):
+    """Views of straight walls at random ranges and angles with their range noise from
+    well under to well over the line test's sigma (fills and refusals near the bound), runs
+    of 1-10 beams without a return (NaN or +inf) inside and at the ends, steps between
+    pieces at other ranges."""
+    views = []
+    for _ in range(n):
+        beams = int(rng.integers(40, 200))
+        inc = float(rng.uniform(0.002, 0.02))
+        phi = np.arange(beams) * inc
+        d = scale * rng.uniform(1.0, 20.0)
+        tilt = rng.uniform(-1.2, 1.2)
+        r = d / np.cos(phi - phi.mean() - tilt)                 # a wall, d away
+        r *= 1.0 + rng.choice([0.0, 0.002, 0.01, 0.03, 0.1], beams) * rng.standard_normal(beams)
+        r[rng.random(beams) < 0.05] *= rng.uniform(0.5, 1.5)    # outliers, other pieces
+        for _ in range(int(rng.integers(0, 12))):
+            s = int(rng.integers(0, beams))
+            r[s:s + int(rng.integers(1, 11))] = rng.choice([np.inf, np.nan])
+        views.append(ScanView(np.zeros(2), float(rng.uniform(-3, 3)), inc, np.abs(r),
+                              scale * 30.0, False))
+    return views
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_fill_dropouts_is_numpys(scale):
+    """Random walls with dropouts and the bench's scans: the compiled fill gives numpy's
+    ranges, bit for bit, and the same view object when nothing is filled."""
+    from services.tracking.freespace import fill_dropouts
+    from services.tracking.segmentation import scan_points
+    from tests.tracking.reference_glue import fill_dropouts as ref_fill
+    rng = np.random.default_rng(7)
+    views = dropout_views(rng, scale)
+    views += [ScanView.of_points(scan_points(s), s) for s in scans(30)]
+    filled = kept = 0
+    for v in views:
+        for beams, side in ((8, 3), (3, 3), (8, 2), (0, 3)):
+            got = fill_dropouts(v, beams, 3.0, 0.01, 0.01 * scale, side)
+            want = ref_fill(v, beams, 3.0, 0.01, 0.01 * scale, side)
+            assert (got is v) == (want is v)
+            assert same(got.ranges, want.ranges)
+            filled += got is not v
+            kept += got is v and bool((~np.isfinite(v.ranges)).any())
+    assert filled > 20 and kept > 20          # both fills and refusals were tested

@@ -4,6 +4,7 @@ motion model, in cm and m, with ties, NaN and infinite entries."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -441,3 +442,58 @@ def test_filters_warm_compiles_the_mixture_of_a_few_rows():
     filters.warm()
     sigs = [str(s) for s in filter_kernel.mix_rows.signatures]
     assert any("Array(int64, 1, 'C'" in s and "Array(float64, 4, 'A'" in s for s in sigs)
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_on_walls_is_numpys(scale):
+    """Walls (long thin boxes), thick boxes and circles at random angles; detections on,
+    near and off them (centres within a few R std of the bound), R of many sizes, and
+    a tracking run of the bench's scans: the compiled gate gives numpy's booleans."""
+    from services.tracking.association import on_walls
+    from tests.tracking.reference_tracks import on_walls as ref_on_walls
+    rng = np.random.default_rng(3)
+    seen = np.zeros(2, int)
+    for T, D in ((0, 3), (3, 0), (1, 1), (5, 8), (30, 28)):
+        tab = random_tab(rng, T, 2, scale)
+        tab["score"] = np.where(rng.random(T) < 0.2, 1.0, -1.0)
+        length = scale * rng.uniform(0.5, 6.0, T)
+        tab["size"] = np.stack([length, length * rng.choice([0.05, 0.3, 0.31, 0.8], T)], 1)
+        tab["theta"] = rng.uniform(-math.pi, math.pi, T)
+        # detections placed across the walls' axes, 0-2 half thicknesses plus R std away
+        t = rng.integers(0, max(T, 1), D)
+        sd = scale * 0.05 * 10.0 ** rng.uniform(-2, 0.5, D)
+        B = rng.normal(size=(D, 2, 2)) * sd[:, None, None]
+        R = B @ B.transpose(0, 2, 1)
+        z = scale * rng.normal(size=(D, 2)) * 3.0
+        if T:
+            n = np.stack([-np.sin(tab["theta"][t]), np.cos(tab["theta"][t])], 1)
+            along = np.stack([np.cos(tab["theta"][t]), np.sin(tab["theta"][t])], 1)
+            across = rng.uniform(-2, 2, D) * (0.5 * tab["size"][t, 1] + 3 * sd)
+            z = (tab["x"][t, :2] + along * rng.uniform(-0.5, 0.5, (D, 1)) * length[t, None]
+                 + n * across[:, None])
+        got = on_walls(tab, z, R, large_extent=scale * 2.0)
+        want = ref_on_walls(tab, z, R, large_extent=scale * 2.0)
+        assert got.dtype == want.dtype and np.array_equal(got, want)
+        seen += [int((~got).sum()), int(got.sum())]
+    assert seen.min() > 20                                    # both verdicts were tested
+
+
+def test_on_walls_is_numpys_in_a_tracking_run(monkeypatch):
+    """Every scan of the bench: the compiled wall gate gives numpy's (walls among them)."""
+    from services.tracking import tracker as tracker_mod
+    from services.tracking.core import TrackingCore, TrackingParams
+    from tests.bench.bench_tracking import ROBOT, scans
+    from tests.tracking.reference_tracks import on_walls as ref_on_walls
+    fn, off = tracker_mod.on_walls, []
+
+    def both(tab, z, R, large_extent, k=3.0):
+        got = fn(tab, z, R, large_extent, k)
+        assert np.array_equal(got, ref_on_walls(tab, z, R, large_extent, k))
+        off.append(int((~got).sum()))
+        return got
+
+    monkeypatch.setattr(tracker_mod, "on_walls", both)
+    core = TrackingCore(TrackingParams(**ROBOT))
+    for s in scans(40):
+        core.step(s)
+    assert len(off) >= 38 and sum(off) > 0        # walls that refused detections
