@@ -86,8 +86,10 @@ def on_walls(tab: np.ndarray, z: np.ndarray, R: np.ndarray, large_extent: float,
     on_walls``)."""
     if tab.size == 0 or z.shape[0] == 0:
         return np.ones((tab.size, z.shape[0]), bool)
-    return _tk.wall_rows(tab["score"], tab["size"], tab["theta"], tab["x"], _f(z, z.shape),
-                         _f(R, R.shape), float(large_extent), float(k))
+    c = np.ascontiguousarray     # one argument type for the kernel
+    return _tk.wall_rows(c(tab["score"], float), c(tab["size"], float), c(tab["theta"], float),
+                         c(tab["x"], float), c(z, float), c(R, float), float(large_extent),
+                         float(k))
 
 
 def absorbed(tab: np.ndarray, dets: Detections, js: np.ndarray, large_extent: float,

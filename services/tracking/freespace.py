@@ -75,7 +75,7 @@ def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise
     r = view.ranges
     if beams <= 0 or r.size < 2 * side + 1:
         return view
-    out, filled = _fk.dropout_ranges(r, float(view.inc), int(beams), float(k),
+    out, filled = _fk.dropout_ranges(np.ascontiguousarray(r, float), float(view.inc), int(beams), float(k),
                                      float(noise_frac), float(noise_abs), int(side))
     if not filled:
         return view

@@ -479,11 +479,13 @@ def test_on_walls_is_numpys(scale):
 
 
 def test_on_walls_is_numpys_in_a_tracking_run(monkeypatch):
-    """Every scan of the bench: the compiled wall gate gives numpy's (walls among them)."""
+    """Every scan of the kernels' warm-up scene in m and cm (circles standing, moving and
+    touching, a wall of touching cylinders, a walker's legs): the compiled wall gate gives
+    numpy's booleans, the wall refusing detections off it."""
     from services.tracking import tracker as tracker_mod
     from services.tracking.core import TrackingCore, TrackingParams
-    from tests.bench.bench_tracking import ROBOT, scans
     from tests.tracking.reference_tracks import on_walls as ref_on_walls
+    from services.tracking.preload import synthetic_scans
     fn, off = tracker_mod.on_walls, []
 
     def both(tab, z, R, large_extent, k=3.0):
@@ -492,8 +494,9 @@ def test_on_walls_is_numpys_in_a_tracking_run(monkeypatch):
         off.append(int((~got).sum()))
         return got
 
+    cores = {unit: TrackingCore(TrackingParams()) for unit in ("m", "cm")}
     monkeypatch.setattr(tracker_mod, "on_walls", both)
-    core = TrackingCore(TrackingParams(**ROBOT))
-    for s in scans(40):
-        core.step(s)
-    assert len(off) >= 38 and sum(off) > 0        # walls that refused detections
+    for unit, core in cores.items():
+        for scan in synthetic_scans(unit):
+            core.step(scan)
+    assert len(off) >= 70 and sum(off) > 0        # walls that refused detections
