@@ -60,7 +60,7 @@ def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise
                   side: int = 3) -> ScanView:
     """``view`` with each *dropout* filled: a run of at most ``beams`` beams without a
     return inside one straight surface, set to the farther of the two returns around it.
-    One surface: the ``side`` returns before the run and the ``side`` after it lie on one
+    One surface: the ``side`` (1 to 3) returns before the run and the ``side`` after it lie on one
     line (their rms distance from the total-least-squares line at most one range noise
     sigma at that range, sigma = noise_frac x range + noise_abs) and the two returns
     around the run differ by at most ``k`` sigmas of the difference of two readings. A dark or glancing
@@ -72,6 +72,8 @@ def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise
     surface stays free. The same view object when nothing is filled. Compiled
     (``freespace_kernel.dropout_ranges``; the numpy version: ``tests/tracking/
     reference_glue.fill_dropouts``)."""
+    if not 1 <= side <= 3:
+        raise ValueError(f"side must be 1 to 3, got {side}")
     r = view.ranges
     if beams <= 0 or r.size < 2 * side + 1:
         return view

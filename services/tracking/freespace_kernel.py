@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from shared.npsum import fmax, fmin, segment_sum
+from shared.npsum import fmax, fmin
 
 TWO_PI = 2.0 * math.pi
 
@@ -303,18 +303,53 @@ def own_returns(xy, starts, counts, det_of_track, track_ids, cx, cy, radius, hx,
 
 
 @njit(cache=True, error_model="numpy")
+def _mean_in_order(a, n):
+    """numpy's ``mean(axis=1)`` of a row of n < 8 terms: their sum in order, over n."""
+    acc = a[0]
+    for j in range(1, n):
+        acc += a[j]
+    return acc / n
+
+
+@njit(cache=True, error_model="numpy")
+def side_line(r, s, e, side, inc, x, y):
+    """The smaller eigenvalue of the covariance of the ``side`` returns before the run
+    [s, e) and the ``side`` after it, in the sensor frame (beam i at i inc): their mean
+    squared distance to their total-least-squares line (``fill_dropouts``' line test; the
+    same bits as its numpy version for side <= 3). NaN when one of them is not finite.
+    ``x``, ``y`` (>= 2 side) scratch."""
+    m = 2 * side
+    for j in range(m):
+        i = s - side + j if j < side else e + j - side
+        ri = r[i]
+        if not math.isfinite(ri):
+            return np.nan
+        phi = i * inc
+        x[j], y[j] = ri * math.cos(phi), ri * math.sin(phi)
+    mx, my = _mean_in_order(x, m), _mean_in_order(y, m)
+    for j in range(m):
+        x[j], y[j] = x[j] - mx, y[j] - my
+    sxx, syy, sxy = x[0] * x[0], y[0] * y[0], x[0] * y[0]
+    for j in range(1, m):
+        sxx += x[j] * x[j]
+        syy += y[j] * y[j]
+        sxy += x[j] * y[j]
+    sxx, syy, sxy = sxx / m, syy / m, sxy / m
+    d = sxx - syy
+    return 0.5 * (sxx + syy) - math.sqrt(0.25 * (d * d) + sxy * sxy)
+
+
+@njit(cache=True, error_model="numpy")
 def dropout_ranges(r, inc, beams, k, noise_frac, noise_abs, side):
     """``freespace.fill_dropouts`` of the readings ``r`` (n,) (+inf or NaN: no return):
-    each run of at most ``beams`` beams without a return, ``side`` returns on each side
-    inside the scan, whose ``2 side`` side returns (all returns) lie on one line (the
-    smaller eigenvalue of their covariance at most sigma^2) and whose two returns around
-    it differ by at most k sqrt(2) sigma (sigma = noise_frac x the farther + noise_abs),
-    set to the farther of those two. A copy of ``r`` and True when a run was filled; else
-    ``r`` itself and False. The numpy version: ``tests/tracking/reference_glue.
-    fill_dropouts``."""
+    each run of at most ``beams`` beams without a return, ``side`` (1 to 3) returns on
+    each side inside the scan, whose ``2 side`` side returns lie on one line
+    (``side_line`` at most sigma^2) and whose two returns around it differ by at most
+    k sqrt(2) sigma (sigma = noise_frac x the farther + noise_abs), set to the farther of
+    those two. A copy of ``r`` and True when a run was filled; else ``r`` itself and
+    False. The numpy version: ``tests/tracking/reference_glue.fill_dropouts``."""
     n = r.size
-    m = 2 * side
-    x, y, xx, yy, xy = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    x, y = np.empty(2 * side), np.empty(2 * side)
     kk = k * math.sqrt(2.0)
     out = r
     filled = False
@@ -327,32 +362,14 @@ def dropout_ranges(r, inc, beams, k, noise_frac, noise_abs, side):
         while e < n and not math.isfinite(r[e]):
             e += 1                                       # the run [s, e)
         if s >= side and e + side <= n and e - s <= beams:
-            fin = True
-            for j in range(m):
-                i = s - side + j if j < side else e + j - side
-                ri = r[i]
-                if not math.isfinite(ri):
-                    fin = False
-                    break
-                phi = i * inc
-                x[j], y[j] = ri * math.cos(phi), ri * math.sin(phi)
-            if fin:
-                # numpy's mean(axis=1): a row's first term plus the pairwise sum of the rest
-                mx, my = segment_sum(x, 0, m) / m, segment_sum(y, 0, m) / m
-                for j in range(m):
-                    x[j], y[j] = x[j] - mx, y[j] - my
-                    xx[j], yy[j], xy[j] = x[j] * x[j], y[j] * y[j], x[j] * y[j]
-                sxx, syy = segment_sum(xx, 0, m) / m, segment_sum(yy, 0, m) / m
-                sxy = segment_sum(xy, 0, m) / m
-                d = sxx - syy
-                lam = 0.5 * (sxx + syy) - math.sqrt(0.25 * (d * d) + sxy * sxy)
-                a, b = r[s - 1], r[e]
-                top = fmax(a, b)
-                sig = noise_frac * top + noise_abs
-                if math.sqrt(fmax(lam, 0.0)) <= sig and abs(a - b) <= kk * sig:
-                    if not filled:
-                        out, filled = r.copy(), True
-                    for i in range(s, e):
-                        out[i] = top
+            lam = side_line(r, s, e, side, inc, x, y)    # NaN: a side return missing
+            a, b = r[s - 1], r[e]
+            top = fmax(a, b)
+            sig = noise_frac * top + noise_abs
+            if math.sqrt(fmax(lam, 0.0)) <= sig and abs(a - b) <= kk * sig:
+                if not filled:
+                    out, filled = r.copy(), True
+                for i in range(s, e):
+                    out[i] = top
         s = e
     return out, filled

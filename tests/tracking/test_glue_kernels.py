@@ -257,3 +257,40 @@ def test_fill_dropouts_is_numpys(scale):
             filled += got is not v
             kept += got is v and bool((~np.isfinite(v.ranges)).any())
     assert filled > 20 and kept > 20          # both fills and refusals were tested
+
+
+@pytest.mark.parametrize("side", [1, 2, 3])
+def test_side_line_is_numpys(side):
+    """The line test of every run of missing beams in random walls: the kernel's smaller
+    eigenvalue is the numpy version's (``reference_glue.fill_dropouts``' expressions: the
+    means of rows of fewer than 8 terms, summed in order), bit for bit; NaN where a side
+    return is missing."""
+    from services.tracking.freespace_kernel import side_line
+    rng = np.random.default_rng(11)
+    got, want = [], []
+    for v in dropout_views(rng, 1.0) + dropout_views(rng, 100.0):
+        r, n = v.ranges, v.ranges.size
+        bad = ~np.isfinite(r)
+        d = np.diff(np.concatenate([[0], bad.view(np.int8), [0]]))
+        s, e = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+        ok = (s >= side) & (e + side <= n)
+        s, e = s[ok], e[ok]
+        if not s.size:
+            continue
+        off = np.arange(side)
+        i = np.concatenate([s[:, None] - side + off, e[:, None] + off], axis=1)
+        ri = r[i]
+        fin = np.isfinite(ri).all(axis=1)
+        ri = np.where(np.isfinite(ri), ri, 0.0)
+        phi = i * v.inc
+        x, y = ri * np.cos(phi), ri * np.sin(phi)
+        x, y = x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True)
+        sxx, syy, sxy = (x * x).mean(axis=1), (y * y).mean(axis=1), (x * y).mean(axis=1)
+        lam = 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
+        want.extend(np.where(fin, lam, np.nan).tolist())
+        bx, by = np.empty(2 * side), np.empty(2 * side)
+        got.extend(side_line(r, int(a), int(b), side, float(v.inc), bx, by)
+                   for a, b in zip(s, e))
+    assert same(np.array(got), np.array(want))
+    # (with one return a side, the two around a run: always there)
+    assert np.isfinite(want).sum() > 100 and (side == 1 or np.isnan(want).sum() > 10)
