@@ -60,8 +60,8 @@ def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise
                   side: int = 3) -> ScanView:
     """``view`` with each *dropout* filled: a run of at most ``beams`` beams without a
     return inside one straight surface, set to the farther of the two returns around it.
-    One surface: the ``side`` (1 to 3) returns before the run and the ``side`` after it lie on one
-    line (their rms distance from the total-least-squares line at most one range noise
+    One surface: the ``side`` (1 to 3) returns before the run and the ``side`` after it
+    lie on one line (their rms distance from the total-least-squares line at most one range noise
     sigma at that range, sigma = noise_frac x range + noise_abs) and the two returns
     around the run differ by at most ``k`` sigmas of the difference of two readings. A dark or glancing
     surface near the end of the laser's range returns nothing on a few beams now and then;
@@ -77,8 +77,9 @@ def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise
     r = view.ranges
     if beams <= 0 or r.size < 2 * side + 1:
         return view
-    out, filled = _fk.dropout_ranges(np.ascontiguousarray(r, float), float(view.inc), int(beams), float(k),
-                                     float(noise_frac), float(noise_abs), int(side))
+    out, filled = _fk.dropout_ranges(np.ascontiguousarray(r, float), float(view.inc),
+                                     int(beams), float(k), float(noise_frac),
+                                     float(noise_abs), int(side))
     if not filled:
         return view
     return ScanView(view.origin, view.angle0, view.inc, out, view.range_max, view.full_circle)
