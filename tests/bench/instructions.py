@@ -89,6 +89,7 @@ pieces = {
     "split_concave": lambda: split_concave(pts, cl0, p.range_noise, p.range_noise_abs,
                                            p.concave_k, p.min_points),
     "detect (fits, ends, R)": lambda: detect(pts, cl, core.fit),
+    "FreeSpace.seen": lambda: fs.seen(view),
     "FreeSpace.evidence": lambda: fs.evidence(dets, view),
     "FreeSpace.remember": remember,
     "RingSensor.step": lambda: core.rings.step(dets, scan.range_max),
@@ -146,7 +147,8 @@ _PIECE_NAMES = ("scan_points", "scan_points_kept (a scan built in this process)"
                 "encode_obstacles (the ObstacleList's bytes)",
                 "encode_scan (a LaserScan's bytes, built in this process)",
                 "cluster_points (with the gaps)", "split_concave",
-                "detect (fits, ends, R)", "FreeSpace.evidence", "FreeSpace.remember",
+                "detect (fits, ends, R)", "FreeSpace.seen (the dropout fill)",
+                "FreeSpace.evidence", "FreeSpace.remember",
                 "RingSensor.step", "static_geometry", "split_corners", "ScanView.of_points",
                 "obstacle_list (the messages, with the static lists)")
 
