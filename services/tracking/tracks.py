@@ -7,13 +7,17 @@ and ``P`` (4, 4) are views of the row's mixed state.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from .arrays import LazyModule
 from .filters import H, inv_2x2, make_F
 from .params import TrackParams
 from .segmentation import Detections
+
+if TYPE_CHECKING:   # filterpy (and scipy.stats under it) loads on a track's first .kf
+    from filterpy.kalman import KalmanFilter
 
 _tk = LazyModule(f"{__package__}.track_kernel")   # compiled stages (numba), on first use
 
@@ -87,6 +91,7 @@ class Track:
         """The track's filterpy KalmanFilter, its x and P views of the row (made on the
         first access: a birth or a relayout of the table costs no filter object)."""
         if self._kf is None:
+            from filterpy.kalman import KalmanFilter
             kf = KalmanFilter(dim_x=4, dim_z=2)
             kf.H = H.copy()
             kf.inv = inv_2x2  # S^-1 of the 2x2 innovation covariance in closed form
