@@ -63,6 +63,7 @@ import numpy as np
 from pydantic import Field
 
 from shared.geometry import bounds_sdf
+from shared.linspace import linspace
 from shared.messages import (Bounds, Event, ObstacleList, Odometry, PlanDebug, Target,
                              TrackedObstacle, VelocityCommand)
 from shared.seeding import stream_rng
@@ -439,7 +440,7 @@ class GOAPlanner(Planner):
         need = cy.R + cy.margin
         h = max(min(cy.step, 0.5 * need), 1e-6 * cy.step)             # sample spacing
         m = max(1, int(math.ceil(dist / h)))
-        s = np.linspace(dist / m, dist, m)                            # arc length of samples
+        s = linspace(dist / m, dist, m)                               # arc length of samples
         pts = p[None] + (s / dist)[:, None] * (target - p)[None]
         tau = s / max(speed, 1e-9)                                    # when the robot is there
         H = self.params.straight_horizon_s
@@ -585,7 +586,11 @@ class GOAPlanner(Planner):
         cy.reach = step * (1.0 if prm.search_region == "disc" else math.sqrt(2.0)) * (1.0 + 1e-6)
         if cy.fence is not None:
             fb = cy.fence
-            cy.fence_here = float(bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0]) - cy.R
+            x, y = float(p[0]), float(p[1])
+            gaps = (x - fb.xmin, fb.xmax - x, y - fb.ymin, fb.ymax - y)   # bounds_sdf of p,
+            here = min(gaps) if all(map(math.isfinite, gaps)) else float(   # without numpy
+                bounds_sdf(p, fb.xmin, fb.xmax, fb.ymin, fb.ymax)[0])
+            cy.fence_here = here - cy.R
         cy.vmax = odom.max_speed
         return cy
 

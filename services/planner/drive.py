@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from shared.linspace import linspace
 from shared.messages import Odometry, VelocityCommand
 from services.world.drive import TURN_IN_PLACE, arc_poses, pursue, wrap
 
@@ -74,7 +75,7 @@ def track(vx: float, vy: float, odom: Odometry,
             v = v_reach
             w = _turn_towards(vx, vy, odom)[1]               # head at the chosen point
     if v != 0.0 and odom.geofence is not None:
-        t = np.linspace(0.0, dt, ARC_SAMPLES + 1)[1:]
+        t = linspace(0.0, dt, ARC_SAMPLES + 1)[1:]
         arc, _ = arc_poses(odom.x, odom.y, odom.theta, v, w, t)
         chosen = np.array([[odom.x + vx * dt, odom.y + vy * dt]])
         if fence_gap(odom, arc) < 0.0 <= fence_gap(odom, chosen):

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from shared.linspace import linspace
 from shared.messages import Event, ObstacleList, Odometry, VelocityCommand
 from services.world.drive import TURN_IN_PLACE, arc_poses, wrap
 
@@ -120,7 +121,7 @@ def _paths(cmd: VelocityCommand, odom: Odometry, scales: np.ndarray,
     """Positions (N, S, 2) at times t (S,) of the robot following ``cmd`` scaled by each of
     ``scales`` (N,) for one period, then braking to rest (acceleration limit only)."""
     dt, p0 = odom.dt, np.array([odom.x, odom.y], float)
-    t1 = np.linspace(0.0, dt, samples + 1)[1:]
+    t1 = linspace(0.0, dt, samples + 1)[1:]
     if cmd.frame != "body":                                          # holonomic (or intent)
         v = np.array([cmd.vx, cmd.vy], float)
         Q = p0[None, None] + scales[:, None, None] * t1[None, :, None] * v[None, None]
@@ -136,7 +137,7 @@ def _paths(cmd: VelocityCommand, odom: Odometry, scales: np.ndarray,
         rows.append(v)
     if brake > 0.0:                                                  # then braking at a
         nb = max(1, math.ceil(brake / dt * samples))
-        T = np.concatenate([t1, dt + np.linspace(0.0, brake, nb + 1)[1:]])
+        T = np.concatenate([t1, dt + linspace(0.0, brake, nb + 1)[1:]])
     out = np.empty((len(scales), len(T), 2))
     for i, v in enumerate(rows):
         xy, th = arc_poses(odom.x, odom.y, odom.theta, v, cmd.omega, t1)
@@ -231,7 +232,7 @@ class CommandGuard:
         if not len(scene.movers):
             return cmd
         n = max(1, math.ceil(H / odom.dt * o.samples_per_step))
-        t = np.linspace(0.0, H, n + 1)[1:]
+        t = linspace(0.0, H, n + 1)[1:]
         speeds = np.array([cmd.forward, *(f * vmax for f in EVADE_SPEEDS)])
         if odom.max_accel > 0.0:
             dv = odom.max_accel * odom.dt

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from shared.linspace import linspace
 from shared.messages import (Clock, Event, ObstacleTruth, Odometry, RobotTruth, Target,
                              TargetTruth, WorldTruth)
 from shared.scenario import ResolvedWorld, Scenario
@@ -236,8 +237,8 @@ class WorldCore:
         travel = max(robot_travel, self.obs_vmax * self.dt)
         n = int(min(MAX_SUBSTEPS, max(1, math.ceil(travel / (SUBSTEP_FRACTION * self.radius)))))
         self.substeps_max = max(self.substeps_max, n)
-        frac = np.linspace(0.0, 1.0, n + 1)
-        PV, VV = self.motion.positions(np.linspace(t0, t1, n + 1))    # (n+1, N+1, 2)
+        frac = linspace(0.0, 1.0, n + 1)
+        PV, VV = self.motion.positions(linspace(t0, t1, n + 1))    # (n+1, N+1, 2)
         P = PV[:, :-1]
         R, TH = path(frac)                                            # robot at the sub-steps
         clear = self._swept(R, P)                                     # (n, N)
