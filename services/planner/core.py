@@ -305,16 +305,26 @@ class GOAPlanner(Planner):
     def _columns(self, cy: _Cycle, cont: bool) -> tuple[np.ndarray, np.ndarray, int]:
         """The query columns of :meth:`_clearances_kn` (their columns of ``cy.prep``), the
         multiples k (K, 1, 1) of the step continued, and their number; once per cycle."""
-        key = ("columns", cont)
-        got = cy.layout.get(key)
+        K = len(cy.t_hold)
+        key = ("columns", K, cy.moving, cont)
+        steady = self._steady_arrays()
+        got = steady.get(key)
         if got is None:
-            K = len(cy.t_hold)
             Kh = K if cy.moving else 1
             cols = [np.zeros(1, np.intp), np.arange(1, Kh + 1) if cy.moving else np.zeros(1, np.intp)]
             if cont:
                 cols.append(np.arange(1, K + 1) if cy.moving else np.zeros(K, np.intp))
             c = np.concatenate(cols)
-            got = cy.layout[key] = (c, np.arange(1, K + 1, dtype=float)[:, None, None], len(c))
+            got = steady[key] = (c, np.arange(1, K + 1, dtype=float)[:, None, None], len(c))
+        return got
+
+    def _steady_arrays(self) -> dict:
+        """Arrays that depend only on the look-ahead's shape (K, whether something moves,
+        the contingency), not on the cycle: made once per planner, read-only by use
+        (never written: the kernels and numpy read them)."""
+        got = self.__dict__.get("_steady")
+        if got is None:
+            got = self._steady = {}
         return got
 
     def objective(self, C: np.ndarray, cy: _Cycle) -> np.ndarray:
@@ -351,15 +361,21 @@ class GOAPlanner(Planner):
         key = ("rows", cont, culled)
         got = cy.layout.get(key)
         if got is None:
-            cols, _, Q = self._columns(cy, cont)
-            Kh = K if cy.moving else 1
-            kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
-            same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
+            skey = ("rows", K, cy.moving, cont)
+            steady = self._steady_arrays()
+            fixed = steady.get(skey)
+            if fixed is None:                                         # once per planner
+                cols, _, Q = self._columns(cy, cont)
+                Kh = K if cy.moving else 1
+                kk = np.concatenate([[0.5], np.ones(Kh)] + ([np.arange(1, K + 1.0)] if cont else []))
+                same = np.concatenate([[0], np.ones(Kh)] + ([np.arange(2, K + 2)] if cont else []))
+                fixed = steady[skey] = (cols.astype(np.int64), Q, kk, same.astype(float))
+            cols64, Q, kk, same_f = fixed
             prep = cy.prep
             par, r_out, r_in = prep._rows()
-            rows = _kernels().cycle_rows(par, r_out, r_in, cols.astype(np.int64),
+            rows = _kernels().cycle_rows(par, r_out, r_in, cols64,
                                          np.tile(cy.p, (Q, 1)), kk * cy.reach,
-                                         same.astype(float), prep.still[0], prep.still[1],
+                                         same_f, prep.still[0], prep.still[1],
                                          prep.nc, culled, prep.r_max, SLACK)
             got = cy.layout[key] = rows
         ckey = ("consts", cont, cy.goal_weight, cy.lambda1, cy.margin, cy.fence_here,
@@ -563,7 +579,13 @@ class GOAPlanner(Planner):
                                            fence=odom.geofence if prm.predict_bounce else None,
                                            returns=self._returns(obstacles))
         K = prm.lookahead_steps
-        t_hold = odom.dt * np.arange(1, K + 1, dtype=float)
+        tkey = ("times", K, odom.dt)
+        steady = self._steady_arrays()
+        times = steady.get(tkey)
+        if times is None:                                             # once per planner
+            t_hold = odom.dt * np.arange(1, K + 1, dtype=float)
+            times = steady[tkey] = (t_hold, np.concatenate([[0.5 * odom.dt], t_hold]))
+        t_hold, t_cols = times
         # obstacles that could matter: reach the step disc over the look-ahead (feasibility),
         # or be near enough for 1/clearance to weigh (3 sqrt(lambda1 / lambda2))
         comfort = (3.0 * math.sqrt(prm.lambda1 / prm.lambda2) if prm.lambda2 > 0 else math.inf)
@@ -582,7 +604,7 @@ class GOAPlanner(Planner):
         if margin < prm.safety_margin:                                # the goal disc is tight:
             cy.arrive = np.array([target[0], target[1], tolerance])   # a safe step into it wins,
             cy.lambda1 = prm.lambda1 * (margin / prm.safety_margin) ** 2   # comfort shrinks too
-        cy.prep, cy.moving = cy.obs.prepare_cycle(np.concatenate([[0.5 * odom.dt], t_hold]))
+        cy.prep, cy.moving = cy.obs.prepare_cycle(t_cols)
         cy.reach = step * (1.0 if prm.search_region == "disc" else math.sqrt(2.0)) * (1.0 + 1e-6)
         if cy.fence is not None:
             fb = cy.fence
