@@ -56,6 +56,43 @@ def failure_split(tracked: list[dict], truth: list[dict]) -> dict[tuple[str, str
     return out
 
 
+def paired_arrival(rows: list[dict], scen: str) -> tuple[str, list[tuple[str, int, float, float]]] | None:
+    """Arrival on shared successes in family ``scen``: the leader L is the planner with the
+    most successes (ties: the earlier mean arrival); for every other planner P with a seed
+    that both finished, (P, shared seeds, P's mean arrival, L's mean arrival on those
+    seeds). Means over each planner's own successes compare different runs (a planner that
+    finishes only the easy seeds looks fast); this compares the same runs. None without a
+    successful run."""
+    done: dict[str, dict] = {}
+    for r in rows:
+        if r.get("scenario") == scen and r.get("outcome") == "success" \
+                and isinstance(r.get("arrival_time"), (int, float)):
+            done.setdefault(r["planner"], {})[(r.get("seed"), tuple(r.get("sets") or ()))] = \
+                float(r["arrival_time"])
+    if not done:
+        return None
+    lead = min(done, key=lambda p: (-len(done[p]), float(np.mean(list(done[p].values()))), p))
+    out = []
+    for p, arr in done.items():
+        shared = sorted(set(arr) & set(done[lead]), key=str)
+        if p != lead and shared:
+            out.append((p, len(shared), float(np.mean([arr[k] for k in shared])),
+                        float(np.mean([done[lead][k] for k in shared]))))
+    return lead, out
+
+
+def _paired_lines(rows: list[dict], scen: str, label: str) -> list[str]:
+    got = paired_arrival(rows, scen)
+    if got is None or not got[1]:
+        return []
+    lead, pairs = got
+    out = [f"Arrival on shared successes, {label} (leader: {lead}, the most successes):", "",
+           f"| planner | seeds both finished | arrival (s) | {lead} on those seeds (s) | ratio |",
+           "|---|---|---|---|---|"]
+    out += [f"| {p} | {n} | {a:.2f} | {b:.2f} | {a / b:.3f} |" for p, n, a, b in pairs]
+    return out + [""]
+
+
 def _score(rows: list[dict]) -> float | None:
     vals = [r["score"] for r in rows if isinstance(r.get("score"), (int, float))]
     return float(np.mean(vals)) if vals else None
@@ -112,6 +149,7 @@ def table4_markdown(tracked: list[dict], truth: list[dict], command: str | None 
                   if c else "–")
             out.append(f"| {p} | " + " | ".join(pair) + f" | {fs} |")
         out.append("")
+        out += _paired_lines(tracked, scen, "tracked") + _paired_lines(truth, scen, "truth")
         if figures and scen in figures:
             out += [f"![table4-{scen}]({figures[scen]})", ""]
     return "\n".join(out) + "\n"

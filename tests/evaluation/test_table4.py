@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from services.evaluation.table4 import failure_split, main, table4_markdown
+from services.evaluation.table4 import failure_split, main, paired_arrival, table4_markdown
 
 
 def _row(planner, seed, outcome, perception, score=None, scen="crowd"):
@@ -61,3 +61,16 @@ def test_cli_writes_page_and_figures_and_refuses_swapped_dirs(tmp_path, capsys):
     assert main(["--tracked", str(tmp_path / "truth"), "--truth", str(tmp_path / "tracked"),
                  "--out", str(out)]) == 2
     assert "perception" in capsys.readouterr().err
+
+
+def test_arrival_is_compared_on_the_seeds_both_finished():
+    rows = [dict(_row("goa", k, "success", "tracked"), arrival_time=10.0 + k) for k in (1, 2, 3)]
+    rows += [dict(_row("dwa", 1, "success", "tracked"), arrival_time=9.0),
+             _row("dwa", 2, "collision", "tracked"), _row("dwa", 3, "collision", "tracked"),
+             _row("pso", 1, "collision", "tracked")]
+    lead, pairs = paired_arrival(rows, "crowd")
+    assert lead == "goa"                       # three successes against one
+    assert pairs == [("dwa", 1, 9.0, 11.0)]    # dwa's one seed against goa's same seed (not 12.0)
+    md = table4_markdown(rows, [])
+    assert "| dwa | 1 | 9.00 | 11.00 | 0.818 |" in md
+    assert paired_arrival(rows, "clutter") is None
