@@ -111,11 +111,6 @@ class GoaMpcOptions(PlannerOptions):
     evasive_directions: int = Field(8, ge=0, le=64, description="constant-velocity "
                                     "candidates in a fan around the route's direction (denser "
                                     "ahead), plus straight back, among the initial swarm")
-    heading_fan: int = Field(36, ge=0, le=360, description="holonomic: constant motions at "
-                             "full speed in this many headings all round (and the two "
-                             "half-steps beside the best), scored by the cycle's cost before "
-                             "the swarm; the best joins the initial agents (a gap between "
-                             "movers narrower than the fan of evasive_directions; 0: off)")
     reverse_frac: float = Field(0.3, ge=0.0, le=1.0, description="unicycle: reverse speed, "
                                 "fraction of max_speed")
     omega_per_radius: float = Field(1.0, gt=0.0, description="unicycle without max_omega: "

@@ -172,7 +172,7 @@ class GoaMpcPlanner(Planner):
             return self._stop(now, odom, "blocked", ev)
         pb = self._problem(odom, sc, K, J, T, p, goal, movers, obstacles, route)
         lim = pb.lim
-        seeds = initial_knots(route, self.prev, goal, lim, o.evasive_directions, pb.cost, o.heading_fan)
+        seeds = initial_knots(route, self.prev, goal, lim, o.evasive_directions)
         row = route_row(self.prev)                                 # the route at full speed
         rng = stream_rng(self.seed, f"planner.{NAME}", odom.seq if odom.seq >= 0 else self.cycle)
         init = lim.encode(seeds)
