@@ -112,6 +112,22 @@ def points_arrays(ranges, range_min, range_max, angle_min, angle_increment, thet
     return xy, r, a, beam
 
 
+def side_lines(r: np.ndarray, s: np.ndarray, e: np.ndarray, side: int, inc: float):
+    """For dropout runs [s, e) of ranges ``r``: whether their ``side`` returns on each side
+    are all finite (C,), and the smaller eigenvalue of those points' covariance (C,), the
+    mean squared distance to their line (sensor frame, beam angles i * inc)."""
+    off = np.arange(side)
+    i = np.concatenate([s[:, None] - side + off, e[:, None] + off], axis=1)   # (C, 2 side)
+    ri = r[i]
+    fin = np.isfinite(ri).all(axis=1)
+    ri = np.where(np.isfinite(ri), ri, 0.0)
+    phi = i * inc
+    x, y = ri * np.cos(phi), ri * np.sin(phi)
+    x, y = x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True)
+    sxx, syy, sxy = (x * x).mean(axis=1), (y * y).mean(axis=1), (x * y).mean(axis=1)
+    return fin, 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
+
+
 def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise_abs: float,
                   side: int = 3) -> ScanView:
     """``freespace.fill_dropouts`` before ``freespace_kernel.dropout_ranges`` (numpy)."""
@@ -128,18 +144,7 @@ def fill_dropouts(view: ScanView, beams: int, k: float, noise_frac: float, noise
     s, e = s[ok], e[ok]
     if not s.size:
         return view
-    # the side returns of every run (C, 2 side), in the sensor frame
-    off = np.arange(side)
-    i = np.concatenate([s[:, None] - side + off, e[:, None] + off], axis=1)
-    ri = r[i]
-    fin = np.isfinite(ri).all(axis=1)
-    ri = np.where(np.isfinite(ri), ri, 0.0)
-    phi = i * view.inc
-    x, y = ri * np.cos(phi), ri * np.sin(phi)
-    x, y = x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True)
-    # the smaller eigenvalue of the points' covariance: mean squared distance to the line
-    sxx, syy, sxy = (x * x).mean(axis=1), (y * y).mean(axis=1), (x * y).mean(axis=1)
-    lam = 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
+    fin, lam = side_lines(r, s, e, side, view.inc)
     a, b = r[s - 1], r[e]
     top = np.maximum(a, b)
     sig = noise_frac * top + noise_abs

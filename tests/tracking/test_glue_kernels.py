@@ -262,10 +262,11 @@ def test_fill_dropouts_is_numpys(scale):
 @pytest.mark.parametrize("side", [1, 2, 3])
 def test_side_line_is_numpys(side):
     """The line test of every run of missing beams in random walls: the kernel's smaller
-    eigenvalue is the numpy version's (``reference_glue.fill_dropouts``' expressions: the
+    eigenvalue is the numpy version's (``reference_glue.side_lines``, which its fill uses: the
     means of rows of fewer than 8 terms, summed in order), bit for bit; NaN where a side
     return is missing."""
     from services.tracking.freespace_kernel import side_line
+    from tests.tracking.reference_glue import side_lines
     rng = np.random.default_rng(11)
     got, want = [], []
     for v in dropout_views(rng, 1.0) + dropout_views(rng, 100.0):
@@ -277,16 +278,7 @@ def test_side_line_is_numpys(side):
         s, e = s[ok], e[ok]
         if not s.size:
             continue
-        off = np.arange(side)
-        i = np.concatenate([s[:, None] - side + off, e[:, None] + off], axis=1)
-        ri = r[i]
-        fin = np.isfinite(ri).all(axis=1)
-        ri = np.where(np.isfinite(ri), ri, 0.0)
-        phi = i * v.inc
-        x, y = ri * np.cos(phi), ri * np.sin(phi)
-        x, y = x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True)
-        sxx, syy, sxy = (x * x).mean(axis=1), (y * y).mean(axis=1), (x * y).mean(axis=1)
-        lam = 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
+        fin, lam = side_lines(r, s, e, side, v.inc)
         want.extend(np.where(fin, lam, np.nan).tolist())
         bx, by = np.empty(2 * side), np.empty(2 * side)
         got.extend(side_line(r, int(a), int(b), side, float(v.inc), bx, by)
