@@ -139,7 +139,7 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
         float(p.radius_alpha), float(p.theta_alpha), float(p.extent_alpha),
         float(p.rigid_min_extent), float(p.large_extent), float(p.large_angle_rad),
         float(p.thin_frac), float(p.face_frac), float(p.partial_k), float(p.depth_k),
-        float(p.extent_decay))
+        float(p.extent_decay), bool(p.anchor_movers))
     return Measurement(z, R, shift, changed if cut is None else changed | cut, zs)
 
 
@@ -183,4 +183,5 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
                      dets.sigma[js], dets.occluded[js], tab["moving"][rows], dets.R_occ[js],
                      float(p.large_extent), float(p.large_angle_rad), float(p.theta_alpha),
                      float(p.extent_alpha), float(p.thin_frac), float(p.face_frac),
-                     float(p.partial_k), float(p.depth_k), float(p.extent_decay))
+                     float(p.partial_k), float(p.depth_k), float(p.extent_decay),
+                     bool(p.anchor_movers))

@@ -101,7 +101,8 @@ def known_radius_centres(xy, starts, counts, radius, c0, origin, iterations):
 @njit(cache=True, error_model="numpy")
 def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts, counts,
           sigma, occluded, moving, R_occ, large_extent, large_angle, theta_alpha,
-          extent_alpha, thin_frac, face_frac, partial_k, depth_k, extent_decay):
+          extent_alpha, thin_frac, face_frac, partial_k, depth_k, extent_decay,
+          anchor_movers):
     """``extent.measure_boxes`` of B pairs (see there): returns (z (B, 2), R (B, 2, 2),
     shift (B, 2), theta (B,), size (B, 2), pinned (B, 2), theta of the axes used (B,))."""
     B = theta_in.size
@@ -124,6 +125,8 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
     wall = np.zeros(2, np.bool_)
     rev = np.zeros(2, np.bool_)
     larger = np.zeros(2, np.bool_)
+    mrev = np.zeros(2, np.bool_)
+    grow_dir = np.zeros(2)
     face = np.zeros(2, np.bool_)
     anch = np.zeros(2, np.bool_)
     inpart = np.zeros(2, np.bool_)
@@ -210,6 +213,13 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
             grow_lo = (pl[a] - 0.5 * st[a]) - (zl[a] - 0.5 * sd[a])
             revd = (fmax(grow_hi, grow_lo) > grow_tol) and (abs(fmin(grow_hi, grow_lo)) <= grow_tol)
             rev[a] = (not wall[a]) and still and revd
+            # a mover longer than remembered, one end where predicted and the other
+            # beyond it by more than the noise (a part revealed or a neighbour merged
+            # in): anchored at the end that stays, the side grows as before and the
+            # state moves with the growth (not a velocity)
+            mrev[a] = (anchor_movers and (not wall[a]) and (not still) and revd
+                       and sd[a] > st[a] + tol)
+            grow_dir[a] = 1.0 if grow_hi > grow_lo else -1.0
             lo = fmin(pl[a] - hs_t, zl[a] - hs_d)
             hi = fmax(pl[a] + hs_t, zl[a] + hs_d)
             r_size, r_shift = hi - lo, 0.5 * (lo + hi) - pl[a]
@@ -220,6 +230,8 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
                 new[a], shift[a] = w_size, w_shift
             elif rev[a]:
                 new[a], shift[a] = r_size, r_shift
+            elif mrev[a]:
+                new[a], shift[a] = l_size, grow_dir[a] * 0.5 * (l_size - st[a])
             elif larger[a]:
                 new[a], shift[a] = l_size, 0.0
             else:
@@ -251,6 +263,9 @@ def boxes(theta_in, size, dc, thd, ld0, wd0, zc, xp, x_last, origin, xy, starts,
                 zn[a] = al[a] + shift[a]
             elif rev[a]:
                 zn[a] = pl[a] + shift[a]
+            elif mrev[a]:
+                # the end that stays, plus half the (grown) side toward the other
+                zn[a] = zl[a] - grow_dir[a] * 0.5 * (sd[a] - new[a])
             elif face[a]:
                 zn[a] = zl[a] + away * 0.5 * slack[a]
             elif inpart[a]:
@@ -313,7 +328,7 @@ def measure_pairs(score_t, radius_t, size_t, theta_t, xm, x_last, moving, rows, 
                   d_sigma, d_occluded, d_nearest, d_R_occ, xy, starts, counts, has_pts,
                   origin, crowd, r_old, s_old, shape_votes, radius_alpha, theta_alpha,
                   extent_alpha, rigid_min_extent, large_extent, large_angle, thin_frac,
-                  face_frac, partial_k, depth_k, extent_decay):
+                  face_frac, partial_k, depth_k, extent_decay, anchor_movers):
     """``extent.measure`` after the ownership cut (see there) for S pairs (track row,
     detection): the shape vote and the extent update written into the track table's
     fields ``score_t``, ``radius_t``, ``size_t``, ``theta_t``; returns (z (S, 2),
@@ -417,7 +432,7 @@ def measure_pairs(score_t, radius_t, size_t, theta_t, xm, x_last, moving, rows, 
             counts[jk] if has_pts else np.zeros(k.size, np.int64), d_sigma[jk],
             d_occluded[jk], moving[rk], d_R_occ[jk], large_extent, large_angle,
             theta_alpha, extent_alpha, thin_frac, face_frac, partial_k, depth_k,
-            extent_decay)
+            extent_decay, anchor_movers)
         M = xm.shape[1] - 1
         for i in range(k.size):
             s = k[i]
@@ -453,6 +468,12 @@ def measure_pairs(score_t, radius_t, size_t, theta_t, xm, x_last, moving, rows, 
                 size[s, 0] = fmin(size[s, 0], s_old[s, 0])
                 size[s, 1] = fmin(size[s, 1], s_old[s, 1])
                 radius[s] = 0.5 * math.hypot(size[s, 0], size[s, 1])
+                if moving[rows[s]] and rigid[s]:
+                    # a mover's side grown while anchored (boxes): not grown, so
+                    # neither the state nor the centre moves with it
+                    z[s, 0], z[s, 1] = z[s, 0] - shift[s, 0], z[s, 1] - shift[s, 1]
+                    zs[s, 0], zs[s, 1] = zs[s, 0] - shift[s, 0], zs[s, 1] - shift[s, 1]
+                    shift[s, 0], shift[s, 1] = 0.0, 0.0
         t = rows[s]
         radius_t[t] = radius[s]
         size_t[t, 0], size_t[t, 1] = size[s, 0], size[s, 1]

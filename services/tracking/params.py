@@ -32,6 +32,8 @@ class TrackParams:
     depth_k: float = 0.1           # R std per unit of depth completed behind a near face
     theta_alpha: float = 0.3       # EMA weight of a new box orientation
     extent_alpha: float = 0.2      # EMA weight of a box side that grew without being revealed
+    anchor_movers: bool = False    # a mover longer than remembered, one end where predicted:
+    #                                centre from that end, the state moves with the growth
     large_angle_rad: float = 0.17  # a view of a wall within this angle of it can extend it
     size_ratio_gate: float = 2.0   # detections larger than this times the track (+ size_gate_abs)
     size_gate_abs: float = 0.0     #   are another object merged in, length unit

@@ -171,6 +171,13 @@ class TrackingParams(BaseModel):
     partial_k: float = Field(0.3, ge=0.0, description="R std per unit of unseen extent")
     extent_decay: float = Field(0.05, ge=0.0, le=1.0,
                                 description="per scan, how fast a remembered box side shrinks to what is seen")
+    anchor_movers: bool = Field(False, description="a moving box seen longer than remembered along "
+                                "an axis, one end where predicted and the other beyond it by more "
+                                "than the noise (a part revealed, a neighbour merged in): its centre "
+                                "is measured from the end that stays and the state moves with the "
+                                "growth (false, the default: the visible centre, the growth read as "
+                                "motion; on: movers' velocity RMSE 0.4-2.5 points lower in "
+                                "simulation, dynamic45 17 of 20 goa successes instead of 19)")
     own_extent: bool = Field(True, description="a track's remembered extent holding returns of "
                              "another cluster or free space is cut back to its own, so a track "
                              "merged with a neighbour splits again when the two separate; a "
@@ -308,6 +315,7 @@ class TrackingParams(BaseModel):
             delete_misses=self.delete_misses,
             tentative_delete_misses=self.tentative_delete_misses, partial_k=self.partial_k,
             large_extent=self.large_extent, extent_decay=self.extent_decay,
+            anchor_movers=self.anchor_movers,
             radius_alpha=self.radius_alpha, shape_votes=self.shape_votes,
             moving_chi2=self.moving_chi2, static_chi2=self.static_chi2,
             min_moving_speed=self.min_moving_speed, moving_scans=self.moving_scans,

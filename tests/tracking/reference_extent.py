@@ -163,6 +163,13 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     lo = np.minimum(pl - hs_t, zl - hs_d)
     hi = np.maximum(pl + hs_t, zl + hs_d)
     r_size, r_shift = hi - lo, 0.5 * (lo + hi) - pl
+    # a mover longer than remembered, one end where predicted, the other beyond by more
+    # than the noise: anchored at the end that stays, the state moves with the growth
+    grow_hi = (zl + hs_d) - (pl + hs_t)
+    grow_lo = (pl - hs_t) - (zl - hs_d)
+    grow_dir = np.where(grow_hi > grow_lo, 1.0, -1.0)
+    mrev = (p.anchor_movers & ~wall & ~still & revealed(pl, s_t, zl, sd, grow_tol)
+            & (sd > s_t + tol))
     larger = ~wall & ~rev & (sd > s_t)
     l_size = s_t + np.where(sd <= s_t + tol, 1.0, p.extent_alpha) * (sd - s_t)
     part = ~wall & ~rev & ~larger
@@ -180,9 +187,11 @@ def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detec
     var_part = (p.partial_k * slack) ** 2
     new = np.where(wall, w_size, np.where(rev, r_size, np.where(
         larger, l_size, np.where(inpart, s_t - p.extent_decay * slack, s_t))))
-    shift = np.where(wall, w_shift, np.where(rev, r_shift, 0.0))
+    shift = np.where(wall, w_shift, np.where(rev, r_shift, np.where(
+        mrev, grow_dir * 0.5 * (l_size - s_t), 0.0)))
     zn = np.where(wall, al + w_shift, np.where(rev, pl + r_shift, np.where(
-        face, zl + away * 0.5 * slack, np.where(inpart, z_part, zl))))
+        mrev, zl - grow_dir * 0.5 * (sd - l_size), np.where(
+            face, zl + away * 0.5 * slack, np.where(inpart, z_part, zl)))))
     var = np.where(face, (p.depth_k * slack) ** 2, np.where(inpart, var_part, 0.0))
     # back to the world frame: z = R zn, shift likewise
     W = stack([zn, shift], 1)                  # (B, 2, 2)
@@ -346,6 +355,11 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
         if bc.any():
             size[bc] = np.minimum(size[bc], s_old[bc])
             radius[bc] = 0.5 * np.hypot(size[bc, 0], size[bc, 1])
+            # a mover's side grown while anchored: not grown, neither the state nor the
+            # centre moves with it
+            bm = bc & rigid & tab["moving"][rows]
+            z[bm] -= shift[bm]
+            shift[bm] = 0.0
         size = np.where((c & is_c)[:, None], 2.0 * radius[:, None], size)
     zs = z.copy()             # the measurement of the static filter (lr test)
     if pin_rows is not None:

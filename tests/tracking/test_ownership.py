@@ -188,7 +188,8 @@ def _near_face_pair(scale: float, moving: bool):
         np.array([[11.5, 2.0]]) * s, np.zeros(2), xy, np.zeros(1, np.intp),
         np.array([xy.shape[0]]), np.array([0.05 * s]), np.ones(1, bool),
         np.array([moving]), R_occ, p.large_extent, p.large_angle_rad, p.theta_alpha,
-        p.extent_alpha, p.thin_frac, p.face_frac, p.partial_k, p.depth_k, p.extent_decay)
+        p.extent_alpha, p.thin_frac, p.face_frac, p.partial_k, p.depth_k, p.extent_decay,
+        p.anchor_movers)
     return z[0] / s, R[0] / (s * s)
 
 
@@ -203,6 +204,47 @@ def test_a_mover_seen_by_its_near_face_is_placed_by_it(unit):
     assert abs(z[0] - 12.0) < 0.1 and np.sqrt(R[0, 0]) < 0.5
     z, R = _near_face_pair(SCALES[unit], False)
     assert abs(z[0] - 11.5) < 0.1 and np.sqrt(R[0, 0]) > 2.0
+
+
+def _grown_pair(scale: float, moving: bool, anchor: bool) -> tuple[np.ndarray, np.ndarray]:
+    """A 5.6 x 2.8 box track predicted at (11.5, 2.0) (its near end at x = 8.7, seen from
+    the origin) whose cluster runs 3 beyond its far end along its length (a neighbour
+    merged in, or a part of it revealed): its near face, its near end's face and the
+    neighbour's face on the same line. Returns the measured centre and the state shift
+    (``extent_kernel.boxes``), in the scene's unit / scale."""
+    from services.tracking import extent_kernel as ek
+    s = scale
+    p = cm_params(robot_radius=1.5 * s, robot_max_speed=5.0 * s).track_params()
+    face = np.stack([np.linspace(8.7, 17.3, 30), np.full(30, 0.6)], 1)
+    end = np.stack([np.full(8, 8.7), np.linspace(0.9, 3.4, 8)], 1)
+    xy = np.concatenate([face, end]) * s
+    zc = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+    z, _R, shift, *_ = ek.boxes(
+        np.zeros(1), np.array([[5.6, 2.8]]) * s, np.zeros(1, bool), np.zeros(1),
+        np.array([8.6 * s]), np.array([2.8 * s]), zc[None], np.array([[11.5, 2.0]]) * s,
+        np.array([[11.5, 2.0]]) * s, np.zeros(2), xy, np.zeros(1, np.intp),
+        np.array([xy.shape[0]]), np.array([0.05 * s]), np.zeros(1, bool),
+        np.array([moving]), np.zeros((1, 2, 2)), p.large_extent, p.large_angle_rad,
+        p.theta_alpha, p.extent_alpha, p.thin_frac, p.face_frac, p.partial_k, p.depth_k,
+        p.extent_decay, anchor)
+    return z[0] / s, shift[0] / s
+
+
+@pytest.mark.parametrize("unit", SCALES)
+def test_a_mover_whose_cluster_runs_beyond_one_end_is_measured_from_the_other(unit):
+    """A moving box whose cluster extends 3 beyond its predicted far end, the near end
+    where predicted: its centre along the length is the near end plus half the side,
+    which grows by extent_alpha of the excess (0.6) while the state moves with it (0.3):
+    nothing of the excess is read as motion (``anchor_movers``). Before (off): the
+    visible centre, 1.5 ahead of the prediction, the filter's innovation. A static track
+    takes the union (a hidden part revealed), as before."""
+    z, shift = _grown_pair(SCALES[unit], True, True)
+    assert shift[0] == pytest.approx(0.3, abs=0.02) and abs(shift[1]) < 1e-9
+    assert z[0] - (11.5 + shift[0]) == pytest.approx(0.0, abs=0.05)
+    z, shift = _grown_pair(SCALES[unit], True, False)
+    assert z[0] == pytest.approx(13.0, abs=0.05) and abs(shift[0]) < 1e-9
+    z, shift = _grown_pair(SCALES[unit], False, True)
+    assert shift[0] == pytest.approx(1.5, abs=0.05) and z[0] == pytest.approx(13.0, abs=0.05)
 
 
 def test_near_pairs_are_every_return_within_reach():

@@ -160,13 +160,15 @@ def random_pairs(rng, B: int, scale: float, p, special: bool = False):
     return tab, rows, rows.copy(), dets, xp, theta, size, rng.random(B) < 0.2
 
 
-@pytest.mark.parametrize("scale", [1.0, 100.0])
-def test_measure_boxes_is_numpys(scale):
+@pytest.mark.parametrize("scale, anchor", [(1.0, False), (100.0, False), (1.0, True),
+                                           (100.0, True)])
+def test_measure_boxes_is_numpys(scale, anchor):
     from services.tracking.extent import measure_boxes
     from tests.tracking import reference_extent as ref
     rng = np.random.default_rng(3)
     p = cm_params().track_params()
-    p = dataclasses.replace(p, large_extent=p.large_extent * scale / 100.0)
+    p = dataclasses.replace(p, large_extent=p.large_extent * scale / 100.0,
+                            anchor_movers=anchor)
     for B in (0, 1, 2, 5, 30, 30):
         for special in (False, True):
             args = random_pairs(rng, B, scale, p, special)
@@ -269,8 +271,9 @@ def test_classify_approach_diverged_are_numpys(model):
             assert same(tracks.diverged(a, np.inf), ref.diverged(b, np.inf))
 
 
-@pytest.mark.parametrize("robot, own", [(1.5, False), (1.5, True), (0.15, True)])
-def test_measure_is_numpys_in_a_tracking_run(monkeypatch, robot, own):
+@pytest.mark.parametrize("robot, own, anchor", [(1.5, False, False), (1.5, True, False),
+                                               (0.15, True, False), (1.5, True, True)])
+def test_measure_is_numpys_in_a_tracking_run(monkeypatch, robot, own, anchor):
     """``measure`` (kernel) against the numpy version on every (track, detection) pair of
     a run: a moving robot among circles, boxes and a wall, each call on copies of the
     track table, outputs and table compared bit for bit."""
@@ -293,7 +296,7 @@ def test_measure_is_numpys_in_a_tracking_run(monkeypatch, robot, own):
 
     monkeypatch.setattr(tracker_mod, "measure", both)
     core = TrackingCore(TrackingParams(robot_radius=robot, robot_max_speed=5.0 * robot / 1.5,
-                                       own_extent=own))
+                                       own_extent=own, anchor_movers=anchor))
     for scan in scans(3, 30, 270.0):
         core.step(scan)
     assert sum(calls) > 200
