@@ -178,6 +178,56 @@ def test_measure_boxes_is_numpys(scale, anchor):
                 assert same(a, b), (B, special)
 
 
+def grown_pairs(rng, B: int, scale: float, p):
+    """B moving rigid-box tracks whose detections run beyond one predicted end along the
+    long side (a neighbour merged in, a part revealed): the returns of the near face from
+    the end that stays to 0.5-3 beyond the other, either end; as ``random_pairs``."""
+    from types import SimpleNamespace
+    n = 12
+    size = np.stack([rng.uniform(2.0, 6.0, B), rng.uniform(0.5, 2.0, B)], 1) * scale
+    theta = rng.uniform(-np.pi, np.pi, B)
+    xp = scale * rng.normal(size=(B, 2)) * 10.0
+    excess = rng.uniform(0.5, 3.0, B) * scale
+    side = np.where(rng.random(B) < 0.5, 1.0, -1.0)
+    # along the axis, from the end that stays to the far end plus the excess
+    lo = np.where(side > 0, -0.5 * size[:, 0], -0.5 * size[:, 0] - excess)
+    hi = np.where(side > 0, 0.5 * size[:, 0] + excess, 0.5 * size[:, 0])
+    u = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, n)[None]
+    c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    w = -0.5 * size[:, 1, None]
+    xy = np.stack([xp[:, :1] + c * u - sn * w, xp[:, 1:] + sn * u + c * w], -1).reshape(-1, 2)
+    xy += 0.001 * scale * rng.normal(size=xy.shape)
+    centre = xp + (0.5 * (lo + hi))[:, None] * np.concatenate([c, sn], 1)
+    dets = SimpleNamespace(
+        theta=theta.copy(), length=hi - lo, width=np.full(B, 0.1 * scale), centre=centre,
+        origin=xp.mean(axis=0) - 30.0 * scale, xy=xy,
+        clusters=SimpleNamespace(starts=np.arange(B) * n, counts=np.full(B, n)),
+        sigma=np.full(B, 0.01 * scale), occluded=np.zeros(B, bool),
+        R_occ=np.zeros((B, 2, 2)))
+    tab = np.zeros(B, track_dtype(p.models))
+    tab["x_last"] = xp
+    tab["moving"] = True
+    rows = np.arange(B)
+    return tab, rows, rows.copy(), dets, xp, theta, size, np.zeros(B, bool)
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_measure_boxes_of_anchored_movers_is_numpys(scale):
+    """``anchor_movers``: the kernel against the numpy version on movers whose cluster
+    runs beyond one end (most of them take the rule: a shift along the side)."""
+    from services.tracking.extent import measure_boxes
+    from tests.tracking import reference_extent as ref
+    rng = np.random.default_rng(5)
+    p = cm_params().track_params()
+    p = dataclasses.replace(p, large_extent=p.large_extent * scale, anchor_movers=True)
+    args = grown_pairs(rng, 40, scale, p)
+    new = measure_boxes(*args, p)
+    old = ref.measure_boxes(*args, p)
+    for a, b in zip(new, old):
+        assert same(a, b)
+    assert (np.hypot(*new[2].T) > 0.1 * scale).sum() >= 30
+
+
 @pytest.mark.parametrize("scale", [1.0, 100.0])
 def test_centres_known_radius_is_numpys(scale):
     from services.tracking.extent import centres_known_radius
