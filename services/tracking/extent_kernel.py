@@ -468,7 +468,7 @@ def measure_pairs(score_t, radius_t, size_t, theta_t, xm, x_last, moving, rows, 
                 size[s, 0] = fmin(size[s, 0], s_old[s, 0])
                 size[s, 1] = fmin(size[s, 1], s_old[s, 1])
                 radius[s] = 0.5 * math.hypot(size[s, 0], size[s, 1])
-                if moving[rows[s]] and rigid[s]:
+                if anchor_movers and moving[rows[s]] and rigid[s]:
                     # a mover's side grown while anchored (boxes): not grown, so
                     # neither the state nor the centre moves with it
                     z[s, 0], z[s, 1] = z[s, 0] - shift[s, 0], z[s, 1] - shift[s, 1]

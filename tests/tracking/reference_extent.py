@@ -357,7 +357,7 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
             radius[bc] = 0.5 * np.hypot(size[bc, 0], size[bc, 1])
             # a mover's side grown while anchored: not grown, neither the state nor the
             # centre moves with it
-            bm = bc & rigid & tab["moving"][rows]
+            bm = bc & rigid & tab["moving"][rows] & bool(p.anchor_movers)
             z[bm] -= shift[bm]
             shift[bm] = 0.0
         size = np.where((c & is_c)[:, None], 2.0 * radius[:, None], size)
