@@ -39,6 +39,16 @@ class GoaMpcOptions(PlannerOptions):
     manoeuvre_frac: float = Field(0.1, ge=0.0, description="movers inflated by this "
                                   "fraction of speed x t (turns, bounces)")
     inflation_cap_radii: float = Field(1.0, ge=0.0, description="cap of a mover's inflation, radii")
+    recovery_own_cone: str = Field("off", pattern="^(off|always|reach)$", description="while "
+                                   "the heading looks aside (look_way), a cycle whose swarm "
+                                   "found nothing that keeps the constraints under the blind "
+                                   "sector of a laser facing the way is planned again under the "
+                                   "laser's own blind sector (in recovery the robot may back along its way, "
+                                   "which the laser turned aside sees): 'always'; 'reach': "
+                                   "only within the horizon's reach (max_speed T) of where a "
+                                   "run of such cycles began; 'off' (measured: it fixes the "
+                                   "walkers turning at the corridor's end and loses as many "
+                                   "elsewhere, arrival later; docs/planner-mpc.md)")
     exact_returns: bool = Field(True, description="never plan what the command guard "
                                 "would refuse: no sample closer to the static returns as they "
                                 "are (the newest scan's and those remembered where the sensor "

@@ -45,6 +45,7 @@ unseen; the translation then keeps out of the blind sector of a laser facing the
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -121,6 +122,7 @@ class GoaMpcPlanner(Planner):
         self.stall = StallWatch()
         self.look = Look()                            # the heading of a laser with a blind sector
         self.cycle = 0
+        self.retreat_from: np.ndarray | None = None   # where the laser's own cone took over
 
     @property
     def points(self):
@@ -179,8 +181,17 @@ class GoaMpcPlanner(Planner):
         sw = GOASwarm(pb.cost, -np.ones(2 * K), np.ones(2 * K), max(o.swarm_size, len(seeds)),
                       rng=rng, variant=o.goa_variant, init=init)
         res = sw.run(o.iterations)
-        self.last = (pb.cost, init, res)  # (cost, initial agents, GOA result): inspection
         f, Q, Vw, viol = pb.cost(res.best_x[None], full=True)
+        if o.recovery_own_cone != "off":       # recovery under the way's cone: the laser's own?
+            own = self._own_cone(pb, bool(viol[0] > 0.0), p, sc.max_speed * T)
+            if own is not pb:
+                pb = own
+                rng = stream_rng(self.seed, f"planner.{NAME}.own", odom.seq if odom.seq >= 0 else self.cycle)
+                sw = GOASwarm(pb.cost, -np.ones(2 * K), np.ones(2 * K),
+                              max(o.swarm_size, len(seeds)), rng=rng, variant=o.goa_variant, init=init)
+                res = sw.run(o.iterations)
+                f, Q, Vw, viol = pb.cost(res.best_x[None], full=True)
+        self.last = (pb.cost, init, res)  # (cost, initial agents, GOA result): inspection
         X = lim.decode(res.best_x[None])[0]
         self.prev = X
         cmd_v = Vw[0, 0]
@@ -196,6 +207,22 @@ class GoaMpcPlanner(Planner):
         turn = self._look(odom, sc, T, p, Q[0], route, movers, obstacles, pb.seen_cone) if o.look else 0.0
         return self._result(now, odom, "optimised", cmd_v, X[0] if lim.uni else None, mode,
                             chosen=Q[0, 0], swarm=ends, fitness=fe, best=float(f[0]), turn=turn)
+
+    def _own_cone(self, pb: Problem, recovery: bool, p: np.ndarray, reach: float) -> Problem:
+        """``recovery_own_cone``: the problem under the laser's own blind sector when the
+        way's cone is in use and the swarm found nothing that keeps the constraints under
+        it (``recovery``); with 'reach', only while the robot is within ``reach`` (the
+        horizon's, max_speed T) of where this run of such cycles began (a retreat of one
+        horizon, not on and on). Else ``pb`` itself."""
+        if pb.cone is None or pb.cone is pb.seen_cone or not recovery:
+            self.retreat_from = None
+            return pb
+        if self.opt.recovery_own_cone == "reach":
+            if self.retreat_from is None:
+                self.retreat_from = p.copy()
+            if float(np.hypot(*(p - self.retreat_from))) >= reach:
+                return pb
+        return replace(pb, cone=pb.seen_cone)    # no way out under the way's cone: the laser's own
 
     def _look(self, odom, sc, T, p, Q, route, movers, obstacles, cone) -> float:
         """The heading's turn rate (look.py): the blind sector where the least space is
