@@ -38,24 +38,28 @@ def _argmax(v):
 
 
 @njit(cache=True, error_model="numpy")
-def _box_pass(ux, uy, c, cth, sth, buf):
+def _box_extremes(ux, uy, c, cth, sth, p1, p2):
     """Box axes e1 = (cth, sth), e2 = (-sth, cth) of one cluster's centred points
-    (``ux``, ``uy``, ``c`` of them): the extremes (mn1, mx1, mn2, mx2) of c1 = u . e1,
-    c2 = u . e2, and in ``buf[:c]`` each point's distance to the nearest box edge."""
+    (``ux``, ``uy``, ``c`` of them): each point's c1 = u . e1 and c2 = u . e2 in ``p1[:c]``,
+    ``p2[:c]``, and their extremes (mn1, mx1, mn2, mx2)."""
     c1 = ux[0] * cth + uy[0] * sth
     c2 = uy[0] * cth - ux[0] * sth
+    p1[0], p2[0] = c1, c2
     mx1 = mn1 = c1
     mx2 = mn2 = c2
     for i in range(1, c):
         c1 = ux[i] * cth + uy[i] * sth
         c2 = uy[i] * cth - ux[i] * sth
+        p1[i], p2[i] = c1, c2
         mx1, mn1 = fmax(mx1, c1), fmin(mn1, c1)
         mx2, mn2 = fmax(mx2, c2), fmin(mn2, c2)
-    for i in range(c):
-        c1 = ux[i] * cth + uy[i] * sth
-        c2 = uy[i] * cth - ux[i] * sth
-        buf[i] = fmin(fmin(mx1 - c1, c1 - mn1), fmin(mx2 - c2, c2 - mn2))
     return mn1, mx1, mn2, mx2
+
+
+@njit(cache=True, error_model="numpy")
+def _edge(c1, c2, mn1, mx1, mn2, mx2):
+    """A point's distance to the nearest edge of the box [mn1, mx1] x [mn2, mx2]."""
+    return fmin(fmin(mx1 - c1, c1 - mn1), fmin(mx2 - c2, c2 - mn2))
 
 
 @njit(cache=True, error_model="numpy")
@@ -132,15 +136,17 @@ def _circle(x, y, ux, uy, c, mean_x, mean_y, iterations, T):
 
 
 @njit(cache=True, error_model="numpy")
-def _box(ux, uy, c, mean_x, mean_y, cosv, sinv, d0, score, buf):
+def _box(ux, uy, c, mean_x, mean_y, cosv, sinv, d0, score, buf, p1, p2):
     """The L-shape box search of one cluster (``fits.fit_boxes``): centre, length, width,
-    theta, rms. ``score`` (A,) and ``buf`` (>= c) scratch."""
+    theta, rms. ``score`` (A,), ``buf``, ``p1`` and ``p2`` (>= c) scratch. Each point's
+    projections are taken once per orientation and its score term 1 / max(edge
+    distance, d0) in the same pass (the numpy version's values)."""
     A = cosv.size
     step = 0.5 * math.pi / A
     for k in range(A):
-        _box_pass(ux, uy, c, cosv[k], sinv[k], buf)
+        mn1, mx1, mn2, mx2 = _box_extremes(ux, uy, c, cosv[k], sinv[k], p1, p2)
         for i in range(c):
-            buf[i] = 1.0 / fmax(buf[i], d0)
+            buf[i] = 1.0 / fmax(_edge(p1[i], p2[i], mn1, mx1, mn2, mx2), d0)
         score[k] = segment_sum(buf, 0, c)
     best = _argmax(score)
     s0, s1, s2 = score[(best - 1) % A], score[best], score[(best + 1) % A]
@@ -152,9 +158,10 @@ def _box(ux, uy, c, mean_x, mean_y, cosv, sinv, d0, score, buf):
         off = 0.5
     th = best * step + off * step
     cth, sth = math.cos(th), math.sin(th)
-    mn1, mx1, mn2, mx2 = _box_pass(ux, uy, c, cth, sth, buf)
+    mn1, mx1, mn2, mx2 = _box_extremes(ux, uy, c, cth, sth, p1, p2)
     for i in range(c):
-        buf[i] = buf[i] * buf[i]
+        e = _edge(p1[i], p2[i], mn1, mx1, mn2, mx2)
+        buf[i] = e * e
     rms = math.sqrt(segment_sum(buf, 0, c) / float(c))
     m1, m2 = 0.5 * (mn1 + mx1), 0.5 * (mn2 + mx2)
     cx = mean_x + (m1 * cth - m2 * sth)
@@ -239,6 +246,7 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
         cmax = max(cmax, counts[j])
     T = np.empty((8, cmax))
     ux, uy, buf = np.empty(cmax), np.empty(cmax), np.empty(cmax)
+    p1, p2 = np.empty(cmax), np.empty(cmax)
     A = box_angles
     score = np.empty(A)
     cosv, sinv = np.empty(A), np.empty(A)
@@ -265,7 +273,7 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
         for i in range(c):
             ux[i], uy[i] = x[s + i] - mx, y[s + i] - my
         ccx, ccy, cr, crms = _circle(x[s:s + c], y[s:s + c], ux, uy, c, mx, my, iterations, T)
-        bcx, bcy, bl, bw, bt, brms = _box(ux, uy, c, mx, my, cosv, sinv, d0, score, buf)
+        bcx, bcy, bl, bw, bt, brms = _box(ux, uy, c, mx, my, cosv, sinv, d0, score, buf, p1, p2)
         # the circle's centre must lie behind the points: farther than their mean
         dc, dm = math.hypot(ccx - ox, ccy - oy), math.hypot(mx - ox, my - oy)
         tol = fit_tol_abs + fit_tol_frac * mr

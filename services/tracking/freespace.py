@@ -34,6 +34,7 @@ from .arrays import LazyModule
 from .segmentation import Detections, ScanView
 
 TWO_PI = 2.0 * math.pi
+_NO_DIST = np.zeros(0)   # own_returns: no distances given, measured there
 MIN_POINTS = 2      # returns in free space that make evidence (one may be noise)
 
 _fk = LazyModule(f"{__package__}.freespace_kernel")   # compiled kernels (numba), on first use
@@ -160,14 +161,23 @@ class FreeSpace:
         (``fill_dropouts``, runs of up to ``dropout_beams`` beams)."""
         return fill_dropouts(view, self.dropout_beams, self.k, self.noise_frac, self.noise_abs)
 
-    def _frame_of(self, xy: np.ndarray, idx: np.ndarray, view: ScanView
-                  ) -> tuple[np.ndarray, np.ndarray]:
-        """``Frames(xy[idx]).of(view)``: the distances and bearings from the last
-        ``evidence`` when it measured these points from this view (each point on its own:
-        the same bits), else measured here."""
+    def _polar_of(self, xy: np.ndarray, view: ScanView
+                  ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The distances and bearings of the points ``xy`` from ``view``'s origin that the
+        last ``evidence`` took (it measured these points from this view), else None."""
         cur = self._cur
         if cur is not None and cur[0] is view and cur[1].xy is xy:
-            dist, bear = cur[1].polar_in(view)
+            return cur[1].polar_in(view)
+        return None
+
+    def _frame_of(self, xy: np.ndarray, idx: np.ndarray, view: ScanView,
+                  pol: tuple[np.ndarray, np.ndarray] | None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """``Frames(xy[idx]).of(view)``: from ``pol`` (``_polar_of``) when the last
+        ``evidence`` measured these points from this view (each point on its own: the
+        same bits), else measured here."""
+        if pol is not None:
+            dist, bear = pol
             return dist[idx], _fk.beams_of(bear[idx], float(view.angle0), float(view.inc))
         return Frames(xy[idx]).of(view)
 
@@ -228,13 +238,15 @@ class FreeSpace:
         cnt = np.zeros(0, np.int64)
         if (tab["last_detection"] >= 0).any() and dets.xy.shape[0]:
             c = np.ascontiguousarray
+            pol = self._polar_of(dets.xy, view)
             idx, u, inv, cnt = _fk.own_returns(
                 dets.xy, dets.clusters.starts, dets.clusters.counts, c(tab["last_detection"]),
                 c(tab["id"]), *_outline_args(tab, tab["x"][:, :2]), view.origin,
-                float(self.k), float(self.noise_frac), float(self.noise_abs))
+                pol[0] if pol is not None else _NO_DIST, float(self.k),
+                float(self.noise_frac), float(self.noise_abs))
             xy = dets.xy[idx]
             if u.size:
-                frame = (key, *self._frame_of(dets.xy, idx, view))
+                frame = (key, *self._frame_of(dets.xy, idx, view, pol))
         need = np.maximum(self.min_points, self.min_frac * cnt)
         self.past.append(_Scan(view, xy, u, inv, need, frame, key))
 

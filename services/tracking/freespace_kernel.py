@@ -257,32 +257,104 @@ def nearest_outline(points, cx, cy, radius, hx, hy, theta, circle):
 
 
 @njit(cache=True, error_model="numpy")
+def _nearest_among(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t0, d0, cand, nc):
+    """``_nearest_within`` over the tracks ``cand[:nc]`` (ascending), a set that holds
+    every track ``_nearest_within`` does not skip: the same result. ``d0``: the signed
+    distance to track ``t0``'s outline (the bound), not measured again."""
+    bound = abs(d0)
+    bi, bd, ba = -1, 0.0, 0.0
+    for q in range(nc):
+        t = cand[q]
+        dx, dy = px - cx[t], py - cy[t]
+        lim = (bound + rc[t]) * (1.0 + 1e-9)
+        if dx * dx + dy * dy > lim * lim:
+            continue
+        d = d0 if t == t0 else _signed(px, py, cx[t], cy[t], radius[t], hx[t], hy[t], cs[t],
+                                       sn[t], circle[t])
+        a = abs(d)
+        if bi < 0 or not a >= ba:       # np.argmin: the first minimum, the first NaN
+            bi, bd, ba = t, d, a
+            if a != a:
+                break
+    return max(bi, 0), bd
+
+
+@njit(cache=True, error_model="numpy")
+def _candidates(xy, s, c, t0, cx, cy, radius, hx, hy, cs, sn, rc, circle, signed, cand):
+    """The tracks (ascending, in ``cand``; their number returned) that ``_nearest_within``
+    may test for some point of the run xy[s:s + c] with track ``t0``'s outline as the
+    bound (``signed[:c]`` set to each point's signed distance to that outline): all but
+    those whose centre is farther from the run's bounding circle than (the largest bound
+    + Rc) (1 + 1e-9), by a relative 1e-6 more (and 1e-150) for rounding: no point of the
+    run reaches them, ``_nearest_within`` skips them for each. Any value not finite keeps
+    every track."""
+    T = cx.size
+    x0 = x1 = xy[s, 0]
+    y0 = y1 = xy[s, 1]
+    B = 0.0
+    finite = True
+    for i in range(c):
+        px, py = xy[s + i, 0], xy[s + i, 1]
+        d = _signed(px, py, cx[t0], cy[t0], radius[t0], hx[t0], hy[t0], cs[t0], sn[t0],
+                    circle[t0])
+        signed[i] = d
+        finite = finite and math.isfinite(d) and math.isfinite(px) and math.isfinite(py)
+        B = max(B, abs(d))
+        x0, x1, y0, y1 = min(x0, px), max(x1, px), min(y0, py), max(y1, py)
+    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    rho2 = 0.0
+    for i in range(c):
+        dx, dy = xy[s + i, 0] - mx, xy[s + i, 1] - my
+        rho2 = max(rho2, dx * dx + dy * dy)
+    rho = math.sqrt(rho2)
+    n = 0
+    for t in range(T):
+        dx, dy = cx[t] - mx, cy[t] - my
+        reach = rho + (B + rc[t]) * (1.0 + 1e-9) * (1.0 + 1e-6) + 1e-150
+        if not (finite and dx * dx + dy * dy > reach * reach):
+            cand[n] = t
+            n += 1
+    return n
+
+
+@njit(cache=True, error_model="numpy")
 def own_returns(xy, starts, counts, det_of_track, track_ids, cx, cy, radius, hx, hy, theta,
-                circle, origin, k, noise_frac, noise_abs):
+                circle, origin, dist, k, noise_frac, noise_abs):
     """``FreeSpace.remember``'s returns: those of the detections held by a track
     (``det_of_track`` >= 0), track by track, whose nearest outline is that track's and
     that are not deeper inside it than k range sigmas (the track's own outline bounds the
-    search for the nearest, ``_nearest_within``). Returns (index into ``xy`` (N,), the
-    sorted track ids among them (U,), the index into those of each return (N,), the
-    returns of each (U,)): what ``np.unique(ids, return_inverse=True)`` and
-    ``np.bincount`` give of the returns' ids (N,)."""
+    search for the nearest, ``_nearest_within``, among the tracks near the detection,
+    ``_candidates``). ``dist`` (N,): |p - origin| of every point (``polar``), or empty:
+    measured here. Returns (index into ``xy`` (N,), the sorted track ids among them (U,),
+    the index into those of each return (N,), the returns of each (U,)): what
+    ``np.unique(ids, return_inverse=True)`` and ``np.bincount`` give of the returns' ids
+    (N,)."""
     T = det_of_track.size
     cs, sn, rc = _prepare(radius, hx, hy, theta, circle)
     n = 0
+    cmax = 1
     for t in range(T):
         if det_of_track[t] >= 0:
             n += counts[det_of_track[t]]
+            cmax = max(cmax, counts[det_of_track[t]])
     idx, row = np.empty(n, np.int64), np.empty(n, np.int64)
     per = np.zeros(T, np.int64)
+    cand, signed = np.empty(T, np.int64), np.empty(cmax)
+    have_dist = dist.size == xy.shape[0]
     N = 0
     for t in range(T):
         j = det_of_track[t]
         if j < 0:
             continue
-        for i in range(starts[j], starts[j] + counts[j]):
+        s, c = starts[j], counts[j]
+        nc = _candidates(xy, s, c, t, cx, cy, radius, hx, hy, cs, sn, rc, circle, signed,
+                         cand)
+        for i in range(s, s + c):
             px, py = xy[i, 0], xy[i, 1]
-            bi, bd = _nearest_within(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t)
-            tol = k * (noise_frac * math.hypot(px - origin[0], py - origin[1]) + noise_abs)
+            bi, bd = _nearest_among(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t,
+                                    signed[i - s], cand, nc)
+            r = dist[i] if have_dist else math.hypot(px - origin[0], py - origin[1])
+            tol = k * (noise_frac * r + noise_abs)
             if bi == t and bd >= -tol:
                 idx[N], row[N] = i, t
                 per[t] += 1

@@ -379,3 +379,68 @@ def test_scan_points_equal_numpy(seed, scale, fov):
         assert (got.increment, got.full_circle, got.n_beams, got.range_max) == \
             (want.increment, want.full_circle, want.n_beams, want.range_max)
         assert got.r.size > 100
+
+
+def _own_returns_numpy(xy, starts, counts, tab, origin, k, noise_frac, noise_abs):
+    """The returns ``own_returns`` keeps, in numpy: (index into xy, the owning track's id)
+    of each, track by track (the nearest outline over every track, ``np.argmin``)."""
+    from services.tracking.freespace import outline_distance
+    idx, ids = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+    for t in np.flatnonzero(tab["last_detection"] >= 0):
+        j = tab["last_detection"][t]
+        i = np.arange(starts[j], starts[j] + counts[j])
+        d = outline_distance(xy[i], tab, tab["x"][:, :2])
+        best = np.argmin(np.abs(d), axis=1)
+        tol = k * (noise_frac * np.hypot(*(xy[i] - origin).T) + noise_abs)
+        own = (best == t) & (d[np.arange(i.size), best] >= -tol)
+        idx.append(i[own])
+        ids.append(np.full(int(own.sum()), tab["id"][t]))
+    return np.concatenate(idx), np.concatenate(ids)
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0])
+def test_own_returns_is_the_nearest_outline_over_every_track(scale):
+    """The kernel's own returns (the tracks near each detection tested, ``_candidates``)
+    are those of the nearest outline over all tracks: random tables of 1-30 circles and
+    boxes, crowded and spread, each holding a cluster of points on and around its
+    outline (some inside, some on a neighbour), with and without the distances given, and
+    points that are not finite."""
+    from services.tracking.freespace import _outline_args
+    from services.tracking.freespace_kernel import own_returns, polar
+    from services.tracking.tracks import track_dtype
+    rng = np.random.default_rng(7)
+    kept = 0
+    for trial in range(60):
+        T = int(rng.integers(1, 31))
+        spread = scale * (2.0 if trial % 2 else 15.0)
+        tab = np.zeros(T, track_dtype(3))
+        tab["id"] = rng.permutation(1000)[:T]
+        tab["x"][:, :2] = rng.uniform(-spread, spread, (T, 2))
+        tab["score"] = np.where(rng.random(T) < 0.5, 1.0, -1.0)
+        tab["radius"] = scale * rng.uniform(0.1, 1.5, T)
+        tab["size"] = scale * rng.uniform(0.2, 3.0, (T, 2))
+        tab["theta"] = rng.uniform(-np.pi, np.pi, T)
+        counts = rng.integers(1, 25, T)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        pts = []
+        for t in range(T):
+            ang = rng.uniform(0, 2 * np.pi, counts[t])
+            r = tab["radius"][t] * rng.uniform(0.5, 1.6, counts[t])
+            pts.append(tab["x"][t, :2] + np.stack([r * np.cos(ang), r * np.sin(ang)], 1))
+        xy = np.concatenate(pts)
+        if trial % 10 == 9:
+            xy[rng.integers(0, xy.shape[0])] = (np.nan, np.inf)[trial % 20 // 10]
+        tab["last_detection"] = np.where(rng.random(T) < 0.8, rng.permutation(T), -1)
+        origin = rng.uniform(-spread, spread, 2)
+        want_i, want_id = _own_returns_numpy(xy, starts, counts, tab, origin, 3.0, 0.01,
+                                             0.02 * scale)
+        c = np.ascontiguousarray
+        args = (xy, starts, counts, c(tab["last_detection"]), c(tab["id"]),
+                *_outline_args(tab, tab["x"][:, :2]), origin)
+        for dist in (polar(xy, origin)[0], np.zeros(0)):
+            idx, ids, inv, cnt = own_returns(*args, dist, 3.0, 0.01, 0.02 * scale)
+            assert np.array_equal(idx, want_i) and np.array_equal(ids[inv], want_id)
+            assert np.array_equal(ids, np.unique(want_id))
+            assert np.array_equal(cnt, np.bincount(inv, minlength=ids.size))
+        kept += idx.size
+    assert kept > 300
