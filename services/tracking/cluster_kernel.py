@@ -315,3 +315,60 @@ def points_of_beams(ranges, range_min, range_max, a_all, cos_all, sin_all, ox, o
         else:
             view[i] = math.inf
     return xy, r, a, beam, view
+
+
+@njit(cache=True, error_model="numpy")
+def segment_arrays(ranges, range_min, range_max, a_all, cos_all, sin_all, ox, oy, increment,
+                   full_circle, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k,
+                   min_points, max_beam_gap):
+    """``points_of_beams``, ``gaps_arrays`` of its points and ``cluster_arrays`` of those
+    gaps in one call (``segmentation.segment``), their outputs in two buffers (one float,
+    one int64: a compiled function hands each array it returns to Python on its own, some
+    4 000 instructions each): float xy (2N), r, a (N), view (n), step, thr, rmin, sigma
+    (N - 1 each, 0 for N = 0); int64 beam (N), dbeam (N - 1), order (M), starts, counts
+    (K), label (M). Returns (floats, ints, N, M, K); ``unpack_segments`` reads them."""
+    n = ranges.size
+    xy, r, a, beam, view = points_of_beams(ranges, range_min, range_max, a_all, cos_all,
+                                           sin_all, ox, oy)
+    N = r.size
+    step, dbeam, thr, rmin, sig = gaps_arrays(xy, r, beam, increment, gap_abs, lambda_rad,
+                                              noise_frac, noise_abs, noise_k)
+    g = step.size
+    if N:
+        order, starts, counts, label = cluster_arrays(
+            xy, r, beam, n, increment, full_circle, step, dbeam, thr, gap_abs, lambda_rad,
+            noise_frac, noise_abs, noise_k, min_points, max_beam_gap)
+    else:
+        order = starts = counts = label = np.zeros(0, np.int64)
+    M, K = order.size, starts.size
+    fb = np.empty(4 * N + n + 4 * g)
+    fb[:2 * N] = xy.ravel()
+    o = 2 * N
+    for part in (r, a, view, step, thr, rmin, sig):
+        fb[o:o + part.size] = part
+        o += part.size
+    ib = np.empty(N + g + 2 * M + 2 * K, np.int64)
+    o = 0
+    for part in (beam, dbeam, order, starts, counts, label):
+        ib[o:o + part.size] = part
+        o += part.size
+    return fb, ib, N, M, K
+
+
+def unpack_segments(fb: np.ndarray, ib: np.ndarray, n: int, N: int, M: int, K: int
+                    ) -> tuple:
+    """The outputs of ``segment_arrays`` (n beams, N returns, M clustered, K clusters) as
+    views of its two buffers: (xy, r, a, beam, view), (step, dbeam, thr, rmin, sigma),
+    (order, starts, counts, label), each C-contiguous."""
+    g = max(N - 1, 0)
+    o = 2 * N
+    r, a, view = fb[o:o + N], fb[o + N:o + 2 * N], fb[o + 2 * N:o + 2 * N + n]
+    o += 2 * N + n
+    step, thr, rmin, sig = (fb[o:o + g], fb[o + g:o + 2 * g], fb[o + 2 * g:o + 3 * g],
+                            fb[o + 3 * g:o + 4 * g])
+    beam, dbeam = ib[:N], ib[N:N + g]
+    o = N + g
+    order, starts = ib[o:o + M], ib[o + M:o + M + K]
+    counts, label = ib[o + M + K:o + M + 2 * K], ib[o + M + 2 * K:o + 2 * M + 2 * K]
+    return ((fb[:2 * N].reshape(N, 2), r, a, beam, view), (step, dbeam, thr, rmin, sig),
+            (order, starts, counts, label))

@@ -229,8 +229,9 @@ def occluded_ends_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams,
 def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_circle,
                   range_max, fp):
     """All of ``segmentation.detect`` but the ``Detections`` it builds: ``fp`` the
-    ``FitParams`` as a tuple (``fit_tuple``). Returns (xy, centre, is_circle, radius,
-    length, width, theta, rms, mean_r, near, R, sig, occluded, R_occ)."""
+    ``FitParams`` as a tuple (``fit_tuple``). Returns two buffers that ``unpack`` reads as
+    (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R, sig,
+    occluded, R_occ)."""
     (min_radius, max_radius, circle_rms_ratio, fit_tol_abs, fit_tol_frac, min_extent,
      meas_std_abs, meas_std_frac, large_extent, large_k, box_angles, rms_k, occluded_k,
      noise_frac, noise_abs, circle_margin, grazing_rad, iterations) = fp
@@ -239,7 +240,10 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
     x, y, r = np.empty(M), np.empty(M), np.empty(M)
     for i in range(M):
         x[i], y[i], r[i] = pxy[order[i], 0], pxy[order[i], 1], pr[order[i]]
-    xy = np.empty((M, 2))
+    # every output in two buffers (one float, one bool: ``unpack``): a compiled function
+    # hands each array it returns to Python on its own (some 4 000 instructions each)
+    fb, bb = np.empty(2 * M + 18 * K), np.empty(2 * K, np.bool_)
+    xy = fb[:2 * M].reshape((M, 2))
     xy[:, 0], xy[:, 1] = x, y
     cmax = 1
     for j in range(K):
@@ -257,10 +261,16 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
     occ0, occ1 = occluded_ends_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams,
                                       full_circle, range_max, 3, 3.0 * fit_tol_abs,
                                       3.0 * (noise_frac * range_max + noise_abs), grazing_rad)
-    centre, R, R_occ = np.empty((K, 2)), np.zeros((K, 2, 2)), np.empty((K, 2, 2))
-    is_circle = np.empty(K, np.bool_)
-    radius, length, width, theta = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
-    rms, mean_r, near, sig = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+    o = 2 * M
+    centre = fb[o:o + 2 * K].reshape((K, 2))
+    R = fb[o + 2 * K:o + 6 * K].reshape((K, 2, 2))
+    R[:] = 0.0
+    R_occ = fb[o + 6 * K:o + 10 * K].reshape((K, 2, 2))
+    o += 10 * K
+    radius, length, width = fb[o:o + K], fb[o + K:o + 2 * K], fb[o + 2 * K:o + 3 * K]
+    theta, rms, mean_r = fb[o + 3 * K:o + 4 * K], fb[o + 4 * K:o + 5 * K], fb[o + 5 * K:o + 6 * K]
+    near, sig = fb[o + 6 * K:o + 7 * K], fb[o + 7 * K:o + 8 * K]
+    is_circle = bb[:K]
     any_large = False
     for j in range(K):
         s, c = starts[j], counts[j]
@@ -343,6 +353,17 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
             R[j, 0, 1] += var * cs * sn
             R[j, 1, 0] += var * cs * sn
             R[j, 1, 1] += var * sn * sn
-    occluded = occ0 | occ1
-    return (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R, sig,
-            occluded, R_occ)
+    for j in range(K):
+        bb[K + j] = occ0[j] or occ1[j]
+    return fb, bb
+
+
+def unpack(fb: np.ndarray, bb: np.ndarray, M: int, K: int) -> tuple:
+    """The outputs of ``detect_arrays`` (M points, K clusters) as views of its two
+    buffers: (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R,
+    sig, occluded, R_occ), each C-contiguous."""
+    o = 2 * M
+    f = [fb[o + i * K:o + (i + 1) * K] for i in range(10, 18)]
+    return (fb[:o].reshape(M, 2), fb[o:o + 2 * K].reshape(K, 2), bb[:K], f[0], f[1], f[2],
+            f[3], f[4], f[5], f[6], fb[o + 2 * K:o + 6 * K].reshape(K, 2, 2), f[7], bb[K:],
+            fb[o + 6 * K:o + 10 * K].reshape(K, 2, 2))

@@ -286,3 +286,50 @@ def test_side_line_is_numpys(side):
     assert same(np.array(got), np.array(want))
     # (with one return a side, the two around a run: always there)
     assert np.isfinite(want).sum() > 100 and (side == 1 or np.isnan(want).sum() > 10)
+
+
+def test_segment_is_points_gaps_and_clusters():
+    """``segmentation.segment`` (one compiled call) gives the arrays of ``scan_points``,
+    ``neighbour_gaps`` and ``cluster_points`` called one after the other, each C-contiguous:
+    random walls and objects, full circles and part circles, both signs of the increment,
+    NaN, inf, 0 and range_max readings, empty scans, single returns, min_points 1-5."""
+    import math
+    from services.tracking.segmentation import (cluster_points, neighbour_gaps, scan_points,
+                                                segment)
+    from shared.messages import LaserScan, Pose2D
+    rng = np.random.default_rng(11)
+    split = 0
+    for k in range(60):
+        n = int(rng.choice([1, 2, 9, 360, 720]))
+        span = 2 * np.pi if k % 3 else float(rng.uniform(0.5, 4.0))
+        inc = float(rng.choice([1.0, -1.0]) * span / n)
+        r = np.abs(2.0 + np.cumsum(rng.normal(0.0, 0.05, n))) + 3.0 * (rng.random(n) < 0.05)
+        for bad, frac in ((np.nan, 0.05), (np.inf, 0.05), (0.0, 0.02), (10.0, 0.02)):
+            r[rng.random(n) < frac] = bad
+        if k % 11 == 0:
+            r[:] = np.inf                                 # nothing seen
+        scale = 100.0 if k % 2 else 1.0
+        pose = Pose2D(x=float(rng.normal()) * scale, y=1.5 * scale,
+                      theta=(-0.0 if k % 7 == 0 else float(rng.uniform(-3, 3))))
+        scan = LaserScan(stamp=float(k), seq=k, angle_min=-1.0, angle_max=-1.0 + inc * (n - 1),
+                         angle_increment=inc, range_min=0.05 * scale,
+                         range_max=10.0 * scale, ranges=(r * scale).tolist(), pose=pose)
+        args = (0.1 * scale, math.radians(10.0), 0.01, 0.002 * scale, 3.0,
+                int(rng.integers(1, 6)), int(rng.integers(1, 5)))
+        pts, gaps, cl = segment(scan, *args)
+        want_pts = scan_points(scan)
+        want_gaps = neighbour_gaps(want_pts, *args[:5])
+        want_cl = cluster_points(want_pts, *args[:5], args[5], args[6], want_gaps)
+        for f in ("xy", "r", "a", "beam", "origin", "view"):
+            g, w = getattr(pts, f), getattr(want_pts, f)
+            assert same(g, w) and g.flags.c_contiguous, f
+        for f in ("increment", "full_circle", "n_beams", "range_max"):
+            assert getattr(pts, f) == getattr(want_pts, f), f
+        for f in ("step", "dbeam", "thr", "rmin", "sigma"):
+            g, w = getattr(gaps, f), getattr(want_gaps, f)
+            assert same(g, w) and g.flags.c_contiguous, f
+        for f in ("order", "starts", "counts", "label"):
+            g, w = getattr(cl, f), getattr(want_cl, f)
+            assert same(g, w) and g.flags.c_contiguous, f
+        split += cl.k > 1
+    assert split > 20
