@@ -230,7 +230,10 @@ class TrackingCore:
         self.tracker.step(dets, scan.stamp, dt, origin, self.robot_vel, view, free)
         if self.freespace is not None:
             self.freespace.remember(dets, fview, self.tracker.tab)
-        rres = self.rings.step(dets, scan.range_max) if self.use_rings else None
+        # the returns' distances and bearings the free-space evidence took (same origin)
+        polar = (self.freespace.polar_of(dets.xy, fview)
+                 if self.freespace is not None and fview.origin is dets.origin else None)
+        rres = self.rings.step(dets, scan.range_max, polar) if self.use_rings else None
         if rres is not None:
             self._apply_rings(rres)
         self.last_stamp = scan.stamp

@@ -161,7 +161,7 @@ class FreeSpace:
         (``fill_dropouts``, runs of up to ``dropout_beams`` beams)."""
         return fill_dropouts(view, self.dropout_beams, self.k, self.noise_frac, self.noise_abs)
 
-    def _polar_of(self, xy: np.ndarray, view: ScanView
+    def polar_of(self, xy: np.ndarray, view: ScanView
                   ) -> tuple[np.ndarray, np.ndarray] | None:
         """The distances and bearings of the points ``xy`` from ``view``'s origin that the
         last ``evidence`` took (it measured these points from this view), else None."""
@@ -173,7 +173,7 @@ class FreeSpace:
     def _frame_of(self, xy: np.ndarray, idx: np.ndarray, view: ScanView,
                   pol: tuple[np.ndarray, np.ndarray] | None
                   ) -> tuple[np.ndarray, np.ndarray]:
-        """``Frames(xy[idx]).of(view)``: from ``pol`` (``_polar_of``) when the last
+        """``Frames(xy[idx]).of(view)``: from ``pol`` (``polar_of``) when the last
         ``evidence`` measured these points from this view (each point on its own: the
         same bits), else measured here."""
         if pol is not None:
@@ -238,7 +238,7 @@ class FreeSpace:
         cnt = np.zeros(0, np.int64)
         if (tab["last_detection"] >= 0).any() and dets.xy.shape[0]:
             c = np.ascontiguousarray
-            pol = self._polar_of(dets.xy, view)
+            pol = self.polar_of(dets.xy, view)
             idx, u, inv, cnt = _fk.own_returns(
                 dets.xy, dets.clusters.starts, dets.clusters.counts, c(tab["last_detection"]),
                 c(tab["id"]), *_outline_args(tab, tab["x"][:, :2]), view.origin,

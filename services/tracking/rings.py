@@ -224,13 +224,20 @@ def profile_crossings(dets: Detections, origin: np.ndarray, radii: np.ndarray) -
 
 
 # ---------------------------------------------------------------------------- matrix
-def sensor_matrix(dets: Detections, cr: Crossings, origin: np.ndarray, radii: np.ndarray
+def sensor_matrix(dets: Detections, cr: Crossings, origin: np.ndarray, radii: np.ndarray,
+                  polar: tuple[np.ndarray, np.ndarray] | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
     """(matrix, counts), each (4 rings, 4 quadrants): matrix 1 where a return lies in ring
     k's annulus [R_{k-1}, R_k) of quadrant q or an intersection point lies on circle k in
-    quadrant q; counts: intersection points per ring and quadrant. Compiled
+    quadrant q; counts: intersection points per ring and quadrant. ``polar``: the
+    returns' distances and bearings from ``origin`` when the caller has them
+    (``freespace_kernel.polar`` of ``dets.xy``). Compiled
     (``rings_kernel.sensor_matrix_arrays``)."""
-    return _rk.sensor_matrix_arrays(dets.xy, cr.ring, cr.bearing, origin, radii)
+    dist, bear = polar if polar is not None else (_NONE, _NONE)
+    return _rk.sensor_matrix_arrays(dets.xy, cr.ring, cr.bearing, origin, radii, dist, bear)
+
+
+_NONE = np.zeros(0)   # sensor_matrix: no distances and bearings given
 
 
 def ring_features(cr: Crossings, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -348,7 +355,10 @@ class RingSensor:
             return profile_crossings(dets, origin, radii)
         return outline_crossings(ol, origin, radii)
 
-    def step(self, dets: Detections, range_max: float) -> RingResult:
+    def step(self, dets: Detections, range_max: float,
+             polar: tuple[np.ndarray, np.ndarray] | None = None) -> RingResult:
+        """The ring sensor of this scan's detections (``polar``: the distances and
+        bearings of ``dets.xy`` from ``dets.origin`` when the caller has them)."""
         origin = dets.origin
         radii = self.radii(range_max)
         ol = Outlines.of(dets)
@@ -365,7 +375,7 @@ class RingSensor:
             pcr = both.subset(~cur, shift=ol.k)
         else:
             cr = self.crossings(dets, ol, origin, radii)
-        matrix, counts = sensor_matrix(dets, cr, origin, radii)
+        matrix, counts = sensor_matrix(dets, cr, origin, radii, polar)
         n_cur, m_cur = ring_features(cr, ol.k)
         near_cur = nearest_distance(ol, origin)
         verdicts = [UNKNOWN] * ol.k

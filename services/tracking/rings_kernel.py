@@ -125,9 +125,12 @@ def quadrant_of(a):
 
 
 @njit(cache=True, error_model="numpy")
-def sensor_matrix_arrays(xy, ring, bearing, origin, radii):
+def sensor_matrix_arrays(xy, ring, bearing, origin, radii, dist, bear):
     """(matrix, counts) (4, 4) int64 of ``rings.sensor_matrix``: the returns ``xy`` (M, 2)
-    and the intersection points (``ring``, ``bearing``)."""
+    and the intersection points (``ring``, ``bearing``). ``dist``, ``bear`` (M,): each
+    return's hypot and atan2 of p - origin when the caller has them (the free-space
+    evidence's, ``freespace_kernel.polar``: the same expressions), or empty: taken here."""
+    given = dist.size == xy.shape[0] and bear.size == xy.shape[0]
     counts = np.zeros((4, 4), np.int64)
     for p in range(ring.size):
         counts[ring[p], quadrant_of(bearing[p])] += 1
@@ -137,7 +140,7 @@ def sensor_matrix_arrays(xy, ring, bearing, origin, radii):
             occ[a, b] = 1 if counts[a, b] > 0 else 0
     for p in range(xy.shape[0]):
         dx, dy = xy[p, 0] - origin[0], xy[p, 1] - origin[1]
-        rng = math.hypot(dx, dy)
+        rng = dist[p] if given else math.hypot(dx, dy)
         k = 0           # np.searchsorted(radii, rng, side="right"); NaN: after all
         if rng != rng:
             k = radii.size
@@ -145,7 +148,7 @@ def sensor_matrix_arrays(xy, ring, bearing, origin, radii):
             while k < radii.size and radii[k] <= rng:
                 k += 1
         if k < 4:
-            occ[k, quadrant_of(math.atan2(dy, dx))] = 1
+            occ[k, quadrant_of(bear[p] if given else math.atan2(dy, dx))] = 1
     return occ, counts
 
 

@@ -183,7 +183,8 @@ def time_stages(data, warmup: int) -> dict:
         t3 = time.perf_counter()
         core.freespace.remember(dets, fview, core.tracker.tab)
         t4 = time.perf_counter()
-        rres = core.rings.step(dets, scan.range_max)
+        polar = core.freespace.polar_of(dets.xy, fview) if fview.origin is dets.origin else None
+        rres = core.rings.step(dets, scan.range_max, polar)
         core._apply_rings(rres)
         t5 = time.perf_counter()
         core.last_stamp, core.last_seq = scan.stamp, scan.seq

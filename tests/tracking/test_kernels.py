@@ -243,9 +243,11 @@ def test_ring_geometry_equals_numpy(scale):
         scan = scene_scan(K + 1, scale)
         pts, cl = clusters_of(scan, scale)
         dets = detect(pts, cl, fit_params(scale))
-        for a, b in zip(rings.sensor_matrix(dets, got, o, radii),
-                        ref.sensor_matrix(dets, want, o, radii)):
-            assert same(a, b)
+        from services.tracking.freespace_kernel import polar
+        for a, b, c in zip(rings.sensor_matrix(dets, got, o, radii),
+                           ref.sensor_matrix(dets, want, o, radii),
+                           rings.sensor_matrix(dets, got, o, radii, polar(dets.xy, o))):
+            assert same(a, b) and same(c, b)     # the returns' polar given: the same
 
 
 # ----------------------------------------------------------------------- clustering
