@@ -42,8 +42,8 @@ from .people import People, person_messages
 from .rings import RingResult, RingSensor
 from .static import StaticGeometry, moving_clusters, static_geometry
 from .scale import PRESETS  # noqa: F401 (re-exported)
-from .segmentation import (Detections, ScanView, detect, segment, split_concave,
-                           split_corners)
+from .segmentation import (Detections, ScanView, cluster_points, detect, neighbour_gaps,
+                           scan_points, split_concave, split_corners)
 from .settings import TrackingParams  # noqa: F401 (the settings live in settings.py)
 from .tracker import RING_CODES, MultiTracker, Track
 from .preload import warm_kernels
@@ -206,10 +206,12 @@ class TrackingCore:
             self.reset()
             self._configure(unit)
         p = self.params
+        pts = scan_points(scan)
         lam = math.radians(p.seg_lambda_deg)
-        # scan_points, neighbour_gaps and cluster_points in one compiled call
-        pts, gaps, cl = segment(scan, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
-                                p.seg_noise_k, p.min_points, p.seg_max_beam_gap)
+        gaps = neighbour_gaps(pts, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
+                              p.seg_noise_k)
+        cl = cluster_points(pts, p.seg_gap, lam, p.range_noise, p.range_noise_abs,
+                            p.seg_noise_k, p.min_points, p.seg_max_beam_gap, gaps)
         if p.concave_k > 0:
             cl = split_concave(pts, cl, p.range_noise, p.range_noise_abs, p.concave_k,
                                p.min_points)

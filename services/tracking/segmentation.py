@@ -259,30 +259,6 @@ def cluster_points(pts: ScanPoints, gap_abs: float, lambda_rad: float, noise_fra
                                         int(min_points), int(max_beam_gap)))
 
 
-def segment(scan: LaserScan, gap_abs: float, lambda_rad: float, noise_frac: float,
-            noise_abs: float, noise_k: float = 3.0, min_points: int = 2,
-            max_beam_gap: int = 4) -> tuple[ScanPoints, Gaps, Clusters]:
-    """``scan_points(scan)``, the ``neighbour_gaps`` of those points and their
-    ``cluster_points`` (with these settings) in one compiled call
-    (``cluster_kernel.segment_arrays``): the same arrays."""
-    ranges = array_of(scan.ranges)
-    n = ranges.size
-    pose = scan.pose
-    a, c, s = beams(n, float(scan.angle_min), float(scan.angle_increment), float(pose.theta))
-    inc = abs(scan.angle_increment)
-    full = bool(n * inc >= TWO_PI - 1.5 * inc)
-    fb, ib, N, M, K = _ck.segment_arrays(
-        ranges, float(scan.range_min), float(scan.range_max), a, c, s, float(pose.x),
-        float(pose.y), float(inc), full, float(gap_abs), float(lambda_rad),
-        float(noise_frac), float(noise_abs), float(noise_k), int(min_points),
-        int(max_beam_gap))
-    (xy, r, a, beam, view), gaps, cl = _ck.unpack_segments(fb, ib, n, N, M, K)
-    pts = ScanPoints(xy=xy, r=r, a=a, beam=beam, origin=np.array([pose.x, pose.y], dtype=float),
-                     increment=inc, full_circle=full, n_beams=n,
-                     range_max=float(scan.range_max), view=view)
-    return pts, Gaps(*gaps), Clusters(*cl)
-
-
 def _recluster(cl: Clusters, cut: np.ndarray, min_points: int) -> Clusters:
     """``cl`` with new clusters starting at the positions ``cut`` (indices into order);
     clusters below ``min_points`` dropped."""
