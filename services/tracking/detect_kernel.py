@@ -38,24 +38,28 @@ def _argmax(v):
 
 
 @njit(cache=True, error_model="numpy")
-def _box_pass(ux, uy, c, cth, sth, buf):
+def _box_extremes(ux, uy, c, cth, sth, p1, p2):
     """Box axes e1 = (cth, sth), e2 = (-sth, cth) of one cluster's centred points
-    (``ux``, ``uy``, ``c`` of them): the extremes (mn1, mx1, mn2, mx2) of c1 = u . e1,
-    c2 = u . e2, and in ``buf[:c]`` each point's distance to the nearest box edge."""
+    (``ux``, ``uy``, ``c`` of them): each point's c1 = u . e1 and c2 = u . e2 in ``p1[:c]``,
+    ``p2[:c]``, and their extremes (mn1, mx1, mn2, mx2)."""
     c1 = ux[0] * cth + uy[0] * sth
     c2 = uy[0] * cth - ux[0] * sth
+    p1[0], p2[0] = c1, c2
     mx1 = mn1 = c1
     mx2 = mn2 = c2
     for i in range(1, c):
         c1 = ux[i] * cth + uy[i] * sth
         c2 = uy[i] * cth - ux[i] * sth
+        p1[i], p2[i] = c1, c2
         mx1, mn1 = fmax(mx1, c1), fmin(mn1, c1)
         mx2, mn2 = fmax(mx2, c2), fmin(mn2, c2)
-    for i in range(c):
-        c1 = ux[i] * cth + uy[i] * sth
-        c2 = uy[i] * cth - ux[i] * sth
-        buf[i] = fmin(fmin(mx1 - c1, c1 - mn1), fmin(mx2 - c2, c2 - mn2))
     return mn1, mx1, mn2, mx2
+
+
+@njit(cache=True, error_model="numpy")
+def _edge(c1, c2, mn1, mx1, mn2, mx2):
+    """A point's distance to the nearest edge of the box [mn1, mx1] x [mn2, mx2]."""
+    return fmin(fmin(mx1 - c1, c1 - mn1), fmin(mx2 - c2, c2 - mn2))
 
 
 @njit(cache=True, error_model="numpy")
@@ -132,15 +136,17 @@ def _circle(x, y, ux, uy, c, mean_x, mean_y, iterations, T):
 
 
 @njit(cache=True, error_model="numpy")
-def _box(ux, uy, c, mean_x, mean_y, cosv, sinv, d0, score, buf):
+def _box(ux, uy, c, mean_x, mean_y, cosv, sinv, d0, score, buf, p1, p2):
     """The L-shape box search of one cluster (``fits.fit_boxes``): centre, length, width,
-    theta, rms. ``score`` (A,) and ``buf`` (>= c) scratch."""
+    theta, rms. ``score`` (A,), ``buf``, ``p1`` and ``p2`` (>= c) scratch. Each point's
+    projections are taken once per orientation and its score term 1 / max(edge
+    distance, d0) in the same pass (the numpy version's values)."""
     A = cosv.size
     step = 0.5 * math.pi / A
     for k in range(A):
-        _box_pass(ux, uy, c, cosv[k], sinv[k], buf)
+        mn1, mx1, mn2, mx2 = _box_extremes(ux, uy, c, cosv[k], sinv[k], p1, p2)
         for i in range(c):
-            buf[i] = 1.0 / fmax(buf[i], d0)
+            buf[i] = 1.0 / fmax(_edge(p1[i], p2[i], mn1, mx1, mn2, mx2), d0)
         score[k] = segment_sum(buf, 0, c)
     best = _argmax(score)
     s0, s1, s2 = score[(best - 1) % A], score[best], score[(best + 1) % A]
@@ -152,9 +158,10 @@ def _box(ux, uy, c, mean_x, mean_y, cosv, sinv, d0, score, buf):
         off = 0.5
     th = best * step + off * step
     cth, sth = math.cos(th), math.sin(th)
-    mn1, mx1, mn2, mx2 = _box_pass(ux, uy, c, cth, sth, buf)
+    mn1, mx1, mn2, mx2 = _box_extremes(ux, uy, c, cth, sth, p1, p2)
     for i in range(c):
-        buf[i] = buf[i] * buf[i]
+        e = _edge(p1[i], p2[i], mn1, mx1, mn2, mx2)
+        buf[i] = e * e
     rms = math.sqrt(segment_sum(buf, 0, c) / float(c))
     m1, m2 = 0.5 * (mn1 + mx1), 0.5 * (mn2 + mx2)
     cx = mean_x + (m1 * cth - m2 * sth)
@@ -222,8 +229,9 @@ def occluded_ends_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams,
 def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_circle,
                   range_max, fp):
     """All of ``segmentation.detect`` but the ``Detections`` it builds: ``fp`` the
-    ``FitParams`` as a tuple (``fit_tuple``). Returns (xy, centre, is_circle, radius,
-    length, width, theta, rms, mean_r, near, R, sig, occluded, R_occ)."""
+    ``FitParams`` as a tuple (``fit_tuple``). Returns two buffers that ``unpack`` reads as
+    (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R, sig,
+    occluded, R_occ)."""
     (min_radius, max_radius, circle_rms_ratio, fit_tol_abs, fit_tol_frac, min_extent,
      meas_std_abs, meas_std_frac, large_extent, large_k, box_angles, rms_k, occluded_k,
      noise_frac, noise_abs, circle_margin, grazing_rad, iterations) = fp
@@ -232,13 +240,17 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
     x, y, r = np.empty(M), np.empty(M), np.empty(M)
     for i in range(M):
         x[i], y[i], r[i] = pxy[order[i], 0], pxy[order[i], 1], pr[order[i]]
-    xy = np.empty((M, 2))
+    # every output in two buffers (one float, one bool: ``unpack``): a compiled function
+    # hands each array it returns to Python on its own (some 4 000 instructions each)
+    fb, bb = np.empty(2 * M + 18 * K), np.empty(2 * K, np.bool_)
+    xy = fb[:2 * M].reshape((M, 2))
     xy[:, 0], xy[:, 1] = x, y
     cmax = 1
     for j in range(K):
         cmax = max(cmax, counts[j])
     T = np.empty((8, cmax))
     ux, uy, buf = np.empty(cmax), np.empty(cmax), np.empty(cmax)
+    p1, p2 = np.empty(cmax), np.empty(cmax)
     A = box_angles
     score = np.empty(A)
     cosv, sinv = np.empty(A), np.empty(A)
@@ -249,10 +261,16 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
     occ0, occ1 = occluded_ends_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams,
                                       full_circle, range_max, 3, 3.0 * fit_tol_abs,
                                       3.0 * (noise_frac * range_max + noise_abs), grazing_rad)
-    centre, R, R_occ = np.empty((K, 2)), np.zeros((K, 2, 2)), np.empty((K, 2, 2))
-    is_circle = np.empty(K, np.bool_)
-    radius, length, width, theta = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
-    rms, mean_r, near, sig = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+    o = 2 * M
+    centre = fb[o:o + 2 * K].reshape((K, 2))
+    R = fb[o + 2 * K:o + 6 * K].reshape((K, 2, 2))
+    R[:] = 0.0
+    R_occ = fb[o + 6 * K:o + 10 * K].reshape((K, 2, 2))
+    o += 10 * K
+    radius, length, width = fb[o:o + K], fb[o + K:o + 2 * K], fb[o + 2 * K:o + 3 * K]
+    theta, rms, mean_r = fb[o + 3 * K:o + 4 * K], fb[o + 4 * K:o + 5 * K], fb[o + 5 * K:o + 6 * K]
+    near, sig = fb[o + 6 * K:o + 7 * K], fb[o + 7 * K:o + 8 * K]
+    is_circle = bb[:K]
     any_large = False
     for j in range(K):
         s, c = starts[j], counts[j]
@@ -265,7 +283,7 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
         for i in range(c):
             ux[i], uy[i] = x[s + i] - mx, y[s + i] - my
         ccx, ccy, cr, crms = _circle(x[s:s + c], y[s:s + c], ux, uy, c, mx, my, iterations, T)
-        bcx, bcy, bl, bw, bt, brms = _box(ux, uy, c, mx, my, cosv, sinv, d0, score, buf)
+        bcx, bcy, bl, bw, bt, brms = _box(ux, uy, c, mx, my, cosv, sinv, d0, score, buf, p1, p2)
         # the circle's centre must lie behind the points: farther than their mean
         dc, dm = math.hypot(ccx - ox, ccy - oy), math.hypot(mx - ox, my - oy)
         tol = fit_tol_abs + fit_tol_frac * mr
@@ -335,6 +353,17 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
             R[j, 0, 1] += var * cs * sn
             R[j, 1, 0] += var * cs * sn
             R[j, 1, 1] += var * sn * sn
-    occluded = occ0 | occ1
-    return (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R, sig,
-            occluded, R_occ)
+    for j in range(K):
+        bb[K + j] = occ0[j] or occ1[j]
+    return fb, bb
+
+
+def unpack(fb: np.ndarray, bb: np.ndarray, M: int, K: int) -> tuple:
+    """The outputs of ``detect_arrays`` (M points, K clusters) as views of its two
+    buffers: (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R,
+    sig, occluded, R_occ), each C-contiguous."""
+    o = 2 * M
+    f = [fb[o + i * K:o + (i + 1) * K] for i in range(10, 18)]
+    return (fb[:o].reshape(M, 2), fb[o:o + 2 * K].reshape(K, 2), bb[:K], f[0], f[1], f[2],
+            f[3], f[4], f[5], f[6], fb[o + 2 * K:o + 6 * K].reshape(K, 2, 2), f[7], bb[K:],
+            fb[o + 6 * K:o + 10 * K].reshape(K, 2, 2))

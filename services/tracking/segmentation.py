@@ -474,11 +474,11 @@ def detect(pts: ScanPoints, cl: Clusters, fp: FitParams) -> Detections:
     """
     if cl.k == 0:
         return Detections.empty(pts.origin)
+    fb, bb = _dk.detect_arrays(pts.xy, pts.r, pts.beam, cl.order, cl.starts, cl.counts,
+                               pts.origin, int(pts.n_beams), bool(pts.full_circle),
+                               float(pts.range_max), fit_tuple(fp))
     (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R, sig,
-     occluded, R_occ) = _dk.detect_arrays(pts.xy, pts.r, pts.beam, cl.order, cl.starts,
-                                          cl.counts, pts.origin, int(pts.n_beams),
-                                          bool(pts.full_circle), float(pts.range_max),
-                                          fit_tuple(fp))
+     occluded, R_occ) = _dk.unpack(fb, bb, cl.order.size, cl.k)
     return Detections(centre=centre, is_circle=is_circle, radius=radius, length=length,
                       width=width, theta=theta, rms=rms, n=cl.counts, range=mean_r,
                       nearest=near, R=R, clusters=cl, xy=xy, origin=pts.origin, sigma=sig,
