@@ -152,46 +152,71 @@ def sdf_rows(X, Y, start, count, copy, par, r2, out, fast=False):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _exact_all(X, Y, q, P, rows, s0, m, r2, A, out):
     """out[q, i] = _nearest(...) of every point of column q, by the exact distance to each
     of the m rows (the least, the first of equal ones, in row order: what _nearest's
     candidates give, a row it leaves out being farther), with libm's hypot inline and
-    without branches (:func:`_exact_bf`: LLVM's vectors); a point where some distance
-    leaves hypot's main range takes _nearest itself."""
+    without branches (:func:`_exact_bf`): the first row's distances written, each later
+    row's kept where strictly less (a select), the row's parameters read once, so that
+    LLVM makes each row's loop over the points one of vectors; a point where some
+    distance leaves hypot's main range takes _nearest itself."""
+    x, y, o = X[q], Y[q], out[q]
     odd = False
     for k in range(m):
-        for i in range(P):
-            e, o = _exact_bf(X[q, i], Y[q, i], rows, s0 + k)
-            odd |= o
-            if k == 0 or e < out[q, i]:
-                out[q, i] = e
+        r = s0 + k
+        cx, cy, c, s = rows[0, r], rows[1, r], rows[2, r], rows[3, r]
+        hx, hy, bi = rows[4, r], rows[5, r], rows[6, r]
+        if k == 0:
+            for i in range(P):
+                e, b = _exact_bf(x[i], y[i], cx, cy, c, s, hx, hy, bi)
+                odd |= b
+                o[i] = e
+        else:
+            for i in range(P):
+                e, b = _exact_bf(x[i], y[i], cx, cy, c, s, hx, hy, bi)
+                odd |= b
+                cur = o[i]
+                o[i] = e if e < cur else cur
     if odd:
         for i in range(P):
             bad = False
             for k in range(m):
-                bad |= _exact_bf(X[q, i], Y[q, i], rows, s0 + k)[1]
+                r = s0 + k
+                bad |= _exact_bf(x[i], y[i], rows[0, r], rows[1, r], rows[2, r], rows[3, r],
+                                 rows[4, r], rows[5, r], rows[6, r])[1]
             if bad:
-                out[q, i] = _nearest(X[q, i], Y[q, i], rows, s0, m, r2, A, True)
+                o[i] = _nearest(x[i], y[i], rows, s0, m, r2, A, True)
 
 
-@njit(cache=True)
-def _exact_bf(x, y, par, r):
-    """(_box_exact of row r with libm's hypot, whether hypot's argument is outside its
-    main range: then the value is not to be used), in selects only: glibc's hypot of the
-    offsets (shared.libm.hypot_fast; one of them 0 gives the other, as _box_exact)."""
-    ox, oy, inside = _box_parts(x, y, par, r)
+@njit(cache=True, error_model="numpy")
+def _exact_bf(x, y, cx, cy, c, s, hx, hy, bi):
+    """(_box_exact of the box row (cx, cy, c, s, hx, hy, bi) with libm's hypot, whether
+    hypot's argument is outside its main range: then the value is not to be used), in
+    selects only: :func:`_box_parts`' terms, glibc's hypot of the offsets
+    (shared.libm.hypot_fast; one of them 0 gives the other, as _box_exact). numpy's error
+    model: the division, taken only where h > 0, has no zero check (a branch, which kept
+    LLVM from vectorising the callers' loops); the range test in bitwise operators for the
+    same reason (ax > DBL_MAX implies ax > LARGE; NaN kept)."""
+    dx = x - cx
+    dy = y - cy
+    lx = abs(c * dx + s * dy) - hx
+    ly = abs(-s * dx + c * dy) - hy
+    ox = lx if lx > 0.0 else 0.0
+    oy = ly if ly > 0.0 else 0.0
+    mm = lx if lx > ly else ly
+    inside = mm if mm < 0.0 else 0.0
     ax = ox if ox > oy else oy
     ay = oy if ox > oy else ox
     small = ax * EPS54 >= ay
     h = math.sqrt(ax * ax + ay * ay)
-    c = not (ay + ay < h)
-    d = h - ay if c else h - ax
-    t1 = ((d + d) - ax) * ax if c else (d + d) * (ax - (ay + ay))
-    t2 = (d - ((ax - ay) + (ax - ay))) * d if c else (4.0 * d - ay) * ay + d * d
+    cc = not (ay + ay < h)
+    d = h - ay if cc else h - ax
+    t1 = ((d + d) - ax) * ax if cc else (d + d) * (ax - (ay + ay))
+    t2 = (d - ((ax - ay) + (ax - ay))) * d if cc else (4.0 * d - ay) * ay + d * d
     hv = ax + ay if small else h - (t1 + t2) / (h + h)
-    odd = ax > LARGE or (ay < TINY_H and ay > 0.0) or not (ax <= DBL_MAX)
-    return (hv + inside) - par[6, r], odd
+    odd = (ax > LARGE) | (ax != ax) | ((ay < TINY_H) & (ay > 0.0))
+    return (hv + inside) - bi, odd
 
 
 @njit(cache=True)
