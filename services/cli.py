@@ -84,6 +84,8 @@ def _parser_for(argv: list[str]) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    from shared.kernel_cache import ensure_fresh
+    ensure_fresh()                        # no stale compiled kernel after a source edit
     parser = _parser_for(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

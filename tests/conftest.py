@@ -18,6 +18,14 @@ SCENARIOS = ROOT / "deploy" / "scenarios"
 SHORT = ROOT / "tests" / "data" / "short.yaml"
 # quick.yaml: a ~6 s static episode for the whole-system tests that run in realtime
 QUICK = ROOT / "tests" / "data" / "quick.yaml"
+
+
+def pytest_sessionstart(session) -> None:
+    """Drop numba's cached kernels when a kernel source changed (shared/kernel_cache.py),
+    once, in the controller before any worker starts."""
+    if not hasattr(session.config, "workerinput"):
+        from shared.kernel_cache import ensure_fresh
+        ensure_fresh()
 HANDOUTS = ROOT.parent / "shared"  # ../shared beside the checkout: paper, notes, data
 DATA = Path(os.environ.get("GOANAV_DATA") or HANDOUTS / "data")
 """The real laser recordings (leg_tracker_demo, leg_tracker_training): ../shared/data
