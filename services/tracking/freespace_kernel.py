@@ -222,17 +222,32 @@ def _nearest_within(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t0):
                         circle[t0]))
     bi, bd, ba = -1, 0.0, 0.0
     for t in range(cx.size):
-        dx, dy = px - cx[t], py - cy[t]
-        lim = (bound + rc[t]) * (1.0 + 1e-9)
-        if dx * dx + dy * dy > lim * lim:
+        if _beyond(px, py, cx[t], cy[t], bound, rc[t]):
             continue
         d = _signed(px, py, cx[t], cy[t], radius[t], hx[t], hy[t], cs[t], sn[t], circle[t])
-        a = abs(d)
-        if bi < 0 or not a >= ba:       # np.argmin: the first minimum, the first NaN
-            bi, bd, ba = t, d, a
-            if a != a:
-                break
+        bi, bd, ba, nan = _first_least(bi, bd, ba, t, d)
+        if nan:
+            break
     return max(bi, 0), bd
+
+
+@njit(cache=True, error_model="numpy")
+def _beyond(px, py, cx, cy, bound, rc):
+    """The outline of a track centred at (cx, cy) with circumradius rc cannot be nearer
+    than ``bound`` to (px, py) (a relative 1e-9 margin for rounding; NaN never beyond)."""
+    dx, dy = px - cx, py - cy
+    lim = (bound + rc) * (1.0 + 1e-9)
+    return dx * dx + dy * dy > lim * lim
+
+
+@njit(cache=True, error_model="numpy")
+def _first_least(bi, bd, ba, t, d):
+    """One step of np.argmin over |d| (the first minimum, the first NaN): the best so far
+    (bi, bd, ba = |bd|) with track t at signed distance d; and whether |d| is NaN (stop)."""
+    a = abs(d)
+    if bi < 0 or not a >= ba:
+        return t, d, a, a != a
+    return bi, bd, ba, False
 
 
 @njit(cache=True, error_model="numpy")
@@ -265,17 +280,13 @@ def _nearest_among(px, py, cx, cy, radius, hx, hy, cs, sn, rc, circle, t0, d0, c
     bi, bd, ba = -1, 0.0, 0.0
     for q in range(nc):
         t = cand[q]
-        dx, dy = px - cx[t], py - cy[t]
-        lim = (bound + rc[t]) * (1.0 + 1e-9)
-        if dx * dx + dy * dy > lim * lim:
+        if _beyond(px, py, cx[t], cy[t], bound, rc[t]):
             continue
         d = d0 if t == t0 else _signed(px, py, cx[t], cy[t], radius[t], hx[t], hy[t], cs[t],
                                        sn[t], circle[t])
-        a = abs(d)
-        if bi < 0 or not a >= ba:       # np.argmin: the first minimum, the first NaN
-            bi, bd, ba = t, d, a
-            if a != a:
-                break
+        bi, bd, ba, nan = _first_least(bi, bd, ba, t, d)
+        if nan:
+            break
     return max(bi, 0), bd
 
 
