@@ -243,7 +243,9 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
     # every output in two buffers (one float, one bool: ``unpack``): a compiled function
     # hands each array it returns to Python on its own (some 4 000 instructions each)
     fb, bb = np.empty(2 * M + 18 * K), np.empty(2 * K, np.bool_)
-    xy = fb[:2 * M].reshape((M, 2))
+    (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R, sig,
+     occluded, R_occ) = _views(fb, bb, M, K)
+    R[:] = 0.0
     xy[:, 0], xy[:, 1] = x, y
     cmax = 1
     for j in range(K):
@@ -261,16 +263,6 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
     occ0, occ1 = occluded_ends_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams,
                                       full_circle, range_max, 3, 3.0 * fit_tol_abs,
                                       3.0 * (noise_frac * range_max + noise_abs), grazing_rad)
-    o = 2 * M
-    centre = fb[o:o + 2 * K].reshape((K, 2))
-    R = fb[o + 2 * K:o + 6 * K].reshape((K, 2, 2))
-    R[:] = 0.0
-    R_occ = fb[o + 6 * K:o + 10 * K].reshape((K, 2, 2))
-    o += 10 * K
-    radius, length, width = fb[o:o + K], fb[o + K:o + 2 * K], fb[o + 2 * K:o + 3 * K]
-    theta, rms, mean_r = fb[o + 3 * K:o + 4 * K], fb[o + 4 * K:o + 5 * K], fb[o + 5 * K:o + 6 * K]
-    near, sig = fb[o + 6 * K:o + 7 * K], fb[o + 7 * K:o + 8 * K]
-    is_circle = bb[:K]
     any_large = False
     for j in range(K):
         s, c = starts[j], counts[j]
@@ -354,16 +346,22 @@ def detect_arrays(pxy, pr, pbeam, order, starts, counts, origin, n_beams, full_c
             R[j, 1, 0] += var * cs * sn
             R[j, 1, 1] += var * sn * sn
     for j in range(K):
-        bb[K + j] = occ0[j] or occ1[j]
+        occluded[j] = occ0[j] or occ1[j]
     return fb, bb
 
 
-def unpack(fb: np.ndarray, bb: np.ndarray, M: int, K: int) -> tuple:
+@njit(cache=True, error_model="numpy")
+def _views(fb, bb, M, K):
     """The outputs of ``detect_arrays`` (M points, K clusters) as views of its two
-    buffers: (xy, centre, is_circle, radius, length, width, theta, rms, mean_r, near, R,
-    sig, occluded, R_occ), each C-contiguous."""
-    o = 2 * M
-    f = [fb[o + i * K:o + (i + 1) * K] for i in range(10, 18)]
-    return (fb[:o].reshape(M, 2), fb[o:o + 2 * K].reshape(K, 2), bb[:K], f[0], f[1], f[2],
-            f[3], f[4], f[5], f[6], fb[o + 2 * K:o + 6 * K].reshape(K, 2, 2), f[7], bb[K:],
-            fb[o + 6 * K:o + 10 * K].reshape(K, 2, 2))
+    buffers, the one statement of their layout: (xy, centre, is_circle, radius, length,
+    width, theta, rms, mean_r, near, R, sig, occluded, R_occ), each C-contiguous."""
+    o, f = 2 * M, 2 * M + 10 * K                 # points; 2 + 4 + 4 values per cluster
+    return (fb[:o].reshape((M, 2)), fb[o:o + 2 * K].reshape((K, 2)), bb[:K],
+            fb[f:f + K], fb[f + K:f + 2 * K], fb[f + 2 * K:f + 3 * K], fb[f + 3 * K:f + 4 * K],
+            fb[f + 4 * K:f + 5 * K], fb[f + 5 * K:f + 6 * K], fb[f + 6 * K:f + 7 * K],
+            fb[o + 2 * K:o + 6 * K].reshape((K, 2, 2)), fb[f + 7 * K:f + 8 * K], bb[K:],
+            fb[o + 6 * K:o + 10 * K].reshape((K, 2, 2)))
+
+
+unpack = _views.py_func
+"""``_views`` in Python (the service reads the buffers without a compiled call)."""
