@@ -24,13 +24,15 @@ class AssignResult:
     unassigned_tracks: list[int]
     unassigned_dets: list[int]
     gated: np.ndarray | None = None    # (T, D) pairs allowed by the gates
+    started: np.ndarray | None = None  # (P,) per pair: inside a mode's gate only (``modes``)
 
 
 def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
               C_track: np.ndarray, z: np.ndarray, R: np.ndarray, ext_det: np.ndarray,
               gate_chi2: float, gate_distance: float, size_ratio: float = math.inf,
               x_last: np.ndarray | None = None, reach: np.ndarray | None = None,
-              size_abs: float = 0.0, allowed: np.ndarray | None = None
+              size_abs: float = 0.0, allowed: np.ndarray | None = None,
+              modes: tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray] | None = None
               ) -> AssignResult:
     """Gated optimal assignment of T predicted tracks to D detections.
 
@@ -43,20 +45,28 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     A pair is allowed when d2 <= gate_chi2, |y| <= gate_distance + (ext_t + ext_d) / 2,
     ext_d <= size_ratio * ext_t + size_abs and (given ``x_last`` (T, 2), where each
     track was last seen, and ``reach`` (T,)) |z - x_last| <= reach + (ext_t + ext_d) / 2,
-    and ``allowed`` (T, D) where given (``on_walls``). Solved by
-    scipy.optimize.linear_sum_assignment.
+    and ``allowed`` (T, D) where given (``on_walls``). ``modes`` (xm (T, M', 4), Pm
+    (T, M', 4, 4), M, startable (T,) bool, start_det (D,) bool): for a startable track
+    and a detection that may be its start the Mahalanobis gate is also passed where the
+    innovation of any of the first M models' own predictions is within gate_chi2 (the largest of the
+    model-conditioned validation regions of an IMM: a standing person's track, whose
+    mixture is tight, still takes the detection of its first step, which its
+    constant-velocity mode, mixed from the stop mode's start, foresees), for a detection of
+    the track's size both ways (ext_t <= size_ratio ext_d + size_abs: a wall or a box
+    hidden by a walker does not take the walker's leg); the cost stays the mixture's, and
+    the pairs inside a mode's gate only are marked (``AssignResult.started``). Solved by scipy.optimize.linear_sum_assignment.
     """
     T, D = x_pred.shape[0], z.shape[0]
     if T == 0 or D == 0:
         return AssignResult([], list(range(T)), list(range(D)), np.zeros((T, D), bool))
     use_reach = reach is not None and x_last is not None
-    ok, cost, any_ok = _tk.gate_costs(
+    ok, cost, any_ok, start = _tk.gate_costs(
         _f(x_pred, (T, 2)), _f(P_pred, (T, 2, 2)), _f(ext_track, (T,)), _f(C_track, (T, 2, 2)),
         _f(z, (D, 2)), _f(R, (D, 2, 2)), _f(ext_det, (D,)), float(gate_chi2),
         float(gate_distance), float(size_ratio), _f(x_last if use_reach else x_pred, (T, 2)),
         _f(reach if use_reach else ext_track, (T,)), float(size_abs),
         np.zeros((1, 1), bool) if allowed is None else np.asarray(allowed, bool),
-        use_reach, allowed is not None)
+        use_reach, allowed is not None, *_mode_args(modes))
     if not any_ok:
         return AssignResult([], list(range(T)), list(range(D)), ok)
     rows, cols = linear_sum_assignment(cost)
@@ -67,7 +77,21 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     ad = np.ones(D, bool)
     ad[cols] = False
     return AssignResult(list(zip(rows.tolist(), cols.tolist())), np.flatnonzero(at).tolist(),
-                        np.flatnonzero(ad).tolist(), ok)
+                        np.flatnonzero(ad).tolist(), ok,
+                        start[rows, cols] if start.size else np.zeros(rows.size, bool))
+
+
+def _mode_args(modes) -> tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray]:
+    """The kernel's (xm, Pm, n_modes, startable, start_det) of ``associate``'s ``modes``
+    (n_modes 0: none)."""
+    if modes is None:
+        return _NO_XM, _NO_PM, 0, _NO_START, _NO_START
+    xm, Pm, M, start, start_det = modes
+    return (np.asarray(xm, float), np.asarray(Pm, float), int(M), np.asarray(start, bool),
+            np.asarray(start_det, bool))
+
+
+_NO_XM, _NO_PM, _NO_START = np.zeros((0, 1, 4)), np.zeros((0, 1, 4, 4)), np.zeros(0, bool)
 
 
 def _f(a, shape: tuple) -> np.ndarray:

@@ -39,6 +39,9 @@ class TrackParams:
     size_gate_abs: float = 0.0     #   are another object merged in, length unit
     rigid_min_extent: float = 0.0  # boxes smaller than this are not rigid: no extent memory
     max_obstacle_speed: float = math.inf  # no obstacle moves faster, length unit/s
+    gate_modes: str = "off"        # off | gate | restart: the Mahalanobis gate of any IMM
+    #                                mode, not only the mixture's; restart: such a pair's
+    #                                velocity from the two-point difference
     occluded_max_scans: int = 30   # a hidden confirmed track coasts this long before misses count
     confirm_window: int = 4        # M-of-N confirmation: confirm_hits hits in this many scans
     continue_tracks: bool = False  # a newborn where a confirmed track lost its detection

@@ -140,6 +140,14 @@ class TrackingParams(BaseModel):
                                "through each other): both coast; 0: off")
     gate_chi2: float = Field(13.82, gt=0.0, description="Mahalanobis gate (2 dof; 13.82 = 99.9 %)")
     gate_distance: float | None = _len("Euclidean gate beyond the extents, length unit")
+    gate_modes: Literal["off", "gate", "restart"] = Field(
+        "off", description="imm: gate: a detection is in a track's Mahalanobis gate when it "
+        "is in the gate of any mode's own prediction (the largest model-conditioned region), "
+        "not only of the mixture's moments, for tracks and detections no longer than "
+        "large_extent and alike in size: a standing person's first step is followed by its "
+        "track; restart: as gate, and such a pair's velocity is the two-point difference "
+        "since the track was last seen (a newborn's); off, the default "
+        "(docs/tracking.md \"Standing people who walk off\")")
     rigid_min_extent: float | None = Field(None, ge=0.0, description="boxes smaller than this are "
                                            "not taken as rigid (people): no memory of hidden parts, "
                                            "length unit (default from preset)")
@@ -323,6 +331,7 @@ class TrackingParams(BaseModel):
             absorb_margin=self.absorb_margin, occluded_max_scans=self.occluded_max_scans,
             size_ratio_gate=self.size_ratio_gate, rigid_min_extent=self.rigid_min_extent,
             max_obstacle_speed=self.max_obstacle_speed, size_gate_abs=self.size_gate_abs,
+            gate_modes=self.gate_modes,
             motion_model=self.motion_model, maneuver_accel_std=self.maneuver_accel_std,
             turn_rate=self.turn_rate, stop_model=self.stop_model, p_stop=self.p_stop,
             p_start=self.p_start,

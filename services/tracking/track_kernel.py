@@ -20,13 +20,35 @@ BIG = 1e9
 
 
 @njit(cache=True, error_model="numpy")
+def mode_d2(xm, Pm, z, R, C):
+    """d2 = y^T S^-1 y of one mode's prediction: y = z - H x_m, S = H P_m H^T + R + C."""
+    y0 = z[0] - xm[0]
+    y1 = z[1] - xm[1]
+    a = Pm[0, 0] + R[0, 0] + C[0, 0]
+    b = Pm[0, 1] + R[0, 1] + C[0, 1]
+    c = Pm[1, 0] + R[1, 0] + C[1, 0]
+    e = Pm[1, 1] + R[1, 1] + C[1, 1]
+    det = a * e - b * c
+    det = det if det > 1e-300 else 1e-300
+    return (e * y0 * y0 - (b + c) * y0 * y1 + a * y1 * y1) / det
+
+
+@njit(cache=True, error_model="numpy")
 def gate_costs(x_pred, P_pred, ext_t, C_t, z, R, ext_d, gate_chi2, gate_distance,
-               size_ratio, x_last, reach, size_abs, allowed, use_reach, use_allowed):
-    """(ok (T, D), cost (T, D), any ok) of ``association.associate``: d2 = y^T S^-1 y,
+               size_ratio, x_last, reach, size_abs, allowed, use_reach, use_allowed,
+               xm, Pm, n_modes, startable, start_det):
+    """(ok (T, D), cost (T, D), any ok, start (T, D)) of ``association.associate``: d2 = y^T S^-1 y,
     y = z - H x, S = H P H^T + R + C; the gates; cost = d2 + ln det S shifted so that the
-    smallest allowed cost is 1, BIG where not allowed."""
+    smallest allowed cost is 1, BIG where not allowed. ``n_modes`` > 0: the Mahalanobis
+    gate is passed in the mixture's moments or, for a detection of the track's size both
+    ways (ext_t <= size_ratio ext_d + size_abs), a track that is ``startable`` (T,) and a
+    detection that can be a start (``start_det`` (D,)), in any of the first ``n_modes``
+    modes' own predictions xm (T, M, 4), Pm (T, M, 4, 4); ``start``: the pairs inside a
+    mode's gate only (a start or manoeuvre the mixture did not foresee; (0, 0) without
+    modes)."""
     T, D = x_pred.shape[0], z.shape[0]
     ok = np.zeros((T, D), np.bool_)
+    start = np.zeros((T, D) if n_modes > 0 else (0, 0), np.bool_)
     cost = np.empty((T, D))
     lo = 0.0
     first = True
@@ -42,9 +64,19 @@ def gate_costs(x_pred, P_pred, ext_t, C_t, z, R, ext_d, gate_chi2, gate_distance
             det = det if det > 1e-300 else 1e-300
             i00, i01, i11 = e / det, -b / det, a / det
             d2 = i00 * y0 * y0 + 2.0 * i01 * y0 * y1 + i11 * y1 * y1
+            inside = d2 <= gate_chi2
+            # a start (inside a mode's gate only) is the same object moving: its size
+            # matches the track's both ways
+            alike = (n_modes > 0 and startable[t] and start_det[d]
+                     and ext_t[t] <= size_ratio * ext_d[d] + size_abs)
+            for m in range(n_modes):
+                if inside or not alike:
+                    break
+                inside = mode_d2(xm[t, m], Pm[t, m], z[d], R[d], C_t[t]) <= gate_chi2
+                start[t, d] = inside
             slack = 0.5 * (ext_t[t] + ext_d[d])
             g = gate_distance + slack
-            k = (d2 <= gate_chi2) and (y0 * y0 + y1 * y1 <= g * g)
+            k = inside and (y0 * y0 + y1 * y1 <= g * g)
             # a detection much larger than the track is another object merged into it
             k = k and ext_d[d] <= size_ratio * ext_t[t] + size_abs
             if use_reach:
@@ -62,7 +94,7 @@ def gate_costs(x_pred, P_pred, ext_t, C_t, z, R, ext_d, gate_chi2, gate_distance
     for t in range(T):
         for d in range(D):
             cost[t, d] = cost[t, d] - lo + 1.0 if ok[t, d] else BIG
-    return ok, cost, not first
+    return ok, cost, not first, start
 
 
 @njit(cache=True, error_model="numpy")

@@ -124,7 +124,9 @@ class MultiTracker:
         walls = on_walls(tab, dets.centre, dets.R, p.large_extent) if T and dets.k else None
         res = associate(x_pred, tab["P"][:, :2, :2], ext_t, C_t, dets.centre, dets.R, ext_d,
                         p.gate_chi2, p.gate_distance, p.size_ratio_gate, tab["x_seen"], reach,
-                        p.size_gate_abs, walls)
+                        p.size_gate_abs, walls,
+                        (tab["xm"], tab["Pm"], self.bank.M if p.gate_modes != "off" else 0,
+                         ext_t <= p.large_extent, ext_d <= p.large_extent))
         tab["last_detection"] = -1
         tab["merged"] = False
         tab["age"] += 1
@@ -136,6 +138,7 @@ class MultiTracker:
             pr = np.array(res.pairs, np.intp)
             # contiguous (one argument type for the compiled stages)
             rows, js = pr[:, 0].copy(), pr[:, 1].copy()
+            started = res.started
             if p.merge_ratio > 0 and T > 1:
                 # obstacles merged into one cluster: its centre is none's, all coast
                 mg, members, owner = merges_of(tab, res.gated, rows, js, dets, ext_t, ext_d,
@@ -159,10 +162,11 @@ class MultiTracker:
                     if g.size:
                         self._group_update(g, owner[g], dets)
                     self.moving_merged = js[mg][tab["moving"][rows[mg]]]
-                    rows, js = rows[~mg], js[~mg]
+                    rows, js, started = rows[~mg], js[~mg], started[~mg]
             tab["last_detection"][rows] = js
             if rows.size:
-                self._measure_and_update(rows, js, dets, x_pred[rows], view)
+                self._measure_and_update(rows, js, dets, x_pred[rows], view,
+                                         started if p.gate_modes == "restart" else None)
         if free is not None and T:
             # returns in an earlier scan's free space, to the track they are nearest to;
             # earlier returns of a track now in free space: it left that place
@@ -301,9 +305,12 @@ class MultiTracker:
         return new
 
     def _measure_and_update(self, rows: np.ndarray, js: np.ndarray, dets: Detections,
-                            xp: np.ndarray, view: "ScanView | None" = None) -> None:
+                            xp: np.ndarray, view: "ScanView | None" = None,
+                            restart: np.ndarray | None = None) -> None:
         """The measured centre and R of each associated pair (``measure``), then the
-        filter update (or the re-anchoring of a track that changed shape)."""
+        filter update (or the re-anchoring of a track that changed shape). ``restart``
+        (per pair): a start the mixture did not foresee (``gate_modes`` restart): the
+        velocity from the two-point difference since the track was last seen."""
         p = self.p
         tab = self.tab
         m = measure(tab, rows, js, dets, xp, p, view)
@@ -322,6 +329,8 @@ class MultiTracker:
             # 2 init_speed_std^2
             second = _tk.second_rows(up, tab["hits"], tab["t_seen"], tab["R_seen"], rows, m.R,
                                      float(self._stamp), 2.0 * p.init_speed_std ** 2)
+            if restart is not None:
+                second = second | (restart & up)
             if second.any():
                 r2 = rows[second]
                 self.bank.two_point(tab, r2, m.z[second], m.R[second],

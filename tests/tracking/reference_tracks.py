@@ -23,8 +23,8 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
               C_track: np.ndarray, z: np.ndarray, R: np.ndarray, ext_det: np.ndarray,
               gate_chi2: float, gate_distance: float, size_ratio: float = math.inf,
               x_last: np.ndarray | None = None, reach: np.ndarray | None = None,
-              size_abs: float = 0.0, allowed: np.ndarray | None = None
-              ) -> AssignResult:
+              size_abs: float = 0.0, allowed: np.ndarray | None = None,
+              modes: tuple[np.ndarray, np.ndarray, int] | None = None) -> AssignResult:
     """Gated optimal assignment of T predicted tracks to D detections.
 
     ``x_pred`` (T, 2) and ``P_pred`` (T, 2, 2): predicted positions and their covariance;
@@ -48,7 +48,18 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     y0, y1 = y[..., 0], y[..., 1]
     d2 = Si[..., 0, 0] * y0 * y0 + 2.0 * Si[..., 0, 1] * y0 * y1 + Si[..., 1, 1] * y1 * y1
     slack = 0.5 * (ext_track[:, None] + ext_det[None, :])
-    ok = (d2 <= gate_chi2) & (y0 * y0 + y1 * y1 <= (gate_distance + slack) ** 2)
+    inside = d2 <= gate_chi2
+    if modes is not None:
+        # ... or in the gate of any of the first M modes' own predictions
+        xm, Pm, M, start, start_det = modes
+        for m in range(M):
+            ym = z[None, :, :] - xm[:, None, m, :2]
+            Sm = Pm[:, None, m, :2, :2] + R[None, :] + C_track[:, None]
+            Smi, _ = inv2(Sm)
+            inside |= np.einsum("tdi,tdij,tdj->td", ym, Smi, ym) <= gate_chi2
+        alike = (ext_track[:, None] <= size_ratio * ext_det[None, :] + size_abs) & start[:, None] & start_det[None, :]
+        inside &= (d2 <= gate_chi2) | alike
+    ok = inside & (y0 * y0 + y1 * y1 <= (gate_distance + slack) ** 2)
     # a detection much larger than the track is another object merged into its cluster
     ok &= ext_det[None, :] <= size_ratio * ext_track[:, None] + size_abs
     if reach is not None and x_last is not None:

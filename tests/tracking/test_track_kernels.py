@@ -280,8 +280,18 @@ def test_associate_is_numpys(scale):
             reach = scale * rng.random(T)
             x_last = x + 0.1 * scale * rng.normal(size=(T, 2))
             allowed = rng.random((T, D)) < 0.8
+            # three modes' own predictions, one of them wide (a start from standing)
+            xm = np.repeat(x[:, None], 4, axis=1) + 0.2 * scale * rng.normal(size=(T, 4, 2))
+            xm = np.concatenate([xm, np.zeros((T, 4, 2))], axis=2)
+            Am = rng.normal(size=(T, 4, 4, 4)) * 0.3 * scale
+            Pm = Am @ Am.transpose(0, 1, 3, 2)
             for kw in ({}, dict(x_last=x_last, reach=reach, size_abs=0.1 * scale,
-                                size_ratio=3.0, allowed=allowed)):
+                                size_ratio=3.0, allowed=allowed),
+                       dict(modes=(xm, Pm, 3, np.ones(T, bool), np.ones(D, bool))),
+                       dict(modes=(xm, Pm, 3, rng.random(T) < 0.5, rng.random(D) < 0.7),
+                            size_ratio=1.5),
+                       dict(modes=(xm, Pm, 0, np.ones(T, bool), np.ones(D, bool)),
+                            allowed=allowed)):
                 args = (x, P, et, C, z, R, ed, 9.21, 0.5 * scale)
                 assert same_assignment(associate(*args, **kw), ref.associate(*args, **kw))
 
