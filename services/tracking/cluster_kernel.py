@@ -19,8 +19,17 @@ from shared.npsum import fmax, fmin
 @njit(cache=True, error_model="numpy")
 def threshold(r0, r1, dphi, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k):
     """``segmentation.breakpoint_threshold`` of one pair of readings."""
+    return threshold_of(r0, r1, dphi, math.sin(dphi), math.sin(lambda_rad - dphi), gap_abs,
+                        lambda_rad, noise_frac, noise_abs, noise_k)
+
+
+@njit(cache=True, error_model="numpy")
+def threshold_of(r0, r1, dphi, sin_d, sin_l, gap_abs, lambda_rad, noise_frac, noise_abs,
+                 noise_k):
+    """``threshold`` with its two sines given: ``sin_d`` = sin(dphi), ``sin_l`` =
+    sin(lambda_rad - dphi)."""
     rmin = fmin(r0, r1)
-    d = rmin * math.sin(dphi) / math.sin(lambda_rad - dphi)
+    d = rmin * sin_d / sin_l
     if not dphi < lambda_rad:
         d = -math.inf
     sigma = math.sqrt(2.0) * (noise_frac * fmax(r0, r1) + noise_abs)
@@ -29,16 +38,23 @@ def threshold(r0, r1, dphi, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k)
 
 @njit(cache=True, error_model="numpy")
 def gaps_arrays(xy, r, beam, increment, gap_abs, lambda_rad, noise_frac, noise_abs, noise_k):
-    """``segmentation.neighbour_gaps``: (step, dbeam, thr, rmin, sigma), each (N - 1,)."""
+    """``segmentation.neighbour_gaps``: (step, dbeam, thr, rmin, sigma), each (N - 1,).
+    The threshold's two sines depend on the beams apart alone: taken again only where
+    that changes (most neighbours are one beam apart; the same argument, the same sine)."""
     n = max(r.size - 1, 0)
     step, thr, rmin, sig = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     dbeam = np.empty(n, beam.dtype)
+    last, dphi, sin_d, sin_l = -1, 0.0, 0.0, 0.0
     for i in range(n):
         step[i] = math.hypot(xy[i + 1, 0] - xy[i, 0], xy[i + 1, 1] - xy[i, 1])
         dbeam[i] = beam[i + 1] - beam[i]
+        if i == 0 or dbeam[i] != last:
+            last = dbeam[i]
+            dphi = last * increment
+            sin_d, sin_l = math.sin(dphi), math.sin(lambda_rad - dphi)
         r0, r1 = r[i], r[i + 1]
-        thr[i] = threshold(r0, r1, dbeam[i] * increment, gap_abs, lambda_rad, noise_frac,
-                           noise_abs, noise_k)
+        thr[i] = threshold_of(r0, r1, dphi, sin_d, sin_l, gap_abs, lambda_rad, noise_frac,
+                              noise_abs, noise_k)
         rmin[i] = fmin(r0, r1)
         sig[i] = math.sqrt(2.0) * (noise_frac * fmax(r0, r1) + noise_abs)
     return step, dbeam, thr, rmin, sig

@@ -265,6 +265,16 @@ def test_clustering_equals_numpy(seed, scale, fov):
     g, gr = neighbour_gaps(pts, *seg), ref.neighbour_gaps(pts, *seg)
     assert all(same(getattr(g, f), getattr(gr, f)) for f in ("step", "dbeam", "thr", "rmin",
                                                              "sigma"))
+    # returns dropped at random: the beams apart change from pair to pair (the kernel
+    # takes the threshold's sines again only where they change), up to past lambda
+    rng = np.random.default_rng(seed)
+    keep = np.flatnonzero(rng.random(pts.r.size) < 0.6)
+    sub = ScanPoints(pts.xy[keep], pts.r[keep], pts.a[keep], pts.beam[keep], pts.origin,
+                     pts.increment, pts.full_circle, pts.n_beams, pts.range_max)
+    h, hr = neighbour_gaps(sub, *seg), ref.neighbour_gaps(sub, *seg)
+    assert np.count_nonzero(np.diff(h.dbeam)) > 20 and (h.thr == -np.inf).any()
+    assert all(same(getattr(h, f), getattr(hr, f)) for f in ("step", "dbeam", "thr", "rmin",
+                                                             "sigma"))
     for min_points in (1, 2, 3):
         for gap in (g, None):
             cl = cluster_points(pts, *seg, min_points, 4, gap)
