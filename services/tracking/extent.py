@@ -17,12 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arrays import LazyModule
-from .ownership import clip_to_own, crowded
+from .ownership import _GRID, _NO_VIEW, _RING, clip_to_own, crowded
 from .params import TrackParams
 from .segmentation import Detections
 
 HALF_PI = 0.5 * math.pi
 _ek = LazyModule(f"{__package__}.extent_kernel")   # compiled stages (numba), on first use
+_ok = LazyModule(f"{__package__}.ownership_kernel")
 
 
 def wrap_pi(a):
@@ -99,13 +100,41 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     * small boxes (below ``rigid_min_extent``, people): no memory of hidden parts, the
       extent follows what is seen (EMA), the centre is the visible one;
     * rigid boxes: ``measure_boxes``.
-    After the ownership cut, compiled: ``extent_kernel.measure_pairs``.
+    Compiled, the cut and the crowding with it: ``ownership_kernel.measure_all`` (the
+    steps as Python calls, for comparison: ``measure_steps``).
     A detection of the other shape places the centre differently: R += (partial_k r)^2 I.
     With ``own_extent`` (``ownership.py``): a remembered extent that holds another
     cluster's returns, or lies in the free space of ``view`` (the scan), is first cut back
     to the track's own (the track re-anchored), and a cluster that holds another track's
     outline grows no remembered side.
     """
+    k = dets.k
+    has_pts = dets.xy.shape[0] > 0
+    v = _NO_VIEW if view is None else (
+        np.ascontiguousarray(view.origin, float), float(view.angle0), float(view.inc),
+        np.ascontiguousarray(view.ranges, float), float(view.range_max), bool(view.full_circle))
+    z, R, shift, changed, zs = _ok.measure_all(
+        tab["score"], tab["radius"], tab["size"], tab["theta"], tab["x"], tab["xm"],
+        tab["x_last"], tab["moving"], np.ascontiguousarray(rows, np.intp),
+        np.ascontiguousarray(js, np.intp), np.asarray(xp, float), dets.is_circle, dets.n,
+        dets.radius, dets.length, dets.width, dets.theta, dets.centre, dets.R, dets.sigma,
+        dets.occluded, dets.nearest, dets.R_occ, dets.xy if has_pts else np.zeros((1, 2)),
+        dets.clusters.starts if has_pts else np.zeros(k, np.intp),
+        dets.clusters.counts if has_pts else np.zeros(k, np.intp), has_pts,
+        np.asarray(dets.origin, float), bool(p.own_extent), float(p.own_k),
+        float(p.own_min_cut), _GRID, _RING, view is not None, *v, float(p.shape_votes),
+        float(p.radius_alpha), float(p.theta_alpha), float(p.extent_alpha),
+        float(p.rigid_min_extent), float(p.large_extent), float(p.large_angle_rad),
+        float(p.thin_frac), float(p.face_frac), float(p.partial_k), float(p.depth_k),
+        float(p.extent_decay), bool(p.anchor_movers))
+    return Measurement(z, R, shift, changed, zs)
+
+
+def measure_steps(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
+                  xp: np.ndarray, p: TrackParams, view=None) -> Measurement:
+    """``measure`` as its steps' calls: ``ownership.clip_to_own``, ``ownership.crowded``,
+    the crowding of rigid tracks and ``extent_kernel.measure_pairs`` (what
+    ``ownership_kernel.measure_all`` does in one call; the tests compare the two)."""
     S = rows.size
     origin = dets.origin
     cut = crowd = None

@@ -7,6 +7,10 @@ propagated, of two equal values the second), ``argmax`` (the first of equal valu
 ``clip``, ``mod`` and ``rint``; ``math.cos`` / ``sin`` / ``hypot`` / ``atan2`` are the
 libm functions numpy calls; no fast-math. The same bits
 (``tests/tracking/test_ownership_kernel.py``). Units: the scan's length unit, rad.
+
+``measure_all`` is the whole of ``extent.measure`` in one call: the cut, the crowding and
+``extent_kernel.measure_pairs`` (one call instead of three, the detections' arrays passed
+once, none of the numpy between them).
 """
 from __future__ import annotations
 
@@ -14,6 +18,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .extent_kernel import measure_pairs
 
 TWO_PI = 2.0 * math.pi
 TURN = 1.5 * math.pi        # theta + pi / 2, wrapped: mod(theta + TURN, 2 pi) - pi
@@ -313,3 +319,67 @@ def crowded_rows(rows, js, score, radius, size, theta, xp_all, margin, xy, start
                 if hold:
                     out[ps] = True
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def measure_all(score_t, radius_t, size_t, theta_t, x_t, xm, x_last, moving, rows, js, xp,
+                d_circle, d_n, d_radius, d_length, d_width, d_theta, d_centre, d_R, d_sigma,
+                d_occluded, d_nearest, d_R_occ, xy, starts, counts, has_pts, origin, own,
+                own_k, min_cut, grid, ring, has_view, v_origin, angle0, inc, ranges,
+                range_max, full_circle, shape_votes, radius_alpha, theta_alpha, extent_alpha,
+                rigid_min_extent, large_extent, large_angle, thin_frac, face_frac, partial_k,
+                depth_k, extent_decay, anchor_movers):
+    """All of ``extent.measure`` in one call: with ``own`` (``own_extent``) the ownership
+    cut (``ownership_kernel.clip_rows``, written into the table and re-anchoring the cut
+    tracks) and the crowding (``crowded_rows``, only of rigid tracks) first, then
+    ``measure_pairs``; the fields of the track table as ``*_t`` and ``x_t`` (its states),
+    the margin ``own_k`` noise sigmas of each cluster. Returns what ``measure_pairs``
+    returns, ``changed`` including the cut tracks."""
+    S, T = rows.size, score_t.size
+    cut = np.zeros(S, np.bool_)
+    crowd = np.zeros(S, np.bool_)
+    r_old, s_old = np.zeros(S), np.zeros((S, 2))
+    if own:
+        margin = np.empty(S)
+        for s in range(S):
+            margin[s] = own_k * d_sigma[js[s]]
+        if S > 0 and has_pts:
+            is_c = np.empty(S, np.bool_)
+            rad, size, th = np.empty(S), np.empty((S, 2)), np.empty(S)
+            for s in range(S):
+                t = rows[s]
+                is_c[s] = score_t[t] > 0
+                rad[s], size[s, 0], size[s, 1], th[s] = (radius_t[t], size_t[t, 0],
+                                                         size_t[t, 1], theta_t[t])
+            cut, r, sz, th = clip_rows(is_c, rad, size, th, js, xy, starts, counts, d_centre,
+                                       d_circle, d_radius, d_length, d_width, origin, xp,
+                                       margin, large_extent, rigid_min_extent, min_cut,
+                                       thin_frac, grid, ring, has_view, v_origin, angle0, inc,
+                                       ranges, range_max, full_circle)
+            for s in range(S):
+                if cut[s]:
+                    t = rows[s]
+                    radius_t[t], size_t[t, 0], size_t[t, 1] = r[s], sz[s, 0], sz[s, 1]
+                    theta_t[t] = th[s]
+        if S > 0 and T >= 2 and has_pts:
+            crowd = crowded_rows(rows, js, score_t, radius_t, size_t, theta_t, x_t[:, :2],
+                                 margin, xy, starts, counts, d_centre)
+        for s in range(S):
+            t = rows[s]
+            circ = score_t[t] > 0
+            # (what is not rigid, people, has no memory of hidden parts to keep)
+            crowd[s] = crowd[s] and (2.0 * radius_t[t] if circ else size_t[t, 0]) >= \
+                rigid_min_extent
+            if crowd[s]:
+                r_old[s] = radius_t[t] if circ else 0.5 * size_t[t, 0]
+                s_old[s, 0] = 2.0 * radius_t[t] if circ else size_t[t, 0]
+                s_old[s, 1] = 2.0 * radius_t[t] if circ else size_t[t, 1]
+    z, R, shift, changed, zs = measure_pairs(
+        score_t, radius_t, size_t, theta_t, xm, x_last, moving, rows, js, xp, d_circle, d_n,
+        d_radius, d_length, d_width, d_theta, d_centre, d_R, d_sigma, d_occluded, d_nearest,
+        d_R_occ, xy, starts, counts, has_pts, origin, crowd, r_old, s_old, shape_votes,
+        radius_alpha, theta_alpha, extent_alpha, rigid_min_extent, large_extent, large_angle,
+        thin_frac, face_frac, partial_k, depth_k, extent_decay, anchor_movers)
+    for s in range(S):
+        changed[s] = changed[s] or cut[s]
+    return z, R, shift, changed, zs

@@ -1,7 +1,9 @@
 """The own-extent tests compiled (``ownership_kernel.py``) against the numpy code they
 replaced (``reference_ownership.py``), bit for bit: every call of tracking runs in m and
 cm, a still and a driving laser, boxes and circles crossing and touching, the bench's
-scans; and outlines placed at random on those scans (every kind of cut, crowded or not)."""
+scans; and outlines placed at random on those scans (every kind of cut, crowded or not).
+In the runs, every measurement (``extent.measure``: the cut, the crowding and the pairs in
+one compiled call) is also the one its steps called one by one give (``measure_steps``)."""
 from __future__ import annotations
 
 import copy
@@ -10,6 +12,7 @@ import numpy as np
 import pytest
 
 import services.tracking.extent as extent
+import services.tracking.tracker as tracker
 from services.tracking import ownership
 from services.tracking.core import TrackingCore, TrackingParams
 from shared.seeding import stream_rng
@@ -29,10 +32,24 @@ def same_tab(a, b) -> bool:
 
 class Both:
     """``clip_to_own`` and ``crowded`` of ``extent`` checked against numpy at every call;
-    counts the calls, the cuts and the crowded pairs."""
+    counts the calls, the cuts and the crowded pairs. ``measure``: the tracker's
+    measurement checked against its steps (which call the two)."""
 
     def __init__(self):
-        self.calls = self.cuts = self.crowds = 0
+        self.calls = self.cuts = self.crowds = self.measures = 0
+
+    def measure(self, tab, rows, js, dets, xp, p, view=None):
+        want_tab = tab.copy()
+        want = extent.measure_steps(want_tab, rows, js, dets, np.array(xp), p, view)
+        got = extent.measure(tab, rows, js, dets, xp, p, view)
+        for f in ("z", "R", "shift", "reanchor", "zs"):
+            assert same(getattr(got, f), getattr(want, f)), f
+        for f in tab.dtype.names:
+            assert np.array_equal(tab[f], want_tab[f], equal_nan=tab[f].dtype.kind == "f"), f
+            if tab[f].dtype.kind == "f":
+                assert np.signbit(tab[f]).tolist() == np.signbit(want_tab[f]).tolist(), f
+        self.measures += 1
+        return got
 
     def clip(self, tab, rows, js, dets, xp, margin, *args):
         want_tab = tab.copy()
@@ -55,6 +72,7 @@ def run(monkeypatch, params: TrackingParams, data) -> Both:
     both = Both()
     monkeypatch.setattr(extent, "clip_to_own", both.clip)
     monkeypatch.setattr(extent, "crowded", both.crowded)
+    monkeypatch.setattr(tracker, "measure", both.measure)
     core = TrackingCore(params)
     for s in data:
         core.step(s)
@@ -86,6 +104,7 @@ def test_every_call_of_a_run_is_numpys(monkeypatch, unit, s, still):
         data += [x.model_copy(update={"unit": unit}) for x in crossing_scans(s, False, 270.0, 20)]
     both = run(monkeypatch, p, data)
     assert both.calls >= len(data) - 2 and both.cuts > 0 and both.crowds > 0
+    assert both.measures == both.calls
 
 
 def test_the_bench_scans_are_numpys(monkeypatch):
@@ -102,9 +121,9 @@ def test_random_outlines_on_real_scans_are_numpys(monkeypatch):
     from services.tracking.tracks import track_dtype
     rng = np.random.default_rng(5)
     got_dets = []
-    monkeypatch.setattr(extent, "clip_to_own", lambda tab, rows, js, dets, xp, margin, *a, **k:
-                        got_dets.append((dets, a[1])) or np.zeros(rows.size, bool))
-    monkeypatch.setattr(extent, "crowded", lambda tab, rows, *a: np.zeros(rows.size, bool))
+    monkeypatch.setattr(tracker, "measure", lambda tab, rows, js, dets, xp, p, view=None:
+                        got_dets.append((dets, view)) or extent.measure(tab, rows, js, dets,
+                                                                        xp, p, view))
     core = TrackingCore(TrackingParams(robot_radius=0.3, robot_max_speed=1.0))
     for x in crossing_scans(1.0, False, n=12):
         core.step(x)
