@@ -38,6 +38,7 @@ _NO_DIST = np.zeros(0)   # own_returns: no distances given, measured there
 MIN_POINTS = 2      # returns in free space that make evidence (one may be noise)
 
 _fk = LazyModule(f"{__package__}.freespace_kernel")   # compiled kernels (numba), on first use
+_mk = LazyModule(f"{__package__}.freespace_memory_kernel")
 
 
 def in_free_space(view: ScanView, xy: np.ndarray, k: float, noise_frac: float,
@@ -170,17 +171,6 @@ class FreeSpace:
             return cur[1].polar_in(view)
         return None
 
-    def _frame_of(self, xy: np.ndarray, idx: np.ndarray, view: ScanView,
-                  pol: tuple[np.ndarray, np.ndarray] | None
-                  ) -> tuple[np.ndarray, np.ndarray]:
-        """``Frames(xy[idx]).of(view)``: from ``pol`` (``polar_of``) when the last
-        ``evidence`` measured these points from this view (each point on its own: the
-        same bits), else measured here."""
-        if pol is not None:
-            dist, bear = pol
-            return dist[idx], _fk.beams_of(bear[idx], float(view.angle0), float(view.inc))
-        return Frames(xy[idx]).of(view)
-
     def _key(self, view: ScanView) -> bytes:
         """``frame_key(view)``, taken once for the view of ``evidence`` and ``remember``."""
         last = self._last
@@ -237,16 +227,16 @@ class FreeSpace:
         xy, u, inv, frame = np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0, np.int64), None
         cnt = np.zeros(0, np.int64)
         if (tab["last_detection"] >= 0).any() and dets.xy.shape[0]:
-            c = np.ascontiguousarray
-            pol = self.polar_of(dets.xy, view)
-            idx, u, inv, cnt = _fk.own_returns(
-                dets.xy, dets.clusters.starts, dets.clusters.counts, c(tab["last_detection"]),
-                c(tab["id"]), *_outline_args(tab, tab["x"][:, :2]), view.origin,
-                pol[0] if pol is not None else _NO_DIST, float(self.k),
-                float(self.noise_frac), float(self.noise_abs))
-            xy = dets.xy[idx]
+            # (``freespace_memory_kernel``: the outlines, ``own_returns`` and ``_frame_of``
+            # of the kept returns in one compiled call)
+            pol = self.polar_of(dets.xy, view) or (_NO_DIST, _NO_DIST)
+            xy, u, inv, cnt, dist, beams = _mk.remembered(
+                dets.xy, dets.clusters.starts, dets.clusters.counts, tab["last_detection"],
+                tab["id"], tab["x"], tab["radius"], tab["size"], tab["theta"], tab["score"],
+                view.origin, pol[0], pol[1], float(view.angle0), float(view.inc),
+                float(self.k), float(self.noise_frac), float(self.noise_abs))
             if u.size:
-                frame = (key, *self._frame_of(dets.xy, idx, view, pol))
+                frame = (key, dist, beams)
         need = np.maximum(self.min_points, self.min_frac * cnt)
         self.past.append(_Scan(view, xy, u, inv, need, frame, key))
 

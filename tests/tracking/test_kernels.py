@@ -360,8 +360,9 @@ def test_remembered_returns_equal_numpy():
     moving robot (tracks merge, split and cross)."""
     from services.tracking.core import TrackingCore
     from tests.tracking.test_fast_paths import scans as moving_scans
+    from services.tracking.freespace import Frames
     core = TrackingCore(cm_params())
-    kept = 0
+    kept = framed = 0
     for scan in moving_scans(4, 25):
         res = core.step(scan)
         fs = core.freespace
@@ -370,8 +371,14 @@ def test_remembered_returns_equal_numpy():
                                        fs.noise_frac, fs.noise_abs)
         assert same(got.xy, xy)
         assert np.array_equal(got.ids[got.inv], ids)
+        # the kept returns' distances and beams in this view: those measured of them anew
+        if got.ids.size:
+            assert got.frame[0] == got.key
+            d, b = Frames(got.xy).of(got.view)
+            assert same(got.frame[1], d) and same(got.frame[2], b)
+            framed += 1
         kept += xy.shape[0]
-    assert kept > 100
+    assert kept > 100 and framed > 10
 
 
 @pytest.mark.parametrize("seed,scale,fov", [(1, 1.0, 360.0), (2, 100.0, 270.0)])
