@@ -290,6 +290,8 @@ def attribute(points: np.ndarray, tol: np.ndarray, tab: np.ndarray, centres: np.
     T = centres.shape[0]
     if points.shape[0] == 0 or T == 0:
         return np.zeros(T, bool)
-    best, db = nearest(points, tab, centres)
-    ok = (db <= gate) & (db >= -tol)
-    return np.bincount(best[ok], minlength=T) >= min_points
+    # compiled: ``freespace_memory_kernel.attributed`` (``nearest`` and the count)
+    return _mk.attributed(np.ascontiguousarray(points, dtype=float),
+                          np.ascontiguousarray(tol, dtype=float), centres, tab["radius"],
+                          tab["size"], tab["theta"], tab["score"], float(gate),
+                          int(min_points))

@@ -1,7 +1,8 @@
 """``FreeSpace.remember``'s returns compiled in one call (numba): the outlines of the track
 table, ``freespace_kernel.own_returns`` over them, the kept returns and their distance and
 beam in the view (``Frames.of``), instead of a dozen numpy calls and three gathers around
-two compiled ones.
+two compiled ones; and ``freespace.attribute`` (the outlines, ``nearest_outline``, the
+gate and the count) in one.
 
 The same values as those steps (copies, ``0.5 * size``, ``score > 0``, the same kernels):
 the same bits (``tests/tracking/test_kernels.py``). Units: the scan's length unit, rad.
@@ -11,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .freespace_kernel import beams_of, own_returns, polar
+from .freespace_kernel import beams_of, nearest_outline, own_returns, polar
 
 
 @njit(cache=True, error_model="numpy")
@@ -47,3 +48,26 @@ def remembered(xy, starts, counts, last_detection, track_id, x, radius, size, th
     else:
         d, b = polar(own, origin)
     return own, u, inv, cnt, d, beams_of(b, angle0, inc)
+
+
+@njit(cache=True, error_model="numpy")
+def attributed(points, tol, centres, radius, size, theta, score, gate, min_points):
+    """``freespace.attribute`` of the free-space ``points`` (V, 2) (``tol`` (V,)) to the
+    outlines of the table's fields placed at ``centres`` (T, 2), T >= 1: (T,) whether at
+    least ``min_points`` of them are nearest to the track's outline
+    (``freespace_kernel.nearest_outline``), within ``gate`` outside it and not deeper
+    inside than their ``tol``."""
+    T = centres.shape[0]
+    cx, cy, rad, th = np.empty(T), np.empty(T), np.empty(T), np.empty(T)
+    hx, hy = np.empty(T), np.empty(T)
+    circle = np.empty(T, np.bool_)
+    for t in range(T):
+        cx[t], cy[t], rad[t], th[t] = centres[t, 0], centres[t, 1], radius[t], theta[t]
+        hx[t], hy[t] = 0.5 * size[t, 0], 0.5 * size[t, 1]
+        circle[t] = score[t] > 0
+    best, db = nearest_outline(points, cx, cy, rad, hx, hy, th, circle)
+    n = np.zeros(T, np.int64)
+    for v in range(best.size):
+        if db[v] <= gate and db[v] >= -tol[v]:
+            n[best[v]] += 1
+    return n >= min_points
