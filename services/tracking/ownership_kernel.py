@@ -25,6 +25,7 @@ TWO_PI = 2.0 * math.pi
 TURN = 1.5 * math.pi        # theta + pi / 2, wrapped: mod(theta + TURN, 2 pi) - pi
 GROW = 1.0 + 1e-9           # the disc test's tolerance (near_pairs)
 BIG = 1e300
+FAR = 1.0 + 1e-12           # _near: a squared distance this far beyond lim^2 is beyond lim
 
 
 @njit(cache=True, error_model="numpy")
@@ -76,8 +77,14 @@ def det_reach(xy, starts, counts, centre):
 @njit(cache=True, error_model="numpy")
 def _near(dc, rd, cx, cy, reach):
     """Whether a detection (centre ``dc``, disc radius ``rd``) may hold a return within
-    ``reach`` of (cx, cy)."""
-    return math.hypot(dc[0] - cx, dc[1] - cy) <= (reach + rd) * GROW
+    ``reach`` of (cx, cy): hypot(d) <= lim, the hypot taken only where the squared
+    distance does not already exceed lim^2 by far more than the rounding of either (the
+    same answer; NaN, overflow and a lim too small to square go to the hypot)."""
+    dx, dy = dc[0] - cx, dc[1] - cy
+    lim = (reach + rd) * GROW
+    if lim > 1e-150 and dx * dx + dy * dy > (lim * lim) * FAR:
+        return False
+    return math.hypot(dx, dy) <= lim
 
 
 @njit(cache=True, error_model="numpy")
@@ -149,11 +156,23 @@ def clip_rows(is_c, radius, size, theta, js, xy, starts, counts, centre, d_circl
     detections' returns and fits, the predictions ``xp`` (S, 2), ``margin`` (S,), the
     sample points ``grid`` (G, 2) and ``ring`` (R, 2) and the view (``has_view``). Returns
     cut (S,) and the new radius, size and theta (the old where not cut)."""
+    return _clip_rows(is_c, radius, size, theta, js, xy, starts, counts, centre, d_circle,
+                      d_radius, d_length, d_width, origin, xp, margin, large_extent,
+                      rigid_min_extent, min_cut, thin_frac, grid, ring, has_view, v_origin,
+                      angle0, inc, ranges, range_max, full_circle,
+                      labels(xy.shape[0], starts, counts),
+                      det_reach(xy, starts, counts, centre))
+
+
+@njit(cache=True, error_model="numpy")
+def _clip_rows(is_c, radius, size, theta, js, xy, starts, counts, centre, d_circle, d_radius,
+               d_length, d_width, origin, xp, margin, large_extent, rigid_min_extent, min_cut,
+               thin_frac, grid, ring, has_view, v_origin, angle0, inc, ranges, range_max,
+               full_circle, lab, rdet):
+    """``clip_rows`` with the returns' ``labels`` and the detections' ``det_reach``."""
     S = js.size
     cut = np.zeros(S, np.bool_)
     new_rad, new_size, new_th = radius.copy(), size.copy(), theta.copy()
-    lab = labels(xy.shape[0], starts, counts)
-    rdet = det_reach(xy, starts, counts, centre)
     K = starts.size
     for i in range(S):
         j = js[i]
@@ -277,18 +296,25 @@ def crowded_rows(rows, js, score, radius, size, theta, xp_all, margin, xy, start
     """``ownership.crowded`` for S pairs (track ``rows``, detection ``js``) of a table of T
     tracks (``score``, ``radius``, ``size``, ``theta``, predictions ``xp_all`` (T, 2)):
     (S,) whether the detection has a return inside another track's outline."""
+    return _crowded_rows(rows, js, score, radius, size, theta, xp_all, margin, xy, starts,
+                         counts, centre, labels(xy.shape[0], starts, counts),
+                         det_reach(xy, starts, counts, centre))
+
+
+@njit(cache=True, error_model="numpy")
+def _crowded_rows(rows, js, score, radius, size, theta, xp_all, margin, xy, starts, counts,
+                  centre, lab, rdet):
+    """``crowded_rows`` with the returns' ``labels`` and the detections' ``det_reach``."""
     S, T, K = rows.size, score.size, starts.size
     out = np.zeros(S, np.bool_)
     pair = np.full(K, -1, np.intp)
     for s in range(S):
         pair[js[s]] = s
-    lab = labels(xy.shape[0], starts, counts)
     paired = False
     for p in range(xy.shape[0]):
         paired = paired or (lab[p] >= 0 and pair[lab[p]] >= 0)
     if not paired:
         return out
-    rdet = det_reach(xy, starts, counts, centre)
     for t in range(T):
         circ = score[t] > 0
         rad, s0, s1 = radius[t], size[t, 0], size[t, 1]
@@ -343,6 +369,9 @@ def measure_all(score_t, radius_t, size_t, theta_t, x_t, xm, x_last, moving, row
         margin = np.empty(S)
         for s in range(S):
             margin[s] = own_k * d_sigma[js[s]]
+        # (the returns' labels and the detections' reach: once for both tests)
+        lab = labels(xy.shape[0], starts, counts)
+        rdet = det_reach(xy, starts, counts, d_centre)
         if S > 0 and has_pts:
             is_c = np.empty(S, np.bool_)
             rad, size, th = np.empty(S), np.empty((S, 2)), np.empty(S)
@@ -351,19 +380,20 @@ def measure_all(score_t, radius_t, size_t, theta_t, x_t, xm, x_last, moving, row
                 is_c[s] = score_t[t] > 0
                 rad[s], size[s, 0], size[s, 1], th[s] = (radius_t[t], size_t[t, 0],
                                                          size_t[t, 1], theta_t[t])
-            cut, r, sz, th = clip_rows(is_c, rad, size, th, js, xy, starts, counts, d_centre,
-                                       d_circle, d_radius, d_length, d_width, origin, xp,
-                                       margin, large_extent, rigid_min_extent, min_cut,
-                                       thin_frac, grid, ring, has_view, v_origin, angle0, inc,
-                                       ranges, range_max, full_circle)
+            cut, r, sz, th = _clip_rows(is_c, rad, size, th, js, xy, starts, counts,
+                                        d_centre, d_circle, d_radius, d_length, d_width,
+                                        origin, xp, margin, large_extent, rigid_min_extent,
+                                        min_cut, thin_frac, grid, ring, has_view, v_origin,
+                                        angle0, inc, ranges, range_max, full_circle, lab,
+                                        rdet)
             for s in range(S):
                 if cut[s]:
                     t = rows[s]
                     radius_t[t], size_t[t, 0], size_t[t, 1] = r[s], sz[s, 0], sz[s, 1]
                     theta_t[t] = th[s]
         if S > 0 and T >= 2 and has_pts:
-            crowd = crowded_rows(rows, js, score_t, radius_t, size_t, theta_t, x_t[:, :2],
-                                 margin, xy, starts, counts, d_centre)
+            crowd = _crowded_rows(rows, js, score_t, radius_t, size_t, theta_t, x_t[:, :2],
+                                  margin, xy, starts, counts, d_centre, lab, rdet)
         for s in range(S):
             t = rows[s]
             circ = score_t[t] > 0

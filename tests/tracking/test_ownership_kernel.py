@@ -171,3 +171,29 @@ def test_nothing_to_test_gives_no_cut():
     e = np.zeros(0, np.intp)
     assert ownership.clip_to_own(tab, e, e, None, np.zeros((0, 2)), np.zeros(0), 2.0).size == 0
     assert same_tab(tab, before)
+
+
+def test_near_takes_the_hypot_where_the_squares_cannot_tell():
+    """``_near``'s squared-distance shortcut gives the hypot test's answer: points within a
+    few ulps to 1e-10 of the limit on either side, at scales from 1e-160 to 1e150, and NaN
+    and infinite offsets."""
+    import math
+    from services.tracking.ownership_kernel import GROW, _near
+    rng = np.random.default_rng(3)
+    seen = {True: 0, False: 0}
+    for scale in (1e-160, 1e-3, 1.0, 1e3, 1e150):
+        for _ in range(400):
+            reach, rd = rng.uniform(0.1, 2.0) * scale, rng.uniform(0.0, 1.0) * scale
+            lim = (reach + rd) * GROW
+            d = lim * (1.0 + rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-16.5, -10.0))
+            a = rng.uniform(-math.pi, math.pi)
+            cx, cy = rng.normal(size=2) * scale
+            dc = np.array([cx + d * math.cos(a), cy + d * math.sin(a)])
+            want = math.hypot(dc[0] - cx, dc[1] - cy) <= lim
+            assert _near(dc, rd, cx, cy, reach) == want
+            seen[want] += 1
+    for dc in ([np.nan, 0.0], [np.inf, 0.0], [1e300, 1e300]):
+        dc = np.array(dc)
+        assert _near(dc, 1.0, 0.0, 0.0, 1.0) == (math.hypot(dc[0], dc[1]) <= 2.0 * GROW)
+    assert _near(np.array([0.0, 0.0]), 1.0, 0.0, 0.0, np.inf)
+    assert min(seen.values()) > 500
