@@ -290,8 +290,9 @@ def attribute(points: np.ndarray, tol: np.ndarray, tab: np.ndarray, centres: np.
     T = centres.shape[0]
     if points.shape[0] == 0 or T == 0:
         return np.zeros(T, bool)
-    # compiled: ``freespace_memory_kernel.attributed`` (``nearest`` and the count)
-    return _mk.attributed(np.ascontiguousarray(points, dtype=float),
-                          np.ascontiguousarray(tol, dtype=float), centres, tab["radius"],
-                          tab["size"], tab["theta"], tab["score"], float(gate),
+    # compiled: ``freespace_memory_kernel.attributed`` (``nearest`` and the count); the
+    # centres contiguous, as the warm-up compiled it (a new table's are a strided view)
+    c = np.ascontiguousarray
+    return _mk.attributed(c(points, dtype=float), c(tol, dtype=float), c(centres, dtype=float),
+                          tab["radius"], tab["size"], tab["theta"], tab["score"], float(gate),
                           int(min_points))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import services.tracking as tracking
-from services.tracking.core import TrackingCore
+from services.tracking.core import TrackingCore, TrackingParams
 from services.tracking.preload import ray_circle_ranges, synthetic_scans
 from shared.seeding import stream_rng
 
@@ -63,6 +63,14 @@ def test_no_scan_loads_a_kernel_after_the_first_core(unit, scale):
             after = signatures()
             new = {k: (before.get(k, 0), v) for k, v in after.items() if v != before.get(k, 0)}
             assert not new, f"{unit} {fov} deg {name}: kernels given new types {new}"
+    # the bench's crowd (30 obstacles; several tracks born in one scan with free space)
+    from tests.bench.bench_tracking import ROBOT, scans as bench_scans
+    core = TrackingCore(TrackingParams(**ROBOT))
+    for scan in bench_scans(40):
+        core.step(scan)
+    after = signatures()
+    new = {k: (before.get(k, 0), v) for k, v in after.items() if v != before.get(k, 0)}
+    assert not new, f"{unit} bench: kernels given new types {new}"
 
 
 def test_the_synthetic_scene_is_seen_as_drawn():
