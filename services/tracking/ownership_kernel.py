@@ -7,6 +7,10 @@ propagated, of two equal values the second), ``argmax`` (the first of equal valu
 ``clip``, ``mod`` and ``rint``; ``math.cos`` / ``sin`` / ``hypot`` / ``atan2`` are the
 libm functions numpy calls; no fast-math. The same bits
 (``tests/tracking/test_ownership_kernel.py``). Units: the scan's length unit, rad.
+
+``measure_all`` is the whole of ``extent.measure`` in one call: the cut, the crowding and
+``extent_kernel.measure_pairs`` (one call instead of three, the detections' arrays passed
+once, none of the numpy between them).
 """
 from __future__ import annotations
 
@@ -15,10 +19,13 @@ import math
 import numpy as np
 from numba import njit
 
+from .extent_kernel import measure_pairs
+
 TWO_PI = 2.0 * math.pi
 TURN = 1.5 * math.pi        # theta + pi / 2, wrapped: mod(theta + TURN, 2 pi) - pi
 GROW = 1.0 + 1e-9           # the disc test's tolerance (near_pairs)
 BIG = 1e300
+FAR = 1.0 + 1e-12           # _near: a squared distance this far beyond lim^2 is beyond lim
 
 
 @njit(cache=True, error_model="numpy")
@@ -70,8 +77,14 @@ def det_reach(xy, starts, counts, centre):
 @njit(cache=True, error_model="numpy")
 def _near(dc, rd, cx, cy, reach):
     """Whether a detection (centre ``dc``, disc radius ``rd``) may hold a return within
-    ``reach`` of (cx, cy)."""
-    return math.hypot(dc[0] - cx, dc[1] - cy) <= (reach + rd) * GROW
+    ``reach`` of (cx, cy): hypot(d) <= lim, the hypot taken only where the squared
+    distance does not already exceed lim^2 by far more than the rounding of either (the
+    same answer; NaN, overflow and a lim too small to square go to the hypot)."""
+    dx, dy = dc[0] - cx, dc[1] - cy
+    lim = (reach + rd) * GROW
+    if lim > 1e-150 and dx * dx + dy * dy > (lim * lim) * FAR:
+        return False
+    return math.hypot(dx, dy) <= lim
 
 
 @njit(cache=True, error_model="numpy")
@@ -143,11 +156,23 @@ def clip_rows(is_c, radius, size, theta, js, xy, starts, counts, centre, d_circl
     detections' returns and fits, the predictions ``xp`` (S, 2), ``margin`` (S,), the
     sample points ``grid`` (G, 2) and ``ring`` (R, 2) and the view (``has_view``). Returns
     cut (S,) and the new radius, size and theta (the old where not cut)."""
+    return _clip_rows(is_c, radius, size, theta, js, xy, starts, counts, centre, d_circle,
+                      d_radius, d_length, d_width, origin, xp, margin, large_extent,
+                      rigid_min_extent, min_cut, thin_frac, grid, ring, has_view, v_origin,
+                      angle0, inc, ranges, range_max, full_circle,
+                      labels(xy.shape[0], starts, counts),
+                      det_reach(xy, starts, counts, centre))
+
+
+@njit(cache=True, error_model="numpy")
+def _clip_rows(is_c, radius, size, theta, js, xy, starts, counts, centre, d_circle, d_radius,
+               d_length, d_width, origin, xp, margin, large_extent, rigid_min_extent, min_cut,
+               thin_frac, grid, ring, has_view, v_origin, angle0, inc, ranges, range_max,
+               full_circle, lab, rdet):
+    """``clip_rows`` with the returns' ``labels`` and the detections' ``det_reach``."""
     S = js.size
     cut = np.zeros(S, np.bool_)
     new_rad, new_size, new_th = radius.copy(), size.copy(), theta.copy()
-    lab = labels(xy.shape[0], starts, counts)
-    rdet = det_reach(xy, starts, counts, centre)
     K = starts.size
     for i in range(S):
         j = js[i]
@@ -271,18 +296,25 @@ def crowded_rows(rows, js, score, radius, size, theta, xp_all, margin, xy, start
     """``ownership.crowded`` for S pairs (track ``rows``, detection ``js``) of a table of T
     tracks (``score``, ``radius``, ``size``, ``theta``, predictions ``xp_all`` (T, 2)):
     (S,) whether the detection has a return inside another track's outline."""
+    return _crowded_rows(rows, js, score, radius, size, theta, xp_all, margin, xy, starts,
+                         counts, centre, labels(xy.shape[0], starts, counts),
+                         det_reach(xy, starts, counts, centre))
+
+
+@njit(cache=True, error_model="numpy")
+def _crowded_rows(rows, js, score, radius, size, theta, xp_all, margin, xy, starts, counts,
+                  centre, lab, rdet):
+    """``crowded_rows`` with the returns' ``labels`` and the detections' ``det_reach``."""
     S, T, K = rows.size, score.size, starts.size
     out = np.zeros(S, np.bool_)
     pair = np.full(K, -1, np.intp)
     for s in range(S):
         pair[js[s]] = s
-    lab = labels(xy.shape[0], starts, counts)
     paired = False
     for p in range(xy.shape[0]):
         paired = paired or (lab[p] >= 0 and pair[lab[p]] >= 0)
     if not paired:
         return out
-    rdet = det_reach(xy, starts, counts, centre)
     for t in range(T):
         circ = score[t] > 0
         rad, s0, s1 = radius[t], size[t, 0], size[t, 1]
@@ -313,3 +345,71 @@ def crowded_rows(rows, js, score, radius, size, theta, xp_all, margin, xy, start
                 if hold:
                     out[ps] = True
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def measure_all(score_t, radius_t, size_t, theta_t, x_t, xm, x_last, moving, rows, js, xp,
+                d_circle, d_n, d_radius, d_length, d_width, d_theta, d_centre, d_R, d_sigma,
+                d_occluded, d_nearest, d_R_occ, xy, starts, counts, has_pts, origin, own,
+                own_k, min_cut, grid, ring, has_view, v_origin, angle0, inc, ranges,
+                range_max, full_circle, shape_votes, radius_alpha, theta_alpha, extent_alpha,
+                rigid_min_extent, large_extent, large_angle, thin_frac, face_frac, partial_k,
+                depth_k, extent_decay, anchor_movers):
+    """All of ``extent.measure`` in one call: with ``own`` (``own_extent``) the ownership
+    cut (``ownership_kernel.clip_rows``, written into the table and re-anchoring the cut
+    tracks) and the crowding (``crowded_rows``, only of rigid tracks) first, then
+    ``measure_pairs``; the fields of the track table as ``*_t`` and ``x_t`` (its states),
+    the margin ``own_k`` noise sigmas of each cluster. Returns what ``measure_pairs``
+    returns, ``changed`` including the cut tracks."""
+    S, T = rows.size, score_t.size
+    cut = np.zeros(S, np.bool_)
+    crowd = np.zeros(S, np.bool_)
+    r_old, s_old = np.zeros(S), np.zeros((S, 2))
+    if own:
+        margin = np.empty(S)
+        for s in range(S):
+            margin[s] = own_k * d_sigma[js[s]]
+        # (the returns' labels and the detections' reach: once for both tests)
+        lab = labels(xy.shape[0], starts, counts)
+        rdet = det_reach(xy, starts, counts, d_centre)
+        if S > 0 and has_pts:
+            is_c = np.empty(S, np.bool_)
+            rad, size, th = np.empty(S), np.empty((S, 2)), np.empty(S)
+            for s in range(S):
+                t = rows[s]
+                is_c[s] = score_t[t] > 0
+                rad[s], size[s, 0], size[s, 1], th[s] = (radius_t[t], size_t[t, 0],
+                                                         size_t[t, 1], theta_t[t])
+            cut, r, sz, th = _clip_rows(is_c, rad, size, th, js, xy, starts, counts,
+                                        d_centre, d_circle, d_radius, d_length, d_width,
+                                        origin, xp, margin, large_extent, rigid_min_extent,
+                                        min_cut, thin_frac, grid, ring, has_view, v_origin,
+                                        angle0, inc, ranges, range_max, full_circle, lab,
+                                        rdet)
+            for s in range(S):
+                if cut[s]:
+                    t = rows[s]
+                    radius_t[t], size_t[t, 0], size_t[t, 1] = r[s], sz[s, 0], sz[s, 1]
+                    theta_t[t] = th[s]
+        if S > 0 and T >= 2 and has_pts:
+            crowd = _crowded_rows(rows, js, score_t, radius_t, size_t, theta_t, x_t[:, :2],
+                                  margin, xy, starts, counts, d_centre, lab, rdet)
+        for s in range(S):
+            t = rows[s]
+            circ = score_t[t] > 0
+            # (what is not rigid, people, has no memory of hidden parts to keep)
+            crowd[s] = crowd[s] and (2.0 * radius_t[t] if circ else size_t[t, 0]) >= \
+                rigid_min_extent
+            if crowd[s]:
+                r_old[s] = radius_t[t] if circ else 0.5 * size_t[t, 0]
+                s_old[s, 0] = 2.0 * radius_t[t] if circ else size_t[t, 0]
+                s_old[s, 1] = 2.0 * radius_t[t] if circ else size_t[t, 1]
+    z, R, shift, changed, zs = measure_pairs(
+        score_t, radius_t, size_t, theta_t, xm, x_last, moving, rows, js, xp, d_circle, d_n,
+        d_radius, d_length, d_width, d_theta, d_centre, d_R, d_sigma, d_occluded, d_nearest,
+        d_R_occ, xy, starts, counts, has_pts, origin, crowd, r_old, s_old, shape_votes,
+        radius_alpha, theta_alpha, extent_alpha, rigid_min_extent, large_extent, large_angle,
+        thin_frac, face_frac, partial_k, depth_k, extent_decay, anchor_movers)
+    for s in range(S):
+        changed[s] = changed[s] or cut[s]
+    return z, R, shift, changed, zs

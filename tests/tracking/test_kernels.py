@@ -265,6 +265,16 @@ def test_clustering_equals_numpy(seed, scale, fov):
     g, gr = neighbour_gaps(pts, *seg), ref.neighbour_gaps(pts, *seg)
     assert all(same(getattr(g, f), getattr(gr, f)) for f in ("step", "dbeam", "thr", "rmin",
                                                              "sigma"))
+    # returns dropped at random: the beams apart change from pair to pair (the kernel
+    # takes the threshold's sines again only where they change), up to past lambda
+    rng = np.random.default_rng(seed)
+    keep = np.flatnonzero(rng.random(pts.r.size) < 0.6)
+    sub = ScanPoints(pts.xy[keep], pts.r[keep], pts.a[keep], pts.beam[keep], pts.origin,
+                     pts.increment, pts.full_circle, pts.n_beams, pts.range_max)
+    h, hr = neighbour_gaps(sub, *seg), ref.neighbour_gaps(sub, *seg)
+    assert np.count_nonzero(np.diff(h.dbeam)) > 20 and (h.thr == -np.inf).any()
+    assert all(same(getattr(h, f), getattr(hr, f)) for f in ("step", "dbeam", "thr", "rmin",
+                                                             "sigma"))
     for min_points in (1, 2, 3):
         for gap in (g, None):
             cl = cluster_points(pts, *seg, min_points, 4, gap)
@@ -350,8 +360,9 @@ def test_remembered_returns_equal_numpy():
     moving robot (tracks merge, split and cross)."""
     from services.tracking.core import TrackingCore
     from tests.tracking.test_fast_paths import scans as moving_scans
+    from services.tracking.freespace import Frames
     core = TrackingCore(cm_params())
-    kept = 0
+    kept = framed = 0
     for scan in moving_scans(4, 25):
         res = core.step(scan)
         fs = core.freespace
@@ -360,8 +371,14 @@ def test_remembered_returns_equal_numpy():
                                        fs.noise_frac, fs.noise_abs)
         assert same(got.xy, xy)
         assert np.array_equal(got.ids[got.inv], ids)
+        # the kept returns' distances and beams in this view: those measured of them anew
+        if got.ids.size:
+            assert got.frame[0] == got.key
+            d, b = Frames(got.xy).of(got.view)
+            assert same(got.frame[1], d) and same(got.frame[2], b)
+            framed += 1
         kept += xy.shape[0]
-    assert kept > 100
+    assert kept > 100 and framed > 10
 
 
 @pytest.mark.parametrize("seed,scale,fov", [(1, 1.0, 360.0), (2, 100.0, 270.0)])

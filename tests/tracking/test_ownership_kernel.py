@@ -1,7 +1,9 @@
 """The own-extent tests compiled (``ownership_kernel.py``) against the numpy code they
 replaced (``reference_ownership.py``), bit for bit: every call of tracking runs in m and
 cm, a still and a driving laser, boxes and circles crossing and touching, the bench's
-scans; and outlines placed at random on those scans (every kind of cut, crowded or not)."""
+scans; and outlines placed at random on those scans (every kind of cut, crowded or not).
+In the runs, every measurement (``extent.measure``: the cut, the crowding and the pairs in
+one compiled call) is also the one its steps called one by one give (``measure_steps``)."""
 from __future__ import annotations
 
 import copy
@@ -10,6 +12,7 @@ import numpy as np
 import pytest
 
 import services.tracking.extent as extent
+import services.tracking.tracker as tracker
 from services.tracking import ownership
 from services.tracking.core import TrackingCore, TrackingParams
 from shared.seeding import stream_rng
@@ -29,10 +32,24 @@ def same_tab(a, b) -> bool:
 
 class Both:
     """``clip_to_own`` and ``crowded`` of ``extent`` checked against numpy at every call;
-    counts the calls, the cuts and the crowded pairs."""
+    counts the calls, the cuts and the crowded pairs. ``measure``: the tracker's
+    measurement checked against its steps (which call the two)."""
 
     def __init__(self):
-        self.calls = self.cuts = self.crowds = 0
+        self.calls = self.cuts = self.crowds = self.measures = 0
+
+    def measure(self, tab, rows, js, dets, xp, p, view=None):
+        want_tab = tab.copy()
+        want = extent.measure_steps(want_tab, rows, js, dets, np.array(xp), p, view)
+        got = extent.measure(tab, rows, js, dets, xp, p, view)
+        for f in ("z", "R", "shift", "reanchor", "zs"):
+            assert same(getattr(got, f), getattr(want, f)), f
+        for f in tab.dtype.names:
+            assert np.array_equal(tab[f], want_tab[f], equal_nan=tab[f].dtype.kind == "f"), f
+            if tab[f].dtype.kind == "f":
+                assert np.signbit(tab[f]).tolist() == np.signbit(want_tab[f]).tolist(), f
+        self.measures += 1
+        return got
 
     def clip(self, tab, rows, js, dets, xp, margin, *args):
         want_tab = tab.copy()
@@ -55,6 +72,7 @@ def run(monkeypatch, params: TrackingParams, data) -> Both:
     both = Both()
     monkeypatch.setattr(extent, "clip_to_own", both.clip)
     monkeypatch.setattr(extent, "crowded", both.crowded)
+    monkeypatch.setattr(tracker, "measure", both.measure)
     core = TrackingCore(params)
     for s in data:
         core.step(s)
@@ -86,6 +104,7 @@ def test_every_call_of_a_run_is_numpys(monkeypatch, unit, s, still):
         data += [x.model_copy(update={"unit": unit}) for x in crossing_scans(s, False, 270.0, 20)]
     both = run(monkeypatch, p, data)
     assert both.calls >= len(data) - 2 and both.cuts > 0 and both.crowds > 0
+    assert both.measures == both.calls
 
 
 def test_the_bench_scans_are_numpys(monkeypatch):
@@ -102,9 +121,9 @@ def test_random_outlines_on_real_scans_are_numpys(monkeypatch):
     from services.tracking.tracks import track_dtype
     rng = np.random.default_rng(5)
     got_dets = []
-    monkeypatch.setattr(extent, "clip_to_own", lambda tab, rows, js, dets, xp, margin, *a, **k:
-                        got_dets.append((dets, a[1])) or np.zeros(rows.size, bool))
-    monkeypatch.setattr(extent, "crowded", lambda tab, rows, *a: np.zeros(rows.size, bool))
+    monkeypatch.setattr(tracker, "measure", lambda tab, rows, js, dets, xp, p, view=None:
+                        got_dets.append((dets, view)) or extent.measure(tab, rows, js, dets,
+                                                                        xp, p, view))
     core = TrackingCore(TrackingParams(robot_radius=0.3, robot_max_speed=1.0))
     for x in crossing_scans(1.0, False, n=12):
         core.step(x)
@@ -152,3 +171,29 @@ def test_nothing_to_test_gives_no_cut():
     e = np.zeros(0, np.intp)
     assert ownership.clip_to_own(tab, e, e, None, np.zeros((0, 2)), np.zeros(0), 2.0).size == 0
     assert same_tab(tab, before)
+
+
+def test_near_takes_the_hypot_where_the_squares_cannot_tell():
+    """``_near``'s squared-distance shortcut gives the hypot test's answer: points within a
+    few ulps to 1e-10 of the limit on either side, at scales from 1e-160 to 1e150, and NaN
+    and infinite offsets."""
+    import math
+    from services.tracking.ownership_kernel import GROW, _near
+    rng = np.random.default_rng(3)
+    seen = {True: 0, False: 0}
+    for scale in (1e-160, 1e-3, 1.0, 1e3, 1e150):
+        for _ in range(400):
+            reach, rd = rng.uniform(0.1, 2.0) * scale, rng.uniform(0.0, 1.0) * scale
+            lim = (reach + rd) * GROW
+            d = lim * (1.0 + rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-16.5, -10.0))
+            a = rng.uniform(-math.pi, math.pi)
+            cx, cy = rng.normal(size=2) * scale
+            dc = np.array([cx + d * math.cos(a), cy + d * math.sin(a)])
+            want = math.hypot(dc[0] - cx, dc[1] - cy) <= lim
+            assert _near(dc, rd, cx, cy, reach) == want
+            seen[want] += 1
+    for dc in ([np.nan, 0.0], [np.inf, 0.0], [1e300, 1e300]):
+        dc = np.array(dc)
+        assert _near(dc, 1.0, 0.0, 0.0, 1.0) == (math.hypot(dc[0], dc[1]) <= 2.0 * GROW)
+    assert _near(np.array([0.0, 0.0]), 1.0, 0.0, 0.0, np.inf)
+    assert min(seen.values()) > 500
