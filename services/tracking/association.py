@@ -45,16 +45,18 @@ def associate(x_pred: np.ndarray, P_pred: np.ndarray, ext_track: np.ndarray,
     A pair is allowed when d2 <= gate_chi2, |y| <= gate_distance + (ext_t + ext_d) / 2,
     ext_d <= size_ratio * ext_t + size_abs and (given ``x_last`` (T, 2), where each
     track was last seen, and ``reach`` (T,)) |z - x_last| <= reach + (ext_t + ext_d) / 2,
-    and ``allowed`` (T, D) where given (``on_walls``). ``modes`` (xm (T, M', 4), Pm
-    (T, M', 4, 4), M, startable (T,) bool, start_det (D,) bool): for a startable track
-    and a detection that may be its start the Mahalanobis gate is also passed where the
-    innovation of any of the first M models' own predictions is within gate_chi2 (the largest of the
-    model-conditioned validation regions of an IMM: a standing person's track, whose
-    mixture is tight, still takes the detection of its first step, which its
-    constant-velocity mode, mixed from the stop mode's start, foresees), for a detection of
-    the track's size both ways (ext_t <= size_ratio ext_d + size_abs: a wall or a box
-    hidden by a walker does not take the walker's leg); the cost stays the mixture's, and
-    the pairs inside a mode's gate only are marked (``AssignResult.started``). Solved by scipy.optimize.linear_sum_assignment.
+    and ``allowed`` (T, D) where given (``on_walls``). Solved by
+    scipy.optimize.linear_sum_assignment.
+
+    ``modes`` (xm (T, M', 4), Pm (T, M', 4, 4), M, startable (T,) bool, start_det (D,)
+    bool): for a startable track and a detection that may be its start, of the track's
+    size both ways (ext_t <= size_ratio ext_d + size_abs), the Mahalanobis gate is also
+    passed where the innovation of any of the first M models' own predictions is within
+    gate_chi2: the largest of an IMM's model-conditioned validation regions (a standing
+    person's track, whose mixture is tight, still takes the detection of its first step,
+    which its constant-velocity mode, mixed from the stop mode's start, foresees). The
+    cost stays the mixture's; the pairs inside a mode's gate only are marked
+    (``AssignResult.started``).
     """
     T, D = x_pred.shape[0], z.shape[0]
     if T == 0 or D == 0:

@@ -55,3 +55,16 @@ def test_a_standing_leg_far_from_a_detection_does_not_take_it(unit):
     mt.step(dets_at([[m(2.45), m(1.0)]], radius=m(0.05), std=m(0.01)), 1.0, 0.1,
             np.zeros(2), np.zeros(2))
     assert sorted((t.id, t.confirmed) for t in mt.tracks) == [(0, True), (1, False)]
+
+
+@pytest.mark.parametrize("unit", ["m", "cm"])
+def test_restart_gives_a_started_pair_the_two_point_velocity(unit):
+    """``restart``: the pair of the first step gets the two-point difference since the
+    track was last seen (a newborn's second-detection velocity), not the Kalman update's
+    blend; ``gate`` the update's."""
+    dt, speed = 0.1, 2.5
+    rs = step_off(unit, dt, speed, gate_modes="restart")
+    assert len(rs[0]) == 1 and rs[0][0][0] == 0 and rs[0][0][3]
+    assert rs[0][0][2] == pytest.approx(speed, rel=1e-6)
+    gt = step_off(unit, dt, speed, gate_modes="gate")
+    assert gt[0][0][2] != pytest.approx(speed, rel=1e-6)
