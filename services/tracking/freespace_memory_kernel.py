@@ -16,6 +16,22 @@ from .freespace_kernel import beams_of, nearest_outline, own_returns, polar
 
 
 @njit(cache=True, error_model="numpy")
+def outlines(centres, radius, size, theta, score):
+    """The outlines of the table's fields placed at ``centres`` (T, >= 2), as the
+    free-space kernels take them (``freespace._outline_args``): centre x, y, radius, half
+    extents, theta, circle (T,) each."""
+    T = centres.shape[0]
+    cx, cy, rad, th = np.empty(T), np.empty(T), np.empty(T), np.empty(T)
+    hx, hy = np.empty(T), np.empty(T)
+    circle = np.empty(T, np.bool_)
+    for t in range(T):
+        cx[t], cy[t], rad[t], th[t] = centres[t, 0], centres[t, 1], radius[t], theta[t]
+        hx[t], hy[t] = 0.5 * size[t, 0], 0.5 * size[t, 1]
+        circle[t] = score[t] > 0
+    return cx, cy, rad, hx, hy, th, circle
+
+
+@njit(cache=True, error_model="numpy")
 def remembered(xy, starts, counts, last_detection, track_id, x, radius, size, theta, score,
                origin, dist, bear, angle0, inc, k, noise_frac, noise_abs):
     """The returns of the detections ``xy`` (``starts``, ``counts``) that ``own_returns``
@@ -26,14 +42,9 @@ def remembered(xy, starts, counts, last_detection, track_id, x, radius, size, th
     of each return (N',), the returns of each (U,), each return's distance (N',) and beam
     index in the view of ``angle0``, ``inc`` (N',))."""
     T = x.shape[0]
-    cx, cy, rad, th = np.empty(T), np.empty(T), np.empty(T), np.empty(T)
-    hx, hy = np.empty(T), np.empty(T)
-    circle = np.empty(T, np.bool_)
+    cx, cy, rad, hx, hy, th, circle = outlines(x, radius, size, theta, score)
     held, ids = np.empty(T, last_detection.dtype), np.empty(T, track_id.dtype)
     for t in range(T):
-        cx[t], cy[t], rad[t], th[t] = x[t, 0], x[t, 1], radius[t], theta[t]
-        hx[t], hy[t] = 0.5 * size[t, 0], 0.5 * size[t, 1]
-        circle[t] = score[t] > 0
         held[t], ids[t] = last_detection[t], track_id[t]
     idx, u, inv, cnt = own_returns(xy, starts, counts, held, ids, cx, cy, rad, hx, hy, th,
                                    circle, origin, dist, k, noise_frac, noise_abs)
@@ -58,13 +69,7 @@ def attributed(points, tol, centres, radius, size, theta, score, gate, min_point
     (``freespace_kernel.nearest_outline``), within ``gate`` outside it and not deeper
     inside than their ``tol``."""
     T = centres.shape[0]
-    cx, cy, rad, th = np.empty(T), np.empty(T), np.empty(T), np.empty(T)
-    hx, hy = np.empty(T), np.empty(T)
-    circle = np.empty(T, np.bool_)
-    for t in range(T):
-        cx[t], cy[t], rad[t], th[t] = centres[t, 0], centres[t, 1], radius[t], theta[t]
-        hx[t], hy[t] = 0.5 * size[t, 0], 0.5 * size[t, 1]
-        circle[t] = score[t] > 0
+    cx, cy, rad, hx, hy, th, circle = outlines(centres, radius, size, theta, score)
     best, db = nearest_outline(points, cx, cy, rad, hx, hy, th, circle)
     n = np.zeros(T, np.int64)
     for v in range(best.size):
