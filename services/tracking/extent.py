@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arrays import LazyModule
-from .ownership import _GRID, _NO_VIEW, _RING, clip_to_own, crowded
+from .ownership import _GRID, _NO_VIEW, _RING
 from .params import TrackParams
 from .segmentation import Detections
 
@@ -101,7 +101,7 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
       extent follows what is seen (EMA), the centre is the visible one;
     * rigid boxes: ``measure_boxes``.
     Compiled, the cut and the crowding with it: ``ownership_kernel.measure_all`` (the
-    steps as Python calls, for comparison: ``measure_steps``).
+    steps as Python calls, for comparison: ``tests/tracking/reference_extent.measure_steps``).
     A detection of the other shape places the centre differently: R += (partial_k r)^2 I.
     With ``own_extent`` (``ownership.py``): a remembered extent that holds another
     cluster's returns, or lies in the free space of ``view`` (the scan), is first cut back
@@ -130,46 +130,6 @@ def measure(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
     return Measurement(z, R, shift, changed, zs)
 
 
-def measure_steps(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,
-                  xp: np.ndarray, p: TrackParams, view=None) -> Measurement:
-    """``measure`` as its steps' calls: ``ownership.clip_to_own``, ``ownership.crowded``,
-    the crowding of rigid tracks and ``extent_kernel.measure_pairs`` (what
-    ``ownership_kernel.measure_all`` does in one call; the tests compare the two)."""
-    S = rows.size
-    origin = dets.origin
-    cut = crowd = None
-    if p.own_extent:
-        # the noise of the returns (the prediction is placed on them: ownership.py)
-        margin = p.own_k * dets.sigma[js]
-        cut = clip_to_own(tab, rows, js, dets, xp, margin, p.large_extent, view,
-                          p.rigid_min_extent, p.own_min_cut, p.thin_frac)
-        crowd = crowded(tab, rows, js, dets, tab["x"][:, :2], margin)
-        # (what is not rigid, people, has no memory of hidden parts to keep)
-        crowd &= np.where(tab["score"][rows] > 0, 2.0 * tab["radius"][rows],
-                          tab["size"][rows, 0]) >= p.rigid_min_extent
-        if crowd.any():
-            r_old = np.where(tab["score"][rows] > 0, tab["radius"][rows],
-                             0.5 * tab["size"][rows, 0])
-            s_old = np.where((tab["score"][rows] > 0)[:, None], 2.0 * tab["radius"][rows, None],
-                             tab["size"][rows])
-    has_pts = dets.xy.shape[0] > 0
-    if crowd is None or not crowd.any():
-        crowd, r_old, s_old = np.zeros(S, bool), np.zeros(S), np.zeros((S, 2))
-    k = dets.k
-    z, R, shift, changed, zs = _ek.measure_pairs(
-        tab["score"], tab["radius"], tab["size"], tab["theta"], tab["xm"], tab["x_last"],
-        tab["moving"], np.ascontiguousarray(rows, np.intp), np.ascontiguousarray(js, np.intp),
-        np.asarray(xp, float), dets.is_circle, dets.n, dets.radius, dets.length, dets.width,
-        dets.theta, dets.centre, dets.R, dets.sigma, dets.occluded, dets.nearest, dets.R_occ,
-        dets.xy if has_pts else np.zeros((1, 2)),
-        dets.clusters.starts if has_pts else np.zeros(k, np.intp),
-        dets.clusters.counts if has_pts else np.zeros(k, np.intp), has_pts,
-        np.asarray(origin, float), crowd, r_old, s_old, float(p.shape_votes),
-        float(p.radius_alpha), float(p.theta_alpha), float(p.extent_alpha),
-        float(p.rigid_min_extent), float(p.large_extent), float(p.large_angle_rad),
-        float(p.thin_frac), float(p.face_frac), float(p.partial_k), float(p.depth_k),
-        float(p.extent_decay), bool(p.anchor_movers))
-    return Measurement(z, R, shift, changed if cut is None else changed | cut, zs)
 
 
 def measure_boxes(tab: np.ndarray, rows: np.ndarray, js: np.ndarray, dets: Detections,

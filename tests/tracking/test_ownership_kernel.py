@@ -16,6 +16,7 @@ import services.tracking.tracker as tracker
 from services.tracking import ownership
 from services.tracking.core import TrackingCore, TrackingParams
 from shared.seeding import stream_rng
+from tests.tracking import reference_extent as ref_extent
 from tests.tracking import reference_ownership as ref
 from tests.tracking.synth import Box, Circle, make_scan
 
@@ -40,7 +41,7 @@ class Both:
 
     def measure(self, tab, rows, js, dets, xp, p, view=None):
         want_tab = tab.copy()
-        want = extent.measure_steps(want_tab, rows, js, dets, np.array(xp), p, view)
+        want = ref_extent.measure_steps(want_tab, rows, js, dets, np.array(xp), p, view)
         got = extent.measure(tab, rows, js, dets, xp, p, view)
         for f in ("z", "R", "shift", "reanchor", "zs"):
             assert same(getattr(got, f), getattr(want, f)), f
@@ -70,8 +71,8 @@ class Both:
 
 def run(monkeypatch, params: TrackingParams, data) -> Both:
     both = Both()
-    monkeypatch.setattr(extent, "clip_to_own", both.clip)
-    monkeypatch.setattr(extent, "crowded", both.crowded)
+    monkeypatch.setattr(ref_extent, "clip_to_own", both.clip)
+    monkeypatch.setattr(ref_extent, "crowded", both.crowded)
     monkeypatch.setattr(tracker, "measure", both.measure)
     core = TrackingCore(params)
     for s in data:
