@@ -227,8 +227,8 @@ class FreeSpace:
         xy, u, inv, frame = np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0, np.int64), None
         cnt = np.zeros(0, np.int64)
         if (tab["last_detection"] >= 0).any() and dets.xy.shape[0]:
-            # (``freespace_memory_kernel``: the outlines, ``own_returns`` and ``_frame_of``
-            # of the kept returns in one compiled call)
+            # (``freespace_memory_kernel``: the outlines, ``own_returns`` and the kept
+            # returns' distance and beam in the view, in one compiled call)
             pol = self.polar_of(dets.xy, view) or (_NO_DIST, _NO_DIST)
             xy, u, inv, cnt, dist, beams = _mk.remembered(
                 dets.xy, dets.clusters.starts, dets.clusters.counts, tab["last_detection"],
